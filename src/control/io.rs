@@ -1,0 +1,84 @@
+//! What goes into and comes out of one controller cycle.
+
+use serde::Serialize;
+
+/// One cycle's measurements and requests, in SI units, as decoded from the PLC.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControllerInputs {
+    /// Trolley position along the rail [m].
+    pub trolley_position: f64,
+    /// Trolley velocity [m/s].
+    pub trolley_velocity: f64,
+    /// Hoist (unstretched cable) length lo [m].
+    pub cable_length: f64,
+    /// Load-cell suspended mass [kg] (container + spreader + headblock).
+    pub mass: f64,
+    /// Sway angle from a sway sensor [rad]; `None` when there is no sensor or its value is
+    /// invalid.
+    pub sway_angle: Option<f64>,
+    /// The operator's trolley acceleration demand [m/s^2].
+    pub operator_acceleration: f64,
+    /// Anti-sway enable request (PLC control word bit 0).
+    pub enable: bool,
+    /// Shadow-only request (PLC control word bit 1): compute and publish, but command the
+    /// operator demand.
+    pub shadow: bool,
+}
+
+/// Operating mode (OPC UA Cranes & Hoists words where they fit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Bypass: command = operator demand.
+    #[default]
+    Off,
+    /// Everything computed and published; command = operator demand.
+    Shadow,
+    /// The command carries anti-sway.
+    Active,
+    /// Bypass because of a fault; see [`FaultReason`].
+    Fault,
+}
+
+/// Why the controller is in [`Mode::Fault`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultReason {
+    /// An input was NaN or infinite.
+    NonFiniteInput,
+    /// The cable length is outside the configured range.
+    CableLengthOutOfRange,
+    /// The mass is outside the configured range.
+    MassOutOfRange,
+    /// The trolley velocity is beyond what the drive can do.
+    VelocityOutOfRange,
+    /// The operator demand is beyond the acceleration limit by more than a margin.
+    DemandOutOfRange,
+}
+
+/// Status flags, one per status-word bit the PLC sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+pub struct Status {
+    pub active: bool,
+    pub shadow: bool,
+    pub fault: bool,
+    pub no_sway_source: bool,
+    pub limited: bool,
+    pub sensorless: bool,
+}
+
+/// One cycle's results.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControllerOutputs {
+    /// Trolley acceleration command [m/s^2]: always finite and within the limits.
+    pub acceleration: f64,
+    /// Sway frequency in use [Hz] (Eq. 47, or Eq. 1 if so configured).
+    pub frequency_hz: f64,
+    /// The rigid-link Eq. 1 frequency at the same cable length [Hz], for comparison.
+    pub rigid_frequency_hz: f64,
+    /// Sway angle in use [rad] (measured or estimated).
+    pub sway_angle: f64,
+    pub mode: Mode,
+    pub status: Status,
+    pub fault: Option<FaultReason>,
+}

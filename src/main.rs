@@ -1,0 +1,36 @@
+//! The `antisway` command line: one binary, one subcommand per job.
+#![forbid(unsafe_code)]
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Anti-sway control for quay-side container cranes.
+#[derive(Debug, Parser)]
+#[command(name = "antisway", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
+    Freq(cli::freq::FreqArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Freq(args) => cli::freq::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("antisway: error: {e:#}");
+            ExitCode::from(cli::exit_code(&e))
+        }
+    }
+}
