@@ -1,0 +1,198 @@
+//! Layered settings for `antisway run`, `antisway sim` and `antisway demo`.
+//!
+//! Layers, later ones win: built-in defaults -> one TOML file (`--config FILE`, else
+//! `/etc/antisway/antisway.toml` if present, else `config/default.toml` if present) ->
+//! environment variables `ANTISWAY__SECTION__KEY` (double underscore between levels, e.g.
+//! `ANTISWAY__CYCLE__PERIOD_MS=5`, `ANTISWAY__PLC__MAP__MASS__ADDRESS=20`).
+//!
+//! Unknown keys are rejected (a typo must not silently fall back to a default), and every
+//! validation problem names its key, so the daemon can refuse to start with a message the
+//! integrator can act on.
+
+pub mod error;
+pub mod sections;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use config::{Config, Environment, File, FileFormat};
+use serde::{Deserialize, Serialize};
+
+use crate::model::CraneParams;
+
+pub use error::{Issues, SettingIssue, SettingsError};
+pub use sections::{CycleSettings, LogFormat, PlcConnection, SimSettings, TelemetrySettings};
+
+/// Prefix of the environment overrides.
+pub const ENV_PREFIX: &str = "ANTISWAY";
+/// The system-wide settings file, used when `--config` is not given and it exists.
+pub const SYSTEM_FILE: &str = "/etc/antisway/antisway.toml";
+/// The repository's documented defaults, used when neither of the above exists.
+pub const REPO_FILE: &str = "config/default.toml";
+
+/// The whole settings tree.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Settings {
+    /// `[crane]`: geometry and cable stiffness (crane-model.md symbols).
+    pub crane: CraneParams,
+    /// `[plc]`: Modbus TCP connection (and `[plc.map]`, the register map).
+    pub plc: PlcConnection,
+    /// `[cycle]`: control cycle period and input-trust bounds.
+    pub cycle: CycleSettings,
+    /// `[telemetry]`: metrics/health HTTP and logging.
+    pub telemetry: TelemetrySettings,
+    /// `[sim]`: the simulated PLC.
+    pub sim: SimSettings,
+}
+
+impl Settings {
+    /// Checks every value; the error lists every problem, each naming its key.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let mut issues = Issues::default();
+        if let Err(e) = self.crane.validated() {
+            issues.push(crane_key(&e), e.to_string());
+        }
+        self.plc.check(&mut issues);
+        self.cycle.check(&mut issues);
+        self.telemetry.check(&mut issues);
+        self.sim.check(&mut issues);
+        issues.into_result()
+    }
+
+    /// The effective settings as TOML (what `check-config` prints).
+    pub fn to_toml(&self) -> Result<String, SettingsError> {
+        toml::to_string_pretty(self).map_err(|e| SettingsError::Parse(e.to_string()))
+    }
+}
+
+fn crane_key(e: &crate::model::ModelError) -> String {
+    use crate::model::ModelError;
+    match e {
+        ModelError::NotFinite { name, .. } | ModelError::NotPositive { name, .. } => {
+            format!("crane.{name}")
+        }
+        ModelError::SheavesNotTrapezoid { .. } => "crane.d".into(),
+        ModelError::CableTooShort { .. } => "crane".into(),
+    }
+}
+
+/// Where the file layer came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FileLayer {
+    /// `--config FILE`.
+    Explicit(PathBuf),
+    /// [`SYSTEM_FILE`] or [`REPO_FILE`], found on disk.
+    Found(PathBuf),
+    /// No file: built-in defaults and the environment only.
+    None,
+}
+
+/// Loaded and validated settings with their provenance.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub settings: Settings,
+    pub file: FileLayer,
+}
+
+/// Loads the settings from the real process environment. See [`load_from`].
+pub fn load(explicit: Option<&Path>) -> Result<Loaded, SettingsError> {
+    let env: HashMap<String, String> = std::env::vars().collect();
+    load_from(
+        explicit,
+        &[PathBuf::from(SYSTEM_FILE), PathBuf::from(REPO_FILE)],
+        env,
+    )
+}
+
+/// Loads defaults -> file -> environment and validates.
+///
+/// `explicit` is `--config`; otherwise the first existing path of `search` is used.
+/// `env` is the environment (injectable for tests); only `ANTISWAY__*` entries are used.
+pub fn load_from(
+    explicit: Option<&Path>,
+    search: &[PathBuf],
+    env: HashMap<String, String>,
+) -> Result<Loaded, SettingsError> {
+    let file = match explicit {
+        Some(p) => {
+            if !p.is_file() {
+                return Err(SettingsError::File {
+                    path: p.display().to_string(),
+                    reason: "not found (or not a regular file); check --config".into(),
+                });
+            }
+            FileLayer::Explicit(p.to_path_buf())
+        }
+        None => search
+            .iter()
+            .find(|p| p.is_file())
+            .map(|p| FileLayer::Found(p.clone()))
+            .unwrap_or(FileLayer::None),
+    };
+    let defaults =
+        Config::try_from(&Settings::default()).map_err(|e| SettingsError::Parse(e.to_string()))?;
+    let mut builder = Config::builder().add_source(defaults);
+    if let FileLayer::Explicit(p) | FileLayer::Found(p) = &file {
+        let text = std::fs::read_to_string(p).map_err(|e| SettingsError::File {
+            path: p.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        builder = builder.add_source(File::from_str(&text, FileFormat::Toml));
+    }
+    // Keep only our variables so that an unrelated `ANTISWAY_FOO` cannot trip parsing.
+    let prefix = format!("{ENV_PREFIX}__");
+    let ours: HashMap<String, String> = env
+        .into_iter()
+        .filter(|(k, _)| k.to_ascii_uppercase().starts_with(&prefix))
+        .collect();
+    builder = builder.add_source(
+        Environment::with_prefix(ENV_PREFIX)
+            .prefix_separator("__")
+            .separator("__")
+            .try_parsing(true)
+            .source(Some(ours)),
+    );
+    let merged = builder.build().map_err(|e| parse_error(&file, e))?;
+    let settings: Settings = merged
+        .try_deserialize()
+        .map_err(|e| parse_error(&file, e))?;
+    settings.validate()?;
+    Ok(Loaded { settings, file })
+}
+
+fn parse_error(file: &FileLayer, e: config::ConfigError) -> SettingsError {
+    let origin = match file {
+        FileLayer::Explicit(p) | FileLayer::Found(p) => {
+            format!(" (layers: defaults, {}, environment)", p.display())
+        }
+        FileLayer::None => " (layers: defaults, environment)".into(),
+    };
+    SettingsError::Parse(format!("{}{origin}", name_unknown_key(&e.to_string())))
+}
+
+/// Rewrites serde's "unknown field `x`, expected one of ... for key `sec`" into
+/// "sec.x: unknown key; expected one of ..." so the full key comes first, like every other
+/// settings error.
+fn name_unknown_key(msg: &str) -> String {
+    let Some(rest) = msg.strip_prefix("unknown field `") else {
+        return msg.to_string();
+    };
+    let Some((field, rest)) = rest.split_once('`') else {
+        return msg.to_string();
+    };
+    let rest = rest.trim_start_matches(',').trim();
+    let (expected, section) = match rest.rsplit_once(" for key `") {
+        Some((exp, sec)) => (exp, sec.trim_end_matches('`')),
+        None => (rest, ""),
+    };
+    let key = if section.is_empty() {
+        field.to_string()
+    } else {
+        format!("{section}.{field}")
+    };
+    format!("{key}: unknown key; {expected}")
+}
+
+#[cfg(test)]
+mod tests;

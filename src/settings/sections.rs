@@ -1,0 +1,209 @@
+//! The daemon's own settings sections: PLC connection, control cycle, telemetry, simulator.
+//! (The crane, controller and register-map sections belong to `model`, `control` and `plc`.)
+
+use serde::{Deserialize, Serialize};
+
+use super::error::Issues;
+
+/// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlcConnection {
+    /// PLC Modbus TCP server, `ip:port`.
+    pub address: String,
+    /// Modbus unit (slave) id.
+    pub unit_id: u8,
+    /// TCP connect timeout [ms].
+    pub connect_timeout_ms: f64,
+    /// Timeout for each Modbus request [ms]; a timeout drops the connection and reconnects.
+    pub request_timeout_ms: f64,
+    /// First reconnect delay [ms]; doubles (with jitter) up to `backoff_max_ms`.
+    pub backoff_min_ms: f64,
+    /// Longest reconnect delay [ms].
+    pub backoff_max_ms: f64,
+}
+
+impl Default for PlcConnection {
+    fn default() -> Self {
+        Self {
+            address: "127.0.0.1:5020".into(),
+            unit_id: 1,
+            connect_timeout_ms: 200.0,
+            request_timeout_ms: 50.0,
+            backoff_min_ms: 50.0,
+            backoff_max_ms: 1000.0,
+        }
+    }
+}
+
+impl PlcConnection {
+    pub(crate) fn check(&self, issues: &mut Issues) {
+        issues.socket_addr("plc.address", &self.address);
+        issues.range("plc.connect_timeout_ms", self.connect_timeout_ms, 1.0, 60_000.0);
+        issues.range("plc.request_timeout_ms", self.request_timeout_ms, 1.0, 60_000.0);
+        issues.range("plc.backoff_min_ms", self.backoff_min_ms, 1.0, 600_000.0);
+        issues.range("plc.backoff_max_ms", self.backoff_max_ms, 1.0, 600_000.0);
+        if self.backoff_min_ms > self.backoff_max_ms {
+            issues.push(
+                "plc.backoff_max_ms",
+                format!(
+                    "must be >= plc.backoff_min_ms ({}), got {}",
+                    self.backoff_min_ms, self.backoff_max_ms
+                ),
+            );
+        }
+    }
+}
+
+/// `[cycle]`: the control cycle and its input-trust bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CycleSettings {
+    /// Control cycle period [ms]; 1 ms (1 kHz) to 1000 ms.
+    pub period_ms: f64,
+    /// Time to live of a PLC read [ms]: a read older than this when the command would be
+    /// written is never acted on (bypass + stale bit).
+    pub max_input_age_ms: f64,
+    /// The PLC heartbeat may stay unchanged this long [ms] before the PLC is considered hung.
+    pub heartbeat_timeout_ms: f64,
+    /// Consecutive good cycles needed to leave FAULT (hysteresis against flapping).
+    pub recovery_cycles: u32,
+}
+
+impl Default for CycleSettings {
+    fn default() -> Self {
+        Self {
+            period_ms: 10.0,
+            max_input_age_ms: 50.0,
+            heartbeat_timeout_ms: 500.0,
+            recovery_cycles: 20,
+        }
+    }
+}
+
+impl CycleSettings {
+    pub(crate) fn check(&self, issues: &mut Issues) {
+        issues.range("cycle.period_ms", self.period_ms, 1.0, 1000.0);
+        issues.range("cycle.max_input_age_ms", self.max_input_age_ms, 0.1, 10_000.0);
+        issues.range(
+            "cycle.heartbeat_timeout_ms",
+            self.heartbeat_timeout_ms,
+            1.0,
+            60_000.0,
+        );
+        if self.period_ms.is_finite()
+            && self.heartbeat_timeout_ms.is_finite()
+            && self.heartbeat_timeout_ms < 2.0 * self.period_ms
+        {
+            issues.push(
+                "cycle.heartbeat_timeout_ms",
+                format!(
+                    "must be at least two cycle periods (2 x cycle.period_ms = {} ms), got {}",
+                    2.0 * self.period_ms,
+                    self.heartbeat_timeout_ms
+                ),
+            );
+        }
+        if self.recovery_cycles == 0 || self.recovery_cycles > 100_000 {
+            issues.push(
+                "cycle.recovery_cycles",
+                format!("must be between 1 and 100000, got {}", self.recovery_cycles),
+            );
+        }
+    }
+}
+
+/// Log line format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LogFormat {
+    /// Human-readable lines.
+    #[default]
+    Text,
+    /// One JSON object per line (for log shippers).
+    Json,
+}
+
+/// `[telemetry]`: Prometheus/health HTTP endpoint and logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TelemetrySettings {
+    /// HTTP bind address for `/metrics`, `/healthz`, `/readyz`, `ip:port`.
+    pub bind: String,
+    /// `text` or `json`.
+    pub log_format: LogFormat,
+    /// `RUST_LOG`-style filter (`info`, `antisway=debug,warn`); `RUST_LOG` overrides it.
+    pub log_level: String,
+    /// Shortest interval between two systemd `STATUS=` updates [ms].
+    pub status_interval_ms: f64,
+}
+
+impl Default for TelemetrySettings {
+    fn default() -> Self {
+        Self {
+            bind: "127.0.0.1:9187".into(),
+            log_format: LogFormat::Text,
+            log_level: "info".into(),
+            status_interval_ms: 1000.0,
+        }
+    }
+}
+
+impl TelemetrySettings {
+    pub(crate) fn check(&self, issues: &mut Issues) {
+        issues.socket_addr("telemetry.bind", &self.bind);
+        if let Err(e) = tracing_subscriber::EnvFilter::try_new(&self.log_level) {
+            issues.push(
+                "telemetry.log_level",
+                format!("not a valid filter ({e}); use e.g. \"info\" or \"antisway=debug,warn\""),
+            );
+        }
+        issues.range(
+            "telemetry.status_interval_ms",
+            self.status_interval_ms,
+            10.0,
+            3_600_000.0,
+        );
+    }
+}
+
+/// `[sim]`: the simulated crane PLC (`antisway sim`, `antisway demo`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSettings {
+    /// Modbus TCP bind address of the simulated PLC, `ip:port`.
+    pub bind: String,
+    /// Crane time per wall-clock time (2.0 = twice as fast), 0.01 to 100.
+    pub speed: f64,
+    /// Operator scenario file (TOML); empty = the built-in standard container move.
+    pub scenario_file: String,
+    /// The simulated PLC falls back to the operator demand when the daemon heartbeat has not
+    /// changed for this long [ms, wall clock].
+    pub watchdog_ms: f64,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            bind: "127.0.0.1:5020".into(),
+            speed: 1.0,
+            scenario_file: String::new(),
+            watchdog_ms: 100.0,
+        }
+    }
+}
+
+impl SimSettings {
+    pub(crate) fn check(&self, issues: &mut Issues) {
+        issues.socket_addr("sim.bind", &self.bind);
+        issues.range("sim.speed", self.speed, 0.01, 100.0);
+        issues.range("sim.watchdog_ms", self.watchdog_ms, 1.0, 60_000.0);
+        if !self.scenario_file.is_empty() && !std::path::Path::new(&self.scenario_file).is_file()
+        {
+            issues.push(
+                "sim.scenario_file",
+                format!("no such file: {:?}", self.scenario_file),
+            );
+        }
+    }
+}

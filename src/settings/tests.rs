@@ -1,0 +1,144 @@
+use std::collections::HashMap;
+use std::io::Write;
+
+use super::*;
+
+fn env(pairs: &[(&str, &str)]) -> HashMap<String, String> {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+fn file(text: &str) -> tempfile_like::TempToml {
+    tempfile_like::TempToml::new(text)
+}
+
+/// A throwaway TOML file under the target dir (no tempfile crate needed).
+mod tempfile_like {
+    use super::*;
+    pub struct TempToml(pub PathBuf);
+    impl TempToml {
+        pub fn new(text: &str) -> Self {
+            static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+            let n = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let p = std::env::temp_dir().join(format!(
+                "antisway-settings-{}-{n}.toml",
+                std::process::id()
+            ));
+            let mut f = std::fs::File::create(&p).unwrap();
+            f.write_all(text.as_bytes()).unwrap();
+            Self(p)
+        }
+    }
+    impl Drop for TempToml {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+}
+
+#[test]
+fn defaults_are_valid_and_round_trip_through_toml() {
+    let s = Settings::default();
+    s.validate().unwrap();
+    let text = s.to_toml().unwrap();
+    let back: Settings = toml::from_str(&text).unwrap();
+    assert_eq!(back, s);
+    assert_eq!(s.cycle.period_ms, 10.0);
+    assert_eq!(s.plc.address, "127.0.0.1:5020");
+    assert_eq!(s.telemetry.bind, "127.0.0.1:9187");
+}
+
+#[test]
+fn no_file_and_no_env_gives_defaults() {
+    let l = load_from(None, &[], env(&[])).unwrap();
+    assert_eq!(l.file, FileLayer::None);
+    assert_eq!(l.settings, Settings::default());
+}
+
+#[test]
+fn file_then_env_layering() {
+    let f = file("[cycle]\nperiod_ms = 5\nrecovery_cycles = 7\n[plc]\naddress = \"127.0.0.1:1502\"\n");
+    let l = load_from(
+        Some(&f.0),
+        &[],
+        env(&[
+            ("ANTISWAY__CYCLE__PERIOD_MS", "2"),
+            ("ANTISWAY__TELEMETRY__LOG_FORMAT", "json"),
+            ("ANTISWAY__CRANE__K", "2e6"),
+            ("UNRELATED", "x"),
+            ("ANTISWAY_SINGLE", "ignored"),
+        ]),
+    )
+    .unwrap();
+    assert_eq!(l.settings.cycle.period_ms, 2.0, "env beats file");
+    assert_eq!(l.settings.cycle.recovery_cycles, 7, "file beats defaults");
+    assert_eq!(l.settings.plc.address, "127.0.0.1:1502");
+    assert_eq!(l.settings.telemetry.log_format, LogFormat::Json);
+    assert_eq!(l.settings.crane.k, 2e6);
+    assert_eq!(l.settings.crane.d, CraneParams::default().d, "untouched key keeps default");
+}
+
+#[test]
+fn search_path_uses_first_existing_file() {
+    let f = file("[sim]\nspeed = 4.0\n");
+    let l = load_from(None, &[PathBuf::from("/nonexistent/x.toml"), f.0.clone()], env(&[])).unwrap();
+    assert_eq!(l.file, FileLayer::Found(f.0.clone()));
+    assert_eq!(l.settings.sim.speed, 4.0);
+}
+
+#[test]
+fn out_of_range_value_names_the_key() {
+    let f = file("[cycle]\nperiod_ms = 0\n");
+    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    assert!(e.contains("cycle.period_ms: must be between 1 and 1000, got 0"), "{e}");
+}
+
+#[test]
+fn every_problem_is_listed() {
+    let f = file("[cycle]\nperiod_ms = 0.5\n[plc]\naddress = \"plc\"\nbackoff_min_ms = 5000\n[crane]\nk = -1\n");
+    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    for key in ["cycle.period_ms", "plc.address", "plc.backoff_max_ms", "crane.k"] {
+        assert!(e.contains(&format!("{key}:")), "missing {key} in {e}");
+    }
+}
+
+#[test]
+fn unknown_key_in_file_is_rejected_and_named() {
+    let f = file("[cycle]\nperiod_msec = 5\n");
+    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    assert!(e.contains("cycle.period_msec: unknown key"), "{e}");
+    let f = file("[cycel]\nperiod_ms = 5\n");
+    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    assert!(e.contains("cycel"), "{e}");
+}
+
+#[test]
+fn bad_env_override_is_named() {
+    let e = load_from(None, &[], env(&[("ANTISWAY__CYCLE__PERIOD_MS", "0")]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cycle.period_ms"), "{e}");
+    let e = load_from(None, &[], env(&[("ANTISWAY__CYCLE__PERIOD_MS", "fast")]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cycle.period_ms"), "{e}");
+    let e = load_from(None, &[], env(&[("ANTISWAY__CYCLE__BOGUS", "1")]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cycle.bogus: unknown key"), "{e}");
+    let e = load_from(None, &[], env(&[("ANTISWAY__CRANE__K", "NaN")]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("crane.k"), "{e}");
+}
+
+#[test]
+fn missing_explicit_file_is_an_error() {
+    let e = load_from(Some(Path::new("/nonexistent/antisway.toml")), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/nonexistent/antisway.toml"), "{e}");
+}
+
