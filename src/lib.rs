@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 pub mod control;
+pub mod daemon;
 pub mod model;
 pub mod plot;
 pub mod settings;

@@ -68,10 +68,7 @@ impl Issues {
         if !value.is_finite() {
             self.push(key, format!("must be a finite number, got {value}"));
         } else if value < min || value > max {
-            self.push(
-                key,
-                format!("must be between {min} and {max}, got {value}"),
-            );
+            self.push(key, format!("must be between {min} and {max}, got {value}"));
         }
     }
 

@@ -39,8 +39,18 @@ impl Default for PlcConnection {
 impl PlcConnection {
     pub(crate) fn check(&self, issues: &mut Issues) {
         issues.socket_addr("plc.address", &self.address);
-        issues.range("plc.connect_timeout_ms", self.connect_timeout_ms, 1.0, 60_000.0);
-        issues.range("plc.request_timeout_ms", self.request_timeout_ms, 1.0, 60_000.0);
+        issues.range(
+            "plc.connect_timeout_ms",
+            self.connect_timeout_ms,
+            1.0,
+            60_000.0,
+        );
+        issues.range(
+            "plc.request_timeout_ms",
+            self.request_timeout_ms,
+            1.0,
+            60_000.0,
+        );
         issues.range("plc.backoff_min_ms", self.backoff_min_ms, 1.0, 600_000.0);
         issues.range("plc.backoff_max_ms", self.backoff_max_ms, 1.0, 600_000.0);
         if self.backoff_min_ms > self.backoff_max_ms {
@@ -84,7 +94,12 @@ impl Default for CycleSettings {
 impl CycleSettings {
     pub(crate) fn check(&self, issues: &mut Issues) {
         issues.range("cycle.period_ms", self.period_ms, 1.0, 1000.0);
-        issues.range("cycle.max_input_age_ms", self.max_input_age_ms, 0.1, 10_000.0);
+        issues.range(
+            "cycle.max_input_age_ms",
+            self.max_input_age_ms,
+            0.1,
+            10_000.0,
+        );
         issues.range(
             "cycle.heartbeat_timeout_ms",
             self.heartbeat_timeout_ms,
@@ -198,8 +213,7 @@ impl SimSettings {
         issues.socket_addr("sim.bind", &self.bind);
         issues.range("sim.speed", self.speed, 0.01, 100.0);
         issues.range("sim.watchdog_ms", self.watchdog_ms, 1.0, 60_000.0);
-        if !self.scenario_file.is_empty() && !std::path::Path::new(&self.scenario_file).is_file()
-        {
+        if !self.scenario_file.is_empty() && !std::path::Path::new(&self.scenario_file).is_file() {
             issues.push(
                 "sim.scenario_file",
                 format!("no such file: {:?}", self.scenario_file),

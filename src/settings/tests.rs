@@ -22,10 +22,8 @@ mod tempfile_like {
         pub fn new(text: &str) -> Self {
             static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
             let n = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-            let p = std::env::temp_dir().join(format!(
-                "antisway-settings-{}-{n}.toml",
-                std::process::id()
-            ));
+            let p = std::env::temp_dir()
+                .join(format!("antisway-settings-{}-{n}.toml", std::process::id()));
             let mut f = std::fs::File::create(&p).unwrap();
             f.write_all(text.as_bytes()).unwrap();
             Self(p)
@@ -59,7 +57,8 @@ fn no_file_and_no_env_gives_defaults() {
 
 #[test]
 fn file_then_env_layering() {
-    let f = file("[cycle]\nperiod_ms = 5\nrecovery_cycles = 7\n[plc]\naddress = \"127.0.0.1:1502\"\n");
+    let f =
+        file("[cycle]\nperiod_ms = 5\nrecovery_cycles = 7\n[plc]\naddress = \"127.0.0.1:1502\"\n");
     let l = load_from(
         Some(&f.0),
         &[],
@@ -77,13 +76,22 @@ fn file_then_env_layering() {
     assert_eq!(l.settings.plc.address, "127.0.0.1:1502");
     assert_eq!(l.settings.telemetry.log_format, LogFormat::Json);
     assert_eq!(l.settings.crane.k, 2e6);
-    assert_eq!(l.settings.crane.d, CraneParams::default().d, "untouched key keeps default");
+    assert_eq!(
+        l.settings.crane.d,
+        CraneParams::default().d,
+        "untouched key keeps default"
+    );
 }
 
 #[test]
 fn search_path_uses_first_existing_file() {
     let f = file("[sim]\nspeed = 4.0\n");
-    let l = load_from(None, &[PathBuf::from("/nonexistent/x.toml"), f.0.clone()], env(&[])).unwrap();
+    let l = load_from(
+        None,
+        &[PathBuf::from("/nonexistent/x.toml"), f.0.clone()],
+        env(&[]),
+    )
+    .unwrap();
     assert_eq!(l.file, FileLayer::Found(f.0.clone()));
     assert_eq!(l.settings.sim.speed, 4.0);
 }
@@ -91,15 +99,27 @@ fn search_path_uses_first_existing_file() {
 #[test]
 fn out_of_range_value_names_the_key() {
     let f = file("[cycle]\nperiod_ms = 0\n");
-    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
-    assert!(e.contains("cycle.period_ms: must be between 1 and 1000, got 0"), "{e}");
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cycle.period_ms: must be between 1 and 1000, got 0"),
+        "{e}"
+    );
 }
 
 #[test]
 fn every_problem_is_listed() {
     let f = file("[cycle]\nperiod_ms = 0.5\n[plc]\naddress = \"plc\"\nbackoff_min_ms = 5000\n[crane]\nk = -1\n");
-    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
-    for key in ["cycle.period_ms", "plc.address", "plc.backoff_max_ms", "crane.k"] {
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    for key in [
+        "cycle.period_ms",
+        "plc.address",
+        "plc.backoff_max_ms",
+        "crane.k",
+    ] {
         assert!(e.contains(&format!("{key}:")), "missing {key} in {e}");
     }
 }
@@ -107,10 +127,14 @@ fn every_problem_is_listed() {
 #[test]
 fn unknown_key_in_file_is_rejected_and_named() {
     let f = file("[cycle]\nperiod_msec = 5\n");
-    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cycle.period_msec: unknown key"), "{e}");
     let f = file("[cycel]\nperiod_ms = 5\n");
-    let e = load_from(Some(&f.0), &[], env(&[])).unwrap_err().to_string();
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cycel"), "{e}");
 }
 
@@ -141,4 +165,3 @@ fn missing_explicit_file_is_an_error() {
         .to_string();
     assert!(e.contains("/nonexistent/antisway.toml"), "{e}");
 }
-
