@@ -240,7 +240,8 @@ mod tests {
     #[test]
     fn non_finite_and_impossible_values_name_the_signal() {
         let mut v = validator();
-        let cases: [(fn(&mut PlcInputs), Signal); 6] = [
+        type Case = (fn(&mut PlcInputs), Signal);
+        let cases: [Case; 6] = [
             (|r| r.trolley_position = f64::NAN, Signal::TrolleyPosition),
             (
                 |r| r.trolley_velocity = f64::INFINITY,
