@@ -1,0 +1,909 @@
+//! The daemon's Prometheus metrics, in one registry owned by [`Metrics`].
+//!
+//! Naming follows the Prometheus conventions: `antisway_` prefix, base SI units in the name
+//! (`_seconds`, `_meters`, `_kilograms`, `_radians`, `_hertz`), `_total` on counters.
+//! Every labelled child is resolved once at construction, so the per-cycle update path
+//! ([`Metrics::observe_cycle`] and the counters) does atomic stores/adds only: no allocation,
+//! no label hashing, no lock.
+
+use std::time::Duration;
+
+use prometheus::{
+    Encoder, Gauge, Histogram, HistogramOpts, IntCounter, IntCounterVec, IntGauge, IntGaugeVec,
+    Opts, Registry, TextEncoder,
+};
+use thiserror::Error;
+
+use crate::control::io::Mode;
+
+/// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
+pub const CONTENT_TYPE: &str = prometheus::TEXT_FORMAT;
+
+/// Cycle-duration histogram bucket bounds, as multiples of the configured cycle period.
+///
+/// From 1% of the period (the compute alone) up to 5 periods (a badly stalled cycle): the
+/// p99 stays resolvable whether the cycle is 1 ms or 100 ms.
+pub const CYCLE_BUCKET_FACTORS: [f64; 9] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0];
+
+/// Fault reasons pre-declared at zero so that `rate()` and alerts work before the first fault.
+/// Any other reason string passed to [`Metrics::fault`] is added on first use.
+pub const DEFAULT_FAULT_REASONS: [&str; 10] = [
+    "plc_unreachable",
+    "modbus_timeout",
+    "modbus_exception",
+    "plc_heartbeat_frozen",
+    "stale_input",
+    "non_finite_input",
+    "cable_length_out_of_range",
+    "mass_out_of_range",
+    "velocity_out_of_range",
+    "demand_out_of_range",
+];
+
+/// Building the registry failed (a bad cycle period, or a programming error in a name).
+#[derive(Debug, Error)]
+pub enum MetricsError {
+    /// The cycle period must be finite and > 0: the histogram buckets are derived from it.
+    #[error("cycle period must be > 0 to size the cycle-duration histogram buckets (got {0:?})")]
+    InvalidCyclePeriod(Duration),
+    /// The prometheus crate rejected a metric definition or label value.
+    #[error("prometheus metric definition rejected: {0}")]
+    Prometheus(#[from] prometheus::Error),
+}
+
+/// Direction of a Modbus transaction, label `op` of `antisway_modbus_requests_total`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModbusOp {
+    /// A register read (one coalesced read counts once).
+    Read,
+    /// A register write.
+    Write,
+}
+
+impl ModbusOp {
+    /// Every value, in label order.
+    pub const ALL: [ModbusOp; 2] = [ModbusOp::Read, ModbusOp::Write];
+
+    /// The label value.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            ModbusOp::Read => "read",
+            ModbusOp::Write => "write",
+        }
+    }
+}
+
+/// Why a Modbus transaction failed, label `kind` of `antisway_modbus_errors_total`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModbusErrorKind {
+    /// No answer within the configured timeout.
+    Timeout,
+    /// The TCP connection failed or broke (refused, reset, closed).
+    Transport,
+    /// A malformed or mismatched Modbus frame.
+    Protocol,
+    /// The PLC answered with a Modbus exception (illegal address, device busy, ...).
+    Exception,
+    /// The registers arrived but could not be decoded into the configured type.
+    Decode,
+}
+
+impl ModbusErrorKind {
+    /// Every value, in label order.
+    pub const ALL: [ModbusErrorKind; 5] = [
+        ModbusErrorKind::Timeout,
+        ModbusErrorKind::Transport,
+        ModbusErrorKind::Protocol,
+        ModbusErrorKind::Exception,
+        ModbusErrorKind::Decode,
+    ];
+
+    /// The label value.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            ModbusErrorKind::Timeout => "timeout",
+            ModbusErrorKind::Transport => "transport",
+            ModbusErrorKind::Protocol => "protocol",
+            ModbusErrorKind::Exception => "exception",
+            ModbusErrorKind::Decode => "decode",
+        }
+    }
+}
+
+/// A PLC input signal, label `signal` of `antisway_invalid_inputs_total`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputSignal {
+    /// Trolley position [m].
+    TrolleyPosition,
+    /// Trolley velocity [m/s].
+    TrolleyVelocity,
+    /// Hoist (unstretched cable) length [m].
+    HoistLength,
+    /// Load-cell mass [kg].
+    Mass,
+    /// Sway-sensor angle [rad].
+    SwayAngle,
+    /// Operator trolley acceleration demand [m/s^2].
+    OperatorDemand,
+    /// PLC heartbeat counter (frozen or jumping).
+    PlcHeartbeat,
+    /// PLC control word (undefined bit combination).
+    ControlWord,
+}
+
+impl InputSignal {
+    /// Every value, in label order.
+    pub const ALL: [InputSignal; 8] = [
+        InputSignal::TrolleyPosition,
+        InputSignal::TrolleyVelocity,
+        InputSignal::HoistLength,
+        InputSignal::Mass,
+        InputSignal::SwayAngle,
+        InputSignal::OperatorDemand,
+        InputSignal::PlcHeartbeat,
+        InputSignal::ControlWord,
+    ];
+
+    /// The label value.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            InputSignal::TrolleyPosition => "trolley_position",
+            InputSignal::TrolleyVelocity => "trolley_velocity",
+            InputSignal::HoistLength => "hoist_length",
+            InputSignal::Mass => "mass",
+            InputSignal::SwayAngle => "sway_angle",
+            InputSignal::OperatorDemand => "operator_demand",
+            InputSignal::PlcHeartbeat => "plc_heartbeat",
+            InputSignal::ControlWord => "control_word",
+        }
+    }
+}
+
+/// Label value of a [`Mode`] in the `antisway_mode{mode=...}` state set.
+pub const fn mode_label(mode: Mode) -> &'static str {
+    match mode {
+        Mode::Off => "off",
+        Mode::Shadow => "shadow",
+        Mode::Active => "active",
+        Mode::Fault => "fault",
+    }
+}
+
+/// Every mode, in the order of the `antisway_mode` state set.
+pub const MODES: [Mode; 4] = [Mode::Off, Mode::Shadow, Mode::Active, Mode::Fault];
+
+/// What one completed control cycle publishes. Plain numbers, built on the stack by the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleSample {
+    /// Read -> write duration of this cycle.
+    pub duration: Duration,
+    /// Trolley position [m].
+    pub trolley_position: f64,
+    /// Trolley velocity [m/s].
+    pub trolley_velocity: f64,
+    /// Hoist (unstretched cable) length [m].
+    pub hoist_length: f64,
+    /// Load-cell mass [kg].
+    pub mass: f64,
+    /// The operator's trolley acceleration demand [m/s^2].
+    pub operator_demand: f64,
+    /// The trolley acceleration command written to the PLC [m/s^2].
+    pub command: f64,
+    /// Sway angle in use (measured or estimated) [rad].
+    pub sway_angle: f64,
+    /// Sway frequency in use (Eq. 47, or Eq. 1 if so configured) [Hz].
+    pub frequency_hz: f64,
+    /// The rigid-link Eq. 1 frequency at the same cable length [Hz].
+    pub rigid_frequency_hz: f64,
+    /// The mode after this cycle.
+    pub mode: Mode,
+}
+
+/// Children of `antisway_modbus_requests_total`, one per [`ModbusOp`].
+#[derive(Clone)]
+struct OpCounters {
+    read: IntCounter,
+    write: IntCounter,
+}
+
+impl OpCounters {
+    fn get(&self, op: ModbusOp) -> &IntCounter {
+        match op {
+            ModbusOp::Read => &self.read,
+            ModbusOp::Write => &self.write,
+        }
+    }
+}
+
+/// Children of `antisway_modbus_errors_total`, one per [`ModbusErrorKind`].
+#[derive(Clone)]
+struct ErrorCounters {
+    timeout: IntCounter,
+    transport: IntCounter,
+    protocol: IntCounter,
+    exception: IntCounter,
+    decode: IntCounter,
+}
+
+impl ErrorCounters {
+    fn get(&self, kind: ModbusErrorKind) -> &IntCounter {
+        match kind {
+            ModbusErrorKind::Timeout => &self.timeout,
+            ModbusErrorKind::Transport => &self.transport,
+            ModbusErrorKind::Protocol => &self.protocol,
+            ModbusErrorKind::Exception => &self.exception,
+            ModbusErrorKind::Decode => &self.decode,
+        }
+    }
+}
+
+/// Children of `antisway_invalid_inputs_total`, one per [`InputSignal`].
+#[derive(Clone)]
+struct SignalCounters {
+    trolley_position: IntCounter,
+    trolley_velocity: IntCounter,
+    hoist_length: IntCounter,
+    mass: IntCounter,
+    sway_angle: IntCounter,
+    operator_demand: IntCounter,
+    plc_heartbeat: IntCounter,
+    control_word: IntCounter,
+}
+
+impl SignalCounters {
+    fn get(&self, signal: InputSignal) -> &IntCounter {
+        match signal {
+            InputSignal::TrolleyPosition => &self.trolley_position,
+            InputSignal::TrolleyVelocity => &self.trolley_velocity,
+            InputSignal::HoistLength => &self.hoist_length,
+            InputSignal::Mass => &self.mass,
+            InputSignal::SwayAngle => &self.sway_angle,
+            InputSignal::OperatorDemand => &self.operator_demand,
+            InputSignal::PlcHeartbeat => &self.plc_heartbeat,
+            InputSignal::ControlWord => &self.control_word,
+        }
+    }
+}
+
+/// Children of the `antisway_mode` state set, one per [`Mode`].
+#[derive(Clone)]
+struct ModeGauges {
+    off: IntGauge,
+    shadow: IntGauge,
+    active: IntGauge,
+    fault: IntGauge,
+}
+
+impl ModeGauges {
+    fn set(&self, mode: Mode) {
+        self.off.set(i64::from(mode == Mode::Off));
+        self.shadow.set(i64::from(mode == Mode::Shadow));
+        self.active.set(i64::from(mode == Mode::Active));
+        self.fault.set(i64::from(mode == Mode::Fault));
+    }
+}
+
+/// All daemon metrics and the registry that exposes them.
+///
+/// Cheap to share (`Arc<Metrics>`): every method takes `&self` and is lock-free except
+/// [`Metrics::fault`] with a reason not seen before (a fault transition, not a per-cycle event)
+/// and [`Metrics::encode`] (the scrape).
+#[derive(Clone)]
+pub struct Metrics {
+    registry: Registry,
+    cycle_duration: Histogram,
+    cycles: IntCounter,
+    overruns: IntCounter,
+    skipped_ticks: IntCounter,
+    modbus_requests: OpCounters,
+    modbus_errors: ErrorCounters,
+    reconnects: IntCounter,
+    plc_connected: IntGauge,
+    frequency: Gauge,
+    rigid_frequency: Gauge,
+    period: Gauge,
+    sway_angle: Gauge,
+    command: Gauge,
+    operator_demand: Gauge,
+    hoist_length: Gauge,
+    mass: Gauge,
+    trolley_position: Gauge,
+    trolley_velocity: Gauge,
+    mode: ModeGauges,
+    faults: IntCounterVec,
+    invalid_inputs: SignalCounters,
+}
+
+impl std::fmt::Debug for Metrics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Metrics")
+            .field("cycles", &self.cycles.get())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Register a collector and hand back the handle (clones share the same atomics).
+fn reg<C: prometheus::core::Collector + Clone + 'static>(
+    registry: &Registry,
+    c: C,
+) -> Result<C, MetricsError> {
+    registry.register(Box::new(c.clone()))?;
+    Ok(c)
+}
+
+fn gauge(registry: &Registry, name: &str, help: &str) -> Result<Gauge, MetricsError> {
+    reg(registry, Gauge::new(name, help)?)
+}
+
+fn counter(registry: &Registry, name: &str, help: &str) -> Result<IntCounter, MetricsError> {
+    reg(registry, IntCounter::new(name, help)?)
+}
+
+impl Metrics {
+    /// Build the registry for a daemon cycling every `cycle_period`.
+    ///
+    /// The cycle-duration buckets are `cycle_period` x [`CYCLE_BUCKET_FACTORS`]; the fault
+    /// reasons in [`DEFAULT_FAULT_REASONS`] start at 0; the mode starts at `off`.
+    pub fn new(cycle_period: Duration) -> Result<Self, MetricsError> {
+        let period_s = cycle_period.as_secs_f64();
+        if !(period_s > 0.0 && period_s.is_finite()) {
+            return Err(MetricsError::InvalidCyclePeriod(cycle_period));
+        }
+        let registry = Registry::new();
+
+        let build_info = reg(
+            &registry,
+            IntGaugeVec::new(
+                Opts::new(
+                    "antisway_build_info",
+                    "Build information; the value is always 1.",
+                ),
+                &["version"],
+            )?,
+        )?;
+        build_info
+            .with_label_values(&[env!("CARGO_PKG_VERSION")])
+            .set(1);
+
+        let cycle_period_gauge = gauge(
+            &registry,
+            "antisway_cycle_period_seconds",
+            "Configured control cycle period.",
+        )?;
+        cycle_period_gauge.set(period_s);
+
+        let buckets = CYCLE_BUCKET_FACTORS.iter().map(|f| f * period_s).collect();
+        let cycle_duration = reg(
+            &registry,
+            Histogram::with_opts(
+                HistogramOpts::new(
+                    "antisway_cycle_duration_seconds",
+                    "Control cycle duration from PLC read start to command write end.",
+                )
+                .buckets(buckets),
+            )?,
+        )?;
+
+        let modbus_requests_vec = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_modbus_requests_total",
+                    "Modbus TCP transactions attempted, by direction.",
+                ),
+                &["op"],
+            )?,
+        )?;
+        let op = |o: ModbusOp| modbus_requests_vec.with_label_values(&[o.as_str()]);
+        let modbus_requests = OpCounters {
+            read: op(ModbusOp::Read),
+            write: op(ModbusOp::Write),
+        };
+
+        let modbus_errors_vec = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_modbus_errors_total",
+                    "Failed Modbus TCP transactions, by failure kind.",
+                ),
+                &["kind"],
+            )?,
+        )?;
+        let kind = |k: ModbusErrorKind| modbus_errors_vec.with_label_values(&[k.as_str()]);
+        let modbus_errors = ErrorCounters {
+            timeout: kind(ModbusErrorKind::Timeout),
+            transport: kind(ModbusErrorKind::Transport),
+            protocol: kind(ModbusErrorKind::Protocol),
+            exception: kind(ModbusErrorKind::Exception),
+            decode: kind(ModbusErrorKind::Decode),
+        };
+
+        let invalid_vec = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_invalid_inputs_total",
+                    "Cycles in which a PLC input failed validation, by signal.",
+                ),
+                &["signal"],
+            )?,
+        )?;
+        let sig = |s: InputSignal| invalid_vec.with_label_values(&[s.as_str()]);
+        let invalid_inputs = SignalCounters {
+            trolley_position: sig(InputSignal::TrolleyPosition),
+            trolley_velocity: sig(InputSignal::TrolleyVelocity),
+            hoist_length: sig(InputSignal::HoistLength),
+            mass: sig(InputSignal::Mass),
+            sway_angle: sig(InputSignal::SwayAngle),
+            operator_demand: sig(InputSignal::OperatorDemand),
+            plc_heartbeat: sig(InputSignal::PlcHeartbeat),
+            control_word: sig(InputSignal::ControlWord),
+        };
+
+        let mode_vec = reg(
+            &registry,
+            IntGaugeVec::new(
+                Opts::new(
+                    "antisway_mode",
+                    "Operating mode as a state set: 1 for the current mode, 0 for the others.",
+                ),
+                &["mode"],
+            )?,
+        )?;
+        let m = |mode: Mode| mode_vec.with_label_values(&[mode_label(mode)]);
+        let mode = ModeGauges {
+            off: m(Mode::Off),
+            shadow: m(Mode::Shadow),
+            active: m(Mode::Active),
+            fault: m(Mode::Fault),
+        };
+        mode.set(Mode::Off);
+
+        let faults = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_faults_total",
+                    "Transitions into FAULT mode, by reason.",
+                ),
+                &["reason"],
+            )?,
+        )?;
+        for reason in DEFAULT_FAULT_REASONS {
+            faults.with_label_values(&[reason]);
+        }
+
+        let nan_gauge = |name: &str, help: &str| -> Result<Gauge, MetricsError> {
+            let g = gauge(&registry, name, help)?;
+            // NaN until the first good cycle: "no value yet", never a plausible-looking 0.
+            g.set(f64::NAN);
+            Ok(g)
+        };
+
+        Ok(Self {
+            cycle_duration,
+            cycles: counter(
+                &registry,
+                "antisway_cycles_total",
+                "Completed control cycles.",
+            )?,
+            overruns: counter(
+                &registry,
+                "antisway_cycle_overruns_total",
+                "Cycles whose work took longer than the cycle period.",
+            )?,
+            skipped_ticks: counter(
+                &registry,
+                "antisway_skipped_ticks_total",
+                "Cycle ticks skipped (not bunched) after an overrun or a stall.",
+            )?,
+            modbus_requests,
+            modbus_errors,
+            reconnects: counter(
+                &registry,
+                "antisway_plc_reconnects_total",
+                "Successful reconnections to the PLC after a lost connection.",
+            )?,
+            plc_connected: reg(
+                &registry,
+                IntGauge::new(
+                    "antisway_plc_connected",
+                    "1 while the Modbus TCP connection to the PLC is up, else 0.",
+                )?,
+            )?,
+            frequency: nan_gauge(
+                "antisway_sway_frequency_hertz",
+                "Sway frequency in use by the controller (Eq. 47 elastic cable, unless configured to Eq. 1).",
+            )?,
+            rigid_frequency: nan_gauge(
+                "antisway_sway_frequency_rigid_hertz",
+                "Rigid-link pendulum frequency (Eq. 1) at the same cable length, for comparison.",
+            )?,
+            period: nan_gauge(
+                "antisway_sway_period_seconds",
+                "Sway period in use, 1 / antisway_sway_frequency_hertz.",
+            )?,
+            sway_angle: nan_gauge(
+                "antisway_sway_angle_radians",
+                "Sway angle in use (measured by the sway sensor or estimated).",
+            )?,
+            command: nan_gauge(
+                "antisway_command_acceleration_meters_per_second_squared",
+                "Trolley acceleration command written to the PLC.",
+            )?,
+            operator_demand: nan_gauge(
+                "antisway_operator_demand_meters_per_second_squared",
+                "Operator trolley acceleration demand read from the PLC.",
+            )?,
+            hoist_length: nan_gauge(
+                "antisway_hoist_length_meters",
+                "Hoist (unstretched cable) length read from the PLC.",
+            )?,
+            mass: nan_gauge(
+                "antisway_load_mass_kilograms",
+                "Suspended mass from the load cell.",
+            )?,
+            trolley_position: nan_gauge(
+                "antisway_trolley_position_meters",
+                "Trolley position read from the PLC.",
+            )?,
+            trolley_velocity: nan_gauge(
+                "antisway_trolley_velocity_meters_per_second",
+                "Trolley velocity read from the PLC.",
+            )?,
+            mode,
+            faults,
+            invalid_inputs,
+            registry,
+        })
+    }
+
+    /// Publish one completed cycle: histogram, cycle counter, every signal gauge and the mode.
+    /// Atomic stores only.
+    pub fn observe_cycle(&self, s: &CycleSample) {
+        self.cycle_duration.observe(s.duration.as_secs_f64());
+        self.cycles.inc();
+        self.trolley_position.set(s.trolley_position);
+        self.trolley_velocity.set(s.trolley_velocity);
+        self.hoist_length.set(s.hoist_length);
+        self.mass.set(s.mass);
+        self.operator_demand.set(s.operator_demand);
+        self.command.set(s.command);
+        self.sway_angle.set(s.sway_angle);
+        self.set_frequency(s.frequency_hz, s.rigid_frequency_hz);
+        self.mode.set(s.mode);
+    }
+
+    /// Set the frequency in use, its period, and the rigid Eq. 1 value beside it.
+    /// A non-positive or non-finite frequency publishes a NaN period (no sway period exists).
+    pub fn set_frequency(&self, frequency_hz: f64, rigid_frequency_hz: f64) {
+        self.frequency.set(frequency_hz);
+        self.rigid_frequency.set(rigid_frequency_hz);
+        let period = if frequency_hz.is_finite() && frequency_hz > 0.0 {
+            1.0 / frequency_hz
+        } else {
+            f64::NAN
+        };
+        self.period.set(period);
+    }
+
+    /// Set the mode state set (e.g. on a fault when no full cycle completed).
+    pub fn set_mode(&self, mode: Mode) {
+        self.mode.set(mode);
+    }
+
+    /// Count a cycle whose work exceeded the period.
+    pub fn cycle_overrun(&self) {
+        self.overruns.inc();
+    }
+
+    /// Count `n` ticks skipped by the scheduler.
+    pub fn ticks_skipped(&self, n: u64) {
+        self.skipped_ticks.inc_by(n);
+    }
+
+    /// Count one attempted Modbus transaction.
+    pub fn modbus_request(&self, op: ModbusOp) {
+        self.modbus_requests.get(op).inc();
+    }
+
+    /// Count one failed Modbus transaction.
+    pub fn modbus_error(&self, kind: ModbusErrorKind) {
+        self.modbus_errors.get(kind).inc();
+    }
+
+    /// Count a successful reconnection to the PLC (also sets `antisway_plc_connected` to 1).
+    pub fn plc_reconnected(&self) {
+        self.reconnects.inc();
+        self.plc_connected.set(1);
+    }
+
+    /// Set `antisway_plc_connected`.
+    pub fn set_plc_connected(&self, connected: bool) {
+        self.plc_connected.set(i64::from(connected));
+    }
+
+    /// Count a cycle in which `signal` failed validation.
+    pub fn invalid_input(&self, signal: InputSignal) {
+        self.invalid_inputs.get(signal).inc();
+    }
+
+    /// Count a transition into FAULT for `reason` (snake_case, e.g. `plc_unreachable`).
+    ///
+    /// Reasons in [`DEFAULT_FAULT_REASONS`] are pre-resolved; an unseen reason takes the
+    /// registry's label lock once and is exported from then on.
+    pub fn fault(&self, reason: &str) {
+        self.faults.with_label_values(&[reason]).inc();
+    }
+
+    /// The underlying registry, to add collectors or gather in tests.
+    pub fn registry(&self) -> &Registry {
+        &self.registry
+    }
+
+    /// Number of completed cycles so far (the `antisway_cycles_total` value).
+    pub fn cycles(&self) -> u64 {
+        self.cycles.get()
+    }
+
+    /// Render every metric in the Prometheus text exposition format ([`CONTENT_TYPE`]).
+    pub fn encode(&self) -> String {
+        let families = self.registry.gather();
+        let mut buf = Vec::with_capacity(8 * 1024);
+        // Cannot fail here: the registry prunes empty families, names were validated at
+        // registration and the sink is an in-memory Vec. Should it ever fail, the scrape says
+        // why in a comment line (valid exposition) instead of taking the daemon down.
+        if let Err(e) = TextEncoder::new().encode(&families, &mut buf) {
+            tracing::error!(error = %e, "encoding metrics failed");
+            return format!("# antisway: encoding metrics failed: {e}\n");
+        }
+        String::from_utf8(buf).unwrap_or_else(|e| {
+            tracing::error!(error = %e, "metrics encoding produced invalid UTF-8");
+            String::from("# antisway: metrics encoding produced invalid UTF-8\n")
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_value(text: &str, series: &str) -> f64 {
+        let line = text
+            .lines()
+            .find(|l| !l.starts_with('#') && l.rsplit_once(' ').map(|(s, _)| s) == Some(series))
+            .unwrap_or_else(|| panic!("series {series} missing in\n{text}"));
+        line.rsplit_once(' ').unwrap().1.parse().unwrap()
+    }
+
+    fn sample(duration_ms: u64, mode: Mode) -> CycleSample {
+        CycleSample {
+            duration: Duration::from_millis(duration_ms),
+            trolley_position: 12.5,
+            trolley_velocity: 1.5,
+            hoist_length: 25.0,
+            mass: 30_000.0,
+            operator_demand: 0.4,
+            command: 0.31,
+            sway_angle: -0.02,
+            frequency_hz: 0.0991,
+            rigid_frequency_hz: 0.0997,
+            mode,
+        }
+    }
+
+    #[test]
+    fn rejects_zero_period() {
+        assert!(matches!(
+            Metrics::new(Duration::ZERO),
+            Err(MetricsError::InvalidCyclePeriod(_))
+        ));
+    }
+
+    #[test]
+    fn buckets_scale_with_period() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        let text = m.encode();
+        for (bound, f) in ["0.0001", "0.0002", "0.0005", "0.001", "0.002", "0.005"]
+            .iter()
+            .zip(CYCLE_BUCKET_FACTORS)
+        {
+            let series = format!("antisway_cycle_duration_seconds_bucket{{le=\"{bound}\"}}");
+            assert_eq!(sample_value(&text, &series), 0.0, "factor {f}");
+        }
+        // 1 kHz: the 1x bucket is 1 ms.
+        let m = Metrics::new(Duration::from_millis(1)).unwrap();
+        m.observe_cycle(&sample(0, Mode::Active)); // 0 s lands in the lowest bucket
+        let text = m.encode();
+        assert_eq!(
+            sample_value(
+                &text,
+                "antisway_cycle_duration_seconds_bucket{le=\"0.001\"}"
+            ),
+            1.0
+        );
+        assert_eq!(sample_value(&text, "antisway_cycle_period_seconds"), 0.001);
+    }
+
+    #[test]
+    fn observe_cycle_publishes_every_signal() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        m.observe_cycle(&sample(3, Mode::Active));
+        m.observe_cycle(&sample(12, Mode::Active));
+        let t = m.encode();
+        assert_eq!(m.cycles(), 2);
+        assert_eq!(sample_value(&t, "antisway_cycles_total"), 2.0);
+        assert_eq!(
+            sample_value(&t, "antisway_cycle_duration_seconds_count"),
+            2.0
+        );
+        assert!((sample_value(&t, "antisway_cycle_duration_seconds_sum") - 0.015).abs() < 1e-12);
+        // 3 ms <= 5 ms (0.5 x period) bucket; 12 ms only in the 20 ms (2x) bucket and above.
+        assert_eq!(
+            sample_value(&t, "antisway_cycle_duration_seconds_bucket{le=\"0.005\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_cycle_duration_seconds_bucket{le=\"0.01\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_cycle_duration_seconds_bucket{le=\"0.02\"}"),
+            2.0
+        );
+        assert_eq!(sample_value(&t, "antisway_hoist_length_meters"), 25.0);
+        assert_eq!(sample_value(&t, "antisway_load_mass_kilograms"), 30_000.0);
+        assert_eq!(sample_value(&t, "antisway_trolley_position_meters"), 12.5);
+        assert_eq!(
+            sample_value(&t, "antisway_trolley_velocity_meters_per_second"),
+            1.5
+        );
+        assert_eq!(
+            sample_value(
+                &t,
+                "antisway_command_acceleration_meters_per_second_squared"
+            ),
+            0.31
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_operator_demand_meters_per_second_squared"),
+            0.4
+        );
+        assert_eq!(sample_value(&t, "antisway_sway_angle_radians"), -0.02);
+        assert_eq!(sample_value(&t, "antisway_sway_frequency_hertz"), 0.0991);
+        assert_eq!(
+            sample_value(&t, "antisway_sway_frequency_rigid_hertz"),
+            0.0997
+        );
+        assert!((sample_value(&t, "antisway_sway_period_seconds") - 1.0 / 0.0991).abs() < 1e-9);
+    }
+
+    #[test]
+    fn signal_gauges_are_nan_before_first_cycle() {
+        let t = Metrics::new(Duration::from_millis(10)).unwrap().encode();
+        assert!(sample_value(&t, "antisway_sway_frequency_hertz").is_nan());
+        assert!(sample_value(&t, "antisway_hoist_length_meters").is_nan());
+        assert_eq!(sample_value(&t, "antisway_plc_connected"), 0.0);
+        assert_eq!(sample_value(&t, "antisway_mode{mode=\"off\"}"), 1.0);
+    }
+
+    #[test]
+    fn zero_frequency_gives_nan_period() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        m.set_frequency(0.0, 0.1);
+        assert!(sample_value(&m.encode(), "antisway_sway_period_seconds").is_nan());
+    }
+
+    #[test]
+    fn mode_is_a_state_set_with_exactly_one_true() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        for mode in MODES {
+            m.set_mode(mode);
+            let t = m.encode();
+            let mut ones = 0;
+            for other in MODES {
+                let v = sample_value(
+                    &t,
+                    &format!("antisway_mode{{mode=\"{}\"}}", mode_label(other)),
+                );
+                assert_eq!(v, if other == mode { 1.0 } else { 0.0 });
+                ones += v as i32;
+            }
+            assert_eq!(ones, 1);
+        }
+    }
+
+    #[test]
+    fn counters_by_label() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        let t0 = m.encode();
+        // Every label child exists at 0 before anything happened.
+        for k in ModbusErrorKind::ALL {
+            let s = format!("antisway_modbus_errors_total{{kind=\"{}\"}}", k.as_str());
+            assert_eq!(sample_value(&t0, &s), 0.0);
+        }
+        for s in InputSignal::ALL {
+            let s = format!("antisway_invalid_inputs_total{{signal=\"{}\"}}", s.as_str());
+            assert_eq!(sample_value(&t0, &s), 0.0);
+        }
+        for r in DEFAULT_FAULT_REASONS {
+            let s = format!("antisway_faults_total{{reason=\"{r}\"}}");
+            assert_eq!(sample_value(&t0, &s), 0.0);
+        }
+
+        for _ in 0..3 {
+            m.modbus_request(ModbusOp::Read);
+        }
+        m.modbus_request(ModbusOp::Write);
+        m.modbus_error(ModbusErrorKind::Timeout);
+        m.modbus_error(ModbusErrorKind::Timeout);
+        m.modbus_error(ModbusErrorKind::Exception);
+        m.plc_reconnected();
+        m.cycle_overrun();
+        m.ticks_skipped(4);
+        m.invalid_input(InputSignal::Mass);
+        m.fault("plc_unreachable");
+        m.fault("a_new_reason");
+        let t = m.encode();
+        assert_eq!(
+            sample_value(&t, "antisway_modbus_requests_total{op=\"read\"}"),
+            3.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_modbus_requests_total{op=\"write\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_modbus_errors_total{kind=\"timeout\"}"),
+            2.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_modbus_errors_total{kind=\"exception\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_modbus_errors_total{kind=\"decode\"}"),
+            0.0
+        );
+        assert_eq!(sample_value(&t, "antisway_plc_reconnects_total"), 1.0);
+        assert_eq!(sample_value(&t, "antisway_plc_connected"), 1.0);
+        assert_eq!(sample_value(&t, "antisway_cycle_overruns_total"), 1.0);
+        assert_eq!(sample_value(&t, "antisway_skipped_ticks_total"), 4.0);
+        assert_eq!(
+            sample_value(&t, "antisway_invalid_inputs_total{signal=\"mass\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_faults_total{reason=\"plc_unreachable\"}"),
+            1.0
+        );
+        assert_eq!(
+            sample_value(&t, "antisway_faults_total{reason=\"a_new_reason\"}"),
+            1.0
+        );
+        m.set_plc_connected(false);
+        assert_eq!(sample_value(&m.encode(), "antisway_plc_connected"), 0.0);
+    }
+
+    #[test]
+    fn build_info_carries_the_crate_version() {
+        let t = Metrics::new(Duration::from_millis(10)).unwrap().encode();
+        let s = format!(
+            "antisway_build_info{{version=\"{}\"}}",
+            env!("CARGO_PKG_VERSION")
+        );
+        assert_eq!(sample_value(&t, &s), 1.0);
+    }
+
+    #[test]
+    fn every_metric_is_prefixed_and_counters_end_in_total() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        for mf in m.registry().gather() {
+            assert!(mf.name().starts_with("antisway_"), "{}", mf.name());
+            if mf.get_field_type() == prometheus::proto::MetricType::COUNTER {
+                assert!(mf.name().ends_with("_total"), "{}", mf.name());
+            }
+        }
+    }
+}

@@ -1,0 +1,16 @@
+//! Telemetry shell: Prometheus metrics, the `/metrics` `/healthz` `/readyz` HTTP server,
+//! structured logs and systemd notifications.
+//!
+//! Nothing here is on the control path's critical decisions: the control loop pushes numbers
+//! into [`metrics::Metrics`] and [`http::Health`] (atomics, no allocation, no locks per cycle)
+//! and the HTTP server reads them on its own tasks.
+
+pub mod http;
+pub mod logging;
+pub mod metrics;
+pub mod systemd;
+
+pub use http::{serve, Health, HttpError, HttpServer, Readiness, DEFAULT_BIND};
+pub use logging::{LogFormat, LoggingError};
+pub use metrics::{CycleSample, InputSignal, Metrics, MetricsError, ModbusErrorKind, ModbusOp};
+pub use systemd::{Notifier, SystemdError};
