@@ -9,3 +9,4 @@ pub mod daemon;
 pub mod model;
 pub mod plot;
 pub mod settings;
+pub mod telemetry;
