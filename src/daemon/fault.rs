@@ -32,27 +32,16 @@ impl DaemonFault {
     pub fn label(&self) -> &'static str {
         match self {
             Self::PlcUnreachable => "plc_unreachable",
-            Self::PlcTimeout => "plc_timeout",
-            Self::PlcException => "plc_exception",
-            Self::PlcProtocol => "plc_protocol",
-            Self::HeartbeatFrozen => "heartbeat_frozen",
+            Self::PlcTimeout => "modbus_timeout",
+            Self::PlcException => "modbus_exception",
+            Self::PlcProtocol => "modbus_protocol",
+            Self::HeartbeatFrozen => "plc_heartbeat_frozen",
             Self::StaleInput => "stale_input",
             Self::InvalidInput(_) => "invalid_input",
-            Self::Controller(_) => "controller",
+            Self::Controller(r) => controller_label(*r),
         }
     }
 
-    /// Every label, for pre-registering metric series at zero.
-    pub const LABELS: [&'static str; 8] = [
-        "plc_unreachable",
-        "plc_timeout",
-        "plc_exception",
-        "plc_protocol",
-        "heartbeat_frozen",
-        "stale_input",
-        "invalid_input",
-        "controller",
-    ];
 
     /// Status word bit 3: the inputs are not fresh (no read, timed out, expired, frozen PLC).
     pub fn is_stale(&self) -> bool {
@@ -70,6 +59,18 @@ impl DaemonFault {
     /// Status word bit 4: an input value was rejected.
     pub fn is_invalid(&self) -> bool {
         matches!(self, Self::InvalidInput(_) | Self::Controller(_))
+    }
+}
+
+/// The `reason` label of a controller fault (matches `telemetry::metrics::DEFAULT_FAULT_REASONS`).
+fn controller_label(r: crate::control::FaultReason) -> &'static str {
+    use crate::control::FaultReason as R;
+    match r {
+        R::NonFiniteInput => "non_finite_input",
+        R::CableLengthOutOfRange => "cable_length_out_of_range",
+        R::MassOutOfRange => "mass_out_of_range",
+        R::VelocityOutOfRange => "velocity_out_of_range",
+        R::DemandOutOfRange => "demand_out_of_range",
     }
 }
 
@@ -97,6 +98,20 @@ pub enum Signal {
     CableLength,
     Mass,
     OperatorAcceleration,
+}
+
+impl Signal {
+    /// The matching `antisway_invalid_inputs_total{signal}` label.
+    pub fn metric(&self) -> crate::telemetry::InputSignal {
+        use crate::telemetry::InputSignal as I;
+        match self {
+            Self::TrolleyPosition => I::TrolleyPosition,
+            Self::TrolleyVelocity => I::TrolleyVelocity,
+            Self::CableLength => I::HoistLength,
+            Self::Mass => I::Mass,
+            Self::OperatorAcceleration => I::OperatorDemand,
+        }
+    }
 }
 
 impl fmt::Display for Signal {
