@@ -6,4 +6,5 @@
 
 pub mod control;
 pub mod model;
+pub mod plc;
 pub mod plot;

@@ -1,0 +1,167 @@
+//! Typed errors of the PLC layer: a bad register map (a setting the user fixes), a value
+//! that cannot be decoded from or encoded into its registers, and (in the session) a
+//! request that failed on the wire.
+//!
+//! Every map error names the full settings key (`plc.map.<signal>.<field>`) so that the
+//! message points at the line of the configuration file to change.
+
+use thiserror::Error;
+
+use super::map::{RegisterKind, Signal, ValueType};
+
+/// The settings prefix of the register map; error messages name keys below it.
+pub const MAP_KEY_PREFIX: &str = "plc.map";
+
+/// A register map that cannot be used. Each variant names the offending key.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum MapError {
+    /// A signal the daemon cannot run without has no entry in the map.
+    #[error("{MAP_KEY_PREFIX}.{signal}: required signal is missing; add a [{MAP_KEY_PREFIX}.{signal}] section with at least `address`")]
+    MissingSignal { signal: Signal },
+
+    /// The address is beyond the Modbus data model (0..=65535).
+    #[error("{MAP_KEY_PREFIX}.{signal}.address = {address} is out of range; Modbus addresses are 0..=65535")]
+    AddressOutOfRange { signal: Signal, address: u32 },
+
+    /// A two-register value starts at the last address, so its second word would be 65536.
+    #[error("{MAP_KEY_PREFIX}.{signal}.address = {address}: a {value_type} takes 2 registers and would run past address 65535; move it to 65534 or lower")]
+    Straddles {
+        signal: Signal,
+        address: u32,
+        value_type: ValueType,
+    },
+
+    /// Two signals of the same direction share a register (or bit).
+    #[error("{MAP_KEY_PREFIX}.{signal}.address = {address} overlaps {MAP_KEY_PREFIX}.{other} ({kind} registers {other_start}..={other_end}, unit {unit_id}); give each signal its own registers")]
+    Overlap {
+        signal: Signal,
+        address: u32,
+        other: Signal,
+        kind: RegisterKind,
+        other_start: u32,
+        other_end: u32,
+        unit_id: u8,
+    },
+
+    /// A daemon->PLC signal shares a register (or bit) with a PLC->daemon signal.
+    #[error("{MAP_KEY_PREFIX}.{signal}.address = {address}: this output (daemon -> PLC) overlaps the input {MAP_KEY_PREFIX}.{other} ({kind} registers {other_start}..={other_end}, unit {unit_id}); the daemon would overwrite a PLC value")]
+    OutputOverlapsInput {
+        signal: Signal,
+        address: u32,
+        other: Signal,
+        kind: RegisterKind,
+        other_start: u32,
+        other_end: u32,
+        unit_id: u8,
+    },
+
+    /// A daemon->PLC signal lives in a kind Modbus clients cannot write.
+    #[error("{MAP_KEY_PREFIX}.{signal}.kind = \"{kind}\": the daemon writes this signal, so it must be \"holding\" (or \"coil\" for a heartbeat/status bit); {kind} registers are read-only for a Modbus client")]
+    NotWritable { signal: Signal, kind: RegisterKind },
+
+    /// A bit kind (coil, discrete input) used for a measurement, or a register type given
+    /// for a bit kind, or a non-u16 type for a word signal.
+    #[error(
+        "{MAP_KEY_PREFIX}.{signal}.type = \"{value_type}\" does not fit kind \"{kind}\": {hint}"
+    )]
+    TypeMismatch {
+        signal: Signal,
+        kind: RegisterKind,
+        value_type: ValueType,
+        hint: &'static str,
+    },
+
+    /// Scale is zero or not a finite number.
+    #[error("{MAP_KEY_PREFIX}.{signal}.scale = {scale}: must be a finite, non-zero number (engineering = raw * scale + offset)")]
+    BadScale { signal: Signal, scale: f64 },
+
+    /// Offset is not a finite number.
+    #[error("{MAP_KEY_PREFIX}.{signal}.offset = {offset}: must be a finite number (engineering = raw * scale + offset)")]
+    BadOffset { signal: Signal, offset: f64 },
+
+    /// Heartbeats, control and status words are bit fields: scaling them is meaningless.
+    #[error("{MAP_KEY_PREFIX}.{signal}: scale/offset must be 1/0 for a counter or bit-field word (got scale {scale}, offset {offset})")]
+    WordScaled {
+        signal: Signal,
+        scale: f64,
+        offset: f64,
+    },
+
+    /// The sentinel cannot occur in the signal's raw type.
+    #[error("{MAP_KEY_PREFIX}.{signal}.sentinel = {sentinel}: not a possible raw {value_type} value{hint}")]
+    BadSentinel {
+        signal: Signal,
+        sentinel: i64,
+        value_type: ValueType,
+        hint: &'static str,
+    },
+
+    /// `max_gap` is beyond what one read request can span.
+    #[error("{MAP_KEY_PREFIX}.max_gap = {max_gap}: must be at most {limit} registers")]
+    BadMaxGap { max_gap: u32, limit: u16 },
+}
+
+/// A value read from the PLC that cannot be turned into a [`super::codec::PlcInputs`]
+/// field (or a PLC-side image value that cannot be turned into an output).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DecodeError {
+    /// The server answered with fewer registers/bits than requested.
+    #[error("short response for {kind} registers {start}..+{expected} (unit {unit_id}): got {got} values")]
+    ShortResponse {
+        kind: RegisterKind,
+        unit_id: u8,
+        start: u16,
+        expected: u16,
+        got: usize,
+    },
+    /// A register response was given where bits were expected, or the reverse.
+    #[error("response for {kind} registers at {start} (unit {unit_id}) has the wrong shape (bits vs words)")]
+    WrongShape {
+        kind: RegisterKind,
+        unit_id: u8,
+        start: u16,
+    },
+    /// The number of responses does not match the read plan.
+    #[error("expected {expected} read responses, got {got}")]
+    ResponseCount { expected: usize, got: usize },
+    /// A required signal carries the configured sensor-absent sentinel.
+    #[error(
+        "{signal}: the PLC reports the value as absent (sentinel {raw}); this signal is required"
+    )]
+    Absent { signal: Signal, raw: i64 },
+    /// A required signal decoded to NaN or infinity.
+    #[error("{signal}: decoded to {value}, not a finite number")]
+    NonFinite { signal: Signal, value: f64 },
+    /// A register image lookup outside the table (server side).
+    #[error("{signal}: {kind} address {address} (unit {unit_id}) is not in the register image")]
+    NotInImage {
+        signal: Signal,
+        kind: RegisterKind,
+        unit_id: u8,
+        address: u32,
+    },
+}
+
+/// A daemon value that cannot be put on the wire in the configured type.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum EncodeError {
+    /// NaN or infinity: never written to a PLC.
+    #[error("{signal}: refusing to write the non-finite value {value}")]
+    NonFinite { signal: Signal, value: f64 },
+    /// After `raw = (value - offset) / scale` the raw value does not fit the type.
+    #[error("{signal}: value {value} (raw {raw}) does not fit {value_type}; change the scale/offset or type in {MAP_KEY_PREFIX}.{signal}")]
+    OutOfRange {
+        signal: Signal,
+        value: f64,
+        raw: f64,
+        value_type: ValueType,
+    },
+    /// A register image lookup outside the table (server side).
+    #[error("{signal}: {kind} address {address} (unit {unit_id}) is not in the register image")]
+    NotInImage {
+        signal: Signal,
+        kind: RegisterKind,
+        unit_id: u8,
+        address: u32,
+    },
+}
