@@ -7,6 +7,7 @@
 pub mod control;
 pub mod daemon;
 pub mod model;
+pub mod plc;
 pub mod plot;
 pub mod settings;
 pub mod telemetry;
