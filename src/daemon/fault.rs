@@ -42,7 +42,6 @@ impl DaemonFault {
         }
     }
 
-
     /// Status word bit 3: the inputs are not fresh (no read, timed out, expired, frozen PLC).
     pub fn is_stale(&self) -> bool {
         matches!(

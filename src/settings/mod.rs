@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::model::CraneParams;
 
 pub use error::{Issues, SettingIssue, SettingsError};
-pub use sections::{CycleSettings, LogFormat, PlcConnection, SimSettings, TelemetrySettings};
+pub use sections::{CycleSettings, LogFormat, PlcSettings, SimSettings, TelemetrySettings};
 
 /// Prefix of the environment overrides.
 pub const ENV_PREFIX: &str = "ANTISWAY";
@@ -37,7 +37,7 @@ pub struct Settings {
     /// `[crane]`: geometry and cable stiffness (crane-model.md symbols).
     pub crane: CraneParams,
     /// `[plc]`: Modbus TCP connection (and `[plc.map]`, the register map).
-    pub plc: PlcConnection,
+    pub plc: PlcSettings,
     /// `[cycle]`: control cycle period and input-trust bounds.
     pub cycle: CycleSettings,
     /// `[telemetry]`: metrics/health HTTP and logging.
@@ -130,15 +130,26 @@ pub fn load_from(
             .map(|p| FileLayer::Found(p.clone()))
             .unwrap_or(FileLayer::None),
     };
-    let defaults =
-        Config::try_from(&Settings::default()).map_err(|e| SettingsError::Parse(e.to_string()))?;
-    let mut builder = Config::builder().add_source(defaults);
-    if let FileLayer::Explicit(p) | FileLayer::Found(p) = &file {
-        let text = std::fs::read_to_string(p).map_err(|e| SettingsError::File {
-            path: p.display().to_string(),
-            reason: e.to_string(),
-        })?;
-        builder = builder.add_source(File::from_str(&text, FileFormat::Toml));
+    let text = match &file {
+        FileLayer::Explicit(p) | FileLayer::Found(p) => {
+            Some(std::fs::read_to_string(p).map_err(|e| SettingsError::File {
+                path: p.display().to_string(),
+                reason: e.to_string(),
+            })?)
+        }
+        FileLayer::None => None,
+    };
+    let file_has_map = text
+        .as_deref()
+        .and_then(|t| toml::from_str::<toml::Table>(t).ok())
+        .and_then(|t| t.get("plc")?.as_table()?.get("map").cloned())
+        .is_some();
+    let mut builder = Config::builder().add_source(File::from_str(
+        &defaults_toml(file_has_map)?,
+        FileFormat::Toml,
+    ));
+    if let Some(text) = &text {
+        builder = builder.add_source(File::from_str(text, FileFormat::Toml));
     }
     // Keep only our variables so that an unrelated `ANTISWAY_FOO` cannot trip parsing.
     let prefix = format!("{ENV_PREFIX}__");
@@ -159,6 +170,19 @@ pub fn load_from(
         .map_err(|e| parse_error(&file, e))?;
     settings.validate()?;
     Ok(Loaded { settings, file })
+}
+
+/// The built-in defaults as a TOML layer; without `[plc.map]` when the file brings its own
+/// map (a map is replaced as a whole, never merged signal by signal with the default one).
+fn defaults_toml(without_map: bool) -> Result<String, SettingsError> {
+    let err = |e: &dyn std::fmt::Display| SettingsError::Parse(format!("built-in defaults: {e}"));
+    let mut table = toml::Table::try_from(Settings::default()).map_err(|e| err(&e))?;
+    if without_map {
+        if let Some(toml::Value::Table(plc)) = table.get_mut("plc") {
+            plc.remove("map");
+        }
+    }
+    toml::to_string(&table).map_err(|e| err(&e))
 }
 
 fn parse_error(file: &FileLayer, e: config::ConfigError) -> SettingsError {

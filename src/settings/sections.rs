@@ -6,15 +6,14 @@ use serde::{Deserialize, Serialize};
 pub use crate::telemetry::LogFormat;
 
 use super::error::Issues;
+use crate::plc::RegisterMap;
 
 /// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct PlcConnection {
+pub struct PlcSettings {
     /// PLC Modbus TCP server, `ip:port`.
     pub address: String,
-    /// Modbus unit (slave) id.
-    pub unit_id: u8,
     /// TCP connect timeout [ms].
     pub connect_timeout_ms: f64,
     /// Timeout for each Modbus request [ms]; a timeout drops the connection and reconnects.
@@ -23,22 +22,26 @@ pub struct PlcConnection {
     pub backoff_min_ms: f64,
     /// Longest reconnect delay [ms].
     pub backoff_max_ms: f64,
+    /// `[plc.map]`: where every signal lives (unit id, register kind, address, type, word
+    /// order, scale, offset). A `[plc.map]` in a settings file replaces the default map as a
+    /// whole (so a signal can be left out, e.g. no sway sensor).
+    pub map: RegisterMap,
 }
 
-impl Default for PlcConnection {
+impl Default for PlcSettings {
     fn default() -> Self {
         Self {
             address: "127.0.0.1:5020".into(),
-            unit_id: 1,
             connect_timeout_ms: 200.0,
             request_timeout_ms: 50.0,
             backoff_min_ms: 50.0,
             backoff_max_ms: 1000.0,
+            map: RegisterMap::default(),
         }
     }
 }
 
-impl PlcConnection {
+impl PlcSettings {
     pub(crate) fn check(&self, issues: &mut Issues) {
         issues.socket_addr("plc.address", &self.address);
         issues.range(
@@ -63,6 +66,17 @@ impl PlcConnection {
                     self.backoff_min_ms, self.backoff_max_ms
                 ),
             );
+        }
+        if let Err(e) = self.map.validate() {
+            // MapError messages start with the full key (`plc.map.<signal>...`).
+            let msg = e.to_string();
+            let (key, rest) = match msg.split_once(": ") {
+                Some((k, r)) if k.starts_with("plc.map") && !k.contains(' ') => {
+                    (k.to_string(), r.to_string())
+                }
+                _ => ("plc.map".to_string(), msg.clone()),
+            };
+            issues.push(key, rest);
         }
     }
 }

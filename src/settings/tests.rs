@@ -165,3 +165,50 @@ fn missing_explicit_file_is_an_error() {
         .to_string();
     assert!(e.contains("/nonexistent/antisway.toml"), "{e}");
 }
+
+#[test]
+fn a_map_in_the_file_replaces_the_default_map() {
+    let f = file(
+        "[plc.map]\nunit_id = 3\n[plc.map.trolley_position]\naddress = 0\n[plc.map.trolley_velocity]\naddress = 2\n\
+         [plc.map.cable_length]\naddress = 4\n[plc.map.mass]\naddress = 6\n[plc.map.operator_acceleration]\naddress = 10\n\
+         [plc.map.plc_heartbeat]\naddress = 12\n[plc.map.control_word]\naddress = 13\n[plc.map.acceleration_command]\naddress = 100\n\
+         [plc.map.daemon_heartbeat]\naddress = 106\n[plc.map.status_word]\naddress = 107\n",
+    );
+    let l = load_from(
+        Some(&f.0),
+        &[],
+        env(&[("ANTISWAY__PLC__MAP__MASS__SCALE", "10")]),
+    )
+    .unwrap();
+    let m = &l.settings.plc.map;
+    assert_eq!(m.unit_id, 3);
+    assert!(
+        m.sway_angle.is_none(),
+        "no sway sensor: left out of the map"
+    );
+    assert_eq!(
+        m.mass.as_ref().unwrap().scale,
+        10.0,
+        "env still overrides map keys"
+    );
+}
+
+#[test]
+fn map_errors_name_the_key() {
+    let e = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__PLC__MAP__MASS__ADDRESS", "2")]),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("plc.map.mass.address"), "{e}");
+    let e = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__PLC__MAP__MASS__WORD_ORDER", "xyzw")]),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("plc.map.mass.word_order"), "{e}");
+}
