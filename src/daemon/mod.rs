@@ -11,3 +11,8 @@ pub mod wire;
 pub use fault::{DaemonFault, Signal};
 pub use supervisor::{Health, Supervisor, Transition};
 pub use validate::{InputValidator, PhysicalLimits, Validated};
+pub mod core;
+pub mod cycle;
+pub mod link;
+pub mod shutdown;
+pub mod stats;
