@@ -54,6 +54,9 @@ pub enum FaultReason {
     VelocityOutOfRange,
     /// The operator demand is beyond the acceleration limit by more than a margin.
     DemandOutOfRange,
+    /// The cycle time step was not finite, not positive, or longer than 10 cycle periods
+    /// (a stalled cycle).
+    InvalidTimeStep,
 }
 
 /// Status flags, one per status-word bit the PLC sees.
@@ -81,4 +84,14 @@ pub struct ControllerOutputs {
     pub mode: Mode,
     pub status: Status,
     pub fault: Option<FaultReason>,
+    /// What the anti-sway path commands this cycle [m/s^2] (clamped to the acceleration
+    /// limit): published in SHADOW so it can be compared with the operator demand; equal
+    /// to `acceleration` once fully ACTIVE. 0 in FAULT.
+    pub anti_sway_acceleration: f64,
+    /// SSC delay tau in use [s] (0 in FAULT).
+    pub delay: f64,
+    /// SSC position correction kc L_e phi(t - tau) in use [m].
+    pub correction: f64,
+    /// Filtered load-cell mass used for Eq. 47 [kg] (0 until the first good sample).
+    pub filtered_mass: f64,
 }

@@ -3,7 +3,24 @@
 //!
 //! Pure Rust: no tokio, no sockets, no clocks. `Controller::step(inputs, dt)` is the whole
 //! per-cycle computation, the same in the offline simulator, the tests and the daemon.
+//! See `docs/control.md` (derivation) and `docs/tuning.md` (the defaults).
 
+pub mod controller;
+pub mod delay_line;
+pub mod estimator;
+pub mod frequency;
 pub mod io;
+pub mod limits;
+pub mod mass_filter;
+pub mod modes;
+pub mod settings;
+pub mod shaper;
+pub mod ssc;
+pub mod tuning;
 
+pub use controller::{ControlError, Controller};
 pub use io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
+pub use settings::{
+    ControllerSettings, EffectiveLength, Limits, MassFilterSettings, ObserverSettings,
+    SettingError, ShaperKind, ShaperTuning, SwaySource, TrackingSettings,
+};

@@ -1,0 +1,445 @@
+//! The controller: one pure state-machine step per cycle.
+//!
+//! Per cycle: validate -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> observer (sensor or
+//! sensorless) -> delay line -> SSC correction -> shaper on the operator demand -> operator
+//! motion -> tracking command -> blend (bumpless transfer) -> limits. See `docs/control.md`.
+
+use thiserror::Error;
+
+use crate::model::{CraneParams, ModelError};
+
+use super::delay_line::DelayLine;
+use super::estimator::{ObserverGains, SwayObserver};
+use super::frequency::{longest_period, sway_mode, SwayMode};
+use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
+use super::limits::Limiter;
+use super::mass_filter::MassFilter;
+use super::modes::{requested_mode, validate, ModeMachine};
+use super::settings::{ControllerSettings, SettingError, ShaperKind, ShaperTuning, SwaySource};
+use super::shaper::Shaper;
+use super::ssc::{correction, Correction, OperatorMotion, Tracking};
+use super::tuning::dominant_root;
+
+/// Why a controller could not be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ControlError {
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    #[error("crane parameters: {0}")]
+    Crane(#[from] ModelError),
+    #[error(
+        "controller.cable_length_min ({min} m) must exceed the reeving limit a*R = {limit} m \
+         of this crane"
+    )]
+    CableRangeBelowReeving { min: f64, limit: f64 },
+    #[error("the cycle period must be a finite number in [0.0001, 1] s, got {0}")]
+    CyclePeriod(f64),
+    #[error(
+        "the root analysis found no pendulum root for controller.gain = {gain} and \
+         controller.delay_fraction = {delay_fraction}; choose values inside the stable map \
+         of docs/tuning.md"
+    )]
+    NoRoot { gain: f64, delay_fraction: f64 },
+}
+
+/// The anti-sway controller. Build once with [`Controller::new`], call
+/// [`Controller::step`] every cycle.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    params: CraneParams,
+    settings: ControllerSettings,
+    cycle_period: f64,
+    gains: ObserverGains,
+    tracking: Tracking,
+    /// Closed-loop pendulum root in units of w: (natural frequency ratio, damping ratio).
+    closed_loop: (f64, f64),
+    mass: MassFilter,
+    observer: SwayObserver,
+    sway_history: DelayLine<3>,
+    shaper: Shaper,
+    limiter: Limiter,
+    modes: ModeMachine,
+    operator: OperatorMotion,
+    previous_shaped: f64,
+    trolley_acceleration: f64,
+    previous_velocity: f64,
+    feedback_weight: f64,
+    last_mode: Option<SwayMode>,
+}
+
+impl Controller {
+    /// Builds a controller for crane `params` with `settings`, run every `cycle_period` [s].
+    /// Checks everything; the error names the setting to fix.
+    pub fn new(
+        params: CraneParams,
+        settings: ControllerSettings,
+        cycle_period: f64,
+    ) -> Result<Self, ControlError> {
+        let params = params.validated()?;
+        settings.validate()?;
+        if !(cycle_period.is_finite() && (1e-4..=1.0).contains(&cycle_period)) {
+            return Err(ControlError::CyclePeriod(cycle_period));
+        }
+        let limit = params.min_cable_length();
+        if settings.cable_length_min <= limit * 1.05 {
+            return Err(ControlError::CableRangeBelowReeving {
+                min: settings.cable_length_min,
+                limit,
+            });
+        }
+        let root =
+            dominant_root(settings.gain, settings.delay_fraction).ok_or(ControlError::NoRoot {
+                gain: settings.gain,
+                delay_fraction: settings.delay_fraction,
+            })?;
+        let closed_loop = (root.norm(), (-root.re / root.norm()).clamp(0.0, 0.9));
+        let t_max = longest_period(
+            &params,
+            settings.cable_length_min,
+            settings.cable_length_max,
+            settings.mass_min,
+            settings.mass_max,
+        );
+        // The shaper's longest span is one damped period of whichever tuning is in use.
+        let slowest_ratio =
+            if settings.feedback && settings.shaper_tuning == ShaperTuning::ClosedLoop {
+                root.im.max(1e-3)
+            } else {
+                (1.0 - settings.shaper_damping * settings.shaper_damping).sqrt()
+            };
+        let shaper_span = if settings.shaper == ShaperKind::None {
+            cycle_period
+        } else {
+            t_max / slowest_ratio * 1.02
+        };
+        let delay_span = settings.delay_fraction * t_max * 1.02;
+        Ok(Self {
+            params,
+            gains: ObserverGains {
+                bandwidth_ratio: settings.observer.bandwidth_ratio,
+                damping: settings.observer.damping,
+            },
+            tracking: Tracking::new(settings.tracking.bandwidth, settings.tracking.damping),
+            closed_loop,
+            mass: MassFilter::new(settings.mass_filter),
+            observer: SwayObserver::default(),
+            sway_history: DelayLine::new(delay_span, cycle_period, [0.0; 3]),
+            shaper: Shaper::new(settings.shaper, shaper_span, cycle_period),
+            limiter: Limiter::new(settings.limits),
+            modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
+            operator: OperatorMotion::default(),
+            previous_shaped: 0.0,
+            trolley_acceleration: 0.0,
+            previous_velocity: 0.0,
+            feedback_weight: 0.0,
+            last_mode: None,
+            settings,
+            cycle_period,
+        })
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
+    }
+
+    /// The crane parameters in force.
+    pub fn params(&self) -> &CraneParams {
+        &self.params
+    }
+
+    /// The configured cycle period [s].
+    pub fn cycle_period(&self) -> f64 {
+        self.cycle_period
+    }
+
+    /// Back to the power-on state: OFF, no history (the daemon calls this after an I/O fault;
+    /// the next valid cycle restarts from the measurements).
+    pub fn reset(&mut self) {
+        self.mass.reset();
+        self.observer.reset();
+        self.modes.reset();
+        self.limiter.reset(0.0);
+        self.operator = OperatorMotion::default();
+        self.previous_shaped = 0.0;
+        self.trolley_acceleration = 0.0;
+        self.feedback_weight = 0.0;
+        self.last_mode = None;
+    }
+
+    fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
+        let demand = inputs.operator_acceleration;
+        self.limiter
+            .apply(demand, inputs.trolley_velocity, dt, false)
+    }
+
+    fn frequency_outputs(&self) -> (f64, f64) {
+        match self.last_mode {
+            Some(m) => (
+                m.omega / std::f64::consts::TAU,
+                m.rigid_omega / std::f64::consts::TAU,
+            ),
+            None => (0.0, 0.0),
+        }
+    }
+
+    /// One control cycle, `dt` [s] after the previous one. Never panics; the returned
+    /// acceleration is finite and within the limits for any input.
+    pub fn step(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
+        let requested = requested_mode(inputs);
+        let dt_mass = if dt.is_finite() {
+            dt.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let mass = self.mass.update(inputs.mass, dt_mass);
+        let check =
+            validate(inputs, &self.settings, dt, self.cycle_period).and_then(|()| match mass {
+                None => Err(FaultReason::NonFiniteInput),
+                Some(m) if !(self.settings.mass_min..=self.settings.mass_max).contains(&m) => {
+                    Err(FaultReason::MassOutOfRange)
+                }
+                Some(m) => Ok(m),
+            });
+        let decision = self.modes.step(requested, check.map(|_| ()), dt);
+        let m = match (decision.mode, check) {
+            (Mode::Fault, _) | (_, Err(_)) => {
+                return self.fault_outputs(inputs, dt, decision.fault)
+            }
+            (_, Ok(m)) => m,
+        };
+
+        let s = &self.settings;
+        let lo = inputs.cable_length;
+        let v = inputs.trolley_velocity;
+        let x = inputs.trolley_position;
+        let mode = sway_mode(&self.params, s.frequency_model, s.effective_length, lo, m);
+        self.last_mode = Some(mode);
+
+        // Sway source.
+        let reading = inputs
+            .sway_angle
+            .filter(|y| y.is_finite() && y.abs() <= s.observer.max_sensor_angle);
+        let (measurement, sensorless, no_source) = match s.sway_source {
+            SwaySource::Auto => (reading, reading.is_none(), false),
+            SwaySource::Sensor => (reading, false, reading.is_none()),
+            SwaySource::Estimate => (None, true, false),
+        };
+
+        // Trolley acceleration from the measured velocity (for phi'' of the model).
+        if decision.restart || !self.observer.is_started() {
+            self.observer
+                .start(measurement.unwrap_or(0.0), v, mode.coupling);
+            self.trolley_acceleration = 0.0;
+            self.sway_history.fill([self.observer.angle(), 0.0, 0.0]);
+            self.shaper.fill(inputs.operator_acceleration);
+            self.previous_shaped = inputs.operator_acceleration;
+            self.feedback_weight = 0.0;
+        } else {
+            let raw = (v - self.previous_velocity) / dt;
+            let tc = s.acceleration_filter;
+            let alpha = if tc > 0.0 {
+                1.0 - (-dt / tc).exp()
+            } else {
+                1.0
+            };
+            self.trolley_acceleration += alpha * (raw - self.trolley_acceleration);
+            self.observer
+                .update(v, mode.omega, mode.coupling, dt, measurement, self.gains);
+            let phi = self.observer.angle();
+            let phi_dd = -mode.omega * mode.omega * phi - mode.coupling * self.trolley_acceleration;
+            self.sway_history
+                .push([phi, self.observer.rate(), phi_dd], dt);
+        }
+        self.previous_velocity = v;
+
+        // SSC correction, delay retuned from this cycle's period.
+        let tau = s.delay_fraction * mode.period;
+        let delayed = self.sway_history.read(tau);
+        let fb_target = if s.feedback && !no_source { 1.0 } else { 0.0 };
+        let fb_rate = dt / s.transfer_time.max(self.cycle_period);
+        self.feedback_weight += (fb_target - self.feedback_weight).clamp(-fb_rate, fb_rate);
+        let raw_corr = correction(
+            s.gain,
+            mode.effective_length,
+            delayed,
+            s.limits.max_correction,
+        );
+        let w = self.feedback_weight;
+        let corr = Correction {
+            position: w * raw_corr.position,
+            velocity: w * raw_corr.velocity,
+            acceleration: w * raw_corr.acceleration,
+            clamped: raw_corr.clamped,
+        };
+
+        // Shaper on the operator demand, tuned from the same frequency.
+        let (wn, zeta) = if s.feedback && s.shaper_tuning == ShaperTuning::ClosedLoop {
+            (mode.omega * self.closed_loop.0, self.closed_loop.1)
+        } else {
+            (mode.omega, s.shaper_damping)
+        };
+        let demand = inputs
+            .operator_acceleration
+            .clamp(-s.limits.max_acceleration, s.limits.max_acceleration);
+        let shaped = self.shaper.step(demand, dt, wn, zeta);
+
+        // The operator's own motion: follows the trolley while disengaged (bumpless entry),
+        // integrated from the shaped demand once engaged.
+        if decision.blend > 0.0 && !decision.restart {
+            self.operator
+                .advance(self.previous_shaped, dt, s.limits.max_speed);
+        } else {
+            self.operator.position = x - corr.position;
+            self.operator.velocity = v - corr.velocity;
+        }
+        self.previous_shaped = shaped;
+
+        let anti_sway = self.tracking.command(
+            self.operator.position + corr.position,
+            self.operator.velocity + corr.velocity,
+            shaped + corr.acceleration,
+            x,
+            v,
+        );
+        let anti_sway = if anti_sway.is_finite() {
+            anti_sway
+        } else {
+            0.0
+        };
+        let amax = s.limits.max_acceleration;
+        let (acceleration, limited) = if decision.mode == Mode::Active {
+            let b = decision.blend;
+            let desired = b * anti_sway + (1.0 - b) * inputs.operator_acceleration;
+            let (a, lim) = self.limiter.apply(desired, v, dt, true);
+            (a, lim || corr.clamped)
+        } else {
+            self.bypass(inputs, dt)
+        };
+        let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
+        ControllerOutputs {
+            acceleration,
+            frequency_hz,
+            rigid_frequency_hz,
+            sway_angle: self.observer.angle(),
+            mode: decision.mode,
+            status: Status {
+                active: decision.mode == Mode::Active,
+                shadow: decision.mode == Mode::Shadow,
+                fault: false,
+                no_sway_source: no_source,
+                limited,
+                sensorless,
+            },
+            fault: None,
+            anti_sway_acceleration: anti_sway.clamp(-amax, amax),
+            delay: tau,
+            correction: corr.position,
+            filtered_mass: m,
+        }
+    }
+
+    fn fault_outputs(
+        &mut self,
+        inputs: &ControllerInputs,
+        dt: f64,
+        fault: Option<FaultReason>,
+    ) -> ControllerOutputs {
+        let (acceleration, limited) = self.bypass(inputs, dt);
+        let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
+        let angle = self.observer.angle();
+        ControllerOutputs {
+            acceleration,
+            frequency_hz,
+            rigid_frequency_hz,
+            sway_angle: if angle.is_finite() { angle } else { 0.0 },
+            mode: Mode::Fault,
+            status: Status {
+                fault: true,
+                limited,
+                ..Status::default()
+            },
+            fault,
+            anti_sway_acceleration: 0.0,
+            delay: 0.0,
+            correction: 0.0,
+            filtered_mass: self.mass.value(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs() -> ControllerInputs {
+        ControllerInputs {
+            trolley_position: 0.0,
+            trolley_velocity: 0.0,
+            cable_length: 25.0,
+            mass: 50e3,
+            sway_angle: None,
+            operator_acceleration: 0.0,
+            enable: true,
+            shadow: false,
+        }
+    }
+
+    #[test]
+    fn builds_with_defaults_and_reports_eq47() {
+        let mut c =
+            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        let out = c.step(&inputs(), 0.01);
+        assert_eq!(out.mode, Mode::Active);
+        assert!(
+            (out.frequency_hz - 0.1).abs() < 0.005,
+            "{}",
+            out.frequency_hz
+        );
+        assert!(out.rigid_frequency_hz > out.frequency_hz);
+        assert_eq!(out.acceleration, 0.0);
+    }
+
+    #[test]
+    fn bad_settings_and_cycle_are_rejected() {
+        let s = ControllerSettings {
+            gain: 1.3,
+            ..ControllerSettings::default()
+        };
+        let e = Controller::new(CraneParams::default(), s, 0.01).unwrap_err();
+        assert!(e.to_string().contains("controller.gain"), "{e}");
+        let e = Controller::new(CraneParams::default(), ControllerSettings::default(), 0.0)
+            .unwrap_err();
+        assert!(matches!(e, ControlError::CyclePeriod(_)));
+        let s = ControllerSettings {
+            cable_length_min: 1.0,
+            ..ControllerSettings::default()
+        };
+        assert!(matches!(
+            Controller::new(CraneParams::default(), s, 0.01),
+            Err(ControlError::CableRangeBelowReeving { .. })
+        ));
+    }
+
+    #[test]
+    fn nan_input_faults_in_bypass_and_recovers() {
+        let mut c =
+            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        c.step(&inputs(), 0.01);
+        let bad = ControllerInputs {
+            trolley_position: f64::NAN,
+            operator_acceleration: 0.3,
+            ..inputs()
+        };
+        let out = c.step(&bad, 0.01);
+        assert_eq!(out.mode, Mode::Fault);
+        assert_eq!(out.fault, Some(FaultReason::NonFiniteInput));
+        assert_eq!(out.acceleration, 0.3, "bypass: the operator demand");
+        let mut last = out;
+        for _ in 0..110 {
+            last = c.step(&inputs(), 0.01);
+        }
+        assert_eq!(last.mode, Mode::Active);
+        assert!(last.fault.is_none());
+    }
+}

@@ -1,0 +1,431 @@
+//! Controller settings: every tunable of the control core, with the tuned defaults
+//! (see `docs/tuning.md` for where the numbers come from) and validation that names the key.
+//!
+//! The daemon reads these from the `[controller]` section of its configuration; every key
+//! below is spelled as it appears there (`controller.limits.max_jerk`, ...).
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::model::FrequencyModel;
+
+/// A setting was rejected. The message names the key and says what is allowed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{key} must be {requirement}, got {value}")]
+pub struct SettingError {
+    /// Full key, e.g. `controller.gain`.
+    pub key: &'static str,
+    /// What the value must satisfy, e.g. `in (0, 1)`.
+    pub requirement: &'static str,
+    /// The rejected value as written.
+    pub value: String,
+}
+
+/// Which input shaper filters the operator's acceleration demand (feedforward stage).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ShaperKind {
+    /// The demand passes unchanged.
+    #[default]
+    None,
+    /// Zero vibration: two impulses over half a period.
+    Zv,
+    /// Zero vibration and derivative: three impulses over one period, robust to frequency error.
+    Zvd,
+    /// Extra insensitive (5% residual vibration tolerance): three impulses over one period,
+    /// the widest frequency tolerance of the three.
+    Ei,
+}
+
+/// Which sway angle the SSC law uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SwaySource {
+    /// The sway sensor when its reading is present and plausible, otherwise the model
+    /// estimate; the observer makes the switch bumpless.
+    #[default]
+    Auto,
+    /// The sway sensor only: without a valid reading the feedback fades out and the status
+    /// says "no sway source".
+    Sensor,
+    /// The model estimate only (sensorless), even if a sensor is connected.
+    Estimate,
+}
+
+/// Which effective pendulum length L_e scales the correction kc * L_e * phi.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EffectiveLength {
+    /// L_e = 1 / b, where b is the sway mode's coupling from trolley acceleration to the
+    /// centre-line angle (phi'' + w^2 phi = -b a). With ideal tracking the loop is then
+    /// exactly phi'' + w^2 phi + kc phi''(t - tau) = 0, so `gain` means what the root
+    /// analysis says. For a simple pendulum 1 / b = g / w^2.
+    #[default]
+    Modal,
+    /// L_e = g / w^2, the simple-pendulum length with the frequency in use.
+    Gravity,
+    /// L_e = the measured (unstretched) cable length lo.
+    Cable,
+}
+
+/// Which frequency the input shaper is tuned to when the SSC feedback is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ShaperTuning {
+    /// The closed-loop dominant root of s^2 (1 + kc e^(-s tau)) + w^2 = 0 (its damped
+    /// frequency and damping ratio) when `feedback` is on; the open-loop frequency otherwise.
+    /// Right when the shaper sits under the SSC loop: the reference then drives the damped loop.
+    #[default]
+    ClosedLoop,
+    /// Always the open-loop sway frequency (Eq. 47 or Eq. 1) with `shaper_damping`.
+    OpenLoop,
+}
+
+/// Command limits. The command is always within these, in every mode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Largest trolley acceleration command magnitude [m/s^2].
+    pub max_acceleration: f64,
+    /// Largest rate of change of the command while ACTIVE [m/s^3]. The speed and
+    /// acceleration limits take precedence when they conflict.
+    pub max_jerk: f64,
+    /// Trolley speed the command never drives past [m/s]. Near it the command is limited to
+    /// what the jerk limit can still bring back to zero in time.
+    pub max_speed: f64,
+    /// Largest SSC position correction |kc * L_e * phi| [m] added to the operator's motion.
+    pub max_correction: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_acceleration: 1.0,
+            max_jerk: 4.0,
+            max_speed: 3.5,
+            max_correction: 1.5,
+        }
+    }
+}
+
+/// Load-cell filter: median against spikes, slew-rate limit, then first-order smoothing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MassFilterSettings {
+    /// Median window [samples], odd, 1..=15. A spike shorter than half the window is
+    /// removed entirely. 1 disables the median.
+    pub median_window: usize,
+    /// Largest rate of change the filtered mass follows [kg/s]. A container pick-up
+    /// (0 -> 80 t) is followed in mass / max_rate seconds.
+    pub max_rate: f64,
+    /// First-order smoothing time constant [s] (0 = none).
+    pub time_constant: f64,
+}
+
+impl Default for MassFilterSettings {
+    fn default() -> Self {
+        Self {
+            median_window: 7,
+            max_rate: 40_000.0,
+            time_constant: 0.5,
+        }
+    }
+}
+
+/// How the trolley is made to follow the SSC position reference.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingSettings {
+    /// Natural frequency of the position/velocity tracking loop [rad/s]: how fast a
+    /// position error (drive lag, limits) is removed. This is what prevents drift.
+    pub bandwidth: f64,
+    /// Damping ratio of the tracking loop.
+    pub damping: f64,
+}
+
+impl Default for TrackingSettings {
+    fn default() -> Self {
+        Self {
+            bandwidth: 1.0,
+            damping: 1.0,
+        }
+    }
+}
+
+/// The sway observer (the model estimate, corrected by the sensor when one is used).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverSettings {
+    /// Observer error-dynamics natural frequency as a multiple of the sway frequency.
+    /// Higher follows the sensor faster, lower rejects more sensor noise.
+    pub bandwidth_ratio: f64,
+    /// Observer error-dynamics damping ratio.
+    pub damping: f64,
+    /// A sensor reading with |phi| above this is treated as invalid [rad].
+    pub max_sensor_angle: f64,
+}
+
+impl Default for ObserverSettings {
+    fn default() -> Self {
+        Self {
+            bandwidth_ratio: 3.0,
+            damping: 0.7,
+            max_sensor_angle: 0.35,
+        }
+    }
+}
+
+/// Every setting of the control core. `Default` is the tuned configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSettings {
+    /// Sway frequency formula recomputed every cycle: `elastic` (Eq. 47, cable length and
+    /// filtered load-cell mass) or `rigid` (Eq. 1, cable length only).
+    pub frequency_model: FrequencyModel,
+    /// SSC delayed position feedback on (true) or off (false: shaper/bypass only).
+    pub feedback: bool,
+    /// SSC gain kc (dimensionless), in (0, 1): x_ref = x_operator + kc L_e phi(t - tau).
+    pub gain: f64,
+    /// SSC delay as a fraction of the current sway period: tau = delay_fraction * T,
+    /// recomputed every cycle. In (0, 0.5).
+    pub delay_fraction: f64,
+    /// Effective pendulum length L_e in the law: `modal`, `gravity` (g / w^2) or `cable` (lo).
+    pub effective_length: EffectiveLength,
+    /// Input shaper on the operator demand: `none`, `zv`, `zvd` or `ei`.
+    pub shaper: ShaperKind,
+    /// Frequency the shaper is tuned to: `closed_loop` or `open_loop`.
+    pub shaper_tuning: ShaperTuning,
+    /// Damping ratio assumed by the shaper in `open_loop` tuning, in [0, 0.5).
+    pub shaper_damping: f64,
+    /// Sway angle source: `auto`, `sensor` or `estimate`.
+    pub sway_source: SwaySource,
+    /// Command limits.
+    pub limits: Limits,
+    /// Shortest valid cable length [m]; shorter is a fault. Must exceed a * R of the crane.
+    pub cable_length_min: f64,
+    /// Longest valid cable length [m]; longer is a fault. Sizes the delay lines.
+    pub cable_length_max: f64,
+    /// Smallest valid (filtered) suspended mass [kg]; lighter is a fault.
+    pub mass_min: f64,
+    /// Largest valid (filtered) suspended mass [kg]; heavier is a fault.
+    pub mass_max: f64,
+    /// Load-cell filter.
+    pub mass_filter: MassFilterSettings,
+    /// Trolley position/velocity tracking of the SSC reference.
+    pub tracking: TrackingSettings,
+    /// Sway observer / sensorless estimator.
+    pub observer: ObserverSettings,
+    /// Time constant of the filter on the trolley acceleration derived from the measured
+    /// velocity [s].
+    pub acceleration_filter: f64,
+    /// Bumpless transfer time [s]: entering and leaving ACTIVE, the command blends between
+    /// the operator demand and the anti-sway command over this time (0 = instant).
+    pub transfer_time: f64,
+    /// Inputs must be valid for this long before a FAULT clears by itself [s].
+    pub recovery_time: f64,
+}
+
+impl Default for ControllerSettings {
+    fn default() -> Self {
+        Self {
+            frequency_model: FrequencyModel::Elastic,
+            feedback: true,
+            gain: 0.4,
+            delay_fraction: 0.25,
+            effective_length: EffectiveLength::Modal,
+            shaper: ShaperKind::None,
+            shaper_tuning: ShaperTuning::ClosedLoop,
+            shaper_damping: 0.0,
+            sway_source: SwaySource::Auto,
+            limits: Limits::default(),
+            cable_length_min: 5.0,
+            cable_length_max: 60.0,
+            mass_min: 5_000.0,
+            mass_max: 100_000.0,
+            mass_filter: MassFilterSettings::default(),
+            tracking: TrackingSettings::default(),
+            observer: ObserverSettings::default(),
+            acceleration_filter: 0.05,
+            transfer_time: 1.0,
+            recovery_time: 1.0,
+        }
+    }
+}
+
+fn err(key: &'static str, requirement: &'static str, value: impl ToString) -> SettingError {
+    SettingError {
+        key,
+        requirement,
+        value: value.to_string(),
+    }
+}
+
+/// `value` must be finite and in the open interval (lo, hi).
+fn open(
+    key: &'static str,
+    req: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<(), SettingError> {
+    if v.is_finite() && v > lo && v < hi {
+        Ok(())
+    } else {
+        Err(err(key, req, v))
+    }
+}
+
+/// `value` must be finite and > 0.
+fn positive(key: &'static str, v: f64) -> Result<(), SettingError> {
+    open(key, "a finite number > 0", v, 0.0, f64::INFINITY)
+}
+
+/// `value` must be finite and >= 0.
+fn non_negative(key: &'static str, v: f64) -> Result<(), SettingError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, "a finite number >= 0", v))
+    }
+}
+
+impl ControllerSettings {
+    /// Checks every key; the first violation is returned with the key's full name.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        open("controller.gain", "in (0, 1)", self.gain, 0.0, 1.0)?;
+        open(
+            "controller.delay_fraction",
+            "in (0, 0.5)",
+            self.delay_fraction,
+            0.0,
+            0.5,
+        )?;
+        if !(self.shaper_damping.is_finite() && (0.0..0.5).contains(&self.shaper_damping)) {
+            return Err(err(
+                "controller.shaper_damping",
+                "in [0, 0.5)",
+                self.shaper_damping,
+            ));
+        }
+        positive(
+            "controller.limits.max_acceleration",
+            self.limits.max_acceleration,
+        )?;
+        positive("controller.limits.max_jerk", self.limits.max_jerk)?;
+        positive("controller.limits.max_speed", self.limits.max_speed)?;
+        positive(
+            "controller.limits.max_correction",
+            self.limits.max_correction,
+        )?;
+        positive("controller.cable_length_min", self.cable_length_min)?;
+        positive("controller.cable_length_max", self.cable_length_max)?;
+        if self.cable_length_max <= self.cable_length_min {
+            return Err(err(
+                "controller.cable_length_max",
+                "greater than controller.cable_length_min",
+                self.cable_length_max,
+            ));
+        }
+        if self.cable_length_max > 500.0 {
+            return Err(err(
+                "controller.cable_length_max",
+                "at most 500 m",
+                self.cable_length_max,
+            ));
+        }
+        positive("controller.mass_min", self.mass_min)?;
+        positive("controller.mass_max", self.mass_max)?;
+        if self.mass_max <= self.mass_min {
+            return Err(err(
+                "controller.mass_max",
+                "greater than controller.mass_min",
+                self.mass_max,
+            ));
+        }
+        let w = self.mass_filter.median_window;
+        if w == 0 || w > crate::control::mass_filter::MAX_MEDIAN_WINDOW || w % 2 == 0 {
+            return Err(err(
+                "controller.mass_filter.median_window",
+                "an odd number of samples from 1 to 15",
+                w,
+            ));
+        }
+        positive("controller.mass_filter.max_rate", self.mass_filter.max_rate)?;
+        non_negative(
+            "controller.mass_filter.time_constant",
+            self.mass_filter.time_constant,
+        )?;
+        positive("controller.tracking.bandwidth", self.tracking.bandwidth)?;
+        positive("controller.tracking.damping", self.tracking.damping)?;
+        positive(
+            "controller.observer.bandwidth_ratio",
+            self.observer.bandwidth_ratio,
+        )?;
+        positive("controller.observer.damping", self.observer.damping)?;
+        open(
+            "controller.observer.max_sensor_angle",
+            "in (0, 1.5) rad",
+            self.observer.max_sensor_angle,
+            0.0,
+            1.5,
+        )?;
+        non_negative("controller.acceleration_filter", self.acceleration_filter)?;
+        non_negative("controller.transfer_time", self.transfer_time)?;
+        non_negative("controller.recovery_time", self.recovery_time)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        ControllerSettings::default().validate().unwrap();
+    }
+
+    #[test]
+    fn bad_gain_names_the_key() {
+        let s = ControllerSettings {
+            gain: 1.3,
+            ..ControllerSettings::default()
+        };
+        let e = s.validate().unwrap_err();
+        assert_eq!(e.to_string(), "controller.gain must be in (0, 1), got 1.3");
+    }
+
+    #[test]
+    fn bad_nested_key_is_named() {
+        let mut s = ControllerSettings::default();
+        s.limits.max_jerk = f64::NAN;
+        assert_eq!(s.validate().unwrap_err().key, "controller.limits.max_jerk");
+        let mut s = ControllerSettings::default();
+        s.mass_filter.median_window = 4;
+        assert_eq!(
+            s.validate().unwrap_err().key,
+            "controller.mass_filter.median_window"
+        );
+        let s = ControllerSettings {
+            mass_max: 1000.0,
+            ..ControllerSettings::default()
+        };
+        assert_eq!(s.validate().unwrap_err().key, "controller.mass_max");
+    }
+
+    #[test]
+    fn toml_round_trip_and_unknown_keys_rejected() {
+        let s = ControllerSettings::default();
+        let text = toml::to_string(&s).unwrap();
+        let back: ControllerSettings = toml::from_str(&text).unwrap();
+        assert_eq!(back, s);
+        let partial: ControllerSettings =
+            toml::from_str("gain = 0.3\nshaper = \"zvd\"\n[limits]\nmax_speed = 3.0\n").unwrap();
+        assert_eq!(partial.gain, 0.3);
+        assert_eq!(partial.shaper, ShaperKind::Zvd);
+        assert_eq!(partial.limits.max_speed, 3.0);
+        assert_eq!(partial.limits.max_jerk, Limits::default().max_jerk);
+        assert!(toml::from_str::<ControllerSettings>("gian = 0.3").is_err());
+        assert!(toml::from_str::<ControllerSettings>("[limits]\nmax_sped = 3.0").is_err());
+    }
+}
