@@ -128,7 +128,11 @@ impl CycleCore {
                     controller: Some(&out),
                     sway_rejected: v.sway_rejected,
                 });
-                let mode = if health.is_ok() { out.mode } else { Mode::Fault };
+                let mode = if health.is_ok() {
+                    out.mode
+                } else {
+                    Mode::Fault
+                };
                 CycleReport {
                     outputs: PlcOutputs {
                         acceleration_command: command,
@@ -210,5 +214,145 @@ fn finite_or_zero(v: f64) -> f64 {
         v
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::status;
+    use crate::daemon::validate::{CONTROL_ENABLE, CONTROL_SHADOW};
+
+    fn raw(hb: u16, control_word: u16, demand: f64) -> PlcInputs {
+        PlcInputs {
+            trolley_position: 10.0,
+            trolley_velocity: 0.5,
+            cable_length: 25.0,
+            mass: 30_000.0,
+            sway_angle: Some(0.01),
+            operator_acceleration: demand,
+            plc_heartbeat: hb,
+            control_word,
+        }
+    }
+
+    /// Runs `n` good cycles of 10 ms starting at `t0`; returns the last report and the time.
+    fn run(core: &mut CycleCore, t0: f64, n: usize, cw: u16, demand: f64) -> (CycleReport, f64) {
+        let mut t = t0;
+        let mut last = None;
+        for _ in 0..n {
+            let hb = (t * 100.0).round() as u16;
+            let r = core.step(Ok((raw(hb, cw, demand), t)), t + 0.001);
+            assert!(r.outputs.acceleration_command.is_finite());
+            last = Some(r);
+            t += 0.01;
+        }
+        (last.unwrap(), t)
+    }
+
+    #[test]
+    fn enable_request_goes_active_and_sets_only_the_active_bit_family() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+        assert!(
+            r.outputs.status_word & status::ACTIVE != 0,
+            "{:#x}",
+            r.outputs.status_word
+        );
+        assert_eq!(r.outputs.status_word & (status::FAULT | status::SHADOW), 0);
+        assert!(
+            r.outputs.frequency_hz > 0.09 && r.outputs.frequency_hz < 0.11,
+            "{}",
+            r.outputs.frequency_hz
+        );
+    }
+
+    #[test]
+    fn shadow_writes_the_operator_demand() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, _) = run(&mut core, 0.0, 100, CONTROL_SHADOW | CONTROL_ENABLE, 0.37);
+        assert_eq!(r.mode, Mode::Shadow);
+        assert_eq!(r.outputs.acceleration_command, 0.37);
+        assert!(r.outputs.status_word & status::SHADOW != 0);
+        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+    }
+
+    #[test]
+    fn lost_plc_faults_at_once_writes_no_stale_command_and_recovers_with_hysteresis() {
+        let s = Settings::default(); // recovery_cycles = 20
+        let mut core = CycleCore::new(&s).unwrap();
+        let (_, t) = run(&mut core, 0.0, 150, CONTROL_ENABLE, 0.3);
+        let hb0 = core
+            .step(Err(DaemonFault::PlcUnreachable), t)
+            .outputs
+            .daemon_heartbeat;
+        let r = core.step(Err(DaemonFault::PlcUnreachable), t + 0.01);
+        assert_eq!(r.mode, Mode::Fault);
+        assert_eq!(
+            r.outputs.acceleration_command, 0.0,
+            "no fresh demand: nothing to copy"
+        );
+        assert_eq!(r.outputs.status_word, status::FAULT | status::STALE_INPUT);
+        assert_eq!(
+            r.outputs.daemon_heartbeat,
+            hb0.wrapping_add(1),
+            "heartbeat keeps counting"
+        );
+        assert!(r.transition.is_none(), "same fault: no new transition");
+        // back: 19 good cycles still in FAULT (bypass = operator demand), the 20th recovers
+        let (r, t) = run(&mut core, t + 0.02, 19, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Fault);
+        assert_eq!(r.outputs.acceleration_command, 0.3);
+        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+        let (r, t) = run(&mut core, t, 1, CONTROL_ENABLE, 0.3);
+        assert!(matches!(
+            r.transition,
+            Some(Transition::Recovered { cycles: 20, .. })
+        ));
+        let (r, _) = run(&mut core, t, 150, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+    }
+
+    #[test]
+    fn garbage_from_the_plc_never_reaches_the_wire() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let values = [f64::NAN, f64::INFINITY, -1e38, 1e-45, 0.0, 1e9];
+        let mut t = 0.0;
+        for (i, v) in values.iter().enumerate() {
+            for field in 0..6 {
+                let mut r = raw(i as u16 * 8 + field, CONTROL_ENABLE, 0.2);
+                match field {
+                    0 => r.trolley_position = *v,
+                    1 => r.trolley_velocity = *v,
+                    2 => r.cable_length = *v,
+                    3 => r.mass = *v,
+                    4 => r.sway_angle = Some(*v),
+                    _ => r.operator_acceleration = *v,
+                }
+                let rep = core.step(Ok((r, t)), t);
+                let o = rep.outputs;
+                assert!(o.acceleration_command.is_finite() && o.acceleration_command.abs() <= 10.0);
+                assert!(o.frequency_hz.is_finite() && o.sway_angle.is_finite());
+                if rep.fault.is_some() {
+                    assert_eq!(o.status_word & status::ACTIVE, 0);
+                }
+                t += 0.01;
+            }
+        }
+    }
+
+    #[test]
+    fn shutdown_clears_active_and_copies_a_fresh_demand_only() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (_, t) = run(&mut core, 0.0, 50, CONTROL_ENABLE, 0.25);
+        let o = core.shutdown_outputs(t);
+        assert_eq!(o.status_word, 0);
+        assert_eq!(o.acceleration_command, 0.25);
+        let o = core.shutdown_outputs(t + 1.0);
+        assert_eq!(
+            o.acceleration_command, 0.0,
+            "demand older than its TTL is not copied"
+        );
     }
 }

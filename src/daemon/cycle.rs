@@ -72,7 +72,10 @@ where
 {
     let mut interval = tokio::time::interval(ctx.period);
     interval.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let mut stats = ctx.record.map(CycleStats::with_capacity).unwrap_or_default();
+    let mut stats = ctx
+        .record
+        .map(CycleStats::with_capacity)
+        .unwrap_or_default();
     let recording = ctx.record.is_some();
     let period_s = ctx.period.as_secs_f64();
     let mut last_tick: Option<tokio::time::Instant> = None;
@@ -218,7 +221,8 @@ where
         if let Err(e) = ctx.notifier.watchdog_at(end) {
             notify_errors.push(e);
         }
-        let due = last_status.is_none_or(|t| end.saturating_duration_since(t) >= ctx.status_interval);
+        let due =
+            last_status.is_none_or(|t| end.saturating_duration_since(t) >= ctx.status_interval);
         if ready_sent && due {
             if let Err(e) = ctx.notifier.status(&status_line(&report)) {
                 notify_errors.push(e);
@@ -264,7 +268,11 @@ fn log_transition(report: &CycleReport, link_error: Option<&str>, write_error: O
             mode_label(report.mode)
         ),
         Transition::Faulted { reason, previous } => {
-            let detail = if reason.is_stale() && !matches!(reason, DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen) {
+            let detail = if reason.is_stale()
+                && !matches!(
+                    reason,
+                    DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
+                ) {
                 link_error.or(write_error.map(|e| e.message.as_str()))
             } else {
                 None
@@ -293,7 +301,11 @@ fn status_line(r: &CycleReport) -> String {
             "mode {}, sway {:.4} Hz (T {:.2} s), hoist {:.1} m, load {:.1} t",
             mode_label(r.mode),
             o.frequency_hz,
-            if o.frequency_hz > 0.0 { 1.0 / o.frequency_hz } else { f64::NAN },
+            if o.frequency_hz > 0.0 {
+                1.0 / o.frequency_hz
+            } else {
+                f64::NAN
+            },
             i.cable_length,
             i.mass / 1000.0
         ),

@@ -70,6 +70,7 @@ fn controller_label(r: crate::control::FaultReason) -> &'static str {
         R::MassOutOfRange => "mass_out_of_range",
         R::VelocityOutOfRange => "velocity_out_of_range",
         R::DemandOutOfRange => "demand_out_of_range",
+        R::InvalidTimeStep => "invalid_time_step",
     }
 }
 

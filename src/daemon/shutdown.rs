@@ -41,7 +41,10 @@ pub async fn write_bypass<L: PlcLink>(
         Ok(r) => r,
         Err(_) => Err(LinkError::new(
             super::link::LinkErrorKind::Timeout,
-            format!("bypass write not acknowledged within {} ms", limit.as_millis()),
+            format!(
+                "bypass write not acknowledged within {} ms",
+                limit.as_millis()
+            ),
         )),
     }
 }

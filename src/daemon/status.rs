@@ -101,6 +101,10 @@ mod tests {
                 ..Status::default()
             },
             fault: None,
+            anti_sway_acceleration: 0.1,
+            delay: 2.5,
+            correction: 0.0,
+            filtered_mass: 30_000.0,
         }
     }
 

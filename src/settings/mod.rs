@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use config::{Config, Environment, File, FileFormat};
 use serde::{Deserialize, Serialize};
 
+use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
 pub use error::{Issues, SettingIssue, SettingsError};
@@ -36,6 +37,8 @@ pub const REPO_FILE: &str = "config/default.toml";
 pub struct Settings {
     /// `[crane]`: geometry and cable stiffness (crane-model.md symbols).
     pub crane: CraneParams,
+    /// `[controller]`: the SSC law, shaper, limits, sway source (see docs/tuning.md).
+    pub controller: ControllerSettings,
     /// `[plc]`: Modbus TCP connection (and `[plc.map]`, the register map).
     pub plc: PlcSettings,
     /// `[cycle]`: control cycle period and input-trust bounds.
@@ -53,10 +56,27 @@ impl Settings {
         if let Err(e) = self.crane.validated() {
             issues.push(crane_key(&e), e.to_string());
         }
+        if let Err(e) = self.controller.validate() {
+            issues.push(e.key, format!("must be {}, got {}", e.requirement, e.value));
+        }
         self.plc.check(&mut issues);
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
         self.sim.check(&mut issues);
+        if issues.list.is_empty() {
+            // Cross-checks only the controller can make (reeving limit, root analysis).
+            let period = self.cycle.period_ms / 1000.0;
+            if let Err(e) = Controller::new(self.crane, self.controller.clone(), period) {
+                let key = match &e {
+                    ControlError::Setting(s) => s.key,
+                    ControlError::Crane(_) => "crane",
+                    ControlError::CableRangeBelowReeving { .. } => "controller.cable_length_min",
+                    ControlError::CyclePeriod(_) => "cycle.period_ms",
+                    ControlError::NoRoot { .. } => "controller.gain",
+                };
+                issues.push(key, e.to_string());
+            }
+        }
         issues.into_result()
     }
 

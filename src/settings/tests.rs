@@ -212,3 +212,35 @@ fn map_errors_name_the_key() {
     .to_string();
     assert!(e.contains("plc.map.mass.word_order"), "{e}");
 }
+
+#[test]
+fn controller_section_is_layered_and_checked() {
+    let f = file("[controller]\ngain = 0.3\n[controller.limits]\nmax_jerk = 2.0\n");
+    let l = load_from(
+        Some(&f.0),
+        &[],
+        env(&[("ANTISWAY__CONTROLLER__SHAPER", "zvd")]),
+    )
+    .unwrap();
+    assert_eq!(l.settings.controller.gain, 0.3);
+    assert_eq!(l.settings.controller.limits.max_jerk, 2.0);
+    assert_eq!(
+        l.settings.controller.shaper,
+        crate::control::ShaperKind::Zvd
+    );
+    let e = load_from(None, &[], env(&[("ANTISWAY__CONTROLLER__GAIN", "1.5")]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("controller.gain: must be in (0, 1), got 1.5"),
+        "{e}"
+    );
+    let e = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__CONTROLLER__CABLE_LENGTH_MIN", "1.9")]),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("controller.cable_length_min"), "{e}");
+}
