@@ -369,13 +369,16 @@ fn coalesce(
         let limit = u32::from(if p.kind.is_bit() { limits.1 } else { limits.0 });
         let joined = runs.last_mut().and_then(|run| {
             let end = u32::from(run.start) + u32::from(run.count); // one past the run
-            let same = run.unit_id == p.unit_id && run.kind == p.kind;
             let start = u32::from(p.address);
+            let same = run.unit_id == p.unit_id && run.kind == p.kind;
+            if !same || start < end || start - end > max_gap {
+                return None;
+            }
+            // Sorted by address within (unit, kind), so p.last() >= run.start here.
             let span = p.last() + 1 - u32::from(run.start);
-            (same && start >= end && start - end <= max_gap && span <= limit).then(|| {
-                run.count = span as u16;
-                start - u32::from(run.start)
-            })
+            let count = u16::try_from(span).ok().filter(|_| span <= limit)?;
+            run.count = count;
+            Some(start - u32::from(run.start))
         });
         let offset = match joined {
             Some(off) => off as usize,
@@ -949,5 +952,565 @@ impl RegisterImage {
             Block::Words(w) => self.write_words(block.unit_id, block.kind, block.start, w),
             Block::Bits(b) => self.write_bits(block.unit_id, block.kind, block.start, b),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plc::map::SignalSpec;
+    use proptest::prelude::*;
+
+    /// libmodbus's documented example: 123456.0f32 = 0x47F12000.
+    #[test]
+    fn f32_fixed_vectors_in_all_four_orders() {
+        let f = 123_456.0f32;
+        assert_eq!(f.to_bits(), 0x47F1_2000);
+        let cases = [
+            (WordOrder::Abcd, [0x47F1, 0x2000]),
+            (WordOrder::Cdab, [0x2000, 0x47F1]),
+            (WordOrder::Badc, [0xF147, 0x0020]),
+            (WordOrder::Dcba, [0x0020, 0xF147]),
+        ];
+        for (order, words) in cases {
+            assert_eq!(encode_raw(Raw::F32(f), order), (words, 2), "{order}");
+            assert_eq!(
+                decode_raw(ValueType::F32, order, &words),
+                Some(Raw::F32(f)),
+                "{order}"
+            );
+        }
+        // 16-bit: only the byte swap matters.
+        assert_eq!(encode_raw(Raw::U16(0x1234), WordOrder::Cdab).0[0], 0x1234);
+        assert_eq!(encode_raw(Raw::U16(0x1234), WordOrder::Dcba).0[0], 0x3412);
+        assert_eq!(
+            decode_raw(ValueType::I16, WordOrder::Badc, &[0x00FF]),
+            Some(Raw::I16(-256))
+        );
+        // i32 -2 = 0xFFFFFFFE in cdab: low word first.
+        assert_eq!(
+            encode_raw(Raw::I32(-2), WordOrder::Cdab).0,
+            [0xFFFE, 0xFFFF]
+        );
+        assert_eq!(decode_raw(ValueType::U32, WordOrder::Abcd, &[1]), None);
+    }
+
+    fn order() -> impl Strategy<Value = WordOrder> {
+        prop::sample::select(WordOrder::ALL.to_vec())
+    }
+
+    proptest! {
+        #[test]
+        fn u16_round_trips(v in any::<u16>(), o in order()) {
+            let (w, n) = encode_raw(Raw::U16(v), o);
+            prop_assert_eq!(decode_raw(ValueType::U16, o, &w[..n]), Some(Raw::U16(v)));
+        }
+        #[test]
+        fn i16_round_trips(v in any::<i16>(), o in order()) {
+            let (w, n) = encode_raw(Raw::I16(v), o);
+            prop_assert_eq!(decode_raw(ValueType::I16, o, &w[..n]), Some(Raw::I16(v)));
+        }
+        #[test]
+        fn u32_round_trips(v in any::<u32>(), o in order()) {
+            let (w, n) = encode_raw(Raw::U32(v), o);
+            prop_assert_eq!(n, 2);
+            prop_assert_eq!(decode_raw(ValueType::U32, o, &w), Some(Raw::U32(v)));
+        }
+        #[test]
+        fn i32_round_trips(v in any::<i32>(), o in order()) {
+            let (w, _) = encode_raw(Raw::I32(v), o);
+            prop_assert_eq!(decode_raw(ValueType::I32, o, &w), Some(Raw::I32(v)));
+        }
+        #[test]
+        fn f32_round_trips_bit_exact(bits in any::<u32>(), o in order()) {
+            let (w, _) = encode_raw(Raw::F32(f32::from_bits(bits)), o);
+            match decode_raw(ValueType::F32, o, &w) {
+                Some(Raw::F32(f)) => prop_assert_eq!(f.to_bits(), bits),
+                other => prop_assert!(false, "{:?}", other),
+            }
+        }
+        /// The four orders are the four permutations libmodbus defines, relative to abcd.
+        #[test]
+        fn orders_are_byte_permutations(bits in any::<u32>()) {
+            let [a, b, c, d] = bits.to_be_bytes();
+            let regs = |o| u32_to_wire(bits, o);
+            let pair = |x: u8, y: u8| u16::from_be_bytes([x, y]);
+            prop_assert_eq!(regs(WordOrder::Abcd), [pair(a, b), pair(c, d)]);
+            prop_assert_eq!(regs(WordOrder::Cdab), [pair(c, d), pair(a, b)]);
+            prop_assert_eq!(regs(WordOrder::Badc), [pair(b, a), pair(d, c)]);
+            prop_assert_eq!(regs(WordOrder::Dcba), [pair(d, c), pair(b, a)]);
+        }
+        /// Scaled integers: engineering -> raw -> engineering is within half a step.
+        #[test]
+        fn scaled_integers_round_trip_within_half_a_step(
+            ty in prop::sample::select(vec![ValueType::U16, ValueType::I16, ValueType::U32, ValueType::I32]),
+            scale in prop::sample::select(vec![0.001, 0.01, 0.1, 10.0, -0.5]),
+            offset in -100.0f64..100.0,
+            frac in 0.0f64..1.0,
+            o in order(),
+        ) {
+            let (lo, hi) = match ty {
+                ValueType::U16 => (0.0, 65535.0),
+                ValueType::I16 => (-32768.0, 32767.0),
+                ValueType::U32 => (0.0, 4_294_967_295.0),
+                _ => (-2_147_483_648.0, 2_147_483_647.0),
+            };
+            let raw_target = lo + frac * (hi - lo);
+            let value = raw_target * scale + offset;
+            let raw = engineering_to_raw(Signal::Mass, ty, scale, offset, value).unwrap();
+            let (w, n) = encode_raw(raw, o);
+            let back = decode_raw(ty, o, &w[..n]).unwrap().to_f64() * scale + offset;
+            prop_assert!((back - value).abs() <= 0.5 * scale.abs() * (1.0 + 1e-9) + 1e-9 * value.abs(),
+                "{} -> {} ({:?})", value, back, raw);
+        }
+    }
+
+    #[test]
+    fn encode_rejects_values_that_do_not_fit() {
+        let e = engineering_to_raw(Signal::Mass, ValueType::U16, 10.0, 0.0, 700_000.0);
+        assert!(matches!(e, Err(EncodeError::OutOfRange { raw, .. }) if raw == 70_000.0));
+        assert!(engineering_to_raw(Signal::Mass, ValueType::U16, 10.0, 0.0, 655_350.0).is_ok());
+        assert!(engineering_to_raw(Signal::Mass, ValueType::U16, 1.0, 0.0, -1.0).is_err());
+        assert!(engineering_to_raw(Signal::Mass, ValueType::I16, 0.001, 0.0, 32.768).is_err());
+        assert_eq!(
+            engineering_to_raw(Signal::Mass, ValueType::I16, 0.001, 0.0, -32.768),
+            Ok(Raw::I16(-32768))
+        );
+        assert!(matches!(
+            engineering_to_raw(Signal::Mass, ValueType::F32, 1.0, 0.0, f64::NAN),
+            Err(EncodeError::NonFinite { .. })
+        ));
+        assert!(matches!(
+            engineering_to_raw(Signal::Mass, ValueType::F32, 1.0, 0.0, 1e300),
+            Err(EncodeError::OutOfRange { .. })
+        ));
+    }
+
+    fn default_codec() -> Codec {
+        Codec::new(&RegisterMap::default()).unwrap()
+    }
+
+    fn sample_inputs() -> PlcInputs {
+        PlcInputs {
+            trolley_position: 12.5,
+            trolley_velocity: -1.25,
+            cable_length: 25.0,
+            mass: 30_000.0,
+            sway_angle: Some(0.03125),
+            operator_acceleration: 0.5,
+            plc_heartbeat: 4242,
+            control_word: CONTROL_ENABLE | CONTROL_SHADOW,
+        }
+    }
+
+    #[test]
+    fn default_map_reads_one_block_and_writes_one_block() {
+        let c = default_codec();
+        assert_eq!(
+            c.read_requests(),
+            &[ReadRequest {
+                unit_id: 1,
+                kind: RegisterKind::Holding,
+                start: 0,
+                count: 14
+            }]
+        );
+        assert_eq!(
+            c.write_layout(),
+            &[ReadRequest {
+                unit_id: 1,
+                kind: RegisterKind::Holding,
+                start: 100,
+                count: 8
+            }]
+        );
+    }
+
+    #[test]
+    fn server_image_and_client_decode_agree() {
+        let c = default_codec();
+        let mut image = c.new_image();
+        let inputs = sample_inputs();
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // Exact register contents of the default map (f32 ABCD): 12.5 = 0x41480000.
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 0, 2),
+            Some(&[0x4148, 0x0000][..])
+        );
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 12, 2),
+            Some(&[4242, 3][..])
+        );
+        let blocks: Vec<Block> = c
+            .read_requests()
+            .iter()
+            .map(|r| image.read(r).unwrap())
+            .collect();
+        assert_eq!(c.decode_inputs(&blocks), Ok(inputs));
+
+        let outputs = PlcOutputs {
+            acceleration_command: -0.375,
+            frequency_hz: 0.0995,
+            sway_angle: 0.0125,
+            daemon_heartbeat: 65535,
+            status_word: 0b1000_0001,
+        };
+        for block in c.encode_outputs(&outputs).unwrap() {
+            assert!(image.apply(&block));
+        }
+        let back = c.decode_outputs_from(&image).unwrap();
+        assert_eq!(back.acceleration_command, -0.375);
+        assert_eq!(back.frequency_hz, f64::from(0.0995f32));
+        assert_eq!(
+            (back.daemon_heartbeat, back.status_word),
+            (65535, 0b1000_0001)
+        );
+        let ci = inputs.to_controller_inputs();
+        assert!(ci.enable && ci.shadow && ci.cable_length == 25.0);
+    }
+
+    #[test]
+    fn nan_sway_means_no_sensor_but_nan_elsewhere_is_an_error() {
+        let c = default_codec();
+        let mut image = c.new_image();
+        let inputs = PlcInputs {
+            sway_angle: None,
+            ..sample_inputs()
+        };
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // Absent sway is written as a NaN f32.
+        let w = image.read_words(1, RegisterKind::Holding, 8, 2).unwrap();
+        assert!(f32::from_bits(u32_from_wire([w[0], w[1]], WordOrder::Abcd)).is_nan());
+        let read = |image: &RegisterImage| {
+            let blocks: Vec<Block> = c
+                .read_requests()
+                .iter()
+                .map(|r| image.read(r).unwrap())
+                .collect();
+            c.decode_inputs(&blocks)
+        };
+        assert_eq!(read(&image).unwrap().sway_angle, None);
+        // +inf on the sway sensor: invalid, so None too.
+        image.write_words(
+            1,
+            RegisterKind::Holding,
+            8,
+            &u32_to_wire(f32::INFINITY.to_bits(), WordOrder::Abcd),
+        );
+        assert_eq!(read(&image).unwrap().sway_angle, None);
+        // NaN cable length: a decode error naming the signal.
+        image.write_words(1, RegisterKind::Holding, 4, &[0x7FC0, 0]);
+        let e = read(&image).unwrap_err();
+        assert!(matches!(
+            e,
+            DecodeError::NonFinite {
+                signal: Signal::CableLength,
+                ..
+            }
+        ));
+        assert!(e.to_string().starts_with("cable_length"), "{e}");
+    }
+
+    /// A non-default map like a real retrofit: other addresses, CDAB floats, input
+    /// registers, scaled integers, sway sensor as i16 milliradians with 0x8000 = absent.
+    fn retrofit_map() -> RegisterMap {
+        let text = r#"
+            unit_id = 7
+            max_gap = 4
+            [trolley_position]
+            kind = "input"
+            address = 300
+            word_order = "cdab"
+            [trolley_velocity]
+            kind = "input"
+            address = 302
+            type = "i16"
+            scale = 0.001
+            [cable_length]
+            kind = "input"
+            address = 303
+            type = "u32"
+            word_order = "cdab"
+            scale = 0.001
+            [mass]
+            kind = "input"
+            address = 310
+            type = "u16"
+            scale = 10
+            [sway_angle]
+            kind = "input"
+            address = 311
+            type = "i16"
+            scale = 0.001
+            sentinel = 0x8000
+            [operator_acceleration]
+            kind = "input"
+            address = 312
+            type = "i16"
+            scale = 0.001
+            offset = -0.5
+            [plc_heartbeat]
+            kind = "input"
+            address = 313
+            [control_word]
+            kind = "discrete_input"
+            address = 20
+            [acceleration_command]
+            address = 500
+            word_order = "dcba"
+            [frequency_hz]
+            address = 502
+            type = "u16"
+            scale = 0.0001
+            [daemon_heartbeat]
+            address = 503
+            [status_word]
+            address = 510
+        "#;
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn retrofit_map_plans_merge_across_small_gaps_only() {
+        let c = Codec::new(&retrofit_map()).unwrap();
+        let reqs: Vec<(RegisterKind, u16, u16)> = c
+            .read_requests()
+            .iter()
+            .map(|r| (r.kind, r.start, r.count))
+            .collect();
+        // 300..=304 and 310..=313: the gap 305..=309 is 5 > max_gap 4 -> two requests.
+        assert_eq!(
+            reqs,
+            vec![
+                (RegisterKind::Input, 300, 5),
+                (RegisterKind::Input, 310, 4),
+                (RegisterKind::DiscreteInput, 20, 1),
+            ]
+        );
+        let mut map = retrofit_map();
+        map.max_gap = 5;
+        let c5 = Codec::new(&map).unwrap();
+        assert_eq!(c5.read_requests().len(), 2);
+        assert_eq!(c5.read_requests()[0].count, 14);
+        // Writes: 500..=503 contiguous, 510 separate (never written across the gap).
+        let w: Vec<(u16, u16)> = c
+            .write_layout()
+            .iter()
+            .map(|r| (r.start, r.count))
+            .collect();
+        assert_eq!(w, vec![(500, 4), (510, 1)]);
+        assert!(c.read_requests().iter().all(|r| r.unit_id == 7));
+    }
+
+    #[test]
+    fn retrofit_map_scaled_values_and_sentinel() {
+        let c = Codec::new(&retrofit_map()).unwrap();
+        let mut image = c.new_image();
+        let inputs = PlcInputs {
+            trolley_position: 41.25,
+            trolley_velocity: -2.345,
+            cable_length: 31.337,
+            mass: 40_750.0,
+            sway_angle: Some(-0.052),
+            operator_acceleration: 0.25,
+            plc_heartbeat: 17,
+            control_word: CONTROL_ENABLE,
+        };
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // Exact raw registers.
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 300, 2),
+            Some(&[0x0000, 0x4225][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 302, 1),
+            Some(&[(-2345i16) as u16][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 303, 2),
+            Some(&[31337, 0][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 310, 4),
+            Some(&[4075, (-52i16) as u16, 750, 17][..])
+        );
+        assert_eq!(
+            image.read_bits(7, RegisterKind::DiscreteInput, 20, 1),
+            Some(&[true][..])
+        );
+        let blocks: Vec<Block> = c
+            .read_requests()
+            .iter()
+            .map(|r| image.read(r).unwrap())
+            .collect();
+        let got = c.decode_inputs(&blocks).unwrap();
+        assert!((got.trolley_velocity - -2.345).abs() < 1e-12);
+        assert!((got.cable_length - 31.337).abs() < 1e-9);
+        assert_eq!(got.mass, 40_750.0);
+        assert!((got.sway_angle.unwrap() - -0.052).abs() < 1e-12);
+        assert!((got.operator_acceleration - 0.25).abs() < 1e-12);
+        assert_eq!((got.plc_heartbeat, got.control_word), (17, CONTROL_ENABLE));
+
+        // Sensor absent: the server writes 0x8000, the client decodes None.
+        c.encode_inputs_into(
+            &PlcInputs {
+                sway_angle: None,
+                ..inputs
+            },
+            &mut image,
+        )
+        .unwrap();
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 311, 1),
+            Some(&[0x8000][..])
+        );
+        let blocks: Vec<Block> = c
+            .read_requests()
+            .iter()
+            .map(|r| image.read(r).unwrap())
+            .collect();
+        assert_eq!(c.decode_inputs(&blocks).unwrap().sway_angle, None);
+
+        // Outputs: a mass too big for u16*10 is refused on the server side, a too-high
+        // frequency on the client side.
+        assert!(matches!(
+            c.encode_inputs_into(
+                &PlcInputs {
+                    mass: 700_000.0,
+                    ..inputs
+                },
+                &mut image
+            ),
+            Err(EncodeError::OutOfRange {
+                signal: Signal::Mass,
+                ..
+            })
+        ));
+        let out = PlcOutputs {
+            acceleration_command: 0.3,
+            frequency_hz: 7.0,
+            sway_angle: 0.0,
+            daemon_heartbeat: 1,
+            status_word: 1,
+        };
+        let e = c.encode_outputs(&out).unwrap_err();
+        assert!(e.to_string().contains("plc.map.frequency_hz"), "{e}");
+        let blocks = c
+            .encode_outputs(&PlcOutputs {
+                frequency_hz: 0.1234,
+                ..out
+            })
+            .unwrap();
+        assert_eq!(blocks.len(), 2);
+        assert_eq!(
+            blocks[0].data,
+            Block::Words({
+                let [a, b] = u32_to_wire(0.3f32.to_bits(), WordOrder::Dcba);
+                vec![a, b, 1234, 1]
+            })
+        );
+        assert_eq!(blocks[1].data, Block::Words(vec![1]));
+    }
+
+    #[test]
+    fn required_signal_with_sentinel_is_a_named_error() {
+        let mut map = retrofit_map();
+        if let Some(m) = map.mass.as_mut() {
+            m.sentinel = Some(0xFFFF);
+        }
+        let c = Codec::new(&map).unwrap();
+        let mut image = c.new_image();
+        c.encode_inputs_into(
+            &PlcInputs {
+                mass: 1000.0,
+                ..PlcInputs::default()
+            },
+            &mut image,
+        )
+        .unwrap();
+        image.write_words(7, RegisterKind::Input, 310, &[0xFFFF]);
+        let blocks: Vec<Block> = c
+            .read_requests()
+            .iter()
+            .map(|r| image.read(r).unwrap())
+            .collect();
+        assert_eq!(
+            c.decode_inputs(&blocks),
+            Err(DecodeError::Absent {
+                signal: Signal::Mass,
+                raw: 0xFFFF
+            })
+        );
+    }
+
+    #[test]
+    fn malformed_responses_are_errors_not_panics() {
+        let c = default_codec();
+        assert!(matches!(
+            c.decode_inputs(&[]),
+            Err(DecodeError::ResponseCount { .. })
+        ));
+        assert!(matches!(
+            c.decode_inputs(&[Block::Words(vec![0; 13])]),
+            Err(DecodeError::ShortResponse {
+                expected: 14,
+                got: 13,
+                ..
+            })
+        ));
+        assert!(matches!(
+            c.decode_inputs(&[Block::Bits(vec![false; 14])]),
+            Err(DecodeError::WrongShape { .. })
+        ));
+        // Longer than asked is tolerated (the extra is ignored).
+        assert!(c.decode_inputs(&[Block::Words(vec![0; 20])]).is_ok());
+    }
+
+    #[test]
+    fn coil_heartbeat_toggles_and_status_bit() {
+        let map = RegisterMap {
+            daemon_heartbeat: Some(SignalSpec {
+                kind: RegisterKind::Coil,
+                value_type: None,
+                ..SignalSpec::holding_u16(0)
+            }),
+            status_word: Some(SignalSpec {
+                kind: RegisterKind::Coil,
+                value_type: None,
+                ..SignalSpec::holding_u16(1)
+            }),
+            ..RegisterMap::default()
+        };
+        let c = Codec::new(&map).unwrap();
+        let w: Vec<(RegisterKind, u16, u16)> = c
+            .write_layout()
+            .iter()
+            .map(|r| (r.kind, r.start, r.count))
+            .collect();
+        assert_eq!(
+            w,
+            vec![(RegisterKind::Holding, 100, 6), (RegisterKind::Coil, 0, 2)]
+        );
+        let out = PlcOutputs {
+            daemon_heartbeat: 3,
+            status_word: 0b10,
+            ..PlcOutputs::default()
+        };
+        let blocks = c.encode_outputs(&out).unwrap();
+        assert_eq!(blocks[1].data, Block::Bits(vec![true, false]));
+    }
+
+    #[test]
+    fn server_ownership_checks() {
+        let c = default_codec();
+        assert!(c.is_daemon_writable(1, RegisterKind::Holding, 100, 8));
+        assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 100, 9));
+        assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 0, 1));
+        assert!(!c.is_daemon_writable(2, RegisterKind::Holding, 100, 1));
+        assert!(c.is_readable(1, RegisterKind::Holding, 0, 14));
+        assert!(c.is_readable(1, RegisterKind::Holding, 104, 4));
+        assert!(!c.is_readable(1, RegisterKind::Holding, 0, 15));
+        assert!(!c.is_readable(1, RegisterKind::Input, 0, 1));
+        assert!(!c.is_readable(1, RegisterKind::Holding, 65535, 0));
     }
 }

@@ -774,6 +774,44 @@ mod tests {
         assert!(err.to_string().contains("masss"), "{err}");
     }
 
+    /// The way the daemon loads it: the `config` crate, a `[plc.map.*]` TOML file and an
+    /// environment-style override on top.
+    #[test]
+    fn loads_through_the_config_crate() {
+        let text = r#"
+            [plc.map]
+            unit_id = 2
+            [plc.map.trolley_position]
+            kind = "holding"
+            address = 0
+            type = "f32"
+            word_order = "CDAB"
+            [plc.map.sway_angle]
+            address = 8
+            type = "i16"
+            scale = 0.001
+            sentinel = 0x8000
+        "#;
+        let settings = config::Config::builder()
+            .add_source(config::File::from_str(text, config::FileFormat::Toml))
+            .set_override("plc.map.mass.address", 6)
+            .unwrap()
+            .build()
+            .unwrap();
+        let map: RegisterMap = settings.get("plc.map").unwrap();
+        assert_eq!(map.unit_id, 2);
+        let tp = map.trolley_position.clone().unwrap();
+        assert_eq!(tp.word_order, WordOrder::Cdab);
+        let sway = map.sway_angle.clone().unwrap();
+        assert_eq!((sway.sentinel, sway.scale), (Some(0x8000), 0.001));
+        assert_eq!(map.mass.clone().unwrap().address, 6);
+        // Not a complete map: validation names the first missing key.
+        assert_eq!(
+            map.validate().unwrap_err().to_string().split(':').next(),
+            Some("plc.map.trolley_velocity")
+        );
+    }
+
     #[test]
     fn default_map_survives_a_toml_round_trip() {
         let map = RegisterMap::default();
@@ -796,8 +834,10 @@ mod tests {
 
     #[test]
     fn missing_required_signal_names_the_key() {
-        let mut map = RegisterMap::default();
-        map.mass = None;
+        let map = RegisterMap {
+            mass: None,
+            ..RegisterMap::default()
+        };
         assert_eq!(
             map.validate(),
             Err(MapError::MissingSignal {
@@ -806,10 +846,12 @@ mod tests {
         );
         assert!(msg(&map).starts_with("plc.map.mass: required signal is missing"));
         // Optional ones may go.
-        let mut map = RegisterMap::default();
-        map.sway_angle = None;
-        map.frequency_hz = None;
-        map.sway_angle_out = None;
+        let map = RegisterMap {
+            sway_angle: None,
+            frequency_hz: None,
+            sway_angle_out: None,
+            ..RegisterMap::default()
+        };
         assert_eq!(map.validate(), Ok(()));
     }
 
@@ -954,8 +996,10 @@ mod tests {
 
     #[test]
     fn max_gap_is_bounded() {
-        let mut map = RegisterMap::default();
-        map.max_gap = 200;
+        let map = RegisterMap {
+            max_gap: 200,
+            ..RegisterMap::default()
+        };
         assert!(msg(&map).starts_with("plc.map.max_gap = 200"));
     }
 }
