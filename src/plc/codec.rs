@@ -422,7 +422,25 @@ impl Codec {
         let (reads, read_slots) =
             coalesce(inputs, map.max_gap, (MAX_READ_REGISTERS, MAX_READ_BITS));
         // Writes never span a gap: that would overwrite registers we do not own.
-        let (writes, write_slots) = coalesce(outputs, 0, (MAX_WRITE_REGISTERS, MAX_WRITE_BITS));
+        let (mut writes, mut write_slots) =
+            coalesce(outputs, 0, (MAX_WRITE_REGISTERS, MAX_WRITE_BITS));
+        // The heartbeat's block goes last: if a cycle's writes fail half-way, the PLC must
+        // not see a fresh heartbeat next to a stale command.
+        if let Some(hb) = write_slots
+            .iter()
+            .find(|s| s.placed.signal == Signal::DaemonHeartbeat)
+            .map(|s| s.block)
+        {
+            let last = writes.len() - 1;
+            writes.swap(hb, last);
+            for slot in &mut write_slots {
+                if slot.block == hb {
+                    slot.block = last;
+                } else if slot.block == last {
+                    slot.block = hb;
+                }
+            }
+        }
         Ok(Self {
             placed,
             reads,
@@ -443,7 +461,8 @@ impl Codec {
         &self.reads
     }
 
-    /// The address ranges the outputs are written to (kind, start, count per block).
+    /// The address ranges the outputs are written to (kind, start, count per block), in
+    /// write order: the block holding `daemon_heartbeat` is always last.
     pub fn write_layout(&self) -> &[ReadRequest] {
         &self.writes
     }
@@ -1298,7 +1317,8 @@ mod tests {
             .iter()
             .map(|r| (r.start, r.count))
             .collect();
-        assert_eq!(w, vec![(500, 4), (510, 1)]);
+        // The heartbeat's block (500..=503) is written last.
+        assert_eq!(w, vec![(510, 1), (500, 4)]);
         assert!(c.read_requests().iter().all(|r| r.unit_id == 7));
     }
 
@@ -1402,14 +1422,15 @@ mod tests {
             })
             .unwrap();
         assert_eq!(blocks.len(), 2);
+        assert_eq!((blocks[0].start, blocks[1].start), (510, 500));
         assert_eq!(
-            blocks[0].data,
+            blocks[1].data,
             Block::Words({
                 let [a, b] = u32_to_wire(0.3f32.to_bits(), WordOrder::Dcba);
                 vec![a, b, 1234, 1]
             })
         );
-        assert_eq!(blocks[1].data, Block::Words(vec![1]));
+        assert_eq!(blocks[0].data, Block::Words(vec![1]));
     }
 
     #[test]

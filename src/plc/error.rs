@@ -165,3 +165,164 @@ pub enum EncodeError {
         address: u32,
     },
 }
+
+/// What a failed session request was doing, for messages and logs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Operation {
+    /// Opening the TCP connection.
+    Connect,
+    /// A read request (FC 01-04).
+    Read {
+        kind: RegisterKind,
+        unit_id: u8,
+        start: u16,
+        count: u16,
+    },
+    /// A write-multiple request (FC 15/16).
+    Write {
+        kind: RegisterKind,
+        unit_id: u8,
+        start: u16,
+        count: u16,
+    },
+}
+
+impl std::fmt::Display for Operation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Operation::Connect => f.write_str("connect"),
+            Operation::Read {
+                kind,
+                unit_id,
+                start,
+                count,
+            } => write!(f, "read {count} {kind} at {start} (unit {unit_id})"),
+            Operation::Write {
+                kind,
+                unit_id,
+                start,
+                count,
+            } => write!(f, "write {count} {kind} at {start} (unit {unit_id})"),
+        }
+    }
+}
+
+/// The kind of a [`PlcError`], as the `kind` label of the error counter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ErrorKind {
+    Timeout,
+    Transport,
+    Protocol,
+    Exception,
+    Decode,
+    Encode,
+    NotConnected,
+}
+
+impl ErrorKind {
+    /// All kinds, for exporting every counter (also the zero ones).
+    pub const ALL: [ErrorKind; 7] = [
+        ErrorKind::Timeout,
+        ErrorKind::Transport,
+        ErrorKind::Protocol,
+        ErrorKind::Exception,
+        ErrorKind::Decode,
+        ErrorKind::Encode,
+        ErrorKind::NotConnected,
+    ];
+
+    /// Label value (`snake_case`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorKind::Timeout => "timeout",
+            ErrorKind::Transport => "transport",
+            ErrorKind::Protocol => "protocol",
+            ErrorKind::Exception => "exception",
+            ErrorKind::Decode => "decode",
+            ErrorKind::Encode => "encode",
+            ErrorKind::NotConnected => "not_connected",
+        }
+    }
+
+    /// Whether the session drops the connection after this kind of error.
+    pub fn drops_connection(self) -> bool {
+        matches!(
+            self,
+            ErrorKind::Timeout | ErrorKind::Transport | ErrorKind::Protocol
+        )
+    }
+}
+
+impl std::fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The name of a Modbus exception code (Modbus Application Protocol v1.1b3, section 7).
+pub fn exception_name(code: u8) -> &'static str {
+    match code {
+        0x01 => "illegal function",
+        0x02 => "illegal data address",
+        0x03 => "illegal data value",
+        0x04 => "server device failure",
+        0x05 => "acknowledge",
+        0x06 => "server device busy",
+        0x08 => "memory parity error",
+        0x0A => "gateway path unavailable",
+        0x0B => "gateway target device failed to respond",
+        _ => "non-standard exception",
+    }
+}
+
+/// A failed session call. Timeouts, transport and protocol errors drop the connection (the
+/// session reconnects with backoff); exceptions, decode and encode errors keep it.
+#[derive(Debug, Error)]
+pub enum PlcError {
+    /// No answer within the request (or connect) timeout.
+    #[error("PLC {op}: no answer within {after:?}; check that the PLC is reachable and not overloaded, or raise the timeout")]
+    Timeout {
+        op: Operation,
+        after: std::time::Duration,
+    },
+    /// The TCP connection failed (refused, reset, closed by the peer).
+    #[error("PLC {op}: connection error: {source}")]
+    Transport {
+        op: Operation,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The peer answered, but not with a valid response to our request.
+    #[error("PLC {op}: protocol error: {message}")]
+    Protocol { op: Operation, message: String },
+    /// The PLC refused the request with a Modbus exception.
+    #[error("PLC {op}: Modbus exception {code:#04x} ({}); check the register map against the PLC program", exception_name(*code))]
+    Exception { op: Operation, code: u8 },
+    /// The registers arrived but do not decode to valid inputs.
+    #[error("PLC inputs: {0}")]
+    Decode(#[from] DecodeError),
+    /// The outputs cannot be written in the configured types.
+    #[error("PLC outputs: {0}")]
+    Encode(#[from] EncodeError),
+    /// Not connected; the next connection attempt is due in `retry_in`.
+    #[error("PLC not connected (next attempt in {retry_in:?}; last error: {last_error})")]
+    NotConnected {
+        retry_in: std::time::Duration,
+        last_error: String,
+    },
+}
+
+impl PlcError {
+    /// The counter label for this error.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            PlcError::Timeout { .. } => ErrorKind::Timeout,
+            PlcError::Transport { .. } => ErrorKind::Transport,
+            PlcError::Protocol { .. } => ErrorKind::Protocol,
+            PlcError::Exception { .. } => ErrorKind::Exception,
+            PlcError::Decode(_) => ErrorKind::Decode,
+            PlcError::Encode(_) => ErrorKind::Encode,
+            PlcError::NotConnected { .. } => ErrorKind::NotConnected,
+        }
+    }
+}

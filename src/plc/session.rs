@@ -1,0 +1,432 @@
+//! The Modbus TCP client session: one connection to the PLC, owned by the control cycle.
+//!
+//! Behaviour (the daemon relies on it):
+//! - The TCP stream is built here (TCP_NODELAY, keepalive, connect timeout) and attached to
+//!   tokio-modbus; every request runs under `request_timeout`.
+//! - A timeout, a transport error or a protocol error (mismatched transaction id or function
+//!   code, unexpected response) DROPS the connection: a late answer could otherwise be taken
+//!   for the next request's. The next call reconnects once the backoff delay has passed
+//!   (capped exponential, jittered); until then calls fail fast with `NotConnected` so the
+//!   cycle never blocks on a dead PLC longer than one connect timeout.
+//! - A Modbus exception is counted and returned but keeps the connection: the PLC is alive
+//!   and answering; the map is wrong or the PLC is refusing for its own reasons.
+//! - Every outcome is counted in [`SessionCounters`] (a plain struct the daemon exports) and
+//!   each state change is logged once.
+
+use std::borrow::Cow;
+use std::io;
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use tokio::net::{TcpSocket, TcpStream};
+use tokio::time::{timeout, Instant};
+use tokio_modbus::client::{Client, Context};
+use tokio_modbus::prelude::{Request, Response, Slave, SlaveContext};
+
+use super::backoff::Backoff;
+use super::codec::{Block, Codec, PlcInputs, PlcOutputs};
+use super::error::{ErrorKind, MapError, Operation, PlcError};
+use super::map::{RegisterKind, RegisterMap};
+
+/// How to reach the PLC and how patient to be.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionSettings {
+    /// `host:port`, e.g. `192.168.10.20:502`; resolved on every connect.
+    pub address: String,
+    /// Limit for resolving and opening the TCP connection.
+    pub connect_timeout: Duration,
+    /// Limit for each request/response.
+    pub request_timeout: Duration,
+    /// First reconnect delay (jittered to 50..100 %).
+    pub backoff_min: Duration,
+    /// Reconnect delay cap.
+    pub backoff_max: Duration,
+    /// TCP keepalive idle time (probes then every second, 3 probes).
+    pub keepalive_idle: Duration,
+}
+
+impl Default for SessionSettings {
+    fn default() -> Self {
+        Self {
+            address: "127.0.0.1:5020".to_owned(),
+            connect_timeout: Duration::from_millis(1000),
+            request_timeout: Duration::from_millis(100),
+            backoff_min: Duration::from_millis(50),
+            backoff_max: Duration::from_secs(5),
+            keepalive_idle: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Errors by kind (see [`ErrorKind`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ErrorCounts {
+    pub timeout: u64,
+    pub transport: u64,
+    pub protocol: u64,
+    pub exception: u64,
+    pub decode: u64,
+    pub encode: u64,
+    pub not_connected: u64,
+}
+
+impl ErrorCounts {
+    /// The count for one kind.
+    pub fn get(&self, kind: ErrorKind) -> u64 {
+        match kind {
+            ErrorKind::Timeout => self.timeout,
+            ErrorKind::Transport => self.transport,
+            ErrorKind::Protocol => self.protocol,
+            ErrorKind::Exception => self.exception,
+            ErrorKind::Decode => self.decode,
+            ErrorKind::Encode => self.encode,
+            ErrorKind::NotConnected => self.not_connected,
+        }
+    }
+
+    fn bump(&mut self, kind: ErrorKind) {
+        let c = match kind {
+            ErrorKind::Timeout => &mut self.timeout,
+            ErrorKind::Transport => &mut self.transport,
+            ErrorKind::Protocol => &mut self.protocol,
+            ErrorKind::Exception => &mut self.exception,
+            ErrorKind::Decode => &mut self.decode,
+            ErrorKind::Encode => &mut self.encode,
+            ErrorKind::NotConnected => &mut self.not_connected,
+        };
+        *c = c.saturating_add(1);
+    }
+
+    /// Sum over all kinds.
+    pub fn total(&self) -> u64 {
+        ErrorKind::ALL.iter().map(|&k| self.get(k)).sum()
+    }
+}
+
+/// Session counters, monotonic since the session was created.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SessionCounters {
+    /// Modbus requests sent (reads and writes; connects not included).
+    pub requests: u64,
+    /// Failed calls by kind; connect failures count as `timeout` or `transport`.
+    pub errors: ErrorCounts,
+    /// Successful TCP connects, the first one included.
+    pub connects: u64,
+    /// Successful connects after a lost connection (`connects - 1` once connected).
+    pub reconnects: u64,
+    /// Connect attempts that failed.
+    pub connect_failures: u64,
+    /// Connections dropped because of a timeout, transport or protocol error.
+    pub disconnects: u64,
+    /// The last Modbus exception code received, if any.
+    pub last_exception: Option<u8>,
+}
+
+/// One Modbus TCP connection to the PLC with the register map's codec.
+pub struct Session {
+    settings: SessionSettings,
+    codec: Codec,
+    ctx: Option<Context>,
+    backoff: Backoff,
+    /// When the next connect attempt may be made; `None`: now.
+    next_attempt: Option<Instant>,
+    counters: SessionCounters,
+    last_error: String,
+}
+
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session")
+            .field("address", &self.settings.address)
+            .field("connected", &self.ctx.is_some())
+            .field("counters", &self.counters)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Session {
+    /// Validate the map and prepare (not open) the connection.
+    pub fn new(settings: SessionSettings, map: &RegisterMap) -> Result<Self, MapError> {
+        Ok(Self::with_codec(settings, Codec::new(map)?))
+    }
+
+    /// A session over an already built codec.
+    pub fn with_codec(settings: SessionSettings, codec: Codec) -> Self {
+        let backoff = Backoff::new(settings.backoff_min, settings.backoff_max);
+        Self {
+            settings,
+            codec,
+            ctx: None,
+            backoff,
+            next_attempt: None,
+            counters: SessionCounters::default(),
+            last_error: "never connected".to_owned(),
+        }
+    }
+
+    /// The map's read/write plan.
+    pub fn codec(&self) -> &Codec {
+        &self.codec
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &SessionSettings {
+        &self.settings
+    }
+
+    /// A copy of the counters.
+    pub fn counters(&self) -> SessionCounters {
+        self.counters
+    }
+
+    /// Whether a connection is open (it may still turn out dead on the next request).
+    pub fn is_connected(&self) -> bool {
+        self.ctx.is_some()
+    }
+
+    /// Open the connection now if it is not open, unless the backoff delay has not passed
+    /// (then `NotConnected`). `read_inputs`/`write_outputs` call this themselves.
+    pub async fn connect(&mut self) -> Result<(), PlcError> {
+        if self.ctx.is_some() {
+            return Ok(());
+        }
+        let now = Instant::now();
+        if let Some(at) = self.next_attempt {
+            if now < at {
+                let e = PlcError::NotConnected {
+                    retry_in: at - now,
+                    last_error: self.last_error.clone(),
+                };
+                self.counters.errors.bump(ErrorKind::NotConnected);
+                return Err(e);
+            }
+        }
+        match open(&self.settings).await {
+            Ok((stream, peer)) => {
+                self.ctx = Some(tokio_modbus::client::tcp::attach_slave(
+                    stream,
+                    Slave(self.codec.placed().first().map_or(1, |p| p.unit_id)),
+                ));
+                self.next_attempt = None;
+                self.counters.connects += 1;
+                if self.counters.connects > 1 {
+                    self.counters.reconnects += 1;
+                    tracing::info!(%peer, failed_attempts = self.backoff.failures(), "PLC connection re-established");
+                } else {
+                    tracing::info!(%peer, "PLC connected");
+                }
+                Ok(())
+            }
+            Err(e) => {
+                self.counters.connect_failures += 1;
+                self.counters.errors.bump(e.kind());
+                let first = self.backoff.failures() == 0;
+                let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
+                self.next_attempt = Some(now + delay);
+                if first {
+                    tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed; retrying with backoff");
+                } else {
+                    tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed again");
+                }
+                self.last_error = e.to_string();
+                Err(e)
+            }
+        }
+    }
+
+    /// Close the connection cleanly (for shutdown). The next call reconnects.
+    pub async fn disconnect(&mut self) {
+        if let Some(mut ctx) = self.ctx.take() {
+            let _ = timeout(self.settings.request_timeout, ctx.disconnect()).await;
+        }
+    }
+
+    /// Read and decode one cycle's inputs: one request per block of the read plan.
+    pub async fn read_inputs(&mut self) -> Result<PlcInputs, PlcError> {
+        self.connect().await?;
+        let mut blocks = Vec::with_capacity(self.codec.read_requests().len());
+        for i in 0..self.codec.read_requests().len() {
+            let Some(&req) = self.codec.read_requests().get(i) else {
+                break;
+            };
+            let op = Operation::Read {
+                kind: req.kind,
+                unit_id: req.unit_id,
+                start: req.start,
+                count: req.count,
+            };
+            let request = match req.kind {
+                RegisterKind::Holding => Request::ReadHoldingRegisters(req.start, req.count),
+                RegisterKind::Input => Request::ReadInputRegisters(req.start, req.count),
+                RegisterKind::Coil => Request::ReadCoils(req.start, req.count),
+                RegisterKind::DiscreteInput => Request::ReadDiscreteInputs(req.start, req.count),
+            };
+            let block = match self.call(op, req.unit_id, request).await? {
+                Response::ReadHoldingRegisters(w) | Response::ReadInputRegisters(w) => {
+                    Block::Words(w)
+                }
+                Response::ReadCoils(b) | Response::ReadDiscreteInputs(b) => Block::Bits(b),
+                other => {
+                    return Err(self.fail(PlcError::Protocol {
+                        op,
+                        message: format!("unexpected response {other:?}"),
+                    }))
+                }
+            };
+            blocks.push(block);
+        }
+        match self.codec.decode_inputs(&blocks) {
+            Ok(inputs) => {
+                self.backoff.reset();
+                Ok(inputs)
+            }
+            Err(e) => Err(self.fail(PlcError::Decode(e))),
+        }
+    }
+
+    /// Encode and write one cycle's outputs: one write-multiple per contiguous block, the
+    /// heartbeat's block last. Stops at the first failure (so the heartbeat is not
+    /// refreshed next to a command that did not arrive).
+    pub async fn write_outputs(&mut self, outputs: &PlcOutputs) -> Result<(), PlcError> {
+        let blocks = match self.codec.encode_outputs(outputs) {
+            Ok(b) => b,
+            Err(e) => return Err(self.fail(PlcError::Encode(e))),
+        };
+        self.connect().await?;
+        for block in blocks {
+            let (request, count) = match block.data {
+                Block::Words(w) => {
+                    let n = w.len();
+                    (
+                        Request::WriteMultipleRegisters(block.start, Cow::Owned(w)),
+                        n,
+                    )
+                }
+                Block::Bits(b) => {
+                    let n = b.len();
+                    (Request::WriteMultipleCoils(block.start, Cow::Owned(b)), n)
+                }
+            };
+            let count = u16::try_from(count).unwrap_or(u16::MAX);
+            let op = Operation::Write {
+                kind: block.kind,
+                unit_id: block.unit_id,
+                start: block.start,
+                count,
+            };
+            match self.call(op, block.unit_id, request).await? {
+                Response::WriteMultipleRegisters(a, n) | Response::WriteMultipleCoils(a, n)
+                    if a == block.start && n == count => {}
+                other => {
+                    return Err(self.fail(PlcError::Protocol {
+                        op,
+                        message: format!("write not acknowledged as sent: {other:?}"),
+                    }))
+                }
+            }
+        }
+        self.backoff.reset();
+        Ok(())
+    }
+
+    /// One request under the timeout; errors are counted and, if they call for it, drop
+    /// the connection.
+    async fn call(
+        &mut self,
+        op: Operation,
+        unit_id: u8,
+        request: Request<'_>,
+    ) -> Result<Response, PlcError> {
+        let Some(ctx) = self.ctx.as_mut() else {
+            self.counters.errors.bump(ErrorKind::NotConnected);
+            return Err(PlcError::NotConnected {
+                retry_in: Duration::ZERO,
+                last_error: self.last_error.clone(),
+            });
+        };
+        ctx.set_slave(Slave(unit_id));
+        self.counters.requests += 1;
+        let after = self.settings.request_timeout;
+        let result = match timeout(after, ctx.call(request)).await {
+            Err(_) => Err(PlcError::Timeout { op, after }),
+            Ok(Err(tokio_modbus::Error::Transport(source))) => {
+                Err(PlcError::Transport { op, source })
+            }
+            Ok(Err(tokio_modbus::Error::Protocol(p))) => Err(PlcError::Protocol {
+                op,
+                message: p.to_string(),
+            }),
+            Ok(Ok(Err(code))) => Err(PlcError::Exception {
+                op,
+                code: u8::from(code),
+            }),
+            Ok(Ok(Ok(response))) => Ok(response),
+        };
+        result.map_err(|e| self.fail(e))
+    }
+
+    /// Count an error; drop the connection for timeouts, transport and protocol errors.
+    fn fail(&mut self, e: PlcError) -> PlcError {
+        let kind = e.kind();
+        self.counters.errors.bump(kind);
+        if let PlcError::Exception { code, .. } = &e {
+            self.counters.last_exception = Some(*code);
+        }
+        if kind.drops_connection() && self.ctx.take().is_some() {
+            self.counters.disconnects += 1;
+            let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
+            self.next_attempt = Some(Instant::now() + delay);
+            tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connection dropped; reconnecting");
+        } else {
+            tracing::debug!(error = %e, "PLC request failed");
+        }
+        self.last_error = e.to_string();
+        e
+    }
+}
+
+/// Resolve and connect under the connect timeout; the first address that connects wins.
+async fn open(settings: &SessionSettings) -> Result<(TcpStream, SocketAddr), PlcError> {
+    let op = Operation::Connect;
+    let idle = settings.keepalive_idle;
+    let attempt = async {
+        let mut last: Option<io::Error> = None;
+        for addr in tokio::net::lookup_host(settings.address.as_str()).await? {
+            match connect_one(addr, idle).await {
+                Ok(stream) => return Ok((stream, addr)),
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(last.unwrap_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("{} resolved to no address", settings.address),
+            )
+        }))
+    };
+    match timeout(settings.connect_timeout, attempt).await {
+        Err(_) => Err(PlcError::Timeout {
+            op,
+            after: settings.connect_timeout,
+        }),
+        Ok(Err(source)) => Err(PlcError::Transport { op, source }),
+        Ok(Ok(ok)) => Ok(ok),
+    }
+}
+
+/// A socket with TCP_NODELAY (one small request per cycle: never wait for Nagle) and
+/// keepalive (notice a silently dead peer even between requests).
+async fn connect_one(addr: SocketAddr, keepalive_idle: Duration) -> io::Result<TcpStream> {
+    let socket = if addr.is_ipv4() {
+        TcpSocket::new_v4()?
+    } else {
+        TcpSocket::new_v6()?
+    };
+    socket.set_nodelay(true)?;
+    let keepalive = socket2::TcpKeepalive::new()
+        .with_time(keepalive_idle)
+        .with_interval(Duration::from_secs(1))
+        .with_retries(3);
+    socket2::SockRef::from(&socket).set_tcp_keepalive(&keepalive)?;
+    socket.connect(addr).await
+}

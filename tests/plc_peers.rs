@@ -1,0 +1,368 @@
+//! Our Modbus client session against independent peers over real loopback TCP:
+//! - a pymodbus 3.16 server (tests/peers/plc_server.py) with a non-default map (other
+//!   addresses, input registers, CDAB floats, scaled integers, an absent sway sensor via the
+//!   0x8000 sentinel, discrete/coil bits) that encodes with its own Python code and decodes
+//!   our writes the same way;
+//! - the same server stopped and restarted on the same port (reconnect);
+//! - a TCP server that accepts and never answers (timeout).
+
+use std::io::{BufRead, BufReader, Read};
+use std::net::TcpListener;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use antisway::plc::{ErrorKind, PlcError, PlcOutputs, RegisterMap, Session, SessionSettings};
+
+/// The TOML twin of the layout documented in tests/peers/plc_server.py.
+const RETROFIT_MAP: &str = r#"
+unit_id = 7
+max_gap = 4
+
+[trolley_position]
+kind = "input"
+address = 300
+type = "f32"
+word_order = "cdab"
+
+[trolley_velocity]
+kind = "input"
+address = 302
+type = "i16"
+scale = 0.001
+
+[cable_length]
+kind = "input"
+address = 303
+type = "u32"
+word_order = "cdab"
+scale = 0.001
+
+[mass]
+kind = "input"
+address = 310
+type = "u16"
+scale = 10
+
+[sway_angle]
+kind = "input"
+address = 311
+type = "i16"
+scale = 0.001
+sentinel = 0x8000
+
+[plc_heartbeat]
+kind = "input"
+address = 313
+
+[operator_acceleration]
+kind = "holding"
+address = 40
+word_order = "cdab"
+
+[control_word]
+kind = "discrete_input"
+address = 20
+
+[acceleration_command]
+address = 500
+word_order = "cdab"
+
+[frequency_hz]
+address = 502
+type = "u16"
+scale = 0.0001
+
+[sway_angle_out]
+address = 503
+type = "i16"
+scale = 0.001
+
+[daemon_heartbeat]
+address = 504
+
+[status_word]
+kind = "coil"
+address = 10
+"#;
+
+fn retrofit_map() -> RegisterMap {
+    toml::from_str(RETROFIT_MAP).unwrap()
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The pymodbus peer; killed on drop. Its JSON lines arrive on `lines`.
+struct Peer {
+    child: Child,
+    lines: mpsc::Receiver<serde_json::Value>,
+}
+
+impl Peer {
+    fn start(port: u16) -> Peer {
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/peers/plc_server.py");
+        let mut child = Command::new("python3")
+            .arg(script)
+            .arg(port.to_string())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("python3 with pymodbus 3.16 is needed for the peer tests");
+        let stdout = child.stdout.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line) {
+                    if tx.send(v).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+        let peer = Peer { child, lines };
+        let ready = peer.next_line(Duration::from_secs(20));
+        assert_eq!(
+            ready["ready"],
+            u64::from(port),
+            "peer did not start: {ready}"
+        );
+        peer
+    }
+
+    fn next_line(&self, within: Duration) -> serde_json::Value {
+        self.lines
+            .recv_timeout(within)
+            .expect("no line from the pymodbus peer")
+    }
+
+    fn stop(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn settings(port: u16) -> SessionSettings {
+    SessionSettings {
+        address: format!("127.0.0.1:{port}"),
+        connect_timeout: Duration::from_millis(500),
+        request_timeout: Duration::from_millis(500),
+        backoff_min: Duration::from_millis(20),
+        backoff_max: Duration::from_millis(200),
+        ..SessionSettings::default()
+    }
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+#[tokio::test]
+async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_writes() {
+    let port = free_port();
+    let peer = Peer::start(port);
+    let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
+
+    let inputs = session.read_inputs().await.unwrap();
+    assert_eq!(inputs.trolley_position, 41.25); // exact in f32
+    assert!(close(inputs.trolley_velocity, -2.345, 1e-12), "{inputs:?}");
+    assert!(close(inputs.cable_length, 31.337, 1e-9), "{inputs:?}");
+    assert_eq!(inputs.mass, 40_750.0);
+    assert_eq!(inputs.sway_angle, None, "0x8000 means no sway sensor");
+    assert_eq!(inputs.operator_acceleration, 0.25);
+    assert_eq!(inputs.plc_heartbeat, 17);
+    assert_eq!(inputs.control_word, 1);
+    let ci = inputs.to_controller_inputs();
+    assert!(ci.enable && !ci.shadow);
+    // Holding 40, input 300..=304, input 310..=313, discrete 20: the 305..=309 gap (which
+    // the peer rejects) is wider than max_gap, so four requests.
+    assert_eq!(session.counters().requests, 4);
+
+    let outputs = PlcOutputs {
+        acceleration_command: -0.4375,
+        frequency_hz: 0.1234,
+        sway_angle: 0.012,
+        daemon_heartbeat: 4321,
+        status_word: 0b1000_0001,
+    };
+    session.write_outputs(&outputs).await.unwrap();
+    // Coil block first, the heartbeat's block last.
+    let first = peer.next_line(Duration::from_secs(5));
+    assert_eq!(first["fc"], 15, "{first}");
+    assert_eq!(first["status_active"], true);
+    let second = peer.next_line(Duration::from_secs(5));
+    assert_eq!(second["fc"], 16, "{second}");
+    assert_eq!(second["acceleration_command"].as_f64(), Some(-0.4375));
+    assert!(close(
+        second["frequency_hz"].as_f64().unwrap(),
+        0.1234,
+        1e-9
+    ));
+    assert!(close(
+        second["sway_angle_out"].as_f64().unwrap(),
+        0.012,
+        1e-9
+    ));
+    assert_eq!(second["daemon_heartbeat"], 4321);
+    assert_eq!(session.counters().requests, 6);
+    assert_eq!(session.counters().errors.total(), 0);
+
+    // A value that does not fit u16 * 0.0001 is refused before anything is sent.
+    let err = session
+        .write_outputs(&PlcOutputs {
+            frequency_hz: 7.0,
+            ..outputs
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Encode);
+    assert!(err.to_string().contains("frequency_hz"), "{err}");
+    assert_eq!(session.counters().requests, 6);
+    assert!(session.is_connected());
+    peer.stop();
+}
+
+#[tokio::test]
+async fn modbus_exception_is_counted_and_keeps_the_connection() {
+    let port = free_port();
+    let _peer = Peer::start(port);
+    let mut map = retrofit_map();
+    map.max_gap = 5; // now one read spans 305..=309, which the peer does not have
+    let mut session = Session::new(settings(port), &map).unwrap();
+    for _ in 0..3 {
+        match session.read_inputs().await {
+            Err(PlcError::Exception { code, .. }) => assert_eq!(code, 0x02),
+            other => panic!("expected exception 02, got {other:?}"),
+        }
+    }
+    let c = session.counters();
+    assert_eq!(c.errors.exception, 3);
+    assert_eq!(c.last_exception, Some(0x02));
+    assert_eq!((c.connects, c.disconnects, c.reconnects), (1, 0, 0));
+    assert!(session.is_connected());
+}
+
+#[tokio::test]
+async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
+    let port = free_port();
+    let peer = Peer::start(port);
+    let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
+    assert_eq!(session.read_inputs().await.unwrap().plc_heartbeat, 17);
+    peer.stop();
+
+    // The next request finds the connection dead: a transport error, connection dropped.
+    let err = session.read_inputs().await.unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Transport, "{err}");
+    assert!(!session.is_connected());
+    // While the server is down: fail fast (backoff) or connection refused, never a hang.
+    let down_until = Instant::now() + Duration::from_millis(400);
+    let mut down_errors = 0;
+    while Instant::now() < down_until {
+        let t = Instant::now();
+        let e = session.read_inputs().await.unwrap_err();
+        assert!(
+            matches!(e.kind(), ErrorKind::NotConnected | ErrorKind::Transport),
+            "{e}"
+        );
+        assert!(t.elapsed() < Duration::from_millis(400));
+        down_errors += 1;
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert!(down_errors > 3);
+    assert!(session.counters().connect_failures >= 1);
+
+    let peer = Peer::start(port);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let inputs = loop {
+        match session.read_inputs().await {
+            Ok(i) => break i,
+            Err(e) => {
+                assert!(Instant::now() < deadline, "did not recover: {e}");
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        }
+    };
+    assert_eq!(inputs.mass, 40_750.0);
+    let c = session.counters();
+    assert_eq!(c.reconnects, 1, "{c:?}");
+    assert_eq!((c.connects, c.disconnects), (2, 1), "{c:?}");
+    // And it keeps working on the new connection.
+    session
+        .write_outputs(&PlcOutputs {
+            daemon_heartbeat: 2,
+            ..PlcOutputs::default()
+        })
+        .await
+        .unwrap();
+    assert_eq!(peer.next_line(Duration::from_secs(5))["fc"], 15);
+    assert_eq!(session.counters().reconnects, 1);
+}
+
+/// A TCP server that accepts and reads but never answers.
+fn mute_server() -> u16 {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(mut stream) = stream else { break };
+            std::thread::spawn(move || {
+                let mut buf = [0u8; 512];
+                while matches!(stream.read(&mut buf), Ok(n) if n > 0) {}
+            });
+        }
+    });
+    port
+}
+
+#[tokio::test]
+async fn a_silent_server_times_out_and_the_session_reconnects() {
+    let port = mute_server();
+    let mut session = Session::new(
+        SessionSettings {
+            request_timeout: Duration::from_millis(50),
+            backoff_min: Duration::from_millis(100),
+            backoff_max: Duration::from_millis(100),
+            ..settings(port)
+        },
+        &RegisterMap::default(),
+    )
+    .unwrap();
+    let t = Instant::now();
+    let err = session.read_inputs().await.unwrap_err();
+    let took = t.elapsed();
+    assert!(
+        matches!(err, PlcError::Timeout { after, .. } if after == Duration::from_millis(50)),
+        "{err}"
+    );
+    assert!(took >= Duration::from_millis(50), "{took:?}");
+    assert!(!session.is_connected());
+    let c = session.counters();
+    assert_eq!((c.errors.timeout, c.disconnects, c.connects), (1, 1, 1));
+
+    // Within the backoff: fail fast without touching the network.
+    let e = session.read_inputs().await.unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotConnected);
+    assert_eq!(session.counters().requests, 1);
+
+    tokio::time::sleep(Duration::from_millis(120)).await;
+    let e = session.read_inputs().await.unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Timeout);
+    let c = session.counters();
+    assert_eq!(
+        (c.connects, c.reconnects, c.disconnects, c.errors.timeout),
+        (2, 1, 2, 2)
+    );
+}
