@@ -19,12 +19,18 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// The daemon: Modbus TCP to the PLC, control cycle, metrics on HTTP (systemd runs this).
+    Run(cli::run::RunArgs),
+    /// Validate the settings and print the effective values (exit 2 with the key named).
+    CheckConfig(cli::check_config::CheckConfigArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
+        Command::Run(args) => cli::run::run(args),
+        Command::CheckConfig(args) => cli::check_config::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

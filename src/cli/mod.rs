@@ -2,7 +2,9 @@
 //! returns `anyhow::Result`; errors a user can fix by changing an argument or a setting are
 //! wrapped in [`UsageError`] and exit with code 2.
 
+pub mod check_config;
 pub mod freq;
+pub mod run;
 
 use thiserror::Error;
 

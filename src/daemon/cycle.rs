@@ -116,11 +116,13 @@ where
         last_start = Some(start);
 
         // read
-        ctx.metrics.modbus_request(ModbusOp::Read);
         let read = match link.read().await {
-            Ok(inputs) => Ok((inputs, secs(start))),
+            Ok(inputs) => {
+                ctx.metrics.modbus_request(ModbusOp::Read);
+                Ok((inputs, secs(start)))
+            }
             Err(e) => {
-                ctx.metrics.modbus_error(e.metric());
+                count_error(&ctx.metrics, ModbusOp::Read, &e);
                 let fault = e.fault();
                 last_link_error = Some(e.message.clone());
                 Err(fault)
@@ -129,11 +131,11 @@ where
         let report = core.step(read, secs(Instant::now()));
 
         // write (also in FAULT: the status word tells the PLC to bypass)
-        ctx.metrics.modbus_request(ModbusOp::Write);
         let write = link.write(&report.outputs).await;
         let end = Instant::now();
-        if let Err(e) = &write {
-            ctx.metrics.modbus_error(e.metric());
+        match &write {
+            Ok(()) => ctx.metrics.modbus_request(ModbusOp::Write),
+            Err(e) => count_error(&ctx.metrics, ModbusOp::Write, e),
         }
         let latency = end.saturating_duration_since(start);
 
@@ -254,6 +256,15 @@ where
     LoopSummary {
         stats,
         last_now: secs(Instant::now()),
+    }
+}
+
+/// Counts a failed transaction; a fast-fail while disconnected sent nothing and counts
+/// nothing (the reconnect attempts themselves are counted).
+fn count_error(metrics: &Metrics, op: ModbusOp, e: &LinkError) {
+    if let Some(kind) = e.metric() {
+        metrics.modbus_request(op);
+        metrics.modbus_error(kind);
     }
 }
 

@@ -6,12 +6,18 @@ use std::future::Future;
 
 use super::fault::DaemonFault;
 use super::wire::{PlcInputs, PlcOutputs};
+use std::time::Duration;
+
+use crate::plc::error::{ErrorKind, PlcError};
+use crate::plc::session::{Session, SessionSettings};
 use crate::telemetry::ModbusErrorKind;
 
 /// Why one read or write failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LinkErrorKind {
-    /// Not connected / connect refused / connection broke.
+    /// Not connected and the reconnect backoff has not expired: no request was sent.
+    NotConnected,
+    /// Connect refused / connection broke.
     Unreachable,
     /// No answer within the request timeout.
     Timeout,
@@ -47,22 +53,23 @@ impl LinkError {
     /// The supervisor's reason for this failure.
     pub fn fault(&self) -> DaemonFault {
         match self.kind {
-            LinkErrorKind::Unreachable => DaemonFault::PlcUnreachable,
+            LinkErrorKind::NotConnected | LinkErrorKind::Unreachable => DaemonFault::PlcUnreachable,
             LinkErrorKind::Timeout => DaemonFault::PlcTimeout,
             LinkErrorKind::Exception => DaemonFault::PlcException,
             LinkErrorKind::Protocol | LinkErrorKind::Decode => DaemonFault::PlcProtocol,
         }
     }
 
-    /// The `antisway_modbus_errors_total{kind}` label.
-    pub fn metric(&self) -> ModbusErrorKind {
-        match self.kind {
+    /// The `antisway_modbus_errors_total{kind}` label; `None` when no request was sent.
+    pub fn metric(&self) -> Option<ModbusErrorKind> {
+        Some(match self.kind {
+            LinkErrorKind::NotConnected => return None,
             LinkErrorKind::Unreachable => ModbusErrorKind::Transport,
             LinkErrorKind::Timeout => ModbusErrorKind::Timeout,
             LinkErrorKind::Exception => ModbusErrorKind::Exception,
             LinkErrorKind::Protocol => ModbusErrorKind::Protocol,
             LinkErrorKind::Decode => ModbusErrorKind::Decode,
-        }
+        })
     }
 }
 
@@ -77,4 +84,49 @@ pub trait PlcLink {
     fn is_connected(&self) -> bool;
     /// Successful reconnections since start (the first connect is not counted).
     fn reconnects(&self) -> u64;
+}
+
+impl From<PlcError> for LinkError {
+    fn from(e: PlcError) -> Self {
+        let kind = match e.kind() {
+            ErrorKind::NotConnected => LinkErrorKind::NotConnected,
+            ErrorKind::Transport => LinkErrorKind::Unreachable,
+            ErrorKind::Timeout => LinkErrorKind::Timeout,
+            ErrorKind::Exception => LinkErrorKind::Exception,
+            ErrorKind::Protocol => LinkErrorKind::Protocol,
+            ErrorKind::Decode | ErrorKind::Encode => LinkErrorKind::Decode,
+        };
+        LinkError::new(kind, e.to_string())
+    }
+}
+
+/// The `[plc]` settings as the session wants them.
+pub fn session_settings(plc: &crate::settings::PlcSettings) -> SessionSettings {
+    let ms = |v: f64| Duration::from_secs_f64(v.max(0.0) / 1000.0);
+    SessionSettings {
+        address: plc.address.clone(),
+        connect_timeout: ms(plc.connect_timeout_ms),
+        request_timeout: ms(plc.request_timeout_ms),
+        backoff_min: ms(plc.backoff_min_ms),
+        backoff_max: ms(plc.backoff_max_ms),
+        ..SessionSettings::default()
+    }
+}
+
+impl PlcLink for Session {
+    async fn read(&mut self) -> Result<PlcInputs, LinkError> {
+        self.read_inputs().await.map_err(LinkError::from)
+    }
+
+    async fn write(&mut self, out: &PlcOutputs) -> Result<(), LinkError> {
+        self.write_outputs(out).await.map_err(LinkError::from)
+    }
+
+    fn is_connected(&self) -> bool {
+        Session::is_connected(self)
+    }
+
+    fn reconnects(&self) -> u64 {
+        self.counters().reconnects
+    }
 }

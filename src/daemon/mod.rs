@@ -16,3 +16,4 @@ pub mod cycle;
 pub mod link;
 pub mod shutdown;
 pub mod stats;
+pub mod service;

@@ -1,0 +1,142 @@
+//! The whole daemon as one async function: telemetry HTTP, PLC session, control loop, and
+//! the shutdown write. `antisway run`, `antisway demo` and the integration tests call this.
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use thiserror::Error;
+use tokio::sync::watch;
+
+use crate::plc::session::Session;
+use crate::settings::Settings;
+use crate::telemetry::{Health as Readiness, HttpServer, Metrics, Notifier};
+
+use super::core::CycleCore;
+use super::cycle::{self, LoopContext, Snapshot};
+use super::link::session_settings;
+use super::shutdown;
+use super::stats::CycleStats;
+
+/// The daemon could not start.
+#[derive(Debug, Error)]
+pub enum ServiceError {
+    #[error("controller: {0}")]
+    Controller(#[from] crate::control::ControlError),
+    #[error("register map: {0}")]
+    Map(#[from] crate::plc::MapError),
+    #[error("metrics: {0}")]
+    Metrics(#[from] crate::telemetry::MetricsError),
+    #[error("{0}")]
+    Http(#[from] crate::telemetry::HttpError),
+    #[error("telemetry.bind: not an ip:port address: {0}")]
+    Bind(String),
+}
+
+/// Optional hooks for callers other than systemd.
+pub struct ServiceOptions {
+    /// systemd notifier (`Notifier::from_env()` for `antisway run`).
+    pub notifier: Arc<Notifier>,
+    /// Live per-cycle snapshot (demo display).
+    pub snapshot: Option<watch::Sender<Snapshot>>,
+    /// Record timing samples for this many cycles (bench mode).
+    pub record: Option<usize>,
+    /// Called once the HTTP server is bound, with its address.
+    pub on_http: Option<Box<dyn FnOnce(SocketAddr) + Send>>,
+}
+
+impl Default for ServiceOptions {
+    fn default() -> Self {
+        Self {
+            notifier: Arc::new(Notifier::disabled()),
+            snapshot: None,
+            record: None,
+            on_http: None,
+        }
+    }
+}
+
+/// What a finished run reports.
+#[derive(Debug)]
+pub struct ServiceSummary {
+    pub stats: CycleStats,
+    pub wall: Duration,
+    /// The shutdown bypass write succeeded.
+    pub bypass_written: bool,
+}
+
+/// Runs the daemon until `stop` resolves, then writes the bypass registers and returns.
+/// Settings must have been validated ([`crate::settings::load`] does).
+pub async fn run<S>(
+    settings: &Settings,
+    opts: ServiceOptions,
+    stop: S,
+) -> Result<ServiceSummary, ServiceError>
+where
+    S: Future<Output = ()>,
+{
+    let period = Duration::from_secs_f64(settings.cycle.period_ms / 1000.0);
+    let mut core = CycleCore::new(settings)?;
+    let mut session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
+    let metrics = Arc::new(Metrics::new(period)?);
+    // /readyz says "stalled" when no cycle completed for 5 periods (at least 100 ms).
+    let readiness = Arc::new(Readiness::new((period * 5).max(Duration::from_millis(100))));
+    let bind: SocketAddr = settings
+        .telemetry
+        .bind
+        .parse()
+        .map_err(|_| ServiceError::Bind(settings.telemetry.bind.clone()))?;
+    let (http_stop_tx, http_stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let http: HttpServer = crate::telemetry::serve(bind, metrics.clone(), readiness.clone(), async {
+        let _ = http_stop_rx.await;
+    })
+    .await?;
+    tracing::info!(
+        metrics = %format!("http://{}/metrics", http.local_addr()),
+        plc = %settings.plc.address,
+        period_ms = settings.cycle.period_ms,
+        "antisway daemon starting"
+    );
+    if let Some(f) = opts.on_http {
+        f(http.local_addr());
+    }
+    let ctx = LoopContext {
+        period,
+        metrics: metrics.clone(),
+        readiness: readiness.clone(),
+        notifier: opts.notifier.clone(),
+        status_interval: Duration::from_secs_f64(settings.telemetry.status_interval_ms / 1000.0),
+        snapshot: opts.snapshot,
+        record: opts.record,
+    };
+    let epoch = Instant::now();
+    let summary = cycle::run(&mut session, &mut core, &ctx, epoch, stop).await;
+    let wall = epoch.elapsed();
+
+    if let Err(e) = opts.notifier.stopping() {
+        tracing::debug!(error = %e, "systemd STOPPING=1 not delivered");
+    }
+    let limit = Duration::from_secs_f64(settings.plc.request_timeout_ms / 1000.0 * 2.0)
+        .max(Duration::from_millis(50));
+    let bypass_written = match shutdown::write_bypass(&mut session, &mut core, summary.last_now, limit).await {
+        Ok(()) => {
+            tracing::info!("bypass status written (ACTIVE cleared); the PLC drives from the operator demand");
+            true
+        }
+        Err(e) => {
+            tracing::warn!(error = %e, "could not write the bypass status; the PLC falls back on its heartbeat watchdog");
+            false
+        }
+    };
+    session.disconnect().await;
+    let _ = http_stop_tx.send(());
+    if let Err(e) = http.wait().await {
+        tracing::warn!(error = %e, "telemetry server stopped with an error");
+    }
+    Ok(ServiceSummary {
+        stats: summary.stats,
+        wall,
+        bypass_written,
+    })
+}
