@@ -96,18 +96,43 @@ fn print_bench(
         _ => f64::NAN,
     };
     let (rss, peak) = stats::process_rss().unwrap_or((0, 0));
-    println!("antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}", r.wall.as_secs_f64(), s.cycle.period_ms, 1000.0 / s.cycle.period_ms, s.plc.address);
+    println!(
+        "antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}",
+        r.wall.as_secs_f64(),
+        s.cycle.period_ms,
+        1000.0 / s.cycle.period_ms,
+        s.plc.address
+    );
     println!("| metric | value |");
     println!("|---|---|");
     println!("| cycles | {} ({} with a fault) |", st.cycles, st.faulted);
-    println!("| latency read->write p50 | {:.1} us |", us(quantile(&st.latency, 0.5)));
-    println!("| latency read->write p99 | {:.1} us |", us(quantile(&st.latency, 0.99)));
-    println!("| latency read->write max | {:.1} us |", us(quantile(&st.latency, 1.0)));
-    println!("| period jitter p50 | {:.1} us |", us(quantile(&st.jitter, 0.5)));
-    println!("| period jitter p99 | {:.1} us |", us(quantile(&st.jitter, 0.99)));
+    println!(
+        "| latency read->write p50 | {:.1} us |",
+        us(quantile(&st.latency, 0.5))
+    );
+    println!(
+        "| latency read->write p99 | {:.1} us |",
+        us(quantile(&st.latency, 0.99))
+    );
+    println!(
+        "| latency read->write max | {:.1} us |",
+        us(quantile(&st.latency, 1.0))
+    );
+    println!(
+        "| period jitter p50 | {:.1} us |",
+        us(quantile(&st.jitter, 0.5))
+    );
+    println!(
+        "| period jitter p99 | {:.1} us |",
+        us(quantile(&st.jitter, 0.99))
+    );
     println!("| overruns (latency > period) | {} |", st.overruns);
     println!("| skipped ticks | {} |", st.skipped);
     println!("| CPU (daemon process) | {cpu:.2} % of one core |");
-    println!("| RSS now / peak | {:.1} MB / {:.1} MB |", rss as f64 / 1e6, peak as f64 / 1e6);
+    println!(
+        "| RSS now / peak | {:.1} MB / {:.1} MB |",
+        rss as f64 / 1e6,
+        peak as f64 / 1e6
+    );
     println!("| bypass written at stop | {} |", r.bypass_written);
 }

@@ -14,6 +14,6 @@ pub use validate::{InputValidator, PhysicalLimits, Validated};
 pub mod core;
 pub mod cycle;
 pub mod link;
+pub mod service;
 pub mod shutdown;
 pub mod stats;
-pub mod service;

@@ -88,10 +88,11 @@ where
         .parse()
         .map_err(|_| ServiceError::Bind(settings.telemetry.bind.clone()))?;
     let (http_stop_tx, http_stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let http: HttpServer = crate::telemetry::serve(bind, metrics.clone(), readiness.clone(), async {
-        let _ = http_stop_rx.await;
-    })
-    .await?;
+    let http: HttpServer =
+        crate::telemetry::serve(bind, metrics.clone(), readiness.clone(), async {
+            let _ = http_stop_rx.await;
+        })
+        .await?;
     tracing::info!(
         metrics = %format!("http://{}/metrics", http.local_addr()),
         plc = %settings.plc.address,
@@ -119,9 +120,18 @@ where
     }
     let limit = Duration::from_secs_f64(settings.plc.request_timeout_ms / 1000.0 * 2.0)
         .max(Duration::from_millis(50));
-    let bypass_written = match shutdown::write_bypass(&mut session, &mut core, summary.last_now, limit).await {
+    let bypass_written = match shutdown::write_bypass(
+        &mut session,
+        &mut core,
+        summary.last_now,
+        limit,
+    )
+    .await
+    {
         Ok(()) => {
-            tracing::info!("bypass status written (ACTIVE cleared); the PLC drives from the operator demand");
+            tracing::info!(
+                "bypass status written (ACTIVE cleared); the PLC drives from the operator demand"
+            );
             true
         }
         Err(e) => {

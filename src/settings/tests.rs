@@ -244,3 +244,53 @@ fn controller_section_is_layered_and_checked() {
     .to_string();
     assert!(e.contains("controller.cable_length_min"), "{e}");
 }
+
+/// Every key (dotted path) of a TOML table.
+fn keys(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+    for (k, v) in t {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(sub) => keys(sub, &path, out),
+            _ => out.push(path),
+        }
+    }
+}
+
+#[test]
+fn config_default_toml_is_the_defaults_and_documents_every_key() {
+    let text = std::fs::read_to_string(REPO_FILE).unwrap();
+    let parsed: Settings = toml::from_str(&text).unwrap();
+    assert_eq!(
+        parsed,
+        Settings::default(),
+        "config/default.toml drifted from the built-in defaults"
+    );
+    let mut want = Vec::new();
+    keys(
+        &toml::Table::try_from(Settings::default()).unwrap(),
+        "",
+        &mut want,
+    );
+    let mut have = Vec::new();
+    keys(&toml::from_str(&text).unwrap(), "", &mut have);
+    want.sort();
+    have.sort();
+    assert_eq!(have, want, "config/default.toml must list every key");
+    // every `key = value` line has a comment line right above it
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, l) in lines.iter().enumerate() {
+        let t = l.trim();
+        if !t.is_empty() && !t.starts_with('#') && !t.starts_with('[') {
+            let above = lines.get(i.wrapping_sub(1)).map(|s| s.trim()).unwrap_or("");
+            assert!(
+                above.starts_with('#'),
+                "line {}: `{t}` has no comment above it",
+                i + 1
+            );
+        }
+    }
+}
