@@ -262,8 +262,10 @@ where
 /// Counts a failed transaction; a fast-fail while disconnected sent nothing and counts
 /// nothing (the reconnect attempts themselves are counted).
 fn count_error(metrics: &Metrics, op: ModbusOp, e: &LinkError) {
-    if let Some(kind) = e.metric() {
+    if e.sent() {
         metrics.modbus_request(op);
+    }
+    if let Some(kind) = e.metric() {
         metrics.modbus_error(kind);
     }
 }

@@ -4,12 +4,13 @@
 use std::fmt;
 use std::future::Future;
 
-use super::fault::DaemonFault;
+use super::fault::{DaemonFault, Signal};
 use super::wire::{PlcInputs, PlcOutputs};
 use std::time::Duration;
 
-use crate::plc::error::{ErrorKind, PlcError};
+use crate::plc::error::{DecodeError, ErrorKind, PlcError};
 use crate::plc::session::{Session, SessionSettings};
+use crate::plc::Signal as MapSignal;
 use crate::telemetry::ModbusErrorKind;
 
 /// Why one read or write failed.
@@ -27,6 +28,8 @@ pub enum LinkErrorKind {
     Protocol,
     /// Registers arrived but do not decode into the configured types.
     Decode,
+    /// The transaction succeeded but a required signal is NaN/infinite or flagged absent.
+    Invalid(Signal),
 }
 
 /// A failed PLC transaction, with a message for the log.
@@ -57,13 +60,20 @@ impl LinkError {
             LinkErrorKind::Timeout => DaemonFault::PlcTimeout,
             LinkErrorKind::Exception => DaemonFault::PlcException,
             LinkErrorKind::Protocol | LinkErrorKind::Decode => DaemonFault::PlcProtocol,
+            LinkErrorKind::Invalid(s) => DaemonFault::InvalidInput(s),
         }
     }
 
-    /// The `antisway_modbus_errors_total{kind}` label; `None` when no request was sent.
+    /// Whether a request went on the wire (a fast-fail while disconnected sent nothing).
+    pub fn sent(&self) -> bool {
+        self.kind != LinkErrorKind::NotConnected
+    }
+
+    /// The `antisway_modbus_errors_total{kind}` label; `None` when the transaction itself
+    /// did not fail (nothing sent, or a value rejected after a good response).
     pub fn metric(&self) -> Option<ModbusErrorKind> {
         Some(match self.kind {
-            LinkErrorKind::NotConnected => return None,
+            LinkErrorKind::NotConnected | LinkErrorKind::Invalid(_) => return None,
             LinkErrorKind::Unreachable => ModbusErrorKind::Transport,
             LinkErrorKind::Timeout => ModbusErrorKind::Timeout,
             LinkErrorKind::Exception => ModbusErrorKind::Exception,
@@ -88,6 +98,14 @@ pub trait PlcLink {
 
 impl From<PlcError> for LinkError {
     fn from(e: PlcError) -> Self {
+        if let PlcError::Decode(
+            DecodeError::NonFinite { signal, .. } | DecodeError::Absent { signal, .. },
+        ) = &e
+        {
+            if let Some(s) = input_signal(*signal) {
+                return LinkError::new(LinkErrorKind::Invalid(s), e.to_string());
+            }
+        }
         let kind = match e.kind() {
             ErrorKind::NotConnected => LinkErrorKind::NotConnected,
             ErrorKind::Transport => LinkErrorKind::Unreachable,
@@ -98,6 +116,17 @@ impl From<PlcError> for LinkError {
         };
         LinkError::new(kind, e.to_string())
     }
+}
+
+fn input_signal(s: MapSignal) -> Option<Signal> {
+    Some(match s {
+        MapSignal::TrolleyPosition => Signal::TrolleyPosition,
+        MapSignal::TrolleyVelocity => Signal::TrolleyVelocity,
+        MapSignal::CableLength => Signal::CableLength,
+        MapSignal::Mass => Signal::Mass,
+        MapSignal::OperatorAcceleration => Signal::OperatorAcceleration,
+        _ => return None,
+    })
 }
 
 /// The `[plc]` settings as the session wants them.

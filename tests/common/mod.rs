@@ -1,0 +1,310 @@
+//! Shared helpers of the daemon integration tests: a register-image PLC on loopback Modbus
+//! TCP (tokio-modbus server) whose inputs the test sets, free ports, the daemon as a child
+//! process, HTTP GET.
+#![allow(dead_code)]
+
+use std::future;
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use tokio_modbus::prelude::{ExceptionCode, Request, Response};
+use tokio_modbus::server::tcp::{accept_tcp_connection, Server};
+
+/// A free loopback port (bound then released; good enough on a test machine).
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Holding registers 0..256 shared between the test and the Modbus service.
+#[derive(Clone, Default)]
+pub struct Image {
+    regs: Arc<Mutex<Vec<u16>>>,
+}
+
+impl Image {
+    pub fn new() -> Self {
+        Self {
+            regs: Arc::new(Mutex::new(vec![0; 256])),
+        }
+    }
+    pub fn set_f32(&self, addr: usize, v: f32) {
+        let b = v.to_bits();
+        let mut r = self.regs.lock().unwrap();
+        r[addr] = (b >> 16) as u16;
+        r[addr + 1] = b as u16;
+    }
+    pub fn f32(&self, addr: usize) -> f32 {
+        let r = self.regs.lock().unwrap();
+        f32::from_bits((u32::from(r[addr]) << 16) | u32::from(r[addr + 1]))
+    }
+    pub fn set_u16(&self, addr: usize, v: u16) {
+        self.regs.lock().unwrap()[addr] = v;
+    }
+    pub fn u16(&self, addr: usize) -> u16 {
+        self.regs.lock().unwrap()[addr]
+    }
+}
+
+#[derive(Clone)]
+struct Service {
+    image: Image,
+}
+
+impl tokio_modbus::server::Service for Service {
+    type Request = Request<'static>;
+    type Response = Response;
+    type Exception = ExceptionCode;
+    type Future = future::Ready<Result<Response, ExceptionCode>>;
+
+    fn call(&self, req: Request<'static>) -> Self::Future {
+        let mut regs = self.image.regs.lock().unwrap();
+        let res = match req {
+            Request::ReadHoldingRegisters(a, n) => {
+                let (a, n) = (a as usize, n as usize);
+                match regs.get(a..a + n) {
+                    Some(s) => Ok(Response::ReadHoldingRegisters(s.to_vec())),
+                    None => Err(ExceptionCode::IllegalDataAddress),
+                }
+            }
+            Request::WriteMultipleRegisters(a, words) => {
+                let start = a as usize;
+                if start + words.len() > regs.len() || start < 100 {
+                    Err(ExceptionCode::IllegalDataAddress)
+                } else {
+                    regs[start..start + words.len()].copy_from_slice(&words);
+                    Ok(Response::WriteMultipleRegisters(a, words.len() as u16))
+                }
+            }
+            _ => Err(ExceptionCode::IllegalFunction),
+        };
+        future::ready(res)
+    }
+}
+
+/// The default-map PLC: inputs at 0..14 (f32 ABCD, heartbeat 12, control word 13), outputs
+/// at 100..108. A background thread advances the PLC heartbeat every 10 ms unless frozen.
+/// Runs on its own tokio runtime: `stop()` drops it, which closes every connection, like a
+/// PLC that went away.
+pub struct TestPlc {
+    pub image: Image,
+    pub addr: SocketAddr,
+    pub freeze_heartbeat: Arc<AtomicBool>,
+    rt: Option<tokio::runtime::Runtime>,
+}
+
+impl TestPlc {
+    pub fn start(port: u16) -> Self {
+        let image = Image::new();
+        image.set_f32(0, 10.0); // trolley position
+        image.set_f32(2, 0.0); // velocity
+        image.set_f32(4, 25.0); // cable length
+        image.set_f32(6, 30_000.0); // mass
+        image.set_f32(8, 0.0); // sway sensor
+        image.set_f32(10, 0.0); // operator demand
+        let freeze = Arc::new(AtomicBool::new(false));
+        let mut plc = Self {
+            image,
+            addr: SocketAddr::from(([127, 0, 0, 1], port)),
+            freeze_heartbeat: freeze,
+            rt: None,
+        };
+        plc.restart();
+        let (img, fr) = (plc.image.clone(), plc.freeze_heartbeat.clone());
+        std::thread::spawn(move || loop {
+            if !fr.load(Ordering::Relaxed) {
+                let hb = img.u16(12).wrapping_add(1);
+                img.set_u16(12, hb);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+            if Arc::strong_count(&fr) == 1 {
+                break;
+            }
+        });
+        plc
+    }
+
+    /// (Re)binds the port and serves.
+    pub fn restart(&mut self) {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .unwrap();
+        let image = self.image.clone();
+        let addr = self.addr;
+        let listener = rt.block_on(async {
+            let sock = tokio::net::TcpSocket::new_v4().unwrap();
+            sock.set_reuseaddr(true).unwrap();
+            sock.bind(addr).unwrap();
+            sock.listen(16).unwrap()
+        });
+        rt.spawn(async move {
+            let server = Server::new(listener);
+            let on_connected = |stream, socket_addr| {
+                let image = image.clone();
+                async move {
+                    accept_tcp_connection(stream, socket_addr, move |_| {
+                        Ok(Some(Service {
+                            image: image.clone(),
+                        }))
+                    })
+                }
+            };
+            let _ = server.serve(&on_connected, |_e| {}).await;
+        });
+        self.rt = Some(rt);
+    }
+
+    /// Drops the server and every connection.
+    pub fn stop(&mut self) {
+        if let Some(rt) = self.rt.take() {
+            rt.shutdown_timeout(Duration::from_millis(100));
+        }
+    }
+}
+
+impl Drop for TestPlc {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// The `antisway` binary under test.
+pub fn antisway() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_antisway"));
+    // Never pick up a developer's /etc or repo settings by accident: tests pass --config
+    // or rely on the env only, from a neutral working directory.
+    c.current_dir(std::env::temp_dir());
+    c.env_remove("RUST_LOG");
+    for (k, _) in std::env::vars() {
+        if k.starts_with("ANTISWAY__") {
+            c.env_remove(k);
+        }
+    }
+    c
+}
+
+/// A running `antisway run`, killed on drop.
+pub struct Daemon {
+    pub child: Child,
+    pub http: SocketAddr,
+    pub log: PathBuf,
+}
+
+impl Daemon {
+    /// Starts the daemon against `plc` with extra `ANTISWAY__` overrides.
+    pub fn start(plc: SocketAddr, extra: &[(&str, &str)]) -> Self {
+        let http = SocketAddr::from(([127, 0, 0, 1], free_port()));
+        let log = std::env::temp_dir().join(format!(
+            "antisway-daemon-{}-{}.log",
+            std::process::id(),
+            http.port()
+        ));
+        let logf = std::fs::File::create(&log).unwrap();
+        let mut c = antisway();
+        c.arg("run")
+            .env("ANTISWAY__PLC__ADDRESS", plc.to_string())
+            .env("ANTISWAY__TELEMETRY__BIND", http.to_string())
+            .stdout(Stdio::null())
+            .stderr(logf);
+        for (k, v) in extra {
+            c.env(k, v);
+        }
+        let child = c.spawn().unwrap();
+        let d = Self { child, http, log };
+        d.wait_http(Duration::from_secs(10));
+        d
+    }
+
+    fn wait_http(&self, limit: Duration) {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if http_get(self.http, "/healthz").is_some() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!("daemon HTTP never came up; log:\n{}", self.log_text());
+    }
+
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    pub fn metrics(&self) -> String {
+        http_get(self.http, "/metrics")
+            .map(|(_, b)| b)
+            .unwrap_or_default()
+    }
+
+    pub fn readyz(&self) -> (u16, String) {
+        http_get(self.http, "/readyz").unwrap_or((0, String::new()))
+    }
+
+    /// Sends SIGTERM and waits for the exit code.
+    pub fn terminate(&mut self) -> Option<i32> {
+        let pid = self.child.id().to_string();
+        Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(5) {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return s.code();
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.log);
+    }
+}
+
+/// A minimal HTTP/1.1 GET: (status, body).
+pub fn http_get(addr: SocketAddr, path: &str) -> Option<(u16, String)> {
+    let mut s = TcpStream::connect_timeout(&addr, Duration::from_millis(200)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"
+    )
+    .ok()?;
+    let mut buf = String::new();
+    s.read_to_string(&mut buf).ok()?;
+    let status: u16 = buf.split_whitespace().nth(1)?.parse().ok()?;
+    let body = buf.split_once("\r\n\r\n")?.1.to_string();
+    Some((status, body))
+}
+
+/// The value of one series in a Prometheus text exposition.
+pub fn metric(text: &str, series: &str) -> Option<f64> {
+    text.lines().filter(|l| !l.starts_with('#')).find_map(|l| {
+        let (name, v) = l.rsplit_once(' ')?;
+        (name == series).then(|| v.parse().ok()).flatten()
+    })
+}
+
+/// Polls `f` every 10 ms until it returns true or `limit` passes; returns the time it took.
+pub fn wait_until(limit: Duration, mut f: impl FnMut() -> bool) -> Option<Duration> {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if f() {
+            return Some(t0.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
+}
