@@ -1,7 +1,7 @@
 //! The daemon's Prometheus metrics, in one registry owned by [`Metrics`].
 //!
 //! Naming follows the Prometheus conventions: `antisway_` prefix, base SI units in the name
-//! (`_seconds`, `_meters`, `_kilograms`, `_radians`, `_hertz`), `_total` on counters.
+//! (`_seconds`, `_meters`, `_grams`, `_radians`, `_hertz`), `_total` on counters.
 //! Every labelled child is resolved once at construction, so the per-cycle update path
 //! ([`Metrics::observe_cycle`] and the counters) does atomic stores/adds only: no allocation,
 //! no label hashing, no lock.
@@ -183,7 +183,7 @@ pub struct CycleSample {
     pub trolley_velocity: f64,
     /// Hoist (unstretched cable) length [m].
     pub hoist_length: f64,
-    /// Load-cell mass [kg].
+    /// Load-cell mass [kg] (exported in grams).
     pub mass: f64,
     /// The operator's trolley acceleration demand [m/s^2].
     pub operator_demand: f64,
@@ -541,8 +541,8 @@ impl Metrics {
                 "Hoist (unstretched cable) length read from the PLC.",
             )?,
             mass: nan_gauge(
-                "antisway_load_mass_kilograms",
-                "Suspended mass from the load cell.",
+                "antisway_load_mass_grams",
+                "Suspended mass from the load cell (grams: the Prometheus base unit for mass).",
             )?,
             trolley_position: nan_gauge(
                 "antisway_trolley_position_meters",
@@ -567,7 +567,8 @@ impl Metrics {
         self.trolley_position.set(s.trolley_position);
         self.trolley_velocity.set(s.trolley_velocity);
         self.hoist_length.set(s.hoist_length);
-        self.mass.set(s.mass);
+        // Prometheus' base unit for mass is the gram (promtool lints `_kilograms`).
+        self.mass.set(s.mass * 1000.0);
         self.operator_demand.set(s.operator_demand);
         self.command.set(s.command);
         self.sway_angle.set(s.sway_angle);
@@ -753,7 +754,7 @@ mod tests {
             2.0
         );
         assert_eq!(sample_value(&t, "antisway_hoist_length_meters"), 25.0);
-        assert_eq!(sample_value(&t, "antisway_load_mass_kilograms"), 30_000.0);
+        assert_eq!(sample_value(&t, "antisway_load_mass_grams"), 30_000_000.0);
         assert_eq!(sample_value(&t, "antisway_trolley_position_meters"), 12.5);
         assert_eq!(
             sample_value(&t, "antisway_trolley_velocity_meters_per_second"),
