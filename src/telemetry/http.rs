@@ -23,7 +23,7 @@ use super::metrics::{mode_label, Metrics, CONTENT_TYPE};
 use crate::control::io::Mode;
 
 /// Default bind address of the telemetry server: loopback only.
-pub const DEFAULT_BIND: &str = "127.0.0.1:9732";
+pub const DEFAULT_BIND: &str = "127.0.0.1:9187";
 
 /// The telemetry server could not start or stopped with an error.
 #[derive(Debug, Error)]

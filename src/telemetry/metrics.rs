@@ -27,10 +27,12 @@ pub const CYCLE_BUCKET_FACTORS: [f64; 9] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0
 
 /// Fault reasons pre-declared at zero so that `rate()` and alerts work before the first fault.
 /// Any other reason string passed to [`Metrics::fault`] is added on first use.
-pub const DEFAULT_FAULT_REASONS: [&str; 10] = [
+pub const DEFAULT_FAULT_REASONS: [&str; 12] = [
     "plc_unreachable",
     "modbus_timeout",
     "modbus_exception",
+    "modbus_protocol",
+    "invalid_input",
     "plc_heartbeat_frozen",
     "stale_input",
     "non_finite_input",

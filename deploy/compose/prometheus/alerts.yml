@@ -1,0 +1,84 @@
+# Alert suggestions for antisway (see docs/operations.md "Alerting").
+# Validate: promtool check rules deploy/compose/prometheus/alerts.yml
+groups:
+  - name: antisway
+    rules:
+      - alert: AntiswayDown
+        expr: up{job="antisway"} == 0
+        for: 30s
+        labels:
+          severity: critical
+        annotations:
+          summary: "antisway on {{ $labels.instance }} is not scrapeable"
+          description: "The daemon is down or its telemetry endpoint is unreachable. The PLC drives the trolley from the operator demand (no anti-sway)."
+
+      - alert: AntiswayNotCycling
+        expr: rate(antisway_cycles_total[1m]) == 0
+        for: 30s
+        labels:
+          severity: critical
+        annotations:
+          summary: "antisway control loop on {{ $labels.instance }} is not cycling"
+          description: "No control cycle completed in the last minute although the process answers scrapes. systemd's watchdog should restart it."
+
+      - alert: AntiswayFault
+        expr: antisway_mode{mode="fault"} == 1
+        for: 10s
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway on {{ $labels.instance }} is in FAULT (bypass)"
+          description: "Anti-sway is bypassed. The reason is in antisway_faults_total{reason} and in the daemon log."
+
+      - alert: AntiswayPlcDisconnected
+        expr: antisway_plc_connected == 0
+        for: 15s
+        labels:
+          severity: critical
+        annotations:
+          summary: "antisway on {{ $labels.instance }} has no Modbus connection to the PLC"
+          description: "Reconnects so far: {{ with query \"antisway_plc_reconnects_total\" }}{{ . | first | value }}{{ end }}. Check the PLC, the network and plc.address."
+
+      - alert: AntiswayModbusErrors
+        expr: sum by (instance, kind) (rate(antisway_modbus_errors_total[5m])) / ignoring(kind) group_left sum by (instance) (rate(antisway_modbus_requests_total[5m])) > 0.01
+        for: 5m
+        labels:
+          severity: warning
+        annotations:
+          summary: "more than 1% of Modbus requests fail ({{ $labels.kind }}) on {{ $labels.instance }}"
+          description: "Sustained Modbus errors of kind {{ $labels.kind }}: check cabling, PLC load and plc.request_timeout_ms."
+
+      - alert: AntiswayReconnecting
+        expr: increase(antisway_plc_reconnects_total[10m]) > 3
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway on {{ $labels.instance }} reconnected to the PLC {{ $value }} times in 10 minutes"
+          description: "A flapping PLC connection: each drop is a bypass period."
+
+      - alert: AntiswayCycleOverruns
+        expr: rate(antisway_cycle_overruns_total[5m]) > 0
+        for: 5m
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway cycles overrun their period on {{ $labels.instance }}"
+          description: "Cycles take longer than antisway_cycle_period_seconds; ticks are being skipped. Check host load or lengthen cycle.period_ms."
+
+      - alert: AntiswayCycleLatencyHigh
+        expr: histogram_quantile(0.99, sum by (instance, le) (rate(antisway_cycle_duration_seconds_bucket[5m]))) > on(instance) antisway_cycle_period_seconds
+        for: 5m
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway p99 cycle latency exceeds the cycle period on {{ $labels.instance }}"
+          description: "p99 read->write latency is {{ $value | humanizeDuration }}."
+
+      - alert: AntiswayInvalidInputs
+        expr: sum by (instance, signal) (rate(antisway_invalid_inputs_total[5m])) > 0
+        for: 1m
+        labels:
+          severity: warning
+        annotations:
+          summary: "the PLC sends invalid {{ $labels.signal }} values to antisway on {{ $labels.instance }}"
+          description: "Check the sensor and the register map entry for {{ $labels.signal }}."
