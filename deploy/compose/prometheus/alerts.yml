@@ -37,7 +37,7 @@ groups:
           severity: critical
         annotations:
           summary: "antisway on {{ $labels.instance }} has no Modbus connection to the PLC"
-          description: "Reconnects so far: {{ with query \"antisway_plc_reconnects_total\" }}{{ . | first | value }}{{ end }}. Check the PLC, the network and plc.address."
+          description: "The daemon is in FAULT/bypass and retrying with backoff. Check the PLC, the network and plc.address."
 
       - alert: AntiswayModbusErrors
         expr: sum by (instance, kind) (rate(antisway_modbus_errors_total[5m])) / ignoring(kind) group_left sum by (instance) (rate(antisway_modbus_requests_total[5m])) > 0.01

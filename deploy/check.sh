@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# Validate the deployment files without a container engine or a running systemd:
+#   1. systemd-analyze verify        deploy/systemd/antisway.service (any warning fails)
+#   2. systemd-analyze security      offline exposure score must stay <= 2.0 (--threshold takes tenths: 20)
+#   3. promtool check config         deploy/compose/prometheus/prometheus.yml
+#   4. promtool check rules          deploy/compose/prometheus/alerts.yml
+#   5. promtool test rules           deploy/compose/prometheus/alerts_test.yml (alerts fire as documented)
+#   6. promtool check rules          every PromQL expression of the Grafana dashboard (syntax)
+#   7. docker-compose config -q      deploy/compose/docker-compose.yml
+#   8. JSON syntax                   deploy/compose/grafana/dashboards/*.json
+# Exits non-zero on the first failure. Run from anywhere: deploy/check.sh
+#
+# The ExecStart trick: `systemd-analyze verify` refuses a unit whose ExecStart binary does not
+# exist, and this check must not need /usr/local/bin/antisway installed (CI, a dev box). So the
+# unit is copied to a temp dir under its own name with ExecStart pointed at a temp executable
+# stub; everything else in the unit is verified byte for byte as shipped.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+need() { command -v "$1" >/dev/null 2>&1 || fail "$1 not found (install: $2)"; }
+
+need systemd-analyze systemd
+need promtool prometheus
+need docker-compose docker-compose
+need python3 python3
+
+unit="$here/systemd/antisway.service"
+echo "== systemd-analyze verify $unit"
+mkdir -p "$tmp/bin"
+printf '#!/bin/sh\nexit 0\n' >"$tmp/bin/antisway"
+chmod 0755 "$tmp/bin/antisway"
+grep -q '^ExecStart=/usr/local/bin/antisway run --config /etc/antisway/antisway.toml$' "$unit" \
+  || fail "ExecStart changed: update deploy/check.sh and docs/operations.md together"
+sed "s|/usr/local/bin/antisway|$tmp/bin/antisway|g" "$unit" >"$tmp/antisway.service"
+# verify prints warnings (unknown keys, bad values) but still exits 0: treat any output as failure.
+out="$(systemd-analyze verify --man=no "$tmp/antisway.service" 2>&1)" || fail "systemd-analyze verify: $out"
+[ -z "$out" ] || fail "systemd-analyze verify reported: $out"
+echo "   ok"
+
+echo "== systemd-analyze security --offline (threshold 2.0, given as 20 tenths)"
+score="$(systemd-analyze security --offline=yes --threshold=20 "$tmp/antisway.service" 2>&1)" \
+  || fail "exposure above 2.0 (or security check failed): $(echo "$score" | tail -1)"
+echo "   $(echo "$score" | grep 'Overall exposure' | sed 's/^→ //')"
+
+echo "== promtool check config"
+promtool check config "$here/compose/prometheus/prometheus.yml"
+echo "== promtool check rules"
+promtool check rules "$here/compose/prometheus/alerts.yml"
+echo "== promtool test rules"
+promtool test rules "$here/compose/prometheus/alerts_test.yml"
+
+echo "== dashboard PromQL (promtool check rules on every panel expression)"
+python3 - "$here/compose/grafana/dashboards" "$tmp/dashboard_rules.yml" <<'PY'
+import json, pathlib, sys
+exprs = []
+for f in sorted(pathlib.Path(sys.argv[1]).glob("*.json")):
+    d = json.loads(f.read_text())  # also the JSON syntax check
+    for p in d.get("panels", []):
+        for t in p.get("targets", []):
+            exprs.append((f.name, p.get("title", "?"), t["expr"]))
+if not exprs:
+    sys.exit("no dashboard expressions found")
+with open(sys.argv[2], "w") as out:
+    out.write("groups:\n  - name: dashboard\n    rules:\n")
+    for i, (_, _, e) in enumerate(exprs):
+        out.write(f"      - record: dashboard:expr{i}\n        expr: {json.dumps(e)}\n")
+print(f"   {len(exprs)} expressions")
+PY
+promtool check rules "$tmp/dashboard_rules.yml" >/dev/null || promtool check rules "$tmp/dashboard_rules.yml"
+echo "   ok"
+
+echo "== docker-compose config -q"
+(cd "$here/compose" && docker-compose config -q)
+echo "   ok"
+
+echo "deploy/check.sh: all checks passed"
