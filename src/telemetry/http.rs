@@ -191,14 +191,27 @@ struct AppState {
 }
 
 async fn metrics_handler(State(s): State<AppState>) -> Response {
-    (
-        [
-            (header::CONTENT_TYPE, CONTENT_TYPE),
-            (header::CACHE_CONTROL, "no-store"),
-        ],
-        s.metrics.encode(),
-    )
-        .into_response()
+    // Encoding takes a few hundred microseconds (`cargo bench --bench telemetry`): do it on the
+    // blocking pool so it never occupies an async worker the control cycle may need.
+    let metrics = s.metrics.clone();
+    match tokio::task::spawn_blocking(move || metrics.encode()).await {
+        Ok(body) => (
+            [
+                (header::CONTENT_TYPE, CONTENT_TYPE),
+                (header::CACHE_CONTROL, "no-store"),
+            ],
+            body,
+        )
+            .into_response(),
+        Err(e) => {
+            tracing::error!(error = %e, "metrics encoding task failed");
+            (
+                StatusCode::INTERNAL_SERVER_ERROR,
+                format!("metrics encoding failed: {e}\n"),
+            )
+                .into_response()
+        }
+    }
 }
 
 async fn healthz_handler() -> Response {

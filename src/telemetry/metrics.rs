@@ -14,6 +14,7 @@ use prometheus::{
 };
 use thiserror::Error;
 
+use super::process::ProcessMetrics;
 use crate::control::io::Mode;
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
@@ -314,6 +315,7 @@ pub struct Metrics {
     mode: ModeGauges,
     faults: IntCounterVec,
     invalid_inputs: SignalCounters,
+    process: ProcessMetrics,
 }
 
 impl std::fmt::Debug for Metrics {
@@ -483,7 +485,10 @@ impl Metrics {
             Ok(g)
         };
 
+        let process = ProcessMetrics::register(&registry)?;
+
         Ok(Self {
+            process,
             cycle_duration,
             cycles: counter(
                 &registry,
@@ -650,8 +655,10 @@ impl Metrics {
         self.cycles.get()
     }
 
-    /// Render every metric in the Prometheus text exposition format ([`CONTENT_TYPE`]).
+    /// Render every metric in the Prometheus text exposition format ([`CONTENT_TYPE`]),
+    /// after re-reading the `process_*` values from `/proc/self`.
     pub fn encode(&self) -> String {
+        self.process.refresh();
         let families = self.registry.gather();
         let mut buf = Vec::with_capacity(8 * 1024);
         // Cannot fail here: the registry prunes empty families, names were validated at
@@ -903,7 +910,12 @@ mod tests {
     fn every_metric_is_prefixed_and_counters_end_in_total() {
         let m = Metrics::new(Duration::from_millis(10)).unwrap();
         for mf in m.registry().gather() {
-            assert!(mf.name().starts_with("antisway_"), "{}", mf.name());
+            // The standard process_* names are shared by every Prometheus client library.
+            assert!(
+                mf.name().starts_with("antisway_") || mf.name().starts_with("process_"),
+                "{}",
+                mf.name()
+            );
             if mf.get_field_type() == prometheus::proto::MetricType::COUNTER {
                 assert!(mf.name().ends_with("_total"), "{}", mf.name());
             }

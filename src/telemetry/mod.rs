@@ -8,6 +8,7 @@
 pub mod http;
 pub mod logging;
 pub mod metrics;
+mod process;
 pub mod systemd;
 
 pub use http::{serve, Health, HttpError, HttpServer, Readiness, DEFAULT_BIND};
