@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use tracing_subscriber::fmt::MakeWriter;
+use tracing_subscriber::util::SubscriberInitExt;
 use tracing_subscriber::EnvFilter;
 
 /// Filter used when neither `RUST_LOG` nor the settings give one.
@@ -96,15 +97,16 @@ where
 /// Install the global subscriber: stderr, `format`, filter from `RUST_LOG` / `configured` /
 /// [`DEFAULT_FILTER`].
 ///
-/// Returns `Ok(true)` if installed, `Ok(false)` if a global subscriber was already set (a
-/// second call, or a test harness): safe to call more than once.
+/// Returns `Ok(true)` if installed, `Ok(false)` if a global subscriber (or `log` logger) was
+/// already set (a second call, or a test harness): safe to call more than once.
 pub fn init(format: LogFormat, configured: Option<&str>) -> Result<bool, LoggingError> {
     let rust_log = std::env::var("RUST_LOG").ok();
     let filter = resolve_filter(rust_log.as_deref(), configured)?;
-    Ok(
-        tracing::subscriber::set_global_default(subscriber(format, filter, std::io::stderr))
-            .is_ok(),
-    )
+    // `try_init` also installs the `log` -> `tracing` bridge, so records from crates that log
+    // through `log` (tokio-modbus) reach the same filter and output.
+    Ok(subscriber(format, filter, std::io::stderr)
+        .try_init()
+        .is_ok())
 }
 
 #[cfg(test)]
@@ -201,6 +203,49 @@ mod tests {
         assert!("xml".parse::<LogFormat>().is_err());
         let f: LogFormat = serde_json::from_str("\"json\"").unwrap();
         assert_eq!(f, LogFormat::Json);
+    }
+
+    /// The real thing: `init` in a fresh child process writes JSON lines to stderr, with
+    /// `RUST_LOG` taking precedence over the configured filter.
+    #[test]
+    fn init_writes_json_to_stderr_in_a_child_process() {
+        const CHILD: &str = "ANTISWAY_LOGGING_TEST_CHILD";
+        if std::env::var_os(CHILD).is_some() {
+            assert!(init(LogFormat::Json, Some("warn")).unwrap());
+            tracing::debug!(target: "antisway::probe", cycle = 7, "debug kept by RUST_LOG");
+            tracing::trace!(target: "antisway::probe", "trace dropped");
+            return;
+        }
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "telemetry::logging::tests::init_writes_json_to_stderr_in_a_child_process",
+                "--test-threads=1",
+                "--nocapture",
+            ])
+            .env(CHILD, "1")
+            .env("RUST_LOG", "antisway=debug")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        let lines: Vec<serde_json::Value> = stderr
+            .lines()
+            .filter(|l| l.starts_with('{'))
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(lines.len(), 1, "{stderr}");
+        assert_eq!(lines[0]["level"], "DEBUG");
+        assert_eq!(lines[0]["target"], "antisway::probe");
+        assert_eq!(lines[0]["cycle"], 7);
+        assert!(
+            !String::from_utf8_lossy(&out.stdout).contains("debug kept"),
+            "logs must not go to stdout"
+        );
     }
 
     #[test]
