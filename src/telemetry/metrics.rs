@@ -1,7 +1,7 @@
 //! The daemon's Prometheus metrics, in one registry owned by [`Metrics`].
 //!
 //! Naming follows the Prometheus conventions: `antisway_` prefix, base SI units in the name
-//! (`_seconds`, `_meters`, `_kilograms`, `_radians`, `_hertz`), `_total` on counters.
+//! (`_seconds`, `_meters`, `_grams`, `_radians`, `_hertz`), `_total` on counters.
 //! Every labelled child is resolved once at construction, so the per-cycle update path
 //! ([`Metrics::observe_cycle`] and the counters) does atomic stores/adds only: no allocation,
 //! no label hashing, no lock.
@@ -14,6 +14,7 @@ use prometheus::{
 };
 use thiserror::Error;
 
+use super::process::ProcessMetrics;
 use crate::control::io::Mode;
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
@@ -27,10 +28,12 @@ pub const CYCLE_BUCKET_FACTORS: [f64; 9] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0
 
 /// Fault reasons pre-declared at zero so that `rate()` and alerts work before the first fault.
 /// Any other reason string passed to [`Metrics::fault`] is added on first use.
-pub const DEFAULT_FAULT_REASONS: [&str; 10] = [
+pub const DEFAULT_FAULT_REASONS: [&str; 12] = [
     "plc_unreachable",
     "modbus_timeout",
     "modbus_exception",
+    "modbus_protocol",
+    "invalid_input",
     "plc_heartbeat_frozen",
     "stale_input",
     "non_finite_input",
@@ -183,7 +186,7 @@ pub struct CycleSample {
     pub trolley_velocity: f64,
     /// Hoist (unstretched cable) length [m].
     pub hoist_length: f64,
-    /// Load-cell mass [kg].
+    /// Load-cell mass [kg] (exported in grams).
     pub mass: f64,
     /// The operator's trolley acceleration demand [m/s^2].
     pub operator_demand: f64,
@@ -312,6 +315,7 @@ pub struct Metrics {
     mode: ModeGauges,
     faults: IntCounterVec,
     invalid_inputs: SignalCounters,
+    process: ProcessMetrics,
 }
 
 impl std::fmt::Debug for Metrics {
@@ -481,7 +485,10 @@ impl Metrics {
             Ok(g)
         };
 
+        let process = ProcessMetrics::register(&registry)?;
+
         Ok(Self {
+            process,
             cycle_duration,
             cycles: counter(
                 &registry,
@@ -541,8 +548,8 @@ impl Metrics {
                 "Hoist (unstretched cable) length read from the PLC.",
             )?,
             mass: nan_gauge(
-                "antisway_load_mass_kilograms",
-                "Suspended mass from the load cell.",
+                "antisway_load_mass_grams",
+                "Suspended mass from the load cell (grams: the Prometheus base unit for mass).",
             )?,
             trolley_position: nan_gauge(
                 "antisway_trolley_position_meters",
@@ -567,7 +574,8 @@ impl Metrics {
         self.trolley_position.set(s.trolley_position);
         self.trolley_velocity.set(s.trolley_velocity);
         self.hoist_length.set(s.hoist_length);
-        self.mass.set(s.mass);
+        // Prometheus' base unit for mass is the gram (promtool lints `_kilograms`).
+        self.mass.set(s.mass * 1000.0);
         self.operator_demand.set(s.operator_demand);
         self.command.set(s.command);
         self.sway_angle.set(s.sway_angle);
@@ -647,8 +655,10 @@ impl Metrics {
         self.cycles.get()
     }
 
-    /// Render every metric in the Prometheus text exposition format ([`CONTENT_TYPE`]).
+    /// Render every metric in the Prometheus text exposition format ([`CONTENT_TYPE`]),
+    /// after re-reading the `process_*` values from `/proc/self`.
     pub fn encode(&self) -> String {
+        self.process.refresh();
         let families = self.registry.gather();
         let mut buf = Vec::with_capacity(8 * 1024);
         // Cannot fail here: the registry prunes empty families, names were validated at
@@ -753,7 +763,7 @@ mod tests {
             2.0
         );
         assert_eq!(sample_value(&t, "antisway_hoist_length_meters"), 25.0);
-        assert_eq!(sample_value(&t, "antisway_load_mass_kilograms"), 30_000.0);
+        assert_eq!(sample_value(&t, "antisway_load_mass_grams"), 30_000_000.0);
         assert_eq!(sample_value(&t, "antisway_trolley_position_meters"), 12.5);
         assert_eq!(
             sample_value(&t, "antisway_trolley_velocity_meters_per_second"),
@@ -900,7 +910,12 @@ mod tests {
     fn every_metric_is_prefixed_and_counters_end_in_total() {
         let m = Metrics::new(Duration::from_millis(10)).unwrap();
         for mf in m.registry().gather() {
-            assert!(mf.name().starts_with("antisway_"), "{}", mf.name());
+            // The standard process_* names are shared by every Prometheus client library.
+            assert!(
+                mf.name().starts_with("antisway_") || mf.name().starts_with("process_"),
+                "{}",
+                mf.name()
+            );
             if mf.get_field_type() == prometheus::proto::MetricType::COUNTER {
                 assert!(mf.name().ends_with("_total"), "{}", mf.name());
             }
