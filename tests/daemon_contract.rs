@@ -186,7 +186,8 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
         wait_until(Duration::from_secs(2), || d.readyz().0 == 503).is_some(),
         "readyz stayed ready"
     );
-    std::thread::sleep(Duration::from_millis(500));
+    // a 3 s outage: the reconnect backoff reaches its 1 s cap
+    std::thread::sleep(Duration::from_millis(3000));
     let m = d.metrics();
     assert_eq!(
         metric(&m, "antisway_mode{mode=\"fault\"}"),
@@ -200,10 +201,8 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
         plc.image.u16(STATUS) & ACTIVE != 0
     })
     .expect("never ACTIVE again");
-    assert!(
-        took < Duration::from_secs(2) + Duration::from_millis(1200),
-        "took {took:?}"
-    );
+    eprintln!("reconnected and ACTIVE {took:?} after the PLC came back");
+    assert!(took < Duration::from_secs(2), "took {took:?}");
     assert!(wait_until(Duration::from_secs(1), || d.readyz().0 == 200).is_some());
     let m = d.metrics();
     assert!(

@@ -164,10 +164,14 @@ impl TestPlc {
         self.rt = Some(rt);
     }
 
-    /// Drops the server and every connection.
+    /// Drops the server and every connection, and clears the daemon -> PLC registers (a
+    /// restarted PLC starts from zero).
     pub fn stop(&mut self) {
         if let Some(rt) = self.rt.take() {
             rt.shutdown_timeout(Duration::from_millis(100));
+        }
+        for a in 100..110 {
+            self.image.set_u16(a, 0);
         }
     }
 }
