@@ -1,0 +1,14 @@
+//! The simulated crane: a pure plant (the nonlinear model with drives, an operator program,
+//! sensors and disturbances) described by scenario files, and an offline closed-loop runner
+//! that puts a controller in the loop and measures how well it removes the sway.
+
+pub mod drive;
+pub mod gust;
+pub mod hoist;
+pub mod operator;
+pub mod plant;
+pub mod scenario;
+pub mod sensor;
+
+pub use plant::{Measurements, Plant, Truth};
+pub use scenario::{Scenario, ScenarioError};

@@ -1,0 +1,386 @@
+//! The simulated crane: the nonlinear model (Eq. 22-27) with a trolley drive, a hoist
+//! drive, an operator program, measurement models and an optional gust.
+//!
+//! Pure and deterministic: no clocks, no I/O. Time advances only through [`Plant::step`];
+//! the same plant runs inside the offline closed-loop simulator and, wrapped by a Modbus
+//! server, as the simulated PLC.
+
+use crate::control::ControllerInputs;
+use crate::model::{nonlinear::lateral_offset, CraneParams, NonlinearModel, State, Trolley};
+
+use super::drive::TrolleyDrive;
+use super::gust::{step_with_force, Gust};
+use super::hoist::HoistDrive;
+use super::operator::OperatorProgram;
+use super::scenario::{Scenario, ScenarioError};
+use super::sensor::{LoadCell, SwaySensor};
+
+/// What the PLC (and so the controller) can measure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurements {
+    /// Plant time [s].
+    pub time: f64,
+    /// Trolley position [m].
+    pub trolley_position: f64,
+    /// Trolley velocity [m/s].
+    pub trolley_velocity: f64,
+    /// Hoist (unstretched cable) length [m].
+    pub cable_length: f64,
+    /// Load-cell reading [kg], with the scenario's gain error and noise.
+    pub mass: f64,
+    /// Sway-sensor reading [rad] with noise and latency; `None` without a sensor.
+    pub sway_angle: Option<f64>,
+    /// The operator's trolley acceleration demand for the coming interval [m/s^2].
+    pub operator_acceleration: f64,
+}
+
+impl Measurements {
+    /// The controller's view of these measurements.
+    pub fn controller_inputs(&self, enable: bool, shadow: bool) -> ControllerInputs {
+        ControllerInputs {
+            trolley_position: self.trolley_position,
+            trolley_velocity: self.trolley_velocity,
+            cable_length: self.cable_length,
+            mass: self.mass,
+            sway_angle: self.sway_angle,
+            operator_acceleration: self.operator_acceleration,
+            enable,
+            shadow,
+        }
+    }
+}
+
+/// What really happens (for metrics and plots; a controller never sees it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    pub time: f64,
+    /// Payload centre of mass and rotation.
+    pub payload: State,
+    /// Trolley position, velocity and the acceleration applied over the last step.
+    pub trolley: Trolley,
+    /// Unstretched cable length [m] and hoist rate [m/s].
+    pub cable_length: f64,
+    pub hoist_rate: f64,
+    /// True suspended mass [kg].
+    pub mass: f64,
+    /// True sway angle of the cable centre line [rad].
+    pub sway_angle: f64,
+    /// Payload lateral offset from the trolley, x - u [m]: the sway an operator sees.
+    pub lateral_offset: f64,
+    /// Where the operator's own motion puts the trolley: its demand integrated by an ideal
+    /// drive [m], and that motion's speed [m/s].
+    pub operator_position: f64,
+    pub operator_velocity: f64,
+    /// Gust force on the payload now [N].
+    pub gust_force: f64,
+}
+
+/// The simulated crane.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: NonlinearModel,
+    state: State,
+    time: f64,
+    physics_step: f64,
+    trolley: TrolleyDrive,
+    hoist: HoistDrive,
+    operator: OperatorProgram,
+    /// (pass, step) of the operator step seen last, to apply mass changes once.
+    operator_step: Option<(u64, usize)>,
+    operator_position: f64,
+    operator_velocity: f64,
+    sensor: SwaySensor,
+    load_cell: LoadCell,
+    gust: Option<Gust>,
+}
+
+impl Plant {
+    /// Builds the plant of `scenario` at rest: payload hanging still below the trolley.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
+        let params = scenario.crane.params()?;
+        let model = NonlinearModel::new(params, scenario.payload.mass)?;
+        let u0 = scenario.trolley.initial_position;
+        let lo0 = scenario.hoist.initial_length;
+        let state = model.equilibrium(u0, lo0);
+        let t = &scenario.trolley;
+        let operator = OperatorProgram::new(
+            &scenario.operator,
+            lo0,
+            scenario.hoist.max_acceleration,
+        );
+        let s = &scenario.sensor;
+        let seed = scenario.seed;
+        let mut plant = Self {
+            model,
+            state,
+            time: 0.0,
+            physics_step: scenario.simulation.physics_step,
+            trolley: TrolleyDrive::new(u0, t.max_acceleration, t.max_speed, t.lag),
+            hoist: HoistDrive::new(
+                lo0,
+                scenario.hoist.max_speed,
+                scenario.hoist.max_acceleration,
+            ),
+            operator,
+            operator_step: None,
+            operator_position: u0,
+            operator_velocity: 0.0,
+            sensor: SwaySensor::new(s.present, s.noise, s.latency, s.sample_period, seed, 0.0),
+            load_cell: LoadCell::new(
+                scenario.load_cell.gain_error_percent,
+                scenario.load_cell.noise,
+                seed ^ 0x9E37_79B9_7F4A_7C15,
+                scenario.payload.mass,
+            ),
+            gust: scenario.gust.as_ref().map(Gust::from),
+        };
+        plant.apply_operator_events();
+        Ok(plant)
+    }
+
+    /// Crane parameters of this plant.
+    pub fn params(&self) -> CraneParams {
+        self.model.params
+    }
+
+    /// Plant time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The operator program's timetable.
+    pub fn operator(&self) -> &OperatorProgram {
+        &self.operator
+    }
+
+    /// The gust, if the scenario has one.
+    pub fn gust(&self) -> Option<Gust> {
+        self.gust
+    }
+
+    /// True once a non-repeating operator program has run to its end.
+    pub fn operator_done(&self) -> bool {
+        self.time >= self.operator.end_time()
+    }
+
+    /// The operator's acceleration demand for the physics step starting now (evaluated
+    /// mid-step, so phase boundaries on the step grid are never missed by rounding).
+    fn operator_demand(&self) -> f64 {
+        self.operator.acceleration(self.time + 0.5 * self.physics_step)
+    }
+
+    /// What the PLC measures now.
+    pub fn measurements(&self) -> Measurements {
+        Measurements {
+            time: self.time,
+            trolley_position: self.trolley.position,
+            trolley_velocity: self.trolley.velocity,
+            cable_length: self.hoist.length,
+            mass: self.load_cell.reading(),
+            sway_angle: self.sensor.reading(),
+            operator_acceleration: self.operator_demand(),
+        }
+    }
+
+    /// The true state now.
+    pub fn truth(&self) -> Truth {
+        let u = self.trolley.position;
+        Truth {
+            time: self.time,
+            payload: self.state,
+            trolley: Trolley {
+                position: u,
+                velocity: self.trolley.velocity,
+                acceleration: self.trolley.acceleration,
+            },
+            cable_length: self.hoist.length,
+            hoist_rate: self.hoist.rate,
+            mass: self.model.mass,
+            sway_angle: self.model.sway_angle(&self.state, u),
+            lateral_offset: lateral_offset(&self.state, u),
+            operator_position: self.operator_position,
+            operator_velocity: self.operator_velocity,
+            gust_force: self.gust.map_or(0.0, |g| g.force_at(self.time)),
+        }
+    }
+
+    /// Applies mass changes of an operator step that has just begun.
+    fn apply_operator_events(&mut self) {
+        let now = self.operator.step_index(self.time + 0.5 * self.physics_step);
+        if now != self.operator_step {
+            if let Some((_, i)) = now {
+                if let Some(m) = self.operator.mass_at_step(i) {
+                    self.model.mass = m;
+                }
+            }
+            self.operator_step = now;
+        }
+    }
+
+    /// Advances the plant by `dt` seconds with the trolley drive commanded to accelerate at
+    /// `trolley_acceleration_command` [m/s^2] (held over `dt`; the PLC forwards either the
+    /// controller's command or the operator demand). `dt` is split into physics steps of at
+    /// most the scenario's physics step. A non-finite or non-positive `dt` does nothing.
+    pub fn step(&mut self, trolley_acceleration_command: f64, dt: f64) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        let n = ((dt / self.physics_step) - 1e-9).ceil().max(1.0) as u64;
+        let h = dt / n as f64;
+        for _ in 0..n {
+            self.physics_tick(trolley_acceleration_command, h);
+        }
+    }
+
+    fn physics_tick(&mut self, command: f64, h: f64) {
+        self.apply_operator_events();
+        let mid = self.time + 0.5 * h;
+        // Reference motion: the operator's demand through an ideal drive.
+        let a_op = self.operator.acceleration(mid);
+        self.operator_position += self.operator_velocity * h + 0.5 * a_op * h * h;
+        self.operator_velocity += a_op * h;
+
+        let hd = self.operator.hoist(mid);
+        let hoist = self.hoist.step(hd.target, hd.speed, h);
+        let trolley = self.trolley.step(command, h);
+        let force = self.gust.map_or(0.0, |g| g.force_at(mid));
+        if force == 0.0 {
+            self.model.step(&mut self.state, trolley, hoist, h);
+        } else {
+            step_with_force(&self.model, &mut self.state, trolley, hoist, force, h);
+        }
+        self.time += h;
+        let angle = self.model.sway_angle(&self.state, self.trolley.position);
+        self.sensor.observe(self.time, angle);
+        self.load_cell.observe(self.model.mass);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(extra: &str) -> Scenario {
+        let text = format!(
+            r#"
+name = "t"
+seed = 5
+[payload]
+mass = 50000.0
+[hoist]
+initial_length = 15.0
+{extra}
+[[operator.steps]]
+travel = {{ distance = 40.0, speed = 3.0, acceleration = 0.5 }}
+hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
+"#
+        );
+        Scenario::from_toml_str(&text, "inline").unwrap()
+    }
+
+    #[test]
+    fn open_loop_move_follows_the_operator_and_swings() {
+        let mut p = Plant::new(&scenario("")).unwrap();
+        let mut peak: f64 = 0.0;
+        while p.time() < 40.0 {
+            let m = p.measurements();
+            p.step(m.operator_acceleration, 0.01);
+            peak = peak.max(p.truth().lateral_offset.abs());
+        }
+        let t = p.truth();
+        assert!(p.operator_done());
+        assert!((t.trolley.position - 40.0).abs() < 1e-3, "{}", t.trolley.position);
+        assert!((t.operator_position - 40.0).abs() < 1e-6);
+        assert!(t.trolley.velocity.abs() < 1e-6);
+        assert!((t.cable_length - 35.0).abs() < 1e-9);
+        // 0.5 m/s^2 on an 18.5..38.5 m pendulum (lo + R): quasi-static offset a/g * L =
+        // 0.9..1.9 m; the deceleration step adds up to twice its own on top of the swing
+        // left from the acceleration.
+        assert!(peak > 0.9 && peak < 6.0, "{peak}");
+        let m = p.measurements();
+        assert!((m.sway_angle.unwrap() - t.sway_angle).abs() < 1e-12);
+    }
+
+    #[test]
+    fn measurements_carry_the_sensor_and_load_cell_errors() {
+        let p = Plant::new(&scenario(
+            "[sensor]\npresent = false\n[load_cell]\ngain_error_percent = 20.0",
+        ))
+        .unwrap();
+        let m = p.measurements();
+        assert_eq!(m.sway_angle, None);
+        assert!((m.mass - 60e3).abs() < 1e-6);
+        let i = m.controller_inputs(true, false);
+        assert!(i.enable && i.sway_angle.is_none() && i.cable_length == 15.0);
+    }
+
+    #[test]
+    fn noisy_runs_are_reproducible() {
+        let s = scenario("[sensor]\nnoise = 0.001\nlatency = 0.02\n[load_cell]\nnoise = 100.0");
+        let run = |s: &Scenario| {
+            let mut p = Plant::new(s).unwrap();
+            let mut out = Vec::new();
+            for _ in 0..500 {
+                let m = p.measurements();
+                out.push((m.sway_angle.unwrap(), m.mass));
+                p.step(m.operator_acceleration, 0.01);
+            }
+            out
+        };
+        let a = run(&s);
+        assert_eq!(a, run(&s));
+        let mut s2 = s.clone();
+        s2.seed = 6;
+        assert_ne!(a, run(&s2));
+    }
+
+    #[test]
+    fn bad_commands_and_steps_are_harmless() {
+        let mut p = Plant::new(&scenario("")).unwrap();
+        p.step(f64::NAN, 0.01);
+        p.step(1e9, f64::NAN);
+        p.step(1e9, -1.0);
+        p.step(f64::INFINITY, 0.01);
+        let t = p.truth();
+        assert!(t.trolley.position.is_finite() && t.payload.x.is_finite());
+        assert!(t.trolley.acceleration.abs() <= 1.0 + 1e-12);
+    }
+
+    #[test]
+    fn mass_changes_at_pick_up() {
+        let text = r#"
+name = "cycle"
+[payload]
+mass = 10000.0
+[hoist]
+initial_length = 20.0
+[operator]
+repeat = true
+[[operator.steps]]
+mass = 40000.0
+wait = 2.0
+[[operator.steps]]
+travel = { distance = 10.0, speed = 2.0, acceleration = 0.5 }
+[[operator.steps]]
+mass = 10000.0
+wait = 2.0
+[[operator.steps]]
+travel = { distance = -10.0, speed = 2.0, acceleration = 0.5 }
+"#;
+        let s = Scenario::from_toml_str(text, "inline").unwrap();
+        let mut p = Plant::new(&s).unwrap();
+        assert_eq!(p.truth().mass, 40e3);
+        let c = p.operator().cycle_duration();
+        let mut masses = Vec::new();
+        while p.time() < 2.0 * c + 1.0 {
+            let m = p.measurements();
+            p.step(m.operator_acceleration, 0.01);
+            masses.push(p.truth().mass);
+        }
+        assert!(!p.operator_done());
+        assert!(masses.contains(&10e3));
+        assert_eq!(p.truth().mass, 40e3);
+        assert!(p.truth().trolley.position.abs() < 1e-3, "{}", p.truth().trolley.position);
+    }
+}
