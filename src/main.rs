@@ -19,12 +19,15 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// Offline closed-loop runs of the controller variants on the nonlinear model.
+    Simulate(cli::simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
+        Command::Simulate(args) => cli::simulate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -47,7 +47,9 @@ impl TrolleyDrive {
         } else {
             self.lagged = command;
         }
-        let mut a = self.lagged.clamp(-self.max_acceleration, self.max_acceleration);
+        let mut a = self
+            .lagged
+            .clamp(-self.max_acceleration, self.max_acceleration);
         // Never overspeed: the speed at the end of the step stays within +-max_speed.
         let lo = (-self.max_speed - self.velocity) / h;
         let hi = (self.max_speed - self.velocity) / h;
@@ -93,7 +95,11 @@ mod tests {
         }
         assert!((d.velocity - 3.5).abs() < 1e-12);
         // 3.5 s at 1 m/s^2 then 6.5 s at 3.5 m/s: 6.125 + 22.75 m
-        assert!((d.position - (6.125 + 22.75)).abs() < 0.01, "{}", d.position);
+        assert!(
+            (d.position - (6.125 + 22.75)).abs() < 0.01,
+            "{}",
+            d.position
+        );
         d.step(f64::NAN, 1e-3);
         assert!(d.position.is_finite() && d.acceleration == 0.0);
     }

@@ -76,12 +76,7 @@ pub fn step_with_force(
 ) {
     let ax = force / m.mass;
     let h2 = 0.5 * dt;
-    let at = |t: f64| {
-        (
-            trolley.advanced(t).position,
-            hoist.length + hoist.rate * t,
-        )
-    };
+    let at = |t: f64| (trolley.advanced(t).position, hoist.length + hoist.rate * t);
     let (u0, l0) = at(0.0);
     let (um, lm) = at(h2);
     let (u1, l1) = at(dt);

@@ -12,3 +12,6 @@ pub mod sensor;
 
 pub use plant::{Measurements, Plant, Truth};
 pub use scenario::{Scenario, ScenarioError};
+pub mod closed_loop;
+pub mod metrics;
+pub mod variant;

@@ -317,7 +317,11 @@ mod tests {
     fn forty_metre_move_reaches_40_m_and_stops() {
         let p = program(vec![travel(40.0)], false);
         // 3 m/s at 0.5 m/s^2: 6 s + 7.33 s + 6 s = 19.33 s (the rigid-body minimum).
-        assert!((p.last_travel_end() - 19.33).abs() < 0.011, "{}", p.last_travel_end());
+        assert!(
+            (p.last_travel_end() - 19.33).abs() < 0.011,
+            "{}",
+            p.last_travel_end()
+        );
         let (x, v) = integrate(&p, 1e-3, 25.0);
         assert!((x - 40.0).abs() < 1e-6, "x = {x}");
         assert!(v.abs() < 1e-9, "v = {v}");

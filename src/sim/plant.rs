@@ -104,11 +104,8 @@ impl Plant {
         let lo0 = scenario.hoist.initial_length;
         let state = model.equilibrium(u0, lo0);
         let t = &scenario.trolley;
-        let operator = OperatorProgram::new(
-            &scenario.operator,
-            lo0,
-            scenario.hoist.max_acceleration,
-        );
+        let operator =
+            OperatorProgram::new(&scenario.operator, lo0, scenario.hoist.max_acceleration);
         let s = &scenario.sensor;
         let seed = scenario.seed;
         let mut plant = Self {
@@ -167,7 +164,8 @@ impl Plant {
     /// The operator's acceleration demand for the physics step starting now (evaluated
     /// mid-step, so phase boundaries on the step grid are never missed by rounding).
     fn operator_demand(&self) -> f64 {
-        self.operator.acceleration(self.time + 0.5 * self.physics_step)
+        self.operator
+            .acceleration(self.time + 0.5 * self.physics_step)
     }
 
     /// What the PLC measures now.
@@ -207,7 +205,9 @@ impl Plant {
 
     /// Applies mass changes of an operator step that has just begun.
     fn apply_operator_events(&mut self) {
-        let now = self.operator.step_index(self.time + 0.5 * self.physics_step);
+        let now = self
+            .operator
+            .step_index(self.time + 0.5 * self.physics_step);
         if now != self.operator_step {
             if let Some((_, i)) = now {
                 if let Some(m) = self.operator.mass_at_step(i) {
@@ -290,7 +290,11 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
         }
         let t = p.truth();
         assert!(p.operator_done());
-        assert!((t.trolley.position - 40.0).abs() < 1e-3, "{}", t.trolley.position);
+        assert!(
+            (t.trolley.position - 40.0).abs() < 1e-3,
+            "{}",
+            t.trolley.position
+        );
         assert!((t.operator_position - 40.0).abs() < 1e-6);
         assert!(t.trolley.velocity.abs() < 1e-6);
         assert!((t.cable_length - 35.0).abs() < 1e-9);
@@ -381,6 +385,10 @@ travel = { distance = -10.0, speed = 2.0, acceleration = 0.5 }
         assert!(!p.operator_done());
         assert!(masses.contains(&10e3));
         assert_eq!(p.truth().mass, 40e3);
-        assert!(p.truth().trolley.position.abs() < 1e-3, "{}", p.truth().trolley.position);
+        assert!(
+            p.truth().trolley.position.abs() < 1e-3,
+            "{}",
+            p.truth().trolley.position
+        );
     }
 }

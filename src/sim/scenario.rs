@@ -406,11 +406,17 @@ impl Scenario {
         if self.sensor.latency > 5.0 {
             return Err(invalid(
                 "sensor.latency",
-                format!("{} s is beyond any usable sway sensor: use 0 .. 5 s", self.sensor.latency),
+                format!(
+                    "{} s is beyond any usable sway sensor: use 0 .. 5 s",
+                    self.sensor.latency
+                ),
             ));
         }
         non_negative("sensor.sample_period", self.sensor.sample_period)?;
-        let gain = finite("load_cell.gain_error_percent", self.load_cell.gain_error_percent)?;
+        let gain = finite(
+            "load_cell.gain_error_percent",
+            self.load_cell.gain_error_percent,
+        )?;
         if gain <= -90.0 || gain > 1000.0 {
             return Err(invalid(
                 "load_cell.gain_error_percent",
@@ -470,7 +476,10 @@ impl Scenario {
                 if v > self.trolley.max_speed {
                     return Err(invalid(
                         key("travel.speed"),
-                        format!("{v} m/s is above trolley.max_speed ({} m/s)", self.trolley.max_speed),
+                        format!(
+                            "{v} m/s is above trolley.max_speed ({} m/s)",
+                            self.trolley.max_speed
+                        ),
                     ));
                 }
                 let a = positive(&key("travel.acceleration"), t.acceleration)?;
@@ -490,14 +499,19 @@ impl Scenario {
                 if to <= min_lo {
                     return Err(invalid(
                         key("hoist.to"),
-                        format!("{to} m is too short for this reeving: use more than {min_lo:.2} m"),
+                        format!(
+                            "{to} m is too short for this reeving: use more than {min_lo:.2} m"
+                        ),
                     ));
                 }
                 let v = positive(&key("hoist.speed"), h.speed)?;
                 if v > self.hoist.max_speed {
                     return Err(invalid(
                         key("hoist.speed"),
-                        format!("{v} m/s is above hoist.max_speed ({} m/s)", self.hoist.max_speed),
+                        format!(
+                            "{v} m/s is above hoist.max_speed ({} m/s)",
+                            self.hoist.max_speed
+                        ),
                     ));
                 }
                 non_negative(&key("hoist.delay"), h.delay)?;
@@ -562,7 +576,10 @@ travel = { distance = 40.0, speed = 3.0, acceleration = 0.5 }
     fn bad_value_names_the_key() {
         let text = MINIMAL.replace("speed = 3.0", "speed = 9.0");
         let e = Scenario::from_toml_str(&text, "inline").unwrap_err();
-        assert!(e.to_string().contains("operator.steps[0].travel.speed"), "{e}");
+        assert!(
+            e.to_string().contains("operator.steps[0].travel.speed"),
+            "{e}"
+        );
         let text = MINIMAL.replace("initial_length = 25.0", "initial_length = 2.0");
         let e = Scenario::from_toml_str(&text, "inline").unwrap_err();
         assert!(e.to_string().contains("hoist.initial_length"), "{e}");
@@ -570,7 +587,10 @@ travel = { distance = 40.0, speed = 3.0, acceleration = 0.5 }
 
     #[test]
     fn repeating_program_must_close() {
-        let text = MINIMAL.replace("[[operator.steps]]", "[operator]\nrepeat = true\n[[operator.steps]]");
+        let text = MINIMAL.replace(
+            "[[operator.steps]]",
+            "[operator]\nrepeat = true\n[[operator.steps]]",
+        );
         let e = Scenario::from_toml_str(&text, "inline").unwrap_err();
         assert!(e.to_string().contains("operator.repeat"), "{e}");
     }

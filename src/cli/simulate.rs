@@ -1,0 +1,210 @@
+//! `antisway simulate --scenario FILE [--variants LIST] [--out DIR]`: offline closed-loop runs
+//! of the controller variants on the nonlinear model, a metrics table on stdout and, with
+//! `--out`, per-variant CSV time series, a metrics CSV and SVG time plots.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use rayon::prelude::*;
+
+use antisway::plot::{self, Chart, Series};
+use antisway::sim::closed_loop::Run;
+use antisway::sim::metrics::Sample;
+use antisway::sim::variant::{run_variant, Variant};
+use antisway::sim::Scenario;
+
+use super::UsageError;
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Scenario file (TOML), e.g. config/scenarios/grid_80t_15m.toml.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Comma-separated controller variants, or "all".
+    #[arg(long, default_value = "all")]
+    pub variants: String,
+    /// Directory for CSV time series, the metrics CSV and SVG plots.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Parses the `--variants` list.
+pub fn parse_variants(list: &str) -> Result<Vec<Variant>, UsageError> {
+    if list.trim() == "all" {
+        return Ok(Variant::ALL.to_vec());
+    }
+    list.split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| {
+            Variant::parse(s).ok_or_else(|| {
+                UsageError(format!(
+                    "--variants: unknown variant {s:?}; use \"all\" or some of {}",
+                    Variant::names()
+                ))
+            })
+        })
+        .collect()
+}
+
+fn mm(v: f64) -> String {
+    format!("{:.0}", v * 1000.0)
+}
+
+/// The metrics table as printed on stdout.
+pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "scenario {}: {}", scenario.name, scenario.description);
+    let _ = writeln!(
+        s,
+        "{:<15} {:>10} {:>13} {:>10} {:>12} {:>13} {:>9}",
+        "variant",
+        "peak [mm]",
+        "residual [mm]",
+        "settle [s]",
+        "transfer [s]",
+        "final err [mm]",
+        "max |a|"
+    );
+    for (v, r) in runs {
+        let m = &r.metrics;
+        let settle = m
+            .settle_time
+            .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
+        let _ = writeln!(
+            s,
+            "{:<15} {:>10} {:>13} {:>10} {:>12.2} {:>13} {:>9.3}{}",
+            v.name(),
+            mm(m.peak_sway),
+            mm(m.residual_sway),
+            settle,
+            m.transfer_time,
+            mm(m.final_position_error),
+            m.max_command,
+            if m.window_complete {
+                ""
+            } else {
+                "  (residual window cut by the run end)"
+            }
+        );
+    }
+    s
+}
+
+fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow::Result<()> {
+    let path = out.join(format!("{}_metrics.csv", scenario.name));
+    let mut f =
+        std::fs::File::create(&path).with_context(|| format!("create {}", path.display()))?;
+    writeln!(
+        f,
+        "scenario,variant,peak_sway_m,residual_sway_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete"
+    )?;
+    for (v, r) in runs {
+        let m = &r.metrics;
+        writeln!(
+            f,
+            "{},{},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{}",
+            scenario.name,
+            v.name(),
+            m.peak_sway,
+            m.residual_sway,
+            m.settle_time
+                .map_or_else(String::new, |t| format!("{t:.3}")),
+            m.transfer_time,
+            m.final_position_error,
+            m.stop_time,
+            m.max_command,
+            m.window_complete
+        )?;
+    }
+    for (v, r) in runs {
+        let path = out.join(format!("{}_{}.csv", scenario.name, v.name()));
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(&path).with_context(|| format!("create {}", path.display()))?,
+        );
+        writeln!(
+            f,
+            "t_s,trolley_position_m,trolley_velocity_m_s,command_m_s2,operator_acceleration_m_s2,lateral_offset_m,sway_angle_rad,sway_angle_used_rad,frequency_hz,cable_length_m,mass_kg,operator_position_m"
+        )?;
+        for s in &r.samples {
+            writeln!(
+                f,
+                "{:.3},{:.6},{:.6},{:.6},{:.6},{:.6},{:.7},{:.7},{:.6},{:.4},{:.1},{:.6}",
+                s.t,
+                s.trolley_position,
+                s.trolley_velocity,
+                s.command,
+                s.operator_acceleration,
+                s.lateral_offset,
+                s.sway_angle,
+                s.sway_angle_used,
+                s.frequency_hz,
+                s.cable_length,
+                s.mass,
+                s.operator_position
+            )?;
+        }
+        f.flush()?;
+    }
+    Ok(())
+}
+
+/// Picks the plotted quantity out of a sample.
+type Pick = fn(&Sample) -> f64;
+
+fn write_plots(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow::Result<()> {
+    // Every 5th sample (50 ms) is plenty for a 0.1 Hz sway and keeps the SVGs small.
+    let series = |f: Pick| -> Vec<Series> {
+        runs.iter()
+            .map(|(v, r)| {
+                Series::line(
+                    v.name(),
+                    r.samples.iter().step_by(5).map(|s| (s.t, f(s))).collect(),
+                )
+            })
+            .collect()
+    };
+    let charts: [(&str, &str, Pick); 3] = [
+        ("sway", "payload offset x - u [m]", |s| s.lateral_offset),
+        ("trolley", "trolley position [m]", |s| s.trolley_position),
+        ("command", "trolley acceleration command [m/s^2]", &|s| {
+            s.command
+        }),
+    ];
+    for (tag, y_label, f) in charts {
+        let path = out.join(format!("{}_{}.svg", scenario.name, tag));
+        let title = format!("{}: {}", scenario.name, y_label);
+        plot::write_svg(
+            &path,
+            Chart {
+                title: &title,
+                x_label: "t [s]",
+                y_label,
+            },
+            &series(f),
+        )?;
+    }
+    Ok(())
+}
+
+pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
+    let scenario = Scenario::from_file(&args.scenario).map_err(|e| UsageError(e.to_string()))?;
+    let variants = parse_variants(&args.variants)?;
+    if variants.is_empty() {
+        return Err(UsageError("--variants: give at least one variant".into()).into());
+    }
+    let runs: Vec<(Variant, Run)> = variants
+        .par_iter()
+        .map(|&v| run_variant(&scenario, v).map(|r| (v, r)))
+        .collect::<Result<_, _>>()?;
+    print!("{}", table(&scenario, &runs));
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
+        write_csv(out, &scenario, &runs)?;
+        write_plots(out, &scenario, &runs)?;
+        println!("wrote CSV and SVG files to {}", out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,98 @@
+//! Offline closed-loop runs: the plant at its physics step, a controller at its cycle
+//! period, the PLC contract in between (the controller's command goes to the drive).
+//!
+//! The loop is the daemon's cycle without the network: read the measurements, run one
+//! controller step, hold its command over one cycle period.
+
+use crate::control::{ControllerInputs, ControllerOutputs};
+
+use super::metrics::{self, Metrics, MetricsSpec, Sample};
+use super::plant::Plant;
+use super::scenario::{Scenario, ScenarioError};
+
+/// Anything that turns one cycle's inputs into a trolley acceleration command.
+pub trait LoopController {
+    fn cycle(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs;
+}
+
+/// A recorded run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    pub samples: Vec<Sample>,
+    pub metrics: Metrics,
+}
+
+/// Length of a run of `scenario` [s]: its `simulation.duration`, or the end of the operator
+/// program (one pass for a repeating one) plus 70 s, time for a shaper's extra period and
+/// the 30 s residual window.
+pub fn run_duration(scenario: &Scenario, plant: &Plant) -> f64 {
+    scenario.simulation.duration.unwrap_or_else(|| {
+        let op = plant.operator();
+        let end = op.cycle_duration();
+        let gust = plant.gust().map_or(0.0, |g| g.end());
+        end.max(gust) + 70.0
+    })
+}
+
+/// Start of the first trolley move of the program [s] (0 without one).
+fn move_start(plant: &Plant) -> f64 {
+    // The program is a timetable: scan it at the quantum for the first non-zero demand.
+    let op = plant.operator();
+    let end = op.cycle_duration();
+    let q = 0.001;
+    let mut t = 0.0;
+    while t < end {
+        if op.acceleration(t + 0.5 * q) != 0.0 {
+            return t;
+        }
+        t += q;
+    }
+    0.0
+}
+
+/// Runs `scenario` with `controller` in the loop (or, with `None`, the operator demand
+/// straight to the drive: no anti-sway) and computes the metrics.
+pub fn run(
+    scenario: &Scenario,
+    mut controller: Option<&mut dyn LoopController>,
+) -> Result<Run, ScenarioError> {
+    let mut plant = Plant::new(scenario)?;
+    let cycle = scenario.simulation.cycle_period;
+    let duration = run_duration(scenario, &plant);
+    let n = (duration / cycle).ceil().max(1.0) as usize;
+    let mut samples = Vec::with_capacity(n + 1);
+    for _ in 0..=n {
+        let m = plant.measurements();
+        let truth = plant.truth();
+        let (command, out) = match controller.as_mut() {
+            Some(c) => {
+                let out = c.cycle(&m.controller_inputs(true, false), cycle);
+                (out.acceleration, Some(out))
+            }
+            None => (m.operator_acceleration, None),
+        };
+        samples.push(Sample {
+            t: truth.time,
+            trolley_position: truth.trolley.position,
+            trolley_velocity: truth.trolley.velocity,
+            command,
+            operator_acceleration: m.operator_acceleration,
+            lateral_offset: truth.lateral_offset,
+            sway_angle: truth.sway_angle,
+            sway_angle_used: out.map_or(f64::NAN, |o| o.sway_angle),
+            frequency_hz: out.map_or(f64::NAN, |o| o.frequency_hz),
+            cable_length: truth.cable_length,
+            mass: truth.mass,
+            operator_position: truth.operator_position,
+        });
+        plant.step(command, cycle);
+    }
+    let spec = MetricsSpec {
+        move_start: move_start(&plant),
+        gust_end: plant.gust().map(|g| g.end()),
+        stop_speed: scenario.simulation.stop_speed,
+        settle_band: scenario.simulation.settle_band,
+    };
+    let metrics = metrics::compute(&samples, &spec);
+    Ok(Run { samples, metrics })
+}

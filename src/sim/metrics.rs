@@ -1,0 +1,186 @@
+//! Sway metrics of one closed-loop run, computed from its recorded time series.
+//!
+//! Definitions (the issue's, made exact):
+//! - the trolley *stops* at the first instant after its speed has fallen below
+//!   `stop_speed` for good at which it is below a tenth of that (so a trolley that decelerates
+//!   to rest stops when it reaches rest, and one still making small corrections is not
+//!   counted as travelling);
+//! - the *reference* time is that stop, or the end of the gust if that is later;
+//! - *peak sway*: max |x - u| from the start of the first move to the stop;
+//! - *residual sway*: max |x - u| from 5 s to 30 s after the reference time;
+//! - *settle time*: from the reference time until |x - u| stays within the settle band;
+//! - *transfer time*: from the start of the first move to the stop;
+//! - *final position error*: trolley position at the end of the run minus where the
+//!   operator's own motion (its demand through an ideal drive) ends.
+
+use serde::Serialize;
+
+/// One recorded controller cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time [s].
+    pub t: f64,
+    /// Trolley position [m] and velocity [m/s].
+    pub trolley_position: f64,
+    pub trolley_velocity: f64,
+    /// Acceleration command sent to the drive [m/s^2].
+    pub command: f64,
+    /// The operator's demand [m/s^2].
+    pub operator_acceleration: f64,
+    /// Payload lateral offset x - u [m] (true).
+    pub lateral_offset: f64,
+    /// True sway angle [rad].
+    pub sway_angle: f64,
+    /// Sway angle the controller used (measured or estimated) [rad]; NaN without controller.
+    pub sway_angle_used: f64,
+    /// Sway frequency the controller used [Hz]; NaN without controller.
+    pub frequency_hz: f64,
+    /// Unstretched cable length [m].
+    pub cable_length: f64,
+    /// True suspended mass [kg].
+    pub mass: f64,
+    /// Where the operator's own motion puts the trolley [m].
+    pub operator_position: f64,
+}
+
+/// Metrics of one run (lengths in metres, times in seconds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Metrics {
+    pub peak_sway: f64,
+    pub residual_sway: f64,
+    /// `None`: still outside the band near the end of the run.
+    pub settle_time: Option<f64>,
+    pub transfer_time: f64,
+    pub final_position_error: f64,
+    /// Time the trolley stopped [s] (see the module doc).
+    pub stop_time: f64,
+    /// Reference time of the residual window [s].
+    pub reference_time: f64,
+    /// Largest |command| [m/s^2].
+    pub max_command: f64,
+    /// False when the run ended before reference + 30 s (the residual window is short).
+    pub window_complete: bool,
+}
+
+/// What the metrics need besides the samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricsSpec {
+    /// Start of the first trolley move [s] (0 when there is none).
+    pub move_start: f64,
+    /// End of the gust [s], if any.
+    pub gust_end: Option<f64>,
+    pub stop_speed: f64,
+    pub settle_band: f64,
+}
+
+fn max_abs_offset(samples: &[Sample], from: f64, to: f64) -> f64 {
+    samples
+        .iter()
+        .filter(|s| s.t >= from && s.t <= to)
+        .map(|s| s.lateral_offset.abs())
+        .fold(0.0, f64::max)
+}
+
+/// Computes the metrics of a run from its samples (in time order).
+pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
+    let end = samples.last().map_or(0.0, |s| s.t);
+    // Last sample still travelling at stop_speed or more.
+    let last_fast = samples
+        .iter()
+        .rposition(|s| s.trolley_velocity.abs() >= spec.stop_speed);
+    let stop_time = match last_fast {
+        None => spec.move_start,
+        Some(i) => samples
+            .iter()
+            .skip(i)
+            .find(|s| s.trolley_velocity.abs() < 0.1 * spec.stop_speed)
+            .map_or(end, |s| s.t),
+    };
+    let reference_time = spec.gust_end.map_or(stop_time, |g| stop_time.max(g));
+    let peak_sway = max_abs_offset(samples, spec.move_start, stop_time);
+    let residual_sway = max_abs_offset(samples, reference_time + 5.0, reference_time + 30.0);
+    let last_out = samples
+        .iter()
+        .rposition(|s| s.t >= reference_time && s.lateral_offset.abs() > spec.settle_band);
+    let settle_time = match last_out.and_then(|i| samples.get(i)) {
+        None => Some(0.0),
+        Some(s) if s.t > end - 2.0 => None,
+        Some(s) => Some(s.t - reference_time),
+    };
+    let final_position_error = samples
+        .last()
+        .map_or(0.0, |s| s.trolley_position - s.operator_position);
+    let max_command = samples.iter().map(|s| s.command.abs()).fold(0.0, f64::max);
+    Metrics {
+        peak_sway,
+        residual_sway,
+        settle_time,
+        transfer_time: (stop_time - spec.move_start).max(0.0),
+        final_position_error,
+        stop_time,
+        reference_time,
+        max_command,
+        window_complete: end >= reference_time + 30.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64, v: f64, off: f64) -> Sample {
+        Sample {
+            t,
+            trolley_position: 0.0,
+            trolley_velocity: v,
+            command: 0.0,
+            operator_acceleration: 0.0,
+            lateral_offset: off,
+            sway_angle: 0.0,
+            sway_angle_used: f64::NAN,
+            frequency_hz: f64::NAN,
+            cable_length: 25.0,
+            mass: 5e4,
+            operator_position: 0.0,
+        }
+    }
+
+    #[test]
+    fn windows_follow_the_definitions() {
+        // Moves 1..10 s, then a sway of amplitude decaying 0.3 -> 0 over 60 s.
+        let mut s = Vec::new();
+        for k in 0..7000 {
+            let t = k as f64 * 0.01;
+            let v = if (1.0..10.0).contains(&t) { 1.0 } else { 0.0 };
+            let amp = if t < 10.0 {
+                0.5
+            } else {
+                0.3 * (1.0 - (t - 10.0) / 60.0)
+            };
+            s.push(sample(t, v, amp * (t * 0.8).sin()));
+        }
+        let m = compute(
+            &s,
+            &MetricsSpec {
+                move_start: 1.0,
+                gust_end: None,
+                stop_speed: 0.05,
+                settle_band: 0.05,
+            },
+        );
+        assert!((m.stop_time - 10.0).abs() < 0.011, "{}", m.stop_time);
+        assert!((m.transfer_time - 9.0).abs() < 0.011);
+        assert!((m.peak_sway - 0.5).abs() < 0.01);
+        // residual window 15..40 s: largest amplitude 0.3 * (1 - 5/60) = 0.275
+        assert!(
+            m.residual_sway <= 0.275 + 1e-9 && m.residual_sway > 0.26,
+            "{}",
+            m.residual_sway
+        );
+        // amp < 0.05 for t - 10 > 50 s; the last peak above the band is up to half a
+        // period (3.9 s) earlier
+        let st = m.settle_time.unwrap();
+        assert!(st > 46.0 && st < 50.1, "{st}");
+        assert!(m.window_complete);
+    }
+}

@@ -1,0 +1,98 @@
+//! The controller variants compared by `antisway simulate`: no control, input shapers tuned
+//! with Eq. 1 or Eq. 47, SSC feedback with either frequency or sensorless, and SSC on top of
+//! an Eq. 47 shaper.
+
+use std::fmt;
+
+use super::closed_loop::{self, Run};
+use super::scenario::{Scenario, ScenarioError};
+
+/// One controller configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Variant {
+    /// Operator demand straight to the drive.
+    None,
+    ZvEq1,
+    ZvdEq1,
+    ZvEq47,
+    ZvdEq47,
+    EiEq47,
+    SscEq1,
+    SscEq47,
+    /// SSC with the sway estimated from the trolley motion even when a sensor is fitted.
+    SscSensorless,
+    /// SSC feedback on top of an Eq. 47 ZV shaper on the operator demand.
+    SscZvEq47,
+    /// SSC feedback on top of an Eq. 47 ZVD shaper on the operator demand.
+    SscZvdEq47,
+}
+
+impl Variant {
+    /// Every variant, in table order.
+    pub const ALL: [Variant; 11] = [
+        Variant::None,
+        Variant::ZvEq1,
+        Variant::ZvdEq1,
+        Variant::ZvEq47,
+        Variant::ZvdEq47,
+        Variant::EiEq47,
+        Variant::SscEq1,
+        Variant::SscEq47,
+        Variant::SscSensorless,
+        Variant::SscZvEq47,
+        Variant::SscZvdEq47,
+    ];
+
+    /// The name used on the command line, in tables and in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::None => "none",
+            Variant::ZvEq1 => "zv-eq1",
+            Variant::ZvdEq1 => "zvd-eq1",
+            Variant::ZvEq47 => "zv-eq47",
+            Variant::ZvdEq47 => "zvd-eq47",
+            Variant::EiEq47 => "ei-eq47",
+            Variant::SscEq1 => "ssc-eq1",
+            Variant::SscEq47 => "ssc-eq47",
+            Variant::SscSensorless => "ssc-sensorless",
+            Variant::SscZvEq47 => "ssc+zv-eq47",
+            Variant::SscZvdEq47 => "ssc+zvd-eq47",
+        }
+    }
+
+    /// Parses a name as printed by [`Variant::name`].
+    pub fn parse(name: &str) -> Option<Variant> {
+        Variant::ALL.into_iter().find(|v| v.name() == name.trim())
+    }
+
+    /// All names, comma-separated (for help and error messages).
+    pub fn names() -> String {
+        Variant::ALL.map(Variant::name).join(",")
+    }
+}
+
+impl fmt::Display for Variant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a variant could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum VariantError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("controller for variant {variant}: {message}")]
+    Controller { variant: Variant, message: String },
+}
+
+/// Runs `scenario` with `variant` in the loop.
+pub fn run_variant(scenario: &Scenario, variant: Variant) -> Result<Run, VariantError> {
+    match variant {
+        Variant::None => Ok(closed_loop::run(scenario, None)?),
+        other => Err(VariantError::Controller {
+            variant: other,
+            message: "the controller is not merged yet".into(),
+        }),
+    }
+}
