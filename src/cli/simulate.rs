@@ -169,7 +169,7 @@ fn write_plots(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyh
     let charts: [(&str, &str, Pick); 3] = [
         ("sway", "payload offset x - u [m]", |s| s.lateral_offset),
         ("trolley", "trolley position [m]", |s| s.trolley_position),
-        ("command", "trolley acceleration command [m/s^2]", &|s| {
+        ("command", "trolley acceleration command [m/s^2]", |s| {
             s.command
         }),
     ];
