@@ -6,5 +6,6 @@
 
 pub mod control;
 pub mod model;
+pub mod plc;
 pub mod plot;
 pub mod sim;
