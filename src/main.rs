@@ -19,6 +19,8 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
+    Sim(cli::sim::SimArgs),
     /// Offline closed-loop runs of the controller variants on the nonlinear model.
     Simulate(cli::simulate::SimulateArgs),
 }
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
+        Command::Sim(args) => cli::sim::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -14,4 +14,14 @@ pub use plant::{Measurements, Plant, Truth};
 pub use scenario::{Scenario, ScenarioError};
 pub mod closed_loop;
 pub mod metrics;
+pub mod pacer;
+pub mod plc_logic;
+pub mod server;
+pub mod settings;
+pub mod sim_registers;
+pub mod simulated_plc;
 pub mod variant;
+
+pub use server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};
+pub use settings::{SimConfig, SimSettings};
+pub use simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -1,0 +1,342 @@
+//! `[sim]`: settings of the simulated crane PLC (`antisway sim`, `antisway demo`).
+//!
+//! ```toml
+//! [sim]
+//! bind = "127.0.0.1:5020"   # Modbus TCP listen address (port 0: any free port)
+//! speed = 1.0               # crane time per wall-clock time (10 = ten times faster)
+//! scenario_file = ""        # operator program (scenario TOML); "" = built-in container cycle
+//! watchdog_ms = 100.0       # daemon-heartbeat watchdog [ms of WALL time]
+//! scan_ms = 10.0            # PLC scan period [ms of CRANE time]
+//! control_word = 1          # PLC control word at start: bit0 enable request, bit1 shadow
+//! # operator_demand = 0.0   # fixed trolley demand [m/s^2] instead of the scenario's program
+//! # command_limit = 1.0     # largest |command| forwarded [m/s^2]; default: drive limit
+//! # sensor_present = false  # override the scenario's sway sensor
+//! max_lag_ms = 100.0        # catch-up bound [ms of wall time] before crane time slips
+//! panel_address = 200       # sim-only holding registers (control word, fault injection)
+//! truth_address = 300       # sim-only input registers (true sway, drive source, ...)
+//! ```
+//!
+//! The key names `bind`, `speed`, `scenario_file` and `watchdog_ms` match the daemon's
+//! settings tree, so this struct can be embedded as its `[sim]` section.
+
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::scenario::{CraneSection, Scenario};
+use super::server::SimError;
+use super::simulated_plc::scenario_for;
+use crate::plc::RegisterMap;
+
+/// `[sim]` settings. Every key has a default; unknown keys are rejected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSettings {
+    /// Modbus TCP bind address, `ip:port`; port 0 picks a free port (tests).
+    pub bind: String,
+    /// Crane time per wall-clock time, 0.01 ..= 100.
+    pub speed: f64,
+    /// Scenario TOML whose crane, payload, drives, sensors and operator program the sim
+    /// runs; empty = the built-in repeating container cycle.
+    pub scenario_file: String,
+    /// The PLC stops forwarding the daemon's command when the daemon heartbeat has not
+    /// changed for this long [ms of wall time, the daemon's time base]. On the crane clock
+    /// that is `watchdog_ms * speed`. 1 ..= 60000.
+    pub watchdog_ms: f64,
+    /// PLC scan period [ms of crane time]: the registers are refreshed, the PLC heartbeat
+    /// incremented and the forwarding decided once per scan. 1 ..= 100, a whole number of
+    /// 1 ms physics steps; keep it a divisor of the scenario's `operator.time_quantum`
+    /// (10 ms) so every operator phase change falls on a scan.
+    pub scan_ms: f64,
+    /// The PLC control word at start (bit 0 anti-sway enable request, bit 1 shadow-only
+    /// request). Changeable at run time through the operator panel register.
+    pub control_word: u16,
+    /// A fixed operator trolley demand [m/s^2] replacing the scenario's program (no
+    /// travel, hoist or load changes: a parked crane with this demand). None = the scenario.
+    pub operator_demand: Option<f64>,
+    /// Commands with |a| above this are refused [m/s^2]; None = the scenario's
+    /// `trolley.max_acceleration`.
+    pub command_limit: Option<f64>,
+    /// Override the scenario's `sensor.present`.
+    pub sensor_present: Option<bool>,
+    /// How far the plant may fall behind the wall clock before crane time slips instead
+    /// of catching up in one burst [ms of wall time], 1 ..= 10000.
+    pub max_lag_ms: f64,
+    /// First of the sim-only operator-panel holding registers (2 registers).
+    pub panel_address: u16,
+    /// First of the sim-only truth input registers (see `docs/sim.md`).
+    pub truth_address: u16,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            bind: "127.0.0.1:5020".into(),
+            speed: 1.0,
+            scenario_file: String::new(),
+            watchdog_ms: 100.0,
+            scan_ms: 10.0,
+            control_word: 1,
+            operator_demand: None,
+            command_limit: None,
+            sensor_present: None,
+            max_lag_ms: 100.0,
+            panel_address: 200,
+            truth_address: 300,
+        }
+    }
+}
+
+fn bad(key: &str, message: impl Into<String>) -> SimError {
+    SimError::Setting {
+        key: format!("sim.{key}"),
+        message: message.into(),
+    }
+}
+
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SimError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(bad(key, format!("{v} is out of range: use {lo} ..= {hi}")))
+    }
+}
+
+impl SimSettings {
+    /// Checks every value; the error names the key (`sim.speed`, ...).
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.bind_addr()?;
+        range("speed", self.speed, 0.01, 100.0)?;
+        range("watchdog_ms", self.watchdog_ms, 1.0, 60_000.0)?;
+        range("scan_ms", self.scan_ms, 1.0, 100.0)?;
+        if self.scan_ms.fract() != 0.0 {
+            return Err(bad(
+                "scan_ms",
+                format!(
+                    "{} is not a whole number of 1 ms physics steps",
+                    self.scan_ms
+                ),
+            ));
+        }
+        if let Some(a) = self.operator_demand {
+            range("operator_demand", a, -10.0, 10.0)?;
+        }
+        if let Some(l) = self.command_limit {
+            range("command_limit", l, 0.0, 10.0)?;
+        }
+        range("max_lag_ms", self.max_lag_ms, 1.0, 10_000.0)?;
+        Ok(())
+    }
+
+    /// The parsed bind address.
+    pub fn bind_addr(&self) -> Result<SocketAddr, SimError> {
+        self.bind.parse().map_err(|e| {
+            bad(
+                "bind",
+                format!("{:?} is not an ip:port address ({e})", self.bind),
+            )
+        })
+    }
+
+    /// The watchdog on the crane clock [s].
+    pub fn watchdog_crane_seconds(&self) -> f64 {
+        self.watchdog_ms * self.speed / 1000.0
+    }
+}
+
+/// Everything `antisway sim` takes from a settings file: `[sim]`, `[plc.map]` and `[crane]`
+/// (other sections, e.g. the daemon's, are ignored).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SimConfig {
+    pub settings: SimSettings,
+    /// The register map to serve (`[plc.map]`, a file map replaces the default as a whole).
+    pub map: RegisterMap,
+    /// Crane geometry overrides (`[crane]`), applied over the scenario's own `[crane]` so
+    /// that the simulated crane is the one the daemon is configured for.
+    pub crane: CraneSection,
+}
+
+impl SimConfig {
+    /// Loads built-in defaults -> `file` (if given) -> `ANTISWAY__SIM__*`,
+    /// `ANTISWAY__PLC__MAP__*`, `ANTISWAY__CRANE__*` from `env`, and validates `[sim]` and
+    /// the map.
+    pub fn load(file: Option<&Path>, env: HashMap<String, String>) -> Result<Self, SimError> {
+        use config::{Config, ConfigError, Environment, File, FileFormat};
+        let origin = file.map_or_else(|| "environment".to_string(), |p| p.display().to_string());
+        let err = |e: ConfigError| SimError::Config {
+            origin: origin.clone(),
+            message: e.to_string(),
+        };
+        let mut b = Config::builder();
+        if let Some(p) = file {
+            let text = std::fs::read_to_string(p).map_err(|e| SimError::Config {
+                origin: origin.clone(),
+                message: format!("cannot read it ({e}); check --config"),
+            })?;
+            b = b.add_source(File::from_str(&text, FileFormat::Toml));
+        }
+        let env: config::Map<String, String> = env
+            .into_iter()
+            .filter(|(k, _)| k.starts_with("ANTISWAY__"))
+            .collect();
+        b = b.add_source(
+            Environment::with_prefix("ANTISWAY")
+                .prefix_separator("__")
+                .separator("__")
+                .try_parsing(true)
+                .source(Some(env)),
+        );
+        let c = b.build().map_err(err)?;
+        fn section<T: serde::de::DeserializeOwned + Default>(
+            c: &config::Config,
+            key: &str,
+        ) -> Result<T, ConfigError> {
+            match c.get::<T>(key) {
+                Ok(v) => Ok(v),
+                Err(ConfigError::NotFound(_)) => Ok(T::default()),
+                Err(e) => Err(e),
+            }
+        }
+        let settings: SimSettings = section(&c, "sim").map_err(err)?;
+        let map: RegisterMap = section(&c, "plc.map").map_err(err)?;
+        let crane: CraneSection = section(&c, "crane").map_err(err)?;
+        settings.validate()?;
+        map.validate()?;
+        Ok(Self {
+            settings,
+            map,
+            crane,
+        })
+    }
+
+    /// The scenario to run: [`scenario_for`] with the `[crane]` overrides on top.
+    pub fn scenario(&self) -> Result<Scenario, SimError> {
+        let mut s = scenario_for(&self.settings)?;
+        let c = &self.crane;
+        let sc = &mut s.crane;
+        for (dst, src) in [
+            (&mut sc.d, c.d),
+            (&mut sc.w, c.w),
+            (&mut sc.r, c.r),
+            (&mut sc.k, c.k),
+            (&mut sc.gyration_radius, c.gyration_radius),
+            (&mut sc.g, c.g),
+        ] {
+            if src.is_some() {
+                *dst = src;
+            }
+        }
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_file_and_environment_layers() {
+        let dir = std::env::temp_dir().join(format!("antisway-simcfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("sim.toml");
+        std::fs::write(
+            &path,
+            r#"
+[plc]
+address = "127.0.0.1:5020"   # a daemon key: ignored by the sim
+[sim]
+speed = 5.0
+control_word = 3
+[crane]
+k = 2.0e6
+[plc.map]
+unit_id = 1
+[plc.map.trolley_position]
+address = 0
+[plc.map.trolley_velocity]
+address = 2
+[plc.map.cable_length]
+address = 4
+[plc.map.mass]
+address = 6
+[plc.map.operator_acceleration]
+address = 10
+[plc.map.plc_heartbeat]
+address = 12
+[plc.map.control_word]
+address = 13
+[plc.map.acceleration_command]
+address = 100
+[plc.map.daemon_heartbeat]
+address = 106
+[plc.map.status_word]
+address = 107
+"#,
+        )
+        .unwrap();
+        let env = HashMap::from([
+            ("ANTISWAY__SIM__WATCHDOG_MS".to_string(), "250".to_string()),
+            ("PATH".to_string(), "/bin".to_string()),
+        ]);
+        let c = SimConfig::load(Some(&path), env).unwrap();
+        assert_eq!(c.settings.speed, 5.0);
+        assert_eq!(c.settings.control_word, 3);
+        assert_eq!(c.settings.watchdog_ms, 250.0);
+        assert!(c.map.sway_angle.is_none());
+        assert_eq!(c.crane.k, Some(2.0e6));
+        assert_eq!(c.scenario().unwrap().crane.k, Some(2.0e6));
+
+        std::fs::write(&path, "[sim]\nspeed = 500.0\n").unwrap();
+        let e = SimConfig::load(Some(&path), HashMap::new()).unwrap_err();
+        assert!(e.to_string().starts_with("sim.speed"), "{e}");
+        std::fs::write(&path, "[sim]\nspede = 5.0\n").unwrap();
+        let e = SimConfig::load(Some(&path), HashMap::new()).unwrap_err();
+        assert!(e.to_string().contains("spede"), "{e}");
+        let none = SimConfig::load(None, HashMap::new()).unwrap();
+        assert_eq!(none, SimConfig::default());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn defaults_validate_and_round_trip() {
+        let s = SimSettings::default();
+        s.validate().unwrap();
+        let text = toml::to_string(&s).unwrap();
+        let back: SimSettings = toml::from_str(&text).unwrap();
+        assert_eq!(back, s);
+        assert!((s.watchdog_crane_seconds() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn watchdog_scales_with_speed() {
+        let s = SimSettings {
+            speed: 10.0,
+            ..SimSettings::default()
+        };
+        assert!((s.watchdog_crane_seconds() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases = [
+            ("bind = \"localhost\"", "sim.bind"),
+            ("speed = 0.0", "sim.speed"),
+            ("speed = 1000.0", "sim.speed"),
+            ("watchdog_ms = 0.5", "sim.watchdog_ms"),
+            ("scan_ms = 2.5", "sim.scan_ms"),
+            ("operator_demand = nan", "sim.operator_demand"),
+            ("command_limit = -1.0", "sim.command_limit"),
+            ("max_lag_ms = 0.0", "sim.max_lag_ms"),
+        ];
+        for (text, key) in cases {
+            let s: SimSettings = toml::from_str(text).unwrap();
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.starts_with(key), "{text}: {e}");
+        }
+        let e = toml::from_str::<SimSettings>("sped = 2.0").unwrap_err();
+        assert!(e.to_string().contains("sped"), "{e}");
+    }
+}

@@ -1,0 +1,555 @@
+//! The simulated PLC without the network: the plant stepping at its physics step, a PLC
+//! scan every `scan_ms` of crane time that reads the daemon's registers, applies the PLC
+//! contract ([`super::plc_logic`]) and refreshes the PLC-owned registers in a
+//! [`RegisterImage`].
+//!
+//! Pure and deterministic: the Modbus server ([`super::server`]) owns the clock and the
+//! lock around the image, and calls [`SimulatedPlc::scan`] / [`SimulatedPlc::physics_step`].
+
+use crate::plc::map::{RegisterKind, Signal, ValueType};
+use crate::plc::{Codec, PlcInputs, PlcOutputs, RegisterImage, RegisterMap};
+
+use super::plant::{Measurements, Plant, Truth};
+use super::plc_logic::{Decision, DriveSource, PlcLogic};
+use super::scenario::{OperatorSection, Scenario, Step};
+use super::server::SimError;
+use super::settings::SimSettings;
+use super::sim_registers::{faults, Layout, Range, TruthRegisters};
+
+/// What the simulated PLC looks like after its last scan (for tests, the demo and logs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSnapshot {
+    /// Crane time of the scan [s].
+    pub time: f64,
+    /// What really happens.
+    pub truth: Truth,
+    /// What the PLC measures (before fault injection).
+    pub measurements: Measurements,
+    /// Who drives the trolley until the next scan, and why not the daemon.
+    pub source: DriveSource,
+    pub fallback_reasons: u16,
+    /// Acceleration command given to the drive [m/s^2].
+    pub drive_command: f64,
+    /// The operator's demand [m/s^2].
+    pub operator_demand: f64,
+    /// What the daemon had written at the scan.
+    pub daemon: PlcOutputs,
+    /// PLC control word and fault-injection bits in force.
+    pub control_word: u16,
+    pub faults: u16,
+    /// PLC heartbeat published.
+    pub plc_heartbeat: u16,
+    /// Scans so far.
+    pub scans: u64,
+    pub watchdog_trips: u64,
+    pub handovers: u64,
+    /// Physics steps given up to the pacer's catch-up bound (set by the server).
+    pub slipped_steps: u64,
+    /// Scans whose register refresh failed (a value not fitting a configured type).
+    pub encode_errors: u64,
+}
+
+/// The built-in operator program: the repeating container cycle.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../config/scenarios/container_cycle.toml");
+
+/// The scenario the sim runs for these settings: the file (or the built-in container
+/// cycle), with the settings' sensor and fixed-demand overrides applied.
+pub fn scenario_for(settings: &SimSettings) -> Result<Scenario, SimError> {
+    let base = if settings.scenario_file.is_empty() {
+        Scenario::from_toml_str(DEFAULT_SCENARIO, "built-in container_cycle.toml")?
+    } else {
+        Scenario::from_file(std::path::Path::new(&settings.scenario_file))?
+    };
+    Ok(apply_overrides(base, settings))
+}
+
+/// Applies `sensor_present` and `operator_demand` to a scenario.
+pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenario {
+    if let Some(present) = settings.sensor_present {
+        scenario.sensor.present = present;
+    }
+    if settings.operator_demand.is_some() {
+        // A parked crane: no travel, hoist or load change; the demand is the fixed value.
+        scenario.operator = OperatorSection {
+            repeat: true,
+            time_quantum: scenario.operator.time_quantum,
+            steps: vec![Step {
+                wait: 1.0,
+                ..Step::default()
+            }],
+        };
+    }
+    scenario
+}
+
+/// The plant, the PLC logic and the register codec.
+#[derive(Debug, Clone)]
+pub struct SimulatedPlc {
+    plant: Plant,
+    logic: PlcLogic,
+    codec: Codec,
+    layout: Layout,
+    /// Physics step [s].
+    step: f64,
+    /// Physics steps per scan.
+    scan_every: u64,
+    steps: u64,
+    last_scan: Option<u64>,
+    fixed_demand: Option<f64>,
+    decision: Decision,
+    plc_heartbeat: u16,
+    scans: u64,
+    control_word: u16,
+    faults: u16,
+    daemon: PlcOutputs,
+    encode_errors: u64,
+    last_error: Option<String>,
+    initial_control_word: u16,
+    slipped: u64,
+}
+
+impl SimulatedPlc {
+    /// Builds the PLC for `scenario` (already overridden, see [`scenario_for`]) serving
+    /// `map`. Settings are validated here.
+    pub fn new(
+        scenario: &Scenario,
+        map: &RegisterMap,
+        settings: &SimSettings,
+    ) -> Result<Self, SimError> {
+        settings.validate()?;
+        let codec = Codec::new(map)?;
+        let read_blocks: Vec<Range> = codec
+            .read_requests()
+            .iter()
+            .chain(codec.write_layout())
+            .map(|r| Range {
+                unit_id: r.unit_id,
+                kind: r.kind,
+                start: u32::from(r.start),
+                end: u32::from(r.start) + u32::from(r.count),
+            })
+            .collect();
+        let layout = Layout::new(
+            map.unit_id,
+            codec.placed(),
+            &read_blocks,
+            settings.panel_address,
+            settings.truth_address,
+        )?;
+        let plant = Plant::new(scenario)?;
+        let step = scenario.simulation.physics_step;
+        let scan = settings.scan_ms / 1000.0;
+        let ratio = scan / step;
+        if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
+            return Err(SimError::Setting {
+                key: "sim.scan_ms".into(),
+                message: format!(
+                    "{} ms is not a whole number of the scenario's {} s physics steps",
+                    settings.scan_ms, step
+                ),
+            });
+        }
+        let limit = settings
+            .command_limit
+            .unwrap_or(scenario.trolley.max_acceleration);
+        Ok(Self {
+            plant,
+            logic: PlcLogic::new(settings.watchdog_crane_seconds(), limit),
+            codec,
+            layout,
+            step,
+            scan_every: ratio.round() as u64,
+            steps: 0,
+            last_scan: None,
+            fixed_demand: settings.operator_demand,
+            decision: Decision {
+                source: DriveSource::Operator,
+                command: 0.0,
+                reasons: 0,
+            },
+            plc_heartbeat: 0,
+            scans: 0,
+            control_word: settings.control_word,
+            faults: 0,
+            daemon: PlcOutputs::default(),
+            encode_errors: 0,
+            last_error: None,
+            initial_control_word: settings.control_word,
+            slipped: 0,
+        })
+    }
+
+    /// The register codec (the map's plan).
+    pub fn codec(&self) -> &Codec {
+        &self.codec
+    }
+
+    /// Which addresses are served and writable.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Physics step [s of crane time].
+    pub fn physics_step(&self) -> f64 {
+        self.step
+    }
+
+    /// Crane time [s].
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.step
+    }
+
+    /// The plant (read-only).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The last encode failure, if any (for a one-time log line).
+    pub fn take_error(&mut self) -> Option<String> {
+        self.last_error.take()
+    }
+
+    /// A fresh image: every unit's tables, the panel holding the initial control word.
+    pub fn new_image(&self) -> RegisterImage {
+        let mut image = self.codec.new_image();
+        for &u in self.layout.units() {
+            image.ensure_unit(u);
+        }
+        let p = self.layout.panel;
+        image.write_words(
+            p.unit_id,
+            RegisterKind::Holding,
+            p.start as u16,
+            &[self.initial_control_word, 0],
+        );
+        image
+    }
+
+    /// Whether a PLC scan is due before the next physics step.
+    pub fn scan_due(&self) -> bool {
+        self.steps % self.scan_every == 0 && self.last_scan != Some(self.steps)
+    }
+
+    /// One physics step with the command decided at the last scan.
+    pub fn physics_step_once(&mut self) {
+        self.plant.step(self.decision.command, self.step);
+        self.steps += 1;
+    }
+
+    /// Runs physics steps (and the scans falling between them) for `duration` seconds of
+    /// crane time on `image`. For offline use and tests; the server interleaves the lock.
+    pub fn run_for(&mut self, duration: f64, image: &mut RegisterImage) {
+        let n = (duration / self.step).round().max(0.0) as u64;
+        for _ in 0..n {
+            if self.scan_due() {
+                self.scan(image);
+            }
+            self.physics_step_once();
+        }
+    }
+
+    fn operator_demand(&self, m: &Measurements) -> f64 {
+        self.fixed_demand.unwrap_or(m.operator_acceleration)
+    }
+
+    /// One PLC scan: read the daemon's registers and the panel, decide who drives, refresh
+    /// the PLC-owned registers and the truth block.
+    pub fn scan(&mut self, image: &mut RegisterImage) {
+        self.last_scan = Some(self.steps);
+        self.scans += 1;
+        let now = self.time();
+        let p = self.layout.panel;
+        if let Some(&[cw, f]) = image
+            .read_words(p.unit_id, RegisterKind::Holding, p.start as u16, 2)
+            .and_then(|w| <&[u16; 2]>::try_from(w).ok())
+        {
+            self.control_word = cw;
+            self.faults = f;
+        }
+        // decode_outputs_from only fails for signals outside the image, which new_image
+        // rules out; fall back to "nothing written" (the operator drives) if it ever does.
+        self.daemon = self.codec.decode_outputs_from(image).unwrap_or(PlcOutputs {
+            acceleration_command: f64::NAN,
+            ..PlcOutputs::default()
+        });
+        let m = self.plant.measurements();
+        let operator = self.operator_demand(&m);
+        self.decision = self
+            .logic
+            .scan(now, &self.daemon, self.control_word, operator);
+
+        if self.faults & faults::FREEZE_INPUTS == 0 {
+            if self.faults & faults::FREEZE_HEARTBEAT == 0 {
+                self.plc_heartbeat = self.plc_heartbeat.wrapping_add(1);
+            }
+            let inputs = PlcInputs {
+                trolley_position: m.trolley_position,
+                trolley_velocity: m.trolley_velocity,
+                cable_length: m.cable_length,
+                mass: m.mass,
+                sway_angle: if self.faults & faults::SENSOR_ABSENT != 0 {
+                    None
+                } else {
+                    m.sway_angle
+                },
+                operator_acceleration: operator,
+                plc_heartbeat: self.plc_heartbeat,
+                control_word: self.control_word,
+            };
+            if let Err(e) = self.codec.encode_inputs_into(&inputs, image) {
+                self.encode_errors += 1;
+                if self.encode_errors == 1 {
+                    self.last_error = Some(e.to_string());
+                }
+            }
+            if self.faults & faults::CABLE_NAN != 0 {
+                self.write_nan(Signal::CableLength, image);
+            }
+        }
+        let t = self.truth_registers();
+        let tr = self.layout.truth;
+        image.write_words(
+            tr.unit_id,
+            RegisterKind::Input,
+            tr.start as u16,
+            &t.to_words(),
+        );
+    }
+
+    /// Records the pacer's slipped-step count (the pacer lives in the server) for the
+    /// truth block and the snapshot.
+    pub fn note_slipped(&mut self, slipped: u64) {
+        self.slipped = slipped;
+    }
+
+    fn write_nan(&self, signal: Signal, image: &mut RegisterImage) {
+        if let Some(p) = self
+            .codec
+            .placed()
+            .iter()
+            .find(|p| p.signal == signal && p.value_type == ValueType::F32)
+        {
+            let words = crate::plc::codec::u32_to_wire(f32::NAN.to_bits(), p.word_order);
+            image.write_words(p.unit_id, p.kind, p.address, &words);
+        }
+    }
+
+    fn truth_registers(&self) -> TruthRegisters {
+        let t = self.plant.truth();
+        TruthRegisters {
+            time: self.time(),
+            sway_angle: t.sway_angle,
+            lateral_offset: t.lateral_offset,
+            applied_acceleration: t.trolley.acceleration,
+            drive_command: self.decision.command,
+            mass: t.mass,
+            operator_position: t.operator_position,
+            drive_source: self.decision.source.code(),
+            fallback_reasons: self.decision.reasons,
+            watchdog_trips: self.logic.watchdog_trips(),
+            handovers: self.logic.handovers(),
+            slipped_steps: self.slipped,
+        }
+    }
+
+    /// The state after the last scan.
+    pub fn snapshot(&self) -> SimSnapshot {
+        let m = self.plant.measurements();
+        SimSnapshot {
+            time: self.time(),
+            truth: self.plant.truth(),
+            measurements: m,
+            source: self.decision.source,
+            fallback_reasons: self.decision.reasons,
+            drive_command: self.decision.command,
+            operator_demand: self.operator_demand(&m),
+            daemon: self.daemon,
+            control_word: self.control_word,
+            faults: self.faults,
+            plc_heartbeat: self.plc_heartbeat,
+            scans: self.scans,
+            watchdog_trips: self.logic.watchdog_trips(),
+            handovers: self.logic.handovers(),
+            slipped_steps: self.slipped,
+            encode_errors: self.encode_errors,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plc::codec::{u32_from_wire, u32_to_wire};
+    use crate::plc::map::WordOrder;
+    use crate::sim::plc_logic::{fallback, STATUS_ACTIVE};
+
+    fn f32_at(image: &RegisterImage, kind: RegisterKind, a: u16) -> f32 {
+        let w = image.read_words(1, kind, a, 2).unwrap();
+        f32::from_bits(u32_from_wire([w[0], w[1]], WordOrder::Abcd))
+    }
+
+    fn parked(settings: SimSettings) -> (SimulatedPlc, RegisterImage) {
+        let s = SimSettings {
+            operator_demand: settings.operator_demand.or(Some(0.0)),
+            ..settings
+        };
+        let sc = scenario_for(&s).unwrap();
+        let plc = SimulatedPlc::new(&sc, &RegisterMap::default(), &s).unwrap();
+        let image = plc.new_image();
+        (plc, image)
+    }
+
+    fn write_daemon(image: &mut RegisterImage, cmd: f32, hb: u16, status: u16) {
+        let [a, b] = u32_to_wire(cmd.to_bits(), WordOrder::Abcd);
+        assert!(image.write_words(1, RegisterKind::Holding, 100, &[a, b]));
+        assert!(image.write_words(1, RegisterKind::Holding, 106, &[hb, status]));
+    }
+
+    #[test]
+    fn container_cycle_registers_are_the_plant() {
+        let s = SimSettings::default();
+        let sc = scenario_for(&s).unwrap();
+        let mut plc = SimulatedPlc::new(&sc, &RegisterMap::default(), &s).unwrap();
+        let mut image = plc.new_image();
+        plc.run_for(2.0, &mut image);
+        // 2 s of 10 ms scans: 200 scans, heartbeat 200.
+        assert_eq!(plc.snapshot().scans, 200);
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 12, 2),
+            Some(&[200, 1][..])
+        );
+        let lo = f32_at(&image, RegisterKind::Holding, 4);
+        assert_eq!(lo, 30.0);
+        let mass = f32_at(&image, RegisterKind::Holding, 6);
+        // 40 t picked up at t = 0, load-cell noise 200 kg.
+        assert!((mass - 40_000.0).abs() < 1000.0, "{mass}");
+        let t = f32_at(&image, RegisterKind::Input, 300);
+        assert!((t - 1.99).abs() < 1e-4, "{t}");
+        assert_eq!(
+            f32_at(&image, RegisterKind::Input, 310),
+            40_000.0,
+            "true mass"
+        );
+    }
+
+    #[test]
+    fn daemon_drives_while_alive_and_loses_the_drive_after_the_watchdog() {
+        let (mut plc, mut image) = parked(SimSettings::default());
+        let mut hb = 0;
+        // 1 s of a live daemon commanding 0.2 m/s^2 every 10 ms.
+        for _ in 0..100 {
+            hb += 1;
+            write_daemon(&mut image, 0.2, hb, STATUS_ACTIVE);
+            plc.run_for(0.01, &mut image);
+        }
+        let s = plc.snapshot();
+        assert_eq!(s.source, DriveSource::Daemon);
+        assert!((s.truth.trolley.acceleration - 0.2).abs() < 1e-3);
+        // v ~ 0.2 * (1 - 0.05 lag - 0.01 first scan) m/s.
+        assert!(
+            (s.truth.trolley.velocity - 0.188).abs() < 0.003,
+            "{}",
+            s.truth.trolley.velocity
+        );
+        // The daemon dies: within 100 ms + one 10 ms scan the operator (0) drives again.
+        let died = plc.time();
+        let mut back = None;
+        for _ in 0..30 {
+            plc.run_for(0.01, &mut image);
+            if plc.snapshot().source == DriveSource::Operator && back.is_none() {
+                back = Some(plc.time() - 0.01 - died);
+                assert_eq!(plc.snapshot().fallback_reasons, fallback::HEARTBEAT_STALE);
+            }
+        }
+        let back = back.unwrap();
+        assert!(back > 0.1 - 1e-9 && back <= 0.11 + 1e-9, "{back}");
+        let s = plc.snapshot();
+        assert_eq!((s.watchdog_trips, s.handovers), (1, 1));
+        // The 50 ms drive lag decays 0.2 m/s^2 to 0.2 * exp(-0.19 / 0.05) = 0.0045 by now.
+        assert!(
+            s.truth.trolley.acceleration.abs() < 0.006,
+            "{}",
+            s.truth.trolley.acceleration
+        );
+        assert!(s.truth.trolley.acceleration.abs() > 0.003);
+        // Truth registers agree.
+        assert_eq!(
+            image.read_words(1, RegisterKind::Input, 314, 4),
+            Some(&[0, 2, 1, 1][..])
+        );
+    }
+
+    #[test]
+    fn panel_sets_the_control_word_and_injects_faults() {
+        let (mut plc, mut image) = parked(SimSettings {
+            control_word: 3,
+            ..SimSettings::default()
+        });
+        plc.run_for(0.05, &mut image);
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 13, 1),
+            Some(&[3][..])
+        );
+        assert!(f32_at(&image, RegisterKind::Holding, 8).is_finite());
+        image.write_words(
+            1,
+            RegisterKind::Holding,
+            200,
+            &[
+                0,
+                faults::SENSOR_ABSENT | faults::CABLE_NAN | faults::FREEZE_HEARTBEAT,
+            ],
+        );
+        let hb = image.read_words(1, RegisterKind::Holding, 12, 1).unwrap()[0];
+        plc.run_for(0.05, &mut image);
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 12, 2),
+            Some(&[hb, 0][..])
+        );
+        assert!(f32_at(&image, RegisterKind::Holding, 8).is_nan());
+        assert!(f32_at(&image, RegisterKind::Holding, 4).is_nan());
+        image.write_words(1, RegisterKind::Holding, 201, &[faults::FREEZE_INPUTS]);
+        plc.run_for(0.01, &mut image);
+        let frozen = image
+            .read_words(1, RegisterKind::Holding, 0, 14)
+            .unwrap()
+            .to_vec();
+        plc.run_for(0.5, &mut image);
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 0, 14).unwrap(),
+            &frozen[..]
+        );
+        // The truth block keeps running.
+        assert!((f32_at(&image, RegisterKind::Input, 300) - 0.6).abs() < 0.011);
+    }
+
+    #[test]
+    fn fixed_demand_moves_the_parked_crane() {
+        let (mut plc, mut image) = parked(SimSettings {
+            operator_demand: Some(0.1),
+            ..SimSettings::default()
+        });
+        plc.run_for(1.0, &mut image);
+        let s = plc.snapshot();
+        assert_eq!(s.operator_demand, 0.1);
+        assert_eq!(f32_at(&image, RegisterKind::Holding, 10), 0.1);
+        assert!(
+            (s.truth.trolley.velocity - 0.095).abs() < 0.002,
+            "{}",
+            s.truth.trolley.velocity
+        );
+        assert_eq!(s.truth.cable_length, 30.0);
+    }
+
+    #[test]
+    fn scan_must_be_whole_physics_steps() {
+        let s = SimSettings {
+            scan_ms: 10.0,
+            ..SimSettings::default()
+        };
+        let mut sc = scenario_for(&s).unwrap();
+        sc.simulation.physics_step = 0.003;
+        let e = SimulatedPlc::new(&sc, &RegisterMap::default(), &s).unwrap_err();
+        assert!(e.to_string().starts_with("sim.scan_ms"), "{e}");
+    }
+}
