@@ -10,4 +10,5 @@ pub mod model;
 pub mod plc;
 pub mod plot;
 pub mod settings;
+pub mod sim;
 pub mod telemetry;

@@ -23,6 +23,10 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Validate the settings and print the effective values (exit 2 with the key named).
     CheckConfig(cli::check_config::CheckConfigArgs),
+    /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
+    Sim(cli::sim::SimArgs),
+    /// Offline closed-loop runs of the controller variants on the nonlinear model.
+    Simulate(cli::simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
         Command::Freq(args) => cli::freq::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::CheckConfig(args) => cli::check_config::run(args),
+        Command::Simulate(args) => cli::simulate::run(args),
+        Command::Sim(args) => cli::sim::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,6 +5,8 @@
 pub mod check_config;
 pub mod freq;
 pub mod run;
+pub mod sim;
+pub mod simulate;
 
 use thiserror::Error;
 
