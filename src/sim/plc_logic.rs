@@ -80,6 +80,7 @@ pub struct PlcLogic {
     last_heartbeat: Option<u16>,
     last_change: Option<f64>,
     source: DriveSource,
+    since: f64,
     watchdog_trips: u64,
     handovers: u64,
 }
@@ -96,6 +97,7 @@ impl PlcLogic {
             last_heartbeat: None,
             last_change: None,
             source: DriveSource::Operator,
+            since: 0.0,
             watchdog_trips: 0,
             handovers: 0,
         }
@@ -114,6 +116,16 @@ impl PlcLogic {
     /// How often the drive passed from the operator to the daemon.
     pub fn handovers(&self) -> u64 {
         self.handovers
+    }
+
+    /// Crane time of the last daemon-heartbeat change seen [s].
+    pub fn last_heartbeat_change(&self) -> Option<f64> {
+        self.last_change
+    }
+
+    /// Crane time of the scan at which the current source took the drive [s].
+    pub fn source_since(&self) -> f64 {
+        self.since
     }
 
     /// Who drove the trolley after the last scan.
@@ -171,6 +183,9 @@ impl PlcLogic {
             }
         } else if self.source == DriveSource::Operator && source == DriveSource::Daemon {
             self.handovers += 1;
+        }
+        if source != self.source {
+            self.since = now;
         }
         self.source = source;
         let operator = if operator.is_finite() { operator } else { 0.0 };
@@ -242,6 +257,8 @@ mod tests {
         let lost = lost_at.unwrap();
         assert!((lost - 0.15).abs() < 1e-9, "{lost}");
         assert_eq!(l.watchdog_trips(), 1);
+        assert!((l.source_since() - 0.15).abs() < 1e-9);
+        assert_eq!(l.last_heartbeat_change(), Some(0.04));
         // A new beat takes the drive back.
         let d = l.scan(
             0.41,

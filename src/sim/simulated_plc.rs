@@ -27,6 +27,8 @@ pub struct SimSnapshot {
     pub measurements: Measurements,
     /// Who drives the trolley until the next scan, and why not the daemon.
     pub source: DriveSource,
+    /// Crane time of the scan at which `source` took the drive [s].
+    pub source_since: f64,
     pub fallback_reasons: u16,
     /// Acceleration command given to the drive [m/s^2].
     pub drive_command: f64,
@@ -34,6 +36,8 @@ pub struct SimSnapshot {
     pub operator_demand: f64,
     /// What the daemon had written at the scan.
     pub daemon: PlcOutputs,
+    /// Crane time the PLC last saw the daemon heartbeat change [s].
+    pub last_heartbeat_change: Option<f64>,
     /// PLC control word and fault-injection bits in force.
     pub control_word: u16,
     pub faults: u16,
@@ -360,10 +364,12 @@ impl SimulatedPlc {
             truth: self.plant.truth(),
             measurements: m,
             source: self.decision.source,
+            source_since: self.logic.source_since(),
             fallback_reasons: self.decision.reasons,
             drive_command: self.decision.command,
             operator_demand: self.operator_demand(&m),
             daemon: self.daemon,
+            last_heartbeat_change: self.logic.last_heartbeat_change(),
             control_word: self.control_word,
             faults: self.faults,
             plc_heartbeat: self.plc_heartbeat,
