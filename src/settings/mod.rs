@@ -22,7 +22,8 @@ use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
 pub use error::{Issues, SettingIssue, SettingsError};
-pub use sections::{CycleSettings, LogFormat, PlcSettings, SimSettings, TelemetrySettings};
+pub use crate::sim::SimSettings;
+pub use sections::{CycleSettings, LogFormat, PlcSettings, TelemetrySettings};
 
 /// Prefix of the environment overrides.
 pub const ENV_PREFIX: &str = "ANTISWAY";
@@ -62,7 +63,17 @@ impl Settings {
         self.plc.check(&mut issues);
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
-        self.sim.check(&mut issues);
+        match self.sim.validate() {
+            Err(crate::sim::SimError::Setting { key, message }) => issues.push(key, message),
+            Err(e) => issues.push("sim", e.to_string()),
+            Ok(()) => {
+                if !self.sim.scenario_file.is_empty() {
+                    if let Err(e) = crate::sim::simulated_plc::scenario_for(&self.sim) {
+                        issues.push("sim.scenario_file", e.to_string());
+                    }
+                }
+            }
+        }
         if issues.list.is_empty() {
             // Cross-checks only the controller can make (reeving limit, root analysis).
             let period = self.cycle.period_ms / 1000.0;
