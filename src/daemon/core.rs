@@ -44,7 +44,10 @@ pub struct CycleCore {
     validator: InputValidator,
     supervisor: Supervisor,
     controller: Controller,
+    /// The controller's cycle period [s of crane time].
     period_s: f64,
+    /// Crane seconds per wall second (`cycle.time_scale`; 1 on a real crane).
+    time_scale: f64,
     heartbeat: u16,
     /// Time of the last read the controller stepped on (for its `dt`).
     last_step_at: Option<f64>,
@@ -58,13 +61,15 @@ pub struct CycleCore {
 impl CycleCore {
     /// Builds the core from validated settings.
     pub fn new(settings: &Settings) -> Result<Self, ControlError> {
-        let period_s = settings.cycle.period_ms / 1000.0;
+        let time_scale = settings.cycle.time_scale;
+        let period_s = settings.cycle.period_ms / 1000.0 * time_scale;
         let controller = Controller::new(settings.crane, settings.controller.clone(), period_s)?;
         Ok(Self {
             validator: InputValidator::new(PhysicalLimits::for_settings(settings), &settings.cycle),
             supervisor: Supervisor::new(settings.cycle.recovery_cycles),
             controller,
             period_s,
+            time_scale,
             heartbeat: 0,
             last_step_at: None,
             gap: false,
@@ -104,7 +109,8 @@ impl CycleCore {
                     self.last_step_at = None;
                 }
                 let dt = match self.last_step_at {
-                    Some(t) => (read_at - t).clamp(0.25 * self.period_s, 4.0 * self.period_s),
+                    Some(t) => ((read_at - t) * self.time_scale)
+                        .clamp(0.25 * self.period_s, 4.0 * self.period_s),
                     None => self.period_s,
                 };
                 self.last_step_at = Some(read_at);

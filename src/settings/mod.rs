@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
-pub use error::{Issues, SettingIssue, SettingsError};
 pub use crate::sim::SimSettings;
+pub use error::{Issues, SettingIssue, SettingsError};
 pub use sections::{CycleSettings, LogFormat, PlcSettings, TelemetrySettings};
 
 /// Prefix of the environment overrides.
@@ -76,7 +76,7 @@ impl Settings {
         }
         if issues.list.is_empty() {
             // Cross-checks only the controller can make (reeving limit, root analysis).
-            let period = self.cycle.period_ms / 1000.0;
+            let period = self.cycle.period_ms / 1000.0 * self.cycle.time_scale;
             if let Err(e) = Controller::new(self.crane, self.controller.clone(), period) {
                 let key = match &e {
                     ControlError::Setting(s) => s.key,

@@ -94,6 +94,9 @@ pub struct CycleSettings {
     pub heartbeat_timeout_ms: f64,
     /// Consecutive good cycles needed to leave FAULT (hysteresis against flapping).
     pub recovery_cycles: u32,
+    /// Crane seconds per wall-clock second as seen by the controller. ONLY for running
+    /// against the simulator at `--speed N` (set it to N); always 1 on a real crane.
+    pub time_scale: f64,
 }
 
 impl Default for CycleSettings {
@@ -103,6 +106,7 @@ impl Default for CycleSettings {
             max_input_age_ms: 50.0,
             heartbeat_timeout_ms: 500.0,
             recovery_cycles: 20,
+            time_scale: 1.0,
         }
     }
 }
@@ -132,6 +136,19 @@ impl CycleSettings {
                     "must be at least two cycle periods (2 x cycle.period_ms = {} ms), got {}",
                     2.0 * self.period_ms,
                     self.heartbeat_timeout_ms
+                ),
+            );
+        }
+        issues.range("cycle.time_scale", self.time_scale, 1.0, 100.0);
+        if self.period_ms.is_finite()
+            && self.time_scale.is_finite()
+            && self.period_ms * self.time_scale > 1000.0
+        {
+            issues.push(
+                "cycle.time_scale",
+                format!(
+                    "cycle.period_ms x cycle.time_scale must be <= 1000 ms of crane time, got {}",
+                    self.period_ms * self.time_scale
                 ),
             );
         }

@@ -312,3 +312,132 @@ pub fn wait_until(limit: Duration, mut f: impl FnMut() -> bool) -> Option<Durati
     }
     None
 }
+
+/// A blocking Modbus TCP client for the tests (tokio-modbus on a private runtime).
+pub struct Probe {
+    rt: tokio::runtime::Runtime,
+    ctx: tokio_modbus::client::Context,
+}
+
+impl Probe {
+    pub fn connect(addr: SocketAddr) -> Option<Self> {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .ok()?;
+        let ctx = rt
+            .block_on(async {
+                tokio::time::timeout(
+                    Duration::from_millis(500),
+                    tokio_modbus::client::tcp::connect(addr),
+                )
+                .await
+            })
+            .ok()?
+            .ok()?;
+        Some(Self { rt, ctx })
+    }
+
+    pub fn holding(&mut self, addr: u16, n: u16) -> Option<Vec<u16>> {
+        use tokio_modbus::client::Reader;
+        let fut = self.ctx.read_holding_registers(addr, n);
+        self.rt
+            .block_on(async { tokio::time::timeout(Duration::from_millis(500), fut).await })
+            .ok()?
+            .ok()?
+            .ok()
+    }
+
+    pub fn input(&mut self, addr: u16, n: u16) -> Option<Vec<u16>> {
+        use tokio_modbus::client::Reader;
+        let fut = self.ctx.read_input_registers(addr, n);
+        self.rt
+            .block_on(async { tokio::time::timeout(Duration::from_millis(500), fut).await })
+            .ok()?
+            .ok()?
+            .ok()
+    }
+
+    pub fn write(&mut self, addr: u16, words: &[u16]) -> Option<()> {
+        use tokio_modbus::client::Writer;
+        let fut = self.ctx.write_multiple_registers(addr, words);
+        self.rt
+            .block_on(async { tokio::time::timeout(Duration::from_millis(500), fut).await })
+            .ok()?
+            .ok()?
+            .ok()
+    }
+}
+
+/// An ABCD f32 from two registers.
+pub fn f32_at(words: &[u16], i: usize) -> f64 {
+    f64::from(f32::from_bits(
+        (u32::from(words[i]) << 16) | u32::from(words[i + 1]),
+    ))
+}
+
+/// A running `antisway sim` child process, killed on drop.
+pub struct Sim {
+    pub child: Child,
+    pub addr: SocketAddr,
+    args: Vec<String>,
+    envs: Vec<(String, String)>,
+}
+
+impl Sim {
+    /// `antisway sim --bind 127.0.0.1:PORT ARGS...` with `ANTISWAY__` env overrides; waits
+    /// until it answers Modbus.
+    pub fn start(port: u16, args: &[&str], envs: &[(&str, &str)]) -> Self {
+        let addr = SocketAddr::from(([127, 0, 0, 1], port));
+        let args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+        let envs: Vec<(String, String)> = envs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        let child = Self::spawn_child(addr, &args, &envs);
+        Self {
+            child,
+            addr,
+            args,
+            envs,
+        }
+    }
+
+    fn spawn_child(addr: SocketAddr, args: &[String], envs: &[(String, String)]) -> Child {
+        let mut c = antisway();
+        c.arg("sim")
+            .arg("--bind")
+            .arg(addr.to_string())
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        for (k, v) in envs {
+            c.env(k, v);
+        }
+        let child = c.spawn().unwrap();
+        let ok = wait_until(Duration::from_secs(10), || Probe::connect(addr).is_some());
+        assert!(ok.is_some(), "antisway sim did not come up on {addr}");
+        child
+    }
+
+    /// SIGKILL: the PLC vanishes without closing anything politely.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    pub fn restart(&mut self) {
+        self.child = Self::spawn_child(self.addr, &self.args, &self.envs);
+    }
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// The repository path of a file (tests run from anywhere).
+pub fn repo_path(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
