@@ -210,18 +210,5 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
         "{m}"
     );
 
-    let path = std::env::temp_dir().join(format!("antisway-metrics-{}.txt", std::process::id()));
-    std::fs::write(&path, &m).unwrap();
-    let out = std::process::Command::new("promtool")
-        .args(["check", "metrics"])
-        .stdin(std::fs::File::open(&path).unwrap())
-        .output()
-        .expect("promtool not installed (.ci/run installs it)");
-    let _ = std::fs::remove_file(&path);
-    assert!(
-        out.status.success(),
-        "promtool: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::promtool_check(&m);
 }

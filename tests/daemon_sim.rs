@@ -15,8 +15,9 @@ mod common;
 
 use std::time::{Duration, Instant};
 
+use antisway::daemon::status::{ACTIVE, FAULT, SHADOW};
 use antisway::sim::metrics::{compute, Metrics, MetricsSpec, Sample};
-use common::{f32_at, free_port, repo_path, Daemon, Probe, Sim};
+use common::{f32_at, free_port, metric, repo_path, wait_until, Daemon, Probe, Sim};
 
 const SPEED: &str = "5";
 const TRUTH: u16 = 300;
@@ -149,4 +150,123 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
         c.residual_sway,
         b.residual_sway
     );
+}
+
+const PANEL: u16 = 200;
+
+/// Reads the PLC's demand (10), the daemon's command (100) and status (107), and the drive
+/// source from the truth block: (demand, command, status, daemon drives). (The sim answers
+/// undefined registers with exception 02, so the blocks are read one by one.)
+fn plc_view(p: &mut Probe) -> Option<(f64, f64, u16, bool)> {
+    let demand = p.holding(10, 2)?;
+    let out = p.holding(100, 8)?;
+    let t = p.input(TRUTH, 19)?;
+    Some((f32_at(&demand, 0), f32_at(&out, 0), out[7], t[14] == 1))
+}
+
+#[test]
+fn modes_change_through_the_plc_control_word() {
+    let sim = Sim::start(
+        free_port(),
+        &["--control-word", "0", "--demand", "0.2"],
+        &[],
+    );
+    let mut d = Daemon::start(sim.addr, &[]);
+    let mut p = Probe::connect(sim.addr).unwrap();
+    let ok = wait_until(
+        Duration::from_secs(5),
+        || matches!(plc_view(&mut p), Some((dm, c, s, false)) if s & (ACTIVE | SHADOW | FAULT) == 0 && c == dm && (dm - 0.2).abs() < 1e-6),
+    );
+    assert!(
+        ok.is_some(),
+        "not OFF with command = demand: {:?}\n{}",
+        plc_view(&mut p),
+        d.log_text()
+    );
+
+    // SHADOW through the control word: command = operator demand, the PLC keeps driving
+    p.write(PANEL, &[0b10]).unwrap();
+    assert!(wait_until(Duration::from_secs(2), || plc_view(&mut p)
+        .is_some_and(|v| v.2 & SHADOW != 0))
+    .is_some());
+    for _ in 0..50 {
+        let (demand, command, status, daemon_drives) = plc_view(&mut p).unwrap();
+        assert_eq!(status & ACTIVE, 0);
+        assert_eq!(command, demand, "SHADOW writes the operator demand");
+        assert!(!daemon_drives, "SHADOW must not take the drive");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // ACTIVE: the PLC hands the drive to the daemon
+    p.write(PANEL, &[0b01]).unwrap();
+    let took = wait_until(Duration::from_secs(2), || {
+        plc_view(&mut p).is_some_and(|v| v.2 & ACTIVE != 0 && v.3)
+    });
+    assert!(
+        took.is_some(),
+        "never ACTIVE/daemon-driven: {:?}",
+        plc_view(&mut p)
+    );
+    // OFF again: the drive goes back to the operator
+    p.write(PANEL, &[0]).unwrap();
+    assert!(wait_until(Duration::from_secs(3), || {
+        plc_view(&mut p).is_some_and(|v| v.2 & (ACTIVE | SHADOW) == 0 && !v.3)
+    })
+    .is_some());
+    let log = d.log_text();
+    for t in [
+        "mode off -> shadow",
+        "mode shadow -> active",
+        "mode active -> off",
+    ] {
+        assert_eq!(log.matches(t).count(), 1, "expected one `{t}` in\n{log}");
+    }
+    assert_eq!(d.terminate(), Some(0));
+}
+
+#[test]
+fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
+    let mut sim = Sim::start(free_port(), &[], &[]);
+    let mut d = Daemon::start(sim.addr, &[]);
+    let mut p = Probe::connect(sim.addr).unwrap();
+    assert!(wait_until(Duration::from_secs(5), || plc_view(&mut p)
+        .is_some_and(|v| v.2 & ACTIVE != 0))
+    .is_some());
+    assert_eq!(d.readyz().0, 200, "{}", d.readyz().1);
+    drop(p);
+
+    sim.kill();
+    let t = wait_until(Duration::from_secs(2), || d.readyz().0 == 503);
+    assert!(t.is_some(), "/readyz still ready after the PLC vanished");
+    std::thread::sleep(Duration::from_secs(3)); // the backoff reaches its 1 s cap
+    let m = d.metrics();
+    assert_eq!(
+        metric(&m, "antisway_mode{mode=\"fault\"}"),
+        Some(1.0),
+        "{m}"
+    );
+    assert_eq!(metric(&m, "antisway_plc_connected"), Some(0.0));
+    assert!(
+        metric(&m, "antisway_faults_total{reason=\"plc_unreachable\"}").unwrap_or(0.0) >= 1.0,
+        "{m}"
+    );
+    assert!(
+        d.child_alive(),
+        "the daemon must keep running without its PLC"
+    );
+
+    sim.restart();
+    let mut p = Probe::connect(sim.addr).unwrap();
+    let took = wait_until(Duration::from_secs(5), || {
+        plc_view(&mut p).is_some_and(|v| v.2 & ACTIVE != 0)
+    })
+    .expect("never ACTIVE again");
+    eprintln!("ACTIVE again {took:?} after antisway sim came back");
+    assert!(took < Duration::from_secs(2), "took {took:?}");
+    assert!(wait_until(Duration::from_secs(1), || d.readyz().0 == 200).is_some());
+    let m = d.metrics();
+    assert!(
+        metric(&m, "antisway_plc_reconnects_total").unwrap_or(0.0) >= 1.0,
+        "{m}"
+    );
+    common::promtool_check(&m);
 }

@@ -254,6 +254,10 @@ impl Daemon {
         http_get(self.http, "/readyz").unwrap_or((0, String::new()))
     }
 
+    pub fn child_alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
     /// Sends SIGTERM and waits for the exit code.
     pub fn terminate(&mut self) -> Option<i32> {
         let pid = self.child.id().to_string();
@@ -440,4 +444,26 @@ impl Drop for Sim {
 /// The repository path of a file (tests run from anywhere).
 pub fn repo_path(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// `promtool check metrics` must accept the exposition (lint included).
+pub fn promtool_check(text: &str) {
+    let path = std::env::temp_dir().join(format!(
+        "antisway-metrics-{}-{}.txt",
+        std::process::id(),
+        free_port()
+    ));
+    std::fs::write(&path, text).unwrap();
+    let out = Command::new("promtool")
+        .args(["check", "metrics"])
+        .stdin(std::fs::File::open(&path).unwrap())
+        .output()
+        .expect("promtool not installed (.ci/run installs it)");
+    let _ = std::fs::remove_file(&path);
+    assert!(
+        out.status.success(),
+        "promtool: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
