@@ -65,6 +65,8 @@ pub struct Controller {
     previous_velocity: f64,
     feedback_weight: f64,
     last_mode: Option<SwayMode>,
+    /// tau at the last (re)start, used when `retune_every_cycle` is off.
+    frozen_delay: f64,
 }
 
 impl Controller {
@@ -133,6 +135,7 @@ impl Controller {
             previous_velocity: 0.0,
             feedback_weight: 0.0,
             last_mode: None,
+            frozen_delay: 0.0,
             settings,
             cycle_period,
         })
@@ -235,6 +238,7 @@ impl Controller {
             self.shaper.fill(inputs.operator_acceleration);
             self.previous_shaped = inputs.operator_acceleration;
             self.feedback_weight = 0.0;
+            self.frozen_delay = s.delay_fraction * mode.period;
         } else {
             let raw = (v - self.previous_velocity) / dt;
             let tc = s.acceleration_filter;
@@ -254,7 +258,11 @@ impl Controller {
         self.previous_velocity = v;
 
         // SSC correction, delay retuned from this cycle's period.
-        let tau = s.delay_fraction * mode.period;
+        let tau = if s.retune_every_cycle {
+            s.delay_fraction * mode.period
+        } else {
+            self.frozen_delay
+        };
         let delayed = self.sway_history.read(tau);
         let fb_target = if s.feedback && !no_source { 1.0 } else { 0.0 };
         let fb_rate = dt / s.transfer_time.max(self.cycle_period);

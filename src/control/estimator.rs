@@ -122,9 +122,10 @@ mod tests {
         damping: 0.7,
     };
 
-    /// Runs the nonlinear model through an accelerate-cruise-brake move and returns the
-    /// largest |phi_true - phi_est| and the largest |phi_true| (sensorless estimate).
-    fn move_error(lo: f64, m: f64, sensor: bool) -> (f64, f64) {
+    /// Runs the nonlinear model through an accelerate-cruise-brake move (0.5 m/s^2, 3 m/s,
+    /// stop at 18 s) and returns the largest |phi_true - phi_est| up to `until` [s] and the
+    /// largest |phi_true|.
+    fn move_error(lo: f64, m: f64, sensor: bool, until: f64) -> (f64, f64) {
         let p = CraneParams::default();
         let plant = NonlinearModel::new(p, m).unwrap();
         let mut s = plant.equilibrium(0.0, lo);
@@ -158,7 +159,9 @@ mod tests {
                 sensor.then_some(truth),
                 GAINS,
             );
-            worst = worst.max((truth - obs.angle()).abs());
+            if t <= until {
+                worst = worst.max((truth - obs.angle()).abs());
+            }
             peak = peak.max(truth.abs());
         }
         (worst, peak)
@@ -166,19 +169,27 @@ mod tests {
 
     #[test]
     fn sensorless_estimate_follows_the_nonlinear_model() {
-        for (lo, m) in [(15.0, 80e3), (35.0, 20e3)] {
-            let (err, peak) = move_error(lo, m, false);
-            assert!(peak > 0.01, "the move must sway: {peak}");
+        // During the move the estimate is within 10% of the peak sway. After it, the error
+        // grows by the phase drift of the Eq. 47 frequency error (about 1.7% at 15 m / 80 t,
+        // mostly the static cable stretch m g / 2k that the linear model leaves out).
+        for (lo, m) in [(15.0, 80e3), (35.0, 20e3), (25.0, 50e3)] {
+            let (err, peak) = move_error(lo, m, false, 18.0);
+            assert!(peak > 0.05, "the move must sway: {peak}");
             assert!(
                 err < 0.1 * peak,
                 "lo {lo} m {m}: error {err} of peak {peak}"
             );
         }
+        let (err, peak) = move_error(15.0, 80e3, false, 40.0);
+        assert!(
+            err > 0.15 * peak && err < 0.4 * peak,
+            "drift after the move: {err} / {peak}"
+        );
     }
 
     #[test]
     fn with_a_sensor_the_estimate_locks_on() {
-        let (err, peak) = move_error(25.0, 50e3, true);
+        let (err, peak) = move_error(25.0, 50e3, true, 40.0);
         assert!(err < 0.02 * peak, "error {err} of peak {peak}");
     }
 

@@ -189,6 +189,10 @@ pub struct ControllerSettings {
     /// SSC delay as a fraction of the current sway period: tau = delay_fraction * T,
     /// recomputed every cycle. In (0, 0.5).
     pub delay_fraction: f64,
+    /// Recompute tau = delay_fraction * T every cycle (true, the design). false freezes tau
+    /// at its value on the first cycle after a (re)start: for comparison studies only (it
+    /// shows why per-cycle retuning is needed while hoisting).
+    pub retune_every_cycle: bool,
     /// Effective pendulum length L_e in the law: `modal`, `gravity` (g / w^2) or `cable` (lo).
     pub effective_length: EffectiveLength,
     /// Input shaper on the operator demand: `none`, `zv`, `zvd` or `ei`.
@@ -230,8 +234,9 @@ impl Default for ControllerSettings {
         Self {
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
-            gain: 0.4,
-            delay_fraction: 0.25,
+            gain: 0.5,
+            delay_fraction: 0.26,
+            retune_every_cycle: true,
             effective_length: EffectiveLength::Modal,
             shaper: ShaperKind::None,
             shaper_tuning: ShaperTuning::ClosedLoop,
