@@ -80,7 +80,23 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                     SwaySource::Estimate
                 },
                 retune_every_cycle: v.retune,
-                shaper: v.shaper,
+                shaper: match std::env::var("SHAPER").as_deref() {
+                    Ok("zv") => ShaperKind::Zv,
+                    Ok("zvd") => ShaperKind::Zvd,
+                    Ok("ei") => ShaperKind::Ei,
+                    _ => v.shaper,
+                },
+                feedback: env("FB", 1.0) > 0.5,
+                frequency_model: if env("RIGID", 0.0) > 0.5 {
+                    antisway::model::FrequencyModel::Rigid
+                } else {
+                    antisway::model::FrequencyModel::Elastic
+                },
+                shaper_tuning: if env("OPEN", 0.0) > 0.5 {
+                    antisway::control::ShaperTuning::OpenLoop
+                } else {
+                    antisway::control::ShaperTuning::ClosedLoop
+                },
                 gain: env("KC", 0.5),
                 delay_fraction: env("CF", 0.26),
                 limits: antisway::control::Limits {

@@ -20,6 +20,9 @@ use super::shaper::Shaper;
 use super::ssc::{correction, Correction, OperatorMotion, Tracking};
 use super::tuning::dominant_root;
 
+/// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest.
+pub const AT_REST_SPEED: f64 = 0.01;
+
 /// Why a controller could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ControlError {
@@ -235,8 +238,15 @@ impl Controller {
                 .start(measurement.unwrap_or(0.0), v, mode.coupling);
             self.trolley_acceleration = 0.0;
             self.sway_history.fill([self.observer.angle(), 0.0, 0.0]);
-            self.shaper.fill(inputs.operator_acceleration);
-            self.previous_shaped = inputs.operator_acceleration;
+            // A trolley at rest has had no demand (so the first step of a move is shaped);
+            // a moving one has been following the current demand (bumpless mid-move start).
+            let history = if v.abs() < AT_REST_SPEED {
+                0.0
+            } else {
+                inputs.operator_acceleration
+            };
+            self.shaper.fill(history);
+            self.previous_shaped = history;
             self.feedback_weight = 0.0;
             self.frozen_delay = s.delay_fraction * mode.period;
         } else {
