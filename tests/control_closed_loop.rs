@@ -213,3 +213,112 @@ fn per_cycle_retuning_stays_stable_while_hoisting_and_a_frozen_delay_does_not() 
     }
     println!("{report}");
 }
+
+/// A gust leaves the payload swinging under a trolley at rest (no operator demand): only a
+/// sway measurement can see it. Initial condition: the payload pushed 0.5 m aside in its
+/// static-deflection shape (what a steady gust does) and released. Residual here: max
+/// |x - u| from 10 s to 35 s after the release (with zeta ~ 0.25 a 12 s sway needs about one
+/// period to halve, so a window opening at 5 s would not show the long-cable case halved).
+#[test]
+fn ssc_with_a_sensor_damps_sway_the_trolley_did_not_cause() {
+    let params = CraneParams::default();
+    for (mass, lo) in [(20e3, 15.0), (80e3, 35.0)] {
+        let plant = NonlinearModel::new(params, mass).unwrap();
+        let mut residual = [0.0f64; 2];
+        for (i, control) in [false, true].into_iter().enumerate() {
+            let mut state = plant.equilibrium(0.5, lo);
+            let mut trolley = Trolley::at_rest(0.0);
+            let mut c = Controller::new(params, ControllerSettings::default(), CYCLE).unwrap();
+            for k in 0..3500 {
+                let o = c.step(
+                    &ControllerInputs {
+                        trolley_position: trolley.position,
+                        trolley_velocity: trolley.velocity,
+                        cable_length: lo,
+                        mass,
+                        sway_angle: Some(plant.sway_angle(&state, trolley.position)),
+                        operator_acceleration: 0.0,
+                        enable: control,
+                        shadow: false,
+                    },
+                    CYCLE,
+                );
+                trolley.acceleration = o.acceleration;
+                for _ in 0..SUBSTEPS {
+                    plant.step(&mut state, trolley, Hoist::fixed(lo), 1e-3);
+                    trolley = trolley.advanced(1e-3);
+                }
+                let t = (k + 1) as f64 * CYCLE;
+                if (10.0..=35.0).contains(&t) {
+                    residual[i] = residual[i].max((state.x - trolley.position).abs());
+                }
+            }
+            if control {
+                // ... and the trolley returns to where it stood.
+                assert!(trolley.position.abs() < 0.05, "{}", trolley.position);
+            }
+        }
+        println!(
+            "gust {mass} kg {lo} m: none {:.3} m, ssc {:.3} m",
+            residual[0], residual[1]
+        );
+        assert!(residual[1] < 0.5 * residual[0], "{residual:?}");
+    }
+}
+
+/// Switching the sway source (sensor present/absent every 3.7 s, the sensor reading biased
+/// by 5 mrad) does not kick the anti-sway command: the largest cycle-to-cycle change of the
+/// unlimited command stays close to that of a run with the sensor always present.
+#[test]
+fn switching_the_sway_source_does_not_kick_the_command() {
+    let params = CraneParams::default();
+    let (mass, lo) = (50e3, 25.0);
+    let plant = NonlinearModel::new(params, mass).unwrap();
+    let mut worst = [0.0f64; 2];
+    for (i, toggle) in [false, true].into_iter().enumerate() {
+        let mut state = plant.equilibrium(0.0, lo);
+        let mut trolley = Trolley::at_rest(0.0);
+        let settings = ControllerSettings {
+            sway_source: SwaySource::Auto,
+            ..ControllerSettings::default()
+        };
+        let mut c = Controller::new(params, settings, CYCLE).unwrap();
+        let mut previous: Option<f64> = None;
+        for k in 0..4000 {
+            let t = k as f64 * CYCLE;
+            let present = !toggle || ((t / 3.7) as u64) % 2 == 0;
+            let reading = plant.sway_angle(&state, trolley.position) + 0.005;
+            let o = c.step(
+                &ControllerInputs {
+                    trolley_position: trolley.position,
+                    trolley_velocity: trolley.velocity,
+                    cable_length: lo,
+                    mass,
+                    sway_angle: present.then_some(reading),
+                    operator_acceleration: demand(t),
+                    enable: true,
+                    shadow: false,
+                },
+                CYCLE,
+            );
+            assert_eq!(o.status.sensorless, !present);
+            if let Some(p) = previous {
+                // Cycles where the operator demand itself steps are left out.
+                if t > 1.5 && demand(t) == demand(t - CYCLE) {
+                    worst[i] = worst[i].max((o.anti_sway_acceleration - p).abs());
+                }
+            }
+            previous = Some(o.anti_sway_acceleration);
+            trolley.acceleration = o.acceleration;
+            for _ in 0..SUBSTEPS {
+                plant.step(&mut state, trolley, Hoist::fixed(lo), 1e-3);
+                trolley = trolley.advanced(1e-3);
+            }
+        }
+    }
+    println!(
+        "largest command step per cycle: steady {:.4}, switching {:.4} m/s^2",
+        worst[0], worst[1]
+    );
+    assert!(worst[1] < worst[0] + 0.01, "{worst:?}");
+}
