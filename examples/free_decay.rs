@@ -1,7 +1,10 @@
 //! Free decay of an initial sway under SSC on the nonlinear model: measured damping ratio
 //! (log decrement of |x - u| peaks) against the root analysis.
+use antisway::control::frequency::sway_mode;
 use antisway::control::tuning::analyse;
+use antisway::control::EffectiveLength;
 use antisway::control::{Controller, ControllerInputs, ControllerSettings};
+use antisway::model::FrequencyModel;
 use antisway::model::{CraneParams, Hoist, NonlinearModel, Trolley};
 fn env(name: &str, d: f64) -> f64 {
     std::env::var(name)
@@ -10,8 +13,8 @@ fn env(name: &str, d: f64) -> f64 {
         .unwrap_or(d)
 }
 fn main() {
-    let kc = env("KC", 0.4);
-    let cf = env("CF", 0.25);
+    let kc = env("KC", 0.5);
+    let cf = env("CF", 0.26);
     let p = CraneParams::default();
     let pred = analyse(kc, cf).unwrap();
     for (m, lo) in [(20e3, 15.0), (50e3, 25.0), (80e3, 35.0)] {
@@ -53,20 +56,26 @@ fn main() {
             prev2 = prev;
             prev = y;
         }
-        let ps: Vec<_> = peaks
-            .iter()
-            .take(8)
-            .map(|(t, v)| format!("{t:.1}:{v:.3}"))
-            .collect();
-        // half-period log decrement
-        let n = peaks.len().min(6);
-        let mut zs = vec![];
-        for i in 1..n {
-            let d = (peaks[i - 1].1 / peaks[i].1).ln();
-            zs.push(d / (d * d + std::f64::consts::PI.powi(2)).sqrt());
-        }
+        // Envelope decay rate: largest |x - u| over periods 1 and 3 after the release.
+        let mode = sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, m);
+        let t = mode.period;
+        let env_in = |a: f64, b: f64| {
+            peaks
+                .iter()
+                .filter(|(x, _)| *x >= a && *x < b)
+                .map(|p| p.1)
+                .fold(0.0, f64::max)
+        };
+        let a1 = env_in(t, 2.0 * t);
+        let a3 = env_in(3.0 * t, 4.0 * t);
+        let rate = (a1 / a3).ln() / (2.0 * t);
         println!(
-            "{m} {lo}: peaks {ps:?}\n   measured zeta per half period {zs:.3?}, predicted {:.3}",
+            "{:.0} t {lo} m: envelope {a1:.3} m -> {a3:.3} m two periods later: decay rate {:.3} w \
+             (root analysis: rightmost {:.3} w, pendulum root {:.3} w, zeta {:.3})",
+            m / 1e3,
+            rate / mode.omega,
+            -pred.abscissa,
+            -pred.dominant.re,
             pred.damping
         );
     }

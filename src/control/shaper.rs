@@ -150,7 +150,7 @@ mod tests {
     fn damped_zv_cancels_a_damped_mode() {
         let (w, z) = (1.0, 0.1);
         let imp = impulses(ShaperKind::Zv, w, z);
-        let wd = w * (1.0 - z * z as f64).sqrt();
+        let wd = w * (1.0 - z * z).sqrt();
         let (mut c, mut s) = (0.0, 0.0);
         for (a, t) in imp.amplitudes.iter().zip(imp.times.iter()).take(2) {
             let e = (z * w * t).exp();

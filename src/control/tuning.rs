@@ -34,7 +34,7 @@ fn newton(kc: f64, theta: f64, start: C) -> Option<C> {
     let mut s = start;
     for _ in 0..60 {
         let (f, df) = f_and_df(kc, theta, s);
-        if !(df.norm() > 0.0) {
+        if df.norm().is_nan() || df.norm() == 0.0 {
             return None;
         }
         let step = f / df;
