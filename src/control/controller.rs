@@ -70,6 +70,43 @@ pub struct Controller {
     last_mode: Option<SwayMode>,
     /// tau at the last (re)start, used when `retune_every_cycle` is off.
     frozen_delay: f64,
+    accel_alpha: FirstOrder,
+}
+
+/// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
+/// period almost always repeats, so exp runs once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FirstOrder {
+    dt: f64,
+    alpha: f64,
+}
+
+impl FirstOrder {
+    pub const fn new() -> Self {
+        Self {
+            dt: f64::NAN,
+            alpha: 1.0,
+        }
+    }
+
+    /// 1 - exp(-dt / tc) (1 when tc is 0).
+    pub fn get(&mut self, dt: f64, tc: f64) -> f64 {
+        if dt != self.dt {
+            self.dt = dt;
+            self.alpha = if tc > 0.0 {
+                1.0 - (-dt / tc).exp()
+            } else {
+                1.0
+            };
+        }
+        self.alpha
+    }
+}
+
+impl Default for FirstOrder {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl Controller {
@@ -139,6 +176,7 @@ impl Controller {
             feedback_weight: 0.0,
             last_mode: None,
             frozen_delay: 0.0,
+            accel_alpha: FirstOrder::new(),
             settings,
             cycle_period,
         })
@@ -251,12 +289,7 @@ impl Controller {
             self.frozen_delay = s.delay_fraction * mode.period;
         } else {
             let raw = (v - self.previous_velocity) / dt;
-            let tc = s.acceleration_filter;
-            let alpha = if tc > 0.0 {
-                1.0 - (-dt / tc).exp()
-            } else {
-                1.0
-            };
+            let alpha = self.accel_alpha.get(dt, s.acceleration_filter);
             self.trolley_acceleration += alpha * (raw - self.trolley_acceleration);
             self.observer
                 .update(v, mode.omega, mode.coupling, dt, measurement, self.gains);

@@ -10,6 +10,7 @@
 //! -> first-order low-pass `time_constant` (noise). A pick-up of Delta m is followed in
 //! about Delta m / max_rate + time_constant.
 
+use super::controller::FirstOrder;
 use super::settings::MassFilterSettings;
 
 /// The largest median window the filter holds (fixed storage, no allocation).
@@ -30,6 +31,7 @@ pub struct MassFilter {
     value: f64,
     initialised: bool,
     held: u32,
+    alpha: FirstOrder,
 }
 
 impl MassFilter {
@@ -44,6 +46,7 @@ impl MassFilter {
             value: 0.0,
             initialised: false,
             held: 0,
+            alpha: FirstOrder::new(),
         }
     }
 
@@ -91,12 +94,7 @@ impl MassFilter {
         let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
         let step = self.settings.max_rate * dt;
         self.limited += (med - self.limited).clamp(-step, step);
-        let tc = self.settings.time_constant;
-        let alpha = if tc > 0.0 {
-            1.0 - (-dt / tc).exp()
-        } else {
-            1.0
-        };
+        let alpha = self.alpha.get(dt, self.settings.time_constant);
         self.value += alpha * (self.limited - self.value);
         Some(self.value)
     }

@@ -76,6 +76,8 @@ pub fn impulses(kind: ShaperKind, omega: f64, zeta: f64) -> Impulses {
 pub struct Shaper {
     kind: ShaperKind,
     history: DelayLine<1>,
+    unit: Impulses,
+    unit_zeta: f64,
 }
 
 impl Shaper {
@@ -90,6 +92,8 @@ impl Shaper {
         Self {
             kind,
             history: DelayLine::new(len, h, [0.0]),
+            unit: impulses(kind, 1.0, 0.0),
+            unit_zeta: 0.0,
         }
     }
 
@@ -104,12 +108,19 @@ impl Shaper {
             return demand;
         }
         self.history.push([demand], dt);
-        let imp = impulses(self.kind, omega, zeta);
+        // Amplitudes depend on zeta only and times scale with 1 / omega: recompute the
+        // unit-frequency impulses only when zeta changes (normally never).
+        if zeta != self.unit_zeta {
+            self.unit = impulses(self.kind, 1.0, zeta);
+            self.unit_zeta = zeta;
+        }
+        let imp = self.unit;
+        let inv = 1.0 / omega;
         imp.amplitudes
             .iter()
-            .zip(imp.times.iter())
+            .zip(imp.times.iter().map(|t| t * inv))
             .take(imp.count)
-            .map(|(a, t)| a * self.history.read(*t)[0])
+            .map(|(a, t)| a * self.history.read(t)[0])
             .sum()
     }
 }
