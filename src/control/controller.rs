@@ -493,4 +493,66 @@ mod tests {
         assert_eq!(last.mode, Mode::Active);
         assert!(last.fault.is_none());
     }
+
+    #[test]
+    fn shadow_commands_the_demand_and_publishes_the_anti_sway_command() {
+        let mut c =
+            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        let mut last = None;
+        for k in 0..300 {
+            let i = ControllerInputs {
+                shadow: true,
+                operator_acceleration: 0.3,
+                trolley_velocity: 0.003 * k as f64,
+                sway_angle: Some(0.02),
+                ..inputs()
+            };
+            last = Some(c.step(&i, 0.01));
+        }
+        let o = last.unwrap();
+        assert_eq!(o.mode, Mode::Shadow);
+        assert!(o.status.shadow && !o.status.active);
+        assert_eq!(o.acceleration, 0.3);
+        assert!(o.correction.abs() > 0.05, "the law runs in shadow: {o:?}");
+        assert!(o.anti_sway_acceleration != 0.3);
+    }
+
+    #[test]
+    fn sensor_only_without_a_sensor_flags_and_fades_the_feedback() {
+        let s = ControllerSettings {
+            sway_source: crate::control::SwaySource::Sensor,
+            ..ControllerSettings::default()
+        };
+        let mut c = Controller::new(CraneParams::default(), s, 0.01).unwrap();
+        for _ in 0..300 {
+            c.step(
+                &ControllerInputs {
+                    sway_angle: Some(0.02),
+                    ..inputs()
+                },
+                0.01,
+            );
+        }
+        let with = c.step(
+            &ControllerInputs {
+                sway_angle: Some(0.02),
+                ..inputs()
+            },
+            0.01,
+        );
+        assert!(with.correction.abs() > 0.05 && !with.status.no_sway_source);
+        let mut o = with;
+        for _ in 0..200 {
+            o = c.step(
+                &ControllerInputs {
+                    sway_angle: Some(f64::NAN),
+                    ..inputs()
+                },
+                0.01,
+            );
+            assert!(o.status.no_sway_source && o.fault.is_none());
+        }
+        assert_eq!(o.correction, 0.0, "faded out after the transfer time");
+        assert_eq!(o.mode, Mode::Active);
+    }
 }
