@@ -3,12 +3,16 @@
 //!
 //! Model (single sway mode, see `frequency::elastic_coupling`):
 //!
-//!     phi'' + w^2 phi = -b a_trolley
+//! ```text
+//! phi'' + w^2 phi = -b a_trolley
+//! ```
 //!
 //! Written with z = phi' + b v_trolley it needs the measured trolley VELOCITY, not an
 //! acceleration (no differentiation of a noisy signal):
 //!
-//!     phi' = z - b v,    z' = -w^2 phi
+//! ```text
+//! phi' = z - b v,    z' = -w^2 phi
+//! ```
 //!
 //! For a velocity varying linearly over the step the mean velocity makes this a pure rotation
 //! in (phi, (z - b v_mean) / w), integrated exactly. When b changes (hoisting, mass), z is

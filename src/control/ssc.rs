@@ -5,14 +5,18 @@
 //! A drive that takes an acceleration command cannot be handed a position. Differentiating
 //! the law twice gives its acceleration form
 //!
-//!     a_ref = a_op + kc L_e phi''(t - tau)
+//! ```text
+//! a_ref = a_op + kc L_e phi''(t - tau)
+//! ```
 //!
 //! which on its own drifts: every modelling error, drive lag or limited cycle integrates
 //! twice into a position error that nothing removes (metres over a move). So the command is
 //! the acceleration form PLUS tracking of the position and velocity reference:
 //!
-//!     a_cmd = a_ref + kv (v_ref - v) + kp (x_ref - x)
-//!     v_ref = v_op + kc L_e phi'(t - tau),   x_ref = x_op + kc L_e phi(t - tau)
+//! ```text
+//! a_cmd = a_ref + kv (v_ref - v) + kp (x_ref - x)
+//! v_ref = v_op + kc L_e phi'(t - tau),   x_ref = x_op + kc L_e phi(t - tau)
+//! ```
 //!
 //! With ideal tracking the trolley IS at x_ref (the law); with a real drive the error obeys
 //! e'' + kv e' + kp e = (disturbance) and returns to zero, so once the sway is gone

@@ -4,7 +4,9 @@
 //! Scaling s = w sigma and tau = c T (T = 2 pi / w) removes w: the roots in units of w depend
 //! only on (kc, c):
 //!
-//!     f(sigma) = sigma^2 (1 + kc e^(-theta sigma)) + 1 = 0,   theta = 2 pi c.
+//! ```text
+//! f(sigma) = sigma^2 (1 + kc e^(-theta sigma)) + 1 = 0,   theta = 2 pi c.
+//! ```
 //!
 //! That is why a delay recomputed every cycle as a fixed fraction of the current period gives
 //! the same relative damping at every cable length and mass.
