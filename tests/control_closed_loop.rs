@@ -45,12 +45,14 @@ struct Variant {
     sensor: bool,
     retune: bool,
     shaper: ShaperKind,
+    feedback: bool,
 }
 
 const SSC: Variant = Variant {
     sensor: true,
     retune: true,
     shaper: ShaperKind::None,
+    feedback: true,
 };
 
 #[derive(Debug, Clone, Copy)]
@@ -81,6 +83,7 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                 },
                 retune_every_cycle: v.retune,
                 shaper: v.shaper,
+                feedback: v.feedback,
                 ..ControllerSettings::default()
             };
             Some(Controller::new(params, settings, CYCLE).unwrap())
@@ -321,4 +324,35 @@ fn switching_the_sway_source_does_not_kick_the_command() {
         worst[0], worst[1]
     );
     assert!(worst[1] < worst[0] + 0.01, "{worst:?}");
+}
+
+/// Shaped moves end where the operator's own motion ends, also while hoisting (the shaper
+/// works on the operator's position, so impulse times that follow the period cannot make
+/// the trolley creep), with and without the SSC under the shaper.
+#[test]
+fn shaped_moves_end_in_place_while_hoisting() {
+    let none_end = run(Control::None, 50e3, 15.0, 35.0, 0.0).final_position;
+    let mut report = String::new();
+    for shaper in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei] {
+        for feedback in [false, true] {
+            let o = run(
+                Control::Ssc(Variant {
+                    shaper,
+                    feedback,
+                    ..SSC
+                }),
+                50e3,
+                15.0,
+                35.0,
+                60.0,
+            );
+            report += &format!(
+                "{shaper:?} feedback {feedback}: residual {:.3} m, end {:+.4} m\n",
+                o.residual,
+                o.final_position - none_end
+            );
+            assert!((o.final_position - none_end).abs() < 0.05, "{report}");
+        }
+    }
+    println!("{report}");
 }

@@ -62,8 +62,11 @@ pub struct Controller {
     shaper: Shaper,
     limiter: Limiter,
     modes: ModeMachine,
+    /// The operator's own (unshaped) motion.
     operator: OperatorMotion,
-    previous_shaped: f64,
+    previous_demand: f64,
+    /// The shaper's history is valid (armed at rest); otherwise the reference is unshaped.
+    shaping_armed: bool,
     trolley_acceleration: f64,
     previous_velocity: f64,
     feedback_weight: f64,
@@ -170,7 +173,8 @@ impl Controller {
             limiter: Limiter::new(settings.limits),
             modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
             operator: OperatorMotion::default(),
-            previous_shaped: 0.0,
+            previous_demand: 0.0,
+            shaping_armed: false,
             trolley_acceleration: 0.0,
             previous_velocity: 0.0,
             feedback_weight: 0.0,
@@ -205,7 +209,8 @@ impl Controller {
         self.modes.reset();
         self.limiter.reset(0.0);
         self.operator = OperatorMotion::default();
-        self.previous_shaped = 0.0;
+        self.previous_demand = 0.0;
+        self.shaping_armed = false;
         self.trolley_acceleration = 0.0;
         self.feedback_weight = 0.0;
         self.last_mode = None;
@@ -276,15 +281,8 @@ impl Controller {
                 .start(measurement.unwrap_or(0.0), v, mode.coupling);
             self.trolley_acceleration = 0.0;
             self.sway_history.fill([self.observer.angle(), 0.0, 0.0]);
-            // A trolley at rest has had no demand (so the first step of a move is shaped);
-            // a moving one has been following the current demand (bumpless mid-move start).
-            let history = if v.abs() < AT_REST_SPEED {
-                0.0
-            } else {
-                inputs.operator_acceleration
-            };
-            self.shaper.fill(history);
-            self.previous_shaped = history;
+            self.previous_demand = 0.0;
+            self.shaping_armed = false;
             self.feedback_weight = 0.0;
             self.frozen_delay = s.delay_fraction * mode.period;
         } else {
@@ -333,23 +331,41 @@ impl Controller {
         let demand = inputs
             .operator_acceleration
             .clamp(-s.limits.max_acceleration, s.limits.max_acceleration);
-        let shaped = self.shaper.step(demand, dt, wn, zeta);
 
-        // The operator's own motion: follows the trolley while disengaged (bumpless entry),
-        // integrated from the shaped demand once engaged.
-        if decision.blend > 0.0 && !decision.restart {
+        // The operator's own (raw) motion: follows the trolley while disengaged (bumpless
+        // entry), integrated from the demand once engaged.
+        let engaged = decision.blend > 0.0 && !decision.restart;
+        if engaged {
             self.operator
-                .advance(self.previous_shaped, dt, s.limits.max_speed);
+                .advance(self.previous_demand, dt, s.limits.max_speed);
         } else {
             self.operator.position = x - corr.position;
             self.operator.velocity = v - corr.velocity;
+            self.shaping_armed = false;
         }
-        self.previous_shaped = shaped;
+        self.previous_demand = demand;
+        let raw = [self.operator.position, self.operator.velocity, demand];
+        // The shaper acts on the operator's POSITION, velocity and acceleration together, so
+        // a shaped move ends exactly where the raw one does even while the impulse times move
+        // with the period (hoisting). It is armed with the trolley at rest (history = at rest
+        // here); a move already under way when the controller engages is passed unshaped.
+        if engaged && !self.shaping_armed && s.shaper != ShaperKind::None {
+            let at_rest = v.abs() < AT_REST_SPEED && self.operator.velocity.abs() < AT_REST_SPEED;
+            if at_rest {
+                self.shaper.fill([self.operator.position, 0.0, 0.0]);
+                self.shaping_armed = true;
+            }
+        }
+        let reference = if self.shaping_armed {
+            self.shaper.step(raw, dt, wn, zeta)
+        } else {
+            raw
+        };
 
         let anti_sway = self.tracking.command(
-            self.operator.position + corr.position,
-            self.operator.velocity + corr.velocity,
-            shaped + corr.acceleration,
+            reference[0] + corr.position,
+            reference[1] + corr.velocity,
+            reference[2] + corr.acceleration,
             x,
             v,
         );

@@ -75,7 +75,7 @@ pub fn impulses(kind: ShaperKind, omega: f64, zeta: f64) -> Impulses {
 #[derive(Debug, Clone)]
 pub struct Shaper {
     kind: ShaperKind,
-    history: DelayLine<1>,
+    history: DelayLine<3>,
     unit: Impulses,
     unit_zeta: f64,
 }
@@ -91,23 +91,27 @@ impl Shaper {
         };
         Self {
             kind,
-            history: DelayLine::new(len, h, [0.0]),
+            history: DelayLine::new(len, h, [0.0; 3]),
             unit: impulses(kind, 1.0, 0.0),
             unit_zeta: 0.0,
         }
     }
 
-    /// Fills the history with `demand` (a shaper that has seen `demand` forever).
-    pub fn fill(&mut self, demand: f64) {
-        self.history.fill([demand]);
+    /// Fills the history with `sample` (a shaper that has seen `sample` forever).
+    pub fn fill(&mut self, sample: [f64; 3]) {
+        self.history.fill(sample);
     }
 
-    /// Pushes the raw demand for this cycle and returns the shaped demand.
-    pub fn step(&mut self, demand: f64, dt: f64, omega: f64, zeta: f64) -> f64 {
+    /// Pushes this cycle's raw operator motion [position, velocity, acceleration] and returns
+    /// the shaped motion: sum A_i * motion(t - t_i), channel by channel. Shaping the position
+    /// (not only the acceleration) makes a finished move end exactly at the raw end position
+    /// and at rest even when the t_i change during the move; the three channels are then
+    /// consistent to first order in the rate of change of the period.
+    pub fn step(&mut self, sample: [f64; 3], dt: f64, omega: f64, zeta: f64) -> [f64; 3] {
         if self.kind == ShaperKind::None {
-            return demand;
+            return sample;
         }
-        self.history.push([demand], dt);
+        self.history.push(sample, dt);
         // Amplitudes depend on zeta only and times scale with 1 / omega: recompute the
         // unit-frequency impulses only when zeta changes (normally never).
         if zeta != self.unit_zeta {
@@ -116,12 +120,19 @@ impl Shaper {
         }
         let imp = self.unit;
         let inv = 1.0 / omega;
-        imp.amplitudes
+        let mut out = [0.0; 3];
+        for (a, t) in imp
+            .amplitudes
             .iter()
             .zip(imp.times.iter().map(|t| t * inv))
             .take(imp.count)
-            .map(|(a, t)| a * self.history.read(t)[0])
-            .sum()
+        {
+            let d = self.history.read(t);
+            for (o, x) in out.iter_mut().zip(d.iter()) {
+                *o += a * x;
+            }
+        }
+        out
     }
 }
 
@@ -175,13 +186,43 @@ mod tests {
     fn shaped_step_reaches_the_demand_after_one_period() {
         let w = std::f64::consts::TAU / 8.0;
         let mut sh = Shaper::new(ShaperKind::Zvd, 10.0, 0.01);
-        let mut out = 0.0;
+        let mut out = [0.0; 3];
         for _ in 0..801 {
-            out = sh.step(0.5, 0.01, w, 0.0);
+            out = sh.step([0.0, 0.0, 0.5], 0.01, w, 0.0);
         }
-        assert!((out - 0.5).abs() < 1e-12, "{out}");
+        assert!((out[2] - 0.5).abs() < 1e-12, "{out:?}");
         let mut sh = Shaper::new(ShaperKind::Zvd, 10.0, 0.01);
-        let first = sh.step(0.5, 0.01, w, 0.0);
-        assert!((first - 0.125).abs() < 1e-12, "{first}");
+        let first = sh.step([0.0, 0.0, 0.5], 0.01, w, 0.0);
+        assert!((first[2] - 0.125).abs() < 1e-12, "{first:?}");
+    }
+
+    /// A 40 m move shaped while the period grows from 7.6 s to 11.8 s (hoisting): the shaped
+    /// motion ends at the raw end position and at rest.
+    #[test]
+    fn shaped_move_ends_in_place_while_the_period_changes() {
+        for kind in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei] {
+            let mut sh = Shaper::new(kind, 13.0, 0.01);
+            let (mut x, mut v) = (0.0f64, 0.0f64);
+            let mut out = [0.0; 3];
+            for k in 0..6000 {
+                let t = k as f64 * 0.01;
+                let a = if t < 6.0 {
+                    0.5
+                } else if (13.33..19.33).contains(&t) {
+                    -0.5
+                } else {
+                    0.0
+                };
+                let period = 7.6 + (11.8 - 7.6) * (t / 19.33).min(1.0);
+                out = sh.step([x, v, a], 0.01, std::f64::consts::TAU / period, 0.0);
+                x += v * 0.01 + 0.5 * a * 1e-4;
+                v += a * 0.01;
+            }
+            assert!((out[0] - x).abs() < 1e-9, "{kind:?}: {} vs {x}", out[0]);
+            assert!(
+                out[1].abs() < 1e-9 && out[2].abs() < 1e-12,
+                "{kind:?}: {out:?}"
+            );
+        }
     }
 }
