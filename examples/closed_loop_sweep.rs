@@ -97,8 +97,8 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                 } else {
                     antisway::control::ShaperTuning::ClosedLoop
                 },
-                gain: env("KC", 0.5),
-                delay_fraction: env("CF", 0.26),
+                gain: env("KC", 0.6),
+                delay_fraction: env("CF", 0.2),
                 limits: antisway::control::Limits {
                     max_correction: env("MAXC", 1.5),
                     max_jerk: env("JERK", 4.0),
@@ -174,7 +174,61 @@ fn env(name: &str, d: f64) -> f64 {
         .unwrap_or(d)
 }
 
+/// The plant helper's gust case: 50 t at 25 m, trolley at rest, half-sine 8 kN horizontal
+/// force on the payload for 3 s from 2 s; residual = max |x - u| 5 s .. 30 s after it ends.
+fn gust(control: bool) -> f64 {
+    let params = CraneParams::default();
+    let (mass, lo) = (50e3, 25.0);
+    let plant = NonlinearModel::new(params, mass).unwrap();
+    let mut state = plant.equilibrium(0.0, lo);
+    let mut trolley = Trolley::at_rest(0.0);
+    let settings = ControllerSettings {
+        gain: env("KC", 0.6),
+        delay_fraction: env("CF", 0.2),
+        ..ControllerSettings::default()
+    };
+    let mut c = Controller::new(params, settings, CYCLE).unwrap();
+    let mut residual: f64 = 0.0;
+    for k in 0..4000 {
+        let t = k as f64 * CYCLE;
+        let o = c.step(
+            &ControllerInputs {
+                trolley_position: trolley.position,
+                trolley_velocity: trolley.velocity,
+                cable_length: lo,
+                mass,
+                sway_angle: Some(plant.sway_angle(&state, trolley.position)),
+                operator_acceleration: 0.0,
+                enable: control,
+                shadow: false,
+            },
+            CYCLE,
+        );
+        trolley.acceleration = o.acceleration;
+        for j in 0..SUBSTEPS {
+            let h = CYCLE / SUBSTEPS as f64;
+            let tt = t + j as f64 * h;
+            plant.step(&mut state, trolley, Hoist::fixed(lo), h);
+            if (2.0..5.0).contains(&tt) {
+                let f = 8000.0 * (std::f64::consts::PI * (tt - 2.0) / 3.0).sin();
+                state.vx += f / mass * h;
+            }
+            trolley = trolley.advanced(h);
+        }
+        let t1 = t + CYCLE;
+        if (10.0..=35.0).contains(&t1) {
+            residual = residual.max((state.x - trolley.position).abs());
+        }
+    }
+    residual
+}
+
 fn main() {
+    if env("GUST", 0.0) > 0.5 {
+        let (a, b) = (gust(false), gust(true));
+        println!("gust: none {a:.3} ssc {b:.3} ({:.1}%)", 100.0 * b / a);
+        return;
+    }
     let none_end = run(Control::None, 50e3, 25.0, 25.0, 0.0).final_position;
     let mut worst: f64 = 0.0;
     for mass in [20e3, 50e3, 80e3] {

@@ -72,7 +72,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         boundary.push((c, lo));
     }
-    let chosen = vec![(0.26, 0.5)];
+    let chosen = vec![(0.2, 0.6)];
     write_svg(
         Path::new("docs/img/stability_boundary.svg"),
         Chart {
@@ -82,7 +82,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &[
             Series::line("stability boundary", boundary.clone()),
-            Series::points("chosen default (kc 0.5, tau/T 0.26)", chosen),
+            Series::points("chosen default (kc 0.6, tau/T 0.2)", chosen),
         ],
     )?;
     println!("tau/T  kc_max");

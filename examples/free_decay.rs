@@ -13,8 +13,8 @@ fn env(name: &str, d: f64) -> f64 {
         .unwrap_or(d)
 }
 fn main() {
-    let kc = env("KC", 0.5);
-    let cf = env("CF", 0.26);
+    let kc = env("KC", 0.6);
+    let cf = env("CF", 0.2);
     let p = CraneParams::default();
     let pred = analyse(kc, cf).unwrap();
     for (m, lo) in [(20e3, 15.0), (50e3, 25.0), (80e3, 35.0)] {

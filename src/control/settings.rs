@@ -234,8 +234,8 @@ impl Default for ControllerSettings {
         Self {
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
-            gain: 0.5,
-            delay_fraction: 0.26,
+            gain: 0.6,
+            delay_fraction: 0.2,
             retune_every_cycle: true,
             effective_length: EffectiveLength::Modal,
             shaper: ShaperKind::None,
