@@ -394,3 +394,58 @@ fn shaped_moves_end_in_place_while_hoisting() {
     }
     println!("{report}");
 }
+
+/// The plant helper's gust case, reproduced on this harness: 50 t at 25 m, trolley at rest,
+/// half-sine 8 kN horizontal force on the payload for 3 s from 2 s (added to the payload's
+/// velocity after each 1 ms step). Residual: max |x - u| 5 s .. 30 s after the gust ends.
+#[test]
+fn ssc_halves_the_sway_after_a_force_gust() {
+    let params = CraneParams::default();
+    let (mass, lo) = (50e3, 25.0);
+    let plant = NonlinearModel::new(params, mass).unwrap();
+    let mut residual = [0.0f64; 2];
+    for (i, control) in [false, true].into_iter().enumerate() {
+        let mut state = plant.equilibrium(0.0, lo);
+        let mut trolley = Trolley::at_rest(0.0);
+        let mut c = Controller::new(params, ControllerSettings::default(), CYCLE).unwrap();
+        for k in 0..3600 {
+            let t = k as f64 * CYCLE;
+            let o = c.step(
+                &ControllerInputs {
+                    trolley_position: trolley.position,
+                    trolley_velocity: trolley.velocity,
+                    cable_length: lo,
+                    mass,
+                    sway_angle: Some(plant.sway_angle(&state, trolley.position)),
+                    operator_acceleration: 0.0,
+                    enable: control,
+                    shadow: false,
+                },
+                CYCLE,
+            );
+            trolley.acceleration = o.acceleration;
+            for j in 0..SUBSTEPS {
+                let h = CYCLE / SUBSTEPS as f64;
+                let tt = t + j as f64 * h;
+                plant.step(&mut state, trolley, Hoist::fixed(lo), h);
+                if (2.0..5.0).contains(&tt) {
+                    let f = 8000.0 * (std::f64::consts::PI * (tt - 2.0) / 3.0).sin();
+                    state.vx += f / mass * h;
+                }
+                trolley = trolley.advanced(h);
+            }
+            if (10.0..=35.0).contains(&(t + CYCLE)) {
+                residual[i] = residual[i].max((state.x - trolley.position).abs());
+            }
+        }
+    }
+    println!(
+        "force gust: none {:.3} m, ssc {:.3} m",
+        residual[0], residual[1]
+    );
+    assert!(
+        residual[0] > 0.3,
+        "the gust must sway the payload: {residual:?}"
+    );
+    assert!(residual[1] < 0.5 * residual[0], "{residual:?}");
+}
