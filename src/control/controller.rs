@@ -20,6 +20,9 @@ use super::shaper::Shaper;
 use super::ssc::{correction, Correction, OperatorMotion, Tracking};
 use super::tuning::dominant_root;
 
+/// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest.
+pub const AT_REST_SPEED: f64 = 0.01;
+
 /// Why a controller could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ControlError {
@@ -59,12 +62,54 @@ pub struct Controller {
     shaper: Shaper,
     limiter: Limiter,
     modes: ModeMachine,
+    /// The operator's own (unshaped) motion.
     operator: OperatorMotion,
-    previous_shaped: f64,
+    previous_demand: f64,
+    /// The shaper's history is valid (armed at rest); otherwise the reference is unshaped.
+    shaping_armed: bool,
     trolley_acceleration: f64,
     previous_velocity: f64,
     feedback_weight: f64,
     last_mode: Option<SwayMode>,
+    /// tau at the last (re)start, used when `retune_every_cycle` is off.
+    frozen_delay: f64,
+    accel_alpha: FirstOrder,
+}
+
+/// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
+/// period almost always repeats, so exp runs once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FirstOrder {
+    dt: f64,
+    alpha: f64,
+}
+
+impl FirstOrder {
+    pub const fn new() -> Self {
+        Self {
+            dt: f64::NAN,
+            alpha: 1.0,
+        }
+    }
+
+    /// 1 - exp(-dt / tc) (1 when tc is 0).
+    pub fn get(&mut self, dt: f64, tc: f64) -> f64 {
+        if dt != self.dt {
+            self.dt = dt;
+            self.alpha = if tc > 0.0 {
+                1.0 - (-dt / tc).exp()
+            } else {
+                1.0
+            };
+        }
+        self.alpha
+    }
+}
+
+impl Default for FirstOrder {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl Controller {
@@ -128,11 +173,14 @@ impl Controller {
             limiter: Limiter::new(settings.limits),
             modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
             operator: OperatorMotion::default(),
-            previous_shaped: 0.0,
+            previous_demand: 0.0,
+            shaping_armed: false,
             trolley_acceleration: 0.0,
             previous_velocity: 0.0,
             feedback_weight: 0.0,
             last_mode: None,
+            frozen_delay: 0.0,
+            accel_alpha: FirstOrder::new(),
             settings,
             cycle_period,
         })
@@ -161,7 +209,8 @@ impl Controller {
         self.modes.reset();
         self.limiter.reset(0.0);
         self.operator = OperatorMotion::default();
-        self.previous_shaped = 0.0;
+        self.previous_demand = 0.0;
+        self.shaping_armed = false;
         self.trolley_acceleration = 0.0;
         self.feedback_weight = 0.0;
         self.last_mode = None;
@@ -232,17 +281,13 @@ impl Controller {
                 .start(measurement.unwrap_or(0.0), v, mode.coupling);
             self.trolley_acceleration = 0.0;
             self.sway_history.fill([self.observer.angle(), 0.0, 0.0]);
-            self.shaper.fill(inputs.operator_acceleration);
-            self.previous_shaped = inputs.operator_acceleration;
+            self.previous_demand = 0.0;
+            self.shaping_armed = false;
             self.feedback_weight = 0.0;
+            self.frozen_delay = s.delay_fraction * mode.period;
         } else {
             let raw = (v - self.previous_velocity) / dt;
-            let tc = s.acceleration_filter;
-            let alpha = if tc > 0.0 {
-                1.0 - (-dt / tc).exp()
-            } else {
-                1.0
-            };
+            let alpha = self.accel_alpha.get(dt, s.acceleration_filter);
             self.trolley_acceleration += alpha * (raw - self.trolley_acceleration);
             self.observer
                 .update(v, mode.omega, mode.coupling, dt, measurement, self.gains);
@@ -254,7 +299,11 @@ impl Controller {
         self.previous_velocity = v;
 
         // SSC correction, delay retuned from this cycle's period.
-        let tau = s.delay_fraction * mode.period;
+        let tau = if s.retune_every_cycle {
+            s.delay_fraction * mode.period
+        } else {
+            self.frozen_delay
+        };
         let delayed = self.sway_history.read(tau);
         let fb_target = if s.feedback && !no_source { 1.0 } else { 0.0 };
         let fb_rate = dt / s.transfer_time.max(self.cycle_period);
@@ -282,23 +331,41 @@ impl Controller {
         let demand = inputs
             .operator_acceleration
             .clamp(-s.limits.max_acceleration, s.limits.max_acceleration);
-        let shaped = self.shaper.step(demand, dt, wn, zeta);
 
-        // The operator's own motion: follows the trolley while disengaged (bumpless entry),
-        // integrated from the shaped demand once engaged.
-        if decision.blend > 0.0 && !decision.restart {
+        // The operator's own (raw) motion: follows the trolley while disengaged (bumpless
+        // entry), integrated from the demand once engaged.
+        let engaged = decision.blend > 0.0 && !decision.restart;
+        if engaged {
             self.operator
-                .advance(self.previous_shaped, dt, s.limits.max_speed);
+                .advance(self.previous_demand, dt, s.limits.max_speed);
         } else {
             self.operator.position = x - corr.position;
             self.operator.velocity = v - corr.velocity;
+            self.shaping_armed = false;
         }
-        self.previous_shaped = shaped;
+        self.previous_demand = demand;
+        let raw = [self.operator.position, self.operator.velocity, demand];
+        // The shaper acts on the operator's POSITION, velocity and acceleration together, so
+        // a shaped move ends exactly where the raw one does even while the impulse times move
+        // with the period (hoisting). It is armed with the trolley at rest (history = at rest
+        // here); a move already under way when the controller engages is passed unshaped.
+        if engaged && !self.shaping_armed && s.shaper != ShaperKind::None {
+            let at_rest = v.abs() < AT_REST_SPEED && self.operator.velocity.abs() < AT_REST_SPEED;
+            if at_rest {
+                self.shaper.fill([self.operator.position, 0.0, 0.0]);
+                self.shaping_armed = true;
+            }
+        }
+        let reference = if self.shaping_armed {
+            self.shaper.step(raw, dt, wn, zeta)
+        } else {
+            raw
+        };
 
         let anti_sway = self.tracking.command(
-            self.operator.position + corr.position,
-            self.operator.velocity + corr.velocity,
-            shaped + corr.acceleration,
+            reference[0] + corr.position,
+            reference[1] + corr.velocity,
+            reference[2] + corr.acceleration,
             x,
             v,
         );
@@ -441,5 +508,67 @@ mod tests {
         }
         assert_eq!(last.mode, Mode::Active);
         assert!(last.fault.is_none());
+    }
+
+    #[test]
+    fn shadow_commands_the_demand_and_publishes_the_anti_sway_command() {
+        let mut c =
+            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        let mut last = None;
+        for k in 0..300 {
+            let i = ControllerInputs {
+                shadow: true,
+                operator_acceleration: 0.3,
+                trolley_velocity: 0.003 * k as f64,
+                sway_angle: Some(0.02),
+                ..inputs()
+            };
+            last = Some(c.step(&i, 0.01));
+        }
+        let o = last.unwrap();
+        assert_eq!(o.mode, Mode::Shadow);
+        assert!(o.status.shadow && !o.status.active);
+        assert_eq!(o.acceleration, 0.3);
+        assert!(o.correction.abs() > 0.05, "the law runs in shadow: {o:?}");
+        assert!(o.anti_sway_acceleration != 0.3);
+    }
+
+    #[test]
+    fn sensor_only_without_a_sensor_flags_and_fades_the_feedback() {
+        let s = ControllerSettings {
+            sway_source: crate::control::SwaySource::Sensor,
+            ..ControllerSettings::default()
+        };
+        let mut c = Controller::new(CraneParams::default(), s, 0.01).unwrap();
+        for _ in 0..300 {
+            c.step(
+                &ControllerInputs {
+                    sway_angle: Some(0.02),
+                    ..inputs()
+                },
+                0.01,
+            );
+        }
+        let with = c.step(
+            &ControllerInputs {
+                sway_angle: Some(0.02),
+                ..inputs()
+            },
+            0.01,
+        );
+        assert!(with.correction.abs() > 0.05 && !with.status.no_sway_source);
+        let mut o = with;
+        for _ in 0..200 {
+            o = c.step(
+                &ControllerInputs {
+                    sway_angle: Some(f64::NAN),
+                    ..inputs()
+                },
+                0.01,
+            );
+            assert!(o.status.no_sway_source && o.fault.is_none());
+        }
+        assert_eq!(o.correction, 0.0, "faded out after the transfer time");
+        assert_eq!(o.mode, Mode::Active);
     }
 }
