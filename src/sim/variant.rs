@@ -4,7 +4,13 @@
 
 use std::fmt;
 
-use super::closed_loop::{self, Run};
+use crate::control::{
+    ControlError, Controller, ControllerInputs, ControllerOutputs, ControllerSettings, ShaperKind,
+    ShaperTuning, SwaySource,
+};
+use crate::model::FrequencyModel;
+
+use super::closed_loop::{self, LoopController, Run};
 use super::scenario::{Scenario, ScenarioError};
 
 /// One controller configuration.
@@ -77,22 +83,75 @@ impl fmt::Display for Variant {
     }
 }
 
+impl Variant {
+    /// The controller settings of this variant, starting from `base` (the tuned defaults
+    /// unless told otherwise); `None` for the uncontrolled variant.
+    pub fn settings(self, base: &ControllerSettings) -> Option<ControllerSettings> {
+        let mut s = base.clone();
+        let (feedback, shaper, model) = match self {
+            Variant::None => return None,
+            Variant::ZvEq1 => (false, ShaperKind::Zv, FrequencyModel::Rigid),
+            Variant::ZvdEq1 => (false, ShaperKind::Zvd, FrequencyModel::Rigid),
+            Variant::ZvEq47 => (false, ShaperKind::Zv, FrequencyModel::Elastic),
+            Variant::ZvdEq47 => (false, ShaperKind::Zvd, FrequencyModel::Elastic),
+            Variant::EiEq47 => (false, ShaperKind::Ei, FrequencyModel::Elastic),
+            Variant::SscEq1 => (true, ShaperKind::None, FrequencyModel::Rigid),
+            Variant::SscEq47 | Variant::SscSensorless => {
+                (true, ShaperKind::None, FrequencyModel::Elastic)
+            }
+            Variant::SscZvEq47 => (true, ShaperKind::Zv, FrequencyModel::Elastic),
+            Variant::SscZvdEq47 => (true, ShaperKind::Zvd, FrequencyModel::Elastic),
+        };
+        s.feedback = feedback;
+        s.shaper = shaper;
+        s.frequency_model = model;
+        if !feedback {
+            // A shaper alone is tuned to the open-loop sway frequency.
+            s.shaper_tuning = ShaperTuning::OpenLoop;
+        }
+        if self == Variant::SscSensorless {
+            s.sway_source = SwaySource::Estimate;
+        }
+        Some(s)
+    }
+}
+
+impl LoopController for Controller {
+    fn cycle(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
+        self.step(inputs, dt)
+    }
+}
+
 /// Why a variant could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum VariantError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("controller for variant {variant}: {message}")]
-    Controller { variant: Variant, message: String },
+    #[error("controller for variant {variant}: {source}")]
+    Controller {
+        variant: Variant,
+        #[source]
+        source: ControlError,
+    },
 }
 
-/// Runs `scenario` with `variant` in the loop.
+/// Runs `scenario` with `variant` in the loop, the controller built from the tuned
+/// default settings.
 pub fn run_variant(scenario: &Scenario, variant: Variant) -> Result<Run, VariantError> {
-    match variant {
-        Variant::None => Ok(closed_loop::run(scenario, None)?),
-        other => Err(VariantError::Controller {
-            variant: other,
-            message: "the controller is not merged yet".into(),
-        }),
-    }
+    run_variant_with(scenario, variant, &ControllerSettings::default())
+}
+
+/// Runs `scenario` with `variant` in the loop, its settings derived from `base`.
+pub fn run_variant_with(
+    scenario: &Scenario,
+    variant: Variant,
+    base: &ControllerSettings,
+) -> Result<Run, VariantError> {
+    let Some(settings) = variant.settings(base) else {
+        return Ok(closed_loop::run(scenario, None)?);
+    };
+    let params = scenario.crane.params().map_err(ScenarioError::from)?;
+    let mut c = Controller::new(params, settings, scenario.simulation.cycle_period)
+        .map_err(|source| VariantError::Controller { variant, source })?;
+    Ok(closed_loop::run(scenario, Some(&mut c))?)
 }
