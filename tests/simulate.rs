@@ -30,7 +30,11 @@ fn grid() -> Vec<String> {
 
 fn run(s: &Scenario, v: Variant) -> Run {
     let r = run_variant(s, v).unwrap();
-    assert!(r.metrics.window_complete, "{} {v}: residual window cut", s.name);
+    assert!(
+        r.metrics.window_complete,
+        "{} {v}: residual window cut",
+        s.name
+    );
     r
 }
 
@@ -90,7 +94,11 @@ fn open_loop_reference_numbers() {
     // No control, 80 t at 15 m: the uncontrolled residual the controllers are judged by.
     let r = run(&load("grid_80t_15m"), Variant::None);
     let m = r.metrics;
-    assert!((m.transfer_time - 19.33).abs() < 0.15, "{}", m.transfer_time);
+    assert!(
+        (m.transfer_time - 19.33).abs() < 0.15,
+        "{}",
+        m.transfer_time
+    );
     assert!(m.final_position_error.abs() < 1e-3);
     assert!(m.residual_sway > 0.5, "{}", m.residual_sway);
 }
@@ -108,7 +116,11 @@ fn eq47_shapers_beat_eq1_shapers_on_the_grid() {
         ] {
             let r1 = run(&s, e1).metrics.residual_sway;
             let r47 = run(&s, e47).metrics.residual_sway;
-            table += &format!("{name} {e1} {:.0} mm, {e47} {:.0} mm\n", r1 * 1e3, r47 * 1e3);
+            table += &format!(
+                "{name} {e1} {:.0} mm, {e47} {:.0} mm\n",
+                r1 * 1e3,
+                r47 * 1e3
+            );
             assert!(r47 < r1, "{table}");
             if name == "grid_80t_15m" {
                 assert!(r47 * 3.0 <= r1, "{table}");
@@ -156,7 +168,11 @@ fn ssc_halves_sway_after_a_gust() {
     // A shaper has nothing to act on: it leaves the gust's sway as it is.
     assert!((zv.residual_sway - none.residual_sway).abs() < 0.01 * none.residual_sway);
     assert!(ssc.residual_sway <= 0.5 * none.residual_sway);
-    assert!(ssc.final_position_error.abs() <= 0.05, "{}", ssc.final_position_error);
+    assert!(
+        ssc.final_position_error.abs() <= 0.05,
+        "{}",
+        ssc.final_position_error
+    );
 }
 
 /// Must-show 4: stable while hoisting 15 -> 35 m during the move, tau retuned per cycle.

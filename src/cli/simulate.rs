@@ -10,25 +10,45 @@ use anyhow::Context;
 use clap::Args;
 use rayon::prelude::*;
 
+use antisway::control::ControllerSettings;
 use antisway::plot::{self, Chart, Series};
 use antisway::sim::closed_loop::Run;
 use antisway::sim::metrics::Sample;
-use antisway::sim::variant::{run_variant, Variant};
+use antisway::sim::variant::{run_variant_with, Variant};
 use antisway::sim::Scenario;
 
 use super::UsageError;
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Scenario file (TOML), e.g. config/scenarios/grid_80t_15m.toml.
-    #[arg(long)]
-    pub scenario: PathBuf,
+    /// Scenario file (TOML), e.g. config/scenarios/grid_80t_15m.toml. Repeat the option
+    /// to run several scenarios.
+    #[arg(long, required = true)]
+    pub scenario: Vec<PathBuf>,
     /// Comma-separated controller variants, or "all".
     #[arg(long, default_value = "all")]
     pub variants: String,
     /// Directory for CSV time series, the metrics CSV and SVG plots.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Controller settings (TOML, the keys of the daemon's [controller] section, without
+    /// the section header) that every variant starts from; default: the tuned defaults.
+    #[arg(long)]
+    pub controller: Option<PathBuf>,
+    /// Print the tables as Markdown (for docs/simulate.md).
+    #[arg(long)]
+    pub markdown: bool,
+}
+
+/// Reads a controller settings file (absent keys keep the tuned defaults).
+pub fn load_controller_settings(path: &Path) -> Result<ControllerSettings, UsageError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("--controller {}: {e}", path.display())))?;
+    let s: ControllerSettings = toml::from_str(&text)
+        .map_err(|e| UsageError(format!("--controller {}: {e}", path.display())))?;
+    s.validate()
+        .map_err(|e| UsageError(format!("--controller {}: {e}", path.display())))?;
+    Ok(s)
 }
 
 /// Parses the `--variants` list.
@@ -53,20 +73,66 @@ fn mm(v: f64) -> String {
     format!("{:.0}", v * 1000.0)
 }
 
+/// The metrics table as Markdown.
+pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "**{}** — {}\n", scenario.name, scenario.description);
+    let _ = writeln!(
+        s,
+        "| variant | peak [mm] | residual [mm] | settle [s] | transfer [s] | final error [mm] | max \\|a\\| [m/s^2] | goal |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|:---:|");
+    for (v, r) in runs {
+        let m = &r.metrics;
+        let settle = m
+            .settle_time
+            .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {}{} | {} | {:.2} | {} | {:.3} | {} |",
+            v.name(),
+            mm(m.peak_sway),
+            mm(m.residual_sway),
+            if m.window_complete { "" } else { " (cut)" },
+            settle,
+            m.transfer_time,
+            mm(m.final_position_error),
+            m.max_command,
+            if m.meets_goal(GOAL_BAND) { "yes" } else { "no" }
+        );
+    }
+    let t = runs
+        .first()
+        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+    let op = runs
+        .first()
+        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+    let _ = writeln!(
+        s,
+        "\nGoal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x {t:.2} = {:.2} s.\n",
+        op + 0.5 * t
+    );
+    s
+}
+
+/// Residual sway band of the goal [m].
+const GOAL_BAND: f64 = 0.05;
+
 /// The metrics table as printed on stdout.
 pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "scenario {}: {}", scenario.name, scenario.description);
     let _ = writeln!(
         s,
-        "{:<15} {:>10} {:>13} {:>10} {:>12} {:>13} {:>9}",
+        "{:<15} {:>10} {:>13} {:>10} {:>12} {:>14} {:>9} {:>5}",
         "variant",
         "peak [mm]",
         "residual [mm]",
         "settle [s]",
         "transfer [s]",
         "final err [mm]",
-        "max |a|"
+        "max |a|",
+        "goal"
     );
     for (v, r) in runs {
         let m = &r.metrics;
@@ -75,7 +141,7 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
         let _ = writeln!(
             s,
-            "{:<15} {:>10} {:>13} {:>10} {:>12.2} {:>13} {:>9.3}{}",
+            "{:<15} {:>10} {:>13} {:>10} {:>12.2} {:>14} {:>9.3} {:>5}{}",
             v.name(),
             mm(m.peak_sway),
             mm(m.residual_sway),
@@ -83,6 +149,7 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
             m.transfer_time,
             mm(m.final_position_error),
             m.max_command,
+            if m.meets_goal(GOAL_BAND) { "yes" } else { "no" },
             if m.window_complete {
                 ""
             } else {
@@ -90,6 +157,17 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
             }
         );
     }
+    let t = runs
+        .first()
+        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+    let op = runs
+        .first()
+        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+    let _ = writeln!(
+        s,
+        "goal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x T({t:.2} s) = {:.2} s",
+        op + 0.5 * t
+    );
     s
 }
 
@@ -99,13 +177,13 @@ fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow
         std::fs::File::create(&path).with_context(|| format!("create {}", path.display()))?;
     writeln!(
         f,
-        "scenario,variant,peak_sway_m,residual_sway_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete"
+        "scenario,variant,peak_sway_m,residual_sway_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete,operator_move_time_s,period_at_stop_s,meets_goal"
     )?;
     for (v, r) in runs {
         let m = &r.metrics;
         writeln!(
             f,
-            "{},{},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{}",
+            "{},{},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{},{:.3},{:.3},{}",
             scenario.name,
             v.name(),
             m.peak_sway,
@@ -116,7 +194,10 @@ fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow
             m.final_position_error,
             m.stop_time,
             m.max_command,
-            m.window_complete
+            m.window_complete,
+            m.operator_move_time,
+            m.period_at_stop,
+            m.meets_goal(GOAL_BAND)
         )?;
     }
     for (v, r) in runs {
@@ -190,20 +271,39 @@ fn write_plots(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyh
 }
 
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
-    let scenario = Scenario::from_file(&args.scenario).map_err(|e| UsageError(e.to_string()))?;
+    let scenarios = args
+        .scenario
+        .iter()
+        .map(|p| Scenario::from_file(p).map_err(|e| UsageError(e.to_string())))
+        .collect::<Result<Vec<_>, _>>()?;
     let variants = parse_variants(&args.variants)?;
     if variants.is_empty() {
         return Err(UsageError("--variants: give at least one variant".into()).into());
     }
-    let runs: Vec<(Variant, Run)> = variants
-        .par_iter()
-        .map(|&v| run_variant(&scenario, v).map(|r| (v, r)))
-        .collect::<Result<_, _>>()?;
-    print!("{}", table(&scenario, &runs));
+    let base = match &args.controller {
+        Some(p) => load_controller_settings(p)?,
+        None => ControllerSettings::default(),
+    };
     if let Some(out) = &args.out {
         std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
-        write_csv(out, &scenario, &runs)?;
-        write_plots(out, &scenario, &runs)?;
+    }
+    for scenario in &scenarios {
+        let runs: Vec<(Variant, Run)> = variants
+            .par_iter()
+            .map(|&v| run_variant_with(scenario, v, &base).map(|r| (v, r)))
+            .collect::<Result<_, _>>()
+            .map_err(|e| UsageError(e.to_string()))?;
+        if args.markdown {
+            print!("{}", markdown_table(scenario, &runs));
+        } else {
+            print!("{}", table(scenario, &runs));
+        }
+        if let Some(out) = &args.out {
+            write_csv(out, scenario, &runs)?;
+            write_plots(out, scenario, &runs)?;
+        }
+    }
+    if let Some(out) = &args.out {
         println!("wrote CSV and SVG files to {}", out.display());
     }
     Ok(())

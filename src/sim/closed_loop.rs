@@ -5,6 +5,7 @@
 //! controller step, hold its command over one cycle period.
 
 use crate::control::{ControllerInputs, ControllerOutputs};
+use crate::model::{elastic_omega_sq, Frequencies};
 
 use super::metrics::{self, Metrics, MetricsSpec, Sample};
 use super::plant::Plant;
@@ -87,12 +88,22 @@ pub fn run(
         });
         plant.step(command, cycle);
     }
+    let start = move_start(&plant);
     let spec = MetricsSpec {
-        move_start: move_start(&plant),
+        move_start: start,
+        operator_move_time: (plant.operator().last_travel_end() - start).max(0.0),
         gust_end: plant.gust().map(|g| g.end()),
         stop_speed: scenario.simulation.stop_speed,
         settle_band: scenario.simulation.settle_band,
     };
-    let metrics = metrics::compute(&samples, &spec);
+    let mut metrics = metrics::compute(&samples, &spec);
+    let params = plant.params();
+    metrics.period_at_stop = samples
+        .iter()
+        .find(|s| s.t >= metrics.stop_time)
+        .or(samples.last())
+        .map_or(f64::NAN, |s| {
+            Frequencies::from_omega_sq(elastic_omega_sq(&params, s.cable_length, s.mass)).period
+        });
     Ok(Run { samples, metrics })
 }

@@ -60,6 +60,21 @@ pub struct Metrics {
     pub max_command: f64,
     /// False when the run ended before reference + 30 s (the residual window is short).
     pub window_complete: bool,
+    /// Duration of the operator's own moves (its rigid-body minimum: 19.33 s for 40 m at
+    /// 3 m/s and 0.5 m/s^2) [s].
+    pub operator_move_time: f64,
+    /// Eq. 47 sway period at the stop (true mass, cable length then) [s].
+    pub period_at_stop: f64,
+}
+
+impl Metrics {
+    /// The quay-crane tender goal of issue 3: residual sway (5 s .. 30 s after the stop)
+    /// within `band` and a transfer no more than half a sway period above the operator's
+    /// own (rigid-body minimum) move time.
+    pub fn meets_goal(&self, band: f64) -> bool {
+        self.residual_sway <= band
+            && self.transfer_time <= self.operator_move_time + 0.5 * self.period_at_stop
+    }
 }
 
 /// What the metrics need besides the samples.
@@ -71,6 +86,8 @@ pub struct MetricsSpec {
     pub gust_end: Option<f64>,
     pub stop_speed: f64,
     pub settle_band: f64,
+    /// Duration of the operator's own moves [s].
+    pub operator_move_time: f64,
 }
 
 fn max_abs_offset(samples: &[Sample], from: f64, to: f64) -> f64 {
@@ -121,6 +138,8 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
         reference_time,
         max_command,
         window_complete: end >= reference_time + 30.0,
+        operator_move_time: spec.operator_move_time,
+        period_at_stop: f64::NAN,
     }
 }
 
@@ -166,6 +185,7 @@ mod tests {
                 gust_end: None,
                 stop_speed: 0.05,
                 settle_band: 0.05,
+                operator_move_time: 9.0,
             },
         );
         assert!((m.stop_time - 10.0).abs() < 0.011, "{}", m.stop_time);
