@@ -79,9 +79,9 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     let _ = writeln!(s, "**{}** — {}\n", scenario.name, scenario.description);
     let _ = writeln!(
         s,
-        "| variant | peak [mm] | residual [mm] | settle [s] | transfer [s] | final error [mm] | max \\|a\\| [m/s^2] | goal |"
+        "| variant | peak [mm] | residual [mm] | fixed-window residual [mm] | settle [s] | transfer [s] | final error [mm] | max \\|a\\| [m/s^2] | goal |"
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|:---:|");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for (v, r) in runs {
         let m = &r.metrics;
         let settle = m
@@ -89,11 +89,12 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
         let _ = writeln!(
             s,
-            "| {} | {} | {}{} | {} | {:.2} | {} | {:.3} | {} |",
+            "| {} | {} | {}{} | {} | {} | {:.2} | {} | {:.3} | {} |",
             v.name(),
             mm(m.peak_sway),
             mm(m.residual_sway),
             if m.window_complete { "" } else { " (cut)" },
+            mm(m.residual_sway_fixed_window),
             settle,
             m.transfer_time,
             mm(m.final_position_error),
@@ -124,10 +125,11 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     let _ = writeln!(s, "scenario {}: {}", scenario.name, scenario.description);
     let _ = writeln!(
         s,
-        "{:<15} {:>10} {:>13} {:>10} {:>12} {:>14} {:>9} {:>5}",
+        "{:<15} {:>10} {:>13} {:>10} {:>10} {:>12} {:>14} {:>9} {:>5}",
         "variant",
         "peak [mm]",
         "residual [mm]",
+        "fixed [mm]",
         "settle [s]",
         "transfer [s]",
         "final err [mm]",
@@ -141,10 +143,11 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
         let _ = writeln!(
             s,
-            "{:<15} {:>10} {:>13} {:>10} {:>12.2} {:>14} {:>9.3} {:>5}{}",
+            "{:<15} {:>10} {:>13} {:>10} {:>10} {:>12.2} {:>14} {:>9.3} {:>5}{}",
             v.name(),
             mm(m.peak_sway),
             mm(m.residual_sway),
+            mm(m.residual_sway_fixed_window),
             settle,
             m.transfer_time,
             mm(m.final_position_error),
@@ -177,17 +180,18 @@ fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow
         std::fs::File::create(&path).with_context(|| format!("create {}", path.display()))?;
     writeln!(
         f,
-        "scenario,variant,peak_sway_m,residual_sway_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete,operator_move_time_s,period_at_stop_s,meets_goal"
+        "scenario,variant,peak_sway_m,residual_sway_m,residual_sway_fixed_window_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete,operator_move_time_s,period_at_stop_s,meets_goal"
     )?;
     for (v, r) in runs {
         let m = &r.metrics;
         writeln!(
             f,
-            "{},{},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{},{:.3},{:.3},{}",
+            "{},{},{:.6},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{},{:.3},{:.3},{}",
             scenario.name,
             v.name(),
             m.peak_sway,
             m.residual_sway,
+            m.residual_sway_fixed_window,
             m.settle_time
                 .map_or_else(String::new, |t| format!("{t:.3}")),
             m.transfer_time,

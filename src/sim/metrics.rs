@@ -5,9 +5,13 @@
 //!   `stop_speed` for good at which it is below a tenth of that (so a trolley that decelerates
 //!   to rest stops when it reaches rest, and one still making small corrections is not
 //!   counted as travelling);
-//! - the *reference* time is that stop, or the end of the gust if that is later;
+//! - the *reference* time is that stop, or the end of the gust if that is later; in a
+//!   program without a trolley move (a gust with the trolley at rest) it is the end of the
+//!   gust for every variant, whatever corrections the controller makes;
 //! - *peak sway*: max |x - u| from the start of the first move to the stop;
 //! - *residual sway*: max |x - u| from 5 s to 30 s after the reference time;
+//! - *residual sway, fixed window*: the same from 5 s to 30 s after the operator's own
+//!   motion ends (or the gust, if later): the same window for every variant;
 //! - *settle time*: from the reference time until |x - u| stays within the settle band;
 //! - *transfer time*: from the start of the first move to the stop;
 //! - *final position error*: trolley position at the end of the run minus where the
@@ -48,6 +52,10 @@ pub struct Sample {
 pub struct Metrics {
     pub peak_sway: f64,
     pub residual_sway: f64,
+    /// Residual sway in a window common to every variant: 5 s .. 30 s after the operator's
+    /// own motion ends (or the gust ends, if later). A controller that keeps the trolley
+    /// moving gets no extra decay time here.
+    pub residual_sway_fixed_window: f64,
     /// `None`: still outside the band near the end of the run.
     pub settle_time: Option<f64>,
     pub transfer_time: f64,
@@ -106,6 +114,8 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
         .iter()
         .rposition(|s| s.trolley_velocity.abs() >= spec.stop_speed);
     let stop_time = match last_fast {
+        // No operator move (a disturbance case): the trolley's corrections are not a transfer.
+        _ if spec.operator_move_time <= 0.0 => spec.move_start,
         None => spec.move_start,
         Some(i) => samples
             .iter()
@@ -115,6 +125,9 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
     };
     let reference_time = spec.gust_end.map_or(stop_time, |g| stop_time.max(g));
     let peak_sway = max_abs_offset(samples, spec.move_start, stop_time);
+    let operator_end = spec.move_start + spec.operator_move_time;
+    let fixed_ref = spec.gust_end.map_or(operator_end, |g| operator_end.max(g));
+    let residual_sway_fixed_window = max_abs_offset(samples, fixed_ref + 5.0, fixed_ref + 30.0);
     let residual_sway = max_abs_offset(samples, reference_time + 5.0, reference_time + 30.0);
     let last_out = samples
         .iter()
@@ -131,6 +144,7 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
     Metrics {
         peak_sway,
         residual_sway,
+        residual_sway_fixed_window,
         settle_time,
         transfer_time: (stop_time - spec.move_start).max(0.0),
         final_position_error,
