@@ -246,3 +246,44 @@ fn shaped_moves_do_not_drift_while_hoisting() {
         );
     }
 }
+
+/// The command line: table on stdout, CSV and SVG with --out, exit code 2 for bad input.
+#[test]
+fn simulate_command_writes_tables_csv_and_plots() {
+    let exe = env!("CARGO_BIN_EXE_antisway");
+    let out = std::env::temp_dir().join(format!("antisway-simulate-{}", std::process::id()));
+    let scenario = scenario_dir().join("grid_50t_25m.toml");
+    let r = std::process::Command::new(exe)
+        .args(["simulate", "--variants", "none,zv-eq47", "--scenario"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        stdout.contains("zv-eq47") && stdout.contains("residual"),
+        "{stdout}"
+    );
+    let metrics = std::fs::read_to_string(out.join("grid_50t_25m_metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().count(), 3, "{metrics}");
+    let series = std::fs::read_to_string(out.join("grid_50t_25m_zv-eq47.csv")).unwrap();
+    assert!(series.lines().count() > 8000);
+    let svg = std::fs::read_to_string(out.join("grid_50t_25m_sway.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("zv-eq47"));
+    std::fs::remove_dir_all(&out).ok();
+
+    let bad = std::process::Command::new(exe)
+        .args(["simulate", "--variants", "nope", "--scenario"])
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let missing = std::process::Command::new(exe)
+        .args(["simulate", "--scenario", "/nonexistent/x.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/x.toml"));
+}

@@ -155,3 +155,31 @@ pub fn run_variant_with(
         .map_err(|source| VariantError::Controller { variant, source })?;
     Ok(closed_loop::run(scenario, Some(&mut c))?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_settings_match_the_variant() {
+        for v in Variant::ALL {
+            assert_eq!(Variant::parse(v.name()), Some(v));
+        }
+        assert_eq!(Variant::parse("zv"), None);
+        let base = ControllerSettings::default();
+        assert!(Variant::None.settings(&base).is_none());
+        let zv1 = Variant::ZvEq1.settings(&base).unwrap();
+        assert!(!zv1.feedback && zv1.shaper == ShaperKind::Zv);
+        assert_eq!(zv1.frequency_model, FrequencyModel::Rigid);
+        assert_eq!(zv1.shaper_tuning, ShaperTuning::OpenLoop);
+        let ssc = Variant::SscEq47.settings(&base).unwrap();
+        assert!(ssc.feedback && ssc.shaper == ShaperKind::None);
+        assert_eq!(ssc.sway_source, SwaySource::Auto);
+        let est = Variant::SscSensorless.settings(&base).unwrap();
+        assert_eq!(est.sway_source, SwaySource::Estimate);
+        let both = Variant::SscZvdEq47.settings(&base).unwrap();
+        assert!(both.feedback && both.shaper == ShaperKind::Zvd);
+        assert_eq!(both.shaper_tuning, base.shaper_tuning);
+        assert_eq!(both.gain, base.gain);
+    }
+}
