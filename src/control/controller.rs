@@ -70,6 +70,43 @@ pub struct Controller {
     last_mode: Option<SwayMode>,
     /// tau at the last (re)start, used when `retune_every_cycle` is off.
     frozen_delay: f64,
+    accel_alpha: FirstOrder,
+}
+
+/// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
+/// period almost always repeats, so exp runs once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FirstOrder {
+    dt: f64,
+    alpha: f64,
+}
+
+impl FirstOrder {
+    pub const fn new() -> Self {
+        Self {
+            dt: f64::NAN,
+            alpha: 1.0,
+        }
+    }
+
+    /// 1 - exp(-dt / tc) (1 when tc is 0).
+    pub fn get(&mut self, dt: f64, tc: f64) -> f64 {
+        if dt != self.dt {
+            self.dt = dt;
+            self.alpha = if tc > 0.0 {
+                1.0 - (-dt / tc).exp()
+            } else {
+                1.0
+            };
+        }
+        self.alpha
+    }
+}
+
+impl Default for FirstOrder {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl Controller {
@@ -139,6 +176,7 @@ impl Controller {
             feedback_weight: 0.0,
             last_mode: None,
             frozen_delay: 0.0,
+            accel_alpha: FirstOrder::new(),
             settings,
             cycle_period,
         })
@@ -251,12 +289,7 @@ impl Controller {
             self.frozen_delay = s.delay_fraction * mode.period;
         } else {
             let raw = (v - self.previous_velocity) / dt;
-            let tc = s.acceleration_filter;
-            let alpha = if tc > 0.0 {
-                1.0 - (-dt / tc).exp()
-            } else {
-                1.0
-            };
+            let alpha = self.accel_alpha.get(dt, s.acceleration_filter);
             self.trolley_acceleration += alpha * (raw - self.trolley_acceleration);
             self.observer
                 .update(v, mode.omega, mode.coupling, dt, measurement, self.gains);
@@ -459,5 +492,67 @@ mod tests {
         }
         assert_eq!(last.mode, Mode::Active);
         assert!(last.fault.is_none());
+    }
+
+    #[test]
+    fn shadow_commands_the_demand_and_publishes_the_anti_sway_command() {
+        let mut c =
+            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        let mut last = None;
+        for k in 0..300 {
+            let i = ControllerInputs {
+                shadow: true,
+                operator_acceleration: 0.3,
+                trolley_velocity: 0.003 * k as f64,
+                sway_angle: Some(0.02),
+                ..inputs()
+            };
+            last = Some(c.step(&i, 0.01));
+        }
+        let o = last.unwrap();
+        assert_eq!(o.mode, Mode::Shadow);
+        assert!(o.status.shadow && !o.status.active);
+        assert_eq!(o.acceleration, 0.3);
+        assert!(o.correction.abs() > 0.05, "the law runs in shadow: {o:?}");
+        assert!(o.anti_sway_acceleration != 0.3);
+    }
+
+    #[test]
+    fn sensor_only_without_a_sensor_flags_and_fades_the_feedback() {
+        let s = ControllerSettings {
+            sway_source: crate::control::SwaySource::Sensor,
+            ..ControllerSettings::default()
+        };
+        let mut c = Controller::new(CraneParams::default(), s, 0.01).unwrap();
+        for _ in 0..300 {
+            c.step(
+                &ControllerInputs {
+                    sway_angle: Some(0.02),
+                    ..inputs()
+                },
+                0.01,
+            );
+        }
+        let with = c.step(
+            &ControllerInputs {
+                sway_angle: Some(0.02),
+                ..inputs()
+            },
+            0.01,
+        );
+        assert!(with.correction.abs() > 0.05 && !with.status.no_sway_source);
+        let mut o = with;
+        for _ in 0..200 {
+            o = c.step(
+                &ControllerInputs {
+                    sway_angle: Some(f64::NAN),
+                    ..inputs()
+                },
+                0.01,
+            );
+            assert!(o.status.no_sway_source && o.fault.is_none());
+        }
+        assert_eq!(o.correction, 0.0, "faded out after the transfer time");
+        assert_eq!(o.mode, Mode::Active);
     }
 }
