@@ -26,7 +26,8 @@ need promtool prometheus
 need docker-compose docker-compose
 need python3 python3
 
-unit="$here/systemd/antisway.service"
+# ANTISWAY_CHECK_UNIT: check another unit file instead (the tests use it to prove a broken unit fails).
+unit="${ANTISWAY_CHECK_UNIT:-$here/systemd/antisway.service}"
 echo "== systemd-analyze verify $unit"
 mkdir -p "$tmp/bin"
 printf '#!/bin/sh\nexit 0\n' >"$tmp/bin/antisway"

@@ -1,0 +1,75 @@
+//! `deploy/check.sh` (systemd-analyze verify + security, promtool config/rules/tests, dashboard
+//! PromQL, docker-compose config) as part of `cargo test`, so CI cannot forget it.
+
+use std::process::Command;
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+}
+
+#[test]
+fn deploy_files_validate() {
+    let missing: Vec<_> = ["systemd-analyze", "promtool", "docker-compose", "python3"]
+        .into_iter()
+        .filter(|t| !have(t))
+        .collect();
+    if !missing.is_empty() {
+        eprintln!("\n!!!!! SKIPPING deploy/check.sh: missing {missing:?} !!!!!\n");
+        return;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/check.sh");
+    let out = Command::new("bash").arg(script).output().unwrap();
+    let log = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "deploy/check.sh failed:\n{log}");
+    assert!(log.contains("deploy/check.sh: all checks passed"), "{log}");
+}
+
+/// The check is not a rubber stamp: a unit with a typo fails it, naming the problem.
+#[test]
+fn a_broken_unit_fails_the_check() {
+    if !have("systemd-analyze") {
+        eprintln!("\n!!!!! SKIPPING: systemd-analyze missing !!!!!\n");
+        return;
+    }
+    let good = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/deploy/systemd/antisway.service"
+    ))
+    .unwrap();
+    for (what, from, to, expect) in [
+        ("bad Type", "Type=notify", "Type=notifyy", "service type"),
+        (
+            "unknown key",
+            "Restart=on-failure",
+            "Restart=on-failure\nRestartt=always",
+            "Restartt",
+        ),
+    ] {
+        let dir =
+            std::env::temp_dir().join(format!("antisway-unit-{}-{}", std::process::id(), to.len()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("antisway.service");
+        assert!(good.contains(from));
+        std::fs::write(&path, good.replacen(from, to, 1)).unwrap();
+        let out = Command::new("bash")
+            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/check.sh"))
+            .env("ANTISWAY_CHECK_UNIT", &path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success(),
+            "{what}: check.sh passed a broken unit"
+        );
+        assert!(err.contains(expect), "{what}: {err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
