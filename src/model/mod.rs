@@ -6,6 +6,7 @@
 
 pub mod error;
 pub mod frequency;
+pub mod linear;
 pub mod nonlinear;
 pub mod params;
 

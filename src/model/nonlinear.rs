@@ -223,6 +223,24 @@ impl NonlinearModel {
         }
     }
 
+    /// A payload at rest in the shape of the linear model's coordinates: the centre line E-F
+    /// (of its static-equilibrium length at `lo`) turned by `phi` from the vertical, the
+    /// payload turned by `theta`. Used to start free-sway runs and tests.
+    pub fn displaced(&self, u: f64, lo: f64, phi: f64, theta: f64) -> State {
+        let eq = self.equilibrium(u, lo);
+        let line = self.rail_height - (eq.y + self.params.r);
+        let (sp, cp) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let fx = u + line * sp;
+        let fy = self.rail_height - line * cp;
+        State {
+            x: fx + self.params.r * st,
+            y: fy - self.params.r * ct,
+            theta,
+            ..State::default()
+        }
+    }
+
     /// Total energy [J]: kinetic + gravity (zero at the rail) + cable strain.
     pub fn energy(&self, s: &State, u: f64, lo: f64) -> f64 {
         let p = &self.params;
@@ -259,12 +277,199 @@ pub fn lateral_offset(s: &State, u: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::linear::mass_stiffness;
+    use crate::model::{elastic_omega_sq, Frequencies};
+
+    fn paper_crane(mass: f64) -> NonlinearModel {
+        NonlinearModel::new(CraneParams::default(), mass).unwrap()
+    }
+
+    fn finite(s: &State) -> bool {
+        [s.x, s.y, s.theta, s.vx, s.vy, s.omega]
+            .iter()
+            .all(|v| v.is_finite())
+    }
+
+    /// theta / phi of the linear sway mode (the smaller eigenvector of the Eq. 44 block).
+    fn sway_mode_ratio(p: &CraneParams, lo: f64, m: f64) -> f64 {
+        let (mm, kk) = mass_stiffness(p, lo, m);
+        let lam = elastic_omega_sq(p, lo, m);
+        -(kk[(1, 1)] - lam * mm[(1, 1)]) / (kk[(1, 2)] - lam * mm[(1, 2)])
+    }
+
+    /// Times of upward zero crossings of `signal` sampled every `dt`, linearly interpolated.
+    fn up_crossings(signal: &[f64], dt: f64) -> Vec<f64> {
+        signal
+            .windows(2)
+            .enumerate()
+            .filter(|(_, w)| w[0] < 0.0 && w[1] >= 0.0)
+            .map(|(i, w)| (i as f64 + w[0] / (w[0] - w[1])) * dt)
+            .collect()
+    }
 
     #[test]
     fn equilibrium_balances_forces() {
-        let m = NonlinearModel::new(CraneParams::default(), 50e3).unwrap();
+        let m = paper_crane(50e3);
         let s = m.equilibrium(3.0, 25.0);
         let a = m.accelerations(&s, 3.0, 25.0);
         assert!(a.iter().all(|v| v.abs() < 1e-9), "{a:?}");
+    }
+
+    #[test]
+    fn static_equilibrium_stays_put_for_100_s() {
+        for (mass, lo) in [(20e3, 15.0), (50e3, 25.0), (80e3, 35.0)] {
+            let m = paper_crane(mass);
+            let s0 = m.equilibrium(0.0, lo);
+            let mut s = s0;
+            let mut worst = 0.0f64;
+            for _ in 0..100_000 {
+                m.step(
+                    &mut s,
+                    Trolley::at_rest(0.0),
+                    Hoist::fixed(lo),
+                    DEFAULT_STEP,
+                );
+                worst = worst
+                    .max((s.x - s0.x).abs())
+                    .max((s.y - s0.y).abs())
+                    .max((s.theta * m.params.r).abs());
+            }
+            assert!(worst < 1e-9, "{mass} kg at {lo} m drifted {worst:e} m");
+        }
+    }
+
+    /// With the trolley fixed and the hoist holding, kinetic + gravity + strain energy is a
+    /// constant of the motion. The absolute total is dominated by the gravity term of the
+    /// hanging payload (about 1e7 J), so a relative error against it would be meaningless;
+    /// the test measures the drift relative to the energy ABOVE static equilibrium, i.e.
+    /// the energy of the sway actually being integrated (here about 1e4 J), over 600 s.
+    #[test]
+    fn energy_above_equilibrium_is_conserved_over_600_s() {
+        let (mass, lo) = (30e3, 25.0);
+        let m = paper_crane(mass);
+        let e_static = m.energy(&m.equilibrium(0.0, lo), 0.0, lo);
+        // A sway of about 1 m plus a 2 cm vertical offset (excites the stretch mode too).
+        let mut s = m.displaced(0.0, lo, 0.04, 0.0);
+        s.y += 0.02;
+        let e0 = m.energy(&s, 0.0, lo) - e_static;
+        assert!(e0 > 1e3, "perturbation energy {e0}");
+        let mut worst = 0.0f64;
+        for i in 0..600_000 {
+            m.step(
+                &mut s,
+                Trolley::at_rest(0.0),
+                Hoist::fixed(lo),
+                DEFAULT_STEP,
+            );
+            if i % 100 == 0 {
+                let e = m.energy(&s, 0.0, lo) - e_static;
+                worst = worst.max((e - e0).abs() / e0);
+            }
+        }
+        assert!(worst < 1e-6, "relative perturbation-energy drift {worst:e}");
+    }
+
+    #[test]
+    fn small_free_sway_has_the_eq47_period() {
+        let p = CraneParams::default();
+        for (mass, lo) in [(30e3, 25.0), (80e3, 25.0), (50e3, 15.0), (50e3, 35.0)] {
+            let m = paper_crane(mass);
+            let phi = 0.005;
+            let mut s = m.displaced(0.0, lo, phi, phi * sway_mode_ratio(&p, lo, mass));
+            let dt = 0.005;
+            let n = (300.0 / dt) as usize;
+            let mut xs = Vec::with_capacity(n);
+            for _ in 0..n {
+                m.step(&mut s, Trolley::at_rest(0.0), Hoist::fixed(lo), dt);
+                xs.push(lateral_offset(&s, 0.0));
+            }
+            let c = up_crossings(&xs, dt);
+            let simulated = (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
+            let eq47 = Frequencies::from_omega_sq(elastic_omega_sq(&p, lo, mass)).period;
+            let err = (simulated - eq47).abs() / eq47;
+            assert!(
+                err < 0.01,
+                "{mass} kg {lo} m: simulated {simulated} s vs Eq. 47 {eq47} s"
+            );
+        }
+    }
+
+    #[test]
+    fn payload_thrown_upward_goes_slack_without_nan() {
+        let lo = 25.0;
+        let m = paper_crane(30e3);
+        let mut s = m.equilibrium(0.0, lo);
+        s.vy = 4.0;
+        s.vx = 1.0;
+        s.omega = 0.3;
+        let mut slack_steps = 0;
+        for _ in 0..30_000 {
+            m.step(
+                &mut s,
+                Trolley::at_rest(0.0),
+                Hoist::fixed(lo),
+                DEFAULT_STEP,
+            );
+            assert!(finite(&s), "{s:?}");
+            let t = m.tensions(&s, 0.0, lo);
+            assert!(t.iter().all(|v| v.is_finite() && *v >= 0.0), "{t:?}");
+            if t == [0.0, 0.0] {
+                slack_steps += 1;
+                let a = m.accelerations(&s, 0.0, lo);
+                assert_eq!(
+                    a,
+                    [0.0, -m.params.g, 0.0],
+                    "free flight while both cables slack"
+                );
+            }
+        }
+        // 4 m/s upward: about 0.8 s of free flight per throw.
+        assert!(slack_steps > 300, "slack for only {slack_steps} steps");
+    }
+
+    #[test]
+    fn hoisting_changes_the_cable_length_and_settles_at_the_new_equilibrium() {
+        let m = paper_crane(40e3);
+        let (l_start, l_end, rate): (f64, f64, f64) = (30.0, 20.0, -0.5);
+        let dt = DEFAULT_STEP;
+        let mut s = m.equilibrium(0.0, l_start);
+        let mut lo = l_start;
+        let mut max_tension_dev = 0.0f64;
+        while lo > l_end {
+            let r = rate.max((l_end - lo) / dt);
+            m.step(
+                &mut s,
+                Trolley::at_rest(0.0),
+                Hoist {
+                    length: lo,
+                    rate: r,
+                },
+                dt,
+            );
+            lo += r * dt;
+            let t = m.tensions(&s, 0.0, lo);
+            let weight = m.mass * m.params.g;
+            max_tension_dev = max_tension_dev.max(((t[0] + t[1]) - weight).abs() / weight);
+        }
+        assert!((lo - l_end).abs() < 1e-9);
+        // Starting to hoist at speed v with no ramp excites the stretch mode: the spring-mass
+        // bounce adds v sqrt(2 k m) to the weight (two cables in parallel: stiffness 2k).
+        let bounce = rate.abs() * (2.0 * m.params.k * m.mass).sqrt() / (m.mass * m.params.g);
+        assert!(
+            (max_tension_dev - bounce).abs() < 0.1 * bounce,
+            "tension deviation {max_tension_dev} vs spring-mass bounce {bounce}"
+        );
+        // Mean vertical position over the next 60 s (the stop leaves a ~7 cm bounce) equals
+        // the static equilibrium at 20 m.
+        let eq = m.equilibrium(0.0, l_end);
+        let mut sum = 0.0;
+        let n = 60_000;
+        for _ in 0..n {
+            m.step(&mut s, Trolley::at_rest(0.0), Hoist::fixed(l_end), dt);
+            sum += s.y;
+        }
+        let mean = sum / n as f64;
+        assert!((mean - eq.y).abs() < 1e-3, "mean y {mean} vs {}", eq.y);
+        assert!((eq.y - m.equilibrium(0.0, l_start).y - 10.0).abs() < 0.01);
     }
 }
