@@ -1,0 +1,127 @@
+//! The paper's validation (Masoud 2008, Figs. 4-6) reproduced through the public study API:
+//! nonlinear model, square trolley pulse, 900 s, FFT peak picking.
+
+use antisway::model::CraneParams;
+use antisway::study::{paper_cases, run_case, Case, CaseResult, Figure, PulseSpec, StudySettings};
+use rayon::prelude::*;
+
+fn run_all() -> Vec<CaseResult> {
+    let p = CraneParams::default();
+    let s = StudySettings::default();
+    paper_cases()
+        .into_par_iter()
+        .map(|c| run_case(&p, c, &s).unwrap())
+        .collect()
+}
+
+#[test]
+fn paper_figures_4_5_6_are_reproduced() {
+    let results = run_all();
+    assert_eq!(results.len(), 18);
+
+    // Fig. 4: the sway peaks the paper read off its spectra at 25 m.
+    for (mass, paper_hz) in [(30e3, 0.102), (80e3, 0.100)] {
+        let r = results
+            .iter()
+            .find(|r| r.case.figure == Figure::Fig4 && r.case.mass == mass)
+            .unwrap();
+        let err = (r.sway_sim_hz - paper_hz).abs() / paper_hz;
+        assert!(
+            err < 0.02,
+            "Fig. 4, {mass} kg: simulated {} Hz vs paper {paper_hz} Hz",
+            r.sway_sim_hz
+        );
+    }
+    // The heavier payload sways slower, as the paper's two spectra show.
+    let f4: Vec<_> = results
+        .iter()
+        .filter(|r| r.case.figure == Figure::Fig4)
+        .collect();
+    assert!(f4[1].sway_sim_hz < f4[0].sway_sim_hz);
+
+    // Figs. 5 and 6: Eq. 47 tracks the simulation, Eq. 1 does not, at every point.
+    let sweeps: Vec<_> = results
+        .iter()
+        .filter(|r| r.case.figure != Figure::Fig4)
+        .collect();
+    assert_eq!(sweeps.len(), 16);
+    for r in &sweeps {
+        let (lo, m) = (r.case.length, r.case.mass);
+        assert!(
+            r.eq47_error_pct().abs() < 1.5,
+            "{lo} m {m} kg: Eq. 47 period error {:.3} %",
+            r.eq47_error_pct()
+        );
+        assert!(
+            r.eq1_error_pct().abs() > 4.0,
+            "{lo} m {m} kg: Eq. 1 period error only {:.3} %",
+            r.eq1_error_pct()
+        );
+        // The paper's magnitudes (Fig. 5: ~7.6 s at 15 m to ~11.8 s at 35 m; Fig. 6:
+        // ~10.5 s at 20 t to ~11.1 s at 80 t).
+        assert!(
+            (7.0..12.5).contains(&r.sway_sim_period()),
+            "{}",
+            r.sway_sim_period()
+        );
+    }
+    // Period rises with cable length (Fig. 5) and, gently, with mass (Fig. 6).
+    for fig in [Figure::Fig5, Figure::Fig6] {
+        let periods: Vec<f64> = sweeps
+            .iter()
+            .filter(|r| r.case.figure == fig)
+            .map(|r| r.sway_sim_period())
+            .collect();
+        assert!(
+            periods.windows(2).all(|w| w[1] > w[0]),
+            "{fig:?}: {periods:?}"
+        );
+    }
+}
+
+/// The study runs with 5 ms RK4 steps for speed. The sway peak must not move against a
+/// 1 ms run by more than a small fraction of the 0.2 % resolution target.
+#[test]
+fn five_ms_step_gives_the_same_peaks_as_one_ms() {
+    let p = CraneParams::default();
+    let case = Case {
+        figure: Figure::Fig4,
+        length: 15.0,
+        mass: 20e3,
+    };
+    let coarse = StudySettings::default();
+    let fine = StudySettings {
+        pulse: PulseSpec {
+            step: 0.001,
+            ..coarse.pulse
+        },
+        ..coarse
+    };
+    let a = run_case(&p, case, &coarse).unwrap();
+    let b = run_case(&p, case, &fine).unwrap();
+    let sway = (a.sway_sim_hz - b.sway_sim_hz).abs() / b.sway_sim_hz;
+    let stretch = (a.stretch_sim_hz - b.stretch_sim_hz).abs() / b.stretch_sim_hz;
+    assert!(sway < 2e-4, "sway 5 ms vs 1 ms: {sway:e}");
+    assert!(stretch < 2e-4, "stretch 5 ms vs 1 ms: {stretch:e}");
+}
+
+#[test]
+fn bad_study_settings_are_named_errors() {
+    let p = CraneParams::default();
+    let case = paper_cases()[0];
+    let s = StudySettings {
+        pulse: PulseSpec {
+            step: 0.5,
+            ..PulseSpec::default()
+        },
+        ..StudySettings::default()
+    };
+    let e = run_case(&p, case, &s).unwrap_err();
+    assert!(e.to_string().contains("step"), "{e}");
+    let short = Case {
+        length: 1.0,
+        ..case
+    };
+    let e = run_case(&p, short, &StudySettings::default()).unwrap_err();
+    assert!(e.to_string().contains("too short"), "{e}");
+}
