@@ -1,0 +1,158 @@
+//! `antisway freq` through the built binary: numbers, formats, crane overrides, exit codes.
+
+use std::process::{Command, Output};
+
+fn freq(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_antisway"))
+        .arg("freq")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+fn csv_rows(o: &Output) -> Vec<Vec<f64>> {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = stdout(o);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "length_m,mass_kg,eq1_hz,eq1_period_s,eq47_hz,eq47_period_s,eq46_stretch_hz,period_diff_pct"
+    );
+    lines
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs()
+}
+
+#[test]
+fn fig5_range_matches_the_paper_and_eq1() {
+    let rows = csv_rows(&freq(&[
+        "--length", "15:35:5", "--mass", "50000", "--format", "csv",
+    ]));
+    assert_eq!(rows.len(), 5);
+    assert_eq!(
+        rows.iter().map(|r| r[0]).collect::<Vec<_>>(),
+        vec![15.0, 20.0, 25.0, 30.0, 35.0]
+    );
+    // Eq. 47 periods: 7.628 s at 15 m, 11.761 s at 35 m (paper's Fig. 5 about 7.6 and 11.8).
+    assert!(close(rows[0][5], 7.62785, 2e-6), "{:?}", rows[0]);
+    assert!(close(rows[4][5], 11.7614, 2e-6), "{:?}", rows[4]);
+    // Eq. 1 at 15 m: 6.527 s, independent of mass.
+    assert!(close(rows[0][3], 6.52659, 2e-6), "{:?}", rows[0]);
+    for r in &rows {
+        // Frequency and period are consistent, the % difference is the period ratio.
+        assert!(close(r[2] * r[3], 1.0, 1e-5) && close(r[4] * r[5], 1.0, 1e-5));
+        assert!(close(r[7], (r[5] / r[3] - 1.0) * 100.0, 1e-4));
+        // Eq. 46: sqrt(2k/m) / 2 pi = 1.00658 Hz at 50 t.
+        assert!(close(r[6], 1.00658, 1e-5));
+    }
+}
+
+#[test]
+fn lists_of_masses_and_json_agree() {
+    let rows = csv_rows(&freq(&[
+        "--length",
+        "30",
+        "--mass",
+        "20000,80000",
+        "--format",
+        "csv",
+    ]));
+    assert!(close(rows[0][5], 10.5449, 2e-6) && close(rows[1][5], 11.0488, 2e-6));
+    assert!(close(rows[0][3], 10.0919, 2e-6) && rows[0][3] == rows[1][3]);
+    let o = freq(&[
+        "--length",
+        "30",
+        "--mass",
+        "20000,80000",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let t = v[1]["eq47_period_s"].as_f64().unwrap();
+    assert!(close(t, 11.0488, 1e-5), "{t}");
+}
+
+#[test]
+fn table_has_titles_and_five_significant_digits() {
+    let o = freq(&["--length", "25", "--mass", "30000"]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(
+        text.contains("Eq.47 T [s]") && text.contains("Eq.1 [Hz]"),
+        "{text}"
+    );
+    assert!(
+        text.contains("9.70036") && text.contains("0.103089"),
+        "{text}"
+    );
+}
+
+#[test]
+fn crane_parameters_from_flags_and_config_file() {
+    let stiff = csv_rows(&freq(&["--k", "2e6", "--format", "csv"]));
+    let dir = std::env::temp_dir().join(format!("antisway-freq-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("crane.toml");
+    std::fs::write(&cfg, "[crane]\nk = 2000000\n\n[other]\nignored = true\n").unwrap();
+    let from_file = csv_rows(&freq(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--format",
+        "csv",
+    ]));
+    assert_eq!(stiff, from_file);
+    // Stiffer cables: Eq. 47 closer to Eq. 1, Eq. 46 higher by sqrt(2).
+    let base = csv_rows(&freq(&["--format", "csv"]));
+    assert!(stiff[0][7] < base[0][7]);
+    assert!(close(stiff[0][6], base[0][6] * 2f64.sqrt(), 1e-5));
+    // A flag overrides the file.
+    let back = csv_rows(&freq(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--k",
+        "1e6",
+        "--format",
+        "csv",
+    ]));
+    assert_eq!(back, base);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_arguments_exit_2_with_a_message_naming_them() {
+    let dir = std::env::temp_dir().join(format!("antisway-freq-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let typo = dir.join("typo.toml");
+    std::fs::write(&typo, "[crane]\nstiffness = 1e6\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--length", "abc"], "--length"),
+        (vec!["--length", "35:15:5"], "below start"),
+        (vec!["--mass", "10:20:0"], "step"),
+        (vec!["--mass", "-5"], "mass"),
+        (vec!["--length", "1.5"], "too short"),
+        (vec!["--k", "0"], "k must be greater than zero"),
+        (vec!["--d", "1.0"], "sheave"),
+        (
+            vec!["--config", "/nonexistent/antisway.toml"],
+            "cannot read",
+        ),
+        (vec!["--config", typo.to_str().unwrap()], "stiffness"),
+        (vec!["--format", "xml"], "xml"),
+    ];
+    for (args, needle) in cases {
+        let o = freq(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?} printed a partial table");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
