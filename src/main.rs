@@ -19,12 +19,15 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// Reproduce the paper's validation (Figs. 4-6): nonlinear model, pulse, FFT, plots.
+    Study(cli::study::StudyArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
+        Command::Study(args) => cli::study::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

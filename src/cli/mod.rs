@@ -3,6 +3,7 @@
 //! wrapped in [`UsageError`] and exit with code 2.
 
 pub mod freq;
+pub mod study;
 
 use thiserror::Error;
 
