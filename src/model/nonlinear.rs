@@ -394,6 +394,51 @@ mod tests {
         }
     }
 
+    /// The step-size error figure of docs/model.md: a 100 s pulse run (0.5 m/s^2 for 1 s,
+    /// 30 t, 25 m) at steps h against the same run at 0.25 ms; RK4 is 4th order, so the
+    /// error must fall ~h^4 (x16 from 10 ms to 5 ms).
+    #[test]
+    fn rk4_step_error_against_a_finer_step() {
+        fn run(h: f64) -> Vec<(f64, f64)> {
+            let m = paper_crane(30e3);
+            let lo = 25.0;
+            let mut s = m.equilibrium(0.0, lo);
+            let mut tr = Trolley::at_rest(0.0);
+            let n = (100.0 / h).round() as usize;
+            let pulse = (1.0 / h).round() as usize;
+            let every = (0.05 / h).round() as usize;
+            let mut out = Vec::new();
+            for i in 0..n {
+                tr.acceleration = if i < pulse { 0.5 } else { 0.0 };
+                m.step(&mut s, tr, Hoist::fixed(lo), h);
+                tr = tr.advanced(h);
+                if (i + 1) % every == 0 {
+                    out.push((s.x - tr.position, s.y));
+                }
+            }
+            out
+        }
+        let reference = run(0.00025);
+        let err = |h: f64| {
+            run(h)
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a.0 - b.0).abs().max((a.1 - b.1).abs()))
+                .fold(0.0f64, f64::max)
+        };
+        let e10 = err(0.01);
+        let e5 = err(0.005);
+        let e1 = err(0.001);
+        println!(
+            "max position error over 100 s: 10 ms {e10:.3e} m, 5 ms {e5:.3e} m, 1 ms {e1:.3e} m"
+        );
+        assert!(e5 < 1e-8, "5 ms: {e5:e} m");
+        // 1 ms is at the rounding floor of summing 1e5..4e5 steps on a ~28 m coordinate.
+        assert!(e1 < 1e-10, "1 ms: {e1:e} m");
+        // 4th order: halving the step divides the error by ~16 (2nd order would give 4).
+        assert!(e10 / e5 > 10.0, "not 4th order: {e10:e} / {e5:e}");
+    }
+
     #[test]
     fn payload_thrown_upward_goes_slack_without_nan() {
         let lo = 25.0;
