@@ -125,3 +125,42 @@ fn bad_study_settings_are_named_errors() {
     let e = run_case(&p, short, &StudySettings::default()).unwrap_err();
     assert!(e.to_string().contains("too short"), "{e}");
 }
+
+/// `antisway study` through the binary: a short run writes the table, CSVs and SVGs; a bad
+/// setting exits 2 naming it.
+#[test]
+fn study_command_writes_outputs_and_rejects_bad_settings() {
+    let dir = std::env::temp_dir().join(format!("antisway-study-{}", std::process::id()));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_antisway"))
+        .args(["study", "--duration", "120", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(table.lines().count(), 19, "{table}");
+    for f in [
+        "summary.csv",
+        "fig4_spectrum.csv",
+        "fig5_period_vs_length.csv",
+        "fig6_period_vs_mass.csv",
+        "fig4_spectrum.svg",
+        "fig4_vertical_spectrum.svg",
+        "fig5_period_vs_length.svg",
+        "fig6_period_vs_mass.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(text.len() > 200, "{f} is nearly empty");
+    }
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 19);
+    std::fs::remove_dir_all(&dir).ok();
+
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_antisway"))
+        .args(["study", "--step", "0.5", "--out"])
+        .arg(std::env::temp_dir().join("antisway-study-never"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("step"));
+}
