@@ -8,9 +8,11 @@
 //! speed, so any trolley motion that is piecewise-quadratic at the step size is represented
 //! exactly.
 //!
-//! Integration: classical 4th-order Runge-Kutta with a fixed step. [`DEFAULT_STEP`] = 1 ms
-//! keeps omega*h <= 0.02 for the stiffest mode of the paper's crane (about 17 rad/s at 20 t),
-//! where the RK4 local error is ~1e-10 of the state amplitude.
+//! Integration: classical 4th-order Runge-Kutta with a fixed step. The fastest modes of the
+//! paper's crane are the stretch mode (sqrt(2k/m): 10 rad/s at 20 t) and the payload-rotation
+//! mode (10.3 rad/s at 20 t / 35 m, 7.4 rad/s at 80 t), so [`DEFAULT_STEP`] = 1 ms gives
+//! omega*h <= 0.011 and the study's 5 ms gives omega*h <= 0.052, both far inside RK4's
+//! stability limit (2.8). Measured step error: docs/model.md (5 ms: 1.7e-9 m over 100 s).
 
 use super::error::{positive, ModelError};
 use super::params::CraneParams;
