@@ -336,6 +336,7 @@ mod tests {
                     .max((s.y - s0.y).abs())
                     .max((s.theta * m.params.r).abs());
             }
+            println!("equilibrium {mass} kg {lo} m: max drift {worst:.2e} m over 100 s");
             assert!(worst < 1e-9, "{mass} kg at {lo} m drifted {worst:e} m");
         }
     }
@@ -368,6 +369,7 @@ mod tests {
                 worst = worst.max((e - e0).abs() / e0);
             }
         }
+        println!("perturbation energy {e0:.1} J, max relative drift {worst:.2e} over 600 s");
         assert!(worst < 1e-6, "relative perturbation-energy drift {worst:e}");
     }
 
@@ -389,6 +391,10 @@ mod tests {
             let simulated = (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
             let eq47 = Frequencies::from_omega_sq(elastic_omega_sq(&p, lo, mass)).period;
             let err = (simulated - eq47).abs() / eq47;
+            println!(
+                "free sway {mass} kg {lo} m: {simulated:.5} s vs Eq. 47 {eq47:.5} s ({:.3} %)",
+                err * 100.0
+            );
             assert!(
                 err < 0.01,
                 "{mass} kg {lo} m: simulated {simulated} s vs Eq. 47 {eq47} s"
@@ -470,6 +476,7 @@ mod tests {
                 );
             }
         }
+        println!("thrown payload: both cables slack for {slack_steps} steps of 1 ms");
         // 4 m/s upward: about 0.8 s of free flight per throw.
         assert!(slack_steps > 300, "slack for only {slack_steps} steps");
     }
@@ -516,6 +523,10 @@ mod tests {
             sum += s.y;
         }
         let mean = sum / n as f64;
+        println!(
+            "hoisting: tension overshoot {max_tension_dev:.4} (bounce {bounce:.4}), mean y off by {:.2e} m",
+            mean - eq.y
+        );
         assert!((mean - eq.y).abs() < 1e-3, "mean y {mean} vs {}", eq.y);
         assert!((eq.y - m.equilibrium(0.0, l_start).y - 10.0).abs() < 0.01);
     }
