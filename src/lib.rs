@@ -8,3 +8,5 @@ pub mod control;
 pub mod model;
 pub mod plot;
 pub mod sim;
+pub mod study;
+pub mod telemetry;

@@ -21,6 +21,8 @@ enum Command {
     Freq(cli::freq::FreqArgs),
     /// Offline closed-loop runs of the controller variants on the nonlinear model.
     Simulate(cli::simulate::SimulateArgs),
+    /// Reproduce the paper's validation (Figs. 4-6): nonlinear model, pulse, FFT, plots.
+    Study(cli::study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
+        Command::Study(args) => cli::study::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,6 +4,7 @@
 
 pub mod freq;
 pub mod simulate;
+pub mod study;
 
 use thiserror::Error;
 
