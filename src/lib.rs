@@ -11,4 +11,5 @@ pub mod plc;
 pub mod plot;
 pub mod settings;
 pub mod sim;
+pub mod study;
 pub mod telemetry;

@@ -27,6 +27,8 @@ enum Command {
     Sim(cli::sim::SimArgs),
     /// Offline closed-loop runs of the controller variants on the nonlinear model.
     Simulate(cli::simulate::SimulateArgs),
+    /// Reproduce the paper's validation (Figs. 4-6): nonlinear model, pulse, FFT, plots.
+    Study(cli::study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::CheckConfig(args) => cli::check_config::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
+        Command::Study(args) => cli::study::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

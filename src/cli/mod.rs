@@ -7,6 +7,7 @@ pub mod freq;
 pub mod run;
 pub mod sim;
 pub mod simulate;
+pub mod study;
 
 use thiserror::Error;
 
