@@ -1084,6 +1084,99 @@ mod tests {
         }
     }
 
+    fn kind_for_input() -> impl Strategy<Value = RegisterKind> {
+        prop::sample::select(vec![RegisterKind::Holding, RegisterKind::Input])
+    }
+
+    proptest! {
+        /// Whole-map round trip: every input signal in a random register kind, word order and
+        /// f32/scaled-i32 type, packed at random gaps; server encode -> read plan -> client
+        /// decode gives the values back (exactly for f32-representable values, within half
+        /// a step for scaled integers), and outputs likewise client -> image -> server.
+        #[test]
+        fn whole_map_round_trips(
+            orders in prop::collection::vec(order(), 13),
+            kinds in prop::collection::vec(kind_for_input(), 8),
+            ints in prop::collection::vec(any::<bool>(), 13),
+            gaps in prop::collection::vec(0u32..4, 13),
+            max_gap in 0u32..4,
+            vals in prop::collection::vec(-1000.0f32..1000.0, 8),
+            hb in any::<u16>(),
+            cw in any::<u16>(),
+        ) {
+            let mut map = RegisterMap { max_gap, ..RegisterMap::default() };
+            let mut next = 1000u32;
+            for (i, signal) in Signal::ALL.into_iter().enumerate() {
+                let Some(spec) = map.spec_mut(signal).as_mut() else { continue };
+                spec.word_order = orders[i];
+                if signal.direction() == Direction::Input {
+                    spec.kind = kinds[i.min(7)];
+                }
+                if !signal.is_word() && ints[i] {
+                    spec.value_type = Some(ValueType::I32);
+                    spec.scale = 0.001;
+                }
+                next += gaps[i];
+                spec.address = next;
+                next += u32::from(spec.effective_type(signal).width());
+            }
+            let c = Codec::new(&map).unwrap();
+            let mut image = c.new_image();
+            let inputs = PlcInputs {
+                trolley_position: f64::from(vals[0]),
+                trolley_velocity: f64::from(vals[1]),
+                cable_length: f64::from(vals[2]),
+                mass: f64::from(vals[3]),
+                sway_angle: Some(f64::from(vals[4])),
+                operator_acceleration: f64::from(vals[5]),
+                plc_heartbeat: hb,
+                control_word: cw,
+            };
+            c.encode_inputs_into(&inputs, &mut image).unwrap();
+            let blocks: Vec<Block> = c.read_requests().iter().map(|r| image.read(r).unwrap()).collect();
+            let got = c.decode_inputs(&blocks).unwrap();
+            let pairs = [
+                (got.trolley_position, inputs.trolley_position, 0),
+                (got.trolley_velocity, inputs.trolley_velocity, 1),
+                (got.cable_length, inputs.cable_length, 2),
+                (got.mass, inputs.mass, 3),
+                (got.sway_angle.unwrap_or(f64::NAN), vals[4].into(), 4),
+                (got.operator_acceleration, inputs.operator_acceleration, 5),
+            ];
+            for (g, want, i) in pairs {
+                let tol = if ints[i] { 0.0005 + 1e-9 } else { 0.0 };
+                prop_assert!((g - want).abs() <= tol, "signal {}: {} vs {}", i, g, want);
+            }
+            prop_assert_eq!((got.plc_heartbeat, got.control_word), (hb, cw));
+            // Reads never exceed the limits and never cover an output register.
+            for r in c.read_requests() {
+                prop_assert!(r.count <= MAX_READ_REGISTERS);
+                prop_assert!(!c.is_daemon_writable(r.unit_id, r.kind, r.start, 1));
+            }
+            let outputs = PlcOutputs {
+                acceleration_command: f64::from(vals[6]),
+                frequency_hz: f64::from(vals[7]),
+                sway_angle: f64::from(vals[0]),
+                daemon_heartbeat: hb,
+                status_word: cw,
+            };
+            for b in c.encode_outputs(&outputs).unwrap() {
+                prop_assert!(image.apply(&b));
+            }
+            let back = c.decode_outputs_from(&image).unwrap();
+            let out_pairs = [
+                (back.acceleration_command, outputs.acceleration_command, 8),
+                (back.frequency_hz, outputs.frequency_hz, 9),
+                (back.sway_angle, outputs.sway_angle, 10),
+            ];
+            for (g, want, i) in out_pairs {
+                let tol = if ints[i] { 0.0005 + 1e-9 } else { 0.0 };
+                prop_assert!((g - want).abs() <= tol, "output {}: {} vs {}", i, g, want);
+            }
+            prop_assert_eq!((back.daemon_heartbeat, back.status_word), (hb, cw));
+        }
+    }
+
     #[test]
     fn encode_rejects_values_that_do_not_fit() {
         let e = engineering_to_raw(Signal::Mass, ValueType::U16, 10.0, 0.0, 700_000.0);
