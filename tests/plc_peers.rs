@@ -366,3 +366,35 @@ async fn a_silent_server_times_out_and_the_session_reconnects() {
         (2, 1, 2, 2)
     );
 }
+
+#[tokio::test]
+async fn a_request_cancelled_by_the_caller_replaces_the_connection() {
+    let port = mute_server();
+    let mut session = Session::new(
+        SessionSettings {
+            request_timeout: Duration::from_secs(5),
+            backoff_min: Duration::from_secs(10),
+            backoff_max: Duration::from_secs(10),
+            ..settings(port)
+        },
+        &RegisterMap::default(),
+    )
+    .unwrap();
+    // The caller gives up after 30 ms (e.g. a shutdown select!): the request stays
+    // unanswered on that connection.
+    let cancelled = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
+    assert!(cancelled.is_err());
+    assert!(session.is_connected());
+    assert_eq!(session.counters().connects, 1);
+    // The next call must not reuse it (a late answer would be taken for the new request's):
+    // it reconnects at once, without the (10 s) backoff.
+    let again = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
+    assert!(again.is_err());
+    let c = session.counters();
+    assert_eq!(
+        (c.connects, c.reconnects, c.disconnects),
+        (2, 1, 1),
+        "{c:?}"
+    );
+    assert_eq!(c.errors.total(), 0);
+}

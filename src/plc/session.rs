@@ -10,6 +10,8 @@
 //!   cycle never blocks on a dead PLC longer than one connect timeout.
 //! - A Modbus exception is counted and returned but keeps the connection: the PLC is alive
 //!   and answering; the map is wrong or the PLC is refusing for its own reasons.
+//! - A call whose future is dropped mid-request (cancelled by the caller) leaves an answer
+//!   in flight; the next call replaces that connection at once (no backoff).
 //! - Every outcome is counted in [`SessionCounters`] (a plain struct the daemon exports) and
 //!   each state change is logged once.
 
@@ -132,6 +134,10 @@ pub struct Session {
     next_attempt: Option<Instant>,
     counters: SessionCounters,
     last_error: String,
+    /// A request is on the wire. Still set when a call starts means the previous call's
+    /// future was dropped mid-request (cancelled by the caller): its answer may still
+    /// arrive, so that connection cannot be trusted and is replaced.
+    in_flight: bool,
 }
 
 impl std::fmt::Debug for Session {
@@ -161,6 +167,7 @@ impl Session {
             next_attempt: None,
             counters: SessionCounters::default(),
             last_error: "never connected".to_owned(),
+            in_flight: false,
         }
     }
 
@@ -187,6 +194,14 @@ impl Session {
     /// Open the connection now if it is not open, unless the backoff delay has not passed
     /// (then `NotConnected`). `read_inputs`/`write_outputs` call this themselves.
     pub async fn connect(&mut self) -> Result<(), PlcError> {
+        if self.in_flight {
+            self.in_flight = false;
+            if self.ctx.take().is_some() {
+                // Not the PLC's fault: reconnect at once, no backoff.
+                self.counters.disconnects += 1;
+                tracing::warn!(address = %self.settings.address, "previous PLC request was cancelled mid-flight; replacing the connection");
+            }
+        }
         if self.ctx.is_some() {
             return Ok(());
         }
@@ -347,7 +362,10 @@ impl Session {
         ctx.set_slave(Slave(unit_id));
         self.counters.requests += 1;
         let after = self.settings.request_timeout;
-        let result = match timeout(after, ctx.call(request)).await {
+        self.in_flight = true;
+        let outcome = timeout(after, ctx.call(request)).await;
+        self.in_flight = false;
+        let result = match outcome {
             Err(_) => Err(PlcError::Timeout { op, after }),
             Ok(Err(tokio_modbus::Error::Transport(source))) => {
                 Err(PlcError::Transport { op, source })
