@@ -535,6 +535,7 @@ async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSett
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let start = Instant::now();
     let mut reported_slip = 0;
+    let mut last_warning = None;
     loop {
         tick.tick().await;
         let due = pacer.due(start.elapsed().as_secs_f64());
@@ -550,13 +551,17 @@ async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSett
         if let Some(e) = plc.take_error() {
             tracing::warn!("simulated PLC cannot refresh its registers: {e} (counted in encode_errors; logged once)");
         }
-        if pacer.slipped() > reported_slip {
+        // Slips are counted always, logged at most every 10 s.
+        if pacer.slipped() > reported_slip
+            && last_warning.is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10))
+        {
             tracing::warn!(
-                slipped_ms = pacer.slipped() as f64 * plc.physics_step() * 1e3,
-                "the simulator fell more than {} ms behind the wall clock; crane time slipped",
+                slipped_steps = pacer.slipped(),
+                "the simulator fell more than {} ms behind the wall clock; crane time slipped (lower --speed, or the machine is overloaded)",
                 settings.max_lag_ms
             );
             reported_slip = pacer.slipped();
+            last_warning = Some(Instant::now());
         }
     }
 }
