@@ -395,6 +395,7 @@ async fn trolley_follows_a_live_daemon_and_returns_to_the_operator() {
     .await;
     let last = s.last_heartbeat_change.unwrap();
     let gap = s.source_since - last;
+    eprintln!("speed 1: operator has the drive {gap:.3} s of crane time after the last beat");
     assert!(
         gap > 0.1 && gap <= 0.11 + 1e-9,
         "handed back {gap} s after the last beat"
@@ -460,6 +461,7 @@ async fn speed_scales_crane_time_and_the_watchdog() {
     })
     .await;
     let gap = s.source_since - s.last_heartbeat_change.unwrap();
+    eprintln!("speed 10: operator has the drive {gap:.3} s of crane time after the last beat");
     assert!(
         gap > 1.0 && gap <= 1.01 + 1e-9,
         "handed back {gap} s after the last beat"
