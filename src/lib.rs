@@ -9,3 +9,4 @@ pub mod model;
 pub mod plc;
 pub mod plot;
 pub mod sim;
+pub mod telemetry;
