@@ -9,4 +9,5 @@ pub mod model;
 pub mod plc;
 pub mod plot;
 pub mod sim;
+pub mod study;
 pub mod telemetry;

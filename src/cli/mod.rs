@@ -5,6 +5,7 @@
 pub mod freq;
 pub mod sim;
 pub mod simulate;
+pub mod study;
 
 use thiserror::Error;
 

@@ -4,7 +4,9 @@
 //! Scaling s = w sigma and tau = c T (T = 2 pi / w) removes w: the roots in units of w depend
 //! only on (kc, c):
 //!
-//!     f(sigma) = sigma^2 (1 + kc e^(-theta sigma)) + 1 = 0,   theta = 2 pi c.
+//! ```text
+//! f(sigma) = sigma^2 (1 + kc e^(-theta sigma)) + 1 = 0,   theta = 2 pi c.
+//! ```
 //!
 //! That is why a delay recomputed every cycle as a fixed fraction of the current period gives
 //! the same relative damping at every cable length and mass.
@@ -34,7 +36,7 @@ fn newton(kc: f64, theta: f64, start: C) -> Option<C> {
     let mut s = start;
     for _ in 0..60 {
         let (f, df) = f_and_df(kc, theta, s);
-        if !(df.norm() > 0.0) {
+        if df.norm().is_nan() || df.norm() == 0.0 {
             return None;
         }
         let step = f / df;
