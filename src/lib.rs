@@ -6,6 +6,7 @@
 
 pub mod control;
 pub mod model;
+pub mod plc;
 pub mod plot;
 pub mod telemetry;
 pub mod study;
