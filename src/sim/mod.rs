@@ -1,6 +1,23 @@
 //! The simulated crane: a pure plant (the nonlinear model with drives, an operator program,
 //! sensors and disturbances) described by scenario files, and an offline closed-loop runner
 //! that puts a controller in the loop and measures how well it removes the sway.
+//!
+//! Driving the plant the way a PLC does (here: bypass, the operator demand straight to the
+//! drive, at 1 kHz):
+//!
+//! ```
+//! use antisway::sim::{Plant, Scenario};
+//!
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/config/scenarios/grid_50t_25m.toml");
+//! let scenario = Scenario::from_file(std::path::Path::new(path)).unwrap();
+//! let mut plant = Plant::new(&scenario).unwrap();
+//! while !plant.operator_done() {
+//!     let m = plant.measurements(); // what the PLC registers carry
+//!     plant.step(m.operator_acceleration, 0.001);
+//! }
+//! let truth = plant.truth(); // what really happened
+//! assert!((truth.trolley.position - 40.0).abs() < 0.01);
+//! ```
 
 pub mod drive;
 pub mod gust;
