@@ -8,5 +8,6 @@ pub mod control;
 pub mod model;
 pub mod plc;
 pub mod plot;
-pub mod telemetry;
+pub mod sim;
 pub mod study;
+pub mod telemetry;

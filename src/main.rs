@@ -19,6 +19,8 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// Offline closed-loop runs of the controller variants on the nonlinear model.
+    Simulate(cli::simulate::SimulateArgs),
     /// Reproduce the paper's validation (Figs. 4-6): nonlinear model, pulse, FFT, plots.
     Study(cli::study::StudyArgs),
 }
@@ -27,6 +29,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
+        Command::Simulate(args) => cli::simulate::run(args),
         Command::Study(args) => cli::study::run(args),
     };
     match result {
