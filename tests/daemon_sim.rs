@@ -87,6 +87,8 @@ fn metrics(samples: &[Sample]) -> Metrics {
             gust_end: None,
             stop_speed: 0.05,
             settle_band: 0.05,
+            // 40 m at up to 3 m/s and 0.5 m/s^2: 40/3 + 3/0.5
+            operator_move_time: 19.33,
         },
     )
 }
