@@ -1,5 +1,5 @@
 //! The daemon against `antisway sim` over real loopback Modbus TCP, time-scaled: the sim runs
-//! at `--speed 5` and the daemon's controller at `cycle.time_scale = 5` (4 ms wall = 20 ms of
+//! at `--speed 5` and the daemon's controller at `cycle.time_scale = 5` (10 ms wall = 50 ms of
 //! crane time per cycle).
 //!
 //! - The standard 40 m move (50 t, 25 m): residual sway (max |payload - trolley| from 5 s to
@@ -24,7 +24,7 @@ const TRUTH: u16 = 300;
 
 fn daemon_env() -> Vec<(&'static str, &'static str)> {
     vec![
-        ("ANTISWAY__CYCLE__PERIOD_MS", "4"),
+        ("ANTISWAY__CYCLE__PERIOD_MS", "10"),
         ("ANTISWAY__CYCLE__TIME_SCALE", SPEED),
         // the sim's 10 ms crane-time scan is 2 ms wall: heartbeat bound stays generous
         ("ANTISWAY__CYCLE__HEARTBEAT_TIMEOUT_MS", "200"),
@@ -46,9 +46,9 @@ fn standard_move() -> std::path::PathBuf {
 }
 
 /// Samples the sim (PLC registers + truth block) until crane time `until`.
-fn record(sim: &Sim, until: f64) -> (Vec<Sample>, Vec<bool>) {
+fn record(sim: &Sim, until: f64) -> (Vec<Sample>, Vec<bool>, u16) {
     let mut p = Probe::connect(sim.addr).expect("probe connect");
-    let (mut out, mut daemon_drives) = (Vec::new(), Vec::new());
+    let (mut out, mut daemon_drives, mut slipped) = (Vec::new(), Vec::new(), 0);
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(90) {
         if let (Some(plc), Some(w)) = (p.holding(0, 12), p.input(TRUTH, 19)) {
@@ -68,13 +68,14 @@ fn record(sim: &Sim, until: f64) -> (Vec<Sample>, Vec<bool>) {
             };
             out.push(s);
             daemon_drives.push(w[14] == 1);
+            slipped = w[18];
             if s.t >= until {
                 break;
             }
         }
         std::thread::sleep(Duration::from_millis(3));
     }
-    (out, daemon_drives)
+    (out, daemon_drives, slipped)
 }
 
 /// The metrics (antisway::sim::metrics, as `antisway simulate` computes them):
@@ -110,11 +111,17 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
         &[],
     );
     let d = Daemon::start(controlled.addr, &daemon_env());
-    // the SSC run stops the trolley later than the bare move (about 46 s after the start)
-    let until = 10.0 + 50.0 + 31.0;
+    // the SSC run stops the trolley later than the bare move (45..55 s after the start)
+    let until = 10.0 + 60.0 + 35.0;
     let h = std::thread::spawn(move || record(&bypass, until));
-    let (ctl, drives) = record(&controlled, until);
-    let (byp, _) = h.join().unwrap();
+    let (ctl, drives, slipped) = record(&controlled, until);
+    let (byp, _, _) = h.join().unwrap();
+    let m = d.metrics();
+    eprintln!(
+        "sim slipped {slipped} physics steps; daemon skipped {:?} ticks, {:?} overruns",
+        metric(&m, "antisway_skipped_ticks_total"),
+        metric(&m, "antisway_cycle_overruns_total")
+    );
     let (b, c) = (metrics(&byp), metrics(&ctl));
     let during = ctl
         .iter()

@@ -19,6 +19,10 @@ use super::supervisor::{Health, Supervisor, Transition};
 use super::validate::{InputValidator, PhysicalLimits};
 use super::wire::{PlcInputs, PlcOutputs};
 
+/// Longest gap between two controller steps [cycle periods] that is integrated as one step;
+/// below the controller's own limit (`control::modes::MAX_STEP_CYCLES`, 10).
+pub const MAX_STALL_PERIODS: f64 = 8.0;
+
 /// What one cycle decided (the loop logs, publishes metrics and writes `outputs`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleReport {
@@ -103,15 +107,18 @@ impl CycleCore {
                     inputs.enable = false;
                     inputs.shadow = false;
                 }
-                if self.gap {
+                // The controller integrates with dt (operator motion, delay line), so it gets
+                // the true elapsed time, skipped ticks included. A stall longer than
+                // MAX_STALL_PERIODS breaks its history: restart it like after a fault.
+                let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
+                if self.gap || elapsed.is_some_and(|e| !(e <= MAX_STALL_PERIODS * self.period_s)) {
                     self.controller.reset();
                     self.gap = false;
                     self.last_step_at = None;
                 }
-                let dt = match self.last_step_at {
-                    Some(t) => ((read_at - t) * self.time_scale)
-                        .clamp(0.25 * self.period_s, 4.0 * self.period_s),
-                    None => self.period_s,
+                let dt = match (self.last_step_at, elapsed) {
+                    (Some(_), Some(e)) => e.max(0.25 * self.period_s),
+                    _ => self.period_s,
                 };
                 self.last_step_at = Some(read_at);
                 self.last_demand = Some((v.inputs.operator_acceleration, read_at));

@@ -115,11 +115,14 @@ where
         }
         last_start = Some(start);
 
-        // read
+        // read. The read is stamped with the cycle's scheduled tick: never later than the
+        // request (so its age is not underestimated), and the controller's dt between two
+        // reads is then an exact multiple of the period, free of wake-up jitter (the
+        // controller integrates the operator demand with it).
         let read = match link.read().await {
             Ok(inputs) => {
                 ctx.metrics.modbus_request(ModbusOp::Read);
-                Ok((inputs, secs(start)))
+                Ok((inputs, secs(tick.into_std())))
             }
             Err(e) => {
                 count_error(&ctx.metrics, ModbusOp::Read, &e);
