@@ -111,7 +111,9 @@ impl CycleCore {
                 // the true elapsed time, skipped ticks included. A stall longer than
                 // MAX_STALL_PERIODS breaks its history: restart it like after a fault.
                 let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
-                if self.gap || elapsed.is_some_and(|e| !(e <= MAX_STALL_PERIODS * self.period_s)) {
+                if self.gap
+                    || elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s)
+                {
                     self.controller.reset();
                     self.gap = false;
                     self.last_step_at = None;
