@@ -21,6 +21,8 @@ enum Command {
     Freq(cli::freq::FreqArgs),
     /// The daemon: Modbus TCP to the PLC, control cycle, metrics on HTTP (systemd runs this).
     Run(cli::run::RunArgs),
+    /// Simulated PLC + daemon on loopback: a container move in bypass, then with anti-sway.
+    Demo(cli::demo::DemoArgs),
     /// Validate the settings and print the effective values (exit 2 with the key named).
     CheckConfig(cli::check_config::CheckConfigArgs),
     /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Freq(args) => cli::freq::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::CheckConfig(args) => cli::check_config::run(args),
+        Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
         Command::Study(args) => cli::study::run(args),

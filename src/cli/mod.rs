@@ -3,6 +3,7 @@
 //! wrapped in [`UsageError`] and exit with code 2.
 
 pub mod check_config;
+pub mod demo;
 pub mod freq;
 pub mod run;
 pub mod sim;
