@@ -19,9 +19,13 @@ use super::supervisor::{Health, Supervisor, Transition};
 use super::validate::{InputValidator, PhysicalLimits};
 use super::wire::{PlcInputs, PlcOutputs};
 
-/// Longest gap between two controller steps [cycle periods] that is integrated as one step;
-/// below the controller's own limit (`control::modes::MAX_STEP_CYCLES`, 10).
-pub const MAX_STALL_PERIODS: f64 = 8.0;
+/// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
+/// sub-steps (the controller itself rejects steps above `control::modes::MAX_STEP_CYCLES`).
+pub const SUBSTEP_PERIODS: f64 = 2.0;
+
+/// Longest gap between two reads [cycle periods] the controller is carried across; beyond it
+/// its history is stale and it restarts as after a fault.
+pub const MAX_STALL_PERIODS: f64 = 100.0;
 
 /// What one cycle decided (the loop logs, publishes metrics and writes `outputs`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,8 +112,11 @@ impl CycleCore {
                     inputs.shadow = false;
                 }
                 // The controller integrates with dt (operator motion, delay line), so it gets
-                // the true elapsed time, skipped ticks included. A stall longer than
-                // MAX_STALL_PERIODS breaks its history: restart it like after a fault.
+                // the true elapsed time, skipped ticks included: a late cycle is covered by
+                // sub-steps of at most SUBSTEP_PERIODS periods with these (latest) inputs, as
+                // the PLC itself holds them. Restarting the controller instead would re-seed
+                // its operator motion from the measured velocity (a lasting creep), so that
+                // is kept for real gaps (no usable read, or longer than MAX_STALL_PERIODS).
                 let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
                 if self.gap
                     || elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s)
@@ -118,12 +125,19 @@ impl CycleCore {
                     self.gap = false;
                     self.last_step_at = None;
                 }
-                let dt = match (self.last_step_at, elapsed) {
+                let elapsed = match (self.last_step_at, elapsed) {
                     (Some(_), Some(e)) => e.max(0.25 * self.period_s),
                     _ => self.period_s,
                 };
+                let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
+                    .ceil()
+                    .max(1.0);
+                let dt = elapsed / substeps;
                 self.last_step_at = Some(read_at);
                 self.last_demand = Some((v.inputs.operator_acceleration, read_at));
+                for _ in 1..(substeps as u32) {
+                    let _ = self.controller.step(&inputs, dt);
+                }
                 let out = self.controller.step(&inputs, dt);
                 let fault = match (out.mode, out.fault) {
                     (Mode::Fault, Some(r)) => Some(DaemonFault::Controller(r)),
