@@ -575,3 +575,90 @@ async fn restart_on_the_same_port() {
     assert_eq!(read_inputs(&mut ctx).await.cable_length, 30.0);
     again.stop().await.unwrap();
 }
+
+/// The daemon's own client, `plc::Session`, against the simulator: it decodes the plant,
+/// its ACTIVE outputs drive the trolley, and when the simulator is stopped and restarted on
+/// the same port it reconnects by itself (one reconnect counted) and carries on.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn plc_session_against_the_simulator() {
+    use antisway::plc::{PlcOutputs, Session, SessionSettings};
+    let settings = SimSettings {
+        operator_demand: Some(0.0),
+        ..SimSettings::default()
+    };
+    let sim = start(settings.clone()).await;
+    let addr = sim.local_addr();
+    let mut session = Session::new(
+        SessionSettings {
+            address: addr.to_string(),
+            backoff_min: Duration::from_millis(20),
+            backoff_max: Duration::from_millis(100),
+            ..SessionSettings::default()
+        },
+        &RegisterMap::default(),
+    )
+    .unwrap();
+    let i = session.read_inputs().await.unwrap();
+    let snap = sim.handle().snapshot();
+    assert_eq!(i.cable_length, 30.0);
+    assert_eq!(i.cable_length, snap.truth.cable_length);
+    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert_eq!(i.control_word, 1);
+
+    // Ten-millisecond daemon cycle: read, write an ACTIVE 0.15 m/s^2 with a fresh heartbeat.
+    let mut tick = tokio::time::interval(Duration::from_millis(10));
+    let mut hb: u16 = 0;
+    let cycle = |hb: &mut u16| {
+        *hb = hb.wrapping_add(1);
+        PlcOutputs {
+            acceleration_command: 0.15,
+            frequency_hz: 0.09,
+            sway_angle: 0.0,
+            daemon_heartbeat: *hb,
+            status_word: STATUS_ACTIVE,
+        }
+    };
+    for _ in 0..50 {
+        tick.tick().await;
+        session.read_inputs().await.unwrap();
+        session.write_outputs(&cycle(&mut hb)).await.unwrap();
+    }
+    let s = sim.handle().snapshot();
+    assert_eq!(s.source, DriveSource::Daemon, "{s:#?}");
+    assert!((s.truth.trolley.acceleration - 0.15).abs() < 0.005);
+    let read = session.read_inputs().await.unwrap();
+    assert!(read.trolley_velocity > 0.03, "{read:?}");
+
+    // The PLC goes away and comes back on the same port.
+    sim.stop().await.unwrap();
+    assert!(session.read_inputs().await.is_err());
+    let again = SimServer::from_settings(&SimSettings {
+        bind: addr.to_string(),
+        ..settings
+    })
+    .await
+    .unwrap()
+    .spawn();
+    let t0 = Instant::now();
+    let fresh = loop {
+        tick.tick().await;
+        if let Ok(i) = session.read_inputs().await {
+            break i;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(3),
+            "{:?}",
+            session.counters()
+        );
+    };
+    // A new simulator: the trolley is back at 0, parked.
+    assert_eq!(fresh.trolley_position, 0.0);
+    assert_eq!(session.counters().reconnects, 1, "{:?}", session.counters());
+    for _ in 0..30 {
+        tick.tick().await;
+        session.read_inputs().await.unwrap();
+        session.write_outputs(&cycle(&mut hb)).await.unwrap();
+    }
+    assert_eq!(again.handle().snapshot().source, DriveSource::Daemon);
+    again.stop().await.unwrap();
+}
