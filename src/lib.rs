@@ -5,9 +5,11 @@
 #![forbid(unsafe_code)]
 
 pub mod control;
+pub mod daemon;
 pub mod model;
 pub mod plc;
 pub mod plot;
+pub mod settings;
 pub mod sim;
 pub mod study;
 pub mod telemetry;

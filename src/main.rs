@@ -19,6 +19,10 @@ struct Cli {
 enum Command {
     /// Sway and stretch frequencies: Eq. 1 (rigid) vs Eq. 47 (elastic) vs Eq. 46.
     Freq(cli::freq::FreqArgs),
+    /// The daemon: Modbus TCP to the PLC, control cycle, metrics on HTTP (systemd runs this).
+    Run(cli::run::RunArgs),
+    /// Validate the settings and print the effective values (exit 2 with the key named).
+    CheckConfig(cli::check_config::CheckConfigArgs),
     /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
     Sim(cli::sim::SimArgs),
     /// Offline closed-loop runs of the controller variants on the nonlinear model.
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Freq(args) => cli::freq::run(args),
+        Command::Run(args) => cli::run::run(args),
+        Command::CheckConfig(args) => cli::check_config::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
         Command::Study(args) => cli::study::run(args),

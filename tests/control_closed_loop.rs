@@ -45,18 +45,28 @@ struct Variant {
     sensor: bool,
     retune: bool,
     shaper: ShaperKind,
+    feedback: bool,
 }
 
 const SSC: Variant = Variant {
     sensor: true,
     retune: true,
     shaper: ShaperKind::None,
+    feedback: true,
 };
 
 #[derive(Debug, Clone, Copy)]
 struct Outcome {
+    /// Residual 5 s .. 30 s after the trolley stops (the definition; the stop is the
+    /// first instant, after the speed has fallen below 5 cm/s for good, with speed < 5 mm/s).
     residual: f64,
+    /// Residual 5 s .. 30 s after the operator's own motion ends (same window for every
+    /// variant: stricter for SSC, which keeps the trolley moving after the operator stops).
+    fixed_residual: f64,
+    /// When the trolley stopped [s].
+    stop: f64,
     peak: f64,
+    /// Mean trolley position over the last 20 s of the run [m].
     final_position: f64,
     /// Largest |x - u| over the last 5 s (growing or not).
     tail: f64,
@@ -81,6 +91,7 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                 },
                 retune_every_cycle: v.retune,
                 shaper: v.shaper,
+                feedback: v.feedback,
                 ..ControllerSettings::default()
             };
             Some(Controller::new(params, settings, CYCLE).unwrap())
@@ -88,8 +99,12 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
     };
     let t_end = stop + 30.0 + extra;
     let n = (t_end / CYCLE).round() as usize;
+    let mut samples: Vec<(f64, f64, f64)> = Vec::with_capacity(n);
+    let (mut end_sum, mut end_count) = (0.0, 0.0);
     let mut out = Outcome {
         residual: 0.0,
+        fixed_residual: 0.0,
+        stop: 0.0,
         peak: 0.0,
         final_position: 0.0,
         tail: 0.0,
@@ -130,13 +145,32 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
             out.peak = out.peak.max(sway);
         }
         if t1 >= stop + 5.0 && t1 <= stop + 30.0 {
-            out.residual = out.residual.max(sway);
+            out.fixed_residual = out.fixed_residual.max(sway);
+        }
+        samples.push((t1, trolley.velocity.abs(), sway));
+        if t1 >= t_end - 20.0 {
+            end_sum += trolley.position;
+            end_count += 1.0;
         }
         if t1 >= t_end - 5.0 {
             out.tail = out.tail.max(sway);
         }
     }
-    out.final_position = trolley.position;
+    let last_fast = samples.iter().rposition(|s| s.1 >= 0.05).unwrap_or(0);
+    let stopped = samples
+        .iter()
+        .skip(last_fast)
+        .find(|s| s.1 < 0.005)
+        .map_or(stop, |s| s.0);
+    out.stop = stopped;
+    out.residual = samples
+        .iter()
+        .filter(|s| s.0 >= stopped + 5.0 && s.0 <= stopped + 30.0)
+        .map(|s| s.2)
+        .fold(0.0, f64::max);
+    // Mean over the last 20 s: after hoisting, the payload-rotation mode (undamped in the
+    // model, unseen by the single-mode observer) keeps the trolley dithering by centimetres.
+    out.final_position = end_sum / end_count;
     out
 }
 
@@ -160,11 +194,14 @@ fn ssc_feedback_halves_residual_sway_on_the_grid_and_does_not_drift() {
                 60.0,
             );
             report += &format!(
-                "{:3.0} t {lo:2.0} m: none {:6.3} m, ssc {:6.3} m ({:4.1}%), sensorless {:6.3} m, drift {:+.4} m (sensorless {:+.4} m)\n",
+                "{:3.0} t {lo:2.0} m: none {:6.3} m, ssc {:6.3} m ({:4.1}%, stop {:4.1} s, fixed window {:6.3} m = {:4.1}%), sensorless {:6.3} m, drift {:+.4} m (sensorless {:+.4} m)\n",
                 mass / 1e3,
                 base.residual,
                 ssc.residual,
                 100.0 * ssc.residual / base.residual,
+                ssc.stop,
+                ssc.fixed_residual,
+                100.0 * ssc.fixed_residual / base.fixed_residual,
                 est.residual,
                 ssc.final_position - none_end,
                 est.final_position - none_end,
@@ -209,7 +246,10 @@ fn per_cycle_retuning_stays_stable_while_hoisting_and_a_frozen_delay_does_not() 
             base.residual, tuned.residual, tuned.tail, frozen.residual, frozen.tail
         );
         assert!(tuned.residual < 0.5 * base.residual, "{report}");
-        assert!(frozen.residual > tuned.residual, "{report}");
+        // Frozen tau goes wrong: a minute after the stop its sway is still several times
+        // that of the retuned loop (raising 35 -> 15 m takes c_eff to 0.31, where the root
+        // analysis leaves a decay rate of only 0.02 w).
+        assert!(frozen.tail > 2.0 * tuned.tail, "{report}");
     }
     println!("{report}");
 }
@@ -321,4 +361,91 @@ fn switching_the_sway_source_does_not_kick_the_command() {
         worst[0], worst[1]
     );
     assert!(worst[1] < worst[0] + 0.01, "{worst:?}");
+}
+
+/// Shaped moves end where the operator's own motion ends, also while hoisting (the shaper
+/// works on the operator's position, so impulse times that follow the period cannot make
+/// the trolley creep), with and without the SSC under the shaper.
+#[test]
+fn shaped_moves_end_in_place_while_hoisting() {
+    let none_end = run(Control::None, 50e3, 15.0, 35.0, 0.0).final_position;
+    let mut report = String::new();
+    for shaper in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei] {
+        for feedback in [false, true] {
+            let o = run(
+                Control::Ssc(Variant {
+                    shaper,
+                    feedback,
+                    ..SSC
+                }),
+                50e3,
+                15.0,
+                35.0,
+                150.0,
+            );
+            report += &format!(
+                "{shaper:?} feedback {feedback}: residual {:.3} m, end {:+.4} m (sway at the end {:.4} m)\n",
+                o.residual,
+                o.final_position - none_end,
+                o.tail
+            );
+            assert!((o.final_position - none_end).abs() < 0.05, "{report}");
+        }
+    }
+    println!("{report}");
+}
+
+/// The plant helper's gust case, reproduced on this harness: 50 t at 25 m, trolley at rest,
+/// half-sine 8 kN horizontal force on the payload for 3 s from 2 s (added to the payload's
+/// velocity after each 1 ms step). Residual: max |x - u| 5 s .. 30 s after the gust ends.
+#[test]
+fn ssc_halves_the_sway_after_a_force_gust() {
+    let params = CraneParams::default();
+    let (mass, lo) = (50e3, 25.0);
+    let plant = NonlinearModel::new(params, mass).unwrap();
+    let mut residual = [0.0f64; 2];
+    for (i, control) in [false, true].into_iter().enumerate() {
+        let mut state = plant.equilibrium(0.0, lo);
+        let mut trolley = Trolley::at_rest(0.0);
+        let mut c = Controller::new(params, ControllerSettings::default(), CYCLE).unwrap();
+        for k in 0..3600 {
+            let t = k as f64 * CYCLE;
+            let o = c.step(
+                &ControllerInputs {
+                    trolley_position: trolley.position,
+                    trolley_velocity: trolley.velocity,
+                    cable_length: lo,
+                    mass,
+                    sway_angle: Some(plant.sway_angle(&state, trolley.position)),
+                    operator_acceleration: 0.0,
+                    enable: control,
+                    shadow: false,
+                },
+                CYCLE,
+            );
+            trolley.acceleration = o.acceleration;
+            for j in 0..SUBSTEPS {
+                let h = CYCLE / SUBSTEPS as f64;
+                let tt = t + j as f64 * h;
+                plant.step(&mut state, trolley, Hoist::fixed(lo), h);
+                if (2.0..5.0).contains(&tt) {
+                    let f = 8000.0 * (std::f64::consts::PI * (tt - 2.0) / 3.0).sin();
+                    state.vx += f / mass * h;
+                }
+                trolley = trolley.advanced(h);
+            }
+            if (10.0..=35.0).contains(&(t + CYCLE)) {
+                residual[i] = residual[i].max((state.x - trolley.position).abs());
+            }
+        }
+    }
+    println!(
+        "force gust: none {:.3} m, ssc {:.3} m",
+        residual[0], residual[1]
+    );
+    assert!(
+        residual[0] > 0.3,
+        "the gust must sway the payload: {residual:?}"
+    );
+    assert!(residual[1] < 0.5 * residual[0], "{residual:?}");
 }

@@ -1,0 +1,364 @@
+//! One control cycle, without I/O: validated read -> supervisor -> `Controller::step` ->
+//! the registers to write. The tokio loop ([`super::cycle`]) only adds the clock and the
+//! Modbus session around [`CycleCore::step`].
+//!
+//! Safety rules enforced here:
+//! - ACTIVE is set only when the supervisor trusts the inputs and the controller is active.
+//! - The command register never carries NaN/infinity: bypass writes the (validated) operator
+//!   demand, and 0 when there is no fresh demand to copy (the PLC ignores the register then,
+//!   since ACTIVE is clear).
+//! - While the supervisor is in FAULT (including the recovery hysteresis) the controller runs
+//!   with the enable request masked, so it tracks the crane and switches in bumplessly.
+
+use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
+use crate::settings::Settings;
+
+use super::fault::DaemonFault;
+use super::status::{self, StatusParts};
+use super::supervisor::{Health, Supervisor, Transition};
+use super::validate::{InputValidator, PhysicalLimits};
+use super::wire::{PlcInputs, PlcOutputs};
+
+/// What one cycle decided (the loop logs, publishes metrics and writes `outputs`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleReport {
+    /// The registers to write this cycle.
+    pub outputs: PlcOutputs,
+    /// This cycle's fault, if any.
+    pub fault: Option<DaemonFault>,
+    /// A supervisor transition to log once.
+    pub transition: Option<Transition>,
+    /// The validated inputs, when the read was usable.
+    pub inputs: Option<ControllerInputs>,
+    /// The controller's outputs, when it ran.
+    pub controller: Option<ControllerOutputs>,
+    /// The mode published (FAULT whenever the supervisor is not healthy).
+    pub mode: Mode,
+    /// The sway sensor value was dropped as implausible.
+    pub sway_rejected: bool,
+}
+
+/// The per-cycle state of the daemon: validator, supervisor, controller, heartbeat.
+#[derive(Debug)]
+pub struct CycleCore {
+    validator: InputValidator,
+    supervisor: Supervisor,
+    controller: Controller,
+    /// The controller's cycle period [s of crane time].
+    period_s: f64,
+    /// Crane seconds per wall second (`cycle.time_scale`; 1 on a real crane).
+    time_scale: f64,
+    heartbeat: u16,
+    /// Time of the last read the controller stepped on (for its `dt`).
+    last_step_at: Option<f64>,
+    /// The controller's history is broken (no usable read since its last step).
+    gap: bool,
+    /// The last fresh, validated operator demand and when it was read.
+    last_demand: Option<(f64, f64)>,
+    max_age_s: f64,
+}
+
+impl CycleCore {
+    /// Builds the core from validated settings.
+    pub fn new(settings: &Settings) -> Result<Self, ControlError> {
+        let time_scale = settings.cycle.time_scale;
+        let period_s = settings.cycle.period_ms / 1000.0 * time_scale;
+        let controller = Controller::new(settings.crane, settings.controller.clone(), period_s)?;
+        Ok(Self {
+            validator: InputValidator::new(PhysicalLimits::for_settings(settings), &settings.cycle),
+            supervisor: Supervisor::new(settings.cycle.recovery_cycles),
+            controller,
+            period_s,
+            time_scale,
+            heartbeat: 0,
+            last_step_at: None,
+            gap: false,
+            last_demand: None,
+            max_age_s: settings.cycle.max_input_age_ms / 1000.0,
+        })
+    }
+
+    /// The supervisor's state.
+    pub fn health(&self) -> Health {
+        self.supervisor.health()
+    }
+
+    /// Runs one cycle. `read` is the decoded read and the time its request was sent, or the
+    /// fault that prevented it; `now` is the clock when the command is about to be written
+    /// (seconds, monotonic).
+    pub fn step(&mut self, read: Result<(PlcInputs, f64), DaemonFault>, now: f64) -> CycleReport {
+        let checked = match &read {
+            Ok((raw, read_at)) => self
+                .validator
+                .check(raw, *read_at, now)
+                .map(|v| (v, *read_at)),
+            Err(f) => Err(*f),
+        };
+        self.heartbeat = self.heartbeat.wrapping_add(1);
+        match checked {
+            Ok((v, read_at)) => {
+                let trusted = self.supervisor.health().is_ok();
+                let mut inputs = v.inputs;
+                if !trusted {
+                    inputs.enable = false;
+                    inputs.shadow = false;
+                }
+                if self.gap {
+                    self.controller.reset();
+                    self.gap = false;
+                    self.last_step_at = None;
+                }
+                let dt = match self.last_step_at {
+                    Some(t) => ((read_at - t) * self.time_scale)
+                        .clamp(0.25 * self.period_s, 4.0 * self.period_s),
+                    None => self.period_s,
+                };
+                self.last_step_at = Some(read_at);
+                self.last_demand = Some((v.inputs.operator_acceleration, read_at));
+                let out = self.controller.step(&inputs, dt);
+                let fault = match (out.mode, out.fault) {
+                    (Mode::Fault, Some(r)) => Some(DaemonFault::Controller(r)),
+                    _ => None,
+                };
+                let transition = self.supervisor.observe(fault);
+                let health = self.supervisor.health();
+                let demand = v.inputs.operator_acceleration;
+                let command = if health.is_ok() && out.acceleration.is_finite() {
+                    out.acceleration
+                } else {
+                    demand
+                };
+                let status_word = status::compose(&StatusParts {
+                    health,
+                    fault,
+                    controller: Some(&out),
+                    sway_rejected: v.sway_rejected,
+                });
+                let mode = if health.is_ok() {
+                    out.mode
+                } else {
+                    Mode::Fault
+                };
+                CycleReport {
+                    outputs: PlcOutputs {
+                        acceleration_command: command,
+                        frequency_hz: finite_or_zero(out.frequency_hz),
+                        sway_angle: finite_or_zero(out.sway_angle),
+                        daemon_heartbeat: self.heartbeat,
+                        status_word,
+                    },
+                    fault,
+                    transition,
+                    inputs: Some(v.inputs),
+                    controller: Some(out),
+                    mode,
+                    sway_rejected: v.sway_rejected,
+                }
+            }
+            Err(fault) => {
+                self.gap = true;
+                let transition = self.supervisor.observe(Some(fault));
+                let health = self.supervisor.health();
+                // Copy the operator demand only if this very read delivered a finite,
+                // plausible one (e.g. mass was invalid but the demand is fine).
+                let demand = match (&read, fault) {
+                    (Ok((raw, _)), DaemonFault::InvalidInput(sig))
+                        if sig != super::fault::Signal::OperatorAcceleration
+                            && raw.operator_acceleration.is_finite()
+                            && raw.operator_acceleration.abs() <= 10.0 =>
+                    {
+                        raw.operator_acceleration
+                    }
+                    _ => 0.0,
+                };
+                let status_word = status::compose(&StatusParts {
+                    health,
+                    fault: Some(fault),
+                    controller: None,
+                    sway_rejected: false,
+                });
+                CycleReport {
+                    outputs: PlcOutputs {
+                        acceleration_command: demand,
+                        frequency_hz: 0.0,
+                        sway_angle: 0.0,
+                        daemon_heartbeat: self.heartbeat,
+                        status_word,
+                    },
+                    fault: Some(fault),
+                    transition,
+                    inputs: None,
+                    controller: None,
+                    mode: Mode::Fault,
+                    sway_rejected: false,
+                }
+            }
+        }
+    }
+
+    /// The registers to write when stopping: ACTIVE cleared (status word 0 = OFF), command =
+    /// the last operator demand if it is still within its time to live at `now`, else 0, and
+    /// the heartbeat advanced once more so the PLC sees the write.
+    pub fn shutdown_outputs(&mut self, now: f64) -> PlcOutputs {
+        self.heartbeat = self.heartbeat.wrapping_add(1);
+        let command = match self.last_demand {
+            Some((d, at)) if now - at <= self.max_age_s && d.is_finite() => d,
+            _ => 0.0,
+        };
+        PlcOutputs {
+            acceleration_command: command,
+            frequency_hz: 0.0,
+            sway_angle: 0.0,
+            daemon_heartbeat: self.heartbeat,
+            status_word: 0,
+        }
+    }
+}
+
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::status;
+    use crate::daemon::validate::{CONTROL_ENABLE, CONTROL_SHADOW};
+
+    fn raw(hb: u16, control_word: u16, demand: f64) -> PlcInputs {
+        PlcInputs {
+            trolley_position: 10.0,
+            trolley_velocity: 0.5,
+            cable_length: 25.0,
+            mass: 30_000.0,
+            sway_angle: Some(0.01),
+            operator_acceleration: demand,
+            plc_heartbeat: hb,
+            control_word,
+        }
+    }
+
+    /// Runs `n` good cycles of 10 ms starting at `t0`; returns the last report and the time.
+    fn run(core: &mut CycleCore, t0: f64, n: usize, cw: u16, demand: f64) -> (CycleReport, f64) {
+        let mut t = t0;
+        let mut last = None;
+        for _ in 0..n {
+            let hb = (t * 100.0).round() as u16;
+            let r = core.step(Ok((raw(hb, cw, demand), t)), t + 0.001);
+            assert!(r.outputs.acceleration_command.is_finite());
+            last = Some(r);
+            t += 0.01;
+        }
+        (last.unwrap(), t)
+    }
+
+    #[test]
+    fn enable_request_goes_active_and_sets_only_the_active_bit_family() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+        assert!(
+            r.outputs.status_word & status::ACTIVE != 0,
+            "{:#x}",
+            r.outputs.status_word
+        );
+        assert_eq!(r.outputs.status_word & (status::FAULT | status::SHADOW), 0);
+        assert!(
+            r.outputs.frequency_hz > 0.09 && r.outputs.frequency_hz < 0.11,
+            "{}",
+            r.outputs.frequency_hz
+        );
+    }
+
+    #[test]
+    fn shadow_writes_the_operator_demand() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, _) = run(&mut core, 0.0, 100, CONTROL_SHADOW | CONTROL_ENABLE, 0.37);
+        assert_eq!(r.mode, Mode::Shadow);
+        assert_eq!(r.outputs.acceleration_command, 0.37);
+        assert!(r.outputs.status_word & status::SHADOW != 0);
+        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+    }
+
+    #[test]
+    fn lost_plc_faults_at_once_writes_no_stale_command_and_recovers_with_hysteresis() {
+        let s = Settings::default(); // recovery_cycles = 20
+        let mut core = CycleCore::new(&s).unwrap();
+        let (_, t) = run(&mut core, 0.0, 150, CONTROL_ENABLE, 0.3);
+        let hb0 = core
+            .step(Err(DaemonFault::PlcUnreachable), t)
+            .outputs
+            .daemon_heartbeat;
+        let r = core.step(Err(DaemonFault::PlcUnreachable), t + 0.01);
+        assert_eq!(r.mode, Mode::Fault);
+        assert_eq!(
+            r.outputs.acceleration_command, 0.0,
+            "no fresh demand: nothing to copy"
+        );
+        assert_eq!(r.outputs.status_word, status::FAULT | status::STALE_INPUT);
+        assert_eq!(
+            r.outputs.daemon_heartbeat,
+            hb0.wrapping_add(1),
+            "heartbeat keeps counting"
+        );
+        assert!(r.transition.is_none(), "same fault: no new transition");
+        // back: 19 good cycles still in FAULT (bypass = operator demand), the 20th recovers
+        let (r, t) = run(&mut core, t + 0.02, 19, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Fault);
+        assert_eq!(r.outputs.acceleration_command, 0.3);
+        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+        let (r, t) = run(&mut core, t, 1, CONTROL_ENABLE, 0.3);
+        assert!(matches!(
+            r.transition,
+            Some(Transition::Recovered { cycles: 20, .. })
+        ));
+        let (r, _) = run(&mut core, t, 150, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+    }
+
+    #[test]
+    fn garbage_from_the_plc_never_reaches_the_wire() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let values = [f64::NAN, f64::INFINITY, -1e38, 1e-45, 0.0, 1e9];
+        let mut t = 0.0;
+        for (i, v) in values.iter().enumerate() {
+            for field in 0..6 {
+                let mut r = raw(i as u16 * 8 + field, CONTROL_ENABLE, 0.2);
+                match field {
+                    0 => r.trolley_position = *v,
+                    1 => r.trolley_velocity = *v,
+                    2 => r.cable_length = *v,
+                    3 => r.mass = *v,
+                    4 => r.sway_angle = Some(*v),
+                    _ => r.operator_acceleration = *v,
+                }
+                let rep = core.step(Ok((r, t)), t);
+                let o = rep.outputs;
+                assert!(o.acceleration_command.is_finite() && o.acceleration_command.abs() <= 10.0);
+                assert!(o.frequency_hz.is_finite() && o.sway_angle.is_finite());
+                if rep.fault.is_some() {
+                    assert_eq!(o.status_word & status::ACTIVE, 0);
+                }
+                t += 0.01;
+            }
+        }
+    }
+
+    #[test]
+    fn shutdown_clears_active_and_copies_a_fresh_demand_only() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (_, t) = run(&mut core, 0.0, 50, CONTROL_ENABLE, 0.25);
+        let o = core.shutdown_outputs(t);
+        assert_eq!(o.status_word, 0);
+        assert_eq!(o.acceleration_command, 0.25);
+        let o = core.shutdown_outputs(t + 1.0);
+        assert_eq!(
+            o.acceleration_command, 0.0,
+            "demand older than its TTL is not copied"
+        );
+    }
+}

@@ -1,0 +1,161 @@
+//! The daemon's view of the PLC connection: read the input block, write the output block.
+//! Implemented by `plc::session::Session`; the loop is generic so it owns no Modbus details.
+
+use std::fmt;
+use std::future::Future;
+
+use super::fault::{DaemonFault, Signal};
+use super::wire::{PlcInputs, PlcOutputs};
+use std::time::Duration;
+
+use crate::plc::error::{DecodeError, ErrorKind, PlcError};
+use crate::plc::session::{Session, SessionSettings};
+use crate::plc::Signal as MapSignal;
+use crate::telemetry::ModbusErrorKind;
+
+/// Why one read or write failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkErrorKind {
+    /// Not connected and the reconnect backoff has not expired: no request was sent.
+    NotConnected,
+    /// Connect refused / connection broke.
+    Unreachable,
+    /// No answer within the request timeout.
+    Timeout,
+    /// The PLC answered with a Modbus exception.
+    Exception,
+    /// Malformed or mismatched frame.
+    Protocol,
+    /// Registers arrived but do not decode into the configured types.
+    Decode,
+    /// The transaction succeeded but a required signal is NaN/infinite or flagged absent.
+    Invalid(Signal),
+}
+
+/// A failed PLC transaction, with a message for the log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkError {
+    pub kind: LinkErrorKind,
+    pub message: String,
+}
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl LinkError {
+    pub fn new(kind: LinkErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            message: message.into(),
+        }
+    }
+
+    /// The supervisor's reason for this failure.
+    pub fn fault(&self) -> DaemonFault {
+        match self.kind {
+            LinkErrorKind::NotConnected | LinkErrorKind::Unreachable => DaemonFault::PlcUnreachable,
+            LinkErrorKind::Timeout => DaemonFault::PlcTimeout,
+            LinkErrorKind::Exception => DaemonFault::PlcException,
+            LinkErrorKind::Protocol | LinkErrorKind::Decode => DaemonFault::PlcProtocol,
+            LinkErrorKind::Invalid(s) => DaemonFault::InvalidInput(s),
+        }
+    }
+
+    /// Whether a request went on the wire (a fast-fail while disconnected sent nothing).
+    pub fn sent(&self) -> bool {
+        self.kind != LinkErrorKind::NotConnected
+    }
+
+    /// The `antisway_modbus_errors_total{kind}` label; `None` when the transaction itself
+    /// did not fail (nothing sent, or a value rejected after a good response).
+    pub fn metric(&self) -> Option<ModbusErrorKind> {
+        Some(match self.kind {
+            LinkErrorKind::NotConnected | LinkErrorKind::Invalid(_) => return None,
+            LinkErrorKind::Unreachable => ModbusErrorKind::Transport,
+            LinkErrorKind::Timeout => ModbusErrorKind::Timeout,
+            LinkErrorKind::Exception => ModbusErrorKind::Exception,
+            LinkErrorKind::Protocol => ModbusErrorKind::Protocol,
+            LinkErrorKind::Decode => ModbusErrorKind::Decode,
+        })
+    }
+}
+
+/// One PLC, as the control loop uses it. Every call must return within the configured
+/// timeouts (the implementation owns them and the reconnect policy).
+pub trait PlcLink {
+    /// Reads and decodes the PLC -> daemon signals (coalesced requests).
+    fn read(&mut self) -> impl Future<Output = Result<PlcInputs, LinkError>> + Send;
+    /// Encodes and writes the daemon -> PLC signals (one write-multiple per block).
+    fn write(&mut self, out: &PlcOutputs) -> impl Future<Output = Result<(), LinkError>> + Send;
+    /// Whether a connection is currently established.
+    fn is_connected(&self) -> bool;
+    /// Successful reconnections since start (the first connect is not counted).
+    fn reconnects(&self) -> u64;
+}
+
+impl From<PlcError> for LinkError {
+    fn from(e: PlcError) -> Self {
+        if let PlcError::Decode(
+            DecodeError::NonFinite { signal, .. } | DecodeError::Absent { signal, .. },
+        ) = &e
+        {
+            if let Some(s) = input_signal(*signal) {
+                return LinkError::new(LinkErrorKind::Invalid(s), e.to_string());
+            }
+        }
+        let kind = match e.kind() {
+            ErrorKind::NotConnected => LinkErrorKind::NotConnected,
+            ErrorKind::Transport => LinkErrorKind::Unreachable,
+            ErrorKind::Timeout => LinkErrorKind::Timeout,
+            ErrorKind::Exception => LinkErrorKind::Exception,
+            ErrorKind::Protocol => LinkErrorKind::Protocol,
+            ErrorKind::Decode | ErrorKind::Encode => LinkErrorKind::Decode,
+        };
+        LinkError::new(kind, e.to_string())
+    }
+}
+
+fn input_signal(s: MapSignal) -> Option<Signal> {
+    Some(match s {
+        MapSignal::TrolleyPosition => Signal::TrolleyPosition,
+        MapSignal::TrolleyVelocity => Signal::TrolleyVelocity,
+        MapSignal::CableLength => Signal::CableLength,
+        MapSignal::Mass => Signal::Mass,
+        MapSignal::OperatorAcceleration => Signal::OperatorAcceleration,
+        _ => return None,
+    })
+}
+
+/// The `[plc]` settings as the session wants them.
+pub fn session_settings(plc: &crate::settings::PlcSettings) -> SessionSettings {
+    let ms = |v: f64| Duration::from_secs_f64(v.max(0.0) / 1000.0);
+    SessionSettings {
+        address: plc.address.clone(),
+        connect_timeout: ms(plc.connect_timeout_ms),
+        request_timeout: ms(plc.request_timeout_ms),
+        backoff_min: ms(plc.backoff_min_ms),
+        backoff_max: ms(plc.backoff_max_ms),
+        ..SessionSettings::default()
+    }
+}
+
+impl PlcLink for Session {
+    async fn read(&mut self) -> Result<PlcInputs, LinkError> {
+        self.read_inputs().await.map_err(LinkError::from)
+    }
+
+    async fn write(&mut self, out: &PlcOutputs) -> Result<(), LinkError> {
+        self.write_outputs(out).await.map_err(LinkError::from)
+    }
+
+    fn is_connected(&self) -> bool {
+        Session::is_connected(self)
+    }
+
+    fn reconnects(&self) -> u64 {
+        self.counters().reconnects
+    }
+}
