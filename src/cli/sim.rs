@@ -11,7 +11,9 @@ use super::UsageError;
 
 #[derive(Debug, Args)]
 pub struct SimArgs {
-    /// Settings file (TOML); its [sim], [plc.map] and [crane] sections apply.
+    /// Settings file (TOML); its [sim], [plc.map] and [crane] sections apply. Default:
+    /// /etc/antisway/antisway.toml if present, else config/default.toml if present, else
+    /// built-in defaults; ANTISWAY__SECTION__KEY environment variables override it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Modbus TCP listen address (sim.bind), e.g. 127.0.0.1:5020; port 0 = any free port.
@@ -59,8 +61,9 @@ fn usage(e: SimError) -> anyhow::Error {
 }
 
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
-    let env = std::env::vars().collect();
-    let mut cfg = SimConfig::load(args.config.as_deref(), env).map_err(usage)?;
+    // The same layers and validation as `antisway run` (file, then ANTISWAY__* variables).
+    let loaded = super::check_config::load(args.config.as_deref())?;
+    let mut cfg = SimConfig::from_settings(&loaded.settings);
     let s = &mut cfg.settings;
     if let Some(b) = args.bind {
         s.bind = b;

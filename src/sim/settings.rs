@@ -146,8 +146,9 @@ impl SimSettings {
     }
 }
 
-/// Everything `antisway sim` takes from a settings file: `[sim]`, `[plc.map]` and `[crane]`
-/// (other sections, e.g. the daemon's, are ignored).
+/// Everything the simulator takes from the settings: `[sim]`, `[plc.map]` and `[crane]`.
+/// [`SimConfig::load`] reads only these sections (others are ignored);
+/// [`SimConfig::from_settings`] takes them from the daemon's validated settings tree.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimConfig {
     pub settings: SimSettings,
@@ -209,6 +210,28 @@ impl SimConfig {
             map,
             crane,
         })
+    }
+
+    /// The simulator's part of the whole settings tree (`antisway sim --config` loads it
+    /// with [`crate::settings::load`], the same layers as `antisway run`). `[crane]` values
+    /// that differ from the built-in crane override the scenario's crane; the others leave
+    /// the scenario's own `[crane]` (if any) in force.
+    pub fn from_settings(s: &crate::settings::Settings) -> Self {
+        let d = crate::model::CraneParams::default();
+        let c = &s.crane;
+        let pick = |v: f64, default: f64| (v != default).then_some(v);
+        Self {
+            settings: s.sim.clone(),
+            map: s.plc.map.clone(),
+            crane: CraneSection {
+                d: pick(c.d, d.d),
+                w: pick(c.w, d.w),
+                r: pick(c.r, d.r),
+                k: pick(c.k, d.k),
+                gyration_radius: pick(c.gyration_radius, d.gyration_radius),
+                g: pick(c.g, d.g),
+            },
+        }
     }
 
     /// The scenario to run: [`scenario_for`] with the `[crane]` overrides on top.
