@@ -87,6 +87,8 @@ fn metrics(samples: &[Sample]) -> Metrics {
             gust_end: None,
             stop_speed: 0.05,
             settle_band: 0.05,
+            // The 40 m move at 3 m/s and 0.5 m/s^2: its rigid-body minimum.
+            operator_move_time: 19.33,
         },
     )
 }
