@@ -662,3 +662,122 @@ async fn plc_session_against_the_simulator() {
     assert_eq!(again.handle().snapshot().source, DriveSource::Daemon);
     again.stop().await.unwrap();
 }
+
+/// A retrofit-style map (input registers, CDAB, scaled integers, a sentinel, a discrete
+/// input and a coil, another unit id): the simulator serves exactly that map and the
+/// daemon's session decodes it to the plant's values and drives through it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn non_default_map_served_and_driven() {
+    use antisway::plc::{
+        PlcOutputs, RegisterKind, Session, SessionSettings, SignalSpec, ValueType,
+    };
+    let reg = |kind, address: u32, t: ValueType, order, scale: f64| SignalSpec {
+        kind,
+        address,
+        value_type: Some(t),
+        word_order: order,
+        scale,
+        offset: 0.0,
+        unit_id: None,
+        sentinel: None,
+    };
+    use RegisterKind::{Coil, DiscreteInput, Holding, Input};
+    use ValueType::{F32, I16, I32, U16};
+    let map = RegisterMap {
+        unit_id: 3,
+        max_gap: 0,
+        trolley_position: Some(reg(Input, 500, I32, WordOrder::Cdab, 0.001)),
+        trolley_velocity: Some(reg(Input, 502, I16, WordOrder::Abcd, 0.001)),
+        cable_length: Some(reg(Holding, 20, U16, WordOrder::Abcd, 0.01)),
+        mass: Some(reg(Holding, 21, U16, WordOrder::Abcd, 10.0)),
+        sway_angle: Some(SignalSpec {
+            sentinel: Some(0x8000),
+            ..reg(Holding, 22, I16, WordOrder::Abcd, 1e-4)
+        }),
+        operator_acceleration: Some(reg(Holding, 23, F32, WordOrder::Dcba, 1.0)),
+        plc_heartbeat: Some(reg(Holding, 25, U16, WordOrder::Abcd, 1.0)),
+        control_word: Some(SignalSpec {
+            value_type: None,
+            ..reg(DiscreteInput, 0, U16, WordOrder::Abcd, 1.0)
+        }),
+        acceleration_command: Some(reg(Holding, 600, F32, WordOrder::Cdab, 1.0)),
+        frequency_hz: None,
+        sway_angle_out: None,
+        daemon_heartbeat: Some(SignalSpec {
+            value_type: None,
+            ..reg(Coil, 7, U16, WordOrder::Abcd, 1.0)
+        }),
+        status_word: Some(reg(Holding, 603, U16, WordOrder::Abcd, 1.0)),
+    };
+    let settings = SimSettings {
+        bind: "127.0.0.1:0".into(),
+        operator_demand: Some(-0.05),
+        sensor_present: Some(false),
+        ..SimSettings::default()
+    };
+    let scenario = antisway::sim::simulated_plc::scenario_for(&settings).unwrap();
+    let sim = SimServer::bind(&settings, &scenario, &map)
+        .await
+        .unwrap()
+        .spawn();
+    let addr = sim.local_addr();
+    // The default map's registers are not served here.
+    let mut raw = tcp::connect_slave(addr, Slave(3)).await.unwrap();
+    assert_eq!(
+        raw.read_holding_registers(0, 2).await.unwrap().err(),
+        Some(ExceptionCode::IllegalDataAddress)
+    );
+    assert_eq!(
+        raw.read_input_registers(300, 2)
+            .await
+            .unwrap()
+            .unwrap()
+            .len(),
+        2
+    );
+    raw.set_slave(Slave(1));
+    assert_eq!(
+        raw.read_holding_registers(20, 1).await.unwrap().err(),
+        Some(ExceptionCode::GatewayTargetDevice)
+    );
+    let mut session = Session::new(
+        SessionSettings {
+            address: addr.to_string(),
+            ..SessionSettings::default()
+        },
+        &map,
+    )
+    .unwrap();
+    let i = session.read_inputs().await.unwrap();
+    assert_eq!(i.cable_length, 30.0);
+    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert_eq!(i.sway_angle, None, "no sensor: the sentinel");
+    assert_eq!(i.operator_acceleration, -0.05f32 as f64);
+    assert_eq!(i.control_word, 1);
+    // The operator's -0.05 m/s^2 moves the trolley: scaled i32 CDAB position, i16 velocity.
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let i = session.read_inputs().await.unwrap();
+    let snap = sim.handle().snapshot();
+    assert!(i.trolley_velocity < -0.005, "{i:?}");
+    assert!((i.trolley_velocity - snap.truth.trolley.velocity).abs() < 0.003);
+    assert!((i.trolley_position - snap.truth.trolley.position).abs() < 0.005);
+    // Drive through the map: the heartbeat coil toggles every cycle.
+    let mut tick = tokio::time::interval(Duration::from_millis(10));
+    for hb in 1..=40u16 {
+        tick.tick().await;
+        session
+            .write_outputs(&PlcOutputs {
+                acceleration_command: 0.25,
+                frequency_hz: f64::NAN,
+                sway_angle: f64::NAN,
+                daemon_heartbeat: hb,
+                status_word: STATUS_ACTIVE,
+            })
+            .await
+            .unwrap();
+    }
+    let s = sim.handle().snapshot();
+    assert_eq!(s.source, DriveSource::Daemon, "{s:#?}");
+    assert!((s.drive_command - 0.25).abs() < 1e-6);
+    sim.stop().await.unwrap();
+}
