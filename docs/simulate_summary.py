@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""Collects the per-scenario metrics CSVs written by `antisway simulate --out DIR` into the
+scenario x variant summary tables of docs/simulate.md (Markdown on stdout).
+
+    python3 docs/simulate_summary.py DIR [VARIANT,VARIANT,...]
+
+Only formats what the simulator wrote: no number is computed here except the mm rounding,
+the worst/median rows over the 9 grid scenarios (--grid-summary) and the transfer margin.
+"""
+import csv
+import glob
+import os
+import statistics
+import sys
+
+ORDER = [
+    "grid_20t_15m", "grid_20t_25m", "grid_20t_35m", "grid_50t_15m", "grid_50t_25m",
+    "grid_50t_35m", "grid_80t_15m", "grid_80t_25m", "grid_80t_35m",
+    "hoist_while_travelling", "load_cell_error_80t", "sensorless", "gust",
+]
+
+
+def load(d):
+    rows = {}
+    variants = []
+    for path in glob.glob(os.path.join(d, "*_metrics.csv")):
+        with open(path, newline="") as f:
+            for r in csv.DictReader(f):
+                rows[(r["scenario"], r["variant"])] = r
+                if r["variant"] not in variants:
+                    variants.append(r["variant"])
+    scenarios = [s for s in ORDER if any(k[0] == s for k in rows)]
+    scenarios += sorted({k[0] for k in rows} - set(scenarios))
+    return rows, scenarios, variants
+
+
+def cell_residual(r):
+    s = f"{float(r['residual_sway_m']) * 1000:.0f}"
+    if r["window_complete"] != "true":
+        s += " (cut)"
+    if r["meets_goal"] == "true":
+        s += " **G**"
+    return s
+
+
+def table(title, rows, scenarios, variants, cell):
+    print(title + "\n")
+    print("| scenario | " + " | ".join(variants) + " |")
+    print("|---|" + "---:|" * len(variants))
+    for s in scenarios:
+        print(f"| {s} | " + " | ".join(cell(rows[(s, v)]) if (s, v) in rows else ""
+                                       for v in variants) + " |")
+    print()
+
+
+def grid_summary(rows, variants):
+    """Worst and median over the 9 grid scenarios: residual [mm], transfer margin [T]."""
+    grid = [s for s in ORDER if s.startswith("grid_")]
+    print("| variant | grid residual worst / median [mm] | grid transfer - move time, worst [T] | grid goal met |")
+    print("|---|---:|---:|---:|")
+    for v in variants:
+        rs = [rows[(s, v)] for s in grid if (s, v) in rows]
+        if not rs:
+            continue
+        res = [float(r["residual_sway_m"]) * 1000 for r in rs]
+        margin = [(float(r["transfer_time_s"]) - float(r["operator_move_time_s"]))
+                  / float(r["period_at_stop_s"]) for r in rs]
+        met = sum(r["meets_goal"] == "true" for r in rs)
+        print(f"| {v} | {max(res):.0f} / {statistics.median(res):.0f} | {max(margin):.2f} | {met}/{len(rs)} |")
+    print()
+
+
+def main():
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    rows, scenarios, variants = load(args[0])
+    if len(args) > 1:
+        variants = [v for v in args[1].split(",") if v]
+    if "--grid-summary" in sys.argv:
+        grid_summary(rows, variants)
+        return
+    table("Residual sway [mm] (5 s .. 30 s after the trolley stops; **G** = meets the goal)",
+          rows, scenarios, variants, cell_residual)
+    table("Fixed-window residual sway [mm] (5 s .. 30 s after the operator's own motion ends / the gust ends)",
+          rows, scenarios, variants,
+          lambda r: f"{float(r['residual_sway_fixed_window_m']) * 1000:.0f}")
+    table("Transfer time [s] (goal: <= move time 19.33 s + 0.5 T)", rows, scenarios, variants,
+          lambda r: f"{float(r['transfer_time_s']):.2f}")
+    table("Final position error [mm] (trolley minus the operator's own end position)",
+          rows, scenarios, variants,
+          lambda r: f"{float(r['final_position_error_m']) * 1000:.0f}")
+
+
+if __name__ == "__main__":
+    main()
