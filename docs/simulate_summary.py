@@ -3,6 +3,8 @@
 scenario x variant summary tables of docs/simulate.md (Markdown on stdout).
 
     python3 docs/simulate_summary.py DIR [VARIANT,VARIANT,...]
+    python3 docs/simulate_summary.py DIR --grid-summary
+    python3 docs/simulate_summary.py --goal LABEL=DIR:VARIANT [LABEL=DIR:VARIANT ...]
 
 Only formats what the simulator wrote: no number is computed here except the mm rounding,
 the worst/median rows over the 9 grid scenarios (--grid-summary) and the transfer margin.
@@ -70,7 +72,36 @@ def grid_summary(rows, variants):
     print()
 
 
+def goal_table(specs):
+    """One row per configuration LABEL=DIR:VARIANT; per goal scenario the residual [mm] and
+    the transfer time minus its bound (move time + 0.5 T) [s]; P/F = goal met."""
+    scen = [s for s in ORDER if s not in ("sensorless", "gust")]
+    short = {"hoist_while_travelling": "hoist", "load_cell_error_80t": "load cell +20%"}
+    print("| configuration | " + " | ".join(short.get(s, s.replace("grid_", "")) for s in scen)
+          + " | goal met | gust [mm] |")
+    print("|---|" + "---:|" * len(scen) + "---:|---:|")
+    for spec in specs:
+        label, rest = spec.split("=", 1)
+        d, v = rest.rsplit(":", 1)
+        rows, _, _ = load(d)
+        cells, met = [], 0
+        for s in scen:
+            r = rows[(s, v)]
+            ex = float(r["transfer_time_s"]) - float(r["operator_move_time_s"]) \
+                - 0.5 * float(r["period_at_stop_s"])
+            ok = r["meets_goal"] == "true"
+            met += ok
+            cells.append(f"{float(r['residual_sway_m']) * 1000:.0f} / {ex:+.2f} {'P' if ok else 'F'}")
+        g = rows.get(("gust", v))
+        gust = f"{float(g['residual_sway_m']) * 1000:.0f}" if g else ""
+        print(f"| {label} | " + " | ".join(cells) + f" | {met}/{len(scen)} | {gust} |")
+    print()
+
+
 def main():
+    if "--goal" in sys.argv:
+        goal_table([a for a in sys.argv[1:] if a != "--goal"])
+        return
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     rows, scenarios, variants = load(args[0])
     if len(args) > 1:
