@@ -5,6 +5,7 @@ scenario x variant summary tables of docs/simulate.md (Markdown on stdout).
     python3 docs/simulate_summary.py DIR [VARIANT,VARIANT,...]
     python3 docs/simulate_summary.py DIR --grid-summary
     python3 docs/simulate_summary.py --goal LABEL=DIR:VARIANT [LABEL=DIR:VARIANT ...]
+    python3 docs/simulate_summary.py --compact DEFAULTS_DIR BEST_DIR
 
 Only formats what the simulator wrote: no number is computed here except the mm rounding,
 the worst/median rows over the 9 grid scenarios (--grid-summary) and the transfer margin.
@@ -98,7 +99,39 @@ def goal_table(specs):
     print()
 
 
+def compact(default_dir, best_dir):
+    """The README table: residual [mm] / transfer [s] per variant on the key scenarios."""
+    rd, _, _ = load(default_dir)
+    rb, _, _ = load(best_dir)
+    grid = [s for s in ORDER if s.startswith("grid_")]
+    specs = [("none", rd, "none"), ("zv-eq1", rd, "zv-eq1"), ("zv-eq47", rd, "zv-eq47"),
+             ("zvd-eq1", rd, "zvd-eq1"), ("zvd-eq47", rd, "zvd-eq47"), ("ssc-eq1", rd, "ssc-eq1"),
+             ("ssc-eq47 (defaults)", rd, "ssc-eq47"), ("ssc-sensorless", rd, "ssc-sensorless"),
+             ("ssc+zv-eq47 (defaults)", rd, "ssc+zv-eq47"),
+             ("**best: ssc+zv-eq47, kc 0.07**", rb, "ssc+zv-eq47")]
+
+    def cell(rows, s, v):
+        r = rows[(s, v)]
+        return f"{float(r['residual_sway_m']) * 1000:.0f} / {float(r['transfer_time_s']):.1f}"
+
+    print("| variant | 9-grid residual worst / median [mm] | grid goal met | 80 t / 15 m | "
+          "hoist 15 -> 35 m | gust (at rest) [mm] | load cell +20 % |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for label, rows, v in specs:
+        res = [float(rows[(s, v)]["residual_sway_m"]) * 1000 for s in grid]
+        met = sum(rows[(s, v)]["meets_goal"] == "true" for s in grid)
+        gust = float(rows[("gust", v)]["residual_sway_m"]) * 1000
+        print(f"| {label} | {max(res):.0f} / {statistics.median(res):.0f} | {met}/9 | "
+              f"{cell(rows, 'grid_80t_15m', v)} | {cell(rows, 'hoist_while_travelling', v)} | "
+              f"{gust:.0f} | {cell(rows, 'load_cell_error_80t', v)} |")
+    print()
+
+
 def main():
+    if "--compact" in sys.argv:
+        d, b = [a for a in sys.argv[1:] if a != "--compact"]
+        compact(d, b)
+        return
     if "--goal" in sys.argv:
         goal_table([a for a in sys.argv[1:] if a != "--goal"])
         return
