@@ -63,7 +63,11 @@ struct Run {
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     if !(args.speed.is_finite() && (0.5..=10.0).contains(&args.speed)) {
-        return Err(UsageError(format!("--speed: must be between 0.5 and 10, got {}", args.speed)).into());
+        return Err(UsageError(format!(
+            "--speed: must be between 0.5 and 10, got {}",
+            args.speed
+        ))
+        .into());
     }
     let mut settings = super::check_config::load(args.config.as_deref())?.settings;
     settings.cycle.time_scale = args.speed;
@@ -72,8 +76,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         .validate()
         .map_err(|e| UsageError(format!("settings for --speed {}: {e}", args.speed)))?;
     let filter = std::env::var("RUST_LOG").ok().filter(|s| !s.is_empty());
-    logging::init(settings.telemetry.log_format, Some(filter.as_deref().unwrap_or("warn")))
-        .map_err(|e| UsageError(e.to_string()))?;
+    logging::init(
+        settings.telemetry.log_format,
+        Some(filter.as_deref().unwrap_or("warn")),
+    )
+    .map_err(|e| UsageError(e.to_string()))?;
     let scenario = Scenario::from_toml_str(
         &STANDARD_MOVE.replace("wait = 1.0", &format!("wait = {MOVE_START:.1}")),
         "built-in standard move (grid_50t_25m)",
@@ -92,7 +99,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         CRANE_CYCLE * 1000.0,
         settings.cycle.period_ms
     );
-    println!("standard move: {} — 40 m at up to 3 m/s and 0.5 m/s^2", scenario.description);
+    println!(
+        "standard move: {} — 40 m at up to 3 m/s and 0.5 m/s^2",
+        scenario.description
+    );
     let runs = rt.block_on(async {
         let bypass = one_run(&settings, &scenario, args.speed, 0, "bypass").await?;
         let active = one_run(&settings, &scenario, args.speed, 1, "anti-sway").await?;
@@ -207,7 +217,13 @@ async fn one_run(
         }
         if s.t - last_print >= print_every {
             last_print = s.t;
-            live_line(label, &s, &snap.borrow(), handle.snapshot().source == DriveSource::Daemon, tty);
+            live_line(
+                label,
+                &s,
+                &snap.borrow(),
+                handle.snapshot().source == DriveSource::Daemon,
+                tty,
+            );
         }
         // done 31 s after the trolley stopped (or at the cap)
         if s.t > MOVE_START + MOVE_TIME + 31.0 && samples.len() % 50 == 0 {
@@ -235,9 +251,17 @@ async fn one_run(
 }
 
 fn live_line(label: &str, s: &Sample, d: &Snapshot, daemon_drives: bool, tty: bool) {
-    let mode = if d.cycles == 0 { "-" } else { mode_label(d.mode) };
+    let mode = if d.cycles == 0 {
+        "-"
+    } else {
+        mode_label(d.mode)
+    };
     let f = if d.frequency_hz > 0.0 {
-        format!("{:.4} Hz (T {:5.2} s)", d.frequency_hz, 1.0 / d.frequency_hz)
+        format!(
+            "{:.4} Hz (T {:5.2} s)",
+            d.frequency_hz,
+            1.0 / d.frequency_hz
+        )
     } else {
         "   -   ".into()
     };
@@ -304,10 +328,7 @@ fn summary(runs: &[Run; 2]) {
 fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let since = |r: &Run, f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
-        r.samples
-            .iter()
-            .map(|s| (s.t - MOVE_START, f(s)))
-            .collect()
+        r.samples.iter().map(|s| (s.t - MOVE_START, f(s))).collect()
     };
     let sway = dir.join("sway.svg");
     plot::write_svg(
@@ -318,8 +339,14 @@ fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
             y_label: "payload - trolley [m]",
         },
         &[
-            Series::line("bypass (operator demand)", since(&runs[0], |s| s.lateral_offset)),
-            Series::line("anti-sway daemon ACTIVE", since(&runs[1], |s| s.lateral_offset)),
+            Series::line(
+                "bypass (operator demand)",
+                since(&runs[0], |s| s.lateral_offset),
+            ),
+            Series::line(
+                "anti-sway daemon ACTIVE",
+                since(&runs[1], |s| s.lateral_offset),
+            ),
         ],
     )
     .map_err(|e| anyhow::anyhow!("{}: {}", e.path, e.reason))?;
@@ -334,7 +361,10 @@ fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
         &[
             Series::line("bypass", since(&runs[0], |s| s.trolley_position)),
             Series::line("anti-sway", since(&runs[1], |s| s.trolley_position)),
-            Series::line("operator's own motion", since(&runs[1], |s| s.operator_position)),
+            Series::line(
+                "operator's own motion",
+                since(&runs[1], |s| s.operator_position),
+            ),
         ],
     )
     .map_err(|e| anyhow::anyhow!("{}: {}", e.path, e.reason))?;

@@ -338,6 +338,8 @@ impl Controller {
         if engaged {
             self.operator
                 .advance(self.previous_demand, dt, s.limits.max_speed);
+            self.operator
+                .bleed_residue(self.previous_demand, dt, s.operator_rest_speed);
         } else {
             self.operator.position = x - corr.position;
             self.operator.velocity = v - corr.velocity;

@@ -227,6 +227,12 @@ pub struct ControllerSettings {
     pub transfer_time: f64,
     /// Inputs must be valid for this long before a FAULT clears by itself [s].
     pub recovery_time: f64,
+    /// Operator rest speed [m/s]: with no operator demand, an integrated operator speed
+    /// below this is integration residue (the demand is sampled once per cycle, so each
+    /// demand edge can leave up to max_acceleration x cycle of speed behind), not intent;
+    /// it is bled to zero (time constant 0.5 s) so the trolley cannot creep after a move.
+    /// 0 disables. Keep it below the slowest deliberate creep speed of the crane.
+    pub operator_rest_speed: f64,
 }
 
 impl Default for ControllerSettings {
@@ -253,6 +259,7 @@ impl Default for ControllerSettings {
             acceleration_filter: 0.05,
             transfer_time: 1.0,
             recovery_time: 1.0,
+            operator_rest_speed: 0.02,
         }
     }
 }
@@ -377,6 +384,7 @@ impl ControllerSettings {
         non_negative("controller.acceleration_filter", self.acceleration_filter)?;
         non_negative("controller.transfer_time", self.transfer_time)?;
         non_negative("controller.recovery_time", self.recovery_time)?;
+        non_negative("controller.operator_rest_speed", self.operator_rest_speed)?;
         Ok(())
     }
 }

@@ -46,7 +46,32 @@ impl OperatorMotion {
         self.position += 0.5 * (v0 + v1) * dt;
         self.velocity = v1;
     }
+
+    /// Bleeds a residual speed below `rest_speed` to zero (time constant
+    /// [`REST_BLEED_TIME`]) while there is no demand. The demand is sampled once per cycle,
+    /// so each of its edges can leave up to a_max x cycle of speed that the operator never
+    /// asked for; integrated for ever it would make the trolley creep after every move.
+    pub fn bleed_residue(&mut self, demand: f64, dt: f64, rest_speed: f64) {
+        if demand.abs() > REST_DEMAND_DEADBAND
+            || self.velocity.abs() >= rest_speed
+            || dt.is_nan()
+            || dt <= 0.0
+        {
+            return;
+        }
+        let v0 = self.velocity;
+        let v1 = v0 * (-dt / REST_BLEED_TIME).exp();
+        self.position += 0.5 * (v0 + v1) * dt;
+        self.velocity = v1;
+    }
 }
+
+/// Time constant of [`OperatorMotion::bleed_residue`] [s].
+pub const REST_BLEED_TIME: f64 = 0.5;
+
+/// A demand this small [m/s^2] counts as "no demand" for the residue bleed (joystick
+/// zero noise on an analogue channel).
+pub const REST_DEMAND_DEADBAND: f64 = 1e-3;
 
 /// The correction kc L_e phi(t - tau) and its first two derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -107,6 +132,33 @@ impl Tracking {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn residual_operator_speed_is_bled_but_a_real_move_is_not() {
+        // 0.01 m/s left by a sampled demand edge: gone within a few seconds, position bounded.
+        let mut m = OperatorMotion {
+            position: 40.0,
+            velocity: 0.01,
+        };
+        for _ in 0..500 {
+            m.bleed_residue(0.0, 0.01, 0.02);
+        }
+        assert!(m.velocity.abs() < 1e-6, "{}", m.velocity);
+        assert!((m.position - 40.005).abs() < 1e-3, "{}", m.position);
+        // A deliberate coast at 3 m/s with no demand, or any speed while accelerating, stays.
+        let mut m = OperatorMotion {
+            position: 0.0,
+            velocity: 3.0,
+        };
+        m.bleed_residue(0.0, 0.01, 0.02);
+        assert_eq!(m.velocity, 3.0);
+        let mut m = OperatorMotion {
+            position: 0.0,
+            velocity: 0.01,
+        };
+        m.bleed_residue(0.5, 0.01, 0.02);
+        assert_eq!(m.velocity, 0.01);
+    }
 
     #[test]
     fn operator_motion_integrates_a_move_exactly() {
