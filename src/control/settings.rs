@@ -259,7 +259,7 @@ impl Default for ControllerSettings {
             acceleration_filter: 0.05,
             transfer_time: 1.0,
             recovery_time: 1.0,
-            operator_rest_speed: 0.02,
+            operator_rest_speed: 0.05,
         }
     }
 }
