@@ -1,6 +1,7 @@
 //! One control cycle's Modbus traffic on loopback: read the input block, write the output
 //! block (default map: FC 03 of 14 registers at 0, FC 16 of 8 registers at 100), our
-//! `plc::Session` against the `plc::ImageServer` (tokio-modbus) in the same process.
+//! `plc::Session` against the simulated crane PLC (`sim::SimServer`, tokio-modbus, its
+//! plant stepping every wall millisecond) in the same process.
 //!
 //! Prints criterion's estimate, then a table of per-cycle median / p99 / p99.9 from
 //! individually timed cycles, and the same traffic from a pymodbus 3.16 sync client
@@ -13,9 +14,8 @@ use std::hint::black_box;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antisway::plc::{
-    Codec, ImageServer, PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings,
-};
+use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
+use antisway::sim::{RunningSim, SimServer, SimSettings};
 use criterion::Criterion;
 
 struct Stats {
@@ -42,7 +42,8 @@ fn outputs(i: u16) -> PlcOutputs {
         frequency_hz: 0.0995,
         sway_angle: 0.01,
         daemon_heartbeat: i,
-        status_word: 1,
+        // Not ACTIVE: the operator keeps the drive, the plant is not pushed around.
+        status_word: 0,
     }
 }
 
@@ -52,32 +53,21 @@ async fn cycle(session: &mut Session, i: u16) -> PlcInputs {
     inputs
 }
 
-fn sample_inputs() -> PlcInputs {
-    PlcInputs {
-        trolley_position: 12.0,
-        trolley_velocity: 1.5,
-        cable_length: 25.0,
-        mass: 30_000.0,
-        sway_angle: Some(0.03125),
-        operator_acceleration: 0.25,
-        plc_heartbeat: 1,
-        control_word: 1,
-    }
-}
-
-/// Start an image server with the default map on a free port, on `rt`.
-fn start_server(rt: &tokio::runtime::Runtime) -> u16 {
-    let server = ImageServer::new(Codec::new(&RegisterMap::default()).expect("map"));
-    server
-        .codec()
-        .encode_inputs_into(&sample_inputs(), &mut server.image().lock().expect("image"))
-        .expect("encode");
-    let listener = rt
-        .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
-        .expect("bind");
-    let port = listener.local_addr().expect("addr").port();
-    rt.spawn(async move { server.serve(listener, std::future::pending()).await });
-    port
+/// Start the simulator (built-in container cycle, default map) on a free port, on `rt`.
+/// Keep the returned value alive: dropping it stops the server.
+fn start_server(rt: &tokio::runtime::Runtime) -> (RunningSim, u16) {
+    let settings = SimSettings {
+        bind: "127.0.0.1:0".into(),
+        ..SimSettings::default()
+    };
+    let sim = rt.block_on(async {
+        SimServer::from_settings(&settings)
+            .await
+            .expect("simulator")
+            .spawn()
+    });
+    let port = sim.local_addr().port();
+    (sim, port)
 }
 
 fn connect(rt: &tokio::runtime::Runtime, port: u16) -> Session {
@@ -91,7 +81,8 @@ fn connect(rt: &tokio::runtime::Runtime, port: u16) -> Session {
     )
     .expect("session");
     rt.block_on(session.connect()).expect("connect");
-    assert_eq!(rt.block_on(cycle(&mut session, 0)), sample_inputs());
+    // The container cycle starts with the load at 30 m of cable.
+    assert_eq!(rt.block_on(cycle(&mut session, 0)).cable_length, 30.0);
     session
 }
 
@@ -130,7 +121,7 @@ fn main() {
 
     // A: client and server share one current-thread runtime (one OS thread).
     let rt_a = current_thread();
-    let port_a = start_server(&rt_a);
+    let (_sim_a, port_a) = start_server(&rt_a);
     let mut session_a = connect(&rt_a, port_a);
 
     // B: the server runs on its own thread and runtime, like a separate PLC process; the
@@ -138,7 +129,7 @@ fn main() {
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let rt = current_thread();
-        let port = start_server(&rt);
+        let (_sim, port) = start_server(&rt);
         tx.send(port).expect("port");
         rt.block_on(std::future::pending::<()>());
     });
@@ -198,7 +189,7 @@ fn main() {
     };
 
     println!();
-    println!("one cycle = FC03 14 regs + FC16 8 regs, loopback, tokio-modbus server in-process");
+    println!("one cycle = FC03 14 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process");
     println!("load average at start: {}", loadavg.trim());
     println!(
         "{:<44} {:>7} {:>10} {:>10} {:>10}",

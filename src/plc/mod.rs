@@ -9,11 +9,9 @@ pub mod backoff;
 pub mod codec;
 pub mod error;
 pub mod map;
-pub mod server;
 pub mod session;
 
 pub use codec::{Block, Codec, PlcInputs, PlcOutputs, ReadRequest, RegisterImage, WriteBlock};
 pub use error::{DecodeError, EncodeError, ErrorKind, MapError, Operation, PlcError};
 pub use map::{RegisterKind, RegisterMap, Signal, SignalSpec, ValueType, WordOrder};
-pub use server::{ImageServer, ImageService, ServerStats, SharedImage};
 pub use session::{ErrorCounts, Session, SessionCounters, SessionSettings};
