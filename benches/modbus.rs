@@ -189,7 +189,9 @@ fn main() {
     };
 
     println!();
-    println!("one cycle = FC03 14 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process");
+    println!(
+        "one cycle = FC03 14 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process"
+    );
     println!("load average at start: {}", loadavg.trim());
     println!(
         "{:<44} {:>7} {:>10} {:>10} {:>10}",

@@ -158,10 +158,11 @@ impl NonlinearModel {
         ]
     }
 
+    /// `ax`: an extra horizontal acceleration of the payload (external force / mass).
     #[inline]
-    fn deriv(&self, s: &State, u: f64, lo: f64) -> Deriv {
+    fn deriv(&self, s: &State, u: f64, lo: f64, ax: f64) -> Deriv {
         let a = self.accelerations(s, u, lo);
-        [s.vx, s.vy, s.omega, a[0], a[1], a[2]]
+        [s.vx, s.vy, s.omega, a[0] + ax, a[1], a[2]]
     }
 
     #[inline]
@@ -179,6 +180,21 @@ impl NonlinearModel {
     /// Advances `s` by `dt` (one RK4 step) with the trolley and hoist moving as given.
     #[inline]
     pub fn step(&self, s: &mut State, trolley: Trolley, hoist: Hoist, dt: f64) {
+        self.step_with_force(s, trolley, hoist, 0.0, dt);
+    }
+
+    /// [`NonlinearModel::step`] with an external horizontal force `force` [N] on the
+    /// payload (a wind gust), constant over the step. `force = 0` is exactly `step`.
+    #[inline]
+    pub fn step_with_force(
+        &self,
+        s: &mut State,
+        trolley: Trolley,
+        hoist: Hoist,
+        force: f64,
+        dt: f64,
+    ) {
+        let ax = force / self.mass;
         let h2 = 0.5 * dt;
         let u0 = trolley.position;
         let um = trolley.position_after(h2);
@@ -186,10 +202,10 @@ impl NonlinearModel {
         let l0 = hoist.length;
         let lm = hoist.length + hoist.rate * h2;
         let l1 = hoist.length + hoist.rate * dt;
-        let k1 = self.deriv(s, u0, l0);
-        let k2 = self.deriv(&Self::offset(s, &k1, h2), um, lm);
-        let k3 = self.deriv(&Self::offset(s, &k2, h2), um, lm);
-        let k4 = self.deriv(&Self::offset(s, &k3, dt), u1, l1);
+        let k1 = self.deriv(s, u0, l0, ax);
+        let k2 = self.deriv(&Self::offset(s, &k1, h2), um, lm, ax);
+        let k3 = self.deriv(&Self::offset(s, &k2, h2), um, lm, ax);
+        let k4 = self.deriv(&Self::offset(s, &k3, dt), u1, l1, ax);
         let w = dt / 6.0;
         s.x += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
         s.y += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);

@@ -47,25 +47,8 @@ impl Gust {
     }
 }
 
-fn deriv(m: &NonlinearModel, s: &State, u: f64, lo: f64, ax: f64) -> [f64; 6] {
-    let a = m.accelerations(s, u, lo);
-    [s.vx, s.vy, s.omega, a[0] + ax, a[1], a[2]]
-}
-
-fn offset(s: &State, k: &[f64; 6], h: f64) -> State {
-    State {
-        x: s.x + h * k[0],
-        y: s.y + h * k[1],
-        theta: s.theta + h * k[2],
-        vx: s.vx + h * k[3],
-        vy: s.vy + h * k[4],
-        omega: s.omega + h * k[5],
-    }
-}
-
 /// One RK4 step of the model with an extra horizontal force `force` [N] on the payload
-/// (constant over the step). With `force = 0` this is the same scheme as
-/// `NonlinearModel::step`.
+/// (constant over the step): [`NonlinearModel::step_with_force`], the model's one RK4.
 pub fn step_with_force(
     m: &NonlinearModel,
     s: &mut State,
@@ -74,21 +57,7 @@ pub fn step_with_force(
     force: f64,
     dt: f64,
 ) {
-    let ax = force / m.mass;
-    let h2 = 0.5 * dt;
-    let at = |t: f64| (trolley.advanced(t).position, hoist.length + hoist.rate * t);
-    let (u0, l0) = at(0.0);
-    let (um, lm) = at(h2);
-    let (u1, l1) = at(dt);
-    let k1 = deriv(m, s, u0, l0, ax);
-    let k2 = deriv(m, &offset(s, &k1, h2), um, lm, ax);
-    let k3 = deriv(m, &offset(s, &k2, h2), um, lm, ax);
-    let k4 = deriv(m, &offset(s, &k3, dt), u1, l1, ax);
-    let mut k = [0.0; 6];
-    for (i, v) in k.iter_mut().enumerate() {
-        *v = (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0;
-    }
-    *s = offset(s, &k, dt);
+    m.step_with_force(s, trolley, hoist, force, dt);
 }
 
 #[cfg(test)]
