@@ -166,3 +166,37 @@ async fn garbage_on_the_wire_does_not_hurt_the_server() {
     assert_pick_up(&client.read_inputs().await.unwrap());
     server.stop().await.unwrap();
 }
+
+/// The old image server's unit-level access rules not already in tests/sim_server.rs: a
+/// write starting just below the daemon outputs (99..=100) and a read in the gap between
+/// the input and output blocks are refused with 02; an FC 16 of no registers with 03.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn writes_below_the_outputs_and_reads_in_the_gap_are_refused() {
+    use tokio_modbus::prelude::*;
+    let (server, port) = start_server().await;
+    let addr: std::net::SocketAddr = ([127, 0, 0, 1], port).into();
+    let mut ctx = tcp::connect_slave(addr, Slave(1)).await.unwrap();
+    assert_eq!(
+        ctx.write_multiple_registers(99, &[1, 2])
+            .await
+            .unwrap()
+            .err(),
+        Some(ExceptionCode::IllegalDataAddress)
+    );
+    assert_eq!(
+        ctx.read_holding_registers(50, 1).await.unwrap().err(),
+        Some(ExceptionCode::IllegalDataAddress)
+    );
+    // FC 16 at 100, quantity 0, byte count 0: IllegalDataValue.
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    s.write_all(&[0, 5, 0, 0, 0, 7, 1, 0x10, 0, 100, 0, 0, 0])
+        .unwrap();
+    let mut buf = [0u8; 9];
+    s.read_exact(&mut buf).unwrap();
+    assert_eq!(buf, [0, 5, 0, 0, 0, 3, 1, 0x90, 0x03]);
+    // Nothing landed: the daemon outputs are still zero.
+    let back = ctx.read_holding_registers(100, 8).await.unwrap().unwrap();
+    assert_eq!(back, vec![0; 8]);
+    server.stop().await.unwrap();
+}
