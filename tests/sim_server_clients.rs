@@ -3,8 +3,8 @@
 //! pymodbus client probing the access rules, and by garbage on the wire.
 //!
 //! (Ported from the former `plc::server::ImageServer` tests. Its mbpoll test is covered by
-//! `tests/sim_peers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test by
-//! `tests/sim_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`.)
+//! `tests/sim_peers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test mostly by
+//! `tests/sim_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`, the rest below.)
 
 use std::io::{Read, Write};
 use std::process::Command;
