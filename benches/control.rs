@@ -18,6 +18,7 @@ fn inputs(k: usize) -> ControllerInputs {
         operator_acceleration: 0.5 * (0.2 * t).sin(),
         enable: true,
         shadow: false,
+        ..ControllerInputs::default()
     }
 }
 

@@ -137,6 +137,7 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                     operator_acceleration: op,
                     enable: true,
                     shadow: false,
+                    ..ControllerInputs::default()
                 };
                 let o = c.step(&inputs, CYCLE);
                 assert!(o.acceleration.is_finite());
@@ -201,6 +202,7 @@ fn gust(control: bool) -> f64 {
                 operator_acceleration: 0.0,
                 enable: control,
                 shadow: false,
+                ..ControllerInputs::default()
             },
             CYCLE,
         );

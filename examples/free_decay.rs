@@ -41,6 +41,7 @@ fn main() {
                     operator_acceleration: 0.0,
                     enable: true,
                     shadow: false,
+                    ..ControllerInputs::default()
                 },
                 0.01,
             );

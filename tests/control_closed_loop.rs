@@ -125,6 +125,7 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                     operator_acceleration: op,
                     enable: true,
                     shadow: false,
+                    ..ControllerInputs::default()
                 };
                 let o = c.step(&inputs, CYCLE);
                 assert!(o.acceleration.is_finite());
@@ -280,6 +281,7 @@ fn ssc_with_a_sensor_damps_sway_the_trolley_did_not_cause() {
                         operator_acceleration: 0.0,
                         enable: control,
                         shadow: false,
+                        ..ControllerInputs::default()
                     },
                     CYCLE,
                 );
@@ -338,6 +340,7 @@ fn switching_the_sway_source_does_not_kick_the_command() {
                     operator_acceleration: demand(t),
                     enable: true,
                     shadow: false,
+                    ..ControllerInputs::default()
                 },
                 CYCLE,
             );
@@ -420,6 +423,7 @@ fn ssc_halves_the_sway_after_a_force_gust() {
                     operator_acceleration: 0.0,
                     enable: control,
                     shadow: false,
+                    ..ControllerInputs::default()
                 },
                 CYCLE,
             );

@@ -50,6 +50,7 @@ fn inputs() -> impl Strategy<Value = (ControllerInputs, f64)> {
                     operator_acceleration: a,
                     enable,
                     shadow,
+                    ..ControllerInputs::default()
                 },
                 dt,
             )

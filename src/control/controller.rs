@@ -399,6 +399,7 @@ impl Controller {
                 no_sway_source: no_source,
                 limited,
                 sensorless,
+                ..Status::default()
             },
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),
@@ -451,6 +452,7 @@ mod tests {
             operator_acceleration: 0.0,
             enable: true,
             shadow: false,
+            ..ControllerInputs::default()
         }
     }
 

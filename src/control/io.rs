@@ -23,6 +23,18 @@ pub struct ControllerInputs {
     /// Shadow-only request (PLC control word bit 1): compute and publish, but command the
     /// operator demand.
     pub shadow: bool,
+    /// Positioning (target) mode request (PLC control word bit 2): the controller plans the
+    /// trolley move to `target_position` itself. A non-zero operator demand aborts the plan
+    /// and hands back joystick mode (the operator always wins).
+    pub positioning: bool,
+    /// Target trolley position [m] for positioning mode; `None` when the PLC gives none
+    /// (NaN in the register, or the signal not mapped).
+    pub target_position: Option<f64>,
+    /// Hoist target (unstretched cable) length [m] the hoist is moving to; `None` = unknown
+    /// (the planner then assumes the length stays as it is).
+    pub hoist_target: Option<f64>,
+    /// Hoist speed toward `hoist_target` [m/s], magnitude; `None` = unknown.
+    pub hoist_speed: Option<f64>,
 }
 
 /// Operating mode (OPC UA Cranes & Hoists words where they fit).
@@ -68,6 +80,11 @@ pub struct Status {
     pub no_sway_source: bool,
     pub limited: bool,
     pub sensorless: bool,
+    /// Status bit 9: positioning mode, a planned move to the target is running.
+    pub positioning: bool,
+    /// Status bit 10: the target was refused (outside the travel limits, not finite) or no
+    /// sway-free plan exists; the trolley is brought to a shaped stop instead.
+    pub target_refused: bool,
 }
 
 /// One cycle's results.

@@ -158,6 +158,7 @@ impl InputValidator {
                 operator_acceleration: raw.operator_acceleration,
                 enable: raw.control_word & CONTROL_ENABLE != 0,
                 shadow: raw.control_word & CONTROL_SHADOW != 0,
+                ..ControllerInputs::default()
             },
             sway_rejected,
         })

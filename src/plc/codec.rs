@@ -58,6 +58,7 @@ impl PlcInputs {
             operator_acceleration: self.operator_acceleration,
             enable: self.control_word & CONTROL_ENABLE != 0,
             shadow: self.control_word & CONTROL_SHADOW != 0,
+            ..ControllerInputs::default()
         }
     }
 }

@@ -32,6 +32,19 @@ pub struct Measurements {
     pub sway_angle: Option<f64>,
     /// The operator's trolley acceleration demand for the coming interval [m/s^2].
     pub operator_acceleration: f64,
+    /// The PLC's own fallback drive demand [m/s^2]: equal to the operator demand in
+    /// joystick mode; in positioning mode the PLC's own trapezoidal move to the target
+    /// (what the trolley does when the anti-sway is not ACTIVE), while the joystick
+    /// demand is 0.
+    pub fallback_acceleration: f64,
+    /// Positioning (target) mode requested by the operator program.
+    pub positioning: bool,
+    /// Target trolley position [m] in positioning mode.
+    pub target_position: Option<f64>,
+    /// Hoist target length [m] of the hoist move under way or planned, when known.
+    pub hoist_target: Option<f64>,
+    /// Hoist speed [m/s] toward `hoist_target`, when known.
+    pub hoist_speed: Option<f64>,
 }
 
 impl Measurements {
@@ -46,6 +59,10 @@ impl Measurements {
             operator_acceleration: self.operator_acceleration,
             enable,
             shadow,
+            positioning: self.positioning,
+            target_position: self.target_position,
+            hoist_target: self.hoist_target,
+            hoist_speed: self.hoist_speed,
         }
     }
 }
@@ -178,6 +195,11 @@ impl Plant {
             mass: self.load_cell.reading(),
             sway_angle: self.sensor.reading(),
             operator_acceleration: self.operator_demand(),
+            fallback_acceleration: self.operator_demand(),
+            positioning: false,
+            target_position: None,
+            hoist_target: None,
+            hoist_speed: None,
         }
     }
 
