@@ -7,11 +7,13 @@
 
 pub mod controller;
 pub mod delay_line;
+pub mod drive_model;
 pub mod estimator;
 pub mod frequency;
 pub mod io;
 pub mod limits;
 pub mod mass_filter;
+pub mod modal;
 pub mod modes;
 pub mod settings;
 pub mod shaper;
