@@ -15,6 +15,7 @@ pub mod limits;
 pub mod mass_filter;
 pub mod modal;
 pub mod modes;
+pub mod phase_shaper;
 pub mod settings;
 pub mod shaper;
 pub mod ssc;

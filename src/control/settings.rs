@@ -30,6 +30,9 @@ pub enum ShaperKind {
     None,
     /// Zero vibration: two impulses over half a period.
     Zv,
+    /// Unity-magnitude zero vibration: impulses +1, -1, +1 over a third of a period. Never
+    /// commands more than the operator; the shortest of the shapers.
+    UmZv,
     /// Zero vibration and derivative: three impulses over one period, robust to frequency error.
     Zvd,
     /// Extra insensitive (5% residual vibration tolerance): three impulses over one period,

@@ -46,6 +46,12 @@ pub fn impulses(kind: ShaperKind, omega: f64, zeta: f64) -> Impulses {
             times,
             count: 2,
         },
+        ShaperKind::UmZv => Impulses {
+            // Undamped unity-magnitude ZV: +1, -1, +1 at 0, T/6, T/3.
+            amplitudes: [1.0, -1.0, 1.0],
+            times: [0.0, td / 6.0, td / 3.0],
+            count: 3,
+        },
         ShaperKind::Zvd => {
             let d = (1.0 + k) * (1.0 + k);
             Impulses {
