@@ -15,10 +15,14 @@ use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::limits::Limiter;
 use super::mass_filter::MassFilter;
 use super::modes::{requested_mode, validate, ModeMachine};
-use super::settings::{ControllerSettings, SettingError, ShaperKind, ShaperTuning, SwaySource};
+use super::phase_shaper::SwayForecast;
+use super::settings::{
+    ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
+};
 use super::shaper::Shaper;
 use super::ssc::{correction, Correction, OperatorMotion, Tracking};
 use super::tuning::dominant_root;
+use super::two_dof::{LawInputs, TwoDof};
 
 /// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest.
 pub const AT_REST_SPEED: f64 = 0.01;
@@ -74,7 +78,18 @@ pub struct Controller {
     /// tau at the last (re)start, used when `retune_every_cycle` is off.
     frozen_delay: f64,
     accel_alpha: FirstOrder,
+    /// The two-degree-of-freedom law (`structure = "two_dof"`).
+    two_dof: TwoDof,
+    /// The mass the sway model uses: the filtered load cell, frozen while a move runs.
+    model_mass: f64,
+    /// Measured hoist rate [m/s] (filtered) and the last cable length.
+    hoist_rate: f64,
+    previous_length: f64,
+    rate_alpha: FirstOrder,
 }
+
+/// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
+pub const HOIST_RATE_DEADBAND: f64 = 0.05;
 
 /// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
 /// period almost always repeats, so exp runs once).
@@ -181,6 +196,11 @@ impl Controller {
             last_mode: None,
             frozen_delay: 0.0,
             accel_alpha: FirstOrder::new(),
+            two_dof: TwoDof::new(&settings, t_max, cycle_period),
+            model_mass: 0.0,
+            hoist_rate: 0.0,
+            previous_length: f64::NAN,
+            rate_alpha: FirstOrder::new(),
             settings,
             cycle_period,
         })
@@ -214,6 +234,7 @@ impl Controller {
         self.trolley_acceleration = 0.0;
         self.feedback_weight = 0.0;
         self.last_mode = None;
+        self.two_dof.reset();
     }
 
     fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
@@ -258,11 +279,35 @@ impl Controller {
             (_, Ok(m)) => m,
         };
 
-        let s = &self.settings;
         let lo = inputs.cable_length;
+        if self.previous_length.is_finite() && !decision.restart && dt > 0.0 {
+            let raw = (lo - self.previous_length) / dt;
+            let alpha = self.rate_alpha.get(dt, 0.5);
+            self.hoist_rate += alpha * (raw - self.hoist_rate);
+        } else {
+            self.hoist_rate = 0.0;
+        }
+        self.previous_length = lo;
+        let s = &self.settings;
         let v = inputs.trolley_velocity;
         let x = inputs.trolley_position;
-        let mode = sway_mode(&self.params, s.frequency_model, s.effective_length, lo, m);
+        // The model mass: frozen while a two-degree-of-freedom move runs (the load cell is
+        // noisy and its error would otherwise move the model under the feedforward).
+        if s.structure == Structure::Classic || !self.two_dof.moving() || decision.restart {
+            self.model_mass = m;
+        }
+        let m_model = if s.structure == Structure::Classic {
+            m
+        } else {
+            self.model_mass
+        };
+        let mode = sway_mode(
+            &self.params,
+            s.frequency_model,
+            s.effective_length,
+            lo,
+            m_model,
+        );
         self.last_mode = Some(mode);
 
         // Sway source.
@@ -274,6 +319,18 @@ impl Controller {
             SwaySource::Sensor => (reading, false, reading.is_none()),
             SwaySource::Estimate => (None, true, false),
         };
+
+        if s.structure == Structure::TwoDof {
+            return self.two_dof_outputs(
+                inputs,
+                dt,
+                &decision,
+                mode,
+                measurement,
+                m,
+                (sensorless, no_source),
+            );
+        }
 
         // Trolley acceleration from the measured velocity (for phi'' of the model).
         if decision.restart || !self.observer.is_started() {
@@ -409,6 +466,99 @@ impl Controller {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
+    fn two_dof_outputs(
+        &mut self,
+        inputs: &ControllerInputs,
+        dt: f64,
+        decision: &super::modes::ModeDecision,
+        mode: SwayMode,
+        measurement: Option<f64>,
+        filtered_mass: f64,
+        (sensorless, no_source): (bool, bool),
+    ) -> ControllerOutputs {
+        let s = &self.settings;
+        let amax = s.limits.max_acceleration;
+        let demand = inputs.operator_acceleration.clamp(-amax, amax);
+        let engaged = decision.blend > 0.0 && !decision.restart;
+        let forecast_mode = |lo: f64| {
+            sway_mode(
+                &self.params,
+                s.frequency_model,
+                s.effective_length,
+                lo.clamp(s.cable_length_min, s.cable_length_max),
+                self.model_mass,
+            )
+        };
+        // Where the rope is going: the PLC's hoist target at its speed when given, else the
+        // measured hoist rate over one period.
+        let lo = inputs.cable_length;
+        let rate = self.hoist_rate;
+        let (far, duration) = match (inputs.hoist_target, inputs.hoist_speed) {
+            (Some(t), Some(v)) if v.is_finite() && v > 1e-3 && (t - lo).abs() > 0.01 => {
+                (Some(forecast_mode(t)), (t - lo).abs() / v)
+            }
+            _ if rate.abs() > HOIST_RATE_DEADBAND => {
+                (Some(forecast_mode(lo + rate * mode.period)), mode.period)
+            }
+            _ => (None, 0.0),
+        };
+        let forecast = match far {
+            Some(f) => SwayForecast::ramp(&mode.params(), &f.params(), duration),
+            None => SwayForecast::constant(&mode.params()),
+        };
+        let slowest_omega = match (inputs.hoist_target, far) {
+            (Some(t), _) if (s.cable_length_min..=s.cable_length_max).contains(&t) => {
+                forecast_mode(t).omega.min(mode.omega)
+            }
+            (_, Some(f)) => f.omega.min(mode.omega),
+            _ => mode.omega,
+        };
+        let law = self.two_dof.step(&LawInputs {
+            slowest_omega,
+            forecast,
+            x: inputs.trolley_position,
+            v: inputs.trolley_velocity,
+            demand,
+            dt,
+            mode,
+            measurement,
+            engaged,
+            restart: decision.restart,
+        });
+        let anti_sway = law.acceleration;
+        let v = inputs.trolley_velocity;
+        let (acceleration, limited) = if decision.mode == Mode::Active {
+            let b = decision.blend;
+            let desired = b * anti_sway + (1.0 - b) * inputs.operator_acceleration;
+            self.limiter.apply(desired, v, dt, true)
+        } else {
+            self.bypass(inputs, dt)
+        };
+        let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
+        ControllerOutputs {
+            acceleration,
+            frequency_hz,
+            rigid_frequency_hz,
+            sway_angle: law.sway_angle,
+            mode: decision.mode,
+            status: Status {
+                active: decision.mode == Mode::Active,
+                shadow: decision.mode == Mode::Shadow,
+                fault: false,
+                no_sway_source: no_source,
+                limited,
+                sensorless,
+                ..Status::default()
+            },
+            fault: None,
+            anti_sway_acceleration: anti_sway.clamp(-amax, amax),
+            delay: law.delay,
+            correction: law.correction,
+            filtered_mass,
+        }
+    }
+
     fn fault_outputs(
         &mut self,
         inputs: &ControllerInputs,
@@ -514,10 +664,17 @@ mod tests {
         assert!(last.fault.is_none());
     }
 
+    fn classic() -> ControllerSettings {
+        ControllerSettings {
+            structure: Structure::Classic,
+            shaper: ShaperKind::None,
+            ..ControllerSettings::default()
+        }
+    }
+
     #[test]
     fn shadow_commands_the_demand_and_publishes_the_anti_sway_command() {
-        let mut c =
-            Controller::new(CraneParams::default(), ControllerSettings::default(), 0.01).unwrap();
+        let mut c = Controller::new(CraneParams::default(), classic(), 0.01).unwrap();
         let mut last = None;
         for k in 0..300 {
             let i = ControllerInputs {
@@ -541,7 +698,7 @@ mod tests {
     fn sensor_only_without_a_sensor_flags_and_fades_the_feedback() {
         let s = ControllerSettings {
             sway_source: crate::control::SwaySource::Sensor,
-            ..ControllerSettings::default()
+            ..classic()
         };
         let mut c = Controller::new(CraneParams::default(), s, 0.01).unwrap();
         for _ in 0..300 {

@@ -21,6 +21,29 @@ pub struct SwayMode {
     pub effective_length: f64,
     /// Eq. 1 frequency at the same cable length [rad/s], for comparison outputs.
     pub rigid_omega: f64,
+    /// Modal mass mu = v' M v of the sway mode, v normalised to v_phi = 1 [kg m^2]: with the
+    /// coupling it is what keeps the modal momentum mu phi' continuous while hoisting.
+    pub modal_mass: f64,
+}
+
+impl SwayMode {
+    /// The single-mode model's parameters.
+    pub fn params(&self) -> super::modal::ModeParams {
+        super::modal::ModeParams {
+            omega: self.omega,
+            coupling: self.coupling,
+            modal_mass: self.modal_mass,
+        }
+    }
+}
+
+/// Modal mass of the sway mode with v_phi = 1 (see [`elastic_coupling`] for the shape).
+pub fn elastic_modal_mass(p: &CraneParams, lo: f64, m: f64, omega_sq: f64) -> f64 {
+    let [m_pp, m_pt, m_tt, k_pp, k_pt, _k_tt] = sway_blocks(p, lo, m);
+    let vp = k_pt - omega_sq * m_pt;
+    let vt = -(k_pp - omega_sq * m_pp);
+    let r = vt / vp;
+    m_pp + 2.0 * m_pt * r + m_tt * r * r
 }
 
 /// Coupling of the sway mode to the trolley acceleration, seen on the centre-line angle phi.
@@ -57,6 +80,11 @@ pub fn sway_mode(
         FrequencyModel::Elastic => elastic_coupling(p, lo, m, omega_sq),
         FrequencyModel::Rigid => omega_sq / p.g,
     };
+    let modal_mass = match model {
+        FrequencyModel::Elastic => elastic_modal_mass(p, lo, m, omega_sq),
+        // Rigid pendulum of the same frequency: L = g / w^2, mu = m L^2.
+        FrequencyModel::Rigid => m * (p.g / omega_sq) * (p.g / omega_sq),
+    };
     let omega = omega_sq.sqrt();
     let effective_length = match length_choice {
         EffectiveLength::Modal => 1.0 / coupling,
@@ -69,6 +97,7 @@ pub fn sway_mode(
         coupling,
         effective_length,
         rigid_omega: rigid_sq.sqrt(),
+        modal_mass,
     }
 }
 

@@ -14,16 +14,19 @@ pub mod io;
 pub mod limits;
 pub mod mass_filter;
 pub mod modal;
+pub mod modal_observer;
 pub mod modes;
 pub mod phase_shaper;
 pub mod settings;
 pub mod shaper;
 pub mod ssc;
 pub mod tuning;
+pub mod two_dof;
 
 pub use controller::{ControlError, Controller};
 pub use io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 pub use settings::{
-    ControllerSettings, EffectiveLength, Limits, MassFilterSettings, ObserverSettings,
-    SettingError, ShaperKind, ShaperTuning, SwaySource, TrackingSettings,
+    ControllerSettings, EffectiveLength, FeedbackLaw, Limits, MassFilterSettings, ObserverSettings,
+    PositioningSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
+    TrackingSettings,
 };

@@ -40,6 +40,61 @@ pub enum ShaperKind {
     Ei,
 }
 
+/// How the controller is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Structure {
+    /// Feedforward does the move (the period-following shaper on the joystick demand, or
+    /// the planned two-pulse move in positioning mode); feedback acts only on the error
+    /// between the observed sway and the sway the model predicts for that feedforward,
+    /// fading to whole-sway feedback after the move. The operator's move time is kept.
+    #[default]
+    TwoDof,
+    /// The paper's SSC on the whole sway: x_ref = x_operator + kc L_e phi(t - tau), with an
+    /// optional shaper under it. Damps everything, but by stretching the move; kept for
+    /// comparison with the paper.
+    Classic,
+}
+
+/// The feedback law of the two-degree-of-freedom structure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FeedbackLaw {
+    /// Gain-scheduled LQR on [x - x_ref, v - v_ref, e / b, e' / b].
+    #[default]
+    Lqr,
+    /// The paper's delayed position feedback on the error: x_ref + kc L_e e(t - tau),
+    /// tau = delay_fraction T retuned every cycle, tracked by the `tracking` loop.
+    Ssc,
+    /// Feedforward only: the `tracking` loop keeps the trolley on the reference motion.
+    None,
+}
+
+/// Positioning (target) mode: the controller plans the trolley move to a PLC target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PositioningSettings {
+    /// Cruise speed of a planned move [m/s] (at most `limits.max_speed`).
+    pub speed: f64,
+    /// Acceleration of the planned pulses [m/s^2] (below `limits.max_acceleration`, so
+    /// the feedback keeps headroom: 0.9 of the drive's rating is a good start).
+    pub acceleration: f64,
+    /// Trolley travel range [m]: a target outside is refused (status bit 10), never clamped.
+    pub travel_min: f64,
+    pub travel_max: f64,
+}
+
+impl Default for PositioningSettings {
+    fn default() -> Self {
+        Self {
+            speed: 3.0,
+            acceleration: 0.45,
+            travel_min: -50.0,
+            travel_max: 150.0,
+        }
+    }
+}
+
 /// Which sway angle the SSC law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -182,6 +237,19 @@ impl Default for ObserverSettings {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSettings {
+    /// `two_dof` (feedforward + feedback on the model error) or `classic` (SSC on the
+    /// whole sway, the paper's law as it stands).
+    pub structure: Structure,
+    /// Feedback law of the `two_dof` structure: `lqr`, `ssc` or `none`.
+    pub feedback_law: FeedbackLaw,
+    /// Nominal trolley drive lag [s] (first order, command -> acceleration) the reference
+    /// and the planner assume.
+    pub drive_lag: f64,
+    /// After the feedforward ends, the feedback moves from the model error to the whole sway
+    /// over this time [s] (then it damps what nothing foresaw: wind, a swinging pick-up).
+    pub error_fade_time: f64,
+    /// Positioning (target) mode.
+    pub positioning: PositioningSettings,
     /// Sway frequency formula recomputed every cycle: `elastic` (Eq. 47, cable length and
     /// filtered load-cell mass) or `rigid` (Eq. 1, cable length only).
     pub frequency_model: FrequencyModel,
@@ -241,13 +309,18 @@ pub struct ControllerSettings {
 impl Default for ControllerSettings {
     fn default() -> Self {
         Self {
+            structure: Structure::TwoDof,
+            feedback_law: FeedbackLaw::Lqr,
+            drive_lag: 0.1,
+            error_fade_time: 1.0,
+            positioning: PositioningSettings::default(),
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
             gain: 0.6,
             delay_fraction: 0.2,
             retune_every_cycle: true,
             effective_length: EffectiveLength::Modal,
-            shaper: ShaperKind::None,
+            shaper: ShaperKind::UmZv,
             shaper_tuning: ShaperTuning::ClosedLoop,
             shaper_damping: 0.0,
             sway_source: SwaySource::Auto,
@@ -388,6 +461,39 @@ impl ControllerSettings {
         non_negative("controller.transfer_time", self.transfer_time)?;
         non_negative("controller.recovery_time", self.recovery_time)?;
         non_negative("controller.operator_rest_speed", self.operator_rest_speed)?;
+        if !(self.drive_lag.is_finite() && (0.0..=2.0).contains(&self.drive_lag)) {
+            return Err(err("controller.drive_lag", "in [0, 2] s", self.drive_lag));
+        }
+        positive("controller.error_fade_time", self.error_fade_time)?;
+        let p = &self.positioning;
+        open(
+            "controller.positioning.speed",
+            "in (0, controller.limits.max_speed]",
+            p.speed,
+            0.0,
+            self.limits.max_speed * (1.0 + 1e-12),
+        )?;
+        open(
+            "controller.positioning.acceleration",
+            "in (0, controller.limits.max_acceleration)",
+            p.acceleration,
+            0.0,
+            self.limits.max_acceleration,
+        )?;
+        if !p.travel_min.is_finite() {
+            return Err(err(
+                "controller.positioning.travel_min",
+                "a finite number",
+                p.travel_min,
+            ));
+        }
+        if !(p.travel_max.is_finite() && p.travel_max > p.travel_min) {
+            return Err(err(
+                "controller.positioning.travel_max",
+                "finite and greater than controller.positioning.travel_min",
+                p.travel_max,
+            ));
+        }
         Ok(())
     }
 }

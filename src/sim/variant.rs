@@ -5,8 +5,8 @@
 use std::fmt;
 
 use crate::control::{
-    ControlError, Controller, ControllerInputs, ControllerOutputs, ControllerSettings, ShaperKind,
-    ShaperTuning, SwaySource,
+    ControlError, Controller, ControllerInputs, ControllerOutputs, ControllerSettings, FeedbackLaw,
+    ShaperKind, ShaperTuning, Structure, SwaySource,
 };
 use crate::model::FrequencyModel;
 
@@ -31,11 +31,20 @@ pub enum Variant {
     SscZvEq47,
     /// SSC feedback on top of an Eq. 47 ZVD shaper on the operator demand.
     SscZvdEq47,
+    /// Exactly the daemon's default controller (`ControllerSettings::default()`).
+    Default,
+    /// Two-degree-of-freedom: period-following UM-ZV feedforward, trolley tracking only.
+    UmZvFeedforward,
+    /// Two-degree-of-freedom: period-following UM-ZV + SSC on the model error.
+    UmZvSscError,
+    /// Two-degree-of-freedom: period-following UM-ZV + LQR on the model error.
+    UmZvLqrError,
 }
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 11] = [
+    pub const ALL: [Variant; 15] = [
+        Variant::Default,
         Variant::None,
         Variant::ZvEq1,
         Variant::ZvdEq1,
@@ -47,6 +56,9 @@ impl Variant {
         Variant::SscSensorless,
         Variant::SscZvEq47,
         Variant::SscZvdEq47,
+        Variant::UmZvFeedforward,
+        Variant::UmZvSscError,
+        Variant::UmZvLqrError,
     ];
 
     /// The name used on the command line, in tables and in file names.
@@ -63,6 +75,10 @@ impl Variant {
             Variant::SscSensorless => "ssc-sensorless",
             Variant::SscZvEq47 => "ssc+zv-eq47",
             Variant::SscZvdEq47 => "ssc+zvd-eq47",
+            Variant::Default => "default",
+            Variant::UmZvFeedforward => "umzv-ff",
+            Variant::UmZvSscError => "umzv+ssc-err",
+            Variant::UmZvLqrError => "umzv+lqr-err",
         }
     }
 
@@ -88,8 +104,20 @@ impl Variant {
     /// unless told otherwise); `None` for the uncontrolled variant.
     pub fn settings(self, base: &ControllerSettings) -> Option<ControllerSettings> {
         let mut s = base.clone();
+        let two_dof = |law: FeedbackLaw| {
+            let mut t = base.clone();
+            t.structure = Structure::TwoDof;
+            t.feedback_law = law;
+            t.shaper = ShaperKind::UmZv;
+            t.frequency_model = FrequencyModel::Elastic;
+            Some(t)
+        };
         let (feedback, shaper, model) = match self {
             Variant::None => return None,
+            Variant::Default => return Some(ControllerSettings::default()),
+            Variant::UmZvFeedforward => return two_dof(FeedbackLaw::None),
+            Variant::UmZvSscError => return two_dof(FeedbackLaw::Ssc),
+            Variant::UmZvLqrError => return two_dof(FeedbackLaw::Lqr),
             Variant::ZvEq1 => (false, ShaperKind::Zv, FrequencyModel::Rigid),
             Variant::ZvdEq1 => (false, ShaperKind::Zvd, FrequencyModel::Rigid),
             Variant::ZvEq47 => (false, ShaperKind::Zv, FrequencyModel::Elastic),
@@ -102,6 +130,7 @@ impl Variant {
             Variant::SscZvEq47 => (true, ShaperKind::Zv, FrequencyModel::Elastic),
             Variant::SscZvdEq47 => (true, ShaperKind::Zvd, FrequencyModel::Elastic),
         };
+        s.structure = Structure::Classic;
         s.feedback = feedback;
         s.shaper = shaper;
         s.frequency_model = model;
