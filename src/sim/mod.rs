@@ -19,26 +19,17 @@
 //! assert!((truth.trolley.position - 40.0).abs() < 0.01);
 //! ```
 
-pub mod drive;
-pub mod gust;
-pub mod hoist;
-pub mod operator;
+pub mod offline;
 pub mod plant;
-pub mod scenario;
-pub mod sensor;
+pub mod plc;
 
+// The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
+pub use offline::{closed_loop, metrics, variant};
+pub use plant::{drive, gust, hoist, operator, scenario, sensor};
+pub use plc::{pacer, plc_logic, server, settings, sim_registers, simulated_plc};
+
+pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
-pub use scenario::{Scenario, ScenarioError};
-pub mod closed_loop;
-pub mod metrics;
-pub mod pacer;
-pub mod plc_logic;
-pub mod server;
-pub mod settings;
-pub mod sim_registers;
-pub mod simulated_plc;
-pub mod variant;
-
-pub use server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};
-pub use settings::{SimConfig, SimSettings};
-pub use simulated_plc::{SimSnapshot, SimulatedPlc};
+pub use plc::server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};
+pub use plc::settings::{SimConfig, SimSettings};
+pub use plc::simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -33,10 +33,10 @@ use crate::plc::map::{MAX_WRITE_BITS, MAX_WRITE_REGISTERS};
 use crate::plc::{MapError, RegisterImage, RegisterMap};
 
 use super::pacer::Pacer;
-use super::scenario::{Scenario, ScenarioError};
 use super::settings::SimSettings;
 use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
+use crate::sim::plant::scenario::{Scenario, ScenarioError};
 
 /// Registers one FC 23 request may write (Modbus application protocol, 6.17).
 const MAX_RW_WRITE_REGISTERS: u16 = 121;

@@ -8,8 +8,8 @@ use crate::control::{ControllerInputs, ControllerOutputs};
 use crate::model::{elastic_omega_sq, Frequencies};
 
 use super::metrics::{self, Metrics, MetricsSpec, Sample};
-use super::plant::Plant;
-use super::scenario::{Scenario, ScenarioError};
+use crate::sim::plant::scenario::{Scenario, ScenarioError};
+use crate::sim::plant::Plant;
 
 /// Anything that turns one cycle's inputs into a trolley acceleration command.
 pub trait LoopController {

@@ -9,12 +9,12 @@
 use crate::plc::map::{RegisterKind, Signal, ValueType};
 use crate::plc::{Codec, PlcInputs, PlcOutputs, RegisterImage, RegisterMap};
 
-use super::plant::{Measurements, Plant, Truth};
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
-use super::scenario::{OperatorSection, Scenario, Step};
 use super::server::SimError;
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
+use crate::sim::plant::scenario::{OperatorSection, Scenario, Step};
+use crate::sim::plant::{Measurements, Plant, Truth};
 
 /// What the simulated PLC looks like after its last scan (for tests, the demo and logs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,7 +54,7 @@ pub struct SimSnapshot {
 }
 
 /// The built-in operator program: the repeating container cycle.
-pub const DEFAULT_SCENARIO: &str = include_str!("../../config/scenarios/container_cycle.toml");
+pub const DEFAULT_SCENARIO: &str = include_str!("../../../config/scenarios/container_cycle.toml");
 
 /// The scenario the sim runs for these settings: the file (or the built-in container
 /// cycle), with the settings' sensor and fixed-demand overrides applied.

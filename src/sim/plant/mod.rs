@@ -8,12 +8,19 @@
 use crate::control::ControllerInputs;
 use crate::model::{nonlinear::lateral_offset, CraneParams, NonlinearModel, State, Trolley};
 
-use super::drive::TrolleyDrive;
-use super::gust::{step_with_force, Gust};
-use super::hoist::HoistDrive;
-use super::operator::OperatorProgram;
-use super::scenario::{Scenario, ScenarioError};
-use super::sensor::{LoadCell, SwaySensor};
+pub mod drive;
+pub mod gust;
+pub mod hoist;
+pub mod operator;
+pub mod scenario;
+pub mod sensor;
+
+use self::drive::TrolleyDrive;
+use self::gust::{step_with_force, Gust};
+use self::hoist::HoistDrive;
+use self::operator::OperatorProgram;
+use self::scenario::{Scenario, ScenarioError};
+use self::sensor::{LoadCell, SwaySensor};
 
 /// What the PLC (and so the controller) can measure.
 #[derive(Debug, Clone, Copy, PartialEq)]

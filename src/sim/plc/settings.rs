@@ -25,10 +25,10 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::scenario::{CraneSection, Scenario};
 use super::server::SimError;
 use super::simulated_plc::scenario_for;
 use crate::plc::RegisterMap;
+use crate::sim::plant::scenario::{CraneSection, Scenario};
 
 /// `[sim]` settings. Every key has a default; unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

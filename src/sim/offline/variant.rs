@@ -11,7 +11,7 @@ use crate::control::{
 use crate::model::FrequencyModel;
 
 use super::closed_loop::{self, LoopController, Run};
-use super::scenario::{Scenario, ScenarioError};
+use crate::sim::plant::scenario::{Scenario, ScenarioError};
 
 /// One controller configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
