@@ -70,14 +70,14 @@ pub fn run(
                 let out = c.cycle(&m.controller_inputs(true, false), cycle);
                 (out.acceleration, Some(out))
             }
-            None => (m.operator_acceleration, None),
+            None => (m.fallback_acceleration, None),
         };
         samples.push(Sample {
             t: truth.time,
             trolley_position: truth.trolley.position,
             trolley_velocity: truth.trolley.velocity,
             command,
-            operator_acceleration: m.operator_acceleration,
+            operator_acceleration: m.fallback_acceleration,
             lateral_offset: truth.lateral_offset,
             sway_angle: truth.sway_angle,
             sway_angle_used: out.map_or(f64::NAN, |o| o.sway_angle),

@@ -113,6 +113,7 @@ pub struct Plant {
     operator_step: Option<(u64, usize)>,
     operator_position: f64,
     operator_velocity: f64,
+    initial_position: f64,
     sensor: SwaySensor,
     load_cell: LoadCell,
     gust: Option<Gust>,
@@ -146,6 +147,7 @@ impl Plant {
             operator,
             operator_step: None,
             operator_position: u0,
+            initial_position: u0,
             operator_velocity: 0.0,
             sensor: SwaySensor::new(s.present, s.noise, s.latency, s.sample_period, seed, 0.0),
             load_cell: LoadCell::new(
@@ -194,6 +196,10 @@ impl Plant {
 
     /// What the PLC measures now.
     pub fn measurements(&self) -> Measurements {
+        let probe = self.time + 0.5 * self.physics_step;
+        let demand = self.operator_demand();
+        let target = self.operator.positioning_target(probe);
+        let hoist = self.operator.announced_hoist(probe);
         Measurements {
             time: self.time,
             trolley_position: self.trolley.position,
@@ -201,12 +207,12 @@ impl Plant {
             cable_length: self.hoist.length,
             mass: self.load_cell.reading(),
             sway_angle: self.sensor.reading(),
-            operator_acceleration: self.operator_demand(),
-            fallback_acceleration: self.operator_demand(),
-            positioning: false,
-            target_position: None,
-            hoist_target: None,
-            hoist_speed: None,
+            operator_acceleration: if target.is_some() { 0.0 } else { demand },
+            fallback_acceleration: demand,
+            positioning: target.is_some(),
+            target_position: target.map(|d| self.initial_position + d),
+            hoist_target: hoist.map(|h| h.target),
+            hoist_speed: hoist.map(|h| h.speed),
         }
     }
 

@@ -81,6 +81,10 @@ struct PlannedStep {
     travel: Option<TravelPlan>,
     hoist: Option<HoistPlan>,
     mass: Option<f64>,
+    /// The travel is a positioning move.
+    positioning: bool,
+    /// Sum of the travel distances up to and including this step [m].
+    travel_offset: f64,
 }
 
 /// What the hoist should do now.
@@ -115,9 +119,13 @@ impl OperatorProgram {
         let q = op.time_quantum;
         let mut t = 0.0;
         let mut lo = initial_length;
+        let mut offset = 0.0;
         let mut steps = Vec::with_capacity(op.steps.len());
         for s in &op.steps {
-            let p = Self::plan(s, t, lo, q, hoist_acceleration);
+            let mut p = Self::plan(s, t, lo, q, hoist_acceleration);
+            p.positioning = p.travel.is_some() && (op.positioning || s.positioning);
+            offset += s.travel.map_or(0.0, |tr| tr.distance);
+            p.travel_offset = offset;
             if let Some(h) = &p.hoist {
                 lo = h.to;
             }
@@ -154,7 +162,38 @@ impl OperatorProgram {
             travel,
             hoist,
             mass: s.mass,
+            positioning: false,
+            travel_offset: 0.0,
         }
+    }
+
+    /// In positioning mode at `t`, the target as an offset from the trolley's initial
+    /// position [m]: the end point of the latest travel that has started, while it is a
+    /// positioning move (latched after its own trapezoid ends, so that a controller whose
+    /// planned move takes a little longer keeps its target).
+    pub fn positioning_target(&self, t: f64) -> Option<f64> {
+        let i = match self.locate(t) {
+            Some((i, _)) => i,
+            None if t >= 0.0 && !self.repeat => self.steps.len().checked_sub(1)?,
+            None => return None,
+        };
+        let last = self.steps.iter().take(i + 1).rev().find(|s| s.travel.is_some())?;
+        if !last.positioning {
+            return None;
+        }
+        // A repeating program returns to where it started each pass.
+        Some(last.travel_offset)
+    }
+
+    /// The hoist target and speed of the step running at `t`, announced from the start of
+    /// the step (what a PLC that commands the hoist knows before the hoist moves).
+    pub fn announced_hoist(&self, t: f64) -> Option<HoistDemand> {
+        let (i, _) = self.locate(t)?;
+        let h = self.steps.get(i)?.hoist?;
+        Some(HoistDemand {
+            target: h.to,
+            speed: h.speed,
+        })
     }
 
     /// Duration of one pass through the program [s].
@@ -283,6 +322,7 @@ mod tests {
             &OperatorSection {
                 repeat,
                 time_quantum: 0.01,
+                positioning: false,
                 steps,
             },
             15.0,

@@ -250,6 +250,12 @@ pub struct OperatorSection {
     /// cycling at a divisor of it sees every phase change on a cycle boundary.
     #[serde(default = "default_quantum")]
     pub time_quantum: f64,
+    /// Every travel of the program is a positioning (target) move: the PLC publishes the
+    /// travel's end point as the target with the positioning bit set, its joystick demand
+    /// stays 0, and its own fallback drives the same trapezoid when the anti-sway is not
+    /// ACTIVE. `false`: joystick moves (the demand is the trapezoid's acceleration).
+    #[serde(default)]
+    pub positioning: bool,
     pub steps: Vec<Step>,
 }
 
@@ -271,6 +277,9 @@ pub struct Step {
     pub hoist: Option<HoistMove>,
     /// Suspended mass from the start of this step [kg]: a container picked up or set down.
     pub mass: Option<f64>,
+    /// This step's travel is a positioning (target) move (see `operator.positioning`).
+    #[serde(default)]
+    pub positioning: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -77,6 +77,7 @@ pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenar
         scenario.operator = OperatorSection {
             repeat: true,
             time_quantum: scenario.operator.time_quantum,
+            positioning: false,
             steps: vec![Step {
                 wait: 1.0,
                 ..Step::default()
