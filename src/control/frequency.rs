@@ -1,9 +1,10 @@
-//! The sway frequency in use this cycle: Eq. 47 (or Eq. 1) from the current cable length and
-//! the FILTERED mass, plus what the law and the observer derive from it (period, the
-//! trolley-acceleration coupling b, the effective length L_e).
+//! The sway frequency in use this cycle: Eq. 47 on the stretched ropes (or the paper's
+//! literal Eq. 47, or Eq. 1) from the current cable length and the FILTERED mass, plus what
+//! the law and the observer derive from it (period, the trolley-acceleration coupling b, the
+//! modal mass, the effective length L_e). The physics is `model::sway_modal`.
 
 use crate::model::{
-    elastic_omega_sq, frequency::sway_blocks, rigid_omega_sq, CraneParams, FrequencyModel,
+    frequency::sway_blocks, rigid_omega_sq, sway_modal, CraneParams, FrequencyModel,
 };
 
 use super::settings::EffectiveLength;
@@ -17,6 +18,12 @@ pub struct SwayMode {
     pub period: f64,
     /// Coupling b of the single-mode model phi'' + w^2 phi = -b a_trolley [1/m].
     pub coupling: f64,
+    /// Modal mass mu of that single-mode model [kg m^2] (`model::SwayModal::modal_mass`):
+    /// while hoisting, mu phi' is the quantity to keep continuous.
+    pub modal_mass: f64,
+    /// Rope length the frequency model evaluated [m]: stretched l_s for `Elastic`, lo
+    /// otherwise.
+    pub length: f64,
     /// Effective length L_e [m] of the law x_ref = x_op + kc L_e phi(t - tau).
     pub effective_length: f64,
     /// Eq. 1 frequency at the same cable length [rad/s], for comparison outputs.
@@ -49,32 +56,28 @@ pub fn sway_mode(
     m: f64,
 ) -> SwayMode {
     let rigid_sq = rigid_omega_sq(p, lo);
-    let omega_sq = match model {
-        FrequencyModel::Elastic => elastic_omega_sq(p, lo, m),
-        FrequencyModel::Rigid => rigid_sq,
-    };
-    let coupling = match model {
-        FrequencyModel::Elastic => elastic_coupling(p, lo, m, omega_sq),
-        FrequencyModel::Rigid => omega_sq / p.g,
-    };
-    let omega = omega_sq.sqrt();
+    let modal = sway_modal(p, model, lo, m);
+    let (omega_sq, coupling) = (modal.omega_sq, modal.coupling);
     let effective_length = match length_choice {
         EffectiveLength::Modal => 1.0 / coupling,
         EffectiveLength::Gravity => p.g / omega_sq,
         EffectiveLength::Cable => lo,
     };
     SwayMode {
-        omega,
-        period: std::f64::consts::TAU / omega,
+        omega: modal.omega,
+        period: modal.period,
         coupling,
+        modal_mass: modal.modal_mass,
+        length: modal.length,
         effective_length,
         rigid_omega: rigid_sq.sqrt(),
     }
 }
 
-/// The longest sway period any operating point within the ranges can have [s], over both
-/// frequency models: sizes the delay lines. The period grows with length and (Eq. 47) with
-/// mass, so the corners suffice; a few interior points guard against a non-monotone case.
+/// The longest sway period any operating point within the ranges can have [s], over all
+/// three frequency models: sizes the delay lines. The period grows with length and (Eq. 47)
+/// with mass, so the corners suffice; a few interior points guard against a non-monotone
+/// case.
 pub fn longest_period(p: &CraneParams, lo_min: f64, lo_max: f64, m_min: f64, m_max: f64) -> f64 {
     let mut worst: f64 = 0.0;
     for i in 0..=8 {
@@ -83,8 +86,10 @@ pub fn longest_period(p: &CraneParams, lo_min: f64, lo_max: f64, m_min: f64, m_m
         worst = worst.max(std::f64::consts::TAU / rigid.sqrt());
         for j in 0..=8 {
             let m = m_min + (m_max - m_min) * f64::from(j) / 8.0;
-            let el = elastic_omega_sq(p, lo, m);
-            worst = worst.max(std::f64::consts::TAU / el.sqrt());
+            for model in [FrequencyModel::Elastic, FrequencyModel::ElasticUnstretched] {
+                let el = model.omega_sq(p, lo, m);
+                worst = worst.max(std::f64::consts::TAU / el.sqrt());
+            }
         }
     }
     worst
@@ -137,5 +142,19 @@ mod tests {
         let t = longest_period(&p, 15.0, 35.0, 20e3, 80e3);
         // Fig. 5: about 11.8 s at 35 m for 50 t; heavier is slower.
         assert!(t > 11.8 && t < 13.5, "{t}");
+        // The stretched ropes give the longest period of the three models: 35 m, 80 t.
+        for model in FrequencyModel::ALL {
+            let s = sway_mode(&p, model, EffectiveLength::Modal, 35.0, 80e3);
+            assert!(s.period <= t, "{model:?}: {} > {t}", s.period);
+        }
+        let s = sway_mode(
+            &p,
+            FrequencyModel::Elastic,
+            EffectiveLength::Modal,
+            35.0,
+            80e3,
+        );
+        assert_eq!(s.period, t);
+        assert!(s.length > 35.0 && s.modal_mass > 0.0);
     }
 }
