@@ -146,8 +146,8 @@ pub fn stretched_length(p: &CraneParams, lo: f64, m: f64) -> f64 {
         let df = p.k * (z * z + (l - lo) * c2 / l) / l2;
         let dz = f / df;
         z -= dz;
-        // `!(a <= b)` also stops on NaN.
-        if !(dz.abs() > 1e-13 * z.abs()) {
+        // Converged, or the inputs were invalid (NaN): stop either way.
+        if dz.abs() <= 1e-13 * z.abs() || dz.is_nan() {
             break;
         }
     }
