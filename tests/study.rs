@@ -39,7 +39,9 @@ fn paper_figures_4_5_6_are_reproduced() {
         .collect();
     assert!(f4[1].sway_sim_hz < f4[0].sway_sim_hz);
 
-    // Figs. 5 and 6: Eq. 47 tracks the simulation, Eq. 1 does not, at every point.
+    // Figs. 5 and 6: Eq. 47 tracks the simulation, Eq. 1 does not, at every point; Eq. 47
+    // on the stretched ropes is closer still (measured: worst -0.082 % at 15 m / 50 t, against
+    // -0.912 % for the published form; docs/model.md).
     let sweeps: Vec<_> = results
         .iter()
         .filter(|r| r.case.figure != Figure::Fig4)
@@ -52,6 +54,18 @@ fn paper_figures_4_5_6_are_reproduced() {
             "{lo} m {m} kg: Eq. 47 period error {:.3} %",
             r.eq47_error_pct()
         );
+        let stretched = r.eq47_stretched_error_pct();
+        assert!(
+            stretched.abs() <= 0.2,
+            "{lo} m {m} kg: stretched Eq. 47 period error {stretched:.3} %"
+        );
+        assert!(
+            stretched.abs() < r.eq47_error_pct().abs() / 4.0,
+            "{lo} m {m} kg: stretched {stretched:.3} % not well inside published {:.3} %",
+            r.eq47_error_pct()
+        );
+        // Both elastic forms are still slightly short (the residual grows with m / lo).
+        assert!(stretched < 0.0 && r.eq47_error_pct() < stretched);
         assert!(
             r.eq1_error_pct().abs() > 4.0,
             "{lo} m {m} kg: Eq. 1 period error only {:.3} %",
@@ -77,6 +91,45 @@ fn paper_figures_4_5_6_are_reproduced() {
             "{fig:?}: {periods:?}"
         );
     }
+}
+
+/// Beyond the paper's two sweeps: the corners and centre of the operating range (15/25/35 m x
+/// 20/50/80 t), where the published Eq. 47 is worst (heavy payload, short ropes). The
+/// stretched form stays within 0.2 % and at least 4 times closer than the published one at
+/// every point.
+#[test]
+fn stretched_eq47_holds_over_the_operating_grid() {
+    let p = CraneParams::default();
+    let s = StudySettings::default();
+    let cases: Vec<Case> = [15.0, 25.0, 35.0]
+        .into_iter()
+        .flat_map(|length| {
+            [20e3, 50e3, 80e3].into_iter().map(move |mass| Case {
+                figure: Figure::Fig5,
+                length,
+                mass,
+            })
+        })
+        .collect();
+    let results: Vec<CaseResult> = cases
+        .into_par_iter()
+        .map(|c| run_case(&p, c, &s).unwrap())
+        .collect();
+    let mut worst_published = 0.0f64;
+    let mut worst_stretched = 0.0f64;
+    for r in &results {
+        let (lo, m) = (r.case.length, r.case.mass);
+        let (published, stretched) = (r.eq47_error_pct(), r.eq47_stretched_error_pct());
+        assert!(
+            stretched.abs() <= 0.2 && stretched.abs() < published.abs() / 4.0,
+            "{lo} m {m} kg: stretched {stretched:.3} % vs published {published:.3} %"
+        );
+        worst_published = worst_published.max(published.abs());
+        worst_stretched = worst_stretched.max(stretched.abs());
+    }
+    // 80 t on 15 m: the published form is off by well over 1 %.
+    assert!(worst_published > 1.2, "{worst_published}");
+    assert!(worst_stretched < 0.2, "{worst_stretched}");
 }
 
 /// The study runs with 5 ms RK4 steps for speed. The sway peak must not move against a
@@ -154,6 +207,37 @@ fn study_command_writes_outputs_and_rejects_bad_settings() {
     }
     let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
     assert_eq!(summary.lines().count(), 19);
+    // The three sway formulas side by side: the table's header, the CSVs' columns (the
+    // stretched ones appended, the older columns where they were) and the plot legends.
+    let header = table.lines().next().unwrap();
+    for col in ["Eq47 T", "Eq47s T", "Eq1 T", "err47s%"] {
+        assert!(header.contains(col), "{header}");
+    }
+    let columns: Vec<&str> = summary.lines().next().unwrap().split(',').collect();
+    assert_eq!(columns[5], "eq47_period_s");
+    assert_eq!(columns[7], "eq1_period_s");
+    assert_eq!(
+        &columns[12..],
+        [
+            "eq47_stretched_period_s",
+            "eq47_stretched_error_pct",
+            "stretched_length_m"
+        ]
+    );
+    for stem in ["fig5_period_vs_length", "fig6_period_vs_mass"] {
+        let csv = std::fs::read_to_string(dir.join(format!("{stem}.csv"))).unwrap();
+        assert!(
+            csv.starts_with(
+                "x,simulated_period_s,eq47_period_s,eq1_period_s,eq47_error_pct,eq1_error_pct,\
+                 eq47_stretched_period_s,eq47_stretched_error_pct\n"
+            ),
+            "{stem}: {csv}"
+        );
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        for legend in ["as published", "stretched ropes", "Eq. 1", "simulated"] {
+            assert!(svg.contains(legend), "{stem}.svg lacks {legend}");
+        }
+    }
     std::fs::remove_dir_all(&dir).ok();
 
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_antisway"))

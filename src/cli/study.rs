@@ -10,7 +10,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use antisway::model::{elastic_omega_sq, rigid_omega_sq, CraneParams, Frequencies};
+use antisway::model::{
+    elastic_omega_sq, rigid_omega_sq, stretched_elastic_omega_sq, CraneParams, Frequencies,
+};
 use antisway::plot::{write_svg, Chart, Series};
 use antisway::study::{paper_cases, run_case, CaseResult, Figure, PulseSpec, StudySettings};
 
@@ -86,13 +88,14 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The results table: simulated vs Eq. 47 vs Eq. 1 (periods, errors in % of the simulated
-/// period) and the stretch mode vs Eq. 46.
+/// The results table: simulated vs Eq. 47 as published (at lo), Eq. 47 on the stretched ropes
+/// (at l_s) and Eq. 1 (periods, errors in % of the simulated period), and the stretch mode vs
+/// Eq. 46.
 pub fn table(results: &[CaseResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<5} {:>6} {:>6} {:>9} {:>8} {:>8} {:>7} {:>8} {:>7} {:>9} {:>9} {:>7}",
+        "{:<5} {:>6} {:>6} {:>9} {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7} {:>9} {:>9} {:>7}",
         "fig",
         "lo[m]",
         "m[t]",
@@ -100,6 +103,8 @@ pub fn table(results: &[CaseResult]) -> String {
         "sim T[s]",
         "Eq47 T",
         "err47%",
+        "Eq47s T",
+        "err47s%",
         "Eq1 T",
         "err1%",
         "str.sim",
@@ -109,7 +114,7 @@ pub fn table(results: &[CaseResult]) -> String {
     for r in results {
         let _ = writeln!(
             s,
-            "{:<5} {:>6.1} {:>6.0} {:>9.6} {:>8.4} {:>8.4} {:>7.3} {:>8.4} {:>7.3} {:>9.5} {:>9.5} {:>7.3}",
+            "{:<5} {:>6.1} {:>6.0} {:>9.6} {:>8.4} {:>8.4} {:>7.3} {:>8.4} {:>7.3} {:>8.4} {:>7.3} {:>9.5} {:>9.5} {:>7.3}",
             r.case.figure.name(),
             r.case.length,
             r.case.mass / 1e3,
@@ -117,6 +122,8 @@ pub fn table(results: &[CaseResult]) -> String {
             r.sway_sim_period(),
             r.sway_eq47_period(),
             r.eq47_error_pct(),
+            r.sway_eq47_stretched_period(),
+            r.eq47_stretched_error_pct(),
             r.sway_eq1_period(),
             r.eq1_error_pct(),
             r.stretch_sim_hz,
@@ -134,12 +141,13 @@ fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
 fn summary_csv(results: &[CaseResult]) -> String {
     let mut s = String::from(
         "figure,length_m,mass_kg,sway_sim_hz,sway_sim_period_s,eq47_period_s,eq47_error_pct,\
-         eq1_period_s,eq1_error_pct,stretch_sim_hz,eq46_stretch_hz,eq46_error_pct\n",
+         eq1_period_s,eq1_error_pct,stretch_sim_hz,eq46_stretch_hz,eq46_error_pct,\
+         eq47_stretched_period_s,eq47_stretched_error_pct,stretched_length_m\n",
     );
     for r in results {
         let _ = writeln!(
             s,
-            "{},{},{},{:.8},{:.6},{:.6},{:.4},{:.6},{:.4},{:.6},{:.6},{:.4}",
+            "{},{},{},{:.8},{:.6},{:.6},{:.4},{:.6},{:.4},{:.6},{:.6},{:.4},{:.6},{:.4},{:.6}",
             r.case.figure.name(),
             r.case.length,
             r.case.mass,
@@ -151,7 +159,10 @@ fn summary_csv(results: &[CaseResult]) -> String {
             r.eq1_error_pct(),
             r.stretch_sim_hz,
             r.stretch_eq46_hz,
-            r.eq46_error_pct()
+            r.eq46_error_pct(),
+            r.sway_eq47_stretched_period(),
+            r.eq47_stretched_error_pct(),
+            r.stretched_length
         );
     }
     s
@@ -225,7 +236,13 @@ fn write_outputs(out: &Path, params: &CraneParams, results: &[CaseResult]) -> an
         "Fig. 5: period of oscillation vs cable length, 50 t",
         "cable length lo [m]",
         |r| r.case.length,
-        |x| (elastic_omega_sq(params, x, 50e3), rigid_omega_sq(params, x)),
+        |x| {
+            [
+                elastic_omega_sq(params, x, 50e3),
+                stretched_elastic_omega_sq(params, x, 50e3),
+                rigid_omega_sq(params, x),
+            ]
+        },
     )?;
     sweep(
         out,
@@ -236,10 +253,11 @@ fn write_outputs(out: &Path, params: &CraneParams, results: &[CaseResult]) -> an
         "payload mass [t]",
         |r| r.case.mass / 1e3,
         |x| {
-            (
+            [
                 elastic_omega_sq(params, 30.0, x * 1e3),
+                stretched_elastic_omega_sq(params, 30.0, x * 1e3),
                 rigid_omega_sq(params, 30.0),
-            )
+            ]
         },
     )?;
     Ok(())
@@ -254,7 +272,9 @@ fn max_pool(pts: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// One sweep figure: simulated points, Eq. 47 and Eq. 1 as curves, and its CSV.
+/// One sweep figure: simulated points; Eq. 47 as published, Eq. 47 on the stretched ropes and
+/// Eq. 1 as curves (`omegas_at` returns their omega^2 in that order); and its CSV (the
+/// stretched columns come last so that older readers of the first six columns still work).
 #[allow(clippy::too_many_arguments)]
 fn sweep(
     out: &Path,
@@ -264,22 +284,25 @@ fn sweep(
     title: &str,
     x_label: &str,
     x_of: impl Fn(&CaseResult) -> f64,
-    omegas_at: impl Fn(f64) -> (f64, f64),
+    omegas_at: impl Fn(f64) -> [f64; 3],
 ) -> anyhow::Result<()> {
     let pts: Vec<&CaseResult> = results.iter().filter(|r| r.case.figure == fig).collect();
     let mut csv = String::from(
-        "x,simulated_period_s,eq47_period_s,eq1_period_s,eq47_error_pct,eq1_error_pct\n",
+        "x,simulated_period_s,eq47_period_s,eq1_period_s,eq47_error_pct,eq1_error_pct,\
+         eq47_stretched_period_s,eq47_stretched_error_pct\n",
     );
     for r in &pts {
         let _ = writeln!(
             csv,
-            "{},{:.6},{:.6},{:.6},{:.4},{:.4}",
+            "{},{:.6},{:.6},{:.6},{:.4},{:.4},{:.6},{:.4}",
             x_of(r),
             r.sway_sim_period(),
             r.sway_eq47_period(),
             r.sway_eq1_period(),
             r.eq47_error_pct(),
-            r.eq1_error_pct()
+            r.eq1_error_pct(),
+            r.sway_eq47_stretched_period(),
+            r.eq47_stretched_error_pct()
         );
     }
     write_file(&out.join(format!("{stem}.csv")), &csv)?;
@@ -289,17 +312,18 @@ fn sweep(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
         });
-    let curve: Vec<(f64, f64, f64)> = (0..=100)
+    let curve: Vec<(f64, [f64; 3])> = (0..=100)
         .map(|i| {
             let x = x0 + (x1 - x0) * i as f64 / 100.0;
-            let (e, r) = omegas_at(x);
             (
                 x,
-                Frequencies::from_omega_sq(e).period,
-                Frequencies::from_omega_sq(r).period,
+                omegas_at(x).map(|w2| Frequencies::from_omega_sq(w2).period),
             )
         })
         .collect();
+    let line = |label: &str, k: usize| {
+        Series::line(label, curve.iter().map(|(x, t)| (*x, t[k])).collect())
+    };
     write_svg(
         &out.join(format!("{stem}.svg")),
         Chart {
@@ -312,14 +336,9 @@ fn sweep(
                 "simulated (nonlinear model + FFT)",
                 pts.iter().map(|r| (x_of(r), r.sway_sim_period())).collect(),
             ),
-            Series::line(
-                "elastic, Eq. 47",
-                curve.iter().map(|c| (c.0, c.1)).collect(),
-            ),
-            Series::line(
-                "inextensible, Eq. 1",
-                curve.iter().map(|c| (c.0, c.2)).collect(),
-            ),
+            line("elastic, Eq. 47 as published (unstretched lo)", 0),
+            line("elastic, Eq. 47 on the stretched ropes (l_s)", 1),
+            line("inextensible, Eq. 1", 2),
         ],
     )?;
     Ok(())

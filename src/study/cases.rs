@@ -1,12 +1,16 @@
 //! The cases of the paper's Figs. 4, 5 and 6 and the computation of one case: pulse run,
-//! spectra, peaks, and the closed-form frequencies beside them.
+//! spectra, peaks, and the closed-form frequencies beside them (Eq. 47 as published, Eq. 47
+//! on the stretched ropes, Eq. 1, Eq. 46).
 
 use serde::Serialize;
 
 use super::error::StudyError;
 use super::fft::Spectrum;
 use super::pulse::{pulse_response, PulseSpec};
-use crate::model::{elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, CraneParams, Frequencies};
+use crate::model::{
+    elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, stretched_elastic_omega_sq,
+    stretched_length, CraneParams, Frequencies,
+};
 
 /// Which figure of the paper a case belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -99,8 +103,12 @@ pub struct CaseResult {
     pub case: Case,
     /// Sway peak of the simulated lateral response x - u [Hz].
     pub sway_sim_hz: f64,
-    /// Eq. 47 sway frequency [Hz].
+    /// Eq. 47 sway frequency as published, at the unstretched length [Hz].
     pub sway_eq47_hz: f64,
+    /// Eq. 47 sway frequency on the statically stretched ropes [Hz].
+    pub sway_eq47_stretched_hz: f64,
+    /// The statically stretched rope length l_s that the stretched Eq. 47 uses [m].
+    pub stretched_length: f64,
     /// Eq. 1 sway frequency [Hz].
     pub sway_eq1_hz: f64,
     /// Stretch peak of the simulated vertical response [Hz].
@@ -128,12 +136,19 @@ impl CaseResult {
     pub fn sway_eq47_period(&self) -> f64 {
         1.0 / self.sway_eq47_hz
     }
+    pub fn sway_eq47_stretched_period(&self) -> f64 {
+        1.0 / self.sway_eq47_stretched_hz
+    }
     pub fn sway_eq1_period(&self) -> f64 {
         1.0 / self.sway_eq1_hz
     }
-    /// Eq. 47 period error against the simulation [%].
+    /// Eq. 47 (as published, unstretched) period error against the simulation [%].
     pub fn eq47_error_pct(&self) -> f64 {
         period_error_pct(self.sway_eq47_hz, self.sway_sim_hz)
+    }
+    /// Stretched Eq. 47 period error against the simulation [%].
+    pub fn eq47_stretched_error_pct(&self) -> f64 {
+        period_error_pct(self.sway_eq47_stretched_hz, self.sway_sim_hz)
     }
     /// Eq. 1 period error against the simulation [%].
     pub fn eq1_error_pct(&self) -> f64 {
@@ -178,6 +193,11 @@ pub fn run_case(
         case,
         sway_sim_hz: sway.hz,
         sway_eq47_hz: Frequencies::from_omega_sq(elastic_omega_sq(params, lo, m)).hz,
+        sway_eq47_stretched_hz: Frequencies::from_omega_sq(stretched_elastic_omega_sq(
+            params, lo, m,
+        ))
+        .hz,
+        stretched_length: stretched_length(params, lo, m),
         sway_eq1_hz: Frequencies::from_omega_sq(rigid_omega_sq(params, lo)).hz,
         stretch_sim_hz: stretch.hz,
         stretch_eq46_hz,

@@ -1,6 +1,7 @@
 //! Reproduction of the paper's numerical validation (Masoud 2008, Section III, Figs. 4-6):
 //! a short square trolley-acceleration pulse, a long integration of the nonlinear model,
-//! the FFT of the payload response and peak picking, compared with Eq. 47, Eq. 1 and Eq. 46.
+//! the FFT of the payload response and peak picking, compared with Eq. 47 (as published and
+//! on the statically stretched ropes), Eq. 1 and Eq. 46.
 //!
 //! Pure computation: no files, no terminal. `antisway study` (src/cli/study.rs) runs the
 //! cases in parallel and writes the table, the CSV files and the plots.
