@@ -18,9 +18,12 @@ fn csv_rows(o: &Output) -> Vec<Vec<f64>> {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = stdout(o);
     let mut lines = text.lines();
+    // The original eight columns keep their names and positions; the stretched Eq. 47
+    // columns are appended.
     assert_eq!(
         lines.next().unwrap(),
-        "length_m,mass_kg,eq1_hz,eq1_period_s,eq47_hz,eq47_period_s,eq46_stretch_hz,period_diff_pct"
+        "length_m,mass_kg,eq1_hz,eq1_period_s,eq47_hz,eq47_period_s,eq46_stretch_hz,period_diff_pct,\
+         eq47_stretched_hz,eq47_stretched_period_s,stretched_length_m,stretched_vs_eq47_pct"
     );
     lines
         .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
@@ -52,7 +55,22 @@ fn fig5_range_matches_the_paper_and_eq1() {
         assert!(close(r[7], (r[5] / r[3] - 1.0) * 100.0, 1e-4));
         // Eq. 46: sqrt(2k/m) / 2 pi = 1.00658 Hz at 50 t.
         assert!(close(r[6], 1.00658, 1e-5));
+        // Stretched Eq. 47: each rope longer by about m g / (2k) = 0.245 m at 50 t (a little
+        // more: the rope is slanted), the period longer than the published Eq. 47.
+        assert!(close(r[8] * r[9], 1.0, 1e-5));
+        let stretch = r[10] - r[0];
+        assert!((0.2452..0.2455).contains(&stretch), "{r:?}");
+        // (six significant digits in the periods: 1e-3 of a percent)
+        assert!((r[11] - (r[9] / r[5] - 1.0) * 100.0).abs() < 2e-3, "{r:?}");
+        assert!(r[9] > r[5]);
     }
+    // 7.6917 s at 15 m and 11.8032 s at 35 m: within 0.1 % of the nonlinear model's FFT
+    // periods (7.6980 s and 11.8053 s, `antisway study`), where the published Eq. 47 is off
+    // by 0.91 % and 0.37 %.
+    assert!(close(rows[0][9], 7.69170, 2e-6), "{:?}", rows[0]);
+    assert!(close(rows[4][9], 11.8032, 2e-6), "{:?}", rows[4]);
+    assert!(close(rows[0][9], 7.6980, 1e-3) && !close(rows[0][5], 7.6980, 5e-3));
+    assert!(close(rows[4][9], 11.8053, 1e-3));
 }
 
 #[test]
@@ -78,6 +96,18 @@ fn lists_of_masses_and_json_agree() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let t = v[1]["eq47_period_s"].as_f64().unwrap();
     assert!(close(t, 11.0488, 1e-5), "{t}");
+    let ts = v[1]["eq47_stretched_period_s"].as_f64().unwrap();
+    assert!(
+        close(ts, rows[1][9], 1e-5) && close(ts, 11.1199, 1e-5),
+        "{ts}"
+    );
+    assert!(close(
+        v[1]["stretched_length_m"].as_f64().unwrap(),
+        30.39246,
+        1e-6
+    ));
+    // Fig. 6 ends: 20 t stretches the rope 0.098 m, 80 t 0.392 m.
+    assert!(close(rows[0][10], 30.09811, 1e-6), "{:?}", rows[0]);
 }
 
 #[test]
@@ -91,6 +121,15 @@ fn table_has_titles_and_five_significant_digits() {
     );
     assert!(
         text.contains("9.70036") && text.contains("0.103089"),
+        "{text}"
+    );
+    // The stretched Eq. 47 columns: 9.73068 s on a 25.14718 m rope.
+    assert!(
+        text.contains("Eq.47s T [s]") && text.contains("l_s [m]"),
+        "{text}"
+    );
+    assert!(
+        text.contains("9.73068") && text.contains("25.14718"),
         "{text}"
     );
 }

@@ -1,5 +1,9 @@
-//! `antisway freq`: Eq. 1 (rigid) vs Eq. 47 (elastic) sway frequency and period, and the
-//! Eq. 46 stretch frequency, over a grid of cable lengths and masses.
+//! `antisway freq`: Eq. 1 (rigid) vs Eq. 47 (elastic, as published at the unstretched length)
+//! vs Eq. 47 on the statically stretched ropes (the controller's default) sway frequency and
+//! period, and the Eq. 46 stretch frequency, over a grid of cable lengths and masses.
+//!
+//! The stretched columns come after the original eight, which keep their names, meaning and
+//! positions, so scripts that read the CSV by position or by name keep working.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -9,7 +13,8 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use antisway::model::{
-    elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, CraneParams, Frequencies,
+    elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, stretched_elastic_omega_sq,
+    stretched_length, CraneParams, Frequencies,
 };
 
 use super::UsageError;
@@ -72,6 +77,14 @@ pub struct Row {
     pub eq46_stretch_hz: f64,
     /// (T_eq47 - T_eq1) / T_eq1 * 100.
     pub period_diff_pct: f64,
+    /// Eq. 47 on the statically stretched ropes [Hz].
+    pub eq47_stretched_hz: f64,
+    /// Eq. 47 on the statically stretched ropes [s].
+    pub eq47_stretched_period_s: f64,
+    /// The stretched rope length l_s it uses [m].
+    pub stretched_length_m: f64,
+    /// (T_eq47_stretched - T_eq47) / T_eq47 * 100: what the static stretch adds.
+    pub stretched_vs_eq47_pct: f64,
 }
 
 pub fn run(args: FreqArgs) -> anyhow::Result<()> {
@@ -216,6 +229,7 @@ pub fn rows(p: &CraneParams, lengths: &[f64], masses: &[f64]) -> Result<Vec<Row>
             let rigid = Frequencies::from_omega_sq(rigid_omega_sq(p, lo));
             let elastic = Frequencies::from_omega_sq(elastic_omega_sq(p, lo, m));
             let stretch = Frequencies::from_omega_sq(stretch_omega_sq(p, m));
+            let stretched = Frequencies::from_omega_sq(stretched_elastic_omega_sq(p, lo, m));
             out.push(Row {
                 length_m: lo,
                 mass_kg: m,
@@ -225,6 +239,10 @@ pub fn rows(p: &CraneParams, lengths: &[f64], masses: &[f64]) -> Result<Vec<Row>
                 eq47_period_s: elastic.period,
                 eq46_stretch_hz: stretch.hz,
                 period_diff_pct: (elastic.period / rigid.period - 1.0) * 100.0,
+                eq47_stretched_hz: stretched.hz,
+                eq47_stretched_period_s: stretched.period,
+                stretched_length_m: stretched_length(p, lo, m),
+                stretched_vs_eq47_pct: (stretched.period / elastic.period - 1.0) * 100.0,
             });
         }
     }
@@ -240,7 +258,10 @@ fn sig(x: f64, digits: i32) -> String {
     format!("{x:.decimals$}")
 }
 
-const HEADERS: [&str; 8] = [
+/// Number of output columns.
+const COLUMNS: usize = 12;
+
+const HEADERS: [&str; COLUMNS] = [
     "length_m",
     "mass_kg",
     "eq1_hz",
@@ -249,9 +270,13 @@ const HEADERS: [&str; 8] = [
     "eq47_period_s",
     "eq46_stretch_hz",
     "period_diff_pct",
+    "eq47_stretched_hz",
+    "eq47_stretched_period_s",
+    "stretched_length_m",
+    "stretched_vs_eq47_pct",
 ];
 
-fn cells(r: &Row) -> [String; 8] {
+fn cells(r: &Row) -> [String; COLUMNS] {
     [
         format!("{}", r.length_m),
         format!("{}", r.mass_kg),
@@ -261,6 +286,10 @@ fn cells(r: &Row) -> [String; 8] {
         sig(r.eq47_period_s, 6),
         sig(r.eq46_stretch_hz, 6),
         format!("{:.4}", r.period_diff_pct),
+        sig(r.eq47_stretched_hz, 6),
+        sig(r.eq47_stretched_period_s, 6),
+        sig(r.stretched_length_m, 7),
+        format!("{:.4}", r.stretched_vs_eq47_pct),
     ]
 }
 
@@ -282,9 +311,13 @@ fn table(rows: &[Row]) -> String {
         "Eq.47 T [s]",
         "Eq.46 stretch [Hz]",
         "T47 vs T1 [%]",
+        "Eq.47s [Hz]",
+        "Eq.47s T [s]",
+        "l_s [m]",
+        "T47s vs T47 [%]",
     ];
-    let body: Vec<[String; 8]> = rows.iter().map(cells).collect();
-    let width: Vec<usize> = (0..8)
+    let body: Vec<[String; COLUMNS]> = rows.iter().map(cells).collect();
+    let width: Vec<usize> = (0..COLUMNS)
         .map(|i| {
             body.iter()
                 .map(|c| c[i].len())
