@@ -1,5 +1,6 @@
-//! Speed of the physics: Eq. 47 (every control cycle), one nonlinear-model step (the
-//! simulator's inner loop) and the whole `antisway study` computation.
+//! Speed of the physics: Eq. 47 (every control cycle; as published and on the stretched
+//! ropes, and the whole modal data the controller takes each cycle), one nonlinear-model step
+//! (the simulator's inner loop) and the whole `antisway study` computation.
 //!
 //! Baselines measured in the same run: Eq. 1 (the cheapest formula), the paper's expanded
 //! Eq. 47 and the 3x3 nalgebra eigen solve (what Eq. 47 replaces).
@@ -10,7 +11,8 @@ use std::hint::black_box;
 
 use antisway::model::linear::{eigenvalues, paper_eq47_omega_sq};
 use antisway::model::{
-    elastic_omega_sq, rigid_omega_sq, CraneParams, Hoist, NonlinearModel, Trolley,
+    elastic_omega_sq, rigid_omega_sq, stretched_elastic_omega_sq, stretched_length, sway_modal,
+    CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley,
 };
 use antisway::study::{paper_cases, run_case, StudySettings};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -21,6 +23,22 @@ fn frequency(c: &mut Criterion) {
     let mut g = c.benchmark_group("frequency");
     g.bench_function("eq47_stable", |b| {
         b.iter(|| elastic_omega_sq(black_box(&p), black_box(25.0), black_box(30e3)))
+    });
+    g.bench_function("eq47_stretched", |b| {
+        b.iter(|| stretched_elastic_omega_sq(black_box(&p), black_box(25.0), black_box(30e3)))
+    });
+    g.bench_function("stretched_length_newton", |b| {
+        b.iter(|| stretched_length(black_box(&p), black_box(25.0), black_box(30e3)))
+    });
+    g.bench_function("sway_modal_elastic", |b| {
+        b.iter(|| {
+            sway_modal(
+                black_box(&p),
+                black_box(FrequencyModel::Elastic),
+                black_box(25.0),
+                black_box(30e3),
+            )
+        })
     });
     g.bench_function("eq47_paper_expanded", |b| {
         b.iter(|| paper_eq47_omega_sq(black_box(&p), black_box(25.0), black_box(30e3)))

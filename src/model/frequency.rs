@@ -110,10 +110,11 @@ pub fn elastic_omega_sq(p: &CraneParams, lo: f64, m: f64) -> f64 {
     2.0 * c / (b + disc.sqrt())
 }
 
-/// Newton iterations of [`stretched_length`] at most. From z = lo the iteration converges
+/// Newton steps of [`stretched_length`] at most. From z = lo the iteration converges
 /// monotonically after its first step (the rope force is convex and increasing in z, see
-/// [`stretched_length`]); on the paper's range it reaches 1e-13 relative in 3 steps.
-pub const STRETCH_MAX_ITERATIONS: usize = 6;
+/// [`stretched_length`]); over 1e5..1e8 N/m, 1..150 t, 3..80 m it is at the root to 1e-12
+/// relative after 3 steps (test below), so the bound never truncates a valid case.
+pub const STRETCH_MAX_ITERATIONS: usize = 5;
 
 /// Length [m] of one hoist rope stretched by its share of the static load.
 ///
@@ -123,31 +124,33 @@ pub const STRETCH_MAX_ITERATIONS: usize = 6;
 /// k (l - lo); its vertical component carries half the weight:
 ///
 /// ```text
-/// f(z) = k (l - lo) z / l - m g / 2 = 0
+/// f(z)  = k (l - lo) z / l - m g / 2 = 0
 /// f'(z) = k (z^2 / l^2 + (l - lo) c^2 / l^3)
 /// ```
 ///
 /// Solved by Newton from z = lo. k (l - lo) z / l = k (z - lo z / l) is increasing and convex
 /// in z wherever the rope is taut (z / l is concave), so the first step lands at or beyond the
-/// root and the following steps descend onto it monotonically: a fixed small bound on the
-/// iterations is enough and nothing can oscillate. Runs every control cycle, hence no
-/// validation: for invalid inputs (k <= 0, non-finite values) the result is non-finite,
-/// never a panic, like the other closed forms.
+/// root and the following steps descend onto it monotonically: a small bound on the steps is
+/// enough and nothing can oscillate. The step is written with one division,
+/// dz = (e z - s l) l^2 / (z^2 l + e c^2) with e = l - lo and s = m g / (2k). It stops once a
+/// step is below 1e-9 z: Newton's error after such a step is of order its square (relative
+/// 1e-18 here; the curvature of f is tiny since c << z), far below rounding.
+///
+/// Runs every control cycle, hence no validation: for invalid inputs (k <= 0, non-finite
+/// values) the result is non-finite, never a panic, like the other closed forms.
 #[inline]
 pub fn stretched_length(p: &CraneParams, lo: f64, m: f64) -> f64 {
     let c = 0.5 * (p.d - p.w);
     let c2 = c * c;
-    let half_weight = 0.5 * m * p.g;
+    let s = 0.5 * m * p.g / p.k;
     let mut z = lo;
     for _ in 0..STRETCH_MAX_ITERATIONS {
-        let l2 = c2 + z * z;
-        let l = l2.sqrt();
-        let f = p.k * (l - lo) * z / l - half_weight;
-        let df = p.k * (z * z + (l - lo) * c2 / l) / l2;
-        let dz = f / df;
+        let l = (c2 + z * z).sqrt();
+        let e = l - lo;
+        let dz = (e * z - s * l) * l * l / (z * z * l + e * c2);
         z -= dz;
         // Converged, or the inputs were invalid (NaN): stop either way.
-        if dz.abs() <= 1e-13 * z.abs() || dz.is_nan() {
+        if dz.abs() <= 1e-9 * z.abs() || dz.is_nan() {
             break;
         }
     }
