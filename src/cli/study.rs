@@ -336,9 +336,10 @@ fn sweep(
                 "simulated (nonlinear model + FFT)",
                 pts.iter().map(|r| (x_of(r), r.sway_sim_period())).collect(),
             ),
+            // Drawn last, so on top: the stretched curve runs through the simulated points.
+            line("inextensible, Eq. 1", 2),
             line("elastic, Eq. 47 as published (unstretched lo)", 0),
             line("elastic, Eq. 47 on the stretched ropes (l_s)", 1),
-            line("inextensible, Eq. 1", 2),
         ],
     )?;
     Ok(())

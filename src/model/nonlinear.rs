@@ -296,7 +296,7 @@ pub fn lateral_offset(s: &State, u: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::model::linear::mass_stiffness;
-    use crate::model::{elastic_omega_sq, Frequencies};
+    use crate::model::{elastic_omega_sq, stretched_elastic_omega_sq, Frequencies};
 
     fn paper_crane(mass: f64) -> NonlinearModel {
         NonlinearModel::new(CraneParams::default(), mass).unwrap()
@@ -414,6 +414,18 @@ mod tests {
             assert!(
                 err < 0.01,
                 "{mass} kg {lo} m: simulated {simulated} s vs Eq. 47 {eq47} s"
+            );
+            // Eq. 47 on the statically stretched ropes closes most of that gap.
+            let stretched =
+                Frequencies::from_omega_sq(stretched_elastic_omega_sq(&p, lo, mass)).period;
+            let err_s = (simulated - stretched).abs() / stretched;
+            println!(
+                "free sway {mass} kg {lo} m: stretched Eq. 47 {stretched:.5} s ({:.3} %)",
+                err_s * 100.0
+            );
+            assert!(
+                err_s < 0.001 && err_s < err / 4.0,
+                "{mass} kg {lo} m: simulated {simulated} s vs stretched Eq. 47 {stretched} s"
             );
         }
     }
