@@ -133,7 +133,14 @@ mod tests {
         let p = CraneParams::default();
         let plant = NonlinearModel::new(p, m).unwrap();
         let mut s = plant.equilibrium(0.0, lo);
-        let mode = sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, m);
+        // The published Eq. 47 (at lo): the drift bounds below are about its frequency error.
+        let mode = sway_mode(
+            &p,
+            FrequencyModel::ElasticUnstretched,
+            EffectiveLength::Modal,
+            lo,
+            m,
+        );
         let mut obs = SwayObserver::default();
         obs.start(0.0, 0.0, mode.coupling);
         let mut tr = Trolley::at_rest(0.0);
