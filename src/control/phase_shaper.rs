@@ -106,6 +106,24 @@ impl SwayForecast {
         self.period0 + self.period_rate * t.clamp(0.0, self.ramp_end)
     }
 
+    /// Phase the swing runs through from now to `t` [s] from now [rad].
+    fn phase_to(&self, t: f64) -> f64 {
+        let tau = std::f64::consts::TAU;
+        let t = t.max(0.0);
+        let r = t.min(self.ramp_end);
+        let on_ramp = if self.period_rate.abs() > 1e-9 && r > 0.0 {
+            tau / self.period_rate * (self.period(r) / self.period0).ln()
+        } else {
+            tau * r / self.period0
+        };
+        let rest = (t - r) * tau / self.period(r);
+        if (on_ramp + rest).is_finite() {
+            on_ramp + rest
+        } else {
+            0.0
+        }
+    }
+
     /// The time D after `from` [s] at which the swing has run through `dphi` [rad] more.
     fn time_for_phase(&self, from: f64, dphi: f64) -> f64 {
         let tau = std::f64::consts::TAU;
@@ -135,39 +153,102 @@ impl SwayForecast {
 /// Rounds of the mean-delay shift (each re-solves the impulse times from the new start).
 const SHIFT_ROUNDS: usize = 3;
 
-/// The shaper: a ring of velocity increments scheduled for the coming cycles.
+/// One scheduled impulse: a velocity change due when the swing's phase reaches `due`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Pending {
+    due: f64,
+    dv: f64,
+}
+
+/// A fixed-capacity FIFO of pending impulses (one per cycle at most: no allocation after
+/// construction).
+#[derive(Debug, Clone)]
+struct Queue {
+    items: Vec<Pending>,
+    head: usize,
+    len: usize,
+}
+
+impl Queue {
+    fn new(capacity: usize) -> Self {
+        Self {
+            items: vec![Pending::default(); capacity.max(1)],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    /// Appends; when full (a cycle far shorter than the configured one), the new impulse
+    /// merges into the newest so no speed is ever lost.
+    fn push(&mut self, p: Pending) {
+        let cap = self.items.len();
+        if self.len == cap {
+            let last = (self.head + self.len - 1) % cap;
+            if let Some(it) = self.items.get_mut(last) {
+                it.dv += p.dv;
+            }
+            return;
+        }
+        let at = (self.head + self.len) % cap;
+        if let Some(it) = self.items.get_mut(at) {
+            *it = p;
+            self.len += 1;
+        }
+    }
+
+    /// Removes every impulse at the front that is due by `phase`; returns their sum.
+    fn pop_due(&mut self, phase: f64) -> f64 {
+        let cap = self.items.len();
+        let mut sum = 0.0;
+        while self.len > 0 {
+            let Some(front) = self.items.get(self.head).copied() else {
+                break;
+            };
+            if front.due > phase {
+                break;
+            }
+            sum += front.dv;
+            self.head = (self.head + 1) % cap;
+            self.len -= 1;
+        }
+        sum
+    }
+}
+
+/// The shaper: the pending impulses of every speed change not yet fully applied.
 #[derive(Debug, Clone)]
 pub struct PhaseShaper {
     kind: ShaperKind,
     impulses: PhaseImpulses,
-    /// Velocity increments [m/s] due in the coming grid slots; `head` is the current one.
-    slots: Vec<f64>,
-    head: usize,
-    h: f64,
+    /// One queue per impulse index (each is in due order).
+    queues: [Queue; 3],
+    /// The swing's accumulated phase [rad], from the frequency of every cycle.
+    phase: f64,
     delays: [f64; 3],
 }
 
 impl PhaseShaper {
     /// A shaper whose longest delay can be `max_delay` [s] (the longest period the settings
-    /// allow, for ZVD and EI, plus the mean-delay shift) on a grid of `h` [s].
+    /// allow, for ZVD and EI, plus the mean-delay shift) for a cycle of `h` [s].
     pub fn new(kind: ShaperKind, max_delay: f64, h: f64) -> Self {
         let h = if h.is_finite() && h > 0.0 { h } else { 0.01 };
-        let n = if kind == ShaperKind::None {
-            2.0
-        } else {
-            (max_delay / h).ceil() + 3.0
-        };
-        let n = if n.is_finite() && n > 2.0 {
+        let n = (max_delay / h).ceil() + 3.0;
+        let n = if n.is_finite() && n > 3.0 {
             n.min(1e6) as usize
         } else {
-            2
+            3
         };
+        let n = if kind == ShaperKind::None { 1 } else { n };
         Self {
             kind,
             impulses: phase_impulses(kind),
-            slots: vec![0.0; n],
-            head: 0,
-            h,
+            queues: [Queue::new(n), Queue::new(n), Queue::new(n)],
+            phase: 0.0,
             delays: [0.0; 3],
         }
     }
@@ -179,16 +260,17 @@ impl PhaseShaper {
 
     /// Forgets everything scheduled (a new start from a trolley at constant speed).
     pub fn clear(&mut self) {
-        self.slots.iter_mut().for_each(|s| *s = 0.0);
+        self.queues.iter_mut().for_each(Queue::clear);
+        self.phase = 0.0;
         self.delays = [0.0; 3];
     }
 
-    /// Whether increments are still scheduled (the shaped move is not finished).
+    /// Whether impulses are still pending (the shaped move is not finished).
     pub fn pending(&self) -> bool {
-        self.slots.iter().any(|s| s.abs() > 1e-12)
+        self.queues.iter().any(|q| q.len > 0)
     }
 
-    /// The delays [s] of the impulses of the last input change (for tests and plots).
+    /// The planned delays [s] of the impulses of the last speed change (for tests).
     pub fn delays(&self) -> [f64; 3] {
         self.delays
     }
@@ -206,58 +288,43 @@ impl PhaseShaper {
         }
     }
 
-    fn schedule(&mut self, dv: f64, delay: f64) {
-        let n = self.slots.len();
-        let pos = (delay / self.h).clamp(0.0, (n - 2) as f64);
-        let i = pos.floor();
-        let frac = pos - i;
-        let i = i as usize;
-        // Split between the two neighbouring slots: keeps the sum and the first moment.
-        if let Some(s) = self.slots.get_mut((self.head + i) % n) {
-            *s += dv * (1.0 - frac);
-        }
-        if let Some(s) = self.slots.get_mut((self.head + i + 1) % n) {
-            *s += dv * frac;
-        }
-    }
-
     /// One cycle: the operator's raw velocity change `dv` [m/s] over this cycle of `dt` [s]
-    /// goes in; the shaped acceleration for this cycle [m/s^2] comes out.
+    /// goes in, with this cycle's sway frequency `omega` [rad/s] and the forecast of the
+    /// coming ones; the shaped acceleration for this cycle [m/s^2] comes out.
     ///
-    /// Each raw change is split into the shaper's impulses, scheduled at the times at which
-    /// the swing will have run through the impulse phases with the frequency `forecast`
-    /// expects (a 40 m move lowered 15 -> 35 m keeps 2.2 % of its unshaped sway with UM-ZV,
-    /// against 8.8 % for the same shaper tuned to the period now). The impulses of every
-    /// change sum to the
-    /// change itself: the shaped move reaches exactly the operator's speeds. With
-    /// `mean_delay` > 0 [s] the whole impulse train is shifted so that its mean delay is
-    /// that value for every change: then the shaped move also ends exactly where the
-    /// operator's does, even while the period changes (a lowering move would otherwise
-    /// decelerate later than it accelerated and overrun by V x the change of the mean delay).
-    pub fn step(&mut self, dv: f64, dt: f64, forecast: &SwayForecast, mean_delay: f64) -> f64 {
-        let dt = if dt.is_finite() && dt > 0.0 {
-            dt
-        } else {
-            self.h
-        };
+    /// Each raw change is split into the shaper's impulses, each due when the swing's phase
+    /// (accumulated from the frequency of every cycle since, so exact whatever the hoist
+    /// does) has advanced by the impulse's phase. The impulses of a change sum to the change:
+    /// the shaped move reaches exactly the operator's speeds. With `mean_delay` > 0 [s] the
+    /// whole train is started later, as the `forecast` says, so that its mean delay is that
+    /// value for every change: then the shaped move also ends where the operator's does
+    /// while the period changes (a lowering move would otherwise decelerate later than it
+    /// accelerated and overrun by V x the change of the mean delay).
+    pub fn step(
+        &mut self,
+        dv: f64,
+        dt: f64,
+        omega: f64,
+        forecast: &SwayForecast,
+        mean_delay: f64,
+    ) -> f64 {
+        let dt = if dt.is_finite() && dt > 0.0 { dt } else { 1e-3 };
         if self.kind == ShaperKind::None {
-            return dv / dt;
+            return if dv.is_finite() { dv / dt } else { 0.0 };
         }
         let dv = if dv.is_finite() { dv } else { 0.0 };
+        let omega = if omega.is_finite() && omega > 0.0 {
+            omega
+        } else {
+            1.0
+        };
         if dv != 0.0 {
             self.schedule_change(dv, forecast, mean_delay);
         }
-        // Advance by the cycles this step covers (one, unless the cycle ran late).
-        let steps = ((dt / self.h).round() as usize).clamp(1, self.slots.len() - 1);
-        let n = self.slots.len();
-        let mut out = 0.0;
-        for _ in 0..steps {
-            if let Some(s) = self.slots.get_mut(self.head) {
-                out += *s;
-                *s = 0.0;
-            }
-            self.head = (self.head + 1) % n;
-        }
+        // Due by the middle of this cycle: applied over it.
+        let now = self.phase + 0.5 * omega * dt;
+        let out: f64 = self.queues.iter_mut().map(|q| q.pop_due(now)).sum();
+        self.phase += omega * dt;
         out / dt
     }
 
@@ -265,33 +332,24 @@ impl PhaseShaper {
         let imp = self.impulses;
         let mut shift = 0.0;
         let mut times = [0.0; 3];
-        let mut amps = [0.0; 3];
         for _ in 0..SHIFT_ROUNDS {
-            let mut sum_a = 0.0;
-            let mut sum_at = 0.0;
-            for i in 0..imp.count {
-                let t = if i == 0 {
-                    shift
-                } else {
-                    shift + forecast.time_for_phase(shift, imp.phases[i])
-                };
-                times[i] = t;
-                amps[i] = imp.amplitudes[i];
-                sum_a += amps[i];
-                sum_at += amps[i] * t;
-            }
-            if sum_a.abs() < 1e-6 {
-                amps = imp.amplitudes;
-                break;
-            }
-            amps.iter_mut().for_each(|a| *a /= sum_a);
             if mean_delay <= 0.0 {
                 break;
             }
-            shift = (shift + mean_delay - sum_at / sum_a).max(0.0);
+            let mut sum_at = 0.0;
+            for i in 0..imp.count {
+                times[i] = shift + forecast.time_for_phase(shift, imp.phases[i]);
+                sum_at += imp.amplitudes[i] * times[i];
+            }
+            shift = (shift + mean_delay - sum_at).max(0.0);
         }
+        let start = self.phase + forecast.phase_to(shift);
         for i in 0..imp.count {
-            self.schedule(dv * amps[i], times[i]);
+            times[i] = shift + forecast.time_for_phase(shift, imp.phases[i]);
+            self.queues[i].push(Pending {
+                due: start + imp.phases[i],
+                dv: dv * imp.amplitudes[i],
+            });
         }
         self.delays = times;
     }
@@ -387,7 +445,7 @@ pub(super) mod tests {
             }
             last = Some(mode);
             let forecast = SwayForecast::ramp(&mode, &mode_at(period(19.33)), 19.33 - t);
-            let shaped = sh.step(a * dt, dt, &forecast, mean);
+            let shaped = sh.step(a * dt, dt, mode.omega, &forecast, mean);
             let classic = cl.step([x, v, a], dt, mode.omega, 0.0);
             a1.step(&mode, shaped, dt);
             a2.step(&mode, classic[2], dt);
@@ -447,6 +505,7 @@ pub(super) mod tests {
                 };
                 let r = shaped_move(kind, &period, true);
                 let free = shaped_move(kind, &period, false);
+                eprintln!("{kind:?} {lowering} {:.4} {:.4} {:.3} {:.2}", r.follow, r.now, r.position_error, r.extra_time);
                 // Without the held mean delay the move overruns by metres.
                 assert!(free.position_error.abs() > 1.0, "{}", free.position_error);
                 assert!(

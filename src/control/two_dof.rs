@@ -280,6 +280,7 @@ impl TwoDof {
         let shaped = self.shaper.step(
             self.operator.velocity - before,
             dt,
+            mode.omega,
             &i.forecast,
             self.mean_delay,
         );
