@@ -12,6 +12,7 @@ pub mod estimator;
 pub mod frequency;
 pub mod io;
 pub mod limits;
+pub mod lqr;
 pub mod mass_filter;
 pub mod modal;
 pub mod modes;
