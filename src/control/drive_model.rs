@@ -46,6 +46,28 @@ impl LaggedTrolley {
             self.a
         }
     }
+
+    /// [`LaggedTrolley::step`] with the decay factor e^(-dt/lag) supplied by the caller
+    /// (`decay`), for loops that step many times with the same dt: the same arithmetic, so
+    /// the same result as `step` bit for bit (for lag <= 0 `decay` is unused).
+    #[inline]
+    pub fn step_decayed(&mut self, u: f64, lag: f64, dt: f64, decay: f64) -> f64 {
+        if lag <= 0.0 {
+            return self.step(u, lag, dt);
+        }
+        let d = self.a - u;
+        let e = decay;
+        let int1 = lag * (1.0 - e);
+        let dv = u * dt + d * int1;
+        self.x += self.v * dt + 0.5 * u * dt * dt + d * lag * (dt - int1);
+        self.v += dv;
+        self.a = u + d * e;
+        if dt > 0.0 {
+            dv / dt
+        } else {
+            self.a
+        }
+    }
 }
 
 #[cfg(test)]
@@ -65,6 +87,22 @@ mod tests {
         // v = u (t - lag (1 - e^(-t/lag))) from rest.
         let expect_v = 0.5 * (1.0 - 0.1 * (1.0 - (-10.0f64).exp()));
         assert!((one.v - expect_v).abs() < 1e-12, "{}", one.v);
+    }
+
+    #[test]
+    fn step_decayed_is_step_bit_for_bit() {
+        let mut a = LaggedTrolley {
+            x: 1.0,
+            v: 0.3,
+            a: -0.2,
+        };
+        let mut b = a;
+        let e = (-0.025f64 / 0.1).exp();
+        for k in 0..100 {
+            let u = 0.45 * (k as f64 * 0.1).cos();
+            assert_eq!(a.step(u, 0.1, 0.025), b.step_decayed(u, 0.1, 0.025, e));
+        }
+        assert_eq!(a, b);
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub mod lqr;
 pub mod mass_filter;
 pub mod modal;
 pub mod modes;
+pub mod planner;
 pub mod settings;
 pub mod shaper;
 pub mod ssc;

@@ -69,6 +69,20 @@ impl Oscillator {
         self.rate = w * (q * c - d * s);
     }
 
+    /// [`Oscillator::step`] with sin(w dt) and cos(w dt) supplied by the caller (`sin_wdt`,
+    /// `cos_wdt`), for loops that step many times with the same mode and step: the same
+    /// arithmetic, so the same result as `step` bit for bit.
+    #[inline]
+    pub fn step_rotated(&mut self, mode: &ModeParams, a: f64, sin_wdt: f64, cos_wdt: f64) {
+        let w = mode.omega;
+        let particular = -mode.coupling * a / (w * w);
+        let (s, c) = (sin_wdt, cos_wdt);
+        let d = self.phi - particular;
+        let q = self.rate / w;
+        self.phi = particular + d * c + q * s;
+        self.rate = w * (q * c - d * s);
+    }
+
     /// The mode changed from `from` to `to` (hoisting, or a new model mass): keep the modal
     /// momentum mu phi' continuous. The angle is continuous anyway.
     pub fn remode(&mut self, from: &ModeParams, to: &ModeParams) {
@@ -120,6 +134,22 @@ mod tests {
         assert!((o.phi - peak).abs() < 1e-12, "{} vs {peak}", o.phi);
         o.step(&MODE, a, 0.5 * MODE.period());
         assert!(o.phi.abs() < 1e-12 && o.rate.abs() < 1e-12);
+    }
+
+    #[test]
+    fn step_rotated_is_step_bit_for_bit() {
+        let mut a = Oscillator {
+            phi: 0.013,
+            rate: -0.004,
+        };
+        let mut b = a;
+        let (s, c) = (MODE.omega * 0.025).sin_cos();
+        for k in 0..100 {
+            let acc = 0.45 * (k as f64 * 0.1).sin();
+            a.step(&MODE, acc, 0.025);
+            b.step_rotated(&MODE, acc, s, c);
+        }
+        assert_eq!(a, b);
     }
 
     #[test]

@@ -1,0 +1,279 @@
+//! The planner's prediction: the plan's command through the nominal drive lag
+//! ([`LaggedTrolley`]) driving the sway oscillator ([`Oscillator`]) with the step's mean
+//! trolley acceleration, the mode following the rope-length forecast (with `remode` at
+//! every mode change) - the same models the controller runs as its reference.
+//!
+//! Time grid: t_k = k h. The rope-length forecast does not depend on the trolley, so the
+//! mode of every cell (`CELL_STEPS` grid steps) is computed once per plan, with
+//! sin/cos(w h), sin/cos(w H) (H = cell length) and e^(-h/lag), e^(-H/lag); a simulation is
+//! then a cheap loop. Each step holds the command at its exact mean over the step (the
+//! command is piecewise linear, its integral is closed-form), which is what a controller
+//! sending [`Plan::command_mean`] does. Where nothing happens (the command constant and the
+//! lag settled: 10 lag times after the last corner) one step spans up to the next corner or
+//! the next cell boundary: both models are exact for a held input.
+
+use crate::control::drive_model::LaggedTrolley;
+use crate::control::modal::{ModeParams, Oscillator};
+
+use super::plan::Plan;
+use super::PlanError;
+
+/// Grid steps per mode cell.
+pub(crate) const CELL_STEPS: u64 = 4;
+/// Most mode cells of a forecast; a hoist lasting longer is taken to stop there.
+pub(crate) const MAX_CELLS: usize = 8192;
+/// The lag counts as settled this many lag times after a corner of the command.
+const SETTLE_LAGS: f64 = 10.0;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Cell {
+    pub mode: ModeParams,
+    sin_h: f64,
+    cos_h: f64,
+    sin_c: f64,
+    cos_c: f64,
+}
+
+impl Cell {
+    fn new(mode: ModeParams, h: f64, hc: f64) -> Self {
+        let (sin_h, cos_h) = (mode.omega * h).sin_cos();
+        let (sin_c, cos_c) = (mode.omega * hc).sin_cos();
+        Self {
+            mode,
+            sin_h,
+            cos_h,
+            sin_c,
+            cos_c,
+        }
+    }
+}
+
+/// Simulation state on the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SimState {
+    /// Grid index: t = k h.
+    pub k: u64,
+    pub trolley: LaggedTrolley,
+    pub osc: Oscillator,
+}
+
+/// The rope-length forecast and the per-cell modes of one plan.
+#[derive(Debug, Clone)]
+pub(crate) struct Grid {
+    pub h: f64,
+    pub lag: f64,
+    decay_h: f64,
+    decay_c: f64,
+    window: f64,
+    cells: Vec<Cell>,
+    tail: Cell,
+    /// Start length, signed hoist rate, and when the hoist reaches its target [s].
+    lo0: f64,
+    rate: f64,
+    hoist_end: f64,
+    /// Shortest period over the forecast [s].
+    pub min_period: f64,
+    /// The mode at the start length: the start sway is given in it.
+    start_mode: ModeParams,
+}
+
+impl Grid {
+    pub fn new(h: f64, lag: f64) -> Self {
+        let placeholder = ModeParams {
+            omega: 1.0,
+            coupling: 1.0,
+            modal_mass: 1.0,
+        };
+        Self {
+            h,
+            lag,
+            decay_h: if lag > 0.0 { (-h / lag).exp() } else { 0.0 },
+            decay_c: if lag > 0.0 {
+                (-h * CELL_STEPS as f64 / lag).exp()
+            } else {
+                0.0
+            },
+            window: SETTLE_LAGS * lag,
+            cells: Vec::with_capacity(MAX_CELLS),
+            tail: Cell::new(placeholder, h, h * CELL_STEPS as f64),
+            lo0: 0.0,
+            rate: 0.0,
+            hoist_end: 0.0,
+            min_period: f64::INFINITY,
+            start_mode: placeholder,
+        }
+    }
+
+    fn cell_len(&self) -> f64 {
+        self.h * CELL_STEPS as f64
+    }
+
+    /// Forecast: from `lo0`, toward `target` at `speed` (constant length when `None`).
+    pub fn build(
+        &mut self,
+        lo0: f64,
+        hoist: Option<(f64, f64)>,
+        mode_of: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<(), PlanError> {
+        let get = |lo: f64| {
+            let m = mode_of(lo);
+            if m.is_valid() {
+                Ok(m)
+            } else {
+                Err(PlanError::InvalidMode { rope_length: lo })
+            }
+        };
+        self.cells.clear();
+        self.lo0 = lo0;
+        self.rate = 0.0;
+        self.hoist_end = 0.0;
+        let (h, hc) = (self.h, self.cell_len());
+        let mut lo_end = lo0;
+        if let Some((target, speed)) = hoist {
+            let dist = target - lo0;
+            if speed > 0.0 && dist != 0.0 {
+                let duration = dist.abs() / speed;
+                let n = ((duration / hc).ceil() as usize).clamp(1, MAX_CELLS);
+                self.rate = speed * dist.signum();
+                self.hoist_end = duration.min(n as f64 * hc);
+                lo_end = self.length_at(self.hoist_end);
+                for c in 0..n {
+                    let lo = self.length_at((c as f64 + 0.5) * hc);
+                    self.cells.push(Cell::new(get(lo)?, h, hc));
+                }
+            }
+        }
+        self.tail = Cell::new(get(lo_end)?, h, hc);
+        let start = get(lo0)?;
+        self.start_mode = start;
+        self.min_period = self
+            .cells
+            .iter()
+            .map(|c| c.mode.period())
+            .fold(self.tail.mode.period().min(start.period()), f64::min);
+        Ok(())
+    }
+
+    /// The forecast rope length at `t` [m].
+    pub fn length_at(&self, t: f64) -> f64 {
+        self.lo0 + self.rate * t.clamp(0.0, self.hoist_end)
+    }
+
+    /// The mode the prediction uses at time `t`.
+    pub fn mode_at(&self, t: f64) -> ModeParams {
+        self.cell_of_k((t.max(0.0) / self.h) as u64).mode
+    }
+
+    #[inline]
+    fn cell_of_k(&self, k: u64) -> &Cell {
+        let c = (k / CELL_STEPS) as usize;
+        self.cells.get(c).unwrap_or(&self.tail)
+    }
+
+    /// Grid index of the first grid point at or after `t`.
+    pub fn ceil_k(&self, t: f64) -> u64 {
+        (t / self.h).ceil().max(0.0) as u64
+    }
+
+    /// Grid index of the last grid point at or before `t`.
+    pub fn floor_k(&self, t: f64) -> u64 {
+        (t / self.h).floor().max(0.0) as u64
+    }
+
+    /// Holds `u` from grid point `s.k` to `k1`, crossing cell boundaries with `remode`.
+    #[inline]
+    fn advance(&self, s: &mut SimState, u: f64, k1: u64) {
+        let n_cells = self.cells.len() as u64;
+        while s.k < k1 {
+            let c = s.k / CELL_STEPS;
+            let (cell, boundary) = if c < n_cells {
+                (&self.cells[c as usize], (c + 1) * CELL_STEPS)
+            } else {
+                (&self.tail, u64::MAX)
+            };
+            let k_next = k1.min(boundary);
+            let m = k_next - s.k;
+            if m == 1 {
+                let a = s.trolley.step_decayed(u, self.lag, self.h, self.decay_h);
+                s.osc.step_rotated(&cell.mode, a, cell.sin_h, cell.cos_h);
+            } else if m == CELL_STEPS {
+                let dt = self.cell_len();
+                let a = s.trolley.step_decayed(u, self.lag, dt, self.decay_c);
+                s.osc.step_rotated(&cell.mode, a, cell.sin_c, cell.cos_c);
+            } else {
+                let dt = m as f64 * self.h;
+                let a = s.trolley.step(u, self.lag, dt);
+                s.osc.step(&cell.mode, a, dt);
+            }
+            s.k = k_next;
+            if k_next == boundary {
+                let next = self.cell_of_k(k_next);
+                s.osc.remode(&cell.mode, &next.mode);
+            }
+        }
+    }
+
+    /// Runs `plan` from `from` to grid point `k_stop`. With `snapshot = Some(k)`, also
+    /// returns the state at grid point k (when k lies in the run).
+    pub fn run(
+        &self,
+        plan: &Plan,
+        from: SimState,
+        k_stop: u64,
+        snapshot: Option<u64>,
+    ) -> (SimState, Option<SimState>) {
+        let (corners, n) = plan.corners();
+        let h = self.h;
+        let mut s = from;
+        if s.k == 0 {
+            // The start sway is in the start length's mode; the first cell's mode is
+            // sampled half a cell later.
+            s.osc.remode(&self.start_mode, &self.cell_of_k(0).mode);
+        }
+        let mut snap = None;
+        if snapshot == Some(s.k) {
+            snap = Some(s);
+        }
+        let mut t = s.k as f64 * h;
+        let mut f_prev = plan.command_integral(t);
+        // The start is a corner (the lag state is whatever it is).
+        let mut last = if s.k == 0 { 0.0 } else { f64::NEG_INFINITY };
+        let mut ci = 0;
+        while s.k < k_stop {
+            while ci < n && corners[ci] <= t {
+                last = corners[ci];
+                ci += 1;
+            }
+            let next = if ci < n { corners[ci] } else { f64::INFINITY };
+            let mut k_end = s.k + 1;
+            if t >= last + self.window {
+                let kn = if next.is_finite() {
+                    self.floor_k(next)
+                } else {
+                    k_stop
+                };
+                // A long step only over a constant command (not a long ramp).
+                let flat = !next.is_finite()
+                    || (plan.command(0.5 * (t + next)) - plan.command(t)).abs() <= 1e-12;
+                if flat {
+                    k_end = kn.min(k_stop).max(s.k + 1);
+                }
+            }
+            if let Some(ks) = snapshot {
+                if ks > s.k && ks < k_end {
+                    k_end = ks;
+                }
+            }
+            let t_end = k_end as f64 * h;
+            let f_next = plan.command_integral(t_end);
+            let u = (f_next - f_prev) / (t_end - t);
+            self.advance(&mut s, u, k_end);
+            f_prev = f_next;
+            t = t_end;
+            if snapshot == Some(s.k) {
+                snap = Some(s);
+            }
+        }
+        (s, snap)
+    }
+}
