@@ -151,8 +151,10 @@ fn default_trolley_acceleration() -> f64 {
 fn default_trolley_speed() -> f64 {
     3.5
 }
+/// 0.1 s: a typical trolley drive's current/speed loop seen from the acceleration command
+/// (and the controller's nominal `drive_lag`).
 fn default_trolley_lag() -> f64 {
-    0.05
+    0.1
 }
 
 impl Default for TrolleySection {
@@ -248,6 +250,12 @@ pub struct OperatorSection {
     /// cycling at a divisor of it sees every phase change on a cycle boundary.
     #[serde(default = "default_quantum")]
     pub time_quantum: f64,
+    /// Every travel of the program is a positioning (target) move: the PLC publishes the
+    /// travel's end point as the target with the positioning bit set, its joystick demand
+    /// stays 0, and its own fallback drives the same trapezoid when the anti-sway is not
+    /// ACTIVE. `false`: joystick moves (the demand is the trapezoid's acceleration).
+    #[serde(default)]
+    pub positioning: bool,
     pub steps: Vec<Step>,
 }
 
@@ -269,6 +277,9 @@ pub struct Step {
     pub hoist: Option<HoistMove>,
     /// Suspended mass from the start of this step [kg]: a container picked up or set down.
     pub mass: Option<f64>,
+    /// This step's travel is a positioning (target) move (see `operator.positioning`).
+    #[serde(default)]
+    pub positioning: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -562,7 +573,7 @@ travel = { distance = 40.0, speed = 3.0, acceleration = 0.5 }
         assert_eq!(s.simulation.physics_step, 1e-3);
         assert_eq!(s.simulation.cycle_period, 1e-2);
         assert!(s.sensor.present);
-        assert_eq!(s.trolley.lag, 0.05);
+        assert_eq!(s.trolley.lag, 0.1);
     }
 
     #[test]
