@@ -32,6 +32,8 @@ pub const AT_REST_SPEED: f64 = 0.01;
 pub enum ControlError {
     #[error(transparent)]
     Setting(#[from] SettingError),
+    #[error("controller.lqr: {0}")]
+    Lqr(#[from] super::lqr::LqrError),
     #[error("crane parameters: {0}")]
     Crane(#[from] ModelError),
     #[error(
@@ -196,7 +198,7 @@ impl Controller {
             last_mode: None,
             frozen_delay: 0.0,
             accel_alpha: FirstOrder::new(),
-            two_dof: TwoDof::new(&settings, t_max, cycle_period),
+            two_dof: TwoDof::new(&settings, t_max, cycle_period)?,
             model_mass: 0.0,
             hoist_rate: 0.0,
             previous_length: f64::NAN,

@@ -250,6 +250,8 @@ pub struct ControllerSettings {
     pub error_fade_time: f64,
     /// Positioning (target) mode.
     pub positioning: PositioningSettings,
+    /// LQR weights of the `lqr` feedback law.
+    pub lqr: crate::control::lqr::LqrWeights,
     /// Sway frequency formula recomputed every cycle: `elastic` (Eq. 47, cable length and
     /// filtered load-cell mass) or `rigid` (Eq. 1, cable length only).
     pub frequency_model: FrequencyModel,
@@ -314,6 +316,7 @@ impl Default for ControllerSettings {
             drive_lag: 0.1,
             error_fade_time: 1.0,
             positioning: PositioningSettings::default(),
+            lqr: crate::control::lqr::LqrWeights::default(),
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
             gain: 0.6,
@@ -465,6 +468,7 @@ impl ControllerSettings {
             return Err(err("controller.drive_lag", "in [0, 2] s", self.drive_lag));
         }
         positive("controller.error_fade_time", self.error_fade_time)?;
+        self.lqr.validate()?;
         let p = &self.positioning;
         open(
             "controller.positioning.speed",

@@ -25,6 +25,7 @@
 use super::delay_line::DelayLine;
 use super::drive_model::LaggedTrolley;
 use super::estimator::ObserverGains;
+use super::lqr::{GainTable, LqrError};
 use super::frequency::SwayMode;
 use super::modal::{ModeParams, Oscillator};
 use super::modal_observer::ModalObserver;
@@ -36,6 +37,9 @@ use super::ssc::{correction, OperatorMotion, Tracking, REST_DEMAND_DEADBAND};
 /// finished (the fade to whole-sway feedback may start).
 const REST_SPEED: f64 = 1e-3;
 const REST_ACCELERATION: f64 = 1e-4;
+
+/// An operator speed below this [m/s] with no demand is zero (ends the residue bleed).
+const SPEED_SNAP: f64 = 1e-6;
 
 /// Time constant over which speed held back by the jerk limit is paid back [s].
 const DEBT_PAYBACK_TIME: f64 = 0.2;
@@ -111,13 +115,25 @@ pub struct TwoDof {
     /// [e, e', e''] for the SSC law.
     errors: DelayLine<3>,
     started: bool,
+    /// The LQR gain table (`lqr` law only).
+    lqr: Option<GainTable>,
 }
 
 impl TwoDof {
     /// Builds the law; `longest_period` [s] sizes the shaper and delay histories.
-    pub fn new(settings: &ControllerSettings, longest_period: f64, cycle_period: f64) -> Self {
+    pub fn new(
+        settings: &ControllerSettings,
+        longest_period: f64,
+        cycle_period: f64,
+    ) -> Result<Self, LqrError> {
         let s = settings;
-        Self {
+        let lqr = if s.feedback_law == FeedbackLaw::Lqr {
+            Some(GainTable::new(s.lqr)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            lqr,
             law: s.feedback_law,
             drive_lag: s.drive_lag,
             fade_time: s.error_fade_time,
@@ -149,7 +165,7 @@ impl TwoDof {
                 [0.0; 3],
             ),
             started: false,
-        }
+        })
     }
 
     /// Back to the power-on state.
@@ -231,6 +247,19 @@ impl TwoDof {
                 );
                 (a, tau, c.position)
             }
+            FeedbackLaw::Lqr if self.lqr.is_some() => {
+                let xi = [
+                    i.x - self.reference.x,
+                    i.v - self.reference.v,
+                    e / b,
+                    e_rate / b,
+                ];
+                let a = self
+                    .lqr
+                    .as_ref()
+                    .map_or(0.0, |t| t.feedback(mode.omega, &xi));
+                (a, 0.0, self.reference.x - i.x)
+            }
             FeedbackLaw::None | FeedbackLaw::Lqr => {
                 let a = self
                     .tracking
@@ -268,6 +297,10 @@ impl TwoDof {
             .advance(self.previous_demand, dt, self.max_speed);
         self.operator
             .bleed_residue(self.previous_demand, dt, self.rest_speed);
+        if self.operator.velocity.abs() < SPEED_SNAP && i.demand.abs() <= REST_DEMAND_DEADBAND {
+            // The bleed decays for ever; below this it is over.
+            self.operator.velocity = 0.0;
+        }
         self.previous_demand = i.demand;
         // Hold the mean delay of the slowest period the move will see; it may grow during
         // a move (an unannounced hoist), never shrink until the move is over.

@@ -84,6 +84,7 @@ impl Settings {
                     ControlError::CableRangeBelowReeving { .. } => "controller.cable_length_min",
                     ControlError::CyclePeriod(_) => "cycle.period_ms",
                     ControlError::NoRoot { .. } => "controller.gain",
+                    ControlError::Lqr(_) => "controller.lqr",
                 };
                 issues.push(key, e.to_string());
             }
