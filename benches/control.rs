@@ -1,10 +1,16 @@
-//! `Controller::step` cost per cycle (criterion). Baseline in the same run: one Eq. 47
-//! evaluation, the cheapest thing the cycle must do anyway.
+//! `Controller::step` cost per cycle and the target-mode planner's cost per plan
+//! (criterion). Baseline in the same run: one Eq. 47 evaluation, the cheapest thing the cycle
+//! must do anyway.
 
 use std::hint::black_box;
 
-use antisway::control::{Controller, ControllerInputs, ControllerSettings, ShaperKind, SwaySource};
-use antisway::model::{elastic_omega_sq, CraneParams};
+use antisway::control::frequency::sway_mode;
+use antisway::control::modal::{ModeParams, Oscillator};
+use antisway::control::planner::{HoistForecast, PlanLimits, PlanStart, Planner, PlannerSettings};
+use antisway::control::{
+    Controller, ControllerInputs, ControllerSettings, EffectiveLength, ShaperKind, SwaySource,
+};
+use antisway::model::{elastic_omega_sq, CraneParams, FrequencyModel};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn inputs(k: usize) -> ControllerInputs {
@@ -64,7 +70,62 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    plans(&mut g, &p);
     g.finish();
+}
+
+/// One plan: from rest 40 m at 25 m / 50 t (the typical move); the same while hoisting
+/// 15 -> 35 m at 1 m/s (a mode per 0.1 s of hoisting); a replan mid-acceleration (the sway
+/// of the first pulse to cancel); a shaped stop from cruise.
+fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, p: &CraneParams) {
+    let p = *p;
+    let mode = move |lo: f64| -> ModeParams {
+        sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, 50e3).params()
+    };
+    let mut planner = Planner::new(PlannerSettings::default(), PlanLimits::default()).unwrap();
+    let rest = PlanStart::at_rest(0.0, 25.0);
+    g.bench_function("plan_40m_25m", |b| {
+        b.iter(|| black_box(planner.plan(black_box(&rest), black_box(40.0), &mode)))
+    });
+    let hoisting = PlanStart {
+        hoist: Some(HoistForecast {
+            target: 35.0,
+            speed: 1.0,
+        }),
+        ..PlanStart::at_rest(0.0, 15.0)
+    };
+    g.bench_function("plan_40m_hoist_15_35", |b| {
+        b.iter(|| black_box(planner.plan(black_box(&hoisting), black_box(40.0), &mode)))
+    });
+    // 4 s into the 40 m move: between the two acceleration pulses, 1.5 m/s, 74 mrad of sway.
+    let mid = PlanStart {
+        trolley: antisway::control::drive_model::LaggedTrolley {
+            x: 3.2656,
+            v: 1.5,
+            a: 0.0,
+        },
+        command: 0.0,
+        sway: Oscillator {
+            phi: -0.07366,
+            rate: -0.00899,
+        },
+        rope_length: 25.0,
+        hoist: None,
+    };
+    g.bench_function("plan_replan_mid_acceleration", |b| {
+        b.iter(|| black_box(planner.plan(black_box(&mid), black_box(30.0), &mode)))
+    });
+    let cruise = PlanStart {
+        trolley: antisway::control::drive_model::LaggedTrolley {
+            x: 17.0,
+            v: 3.0,
+            a: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    g.bench_function("shaped_stop_from_cruise", |b| {
+        b.iter(|| black_box(planner.shaped_stop(black_box(&cruise), &mode)))
+    });
 }
 
 criterion_group!(benches, bench);

@@ -77,18 +77,43 @@ pub(crate) struct PairShape {
 
 const SCAN: usize = 24;
 
-impl PairShape {
-    fn pulse(&self, width: f64) -> Pulse {
-        Pulse::jerk_limited(0.0, self.sign, self.level, self.jerk, width)
+/// [`PairShape`] with what every transform of it shares.
+struct Shape<'a> {
+    s: &'a PairShape,
+    ramp: f64,
+    /// sign level (1 - e^(-i w ramp)) / (i w ramp) / (i w): G(p) for p >= ramp is this
+    /// times (1 - e^(-i w p)).
+    k: C,
+}
+
+impl<'a> Shape<'a> {
+    fn new(s: &'a PairShape) -> Self {
+        let ramp = if s.jerk.is_finite() { s.level / s.jerk } else { 0.0 };
+        let k = unit_box(s.omega, ramp) * (s.sign * s.level) / C::new(0.0, s.omega);
+        Self { s, ramp, k }
     }
 
-    fn g(&self, width: f64) -> C {
-        pulse_transform(&self.pulse(width), self.omega, 0.0)
+    fn pulse(&self, width: f64) -> Pulse {
+        Pulse::jerk_limited(0.0, self.s.sign, self.s.level, self.s.jerk, width)
     }
+
+    /// Transform of the pulse of `width` starting at 0.
+    #[inline]
+    fn g(&self, width: f64) -> C {
+        if width >= self.ramp {
+            let (sn, cs) = (self.s.omega * width).sin_cos();
+            self.k * C::new(1.0 - cs, sn)
+        } else {
+            pulse_transform(&self.pulse(width), self.s.omega, 0.0)
+        }
+    }
+}
+
+impl PairShape {
 
     /// Solves G(p1) + e^(-i w d) G(total - p1) = z for (p1, d), d >= duration of the first
     /// pulse; of all roots, the one whose pair ends first. `None`: no root.
-    fn roots(&self, z: C, table: &[(C, C); SCAN + 1]) -> Option<(f64, f64, f64, bool)> {
+    fn roots(&self, sh: &Shape<'_>, z: C, table: &[(C, C); SCAN + 1]) -> Option<(f64, f64, f64, bool)> {
         let period = std::f64::consts::TAU / self.omega;
         let h = |g1: C, g2: C| (z - g1).norm_sqr() - g2.norm_sqr();
         let mut best: Option<(f64, f64, f64, bool)> = None;
@@ -97,30 +122,48 @@ impl PairShape {
         for i in 1..=SCAN {
             let cur = h(table[i].0, table[i].1);
             if prev == 0.0 || prev.signum() != cur.signum() {
-                // Bisection in [p_{i-1}, p_i].
+                // Illinois (regula falsi that halves the stale end) in [p_{i-1}, p_i].
                 let (mut a, mut b) = ((i - 1) as f64 * step, i as f64 * step);
-                let mut fa = prev;
-                for _ in 0..30 {
-                    let m = 0.5 * (a + b);
-                    let fm = h(self.g(m), self.g(self.total - m));
-                    if (fm <= 0.0) == (fa <= 0.0) {
+                let (mut fa, mut fb) = (prev, cur);
+                let mut side = 0;
+                for _ in 0..40 {
+                    if fa == fb || (b - a).abs() <= 1e-12 * self.total {
+                        break;
+                    }
+                    let m = (a * fb - b * fa) / (fb - fa);
+                    let fm = h(sh.g(m), sh.g(self.total - m));
+                    if fm == 0.0 {
+                        a = m;
+                        b = m;
+                        break;
+                    }
+                    if (fm < 0.0) == (fb < 0.0) {
+                        b = m;
+                        fb = fm;
+                        if side == -1 {
+                            fa *= 0.5;
+                        }
+                        side = -1;
+                    } else {
                         a = m;
                         fa = fm;
-                    } else {
-                        b = m;
+                        if side == 1 {
+                            fb *= 0.5;
+                        }
+                        side = 1;
                     }
                 }
-                let p1 = 0.5 * (a + b);
-                let g2 = self.g(self.total - p1);
-                let dmin = self.pulse(p1).duration();
+                let p1 = if fa.abs() < fb.abs() { a } else { b };
+                let g2 = sh.g(self.total - p1);
+                let dmin = sh.pulse(p1).duration();
                 let d = if g2.norm() < 1e-12 * z.norm().max(1e-300) {
                     dmin
                 } else {
-                    let ratio = (z - self.g(p1)) / g2;
+                    let ratio = (z - sh.g(p1)) / g2;
                     let d0 = (-ratio.arg() / self.omega).rem_euclid(period);
                     d0 + ((dmin - d0) / period).ceil().max(0.0) * period
                 };
-                let end = d + self.pulse(self.total - p1).duration();
+                let end = d + sh.pulse(self.total - p1).duration();
                 // An (almost) empty second pulse leaves d undetermined, an empty first one
                 // makes a free start redundant with d: such roots only when nothing else.
                 let edge = 0.02 * self.total;
@@ -138,11 +181,11 @@ impl PairShape {
         best
     }
 
-    fn table(&self) -> [(C, C); SCAN + 1] {
+    fn table(&self, sh: &Shape<'_>) -> [(C, C); SCAN + 1] {
         let step = self.total / SCAN as f64;
         let mut t = [(C::new(0.0, 0.0), C::new(0.0, 0.0)); SCAN + 1];
         for (i, e) in t.iter_mut().enumerate() {
-            e.0 = self.g(i as f64 * step);
+            e.0 = sh.g(i as f64 * step);
         }
         for i in 0..=SCAN {
             t[i].1 = t[SCAN - i].0;
@@ -157,13 +200,14 @@ impl PairShape {
         if !(self.total > 0.0 && self.omega > 0.0 && y.re.is_finite() && y.im.is_finite()) {
             return None;
         }
-        let table = self.table();
+        let sh = Shape::new(self);
+        let table = self.table(&sh);
         let period = std::f64::consts::TAU / self.omega;
         let steps = if allow_delay { 32 } else { 0 };
         for j in 0..=steps {
             let s = start + period * j as f64 / 32.0;
             let z = y * C::from_polar(1.0, self.omega * (s - t0));
-            if let Some((p1, d, end, degenerate)) = self.roots(z, &table) {
+            if let Some((p1, d, end, degenerate)) = self.roots(&sh, z, &table) {
                 if degenerate && j < steps {
                     continue;
                 }
@@ -197,6 +241,23 @@ mod tests {
         }
         let exact = pulse_transform(&p, omega, t0);
         assert!((num - exact).norm() < 1e-8, "{num} vs {exact}");
+    }
+
+    #[test]
+    fn fast_transform_matches_the_general_one() {
+        let shape = PairShape {
+            sign: -1.0,
+            level: 0.45,
+            jerk: 4.0,
+            total: 5.0,
+            omega: 0.6,
+            empty_first_ok: true,
+        };
+        let sh = Shape::new(&shape);
+        for w in [0.05, 0.1, 0.2, 1.0, 3.3] {
+            let general = pulse_transform(&sh.pulse(w), 0.6, 0.0);
+            assert!((sh.g(w) - general).norm() < 1e-12, "{w}");
+        }
     }
 
     #[test]

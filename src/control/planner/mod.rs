@@ -461,11 +461,7 @@ impl Planner {
         );
         let (u0, t_r) = release.release();
         Base {
-            state: SimState {
-                k: 0,
-                trolley: start.trolley,
-                osc: start.sway,
-            },
+            state: self.grid.start_state(start.trolley, start.sway),
             release,
             v_eff: start.trolley.v + self.lag() * start.trolley.a + 0.5 * u0 * t_r,
             t_r,
@@ -659,15 +655,40 @@ impl Planner {
     /// `from`): the closed-form pair for the sway actually left, t2 from the rest position,
     /// iterated. `None` when the stop would have to start before the speed change ends or
     /// no pair cancels the sway (a small stop falls back to the symmetric pair).
-    fn full_stop(&self, start: &PlanStart, b: &Base, target: f64, mut m: Moves, plan_a: &Plan, from: SimState) -> Option<Moves> {
+    fn full_stop(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        target: f64,
+        mut m: Moves,
+        plan_a: &Plan,
+        from: SimState,
+    ) -> Option<Moves> {
         let end_a = self.end_a(b, &m);
         let slack = 0.5 * POSITION_TOLERANCE / m.v.abs();
+        // t2 for the current (p3, d2), if the stop can start then.
+        let place = |m: &mut Moves| {
+            let t2 = self.t2_for(start, plan_a, m, target);
+            let ok = t2 >= end_a - slack && t2 <= MAX_DURATION;
+            m.t2 = t2.max(end_a);
+            ok
+        };
+        let mut good: Option<Moves> = None;
+        let mut last_move = f64::INFINITY;
         for _ in 0..3 {
-            m.t2 = self.t2_for(start, plan_a, &m, target);
-            if !(m.t2 >= end_a - slack && m.t2 <= MAX_DURATION) {
-                return None;
+            let before = m.t2;
+            if !place(&mut m) {
+                break;
             }
-            m.t2 = m.t2.max(end_a);
+            // The sway and the position are coupled through t2: stop iterating when t2
+            // does not settle (Newton handles the coupling from the last good values).
+            if good.is_some() {
+                let moved = (m.t2 - before).abs();
+                if moved > 0.5 * last_move {
+                    break;
+                }
+                last_move = moved;
+            }
             let t_mid = m.t2 + 0.5 * self.half_period(m.t2) + 0.25 * m.pd;
             let r = self.residue(plan_a, from, t_mid);
             match self
@@ -677,24 +698,27 @@ impl Planner {
                 Some(p) if !p.degenerate => {
                     m.p3 = p.p1;
                     m.d2 = p.d;
+                    let mut placed = m;
+                    if place(&mut placed) {
+                        good = Some(placed);
+                    }
                 }
                 // A small stop (the speed change ends near the target) may find no root
                 // for the little sway left: symmetric, Newton does the rest.
-                None if m.pd < SMALL_STOP => {
+                None if m.pd < SMALL_STOP && good.is_none() => {
                     m.p3 = 0.5 * m.pd;
                     m.d2 = self.pair_half_period(m.t2, m.pd);
+                    let mut placed = m;
+                    if place(&mut placed) {
+                        good = Some(placed);
+                    }
                     break;
                 }
-                _ => return None,
+                // Iterating moved t2 where no pair fits: keep the last one that did.
+                _ => break,
             }
         }
-        m.t2 = self.t2_for(start, plan_a, &m, target);
-        if m.t2 >= end_a - slack {
-            m.t2 = m.t2.max(end_a);
-            Some(m)
-        } else {
-            None
-        }
+        good
     }
 
     /// The nominal route: the cruise speed for which the nominal move ends at the target
@@ -890,13 +914,19 @@ impl Planner {
         let (sd, pd) = (m.sd, m.pd);
         let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
         let half_t = self.half_period(m.t2);
-        let mut eval = |x: &[f64; 3], k: u64| {
+        let mut eval = |x: &[f64; 3], (k, prefix): (u64, SimState)| {
             let plan = self.with_pulses(&plan_a, &self.pair(x[0], sd, pd, x[2], x[1]));
-            let (s, _) = self.grid.run(&plan, from, k, None);
+            let (s, _) = self.grid.run(&plan, prefix, k, None);
             let w = self.grid.mode_at(k as f64 * self.grid.h).omega;
             [s.osc.phi, s.osc.rate / w, s.trolley.x - target]
         };
-        let key = |x: &[f64; 3]| self.grid.ceil_k(x[0] + x[1] + self.dur(pd - x[2]) + window);
+        // Per iteration: the evaluation time, and the state where the stop starts (the
+        // cruise before it is the same for every evaluation: the t2 difference is forward).
+        let key = |x: &[f64; 3]| {
+            let k = self.grid.ceil_k(x[0] + x[1] + self.dur(pd - x[2]) + window);
+            let ks = self.grid.floor_k(x[0]).max(from.k);
+            (k, self.grid.run(&plan_a, from, ks, None).0)
+        };
         let project = |x: &mut [f64; 3]| {
             x[0] = x[0].max(end_a);
             x[2] = x[2].clamp(0.0, pd);
@@ -1047,15 +1077,15 @@ impl Planner {
         if s.validate().is_err() {
             s.hoist = None;
         }
-        let b = self.base(&s);
-        let a_ff = self.a_ff();
-        let pa = b.v_eff.abs() / a_ff;
-        let sa = -b.v_eff.signum();
         let built = s.validate().is_ok()
             && self
                 .grid
                 .build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), mode)
                 .is_ok();
+        let b = self.base(&s);
+        let a_ff = self.a_ff();
+        let pa = b.v_eff.abs() / a_ff;
+        let sa = -b.v_eff.signum();
         if !built {
             // No usable mode: a plain stop at a_ff.
             let mut plan = self.with_pulses(&b.release, &[self.pulse(b.t_r, sa, pa)]);

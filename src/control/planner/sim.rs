@@ -154,6 +154,19 @@ impl Grid {
         Ok(())
     }
 
+    /// The simulation state at t = 0 from the start's trolley and sway: the sway is given
+    /// in the start length's mode, the first cell's mode is sampled half a cell later, so
+    /// the modal momentum is carried over.
+    pub fn start_state(&self, trolley: LaggedTrolley, sway: Oscillator) -> SimState {
+        let mut osc = sway;
+        osc.remode(&self.start_mode, &self.cell_of_k(0).mode);
+        SimState {
+            k: 0,
+            trolley,
+            osc,
+        }
+    }
+
     /// The forecast rope length at `t` [m].
     pub fn length_at(&self, t: f64) -> f64 {
         self.lo0 + self.rate * t.clamp(0.0, self.hoist_end)
@@ -225,19 +238,14 @@ impl Grid {
         let (corners, n) = plan.corners();
         let h = self.h;
         let mut s = from;
-        if s.k == 0 {
-            // The start sway is in the start length's mode; the first cell's mode is
-            // sampled half a cell later.
-            s.osc.remode(&self.start_mode, &self.cell_of_k(0).mode);
-        }
         let mut snap = None;
         if snapshot == Some(s.k) {
             snap = Some(s);
         }
         let mut t = s.k as f64 * h;
         let mut f_prev = plan.command_integral(t);
-        // The start is a corner (the lag state is whatever it is).
-        let mut last = if s.k == 0 { 0.0 } else { f64::NEG_INFINITY };
+        // The plan's start is a corner too (the lag state there is whatever it is).
+        let mut last = 0.0;
         let mut ci = 0;
         while s.k < k_stop {
             while ci < n && corners[ci] <= t {
