@@ -1,5 +1,5 @@
 //! One control cycle's Modbus traffic on loopback: read the input block, write the output
-//! block (default map: FC 03 of 14 registers at 0, FC 16 of 8 registers at 100), our
+//! block (default map: FC 03 of 20 registers at 0, FC 16 of 8 registers at 100), our
 //! `plc::Session` against the simulated crane PLC (`sim::SimServer`, tokio-modbus, its
 //! plant stepping every wall millisecond) in the same process.
 //!
@@ -14,7 +14,7 @@ use std::hint::black_box;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
+use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings, StatusWord};
 use antisway::sim::{RunningSim, SimServer, SimSettings};
 use criterion::Criterion;
 
@@ -43,7 +43,7 @@ fn outputs(i: u16) -> PlcOutputs {
         sway_angle: 0.01,
         daemon_heartbeat: i,
         // Not ACTIVE: the operator keeps the drive, the plant is not pushed around.
-        status_word: 0,
+        status_word: StatusWord(0),
     }
 }
 
@@ -190,7 +190,7 @@ fn main() {
 
     println!();
     println!(
-        "one cycle = FC03 14 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process"
+        "one cycle = FC03 20 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process"
     );
     println!("load average at start: {}", loadavg.trim());
     println!(

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use antisway::control::io::Mode;
-use antisway::telemetry::{CycleSample, Health, Metrics, ModbusErrorKind, ModbusOp, Notifier};
+use antisway::telemetry::{CycleSample, Metrics, ModbusErrorKind, ModbusOp, Notifier, Readiness};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn sample(i: u64) -> CycleSample {
@@ -31,7 +31,7 @@ fn sample(i: u64) -> CycleSample {
 
 fn per_cycle(c: &mut Criterion) {
     let m = Metrics::new(Duration::from_millis(10)).unwrap();
-    let health = Health::new(Duration::from_millis(100));
+    let health = Readiness::new(Duration::from_millis(100));
     let notifier = Notifier::disabled();
     let mut g = c.benchmark_group("per_cycle");
 

@@ -7,8 +7,14 @@ mod common;
 
 use std::time::Duration;
 
-use antisway::daemon::status::{ACTIVE, FAULT, INVALID_INPUT, SHADOW, STALE_INPUT};
+use antisway::plc::StatusWord;
 use common::{free_port, metric, wait_until, Daemon, TestPlc};
+
+const ACTIVE: u16 = StatusWord::ACTIVE;
+const SHADOW: u16 = StatusWord::SHADOW;
+const FAULT: u16 = StatusWord::FAULT;
+const STALE_INPUT: u16 = StatusWord::STALE_INPUT;
+const INVALID_INPUT: u16 = StatusWord::INVALID_INPUT;
 
 const CW: usize = 13;
 const DEMAND: usize = 10;
@@ -126,7 +132,8 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
     assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS) & ACTIVE != 0).is_some());
     assert_eq!(d.readyz().0, 200);
 
-    // NaN mass: FAULT + invalid bit; the command register never carries NaN
+    // NaN mass (after the bounded hold): FAULT + invalid bit; bypass writes exactly the
+    // operator demand, never NaN and never 0
     img.set_f32(6, f32::NAN);
     assert!(
         wait_until(Duration::from_secs(2), || img.u16(STATUS) & INVALID_INPUT
@@ -134,7 +141,7 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
         .is_some()
     );
     for _ in 0..40 {
-        assert!(img.f32(CMD).is_finite());
+        assert_eq!(img.f32(CMD), 0.3, "bypass command = operator demand");
         assert_eq!(img.u16(STATUS) & ACTIVE, 0);
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -164,6 +171,19 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
         "{log}"
     );
     assert_eq!(log.matches("recovered from").count(), 2, "{log}");
+    assert!(
+        metric(&m, "antisway_invalid_inputs_total{signal=\"mass\"}").unwrap_or(0.0) >= 10.0,
+        "every cycle without a usable mass is counted: {m}"
+    );
+    assert!(
+        metric(
+            &m,
+            "antisway_invalid_inputs_total{signal=\"plc_heartbeat\"}"
+        )
+        .unwrap_or(0.0)
+            >= 1.0,
+        "{m}"
+    );
 
     // SIGTERM: bypass status written at once (ACTIVE cleared, command = demand), exit 0
     assert_eq!(d.terminate(), Some(0), "{}", d.log_text());

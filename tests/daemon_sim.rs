@@ -15,8 +15,12 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use antisway::daemon::status::{ACTIVE, FAULT, SHADOW};
-use antisway::sim::metrics::{compute, Metrics, MetricsSpec, Sample};
+use antisway::plc::StatusWord;
+
+const ACTIVE: u16 = StatusWord::ACTIVE;
+const SHADOW: u16 = StatusWord::SHADOW;
+const FAULT: u16 = StatusWord::FAULT;
+use antisway::sim::score::{compute, Sample, Score, ScoreSpec};
 use common::{f32_at, free_port, metric, repo_path, wait_until, Daemon, Probe, Sim};
 
 const SPEED: &str = "5";
@@ -78,12 +82,12 @@ fn record(sim: &Sim, until: f64) -> (Vec<Sample>, Vec<bool>, u16) {
     (out, daemon_drives, slipped)
 }
 
-/// The metrics (antisway::sim::metrics, as `antisway simulate` computes them):
+/// The figures (antisway::sim::score, as `antisway simulate` computes them):
 /// residual = max |payload - trolley| from 5 s to 30 s after the trolley stops.
-fn metrics(samples: &[Sample]) -> Metrics {
+fn score(samples: &[Sample]) -> Score {
     compute(
         samples,
-        &MetricsSpec {
+        &ScoreSpec {
             move_start: 10.0,
             gust_end: None,
             stop_speed: 0.05,
@@ -122,7 +126,7 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
         metric(&m, "antisway_skipped_ticks_total"),
         metric(&m, "antisway_cycle_overruns_total")
     );
-    let (b, c) = (metrics(&byp), metrics(&ctl));
+    let (b, c) = (score(&byp), score(&ctl));
     let during = ctl
         .iter()
         .zip(&drives)

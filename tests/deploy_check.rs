@@ -1,24 +1,17 @@
 //! `deploy/check.sh` (systemd-analyze verify + security, promtool config/rules/tests, dashboard
 //! PromQL, docker-compose config) as part of `cargo test`, so CI cannot forget it.
 
+mod common;
+
 use std::process::Command;
 
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
-}
+use common::tool_available;
 
 #[test]
 fn deploy_files_validate() {
-    let missing: Vec<_> = ["systemd-analyze", "promtool", "docker-compose", "python3"]
-        .into_iter()
-        .filter(|t| !have(t))
-        .collect();
-    if !missing.is_empty() {
-        eprintln!("\n!!!!! SKIPPING deploy/check.sh: missing {missing:?} !!!!!\n");
+    let tools = ["systemd-analyze", "promtool", "docker-compose", "python3"];
+    // Every tool is looked up (each missing one is named), then the check runs if all are.
+    if !tools.map(tool_available).iter().all(|&found| found) {
         return;
     }
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/check.sh");
@@ -35,8 +28,7 @@ fn deploy_files_validate() {
 /// The check is not a rubber stamp: a unit with a typo fails it, naming the problem.
 #[test]
 fn a_broken_unit_fails_the_check() {
-    if !have("systemd-analyze") {
-        eprintln!("\n!!!!! SKIPPING: systemd-analyze missing !!!!!\n");
+    if !tool_available("systemd-analyze") {
         return;
     }
     let good = std::fs::read_to_string(concat!(

@@ -181,12 +181,14 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
     assert!(close(inputs.trolley_velocity, -2.345, 1e-12), "{inputs:?}");
     assert!(close(inputs.cable_length, 31.337, 1e-9), "{inputs:?}");
     assert_eq!(inputs.mass, 40_750.0);
-    assert_eq!(inputs.sway_angle, None, "0x8000 means no sway sensor");
+    assert!(
+        inputs.sway_angle.is_some_and(f64::is_nan),
+        "0x8000 means no sway reading: NaN, for the daemon to judge"
+    );
     assert_eq!(inputs.operator_acceleration, 0.25);
     assert_eq!(inputs.plc_heartbeat, 17);
-    assert_eq!(inputs.control_word, 1);
-    let ci = inputs.to_controller_inputs();
-    assert!(ci.enable && !ci.shadow);
+    assert!(inputs.control_word.enable() && !inputs.control_word.shadow());
+    assert_eq!(inputs.target_position, None, "not in this map");
     // Holding 40, input 300..=304, input 310..=313, discrete 20: the 305..=309 gap (which
     // the peer rejects) is wider than max_gap, so four requests.
     assert_eq!(session.counters().requests, 4);
@@ -196,7 +198,7 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
         frequency_hz: 0.1234,
         sway_angle: 0.012,
         daemon_heartbeat: 4321,
-        status_word: 0b1000_0001,
+        status_word: antisway::plc::StatusWord(0b1000_0001),
     };
     session.write_outputs(&outputs).await.unwrap();
     // Coil block first, the heartbeat's block last.

@@ -7,9 +7,12 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use antisway::plc::codec::{u32_from_wire, u32_to_wire};
-use antisway::plc::{Block, Codec, RegisterMap, WordOrder};
-use antisway::sim::plc_logic::{fallback, DriveSource, STATUS_ACTIVE, STATUS_FAULT};
+use antisway::plc::value::{u32_from_wire, u32_to_wire};
+use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::sim::plc_logic::{fallback, DriveSource};
+
+const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
+const STATUS_FAULT: u16 = StatusWord::FAULT;
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
 use antisway::sim::{RunningSim, SimServer, SimSettings, SimSnapshot};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -33,9 +36,9 @@ fn f32_of(w: &[u16]) -> f32 {
 }
 
 async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
-    let codec = Codec::new(&RegisterMap::default()).unwrap();
+    let plan = Plan::new(&RegisterMap::default()).unwrap();
     let mut blocks = Vec::new();
-    for r in codec.read_requests() {
+    for r in plan.reads() {
         let w = ctx
             .read_holding_registers(r.start, r.count)
             .await
@@ -43,7 +46,7 @@ async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
             .unwrap();
         blocks.push(Block::Words(w));
     }
-    codec.decode_inputs(&blocks).unwrap()
+    plan.decode_inputs(&blocks).unwrap()
 }
 
 /// Crane time from the truth block [s].
@@ -94,7 +97,7 @@ async fn our_client_decodes_the_plant() {
     let sway = a.sway_angle.unwrap();
     assert!(sway.abs() < 0.01, "{sway}");
     assert!(a.operator_acceleration.abs() <= 0.5 + 1e-6);
-    assert_eq!(a.control_word, 1);
+    assert_eq!(a.control_word, ControlWord(1));
     assert!(a.trolley_position.abs() < 1e-3 && a.trolley_velocity.abs() < 1e-3);
 
     // The heartbeat counts PLC scans: one per 10 ms of crane time.
@@ -129,11 +132,11 @@ async fn exceptions_for_bad_requests_and_plc_owned_writes() {
     let ill_value = Some(ExceptionCode::IllegalDataValue);
     // Not served.
     assert_eq!(
-        ctx.read_holding_registers(14, 1).await.unwrap().err(),
+        ctx.read_holding_registers(20, 1).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(
-        ctx.read_holding_registers(0, 15).await.unwrap().err(),
+        ctx.read_holding_registers(0, 21).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(
@@ -540,7 +543,10 @@ async fn panel_fault_injection() {
     tokio::time::sleep(Duration::from_millis(100)).await;
     let b = read_inputs(&mut ctx).await;
     assert_eq!(a.plc_heartbeat, b.plc_heartbeat);
-    assert_eq!(b.sway_angle, None);
+    assert!(
+        b.sway_angle.is_some_and(f64::is_nan),
+        "mapped, no value: NaN"
+    );
     let raw = ctx.read_holding_registers(8, 2).await.unwrap().unwrap();
     assert!(f32_of(&raw).is_nan());
     assert_eq!(sim.handle().faults(), 3);
@@ -548,7 +554,7 @@ async fn panel_fault_injection() {
     tokio::time::sleep(Duration::from_millis(50)).await;
     let c = read_inputs(&mut ctx).await;
     assert_ne!(c.plc_heartbeat, b.plc_heartbeat);
-    assert!(c.sway_angle.is_some());
+    assert!(c.sway_angle.is_some_and(f64::is_finite));
     sim.stop().await.unwrap();
 }
 
@@ -603,7 +609,7 @@ async fn plc_session_against_the_simulator() {
     assert_eq!(i.cable_length, 30.0);
     assert_eq!(i.cable_length, snap.truth.cable_length);
     assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
-    assert_eq!(i.control_word, 1);
+    assert_eq!(i.control_word, ControlWord(1));
 
     // Ten-millisecond daemon cycle: read, write an ACTIVE 0.15 m/s^2 with a fresh heartbeat.
     let mut tick = tokio::time::interval(Duration::from_millis(10));
@@ -615,7 +621,7 @@ async fn plc_session_against_the_simulator() {
             frequency_hz: 0.09,
             sway_angle: 0.0,
             daemon_heartbeat: *hb,
-            status_word: STATUS_ACTIVE,
+            status_word: StatusWord(STATUS_ACTIVE),
         }
     };
     for _ in 0..50 {
@@ -683,32 +689,61 @@ async fn non_default_map_served_and_driven() {
     };
     use RegisterKind::{Coil, DiscreteInput, Holding, Input};
     use ValueType::{F32, I16, I32, U16};
-    let map = RegisterMap {
-        unit_id: 3,
-        max_gap: 0,
-        trolley_position: Some(reg(Input, 500, I32, WordOrder::Cdab, 0.001)),
-        trolley_velocity: Some(reg(Input, 502, I16, WordOrder::Abcd, 0.001)),
-        cable_length: Some(reg(Holding, 20, U16, WordOrder::Abcd, 0.01)),
-        mass: Some(reg(Holding, 21, U16, WordOrder::Abcd, 10.0)),
-        sway_angle: Some(SignalSpec {
-            sentinel: Some(0x8000),
-            ..reg(Holding, 22, I16, WordOrder::Abcd, 1e-4)
-        }),
-        operator_acceleration: Some(reg(Holding, 23, F32, WordOrder::Dcba, 1.0)),
-        plc_heartbeat: Some(reg(Holding, 25, U16, WordOrder::Abcd, 1.0)),
-        control_word: Some(SignalSpec {
-            value_type: None,
-            ..reg(DiscreteInput, 0, U16, WordOrder::Abcd, 1.0)
-        }),
-        acceleration_command: Some(reg(Holding, 600, F32, WordOrder::Cdab, 1.0)),
-        frequency_hz: None,
-        sway_angle_out: None,
-        daemon_heartbeat: Some(SignalSpec {
-            value_type: None,
-            ..reg(Coil, 7, U16, WordOrder::Abcd, 1.0)
-        }),
-        status_word: Some(reg(Holding, 603, U16, WordOrder::Abcd, 1.0)),
-    };
+    let mut map = RegisterMap::empty()
+        .with(
+            Signal::TrolleyPosition,
+            Some(reg(Input, 500, I32, WordOrder::Cdab, 0.001)),
+        )
+        .with(
+            Signal::TrolleyVelocity,
+            Some(reg(Input, 502, I16, WordOrder::Abcd, 0.001)),
+        )
+        .with(
+            Signal::CableLength,
+            Some(reg(Holding, 20, U16, WordOrder::Abcd, 0.01)),
+        )
+        .with(
+            Signal::Mass,
+            Some(reg(Holding, 21, U16, WordOrder::Abcd, 10.0)),
+        )
+        .with(
+            Signal::SwayAngle,
+            Some(SignalSpec {
+                sentinel: Some(0x8000),
+                ..reg(Holding, 22, I16, WordOrder::Abcd, 1e-4)
+            }),
+        )
+        .with(
+            Signal::OperatorAcceleration,
+            Some(reg(Holding, 23, F32, WordOrder::Dcba, 1.0)),
+        )
+        .with(
+            Signal::PlcHeartbeat,
+            Some(reg(Holding, 25, U16, WordOrder::Abcd, 1.0)),
+        )
+        .with(
+            Signal::ControlWord,
+            Some(SignalSpec {
+                value_type: None,
+                ..reg(DiscreteInput, 0, U16, WordOrder::Abcd, 1.0)
+            }),
+        )
+        .with(
+            Signal::AccelerationCommand,
+            Some(reg(Holding, 600, F32, WordOrder::Cdab, 1.0)),
+        )
+        .with(
+            Signal::DaemonHeartbeat,
+            Some(SignalSpec {
+                value_type: None,
+                ..reg(Coil, 7, U16, WordOrder::Abcd, 1.0)
+            }),
+        )
+        .with(
+            Signal::StatusWord,
+            Some(reg(Holding, 603, U16, WordOrder::Abcd, 1.0)),
+        );
+    map.unit_id = 3;
     let settings = SimSettings {
         bind: "127.0.0.1:0".into(),
         operator_demand: Some(-0.05),
@@ -751,9 +786,13 @@ async fn non_default_map_served_and_driven() {
     let i = session.read_inputs().await.unwrap();
     assert_eq!(i.cable_length, 30.0);
     assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
-    assert_eq!(i.sway_angle, None, "no sensor: the sentinel");
+    assert!(
+        i.sway_angle.is_some_and(f64::is_nan),
+        "no reading: the sentinel, decoded as NaN"
+    );
+    assert_eq!(i.target_position, None, "not in this map");
     assert_eq!(i.operator_acceleration, -0.05f32 as f64);
-    assert_eq!(i.control_word, 1);
+    assert_eq!(i.control_word, ControlWord(1));
     // The operator's -0.05 m/s^2 moves the trolley: scaled i32 CDAB position, i16 velocity.
     tokio::time::sleep(Duration::from_millis(300)).await;
     let i = session.read_inputs().await.unwrap();
@@ -771,7 +810,7 @@ async fn non_default_map_served_and_driven() {
                 frequency_hz: f64::NAN,
                 sway_angle: f64::NAN,
                 daemon_heartbeat: hb,
-                status_word: STATUS_ACTIVE,
+                status_word: StatusWord(STATUS_ACTIVE),
             })
             .await
             .unwrap();

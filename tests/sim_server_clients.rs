@@ -29,7 +29,7 @@ async fn start_server() -> (RunningSim, u16) {
 fn assert_pick_up(i: &PlcInputs) {
     assert!((15.0..=30.0).contains(&i.cable_length), "{i:?}");
     assert!((8_800.0..=41_200.0).contains(&i.mass), "{i:?}");
-    assert_eq!(i.control_word, 1, "{i:?}");
+    assert_eq!(i.control_word.bits(), 1, "{i:?}");
 }
 
 fn session(port: u16) -> Session {
@@ -58,7 +58,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
                     frequency_hz: 0.0995,
                     sway_angle: 0.01,
                     daemon_heartbeat: i,
-                    status_word: 1,
+                    status_word: antisway::plc::StatusWord(1),
                 })
                 .await
                 .unwrap();
@@ -77,7 +77,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
     // What the daemon wrote, as the PLC saw it at its next scan (every 10 ms).
     tokio::time::sleep(Duration::from_millis(50)).await;
     let out = server.handle().snapshot().daemon;
-    assert_eq!((out.daemon_heartbeat, out.status_word), (99, 1));
+    assert_eq!((out.daemon_heartbeat, out.status_word.bits()), (99, 1));
     assert!([0.0, 0.125, 0.25, 0.375].contains(&out.acceleration_command));
     assert_eq!(out.frequency_hz, f64::from(0.0995f32));
     server.stop().await.unwrap();

@@ -31,7 +31,7 @@ fn grid() -> Vec<String> {
 fn run(s: &Scenario, v: Variant) -> Run {
     let r = run_variant(s, v).unwrap();
     assert!(
-        r.metrics.window_complete,
+        r.score.window_complete,
         "{} {v}: residual window cut",
         s.name
     );
@@ -93,7 +93,7 @@ fn container_cycle_repeats_and_returns_the_trolley() {
 fn open_loop_reference_numbers() {
     // No control, 80 t at 15 m: the uncontrolled residual the controllers are judged by.
     let r = run(&load("grid_80t_15m"), Variant::None);
-    let m = r.metrics;
+    let m = r.score;
     assert!(
         (m.transfer_time - 19.33).abs() < 0.15,
         "{}",
@@ -114,8 +114,8 @@ fn eq47_shapers_beat_eq1_shapers_on_the_grid() {
             (Variant::ZvEq1, Variant::ZvEq47),
             (Variant::ZvdEq1, Variant::ZvdEq47),
         ] {
-            let r1 = run(&s, e1).metrics.residual_sway;
-            let r47 = run(&s, e47).metrics.residual_sway;
+            let r1 = run(&s, e1).score.residual_sway;
+            let r47 = run(&s, e47).score.residual_sway;
             table += &format!(
                 "{name} {e1} {:.0} mm, {e47} {:.0} mm\n",
                 r1 * 1e3,
@@ -137,8 +137,8 @@ fn ssc_halves_residual_sway_and_does_not_drift() {
     let mut table = String::new();
     for name in grid() {
         let s = load(&name);
-        let none = run(&s, Variant::None).metrics;
-        let ssc = run(&s, Variant::SscEq47).metrics;
+        let none = run(&s, Variant::None).score;
+        let ssc = run(&s, Variant::SscEq47).score;
         table += &format!(
             "{name}: none {:.0} mm, ssc {:.0} mm (fixed window: {:.0} mm), final error {:.1} mm\n",
             none.residual_sway * 1e3,
@@ -160,9 +160,9 @@ fn ssc_halves_residual_sway_and_does_not_drift() {
 #[test]
 fn ssc_halves_sway_after_a_gust() {
     let s = load("gust");
-    let none = run(&s, Variant::None).metrics;
-    let ssc = run(&s, Variant::SscEq47).metrics;
-    let zv = run(&s, Variant::ZvEq47).metrics;
+    let none = run(&s, Variant::None).score;
+    let ssc = run(&s, Variant::SscEq47).score;
+    let zv = run(&s, Variant::ZvEq47).score;
     println!(
         "gust: none {:.0} mm, zv-eq47 {:.0} mm, ssc {:.0} mm",
         none.residual_sway * 1e3,
@@ -188,14 +188,14 @@ fn ssc_stays_stable_while_hoisting() {
     let ssc = run(&s, Variant::SscEq47);
     println!(
         "hoist: none residual {:.0} mm, ssc residual {:.0} mm, final error {:.1} mm",
-        none.metrics.residual_sway * 1e3,
-        ssc.metrics.residual_sway * 1e3,
-        ssc.metrics.final_position_error * 1e3
+        none.score.residual_sway * 1e3,
+        ssc.score.residual_sway * 1e3,
+        ssc.score.final_position_error * 1e3
     );
-    assert!(ssc.metrics.residual_sway < none.metrics.residual_sway);
+    assert!(ssc.score.residual_sway < none.score.residual_sway);
     // Throughout: in every 10 s window after the move the controlled sway is the smaller one.
     let t_end = ssc.samples.last().unwrap().t;
-    let mut t = ssc.metrics.stop_time;
+    let mut t = ssc.score.stop_time;
     while t + 10.0 <= t_end {
         let peak = |r: &Run| {
             r.samples
@@ -207,15 +207,15 @@ fn ssc_stays_stable_while_hoisting() {
         assert!(peak(&ssc) < peak(&none), "window at {t} s");
         t += 10.0;
     }
-    assert!(ssc.metrics.final_position_error.abs() <= 0.05);
+    assert!(ssc.score.final_position_error.abs() <= 0.05);
 }
 
 /// The sensorless SSC still damps (no must-show number in the issue; half is the bar used).
 #[test]
 fn sensorless_ssc_damps() {
     let s = load("sensorless");
-    let none = run(&s, Variant::None).metrics;
-    let ssc = run(&s, Variant::SscEq47).metrics;
+    let none = run(&s, Variant::None).score;
+    let ssc = run(&s, Variant::SscEq47).score;
     println!(
         "sensorless: none {:.0} mm, ssc (estimate) {:.0} mm",
         none.residual_sway * 1e3,
@@ -233,7 +233,7 @@ fn sensorless_ssc_damps() {
 fn shaped_moves_do_not_drift_while_hoisting() {
     let s = load("hoist_while_travelling");
     for v in [Variant::ZvEq47, Variant::ZvdEq47, Variant::SscZvEq47] {
-        let m = run_variant(&s, v).unwrap().metrics;
+        let m = run_variant(&s, v).unwrap().score;
         assert!(
             m.final_position_error.abs() <= 0.05,
             "{v}: final position error {:.3} m",

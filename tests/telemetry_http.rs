@@ -7,10 +7,11 @@ use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
+mod common;
+
 use antisway::control::io::Mode;
-use antisway::telemetry::{
-    serve, CycleSample, Health, InputSignal, Metrics, ModbusErrorKind, ModbusOp,
-};
+use antisway::plc::Signal;
+use antisway::telemetry::{serve, CycleSample, Metrics, ModbusErrorKind, ModbusOp, Readiness};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
@@ -79,22 +80,19 @@ fn dechunk(mut s: &str) -> String {
 }
 
 /// Run `promtool check metrics` on `text`: Ok(()) or the problems promtool printed.
-/// Returns None (and says so loudly) if promtool is not installed.
+/// None when promtool is not installed (which fails the test in CI, see
+/// [`common::tool_available`]).
 fn promtool_check(text: &str) -> Option<Result<(), String>> {
-    let child = Command::new("promtool")
+    if !common::tool_available("promtool") {
+        return None;
+    }
+    let mut child = Command::new("promtool")
         .args(["check", "metrics"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
-        .spawn();
-    let mut child = match child {
-        Ok(c) => c,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            eprintln!("\n!!!!! SKIPPING promtool check: promtool is not installed (apt install prometheus) !!!!!\n");
-            return None;
-        }
-        Err(e) => panic!("cannot run promtool: {e}"),
-    };
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run promtool: {e}"));
     child
         .stdin
         .take()
@@ -136,7 +134,7 @@ fn busy_metrics() -> Metrics {
     }
     m.modbus_error(ModbusErrorKind::Timeout);
     m.plc_reconnected();
-    m.invalid_input(InputSignal::HoistLength);
+    m.invalid_input(Signal::CableLength);
     m.fault("plc_unreachable");
     m.cycle_overrun();
     m.ticks_skipped(2);
@@ -146,7 +144,7 @@ fn busy_metrics() -> Metrics {
 #[tokio::test]
 async fn endpoints_over_real_http() {
     let metrics = Arc::new(busy_metrics());
-    let health = Arc::new(Health::new(Duration::from_millis(200)));
+    let health = Arc::new(Readiness::new(Duration::from_millis(200)));
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let server = serve(
         "127.0.0.1:0".parse().unwrap(),
@@ -228,7 +226,7 @@ async fn bind_conflict_is_a_clear_error() {
     let err = serve(
         addr,
         Arc::new(Metrics::new(Duration::from_millis(10)).unwrap()),
-        Arc::new(Health::new(Duration::from_secs(1))),
+        Arc::new(Readiness::new(Duration::from_secs(1))),
         std::future::pending(),
     )
     .await
@@ -251,7 +249,7 @@ async fn scraped_metrics_pass_promtool() {
         let server = serve(
             "127.0.0.1:0".parse().unwrap(),
             Arc::new(m),
-            Arc::new(Health::new(Duration::from_secs(1))),
+            Arc::new(Readiness::new(Duration::from_secs(1))),
             std::future::pending(),
         )
         .await

@@ -16,15 +16,15 @@ use anyhow::Context;
 use clap::Args;
 use tokio::sync::{oneshot, watch};
 
-use antisway::daemon::cycle::Snapshot;
+use antisway::daemon::publish::Snapshot;
 use antisway::daemon::service::{self, ServiceOptions};
 use antisway::daemon::shutdown;
 use antisway::plot::{self, Chart, Series};
 use antisway::settings::Settings;
-use antisway::sim::metrics::{compute, Metrics, MetricsSpec, Sample};
 use antisway::sim::plc_logic::DriveSource;
+use antisway::sim::score::{compute, Sample, Score, ScoreSpec};
 use antisway::sim::{RunningSim, Scenario, SimHandle, SimServer, SimSettings};
-use antisway::telemetry::{logging, metrics::mode_label};
+use antisway::telemetry::logging;
 
 use super::UsageError;
 
@@ -58,7 +58,7 @@ pub struct DemoArgs {
 struct Run {
     label: &'static str,
     samples: Vec<Sample>,
-    metrics: Metrics,
+    score: Score,
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
@@ -163,8 +163,8 @@ fn start_daemon(
     (stop_tx, snap_rx, task)
 }
 
-fn spec() -> MetricsSpec {
-    MetricsSpec {
+fn spec() -> ScoreSpec {
+    ScoreSpec {
         move_start: MOVE_START,
         gust_end: None,
         stop_speed: 0.05,
@@ -242,20 +242,16 @@ async fn one_run(
     let _ = stop.send(());
     daemon.await.context("daemon task")??;
     let _ = sim.stop().await;
-    let metrics = compute(&samples, &spec());
+    let score = compute(&samples, &spec());
     Ok(Run {
         label,
         samples,
-        metrics,
+        score,
     })
 }
 
 fn live_line(label: &str, s: &Sample, d: &Snapshot, daemon_drives: bool, tty: bool) {
-    let mode = if d.cycles == 0 {
-        "-"
-    } else {
-        mode_label(d.mode)
-    };
+    let mode = if d.cycles == 0 { "-" } else { d.mode.as_str() };
     let f = if d.frequency_hz > 0.0 {
         format!(
             "{:.4} Hz (T {:5.2} s)",
@@ -287,7 +283,7 @@ fn fmt_opt(v: Option<f64>) -> String {
 }
 
 fn summary(runs: &[Run; 2]) {
-    let [b, a] = [&runs[0].metrics, &runs[1].metrics];
+    let [b, a] = [&runs[0].score, &runs[1].score];
     let pct = |x: f64, y: f64| {
         if x > 0.0 {
             format!("{:+.0}%", 100.0 * (y - x) / x)

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use antisway::sim::{SimConfig, SimError, SimServer};
+use antisway::sim::{SimError, SimServer};
 
 use super::UsageError;
 
@@ -63,7 +63,7 @@ fn usage(e: SimError) -> anyhow::Error {
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
     // The same layers and validation as `antisway run` (file, then ANTISWAY__* variables).
     let loaded = super::check_config::load(args.config.as_deref())?;
-    let mut cfg = SimConfig::from_settings(&loaded.settings);
+    let mut cfg = loaded.settings.sim_config();
     let s = &mut cfg.settings;
     if let Some(b) = args.bind {
         s.bind = b;

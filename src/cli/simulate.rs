@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use antisway::control::ControllerSettings;
 use antisway::plot::{self, Chart, Series};
 use antisway::sim::closed_loop::Run;
-use antisway::sim::metrics::Sample;
+use antisway::sim::score::Sample;
 use antisway::sim::variant::{run_variant_with, Variant};
 use antisway::sim::Scenario;
 
@@ -83,7 +83,7 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     );
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         let settle = m
             .settle_time
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
@@ -104,10 +104,10 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     }
     let t = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+        .map_or(f64::NAN, |(_, r)| r.score.period_at_stop);
     let op = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+        .map_or(f64::NAN, |(_, r)| r.score.operator_move_time);
     let _ = writeln!(
         s,
         "\nGoal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x {t:.2} = {:.2} s.\n",
@@ -137,7 +137,7 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
         "goal"
     );
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         let settle = m
             .settle_time
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
@@ -162,10 +162,10 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     }
     let t = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+        .map_or(f64::NAN, |(_, r)| r.score.period_at_stop);
     let op = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+        .map_or(f64::NAN, |(_, r)| r.score.operator_move_time);
     let _ = writeln!(
         s,
         "goal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x T({t:.2} s) = {:.2} s",
@@ -183,7 +183,7 @@ fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow
         "scenario,variant,peak_sway_m,residual_sway_m,residual_sway_fixed_window_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete,operator_move_time_s,period_at_stop_s,meets_goal"
     )?;
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         writeln!(
             f,
             "{},{},{:.6},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{},{:.3},{:.3},{}",

@@ -52,6 +52,21 @@ pub enum Mode {
     Fault,
 }
 
+impl Mode {
+    /// Every mode, in the order of the `antisway_mode` state set.
+    pub const ALL: [Mode; 4] = [Mode::Off, Mode::Shadow, Mode::Active, Mode::Fault];
+
+    /// The lower-case name used in logs, metrics labels and `/readyz`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Mode::Off => "off",
+            Mode::Shadow => "shadow",
+            Mode::Active => "active",
+            Mode::Fault => "fault",
+        }
+    }
+}
+
 /// Why the controller is in [`Mode::Fault`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

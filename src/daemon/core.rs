@@ -4,20 +4,22 @@
 //!
 //! Safety rules enforced here:
 //! - ACTIVE is set only when the supervisor trusts the inputs and the controller is active.
-//! - The command register never carries NaN/infinity: bypass writes the (validated) operator
-//!   demand, and 0 when there is no fresh demand to copy (the PLC ignores the register then,
-//!   since ACTIVE is clear).
+//! - The command register never carries NaN/infinity: bypass writes the operator demand of
+//!   this cycle's read whenever that demand is itself usable (whatever else in the read is
+//!   wrong), and 0 only when there is no fresh demand to copy (no read, an expired read, a
+//!   frozen PLC, or the demand itself invalid); the PLC ignores the register then, since
+//!   ACTIVE is clear.
 //! - While the supervisor is in FAULT (including the recovery hysteresis) the controller runs
 //!   with the enable request masked, so it tracks the crane and switches in bumplessly.
 
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
+use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
 
 use super::fault::DaemonFault;
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
 use super::validate::{InputValidator, PhysicalLimits};
-use super::wire::{PlcInputs, PlcOutputs};
 
 /// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
 /// sub-steps (the controller itself rejects steps above `control::modes::MAX_STEP_CYCLES`).
@@ -42,8 +44,9 @@ pub struct CycleReport {
     pub controller: Option<ControllerOutputs>,
     /// The mode published (FAULT whenever the supervisor is not healthy).
     pub mode: Mode,
-    /// The sway sensor value was dropped as implausible.
-    pub sway_rejected: bool,
+    /// Input signals whose value was not used as read this cycle (a value fault's signal
+    /// included): what `antisway_invalid_inputs_total` counts.
+    pub rejected: SignalSet,
 }
 
 /// The per-cycle state of the daemon: validator, supervisor, controller, heartbeat.
@@ -140,7 +143,7 @@ impl CycleCore {
                 }
                 let out = self.controller.step(&inputs, dt);
                 let fault = match (out.mode, out.fault) {
-                    (Mode::Fault, Some(r)) => Some(DaemonFault::Controller(r)),
+                    (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
                     _ => None,
                 };
                 let transition = self.supervisor.observe(fault);
@@ -155,7 +158,8 @@ impl CycleCore {
                     health,
                     fault,
                     controller: Some(&out),
-                    sway_rejected: v.sway_rejected,
+                    sway_rejected: v.sway_rejected(),
+                    mass_held: v.mass_held && fault.is_none(),
                 });
                 let mode = if health.is_ok() {
                     out.mode
@@ -175,30 +179,36 @@ impl CycleCore {
                     inputs: Some(v.inputs),
                     controller: Some(out),
                     mode,
-                    sway_rejected: v.sway_rejected,
+                    rejected: v.rejected,
                 }
             }
             Err(fault) => {
                 self.gap = true;
                 let transition = self.supervisor.observe(Some(fault));
                 let health = self.supervisor.health();
-                // Copy the operator demand only if this very read delivered a finite,
-                // plausible one (e.g. mass was invalid but the demand is fine).
-                let demand = match (&read, fault) {
-                    (Ok((raw, _)), DaemonFault::InvalidInput(sig))
-                        if sig != super::fault::Signal::OperatorAcceleration
-                            && raw.operator_acceleration.is_finite()
-                            && raw.operator_acceleration.abs() <= 10.0 =>
-                    {
-                        raw.operator_acceleration
+                // Copy the operator demand whenever this very read delivered a usable one
+                // (e.g. the cable length was NaN but the demand is fine).
+                let limits = self.validator.limits();
+                let (demand, rejected) = match (&read, fault) {
+                    (Ok((raw, _)), DaemonFault::InvalidInput(sig)) => {
+                        let mut rejected = SignalSet::EMPTY;
+                        rejected.insert(sig);
+                        let d = raw.operator_acceleration;
+                        (if limits.demand_usable(d) { d } else { 0.0 }, rejected)
                     }
-                    _ => 0.0,
+                    (_, DaemonFault::HeartbeatFrozen) => {
+                        let mut rejected = SignalSet::EMPTY;
+                        rejected.insert(Signal::PlcHeartbeat);
+                        (0.0, rejected)
+                    }
+                    _ => (0.0, SignalSet::EMPTY),
                 };
                 let status_word = status::compose(&StatusParts {
                     health,
                     fault: Some(fault),
                     controller: None,
                     sway_rejected: false,
+                    mass_held: false,
                 });
                 CycleReport {
                     outputs: PlcOutputs {
@@ -213,7 +223,7 @@ impl CycleCore {
                     inputs: None,
                     controller: None,
                     mode: Mode::Fault,
-                    sway_rejected: false,
+                    rejected,
                 }
             }
         }
@@ -233,7 +243,7 @@ impl CycleCore {
             frequency_hz: 0.0,
             sway_angle: 0.0,
             daemon_heartbeat: self.heartbeat,
-            status_word: 0,
+            status_word: StatusWord::default(),
         }
     }
 }
@@ -249,8 +259,11 @@ fn finite_or_zero(v: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::daemon::status;
-    use crate::daemon::validate::{CONTROL_ENABLE, CONTROL_SHADOW};
+    use crate::plc::ControlWord;
+
+    const CONTROL_ENABLE: u16 = ControlWord::ENABLE;
+    const CONTROL_SHADOW: u16 = ControlWord::SHADOW;
+    const ACTIVE: u16 = StatusWord::ACTIVE;
 
     fn raw(hb: u16, control_word: u16, demand: f64) -> PlcInputs {
         PlcInputs {
@@ -261,7 +274,8 @@ mod tests {
             sway_angle: Some(0.01),
             operator_acceleration: demand,
             plc_heartbeat: hb,
-            control_word,
+            control_word: ControlWord(control_word),
+            ..PlcInputs::default()
         }
     }
 
@@ -285,11 +299,12 @@ mod tests {
         let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
         assert_eq!(r.mode, Mode::Active);
         assert!(
-            r.outputs.status_word & status::ACTIVE != 0,
-            "{:#x}",
+            r.outputs.status_word.has(ACTIVE),
+            "{:?}",
             r.outputs.status_word
         );
-        assert_eq!(r.outputs.status_word & (status::FAULT | status::SHADOW), 0);
+        assert!(!r.outputs.status_word.has(StatusWord::FAULT));
+        assert!(!r.outputs.status_word.has(StatusWord::SHADOW));
         assert!(
             r.outputs.frequency_hz > 0.09 && r.outputs.frequency_hz < 0.11,
             "{}",
@@ -303,8 +318,8 @@ mod tests {
         let (r, _) = run(&mut core, 0.0, 100, CONTROL_SHADOW | CONTROL_ENABLE, 0.37);
         assert_eq!(r.mode, Mode::Shadow);
         assert_eq!(r.outputs.acceleration_command, 0.37);
-        assert!(r.outputs.status_word & status::SHADOW != 0);
-        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+        assert!(r.outputs.status_word.has(StatusWord::SHADOW));
+        assert!(!r.outputs.status_word.has(ACTIVE));
     }
 
     #[test]
@@ -322,7 +337,10 @@ mod tests {
             r.outputs.acceleration_command, 0.0,
             "no fresh demand: nothing to copy"
         );
-        assert_eq!(r.outputs.status_word, status::FAULT | status::STALE_INPUT);
+        assert_eq!(
+            r.outputs.status_word,
+            StatusWord(StatusWord::FAULT | StatusWord::STALE_INPUT)
+        );
         assert_eq!(
             r.outputs.daemon_heartbeat,
             hb0.wrapping_add(1),
@@ -333,7 +351,7 @@ mod tests {
         let (r, t) = run(&mut core, t + 0.02, 19, CONTROL_ENABLE, 0.3);
         assert_eq!(r.mode, Mode::Fault);
         assert_eq!(r.outputs.acceleration_command, 0.3);
-        assert_eq!(r.outputs.status_word & status::ACTIVE, 0);
+        assert!(!r.outputs.status_word.has(ACTIVE));
         let (r, t) = run(&mut core, t, 1, CONTROL_ENABLE, 0.3);
         assert!(matches!(
             r.transition,
@@ -364,7 +382,7 @@ mod tests {
                 assert!(o.acceleration_command.is_finite() && o.acceleration_command.abs() <= 10.0);
                 assert!(o.frequency_hz.is_finite() && o.sway_angle.is_finite());
                 if rep.fault.is_some() {
-                    assert_eq!(o.status_word & status::ACTIVE, 0);
+                    assert!(!o.status_word.has(ACTIVE));
                 }
                 t += 0.01;
             }
@@ -376,7 +394,7 @@ mod tests {
         let mut core = CycleCore::new(&Settings::default()).unwrap();
         let (_, t) = run(&mut core, 0.0, 50, CONTROL_ENABLE, 0.25);
         let o = core.shutdown_outputs(t);
-        assert_eq!(o.status_word, 0);
+        assert_eq!(o.status_word, StatusWord(0));
         assert_eq!(o.acceleration_command, 0.25);
         let o = core.shutdown_outputs(t + 1.0);
         assert_eq!(

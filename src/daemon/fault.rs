@@ -1,8 +1,12 @@
-//! Why the daemon is in FAULT (bypass). One label per reason for logs and metrics.
+//! Why the daemon is in FAULT (bypass). One label per reason for logs and metrics; the
+//! metric pre-declares every label of [`DaemonFault::ALL`], so the two cannot drift.
 
 use std::fmt;
 
 use serde::Serialize;
+
+use crate::control::FaultReason;
+use crate::plc::Signal;
 
 /// A reason for FAULT/bypass found by the daemon shell (communication, input trust) or
 /// reported by the controller.
@@ -22,12 +26,61 @@ pub enum DaemonFault {
     /// The read is older than `cycle.max_input_age_ms` (its time to live expired).
     StaleInput,
     /// An input was NaN/infinite or physically impossible; the signal is named.
-    InvalidInput(Signal),
+    InvalidInput(#[serde(serialize_with = "signal_name")] Signal),
     /// The controller refused the operating point (see `control::FaultReason`).
-    Controller(crate::control::FaultReason),
+    Controller(FaultReason),
 }
 
+fn signal_name<S: serde::Serializer>(s: &Signal, ser: S) -> Result<S::Ok, S::Error> {
+    ser.serialize_str(s.name())
+}
+
+/// Every reason the controller can give, for [`DaemonFault::ALL`].
+const CONTROLLER_REASONS: [FaultReason; 6] = [
+    FaultReason::NonFiniteInput,
+    FaultReason::CableLengthOutOfRange,
+    FaultReason::MassOutOfRange,
+    FaultReason::VelocityOutOfRange,
+    FaultReason::DemandOutOfRange,
+    FaultReason::InvalidTimeStep,
+];
+
 impl DaemonFault {
+    /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
+    /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
+    /// extend, and the metric pre-declares exactly these labels.
+    pub const ALL: [DaemonFault; 13] = [
+        Self::PlcUnreachable,
+        Self::PlcTimeout,
+        Self::PlcException,
+        Self::PlcProtocol,
+        Self::HeartbeatFrozen,
+        Self::StaleInput,
+        Self::InvalidInput(Signal::Mass),
+        Self::Controller(CONTROLLER_REASONS[0]),
+        Self::Controller(CONTROLLER_REASONS[1]),
+        Self::Controller(CONTROLLER_REASONS[2]),
+        Self::Controller(CONTROLLER_REASONS[3]),
+        Self::Controller(CONTROLLER_REASONS[4]),
+        Self::Controller(CONTROLLER_REASONS[5]),
+    ];
+
+    /// Every `reason` label, in [`DaemonFault::ALL`] order.
+    pub fn labels() -> impl Iterator<Item = &'static str> {
+        Self::ALL.into_iter().map(|f| f.label())
+    }
+
+    /// The daemon's name for a controller fault. The daemon validates position, velocity,
+    /// cable length and demand before the controller sees them, so the only non-finite
+    /// input the controller can still refuse is the load-cell mass whose hold ran out: that
+    /// is reported as the signal, like every other value fault.
+    pub fn from_controller(r: FaultReason) -> Self {
+        match r {
+            FaultReason::NonFiniteInput => Self::InvalidInput(Signal::Mass),
+            r => Self::Controller(r),
+        }
+    }
+
     /// Stable label for the `reason` metric label and log fields.
     pub fn label(&self) -> &'static str {
         match self {
@@ -61,9 +114,10 @@ impl DaemonFault {
     }
 }
 
-/// The `reason` label of a controller fault (matches `telemetry::metrics::DEFAULT_FAULT_REASONS`).
-fn controller_label(r: crate::control::FaultReason) -> &'static str {
-    use crate::control::FaultReason as R;
+/// The `reason` label of a controller fault. Adding a reason to `control::FaultReason`
+/// breaks this match: add it to `CONTROLLER_REASONS` (and so to the metric) as well.
+fn controller_label(r: FaultReason) -> &'static str {
+    use FaultReason as R;
     match r {
         R::NonFiniteInput => "non_finite_input",
         R::CableLengthOutOfRange => "cable_length_out_of_range",
@@ -89,39 +143,39 @@ impl fmt::Display for DaemonFault {
     }
 }
 
-/// A PLC input signal, for naming what was rejected.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Signal {
-    TrolleyPosition,
-    TrolleyVelocity,
-    CableLength,
-    Mass,
-    OperatorAcceleration,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl Signal {
-    /// The matching `antisway_invalid_inputs_total{signal}` label.
-    pub fn metric(&self) -> crate::telemetry::InputSignal {
-        use crate::telemetry::InputSignal as I;
-        match self {
-            Self::TrolleyPosition => I::TrolleyPosition,
-            Self::TrolleyVelocity => I::TrolleyVelocity,
-            Self::CableLength => I::HoistLength,
-            Self::Mass => I::Mass,
-            Self::OperatorAcceleration => I::OperatorDemand,
+    #[test]
+    fn labels_are_unique_and_cover_every_controller_reason() {
+        let labels: Vec<&str> = DaemonFault::labels().collect();
+        let mut sorted = labels.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), labels.len(), "{labels:?}");
+        for r in CONTROLLER_REASONS {
+            assert!(
+                labels.contains(&DaemonFault::Controller(r).label()),
+                "{r:?}"
+            );
+        }
+        assert!(labels.contains(&"invalid_time_step"));
+        // Every fault maps to a listed label, whatever signal it names.
+        for s in Signal::ALL {
+            assert!(labels.contains(&DaemonFault::InvalidInput(s).label()));
         }
     }
-}
 
-impl fmt::Display for Signal {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Self::TrolleyPosition => "trolley_position",
-            Self::TrolleyVelocity => "trolley_velocity",
-            Self::CableLength => "cable_length",
-            Self::Mass => "mass",
-            Self::OperatorAcceleration => "operator_acceleration",
-        })
+    #[test]
+    fn a_non_finite_controller_input_is_the_mass() {
+        assert_eq!(
+            DaemonFault::from_controller(FaultReason::NonFiniteInput),
+            DaemonFault::InvalidInput(Signal::Mass)
+        );
+        assert_eq!(
+            DaemonFault::from_controller(FaultReason::InvalidTimeStep),
+            DaemonFault::Controller(FaultReason::InvalidTimeStep)
+        );
     }
 }

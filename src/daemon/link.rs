@@ -4,13 +4,12 @@
 use std::fmt;
 use std::future::Future;
 
-use super::fault::{DaemonFault, Signal};
-use super::wire::{PlcInputs, PlcOutputs};
 use std::time::Duration;
 
-use crate::plc::error::{DecodeError, ErrorKind, PlcError};
+use super::fault::DaemonFault;
+use crate::plc::error::{ErrorKind, PlcError};
 use crate::plc::session::{Session, SessionSettings};
-use crate::plc::Signal as MapSignal;
+use crate::plc::{PlcInputs, PlcOutputs};
 use crate::telemetry::ModbusErrorKind;
 
 /// Why one read or write failed.
@@ -26,10 +25,8 @@ pub enum LinkErrorKind {
     Exception,
     /// Malformed or mismatched frame.
     Protocol,
-    /// Registers arrived but do not decode into the configured types.
+    /// Registers arrived but do not fit the read plan (or an output does not fit its type).
     Decode,
-    /// The transaction succeeded but a required signal is NaN/infinite or flagged absent.
-    Invalid(Signal),
 }
 
 /// A failed PLC transaction, with a message for the log.
@@ -60,7 +57,6 @@ impl LinkError {
             LinkErrorKind::Timeout => DaemonFault::PlcTimeout,
             LinkErrorKind::Exception => DaemonFault::PlcException,
             LinkErrorKind::Protocol | LinkErrorKind::Decode => DaemonFault::PlcProtocol,
-            LinkErrorKind::Invalid(s) => DaemonFault::InvalidInput(s),
         }
     }
 
@@ -69,11 +65,10 @@ impl LinkError {
         self.kind != LinkErrorKind::NotConnected
     }
 
-    /// The `antisway_modbus_errors_total{kind}` label; `None` when the transaction itself
-    /// did not fail (nothing sent, or a value rejected after a good response).
+    /// The `antisway_modbus_errors_total{kind}` label; `None` when nothing was sent.
     pub fn metric(&self) -> Option<ModbusErrorKind> {
         Some(match self.kind {
-            LinkErrorKind::NotConnected | LinkErrorKind::Invalid(_) => return None,
+            LinkErrorKind::NotConnected => return None,
             LinkErrorKind::Unreachable => ModbusErrorKind::Transport,
             LinkErrorKind::Timeout => ModbusErrorKind::Timeout,
             LinkErrorKind::Exception => ModbusErrorKind::Exception,
@@ -98,14 +93,6 @@ pub trait PlcLink {
 
 impl From<PlcError> for LinkError {
     fn from(e: PlcError) -> Self {
-        if let PlcError::Decode(
-            DecodeError::NonFinite { signal, .. } | DecodeError::Absent { signal, .. },
-        ) = &e
-        {
-            if let Some(s) = input_signal(*signal) {
-                return LinkError::new(LinkErrorKind::Invalid(s), e.to_string());
-            }
-        }
         let kind = match e.kind() {
             ErrorKind::NotConnected => LinkErrorKind::NotConnected,
             ErrorKind::Transport => LinkErrorKind::Unreachable,
@@ -116,17 +103,6 @@ impl From<PlcError> for LinkError {
         };
         LinkError::new(kind, e.to_string())
     }
-}
-
-fn input_signal(s: MapSignal) -> Option<Signal> {
-    Some(match s {
-        MapSignal::TrolleyPosition => Signal::TrolleyPosition,
-        MapSignal::TrolleyVelocity => Signal::TrolleyVelocity,
-        MapSignal::CableLength => Signal::CableLength,
-        MapSignal::Mass => Signal::Mass,
-        MapSignal::OperatorAcceleration => Signal::OperatorAcceleration,
-        _ => return None,
-    })
 }
 
 /// The `[plc]` settings as the session wants them.

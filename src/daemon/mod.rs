@@ -1,19 +1,21 @@
-//! The daemon (`antisway run`): each cycle read -> validate -> `Controller::step` -> write,
-//! under a fault supervisor. The pure parts (validation, supervision, status word) are
-//! separate from the tokio loop so they can be tested without a PLC.
+//! The daemon (`antisway run`): each cycle tick -> read -> [`core::CycleCore::step`]
+//! (validate -> supervisor -> `Controller::step`) -> write -> [`publish::Publisher`].
+//! The pure parts (validation, supervision, status word, the cycle core) are separate from
+//! the tokio loop so they run without a PLC, in the deterministic harness
+//! (`sim::offline::harness`) as in the tests.
 
-pub mod fault;
-pub mod status;
-pub mod supervisor;
-pub mod validate;
-pub mod wire;
-
-pub use fault::{DaemonFault, Signal};
-pub use supervisor::{Health, Supervisor, Transition};
-pub use validate::{InputValidator, PhysicalLimits, Validated};
 pub mod core;
 pub mod cycle;
+pub mod fault;
 pub mod link;
+pub mod publish;
 pub mod service;
 pub mod shutdown;
 pub mod stats;
+pub mod status;
+pub mod supervisor;
+pub mod validate;
+
+pub use fault::DaemonFault;
+pub use supervisor::{Health, Supervisor, Transition};
+pub use validate::{InputValidator, PhysicalLimits, Validated};

@@ -11,11 +11,12 @@ use tokio::sync::watch;
 
 use crate::plc::session::Session;
 use crate::settings::Settings;
-use crate::telemetry::{Health as Readiness, HttpServer, Metrics, Notifier};
+use crate::telemetry::{HttpServer, Notifier, Readiness};
 
 use super::core::CycleCore;
-use super::cycle::{self, LoopContext, Snapshot};
-use super::link::session_settings;
+use super::cycle;
+use super::link::{session_settings, PlcLink};
+use super::publish::{daemon_metrics, PublishContext, Publisher, Snapshot};
 use super::shutdown;
 use super::stats::CycleStats;
 
@@ -79,7 +80,7 @@ where
     let period = Duration::from_secs_f64(settings.cycle.period_ms / 1000.0);
     let mut core = CycleCore::new(settings)?;
     let mut session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
-    let metrics = Arc::new(Metrics::new(period)?);
+    let metrics = Arc::new(daemon_metrics(period)?);
     // /readyz says "stalled" when no cycle completed for 5 periods (at least 100 ms).
     let readiness = Arc::new(Readiness::new((period * 5).max(Duration::from_millis(100))));
     let bind: SocketAddr = settings
@@ -102,7 +103,7 @@ where
     if let Some(f) = opts.on_http {
         f(http.local_addr());
     }
-    let ctx = LoopContext {
+    let ctx = PublishContext {
         period,
         metrics: metrics.clone(),
         readiness: readiness.clone(),
@@ -112,7 +113,8 @@ where
         record: opts.record,
     };
     let epoch = Instant::now();
-    let summary = cycle::run(&mut session, &mut core, &ctx, epoch, stop).await;
+    let publisher = Publisher::new(ctx, session.reconnects());
+    let summary = cycle::run(&mut session, &mut core, publisher, period, epoch, stop).await;
     let wall = epoch.elapsed();
 
     if let Err(e) = opts.notifier.stopping() {

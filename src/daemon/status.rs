@@ -1,30 +1,13 @@
 //! The status word the daemon writes to the PLC every cycle (register 107 in the default
-//! map). The PLC forwards the acceleration command to the drive only while bit 0 (ACTIVE) is
-//! set and the daemon heartbeat keeps changing.
+//! map): which bits are set when. The bits themselves are the contract's
+//! ([`StatusWord`]). The PLC forwards the acceleration command to the drive only while
+//! ACTIVE is set, FAULT clear and the daemon heartbeat keeps changing.
 
 use crate::control::{ControllerOutputs, Mode};
+use crate::plc::StatusWord;
 
 use super::fault::DaemonFault;
 use super::supervisor::Health;
-
-/// bit 0: the command register carries anti-sway; the PLC may forward it.
-pub const ACTIVE: u16 = 1 << 0;
-/// bit 1: SHADOW: everything computed and published, command = operator demand.
-pub const SHADOW: u16 = 1 << 1;
-/// bit 2: FAULT: bypass because of a fault (reason in logs and metrics).
-pub const FAULT: u16 = 1 << 2;
-/// bit 3: this cycle's inputs are not fresh (read failed/timed out, expired, PLC frozen).
-pub const STALE_INPUT: u16 = 1 << 3;
-/// bit 4: this cycle's inputs were rejected (NaN/infinite/out of physical range).
-pub const INVALID_INPUT: u16 = 1 << 4;
-/// bit 5: no sway source (no valid sensor and no estimate available).
-pub const NO_SWAY_SOURCE: u16 = 1 << 5;
-/// bit 6: the command was limited (acceleration, jerk, speed or correction clamp).
-pub const COMMAND_LIMITED: u16 = 1 << 6;
-/// bit 7: the sway angle in use is the sensorless estimate.
-pub const SENSORLESS: u16 = 1 << 7;
-/// bit 8: the sway sensor sent an implausible value this cycle; it was ignored.
-pub const SWAY_SENSOR_REJECTED: u16 = 1 << 8;
 
 /// Everything the status word is made of, for one cycle.
 #[derive(Debug, Clone, Copy)]
@@ -35,58 +18,64 @@ pub struct StatusParts<'a> {
     pub fault: Option<DaemonFault>,
     /// The controller's outputs, when it ran this cycle.
     pub controller: Option<&'a ControllerOutputs>,
-    /// The sway sensor value was dropped as implausible.
+    /// The mapped sway sensor had no usable value (bit 8).
     pub sway_rejected: bool,
+    /// The load cell had no usable value and the last good mass is held (bit 12).
+    pub mass_held: bool,
 }
 
 /// Composes the status word. ACTIVE is only ever set when the supervisor trusts the inputs
 /// and the controller itself is active.
-pub fn compose(p: &StatusParts<'_>) -> u16 {
-    let mut w = 0u16;
+pub fn compose(p: &StatusParts<'_>) -> StatusWord {
     let ok = p.health.is_ok();
+    let mut w = StatusWord::default();
     if let Some(c) = p.controller {
-        if ok && c.mode == Mode::Active && c.status.active {
-            w |= ACTIVE;
-        }
-        if ok && c.mode == Mode::Shadow {
-            w |= SHADOW;
-        }
-        if c.mode == Mode::Fault || c.status.fault {
-            w |= FAULT | INVALID_INPUT;
-        }
-        if c.status.no_sway_source {
-            w |= NO_SWAY_SOURCE;
-        }
-        if c.status.limited {
-            w |= COMMAND_LIMITED;
-        }
-        if c.status.sensorless {
-            w |= SENSORLESS;
-        }
+        let st = &c.status;
+        w = w
+            .with(
+                StatusWord::ACTIVE,
+                ok && c.mode == Mode::Active && st.active,
+            )
+            .with(StatusWord::SHADOW, ok && c.mode == Mode::Shadow)
+            .with(
+                StatusWord::FAULT | StatusWord::INVALID_INPUT,
+                c.mode == Mode::Fault || st.fault,
+            )
+            .with(StatusWord::NO_SWAY_SOURCE, st.no_sway_source)
+            .with(StatusWord::COMMAND_LIMITED, st.limited)
+            .with(StatusWord::SENSORLESS, st.sensorless)
+            .with(StatusWord::POSITIONING, st.positioning)
+            .with(StatusWord::TARGET_REFUSED, st.target_refused);
     }
-    if matches!(p.health, Health::Fault { .. }) {
-        w |= FAULT;
-    }
+    w = w.with(StatusWord::FAULT, matches!(p.health, Health::Fault { .. }));
     if let Some(f) = p.fault {
-        w |= FAULT;
-        if f.is_stale() {
-            w |= STALE_INPUT;
-        }
-        if f.is_invalid() {
-            w |= INVALID_INPUT;
-        }
+        w = w
+            .with(StatusWord::FAULT, true)
+            .with(StatusWord::STALE_INPUT, f.is_stale())
+            .with(StatusWord::INVALID_INPUT, f.is_invalid());
     }
-    if p.sway_rejected {
-        w |= SWAY_SENSOR_REJECTED;
-    }
-    w
+    w.with(StatusWord::SWAY_SENSOR_REJECTED, p.sway_rejected)
+        .with(StatusWord::MASS_HELD, p.mass_held)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::control::Status;
-    use crate::daemon::fault::Signal;
+    use crate::plc::Signal;
+
+    const ACTIVE: u16 = StatusWord::ACTIVE;
+    const SHADOW: u16 = StatusWord::SHADOW;
+    const FAULT: u16 = StatusWord::FAULT;
+    const STALE_INPUT: u16 = StatusWord::STALE_INPUT;
+    const INVALID_INPUT: u16 = StatusWord::INVALID_INPUT;
+    const COMMAND_LIMITED: u16 = StatusWord::COMMAND_LIMITED;
+    const SENSORLESS: u16 = StatusWord::SENSORLESS;
+    const SWAY_SENSOR_REJECTED: u16 = StatusWord::SWAY_SENSOR_REJECTED;
+
+    fn bits(p: &StatusParts<'_>) -> u16 {
+        compose(p).bits()
+    }
 
     fn out(mode: Mode) -> ControllerOutputs {
         ControllerOutputs {
@@ -116,8 +105,9 @@ mod tests {
             fault: None,
             controller: Some(&a),
             sway_rejected: false,
+            mass_held: false,
         };
-        assert_eq!(compose(&p), ACTIVE);
+        assert_eq!(bits(&p), ACTIVE);
         let recovering = StatusParts {
             health: Health::Fault {
                 reason: DaemonFault::PlcTimeout,
@@ -125,10 +115,10 @@ mod tests {
             },
             ..p
         };
-        assert_eq!(compose(&recovering), FAULT, "no ACTIVE while recovering");
+        assert_eq!(bits(&recovering), FAULT, "no ACTIVE while recovering");
         let s = out(Mode::Shadow);
         assert_eq!(
-            compose(&StatusParts {
+            bits(&StatusParts {
                 controller: Some(&s),
                 ..p
             }),
@@ -146,19 +136,20 @@ mod tests {
             fault: Some(DaemonFault::PlcUnreachable),
             controller: None,
             sway_rejected: false,
+            mass_held: false,
         };
-        assert_eq!(compose(&p), FAULT | STALE_INPUT);
+        assert_eq!(bits(&p), FAULT | STALE_INPUT);
         let p = StatusParts {
             fault: Some(DaemonFault::InvalidInput(Signal::Mass)),
             ..p
         };
-        assert_eq!(compose(&p), FAULT | INVALID_INPUT);
+        assert_eq!(bits(&p), FAULT | INVALID_INPUT);
         let p = StatusParts {
             fault: Some(DaemonFault::HeartbeatFrozen),
             sway_rejected: true,
             ..p
         };
-        assert_eq!(compose(&p), FAULT | STALE_INPUT | SWAY_SENSOR_REJECTED);
+        assert_eq!(bits(&p), FAULT | STALE_INPUT | SWAY_SENSOR_REJECTED);
     }
 
     #[test]
@@ -166,12 +157,33 @@ mod tests {
         let mut a = out(Mode::Active);
         a.status.limited = true;
         a.status.sensorless = true;
+        a.status.positioning = true;
         let p = StatusParts {
             health: Health::Ok,
             fault: None,
             controller: Some(&a),
             sway_rejected: false,
+            mass_held: false,
         };
-        assert_eq!(compose(&p), ACTIVE | COMMAND_LIMITED | SENSORLESS);
+        assert_eq!(
+            bits(&p),
+            ACTIVE | COMMAND_LIMITED | SENSORLESS | StatusWord::POSITIONING
+        );
+        let mut b = a;
+        b.status.positioning = false;
+        b.status.target_refused = true;
+        let p = StatusParts {
+            controller: Some(&b),
+            mass_held: true,
+            ..p
+        };
+        assert_eq!(
+            bits(&p),
+            ACTIVE
+                | COMMAND_LIMITED
+                | SENSORLESS
+                | StatusWord::TARGET_REFUSED
+                | StatusWord::MASS_HELD
+        );
     }
 }

@@ -103,7 +103,7 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::daemon::fault::Signal;
+    use crate::plc::Signal;
 
     #[test]
     fn first_good_cycle_starts_and_steady_state_is_silent() {

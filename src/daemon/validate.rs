@@ -1,20 +1,34 @@
-//! Input trust: turns one raw PLC read into controller inputs, or says why it must not be
-//! acted on. Pure: the caller passes the times (seconds on a monotonic clock).
+//! Input trust: the ONE place that judges the values of a PLC read. Decoding is total (a
+//! NaN, an infinity or a sentinel arrives here as a value); this module turns the read into
+//! controller inputs, or says why it must not be acted on. Pure: the caller passes the
+//! times (seconds on a monotonic clock).
 //!
-//! A read carries a time to live: if more than `cycle.max_input_age_ms` has passed since the
-//! request was sent, the values describe a crane that may have moved on, and the cycle
-//! bypasses instead of computing a command from them.
+//! The rules, in order:
+//! - a read older than `cycle.max_input_age_ms` (its time to live) describes a crane that
+//!   may have moved on: FAULT stale input;
+//! - a PLC heartbeat unchanged for longer than `cycle.heartbeat_timeout_ms` means a frozen
+//!   PLC repeating old values: FAULT heartbeat frozen;
+//! - position, velocity, cable length and operator demand must be finite and physically
+//!   possible, else FAULT invalid input naming the signal;
+//! - the mass must be physically possible when finite (else FAULT); a NaN/infinite mass
+//!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
+//!   last good value for at most `control::mass_filter::MAX_HELD_SAMPLES` steps (status
+//!   bit 12), then faults, which the daemon reports as invalid input: mass;
+//! - a mapped sway sensor with no usable value (NaN, sentinel, infinity, beyond
+//!   `max_abs_sway`) is dropped for this cycle, not a fault (status bit 8, the sensorless
+//!   estimate takes over);
+//! - positioning signals are optional: a NaN target means "no target", a non-finite hoist
+//!   target or speed means "unknown"; none of them faults;
+//! - reserved control-word bits are ignored (and counted).
+//!
+//! Every signal whose value was not used as read is in [`Validated::rejected`] (the
+//! `antisway_invalid_inputs_total` counter counts it once per cycle).
 
-use super::wire::PlcInputs;
 use crate::control::ControllerInputs;
+use crate::plc::{PlcInputs, Signal, SignalSet};
 use crate::settings::{CycleSettings, Settings};
 
-use super::fault::{DaemonFault, Signal};
-
-/// PLC control word bit 0: anti-sway enable request.
-pub const CONTROL_ENABLE: u16 = 1 << 0;
-/// PLC control word bit 1: shadow-only request (compute and publish, command = demand).
-pub const CONTROL_SHADOW: u16 = 1 << 1;
+use super::fault::DaemonFault;
 
 /// Physical plausibility bounds. Values outside are sensor or mapping faults, not crane
 /// states (a wrong scale or word order typically gives 1e38 or 1e-40, caught here).
@@ -50,6 +64,11 @@ impl PhysicalLimits {
             max_abs_sway: 1.0,
         }
     }
+
+    /// Whether `demand` may be copied to the command register in bypass.
+    pub fn demand_usable(&self, demand: f64) -> bool {
+        demand.is_finite() && demand.abs() <= self.max_abs_demand
+    }
 }
 
 /// Tracks when the PLC heartbeat last changed.
@@ -59,13 +78,22 @@ struct HeartbeatWatch {
     changed_at: f64,
 }
 
-/// A read that passed every check.
+/// A read that may be acted on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Validated {
     pub inputs: ControllerInputs,
-    /// The sway sensor sent a value outside [`PhysicalLimits::max_abs_sway`] (or NaN while
-    /// the map says a sensor is fitted); it was dropped.
-    pub sway_rejected: bool,
+    /// Signals whose value was not used as read this cycle (dropped sway reading, held
+    /// mass, an infinite hoist target or speed, reserved control-word bits).
+    pub rejected: SignalSet,
+    /// The mass is non-finite and the controller holds its last good value.
+    pub mass_held: bool,
+}
+
+impl Validated {
+    /// The mapped sway sensor had no usable value (status bit 8).
+    pub fn sway_rejected(&self) -> bool {
+        self.rejected.contains(Signal::SwayAngle)
+    }
 }
 
 /// Validates reads cycle after cycle (it remembers the PLC heartbeat).
@@ -85,6 +113,11 @@ impl InputValidator {
             heartbeat_timeout_s: cycle.heartbeat_timeout_ms / 1000.0,
             heartbeat: HeartbeatWatch::default(),
         }
+    }
+
+    /// The bounds in use.
+    pub fn limits(&self) -> &PhysicalLimits {
+        &self.limits
     }
 
     /// Checks one read sent at `read_at` (request start) against the clock `now` [s].
@@ -115,52 +148,76 @@ impl InputValidator {
             }
         }
         let l = &self.limits;
-        bounded(
-            Signal::TrolleyPosition,
-            raw.trolley_position,
-            -l.max_abs_position,
-            l.max_abs_position,
-        )?;
-        bounded(
-            Signal::TrolleyVelocity,
-            raw.trolley_velocity,
-            -l.max_abs_velocity,
-            l.max_abs_velocity,
-        )?;
+        let p = l.max_abs_position;
+        bounded(Signal::TrolleyPosition, raw.trolley_position, -p, p)?;
+        let v = l.max_abs_velocity;
+        bounded(Signal::TrolleyVelocity, raw.trolley_velocity, -v, v)?;
         bounded(
             Signal::CableLength,
             raw.cable_length,
             l.min_cable_length,
             l.max_cable_length,
         )?;
-        bounded(Signal::Mass, raw.mass, f64::MIN_POSITIVE, l.max_mass)?;
-        bounded(
-            Signal::OperatorAcceleration,
-            raw.operator_acceleration,
-            -l.max_abs_demand,
-            l.max_abs_demand,
-        )?;
         if raw.cable_length <= l.min_cable_length {
             return Err(DaemonFault::InvalidInput(Signal::CableLength));
         }
-        let (sway_angle, sway_rejected) = match raw.sway_angle {
-            Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => (Some(a), false),
-            Some(_) => (None, true),
-            None => (None, false),
+        let d = l.max_abs_demand;
+        bounded(
+            Signal::OperatorAcceleration,
+            raw.operator_acceleration,
+            -d,
+            d,
+        )?;
+
+        let mut rejected = SignalSet::EMPTY;
+        let mass_held = !raw.mass.is_finite();
+        if mass_held {
+            rejected.insert(Signal::Mass);
+        } else {
+            bounded(Signal::Mass, raw.mass, f64::MIN_POSITIVE, l.max_mass)?;
+        }
+        let sway_angle = match raw.sway_angle {
+            Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => Some(a),
+            Some(_) => {
+                rejected.insert(Signal::SwayAngle);
+                None
+            }
+            None => None,
         };
+        let mut known = |signal: Signal, v: Option<f64>| match v {
+            Some(x) if x.is_finite() => Some(x),
+            Some(x) => {
+                if x.is_infinite() {
+                    rejected.insert(signal);
+                }
+                None
+            }
+            None => None,
+        };
+        let hoist_target = known(Signal::HoistTarget, raw.hoist_target);
+        let hoist_speed = known(Signal::HoistSpeed, raw.hoist_speed);
+        if raw.control_word.reserved() != 0 {
+            rejected.insert(Signal::ControlWord);
+        }
+        let cw = raw.control_word;
         Ok(Validated {
             inputs: ControllerInputs {
                 trolley_position: raw.trolley_position,
                 trolley_velocity: raw.trolley_velocity,
                 cable_length: raw.cable_length,
-                mass: raw.mass,
+                mass: if mass_held { f64::NAN } else { raw.mass },
                 sway_angle,
                 operator_acceleration: raw.operator_acceleration,
-                enable: raw.control_word & CONTROL_ENABLE != 0,
-                shadow: raw.control_word & CONTROL_SHADOW != 0,
-                ..ControllerInputs::default()
+                enable: cw.enable(),
+                shadow: cw.shadow(),
+                positioning: cw.positioning(),
+                // NaN = no target; an infinite one goes on, for the controller to refuse.
+                target_position: raw.target_position.filter(|t| !t.is_nan()),
+                hoist_target,
+                hoist_speed,
             },
-            sway_rejected,
+            rejected,
+            mass_held,
         })
     }
 }
@@ -176,6 +233,7 @@ fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<(), DaemonFault
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plc::ControlWord;
 
     fn raw(hb: u16) -> PlcInputs {
         PlcInputs {
@@ -186,7 +244,8 @@ mod tests {
             sway_angle: Some(0.02),
             operator_acceleration: 0.5,
             plc_heartbeat: hb,
-            control_word: CONTROL_ENABLE,
+            control_word: ControlWord(ControlWord::ENABLE),
+            ..PlcInputs::default()
         }
     }
 
@@ -202,11 +261,16 @@ mod tests {
         assert_eq!(ok.inputs.trolley_position, 12.0);
         assert_eq!(ok.inputs.cable_length, 25.0);
         assert_eq!(ok.inputs.sway_angle, Some(0.02));
-        assert!(ok.inputs.enable && !ok.inputs.shadow);
+        assert!(ok.inputs.enable && !ok.inputs.shadow && !ok.inputs.positioning);
+        assert!(ok.rejected.is_empty() && !ok.mass_held);
         let mut r = raw(2);
-        r.control_word = CONTROL_SHADOW | 0xff00;
+        r.control_word = ControlWord(ControlWord::SHADOW | ControlWord::POSITIONING | 0xff00);
         let ok = v.check(&r, 0.01, 0.011).unwrap();
-        assert!(!ok.inputs.enable && ok.inputs.shadow);
+        assert!(!ok.inputs.enable && ok.inputs.shadow && ok.inputs.positioning);
+        assert!(
+            ok.rejected.contains(Signal::ControlWord),
+            "reserved bits set"
+        );
     }
 
     #[test]
@@ -242,12 +306,13 @@ mod tests {
     fn non_finite_and_impossible_values_name_the_signal() {
         let mut v = validator();
         type Case = (fn(&mut PlcInputs), Signal);
-        let cases: [Case; 6] = [
+        let cases: [Case; 7] = [
             (|r| r.trolley_position = f64::NAN, Signal::TrolleyPosition),
             (
                 |r| r.trolley_velocity = f64::INFINITY,
                 Signal::TrolleyVelocity,
             ),
+            (|r| r.cable_length = f64::NAN, Signal::CableLength),
             (|r| r.cable_length = 1.0, Signal::CableLength), // below a*R = 1.95 m
             (|r| r.mass = 0.0, Signal::Mass),
             (|r| r.mass = 1e38, Signal::Mass),
@@ -264,20 +329,64 @@ mod tests {
         }
     }
 
+    /// The decoder hands over NaN for a NaN register or the sentinel: exactly what a real
+    /// read delivers (`Some(NaN)` for a mapped sensor, `None` only for an unmapped one).
     #[test]
-    fn implausible_sway_sensor_is_dropped_not_faulted() {
+    fn a_mapped_sway_sensor_without_a_usable_value_is_rejected_not_faulted() {
         let mut v = validator();
         let mut r = raw(1);
-        r.sway_angle = Some(f64::NAN);
-        let ok = v.check(&r, 0.0, 0.0).unwrap();
-        assert_eq!(ok.inputs.sway_angle, None);
-        assert!(ok.sway_rejected);
-        r.plc_heartbeat = 2;
-        r.sway_angle = Some(3.0);
-        assert!(v.check(&r, 0.01, 0.01).unwrap().sway_rejected);
-        r.plc_heartbeat = 3;
+        for (i, bad) in [f64::NAN, f64::INFINITY, 3.0].into_iter().enumerate() {
+            r.plc_heartbeat = i as u16;
+            r.sway_angle = Some(bad);
+            let ok = v.check(&r, 0.01 * i as f64, 0.01 * i as f64).unwrap();
+            assert_eq!(ok.inputs.sway_angle, None);
+            assert!(ok.sway_rejected(), "{bad}");
+        }
+        r.plc_heartbeat = 9;
         r.sway_angle = None;
+        let ok = v.check(&r, 0.05, 0.05).unwrap();
+        assert!(!ok.sway_rejected() && ok.inputs.sway_angle.is_none());
+    }
+
+    #[test]
+    fn a_non_finite_mass_is_held_not_faulted() {
+        let mut v = validator();
+        let mut r = raw(1);
+        r.mass = f64::NAN;
+        let ok = v.check(&r, 0.0, 0.0).unwrap();
+        assert!(ok.mass_held && ok.inputs.mass.is_nan());
+        assert!(ok.rejected.contains(Signal::Mass));
+    }
+
+    #[test]
+    fn positioning_signals_are_optional_and_never_fault() {
+        let mut v = validator();
+        let mut r = raw(1);
+        r.target_position = Some(f64::NAN);
+        r.hoist_target = Some(f64::NAN);
+        r.hoist_speed = Some(f64::NEG_INFINITY);
+        let ok = v.check(&r, 0.0, 0.0).unwrap();
+        assert_eq!(ok.inputs.target_position, None, "NaN = no target");
+        assert_eq!(
+            (ok.inputs.hoist_target, ok.inputs.hoist_speed),
+            (None, None)
+        );
+        assert!(ok.rejected.contains(Signal::HoistSpeed));
+        assert!(!ok.rejected.contains(Signal::HoistTarget), "NaN = unknown");
+        r.plc_heartbeat = 2;
+        r.target_position = Some(40.0);
+        r.hoist_target = Some(12.5);
+        r.hoist_speed = Some(0.8);
+        let ok = v.check(&r, 0.01, 0.01).unwrap();
+        assert_eq!(ok.inputs.target_position, Some(40.0));
+        assert_eq!(
+            (ok.inputs.hoist_target, ok.inputs.hoist_speed),
+            (Some(12.5), Some(0.8))
+        );
+        // An infinite target is passed on: the controller refuses it (status bit 10).
+        r.plc_heartbeat = 3;
+        r.target_position = Some(f64::INFINITY);
         let ok = v.check(&r, 0.02, 0.02).unwrap();
-        assert!(!ok.sway_rejected && ok.inputs.sway_angle.is_none());
+        assert_eq!(ok.inputs.target_position, Some(f64::INFINITY));
     }
 }

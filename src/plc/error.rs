@@ -7,7 +7,8 @@
 
 use thiserror::Error;
 
-use super::map::{RegisterKind, Signal, ValueType};
+use super::modbus::{RegisterKind, ValueType};
+use super::signal::Signal;
 
 /// The settings prefix of the register map; error messages name keys below it.
 pub const MAP_KEY_PREFIX: &str = "plc.map";
@@ -101,8 +102,8 @@ pub enum MapError {
     BadMaxGap { max_gap: u32, limit: u16 },
 }
 
-/// A value read from the PLC that cannot be turned into a [`super::codec::PlcInputs`]
-/// field (or a PLC-side image value that cannot be turned into an output).
+/// A response that does not fit the read plan (or, server side, an image lookup outside
+/// the tables). Values never fail to decode: NaN and sentinels are values.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DecodeError {
     /// The server answered with fewer registers/bits than requested.
@@ -124,14 +125,6 @@ pub enum DecodeError {
     /// The number of responses does not match the read plan.
     #[error("expected {expected} read responses, got {got}")]
     ResponseCount { expected: usize, got: usize },
-    /// A required signal carries the configured sensor-absent sentinel.
-    #[error(
-        "{signal}: the PLC reports the value as absent (sentinel {raw}); this signal is required"
-    )]
-    Absent { signal: Signal, raw: i64 },
-    /// A required signal decoded to NaN or infinity.
-    #[error("{signal}: decoded to {value}, not a finite number")]
-    NonFinite { signal: Signal, value: f64 },
     /// A register image lookup outside the table (server side).
     #[error("{signal}: {kind} address {address} (unit {unit_id}) is not in the register image")]
     NotInImage {
@@ -298,7 +291,7 @@ pub enum PlcError {
     /// The PLC refused the request with a Modbus exception.
     #[error("PLC {op}: Modbus exception {code:#04x} ({}); check the register map against the PLC program", exception_name(*code))]
     Exception { op: Operation, code: u8 },
-    /// The registers arrived but do not decode to valid inputs.
+    /// The registers arrived but do not fit the read plan.
     #[error("PLC inputs: {0}")]
     Decode(#[from] DecodeError),
     /// The outputs cannot be written in the configured types.

@@ -20,278 +20,19 @@
 //! ```
 //!
 //! A map is checked by [`RegisterMap::validate`] before anything uses it; the read and
-//! write plans in [`super::codec`] only accept a map that passes.
+//! write plans in [`super::plan`] only accept a map that passes. Which signals exist, and
+//! where the default map puts them, is the signal table ([`super::signal::SIGNALS`]).
 
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
 use super::error::MapError;
-
-/// Largest number of registers one read request (FC 03/04) may ask for.
-pub const MAX_READ_REGISTERS: u16 = 125;
-/// Largest number of bits one read request (FC 01/02) may ask for.
-pub const MAX_READ_BITS: u16 = 2000;
-/// Largest number of registers one write-multiple request (FC 16) may carry.
-pub const MAX_WRITE_REGISTERS: u16 = 123;
-/// Largest number of coils one write-multiple request (FC 15) may carry.
-pub const MAX_WRITE_BITS: u16 = 1968;
-
-/// The four tables of the Modbus data model.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum RegisterKind {
-    /// Holding registers (16-bit, read/write; FC 03, 06, 16).
-    #[default]
-    Holding,
-    /// Input registers (16-bit, read-only; FC 04).
-    Input,
-    /// Coils (1 bit, read/write; FC 01, 05, 15).
-    Coil,
-    /// Discrete inputs (1 bit, read-only; FC 02).
-    DiscreteInput,
-}
-
-impl RegisterKind {
-    /// Coils and discrete inputs hold single bits.
-    pub fn is_bit(self) -> bool {
-        matches!(self, RegisterKind::Coil | RegisterKind::DiscreteInput)
-    }
-
-    /// Whether a Modbus client can write this kind.
-    pub fn is_writable(self) -> bool {
-        matches!(self, RegisterKind::Holding | RegisterKind::Coil)
-    }
-
-    /// The settings spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            RegisterKind::Holding => "holding",
-            RegisterKind::Input => "input",
-            RegisterKind::Coil => "coil",
-            RegisterKind::DiscreteInput => "discrete_input",
-        }
-    }
-}
-
-impl fmt::Display for RegisterKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// The raw type a signal is stored as.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ValueType {
-    U16,
-    I16,
-    U32,
-    I32,
-    F32,
-    /// One coil or discrete input.
-    Bool,
-}
-
-impl ValueType {
-    /// Registers (or bits, for `Bool`) the value occupies.
-    pub fn width(self) -> u16 {
-        match self {
-            ValueType::U32 | ValueType::I32 | ValueType::F32 => 2,
-            ValueType::U16 | ValueType::I16 | ValueType::Bool => 1,
-        }
-    }
-
-    /// The settings spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            ValueType::U16 => "u16",
-            ValueType::I16 => "i16",
-            ValueType::U32 => "u32",
-            ValueType::I32 => "i32",
-            ValueType::F32 => "f32",
-            ValueType::Bool => "bool",
-        }
-    }
-}
-
-impl fmt::Display for ValueType {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Byte order on the wire, named as libmodbus names its float accessors
-/// (`modbus_get_float_abcd` etc.): the letters are the bytes of the value from most to
-/// least significant, in the order they travel. For 16-bit types only the byte swap
-/// matters: `abcd`/`cdab` send `AB`, `badc`/`dcba` send `BA`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum WordOrder {
-    /// Big-endian: high word first, high byte first (Modbus's natural order).
-    #[default]
-    #[serde(alias = "ABCD")]
-    Abcd,
-    /// Word swap: low word first, bytes big-endian within each word.
-    #[serde(alias = "CDAB")]
-    Cdab,
-    /// Byte swap: high word first, bytes swapped within each word.
-    #[serde(alias = "BADC")]
-    Badc,
-    /// Little-endian: low word first, bytes swapped within each word.
-    #[serde(alias = "DCBA")]
-    Dcba,
-}
-
-impl WordOrder {
-    /// All four orders (for tests and docs).
-    pub const ALL: [WordOrder; 4] = [
-        WordOrder::Abcd,
-        WordOrder::Cdab,
-        WordOrder::Badc,
-        WordOrder::Dcba,
-    ];
-
-    /// Whether the low word travels first.
-    pub fn words_swapped(self) -> bool {
-        matches!(self, WordOrder::Cdab | WordOrder::Dcba)
-    }
-
-    /// Whether the two bytes of each register are swapped.
-    pub fn bytes_swapped(self) -> bool {
-        matches!(self, WordOrder::Badc | WordOrder::Dcba)
-    }
-}
-
-impl fmt::Display for WordOrder {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            WordOrder::Abcd => "abcd",
-            WordOrder::Cdab => "cdab",
-            WordOrder::Badc => "badc",
-            WordOrder::Dcba => "dcba",
-        })
-    }
-}
-
-/// Which way a signal travels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Direction {
-    /// PLC -> daemon (the daemon reads it).
-    Input,
-    /// Daemon -> PLC (the daemon writes it).
-    Output,
-}
-
-/// Every signal the map can place. The settings key of each is its [`Signal::name`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Signal {
-    TrolleyPosition,
-    TrolleyVelocity,
-    CableLength,
-    Mass,
-    SwayAngle,
-    OperatorAcceleration,
-    PlcHeartbeat,
-    ControlWord,
-    AccelerationCommand,
-    FrequencyHz,
-    SwayAngleOut,
-    DaemonHeartbeat,
-    StatusWord,
-}
-
-impl Signal {
-    /// All signals, inputs first, in map order.
-    pub const ALL: [Signal; 13] = [
-        Signal::TrolleyPosition,
-        Signal::TrolleyVelocity,
-        Signal::CableLength,
-        Signal::Mass,
-        Signal::SwayAngle,
-        Signal::OperatorAcceleration,
-        Signal::PlcHeartbeat,
-        Signal::ControlWord,
-        Signal::AccelerationCommand,
-        Signal::FrequencyHz,
-        Signal::SwayAngleOut,
-        Signal::DaemonHeartbeat,
-        Signal::StatusWord,
-    ];
-
-    /// The settings key below `plc.map`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Signal::TrolleyPosition => "trolley_position",
-            Signal::TrolleyVelocity => "trolley_velocity",
-            Signal::CableLength => "cable_length",
-            Signal::Mass => "mass",
-            Signal::SwayAngle => "sway_angle",
-            Signal::OperatorAcceleration => "operator_acceleration",
-            Signal::PlcHeartbeat => "plc_heartbeat",
-            Signal::ControlWord => "control_word",
-            Signal::AccelerationCommand => "acceleration_command",
-            Signal::FrequencyHz => "frequency_hz",
-            Signal::SwayAngleOut => "sway_angle_out",
-            Signal::DaemonHeartbeat => "daemon_heartbeat",
-            Signal::StatusWord => "status_word",
-        }
-    }
-
-    pub fn direction(self) -> Direction {
-        match self {
-            Signal::TrolleyPosition
-            | Signal::TrolleyVelocity
-            | Signal::CableLength
-            | Signal::Mass
-            | Signal::SwayAngle
-            | Signal::OperatorAcceleration
-            | Signal::PlcHeartbeat
-            | Signal::ControlWord => Direction::Input,
-            Signal::AccelerationCommand
-            | Signal::FrequencyHz
-            | Signal::SwayAngleOut
-            | Signal::DaemonHeartbeat
-            | Signal::StatusWord => Direction::Output,
-        }
-    }
-
-    /// Optional signals may be left out of the map: no sway sensor (`sway_angle`), or a
-    /// PLC that has no room for the informational outputs.
-    pub fn is_required(self) -> bool {
-        !matches!(
-            self,
-            Signal::SwayAngle | Signal::FrequencyHz | Signal::SwayAngleOut
-        )
-    }
-
-    /// Counters and bit fields: carried as `u16` (or a single bit in a coil/discrete input),
-    /// never scaled.
-    pub fn is_word(self) -> bool {
-        matches!(
-            self,
-            Signal::PlcHeartbeat
-                | Signal::ControlWord
-                | Signal::DaemonHeartbeat
-                | Signal::StatusWord
-        )
-    }
-}
-
-impl fmt::Display for Signal {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+use super::modbus::{RegisterKind, ValueType, WordOrder, MAX_READ_REGISTERS};
+use super::signal::{Direction, Signal, SIGNALS, SIGNAL_COUNT};
 
 fn one() -> f64 {
     1.0
-}
-
-fn default_unit_id() -> u8 {
-    1
 }
 
 /// Where one signal lives and how to scale it.
@@ -363,68 +104,104 @@ impl SignalSpec {
 
 /// The whole map: one optional section per signal (required ones are checked by
 /// [`RegisterMap::validate`] so the error names the key).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+///
+/// In TOML: `unit_id`, `max_gap`, and one table per signal keyed by [`Signal::name`];
+/// unknown keys are refused.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RegisterMap {
     /// Unit id for signals without their own; default 1.
-    #[serde(default = "default_unit_id")]
     pub unit_id: u8,
     /// Unused registers (or bits) a read may span to merge two neighbouring requests into
     /// one; default 0 (only adjacent signals merge). Raise it only if the PLC answers reads
     /// of the registers in between.
-    #[serde(default)]
     pub max_gap: u32,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub trolley_position: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub trolley_velocity: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cable_length: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mass: Option<SignalSpec>,
-    /// Optional: leave it out when there is no sway sensor.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sway_angle: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub operator_acceleration: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub plc_heartbeat: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub control_word: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub acceleration_command: Option<SignalSpec>,
-    /// Optional output.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub frequency_hz: Option<SignalSpec>,
-    /// Optional output.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sway_angle_out: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub daemon_heartbeat: Option<SignalSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub status_word: Option<SignalSpec>,
+    /// One entry per row of the signal table.
+    specs: [Option<SignalSpec>; SIGNAL_COUNT],
 }
 
 impl Default for RegisterMap {
-    /// The architecture's default map: holding registers, f32 ABCD, unit 1.
+    /// The architecture's default map: every signal at its table address, holding
+    /// registers, f32 ABCD (u16 for the words), unit 1.
     fn default() -> Self {
-        Self {
-            unit_id: 1,
-            max_gap: 0,
-            trolley_position: Some(SignalSpec::holding_f32(0)),
-            trolley_velocity: Some(SignalSpec::holding_f32(2)),
-            cable_length: Some(SignalSpec::holding_f32(4)),
-            mass: Some(SignalSpec::holding_f32(6)),
-            sway_angle: Some(SignalSpec::holding_f32(8)),
-            operator_acceleration: Some(SignalSpec::holding_f32(10)),
-            plc_heartbeat: Some(SignalSpec::holding_u16(12)),
-            control_word: Some(SignalSpec::holding_u16(13)),
-            acceleration_command: Some(SignalSpec::holding_f32(100)),
-            frequency_hz: Some(SignalSpec::holding_f32(102)),
-            sway_angle_out: Some(SignalSpec::holding_f32(104)),
-            daemon_heartbeat: Some(SignalSpec::holding_u16(106)),
-            status_word: Some(SignalSpec::holding_u16(107)),
+        let mut map = Self::empty();
+        for info in SIGNALS {
+            let spec = if info.word {
+                SignalSpec::holding_u16(info.default_address)
+            } else {
+                SignalSpec::holding_f32(info.default_address)
+            };
+            *map.spec_mut(info.signal) = Some(spec);
         }
+        map
+    }
+}
+
+/// The keys a `[plc.map]` table may hold, for "unknown key" messages.
+const MAP_KEYS: [&str; SIGNAL_COUNT + 2] = {
+    let mut keys = ["unit_id"; SIGNAL_COUNT + 2];
+    keys[1] = "max_gap";
+    let mut i = 0;
+    while i < SIGNAL_COUNT {
+        keys[i + 2] = SIGNALS[i].name;
+        i += 1;
+    }
+    keys
+};
+
+impl Serialize for RegisterMap {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let present = self.specs.iter().filter(|s| s.is_some()).count();
+        let mut m = serializer.serialize_map(Some(2 + present))?;
+        m.serialize_entry("unit_id", &self.unit_id)?;
+        m.serialize_entry("max_gap", &self.max_gap)?;
+        for signal in Signal::ALL {
+            if let Some(spec) = self.spec(signal) {
+                m.serialize_entry(signal.name(), spec)?;
+            }
+        }
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for RegisterMap {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = RegisterMap;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a register map: unit_id, max_gap and one table per signal")
+            }
+
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut access: A,
+            ) -> Result<RegisterMap, A::Error> {
+                use serde::de::Error;
+                let mut map = RegisterMap::empty();
+                let (mut unit_id, mut max_gap) = (None, None);
+                while let Some(key) = access.next_key::<String>()? {
+                    match key.as_str() {
+                        "unit_id" if unit_id.is_none() => unit_id = Some(access.next_value()?),
+                        "max_gap" if max_gap.is_none() => max_gap = Some(access.next_value()?),
+                        "unit_id" => return Err(A::Error::duplicate_field("unit_id")),
+                        "max_gap" => return Err(A::Error::duplicate_field("max_gap")),
+                        name => match Signal::from_name(name) {
+                            Some(signal) if map.spec(signal).is_none() => {
+                                *map.spec_mut(signal) = Some(access.next_value()?);
+                            }
+                            Some(signal) => return Err(A::Error::duplicate_field(signal.name())),
+                            None => return Err(A::Error::unknown_field(name, &MAP_KEYS)),
+                        },
+                    }
+                }
+                map.unit_id = unit_id.unwrap_or(1);
+                map.max_gap = max_gap.unwrap_or(0);
+                Ok(map)
+            }
+        }
+        deserializer.deserialize_map(Visitor)
     }
 }
 
@@ -455,42 +232,31 @@ impl Placed {
 }
 
 impl RegisterMap {
+    /// A map that places no signal (unit 1, max_gap 0): the start for building one in code.
+    pub fn empty() -> Self {
+        Self {
+            unit_id: 1,
+            max_gap: 0,
+            specs: Default::default(),
+        }
+    }
+
     /// The entry for a signal, if the map has one.
     pub fn spec(&self, signal: Signal) -> Option<&SignalSpec> {
-        match signal {
-            Signal::TrolleyPosition => self.trolley_position.as_ref(),
-            Signal::TrolleyVelocity => self.trolley_velocity.as_ref(),
-            Signal::CableLength => self.cable_length.as_ref(),
-            Signal::Mass => self.mass.as_ref(),
-            Signal::SwayAngle => self.sway_angle.as_ref(),
-            Signal::OperatorAcceleration => self.operator_acceleration.as_ref(),
-            Signal::PlcHeartbeat => self.plc_heartbeat.as_ref(),
-            Signal::ControlWord => self.control_word.as_ref(),
-            Signal::AccelerationCommand => self.acceleration_command.as_ref(),
-            Signal::FrequencyHz => self.frequency_hz.as_ref(),
-            Signal::SwayAngleOut => self.sway_angle_out.as_ref(),
-            Signal::DaemonHeartbeat => self.daemon_heartbeat.as_ref(),
-            Signal::StatusWord => self.status_word.as_ref(),
-        }
+        self.specs.get(signal as usize).and_then(Option::as_ref)
     }
 
     /// Mutable entry for a signal (to build maps in code and tests).
     pub fn spec_mut(&mut self, signal: Signal) -> &mut Option<SignalSpec> {
-        match signal {
-            Signal::TrolleyPosition => &mut self.trolley_position,
-            Signal::TrolleyVelocity => &mut self.trolley_velocity,
-            Signal::CableLength => &mut self.cable_length,
-            Signal::Mass => &mut self.mass,
-            Signal::SwayAngle => &mut self.sway_angle,
-            Signal::OperatorAcceleration => &mut self.operator_acceleration,
-            Signal::PlcHeartbeat => &mut self.plc_heartbeat,
-            Signal::ControlWord => &mut self.control_word,
-            Signal::AccelerationCommand => &mut self.acceleration_command,
-            Signal::FrequencyHz => &mut self.frequency_hz,
-            Signal::SwayAngleOut => &mut self.sway_angle_out,
-            Signal::DaemonHeartbeat => &mut self.daemon_heartbeat,
-            Signal::StatusWord => &mut self.status_word,
-        }
+        // The array has one entry per signal (SIGNAL_COUNT = Signal::ALL.len()).
+        &mut self.specs[signal as usize]
+    }
+
+    /// The map with `signal` placed by `spec` (or left out with `None`).
+    #[must_use]
+    pub fn with(mut self, signal: Signal, spec: Option<SignalSpec>) -> Self {
+        *self.spec_mut(signal) = spec;
+        self
     }
 
     /// Check the map; the first problem found is returned, naming its key.
@@ -665,7 +431,9 @@ fn check_sentinel(signal: Signal, value_type: ValueType, sentinel: i64) -> Resul
         Ok(())
     } else {
         Err(bad(match value_type {
-            ValueType::F32 => " (for f32 give the 32-bit pattern, e.g. 0x7FC00000; NaN is always treated as absent)",
+            ValueType::F32 => {
+                " (for f32 give the 32-bit pattern, e.g. 0x7FC00000; NaN always reads as no value)"
+            }
             ValueType::I16 => " (give the value, e.g. -32768, or its bit pattern, e.g. 0x8000)",
             ValueType::I32 => " (give the value or its 32-bit pattern)",
             _ => "",
@@ -698,6 +466,9 @@ mod tests {
                 (OperatorAcceleration, 10, F32),
                 (PlcHeartbeat, 12, U16),
                 (ControlWord, 13, U16),
+                (TargetPosition, 14, F32),
+                (HoistTarget, 16, F32),
+                (HoistSpeed, 18, F32),
                 (AccelerationCommand, 100, F32),
                 (FrequencyHz, 102, F32),
                 (SwayAngleOut, 104, F32),
@@ -772,6 +543,12 @@ mod tests {
         assert!(err.to_string().contains("scal"), "{err}");
         let err = toml::from_str::<RegisterMap>("[masss]\naddress = 6\n").unwrap_err();
         assert!(err.to_string().contains("masss"), "{err}");
+        assert!(
+            err.to_string().contains("hoist_speed"),
+            "the expected keys: {err}"
+        );
+        let err = toml::from_str::<RegisterMap>("unit_id = 300\n").unwrap_err();
+        assert!(err.to_string().contains("300"), "{err}");
     }
 
     /// The way the daemon loads it: the `config` crate, a `[plc.map.*]` TOML file and an
@@ -800,11 +577,11 @@ mod tests {
             .unwrap();
         let map: RegisterMap = settings.get("plc.map").unwrap();
         assert_eq!(map.unit_id, 2);
-        let tp = map.trolley_position.clone().unwrap();
+        let tp = map.spec(Signal::TrolleyPosition).cloned().unwrap();
         assert_eq!(tp.word_order, WordOrder::Cdab);
-        let sway = map.sway_angle.clone().unwrap();
+        let sway = map.spec(Signal::SwayAngle).cloned().unwrap();
         assert_eq!((sway.sentinel, sway.scale), (Some(0x8000), 0.001));
-        assert_eq!(map.mass.clone().unwrap().address, 6);
+        assert_eq!(map.spec(Signal::Mass).map(|m| m.address), Some(6));
         // Not a complete map: validation names the first missing key.
         assert_eq!(
             map.validate().unwrap_err().to_string().split(':').next(),
@@ -834,10 +611,7 @@ mod tests {
 
     #[test]
     fn missing_required_signal_names_the_key() {
-        let map = RegisterMap {
-            mass: None,
-            ..RegisterMap::default()
-        };
+        let map = RegisterMap::default().with(Signal::Mass, None);
         assert_eq!(
             map.validate(),
             Err(MapError::MissingSignal {
@@ -846,12 +620,10 @@ mod tests {
         );
         assert!(msg(&map).starts_with("plc.map.mass: required signal is missing"));
         // Optional ones may go.
-        let map = RegisterMap {
-            sway_angle: None,
-            frequency_hz: None,
-            sway_angle_out: None,
-            ..RegisterMap::default()
-        };
+        let mut map = RegisterMap::default();
+        for s in Signal::ALL.into_iter().filter(|s| !s.is_required()) {
+            *map.spec_mut(s) = None;
+        }
         assert_eq!(map.validate(), Ok(()));
     }
 

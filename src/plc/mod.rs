@@ -1,17 +1,32 @@
-//! PLC I/O: the configurable register map ([`map`]), the pure register codec and
-//! per-cycle read/write plans ([`codec`]), their typed errors ([`error`]), and the
-//! resilient Modbus TCP client session ([`session`], with [`backoff`]).
+//! PLC I/O, split by job around one table of signals:
+//! - [`contract`]: the records one cycle reads and writes, the control and status words;
+//! - [`signal`]: every signal and its facts (the one table);
+//! - [`modbus`]: register kinds, value types, word orders, request limits, spans;
+//! - [`value`]: a signal's raw registers <-> its engineering value;
+//! - [`map`]: the configurable register map and its validation;
+//! - [`plan`]: the per-cycle read and write plans built from a map;
+//! - [`image`]: the register image a server holds;
+//! - [`error`]: typed errors; [`session`] (with [`backoff`]): the Modbus TCP client.
 //!
-//! Everything except the session is pure: the same codec encodes what the daemon writes
-//! and what the simulated PLC serves.
+//! Everything except the session is pure: the same plan encodes what the daemon writes and
+//! what the simulated PLC serves. Nothing here knows the controller.
 
 pub mod backoff;
-pub mod codec;
+pub mod contract;
 pub mod error;
+pub mod image;
 pub mod map;
+pub mod modbus;
+pub mod plan;
 pub mod session;
+pub mod signal;
+pub mod value;
 
-pub use codec::{Block, Codec, PlcInputs, PlcOutputs, ReadRequest, RegisterImage, WriteBlock};
+pub use contract::{ControlWord, PlcInputs, PlcOutputs, StatusWord, Value};
 pub use error::{DecodeError, EncodeError, ErrorKind, MapError, Operation, PlcError};
-pub use map::{RegisterKind, RegisterMap, Signal, SignalSpec, ValueType, WordOrder};
+pub use image::RegisterImage;
+pub use map::{RegisterMap, SignalSpec};
+pub use modbus::{Block, RegisterKind, Span, ValueType, WordOrder, WriteBlock};
+pub use plan::Plan;
 pub use session::{ErrorCounts, Session, SessionCounters, SessionSettings};
+pub use signal::{Direction, Signal, SignalSet};

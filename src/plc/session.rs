@@ -26,9 +26,11 @@ use tokio_modbus::client::{Client, Context};
 use tokio_modbus::prelude::{Request, Response, Slave, SlaveContext};
 
 use super::backoff::Backoff;
-use super::codec::{Block, Codec, PlcInputs, PlcOutputs};
+use super::contract::{PlcInputs, PlcOutputs};
 use super::error::{ErrorKind, MapError, Operation, PlcError};
-use super::map::{RegisterKind, RegisterMap};
+use super::map::RegisterMap;
+use super::modbus::{Block, RegisterKind};
+use super::plan::Plan;
 
 /// How to reach the PLC and how patient to be.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,10 +126,10 @@ pub struct SessionCounters {
     pub last_exception: Option<u8>,
 }
 
-/// One Modbus TCP connection to the PLC with the register map's codec.
+/// One Modbus TCP connection to the PLC with the read and write plan of its register map.
 pub struct Session {
     settings: SessionSettings,
-    codec: Codec,
+    plan: Plan,
     ctx: Option<Context>,
     backoff: Backoff,
     /// When the next connect attempt may be made; `None`: now.
@@ -153,15 +155,15 @@ impl std::fmt::Debug for Session {
 impl Session {
     /// Validate the map and prepare (not open) the connection.
     pub fn new(settings: SessionSettings, map: &RegisterMap) -> Result<Self, MapError> {
-        Ok(Self::with_codec(settings, Codec::new(map)?))
+        Ok(Self::with_plan(settings, Plan::new(map)?))
     }
 
-    /// A session over an already built codec.
-    pub fn with_codec(settings: SessionSettings, codec: Codec) -> Self {
+    /// A session over an already built plan.
+    pub fn with_plan(settings: SessionSettings, plan: Plan) -> Self {
         let backoff = Backoff::new(settings.backoff_min, settings.backoff_max);
         Self {
             settings,
-            codec,
+            plan,
             ctx: None,
             backoff,
             next_attempt: None,
@@ -172,8 +174,8 @@ impl Session {
     }
 
     /// The map's read/write plan.
-    pub fn codec(&self) -> &Codec {
-        &self.codec
+    pub fn plan(&self) -> &Plan {
+        &self.plan
     }
 
     /// The settings in use.
@@ -220,7 +222,7 @@ impl Session {
             Ok((stream, peer)) => {
                 self.ctx = Some(tokio_modbus::client::tcp::attach_slave(
                     stream,
-                    Slave(self.codec.placed().first().map_or(1, |p| p.unit_id)),
+                    Slave(self.plan.placed().first().map_or(1, |p| p.unit_id)),
                 ));
                 self.next_attempt = None;
                 self.counters.connects += 1;
@@ -259,9 +261,9 @@ impl Session {
     /// Read and decode one cycle's inputs: one request per block of the read plan.
     pub async fn read_inputs(&mut self) -> Result<PlcInputs, PlcError> {
         self.connect().await?;
-        let mut blocks = Vec::with_capacity(self.codec.read_requests().len());
-        for i in 0..self.codec.read_requests().len() {
-            let Some(&req) = self.codec.read_requests().get(i) else {
+        let mut blocks = Vec::with_capacity(self.plan.reads().len());
+        for i in 0..self.plan.reads().len() {
+            let Some(&req) = self.plan.reads().get(i) else {
                 break;
             };
             let op = Operation::Read {
@@ -290,7 +292,7 @@ impl Session {
             };
             blocks.push(block);
         }
-        match self.codec.decode_inputs(&blocks) {
+        match self.plan.decode_inputs(&blocks) {
             Ok(inputs) => {
                 self.backoff.reset();
                 Ok(inputs)
@@ -303,7 +305,7 @@ impl Session {
     /// heartbeat's block last. Stops at the first failure (so the heartbeat is not
     /// refreshed next to a command that did not arrive).
     pub async fn write_outputs(&mut self, outputs: &PlcOutputs) -> Result<(), PlcError> {
-        let blocks = match self.codec.encode_outputs(outputs) {
+        let blocks = match self.plan.encode_outputs(outputs) {
             Ok(b) => b,
             Err(e) => return Err(self.fail(PlcError::Encode(e))),
         };

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
-pub use crate::sim::SimSettings;
+pub use crate::sim::{SimConfig, SimSettings};
 pub use error::{Issues, SettingIssue, SettingsError};
 pub use sections::{CycleSettings, LogFormat, PlcSettings, TelemetrySettings};
 
@@ -89,6 +89,28 @@ impl Settings {
             }
         }
         issues.into_result()
+    }
+
+    /// The simulator's part of the tree (`antisway sim --config` loads it with [`load`],
+    /// the same layers as `antisway run`). `[crane]` values that differ from the built-in
+    /// crane override the scenario's crane; the others leave the scenario's own `[crane]`
+    /// (if any) in force.
+    pub fn sim_config(&self) -> SimConfig {
+        let d = CraneParams::default();
+        let c = &self.crane;
+        let pick = |v: f64, default: f64| (v != default).then_some(v);
+        SimConfig {
+            settings: self.sim.clone(),
+            map: self.plc.map.clone(),
+            crane: crate::sim::scenario::CraneSection {
+                d: pick(c.d, d.d),
+                w: pick(c.w, d.w),
+                r: pick(c.r, d.r),
+                k: pick(c.k, d.k),
+                gyration_radius: pick(c.gyration_radius, d.gyration_radius),
+                g: pick(c.g, d.g),
+            },
+        }
     }
 
     /// The effective settings as TOML (what `check-config` prints).

@@ -1,3 +1,4 @@
+use crate::plc::Signal;
 use std::collections::HashMap;
 use std::io::Write;
 
@@ -183,11 +184,11 @@ fn a_map_in_the_file_replaces_the_default_map() {
     let m = &l.settings.plc.map;
     assert_eq!(m.unit_id, 3);
     assert!(
-        m.sway_angle.is_none(),
+        m.spec(Signal::SwayAngle).is_none(),
         "no sway sensor: left out of the map"
     );
     assert_eq!(
-        m.mass.as_ref().unwrap().scale,
+        m.spec(Signal::Mass).unwrap().scale,
         10.0,
         "env still overrides map keys"
     );

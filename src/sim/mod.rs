@@ -24,12 +24,13 @@ pub mod plant;
 pub mod plc;
 
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
-pub use offline::{closed_loop, metrics, variant};
+pub use offline::{closed_loop, score, variant};
 pub use plant::{drive, gust, hoist, operator, scenario, sensor};
 pub use plc::{pacer, plc_logic, server, settings, sim_registers, simulated_plc};
 
 pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
-pub use plc::server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};
+pub use plc::error::SimError;
+pub use plc::server::{run_sim, RunningSim, ServerStats, SimHandle, SimServer};
 pub use plc::settings::{SimConfig, SimSettings};
 pub use plc::simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -1,6 +1,6 @@
 //! The telemetry HTTP server: `/metrics`, `/healthz`, `/readyz`.
 //!
-//! It runs on its own tokio tasks and only reads shared state ([`Metrics`] and [`Health`]),
+//! It runs on its own tokio tasks and only reads shared state ([`Metrics`] and [`Readiness`]),
 //! so a slow or hostile scraper can never delay the control cycle. Bind to loopback by
 //! default: the endpoints carry no secrets but are not meant for the plant network unless an
 //! operator chooses so.
@@ -19,7 +19,7 @@ use axum::Router;
 use thiserror::Error;
 use tokio::task::JoinHandle;
 
-use super::metrics::{mode_label, Metrics, CONTENT_TYPE};
+use super::metrics::{Metrics, CONTENT_TYPE};
 use crate::control::io::Mode;
 
 /// Default bind address of the telemetry server: loopback only.
@@ -46,10 +46,10 @@ pub enum HttpError {
 
 /// Liveness/readiness state shared between the control loop (writer) and `/readyz` (reader).
 ///
-/// All fields are atomics: the loop's per-cycle [`Health::cycle_completed`] is one clock read
+/// All fields are atomics: the loop's per-cycle [`Readiness::cycle_completed`] is one clock read
 /// and one relaxed store.
 #[derive(Debug)]
-pub struct Health {
+pub struct Readiness {
     epoch: Instant,
     stale_after: Duration,
     plc_connected: AtomicBool,
@@ -60,7 +60,7 @@ pub struct Health {
 
 /// The answer of `/readyz`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Readiness {
+pub enum ReadyState {
     /// PLC connected, cycling recently, not in FAULT.
     Ready(Mode),
     /// The Modbus TCP connection to the PLC is down.
@@ -73,25 +73,25 @@ pub enum Readiness {
     Fault,
 }
 
-impl Readiness {
-    /// True for [`Readiness::Ready`].
+impl ReadyState {
+    /// True for [`ReadyState::Ready`].
     pub fn is_ready(&self) -> bool {
-        matches!(self, Readiness::Ready(_))
+        matches!(self, ReadyState::Ready(_))
     }
 }
 
-impl std::fmt::Display for Readiness {
+impl std::fmt::Display for ReadyState {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Readiness::Ready(m) => write!(f, "ready: mode {}", mode_label(*m)),
-            Readiness::PlcDisconnected => write!(f, "not ready: PLC not connected (mode fault)"),
-            Readiness::NoCycleYet => write!(f, "not ready: no control cycle completed yet"),
-            Readiness::Stalled(age) => write!(
+            ReadyState::Ready(m) => write!(f, "ready: mode {}", m.as_str()),
+            ReadyState::PlcDisconnected => write!(f, "not ready: PLC not connected (mode fault)"),
+            ReadyState::NoCycleYet => write!(f, "not ready: no control cycle completed yet"),
+            ReadyState::Stalled(age) => write!(
                 f,
                 "not ready: control loop stalled, last cycle {} ms ago",
                 age.as_millis()
             ),
-            Readiness::Fault => {
+            ReadyState::Fault => {
                 write!(f, "not ready: mode fault (bypass), see logs for the reason")
             }
         }
@@ -116,7 +116,7 @@ fn mode_from_u8(v: u8) -> Mode {
     }
 }
 
-impl Health {
+impl Readiness {
     /// New state: PLC disconnected, no cycle yet, mode off. `/readyz` reports "stalled" when
     /// the last cycle is older than `stale_after` (a few cycle periods, e.g. the input
     /// staleness bound).
@@ -159,27 +159,27 @@ impl Health {
     }
 
     /// Readiness now.
-    pub fn readiness(&self) -> Readiness {
+    pub fn readiness(&self) -> ReadyState {
         self.readiness_at(Instant::now())
     }
 
     /// Readiness as seen at `now`.
-    pub fn readiness_at(&self, now: Instant) -> Readiness {
+    pub fn readiness_at(&self, now: Instant) -> ReadyState {
         if !self.plc_connected.load(Ordering::Relaxed) {
-            return Readiness::PlcDisconnected;
+            return ReadyState::PlcDisconnected;
         }
         let last = self.last_cycle.load(Ordering::Relaxed);
         if last == 0 {
-            return Readiness::NoCycleYet;
+            return ReadyState::NoCycleYet;
         }
         let last_at = self.epoch + Duration::from_nanos(last - 1);
         let age = now.saturating_duration_since(last_at);
         if age > self.stale_after {
-            return Readiness::Stalled(age);
+            return ReadyState::Stalled(age);
         }
         match self.mode() {
-            Mode::Fault => Readiness::Fault,
-            m => Readiness::Ready(m),
+            Mode::Fault => ReadyState::Fault,
+            m => ReadyState::Ready(m),
         }
     }
 }
@@ -187,7 +187,7 @@ impl Health {
 #[derive(Clone)]
 struct AppState {
     metrics: Arc<Metrics>,
-    health: Arc<Health>,
+    readiness: Arc<Readiness>,
 }
 
 async fn metrics_handler(State(s): State<AppState>) -> Response {
@@ -223,7 +223,7 @@ async fn healthz_handler() -> Response {
 }
 
 async fn readyz_handler(State(s): State<AppState>) -> Response {
-    let r = s.health.readiness();
+    let r = s.readiness.readiness();
     let code = if r.is_ready() {
         StatusCode::OK
     } else {
@@ -266,7 +266,7 @@ impl HttpServer {
 pub async fn serve<F>(
     bind: SocketAddr,
     metrics: Arc<Metrics>,
-    health: Arc<Health>,
+    readiness: Arc<Readiness>,
     shutdown: F,
 ) -> Result<HttpServer, HttpError>
 where
@@ -282,7 +282,7 @@ where
         .route("/metrics", get(metrics_handler))
         .route("/healthz", get(healthz_handler))
         .route("/readyz", get(readyz_handler))
-        .with_state(AppState { metrics, health });
+        .with_state(AppState { metrics, readiness });
     let task = tokio::spawn(async move {
         axum::serve(listener, app)
             .with_graceful_shutdown(shutdown)
@@ -299,35 +299,35 @@ mod tests {
 
     #[test]
     fn readiness_sequence() {
-        let h = Health::new(Duration::from_millis(50));
+        let h = Readiness::new(Duration::from_millis(50));
         let t0 = Instant::now();
-        assert_eq!(h.readiness_at(t0), Readiness::PlcDisconnected);
+        assert_eq!(h.readiness_at(t0), ReadyState::PlcDisconnected);
         h.set_plc_connected(true);
-        assert_eq!(h.readiness_at(t0), Readiness::NoCycleYet);
+        assert_eq!(h.readiness_at(t0), ReadyState::NoCycleYet);
         h.set_mode(Mode::Active);
         h.cycle_completed_at(t0);
         assert_eq!(
             h.readiness_at(t0 + Duration::from_millis(20)),
-            Readiness::Ready(Mode::Active)
+            ReadyState::Ready(Mode::Active)
         );
         let later = t0 + Duration::from_millis(80);
         match h.readiness_at(later) {
-            Readiness::Stalled(age) => assert!(age >= Duration::from_millis(79), "{age:?}"),
+            ReadyState::Stalled(age) => assert!(age >= Duration::from_millis(79), "{age:?}"),
             other => panic!("expected stalled, got {other:?}"),
         }
         h.cycle_completed_at(later);
         h.set_mode(Mode::Fault);
-        assert_eq!(h.readiness_at(later), Readiness::Fault);
+        assert_eq!(h.readiness_at(later), ReadyState::Fault);
         h.set_mode(Mode::Shadow);
-        assert_eq!(h.readiness_at(later), Readiness::Ready(Mode::Shadow));
+        assert_eq!(h.readiness_at(later), ReadyState::Ready(Mode::Shadow));
         h.set_plc_connected(false);
-        assert_eq!(h.readiness_at(later), Readiness::PlcDisconnected);
+        assert_eq!(h.readiness_at(later), ReadyState::PlcDisconnected);
     }
 
     #[test]
     fn mode_roundtrips_through_the_atomic() {
-        let h = Health::new(Duration::from_secs(1));
-        for m in super::super::metrics::MODES {
+        let h = Readiness::new(Duration::from_secs(1));
+        for m in Mode::ALL {
             h.set_mode(m);
             assert_eq!(h.mode(), m);
         }
@@ -336,13 +336,13 @@ mod tests {
     #[test]
     fn readiness_text_names_the_reason() {
         assert_eq!(
-            Readiness::Ready(Mode::Active).to_string(),
+            ReadyState::Ready(Mode::Active).to_string(),
             "ready: mode active"
         );
-        assert!(Readiness::PlcDisconnected
+        assert!(ReadyState::PlcDisconnected
             .to_string()
             .contains("PLC not connected"));
-        assert!(Readiness::Stalled(Duration::from_millis(1500))
+        assert!(ReadyState::Stalled(Duration::from_millis(1500))
             .to_string()
             .contains("1500 ms"));
     }

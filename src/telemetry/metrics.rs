@@ -16,6 +16,7 @@ use thiserror::Error;
 
 use super::process::ProcessMetrics;
 use crate::control::io::Mode;
+use crate::plc::signal::{Signal, SIGNAL_COUNT};
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
 pub const CONTENT_TYPE: &str = prometheus::TEXT_FORMAT;
@@ -25,23 +26,6 @@ pub const CONTENT_TYPE: &str = prometheus::TEXT_FORMAT;
 /// From 1% of the period (the compute alone) up to 5 periods (a badly stalled cycle): the
 /// p99 stays resolvable whether the cycle is 1 ms or 100 ms.
 pub const CYCLE_BUCKET_FACTORS: [f64; 9] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0];
-
-/// Fault reasons pre-declared at zero so that `rate()` and alerts work before the first fault.
-/// Any other reason string passed to [`Metrics::fault`] is added on first use.
-pub const DEFAULT_FAULT_REASONS: [&str; 12] = [
-    "plc_unreachable",
-    "modbus_timeout",
-    "modbus_exception",
-    "modbus_protocol",
-    "invalid_input",
-    "plc_heartbeat_frozen",
-    "stale_input",
-    "non_finite_input",
-    "cable_length_out_of_range",
-    "mass_out_of_range",
-    "velocity_out_of_range",
-    "demand_out_of_range",
-];
 
 /// Building the registry failed (a bad cycle period, or a programming error in a name).
 #[derive(Debug, Error)]
@@ -113,68 +97,6 @@ impl ModbusErrorKind {
     }
 }
 
-/// A PLC input signal, label `signal` of `antisway_invalid_inputs_total`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InputSignal {
-    /// Trolley position [m].
-    TrolleyPosition,
-    /// Trolley velocity [m/s].
-    TrolleyVelocity,
-    /// Hoist (unstretched cable) length [m].
-    HoistLength,
-    /// Load-cell mass [kg].
-    Mass,
-    /// Sway-sensor angle [rad].
-    SwayAngle,
-    /// Operator trolley acceleration demand [m/s^2].
-    OperatorDemand,
-    /// PLC heartbeat counter (frozen or jumping).
-    PlcHeartbeat,
-    /// PLC control word (undefined bit combination).
-    ControlWord,
-}
-
-impl InputSignal {
-    /// Every value, in label order.
-    pub const ALL: [InputSignal; 8] = [
-        InputSignal::TrolleyPosition,
-        InputSignal::TrolleyVelocity,
-        InputSignal::HoistLength,
-        InputSignal::Mass,
-        InputSignal::SwayAngle,
-        InputSignal::OperatorDemand,
-        InputSignal::PlcHeartbeat,
-        InputSignal::ControlWord,
-    ];
-
-    /// The label value.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            InputSignal::TrolleyPosition => "trolley_position",
-            InputSignal::TrolleyVelocity => "trolley_velocity",
-            InputSignal::HoistLength => "hoist_length",
-            InputSignal::Mass => "mass",
-            InputSignal::SwayAngle => "sway_angle",
-            InputSignal::OperatorDemand => "operator_demand",
-            InputSignal::PlcHeartbeat => "plc_heartbeat",
-            InputSignal::ControlWord => "control_word",
-        }
-    }
-}
-
-/// Label value of a [`Mode`] in the `antisway_mode{mode=...}` state set.
-pub const fn mode_label(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Off => "off",
-        Mode::Shadow => "shadow",
-        Mode::Active => "active",
-        Mode::Fault => "fault",
-    }
-}
-
-/// Every mode, in the order of the `antisway_mode` state set.
-pub const MODES: [Mode; 4] = [Mode::Off, Mode::Shadow, Mode::Active, Mode::Fault];
-
 /// What one completed control cycle publishes. Plain numbers, built on the stack by the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleSample {
@@ -240,31 +162,14 @@ impl ErrorCounters {
     }
 }
 
-/// Children of `antisway_invalid_inputs_total`, one per [`InputSignal`].
+/// Children of `antisway_invalid_inputs_total`, one per PLC -> daemon [`Signal`] (the
+/// label is the signal's map key), resolved at construction.
 #[derive(Clone)]
-struct SignalCounters {
-    trolley_position: IntCounter,
-    trolley_velocity: IntCounter,
-    hoist_length: IntCounter,
-    mass: IntCounter,
-    sway_angle: IntCounter,
-    operator_demand: IntCounter,
-    plc_heartbeat: IntCounter,
-    control_word: IntCounter,
-}
+struct SignalCounters([Option<IntCounter>; SIGNAL_COUNT]);
 
 impl SignalCounters {
-    fn get(&self, signal: InputSignal) -> &IntCounter {
-        match signal {
-            InputSignal::TrolleyPosition => &self.trolley_position,
-            InputSignal::TrolleyVelocity => &self.trolley_velocity,
-            InputSignal::HoistLength => &self.hoist_length,
-            InputSignal::Mass => &self.mass,
-            InputSignal::SwayAngle => &self.sway_angle,
-            InputSignal::OperatorDemand => &self.operator_demand,
-            InputSignal::PlcHeartbeat => &self.plc_heartbeat,
-            InputSignal::ControlWord => &self.control_word,
-        }
+    fn get(&self, signal: Signal) -> Option<&IntCounter> {
+        self.0.get(signal as usize).and_then(Option::as_ref)
     }
 }
 
@@ -346,8 +251,9 @@ fn counter(registry: &Registry, name: &str, help: &str) -> Result<IntCounter, Me
 impl Metrics {
     /// Build the registry for a daemon cycling every `cycle_period`.
     ///
-    /// The cycle-duration buckets are `cycle_period` x [`CYCLE_BUCKET_FACTORS`]; the fault
-    /// reasons in [`DEFAULT_FAULT_REASONS`] start at 0; the mode starts at `off`.
+    /// The cycle-duration buckets are `cycle_period` x [`CYCLE_BUCKET_FACTORS`]; every
+    /// input signal's invalid-input counter starts at 0; the mode starts at `off`. The
+    /// fault reasons are the caller's ([`Metrics::declare_fault_reasons`]).
     pub fn new(cycle_period: Duration) -> Result<Self, MetricsError> {
         let period_s = cycle_period.as_secs_f64();
         if !(period_s > 0.0 && period_s.is_finite()) {
@@ -433,17 +339,12 @@ impl Metrics {
                 &["signal"],
             )?,
         )?;
-        let sig = |s: InputSignal| invalid_vec.with_label_values(&[s.as_str()]);
-        let invalid_inputs = SignalCounters {
-            trolley_position: sig(InputSignal::TrolleyPosition),
-            trolley_velocity: sig(InputSignal::TrolleyVelocity),
-            hoist_length: sig(InputSignal::HoistLength),
-            mass: sig(InputSignal::Mass),
-            sway_angle: sig(InputSignal::SwayAngle),
-            operator_demand: sig(InputSignal::OperatorDemand),
-            plc_heartbeat: sig(InputSignal::PlcHeartbeat),
-            control_word: sig(InputSignal::ControlWord),
-        };
+        let mut invalid_inputs = SignalCounters(Default::default());
+        for signal in Signal::inputs() {
+            if let Some(slot) = invalid_inputs.0.get_mut(signal as usize) {
+                *slot = Some(invalid_vec.with_label_values(&[signal.name()]));
+            }
+        }
 
         let mode_vec = reg(
             &registry,
@@ -455,7 +356,7 @@ impl Metrics {
                 &["mode"],
             )?,
         )?;
-        let m = |mode: Mode| mode_vec.with_label_values(&[mode_label(mode)]);
+        let m = |mode: Mode| mode_vec.with_label_values(&[mode.as_str()]);
         let mode = ModeGauges {
             off: m(Mode::Off),
             shadow: m(Mode::Shadow),
@@ -474,9 +375,6 @@ impl Metrics {
                 &["reason"],
             )?,
         )?;
-        for reason in DEFAULT_FAULT_REASONS {
-            faults.with_label_values(&[reason]);
-        }
 
         let nan_gauge = |name: &str, help: &str| -> Result<Gauge, MetricsError> {
             let g = gauge(&registry, name, help)?;
@@ -632,15 +530,27 @@ impl Metrics {
         self.plc_connected.set(i64::from(connected));
     }
 
-    /// Count a cycle in which `signal` failed validation.
-    pub fn invalid_input(&self, signal: InputSignal) {
-        self.invalid_inputs.get(signal).inc();
+    /// Count a cycle in which the value of input `signal` was not used as read (rejected,
+    /// held, or faulted on). Output signals have no counter.
+    pub fn invalid_input(&self, signal: Signal) {
+        if let Some(c) = self.invalid_inputs.get(signal) {
+            c.inc();
+        }
+    }
+
+    /// Creates `antisway_faults_total{reason}` at 0 for each reason, so that `rate()` and
+    /// alerts work before the first fault (the daemon declares every label of its fault
+    /// type at start).
+    pub fn declare_fault_reasons<'a>(&self, reasons: impl IntoIterator<Item = &'a str>) {
+        for reason in reasons {
+            self.faults.with_label_values(&[reason]);
+        }
     }
 
     /// Count a transition into FAULT for `reason` (snake_case, e.g. `plc_unreachable`).
     ///
-    /// Reasons in [`DEFAULT_FAULT_REASONS`] are pre-resolved; an unseen reason takes the
-    /// registry's label lock once and is exported from then on.
+    /// A declared reason's child exists; an undeclared one takes the registry's label lock
+    /// once and is exported from then on.
     pub fn fault(&self, reason: &str) {
         self.faults.with_label_values(&[reason]).inc();
     }
@@ -808,15 +718,12 @@ mod tests {
     #[test]
     fn mode_is_a_state_set_with_exactly_one_true() {
         let m = Metrics::new(Duration::from_millis(10)).unwrap();
-        for mode in MODES {
+        for mode in Mode::ALL {
             m.set_mode(mode);
             let t = m.encode();
             let mut ones = 0;
-            for other in MODES {
-                let v = sample_value(
-                    &t,
-                    &format!("antisway_mode{{mode=\"{}\"}}", mode_label(other)),
-                );
+            for other in Mode::ALL {
+                let v = sample_value(&t, &format!("antisway_mode{{mode=\"{}\"}}", other.as_str()));
                 assert_eq!(v, if other == mode { 1.0 } else { 0.0 });
                 ones += v as i32;
             }
@@ -833,11 +740,17 @@ mod tests {
             let s = format!("antisway_modbus_errors_total{{kind=\"{}\"}}", k.as_str());
             assert_eq!(sample_value(&t0, &s), 0.0);
         }
-        for s in InputSignal::ALL {
-            let s = format!("antisway_invalid_inputs_total{{signal=\"{}\"}}", s.as_str());
+        for s in Signal::inputs() {
+            let s = format!("antisway_invalid_inputs_total{{signal=\"{}\"}}", s.name());
             assert_eq!(sample_value(&t0, &s), 0.0);
         }
-        for r in DEFAULT_FAULT_REASONS {
+        assert!(
+            !t0.contains("antisway_invalid_inputs_total{signal=\"status_word\"}"),
+            "outputs are never invalid inputs"
+        );
+        m.declare_fault_reasons(["plc_unreachable", "stale_input"]);
+        let t0 = m.encode();
+        for r in ["plc_unreachable", "stale_input"] {
             let s = format!("antisway_faults_total{{reason=\"{r}\"}}");
             assert_eq!(sample_value(&t0, &s), 0.0);
         }
@@ -852,7 +765,8 @@ mod tests {
         m.plc_reconnected();
         m.cycle_overrun();
         m.ticks_skipped(4);
-        m.invalid_input(InputSignal::Mass);
+        m.invalid_input(Signal::Mass);
+        m.invalid_input(Signal::StatusWord);
         m.fault("plc_unreachable");
         m.fault("a_new_reason");
         let t = m.encode();

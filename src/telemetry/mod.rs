@@ -2,8 +2,8 @@
 //! structured logs and systemd notifications.
 //!
 //! Nothing here is on the control path's critical decisions: the control loop pushes numbers
-//! into [`metrics::Metrics`] and [`http::Health`] (atomics, no allocation, no locks per cycle)
-//! and the HTTP server reads them on its own tasks.
+//! into [`metrics::Metrics`] and [`http::Readiness`] (atomics, no allocation, no locks per
+//! cycle) and the HTTP server reads them on its own tasks.
 
 pub mod http;
 pub mod logging;
@@ -11,7 +11,7 @@ pub mod metrics;
 mod process;
 pub mod systemd;
 
-pub use http::{serve, Health, HttpError, HttpServer, Readiness, DEFAULT_BIND};
+pub use http::{serve, HttpError, HttpServer, Readiness, ReadyState, DEFAULT_BIND};
 pub use logging::{LogFormat, LoggingError};
-pub use metrics::{CycleSample, InputSignal, Metrics, MetricsError, ModbusErrorKind, ModbusOp};
+pub use metrics::{CycleSample, Metrics, MetricsError, ModbusErrorKind, ModbusOp};
 pub use systemd::{Notifier, SystemdError};

@@ -90,8 +90,8 @@ impl tokio_modbus::server::Service for Service {
     }
 }
 
-/// The default-map PLC: inputs at 0..14 (f32 ABCD, heartbeat 12, control word 13), outputs
-/// at 100..108. A background thread advances the PLC heartbeat every 10 ms unless frozen.
+/// The default-map PLC: inputs at 0..20 (f32 ABCD, heartbeat 12, control word 13, the
+/// positioning signals at 14..20), outputs at 100..108. A background thread advances the PLC heartbeat every 10 ms unless frozen.
 /// Runs on its own tokio runtime: `stop()` drops it, which closes every connection, like a
 /// PLC that went away.
 pub struct TestPlc {
@@ -110,6 +110,9 @@ impl TestPlc {
         image.set_f32(6, 30_000.0); // mass
         image.set_f32(8, 0.0); // sway sensor
         image.set_f32(10, 0.0); // operator demand
+        image.set_f32(14, f32::NAN); // no positioning target
+        image.set_f32(16, f32::NAN); // hoist target unknown
+        image.set_f32(18, f32::NAN); // hoist speed unknown
         let freeze = Arc::new(AtomicBool::new(false));
         let mut plc = Self {
             image,
@@ -444,6 +447,27 @@ impl Drop for Sim {
 /// The repository path of a file (tests run from anywhere).
 pub fn repo_path(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// Whether the external `tool` can be run. A missing tool FAILS the test in CI (the `CI`
+/// environment variable is set; `.ci/run` sets it and installs every tool), and skips it
+/// elsewhere with the reason printed, so a developer machine without it still runs the rest.
+pub fn tool_available(tool: &str) -> bool {
+    let found = Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !found {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "{tool} is not installed, and CI must run this test (.ci/run installs it)"
+        );
+        eprintln!(
+            "SKIPPED: {tool} is not installed (only allowed outside CI; .ci/run installs it)"
+        );
+    }
+    found
 }
 
 /// `promtool check metrics` must accept the exposition (lint included).

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Baseline for benches/modbus.rs: one control cycle's traffic with pymodbus's sync client.
 
-Reads the default map's input block (14 holding registers at 0, unit 1) and writes its
+Reads the default map's input block (20 holding registers at 0, unit 1) and writes its
 output block (8 holding registers at 100), N times; prints per-cycle median / p99 / p99.9
 in microseconds as one JSON line.
 
@@ -23,8 +23,8 @@ def main(port, n):
     samples = []
     for i in range(n + n // 10):
         t0 = time.perf_counter_ns()
-        r = client.read_holding_registers(0, count=14, device_id=1)
-        if r.isError() or len(r.registers) != 14:
+        r = client.read_holding_registers(0, count=20, device_id=1)
+        if r.isError() or len(r.registers) != 20:
             raise SystemExit(f"read failed: {r}")
         out[6] = i & 0xFFFF
         w = client.write_registers(100, out, device_id=1)

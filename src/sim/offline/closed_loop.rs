@@ -7,7 +7,7 @@
 use crate::control::{ControllerInputs, ControllerOutputs};
 use crate::model::{elastic_omega_sq, Frequencies};
 
-use super::metrics::{self, Metrics, MetricsSpec, Sample};
+use super::score::{self, Sample, Score, ScoreSpec};
 use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::Plant;
 
@@ -20,7 +20,7 @@ pub trait LoopController {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Run {
     pub samples: Vec<Sample>,
-    pub metrics: Metrics,
+    pub score: Score,
 }
 
 /// Length of a run of `scenario` [s]: its `simulation.duration`, or the end of the operator
@@ -51,8 +51,8 @@ fn move_start(plant: &Plant) -> f64 {
     0.0
 }
 
-/// Runs `scenario` with `controller` in the loop (or, with `None`, the operator demand
-/// straight to the drive: no anti-sway) and computes the metrics.
+/// Runs `scenario` with `controller` in the loop (or, with `None`, the PLC's fallback
+/// demand straight to the drive: no anti-sway) and scores it.
 pub fn run(
     scenario: &Scenario,
     mut controller: Option<&mut dyn LoopController>,
@@ -70,7 +70,9 @@ pub fn run(
                 let out = c.cycle(&m.controller_inputs(true, false), cycle);
                 (out.acceleration, Some(out))
             }
-            None => (m.operator_acceleration, None),
+            // No anti-sway: the PLC drives from its own demand (the operator's joystick, or
+            // its trapezoid move in positioning mode), as it does when it does not forward.
+            None => (m.fallback_acceleration, None),
         };
         samples.push(Sample {
             t: truth.time,
@@ -89,21 +91,21 @@ pub fn run(
         plant.step(command, cycle);
     }
     let start = move_start(&plant);
-    let spec = MetricsSpec {
+    let spec = ScoreSpec {
         move_start: start,
         operator_move_time: (plant.operator().last_travel_end() - start).max(0.0),
         gust_end: plant.gust().map(|g| g.end()),
         stop_speed: scenario.simulation.stop_speed,
         settle_band: scenario.simulation.settle_band,
     };
-    let mut metrics = metrics::compute(&samples, &spec);
+    let mut score = score::compute(&samples, &spec);
     let params = plant.params();
-    metrics.period_at_stop = samples
+    score.period_at_stop = samples
         .iter()
-        .find(|s| s.t >= metrics.stop_time)
+        .find(|s| s.t >= score.stop_time)
         .or(samples.last())
         .map_or(f64::NAN, |s| {
             Frequencies::from_omega_sq(elastic_omega_sq(&params, s.cable_length, s.mass)).period
         });
-    Ok(Run { samples, metrics })
+    Ok(Run { samples, score })
 }

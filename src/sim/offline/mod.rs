@@ -2,5 +2,5 @@
 //! plant, the score of a run, and the controller variants compared by `antisway simulate`.
 
 pub mod closed_loop;
-pub mod metrics;
+pub mod score;
 pub mod variant;

@@ -1,5 +1,5 @@
 //! The PLC contract as the simulated PLC implements it: which acceleration the trolley
-//! drive gets on each PLC scan, the daemon's command or the operator's demand.
+//! drive gets on each PLC scan, the daemon's command or the PLC's own fallback demand.
 //!
 //! The PLC forwards the daemon's command only while ALL of these hold:
 //! - the daemon heartbeat (register 106 in the default map) has changed within the
@@ -9,20 +9,17 @@
 //!   (bit 1 clear): the PLC never hands the drive to a daemon it did not ask;
 //! - the command is a finite number within the drive's acceleration limit.
 //!
-//! Otherwise the drive follows the operator demand. The decision is re-taken every scan,
-//! so a daemon that dies loses the drive within the watchdog plus one scan.
+//! Otherwise the drive follows the PLC's fallback demand: the operator's joystick demand,
+//! or in positioning mode the PLC's own trapezoidal move to the target (while the joystick
+//! demand register reads 0). The decision is re-taken every scan, so a daemon that dies
+//! loses the drive within the watchdog plus one scan.
+//!
+//! The bits are the contract's ([`ControlWord`], [`StatusWord`]); nothing here keeps a
+//! copy of them.
 //!
 //! Pure: no clocks, no I/O. Time is the crane time passed in by the caller.
 
-use crate::plc::codec::{CONTROL_ENABLE, CONTROL_SHADOW};
-use crate::plc::PlcOutputs;
-
-/// Status-word bit 0: the command register carries anti-sway.
-pub const STATUS_ACTIVE: u16 = 1 << 0;
-/// Status-word bit 1: shadow mode (computed, not applied).
-pub const STATUS_SHADOW: u16 = 1 << 1;
-/// Status-word bit 2: the daemon is in FAULT.
-pub const STATUS_FAULT: u16 = 1 << 2;
+use crate::plc::{ControlWord, PlcOutputs, StatusWord};
 
 /// Why the PLC is not forwarding the daemon's command (bit field; 0 = forwarding).
 pub mod fallback {
@@ -66,7 +63,8 @@ impl DriveSource {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decision {
     pub source: DriveSource,
-    /// The acceleration command given to the trolley drive until the next scan [m/s^2].
+    /// The acceleration command given to the trolley drive until the next scan [m/s^2]:
+    /// the daemon's command, or the fallback demand.
     pub command: f64,
     /// [`fallback`] bits (0 when the daemon drives).
     pub reasons: u16,
@@ -134,13 +132,14 @@ impl PlcLogic {
     }
 
     /// One PLC scan at crane time `now` [s]: `daemon` is what the daemon last wrote,
-    /// `control_word` the PLC's own request word, `operator` the operator demand.
+    /// `control_word` the PLC's own request word, `fallback` the PLC's own drive demand
+    /// (the operator's, or its own positioning move).
     pub fn scan(
         &mut self,
         now: f64,
         daemon: &PlcOutputs,
-        control_word: u16,
-        operator: f64,
+        control_word: ControlWord,
+        fallback: f64,
     ) -> Decision {
         // The first value seen is the baseline: only a change proves the daemon is alive.
         match self.last_heartbeat {
@@ -156,13 +155,13 @@ impl PlcLogic {
             Some(t) if now - t > self.watchdog + 1e-9 => reasons |= fallback::HEARTBEAT_STALE,
             Some(_) => {}
         }
-        if daemon.status_word & STATUS_ACTIVE == 0 {
+        if !daemon.status_word.has(StatusWord::ACTIVE) {
             reasons |= fallback::NOT_ACTIVE;
         }
-        if daemon.status_word & STATUS_FAULT != 0 {
+        if daemon.status_word.has(StatusWord::FAULT) {
             reasons |= fallback::FAULT;
         }
-        if control_word & CONTROL_ENABLE == 0 || control_word & CONTROL_SHADOW != 0 {
+        if !control_word.requests_drive() {
             reasons |= fallback::NOT_REQUESTED;
         }
         let cmd = daemon.acceleration_command;
@@ -188,12 +187,12 @@ impl PlcLogic {
             self.since = now;
         }
         self.source = source;
-        let operator = if operator.is_finite() { operator } else { 0.0 };
+        let fallback = if fallback.is_finite() { fallback } else { 0.0 };
         Decision {
             source,
             command: match source {
                 DriveSource::Daemon => cmd,
-                DriveSource::Operator => operator,
+                DriveSource::Operator => fallback,
             },
             reasons,
         }
@@ -204,13 +203,16 @@ impl PlcLogic {
 mod tests {
     use super::*;
 
-    const ENABLE: u16 = CONTROL_ENABLE;
+    const ENABLE: ControlWord = ControlWord(ControlWord::ENABLE);
+    const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
+    const STATUS_SHADOW: u16 = StatusWord::SHADOW;
+    const STATUS_FAULT: u16 = StatusWord::FAULT;
 
     fn out(cmd: f64, hb: u16, status: u16) -> PlcOutputs {
         PlcOutputs {
             acceleration_command: cmd,
             daemon_heartbeat: hb,
-            status_word: status,
+            status_word: StatusWord(status),
             ..PlcOutputs::default()
         }
     }
@@ -280,37 +282,34 @@ mod tests {
 
     #[test]
     fn status_control_word_and_bad_commands_refuse() {
+        const E: u16 = ControlWord::ENABLE;
         let cases: [(f64, u16, u16, u16); 8] = [
-            (0.2, 0, ENABLE, fallback::NOT_ACTIVE),
-            (0.2, STATUS_SHADOW, ENABLE, fallback::NOT_ACTIVE),
-            (0.2, STATUS_ACTIVE | STATUS_FAULT, ENABLE, fallback::FAULT),
+            (0.2, 0, E, fallback::NOT_ACTIVE),
+            (0.2, STATUS_SHADOW, E, fallback::NOT_ACTIVE),
+            (0.2, STATUS_ACTIVE | STATUS_FAULT, E, fallback::FAULT),
             (0.2, STATUS_ACTIVE, 0, fallback::NOT_REQUESTED),
             (
                 0.2,
                 STATUS_ACTIVE,
-                ENABLE | CONTROL_SHADOW,
+                E | ControlWord::SHADOW,
                 fallback::NOT_REQUESTED,
             ),
-            (
-                f64::NAN,
-                STATUS_ACTIVE,
-                ENABLE,
-                fallback::COMMAND_NOT_FINITE,
-            ),
+            (f64::NAN, STATUS_ACTIVE, E, fallback::COMMAND_NOT_FINITE),
             (
                 f64::INFINITY,
                 STATUS_ACTIVE,
-                ENABLE,
+                E,
                 fallback::COMMAND_NOT_FINITE,
             ),
-            (1.5, STATUS_ACTIVE, ENABLE, fallback::COMMAND_OUT_OF_RANGE),
+            (1.5, STATUS_ACTIVE, E, fallback::COMMAND_OUT_OF_RANGE),
         ];
         for (cmd, status, cw, reason) in cases {
+            let cw = ControlWord(cw);
             let mut l = PlcLogic::new(0.1, 1.0);
             l.scan(0.0, &out(cmd, 1, status), cw, 0.25);
             let d = l.scan(0.01, &out(cmd, 2, status), cw, 0.25);
-            assert_eq!(d.source, DriveSource::Operator, "{cmd} {status} {cw}");
-            assert_eq!(d.reasons, reason, "{cmd} {status} {cw}");
+            assert_eq!(d.source, DriveSource::Operator, "{cmd} {status} {cw:?}");
+            assert_eq!(d.reasons, reason, "{cmd} {status} {cw:?}");
             assert_eq!(d.command, 0.25);
         }
         // Exactly at the limit is accepted.
@@ -321,6 +320,19 @@ mod tests {
                 .command,
             -1.0
         );
+    }
+
+    /// Positioning mode: the daemon is not ACTIVE, so the drive gets the PLC's own move
+    /// (the fallback), not the joystick register (0 in positioning mode).
+    #[test]
+    fn positioning_without_the_daemon_drives_the_plc_move() {
+        let mut l = PlcLogic::new(0.1, 1.0);
+        let cw = ControlWord(ControlWord::ENABLE | ControlWord::POSITIONING);
+        l.scan(0.0, &out(0.4, 1, 0), cw, 0.15);
+        let d = l.scan(0.01, &out(0.4, 2, 0), cw, 0.15);
+        assert_eq!((d.source, d.command), (DriveSource::Operator, 0.15));
+        let d = l.scan(0.02, &out(0.4, 3, STATUS_ACTIVE), cw, 0.15);
+        assert_eq!((d.source, d.command), (DriveSource::Daemon, 0.4));
     }
 
     #[test]

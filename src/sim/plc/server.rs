@@ -2,16 +2,8 @@
 //! stepped at its physics step against the wall clock ([`Pacer`]), its register image
 //! served to any number of clients at once.
 //!
-//! Request handling (any unit id the map uses; 0 and 255 mean the map's default unit):
-//! - FC 01/02/03/04 reads, FC 05/06/15/16 writes, FC 22 mask write, FC 23 read/write.
-//!   Other function codes: exception 01 (IllegalFunction).
-//! - Quantity 0, or above the Modbus limits (125 registers read, 123 written, 121 in
-//!   FC 23, 2000 bits read, 1968 written): exception 03 (IllegalDataValue).
-//! - An address the PLC does not serve (outside the map's blocks and the sim-only
-//!   panel/truth blocks, or running past 65535): exception 02 (IllegalDataAddress).
-//! - A write touching a PLC-owned register (anything but the daemon outputs and the
-//!   panel): exception 02 (IllegalDataAddress), nothing written.
-//! - A unit id the map does not use: exception 0B (GatewayTargetDevice).
+//! Each request is answered by [`answer`] (pure, on the image under the lock); see
+//! [`super::requests`] for the access rules.
 //!
 //! Frames tokio-modbus cannot decode close that client's connection (its codec's
 //! behaviour); the server and the other clients carry on.
@@ -23,50 +15,19 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use thiserror::Error;
 use tokio::net::{TcpListener, TcpStream};
-use tokio_modbus::prelude::{ExceptionCode, Request, Response, SlaveRequest};
+use tokio_modbus::prelude::{ExceptionCode, Response, SlaveRequest};
 use tokio_modbus::server::tcp::Server;
 
-use crate::plc::map::{RegisterKind, MAX_READ_BITS, MAX_READ_REGISTERS};
-use crate::plc::map::{MAX_WRITE_BITS, MAX_WRITE_REGISTERS};
-use crate::plc::{MapError, RegisterImage, RegisterMap};
+use crate::plc::{RegisterImage, RegisterKind, RegisterMap};
 
+use super::error::SimError;
 use super::pacer::Pacer;
+use super::requests::answer;
 use super::settings::SimSettings;
 use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
-use crate::sim::plant::scenario::{Scenario, ScenarioError};
-
-/// Registers one FC 23 request may write (Modbus application protocol, 6.17).
-const MAX_RW_WRITE_REGISTERS: u16 = 121;
-
-/// Why the simulator could not start or stopped.
-#[derive(Debug, Error)]
-pub enum SimError {
-    /// A bad `[sim]` setting; `key` is the full settings key.
-    #[error("{key}: {message}")]
-    Setting { key: String, message: String },
-    /// The settings file or environment cannot be read or parsed.
-    #[error("settings {origin}: {message}")]
-    Config { origin: String, message: String },
-    /// The scenario file cannot be read or is invalid.
-    #[error(transparent)]
-    Scenario(#[from] ScenarioError),
-    /// The register map is invalid (the message names the `plc.map` key).
-    #[error(transparent)]
-    Map(#[from] MapError),
-    /// The listen socket could not be opened.
-    #[error("cannot listen on {addr}: {source}; is another simulator (or PLC) already using the port? pick another with --bind")]
-    Bind {
-        addr: SocketAddr,
-        #[source]
-        source: io::Error,
-    },
-    /// The accept loop failed.
-    #[error("Modbus TCP server stopped: {0}")]
-    Serve(#[source] io::Error),
-}
+use crate::sim::plant::scenario::Scenario;
 
 /// Request counters (for tests and logs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -104,178 +65,11 @@ impl Shared {
 
     fn handle(&self, req: SlaveRequest<'static>) -> Result<Response, ExceptionCode> {
         self.requests.fetch_add(1, Ordering::Relaxed);
-        let result = self.answer(req);
+        let result = answer(&mut self.lock().image, &self.layout, &req);
         if result.is_err() {
             self.exceptions.fetch_add(1, Ordering::Relaxed);
         }
         result
-    }
-
-    fn answer(&self, req: SlaveRequest<'static>) -> Result<Response, ExceptionCode> {
-        use ExceptionCode::{IllegalDataAddress, IllegalDataValue, IllegalFunction};
-        use RegisterKind::{Coil, DiscreteInput, Holding, Input};
-        let unit = match req.slave {
-            0 | 255 => self.layout.unit_id,
-            u => u,
-        };
-        let l = &self.layout;
-        let quantity = |q: usize, max: u16| -> Result<u16, ExceptionCode> {
-            match u16::try_from(q) {
-                Ok(q) if q >= 1 && q <= max => Ok(q),
-                _ => Err(IllegalDataValue),
-            }
-        };
-        let readable = |kind, a, q| {
-            if l.is_readable(unit, kind, a, q) {
-                Ok(())
-            } else {
-                Err(IllegalDataAddress)
-            }
-        };
-        let writable = |kind, a, q| {
-            if l.is_writable(unit, kind, a, q) {
-                Ok(())
-            } else {
-                Err(IllegalDataAddress)
-            }
-        };
-        let known = matches!(
-            req.request,
-            Request::ReadCoils(..)
-                | Request::ReadDiscreteInputs(..)
-                | Request::ReadHoldingRegisters(..)
-                | Request::ReadInputRegisters(..)
-                | Request::WriteSingleCoil(..)
-                | Request::WriteMultipleCoils(..)
-                | Request::WriteSingleRegister(..)
-                | Request::WriteMultipleRegisters(..)
-                | Request::MaskWriteRegister(..)
-                | Request::ReadWriteMultipleRegisters(..)
-        );
-        if !known {
-            return Err(IllegalFunction);
-        }
-        if !l.serves_unit(unit) {
-            return Err(ExceptionCode::GatewayTargetDevice);
-        }
-        let read_bits = |st: &State, kind, a, q| {
-            st.image
-                .read_bits(unit, kind, a, q)
-                .map(<[bool]>::to_vec)
-                .ok_or(IllegalDataAddress)
-        };
-        let read_words = |st: &State, kind, a, q| {
-            st.image
-                .read_words(unit, kind, a, q)
-                .map(<[u16]>::to_vec)
-                .ok_or(IllegalDataAddress)
-        };
-        match req.request {
-            Request::ReadCoils(a, q) | Request::ReadDiscreteInputs(a, q) => {
-                let kind = if matches!(req.request, Request::ReadCoils(..)) {
-                    Coil
-                } else {
-                    DiscreteInput
-                };
-                let q = quantity(usize::from(q), MAX_READ_BITS)?;
-                readable(kind, a, q)?;
-                let bits = read_bits(&self.lock(), kind, a, q)?;
-                Ok(if kind == Coil {
-                    Response::ReadCoils(bits)
-                } else {
-                    Response::ReadDiscreteInputs(bits)
-                })
-            }
-            Request::ReadHoldingRegisters(a, q) | Request::ReadInputRegisters(a, q) => {
-                let kind = if matches!(req.request, Request::ReadHoldingRegisters(..)) {
-                    Holding
-                } else {
-                    Input
-                };
-                let q = quantity(usize::from(q), MAX_READ_REGISTERS)?;
-                readable(kind, a, q)?;
-                let words = read_words(&self.lock(), kind, a, q)?;
-                Ok(if kind == Holding {
-                    Response::ReadHoldingRegisters(words)
-                } else {
-                    Response::ReadInputRegisters(words)
-                })
-            }
-            Request::WriteSingleCoil(a, v) => {
-                writable(Coil, a, 1)?;
-                self.write_bits(unit, a, &[v])?;
-                Ok(Response::WriteSingleCoil(a, v))
-            }
-            Request::WriteMultipleCoils(a, bits) => {
-                let q = quantity(bits.len(), MAX_WRITE_BITS)?;
-                writable(Coil, a, q)?;
-                self.write_bits(unit, a, &bits)?;
-                Ok(Response::WriteMultipleCoils(a, q))
-            }
-            Request::WriteSingleRegister(a, v) => {
-                writable(Holding, a, 1)?;
-                self.write_words(unit, a, &[v])?;
-                Ok(Response::WriteSingleRegister(a, v))
-            }
-            Request::WriteMultipleRegisters(a, words) => {
-                let q = quantity(words.len(), MAX_WRITE_REGISTERS)?;
-                writable(Holding, a, q)?;
-                self.write_words(unit, a, &words)?;
-                Ok(Response::WriteMultipleRegisters(a, q))
-            }
-            Request::MaskWriteRegister(a, and, or) => {
-                writable(Holding, a, 1)?;
-                let mut st = self.lock();
-                let cur = read_words(&st, Holding, a, 1)?
-                    .first()
-                    .copied()
-                    .ok_or(IllegalDataAddress)?;
-                let new = (cur & and) | (or & !and);
-                if !st.image.write_words(unit, Holding, a, &[new]) {
-                    return Err(IllegalDataAddress);
-                }
-                Ok(Response::MaskWriteRegister(a, and, or))
-            }
-            Request::ReadWriteMultipleRegisters(ra, rq, wa, words) => {
-                let rq = quantity(usize::from(rq), MAX_READ_REGISTERS)?;
-                let wq = quantity(words.len(), MAX_RW_WRITE_REGISTERS)?;
-                writable(Holding, wa, wq)?;
-                readable(Holding, ra, rq)?;
-                // The write happens before the read (Modbus application protocol, 6.17).
-                let mut st = self.lock();
-                if !st.image.write_words(unit, Holding, wa, &words) {
-                    return Err(IllegalDataAddress);
-                }
-                Ok(Response::ReadWriteMultipleRegisters(read_words(
-                    &st, Holding, ra, rq,
-                )?))
-            }
-            _ => Err(IllegalFunction),
-        }
-    }
-
-    fn write_words(&self, unit: u8, a: u16, words: &[u16]) -> Result<(), ExceptionCode> {
-        if self
-            .lock()
-            .image
-            .write_words(unit, RegisterKind::Holding, a, words)
-        {
-            Ok(())
-        } else {
-            Err(ExceptionCode::IllegalDataAddress)
-        }
-    }
-
-    fn write_bits(&self, unit: u8, a: u16, bits: &[bool]) -> Result<(), ExceptionCode> {
-        if self
-            .lock()
-            .image
-            .write_bits(unit, RegisterKind::Coil, a, bits)
-        {
-            Ok(())
-        } else {
-            Err(ExceptionCode::IllegalDataAddress)
-        }
     }
 
     fn panel_word(&self, offset: u32) -> u16 {

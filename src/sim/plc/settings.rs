@@ -19,13 +19,11 @@
 //! The key names `bind`, `speed`, `scenario_file` and `watchdog_ms` match the daemon's
 //! settings tree, so this struct can be embedded as its `[sim]` section.
 
-use std::collections::HashMap;
 use std::net::SocketAddr;
-use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::server::SimError;
+use super::error::SimError;
 use super::simulated_plc::scenario_for;
 use crate::plc::RegisterMap;
 use crate::sim::plant::scenario::{CraneSection, Scenario};
@@ -146,9 +144,9 @@ impl SimSettings {
     }
 }
 
-/// Everything the simulator takes from the settings: `[sim]`, `[plc.map]` and `[crane]`.
-/// [`SimConfig::load`] reads only these sections (others are ignored);
-/// [`SimConfig::from_settings`] takes them from the daemon's validated settings tree.
+/// Everything the simulator takes from the settings: `[sim]`, `[plc.map]` and `[crane]`,
+/// taken from the one settings tree (`crate::settings::Settings::sim_config`) so that
+/// `antisway sim` loads its file the same way `antisway run` does.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimConfig {
     pub settings: SimSettings,
@@ -160,80 +158,6 @@ pub struct SimConfig {
 }
 
 impl SimConfig {
-    /// Loads built-in defaults -> `file` (if given) -> `ANTISWAY__SIM__*`,
-    /// `ANTISWAY__PLC__MAP__*`, `ANTISWAY__CRANE__*` from `env`, and validates `[sim]` and
-    /// the map.
-    pub fn load(file: Option<&Path>, env: HashMap<String, String>) -> Result<Self, SimError> {
-        use config::{Config, ConfigError, Environment, File, FileFormat};
-        let origin = file.map_or_else(|| "environment".to_string(), |p| p.display().to_string());
-        let err = |e: ConfigError| SimError::Config {
-            origin: origin.clone(),
-            message: e.to_string(),
-        };
-        let mut b = Config::builder();
-        if let Some(p) = file {
-            let text = std::fs::read_to_string(p).map_err(|e| SimError::Config {
-                origin: origin.clone(),
-                message: format!("cannot read it ({e}); check --config"),
-            })?;
-            b = b.add_source(File::from_str(&text, FileFormat::Toml));
-        }
-        let env: config::Map<String, String> = env
-            .into_iter()
-            .filter(|(k, _)| k.starts_with("ANTISWAY__"))
-            .collect();
-        b = b.add_source(
-            Environment::with_prefix("ANTISWAY")
-                .prefix_separator("__")
-                .separator("__")
-                .try_parsing(true)
-                .source(Some(env)),
-        );
-        let c = b.build().map_err(err)?;
-        fn section<T: serde::de::DeserializeOwned + Default>(
-            c: &config::Config,
-            key: &str,
-        ) -> Result<T, ConfigError> {
-            match c.get::<T>(key) {
-                Ok(v) => Ok(v),
-                Err(ConfigError::NotFound(_)) => Ok(T::default()),
-                Err(e) => Err(e),
-            }
-        }
-        let settings: SimSettings = section(&c, "sim").map_err(err)?;
-        let map: RegisterMap = section(&c, "plc.map").map_err(err)?;
-        let crane: CraneSection = section(&c, "crane").map_err(err)?;
-        settings.validate()?;
-        map.validate()?;
-        Ok(Self {
-            settings,
-            map,
-            crane,
-        })
-    }
-
-    /// The simulator's part of the whole settings tree (`antisway sim --config` loads it
-    /// with [`crate::settings::load`], the same layers as `antisway run`). `[crane]` values
-    /// that differ from the built-in crane override the scenario's crane; the others leave
-    /// the scenario's own `[crane]` (if any) in force.
-    pub fn from_settings(s: &crate::settings::Settings) -> Self {
-        let d = crate::model::CraneParams::default();
-        let c = &s.crane;
-        let pick = |v: f64, default: f64| (v != default).then_some(v);
-        Self {
-            settings: s.sim.clone(),
-            map: s.plc.map.clone(),
-            crane: CraneSection {
-                d: pick(c.d, d.d),
-                w: pick(c.w, d.w),
-                r: pick(c.r, d.r),
-                k: pick(c.k, d.k),
-                gyration_radius: pick(c.gyration_radius, d.gyration_radius),
-                g: pick(c.g, d.g),
-            },
-        }
-    }
-
     /// The scenario to run: [`scenario_for`] with the `[crane]` overrides on top.
     pub fn scenario(&self) -> Result<Scenario, SimError> {
         let mut s = scenario_for(&self.settings)?;
@@ -259,69 +183,6 @@ impl SimConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn config_file_and_environment_layers() {
-        let dir = std::env::temp_dir().join(format!("antisway-simcfg-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("sim.toml");
-        std::fs::write(
-            &path,
-            r#"
-[plc]
-address = "127.0.0.1:5020"   # a daemon key: ignored by the sim
-[sim]
-speed = 5.0
-control_word = 3
-[crane]
-k = 2.0e6
-[plc.map]
-unit_id = 1
-[plc.map.trolley_position]
-address = 0
-[plc.map.trolley_velocity]
-address = 2
-[plc.map.cable_length]
-address = 4
-[plc.map.mass]
-address = 6
-[plc.map.operator_acceleration]
-address = 10
-[plc.map.plc_heartbeat]
-address = 12
-[plc.map.control_word]
-address = 13
-[plc.map.acceleration_command]
-address = 100
-[plc.map.daemon_heartbeat]
-address = 106
-[plc.map.status_word]
-address = 107
-"#,
-        )
-        .unwrap();
-        let env = HashMap::from([
-            ("ANTISWAY__SIM__WATCHDOG_MS".to_string(), "250".to_string()),
-            ("PATH".to_string(), "/bin".to_string()),
-        ]);
-        let c = SimConfig::load(Some(&path), env).unwrap();
-        assert_eq!(c.settings.speed, 5.0);
-        assert_eq!(c.settings.control_word, 3);
-        assert_eq!(c.settings.watchdog_ms, 250.0);
-        assert!(c.map.sway_angle.is_none());
-        assert_eq!(c.crane.k, Some(2.0e6));
-        assert_eq!(c.scenario().unwrap().crane.k, Some(2.0e6));
-
-        std::fs::write(&path, "[sim]\nspeed = 500.0\n").unwrap();
-        let e = SimConfig::load(Some(&path), HashMap::new()).unwrap_err();
-        assert!(e.to_string().starts_with("sim.speed"), "{e}");
-        std::fs::write(&path, "[sim]\nspede = 5.0\n").unwrap();
-        let e = SimConfig::load(Some(&path), HashMap::new()).unwrap_err();
-        assert!(e.to_string().contains("spede"), "{e}");
-        let none = SimConfig::load(None, HashMap::new()).unwrap();
-        assert_eq!(none, SimConfig::default());
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 
     #[test]
     fn defaults_validate_and_round_trip() {

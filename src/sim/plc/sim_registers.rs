@@ -27,10 +27,11 @@
 //!
 //! f32 values are ABCD (high word first), like the default map.
 
-use crate::plc::codec::u32_to_wire;
-use crate::plc::map::{Direction, Placed, RegisterKind, WordOrder};
+use crate::plc::map::Placed;
+use crate::plc::value::u32_to_wire;
+use crate::plc::{Direction, RegisterKind, WordOrder};
 
-use super::server::SimError;
+use super::error::SimError;
 
 /// Registers of the operator panel.
 pub const PANEL_LEN: u16 = 2;
@@ -41,12 +42,14 @@ pub const TRUTH_LEN: u16 = 19;
 pub mod faults {
     /// The PLC heartbeat stops counting (a PLC whose program hangs).
     pub const FREEZE_HEARTBEAT: u16 = 1 << 0;
-    /// The sway register reads "absent" (NaN, or the map's sentinel).
+    /// The sway register reads "no value" (NaN, or the map's sentinel).
     pub const SENSOR_ABSENT: u16 = 1 << 1;
     /// No PLC -> daemon register is refreshed (stale inputs, heartbeat frozen too).
     pub const FREEZE_INPUTS: u16 = 1 << 2;
-    /// The cable-length register reads NaN (f32 maps only).
+    /// The cable-length register reads NaN (or the map's sentinel).
     pub const CABLE_NAN: u16 = 1 << 3;
+    /// The load-cell register reads NaN (or the map's sentinel).
+    pub const MASS_NAN: u16 = 1 << 4;
 }
 
 /// What the truth block carries.
@@ -254,23 +257,23 @@ impl Layout {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plc::codec::u32_from_wire;
-    use crate::plc::{Codec, RegisterMap};
+    use crate::plc::value::u32_from_wire;
+    use crate::plc::{Plan, RegisterMap};
 
     fn layout(panel: u16, truth: u16) -> Result<Layout, SimError> {
         let map = RegisterMap::default();
-        let codec = Codec::new(&map).unwrap();
-        Layout::new(1, codec.placed(), &[], panel, truth)
+        let plan = Plan::new(&map).unwrap();
+        Layout::new(1, plan.placed(), &[], panel, truth)
     }
 
     #[test]
     fn default_layout_answers_the_map_and_the_sim_blocks() {
         let l = layout(200, 300).unwrap();
         use RegisterKind::*;
-        assert!(l.is_readable(1, Holding, 0, 14));
+        assert!(l.is_readable(1, Holding, 0, 20));
         assert!(l.is_readable(1, Holding, 100, 8));
-        assert!(!l.is_readable(1, Holding, 0, 15));
-        assert!(!l.is_readable(1, Holding, 14, 1));
+        assert!(!l.is_readable(1, Holding, 0, 21));
+        assert!(!l.is_readable(1, Holding, 20, 1));
         assert!(l.is_readable(1, Holding, 200, 2));
         assert!(!l.is_readable(1, Holding, 200, 3));
         assert!(l.is_readable(1, Input, 300, TRUTH_LEN));

@@ -6,11 +6,11 @@
 //! Pure and deterministic: the Modbus server ([`super::server`]) owns the clock and the
 //! lock around the image, and calls [`SimulatedPlc::scan`] / [`SimulatedPlc::physics_step`].
 
-use crate::plc::map::{RegisterKind, Signal, ValueType};
-use crate::plc::{Codec, PlcInputs, PlcOutputs, RegisterImage, RegisterMap};
+use crate::plc::RegisterMap;
+use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind};
 
+use super::error::SimError;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
-use super::server::SimError;
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
 use crate::sim::plant::scenario::{OperatorSection, Scenario, Step};
@@ -32,8 +32,11 @@ pub struct SimSnapshot {
     pub fallback_reasons: u16,
     /// Acceleration command given to the drive [m/s^2].
     pub drive_command: f64,
-    /// The operator's demand [m/s^2].
+    /// The operator's demand [m/s^2] (the joystick register).
     pub operator_demand: f64,
+    /// What the PLC drives from when it does not forward the daemon [m/s^2]: the operator
+    /// demand, or its own positioning move.
+    pub fallback_demand: f64,
     /// What the daemon had written at the scan.
     pub daemon: PlcOutputs,
     /// Crane time the PLC last saw the daemon heartbeat change [s].
@@ -86,12 +89,12 @@ pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenar
     scenario
 }
 
-/// The plant, the PLC logic and the register codec.
+/// The plant, the PLC logic and the register plan.
 #[derive(Debug, Clone)]
 pub struct SimulatedPlc {
     plant: Plant,
     logic: PlcLogic,
-    codec: Codec,
+    plan: Plan,
     layout: Layout,
     /// Physics step [s].
     step: f64,
@@ -121,11 +124,11 @@ impl SimulatedPlc {
         settings: &SimSettings,
     ) -> Result<Self, SimError> {
         settings.validate()?;
-        let codec = Codec::new(map)?;
-        let read_blocks: Vec<Range> = codec
-            .read_requests()
+        let plan = Plan::new(map)?;
+        let read_blocks: Vec<Range> = plan
+            .reads()
             .iter()
-            .chain(codec.write_layout())
+            .chain(plan.writes())
             .map(|r| Range {
                 unit_id: r.unit_id,
                 kind: r.kind,
@@ -135,7 +138,7 @@ impl SimulatedPlc {
             .collect();
         let layout = Layout::new(
             map.unit_id,
-            codec.placed(),
+            plan.placed(),
             &read_blocks,
             settings.panel_address,
             settings.truth_address,
@@ -159,7 +162,7 @@ impl SimulatedPlc {
         Ok(Self {
             plant,
             logic: PlcLogic::new(settings.watchdog_crane_seconds(), limit),
-            codec,
+            plan,
             layout,
             step,
             scan_every: ratio.round() as u64,
@@ -183,9 +186,9 @@ impl SimulatedPlc {
         })
     }
 
-    /// The register codec (the map's plan).
-    pub fn codec(&self) -> &Codec {
-        &self.codec
+    /// The map's read and write plan.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
     }
 
     /// Which addresses are served and writable.
@@ -215,7 +218,7 @@ impl SimulatedPlc {
 
     /// A fresh image: every unit's tables, the panel holding the initial control word.
     pub fn new_image(&self) -> RegisterImage {
-        let mut image = self.codec.new_image();
+        let mut image = self.plan.new_image();
         for &u in self.layout.units() {
             image.ensure_unit(u);
         }
@@ -256,6 +259,12 @@ impl SimulatedPlc {
         self.fixed_demand.unwrap_or(m.operator_acceleration)
     }
 
+    /// The PLC's own drive demand: the operator's in joystick mode, the PLC's own move in
+    /// positioning mode (a fixed demand replaces both).
+    fn fallback_demand(&self, m: &Measurements) -> f64 {
+        self.fixed_demand.unwrap_or(m.fallback_acceleration)
+    }
+
     /// One PLC scan: read the daemon's registers and the panel, decide who drives, refresh
     /// the PLC-owned registers and the truth block.
     pub fn scan(&mut self, image: &mut RegisterImage) {
@@ -272,42 +281,50 @@ impl SimulatedPlc {
         }
         // decode_outputs_from only fails for signals outside the image, which new_image
         // rules out; fall back to "nothing written" (the operator drives) if it ever does.
-        self.daemon = self.codec.decode_outputs_from(image).unwrap_or(PlcOutputs {
+        self.daemon = self.plan.decode_outputs_from(image).unwrap_or(PlcOutputs {
             acceleration_command: f64::NAN,
             ..PlcOutputs::default()
         });
         let m = self.plant.measurements();
         let operator = self.operator_demand(&m);
+        // The PLC's control word: the panel's bits, with positioning (bit 2) requested
+        // while the operator program is in positioning mode.
+        let control_word = ControlWord(if m.positioning {
+            self.control_word | ControlWord::POSITIONING
+        } else {
+            self.control_word
+        });
         self.decision = self
             .logic
-            .scan(now, &self.daemon, self.control_word, operator);
+            .scan(now, &self.daemon, control_word, self.fallback_demand(&m));
 
         if self.faults & faults::FREEZE_INPUTS == 0 {
             if self.faults & faults::FREEZE_HEARTBEAT == 0 {
                 self.plc_heartbeat = self.plc_heartbeat.wrapping_add(1);
             }
+            let injected = |bit: u16, v: f64| if self.faults & bit != 0 { f64::NAN } else { v };
+            // No value for a missing reading: NaN in an f32 register, else the sentinel.
             let inputs = PlcInputs {
                 trolley_position: m.trolley_position,
                 trolley_velocity: m.trolley_velocity,
-                cable_length: m.cable_length,
-                mass: m.mass,
-                sway_angle: if self.faults & faults::SENSOR_ABSENT != 0 {
-                    None
-                } else {
-                    m.sway_angle
-                },
+                cable_length: injected(faults::CABLE_NAN, m.cable_length),
+                mass: injected(faults::MASS_NAN, m.mass),
+                sway_angle: Some(match m.sway_angle {
+                    Some(a) => injected(faults::SENSOR_ABSENT, a),
+                    None => f64::NAN,
+                }),
                 operator_acceleration: operator,
                 plc_heartbeat: self.plc_heartbeat,
-                control_word: self.control_word,
+                control_word,
+                target_position: Some(m.target_position.unwrap_or(f64::NAN)),
+                hoist_target: Some(m.hoist_target.unwrap_or(f64::NAN)),
+                hoist_speed: Some(m.hoist_speed.unwrap_or(f64::NAN)),
             };
-            if let Err(e) = self.codec.encode_inputs_into(&inputs, image) {
+            if let Err(e) = self.plan.encode_inputs_into(&inputs, image) {
                 self.encode_errors += 1;
                 if self.encode_errors == 1 {
                     self.last_error = Some(e.to_string());
                 }
-            }
-            if self.faults & faults::CABLE_NAN != 0 {
-                self.write_nan(Signal::CableLength, image);
             }
         }
         let t = self.truth_registers();
@@ -324,18 +341,6 @@ impl SimulatedPlc {
     /// truth block and the snapshot.
     pub fn note_slipped(&mut self, slipped: u64) {
         self.slipped = slipped;
-    }
-
-    fn write_nan(&self, signal: Signal, image: &mut RegisterImage) {
-        if let Some(p) = self
-            .codec
-            .placed()
-            .iter()
-            .find(|p| p.signal == signal && p.value_type == ValueType::F32)
-        {
-            let words = crate::plc::codec::u32_to_wire(f32::NAN.to_bits(), p.word_order);
-            image.write_words(p.unit_id, p.kind, p.address, &words);
-        }
     }
 
     fn truth_registers(&self) -> TruthRegisters {
@@ -368,6 +373,7 @@ impl SimulatedPlc {
             fallback_reasons: self.decision.reasons,
             drive_command: self.decision.command,
             operator_demand: self.operator_demand(&m),
+            fallback_demand: self.fallback_demand(&m),
             daemon: self.daemon,
             last_heartbeat_change: self.logic.last_heartbeat_change(),
             control_word: self.control_word,
@@ -385,9 +391,11 @@ impl SimulatedPlc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plc::codec::{u32_from_wire, u32_to_wire};
-    use crate::plc::map::WordOrder;
-    use crate::sim::plc_logic::{fallback, STATUS_ACTIVE};
+    use crate::plc::value::{u32_from_wire, u32_to_wire};
+    use crate::plc::{StatusWord, WordOrder};
+    use crate::sim::plc_logic::fallback;
+
+    const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
 
     fn f32_at(image: &RegisterImage, kind: RegisterKind, a: u16) -> f32 {
         let w = image.read_words(1, kind, a, 2).unwrap();

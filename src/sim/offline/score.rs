@@ -1,4 +1,5 @@
-//! Sway metrics of one closed-loop run, computed from its recorded time series.
+//! The score of one closed-loop run: its sway figures (residual sway, stop time, settling,
+//! position error), computed from the recorded time series.
 //!
 //! Definitions (the issue's, made exact):
 //! - the trolley *stops* at the first instant after its speed has fallen below
@@ -47,9 +48,9 @@ pub struct Sample {
     pub operator_position: f64,
 }
 
-/// Metrics of one run (lengths in metres, times in seconds).
+/// The score of one run (lengths in metres, times in seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Metrics {
+pub struct Score {
     pub peak_sway: f64,
     pub residual_sway: f64,
     /// Residual sway in a window common to every variant: 5 s .. 30 s after the operator's
@@ -75,7 +76,7 @@ pub struct Metrics {
     pub period_at_stop: f64,
 }
 
-impl Metrics {
+impl Score {
     /// The quay-crane tender goal of issue 3: residual sway (5 s .. 30 s after the stop)
     /// within `band` and a transfer no more than half a sway period above the operator's
     /// own (rigid-body minimum) move time.
@@ -85,9 +86,9 @@ impl Metrics {
     }
 }
 
-/// What the metrics need besides the samples.
+/// What the score needs besides the samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MetricsSpec {
+pub struct ScoreSpec {
     /// Start of the first trolley move [s] (0 when there is none).
     pub move_start: f64,
     /// End of the gust [s], if any.
@@ -106,8 +107,8 @@ fn max_abs_offset(samples: &[Sample], from: f64, to: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Computes the metrics of a run from its samples (in time order).
-pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
+/// Computes the score of a run from its samples (in time order).
+pub fn compute(samples: &[Sample], spec: &ScoreSpec) -> Score {
     let end = samples.last().map_or(0.0, |s| s.t);
     // Last sample still travelling at stop_speed or more.
     let last_fast = samples
@@ -141,7 +142,7 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
         .last()
         .map_or(0.0, |s| s.trolley_position - s.operator_position);
     let max_command = samples.iter().map(|s| s.command.abs()).fold(0.0, f64::max);
-    Metrics {
+    Score {
         peak_sway,
         residual_sway,
         residual_sway_fixed_window,
@@ -194,7 +195,7 @@ mod tests {
         }
         let m = compute(
             &s,
-            &MetricsSpec {
+            &ScoreSpec {
                 move_start: 1.0,
                 gust_end: None,
                 stop_speed: 0.05,

@@ -1,0 +1,334 @@
+//! The PLC contract as data: the values one cycle reads from the PLC and writes to it, and
+//! the meaning of every bit of the control word (PLC -> daemon) and of the status word
+//! (daemon -> PLC). The daemon, the simulated PLC and the tests all use these definitions;
+//! none keeps its own copy of a bit.
+//!
+//! The records carry values AS READ: a NaN, an infinity or a sensor-absent sentinel is a
+//! value here (a sentinel reads as NaN), and `None` only means that the map does not place
+//! the optional signal. Judging what is usable is the daemon's job (`daemon::validate`).
+
+use super::signal::Signal;
+
+/// The PLC's request word (register 13 in the default map).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ControlWord(pub u16);
+
+impl ControlWord {
+    /// bit 0: anti-sway enable request.
+    pub const ENABLE: u16 = 1 << 0;
+    /// bit 1: shadow-only request (compute and publish, command = operator demand).
+    pub const SHADOW: u16 = 1 << 1;
+    /// bit 2: positioning (target) mode request: the daemon plans the move to
+    /// `target_position` itself.
+    pub const POSITIONING: u16 = 1 << 2;
+    /// Every bit with a meaning; the others are reserved and should be 0.
+    pub const DEFINED: u16 = Self::ENABLE | Self::SHADOW | Self::POSITIONING;
+
+    pub const fn bits(self) -> u16 {
+        self.0
+    }
+
+    pub const fn enable(self) -> bool {
+        self.0 & Self::ENABLE != 0
+    }
+
+    pub const fn shadow(self) -> bool {
+        self.0 & Self::SHADOW != 0
+    }
+
+    pub const fn positioning(self) -> bool {
+        self.0 & Self::POSITIONING != 0
+    }
+
+    /// The PLC asks for anti-sway on its drive: enable set, shadow clear.
+    pub const fn requests_drive(self) -> bool {
+        self.enable() && !self.shadow()
+    }
+
+    /// Reserved bits that are set (0 from a PLC that keeps the contract).
+    pub const fn reserved(self) -> u16 {
+        self.0 & !Self::DEFINED
+    }
+}
+
+/// The daemon's status word (register 107 in the default map). The PLC forwards the
+/// command only while ACTIVE is set, FAULT is clear and the daemon heartbeat moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StatusWord(pub u16);
+
+impl StatusWord {
+    /// bit 0: the command register carries anti-sway; the PLC may forward it.
+    pub const ACTIVE: u16 = 1 << 0;
+    /// bit 1: SHADOW: everything computed and published, command = operator demand.
+    pub const SHADOW: u16 = 1 << 1;
+    /// bit 2: FAULT: bypass because of a fault (reason in logs and metrics).
+    pub const FAULT: u16 = 1 << 2;
+    /// bit 3: this cycle's inputs are not fresh (read failed/timed out, expired, PLC frozen).
+    pub const STALE_INPUT: u16 = 1 << 3;
+    /// bit 4: this cycle's inputs were rejected (NaN/infinite/out of physical range).
+    pub const INVALID_INPUT: u16 = 1 << 4;
+    /// bit 5: no sway source (no valid sensor and no estimate available).
+    pub const NO_SWAY_SOURCE: u16 = 1 << 5;
+    /// bit 6: the command was limited (acceleration, jerk, speed or correction clamp).
+    pub const COMMAND_LIMITED: u16 = 1 << 6;
+    /// bit 7: the sway angle in use is the sensorless estimate.
+    pub const SENSORLESS: u16 = 1 << 7;
+    /// bit 8: the mapped sway sensor sent no usable value this cycle (NaN, the sentinel,
+    /// infinity or an implausible angle); it was ignored.
+    pub const SWAY_SENSOR_REJECTED: u16 = 1 << 8;
+    /// bit 9: positioning mode, a planned move to the target is running.
+    pub const POSITIONING: u16 = 1 << 9;
+    /// bit 10: the target was refused or no sway-free plan exists: shaped stop instead.
+    pub const TARGET_REFUSED: u16 = 1 << 10;
+    /// bit 11: coasting on the model through a late read. Reserved: nothing sets it yet.
+    pub const COASTING: u16 = 1 << 11;
+    /// bit 12: the load cell sent no usable value; the last good mass is held (for at most
+    /// `control::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).
+    pub const MASS_HELD: u16 = 1 << 12;
+
+    pub const fn bits(self) -> u16 {
+        self.0
+    }
+
+    /// Whether every bit of `mask` is set.
+    pub const fn has(self, mask: u16) -> bool {
+        self.0 & mask == mask
+    }
+
+    /// The word with the bits of `mask` set when `on`.
+    #[must_use]
+    pub const fn with(self, mask: u16, on: bool) -> Self {
+        if on {
+            Self(self.0 | mask)
+        } else {
+            self
+        }
+    }
+
+    /// What the PLC forwards on: ACTIVE set and FAULT clear.
+    pub const fn forwardable(self) -> bool {
+        self.has(Self::ACTIVE) && !self.has(Self::FAULT)
+    }
+}
+
+/// One cycle's values read from the PLC, in engineering units (SI), as read.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlcInputs {
+    /// Trolley position [m].
+    pub trolley_position: f64,
+    /// Trolley velocity [m/s].
+    pub trolley_velocity: f64,
+    /// Hoist (unstretched cable) length [m].
+    pub cable_length: f64,
+    /// Load-cell suspended mass [kg].
+    pub mass: f64,
+    /// Sway angle [rad]; `None` when the map places no sway sensor.
+    pub sway_angle: Option<f64>,
+    /// Operator trolley acceleration demand [m/s^2].
+    pub operator_acceleration: f64,
+    /// PLC heartbeat counter.
+    pub plc_heartbeat: u16,
+    /// PLC request bits.
+    pub control_word: ControlWord,
+    /// Target trolley position [m] for positioning mode (NaN = no target).
+    pub target_position: Option<f64>,
+    /// Hoist target length [m] (NaN = unknown).
+    pub hoist_target: Option<f64>,
+    /// Hoist speed toward the target [m/s] (NaN = unknown).
+    pub hoist_speed: Option<f64>,
+}
+
+/// One cycle's values the daemon writes to the PLC.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlcOutputs {
+    /// Trolley acceleration command [m/s^2].
+    pub acceleration_command: f64,
+    /// Sway frequency in use [Hz] (written only if the map has `frequency_hz`).
+    pub frequency_hz: f64,
+    /// Sway angle in use [rad] (written only if the map has `sway_angle_out`).
+    pub sway_angle: f64,
+    /// Daemon heartbeat counter.
+    pub daemon_heartbeat: u16,
+    /// Status bits.
+    pub status_word: StatusWord,
+}
+
+/// One signal's value in a record: a number in engineering units, or a word.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// A measurement or command [SI units]; may be NaN or infinite.
+    Number(f64),
+    /// A counter or bit field.
+    Word(u16),
+    /// An optional signal with no value (not mapped, or the server has none to serve).
+    Absent,
+}
+
+impl PlcInputs {
+    /// The value of an input signal (`None` for an output signal).
+    pub fn get(&self, signal: Signal) -> Option<Value> {
+        let opt = |v: Option<f64>| v.map_or(Value::Absent, Value::Number);
+        Some(match signal {
+            Signal::TrolleyPosition => Value::Number(self.trolley_position),
+            Signal::TrolleyVelocity => Value::Number(self.trolley_velocity),
+            Signal::CableLength => Value::Number(self.cable_length),
+            Signal::Mass => Value::Number(self.mass),
+            Signal::SwayAngle => opt(self.sway_angle),
+            Signal::OperatorAcceleration => Value::Number(self.operator_acceleration),
+            Signal::PlcHeartbeat => Value::Word(self.plc_heartbeat),
+            Signal::ControlWord => Value::Word(self.control_word.bits()),
+            Signal::TargetPosition => opt(self.target_position),
+            Signal::HoistTarget => opt(self.hoist_target),
+            Signal::HoistSpeed => opt(self.hoist_speed),
+            Signal::AccelerationCommand
+            | Signal::FrequencyHz
+            | Signal::SwayAngleOut
+            | Signal::DaemonHeartbeat
+            | Signal::StatusWord => return None,
+        })
+    }
+
+    /// Stores a decoded value; a mismatched kind (a word for a number) or an output signal
+    /// is ignored.
+    pub fn set(&mut self, signal: Signal, value: Value) {
+        match (signal, value) {
+            (Signal::PlcHeartbeat, Value::Word(w)) => self.plc_heartbeat = w,
+            (Signal::ControlWord, Value::Word(w)) => self.control_word = ControlWord(w),
+            (s, Value::Number(v)) => {
+                if let Some(slot) = self.number_mut(s) {
+                    *slot = v;
+                } else if let Some(slot) = self.optional_mut(s) {
+                    *slot = Some(v);
+                }
+            }
+            (s, Value::Absent) => {
+                if let Some(slot) = self.optional_mut(s) {
+                    *slot = None;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn number_mut(&mut self, signal: Signal) -> Option<&mut f64> {
+        Some(match signal {
+            Signal::TrolleyPosition => &mut self.trolley_position,
+            Signal::TrolleyVelocity => &mut self.trolley_velocity,
+            Signal::CableLength => &mut self.cable_length,
+            Signal::Mass => &mut self.mass,
+            Signal::OperatorAcceleration => &mut self.operator_acceleration,
+            _ => return None,
+        })
+    }
+
+    fn optional_mut(&mut self, signal: Signal) -> Option<&mut Option<f64>> {
+        Some(match signal {
+            Signal::SwayAngle => &mut self.sway_angle,
+            Signal::TargetPosition => &mut self.target_position,
+            Signal::HoistTarget => &mut self.hoist_target,
+            Signal::HoistSpeed => &mut self.hoist_speed,
+            _ => return None,
+        })
+    }
+}
+
+impl PlcOutputs {
+    /// The value of an output signal (`None` for an input signal).
+    pub fn get(&self, signal: Signal) -> Option<Value> {
+        Some(match signal {
+            Signal::AccelerationCommand => Value::Number(self.acceleration_command),
+            Signal::FrequencyHz => Value::Number(self.frequency_hz),
+            Signal::SwayAngleOut => Value::Number(self.sway_angle),
+            Signal::DaemonHeartbeat => Value::Word(self.daemon_heartbeat),
+            Signal::StatusWord => Value::Word(self.status_word.bits()),
+            _ => return None,
+        })
+    }
+
+    /// Stores a decoded value; a mismatched kind or an input signal is ignored.
+    pub fn set(&mut self, signal: Signal, value: Value) {
+        match (signal, value) {
+            (Signal::AccelerationCommand, Value::Number(v)) => self.acceleration_command = v,
+            (Signal::FrequencyHz, Value::Number(v)) => self.frequency_hz = v,
+            (Signal::SwayAngleOut, Value::Number(v)) => self.sway_angle = v,
+            (Signal::DaemonHeartbeat, Value::Word(w)) => self.daemon_heartbeat = w,
+            (Signal::StatusWord, Value::Word(w)) => self.status_word = StatusWord(w),
+            _ => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_word_bits() {
+        let cw = ControlWord(0b101);
+        assert!(cw.enable() && !cw.shadow() && cw.positioning() && cw.requests_drive());
+        assert!(!ControlWord(0b11).requests_drive());
+        assert_eq!(ControlWord(0xff07).reserved(), 0xff00);
+        assert_eq!(ControlWord(0b111).reserved(), 0);
+    }
+
+    #[test]
+    fn status_word_bits_are_the_documented_table() {
+        let bits = [
+            StatusWord::ACTIVE,
+            StatusWord::SHADOW,
+            StatusWord::FAULT,
+            StatusWord::STALE_INPUT,
+            StatusWord::INVALID_INPUT,
+            StatusWord::NO_SWAY_SOURCE,
+            StatusWord::COMMAND_LIMITED,
+            StatusWord::SENSORLESS,
+            StatusWord::SWAY_SENSOR_REJECTED,
+            StatusWord::POSITIONING,
+            StatusWord::TARGET_REFUSED,
+            StatusWord::COASTING,
+            StatusWord::MASS_HELD,
+        ];
+        for (i, b) in bits.iter().enumerate() {
+            assert_eq!(*b, 1 << i);
+        }
+        let w = StatusWord::default().with(StatusWord::ACTIVE, true);
+        assert!(w.forwardable());
+        assert!(!w.with(StatusWord::FAULT, true).forwardable());
+        assert!(!StatusWord(0).forwardable());
+    }
+
+    #[test]
+    fn every_signal_belongs_to_exactly_one_record() {
+        let i = PlcInputs::default();
+        let o = PlcOutputs::default();
+        for s in Signal::ALL {
+            let input = s.direction() == super::super::signal::Direction::Input;
+            assert_eq!(i.get(s).is_some(), input, "{s}");
+            assert_eq!(o.get(s).is_some(), !input, "{s}");
+        }
+    }
+
+    #[test]
+    fn set_then_get_gives_the_value_back() {
+        let mut i = PlcInputs::default();
+        for (n, s) in Signal::inputs().enumerate() {
+            let v = if s.is_word() {
+                Value::Word(n as u16 + 1)
+            } else {
+                Value::Number(n as f64 + 0.5)
+            };
+            i.set(s, v);
+            assert_eq!(i.get(s), Some(v), "{s}");
+        }
+        i.set(Signal::SwayAngle, Value::Absent);
+        assert_eq!(i.sway_angle, None);
+        let mut o = PlcOutputs::default();
+        o.set(Signal::StatusWord, Value::Word(5));
+        o.set(Signal::AccelerationCommand, Value::Number(-0.25));
+        assert_eq!(o.status_word, StatusWord(5));
+        assert_eq!(
+            o.get(Signal::AccelerationCommand),
+            Some(Value::Number(-0.25))
+        );
+    }
+}

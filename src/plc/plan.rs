@@ -1,0 +1,920 @@
+//! The per-cycle traffic of a validated map: which reads the daemon issues, which
+//! write-multiple requests carry its outputs, and where every signal sits in them.
+//!
+//! Two mirror-image users:
+//! - the CLIENT (daemon) issues [`Plan::reads`], hands the responses to
+//!   [`Plan::decode_inputs`], and writes what [`Plan::encode_outputs`] returns;
+//! - the SERVER (simulated PLC, harness) puts the crane state into a [`RegisterImage`]
+//!   with [`Plan::encode_inputs_into`] and reads the daemon's outputs back with
+//!   [`Plan::decode_outputs_from`].
+//!
+//! Decoding is total: whatever numbers the registers hold (NaN, infinity, the sentinel)
+//! come back as values; only a response of the wrong shape is an error. Judging the values
+//! is the daemon's job. No I/O, no clocks.
+
+use super::contract::{PlcInputs, PlcOutputs, Value};
+use super::error::{DecodeError, EncodeError, MapError};
+use super::image::{Dst, RegisterImage, Src};
+use super::map::{Placed, RegisterMap};
+use super::modbus::{
+    Block, Span, ValueType, WriteBlock, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_WRITE_BITS,
+    MAX_WRITE_REGISTERS,
+};
+use super::signal::{Direction, Signal};
+use super::value::{
+    absent_raw, decode_raw, encode_raw, engineering_to_raw, raw_to_engineering, word_raw,
+    word_value, Raw,
+};
+
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    placed: Placed,
+    /// Index of the span holding the signal.
+    block: usize,
+    /// Offset of the signal's first register/bit within that span.
+    offset: usize,
+}
+
+/// Group signals into runs per (unit, kind): a signal joins the current run if it starts at
+/// most `max_gap` registers after the run's end and the run stays within `limit`.
+fn coalesce(mut signals: Vec<Placed>, max_gap: u32, limits: (u16, u16)) -> (Vec<Span>, Vec<Slot>) {
+    signals.sort_by_key(|p| (p.unit_id, p.kind, p.address));
+    let mut runs: Vec<Span> = Vec::new();
+    let mut slots = Vec::with_capacity(signals.len());
+    for p in signals {
+        let limit = u32::from(if p.kind.is_bit() { limits.1 } else { limits.0 });
+        let joined = runs.last_mut().and_then(|run| {
+            let end = u32::from(run.start) + u32::from(run.count); // one past the run
+            let start = u32::from(p.address);
+            let same = run.unit_id == p.unit_id && run.kind == p.kind;
+            if !same || start < end || start - end > max_gap {
+                return None;
+            }
+            // Sorted by address within (unit, kind), so p.last() >= run.start here.
+            let span = p.last() + 1 - u32::from(run.start);
+            let count = u16::try_from(span).ok().filter(|_| span <= limit)?;
+            run.count = count;
+            Some(start - u32::from(run.start))
+        });
+        let offset = match joined {
+            Some(off) => off as usize,
+            None => {
+                runs.push(Span {
+                    unit_id: p.unit_id,
+                    kind: p.kind,
+                    start: p.address,
+                    count: p.width(),
+                });
+                0
+            }
+        };
+        slots.push(Slot {
+            placed: p,
+            block: runs.len() - 1,
+            offset,
+        });
+    }
+    (runs, slots)
+}
+
+/// The per-cycle plan for a validated map. Built once at start; cheap to use every cycle.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    placed: Vec<Placed>,
+    reads: Vec<Span>,
+    read_slots: Vec<Slot>,
+    writes: Vec<Span>,
+    write_slots: Vec<Slot>,
+}
+
+impl Plan {
+    /// Validate the map and plan the cycle's traffic.
+    pub fn new(map: &RegisterMap) -> Result<Self, MapError> {
+        let placed = map.placed()?;
+        let (inputs, outputs): (Vec<Placed>, Vec<Placed>) = placed
+            .iter()
+            .partition(|p| p.signal.direction() == Direction::Input);
+        let (reads, read_slots) =
+            coalesce(inputs, map.max_gap, (MAX_READ_REGISTERS, MAX_READ_BITS));
+        // Writes never span a gap: that would overwrite registers we do not own.
+        let (mut writes, mut write_slots) =
+            coalesce(outputs, 0, (MAX_WRITE_REGISTERS, MAX_WRITE_BITS));
+        // The heartbeat's block goes last: if a cycle's writes fail half-way, the PLC must
+        // not see a fresh heartbeat next to a stale command.
+        if let Some(hb) = write_slots
+            .iter()
+            .find(|s| s.placed.signal == Signal::DaemonHeartbeat)
+            .map(|s| s.block)
+        {
+            let last = writes.len() - 1;
+            writes.swap(hb, last);
+            for slot in &mut write_slots {
+                if slot.block == hb {
+                    slot.block = last;
+                } else if slot.block == last {
+                    slot.block = hb;
+                }
+            }
+        }
+        Ok(Self {
+            placed,
+            reads,
+            read_slots,
+            writes,
+            write_slots,
+        })
+    }
+
+    /// Every mapped signal, defaults applied.
+    pub fn placed(&self) -> &[Placed] {
+        &self.placed
+    }
+
+    /// The reads to issue each cycle, in order; pass the responses in the same order to
+    /// [`Plan::decode_inputs`].
+    pub fn reads(&self) -> &[Span] {
+        &self.reads
+    }
+
+    /// The address ranges the outputs are written to, in write order: the span holding
+    /// `daemon_heartbeat` is always last.
+    pub fn writes(&self) -> &[Span] {
+        &self.writes
+    }
+
+    /// CLIENT: decode one cycle's responses (one [`Block`] per [`Plan::reads`]). Total on
+    /// values; an error only for responses that do not fit the plan.
+    pub fn decode_inputs(&self, responses: &[Block]) -> Result<PlcInputs, DecodeError> {
+        if responses.len() != self.reads.len() {
+            return Err(DecodeError::ResponseCount {
+                expected: self.reads.len(),
+                got: responses.len(),
+            });
+        }
+        for (req, resp) in self.reads.iter().zip(responses) {
+            let got = match resp {
+                Block::Words(w) if !req.kind.is_bit() => w.len(),
+                Block::Bits(b) if req.kind.is_bit() => b.len(),
+                _ => {
+                    return Err(DecodeError::WrongShape {
+                        kind: req.kind,
+                        unit_id: req.unit_id,
+                        start: req.start,
+                    })
+                }
+            };
+            if got < usize::from(req.count) {
+                return Err(DecodeError::ShortResponse {
+                    kind: req.kind,
+                    unit_id: req.unit_id,
+                    start: req.start,
+                    expected: req.count,
+                    got,
+                });
+            }
+        }
+        let mut inputs = PlcInputs::default();
+        for slot in &self.read_slots {
+            let p = &slot.placed;
+            let src = match responses.get(slot.block) {
+                Some(Block::Words(w)) => Src::Words(w.get(slot.offset..).unwrap_or(&[])),
+                Some(Block::Bits(b)) => Src::Bits(b.get(slot.offset..).unwrap_or(&[])),
+                None => Src::Words(&[]),
+            };
+            let raw = read_raw(p, src).ok_or(DecodeError::ShortResponse {
+                kind: p.kind,
+                unit_id: p.unit_id,
+                start: p.address,
+                expected: p.width(),
+                got: 0,
+            })?;
+            inputs.set(p.signal, value_of(p, raw));
+        }
+        Ok(inputs)
+    }
+
+    /// CLIENT: the write-multiple requests carrying these outputs, one per span. Values
+    /// that are non-finite or do not fit their integer type are refused: a PLC never sees
+    /// NaN from the daemon.
+    pub fn encode_outputs(&self, outputs: &PlcOutputs) -> Result<Vec<WriteBlock>, EncodeError> {
+        let mut blocks: Vec<WriteBlock> = self
+            .writes
+            .iter()
+            .map(|w| WriteBlock {
+                unit_id: w.unit_id,
+                kind: w.kind,
+                start: w.start,
+                data: if w.kind.is_bit() {
+                    Block::Bits(vec![false; usize::from(w.count)])
+                } else {
+                    Block::Words(vec![0; usize::from(w.count)])
+                },
+            })
+            .collect();
+        for slot in &self.write_slots {
+            let p = &slot.placed;
+            let raw = match outputs.get(p.signal) {
+                Some(Value::Number(v)) => scaled(p, v)?,
+                Some(Value::Word(w)) => word_raw(p.value_type, w),
+                Some(Value::Absent) | None => return Err(not_in_image_enc(p)),
+            };
+            let dst = match blocks.get_mut(slot.block).map(|b| &mut b.data) {
+                Some(Block::Words(w)) => Dst::Words(w.get_mut(slot.offset..).unwrap_or(&mut [])),
+                Some(Block::Bits(b)) => Dst::Bits(b.get_mut(slot.offset..).unwrap_or(&mut [])),
+                None => Dst::Words(&mut []),
+            };
+            if !write_raw(raw, p.word_order, dst) {
+                return Err(not_in_image_enc(p));
+            }
+        }
+        Ok(blocks)
+    }
+
+    /// SERVER: an empty image with tables for every unit the map uses.
+    pub fn new_image(&self) -> RegisterImage {
+        let mut image = RegisterImage::default();
+        for p in &self.placed {
+            image.ensure_unit(p.unit_id);
+        }
+        image
+    }
+
+    /// SERVER: write the PLC-owned signals into the image. A missing optional value (and a
+    /// NaN in an integer register) is written as the sentinel, or NaN for f32; an integer
+    /// register without a sentinel cannot say "no value" and is refused. An f32 register
+    /// carries NaN and infinity as they are (a PLC may send them; the daemon must cope).
+    pub fn encode_inputs_into(
+        &self,
+        inputs: &PlcInputs,
+        image: &mut RegisterImage,
+    ) -> Result<(), EncodeError> {
+        for slot in &self.read_slots {
+            let p = &slot.placed;
+            let raw = match inputs.get(p.signal) {
+                Some(Value::Number(v)) if v.is_finite() => scaled(p, v)?,
+                Some(Value::Number(v)) if p.value_type == ValueType::F32 => Raw::F32(v as f32),
+                Some(Value::Number(_) | Value::Absent) => {
+                    absent_raw(p.signal, p.value_type, p.sentinel)?
+                }
+                Some(Value::Word(w)) => word_raw(p.value_type, w),
+                None => return Err(not_in_image_enc(p)),
+            };
+            let dst = match image.tables_mut(p.unit_id) {
+                Some(t) => t.dst(p.kind, p.address),
+                None => return Err(not_in_image_enc(p)),
+            };
+            if !write_raw(raw, p.word_order, dst) {
+                return Err(not_in_image_enc(p));
+            }
+        }
+        Ok(())
+    }
+
+    /// SERVER: read the daemon-written signals from the image. Values are returned as
+    /// written (NaN included) so the PLC logic can judge them; unmapped optional outputs
+    /// read as NaN.
+    pub fn decode_outputs_from(&self, image: &RegisterImage) -> Result<PlcOutputs, DecodeError> {
+        let mut out = PlcOutputs {
+            frequency_hz: f64::NAN,
+            sway_angle: f64::NAN,
+            ..PlcOutputs::default()
+        };
+        for slot in &self.write_slots {
+            let p = &slot.placed;
+            let src = image
+                .tables(p.unit_id)
+                .map(|t| t.src(p.kind, p.address))
+                .ok_or_else(|| not_in_image_dec(p))?;
+            let raw = read_raw(p, src).ok_or_else(|| not_in_image_dec(p))?;
+            out.set(p.signal, value_of(p, raw));
+        }
+        Ok(out)
+    }
+
+    /// Whether a client may write `count` registers/bits of `kind` at `start` on `unit_id`:
+    /// only if every one of them belongs to a daemon -> PLC signal. For the server.
+    pub fn is_daemon_writable(
+        &self,
+        unit_id: u8,
+        kind: super::modbus::RegisterKind,
+        start: u16,
+        count: u16,
+    ) -> bool {
+        let end = u32::from(start) + u32::from(count); // one past
+        count > 0
+            && (u32::from(start)..end).all(|a| {
+                self.write_slots.iter().any(|s| {
+                    let p = &s.placed;
+                    p.unit_id == unit_id
+                        && p.kind == kind
+                        && u32::from(p.address) <= a
+                        && a <= p.last()
+                })
+            })
+    }
+
+    /// Whether a client may read `count` registers/bits of `kind` at `start` on `unit_id`:
+    /// only within the spans this map reads or writes (so gaps our own read plan spans are
+    /// readable, anything else is an illegal address). For the server.
+    pub fn is_readable(
+        &self,
+        unit_id: u8,
+        kind: super::modbus::RegisterKind,
+        start: u16,
+        count: u16,
+    ) -> bool {
+        let (s, e) = (u32::from(start), u32::from(start) + u32::from(count));
+        count > 0
+            && (s..e).all(|a| {
+                self.reads
+                    .iter()
+                    .chain(&self.writes)
+                    .any(|r| r.contains(unit_id, kind, a))
+            })
+    }
+}
+
+/// The value a signal's raw registers carry: the word, or the engineering number (NaN for
+/// the sentinel).
+fn value_of(p: &Placed, raw: Raw) -> Value {
+    if p.signal.is_word() {
+        Value::Word(word_value(raw))
+    } else {
+        Value::Number(raw_to_engineering(raw, p.scale, p.offset, p.sentinel))
+    }
+}
+
+fn read_raw(p: &Placed, src: Src<'_>) -> Option<Raw> {
+    match src {
+        Src::Words(w) => decode_raw(p.value_type, p.word_order, w),
+        Src::Bits(b) if p.value_type == ValueType::Bool => b.first().map(|&v| Raw::Bool(v)),
+        Src::Bits(_) => None,
+    }
+}
+
+fn write_raw(raw: Raw, order: super::modbus::WordOrder, dst: Dst<'_>) -> bool {
+    match (raw, dst) {
+        (Raw::Bool(b), Dst::Bits(bits)) => match bits.first_mut() {
+            Some(slot) => {
+                *slot = b;
+                true
+            }
+            None => false,
+        },
+        (Raw::Bool(_), Dst::Words(_)) | (_, Dst::Bits(_)) => false,
+        (raw, Dst::Words(words)) => {
+            let (regs, n) = encode_raw(raw, order);
+            match (words.get_mut(..n), regs.get(..n)) {
+                (Some(slot), Some(regs)) => {
+                    slot.copy_from_slice(regs);
+                    true
+                }
+                _ => false,
+            }
+        }
+    }
+}
+
+fn scaled(p: &Placed, value: f64) -> Result<Raw, EncodeError> {
+    engineering_to_raw(p.signal, p.value_type, p.scale, p.offset, value)
+}
+
+fn not_in_image_enc(p: &Placed) -> EncodeError {
+    EncodeError::NotInImage {
+        signal: p.signal,
+        kind: p.kind,
+        unit_id: p.unit_id,
+        address: u32::from(p.address),
+    }
+}
+
+fn not_in_image_dec(p: &Placed) -> DecodeError {
+    DecodeError::NotInImage {
+        signal: p.signal,
+        kind: p.kind,
+        unit_id: p.unit_id,
+        address: u32::from(p.address),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plc::contract::{ControlWord, StatusWord};
+    use crate::plc::map::SignalSpec;
+    use crate::plc::modbus::{RegisterKind, WordOrder};
+    use crate::plc::signal::SIGNAL_COUNT;
+    use crate::plc::value::{u32_from_wire, u32_to_wire};
+    use proptest::prelude::*;
+
+    fn order() -> impl Strategy<Value = WordOrder> {
+        prop::sample::select(WordOrder::ALL.to_vec())
+    }
+
+    fn kind_for_input() -> impl Strategy<Value = RegisterKind> {
+        prop::sample::select(vec![RegisterKind::Holding, RegisterKind::Input])
+    }
+
+    proptest! {
+        /// Whole-map round trip: every signal in a random word order, every input in a
+        /// random register kind, f32 or scaled i32, packed at random gaps; server encode ->
+        /// read plan -> client decode gives the values back (exactly for f32-representable
+        /// values, within half a step for scaled integers), and outputs likewise client ->
+        /// image -> server.
+        #[test]
+        fn whole_map_round_trips(
+            orders in prop::collection::vec(order(), SIGNAL_COUNT),
+            kinds in prop::collection::vec(kind_for_input(), SIGNAL_COUNT),
+            ints in prop::collection::vec(any::<bool>(), SIGNAL_COUNT),
+            gaps in prop::collection::vec(0u32..4, SIGNAL_COUNT),
+            max_gap in 0u32..4,
+            vals in prop::collection::vec(-1000.0f32..1000.0, SIGNAL_COUNT),
+            words in prop::collection::vec(any::<u16>(), SIGNAL_COUNT),
+        ) {
+            let mut map = RegisterMap::default();
+            map.max_gap = max_gap;
+            let mut next = 1000u32;
+            for (i, signal) in Signal::ALL.into_iter().enumerate() {
+                let Some(spec) = map.spec_mut(signal).as_mut() else { continue };
+                spec.word_order = orders[i];
+                if signal.direction() == Direction::Input {
+                    spec.kind = kinds[i];
+                }
+                if !signal.is_word() && ints[i] {
+                    spec.value_type = Some(ValueType::I32);
+                    spec.scale = 0.001;
+                }
+                next += gaps[i];
+                spec.address = next;
+                next += u32::from(spec.effective_type(signal).width());
+            }
+            let value = |i: usize, s: Signal| if s.is_word() {
+                Value::Word(words[i])
+            } else {
+                Value::Number(f64::from(vals[i]))
+            };
+            let close = |i: usize, got: Option<Value>, want: Value| match (got, want) {
+                (Some(Value::Number(g)), Value::Number(w)) => {
+                    let tol = if ints[i] { 0.0005 + 1e-9 } else { 0.0 };
+                    (g - w).abs() <= tol
+                }
+                (g, w) => g == Some(w),
+            };
+            let c = Plan::new(&map).unwrap();
+            let mut image = c.new_image();
+            let mut inputs = PlcInputs::default();
+            let mut outputs = PlcOutputs::default();
+            for (i, s) in Signal::ALL.into_iter().enumerate() {
+                inputs.set(s, value(i, s));
+                outputs.set(s, value(i, s));
+            }
+            c.encode_inputs_into(&inputs, &mut image).unwrap();
+            let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+            let got = c.decode_inputs(&blocks).unwrap();
+            for (i, s) in Signal::ALL.into_iter().enumerate() {
+                if s.direction() == Direction::Input {
+                    prop_assert!(close(i, got.get(s), value(i, s)), "{}: {:?}", s, got.get(s));
+                }
+            }
+            // Reads never exceed the limits and never cover an output register.
+            for r in c.reads() {
+                prop_assert!(r.count <= MAX_READ_REGISTERS);
+                prop_assert!(!c.is_daemon_writable(r.unit_id, r.kind, r.start, 1));
+            }
+            for b in c.encode_outputs(&outputs).unwrap() {
+                prop_assert!(image.apply(&b));
+            }
+            let back = c.decode_outputs_from(&image).unwrap();
+            for (i, s) in Signal::ALL.into_iter().enumerate() {
+                if s.direction() == Direction::Output {
+                    prop_assert!(close(i, back.get(s), value(i, s)), "{}: {:?}", s, back.get(s));
+                }
+            }
+        }
+    }
+
+    fn default_plan() -> Plan {
+        Plan::new(&RegisterMap::default()).unwrap()
+    }
+
+    fn sample_inputs() -> PlcInputs {
+        PlcInputs {
+            trolley_position: 12.5,
+            trolley_velocity: -1.25,
+            cable_length: 25.0,
+            mass: 30_000.0,
+            sway_angle: Some(0.03125),
+            operator_acceleration: 0.5,
+            plc_heartbeat: 4242,
+            control_word: ControlWord(ControlWord::ENABLE | ControlWord::SHADOW),
+            target_position: Some(-3.5),
+            hoist_target: Some(12.0),
+            hoist_speed: Some(0.75),
+        }
+    }
+
+    #[test]
+    fn default_map_reads_one_block_and_writes_one_block() {
+        let c = default_plan();
+        assert_eq!(
+            c.reads(),
+            &[Span {
+                unit_id: 1,
+                kind: RegisterKind::Holding,
+                start: 0,
+                count: 20
+            }]
+        );
+        assert_eq!(
+            c.writes(),
+            &[Span {
+                unit_id: 1,
+                kind: RegisterKind::Holding,
+                start: 100,
+                count: 8
+            }]
+        );
+    }
+
+    #[test]
+    fn server_image_and_client_decode_agree() {
+        let c = default_plan();
+        let mut image = c.new_image();
+        let inputs = sample_inputs();
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // Exact register contents of the default map (f32 ABCD): 12.5 = 0x41480000.
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 0, 2),
+            Some(&[0x4148, 0x0000][..])
+        );
+        assert_eq!(
+            image.read_words(1, RegisterKind::Holding, 12, 2),
+            Some(&[4242, 3][..])
+        );
+        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        assert_eq!(c.decode_inputs(&blocks), Ok(inputs));
+
+        let outputs = PlcOutputs {
+            acceleration_command: -0.375,
+            frequency_hz: 0.0995,
+            sway_angle: 0.0125,
+            daemon_heartbeat: 65535,
+            status_word: StatusWord(0b1000_0001),
+        };
+        for block in c.encode_outputs(&outputs).unwrap() {
+            assert!(image.apply(&block));
+        }
+        let back = c.decode_outputs_from(&image).unwrap();
+        assert_eq!(back.acceleration_command, -0.375);
+        assert_eq!(back.frequency_hz, f64::from(0.0995f32));
+        assert_eq!(
+            (back.daemon_heartbeat, back.status_word),
+            (65535, StatusWord(0b1000_0001))
+        );
+    }
+
+    #[test]
+    fn nan_infinity_and_missing_values_decode_as_values() {
+        let c = default_plan();
+        let mut image = c.new_image();
+        let inputs = PlcInputs {
+            sway_angle: None,
+            target_position: None,
+            ..sample_inputs()
+        };
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // A missing optional value is written as a NaN f32.
+        let w = image.read_words(1, RegisterKind::Holding, 8, 2).unwrap();
+        assert!(f32::from_bits(u32_from_wire([w[0], w[1]], WordOrder::Abcd)).is_nan());
+        let read = |image: &RegisterImage| {
+            let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+            c.decode_inputs(&blocks)
+        };
+        let got = read(&image).unwrap();
+        assert!(got.sway_angle.unwrap().is_nan(), "mapped: a value, NaN");
+        assert!(got.target_position.unwrap().is_nan());
+        // +inf on the sway sensor and NaN on the cable length: values too, no error.
+        image.write_words(
+            1,
+            RegisterKind::Holding,
+            8,
+            &u32_to_wire(f32::INFINITY.to_bits(), WordOrder::Abcd),
+        );
+        image.write_words(1, RegisterKind::Holding, 4, &[0x7FC0, 0]);
+        let got = read(&image).unwrap();
+        assert_eq!(got.sway_angle, Some(f64::INFINITY));
+        assert!(got.cable_length.is_nan());
+        assert_eq!(got.trolley_position, 12.5);
+        // A sensor the map does not place is absent.
+        let c = Plan::new(&RegisterMap::default().with(Signal::SwayAngle, None)).unwrap();
+        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        assert_eq!(c.decode_inputs(&blocks).unwrap().sway_angle, None);
+    }
+
+    /// A non-default map like a real retrofit: other addresses, CDAB floats, input
+    /// registers, scaled integers, sway sensor as i16 milliradians with 0x8000 = absent.
+    fn retrofit_map() -> RegisterMap {
+        let text = r#"
+            unit_id = 7
+            max_gap = 4
+            [trolley_position]
+            kind = "input"
+            address = 300
+            word_order = "cdab"
+            [trolley_velocity]
+            kind = "input"
+            address = 302
+            type = "i16"
+            scale = 0.001
+            [cable_length]
+            kind = "input"
+            address = 303
+            type = "u32"
+            word_order = "cdab"
+            scale = 0.001
+            [mass]
+            kind = "input"
+            address = 310
+            type = "u16"
+            scale = 10
+            [sway_angle]
+            kind = "input"
+            address = 311
+            type = "i16"
+            scale = 0.001
+            sentinel = 0x8000
+            [operator_acceleration]
+            kind = "input"
+            address = 312
+            type = "i16"
+            scale = 0.001
+            offset = -0.5
+            [plc_heartbeat]
+            kind = "input"
+            address = 313
+            [control_word]
+            kind = "discrete_input"
+            address = 20
+            [acceleration_command]
+            address = 500
+            word_order = "dcba"
+            [frequency_hz]
+            address = 502
+            type = "u16"
+            scale = 0.0001
+            [daemon_heartbeat]
+            address = 503
+            [status_word]
+            address = 510
+        "#;
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn retrofit_map_plans_merge_across_small_gaps_only() {
+        let c = Plan::new(&retrofit_map()).unwrap();
+        let reqs: Vec<(RegisterKind, u16, u16)> = c
+            .reads()
+            .iter()
+            .map(|r| (r.kind, r.start, r.count))
+            .collect();
+        // 300..=304 and 310..=313: the gap 305..=309 is 5 > max_gap 4 -> two requests.
+        assert_eq!(
+            reqs,
+            vec![
+                (RegisterKind::Input, 300, 5),
+                (RegisterKind::Input, 310, 4),
+                (RegisterKind::DiscreteInput, 20, 1),
+            ]
+        );
+        let mut map = retrofit_map();
+        map.max_gap = 5;
+        let c5 = Plan::new(&map).unwrap();
+        assert_eq!(c5.reads().len(), 2);
+        assert_eq!(c5.reads()[0].count, 14);
+        // Writes: 500..=503 contiguous, 510 separate (never written across the gap).
+        let w: Vec<(u16, u16)> = c.writes().iter().map(|r| (r.start, r.count)).collect();
+        // The heartbeat's block (500..=503) is written last.
+        assert_eq!(w, vec![(510, 1), (500, 4)]);
+        assert!(c.reads().iter().all(|r| r.unit_id == 7));
+    }
+
+    #[test]
+    fn retrofit_map_scaled_values_and_sentinel() {
+        let c = Plan::new(&retrofit_map()).unwrap();
+        let mut image = c.new_image();
+        let inputs = PlcInputs {
+            trolley_position: 41.25,
+            trolley_velocity: -2.345,
+            cable_length: 31.337,
+            mass: 40_750.0,
+            sway_angle: Some(-0.052),
+            operator_acceleration: 0.25,
+            plc_heartbeat: 17,
+            control_word: ControlWord(ControlWord::ENABLE),
+            ..PlcInputs::default()
+        };
+        c.encode_inputs_into(&inputs, &mut image).unwrap();
+        // Exact raw registers.
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 300, 2),
+            Some(&[0x0000, 0x4225][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 302, 1),
+            Some(&[(-2345i16) as u16][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 303, 2),
+            Some(&[31337, 0][..])
+        );
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 310, 4),
+            Some(&[4075, (-52i16) as u16, 750, 17][..])
+        );
+        assert_eq!(
+            image.read_bits(7, RegisterKind::DiscreteInput, 20, 1),
+            Some(&[true][..])
+        );
+        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        let got = c.decode_inputs(&blocks).unwrap();
+        assert!((got.trolley_velocity - -2.345).abs() < 1e-12);
+        assert!((got.cable_length - 31.337).abs() < 1e-9);
+        assert_eq!(got.mass, 40_750.0);
+        assert!((got.sway_angle.unwrap() - -0.052).abs() < 1e-12);
+        assert!((got.operator_acceleration - 0.25).abs() < 1e-12);
+        assert_eq!(
+            (got.plc_heartbeat, got.control_word),
+            (17, ControlWord(ControlWord::ENABLE))
+        );
+
+        // No reading: the server writes the sentinel 0x8000, the client decodes NaN (the
+        // daemon, not the decoder, decides that the sensor has nothing to say).
+        c.encode_inputs_into(
+            &PlcInputs {
+                sway_angle: None,
+                ..inputs
+            },
+            &mut image,
+        )
+        .unwrap();
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 311, 1),
+            Some(&[0x8000][..])
+        );
+        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        assert!(c
+            .decode_inputs(&blocks)
+            .unwrap()
+            .sway_angle
+            .unwrap()
+            .is_nan());
+        // Not in the retrofit map: the positioning signals decode as absent.
+        let got = c.decode_inputs(&blocks).unwrap();
+        assert_eq!(
+            (got.target_position, got.hoist_target, got.hoist_speed),
+            (None, None, None)
+        );
+
+        // Outputs: a mass too big for u16*10 is refused on the server side, a too-high
+        // frequency on the client side.
+        assert!(matches!(
+            c.encode_inputs_into(
+                &PlcInputs {
+                    mass: 700_000.0,
+                    ..inputs
+                },
+                &mut image
+            ),
+            Err(EncodeError::OutOfRange {
+                signal: Signal::Mass,
+                ..
+            })
+        ));
+        let out = PlcOutputs {
+            acceleration_command: 0.3,
+            frequency_hz: 7.0,
+            sway_angle: 0.0,
+            daemon_heartbeat: 1,
+            status_word: StatusWord(1),
+        };
+        let e = c.encode_outputs(&out).unwrap_err();
+        assert!(e.to_string().contains("plc.map.frequency_hz"), "{e}");
+        let blocks = c
+            .encode_outputs(&PlcOutputs {
+                frequency_hz: 0.1234,
+                ..out
+            })
+            .unwrap();
+        assert_eq!(blocks.len(), 2);
+        assert_eq!((blocks[0].start, blocks[1].start), (510, 500));
+        assert_eq!(
+            blocks[1].data,
+            Block::Words({
+                let [a, b] = u32_to_wire(0.3f32.to_bits(), WordOrder::Dcba);
+                vec![a, b, 1234, 1]
+            })
+        );
+        assert_eq!(blocks[0].data, Block::Words(vec![1]));
+    }
+
+    #[test]
+    fn a_sentinel_on_a_required_signal_reads_as_nan() {
+        let mut map = retrofit_map();
+        if let Some(m) = map.spec_mut(Signal::Mass).as_mut() {
+            m.sentinel = Some(0xFFFF);
+        }
+        let c = Plan::new(&map).unwrap();
+        let mut image = c.new_image();
+        c.encode_inputs_into(
+            &PlcInputs {
+                mass: 1000.0,
+                ..PlcInputs::default()
+            },
+            &mut image,
+        )
+        .unwrap();
+        image.write_words(7, RegisterKind::Input, 310, &[0xFFFF]);
+        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        assert!(c.decode_inputs(&blocks).unwrap().mass.is_nan());
+        // And the server writes a NaN mass as that sentinel.
+        c.encode_inputs_into(
+            &PlcInputs {
+                mass: f64::NAN,
+                ..PlcInputs::default()
+            },
+            &mut image,
+        )
+        .unwrap();
+        assert_eq!(
+            image.read_words(7, RegisterKind::Input, 310, 1),
+            Some(&[0xFFFF][..])
+        );
+    }
+
+    #[test]
+    fn malformed_responses_are_errors_not_panics() {
+        let c = default_plan();
+        assert!(matches!(
+            c.decode_inputs(&[]),
+            Err(DecodeError::ResponseCount { .. })
+        ));
+        assert!(matches!(
+            c.decode_inputs(&[Block::Words(vec![0; 19])]),
+            Err(DecodeError::ShortResponse {
+                expected: 20,
+                got: 19,
+                ..
+            })
+        ));
+        assert!(matches!(
+            c.decode_inputs(&[Block::Bits(vec![false; 20])]),
+            Err(DecodeError::WrongShape { .. })
+        ));
+        // Longer than asked is tolerated (the extra is ignored).
+        assert!(c.decode_inputs(&[Block::Words(vec![0; 30])]).is_ok());
+    }
+
+    #[test]
+    fn coil_heartbeat_toggles_and_status_bit() {
+        let coil = |address| SignalSpec {
+            kind: RegisterKind::Coil,
+            value_type: None,
+            ..SignalSpec::holding_u16(address)
+        };
+        let map = RegisterMap::default()
+            .with(Signal::DaemonHeartbeat, Some(coil(0)))
+            .with(Signal::StatusWord, Some(coil(1)));
+        let c = Plan::new(&map).unwrap();
+        let w: Vec<(RegisterKind, u16, u16)> = c
+            .writes()
+            .iter()
+            .map(|r| (r.kind, r.start, r.count))
+            .collect();
+        assert_eq!(
+            w,
+            vec![(RegisterKind::Holding, 100, 6), (RegisterKind::Coil, 0, 2)]
+        );
+        let out = PlcOutputs {
+            daemon_heartbeat: 3,
+            status_word: StatusWord(0b10),
+            ..PlcOutputs::default()
+        };
+        let blocks = c.encode_outputs(&out).unwrap();
+        assert_eq!(blocks[1].data, Block::Bits(vec![true, false]));
+    }
+
+    #[test]
+    fn server_ownership_checks() {
+        let c = default_plan();
+        assert!(c.is_daemon_writable(1, RegisterKind::Holding, 100, 8));
+        assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 100, 9));
+        assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 0, 1));
+        assert!(!c.is_daemon_writable(2, RegisterKind::Holding, 100, 1));
+        assert!(c.is_readable(1, RegisterKind::Holding, 0, 20));
+        assert!(c.is_readable(1, RegisterKind::Holding, 104, 4));
+        assert!(!c.is_readable(1, RegisterKind::Holding, 0, 21));
+        assert!(!c.is_readable(1, RegisterKind::Input, 0, 1));
+        assert!(!c.is_readable(1, RegisterKind::Holding, 65535, 0));
+    }
+}
