@@ -10,7 +10,7 @@
 //! -> first-order low-pass `time_constant` (noise). A pick-up of Delta m is followed in
 //! about Delta m / max_rate + time_constant.
 
-use super::controller::FirstOrder;
+use super::filter::FirstOrder;
 use super::settings::MassFilterSettings;
 
 /// The largest median window the filter holds (fixed storage, no allocation).

@@ -8,6 +8,7 @@
 pub mod controller;
 pub mod delay_line;
 pub mod estimator;
+pub mod filter;
 pub mod frequency;
 pub mod io;
 pub mod limits;
