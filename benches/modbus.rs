@@ -14,7 +14,9 @@ use std::hint::black_box;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings, StatusWord};
+use antisway::plc::{
+    PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings, Signal, StatusWord,
+};
 use antisway::sim::{RunningSim, SimServer, SimSettings};
 use criterion::Criterion;
 
@@ -82,7 +84,11 @@ fn connect(rt: &tokio::runtime::Runtime, port: u16) -> Session {
     .expect("session");
     rt.block_on(session.connect()).expect("connect");
     // The container cycle starts with the load at 30 m of cable.
-    assert_eq!(rt.block_on(cycle(&mut session, 0)).cable_length, 30.0);
+    assert_eq!(
+        rt.block_on(cycle(&mut session, 0))
+            .number(Signal::CableLength),
+        30.0
+    );
     session
 }
 

@@ -1,20 +1,16 @@
 //! The daemon's PLC contract over real loopback Modbus TCP, against a register-image PLC
 //! whose inputs the test sets: modes through the control word, SHADOW writes the operator
-//! demand, frozen heartbeat and invalid values -> FAULT with the right bits, automatic
-//! recovery, SIGTERM writes the bypass status and exits 0, and promtool accepts /metrics.
+//! demand, frozen heartbeat and invalid values -> FAULT with the right bits and bypass =
+//! the operator demand, automatic recovery, one log line per change, the counters,
+//! SIGTERM writes the bypass status and exits 0, and promtool accepts /metrics. The same
+//! contract cycle by cycle, without sockets: `contract_harness.rs`.
 
 mod common;
 
 use std::time::Duration;
 
-use antisway::plc::StatusWord;
+use antisway::plc::StatusWord as W;
 use common::{free_port, metric, wait_until, Daemon, TestPlc};
-
-const ACTIVE: u16 = StatusWord::ACTIVE;
-const SHADOW: u16 = StatusWord::SHADOW;
-const FAULT: u16 = StatusWord::FAULT;
-const STALE_INPUT: u16 = StatusWord::STALE_INPUT;
-const INVALID_INPUT: u16 = StatusWord::INVALID_INPUT;
 
 const CW: usize = 13;
 const DEMAND: usize = 10;
@@ -44,7 +40,7 @@ fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
         d.log_text()
     );
     assert_eq!(
-        img.u16(STATUS) & (ACTIVE | SHADOW | FAULT),
+        img.u16(STATUS) & (W::ACTIVE | W::SHADOW | W::FAULT),
         0,
         "{:#x}",
         img.u16(STATUS)
@@ -53,9 +49,9 @@ fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
 
     // SHADOW: bit 1, command still exactly the demand, frequency published (Eq. 47)
     img.set_u16(CW, 0b10);
-    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS) & SHADOW != 0).is_some());
+    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS) & W::SHADOW != 0).is_some());
     std::thread::sleep(Duration::from_millis(100));
-    assert_eq!(img.u16(STATUS) & ACTIVE, 0);
+    assert_eq!(img.u16(STATUS) & W::ACTIVE, 0);
     assert_eq!(img.f32(CMD), 0.3, "SHADOW writes the operator demand");
     let p = antisway::model::CraneParams::default();
     let eq47 = antisway::model::elastic_omega_sq(&p, 25.0, 30_000.0).sqrt() / std::f64::consts::TAU;
@@ -67,7 +63,7 @@ fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
 
     // ACTIVE: bit 0; the command is the controller's, finite and within the 1 m/s^2 limit
     img.set_u16(CW, 0b01);
-    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS) & ACTIVE != 0).is_some());
+    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS) & W::ACTIVE != 0).is_some());
     for _ in 0..50 {
         let c = img.f32(CMD);
         assert!(c.is_finite() && c.abs() <= 1.0, "command {c}");
@@ -83,7 +79,7 @@ fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
     // back to OFF (after the bumpless transfer-out)
     img.set_u16(CW, 0);
     assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS)
-        & (ACTIVE | SHADOW)
+        & (W::ACTIVE | W::SHADOW)
         == 0)
     .is_some());
     std::thread::sleep(Duration::from_millis(50));
@@ -110,7 +106,7 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
     let img = &plc.image;
     img.set_u16(CW, 0b01);
     assert!(
-        wait_until(Duration::from_secs(5), || img.u16(STATUS) & ACTIVE != 0).is_some(),
+        wait_until(Duration::from_secs(5), || img.u16(STATUS) & W::ACTIVE != 0).is_some(),
         "never ACTIVE; log:\n{}",
         d.log_text()
     );
@@ -119,9 +115,12 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
     plc.freeze_heartbeat
         .store(true, std::sync::atomic::Ordering::Relaxed);
     let took =
-        wait_until(Duration::from_secs(3), || img.u16(STATUS) & FAULT != 0).expect("no FAULT");
+        wait_until(Duration::from_secs(3), || img.u16(STATUS) & W::FAULT != 0).expect("no FAULT");
     assert!(took >= Duration::from_millis(400), "tripped after {took:?}");
-    assert_eq!(img.u16(STATUS) & (STALE_INPUT | ACTIVE), STALE_INPUT);
+    assert_eq!(
+        img.u16(STATUS) & (W::STALE_INPUT | W::ACTIVE),
+        W::STALE_INPUT
+    );
     let hb = img.u16(HB);
     std::thread::sleep(Duration::from_millis(50));
     assert_ne!(img.u16(HB), hb, "daemon heartbeat keeps counting in FAULT");
@@ -129,24 +128,40 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
     assert_eq!(code, 503, "{body}");
     plc.freeze_heartbeat
         .store(false, std::sync::atomic::Ordering::Relaxed);
-    assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS) & ACTIVE != 0).is_some());
+    assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS) & W::ACTIVE != 0).is_some());
     assert_eq!(d.readyz().0, 200);
+
+    // NaN from the (mapped) sway sensor: dropped, status bit 8, no FAULT, still ACTIVE
+    img.set_f32(8, f32::NAN);
+    assert!(
+        wait_until(Duration::from_secs(2), || img.u16(STATUS)
+            & W::SWAY_SENSOR_REJECTED
+            != 0)
+        .is_some(),
+        "bit 8 never set: {:#x}",
+        img.u16(STATUS)
+    );
+    assert_eq!(img.u16(STATUS) & (W::ACTIVE | W::FAULT), W::ACTIVE);
+    img.set_f32(8, 0.0);
+    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS)
+        & W::SWAY_SENSOR_REJECTED
+        == 0)
+    .is_some());
 
     // NaN mass (after the bounded hold): FAULT + invalid bit; bypass writes exactly the
     // operator demand, never NaN and never 0
     img.set_f32(6, f32::NAN);
-    assert!(
-        wait_until(Duration::from_secs(2), || img.u16(STATUS) & INVALID_INPUT
-            != 0)
-        .is_some()
-    );
+    assert!(wait_until(Duration::from_secs(2), || img.u16(STATUS)
+        & W::INVALID_INPUT
+        != 0)
+    .is_some());
     for _ in 0..40 {
         assert_eq!(img.f32(CMD), 0.3, "bypass command = operator demand");
-        assert_eq!(img.u16(STATUS) & ACTIVE, 0);
+        assert_eq!(img.u16(STATUS) & W::ACTIVE, 0);
         std::thread::sleep(Duration::from_millis(5));
     }
     img.set_f32(6, 30_000.0);
-    assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS) & ACTIVE != 0).is_some());
+    assert!(wait_until(Duration::from_secs(3), || img.u16(STATUS) & W::ACTIVE != 0).is_some());
 
     let m = d.metrics();
     assert_eq!(
@@ -184,6 +199,16 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
             >= 1.0,
         "{m}"
     );
+    assert!(
+        metric(&m, "antisway_invalid_inputs_total{signal=\"sway_angle\"}").unwrap_or(0.0) >= 1.0,
+        "a dropped sway reading is counted: {m}"
+    );
+    // Every fault reason of the daemon's fault type is exported before it happens.
+    assert_eq!(
+        metric(&m, "antisway_faults_total{reason=\"invalid_time_step\"}"),
+        Some(0.0),
+        "{m}"
+    );
 
     // SIGTERM: bypass status written at once (ACTIVE cleared, command = demand), exit 0
     assert_eq!(d.terminate(), Some(0), "{}", d.log_text());
@@ -196,7 +221,7 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
     let (mut plc, d) = start();
     plc.image.set_u16(CW, 0b01);
     assert!(
-        wait_until(Duration::from_secs(5), || plc.image.u16(STATUS) & ACTIVE
+        wait_until(Duration::from_secs(5), || plc.image.u16(STATUS) & W::ACTIVE
             != 0)
         .is_some()
     );
@@ -218,7 +243,7 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
     assert!(d.readyz().1.contains("not ready"));
     plc.restart();
     let took = wait_until(Duration::from_secs(5), || {
-        plc.image.u16(STATUS) & ACTIVE != 0
+        plc.image.u16(STATUS) & W::ACTIVE != 0
     })
     .expect("never ACTIVE again");
     eprintln!("reconnected and ACTIVE {took:?} after the PLC came back");

@@ -15,11 +15,8 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use antisway::plc::StatusWord;
+use antisway::plc::StatusWord as W;
 
-const ACTIVE: u16 = StatusWord::ACTIVE;
-const SHADOW: u16 = StatusWord::SHADOW;
-const FAULT: u16 = StatusWord::FAULT;
 use antisway::sim::score::{compute, Sample, Score, ScoreSpec};
 use common::{f32_at, free_port, metric, repo_path, wait_until, Daemon, Probe, Sim};
 
@@ -188,7 +185,7 @@ fn modes_change_through_the_plc_control_word() {
     let mut p = Probe::connect(sim.addr).unwrap();
     let ok = wait_until(
         Duration::from_secs(5),
-        || matches!(plc_view(&mut p), Some((dm, c, s, false)) if s & (ACTIVE | SHADOW | FAULT) == 0 && c == dm && (dm - 0.2).abs() < 1e-6),
+        || matches!(plc_view(&mut p), Some((dm, c, s, false)) if s & (W::ACTIVE | W::SHADOW | W::FAULT) == 0 && c == dm && (dm - 0.2).abs() < 1e-6),
     );
     assert!(
         ok.is_some(),
@@ -200,11 +197,11 @@ fn modes_change_through_the_plc_control_word() {
     // SHADOW through the control word: command = operator demand, the PLC keeps driving
     p.write(PANEL, &[0b10]).unwrap();
     assert!(wait_until(Duration::from_secs(2), || plc_view(&mut p)
-        .is_some_and(|v| v.2 & SHADOW != 0))
+        .is_some_and(|v| v.2 & W::SHADOW != 0))
     .is_some());
     for _ in 0..50 {
         let (demand, command, status, daemon_drives) = plc_view(&mut p).unwrap();
-        assert_eq!(status & ACTIVE, 0);
+        assert_eq!(status & W::ACTIVE, 0);
         assert_eq!(command, demand, "SHADOW writes the operator demand");
         assert!(!daemon_drives, "SHADOW must not take the drive");
         std::thread::sleep(Duration::from_millis(10));
@@ -212,7 +209,7 @@ fn modes_change_through_the_plc_control_word() {
     // ACTIVE: the PLC hands the drive to the daemon
     p.write(PANEL, &[0b01]).unwrap();
     let took = wait_until(Duration::from_secs(2), || {
-        plc_view(&mut p).is_some_and(|v| v.2 & ACTIVE != 0 && v.3)
+        plc_view(&mut p).is_some_and(|v| v.2 & W::ACTIVE != 0 && v.3)
     });
     assert!(
         took.is_some(),
@@ -222,7 +219,7 @@ fn modes_change_through_the_plc_control_word() {
     // OFF again: the drive goes back to the operator
     p.write(PANEL, &[0]).unwrap();
     assert!(wait_until(Duration::from_secs(3), || {
-        plc_view(&mut p).is_some_and(|v| v.2 & (ACTIVE | SHADOW) == 0 && !v.3)
+        plc_view(&mut p).is_some_and(|v| v.2 & (W::ACTIVE | W::SHADOW) == 0 && !v.3)
     })
     .is_some());
     let log = d.log_text();
@@ -242,7 +239,7 @@ fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
     let mut d = Daemon::start(sim.addr, &[]);
     let mut p = Probe::connect(sim.addr).unwrap();
     assert!(wait_until(Duration::from_secs(5), || plc_view(&mut p)
-        .is_some_and(|v| v.2 & ACTIVE != 0))
+        .is_some_and(|v| v.2 & W::ACTIVE != 0))
     .is_some());
     assert_eq!(d.readyz().0, 200, "{}", d.readyz().1);
     drop(p);
@@ -270,7 +267,7 @@ fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
     sim.restart();
     let mut p = Probe::connect(sim.addr).unwrap();
     let took = wait_until(Duration::from_secs(5), || {
-        plc_view(&mut p).is_some_and(|v| v.2 & ACTIVE != 0)
+        plc_view(&mut p).is_some_and(|v| v.2 & W::ACTIVE != 0)
     })
     .expect("never ACTIVE again");
     eprintln!("ACTIVE again {took:?} after antisway sim came back");

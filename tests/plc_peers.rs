@@ -12,79 +12,11 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use antisway::plc::Signal;
 use antisway::plc::{ErrorKind, PlcError, PlcOutputs, RegisterMap, Session, SessionSettings};
 
 /// The TOML twin of the layout documented in tests/peers/plc_server.py.
-const RETROFIT_MAP: &str = r#"
-unit_id = 7
-max_gap = 4
-
-[trolley_position]
-kind = "input"
-address = 300
-type = "f32"
-word_order = "cdab"
-
-[trolley_velocity]
-kind = "input"
-address = 302
-type = "i16"
-scale = 0.001
-
-[cable_length]
-kind = "input"
-address = 303
-type = "u32"
-word_order = "cdab"
-scale = 0.001
-
-[mass]
-kind = "input"
-address = 310
-type = "u16"
-scale = 10
-
-[sway_angle]
-kind = "input"
-address = 311
-type = "i16"
-scale = 0.001
-sentinel = 0x8000
-
-[plc_heartbeat]
-kind = "input"
-address = 313
-
-[operator_acceleration]
-kind = "holding"
-address = 40
-word_order = "cdab"
-
-[control_word]
-kind = "discrete_input"
-address = 20
-
-[acceleration_command]
-address = 500
-word_order = "cdab"
-
-[frequency_hz]
-address = 502
-type = "u16"
-scale = 0.0001
-
-[sway_angle_out]
-address = 503
-type = "i16"
-scale = 0.001
-
-[daemon_heartbeat]
-address = 504
-
-[status_word]
-kind = "coil"
-address = 10
-"#;
+const RETROFIT_MAP: &str = include_str!("peers/plc_server_map.toml");
 
 fn retrofit_map() -> RegisterMap {
     toml::from_str(RETROFIT_MAP).unwrap()
@@ -177,18 +109,28 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
 
     let inputs = session.read_inputs().await.unwrap();
-    assert_eq!(inputs.trolley_position, 41.25); // exact in f32
-    assert!(close(inputs.trolley_velocity, -2.345, 1e-12), "{inputs:?}");
-    assert!(close(inputs.cable_length, 31.337, 1e-9), "{inputs:?}");
-    assert_eq!(inputs.mass, 40_750.0);
+    assert_eq!(inputs.number(Signal::TrolleyPosition), 41.25); // exact in f32
     assert!(
-        inputs.sway_angle.is_some_and(f64::is_nan),
+        close(inputs.number(Signal::TrolleyVelocity), -2.345, 1e-12),
+        "{inputs:?}"
+    );
+    assert!(
+        close(inputs.number(Signal::CableLength), 31.337, 1e-9),
+        "{inputs:?}"
+    );
+    assert_eq!(inputs.number(Signal::Mass), 40_750.0);
+    assert!(
+        inputs.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
         "0x8000 means no sway reading: NaN, for the daemon to judge"
     );
-    assert_eq!(inputs.operator_acceleration, 0.25);
-    assert_eq!(inputs.plc_heartbeat, 17);
-    assert!(inputs.control_word.enable() && !inputs.control_word.shadow());
-    assert_eq!(inputs.target_position, None, "not in this map");
+    assert_eq!(inputs.number(Signal::OperatorAcceleration), 0.25);
+    assert_eq!(inputs.word(Signal::PlcHeartbeat), 17);
+    assert!(inputs.control_word().enable() && !inputs.control_word().shadow());
+    assert_eq!(
+        inputs.optional(Signal::TargetPosition),
+        None,
+        "not in this map"
+    );
     // Holding 40, input 300..=304, input 310..=313, discrete 20: the 305..=309 gap (which
     // the peer rejects) is wider than max_gap, so four requests.
     assert_eq!(session.counters().requests, 4);
@@ -262,7 +204,14 @@ async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
     let port = free_port();
     let peer = Peer::start(port);
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
-    assert_eq!(session.read_inputs().await.unwrap().plc_heartbeat, 17);
+    assert_eq!(
+        session
+            .read_inputs()
+            .await
+            .unwrap()
+            .word(Signal::PlcHeartbeat),
+        17
+    );
     peer.stop();
 
     // The next request finds the connection dead: a transport error, connection dropped.
@@ -297,7 +246,7 @@ async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
             }
         }
     };
-    assert_eq!(inputs.mass, 40_750.0);
+    assert_eq!(inputs.number(Signal::Mass), 40_750.0);
     let c = session.counters();
     assert_eq!(c.reconnects, 1, "{c:?}");
     assert_eq!((c.connects, c.disconnects), (2, 1), "{c:?}");

@@ -10,14 +10,12 @@ use std::time::{Duration, Instant};
 use antisway::plc::value::{u32_from_wire, u32_to_wire};
 use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
 use antisway::sim::plc_logic::{fallback, DriveSource};
-
-const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
-const STATUS_FAULT: u16 = StatusWord::FAULT;
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
 use antisway::sim::{RunningSim, SimServer, SimSettings, SimSnapshot};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_modbus::client::Context;
 use tokio_modbus::prelude::*;
+use StatusWord as W;
 
 async fn start(settings: SimSettings) -> RunningSim {
     let s = SimSettings {
@@ -88,23 +86,31 @@ async fn our_client_decodes_the_plant() {
     let t_a = crane_time(&mut ctx).await;
     let snap = sim.handle().snapshot();
     // The container cycle starts by picking up a 40 t box at 30 m of cable (hoist 15..30 m).
-    assert!((15.0..=30.0).contains(&a.cable_length), "{a:?}");
-    assert!((a.cable_length - snap.truth.cable_length).abs() < 0.05);
+    assert!(
+        (15.0..=30.0).contains(&a.number(Signal::CableLength)),
+        "{a:?}"
+    );
+    assert!((a.number(Signal::CableLength) - snap.truth.cable_length).abs() < 0.05);
     // Load cell: 40 t with 200 kg noise.
-    assert!((a.mass - 40_000.0).abs() < 1_200.0, "{a:?}");
-    assert!((a.mass - snap.truth.mass).abs() < 1_200.0);
+    assert!((a.number(Signal::Mass) - 40_000.0).abs() < 1_200.0, "{a:?}");
+    assert!((a.number(Signal::Mass) - snap.truth.mass).abs() < 1_200.0);
     // Sway sensor fitted, payload nearly still during the pick-up.
-    let sway = a.sway_angle.unwrap();
+    let sway = a.optional(Signal::SwayAngle).unwrap();
     assert!(sway.abs() < 0.01, "{sway}");
-    assert!(a.operator_acceleration.abs() <= 0.5 + 1e-6);
-    assert_eq!(a.control_word, ControlWord(1));
-    assert!(a.trolley_position.abs() < 1e-3 && a.trolley_velocity.abs() < 1e-3);
+    assert!(a.number(Signal::OperatorAcceleration).abs() <= 0.5 + 1e-6);
+    assert_eq!(a.control_word(), ControlWord(1));
+    assert!(
+        a.number(Signal::TrolleyPosition).abs() < 1e-3
+            && a.number(Signal::TrolleyVelocity).abs() < 1e-3
+    );
 
     // The heartbeat counts PLC scans: one per 10 ms of crane time.
     tokio::time::sleep(Duration::from_millis(200)).await;
     let b = read_inputs(&mut ctx).await;
     let t_b = crane_time(&mut ctx).await;
-    let beats = b.plc_heartbeat.wrapping_sub(a.plc_heartbeat);
+    let beats = b
+        .word(Signal::PlcHeartbeat)
+        .wrapping_sub(a.word(Signal::PlcHeartbeat));
     let scans = ((t_b - t_a) / 0.01).round();
     assert!(beats >= 10, "{beats}");
     assert!(
@@ -296,7 +302,7 @@ async fn malformed_frames_do_not_take_the_server_down() {
     // Everyone else is still served, and nothing panicked on the way.
     let mut ctx = connect(addr).await;
     let a = read_inputs(&mut ctx).await;
-    assert_eq!(a.cable_length, 30.0);
+    assert_eq!(a.number(Signal::CableLength), 30.0);
     assert_eq!(PANICS.load(Ordering::SeqCst), 0);
     sim.stop().await.unwrap();
 }
@@ -313,15 +319,15 @@ async fn several_clients_at_once() {
             let mut advanced = 0;
             for _ in 0..100 {
                 let i = read_inputs(&mut ctx).await;
-                assert!((15.0..=30.0).contains(&i.cable_length));
+                assert!((15.0..=30.0).contains(&i.number(Signal::CableLength)));
                 if let Some(b) = last_beat {
                     // Never backwards (mod 2^16, well within one wrap).
-                    assert!(i.plc_heartbeat.wrapping_sub(b) < 1000);
-                    if i.plc_heartbeat != b {
+                    assert!(i.word(Signal::PlcHeartbeat).wrapping_sub(b) < 1000);
+                    if i.word(Signal::PlcHeartbeat) != b {
                         advanced += 1;
                     }
                 }
-                last_beat = Some(i.plc_heartbeat);
+                last_beat = Some(i.word(Signal::PlcHeartbeat));
                 tokio::time::sleep(Duration::from_millis(1)).await;
             }
             advanced
@@ -368,7 +374,7 @@ async fn trolley_follows_a_live_daemon_and_returns_to_the_operator() {
         &mut ctx,
         &mut hb,
         0.3,
-        STATUS_ACTIVE,
+        W::ACTIVE,
         Duration::from_millis(800),
     )
     .await;
@@ -434,7 +440,7 @@ async fn speed_scales_crane_time_and_the_watchdog() {
         &mut ctx,
         &mut hb,
         -0.2,
-        STATUS_ACTIVE,
+        W::ACTIVE,
         Duration::from_millis(600),
     )
     .await;
@@ -484,10 +490,10 @@ async fn status_and_control_word_gate_the_command() {
     let mut ctx = connect(sim.local_addr()).await;
     let mut hb = 0;
     let ms = Duration::from_millis(150);
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     assert_eq!(sim.handle().snapshot().source, DriveSource::Daemon);
     // FAULT: operator.
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE | STATUS_FAULT, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE | W::FAULT, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(
         (s.source, s.fallback_reasons),
@@ -495,18 +501,18 @@ async fn status_and_control_word_gate_the_command() {
     );
     assert!((s.drive_command - 0.05).abs() < 1e-9);
     // NaN command: operator.
-    beat(&mut ctx, &mut hb, f32::NAN, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, f32::NAN, W::ACTIVE, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(s.fallback_reasons, fallback::COMMAND_NOT_FINITE);
     // Beyond the 1 m/s^2 drive limit: operator.
-    beat(&mut ctx, &mut hb, 2.5, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 2.5, W::ACTIVE, ms).await;
     assert_eq!(
         sim.handle().snapshot().fallback_reasons,
         fallback::COMMAND_OUT_OF_RANGE
     );
     // The operator panel withdraws the enable request: operator, and register 13 says 0.
     ctx.write_single_register(200, 0).await.unwrap().unwrap();
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(
         (s.source, s.fallback_reasons),
@@ -518,7 +524,7 @@ async fn status_and_control_word_gate_the_command() {
     );
     // Re-enabled through the in-process handle.
     sim.handle().set_control_word(1);
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     assert_eq!(sim.handle().snapshot().source, DriveSource::Daemon);
     assert_eq!(
         ctx.read_holding_registers(200, 1).await.unwrap().unwrap(),
@@ -542,9 +548,9 @@ async fn panel_fault_injection() {
     let a = read_inputs(&mut ctx).await;
     tokio::time::sleep(Duration::from_millis(100)).await;
     let b = read_inputs(&mut ctx).await;
-    assert_eq!(a.plc_heartbeat, b.plc_heartbeat);
+    assert_eq!(a.word(Signal::PlcHeartbeat), b.word(Signal::PlcHeartbeat));
     assert!(
-        b.sway_angle.is_some_and(f64::is_nan),
+        b.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
         "mapped, no value: NaN"
     );
     let raw = ctx.read_holding_registers(8, 2).await.unwrap().unwrap();
@@ -553,8 +559,8 @@ async fn panel_fault_injection() {
     sim.handle().set_faults(0);
     tokio::time::sleep(Duration::from_millis(50)).await;
     let c = read_inputs(&mut ctx).await;
-    assert_ne!(c.plc_heartbeat, b.plc_heartbeat);
-    assert!(c.sway_angle.is_some_and(f64::is_finite));
+    assert_ne!(c.word(Signal::PlcHeartbeat), b.word(Signal::PlcHeartbeat));
+    assert!(c.optional(Signal::SwayAngle).is_some_and(f64::is_finite));
     sim.stop().await.unwrap();
 }
 
@@ -578,7 +584,10 @@ async fn restart_on_the_same_port() {
     .spawn();
     assert_eq!(again.local_addr(), addr);
     let mut ctx = connect(addr).await;
-    assert_eq!(read_inputs(&mut ctx).await.cable_length, 30.0);
+    assert_eq!(
+        read_inputs(&mut ctx).await.number(Signal::CableLength),
+        30.0
+    );
     again.stop().await.unwrap();
 }
 
@@ -606,10 +615,10 @@ async fn plc_session_against_the_simulator() {
     .unwrap();
     let i = session.read_inputs().await.unwrap();
     let snap = sim.handle().snapshot();
-    assert_eq!(i.cable_length, 30.0);
-    assert_eq!(i.cable_length, snap.truth.cable_length);
-    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
-    assert_eq!(i.control_word, ControlWord(1));
+    assert_eq!(i.number(Signal::CableLength), 30.0);
+    assert_eq!(i.number(Signal::CableLength), snap.truth.cable_length);
+    assert!((i.number(Signal::Mass) - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert_eq!(i.control_word(), ControlWord(1));
 
     // Ten-millisecond daemon cycle: read, write an ACTIVE 0.15 m/s^2 with a fresh heartbeat.
     let mut tick = tokio::time::interval(Duration::from_millis(10));
@@ -621,7 +630,7 @@ async fn plc_session_against_the_simulator() {
             frequency_hz: 0.09,
             sway_angle: 0.0,
             daemon_heartbeat: *hb,
-            status_word: StatusWord(STATUS_ACTIVE),
+            status_word: StatusWord(W::ACTIVE),
         }
     };
     for _ in 0..50 {
@@ -633,7 +642,7 @@ async fn plc_session_against_the_simulator() {
     assert_eq!(s.source, DriveSource::Daemon, "{s:#?}");
     assert!((s.truth.trolley.acceleration - 0.15).abs() < 0.005);
     let read = session.read_inputs().await.unwrap();
-    assert!(read.trolley_velocity > 0.03, "{read:?}");
+    assert!(read.number(Signal::TrolleyVelocity) > 0.03, "{read:?}");
 
     // The PLC goes away and comes back on the same port.
     sim.stop().await.unwrap();
@@ -658,7 +667,7 @@ async fn plc_session_against_the_simulator() {
         );
     };
     // A new simulator: the trolley is back at 0, parked.
-    assert_eq!(fresh.trolley_position, 0.0);
+    assert_eq!(fresh.number(Signal::TrolleyPosition), 0.0);
     assert_eq!(session.counters().reconnects, 1, "{:?}", session.counters());
     for _ in 0..30 {
         tick.tick().await;
@@ -784,22 +793,22 @@ async fn non_default_map_served_and_driven() {
     )
     .unwrap();
     let i = session.read_inputs().await.unwrap();
-    assert_eq!(i.cable_length, 30.0);
-    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert_eq!(i.number(Signal::CableLength), 30.0);
+    assert!((i.number(Signal::Mass) - 10_000.0).abs() < 1_200.0, "{i:?}");
     assert!(
-        i.sway_angle.is_some_and(f64::is_nan),
+        i.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
         "no reading: the sentinel, decoded as NaN"
     );
-    assert_eq!(i.target_position, None, "not in this map");
-    assert_eq!(i.operator_acceleration, -0.05f32 as f64);
-    assert_eq!(i.control_word, ControlWord(1));
+    assert_eq!(i.optional(Signal::TargetPosition), None, "not in this map");
+    assert_eq!(i.number(Signal::OperatorAcceleration), -0.05f32 as f64);
+    assert_eq!(i.control_word(), ControlWord(1));
     // The operator's -0.05 m/s^2 moves the trolley: scaled i32 CDAB position, i16 velocity.
     tokio::time::sleep(Duration::from_millis(300)).await;
     let i = session.read_inputs().await.unwrap();
     let snap = sim.handle().snapshot();
-    assert!(i.trolley_velocity < -0.005, "{i:?}");
-    assert!((i.trolley_velocity - snap.truth.trolley.velocity).abs() < 0.003);
-    assert!((i.trolley_position - snap.truth.trolley.position).abs() < 0.005);
+    assert!(i.number(Signal::TrolleyVelocity) < -0.005, "{i:?}");
+    assert!((i.number(Signal::TrolleyVelocity) - snap.truth.trolley.velocity).abs() < 0.003);
+    assert!((i.number(Signal::TrolleyPosition) - snap.truth.trolley.position).abs() < 0.005);
     // Drive through the map: the heartbeat coil toggles every cycle.
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     for hb in 1..=40u16 {
@@ -810,7 +819,7 @@ async fn non_default_map_served_and_driven() {
                 frequency_hz: f64::NAN,
                 sway_angle: f64::NAN,
                 daemon_heartbeat: hb,
-                status_word: StatusWord(STATUS_ACTIVE),
+                status_word: StatusWord(W::ACTIVE),
             })
             .await
             .unwrap();

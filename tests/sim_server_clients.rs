@@ -10,6 +10,7 @@ use std::io::{Read, Write};
 use std::process::Command;
 use std::time::Duration;
 
+use antisway::plc::Signal;
 use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
 use antisway::sim::{RunningSim, SimServer, SimSettings};
 
@@ -27,9 +28,15 @@ async fn start_server() -> (RunningSim, u16) {
 /// The container cycle's first seconds: the spreader (10 t) picks up a 40 t box at 30 m
 /// of cable (load cell noise 200 kg), PLC control word 1.
 fn assert_pick_up(i: &PlcInputs) {
-    assert!((15.0..=30.0).contains(&i.cable_length), "{i:?}");
-    assert!((8_800.0..=41_200.0).contains(&i.mass), "{i:?}");
-    assert_eq!(i.control_word.bits(), 1, "{i:?}");
+    assert!(
+        (15.0..=30.0).contains(&i.number(Signal::CableLength)),
+        "{i:?}"
+    );
+    assert!(
+        (8_800.0..=41_200.0).contains(&i.number(Signal::Mass)),
+        "{i:?}"
+    );
+    assert_eq!(i.control_word().bits(), 1, "{i:?}");
 }
 
 fn session(port: u16) -> Session {

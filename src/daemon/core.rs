@@ -193,7 +193,7 @@ impl CycleCore {
                     (Ok((raw, _)), DaemonFault::InvalidInput(sig)) => {
                         let mut rejected = SignalSet::EMPTY;
                         rejected.insert(sig);
-                        let d = raw.operator_acceleration;
+                        let d = raw.number(Signal::OperatorAcceleration);
                         (if limits.demand_usable(d) { d } else { 0.0 }, rejected)
                     }
                     (_, DaemonFault::HeartbeatFrozen) => {
@@ -263,21 +263,8 @@ mod tests {
 
     const CONTROL_ENABLE: u16 = ControlWord::ENABLE;
     const CONTROL_SHADOW: u16 = ControlWord::SHADOW;
-    const ACTIVE: u16 = StatusWord::ACTIVE;
 
-    fn raw(hb: u16, control_word: u16, demand: f64) -> PlcInputs {
-        PlcInputs {
-            trolley_position: 10.0,
-            trolley_velocity: 0.5,
-            cable_length: 25.0,
-            mass: 30_000.0,
-            sway_angle: Some(0.01),
-            operator_acceleration: demand,
-            plc_heartbeat: hb,
-            control_word: ControlWord(control_word),
-            ..PlcInputs::default()
-        }
-    }
+    use crate::daemon::validate::sample_read as raw;
 
     /// Runs `n` good cycles of 10 ms starting at `t0`; returns the last report and the time.
     fn run(core: &mut CycleCore, t0: f64, n: usize, cw: u16, demand: f64) -> (CycleReport, f64) {
@@ -299,7 +286,7 @@ mod tests {
         let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
         assert_eq!(r.mode, Mode::Active);
         assert!(
-            r.outputs.status_word.has(ACTIVE),
+            r.outputs.status_word.has(StatusWord::ACTIVE),
             "{:?}",
             r.outputs.status_word
         );
@@ -319,7 +306,7 @@ mod tests {
         assert_eq!(r.mode, Mode::Shadow);
         assert_eq!(r.outputs.acceleration_command, 0.37);
         assert!(r.outputs.status_word.has(StatusWord::SHADOW));
-        assert!(!r.outputs.status_word.has(ACTIVE));
+        assert!(!r.outputs.status_word.has(StatusWord::ACTIVE));
     }
 
     #[test]
@@ -351,7 +338,7 @@ mod tests {
         let (r, t) = run(&mut core, t + 0.02, 19, CONTROL_ENABLE, 0.3);
         assert_eq!(r.mode, Mode::Fault);
         assert_eq!(r.outputs.acceleration_command, 0.3);
-        assert!(!r.outputs.status_word.has(ACTIVE));
+        assert!(!r.outputs.status_word.has(StatusWord::ACTIVE));
         let (r, t) = run(&mut core, t, 1, CONTROL_ENABLE, 0.3);
         assert!(matches!(
             r.transition,
@@ -367,22 +354,21 @@ mod tests {
         let values = [f64::NAN, f64::INFINITY, -1e38, 1e-45, 0.0, 1e9];
         let mut t = 0.0;
         for (i, v) in values.iter().enumerate() {
-            for field in 0..6 {
-                let mut r = raw(i as u16 * 8 + field, CONTROL_ENABLE, 0.2);
-                match field {
-                    0 => r.trolley_position = *v,
-                    1 => r.trolley_velocity = *v,
-                    2 => r.cable_length = *v,
-                    3 => r.mass = *v,
-                    4 => r.sway_angle = Some(*v),
-                    _ => r.operator_acceleration = *v,
-                }
+            for field in [
+                Signal::TrolleyPosition,
+                Signal::TrolleyVelocity,
+                Signal::CableLength,
+                Signal::Mass,
+                Signal::SwayAngle,
+                Signal::OperatorAcceleration,
+            ] {
+                let r = raw(i as u16 * 8 + field as u16, CONTROL_ENABLE, 0.2).with(field, *v);
                 let rep = core.step(Ok((r, t)), t);
                 let o = rep.outputs;
                 assert!(o.acceleration_command.is_finite() && o.acceleration_command.abs() <= 10.0);
                 assert!(o.frequency_hz.is_finite() && o.sway_angle.is_finite());
                 if rep.fault.is_some() {
-                    assert!(!o.status_word.has(ACTIVE));
+                    assert!(!o.status_word.has(StatusWord::ACTIVE));
                 }
                 t += 0.01;
             }

@@ -371,3 +371,73 @@ fn status_line(r: &CycleReport) -> String {
         _ => format!("mode {mode}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::core::CycleCore;
+    use crate::daemon::validate::sample_read;
+    use crate::plc::Signal;
+    use crate::settings::Settings;
+
+    fn series(text: &str, name: &str) -> Option<f64> {
+        text.lines().filter(|l| !l.starts_with('#')).find_map(|l| {
+            let (n, v) = l.rsplit_once(' ')?;
+            (n == name).then(|| v.parse().ok()).flatten()
+        })
+    }
+
+    /// The exported reasons are the fault type's labels, each at 0 before any fault: not a
+    /// second list that could drift from it.
+    #[test]
+    fn every_fault_label_is_declared_at_zero() {
+        let m = daemon_metrics(Duration::from_millis(10)).unwrap();
+        let text = m.encode();
+        for f in DaemonFault::ALL {
+            let s = format!("antisway_faults_total{{reason=\"{}\"}}", f.label());
+            assert_eq!(series(&text, &s), Some(0.0), "{s}");
+        }
+        assert_eq!(
+            series(&text, "antisway_faults_total{reason=\"invalid_time_step\"}"),
+            Some(0.0)
+        );
+        let declared = text
+            .lines()
+            .filter(|l| l.starts_with("antisway_faults_total{"))
+            .count();
+        assert_eq!(declared, DaemonFault::ALL.len());
+    }
+
+    /// Faults count per transition, rejected inputs per cycle: ten cycles of a NaN cable
+    /// length are one fault and ten invalid inputs.
+    #[test]
+    fn faults_count_transitions_and_invalid_inputs_count_cycles() {
+        let m = daemon_metrics(Duration::from_millis(10)).unwrap();
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let raw = |hb: u16, cable: f64| sample_read(hb, 0, 0.0).with(Signal::CableLength, cable);
+        for i in 0..30u16 {
+            let t = f64::from(i) * 0.01;
+            let cable = if (10..20).contains(&i) {
+                f64::NAN
+            } else {
+                25.0
+            };
+            count_cycle(&m, &core.step(Ok((raw(i, cable), t)), t));
+        }
+        let text = m.encode();
+        assert_eq!(
+            series(&text, "antisway_faults_total{reason=\"invalid_input\"}"),
+            Some(1.0)
+        );
+        assert_eq!(
+            series(
+                &text,
+                &format!(
+                    "antisway_invalid_inputs_total{{signal=\"{}\"}}",
+                    Signal::CableLength
+                )
+            ),
+            Some(10.0)
+        );
+    }
+}

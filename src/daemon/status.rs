@@ -63,15 +63,18 @@ mod tests {
     use super::*;
     use crate::control::Status;
     use crate::plc::Signal;
+    use StatusWord as W;
 
-    const ACTIVE: u16 = StatusWord::ACTIVE;
-    const SHADOW: u16 = StatusWord::SHADOW;
-    const FAULT: u16 = StatusWord::FAULT;
-    const STALE_INPUT: u16 = StatusWord::STALE_INPUT;
-    const INVALID_INPUT: u16 = StatusWord::INVALID_INPUT;
-    const COMMAND_LIMITED: u16 = StatusWord::COMMAND_LIMITED;
-    const SENSORLESS: u16 = StatusWord::SENSORLESS;
-    const SWAY_SENSOR_REJECTED: u16 = StatusWord::SWAY_SENSOR_REJECTED;
+    /// A healthy cycle in which the controller ran with `c`, nothing rejected.
+    fn healthy(c: &ControllerOutputs) -> StatusParts<'_> {
+        StatusParts {
+            health: Health::Ok,
+            fault: None,
+            controller: Some(c),
+            sway_rejected: false,
+            mass_held: false,
+        }
+    }
 
     fn bits(p: &StatusParts<'_>) -> u16 {
         compose(p).bits()
@@ -100,14 +103,8 @@ mod tests {
     #[test]
     fn active_only_when_healthy_and_controller_active() {
         let a = out(Mode::Active);
-        let p = StatusParts {
-            health: Health::Ok,
-            fault: None,
-            controller: Some(&a),
-            sway_rejected: false,
-            mass_held: false,
-        };
-        assert_eq!(bits(&p), ACTIVE);
+        let p = healthy(&a);
+        assert_eq!(bits(&p), W::ACTIVE);
         let recovering = StatusParts {
             health: Health::Fault {
                 reason: DaemonFault::PlcTimeout,
@@ -115,14 +112,14 @@ mod tests {
             },
             ..p
         };
-        assert_eq!(bits(&recovering), FAULT, "no ACTIVE while recovering");
+        assert_eq!(bits(&recovering), W::FAULT, "no ACTIVE while recovering");
         let s = out(Mode::Shadow);
         assert_eq!(
             bits(&StatusParts {
                 controller: Some(&s),
                 ..p
             }),
-            SHADOW
+            W::SHADOW
         );
     }
 
@@ -138,18 +135,21 @@ mod tests {
             sway_rejected: false,
             mass_held: false,
         };
-        assert_eq!(bits(&p), FAULT | STALE_INPUT);
+        assert_eq!(bits(&p), W::FAULT | W::STALE_INPUT);
         let p = StatusParts {
             fault: Some(DaemonFault::InvalidInput(Signal::Mass)),
             ..p
         };
-        assert_eq!(bits(&p), FAULT | INVALID_INPUT);
+        assert_eq!(bits(&p), W::FAULT | W::INVALID_INPUT);
         let p = StatusParts {
             fault: Some(DaemonFault::HeartbeatFrozen),
             sway_rejected: true,
             ..p
         };
-        assert_eq!(bits(&p), FAULT | STALE_INPUT | SWAY_SENSOR_REJECTED);
+        assert_eq!(
+            bits(&p),
+            W::FAULT | W::STALE_INPUT | W::SWAY_SENSOR_REJECTED
+        );
     }
 
     #[test]
@@ -158,16 +158,10 @@ mod tests {
         a.status.limited = true;
         a.status.sensorless = true;
         a.status.positioning = true;
-        let p = StatusParts {
-            health: Health::Ok,
-            fault: None,
-            controller: Some(&a),
-            sway_rejected: false,
-            mass_held: false,
-        };
+        let p = healthy(&a);
         assert_eq!(
             bits(&p),
-            ACTIVE | COMMAND_LIMITED | SENSORLESS | StatusWord::POSITIONING
+            W::ACTIVE | W::COMMAND_LIMITED | W::SENSORLESS | W::POSITIONING
         );
         let mut b = a;
         b.status.positioning = false;
@@ -179,11 +173,7 @@ mod tests {
         };
         assert_eq!(
             bits(&p),
-            ACTIVE
-                | COMMAND_LIMITED
-                | SENSORLESS
-                | StatusWord::TARGET_REFUSED
-                | StatusWord::MASS_HELD
+            W::ACTIVE | W::COMMAND_LIMITED | W::SENSORLESS | W::TARGET_REFUSED | W::MASS_HELD
         );
     }
 }

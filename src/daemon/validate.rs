@@ -135,48 +135,40 @@ impl InputValidator {
             return Err(DaemonFault::StaleInput);
         }
         match self.heartbeat.last {
-            Some(last) if last == raw.plc_heartbeat => {
+            Some(last) if last == raw.word(Signal::PlcHeartbeat) => {
                 if read_at - self.heartbeat.changed_at > self.heartbeat_timeout_s {
                     return Err(DaemonFault::HeartbeatFrozen);
                 }
             }
             _ => {
                 self.heartbeat = HeartbeatWatch {
-                    last: Some(raw.plc_heartbeat),
+                    last: Some(raw.word(Signal::PlcHeartbeat)),
                     changed_at: read_at,
                 };
             }
         }
         let l = &self.limits;
+        let value = |s: Signal, min: f64, max: f64| bounded(s, raw.number(s), min, max);
         let p = l.max_abs_position;
-        bounded(Signal::TrolleyPosition, raw.trolley_position, -p, p)?;
+        let trolley_position = value(Signal::TrolleyPosition, -p, p)?;
         let v = l.max_abs_velocity;
-        bounded(Signal::TrolleyVelocity, raw.trolley_velocity, -v, v)?;
-        bounded(
-            Signal::CableLength,
-            raw.cable_length,
-            l.min_cable_length,
-            l.max_cable_length,
-        )?;
-        if raw.cable_length <= l.min_cable_length {
+        let trolley_velocity = value(Signal::TrolleyVelocity, -v, v)?;
+        let cable_length = value(Signal::CableLength, l.min_cable_length, l.max_cable_length)?;
+        if cable_length <= l.min_cable_length {
             return Err(DaemonFault::InvalidInput(Signal::CableLength));
         }
         let d = l.max_abs_demand;
-        bounded(
-            Signal::OperatorAcceleration,
-            raw.operator_acceleration,
-            -d,
-            d,
-        )?;
+        let operator_acceleration = value(Signal::OperatorAcceleration, -d, d)?;
 
         let mut rejected = SignalSet::EMPTY;
-        let mass_held = !raw.mass.is_finite();
+        let mass = raw.number(Signal::Mass);
+        let mass_held = !mass.is_finite();
         if mass_held {
             rejected.insert(Signal::Mass);
         } else {
-            bounded(Signal::Mass, raw.mass, f64::MIN_POSITIVE, l.max_mass)?;
+            bounded(Signal::Mass, mass, f64::MIN_POSITIVE, l.max_mass)?;
         }
-        let sway_angle = match raw.sway_angle {
+        let sway_angle = match raw.optional(Signal::SwayAngle) {
             Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => Some(a),
             Some(_) => {
                 rejected.insert(Signal::SwayAngle);
@@ -194,25 +186,25 @@ impl InputValidator {
             }
             None => None,
         };
-        let hoist_target = known(Signal::HoistTarget, raw.hoist_target);
-        let hoist_speed = known(Signal::HoistSpeed, raw.hoist_speed);
-        if raw.control_word.reserved() != 0 {
+        let hoist_target = known(Signal::HoistTarget, raw.optional(Signal::HoistTarget));
+        let hoist_speed = known(Signal::HoistSpeed, raw.optional(Signal::HoistSpeed));
+        let cw = raw.control_word();
+        if cw.reserved() != 0 {
             rejected.insert(Signal::ControlWord);
         }
-        let cw = raw.control_word;
         Ok(Validated {
             inputs: ControllerInputs {
-                trolley_position: raw.trolley_position,
-                trolley_velocity: raw.trolley_velocity,
-                cable_length: raw.cable_length,
-                mass: if mass_held { f64::NAN } else { raw.mass },
+                trolley_position,
+                trolley_velocity,
+                cable_length,
+                mass: if mass_held { f64::NAN } else { mass },
                 sway_angle,
-                operator_acceleration: raw.operator_acceleration,
+                operator_acceleration,
                 enable: cw.enable(),
                 shadow: cw.shadow(),
                 positioning: cw.positioning(),
                 // NaN = no target; an infinite one goes on, for the controller to refuse.
-                target_position: raw.target_position.filter(|t| !t.is_nan()),
+                target_position: raw.optional(Signal::TargetPosition).filter(|t| !t.is_nan()),
                 hoist_target,
                 hoist_speed,
             },
@@ -222,12 +214,28 @@ impl InputValidator {
     }
 }
 
-fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<(), DaemonFault> {
+/// `v` if it is finite and within `min..=max`, else the signal's fault.
+fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<f64, DaemonFault> {
     if v.is_finite() && v >= min && v <= max {
-        Ok(())
+        Ok(v)
     } else {
         Err(DaemonFault::InvalidInput(signal))
     }
+}
+
+/// A plausible read (the daemon's unit tests share it): trolley at 10 m moving at 0.5 m/s,
+/// 25 m of cable, 30 t, 0.01 rad of sway, this heartbeat, control word and demand.
+#[cfg(test)]
+pub(crate) fn sample_read(heartbeat: u16, control_word: u16, demand: f64) -> PlcInputs {
+    PlcInputs::default()
+        .with(Signal::TrolleyPosition, 10.0)
+        .with(Signal::TrolleyVelocity, 0.5)
+        .with(Signal::CableLength, 25.0)
+        .with(Signal::Mass, 30_000.0)
+        .with(Signal::SwayAngle, 0.01)
+        .with(Signal::OperatorAcceleration, demand)
+        .with(Signal::PlcHeartbeat, heartbeat)
+        .with(Signal::ControlWord, control_word)
 }
 
 #[cfg(test)]
@@ -236,17 +244,7 @@ mod tests {
     use crate::plc::ControlWord;
 
     fn raw(hb: u16) -> PlcInputs {
-        PlcInputs {
-            trolley_position: 12.0,
-            trolley_velocity: 1.5,
-            cable_length: 25.0,
-            mass: 30_000.0,
-            sway_angle: Some(0.02),
-            operator_acceleration: 0.5,
-            plc_heartbeat: hb,
-            control_word: ControlWord(ControlWord::ENABLE),
-            ..PlcInputs::default()
-        }
+        sample_read(hb, ControlWord::ENABLE, 0.5)
     }
 
     fn validator() -> InputValidator {
@@ -258,13 +256,15 @@ mod tests {
     fn good_read_maps_every_field_and_control_bits() {
         let mut v = validator();
         let ok = v.check(&raw(1), 0.0, 0.001).unwrap();
-        assert_eq!(ok.inputs.trolley_position, 12.0);
+        assert_eq!(ok.inputs.trolley_position, 10.0);
         assert_eq!(ok.inputs.cable_length, 25.0);
-        assert_eq!(ok.inputs.sway_angle, Some(0.02));
+        assert_eq!(ok.inputs.sway_angle, Some(0.01));
         assert!(ok.inputs.enable && !ok.inputs.shadow && !ok.inputs.positioning);
         assert!(ok.rejected.is_empty() && !ok.mass_held);
-        let mut r = raw(2);
-        r.control_word = ControlWord(ControlWord::SHADOW | ControlWord::POSITIONING | 0xff00);
+        let r = raw(2).with(
+            Signal::ControlWord,
+            ControlWord(ControlWord::SHADOW | ControlWord::POSITIONING | 0xff00),
+        );
         let ok = v.check(&r, 0.01, 0.011).unwrap();
         assert!(!ok.inputs.enable && ok.inputs.shadow && ok.inputs.positioning);
         assert!(
@@ -305,27 +305,19 @@ mod tests {
     #[test]
     fn non_finite_and_impossible_values_name_the_signal() {
         let mut v = validator();
-        type Case = (fn(&mut PlcInputs), Signal);
-        let cases: [Case; 7] = [
-            (|r| r.trolley_position = f64::NAN, Signal::TrolleyPosition),
-            (
-                |r| r.trolley_velocity = f64::INFINITY,
-                Signal::TrolleyVelocity,
-            ),
-            (|r| r.cable_length = f64::NAN, Signal::CableLength),
-            (|r| r.cable_length = 1.0, Signal::CableLength), // below a*R = 1.95 m
-            (|r| r.mass = 0.0, Signal::Mass),
-            (|r| r.mass = 1e38, Signal::Mass),
-            (
-                |r| r.operator_acceleration = -1e9,
-                Signal::OperatorAcceleration,
-            ),
+        let cases = [
+            (Signal::TrolleyPosition, f64::NAN),
+            (Signal::TrolleyVelocity, f64::INFINITY),
+            (Signal::CableLength, f64::NAN),
+            (Signal::CableLength, 1.0), // below a*R = 1.95 m
+            (Signal::Mass, 0.0),
+            (Signal::Mass, 1e38),
+            (Signal::OperatorAcceleration, -1e9),
         ];
-        for (i, (mutate, sig)) in cases.iter().enumerate() {
-            let mut r = raw(i as u16);
-            mutate(&mut r);
+        for (i, (sig, bad)) in cases.into_iter().enumerate() {
+            let r = raw(i as u16).with(sig, bad);
             let t = i as f64 * 0.01;
-            assert_eq!(v.check(&r, t, t), Err(DaemonFault::InvalidInput(*sig)));
+            assert_eq!(v.check(&r, t, t), Err(DaemonFault::InvalidInput(sig)));
         }
     }
 
@@ -334,16 +326,13 @@ mod tests {
     #[test]
     fn a_mapped_sway_sensor_without_a_usable_value_is_rejected_not_faulted() {
         let mut v = validator();
-        let mut r = raw(1);
         for (i, bad) in [f64::NAN, f64::INFINITY, 3.0].into_iter().enumerate() {
-            r.plc_heartbeat = i as u16;
-            r.sway_angle = Some(bad);
+            let r = raw(i as u16).with(Signal::SwayAngle, bad);
             let ok = v.check(&r, 0.01 * i as f64, 0.01 * i as f64).unwrap();
             assert_eq!(ok.inputs.sway_angle, None);
             assert!(ok.sway_rejected(), "{bad}");
         }
-        r.plc_heartbeat = 9;
-        r.sway_angle = None;
+        let r = raw(9).with(Signal::SwayAngle, None);
         let ok = v.check(&r, 0.05, 0.05).unwrap();
         assert!(!ok.sway_rejected() && ok.inputs.sway_angle.is_none());
     }
@@ -351,8 +340,7 @@ mod tests {
     #[test]
     fn a_non_finite_mass_is_held_not_faulted() {
         let mut v = validator();
-        let mut r = raw(1);
-        r.mass = f64::NAN;
+        let r = raw(1).with(Signal::Mass, f64::NAN);
         let ok = v.check(&r, 0.0, 0.0).unwrap();
         assert!(ok.mass_held && ok.inputs.mass.is_nan());
         assert!(ok.rejected.contains(Signal::Mass));
@@ -361,10 +349,10 @@ mod tests {
     #[test]
     fn positioning_signals_are_optional_and_never_fault() {
         let mut v = validator();
-        let mut r = raw(1);
-        r.target_position = Some(f64::NAN);
-        r.hoist_target = Some(f64::NAN);
-        r.hoist_speed = Some(f64::NEG_INFINITY);
+        let r = raw(1)
+            .with(Signal::TargetPosition, f64::NAN)
+            .with(Signal::HoistTarget, f64::NAN)
+            .with(Signal::HoistSpeed, f64::NEG_INFINITY);
         let ok = v.check(&r, 0.0, 0.0).unwrap();
         assert_eq!(ok.inputs.target_position, None, "NaN = no target");
         assert_eq!(
@@ -373,10 +361,10 @@ mod tests {
         );
         assert!(ok.rejected.contains(Signal::HoistSpeed));
         assert!(!ok.rejected.contains(Signal::HoistTarget), "NaN = unknown");
-        r.plc_heartbeat = 2;
-        r.target_position = Some(40.0);
-        r.hoist_target = Some(12.5);
-        r.hoist_speed = Some(0.8);
+        let r = raw(2)
+            .with(Signal::TargetPosition, 40.0)
+            .with(Signal::HoistTarget, 12.5)
+            .with(Signal::HoistSpeed, 0.8);
         let ok = v.check(&r, 0.01, 0.01).unwrap();
         assert_eq!(ok.inputs.target_position, Some(40.0));
         assert_eq!(
@@ -384,8 +372,7 @@ mod tests {
             (Some(12.5), Some(0.8))
         );
         // An infinite target is passed on: the controller refuses it (status bit 10).
-        r.plc_heartbeat = 3;
-        r.target_position = Some(f64::INFINITY);
+        let r = raw(3).with(Signal::TargetPosition, f64::INFINITY);
         let ok = v.check(&r, 0.02, 0.02).unwrap();
         assert_eq!(ok.inputs.target_position, Some(f64::INFINITY));
     }

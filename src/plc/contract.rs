@@ -7,7 +7,9 @@
 //! value here (a sentinel reads as NaN), and `None` only means that the map does not place
 //! the optional signal. Judging what is usable is the daemon's job (`daemon::validate`).
 
-use super::signal::Signal;
+use std::fmt;
+
+use super::signal::{Direction, Signal, SIGNALS, SIGNAL_COUNT};
 
 /// The PLC's request word (register 13 in the default map).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -111,31 +113,40 @@ impl StatusWord {
     }
 }
 
-/// One cycle's values read from the PLC, in engineering units (SI), as read.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// One cycle's values read from the PLC, in engineering units (SI), as read: one value per
+/// PLC -> daemon signal of the table ([`Signal::inputs`]), so a new signal needs no new
+/// field. Numbers may be NaN or infinite; an optional signal the map does not place is
+/// [`Value::Absent`].
+#[derive(Clone, Copy, PartialEq)]
 pub struct PlcInputs {
-    /// Trolley position [m].
-    pub trolley_position: f64,
-    /// Trolley velocity [m/s].
-    pub trolley_velocity: f64,
-    /// Hoist (unstretched cable) length [m].
-    pub cable_length: f64,
-    /// Load-cell suspended mass [kg].
-    pub mass: f64,
-    /// Sway angle [rad]; `None` when the map places no sway sensor.
-    pub sway_angle: Option<f64>,
-    /// Operator trolley acceleration demand [m/s^2].
-    pub operator_acceleration: f64,
-    /// PLC heartbeat counter.
-    pub plc_heartbeat: u16,
-    /// PLC request bits.
-    pub control_word: ControlWord,
-    /// Target trolley position [m] for positioning mode (NaN = no target).
-    pub target_position: Option<f64>,
-    /// Hoist target length [m] (NaN = unknown).
-    pub hoist_target: Option<f64>,
-    /// Hoist speed toward the target [m/s] (NaN = unknown).
-    pub hoist_speed: Option<f64>,
+    values: [Value; SIGNAL_COUNT],
+}
+
+impl Default for PlcInputs {
+    /// Zero for every required number and word, absent for every optional signal.
+    fn default() -> Self {
+        let mut values = [Value::Absent; SIGNAL_COUNT];
+        for (slot, info) in values.iter_mut().zip(SIGNALS) {
+            if info.direction == Direction::Input && info.required {
+                *slot = if info.word {
+                    Value::Word(0)
+                } else {
+                    Value::Number(0.0)
+                };
+            }
+        }
+        Self { values }
+    }
+}
+
+impl fmt::Debug for PlcInputs {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut m = f.debug_map();
+        for s in Signal::inputs() {
+            m.entry(&s.name(), &self.get(s));
+        }
+        m.finish()
+    }
 }
 
 /// One cycle's values the daemon writes to the PLC.
@@ -164,71 +175,83 @@ pub enum Value {
     Absent,
 }
 
+impl From<f64> for Value {
+    fn from(v: f64) -> Self {
+        Value::Number(v)
+    }
+}
+
+impl From<Option<f64>> for Value {
+    fn from(v: Option<f64>) -> Self {
+        v.map_or(Value::Absent, Value::Number)
+    }
+}
+
+impl From<u16> for Value {
+    fn from(w: u16) -> Self {
+        Value::Word(w)
+    }
+}
+
+impl From<ControlWord> for Value {
+    fn from(w: ControlWord) -> Self {
+        Value::Word(w.bits())
+    }
+}
+
 impl PlcInputs {
     /// The value of an input signal (`None` for an output signal).
     pub fn get(&self, signal: Signal) -> Option<Value> {
-        let opt = |v: Option<f64>| v.map_or(Value::Absent, Value::Number);
-        Some(match signal {
-            Signal::TrolleyPosition => Value::Number(self.trolley_position),
-            Signal::TrolleyVelocity => Value::Number(self.trolley_velocity),
-            Signal::CableLength => Value::Number(self.cable_length),
-            Signal::Mass => Value::Number(self.mass),
-            Signal::SwayAngle => opt(self.sway_angle),
-            Signal::OperatorAcceleration => Value::Number(self.operator_acceleration),
-            Signal::PlcHeartbeat => Value::Word(self.plc_heartbeat),
-            Signal::ControlWord => Value::Word(self.control_word.bits()),
-            Signal::TargetPosition => opt(self.target_position),
-            Signal::HoistTarget => opt(self.hoist_target),
-            Signal::HoistSpeed => opt(self.hoist_speed),
-            Signal::AccelerationCommand
-            | Signal::FrequencyHz
-            | Signal::SwayAngleOut
-            | Signal::DaemonHeartbeat
-            | Signal::StatusWord => return None,
-        })
+        (signal.direction() == Direction::Input)
+            .then(|| self.values.get(signal as usize).copied())
+            .flatten()
     }
 
-    /// Stores a decoded value; a mismatched kind (a word for a number) or an output signal
-    /// is ignored.
+    /// Stores a value of an input signal; an output signal, or a word for a number (or the
+    /// reverse), is ignored.
     pub fn set(&mut self, signal: Signal, value: Value) {
-        match (signal, value) {
-            (Signal::PlcHeartbeat, Value::Word(w)) => self.plc_heartbeat = w,
-            (Signal::ControlWord, Value::Word(w)) => self.control_word = ControlWord(w),
-            (s, Value::Number(v)) => {
-                if let Some(slot) = self.number_mut(s) {
-                    *slot = v;
-                } else if let Some(slot) = self.optional_mut(s) {
-                    *slot = Some(v);
-                }
+        let fits = match value {
+            Value::Word(_) => signal.is_word(),
+            Value::Number(_) | Value::Absent => !signal.is_word(),
+        };
+        if fits && signal.direction() == Direction::Input {
+            if let Some(slot) = self.values.get_mut(signal as usize) {
+                *slot = value;
             }
-            (s, Value::Absent) => {
-                if let Some(slot) = self.optional_mut(s) {
-                    *slot = None;
-                }
-            }
-            _ => {}
         }
     }
 
-    fn number_mut(&mut self, signal: Signal) -> Option<&mut f64> {
-        Some(match signal {
-            Signal::TrolleyPosition => &mut self.trolley_position,
-            Signal::TrolleyVelocity => &mut self.trolley_velocity,
-            Signal::CableLength => &mut self.cable_length,
-            Signal::Mass => &mut self.mass,
-            Signal::OperatorAcceleration => &mut self.operator_acceleration,
-            _ => return None,
-        })
+    /// The record with `signal` set to `value` (builds a record in one expression).
+    #[must_use]
+    pub fn with(mut self, signal: Signal, value: impl Into<Value>) -> Self {
+        self.set(signal, value.into());
+        self
     }
 
-    fn optional_mut(&mut self, signal: Signal) -> Option<&mut Option<f64>> {
-        Some(match signal {
-            Signal::SwayAngle => &mut self.sway_angle,
-            Signal::TargetPosition => &mut self.target_position,
-            Signal::HoistTarget => &mut self.hoist_target,
-            Signal::HoistSpeed => &mut self.hoist_speed,
-            _ => return None,
-        })
+    /// A number signal's value; NaN when absent.
+    pub fn number(&self, signal: Signal) -> f64 {
+        self.optional(signal).unwrap_or(f64::NAN)
+    }
+
+    /// A number signal's value; `None` when absent (the map does not place it).
+    pub fn optional(&self, signal: Signal) -> Option<f64> {
+        match self.get(signal) {
+            Some(Value::Number(v)) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// A word signal's value (0 when absent).
+    pub fn word(&self, signal: Signal) -> u16 {
+        match self.get(signal) {
+            Some(Value::Word(w)) => w,
+            _ => 0,
+        }
+    }
+
+    /// The PLC's request bits.
+    pub fn control_word(&self) -> ControlWord {
+        ControlWord(self.word(Signal::ControlWord))
     }
 }
 
@@ -302,7 +325,7 @@ mod tests {
         let i = PlcInputs::default();
         let o = PlcOutputs::default();
         for s in Signal::ALL {
-            let input = s.direction() == super::super::signal::Direction::Input;
+            let input = s.direction() == Direction::Input;
             assert_eq!(i.get(s).is_some(), input, "{s}");
             assert_eq!(o.get(s).is_some(), !input, "{s}");
         }
@@ -321,7 +344,15 @@ mod tests {
             assert_eq!(i.get(s), Some(v), "{s}");
         }
         i.set(Signal::SwayAngle, Value::Absent);
-        assert_eq!(i.sway_angle, None);
+        assert_eq!(i.optional(Signal::SwayAngle), None);
+        assert!(i.number(Signal::SwayAngle).is_nan());
+        // Kinds must fit: a number for a word signal is ignored.
+        i.set(Signal::PlcHeartbeat, Value::Number(3.0));
+        assert_eq!(i.get(Signal::PlcHeartbeat), Some(Value::Word(7)));
+        let d = PlcInputs::default();
+        assert_eq!(d.get(Signal::Mass), Some(Value::Number(0.0)));
+        assert_eq!(d.get(Signal::TargetPosition), Some(Value::Absent));
+        assert_eq!(d.control_word(), ControlWord(0));
         let mut o = PlcOutputs::default();
         o.set(Signal::StatusWord, Value::Word(5));
         o.set(Signal::AccelerationCommand, Value::Number(-0.25));

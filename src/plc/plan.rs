@@ -406,6 +406,7 @@ mod tests {
     use crate::plc::signal::SIGNAL_COUNT;
     use crate::plc::value::{u32_from_wire, u32_to_wire};
     use proptest::prelude::*;
+    use RegisterKind::{Holding, Input};
 
     fn order() -> impl Strategy<Value = WordOrder> {
         prop::sample::select(WordOrder::ALL.to_vec())
@@ -469,7 +470,7 @@ mod tests {
                 outputs.set(s, value(i, s));
             }
             c.encode_inputs_into(&inputs, &mut image).unwrap();
-            let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+            let blocks = read_all(&c, &image);
             let got = c.decode_inputs(&blocks).unwrap();
             for (i, s) in Signal::ALL.into_iter().enumerate() {
                 if s.direction() == Direction::Input {
@@ -493,24 +494,42 @@ mod tests {
         }
     }
 
+    /// `n` registers of the image (empty when outside it).
+    fn regs(image: &RegisterImage, unit: u8, kind: RegisterKind, a: u16, n: u16) -> Vec<u16> {
+        image
+            .read_words(unit, kind, a, n)
+            .map(<[u16]>::to_vec)
+            .unwrap_or_default()
+    }
+
+    /// What a client's reads of the plan get from the image.
+    fn read_all(plan: &Plan, image: &RegisterImage) -> Vec<Block> {
+        plan.reads()
+            .iter()
+            .map(|r| image.read(r).unwrap())
+            .collect()
+    }
+
     fn default_plan() -> Plan {
         Plan::new(&RegisterMap::default()).unwrap()
     }
 
     fn sample_inputs() -> PlcInputs {
-        PlcInputs {
-            trolley_position: 12.5,
-            trolley_velocity: -1.25,
-            cable_length: 25.0,
-            mass: 30_000.0,
-            sway_angle: Some(0.03125),
-            operator_acceleration: 0.5,
-            plc_heartbeat: 4242,
-            control_word: ControlWord(ControlWord::ENABLE | ControlWord::SHADOW),
-            target_position: Some(-3.5),
-            hoist_target: Some(12.0),
-            hoist_speed: Some(0.75),
-        }
+        PlcInputs::default()
+            .with(Signal::TrolleyPosition, 12.5)
+            .with(Signal::TrolleyVelocity, -1.25)
+            .with(Signal::CableLength, 25.0)
+            .with(Signal::Mass, 30_000.0)
+            .with(Signal::SwayAngle, 0.03125)
+            .with(Signal::OperatorAcceleration, 0.5)
+            .with(Signal::PlcHeartbeat, 4242)
+            .with(
+                Signal::ControlWord,
+                ControlWord(ControlWord::ENABLE | ControlWord::SHADOW),
+            )
+            .with(Signal::TargetPosition, -3.5)
+            .with(Signal::HoistTarget, 12.0)
+            .with(Signal::HoistSpeed, 0.75)
     }
 
     #[test]
@@ -543,15 +562,9 @@ mod tests {
         let inputs = sample_inputs();
         c.encode_inputs_into(&inputs, &mut image).unwrap();
         // Exact register contents of the default map (f32 ABCD): 12.5 = 0x41480000.
-        assert_eq!(
-            image.read_words(1, RegisterKind::Holding, 0, 2),
-            Some(&[0x4148, 0x0000][..])
-        );
-        assert_eq!(
-            image.read_words(1, RegisterKind::Holding, 12, 2),
-            Some(&[4242, 3][..])
-        );
-        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        assert_eq!(regs(&image, 1, Holding, 0, 2), [0x4148, 0x0000]);
+        assert_eq!(regs(&image, 1, Holding, 12, 2), [4242, 3]);
+        let blocks = read_all(&c, &image);
         assert_eq!(c.decode_inputs(&blocks), Ok(inputs));
 
         let outputs = PlcOutputs {
@@ -577,22 +590,21 @@ mod tests {
     fn nan_infinity_and_missing_values_decode_as_values() {
         let c = default_plan();
         let mut image = c.new_image();
-        let inputs = PlcInputs {
-            sway_angle: None,
-            target_position: None,
-            ..sample_inputs()
-        };
+        let inputs = sample_inputs()
+            .with(Signal::SwayAngle, None)
+            .with(Signal::TargetPosition, None);
         c.encode_inputs_into(&inputs, &mut image).unwrap();
         // A missing optional value is written as a NaN f32.
         let w = image.read_words(1, RegisterKind::Holding, 8, 2).unwrap();
         assert!(f32::from_bits(u32_from_wire([w[0], w[1]], WordOrder::Abcd)).is_nan());
         let read = |image: &RegisterImage| {
-            let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+            let blocks = read_all(&c, image);
             c.decode_inputs(&blocks)
         };
         let got = read(&image).unwrap();
-        assert!(got.sway_angle.unwrap().is_nan(), "mapped: a value, NaN");
-        assert!(got.target_position.unwrap().is_nan());
+        let nan = |s| got.optional(s).is_some_and(f64::is_nan);
+        assert!(nan(Signal::SwayAngle), "mapped: a value, NaN");
+        assert!(nan(Signal::TargetPosition));
         // +inf on the sway sensor and NaN on the cable length: values too, no error.
         image.write_words(
             1,
@@ -602,72 +614,24 @@ mod tests {
         );
         image.write_words(1, RegisterKind::Holding, 4, &[0x7FC0, 0]);
         let got = read(&image).unwrap();
-        assert_eq!(got.sway_angle, Some(f64::INFINITY));
-        assert!(got.cable_length.is_nan());
-        assert_eq!(got.trolley_position, 12.5);
+        assert_eq!(got.optional(Signal::SwayAngle), Some(f64::INFINITY));
+        assert!(got.number(Signal::CableLength).is_nan());
+        assert_eq!(got.number(Signal::TrolleyPosition), 12.5);
         // A sensor the map does not place is absent.
         let c = Plan::new(&RegisterMap::default().with(Signal::SwayAngle, None)).unwrap();
-        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
-        assert_eq!(c.decode_inputs(&blocks).unwrap().sway_angle, None);
+        let blocks = read_all(&c, &image);
+        assert_eq!(
+            c.decode_inputs(&blocks)
+                .unwrap()
+                .optional(Signal::SwayAngle),
+            None
+        );
     }
 
     /// A non-default map like a real retrofit: other addresses, CDAB floats, input
-    /// registers, scaled integers, sway sensor as i16 milliradians with 0x8000 = absent.
+    /// registers, scaled integers, sway sensor as i16 milliradians with 0x8000 = no reading.
     fn retrofit_map() -> RegisterMap {
-        let text = r#"
-            unit_id = 7
-            max_gap = 4
-            [trolley_position]
-            kind = "input"
-            address = 300
-            word_order = "cdab"
-            [trolley_velocity]
-            kind = "input"
-            address = 302
-            type = "i16"
-            scale = 0.001
-            [cable_length]
-            kind = "input"
-            address = 303
-            type = "u32"
-            word_order = "cdab"
-            scale = 0.001
-            [mass]
-            kind = "input"
-            address = 310
-            type = "u16"
-            scale = 10
-            [sway_angle]
-            kind = "input"
-            address = 311
-            type = "i16"
-            scale = 0.001
-            sentinel = 0x8000
-            [operator_acceleration]
-            kind = "input"
-            address = 312
-            type = "i16"
-            scale = 0.001
-            offset = -0.5
-            [plc_heartbeat]
-            kind = "input"
-            address = 313
-            [control_word]
-            kind = "discrete_input"
-            address = 20
-            [acceleration_command]
-            address = 500
-            word_order = "dcba"
-            [frequency_hz]
-            address = 502
-            type = "u16"
-            scale = 0.0001
-            [daemon_heartbeat]
-            address = 503
-            [status_word]
-            address = 510
-        "#;
-        toml::from_str(text).unwrap()
+        toml::from_str(include_str!("testdata/retrofit_map.toml")).unwrap()
     }
 
     #[test]
@@ -703,89 +667,63 @@ mod tests {
     fn retrofit_map_scaled_values_and_sentinel() {
         let c = Plan::new(&retrofit_map()).unwrap();
         let mut image = c.new_image();
-        let inputs = PlcInputs {
-            trolley_position: 41.25,
-            trolley_velocity: -2.345,
-            cable_length: 31.337,
-            mass: 40_750.0,
-            sway_angle: Some(-0.052),
-            operator_acceleration: 0.25,
-            plc_heartbeat: 17,
-            control_word: ControlWord(ControlWord::ENABLE),
-            ..PlcInputs::default()
-        };
+        let inputs = PlcInputs::default()
+            .with(Signal::TrolleyPosition, 41.25)
+            .with(Signal::TrolleyVelocity, -2.345)
+            .with(Signal::CableLength, 31.337)
+            .with(Signal::Mass, 40_750.0)
+            .with(Signal::SwayAngle, -0.052)
+            .with(Signal::OperatorAcceleration, 0.25)
+            .with(Signal::PlcHeartbeat, 17u16)
+            .with(Signal::ControlWord, ControlWord(ControlWord::ENABLE));
         c.encode_inputs_into(&inputs, &mut image).unwrap();
         // Exact raw registers.
+        assert_eq!(regs(&image, 7, Input, 300, 2), [0x0000, 0x4225]);
+        assert_eq!(regs(&image, 7, Input, 302, 1), [(-2345i16) as u16]);
+        assert_eq!(regs(&image, 7, Input, 303, 2), [31337, 0]);
         assert_eq!(
-            image.read_words(7, RegisterKind::Input, 300, 2),
-            Some(&[0x0000, 0x4225][..])
-        );
-        assert_eq!(
-            image.read_words(7, RegisterKind::Input, 302, 1),
-            Some(&[(-2345i16) as u16][..])
-        );
-        assert_eq!(
-            image.read_words(7, RegisterKind::Input, 303, 2),
-            Some(&[31337, 0][..])
-        );
-        assert_eq!(
-            image.read_words(7, RegisterKind::Input, 310, 4),
-            Some(&[4075, (-52i16) as u16, 750, 17][..])
+            regs(&image, 7, Input, 310, 4),
+            [4075, (-52i16) as u16, 750, 17]
         );
         assert_eq!(
             image.read_bits(7, RegisterKind::DiscreteInput, 20, 1),
             Some(&[true][..])
         );
-        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
+        let blocks = read_all(&c, &image);
         let got = c.decode_inputs(&blocks).unwrap();
-        assert!((got.trolley_velocity - -2.345).abs() < 1e-12);
-        assert!((got.cable_length - 31.337).abs() < 1e-9);
-        assert_eq!(got.mass, 40_750.0);
-        assert!((got.sway_angle.unwrap() - -0.052).abs() < 1e-12);
-        assert!((got.operator_acceleration - 0.25).abs() < 1e-12);
+        let v = |s| got.number(s);
+        assert!((v(Signal::TrolleyVelocity) - -2.345).abs() < 1e-12);
+        assert!((v(Signal::CableLength) - 31.337).abs() < 1e-9);
+        assert_eq!(v(Signal::Mass), 40_750.0);
+        assert!((v(Signal::SwayAngle) - -0.052).abs() < 1e-12);
+        assert!((v(Signal::OperatorAcceleration) - 0.25).abs() < 1e-12);
         assert_eq!(
-            (got.plc_heartbeat, got.control_word),
+            (got.word(Signal::PlcHeartbeat), got.control_word()),
             (17, ControlWord(ControlWord::ENABLE))
         );
 
         // No reading: the server writes the sentinel 0x8000, the client decodes NaN (the
         // daemon, not the decoder, decides that the sensor has nothing to say).
-        c.encode_inputs_into(
-            &PlcInputs {
-                sway_angle: None,
-                ..inputs
-            },
-            &mut image,
-        )
-        .unwrap();
-        assert_eq!(
-            image.read_words(7, RegisterKind::Input, 311, 1),
-            Some(&[0x8000][..])
-        );
-        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
-        assert!(c
-            .decode_inputs(&blocks)
-            .unwrap()
-            .sway_angle
-            .unwrap()
-            .is_nan());
-        // Not in the retrofit map: the positioning signals decode as absent.
+        c.encode_inputs_into(&inputs.with(Signal::SwayAngle, None), &mut image)
+            .unwrap();
+        assert_eq!(regs(&image, 7, Input, 311, 1), [0x8000]);
+        let blocks = read_all(&c, &image);
         let got = c.decode_inputs(&blocks).unwrap();
+        assert!(got.number(Signal::SwayAngle).is_nan());
+        // Not in the retrofit map: the positioning signals decode as absent.
         assert_eq!(
-            (got.target_position, got.hoist_target, got.hoist_speed),
+            (
+                got.optional(Signal::TargetPosition),
+                got.optional(Signal::HoistTarget),
+                got.optional(Signal::HoistSpeed)
+            ),
             (None, None, None)
         );
 
         // Outputs: a mass too big for u16*10 is refused on the server side, a too-high
         // frequency on the client side.
         assert!(matches!(
-            c.encode_inputs_into(
-                &PlcInputs {
-                    mass: 700_000.0,
-                    ..inputs
-                },
-                &mut image
-            ),
+            c.encode_inputs_into(&inputs.with(Signal::Mass, 700_000.0), &mut image),
             Err(EncodeError::OutOfRange {
                 signal: Signal::Mass,
                 ..
@@ -826,30 +764,22 @@ mod tests {
         }
         let c = Plan::new(&map).unwrap();
         let mut image = c.new_image();
-        c.encode_inputs_into(
-            &PlcInputs {
-                mass: 1000.0,
-                ..PlcInputs::default()
-            },
-            &mut image,
-        )
-        .unwrap();
+        c.encode_inputs_into(&PlcInputs::default().with(Signal::Mass, 1000.0), &mut image)
+            .unwrap();
         image.write_words(7, RegisterKind::Input, 310, &[0xFFFF]);
-        let blocks: Vec<Block> = c.reads().iter().map(|r| image.read(r).unwrap()).collect();
-        assert!(c.decode_inputs(&blocks).unwrap().mass.is_nan());
+        let blocks = read_all(&c, &image);
+        assert!(c
+            .decode_inputs(&blocks)
+            .unwrap()
+            .number(Signal::Mass)
+            .is_nan());
         // And the server writes a NaN mass as that sentinel.
         c.encode_inputs_into(
-            &PlcInputs {
-                mass: f64::NAN,
-                ..PlcInputs::default()
-            },
+            &PlcInputs::default().with(Signal::Mass, f64::NAN),
             &mut image,
         )
         .unwrap();
-        assert_eq!(
-            image.read_words(7, RegisterKind::Input, 310, 1),
-            Some(&[0xFFFF][..])
-        );
+        assert_eq!(regs(&image, 7, Input, 310, 1), [0xFFFF]);
     }
 
     #[test]

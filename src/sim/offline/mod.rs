@@ -1,6 +1,9 @@
 //! Offline evaluation: the closed-loop runner that puts a controller in the loop with the
-//! plant, the score of a run, and the controller variants compared by `antisway simulate`.
+//! plant, the score of a run, the controller variants compared by `antisway simulate`, and
+//! the deterministic harness that runs the daemon's cycle core against the simulated PLC
+//! in virtual time.
 
 pub mod closed_loop;
+pub mod harness;
 pub mod score;
 pub mod variant;

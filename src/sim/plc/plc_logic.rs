@@ -202,11 +202,9 @@ impl PlcLogic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use StatusWord as W;
 
     const ENABLE: ControlWord = ControlWord(ControlWord::ENABLE);
-    const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
-    const STATUS_SHADOW: u16 = StatusWord::SHADOW;
-    const STATUS_FAULT: u16 = StatusWord::FAULT;
 
     fn out(cmd: f64, hb: u16, status: u16) -> PlcOutputs {
         PlcOutputs {
@@ -221,11 +219,11 @@ mod tests {
     #[test]
     fn live_active_daemon_drives() {
         let mut l = PlcLogic::new(0.1, 1.0);
-        let d = l.scan(0.0, &out(0.3, 7, STATUS_ACTIVE), ENABLE, -0.5);
+        let d = l.scan(0.0, &out(0.3, 7, W::ACTIVE), ENABLE, -0.5);
         assert_eq!(d.source, DriveSource::Operator);
         assert_eq!(d.reasons, fallback::NO_HEARTBEAT);
         assert_eq!(d.command, -0.5);
-        let d = l.scan(0.01, &out(0.3, 8, STATUS_ACTIVE), ENABLE, -0.5);
+        let d = l.scan(0.01, &out(0.3, 8, W::ACTIVE), ENABLE, -0.5);
         assert_eq!(
             (d.source, d.command, d.reasons),
             (DriveSource::Daemon, 0.3, 0)
@@ -245,7 +243,7 @@ mod tests {
             if t < 0.05 {
                 hb = hb.wrapping_add(1);
             }
-            let d = l.scan(t, &out(0.2, hb, STATUS_ACTIVE), ENABLE, 0.0);
+            let d = l.scan(t, &out(0.2, hb, W::ACTIVE), ENABLE, 0.0);
             if t > 0.005 && t < 0.15 {
                 assert_eq!(d.source, DriveSource::Daemon, "t = {t}");
             }
@@ -262,12 +260,7 @@ mod tests {
         assert!((l.source_since() - 0.15).abs() < 1e-9);
         assert_eq!(l.last_heartbeat_change(), Some(0.04));
         // A new beat takes the drive back.
-        let d = l.scan(
-            0.41,
-            &out(0.2, hb.wrapping_add(1), STATUS_ACTIVE),
-            ENABLE,
-            0.0,
-        );
+        let d = l.scan(0.41, &out(0.2, hb.wrapping_add(1), W::ACTIVE), ENABLE, 0.0);
         assert_eq!(d.source, DriveSource::Daemon);
         assert_eq!(l.handovers(), 2);
     }
@@ -275,8 +268,8 @@ mod tests {
     #[test]
     fn heartbeat_wraps_around() {
         let mut l = PlcLogic::new(0.1, 1.0);
-        l.scan(0.0, &out(0.1, u16::MAX, STATUS_ACTIVE), ENABLE, 0.0);
-        let d = l.scan(0.01, &out(0.1, 0, STATUS_ACTIVE), ENABLE, 0.0);
+        l.scan(0.0, &out(0.1, u16::MAX, W::ACTIVE), ENABLE, 0.0);
+        let d = l.scan(0.01, &out(0.1, 0, W::ACTIVE), ENABLE, 0.0);
         assert_eq!(d.source, DriveSource::Daemon);
     }
 
@@ -285,23 +278,18 @@ mod tests {
         const E: u16 = ControlWord::ENABLE;
         let cases: [(f64, u16, u16, u16); 8] = [
             (0.2, 0, E, fallback::NOT_ACTIVE),
-            (0.2, STATUS_SHADOW, E, fallback::NOT_ACTIVE),
-            (0.2, STATUS_ACTIVE | STATUS_FAULT, E, fallback::FAULT),
-            (0.2, STATUS_ACTIVE, 0, fallback::NOT_REQUESTED),
+            (0.2, W::SHADOW, E, fallback::NOT_ACTIVE),
+            (0.2, W::ACTIVE | W::FAULT, E, fallback::FAULT),
+            (0.2, W::ACTIVE, 0, fallback::NOT_REQUESTED),
             (
                 0.2,
-                STATUS_ACTIVE,
+                W::ACTIVE,
                 E | ControlWord::SHADOW,
                 fallback::NOT_REQUESTED,
             ),
-            (f64::NAN, STATUS_ACTIVE, E, fallback::COMMAND_NOT_FINITE),
-            (
-                f64::INFINITY,
-                STATUS_ACTIVE,
-                E,
-                fallback::COMMAND_NOT_FINITE,
-            ),
-            (1.5, STATUS_ACTIVE, E, fallback::COMMAND_OUT_OF_RANGE),
+            (f64::NAN, W::ACTIVE, E, fallback::COMMAND_NOT_FINITE),
+            (f64::INFINITY, W::ACTIVE, E, fallback::COMMAND_NOT_FINITE),
+            (1.5, W::ACTIVE, E, fallback::COMMAND_OUT_OF_RANGE),
         ];
         for (cmd, status, cw, reason) in cases {
             let cw = ControlWord(cw);
@@ -314,10 +302,9 @@ mod tests {
         }
         // Exactly at the limit is accepted.
         let mut l = PlcLogic::new(0.1, 1.0);
-        l.scan(0.0, &out(-1.0, 1, STATUS_ACTIVE), ENABLE, 0.0);
+        l.scan(0.0, &out(-1.0, 1, W::ACTIVE), ENABLE, 0.0);
         assert_eq!(
-            l.scan(0.01, &out(-1.0, 2, STATUS_ACTIVE), ENABLE, 0.0)
-                .command,
+            l.scan(0.01, &out(-1.0, 2, W::ACTIVE), ENABLE, 0.0).command,
             -1.0
         );
     }
@@ -331,7 +318,7 @@ mod tests {
         l.scan(0.0, &out(0.4, 1, 0), cw, 0.15);
         let d = l.scan(0.01, &out(0.4, 2, 0), cw, 0.15);
         assert_eq!((d.source, d.command), (DriveSource::Operator, 0.15));
-        let d = l.scan(0.02, &out(0.4, 3, STATUS_ACTIVE), cw, 0.15);
+        let d = l.scan(0.02, &out(0.4, 3, W::ACTIVE), cw, 0.15);
         assert_eq!((d.source, d.command), (DriveSource::Daemon, 0.4));
     }
 

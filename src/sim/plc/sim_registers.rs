@@ -48,8 +48,6 @@ pub mod faults {
     pub const FREEZE_INPUTS: u16 = 1 << 2;
     /// The cable-length register reads NaN (or the map's sentinel).
     pub const CABLE_NAN: u16 = 1 << 3;
-    /// The load-cell register reads NaN (or the map's sentinel).
-    pub const MASS_NAN: u16 = 1 << 4;
 }
 
 /// What the truth block carries.

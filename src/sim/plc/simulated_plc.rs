@@ -7,7 +7,7 @@
 //! lock around the image, and calls [`SimulatedPlc::scan`] / [`SimulatedPlc::physics_step`].
 
 use crate::plc::RegisterMap;
-use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind};
+use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
 
 use super::error::SimError;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
@@ -304,22 +304,26 @@ impl SimulatedPlc {
             }
             let injected = |bit: u16, v: f64| if self.faults & bit != 0 { f64::NAN } else { v };
             // No value for a missing reading: NaN in an f32 register, else the sentinel.
-            let inputs = PlcInputs {
-                trolley_position: m.trolley_position,
-                trolley_velocity: m.trolley_velocity,
-                cable_length: injected(faults::CABLE_NAN, m.cable_length),
-                mass: injected(faults::MASS_NAN, m.mass),
-                sway_angle: Some(match m.sway_angle {
-                    Some(a) => injected(faults::SENSOR_ABSENT, a),
-                    None => f64::NAN,
-                }),
-                operator_acceleration: operator,
-                plc_heartbeat: self.plc_heartbeat,
-                control_word,
-                target_position: Some(m.target_position.unwrap_or(f64::NAN)),
-                hoist_target: Some(m.hoist_target.unwrap_or(f64::NAN)),
-                hoist_speed: Some(m.hoist_speed.unwrap_or(f64::NAN)),
+            let nan_if_none = |v: Option<f64>| v.unwrap_or(f64::NAN);
+            let sway = match m.sway_angle {
+                Some(a) => injected(faults::SENSOR_ABSENT, a),
+                None => f64::NAN,
             };
+            let inputs = PlcInputs::default()
+                .with(Signal::TrolleyPosition, m.trolley_position)
+                .with(Signal::TrolleyVelocity, m.trolley_velocity)
+                .with(
+                    Signal::CableLength,
+                    injected(faults::CABLE_NAN, m.cable_length),
+                )
+                .with(Signal::Mass, m.mass)
+                .with(Signal::SwayAngle, sway)
+                .with(Signal::OperatorAcceleration, operator)
+                .with(Signal::PlcHeartbeat, self.plc_heartbeat)
+                .with(Signal::ControlWord, control_word)
+                .with(Signal::TargetPosition, nan_if_none(m.target_position))
+                .with(Signal::HoistTarget, nan_if_none(m.hoist_target))
+                .with(Signal::HoistSpeed, nan_if_none(m.hoist_speed));
             if let Err(e) = self.plan.encode_inputs_into(&inputs, image) {
                 self.encode_errors += 1;
                 if self.encode_errors == 1 {
@@ -392,10 +396,8 @@ impl SimulatedPlc {
 mod tests {
     use super::*;
     use crate::plc::value::{u32_from_wire, u32_to_wire};
-    use crate::plc::{StatusWord, WordOrder};
+    use crate::plc::{StatusWord as W, WordOrder};
     use crate::sim::plc_logic::fallback;
-
-    const STATUS_ACTIVE: u16 = StatusWord::ACTIVE;
 
     fn f32_at(image: &RegisterImage, kind: RegisterKind, a: u16) -> f32 {
         let w = image.read_words(1, kind, a, 2).unwrap();
@@ -453,7 +455,7 @@ mod tests {
         // 1 s of a live daemon commanding 0.2 m/s^2 every 10 ms.
         for _ in 0..100 {
             hb += 1;
-            write_daemon(&mut image, 0.2, hb, STATUS_ACTIVE);
+            write_daemon(&mut image, 0.2, hb, W::ACTIVE);
             plc.run_for(0.01, &mut image);
         }
         let s = plc.snapshot();

@@ -1,0 +1,240 @@
+//! A deterministic harness: the daemon's [`CycleCore`] and the [`SimulatedPlc`] exchanging
+//! one register image in virtual time. No sockets, no clocks: each daemon cycle advances
+//! the plant (and its PLC scans) to the cycle's time, reads the input spans of the plan
+//! from the image, steps the core, and applies its write blocks to the image, exactly the
+//! bytes the Modbus path would carry. The same run gives the same registers every time,
+//! so the PLC contract can be tested to the cycle, in milliseconds.
+//!
+//! Beside what the simulator's own panel offers (control word, fault injection), a test
+//! can make the PLC send any value ([`Harness::force`]) and cut the link
+//! ([`Harness::set_link_up`]).
+
+use thiserror::Error;
+
+use crate::control::ControlError;
+use crate::daemon::core::{CycleCore, CycleReport};
+use crate::daemon::publish::count_cycle;
+use crate::daemon::DaemonFault;
+use crate::plc::{Block, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal, Value};
+use crate::settings::Settings;
+use crate::sim::plant::scenario::Scenario;
+use crate::sim::plc::error::SimError;
+use crate::sim::plc::simulated_plc::{SimSnapshot, SimulatedPlc};
+use crate::telemetry::Metrics;
+
+/// The harness could not be built.
+#[derive(Debug, Error)]
+pub enum HarnessError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("controller: {0}")]
+    Controller(#[from] ControlError),
+}
+
+/// The daemon and the simulated PLC in one process, in virtual time.
+#[derive(Debug)]
+pub struct Harness {
+    core: CycleCore,
+    plc: SimulatedPlc,
+    image: RegisterImage,
+    plan: Plan,
+    /// Daemon cycle period [s of crane time].
+    period: f64,
+    /// Cycles run so far.
+    cycles: u64,
+    forced: Vec<(Signal, Value)>,
+    link_up: bool,
+    /// How long after its read the daemon writes [s] (the request round trip).
+    latency: f64,
+    metrics: Option<Metrics>,
+}
+
+impl Harness {
+    /// The daemon as configured by `settings`, against the simulated PLC of its `[sim]`
+    /// section (scenario and `[crane]` overrides included), on the settings' register map.
+    /// `cycle.time_scale` must be 1 (virtual time is crane time).
+    pub fn new(settings: &Settings) -> Result<Self, HarnessError> {
+        let sim = settings.sim_config();
+        let scenario = sim.scenario()?;
+        Self::with_scenario(settings, &scenario)
+    }
+
+    /// As [`Harness::new`], with this scenario (its `[sim]` overrides already applied).
+    pub fn with_scenario(settings: &Settings, scenario: &Scenario) -> Result<Self, HarnessError> {
+        let map = &settings.plc.map;
+        let plc = SimulatedPlc::new(scenario, map, &settings.sim)?;
+        let mut plc = plc;
+        let plan = Plan::new(map).map_err(SimError::from)?;
+        let mut image = plc.new_image();
+        // The PLC scans once at power-on, before any client can read (as the server does).
+        plc.scan(&mut image);
+        Ok(Self {
+            core: CycleCore::new(settings)?,
+            plc,
+            image,
+            plan,
+            period: settings.cycle.period_ms / 1000.0,
+            cycles: 0,
+            forced: Vec::new(),
+            link_up: true,
+            latency: 0.001,
+            metrics: None,
+        })
+    }
+
+    /// Count faults and invalid inputs into `metrics` as the daemon does.
+    #[must_use]
+    pub fn with_metrics(mut self, metrics: Metrics) -> Self {
+        self.metrics = Some(metrics);
+        self
+    }
+
+    /// The metrics, if counted.
+    pub fn metrics(&self) -> Option<&Metrics> {
+        self.metrics.as_ref()
+    }
+
+    /// Virtual time of the next daemon cycle [s].
+    pub fn time(&self) -> f64 {
+        self.cycles as f64 * self.period
+    }
+
+    /// The simulated PLC after its last scan.
+    pub fn snapshot(&self) -> SimSnapshot {
+        self.plc.snapshot()
+    }
+
+    /// The register image both sides share.
+    pub fn image(&self) -> &RegisterImage {
+        &self.image
+    }
+
+    /// What the daemon last wrote, as the PLC reads it.
+    pub fn written(&self) -> Option<PlcOutputs> {
+        self.plan.decode_outputs_from(&self.image).ok()
+    }
+
+    /// The PLC control word on the simulator's panel (bit 0 enable, bit 1 shadow).
+    pub fn set_control_word(&mut self, word: u16) {
+        self.write_panel(0, word);
+    }
+
+    /// The simulator's fault-injection bits (`sim_registers::faults`).
+    pub fn set_faults(&mut self, bits: u16) {
+        self.write_panel(1, bits);
+    }
+
+    fn write_panel(&mut self, offset: u32, value: u16) {
+        let p = self.plc.layout().panel;
+        let address = u16::try_from(p.start + offset).unwrap_or(u16::MAX);
+        self.image
+            .write_words(p.unit_id, RegisterKind::Holding, address, &[value]);
+    }
+
+    /// From the next PLC scan on, the PLC sends `value` for `signal` whatever the plant
+    /// says (a broken sensor, a PLC program bug).
+    pub fn force(&mut self, signal: Signal, value: Value) {
+        self.release(signal);
+        self.forced.push((signal, value));
+    }
+
+    /// The PLC sends the plant's value for `signal` again.
+    pub fn release(&mut self, signal: Signal) {
+        self.forced.retain(|(s, _)| *s != signal);
+    }
+
+    /// A link that is down fails every read and write (PLC unreachable) until it is up.
+    pub fn set_link_up(&mut self, up: bool) {
+        self.link_up = up;
+    }
+
+    /// Runs one daemon cycle: the plant up to the cycle's time, read, step, write.
+    pub fn cycle(&mut self) -> CycleReport {
+        let now = self.time();
+        self.advance_plant_to(now);
+        let read = self.read().map(|inputs| (inputs, now));
+        let report = self.core.step(read, now + self.latency);
+        if self.link_up {
+            if let Ok(blocks) = self.plan.encode_outputs(&report.outputs) {
+                for block in &blocks {
+                    self.image.apply(block);
+                }
+            }
+        }
+        if let Some(m) = &self.metrics {
+            count_cycle(m, &report);
+        }
+        self.cycles += 1;
+        report
+    }
+
+    /// Runs `seconds` of daemon cycles; returns every report.
+    pub fn run(&mut self, seconds: f64) -> Vec<CycleReport> {
+        let n = (seconds / self.period).round().max(0.0) as usize;
+        (0..n).map(|_| self.cycle()).collect()
+    }
+
+    /// Runs cycles until `done` holds for a report (at most `seconds`); returns that
+    /// report and the virtual time it was produced at.
+    pub fn run_until(
+        &mut self,
+        seconds: f64,
+        mut done: impl FnMut(&CycleReport) -> bool,
+    ) -> Option<(CycleReport, f64)> {
+        let n = (seconds / self.period).round().max(0.0) as usize;
+        for _ in 0..n {
+            let t = self.time();
+            let r = self.cycle();
+            if done(&r) {
+                return Some((r, t));
+            }
+        }
+        None
+    }
+
+    fn advance_plant_to(&mut self, t: f64) {
+        let half = 0.5 * self.plc.physics_step();
+        while self.plc.time() < t - half {
+            if self.plc.scan_due() {
+                self.plc.scan(&mut self.image);
+                self.apply_forced();
+            }
+            self.plc.physics_step_once();
+        }
+    }
+
+    /// Rewrites the forced signals into the image, the way the PLC would encode them.
+    fn apply_forced(&mut self) {
+        if self.forced.is_empty() {
+            return;
+        }
+        if let Ok(mut inputs) = self.decode() {
+            for &(s, v) in &self.forced {
+                inputs.set(s, v);
+            }
+            // A value the map's type cannot carry is simply not written (as on a real PLC,
+            // the register keeps its last value).
+            let _ = self.plan.encode_inputs_into(&inputs, &mut self.image);
+        }
+    }
+
+    fn decode(&self) -> Result<PlcInputs, DaemonFault> {
+        let blocks: Option<Vec<Block>> = self
+            .plan
+            .reads()
+            .iter()
+            .map(|r| self.image.read(r))
+            .collect();
+        let blocks = blocks.ok_or(DaemonFault::PlcException)?;
+        self.plan
+            .decode_inputs(&blocks)
+            .map_err(|_| DaemonFault::PlcProtocol)
+    }
+
+    fn read(&self) -> Result<PlcInputs, DaemonFault> {
+        if !self.link_up {
+            return Err(DaemonFault::PlcUnreachable);
+        }
+        self.decode()
+    }
+}

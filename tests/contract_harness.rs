@@ -1,0 +1,369 @@
+//! The PLC contract, cycle by cycle, in the deterministic harness: the daemon's cycle core
+//! and the simulated PLC exchanging one register image in virtual time (no sockets, no
+//! clocks; `sim::offline::harness`). Every number here is exact and repeatable; the
+//! loopback tests (`daemon_contract.rs`, `daemon_sim.rs`) keep the network paths.
+
+use antisway::control::mass_filter::MAX_HELD_SAMPLES;
+use antisway::control::Mode;
+use antisway::daemon::core::CycleReport;
+use antisway::daemon::publish::daemon_metrics;
+use antisway::daemon::DaemonFault;
+use antisway::plc::{Signal, StatusWord, Value};
+use antisway::settings::Settings;
+use antisway::sim::offline::harness::Harness;
+use antisway::sim::plc_logic::DriveSource;
+use antisway::sim::sim_registers::faults;
+use antisway::telemetry::Metrics;
+
+const DEMAND: f64 = 0.3;
+const ENABLE: u16 = 0b01;
+const SHADOW_REQUEST: u16 = 0b10;
+
+/// The daemon with its defaults (10 ms cycle, 20 recovery cycles, 500 ms heartbeat
+/// timeout) against a parked simulated crane whose operator demands 0.3 m/s^2, with the
+/// PLC's control word `control_word` from the start.
+fn harness(control_word: u16) -> Harness {
+    let mut s = Settings::default();
+    s.sim.operator_demand = Some(DEMAND);
+    s.sim.control_word = control_word;
+    let metrics = daemon_metrics(std::time::Duration::from_millis(10)).unwrap();
+    Harness::new(&s).unwrap().with_metrics(metrics)
+}
+
+/// The demand as the f32 register carries it.
+fn demand() -> f64 {
+    f64::from(DEMAND as f32)
+}
+
+fn status(r: &CycleReport) -> StatusWord {
+    r.outputs.status_word
+}
+
+fn active(h: &mut Harness) -> f64 {
+    let (_, t) = h
+        .run_until(5.0, |r| status(r).has(StatusWord::ACTIVE))
+        .expect("never ACTIVE");
+    t
+}
+
+/// `antisway_faults_total{reason}` as the harness counted it.
+fn faults(h: &Harness, reason: &str) -> f64 {
+    counter(h, &format!("antisway_faults_total{{reason=\"{reason}\"}}"))
+}
+
+/// `antisway_invalid_inputs_total{signal}` as the harness counted it.
+fn invalid(h: &Harness, signal: Signal) -> f64 {
+    counter(
+        h,
+        &format!("antisway_invalid_inputs_total{{signal=\"{signal}\"}}"),
+    )
+}
+
+fn counter(h: &Harness, series: &str) -> f64 {
+    let m: &Metrics = h.metrics().expect("the harness counts");
+    m.encode()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .find_map(|l| {
+            let (name, v) = l.rsplit_once(' ')?;
+            (name == series).then(|| v.parse().ok()).flatten()
+        })
+        .unwrap_or_else(|| panic!("no series {series}"))
+}
+
+#[test]
+fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
+    let mut h = harness(0);
+    // OFF: no mode bits, command = the operator demand exactly, the PLC drives.
+    let r = h.run(0.5).pop().unwrap();
+    assert_eq!(r.mode, Mode::Off);
+    assert_eq!(status(&r).bits() & 0b111, 0, "{:?}", status(&r));
+    assert_eq!(r.outputs.acceleration_command, demand());
+    assert_eq!(h.written().unwrap().acceleration_command, demand());
+
+    // SHADOW: bit 1 within two cycles of the request, command still exactly the demand,
+    // the Eq. 47 frequency published, the PLC keeps driving from the operator.
+    h.set_control_word(SHADOW_REQUEST);
+    let (r, _) = h
+        .run_until(0.05, |r| status(r).has(StatusWord::SHADOW))
+        .expect("no SHADOW");
+    assert!(!status(&r).has(StatusWord::ACTIVE));
+    for r in h.run(0.5) {
+        assert_eq!(r.outputs.acceleration_command, demand(), "SHADOW = demand");
+        assert_eq!(r.mode, Mode::Shadow);
+    }
+    let i = r.inputs.unwrap();
+    let p = antisway::model::CraneParams::default();
+    let eq47 =
+        antisway::model::elastic_omega_sq(&p, i.cable_length, r.controller.unwrap().filtered_mass)
+            .sqrt()
+            / std::f64::consts::TAU;
+    let f = h.written().unwrap().frequency_hz;
+    assert!(
+        (f - eq47).abs() / eq47 < 1e-3,
+        "frequency {f} vs Eq. 47 {eq47}"
+    );
+    assert_eq!(h.snapshot().source, DriveSource::Operator);
+
+    // ACTIVE: bit 0, the command is the controller's and within the 1 m/s^2 limit, and the
+    // PLC hands the drive over.
+    h.set_control_word(ENABLE);
+    active(&mut h);
+    for r in h.run(1.0) {
+        let c = r.outputs.acceleration_command;
+        assert!(c.is_finite() && c.abs() <= 1.0, "command {c}");
+        assert!(status(&r).has(StatusWord::ACTIVE));
+    }
+    assert_eq!(h.snapshot().source, DriveSource::Daemon);
+
+    // Back to OFF after the bumpless transfer-out (1 s): the demand again, exactly.
+    h.set_control_word(0);
+    let (_, t0) = h.run_until(0.05, |_| true).unwrap();
+    let (_, t1) = h
+        .run_until(3.0, |r| status(r).bits() & 0b11 == 0)
+        .expect("never OFF");
+    assert!(
+        t1 - t0 > 0.9 && t1 - t0 < 1.1,
+        "transfer-out took {}",
+        t1 - t0
+    );
+    let r = h.run(0.05).pop().unwrap();
+    assert_eq!(r.outputs.acceleration_command, demand());
+    assert_eq!(h.snapshot().source, DriveSource::Operator);
+}
+
+#[test]
+fn a_frozen_plc_heartbeat_faults_after_its_timeout_and_recovers_with_hysteresis() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(0.5);
+    // The last change the daemon sees is the read one cycle before the freeze: FAULT on
+    // the first read more than 500 ms after it.
+    h.set_faults(faults::FREEZE_HEARTBEAT);
+    let frozen_at = h.time();
+    let (r, t) = h.run_until(2.0, |r| r.fault.is_some()).expect("no FAULT");
+    assert_eq!(r.fault, Some(DaemonFault::HeartbeatFrozen));
+    let after = t - frozen_at;
+    assert!(
+        (0.49..=0.51).contains(&after),
+        "tripped {after} s after the freeze"
+    );
+    let w = status(&r);
+    assert!(w.has(StatusWord::FAULT | StatusWord::STALE_INPUT));
+    assert!(!w.has(StatusWord::ACTIVE));
+    assert_eq!(
+        r.outputs.acceleration_command, 0.0,
+        "a frozen PLC's demand is stale"
+    );
+    let hb = r.outputs.daemon_heartbeat;
+    let reports = h.run(0.1);
+    let last = reports.last().unwrap();
+    assert_eq!(
+        last.outputs.daemon_heartbeat,
+        hb.wrapping_add(10),
+        "keeps counting"
+    );
+    let frozen_cycles = 1 + reports
+        .iter()
+        .filter(|r| r.fault == Some(DaemonFault::HeartbeatFrozen))
+        .count();
+    assert_eq!(frozen_cycles, 11);
+    // Thawed: the first good cycle and 18 more stay in FAULT (bypass = demand); the 20th
+    // good cycle recovers, and the controller (kept tracking with the request masked until
+    // then) is ACTIVE from the next cycle on.
+    h.set_faults(0);
+    let (_, back) = h.run_until(1.0, |r| r.fault.is_none()).unwrap();
+    let reports = h.run(0.18);
+    assert!(reports.iter().all(|r| r.mode == Mode::Fault));
+    assert!(reports
+        .iter()
+        .all(|r| r.outputs.acceleration_command == demand()));
+    let t = active(&mut h);
+    assert!(
+        (t - back - 0.2).abs() < 1e-9,
+        "ACTIVE {} s after the first good cycle",
+        t - back
+    );
+    assert_eq!(faults(&h, "plc_heartbeat_frozen"), 1.0, "one transition");
+    assert_eq!(
+        invalid(&h, Signal::PlcHeartbeat),
+        frozen_cycles as f64,
+        "one count per frozen cycle"
+    );
+}
+
+/// A value the daemon rejects puts it in FAULT at once, and bypass writes the operator
+/// demand of the same read, exactly: not 0, not NaN.
+#[test]
+fn a_bad_value_bypasses_with_the_operator_demand_of_the_same_read() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(1.0);
+    h.force(Signal::CableLength, Value::Number(f64::NAN));
+    let (r, _) = h.run_until(0.05, |r| r.fault.is_some()).unwrap();
+    assert_eq!(
+        r.fault,
+        Some(DaemonFault::InvalidInput(Signal::CableLength))
+    );
+    for r in h.run(0.3) {
+        assert_eq!(r.outputs.acceleration_command, demand());
+        let w = status(&r);
+        assert!(w.has(StatusWord::FAULT | StatusWord::INVALID_INPUT) && !w.has(StatusWord::ACTIVE));
+    }
+    assert_eq!(h.written().unwrap().acceleration_command, demand());
+    // Once the PLC sees ACTIVE cleared it drives from the operator.
+    assert_eq!(h.snapshot().source, DriveSource::Operator);
+    // A bad demand itself has nothing to copy: 0.
+    h.release(Signal::CableLength);
+    h.force(Signal::OperatorAcceleration, Value::Number(f64::INFINITY));
+    for r in h.run(0.1) {
+        assert_eq!(
+            r.fault,
+            Some(DaemonFault::InvalidInput(Signal::OperatorAcceleration))
+        );
+        assert_eq!(r.outputs.acceleration_command, 0.0);
+    }
+    h.release(Signal::OperatorAcceleration);
+    active(&mut h);
+    // Two transitions: into FAULT (cable length), then to a new reason (the demand).
+    assert_eq!(faults(&h, "invalid_input"), 2.0);
+    assert_eq!(
+        invalid(&h, Signal::CableLength),
+        31.0,
+        "counted every cycle: the first faulted one and the 30 after it"
+    );
+}
+
+/// A mapped sway sensor that sends NaN (the register, or the map's sentinel) is dropped
+/// for the cycle: status bit 8 and the sensorless estimate, no FAULT, still ACTIVE.
+#[test]
+fn a_nan_sway_reading_sets_bit_8_and_keeps_active() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(1.0);
+    h.force(Signal::SwayAngle, Value::Number(f64::NAN));
+    h.run(0.02);
+    for r in h.run(0.5) {
+        let w = status(&r);
+        assert!(
+            w.has(StatusWord::ACTIVE | StatusWord::SWAY_SENSOR_REJECTED),
+            "{w:?}"
+        );
+        assert!(
+            w.has(StatusWord::SENSORLESS) && !w.has(StatusWord::FAULT),
+            "{w:?}"
+        );
+        assert_eq!(r.fault, None);
+    }
+    h.release(Signal::SwayAngle);
+    h.run(0.02);
+    let r = h.run(0.01).pop().unwrap();
+    assert!(!status(&r).has(StatusWord::SWAY_SENSOR_REJECTED));
+    assert!(invalid(&h, Signal::SwayAngle) >= 50.0);
+    // The simulator's own "sensor absent" injection is the same thing on the wire.
+    h.set_faults(faults::SENSOR_ABSENT);
+    h.run(0.02);
+    assert!(status(&h.cycle()).has(StatusWord::SWAY_SENSOR_REJECTED));
+}
+
+/// The load cell's hold: a NaN mass keeps the last good value for exactly
+/// MAX_HELD_SAMPLES controller steps (status bit 12, still ACTIVE), then FAULT invalid
+/// input: mass, with bypass = the demand.
+#[test]
+fn a_nan_mass_is_held_for_a_bounded_time_then_faults() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(1.0);
+    h.force(Signal::Mass, Value::Number(f64::NAN));
+    h.run_until(0.05, |r| status(r).has(StatusWord::MASS_HELD))
+        .expect("the hold never started");
+    let mut held = 1;
+    let fault = loop {
+        let r = h.cycle();
+        if r.fault.is_some() {
+            break r;
+        }
+        assert!(status(&r).has(StatusWord::MASS_HELD | StatusWord::ACTIVE));
+        held += 1;
+        assert!(
+            held <= MAX_HELD_SAMPLES,
+            "held for more than {MAX_HELD_SAMPLES} cycles"
+        );
+    };
+    assert_eq!(held, MAX_HELD_SAMPLES);
+    assert_eq!(fault.fault, Some(DaemonFault::InvalidInput(Signal::Mass)));
+    let w = status(&fault);
+    assert!(w.has(StatusWord::FAULT | StatusWord::INVALID_INPUT));
+    assert!(!w.has(StatusWord::MASS_HELD) && !w.has(StatusWord::ACTIVE));
+    for r in h.run(0.2) {
+        assert_eq!(r.outputs.acceleration_command, demand());
+    }
+    h.release(Signal::Mass);
+    active(&mut h);
+    assert_eq!(faults(&h, "invalid_input"), 1.0);
+    assert!(invalid(&h, Signal::Mass) >= 30.0);
+}
+
+/// The PLC's side of a lost link: no more writes, so its watchdog hands the drive back to
+/// the operator within watchdog + one scan; the daemon bypasses and recovers.
+#[test]
+fn a_lost_link_hands_the_drive_back_within_the_watchdog() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(1.0);
+    assert_eq!(h.snapshot().source, DriveSource::Daemon);
+    h.set_link_up(false);
+    let cut = h.time();
+    let r = h.cycle();
+    assert_eq!(r.fault, Some(DaemonFault::PlcUnreachable));
+    assert_eq!(
+        r.outputs.acceleration_command, 0.0,
+        "no read, nothing to copy"
+    );
+    let mut back = None;
+    for _ in 0..30 {
+        h.cycle();
+        if back.is_none() && h.snapshot().source == DriveSource::Operator {
+            back = Some(h.snapshot().source_since - cut);
+        }
+    }
+    let back = back.expect("the PLC kept forwarding a dead daemon");
+    assert!(back > 0.1 && back <= 0.12, "handed back after {back} s");
+    h.set_link_up(true);
+    active(&mut h);
+    h.run(0.1);
+    assert_eq!(h.snapshot().source, DriveSource::Daemon);
+}
+
+/// The positioning signals on the wire: registers 14/16/18 and control word bit 2 reach
+/// the controller inputs; NaN means none / unknown and never faults.
+#[test]
+fn positioning_signals_reach_the_controller_and_nan_means_none() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    let r = h.cycle();
+    let i = r.inputs.unwrap();
+    assert_eq!(
+        (
+            i.positioning,
+            i.target_position,
+            i.hoist_target,
+            i.hoist_speed
+        ),
+        (false, None, None, None),
+        "the parked crane's program has no target"
+    );
+    h.force(Signal::TargetPosition, Value::Number(40.0));
+    h.force(Signal::HoistTarget, Value::Number(12.5));
+    h.force(Signal::HoistSpeed, Value::Number(f64::NAN));
+    h.force(Signal::ControlWord, Value::Word(ENABLE | 0b100));
+    h.run(0.02);
+    let r = h.cycle();
+    let i = r.inputs.unwrap();
+    assert!(i.positioning && i.enable);
+    assert_eq!(
+        (i.target_position, i.hoist_target, i.hoist_speed),
+        (Some(40.0), Some(12.5), None)
+    );
+    assert_eq!(r.fault, None);
+}
