@@ -12,6 +12,7 @@ use antisway::plc::{Signal, StatusWord, Value};
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::plc_logic::DriveSource;
+use antisway::sim::score::{compute, Sample, ScoreSpec};
 use antisway::sim::sim_registers::faults;
 use antisway::telemetry::Metrics;
 
@@ -366,4 +367,90 @@ fn positioning_signals_reach_the_controller_and_nan_means_none() {
         (Some(40.0), Some(12.5), None)
     );
     assert_eq!(r.fault, None);
+}
+
+/// The standard 40 m move (50 t, 25 m of rope; `config/scenarios/grid_50t_25m.toml` with a
+/// 10 s pause first): residual sway (max |payload - trolley| from 5 s to 30 s after the
+/// trolley stops) with the daemon ACTIVE is >= 80% below the same move in bypass, the
+/// daemon driving the trolley through the simulated PLC's contract the whole move.
+#[test]
+fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/grid_50t_25m.toml"
+    );
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("wait = 1.0", "wait = 10.0");
+    let scenario = antisway::sim::Scenario::from_toml_str(&text, "standard move").unwrap();
+    let run = |control_word: u16| {
+        let mut s = Settings::default();
+        s.sim.control_word = control_word;
+        let scenario = antisway::sim::simulated_plc::apply_overrides(scenario.clone(), &s.sim);
+        let mut h = Harness::with_scenario(&s, &scenario).unwrap();
+        let (mut samples, mut daemon) = (Vec::new(), Vec::new());
+        while h.time() < 105.0 {
+            h.cycle();
+            let snap = h.snapshot();
+            let t = snap.truth;
+            samples.push(Sample {
+                t: snap.time,
+                trolley_position: t.trolley.position,
+                trolley_velocity: t.trolley.velocity,
+                command: snap.drive_command,
+                operator_acceleration: snap.operator_demand,
+                lateral_offset: t.lateral_offset,
+                sway_angle: t.sway_angle,
+                sway_angle_used: f64::NAN,
+                frequency_hz: f64::NAN,
+                cable_length: t.cable_length,
+                mass: t.mass,
+                operator_position: t.operator_position,
+            });
+            daemon.push(snap.source == DriveSource::Daemon);
+        }
+        let spec = ScoreSpec {
+            move_start: 10.0,
+            gust_end: None,
+            stop_speed: 0.05,
+            settle_band: 0.05,
+            // 40 m at up to 3 m/s and 0.5 m/s^2: 40/3 + 3/0.5
+            operator_move_time: 19.33,
+        };
+        (compute(&samples, &spec), samples, daemon)
+    };
+    let (b, _, _) = run(0);
+    let (c, samples, daemon) = run(ENABLE);
+    let moving = samples
+        .iter()
+        .zip(&daemon)
+        .filter(|(s, _)| s.t > 10.0 && s.t < c.stop_time);
+    let (n, by_daemon) = moving.fold((0, 0), |(n, k), (_, d)| (n + 1, k + usize::from(*d)));
+    eprintln!(
+        "standard move 50 t / 25 m: bypass peak {:.0} mm residual {:.0} mm (stop {:.2} s); \
+         daemon ACTIVE peak {:.0} mm residual {:.0} mm (stop {:.2} s, settle {:?} s, final \
+         error {:.3} m): {:.1}% lower; daemon drove {by_daemon}/{n} cycles",
+        b.peak_sway * 1e3,
+        b.residual_sway * 1e3,
+        b.stop_time,
+        c.peak_sway * 1e3,
+        c.residual_sway * 1e3,
+        c.stop_time,
+        c.settle_time,
+        c.final_position_error,
+        100.0 * (1.0 - c.residual_sway / b.residual_sway)
+    );
+    assert!(b.window_complete && c.window_complete, "runs too short");
+    assert!(
+        b.residual_sway > 1.0,
+        "bypass residual {} m",
+        b.residual_sway
+    );
+    assert_eq!(by_daemon, n, "the daemon drove the whole move");
+    assert!(
+        c.residual_sway <= 0.2 * b.residual_sway,
+        "residual {} m vs bypass {} m",
+        c.residual_sway,
+        b.residual_sway
+    );
 }

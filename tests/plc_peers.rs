@@ -6,6 +6,8 @@
 //! - the same server stopped and restarted on the same port (reconnect);
 //! - a TCP server that accepts and never answers (timeout).
 
+mod common;
+
 use std::io::{BufRead, BufReader, Read};
 use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
@@ -22,13 +24,7 @@ fn retrofit_map() -> RegisterMap {
     toml::from_str(RETROFIT_MAP).unwrap()
 }
 
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
+use common::free_port;
 
 /// The pymodbus peer; killed on drop. Its JSON lines arrive on `lines`.
 struct Peer {
@@ -104,6 +100,9 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 #[tokio::test]
 async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_writes() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let peer = Peer::start(port);
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
@@ -181,6 +180,9 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
 
 #[tokio::test]
 async fn modbus_exception_is_counted_and_keeps_the_connection() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let _peer = Peer::start(port);
     let mut map = retrofit_map();
@@ -201,6 +203,9 @@ async fn modbus_exception_is_counted_and_keeps_the_connection() {
 
 #[tokio::test]
 async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let peer = Peer::start(port);
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();

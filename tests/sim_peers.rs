@@ -2,6 +2,8 @@
 //! (`tests/peers/sim_reader.py`) and `mbpoll`. Both must decode the same physical values
 //! the simulator's own truth says, and see the documented exceptions.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
@@ -35,6 +37,9 @@ async fn run(cmd: &'static str, args: Vec<String>) -> (bool, String, String) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pymodbus_client_reads_and_decodes_the_simulator() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let sim = start(SimSettings::default()).await;
     let port = sim.local_addr().port();
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/sim_reader.py");
@@ -112,6 +117,9 @@ fn mbpoll_args(port: u16, extra: &[&str]) -> Vec<String> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mbpoll_reads_the_simulator() {
+    if !common::tool_available("mbpoll") {
+        return;
+    }
     let sim = start(SimSettings {
         operator_demand: Some(0.0),
         ..SimSettings::default()

@@ -6,6 +6,8 @@
 //! `tests/sim_peers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test mostly by
 //! `tests/sim_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`, the rest below.)
 
+mod common;
+
 use std::io::{Read, Write};
 use std::process::Command;
 use std::time::Duration;
@@ -92,6 +94,9 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pymodbus_decodes_the_registers_and_is_refused_where_a_plc_would_refuse() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let (server, port) = start_server().await;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/peers/sim_client.py");
     let out = tokio::task::spawn_blocking(move || {

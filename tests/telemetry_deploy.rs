@@ -1,14 +1,14 @@
 //! The deploy files only reference metrics the daemon really exports: every `antisway_*` name in
 //! the Grafana dashboard, the alert rules and docs/operations.md must be a family (or a
-//! histogram's `_bucket`/`_sum`/`_count` series) of `Metrics::encode()`.
+//! histogram's `_bucket`/`_sum`/`_count` series) of the daemon's metrics as it builds them.
 
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-use antisway::telemetry::Metrics;
+use antisway::daemon::publish::daemon_metrics;
 
 fn exported_series() -> BTreeSet<String> {
-    let m = Metrics::new(Duration::from_millis(10)).unwrap();
+    let m = daemon_metrics(Duration::from_millis(10)).unwrap();
     let mut names = BTreeSet::new();
     for line in m.encode().lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {
@@ -87,7 +87,7 @@ fn operations_doc_names_exported_metrics() {
 fn operations_doc_lists_every_exported_family() {
     let path = format!("{}/docs/operations.md", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(path).unwrap();
-    let m = Metrics::new(Duration::from_millis(10)).unwrap();
+    let m = daemon_metrics(Duration::from_millis(10)).unwrap();
     for line in m.encode().lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {
             let name = rest.split(' ').next().unwrap();

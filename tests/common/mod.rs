@@ -470,8 +470,34 @@ pub fn tool_available(tool: &str) -> bool {
     found
 }
 
+/// Whether `python3` with the `pymodbus` module can run the peer scripts (same rule as
+/// [`tool_available`]: missing fails in CI, skips elsewhere).
+pub fn pymodbus_available() -> bool {
+    if !tool_available("python3") {
+        return false;
+    }
+    let found = Command::new("python3")
+        .args(["-c", "import pymodbus"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !found {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "python3 has no pymodbus, and CI must run this test (.ci/run installs it)"
+        );
+        eprintln!(
+            "SKIPPED: python3 has no pymodbus (only allowed outside CI; .ci/run installs it)"
+        );
+    }
+    found
+}
+
 /// `promtool check metrics` must accept the exposition (lint included).
 pub fn promtool_check(text: &str) {
+    if !tool_available("promtool") {
+        return;
+    }
     let path = std::env::temp_dir().join(format!(
         "antisway-metrics-{}-{}.txt",
         std::process::id(),
@@ -482,7 +508,7 @@ pub fn promtool_check(text: &str) {
         .args(["check", "metrics"])
         .stdin(std::fs::File::open(&path).unwrap())
         .output()
-        .expect("promtool not installed (.ci/run installs it)");
+        .expect("promtool found but cannot be run");
     let _ = std::fs::remove_file(&path);
     assert!(
         out.status.success(),
