@@ -1,6 +1,11 @@
-//! The simulated crane: a pure plant (the nonlinear model with drives, an operator program,
-//! sensors and disturbances) described by scenario files, and an offline closed-loop runner
-//! that puts a controller in the loop and measures how well it removes the sway.
+//! The simulated crane, in three parts:
+//! - [`plant`]: the pure plant (the nonlinear model with drives, an operator program,
+//!   sensors and disturbances) described by scenario files;
+//! - [`plc`]: the simulated PLC around it (its contract logic, registers, settings, error,
+//!   request rules, the Modbus TCP server and its pacer);
+//! - [`offline`]: the closed-loop runner that puts a controller in the loop and scores how
+//!   well it removes the sway, the controller variants, and the deterministic harness that
+//!   runs the daemon's cycle core against the simulated PLC in virtual time.
 //!
 //! Driving the plant the way a PLC does (here: bypass, the operator demand straight to the
 //! drive, at 1 kHz):
