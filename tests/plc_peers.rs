@@ -6,97 +6,25 @@
 //! - the same server stopped and restarted on the same port (reconnect);
 //! - a TCP server that accepts and never answers (timeout).
 
+mod common;
+
 use std::io::{BufRead, BufReader, Read};
 use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use antisway::plc::Signal;
 use antisway::plc::{ErrorKind, PlcError, PlcOutputs, RegisterMap, Session, SessionSettings};
 
 /// The TOML twin of the layout documented in tests/peers/plc_server.py.
-const RETROFIT_MAP: &str = r#"
-unit_id = 7
-max_gap = 4
-
-[trolley_position]
-kind = "input"
-address = 300
-type = "f32"
-word_order = "cdab"
-
-[trolley_velocity]
-kind = "input"
-address = 302
-type = "i16"
-scale = 0.001
-
-[cable_length]
-kind = "input"
-address = 303
-type = "u32"
-word_order = "cdab"
-scale = 0.001
-
-[mass]
-kind = "input"
-address = 310
-type = "u16"
-scale = 10
-
-[sway_angle]
-kind = "input"
-address = 311
-type = "i16"
-scale = 0.001
-sentinel = 0x8000
-
-[plc_heartbeat]
-kind = "input"
-address = 313
-
-[operator_acceleration]
-kind = "holding"
-address = 40
-word_order = "cdab"
-
-[control_word]
-kind = "discrete_input"
-address = 20
-
-[acceleration_command]
-address = 500
-word_order = "cdab"
-
-[frequency_hz]
-address = 502
-type = "u16"
-scale = 0.0001
-
-[sway_angle_out]
-address = 503
-type = "i16"
-scale = 0.001
-
-[daemon_heartbeat]
-address = 504
-
-[status_word]
-kind = "coil"
-address = 10
-"#;
+const RETROFIT_MAP: &str = include_str!("peers/plc_server_map.toml");
 
 fn retrofit_map() -> RegisterMap {
     toml::from_str(RETROFIT_MAP).unwrap()
 }
 
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
+use common::free_port;
 
 /// The pymodbus peer; killed on drop. Its JSON lines arrive on `lines`.
 struct Peer {
@@ -172,21 +100,36 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 #[tokio::test]
 async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_writes() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let peer = Peer::start(port);
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
 
     let inputs = session.read_inputs().await.unwrap();
-    assert_eq!(inputs.trolley_position, 41.25); // exact in f32
-    assert!(close(inputs.trolley_velocity, -2.345, 1e-12), "{inputs:?}");
-    assert!(close(inputs.cable_length, 31.337, 1e-9), "{inputs:?}");
-    assert_eq!(inputs.mass, 40_750.0);
-    assert_eq!(inputs.sway_angle, None, "0x8000 means no sway sensor");
-    assert_eq!(inputs.operator_acceleration, 0.25);
-    assert_eq!(inputs.plc_heartbeat, 17);
-    assert_eq!(inputs.control_word, 1);
-    let ci = inputs.to_controller_inputs();
-    assert!(ci.enable && !ci.shadow);
+    assert_eq!(inputs.number(Signal::TrolleyPosition), 41.25); // exact in f32
+    assert!(
+        close(inputs.number(Signal::TrolleyVelocity), -2.345, 1e-12),
+        "{inputs:?}"
+    );
+    assert!(
+        close(inputs.number(Signal::CableLength), 31.337, 1e-9),
+        "{inputs:?}"
+    );
+    assert_eq!(inputs.number(Signal::Mass), 40_750.0);
+    assert!(
+        inputs.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
+        "0x8000 means no sway reading: NaN, for the daemon to judge"
+    );
+    assert_eq!(inputs.number(Signal::OperatorAcceleration), 0.25);
+    assert_eq!(inputs.word(Signal::PlcHeartbeat), 17);
+    assert!(inputs.control_word().enable() && !inputs.control_word().shadow());
+    assert_eq!(
+        inputs.optional(Signal::TargetPosition),
+        None,
+        "not in this map"
+    );
     // Holding 40, input 300..=304, input 310..=313, discrete 20: the 305..=309 gap (which
     // the peer rejects) is wider than max_gap, so four requests.
     assert_eq!(session.counters().requests, 4);
@@ -196,7 +139,7 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
         frequency_hz: 0.1234,
         sway_angle: 0.012,
         daemon_heartbeat: 4321,
-        status_word: 0b1000_0001,
+        status_word: antisway::plc::StatusWord(0b1000_0001),
     };
     session.write_outputs(&outputs).await.unwrap();
     // Coil block first, the heartbeat's block last.
@@ -237,6 +180,9 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
 
 #[tokio::test]
 async fn modbus_exception_is_counted_and_keeps_the_connection() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let _peer = Peer::start(port);
     let mut map = retrofit_map();
@@ -257,10 +203,20 @@ async fn modbus_exception_is_counted_and_keeps_the_connection() {
 
 #[tokio::test]
 async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let port = free_port();
     let peer = Peer::start(port);
     let mut session = Session::new(settings(port), &retrofit_map()).unwrap();
-    assert_eq!(session.read_inputs().await.unwrap().plc_heartbeat, 17);
+    assert_eq!(
+        session
+            .read_inputs()
+            .await
+            .unwrap()
+            .word(Signal::PlcHeartbeat),
+        17
+    );
     peer.stop();
 
     // The next request finds the connection dead: a transport error, connection dropped.
@@ -295,7 +251,7 @@ async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
             }
         }
     };
-    assert_eq!(inputs.mass, 40_750.0);
+    assert_eq!(inputs.number(Signal::Mass), 40_750.0);
     let c = session.counters();
     assert_eq!(c.reconnects, 1, "{c:?}");
     assert_eq!((c.connects, c.disconnects), (2, 1), "{c:?}");

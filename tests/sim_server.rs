@@ -7,14 +7,15 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use antisway::plc::codec::{u32_from_wire, u32_to_wire};
-use antisway::plc::{Block, Codec, RegisterMap, WordOrder};
-use antisway::sim::plc_logic::{fallback, DriveSource, STATUS_ACTIVE, STATUS_FAULT};
+use antisway::plc::value::{u32_from_wire, u32_to_wire};
+use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::sim::plc_logic::{fallback, DriveSource};
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
 use antisway::sim::{RunningSim, SimServer, SimSettings, SimSnapshot};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_modbus::client::Context;
 use tokio_modbus::prelude::*;
+use StatusWord as W;
 
 async fn start(settings: SimSettings) -> RunningSim {
     let s = SimSettings {
@@ -33,9 +34,9 @@ fn f32_of(w: &[u16]) -> f32 {
 }
 
 async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
-    let codec = Codec::new(&RegisterMap::default()).unwrap();
+    let plan = Plan::new(&RegisterMap::default()).unwrap();
     let mut blocks = Vec::new();
-    for r in codec.read_requests() {
+    for r in plan.reads() {
         let w = ctx
             .read_holding_registers(r.start, r.count)
             .await
@@ -43,7 +44,7 @@ async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
             .unwrap();
         blocks.push(Block::Words(w));
     }
-    codec.decode_inputs(&blocks).unwrap()
+    plan.decode_inputs(&blocks).unwrap()
 }
 
 /// Crane time from the truth block [s].
@@ -85,23 +86,31 @@ async fn our_client_decodes_the_plant() {
     let t_a = crane_time(&mut ctx).await;
     let snap = sim.handle().snapshot();
     // The container cycle starts by picking up a 40 t box at 30 m of cable (hoist 15..30 m).
-    assert!((15.0..=30.0).contains(&a.cable_length), "{a:?}");
-    assert!((a.cable_length - snap.truth.cable_length).abs() < 0.05);
+    assert!(
+        (15.0..=30.0).contains(&a.number(Signal::CableLength)),
+        "{a:?}"
+    );
+    assert!((a.number(Signal::CableLength) - snap.truth.cable_length).abs() < 0.05);
     // Load cell: 40 t with 200 kg noise.
-    assert!((a.mass - 40_000.0).abs() < 1_200.0, "{a:?}");
-    assert!((a.mass - snap.truth.mass).abs() < 1_200.0);
+    assert!((a.number(Signal::Mass) - 40_000.0).abs() < 1_200.0, "{a:?}");
+    assert!((a.number(Signal::Mass) - snap.truth.mass).abs() < 1_200.0);
     // Sway sensor fitted, payload nearly still during the pick-up.
-    let sway = a.sway_angle.unwrap();
+    let sway = a.optional(Signal::SwayAngle).unwrap();
     assert!(sway.abs() < 0.01, "{sway}");
-    assert!(a.operator_acceleration.abs() <= 0.5 + 1e-6);
-    assert_eq!(a.control_word, 1);
-    assert!(a.trolley_position.abs() < 1e-3 && a.trolley_velocity.abs() < 1e-3);
+    assert!(a.number(Signal::OperatorAcceleration).abs() <= 0.5 + 1e-6);
+    assert_eq!(a.control_word(), ControlWord(1));
+    assert!(
+        a.number(Signal::TrolleyPosition).abs() < 1e-3
+            && a.number(Signal::TrolleyVelocity).abs() < 1e-3
+    );
 
     // The heartbeat counts PLC scans: one per 10 ms of crane time.
     tokio::time::sleep(Duration::from_millis(200)).await;
     let b = read_inputs(&mut ctx).await;
     let t_b = crane_time(&mut ctx).await;
-    let beats = b.plc_heartbeat.wrapping_sub(a.plc_heartbeat);
+    let beats = b
+        .word(Signal::PlcHeartbeat)
+        .wrapping_sub(a.word(Signal::PlcHeartbeat));
     let scans = ((t_b - t_a) / 0.01).round();
     assert!(beats >= 10, "{beats}");
     assert!(
@@ -129,11 +138,11 @@ async fn exceptions_for_bad_requests_and_plc_owned_writes() {
     let ill_value = Some(ExceptionCode::IllegalDataValue);
     // Not served.
     assert_eq!(
-        ctx.read_holding_registers(14, 1).await.unwrap().err(),
+        ctx.read_holding_registers(20, 1).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(
-        ctx.read_holding_registers(0, 15).await.unwrap().err(),
+        ctx.read_holding_registers(0, 21).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(
@@ -293,7 +302,7 @@ async fn malformed_frames_do_not_take_the_server_down() {
     // Everyone else is still served, and nothing panicked on the way.
     let mut ctx = connect(addr).await;
     let a = read_inputs(&mut ctx).await;
-    assert_eq!(a.cable_length, 30.0);
+    assert_eq!(a.number(Signal::CableLength), 30.0);
     assert_eq!(PANICS.load(Ordering::SeqCst), 0);
     sim.stop().await.unwrap();
 }
@@ -310,15 +319,15 @@ async fn several_clients_at_once() {
             let mut advanced = 0;
             for _ in 0..100 {
                 let i = read_inputs(&mut ctx).await;
-                assert!((15.0..=30.0).contains(&i.cable_length));
+                assert!((15.0..=30.0).contains(&i.number(Signal::CableLength)));
                 if let Some(b) = last_beat {
                     // Never backwards (mod 2^16, well within one wrap).
-                    assert!(i.plc_heartbeat.wrapping_sub(b) < 1000);
-                    if i.plc_heartbeat != b {
+                    assert!(i.word(Signal::PlcHeartbeat).wrapping_sub(b) < 1000);
+                    if i.word(Signal::PlcHeartbeat) != b {
                         advanced += 1;
                     }
                 }
-                last_beat = Some(i.plc_heartbeat);
+                last_beat = Some(i.word(Signal::PlcHeartbeat));
                 tokio::time::sleep(Duration::from_millis(1)).await;
             }
             advanced
@@ -365,7 +374,7 @@ async fn trolley_follows_a_live_daemon_and_returns_to_the_operator() {
         &mut ctx,
         &mut hb,
         0.3,
-        STATUS_ACTIVE,
+        W::ACTIVE,
         Duration::from_millis(800),
     )
     .await;
@@ -431,7 +440,7 @@ async fn speed_scales_crane_time_and_the_watchdog() {
         &mut ctx,
         &mut hb,
         -0.2,
-        STATUS_ACTIVE,
+        W::ACTIVE,
         Duration::from_millis(600),
     )
     .await;
@@ -481,10 +490,10 @@ async fn status_and_control_word_gate_the_command() {
     let mut ctx = connect(sim.local_addr()).await;
     let mut hb = 0;
     let ms = Duration::from_millis(150);
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     assert_eq!(sim.handle().snapshot().source, DriveSource::Daemon);
     // FAULT: operator.
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE | STATUS_FAULT, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE | W::FAULT, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(
         (s.source, s.fallback_reasons),
@@ -492,18 +501,18 @@ async fn status_and_control_word_gate_the_command() {
     );
     assert!((s.drive_command - 0.05).abs() < 1e-9);
     // NaN command: operator.
-    beat(&mut ctx, &mut hb, f32::NAN, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, f32::NAN, W::ACTIVE, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(s.fallback_reasons, fallback::COMMAND_NOT_FINITE);
     // Beyond the 1 m/s^2 drive limit: operator.
-    beat(&mut ctx, &mut hb, 2.5, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 2.5, W::ACTIVE, ms).await;
     assert_eq!(
         sim.handle().snapshot().fallback_reasons,
         fallback::COMMAND_OUT_OF_RANGE
     );
     // The operator panel withdraws the enable request: operator, and register 13 says 0.
     ctx.write_single_register(200, 0).await.unwrap().unwrap();
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     let s = sim.handle().snapshot();
     assert_eq!(
         (s.source, s.fallback_reasons),
@@ -515,7 +524,7 @@ async fn status_and_control_word_gate_the_command() {
     );
     // Re-enabled through the in-process handle.
     sim.handle().set_control_word(1);
-    beat(&mut ctx, &mut hb, 0.3, STATUS_ACTIVE, ms).await;
+    beat(&mut ctx, &mut hb, 0.3, W::ACTIVE, ms).await;
     assert_eq!(sim.handle().snapshot().source, DriveSource::Daemon);
     assert_eq!(
         ctx.read_holding_registers(200, 1).await.unwrap().unwrap(),
@@ -539,16 +548,19 @@ async fn panel_fault_injection() {
     let a = read_inputs(&mut ctx).await;
     tokio::time::sleep(Duration::from_millis(100)).await;
     let b = read_inputs(&mut ctx).await;
-    assert_eq!(a.plc_heartbeat, b.plc_heartbeat);
-    assert_eq!(b.sway_angle, None);
+    assert_eq!(a.word(Signal::PlcHeartbeat), b.word(Signal::PlcHeartbeat));
+    assert!(
+        b.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
+        "mapped, no value: NaN"
+    );
     let raw = ctx.read_holding_registers(8, 2).await.unwrap().unwrap();
     assert!(f32_of(&raw).is_nan());
     assert_eq!(sim.handle().faults(), 3);
     sim.handle().set_faults(0);
     tokio::time::sleep(Duration::from_millis(50)).await;
     let c = read_inputs(&mut ctx).await;
-    assert_ne!(c.plc_heartbeat, b.plc_heartbeat);
-    assert!(c.sway_angle.is_some());
+    assert_ne!(c.word(Signal::PlcHeartbeat), b.word(Signal::PlcHeartbeat));
+    assert!(c.optional(Signal::SwayAngle).is_some_and(f64::is_finite));
     sim.stop().await.unwrap();
 }
 
@@ -572,7 +584,10 @@ async fn restart_on_the_same_port() {
     .spawn();
     assert_eq!(again.local_addr(), addr);
     let mut ctx = connect(addr).await;
-    assert_eq!(read_inputs(&mut ctx).await.cable_length, 30.0);
+    assert_eq!(
+        read_inputs(&mut ctx).await.number(Signal::CableLength),
+        30.0
+    );
     again.stop().await.unwrap();
 }
 
@@ -600,10 +615,10 @@ async fn plc_session_against_the_simulator() {
     .unwrap();
     let i = session.read_inputs().await.unwrap();
     let snap = sim.handle().snapshot();
-    assert_eq!(i.cable_length, 30.0);
-    assert_eq!(i.cable_length, snap.truth.cable_length);
-    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
-    assert_eq!(i.control_word, 1);
+    assert_eq!(i.number(Signal::CableLength), 30.0);
+    assert_eq!(i.number(Signal::CableLength), snap.truth.cable_length);
+    assert!((i.number(Signal::Mass) - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert_eq!(i.control_word(), ControlWord(1));
 
     // Ten-millisecond daemon cycle: read, write an ACTIVE 0.15 m/s^2 with a fresh heartbeat.
     let mut tick = tokio::time::interval(Duration::from_millis(10));
@@ -615,7 +630,7 @@ async fn plc_session_against_the_simulator() {
             frequency_hz: 0.09,
             sway_angle: 0.0,
             daemon_heartbeat: *hb,
-            status_word: STATUS_ACTIVE,
+            status_word: StatusWord(W::ACTIVE),
         }
     };
     for _ in 0..50 {
@@ -627,7 +642,7 @@ async fn plc_session_against_the_simulator() {
     assert_eq!(s.source, DriveSource::Daemon, "{s:#?}");
     assert!((s.truth.trolley.acceleration - 0.15).abs() < 0.005);
     let read = session.read_inputs().await.unwrap();
-    assert!(read.trolley_velocity > 0.03, "{read:?}");
+    assert!(read.number(Signal::TrolleyVelocity) > 0.03, "{read:?}");
 
     // The PLC goes away and comes back on the same port.
     sim.stop().await.unwrap();
@@ -652,7 +667,7 @@ async fn plc_session_against_the_simulator() {
         );
     };
     // A new simulator: the trolley is back at 0, parked.
-    assert_eq!(fresh.trolley_position, 0.0);
+    assert_eq!(fresh.number(Signal::TrolleyPosition), 0.0);
     assert_eq!(session.counters().reconnects, 1, "{:?}", session.counters());
     for _ in 0..30 {
         tick.tick().await;
@@ -683,32 +698,61 @@ async fn non_default_map_served_and_driven() {
     };
     use RegisterKind::{Coil, DiscreteInput, Holding, Input};
     use ValueType::{F32, I16, I32, U16};
-    let map = RegisterMap {
-        unit_id: 3,
-        max_gap: 0,
-        trolley_position: Some(reg(Input, 500, I32, WordOrder::Cdab, 0.001)),
-        trolley_velocity: Some(reg(Input, 502, I16, WordOrder::Abcd, 0.001)),
-        cable_length: Some(reg(Holding, 20, U16, WordOrder::Abcd, 0.01)),
-        mass: Some(reg(Holding, 21, U16, WordOrder::Abcd, 10.0)),
-        sway_angle: Some(SignalSpec {
-            sentinel: Some(0x8000),
-            ..reg(Holding, 22, I16, WordOrder::Abcd, 1e-4)
-        }),
-        operator_acceleration: Some(reg(Holding, 23, F32, WordOrder::Dcba, 1.0)),
-        plc_heartbeat: Some(reg(Holding, 25, U16, WordOrder::Abcd, 1.0)),
-        control_word: Some(SignalSpec {
-            value_type: None,
-            ..reg(DiscreteInput, 0, U16, WordOrder::Abcd, 1.0)
-        }),
-        acceleration_command: Some(reg(Holding, 600, F32, WordOrder::Cdab, 1.0)),
-        frequency_hz: None,
-        sway_angle_out: None,
-        daemon_heartbeat: Some(SignalSpec {
-            value_type: None,
-            ..reg(Coil, 7, U16, WordOrder::Abcd, 1.0)
-        }),
-        status_word: Some(reg(Holding, 603, U16, WordOrder::Abcd, 1.0)),
-    };
+    let mut map = RegisterMap::empty()
+        .with(
+            Signal::TrolleyPosition,
+            Some(reg(Input, 500, I32, WordOrder::Cdab, 0.001)),
+        )
+        .with(
+            Signal::TrolleyVelocity,
+            Some(reg(Input, 502, I16, WordOrder::Abcd, 0.001)),
+        )
+        .with(
+            Signal::CableLength,
+            Some(reg(Holding, 20, U16, WordOrder::Abcd, 0.01)),
+        )
+        .with(
+            Signal::Mass,
+            Some(reg(Holding, 21, U16, WordOrder::Abcd, 10.0)),
+        )
+        .with(
+            Signal::SwayAngle,
+            Some(SignalSpec {
+                sentinel: Some(0x8000),
+                ..reg(Holding, 22, I16, WordOrder::Abcd, 1e-4)
+            }),
+        )
+        .with(
+            Signal::OperatorAcceleration,
+            Some(reg(Holding, 23, F32, WordOrder::Dcba, 1.0)),
+        )
+        .with(
+            Signal::PlcHeartbeat,
+            Some(reg(Holding, 25, U16, WordOrder::Abcd, 1.0)),
+        )
+        .with(
+            Signal::ControlWord,
+            Some(SignalSpec {
+                value_type: None,
+                ..reg(DiscreteInput, 0, U16, WordOrder::Abcd, 1.0)
+            }),
+        )
+        .with(
+            Signal::AccelerationCommand,
+            Some(reg(Holding, 600, F32, WordOrder::Cdab, 1.0)),
+        )
+        .with(
+            Signal::DaemonHeartbeat,
+            Some(SignalSpec {
+                value_type: None,
+                ..reg(Coil, 7, U16, WordOrder::Abcd, 1.0)
+            }),
+        )
+        .with(
+            Signal::StatusWord,
+            Some(reg(Holding, 603, U16, WordOrder::Abcd, 1.0)),
+        );
+    map.unit_id = 3;
     let settings = SimSettings {
         bind: "127.0.0.1:0".into(),
         operator_demand: Some(-0.05),
@@ -749,18 +793,22 @@ async fn non_default_map_served_and_driven() {
     )
     .unwrap();
     let i = session.read_inputs().await.unwrap();
-    assert_eq!(i.cable_length, 30.0);
-    assert!((i.mass - 10_000.0).abs() < 1_200.0, "{i:?}");
-    assert_eq!(i.sway_angle, None, "no sensor: the sentinel");
-    assert_eq!(i.operator_acceleration, -0.05f32 as f64);
-    assert_eq!(i.control_word, 1);
+    assert_eq!(i.number(Signal::CableLength), 30.0);
+    assert!((i.number(Signal::Mass) - 10_000.0).abs() < 1_200.0, "{i:?}");
+    assert!(
+        i.optional(Signal::SwayAngle).is_some_and(f64::is_nan),
+        "no reading: the sentinel, decoded as NaN"
+    );
+    assert_eq!(i.optional(Signal::TargetPosition), None, "not in this map");
+    assert_eq!(i.number(Signal::OperatorAcceleration), -0.05f32 as f64);
+    assert_eq!(i.control_word(), ControlWord(1));
     // The operator's -0.05 m/s^2 moves the trolley: scaled i32 CDAB position, i16 velocity.
     tokio::time::sleep(Duration::from_millis(300)).await;
     let i = session.read_inputs().await.unwrap();
     let snap = sim.handle().snapshot();
-    assert!(i.trolley_velocity < -0.005, "{i:?}");
-    assert!((i.trolley_velocity - snap.truth.trolley.velocity).abs() < 0.003);
-    assert!((i.trolley_position - snap.truth.trolley.position).abs() < 0.005);
+    assert!(i.number(Signal::TrolleyVelocity) < -0.005, "{i:?}");
+    assert!((i.number(Signal::TrolleyVelocity) - snap.truth.trolley.velocity).abs() < 0.003);
+    assert!((i.number(Signal::TrolleyPosition) - snap.truth.trolley.position).abs() < 0.005);
     // Drive through the map: the heartbeat coil toggles every cycle.
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     for hb in 1..=40u16 {
@@ -771,7 +819,7 @@ async fn non_default_map_served_and_driven() {
                 frequency_hz: f64::NAN,
                 sway_angle: f64::NAN,
                 daemon_heartbeat: hb,
-                status_word: STATUS_ACTIVE,
+                status_word: StatusWord(W::ACTIVE),
             })
             .await
             .unwrap();

@@ -6,10 +6,13 @@
 //! `tests/sim_peers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test mostly by
 //! `tests/sim_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`, the rest below.)
 
+mod common;
+
 use std::io::{Read, Write};
 use std::process::Command;
 use std::time::Duration;
 
+use antisway::plc::Signal;
 use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
 use antisway::sim::{RunningSim, SimServer, SimSettings};
 
@@ -27,9 +30,15 @@ async fn start_server() -> (RunningSim, u16) {
 /// The container cycle's first seconds: the spreader (10 t) picks up a 40 t box at 30 m
 /// of cable (load cell noise 200 kg), PLC control word 1.
 fn assert_pick_up(i: &PlcInputs) {
-    assert!((15.0..=30.0).contains(&i.cable_length), "{i:?}");
-    assert!((8_800.0..=41_200.0).contains(&i.mass), "{i:?}");
-    assert_eq!(i.control_word, 1, "{i:?}");
+    assert!(
+        (15.0..=30.0).contains(&i.number(Signal::CableLength)),
+        "{i:?}"
+    );
+    assert!(
+        (8_800.0..=41_200.0).contains(&i.number(Signal::Mass)),
+        "{i:?}"
+    );
+    assert_eq!(i.control_word().bits(), 1, "{i:?}");
 }
 
 fn session(port: u16) -> Session {
@@ -58,7 +67,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
                     frequency_hz: 0.0995,
                     sway_angle: 0.01,
                     daemon_heartbeat: i,
-                    status_word: 1,
+                    status_word: antisway::plc::StatusWord(1),
                 })
                 .await
                 .unwrap();
@@ -77,7 +86,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
     // What the daemon wrote, as the PLC saw it at its next scan (every 10 ms).
     tokio::time::sleep(Duration::from_millis(50)).await;
     let out = server.handle().snapshot().daemon;
-    assert_eq!((out.daemon_heartbeat, out.status_word), (99, 1));
+    assert_eq!((out.daemon_heartbeat, out.status_word.bits()), (99, 1));
     assert!([0.0, 0.125, 0.25, 0.375].contains(&out.acceleration_command));
     assert_eq!(out.frequency_hz, f64::from(0.0995f32));
     server.stop().await.unwrap();
@@ -85,6 +94,9 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pymodbus_decodes_the_registers_and_is_refused_where_a_plc_would_refuse() {
+    if !common::pymodbus_available() {
+        return;
+    }
     let (server, port) = start_server().await;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/peers/sim_client.py");
     let out = tokio::task::spawn_blocking(move || {

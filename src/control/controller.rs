@@ -10,6 +10,7 @@ use crate::model::{CraneParams, ModelError};
 
 use super::delay_line::DelayLine;
 use super::estimator::{ObserverGains, SwayObserver};
+use super::filter::FirstOrder;
 use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::limits::Limiter;
@@ -92,42 +93,6 @@ pub struct Controller {
 
 /// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
 pub const HOIST_RATE_DEADBAND: f64 = 0.05;
-
-/// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
-/// period almost always repeats, so exp runs once).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FirstOrder {
-    dt: f64,
-    alpha: f64,
-}
-
-impl FirstOrder {
-    pub const fn new() -> Self {
-        Self {
-            dt: f64::NAN,
-            alpha: 1.0,
-        }
-    }
-
-    /// 1 - exp(-dt / tc) (1 when tc is 0).
-    pub fn get(&mut self, dt: f64, tc: f64) -> f64 {
-        if dt != self.dt {
-            self.dt = dt;
-            self.alpha = if tc > 0.0 {
-                1.0 - (-dt / tc).exp()
-            } else {
-                1.0
-            };
-        }
-        self.alpha
-    }
-}
-
-impl Default for FirstOrder {
-    fn default() -> Self {
-        Self::new()
-    }
-}
 
 impl Controller {
     /// Builds a controller for crane `params` with `settings`, run every `cycle_period` [s].

@@ -1,20 +1,34 @@
-//! Input trust: turns one raw PLC read into controller inputs, or says why it must not be
-//! acted on. Pure: the caller passes the times (seconds on a monotonic clock).
+//! Input trust: the ONE place that judges the values of a PLC read. Decoding is total (a
+//! NaN, an infinity or a sentinel arrives here as a value); this module turns the read into
+//! controller inputs, or says why it must not be acted on. Pure: the caller passes the
+//! times (seconds on a monotonic clock).
 //!
-//! A read carries a time to live: if more than `cycle.max_input_age_ms` has passed since the
-//! request was sent, the values describe a crane that may have moved on, and the cycle
-//! bypasses instead of computing a command from them.
+//! The rules, in order:
+//! - a read older than `cycle.max_input_age_ms` (its time to live) describes a crane that
+//!   may have moved on: FAULT stale input;
+//! - a PLC heartbeat unchanged for longer than `cycle.heartbeat_timeout_ms` means a frozen
+//!   PLC repeating old values: FAULT heartbeat frozen;
+//! - position, velocity, cable length and operator demand must be finite and physically
+//!   possible, else FAULT invalid input naming the signal;
+//! - the mass must be physically possible when finite (else FAULT); a NaN/infinite mass
+//!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
+//!   last good value for at most `control::mass_filter::MAX_HELD_SAMPLES` steps (status
+//!   bit 12), then faults, which the daemon reports as invalid input: mass;
+//! - a mapped sway sensor with no usable value (NaN, sentinel, infinity, beyond
+//!   `max_abs_sway`) is dropped for this cycle, not a fault (status bit 8, the sensorless
+//!   estimate takes over);
+//! - positioning signals are optional: a NaN target means "no target", a non-finite hoist
+//!   target or speed means "unknown"; none of them faults;
+//! - reserved control-word bits are ignored (and counted).
+//!
+//! Every signal whose value was not used as read is in [`Validated::rejected`] (the
+//! `antisway_invalid_inputs_total` counter counts it once per cycle).
 
-use super::wire::PlcInputs;
 use crate::control::ControllerInputs;
+use crate::plc::{PlcInputs, Signal, SignalSet};
 use crate::settings::{CycleSettings, Settings};
 
-use super::fault::{DaemonFault, Signal};
-
-/// PLC control word bit 0: anti-sway enable request.
-pub const CONTROL_ENABLE: u16 = 1 << 0;
-/// PLC control word bit 1: shadow-only request (compute and publish, command = demand).
-pub const CONTROL_SHADOW: u16 = 1 << 1;
+use super::fault::DaemonFault;
 
 /// Physical plausibility bounds. Values outside are sensor or mapping faults, not crane
 /// states (a wrong scale or word order typically gives 1e38 or 1e-40, caught here).
@@ -50,6 +64,11 @@ impl PhysicalLimits {
             max_abs_sway: 1.0,
         }
     }
+
+    /// Whether `demand` may be copied to the command register in bypass.
+    pub fn demand_usable(&self, demand: f64) -> bool {
+        demand.is_finite() && demand.abs() <= self.max_abs_demand
+    }
 }
 
 /// Tracks when the PLC heartbeat last changed.
@@ -59,13 +78,22 @@ struct HeartbeatWatch {
     changed_at: f64,
 }
 
-/// A read that passed every check.
+/// A read that may be acted on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Validated {
     pub inputs: ControllerInputs,
-    /// The sway sensor sent a value outside [`PhysicalLimits::max_abs_sway`] (or NaN while
-    /// the map says a sensor is fitted); it was dropped.
-    pub sway_rejected: bool,
+    /// Signals whose value was not used as read this cycle (dropped sway reading, held
+    /// mass, an infinite hoist target or speed, reserved control-word bits).
+    pub rejected: SignalSet,
+    /// The mass is non-finite and the controller holds its last good value.
+    pub mass_held: bool,
+}
+
+impl Validated {
+    /// The mapped sway sensor had no usable value (status bit 8).
+    pub fn sway_rejected(&self) -> bool {
+        self.rejected.contains(Signal::SwayAngle)
+    }
 }
 
 /// Validates reads cycle after cycle (it remembers the PLC heartbeat).
@@ -87,6 +115,11 @@ impl InputValidator {
         }
     }
 
+    /// The bounds in use.
+    pub fn limits(&self) -> &PhysicalLimits {
+        &self.limits
+    }
+
     /// Checks one read sent at `read_at` (request start) against the clock `now` [s].
     ///
     /// Order: age first (a stale read is never looked at), then the heartbeat (a frozen PLC
@@ -102,92 +135,116 @@ impl InputValidator {
             return Err(DaemonFault::StaleInput);
         }
         match self.heartbeat.last {
-            Some(last) if last == raw.plc_heartbeat => {
+            Some(last) if last == raw.word(Signal::PlcHeartbeat) => {
                 if read_at - self.heartbeat.changed_at > self.heartbeat_timeout_s {
                     return Err(DaemonFault::HeartbeatFrozen);
                 }
             }
             _ => {
                 self.heartbeat = HeartbeatWatch {
-                    last: Some(raw.plc_heartbeat),
+                    last: Some(raw.word(Signal::PlcHeartbeat)),
                     changed_at: read_at,
                 };
             }
         }
         let l = &self.limits;
-        bounded(
-            Signal::TrolleyPosition,
-            raw.trolley_position,
-            -l.max_abs_position,
-            l.max_abs_position,
-        )?;
-        bounded(
-            Signal::TrolleyVelocity,
-            raw.trolley_velocity,
-            -l.max_abs_velocity,
-            l.max_abs_velocity,
-        )?;
-        bounded(
-            Signal::CableLength,
-            raw.cable_length,
-            l.min_cable_length,
-            l.max_cable_length,
-        )?;
-        bounded(Signal::Mass, raw.mass, f64::MIN_POSITIVE, l.max_mass)?;
-        bounded(
-            Signal::OperatorAcceleration,
-            raw.operator_acceleration,
-            -l.max_abs_demand,
-            l.max_abs_demand,
-        )?;
-        if raw.cable_length <= l.min_cable_length {
+        let value = |s: Signal, min: f64, max: f64| bounded(s, raw.number(s), min, max);
+        let p = l.max_abs_position;
+        let trolley_position = value(Signal::TrolleyPosition, -p, p)?;
+        let v = l.max_abs_velocity;
+        let trolley_velocity = value(Signal::TrolleyVelocity, -v, v)?;
+        let cable_length = value(Signal::CableLength, l.min_cable_length, l.max_cable_length)?;
+        if cable_length <= l.min_cable_length {
             return Err(DaemonFault::InvalidInput(Signal::CableLength));
         }
-        let (sway_angle, sway_rejected) = match raw.sway_angle {
-            Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => (Some(a), false),
-            Some(_) => (None, true),
-            None => (None, false),
+        let d = l.max_abs_demand;
+        let operator_acceleration = value(Signal::OperatorAcceleration, -d, d)?;
+
+        let mut rejected = SignalSet::EMPTY;
+        let mass = raw.number(Signal::Mass);
+        let mass_held = !mass.is_finite();
+        if mass_held {
+            rejected.insert(Signal::Mass);
+        } else {
+            bounded(Signal::Mass, mass, f64::MIN_POSITIVE, l.max_mass)?;
+        }
+        let sway_angle = match raw.optional(Signal::SwayAngle) {
+            Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => Some(a),
+            Some(_) => {
+                rejected.insert(Signal::SwayAngle);
+                None
+            }
+            None => None,
         };
+        let mut known = |signal: Signal, v: Option<f64>| match v {
+            Some(x) if x.is_finite() => Some(x),
+            Some(x) => {
+                if x.is_infinite() {
+                    rejected.insert(signal);
+                }
+                None
+            }
+            None => None,
+        };
+        let hoist_target = known(Signal::HoistTarget, raw.optional(Signal::HoistTarget));
+        let hoist_speed = known(Signal::HoistSpeed, raw.optional(Signal::HoistSpeed));
+        let cw = raw.control_word();
+        if cw.reserved() != 0 {
+            rejected.insert(Signal::ControlWord);
+        }
         Ok(Validated {
             inputs: ControllerInputs {
-                trolley_position: raw.trolley_position,
-                trolley_velocity: raw.trolley_velocity,
-                cable_length: raw.cable_length,
-                mass: raw.mass,
+                trolley_position,
+                trolley_velocity,
+                cable_length,
+                mass: if mass_held { f64::NAN } else { mass },
                 sway_angle,
-                operator_acceleration: raw.operator_acceleration,
-                enable: raw.control_word & CONTROL_ENABLE != 0,
-                shadow: raw.control_word & CONTROL_SHADOW != 0,
-                ..ControllerInputs::default()
+                operator_acceleration,
+                enable: cw.enable(),
+                shadow: cw.shadow(),
+                positioning: cw.positioning(),
+                // NaN = no target; an infinite one goes on, for the controller to refuse.
+                target_position: raw.optional(Signal::TargetPosition).filter(|t| !t.is_nan()),
+                hoist_target,
+                hoist_speed,
             },
-            sway_rejected,
+            rejected,
+            mass_held,
         })
     }
 }
 
-fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<(), DaemonFault> {
+/// `v` if it is finite and within `min..=max`, else the signal's fault.
+fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<f64, DaemonFault> {
     if v.is_finite() && v >= min && v <= max {
-        Ok(())
+        Ok(v)
     } else {
         Err(DaemonFault::InvalidInput(signal))
     }
 }
 
+/// A plausible read (the daemon's unit tests share it): trolley at 10 m moving at 0.5 m/s,
+/// 25 m of cable, 30 t, 0.01 rad of sway, this heartbeat, control word and demand.
+#[cfg(test)]
+pub(crate) fn sample_read(heartbeat: u16, control_word: u16, demand: f64) -> PlcInputs {
+    PlcInputs::default()
+        .with(Signal::TrolleyPosition, 10.0)
+        .with(Signal::TrolleyVelocity, 0.5)
+        .with(Signal::CableLength, 25.0)
+        .with(Signal::Mass, 30_000.0)
+        .with(Signal::SwayAngle, 0.01)
+        .with(Signal::OperatorAcceleration, demand)
+        .with(Signal::PlcHeartbeat, heartbeat)
+        .with(Signal::ControlWord, control_word)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plc::ControlWord;
 
     fn raw(hb: u16) -> PlcInputs {
-        PlcInputs {
-            trolley_position: 12.0,
-            trolley_velocity: 1.5,
-            cable_length: 25.0,
-            mass: 30_000.0,
-            sway_angle: Some(0.02),
-            operator_acceleration: 0.5,
-            plc_heartbeat: hb,
-            control_word: CONTROL_ENABLE,
-        }
+        sample_read(hb, ControlWord::ENABLE, 0.5)
     }
 
     fn validator() -> InputValidator {
@@ -199,14 +256,21 @@ mod tests {
     fn good_read_maps_every_field_and_control_bits() {
         let mut v = validator();
         let ok = v.check(&raw(1), 0.0, 0.001).unwrap();
-        assert_eq!(ok.inputs.trolley_position, 12.0);
+        assert_eq!(ok.inputs.trolley_position, 10.0);
         assert_eq!(ok.inputs.cable_length, 25.0);
-        assert_eq!(ok.inputs.sway_angle, Some(0.02));
-        assert!(ok.inputs.enable && !ok.inputs.shadow);
-        let mut r = raw(2);
-        r.control_word = CONTROL_SHADOW | 0xff00;
+        assert_eq!(ok.inputs.sway_angle, Some(0.01));
+        assert!(ok.inputs.enable && !ok.inputs.shadow && !ok.inputs.positioning);
+        assert!(ok.rejected.is_empty() && !ok.mass_held);
+        let r = raw(2).with(
+            Signal::ControlWord,
+            ControlWord(ControlWord::SHADOW | ControlWord::POSITIONING | 0xff00),
+        );
         let ok = v.check(&r, 0.01, 0.011).unwrap();
-        assert!(!ok.inputs.enable && ok.inputs.shadow);
+        assert!(!ok.inputs.enable && ok.inputs.shadow && ok.inputs.positioning);
+        assert!(
+            ok.rejected.contains(Signal::ControlWord),
+            "reserved bits set"
+        );
     }
 
     #[test]
@@ -241,43 +305,75 @@ mod tests {
     #[test]
     fn non_finite_and_impossible_values_name_the_signal() {
         let mut v = validator();
-        type Case = (fn(&mut PlcInputs), Signal);
-        let cases: [Case; 6] = [
-            (|r| r.trolley_position = f64::NAN, Signal::TrolleyPosition),
-            (
-                |r| r.trolley_velocity = f64::INFINITY,
-                Signal::TrolleyVelocity,
-            ),
-            (|r| r.cable_length = 1.0, Signal::CableLength), // below a*R = 1.95 m
-            (|r| r.mass = 0.0, Signal::Mass),
-            (|r| r.mass = 1e38, Signal::Mass),
-            (
-                |r| r.operator_acceleration = -1e9,
-                Signal::OperatorAcceleration,
-            ),
+        let cases = [
+            (Signal::TrolleyPosition, f64::NAN),
+            (Signal::TrolleyVelocity, f64::INFINITY),
+            (Signal::CableLength, f64::NAN),
+            (Signal::CableLength, 1.0), // below a*R = 1.95 m
+            (Signal::Mass, 0.0),
+            (Signal::Mass, 1e38),
+            (Signal::OperatorAcceleration, -1e9),
         ];
-        for (i, (mutate, sig)) in cases.iter().enumerate() {
-            let mut r = raw(i as u16);
-            mutate(&mut r);
+        for (i, (sig, bad)) in cases.into_iter().enumerate() {
+            let r = raw(i as u16).with(sig, bad);
             let t = i as f64 * 0.01;
-            assert_eq!(v.check(&r, t, t), Err(DaemonFault::InvalidInput(*sig)));
+            assert_eq!(v.check(&r, t, t), Err(DaemonFault::InvalidInput(sig)));
         }
     }
 
+    /// The decoder hands over NaN for a NaN register or the sentinel: exactly what a real
+    /// read delivers (`Some(NaN)` for a mapped sensor, `None` only for an unmapped one).
     #[test]
-    fn implausible_sway_sensor_is_dropped_not_faulted() {
+    fn a_mapped_sway_sensor_without_a_usable_value_is_rejected_not_faulted() {
         let mut v = validator();
-        let mut r = raw(1);
-        r.sway_angle = Some(f64::NAN);
+        for (i, bad) in [f64::NAN, f64::INFINITY, 3.0].into_iter().enumerate() {
+            let r = raw(i as u16).with(Signal::SwayAngle, bad);
+            let ok = v.check(&r, 0.01 * i as f64, 0.01 * i as f64).unwrap();
+            assert_eq!(ok.inputs.sway_angle, None);
+            assert!(ok.sway_rejected(), "{bad}");
+        }
+        let r = raw(9).with(Signal::SwayAngle, None);
+        let ok = v.check(&r, 0.05, 0.05).unwrap();
+        assert!(!ok.sway_rejected() && ok.inputs.sway_angle.is_none());
+    }
+
+    #[test]
+    fn a_non_finite_mass_is_held_not_faulted() {
+        let mut v = validator();
+        let r = raw(1).with(Signal::Mass, f64::NAN);
         let ok = v.check(&r, 0.0, 0.0).unwrap();
-        assert_eq!(ok.inputs.sway_angle, None);
-        assert!(ok.sway_rejected);
-        r.plc_heartbeat = 2;
-        r.sway_angle = Some(3.0);
-        assert!(v.check(&r, 0.01, 0.01).unwrap().sway_rejected);
-        r.plc_heartbeat = 3;
-        r.sway_angle = None;
+        assert!(ok.mass_held && ok.inputs.mass.is_nan());
+        assert!(ok.rejected.contains(Signal::Mass));
+    }
+
+    #[test]
+    fn positioning_signals_are_optional_and_never_fault() {
+        let mut v = validator();
+        let r = raw(1)
+            .with(Signal::TargetPosition, f64::NAN)
+            .with(Signal::HoistTarget, f64::NAN)
+            .with(Signal::HoistSpeed, f64::NEG_INFINITY);
+        let ok = v.check(&r, 0.0, 0.0).unwrap();
+        assert_eq!(ok.inputs.target_position, None, "NaN = no target");
+        assert_eq!(
+            (ok.inputs.hoist_target, ok.inputs.hoist_speed),
+            (None, None)
+        );
+        assert!(ok.rejected.contains(Signal::HoistSpeed));
+        assert!(!ok.rejected.contains(Signal::HoistTarget), "NaN = unknown");
+        let r = raw(2)
+            .with(Signal::TargetPosition, 40.0)
+            .with(Signal::HoistTarget, 12.5)
+            .with(Signal::HoistSpeed, 0.8);
+        let ok = v.check(&r, 0.01, 0.01).unwrap();
+        assert_eq!(ok.inputs.target_position, Some(40.0));
+        assert_eq!(
+            (ok.inputs.hoist_target, ok.inputs.hoist_speed),
+            (Some(12.5), Some(0.8))
+        );
+        // An infinite target is passed on: the controller refuses it (status bit 10).
+        let r = raw(3).with(Signal::TargetPosition, f64::INFINITY);
         let ok = v.check(&r, 0.02, 0.02).unwrap();
-        assert!(!ok.sway_rejected && ok.inputs.sway_angle.is_none());
+        assert_eq!(ok.inputs.target_position, Some(f64::INFINITY));
     }
 }
