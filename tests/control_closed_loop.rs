@@ -5,7 +5,19 @@
 //! the command held over its cycle. Operator: 40 m at up to 3 m/s and 0.5 m/s^2 (stops at
 //! 19.33 s). Residual sway = max |x - u| from 5 s to 30 s after the operator's motion ends.
 
-use antisway::control::{Controller, ControllerInputs, ControllerSettings, ShaperKind, SwaySource};
+use antisway::control::{
+    Controller, ControllerInputs, ControllerSettings, ShaperKind, Structure, SwaySource,
+};
+
+/// These tests study the paper's SSC law on the whole sway (the classic structure): the
+/// two-degree-of-freedom default is covered by tests/productive.rs.
+fn classic() -> ControllerSettings {
+    ControllerSettings {
+        structure: Structure::Classic,
+        shaper: ShaperKind::None,
+        ..ControllerSettings::default()
+    }
+}
 use antisway::model::{CraneParams, Hoist, NonlinearModel, State, Trolley};
 
 const CYCLE: f64 = 0.01;
@@ -92,7 +104,7 @@ fn run(control: Control, mass: f64, lo0: f64, lo1: f64, extra: f64) -> Outcome {
                 retune_every_cycle: v.retune,
                 shaper: v.shaper,
                 feedback: v.feedback,
-                ..ControllerSettings::default()
+                ..classic()
             };
             Some(Controller::new(params, settings, CYCLE).unwrap())
         }
@@ -269,7 +281,7 @@ fn ssc_with_a_sensor_damps_sway_the_trolley_did_not_cause() {
         for (i, control) in [false, true].into_iter().enumerate() {
             let mut state = plant.equilibrium(0.5, lo);
             let mut trolley = Trolley::at_rest(0.0);
-            let mut c = Controller::new(params, ControllerSettings::default(), CYCLE).unwrap();
+            let mut c = Controller::new(params, classic(), CYCLE).unwrap();
             for k in 0..3500 {
                 let o = c.step(
                     &ControllerInputs {
@@ -322,7 +334,7 @@ fn switching_the_sway_source_does_not_kick_the_command() {
         let mut trolley = Trolley::at_rest(0.0);
         let settings = ControllerSettings {
             sway_source: SwaySource::Auto,
-            ..ControllerSettings::default()
+            ..classic()
         };
         let mut c = Controller::new(params, settings, CYCLE).unwrap();
         let mut previous: Option<f64> = None;
@@ -410,7 +422,7 @@ fn ssc_halves_the_sway_after_a_force_gust() {
     for (i, control) in [false, true].into_iter().enumerate() {
         let mut state = plant.equilibrium(0.0, lo);
         let mut trolley = Trolley::at_rest(0.0);
-        let mut c = Controller::new(params, ControllerSettings::default(), CYCLE).unwrap();
+        let mut c = Controller::new(params, classic(), CYCLE).unwrap();
         for k in 0..3600 {
             let t = k as f64 * CYCLE;
             let o = c.step(

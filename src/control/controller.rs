@@ -17,6 +17,7 @@ use super::limits::Limiter;
 use super::mass_filter::MassFilter;
 use super::modes::{requested_mode, validate, ModeMachine};
 use super::phase_shaper::SwayForecast;
+use super::planner::HoistForecast;
 use super::settings::{
     ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
 };
@@ -33,8 +34,8 @@ pub const AT_REST_SPEED: f64 = 0.01;
 pub enum ControlError {
     #[error(transparent)]
     Setting(#[from] SettingError),
-    #[error("controller.lqr: {0}")]
-    Lqr(#[from] super::lqr::LqrError),
+    #[error(transparent)]
+    Law(#[from] super::two_dof::LawError),
     #[error("crane parameters: {0}")]
     Crane(#[from] ModelError),
     #[error(
@@ -481,9 +482,34 @@ impl Controller {
             (_, Some(f)) => f.omega.min(mode.omega),
             _ => mode.omega,
         };
+        let model_mass = self.model_mass;
+        let params = self.params;
+        let (model, eff, lo_min, lo_max) = (
+            s.frequency_model,
+            s.effective_length,
+            s.cable_length_min,
+            s.cable_length_max,
+        );
+        let mode_at = move |l: f64| {
+            sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), model_mass).params()
+        };
+        let hoist = match (inputs.hoist_target, inputs.hoist_speed) {
+            (Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
+                Some(HoistForecast {
+                    target: t.clamp(lo_min, lo_max),
+                    speed: v,
+                })
+            }
+            _ => None,
+        };
         let law = self.two_dof.step(&LawInputs {
             slowest_omega,
             forecast,
+            positioning: inputs.positioning,
+            target: inputs.target_position.filter(|t| t.is_finite()),
+            rope_length: lo,
+            hoist,
+            mode_at: &mode_at,
             x: inputs.trolley_position,
             v: inputs.trolley_velocity,
             demand,
@@ -516,7 +542,8 @@ impl Controller {
                 no_sway_source: no_source,
                 limited,
                 sensorless,
-                ..Status::default()
+                positioning: law.positioning,
+                target_refused: law.target_refused,
             },
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),

@@ -505,7 +505,10 @@ pub(super) mod tests {
                 };
                 let r = shaped_move(kind, &period, true);
                 let free = shaped_move(kind, &period, false);
-                eprintln!("{kind:?} {lowering} {:.4} {:.4} {:.3} {:.2}", r.follow, r.now, r.position_error, r.extra_time);
+                eprintln!(
+                    "{kind:?} {lowering} {:.4} {:.4} {:.3} {:.2}",
+                    r.follow, r.now, r.position_error, r.extra_time
+                );
                 // Without the held mean delay the move overruns by metres.
                 assert!(free.position_error.abs() > 1.0, "{}", free.position_error);
                 assert!(

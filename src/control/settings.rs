@@ -313,10 +313,17 @@ impl Default for ControllerSettings {
         Self {
             structure: Structure::TwoDof,
             feedback_law: FeedbackLaw::Lqr,
-            drive_lag: 0.1,
+            drive_lag: 0.05,
             error_fade_time: 1.0,
             positioning: PositioningSettings::default(),
-            lqr: crate::control::lqr::LqrWeights::default(),
+            // Tuned on the matrix (docs/tuning.md): a softer position weight and a firmer
+            // sway weight than the textbook (1, 0.1, 10, 10; 2) damp a hoisted move's
+            // residue within the 5 s window.
+            lqr: crate::control::lqr::LqrWeights {
+                q_position: 0.3,
+                q_sway: 20.0,
+                ..crate::control::lqr::LqrWeights::default()
+            },
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
             gain: 0.6,

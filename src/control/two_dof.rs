@@ -25,18 +25,25 @@
 use super::delay_line::DelayLine;
 use super::drive_model::LaggedTrolley;
 use super::estimator::ObserverGains;
-use super::lqr::{GainTable, LqrError};
 use super::frequency::SwayMode;
+use super::lqr::{GainTable, LqrError};
 use super::modal::{ModeParams, Oscillator};
 use super::modal_observer::ModalObserver;
 use super::phase_shaper::{PhaseShaper, SwayForecast};
-use super::settings::{ControllerSettings, FeedbackLaw};
+use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings};
+use super::settings::{ControllerSettings, FeedbackLaw, SettingError};
 use super::ssc::{correction, OperatorMotion, Tracking, REST_DEMAND_DEADBAND};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
 /// finished (the fade to whole-sway feedback may start).
 const REST_SPEED: f64 = 1e-3;
 const REST_ACCELERATION: f64 = 1e-4;
+
+/// The planner's prediction grid [s].
+const PLAN_STEP: f64 = 0.025;
+
+/// A target or hoist target that moves by more than this [m] is a new one (replan).
+const TARGET_CHANGE: f64 = 1e-3;
 
 /// An operator speed below this [m/s] with no demand is zero (ends the residue bleed).
 const SPEED_SNAP: f64 = 1e-6;
@@ -45,8 +52,8 @@ const SPEED_SNAP: f64 = 1e-6;
 const DEBT_PAYBACK_TIME: f64 = 0.2;
 
 /// What one cycle of the law needs besides its state.
-#[derive(Debug, Clone, Copy)]
-pub struct LawInputs {
+#[derive(Clone, Copy)]
+pub struct LawInputs<'a> {
     pub x: f64,
     pub v: f64,
     /// The operator's demand, clamped to the acceleration limit [m/s^2].
@@ -65,6 +72,23 @@ pub struct LawInputs {
     pub slowest_omega: f64,
     /// The sway frequency expected over the next period (rope-length forecast).
     pub forecast: SwayForecast,
+    /// Positioning mode requested, with its target [m] (`None`: no usable target).
+    pub positioning: bool,
+    pub target: Option<f64>,
+    /// Rope length now and where the hoist is going (for the planner).
+    pub rope_length: f64,
+    pub hoist: Option<HoistForecast>,
+    /// The sway mode at a rope length, with the model mass (for the planner).
+    pub mode_at: &'a dyn Fn(f64) -> ModeParams,
+}
+
+/// Why the law could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LawError {
+    #[error("controller.lqr: {0}")]
+    Lqr(#[from] LqrError),
+    #[error("controller.positioning: {0}")]
+    Planner(SettingError),
 }
 
 /// One cycle's result.
@@ -82,7 +106,55 @@ pub struct LawOutputs {
     pub correction: f64,
     /// Whether a feedforward move is under way (the model mass stays frozen).
     pub moving: bool,
+    /// A planned positioning move is running (status bit 9).
+    pub positioning: bool,
+    /// The target was refused or no sway-free plan exists (status bit 10).
+    pub target_refused: bool,
 }
+
+/// A plan being executed.
+#[derive(Debug, Clone, Copy)]
+struct RunningPlan {
+    plan: Plan,
+    /// Time since the plan started [s].
+    t: f64,
+    /// The rope length at the start and the hoist forecast the plan was made with.
+    rope_length: f64,
+    hoist: Option<HoistForecast>,
+    /// Replans made because the rope did not follow the forecast.
+    replans: u32,
+}
+
+impl RunningPlan {
+    fn new(plan: Plan, start: &PlanStart) -> Self {
+        Self {
+            plan,
+            t: 0.0,
+            rope_length: start.rope_length,
+            hoist: start.hoist,
+            replans: 0,
+        }
+    }
+
+    /// The rope length the plan expects now [m].
+    fn expected_length(&self) -> f64 {
+        match self.hoist {
+            Some(h) => {
+                let span = h.target - self.rope_length;
+                let run = (h.speed * self.t).min(span.abs());
+                self.rope_length + run.copysign(span)
+            }
+            None => self.rope_length,
+        }
+    }
+}
+
+/// The rope may stray this far [m] from the plan's forecast (a hoist that starts late, or
+/// changes speed) before the move is replanned from where it is.
+const REPLAN_LENGTH: f64 = 0.5;
+
+/// Replans of one move at most, for the rope straying from the forecast.
+const MAX_REPLANS: u32 = 3;
 
 /// The law's state.
 #[derive(Debug, Clone)]
@@ -117,6 +189,12 @@ pub struct TwoDof {
     started: bool,
     /// The LQR gain table (`lqr` law only).
     lqr: Option<GainTable>,
+    planner: Planner,
+    plan: Option<RunningPlan>,
+    /// The target and hoist target the running (or refused) plan was made for.
+    planned_for: Option<(f64, Option<f64>)>,
+    target_refused: bool,
+    travel: (f64, f64),
 }
 
 impl TwoDof {
@@ -125,15 +203,35 @@ impl TwoDof {
         settings: &ControllerSettings,
         longest_period: f64,
         cycle_period: f64,
-    ) -> Result<Self, LqrError> {
+    ) -> Result<Self, LawError> {
         let s = settings;
         let lqr = if s.feedback_law == FeedbackLaw::Lqr {
             Some(GainTable::new(s.lqr)?)
         } else {
             None
         };
+        let planner = Planner::new(
+            PlannerSettings {
+                feedforward_fraction: 1.0,
+                drive_lag: s.drive_lag,
+                step: PLAN_STEP,
+                travel_min: Some(s.positioning.travel_min),
+                travel_max: Some(s.positioning.travel_max),
+            },
+            PlanLimits {
+                max_acceleration: s.positioning.acceleration,
+                max_jerk: s.limits.max_jerk,
+                max_speed: s.positioning.speed,
+            },
+        )
+        .map_err(LawError::Planner)?;
         Ok(Self {
             lqr,
+            planner,
+            plan: None,
+            planned_for: None,
+            target_refused: false,
+            travel: (s.positioning.travel_min, s.positioning.travel_max),
             law: s.feedback_law,
             drive_lag: s.drive_lag,
             fade_time: s.error_fade_time,
@@ -201,6 +299,8 @@ impl TwoDof {
         self.previous_demand = i.demand;
         self.shaper.clear();
         self.fade = 0.0;
+        self.plan = None;
+        self.planned_for = None;
     }
 
     /// One cycle.
@@ -218,7 +318,8 @@ impl TwoDof {
         }
         if !i.engaged {
             self.follow_trolley(i, &mode);
-        } else {
+            self.target_refused = false;
+        } else if !self.positioning_step(i, &mode) {
             self.feedforward_step(i, &mode);
         }
         let obs = self.observer.sway();
@@ -286,7 +387,147 @@ impl TwoDof {
             delay,
             correction: corr,
             moving: self.moving(),
+            positioning: self.plan.is_some_and(|p| p.t < p.plan.duration()),
+            target_refused: self.target_refused,
         }
+    }
+
+    /// Positioning mode for one engaged cycle; returns false when the cycle is joystick
+    /// mode instead (no positioning request, or the operator moved the joystick: the
+    /// operator always wins, the plan is dropped at once).
+    fn positioning_step(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+        let operator_moves = i.demand.abs() > REST_DEMAND_DEADBAND;
+        if operator_moves || !i.positioning {
+            self.target_refused = false;
+            self.planned_for = None;
+            if let Some(p) = self.plan.take() {
+                // Hand the motion to joystick mode where the reference is; a running plan
+                // that lost its request (not the joystick) ends in a shaped stop.
+                self.operator = OperatorMotion {
+                    position: self.reference.x,
+                    velocity: self.reference.v,
+                };
+                self.previous_demand = 0.0;
+                self.shaper.clear();
+                if !operator_moves && p.t < p.plan.duration() {
+                    let start = self.plan_start(i, false);
+                    let stop = self.planner.shaped_stop(&start, i.mode_at);
+                    self.plan = Some(RunningPlan::new(stop, &start));
+                    self.planned_for = Some((f64::NAN, None));
+                    return self.run_plan(i, mode);
+                }
+            }
+            return false;
+        }
+        let hoist_target = i.hoist.map(|h| h.target);
+        let request = i.target.map(|t| (t, hoist_target));
+        let changed = match (request, self.planned_for) {
+            (None, _) => false,
+            (Some(_), None) => true,
+            (Some((t, h)), Some((t0, h0))) => {
+                !((t - t0).abs() <= TARGET_CHANGE)
+                    // A new hoist target is a reason to replan; one that goes away (the hoist
+                    // arrived) is not.
+                    || match (h, h0) {
+                        (Some(a), Some(b)) => (a - b).abs() > TARGET_CHANGE,
+                        (Some(_), None) => true,
+                        _ => false,
+                    }
+            }
+        };
+        if changed {
+            if let Some((target, hoist)) = request {
+                self.planned_for = Some((target, hoist.or(self.planned_for.and_then(|p| p.1))));
+                let fresh = !self.moving();
+                let start = self.plan_start(i, fresh);
+                let inside = target >= self.travel.0 && target <= self.travel.1;
+                let planned = if inside {
+                    self.planner.plan(&start, target, i.mode_at).ok()
+                } else {
+                    None
+                };
+                self.target_refused = planned.is_none();
+                let plan = match planned {
+                    Some(p) => Some(p),
+                    // Refused or unsolvable: a moving trolley gets a shaped stop; one at
+                    // rest stays where it is.
+                    None if self.moving() || self.reference.v.abs() > REST_SPEED => {
+                        Some(self.planner.shaped_stop(&start, i.mode_at))
+                    }
+                    None => None,
+                };
+                if let Some(plan) = plan {
+                    if fresh {
+                        // The plan cancels the sway already there: the reference starts
+                        // from the observed swing, so the error starts at zero.
+                        self.reference_sway = start.sway;
+                        self.fade = 1.0;
+                    }
+                    self.plan = Some(RunningPlan::new(plan, &start));
+                }
+            }
+        }
+        if self.plan.is_none() {
+            // Positioning requested but nothing to run (no target yet, or refused at rest):
+            // hold still on the reference.
+            self.advance_reference(0.0, i.dt, mode);
+            self.update_fade(false, i.dt);
+            return true;
+        }
+        self.run_plan(i, mode)
+    }
+
+    fn plan_start(&self, i: &LawInputs, fresh: bool) -> PlanStart {
+        PlanStart {
+            trolley: self.reference,
+            command: self.feedforward,
+            sway: if fresh {
+                self.observer.sway()
+            } else {
+                self.reference_sway
+            },
+            rope_length: i.rope_length,
+            hoist: i.hoist,
+        }
+    }
+
+    fn run_plan(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+        let Some(mut p) = self.plan else {
+            return false;
+        };
+        let strayed = (i.rope_length - p.expected_length()).abs() > REPLAN_LENGTH;
+        if strayed && p.replans < MAX_REPLANS && p.t + 1.0 < p.plan.duration() {
+            if let Some((target, _)) = self.planned_for.filter(|f| f.0.is_finite()) {
+                let start = self.plan_start(i, false);
+                p.replans += 1;
+                p.rope_length = start.rope_length;
+                p.hoist = start.hoist;
+                if let Ok(plan) = self.planner.plan(&start, target, i.mode_at) {
+                    p.plan = plan;
+                    p.t = 0.0;
+                } else {
+                    // Keep the plan in hand; its forecast restarts from here.
+                    p.rope_length = i.rope_length;
+                }
+            }
+        }
+        let u = p.plan.command_mean(p.t, i.dt);
+        p.t += i.dt;
+        self.plan = Some(p);
+        // Keep the joystick state on the reference (bumpless operator takeover).
+        self.operator = OperatorMotion {
+            position: self.reference.x,
+            velocity: self.reference.v,
+        };
+        self.previous_demand = 0.0;
+        let running = p.t < p.plan.duration() || self.reference.v.abs() > REST_SPEED;
+        if running && self.fade <= 0.0 {
+            // A replan or stop from rest after the fade: keep the reference sway as is.
+            self.fade = 1.0;
+        }
+        self.advance_reference(u, i.dt, mode);
+        self.update_fade(running, i.dt);
+        true
     }
 
     /// The feedforward and the reference for one engaged cycle (joystick mode).

@@ -45,7 +45,14 @@ pub(crate) fn pulse_transform(p: &Pulse, omega: f64, t0: f64) -> C {
 
 /// Y: what the pulses still to come must produce, from the state at t0 of the motion
 /// without them (w = phi' + i w phi, lagged acceleration `a`).
-pub(crate) fn target_transform(phi: f64, rate: f64, a: f64, omega: f64, coupling: f64, lag: f64) -> C {
+pub(crate) fn target_transform(
+    phi: f64,
+    rate: f64,
+    a: f64,
+    omega: f64,
+    coupling: f64,
+    lag: f64,
+) -> C {
     C::new(rate, omega * phi) * C::new(1.0, omega * lag) / coupling - a * lag
 }
 
@@ -88,7 +95,11 @@ struct Shape<'a> {
 
 impl<'a> Shape<'a> {
     fn new(s: &'a PairShape) -> Self {
-        let ramp = if s.jerk.is_finite() { s.level / s.jerk } else { 0.0 };
+        let ramp = if s.jerk.is_finite() {
+            s.level / s.jerk
+        } else {
+            0.0
+        };
         let k = unit_box(s.omega, ramp) * (s.sign * s.level) / C::new(0.0, s.omega);
         Self { s, ramp, k }
     }
@@ -110,10 +121,14 @@ impl<'a> Shape<'a> {
 }
 
 impl PairShape {
-
     /// Solves G(p1) + e^(-i w d) G(total - p1) = z for (p1, d), d >= duration of the first
     /// pulse; of all roots, the one whose pair ends first. `None`: no root.
-    fn roots(&self, sh: &Shape<'_>, z: C, table: &[(C, C); SCAN + 1]) -> Option<(f64, f64, f64, bool)> {
+    fn roots(
+        &self,
+        sh: &Shape<'_>,
+        z: C,
+        table: &[(C, C); SCAN + 1],
+    ) -> Option<(f64, f64, f64, bool)> {
         let period = std::f64::consts::TAU / self.omega;
         let h = |g1: C, g2: C| (z - g1).norm_sqr() - g2.norm_sqr();
         let mut best: Option<(f64, f64, f64, bool)> = None;

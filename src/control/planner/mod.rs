@@ -474,7 +474,8 @@ impl Planner {
     fn rest_position(&self, start: &PlanStart, plan: &Plan) -> f64 {
         let lag = self.lag();
         let (u0, t_r) = plan.release();
-        let mut x = start.trolley.x - lag * lag * start.trolley.a - 0.5 * u0 * t_r * (t_r / 3.0 + lag);
+        let mut x =
+            start.trolley.x - lag * lag * start.trolley.a - 0.5 * u0 * t_r * (t_r / 3.0 + lag);
         for p in plan.pulses() {
             x -= p.area() * (p.centroid() + lag);
         }
@@ -620,7 +621,14 @@ impl Planner {
     /// t2 from the rest position. `None` when no pair cancels the start sway at this
     /// speed change; otherwise the moves and whether the stop starts after the speed
     /// change (the layout is feasible).
-    fn quick(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, v: f64) -> Option<(Moves, bool)> {
+    fn quick(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        v: f64,
+    ) -> Option<(Moves, bool)> {
         let (mut m, _) = self.nominal(start, b, v);
         if m.pa >= EMPTY {
             let p = self.a_pair(b, r, m.sa, m.pa)?;
@@ -630,7 +638,8 @@ impl Planner {
         }
         let plan_a = self.plan_a(b, &m);
         if m.pd < EMPTY {
-            let on_target = (self.rest_position(start, &plan_a) - target).abs() < POSITION_TOLERANCE;
+            let on_target =
+                (self.rest_position(start, &plan_a) - target).abs() < POSITION_TOLERANCE;
             return Some((m, on_target));
         }
         let end_a = self.end_a(b, &m);
@@ -724,7 +733,14 @@ impl Planner {
     /// The nominal route: the cruise speed for which the nominal move ends at the target
     /// (on the side of the speed range the position calls for), corrected for what the
     /// solved speed change does to the position.
-    fn by_position(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, (lo, hi): (f64, f64)) -> Option<Moves> {
+    fn by_position(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        (lo, hi): (f64, f64),
+    ) -> Option<Moves> {
         let ve = b.v_eff;
         let eps = 1e-6;
         let side = if ve.abs() < 1e-6 {
@@ -764,7 +780,14 @@ impl Planner {
     /// The scan route (a replan while the sway of a speed change is large): cruise speeds
     /// across the whole range, the earliest feasible end kept, then bisection toward the
     /// neighbouring infeasible speeds (the best lies at the feasibility edge).
-    fn by_scan(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, (lo, hi): (f64, f64)) -> Option<Moves> {
+    fn by_scan(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        (lo, hi): (f64, f64),
+    ) -> Option<Moves> {
         const N: usize = 12;
         let eval = |v: f64| match self.quick(start, b, r, target, v) {
             Some((m, true)) if m.pd >= EMPTY => Some(m),
@@ -824,8 +847,11 @@ impl Planner {
         if target < min || target > max {
             return Err(PlanError::TargetOutOfRange { target, min, max });
         }
-        self.grid
-            .build(start.rope_length, start.hoist.map(|h| (h.target, h.speed)), mode)?;
+        self.grid.build(
+            start.rope_length,
+            start.hoist.map(|h| (h.target, h.speed)),
+            mode,
+        )?;
         let b = self.base(start);
         let amplitude = start.sway.amplitude(self.grid.mode_at(0.0).omega);
         if b.v_eff.abs() < EMPTY && amplitude < SWAY_TOLERANCE {
@@ -890,7 +916,13 @@ impl Planner {
     /// Newton on the simulated models from the closed-form layout: (p1, d) of the speed
     /// change (its start fixed), then the stop's closed form for the sway actually left and
     /// Newton on (t2, d2, p3).
-    fn refine(&self, start: &PlanStart, b: &Base, target: f64, mut m: Moves) -> Result<Plan, PlanError> {
+    fn refine(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        target: f64,
+        mut m: Moves,
+    ) -> Result<Plan, PlanError> {
         let mut iterations = 0;
         if m.pa >= EMPTY {
             let (p1, d, it, _) = self.solve_pair(b, m.sa, m.pa, m.s1, m.p1, m.d);
@@ -905,11 +937,11 @@ impl Planner {
         }
         let end_a = self.end_a(b, &m);
         let from = self.snapshot(b, &m, &plan_a);
-        let m = self
-            .full_stop(start, b, target, m, &plan_a, from)
-            .ok_or(PlanError::Infeasible {
-                reason: "the stop cannot cancel the sway the speed change left",
-            })?;
+        let m =
+            self.full_stop(start, b, target, m, &plan_a, from)
+                .ok_or(PlanError::Infeasible {
+                    reason: "the stop cannot cancel the sway the speed change left",
+                })?;
         let mut m = m;
         let (sd, pd) = (m.sd, m.pd);
         let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
@@ -961,7 +993,15 @@ impl Planner {
     /// Newton on (p1, d) for zero sway at the end of a speed change of total width `pa`
     /// (sign `sa`) starting at `s1`. Returns (p1, d, iterations, converged); when not
     /// converged, the start values (the next phase then has to cancel what is left).
-    fn solve_pair(&self, b: &Base, sa: f64, pa: f64, s1: f64, p1: f64, d: f64) -> (f64, f64, u32, bool) {
+    fn solve_pair(
+        &self,
+        b: &Base,
+        sa: f64,
+        pa: f64,
+        s1: f64,
+        p1: f64,
+        d: f64,
+    ) -> (f64, f64, u32, bool) {
         let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
         let half_t = self.half_period(s1);
         let mut eval = |x: &[f64; 2], k: u64| {
@@ -993,7 +1033,14 @@ impl Planner {
     }
 
     /// Runs the finished plan to rest and records the prediction.
-    fn finish(&self, b: &Base, mut plan: Plan, kind: PlanKind, cruise: f64, iterations: u32) -> Plan {
+    fn finish(
+        &self,
+        b: &Base,
+        mut plan: Plan,
+        kind: PlanKind,
+        cruise: f64,
+        iterations: u32,
+    ) -> Plan {
         let k = self
             .grid
             .ceil_k(plan.duration() + 10.0 * self.lag() + EVAL_MARGIN);

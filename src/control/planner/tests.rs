@@ -115,7 +115,13 @@ fn state_at(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t:
     }
 }
 
-fn report(name: &str, pl: &mut Planner, start: &PlanStart, target: f64, mode: &dyn Fn(f64) -> ModeParams) {
+fn report(
+    name: &str,
+    pl: &mut Planner,
+    start: &PlanStart,
+    target: f64,
+    mode: &dyn Fn(f64) -> ModeParams,
+) {
     let t0 = std::time::Instant::now();
     let res = pl.plan(start, target, mode);
     let el = t0.elapsed();
@@ -142,26 +148,68 @@ fn probe_scenarios() {
     for d in [0.01, 0.1, 0.5, 2.0, 5.0, 10.0, 20.0] {
         report(&format!("rest {d}"), &mut pl, &rest, d, &mode);
     }
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
+    let hoist = PlanStart {
+        hoist: Some(HoistForecast {
+            target: 35.0,
+            speed: 1.0,
+        }),
+        ..PlanStart::at_rest(0.0, 15.0)
+    };
     report("hoist 15-35", &mut pl, &hoist, 40.0, &mode);
-    let raise = PlanStart { hoist: Some(HoistForecast { target: 15.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 35.0) };
+    let raise = PlanStart {
+        hoist: Some(HoistForecast {
+            target: 15.0,
+            speed: 1.0,
+        }),
+        ..PlanStart::at_rest(0.0, 35.0)
+    };
     report("hoist 35-15", &mut pl, &raise, 40.0, &mode);
-    let sway = PlanStart { sway: Oscillator { phi: 0.02, rate: 0.0 }, ..rest };
+    let sway = PlanStart {
+        sway: Oscillator {
+            phi: 0.02,
+            rate: 0.0,
+        },
+        ..rest
+    };
     report("sway 0.02", &mut pl, &sway, 40.0, &mode);
-    let sway = PlanStart { sway: Oscillator { phi: 0.0, rate: 0.02 }, ..rest };
+    let sway = PlanStart {
+        sway: Oscillator {
+            phi: 0.0,
+            rate: 0.02,
+        },
+        ..rest
+    };
     report("sway rate 0.02", &mut pl, &sway, 40.0, &mode);
     let base = pl.plan(&rest, 40.0, &mode).unwrap();
     for t in [1.0, 2.5, 4.0, 6.0, 8.0, 10.0, 14.0, 16.0, 19.0] {
         let s = state_at(&base, &rest, &mode, t);
         for tgt in [40.0, 30.0, 50.0, 20.0, 0.0, -10.0] {
-            report(&format!("replan t {t} x {:.1} v {:.2} -> {tgt}", s.trolley.x, s.trolley.v), &mut pl, &s, tgt, &mode);
+            report(
+                &format!(
+                    "replan t {t} x {:.1} v {:.2} -> {tgt}",
+                    s.trolley.x, s.trolley.v
+                ),
+                &mut pl,
+                &s,
+                tgt,
+                &mode,
+            );
         }
     }
     let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
     for t in [3.0, 8.0, 12.0] {
         let s = state_at(&hb, &hoist, &mode, t);
         for tgt in [40.0, 30.0, 10.0] {
-            report(&format!("hoist replan t {t} x {:.1} v {:.2} -> {tgt}", s.trolley.x, s.trolley.v), &mut pl, &s, tgt, &mode);
+            report(
+                &format!(
+                    "hoist replan t {t} x {:.1} v {:.2} -> {tgt}",
+                    s.trolley.x, s.trolley.v
+                ),
+                &mut pl,
+                &s,
+                tgt,
+                &mode,
+            );
         }
     }
 }
@@ -171,7 +219,10 @@ fn probe_cells() {
     let mode = crane_mode(50e3);
     for hc in [0.1, 0.05, 0.025, 0.01, 0.001] {
         let n = (17.0f64 / hc).round() as usize;
-        let mut o = Oscillator { phi: 0.05, rate: 0.0 };
+        let mut o = Oscillator {
+            phi: 0.05,
+            rate: 0.0,
+        };
         let mut m = mode(18.0 + 0.5 * hc);
         for c in 0..n {
             o.step(&m, 0.0, hc);
@@ -183,7 +234,6 @@ fn probe_cells() {
     }
 }
 
-
 #[test]
 fn probe_debug() {
     let mut pl = planner();
@@ -194,7 +244,10 @@ fn probe_debug() {
         let s = state_at(&base, &rest, &mode, t);
         pl.grid.build(s.rope_length, None, &mode).unwrap();
         let b = pl.base(&s);
-        println!("== t {t} -> {target}: x {} v_eff {} sway {:?}", s.trolley.x, b.v_eff, s.sway);
+        println!(
+            "== t {t} -> {target}: x {} v_eff {} sway {:?}",
+            s.trolley.x, b.v_eff, s.sway
+        );
         let fit = pl.a_ff() * (pl.grid.min_period - 2.0 * pl.ramp() - 2.0 * PULSE_GAP);
         let vm = 3.0f64.min(fit);
         let range = ((-vm).max(b.v_eff - fit), vm.min(b.v_eff + fit));
@@ -209,7 +262,10 @@ fn probe_debug() {
         for i in 0..=12 {
             let v = range.0 + (range.1 - range.0) * i as f64 / 12.0;
             let q = pl.quick(&s, &b, &r, target, v);
-            println!("  v {v:.3}: {:?}", q.map(|(m, ok)| (ok, pl.end_d(&b, &m), m.s1, m.t2)));
+            println!(
+                "  v {v:.3}: {:?}",
+                q.map(|(m, ok)| (ok, pl.end_d(&b, &m), m.s1, m.t2))
+            );
         }
     }
 }
@@ -237,7 +293,11 @@ fn nonlinear_residual(plan: &Plan, m: f64, lo: f64, hoist: Option<(f64, f64)>) -
         let rate = match hoist {
             Some((target, speed)) if (target - length).abs() > 1e-9 => {
                 let r = speed * (target - length).signum();
-                if ((target - length) / r) < h { (target - length) / h } else { r }
+                if ((target - length) / r) < h {
+                    (target - length) / h
+                } else {
+                    r
+                }
             }
             _ => 0.0,
         };
@@ -259,15 +319,34 @@ fn probe_nonlinear() {
             let mode = crane_mode(m);
             let plan = pl.plan(&PlanStart::at_rest(0.0, lo), 40.0, &mode).unwrap();
             let (r, x, stop) = nonlinear_residual(&plan, m, lo, None);
-            println!("{} t {} m: residual {:.1} mm, x {:.4}, stop {:.2}, T {:.2}", m / 1e3, lo, r * 1e3, x, stop, mode(lo).period());
+            println!(
+                "{} t {} m: residual {:.1} mm, x {:.4}, stop {:.2}, T {:.2}",
+                m / 1e3,
+                lo,
+                r * 1e3,
+                x,
+                stop,
+                mode(lo).period()
+            );
         }
     }
     for (m, a, bb) in [(50e3, 15.0, 35.0), (50e3, 35.0, 15.0), (80e3, 15.0, 35.0)] {
         let mode = crane_mode(m);
-        let start = PlanStart { hoist: Some(HoistForecast { target: bb, speed: 1.0 }), ..PlanStart::at_rest(0.0, a) };
+        let start = PlanStart {
+            hoist: Some(HoistForecast {
+                target: bb,
+                speed: 1.0,
+            }),
+            ..PlanStart::at_rest(0.0, a)
+        };
         let plan = pl.plan(&start, 40.0, &mode).unwrap();
         let (r, x, _) = nonlinear_residual(&plan, m, a, Some((bb, 1.0)));
-        println!("{} t hoist {a}->{bb}: residual {:.1} mm, x {:.4}", m / 1e3, r * 1e3, x);
+        println!(
+            "{} t hoist {a}->{bb}: residual {:.1} mm, x {:.4}",
+            m / 1e3,
+            r * 1e3,
+            x
+        );
     }
 }
 
@@ -275,11 +354,19 @@ fn probe_nonlinear() {
 fn probe_debug3() {
     let mut pl = planner();
     let mode = crane_mode(50e3);
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
+    let hoist = PlanStart {
+        hoist: Some(HoistForecast {
+            target: 35.0,
+            speed: 1.0,
+        }),
+        ..PlanStart::at_rest(0.0, 15.0)
+    };
     let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
     let s = state_at(&hb, &hoist, &mode, 3.0);
     let target = 10.0;
-    pl.grid.build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode).unwrap();
+    pl.grid
+        .build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode)
+        .unwrap();
     let b = pl.base(&s);
     let fit = pl.a_ff() * (pl.grid.min_period - 2.0 * pl.ramp() - 2.0 * PULSE_GAP);
     let vm = 3.0f64.min(fit);
@@ -288,24 +375,47 @@ fn probe_debug3() {
     let (m, _) = pl.nominal(&s, &b, b.v_eff);
     let so = pl.full_stop(&s, &b, target, m, &b.release, b.state);
     println!("stop only: {so:?}");
-    if let Some(m) = so { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
+    if let Some(m) = so {
+        println!(
+            "  refine {:?}",
+            pl.refine(&s, &b, target, m).map(|p| p.duration())
+        );
+    }
     let bp = pl.by_position(&s, &b, &r, target, range);
     println!("by_position: {bp:?}");
-    if let Some(m) = bp { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
+    if let Some(m) = bp {
+        println!(
+            "  refine {:?}",
+            pl.refine(&s, &b, target, m).map(|p| p.duration())
+        );
+    }
     let bs = pl.by_scan(&s, &b, &r, target, range);
     println!("by_scan: {bs:?}");
-    if let Some(m) = bs { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
+    if let Some(m) = bs {
+        println!(
+            "  refine {:?}",
+            pl.refine(&s, &b, target, m).map(|p| p.duration())
+        );
+    }
 }
 
 #[test]
 fn probe_debug4() {
     let mut pl = planner();
     let mode = crane_mode(50e3);
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
+    let hoist = PlanStart {
+        hoist: Some(HoistForecast {
+            target: 35.0,
+            speed: 1.0,
+        }),
+        ..PlanStart::at_rest(0.0, 15.0)
+    };
     let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
     let s = state_at(&hb, &hoist, &mode, 3.0);
     let target = 10.0;
-    pl.grid.build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode).unwrap();
+    pl.grid
+        .build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode)
+        .unwrap();
     let b = pl.base(&s);
     let (m0, _) = pl.nominal(&s, &b, b.v_eff);
     let from4 = pl.snapshot(&b, &m0, &b.release);
@@ -318,9 +428,14 @@ fn probe_debug4() {
             m.t2 = t2.max(end_a);
             let t_mid = m.t2 + 0.5 * pl.half_period(m.t2) + 0.25 * m.pd;
             let r = pl.residue(&b.release, from, t_mid);
-            let p = pl.shape(m.sd, m.pd, r.omega, false).solve(r.y, r.t0, m.t2, false);
+            let p = pl
+                .shape(m.sd, m.pd, r.omega, false)
+                .solve(r.y, r.t0, m.t2, false);
             println!("{name} it {it}: t2 {t2} y {} t0 {} pair {p:?}", r.y, r.t0);
-            if let Some(p) = p { m.p3 = p.p1; m.d2 = p.d; }
+            if let Some(p) = p {
+                m.p3 = p.p1;
+                m.d2 = p.d;
+            }
         }
     }
 }
@@ -328,11 +443,35 @@ fn probe_debug4() {
 #[test]
 fn probe_replan_stats() {
     let mut pl = planner();
-    for (m, lo, hoist) in [(50e3, 25.0, None), (20e3, 15.0, None), (80e3, 35.0, None), (50e3, 15.0, Some(HoistForecast { target: 35.0, speed: 1.0 })), (50e3, 35.0, Some(HoistForecast { target: 15.0, speed: 1.0 }))] {
+    for (m, lo, hoist) in [
+        (50e3, 25.0, None),
+        (20e3, 15.0, None),
+        (80e3, 35.0, None),
+        (
+            50e3,
+            15.0,
+            Some(HoistForecast {
+                target: 35.0,
+                speed: 1.0,
+            }),
+        ),
+        (
+            50e3,
+            35.0,
+            Some(HoistForecast {
+                target: 15.0,
+                speed: 1.0,
+            }),
+        ),
+    ] {
         let mode = crane_mode(m);
-        let start = PlanStart { hoist, ..PlanStart::at_rest(0.0, lo) };
+        let start = PlanStart {
+            hoist,
+            ..PlanStart::at_rest(0.0, lo)
+        };
         let base = pl.plan(&start, 40.0, &mode).unwrap();
-        let (mut n, mut fail, mut worst_sway, mut worst_x): (usize, usize, f64, f64) = (0, 0, 0.0, 0.0);
+        let (mut n, mut fail, mut worst_sway, mut worst_x): (usize, usize, f64, f64) =
+            (0, 0, 0.0, 0.0);
         let mut times = vec![];
         let mut its = vec![];
         let mut fails = vec![];
@@ -345,7 +484,12 @@ fn probe_replan_stats() {
                 let res = pl.plan(&s, tgt, &mode);
                 times.push(t0.elapsed().as_secs_f64() * 1e6);
                 if *times.last().unwrap() > 1000.0 {
-                    println!("   slow: t {t} -> {tgt}: {:.0} us {:?}", times.last().unwrap(), res.as_ref().map(|p| (p.duration(), p.cruise_speed(), p.iterations())));
+                    println!(
+                        "   slow: t {t} -> {tgt}: {:.0} us {:?}",
+                        times.last().unwrap(),
+                        res.as_ref()
+                            .map(|p| (p.duration(), p.cruise_speed(), p.iterations()))
+                    );
                 }
                 match res {
                     Ok(p) => {
@@ -353,9 +497,17 @@ fn probe_replan_stats() {
                         let r = replay(&p, &s, &mode, 0.1, p.duration() + 3.0);
                         worst_sway = worst_sway.max(r.osc.amplitude(r.mode.omega));
                         worst_x = worst_x.max((r.trolley.x - tgt).abs());
-                        assert!(r.max_u <= 0.5 + 1e-9 && r.max_jerk <= 4.0 + 1e-6 && r.max_speed <= 3.0 + 1e-6, "limits {t} {tgt}");
+                        assert!(
+                            r.max_u <= 0.5 + 1e-9
+                                && r.max_jerk <= 4.0 + 1e-6
+                                && r.max_speed <= 3.0 + 1e-6,
+                            "limits {t} {tgt}"
+                        );
                     }
-                    Err(_) => { fail += 1; fails.push((t, tgt)); }
+                    Err(_) => {
+                        fail += 1;
+                        fails.push((t, tgt));
+                    }
                 }
             }
             t += 0.5;

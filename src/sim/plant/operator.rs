@@ -177,7 +177,12 @@ impl OperatorProgram {
             None if t >= 0.0 && !self.repeat => self.steps.len().checked_sub(1)?,
             None => return None,
         };
-        let last = self.steps.iter().take(i + 1).rev().find(|s| s.travel.is_some())?;
+        let last = self
+            .steps
+            .iter()
+            .take(i + 1)
+            .rev()
+            .find(|s| s.travel.is_some())?;
         if !last.positioning {
             return None;
         }
@@ -186,7 +191,8 @@ impl OperatorProgram {
     }
 
     /// The hoist target and speed of the step running at `t`, announced from the start of
-    /// the step (what a PLC that commands the hoist knows before the hoist moves).
+    /// the step (what a PLC that commands the hoist knows before the hoist moves; the
+    /// hoist may start later, by the step's hoist delay).
     pub fn announced_hoist(&self, t: f64) -> Option<HoistDemand> {
         let (i, _) = self.locate(t)?;
         let h = self.steps.get(i)?.hoist?;

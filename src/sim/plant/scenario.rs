@@ -151,10 +151,10 @@ fn default_trolley_acceleration() -> f64 {
 fn default_trolley_speed() -> f64 {
     3.5
 }
-/// 0.1 s: a typical trolley drive's current/speed loop seen from the acceleration command
-/// (and the controller's nominal `drive_lag`).
+/// 0.05 s: the trolley drive's speed loop seen from the acceleration command (the
+/// controller's nominal `drive_lag` is the same).
 fn default_trolley_lag() -> f64 {
-    0.1
+    0.05
 }
 
 impl Default for TrolleySection {
@@ -573,7 +573,7 @@ travel = { distance = 40.0, speed = 3.0, acceleration = 0.5 }
         assert_eq!(s.simulation.physics_step, 1e-3);
         assert_eq!(s.simulation.cycle_period, 1e-2);
         assert!(s.sensor.present);
-        assert_eq!(s.trolley.lag, 0.1);
+        assert_eq!(s.trolley.lag, 0.05);
     }
 
     #[test]
