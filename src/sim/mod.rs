@@ -25,9 +25,10 @@ pub mod plc;
 
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
 pub use offline::{closed_loop, metrics, variant};
-pub use plant::{drive, gust, hoist, operator, scenario, sensor};
+pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor};
 pub use plc::{pacer, plc_logic, server, settings, sim_registers, simulated_plc};
 
+pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
 pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
 pub use plc::server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};

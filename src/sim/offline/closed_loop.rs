@@ -7,7 +7,7 @@
 use crate::control::{ControllerInputs, ControllerOutputs};
 use crate::model::{elastic_omega_sq, Frequencies};
 
-use super::metrics::{self, Metrics, MetricsSpec, Sample};
+use super::metrics::{self, Metrics, MetricsSpec, Sample, TargetMetrics};
 use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::Plant;
 
@@ -21,6 +21,9 @@ pub trait LoopController {
 pub struct Run {
     pub samples: Vec<Sample>,
     pub metrics: Metrics,
+    /// For a program whose last travel is a positioning move: how it ended against its
+    /// target (`None` for joystick moves and repeating programs).
+    pub target: Option<TargetMetrics>,
 }
 
 /// Length of a run of `scenario` [s]: its `simulation.duration`, or the end of the operator
@@ -105,5 +108,17 @@ pub fn run(
         .map_or(f64::NAN, |s| {
             Frequencies::from_omega_sq(elastic_omega_sq(&params, s.cable_length, s.mass)).period
         });
-    Ok(Run { samples, metrics })
+    let target = plant.operator().final_positioning_travel().map(|p| {
+        metrics::target_metrics(
+            &samples,
+            p.start,
+            p.direction,
+            scenario.trolley.initial_position + p.target_offset,
+        )
+    });
+    Ok(Run {
+        samples,
+        metrics,
+        target,
+    })
 }

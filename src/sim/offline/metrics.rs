@@ -80,8 +80,45 @@ impl Metrics {
     /// within `band` and a transfer no more than half a sway period above the operator's
     /// own (rigid-body minimum) move time.
     pub fn meets_goal(&self, band: f64) -> bool {
-        self.residual_sway <= band
-            && self.transfer_time <= self.operator_move_time + 0.5 * self.period_at_stop
+        self.residual_sway <= band && self.transfer_time <= self.transfer_bound()
+    }
+
+    /// The longest transfer the goal allows [s]: the operator's own (rigid-body minimum)
+    /// move time plus half the sway period at the stop. Half a period is what an input
+    /// shaper inherently adds; anything beyond it is time the anti-sway takes from the
+    /// terminal's moves per hour.
+    pub fn transfer_bound(&self) -> f64 {
+        self.operator_move_time + 0.5 * self.period_at_stop
+    }
+}
+
+/// How a positioning (target-mode) move ended, judged against its target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TargetMetrics {
+    /// The target trolley position [m].
+    pub target: f64,
+    /// Trolley position at the end of the run minus the target [m].
+    pub end_error: f64,
+    /// Largest distance the trolley ran past the target in the direction of travel, from
+    /// the start of the move on [m] (0 when it never passed it). A trolley that overshoots
+    /// and comes back ends on target but has still swung the load over the next lane.
+    pub overshoot: f64,
+}
+
+/// The target metrics of a positioning move that starts at `start` [s] towards `target`
+/// [m], travelling in `direction` (+1 or -1).
+pub fn target_metrics(samples: &[Sample], start: f64, direction: f64, target: f64) -> TargetMetrics {
+    let overshoot = samples
+        .iter()
+        .filter(|s| s.t >= start)
+        .map(|s| (s.trolley_position - target) * direction.signum())
+        .fold(0.0, f64::max);
+    TargetMetrics {
+        target,
+        end_error: samples
+            .last()
+            .map_or(f64::NAN, |s| s.trolley_position - target),
+        overshoot,
     }
 }
 
@@ -176,6 +213,20 @@ mod tests {
             mass: 5e4,
             operator_position: 0.0,
         }
+    }
+
+    #[test]
+    fn target_overshoot_counts_only_past_the_target_in_the_direction_of_travel() {
+        let mut s: Vec<Sample> = (0..5).map(|k| sample(f64::from(k), 0.0, 0.0)).collect();
+        for (x, p) in s.iter_mut().zip([0.0, -30.0, -40.06, -39.9, -40.01]) {
+            x.trolley_position = p;
+        }
+        let m = target_metrics(&s, 0.0, -1.0, -40.0);
+        assert!((m.overshoot - 0.06).abs() < 1e-9, "{}", m.overshoot);
+        assert!((m.end_error + 0.01).abs() < 1e-9, "{}", m.end_error);
+        // Short of the target in the direction of travel is no overshoot.
+        let m = target_metrics(&s, 0.0, 1.0, 40.0);
+        assert_eq!(m.overshoot, 0.0);
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod drive;
 pub mod gust;
 pub mod hoist;
 pub mod operator;
+pub mod overrides;
 pub mod scenario;
 pub mod sensor;
 

@@ -96,6 +96,17 @@ pub struct HoistDemand {
     pub speed: f64,
 }
 
+/// A positioning travel of the program (see [`OperatorProgram::final_positioning_travel`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositioningTravel {
+    /// Time the travel starts [s].
+    pub start: f64,
+    /// +1 or -1: the direction of travel.
+    pub direction: f64,
+    /// Its end point (the target) as an offset from the trolley's initial position [m].
+    pub target_offset: f64,
+}
+
 /// The operator's program as a timetable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OperatorProgram {
@@ -193,6 +204,22 @@ impl OperatorProgram {
         Some(HoistDemand {
             target: h.to,
             speed: h.speed,
+        })
+    }
+
+    /// The program's last travel, when the program does not repeat and that travel is a
+    /// positioning move: what a target-mode run is judged against (end error, overshoot).
+    /// `None` for a repeating program, whose target changes every pass.
+    pub fn final_positioning_travel(&self) -> Option<PositioningTravel> {
+        if self.repeat {
+            return None;
+        }
+        let step = self.steps.iter().rev().find(|s| s.travel.is_some())?;
+        let travel = step.travel?;
+        step.positioning.then_some(PositioningTravel {
+            start: step.start,
+            direction: travel.sign,
+            target_offset: step.travel_offset,
         })
     }
 
