@@ -1,5 +1,5 @@
 //! One control cycle's Modbus traffic on loopback: read the input block, write the output
-//! block (default map: FC 03 of 14 registers at 0, FC 16 of 8 registers at 100), our
+//! block (default map: FC 03 of 20 registers at 0, FC 16 of 8 registers at 100), our
 //! `plc::Session` against the simulated crane PLC (`sim::SimServer`, tokio-modbus, its
 //! plant stepping every wall millisecond) in the same process.
 //!
@@ -14,7 +14,9 @@ use std::hint::black_box;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
+use antisway::plc::{
+    PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings, Signal, StatusWord,
+};
 use antisway::sim::{RunningSim, SimServer, SimSettings};
 use criterion::Criterion;
 
@@ -43,7 +45,7 @@ fn outputs(i: u16) -> PlcOutputs {
         sway_angle: 0.01,
         daemon_heartbeat: i,
         // Not ACTIVE: the operator keeps the drive, the plant is not pushed around.
-        status_word: 0,
+        status_word: StatusWord(0),
     }
 }
 
@@ -82,7 +84,11 @@ fn connect(rt: &tokio::runtime::Runtime, port: u16) -> Session {
     .expect("session");
     rt.block_on(session.connect()).expect("connect");
     // The container cycle starts with the load at 30 m of cable.
-    assert_eq!(rt.block_on(cycle(&mut session, 0)).cable_length, 30.0);
+    assert_eq!(
+        rt.block_on(cycle(&mut session, 0))
+            .number(Signal::CableLength),
+        30.0
+    );
     session
 }
 
@@ -190,7 +196,7 @@ fn main() {
 
     println!();
     println!(
-        "one cycle = FC03 14 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process"
+        "one cycle = FC03 20 regs + FC16 8 regs, loopback, simulated PLC (tokio-modbus) in-process"
     );
     println!("load average at start: {}", loadavg.trim());
     println!(

@@ -20,8 +20,7 @@ use serde::Serialize;
 use antisway::control::ControllerSettings;
 use antisway::plot::{self, Chart, Series};
 use antisway::sim::closed_loop::Run;
-use antisway::sim::metrics::Sample;
-use antisway::sim::metrics::{Metrics, TargetMetrics};
+use antisway::sim::score::{Sample, Score, TargetScore};
 use antisway::sim::variant::{run_variant_with, Variant};
 use antisway::sim::{ProgramMode, Scenario, ScenarioError, ScenarioOverrides, TravelMode};
 
@@ -190,14 +189,8 @@ fn target_line(runs: &[(Variant, Run)]) -> Option<String> {
     let per_variant: Vec<String> = runs
         .iter()
         .filter_map(|(v, r)| {
-            r.target.map(|t| {
-                format!(
-                    "{} {} / {}",
-                    v.name(),
-                    mm(t.end_error),
-                    mm(t.overshoot)
-                )
-            })
+            r.target
+                .map(|t| format!("{} {} / {}", v.name(), mm(t.end_error), mm(t.overshoot)))
         })
         .collect();
     Some(format!(
@@ -216,7 +209,7 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     );
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         let settle = m
             .settle_time
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
@@ -237,10 +230,10 @@ pub fn markdown_table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     }
     let t = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+        .map_or(f64::NAN, |(_, r)| r.score.period_at_stop);
     let op = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+        .map_or(f64::NAN, |(_, r)| r.score.operator_move_time);
     let _ = writeln!(
         s,
         "\nGoal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x {t:.2} = {:.2} s.\n",
@@ -280,7 +273,7 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
         "goal"
     );
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         let settle = m
             .settle_time
             .map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
@@ -305,10 +298,10 @@ pub fn table(scenario: &Scenario, runs: &[(Variant, Run)]) -> String {
     }
     let t = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.period_at_stop);
+        .map_or(f64::NAN, |(_, r)| r.score.period_at_stop);
     let op = runs
         .first()
-        .map_or(f64::NAN, |(_, r)| r.metrics.operator_move_time);
+        .map_or(f64::NAN, |(_, r)| r.score.operator_move_time);
     let _ = writeln!(
         s,
         "goal: residual <= 50 mm and transfer <= {op:.2} + 0.5 x T({t:.2} s) = {:.2} s",
@@ -334,7 +327,7 @@ fn write_csv(out: &Path, scenario: &Scenario, runs: &[(Variant, Run)]) -> anyhow
         "scenario,variant,peak_sway_m,residual_sway_m,residual_sway_fixed_window_m,settle_time_s,transfer_time_s,final_position_error_m,stop_time_s,max_command_m_s2,window_complete,operator_move_time_s,period_at_stop_s,meets_goal,transfer_bound_s,target_position_m,target_end_error_m,target_overshoot_m"
     )?;
     for (v, r) in runs {
-        let m = &r.metrics;
+        let m = &r.score;
         writeln!(
             f,
             "{},{},{:.6},{:.6},{:.6},{},{:.3},{:.6},{:.3},{:.6},{},{:.3},{:.3},{},{:.3},{},{},{}",
@@ -445,19 +438,19 @@ struct JsonRun<'a> {
     drive_lag_s: f64,
     sensor_latency_s: f64,
     sensor_noise_rad: f64,
-    metrics: &'a Metrics,
+    score: &'a Score,
     /// Residual band of the goal [m].
     goal_band_m: f64,
     /// Longest transfer the goal allows [s].
     transfer_bound_s: f64,
     meets_goal: bool,
     /// Positioning moves only: end error and overshoot against the target.
-    target: Option<&'a TargetMetrics>,
+    target: Option<&'a TargetScore>,
 }
 
 impl<'a> JsonRun<'a> {
     fn new(base_name: &'a str, case: &'a Scenario, variant: Variant, run: &'a Run) -> Self {
-        let m = &run.metrics;
+        let m = &run.score;
         Self {
             scenario: base_name,
             case: &case.name,
@@ -469,7 +462,7 @@ impl<'a> JsonRun<'a> {
             drive_lag_s: case.trolley.lag,
             sensor_latency_s: case.sensor.latency,
             sensor_noise_rad: case.sensor.noise,
-            metrics: m,
+            score: m,
             goal_band_m: GOAL_BAND,
             transfer_bound_s: m.transfer_bound(),
             meets_goal: m.meets_goal(GOAL_BAND),

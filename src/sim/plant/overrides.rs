@@ -253,8 +253,15 @@ positioning = true
         assert_eq!(s.trolley.lag, 0.2);
         assert_eq!(s.sensor.latency, 0.06);
         assert_eq!(s.sensor.noise, 0.002);
-        assert_eq!(s.name, "t_lc-20_joystick_sensorless_lag0.2_latency0.06_noise0.002");
-        assert!(s.description.starts_with("50 t; load cell -20 %"), "{}", s.description);
+        assert_eq!(
+            s.name,
+            "t_lc-20_joystick_sensorless_lag0.2_latency0.06_noise0.002"
+        );
+        assert!(
+            s.description.starts_with("50 t; load cell -20 %"),
+            "{}",
+            s.description
+        );
         let t = ScenarioOverrides {
             load_cell_error_percent: Some(-0.0),
             mode: Some(TravelMode::Target),
@@ -280,6 +287,9 @@ positioning = true
             ..ScenarioOverrides::default()
         };
         let e = o.apply(&base()).unwrap_err();
-        assert!(e.to_string().contains("load_cell.gain_error_percent"), "{e}");
+        assert!(
+            e.to_string().contains("load_cell.gain_error_percent"),
+            "{e}"
+        );
     }
 }

@@ -1,4 +1,5 @@
-//! Sway metrics of one closed-loop run, computed from its recorded time series.
+//! The score of one closed-loop run: its sway figures (residual sway, stop time, settling,
+//! position error), computed from the recorded time series.
 //!
 //! Definitions (the issue's, made exact):
 //! - the trolley *stops* at the first instant after its speed has fallen below
@@ -47,9 +48,9 @@ pub struct Sample {
     pub operator_position: f64,
 }
 
-/// Metrics of one run (lengths in metres, times in seconds).
+/// The score of one run (lengths in metres, times in seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Metrics {
+pub struct Score {
     pub peak_sway: f64,
     pub residual_sway: f64,
     /// Residual sway in a window common to every variant: 5 s .. 30 s after the operator's
@@ -75,7 +76,7 @@ pub struct Metrics {
     pub period_at_stop: f64,
 }
 
-impl Metrics {
+impl Score {
     /// The quay-crane tender goal of issue 3: residual sway (5 s .. 30 s after the stop)
     /// within `band` and a transfer no more than half a sway period above the operator's
     /// own (rigid-body minimum) move time.
@@ -94,7 +95,7 @@ impl Metrics {
 
 /// How a positioning (target-mode) move ended, judged against its target.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct TargetMetrics {
+pub struct TargetScore {
     /// The target trolley position [m].
     pub target: f64,
     /// Trolley position at the end of the run minus the target [m].
@@ -105,15 +106,15 @@ pub struct TargetMetrics {
     pub overshoot: f64,
 }
 
-/// The target metrics of a positioning move that starts at `start` [s] towards `target`
+/// The target score of a positioning move that starts at `start` [s] towards `target`
 /// [m], travelling in `direction` (+1 or -1).
-pub fn target_metrics(samples: &[Sample], start: f64, direction: f64, target: f64) -> TargetMetrics {
+pub fn target_score(samples: &[Sample], start: f64, direction: f64, target: f64) -> TargetScore {
     let overshoot = samples
         .iter()
         .filter(|s| s.t >= start)
         .map(|s| (s.trolley_position - target) * direction.signum())
         .fold(0.0, f64::max);
-    TargetMetrics {
+    TargetScore {
         target,
         end_error: samples
             .last()
@@ -122,9 +123,9 @@ pub fn target_metrics(samples: &[Sample], start: f64, direction: f64, target: f6
     }
 }
 
-/// What the metrics need besides the samples.
+/// What the score needs besides the samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MetricsSpec {
+pub struct ScoreSpec {
     /// Start of the first trolley move [s] (0 when there is none).
     pub move_start: f64,
     /// End of the gust [s], if any.
@@ -143,8 +144,8 @@ fn max_abs_offset(samples: &[Sample], from: f64, to: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Computes the metrics of a run from its samples (in time order).
-pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
+/// Computes the score of a run from its samples (in time order).
+pub fn compute(samples: &[Sample], spec: &ScoreSpec) -> Score {
     let end = samples.last().map_or(0.0, |s| s.t);
     // Last sample still travelling at stop_speed or more.
     let last_fast = samples
@@ -178,7 +179,7 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
         .last()
         .map_or(0.0, |s| s.trolley_position - s.operator_position);
     let max_command = samples.iter().map(|s| s.command.abs()).fold(0.0, f64::max);
-    Metrics {
+    Score {
         peak_sway,
         residual_sway,
         residual_sway_fixed_window,
@@ -221,11 +222,11 @@ mod tests {
         for (x, p) in s.iter_mut().zip([0.0, -30.0, -40.06, -39.9, -40.01]) {
             x.trolley_position = p;
         }
-        let m = target_metrics(&s, 0.0, -1.0, -40.0);
+        let m = target_score(&s, 0.0, -1.0, -40.0);
         assert!((m.overshoot - 0.06).abs() < 1e-9, "{}", m.overshoot);
         assert!((m.end_error + 0.01).abs() < 1e-9, "{}", m.end_error);
         // Short of the target in the direction of travel is no overshoot.
-        let m = target_metrics(&s, 0.0, 1.0, 40.0);
+        let m = target_score(&s, 0.0, 1.0, 40.0);
         assert_eq!(m.overshoot, 0.0);
     }
 
@@ -245,7 +246,7 @@ mod tests {
         }
         let m = compute(
             &s,
-            &MetricsSpec {
+            &ScoreSpec {
                 move_start: 1.0,
                 gust_end: None,
                 stop_speed: 0.05,
