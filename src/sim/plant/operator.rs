@@ -408,6 +408,32 @@ mod tests {
     }
 
     #[test]
+    fn final_positioning_travel_is_the_last_travel_when_it_is_a_target_move() {
+        let wait = Step {
+            wait: 1.0,
+            ..Step::default()
+        };
+        let joystick = program(vec![wait, travel(40.0)], false);
+        assert_eq!(joystick.final_positioning_travel(), None);
+        let mut back = travel(-15.0);
+        back.positioning = true;
+        let p = program(vec![wait, travel(40.0), back], false);
+        let f = p.final_positioning_travel().unwrap();
+        assert!((f.start - 20.33).abs() < 1e-9, "{}", f.start);
+        assert_eq!(f.direction, -1.0);
+        assert!((f.target_offset - 25.0).abs() < 1e-12);
+        // A repeating program's target changes every pass: nothing to judge at the end.
+        let mut there = travel(40.0);
+        there.positioning = true;
+        let mut home = travel(-40.0);
+        home.positioning = true;
+        assert_eq!(
+            program(vec![there, home], true).final_positioning_travel(),
+            None
+        );
+    }
+
+    #[test]
     fn short_move_is_triangular() {
         let p = program(vec![travel(-2.0)], false);
         let (x, v) = integrate(&p, 1e-3, 10.0);
