@@ -96,6 +96,17 @@ pub struct HoistDemand {
     pub speed: f64,
 }
 
+/// A positioning travel of the program (see [`OperatorProgram::final_positioning_travel`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositioningTravel {
+    /// Time the travel starts [s].
+    pub start: f64,
+    /// +1 or -1: the direction of travel.
+    pub direction: f64,
+    /// Its end point (the target) as an offset from the trolley's initial position [m].
+    pub target_offset: f64,
+}
+
 /// The operator's program as a timetable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OperatorProgram {
@@ -199,6 +210,22 @@ impl OperatorProgram {
         Some(HoistDemand {
             target: h.to,
             speed: h.speed,
+        })
+    }
+
+    /// The program's last travel, when the program does not repeat and that travel is a
+    /// positioning move: what a target-mode run is judged against (end error, overshoot).
+    /// `None` for a repeating program, whose target changes every pass.
+    pub fn final_positioning_travel(&self) -> Option<PositioningTravel> {
+        if self.repeat {
+            return None;
+        }
+        let step = self.steps.iter().rev().find(|s| s.travel.is_some())?;
+        let travel = step.travel?;
+        step.positioning.then_some(PositioningTravel {
+            start: step.start,
+            direction: travel.sign,
+            target_offset: step.travel_offset,
         })
     }
 
@@ -379,6 +406,32 @@ mod tests {
         // The same profile at the 10 ms cycle rate ends at the same place.
         let (x10, v10) = integrate(&p, 1e-2, 25.0);
         assert!((x10 - 40.0).abs() < 1e-6 && v10.abs() < 1e-9, "{x10} {v10}");
+    }
+
+    #[test]
+    fn final_positioning_travel_is_the_last_travel_when_it_is_a_target_move() {
+        let wait = Step {
+            wait: 1.0,
+            ..Step::default()
+        };
+        let joystick = program(vec![wait, travel(40.0)], false);
+        assert_eq!(joystick.final_positioning_travel(), None);
+        let mut back = travel(-15.0);
+        back.positioning = true;
+        let p = program(vec![wait, travel(40.0), back], false);
+        let f = p.final_positioning_travel().unwrap();
+        assert!((f.start - 20.33).abs() < 1e-9, "{}", f.start);
+        assert_eq!(f.direction, -1.0);
+        assert!((f.target_offset - 25.0).abs() < 1e-12);
+        // A repeating program's target changes every pass: nothing to judge at the end.
+        let mut there = travel(40.0);
+        there.positioning = true;
+        let mut home = travel(-40.0);
+        home.positioning = true;
+        assert_eq!(
+            program(vec![there, home], true).final_positioning_travel(),
+            None
+        );
     }
 
     #[test]
