@@ -80,7 +80,14 @@ fn bench(c: &mut Criterion) {
 fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, p: &CraneParams) {
     let p = *p;
     let mode = move |lo: f64| -> ModeParams {
-        sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, 50e3).params()
+        sway_mode(
+            &p,
+            FrequencyModel::Elastic,
+            EffectiveLength::Modal,
+            lo,
+            50e3,
+        )
+        .params()
     };
     let mut planner = Planner::new(PlannerSettings::default(), PlanLimits::default()).unwrap();
     let rest = PlanStart::at_rest(0.0, 25.0);

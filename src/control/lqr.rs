@@ -132,7 +132,9 @@ impl LqrWeights {
         positive("controller.lqr.q_sway_rate", self.q_sway_rate)?;
         positive("controller.lqr.r_acceleration", self.r_acceleration)?;
         positive("controller.lqr.omega_min", self.omega_min)?;
-        if !(self.omega_max.is_finite() && self.omega_max > self.omega_min && self.omega_max <= 20.0)
+        if !(self.omega_max.is_finite()
+            && self.omega_max > self.omega_min
+            && self.omega_max <= 20.0)
         {
             return Err(setting(
                 "controller.lqr.omega_max",
@@ -260,13 +262,10 @@ pub fn solve(weights: &LqrWeights, omega: f64) -> Result<LqrSolution, LqrError> 
     rhs.fixed_view_mut::<4, 4>(4, 0)
         .copy_from(&(-z.fixed_view::<4, 4>(4, 0)));
     let normal = lhs.transpose() * lhs;
-    let p0 = normal
-        .try_inverse()
-        .ok_or(LqrError::Singular {
-            omega,
-            stage: "stable subspace",
-        })?
-        * (lhs.transpose() * rhs);
+    let p0 = normal.try_inverse().ok_or(LqrError::Singular {
+        omega,
+        stage: "stable subspace",
+    })? * (lhs.transpose() * rhs);
     let mut p = (p0 + p0.transpose()) * 0.5;
 
     // Newton-Kleinman: with K = R^-1 B^T P and Ac = A - B K, solve
@@ -434,7 +433,10 @@ mod tests {
             let res = care_residual(&w, omega, &s.p).abs().max();
             assert!(res < 1e-10 * s.p.abs().max(), "w {omega}: residual {res:e}");
             assert!((s.p - s.p.transpose()).abs().max() < 1e-12 * s.p.abs().max());
-            assert!(s.p.cholesky().is_some(), "w {omega}: P not positive definite");
+            assert!(
+                s.p.cholesky().is_some(),
+                "w {omega}: P not positive definite"
+            );
             assert!(s.iterations < 40, "{}", s.iterations);
         }
     }
@@ -487,9 +489,11 @@ mod tests {
         assert!((t.feedback(0.6, &xi) - want).abs() < 1e-15);
     }
 
+    type Spoil = fn(&mut LqrWeights);
+
     #[test]
     fn bad_weights_name_the_key() {
-        let cases: [(fn(&mut LqrWeights), &str); 7] = [
+        let cases: [(Spoil, &str); 7] = [
             (|w| w.q_position = 0.0, "controller.lqr.q_position"),
             (|w| w.q_velocity = f64::NAN, "controller.lqr.q_velocity"),
             (|w| w.q_sway = -1.0, "controller.lqr.q_sway"),

@@ -45,7 +45,14 @@ pub(crate) fn pulse_transform(p: &Pulse, omega: f64, t0: f64) -> C {
 
 /// Y: what the pulses still to come must produce, from the state at t0 of the motion
 /// without them (w = phi' + i w phi, lagged acceleration `a`).
-pub(crate) fn target_transform(phi: f64, rate: f64, a: f64, omega: f64, coupling: f64, lag: f64) -> C {
+pub(crate) fn target_transform(
+    phi: f64,
+    rate: f64,
+    a: f64,
+    omega: f64,
+    coupling: f64,
+    lag: f64,
+) -> C {
     C::new(rate, omega * phi) * C::new(1.0, omega * lag) / coupling - a * lag
 }
 
@@ -88,7 +95,11 @@ struct Shape<'a> {
 
 impl<'a> Shape<'a> {
     fn new(s: &'a PairShape) -> Self {
-        let ramp = if s.jerk.is_finite() { s.level / s.jerk } else { 0.0 };
+        let ramp = if s.jerk.is_finite() {
+            s.level / s.jerk
+        } else {
+            0.0
+        };
         let k = unit_box(s.omega, ramp) * (s.sign * s.level) / C::new(0.0, s.omega);
         Self { s, ramp, k }
     }
@@ -110,17 +121,21 @@ impl<'a> Shape<'a> {
 }
 
 impl PairShape {
-
     /// Solves G(p1) + e^(-i w d) G(total - p1) = z for (p1, d), d >= duration of the first
     /// pulse; of all roots, the one whose pair ends first. `None`: no root.
-    fn roots(&self, sh: &Shape<'_>, z: C, table: &[(C, C); SCAN + 1]) -> Option<(f64, f64, f64, bool)> {
+    fn roots(
+        &self,
+        sh: &Shape<'_>,
+        z: C,
+        table: &[(C, C); SCAN + 1],
+    ) -> Option<(f64, f64, f64, bool)> {
         let period = std::f64::consts::TAU / self.omega;
         let h = |g1: C, g2: C| (z - g1).norm_sqr() - g2.norm_sqr();
         let mut best: Option<(f64, f64, f64, bool)> = None;
         let step = self.total / SCAN as f64;
         let mut prev = h(table[0].0, table[0].1);
-        for i in 1..=SCAN {
-            let cur = h(table[i].0, table[i].1);
+        for (i, &(g1, g2)) in table.iter().enumerate().skip(1) {
+            let cur = h(g1, g2);
             if prev == 0.0 || prev.signum() != cur.signum() {
                 // Illinois (regula falsi that halves the stale end) in [p_{i-1}, p_i].
                 let (mut a, mut b) = ((i - 1) as f64 * step, i as f64 * step);

@@ -68,6 +68,10 @@ use sim::{Grid, SimState};
 pub const SWAY_TOLERANCE: f64 = 1e-7;
 /// Position residual below which the stop counts as on target [m].
 pub const POSITION_TOLERANCE: f64 = 1e-3;
+/// At rest within [`POSITION_TOLERANCE`] of the target with less sway than this [rad], a
+/// plan is a [`PlanKind::Hold`]: two pulses small enough for such a move cannot cancel it,
+/// the feedback damps it.
+pub const HOLD_SWAY: f64 = 1e-4;
 /// Nominal time between the end of the speed change and the start of the stop [s].
 const CRUISE_GAP: f64 = 0.25;
 /// Smallest gap kept between the two pulses of a speed change in the speed limit [s].
@@ -469,16 +473,12 @@ impl Planner {
     }
 
     /// Exact rest position of the lagged trolley under `plan` when the plan brings the speed
-    /// to zero: x0 - lag^2 a0 - sum A_i (c_i + lag) over the command pieces (area A_i,
-    /// centroid c_i; the release ramp's centroid is at t_r / 3).
+    /// to zero: with a' = (u - a) / lag and v0 + lag a0 + integral u = 0,
+    /// x_rest = x0 - lag^2 a0 - integral of u(t) (t + lag) over t >= 0.
     fn rest_position(&self, start: &PlanStart, plan: &Plan) -> f64 {
         let lag = self.lag();
-        let (u0, t_r) = plan.release();
-        let mut x = start.trolley.x - lag * lag * start.trolley.a - 0.5 * u0 * t_r * (t_r / 3.0 + lag);
-        for p in plan.pulses() {
-            x -= p.area() * (p.centroid() + lag);
-        }
-        x
+        let (m0, m1) = plan.moments();
+        start.trolley.x - lag * lag * start.trolley.a - (m1 + lag * m0)
     }
 
     fn half_period(&self, t: f64) -> f64 {
@@ -528,7 +528,10 @@ impl Planner {
     /// The speed change's pair from the start's residue: at the release end or up to a
     /// period later; `None` when no (non-degenerate) pair of this total width cancels it.
     fn a_pair(&self, b: &Base, r: &Residue, sa: f64, pa: f64) -> Option<closed::Pair> {
-        self.shape(sa, pa, r.omega, true)
+        // Roots at an edge (a pulse almost empty) are badly conditioned for Newton: a
+        // delayed start with a proper split is preferred (a replan that simply continues
+        // the previous speed change is `Planner::replan`'s business).
+        self.shape(sa, pa, r.omega, false)
             .solve(r.y, r.t0, b.t_r, true)
             .filter(|p| !p.degenerate)
     }
@@ -620,7 +623,14 @@ impl Planner {
     /// t2 from the rest position. `None` when no pair cancels the start sway at this
     /// speed change; otherwise the moves and whether the stop starts after the speed
     /// change (the layout is feasible).
-    fn quick(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, v: f64) -> Option<(Moves, bool)> {
+    fn quick(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        v: f64,
+    ) -> Option<(Moves, bool)> {
         let (mut m, _) = self.nominal(start, b, v);
         if m.pa >= EMPTY {
             let p = self.a_pair(b, r, m.sa, m.pa)?;
@@ -630,7 +640,8 @@ impl Planner {
         }
         let plan_a = self.plan_a(b, &m);
         if m.pd < EMPTY {
-            let on_target = (self.rest_position(start, &plan_a) - target).abs() < POSITION_TOLERANCE;
+            let on_target =
+                (self.rest_position(start, &plan_a) - target).abs() < POSITION_TOLERANCE;
             return Some((m, on_target));
         }
         let end_a = self.end_a(b, &m);
@@ -724,7 +735,14 @@ impl Planner {
     /// The nominal route: the cruise speed for which the nominal move ends at the target
     /// (on the side of the speed range the position calls for), corrected for what the
     /// solved speed change does to the position.
-    fn by_position(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, (lo, hi): (f64, f64)) -> Option<Moves> {
+    fn by_position(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        (lo, hi): (f64, f64),
+    ) -> Option<Moves> {
         let ve = b.v_eff;
         let eps = 1e-6;
         let side = if ve.abs() < 1e-6 {
@@ -764,7 +782,14 @@ impl Planner {
     /// The scan route (a replan while the sway of a speed change is large): cruise speeds
     /// across the whole range, the earliest feasible end kept, then bisection toward the
     /// neighbouring infeasible speeds (the best lies at the feasibility edge).
-    fn by_scan(&self, start: &PlanStart, b: &Base, r: &Residue, target: f64, (lo, hi): (f64, f64)) -> Option<Moves> {
+    fn by_scan(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        r: &Residue,
+        target: f64,
+        (lo, hi): (f64, f64),
+    ) -> Option<Moves> {
         const N: usize = 12;
         let eval = |v: f64| match self.quick(start, b, r, target, v) {
             Some((m, true)) if m.pd >= EMPTY => Some(m),
@@ -804,7 +829,109 @@ impl Planner {
 
     /// Plans the move from `start` to `target` [m]. `mode` gives the sway mode at a rope
     /// length; it is called at the start and end lengths and once per 0.1 s of hoisting.
+    ///
+    /// When no speed change + stop reaches the target with the sway cancelled (a target
+    /// change while a speed change's sway is large), and the trolley is moving: a shaped
+    /// stop (solved, see [`Planner::shaped_stop`]) and then a move from rest.
     pub fn plan(
+        &mut self,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        match self.plan_direct(start, target, mode) {
+            Ok(plan) => Ok(plan),
+            Err(e @ (PlanError::Infeasible { .. } | PlanError::NotConverged { .. })) => {
+                self.stop_then_go(start, target, mode).map_err(|_| e)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn stop_then_go(
+        &mut self,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let moving = (start.trolley.v + self.lag() * start.trolley.a).abs() > 1e-3;
+        let stop = self.shaped_stop(start, mode);
+        if !moving || stop.kind() != PlanKind::ShapedStop {
+            return Err(PlanError::Infeasible {
+                reason: "no shaped stop to start from",
+            });
+        }
+        self.concat(start, stop, target, mode)
+    }
+
+    /// `first` (ending at rest) from `start`, then a fresh move from where it ends to
+    /// `target`; the prediction is of the whole.
+    fn concat(
+        &mut self,
+        start: &PlanStart,
+        first: Plan,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let not_now = PlanError::Infeasible {
+            reason: "too many pulses to finish the previous motion first",
+        };
+        if first.pulses().len() + 4 > MAX_PULSES {
+            return Err(not_now);
+        }
+        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        self.grid.build(start.rope_length, hoist, mode)?;
+        let state = self.grid.start_state(start.trolley, start.sway);
+        let k_end = self
+            .grid
+            .ceil_k(first.duration() + 10.0 * self.lag() + EVAL_MARGIN);
+        let t_end = k_end as f64 * self.grid.h;
+        let (at_end, _) = self.grid.run(&first, state, k_end, None);
+        let then = PlanStart {
+            trolley: at_end.trolley,
+            command: 0.0,
+            sway: at_end.osc,
+            rope_length: self.grid.length_at(t_end),
+            hoist: start.hoist,
+        };
+        let next = self.plan_direct(&then, target, mode)?;
+        let mut pulses = [Pulse::default(); MAX_PULSES];
+        let n = first.pulses().len();
+        pulses[..n].copy_from_slice(first.pulses());
+        for (i, p) in next.pulses().iter().enumerate() {
+            pulses[n + i] = Pulse {
+                start: p.start + t_end,
+                ..*p
+            };
+        }
+        let mut plan = first;
+        plan.set_pulses(&pulses[..n + next.pulses().len()]);
+        plan.stop_from = n + next.stop_from;
+        // The prediction of the whole, from now.
+        self.grid.build(start.rope_length, hoist, mode)?;
+        let b = Base {
+            state,
+            release: first,
+            v_eff: 0.0,
+            t_r: 0.0,
+        };
+        let plan = self.finish(
+            &b,
+            plan,
+            PlanKind::Target,
+            next.cruise_speed(),
+            first.iterations() + next.iterations(),
+        );
+        // A held second part keeps the sway the first leaves (at most HOLD_SWAY).
+        let limit = if next.kind() == PlanKind::Hold {
+            HOLD_SWAY
+        } else {
+            2.0 * SWAY_TOLERANCE
+        };
+        self.accept_within(plan, target, limit)
+    }
+
+    fn plan_direct(
         &mut self,
         start: &PlanStart,
         target: f64,
@@ -824,20 +951,24 @@ impl Planner {
         if target < min || target > max {
             return Err(PlanError::TargetOutOfRange { target, min, max });
         }
-        self.grid
-            .build(start.rope_length, start.hoist.map(|h| (h.target, h.speed)), mode)?;
+        self.grid.build(
+            start.rope_length,
+            start.hoist.map(|h| (h.target, h.speed)),
+            mode,
+        )?;
         let b = self.base(start);
+        // At rest on the target: nothing to plan (a little sway left is the feedback's).
         let amplitude = start.sway.amplitude(self.grid.mode_at(0.0).omega);
-        if b.v_eff.abs() < EMPTY && amplitude < SWAY_TOLERANCE {
+        if b.v_eff.abs() < 1e-6 && amplitude < HOLD_SWAY {
             let x = self.rest_position(start, &b.release);
-            if (x - target).abs() < 0.1 * POSITION_TOLERANCE {
+            if (x - target).abs() < POSITION_TOLERANCE {
                 return Ok(self.finish(&b, b.release, PlanKind::Hold, 0.0, 0));
             }
         }
 
         // Speed range: two pulses of P/2 must fit in half a period.
         let fit = self.a_ff() * (self.grid.min_period - 2.0 * self.ramp() - 2.0 * PULSE_GAP);
-        if !(fit > 0.0) {
+        if fit.is_nan() || fit <= 0.0 {
             return Err(PlanError::Infeasible {
                 reason: "the sway period is too short for two pulses at this jerk limit",
             });
@@ -887,10 +1018,121 @@ impl Planner {
         Err(last_err)
     }
 
+    /// Replans a running plan: `previous` started `elapsed` seconds ago and `start` is the
+    /// state now (the target, the hoist forecast or the mode changed). Two candidates, the
+    /// earlier end wins:
+    /// - the previous speed change continues as planned (its sway cancellation is already
+    ///   under way) and only the stop is solved again, for the new target and forecast
+    ///   (while the previous plan has not begun its stop);
+    /// - a fresh [`Planner::plan`] from `start`.
+    ///
+    /// The first keeps a replan with the same cruise speed from depending on a new pair
+    /// being able to cancel the sway the old one left mid-way (at the old plan's solution
+    /// exactly, with no margin). Errors as [`Planner::plan`]'s (the fresh plan's).
+    pub fn replan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let continued = self.continue_plan(previous, elapsed, start, target, mode);
+        let fresh = self.plan(start, target, mode);
+        let best = match (continued, fresh) {
+            (Ok(c), Ok(f)) => Ok(if c.duration() <= f.duration() { c } else { f }),
+            (Ok(c), Err(_)) => Ok(c),
+            (Err(_), fresh) => fresh,
+        };
+        match best {
+            Ok(plan) => Ok(plan),
+            Err(e) => self
+                .chain_plan(previous, elapsed, start, target, mode)
+                .map_err(|_| e),
+        }
+    }
+
+    /// The last resort of a replan: the previous plan runs to its end (at rest, no sway, at
+    /// its target), then a fresh move from there.
+    fn chain_plan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        if previous.kind() != PlanKind::Target || !(elapsed.is_finite() && elapsed >= 0.0) {
+            return Err(PlanError::Infeasible {
+                reason: "the previous plan cannot be continued",
+            });
+        }
+        start.validate()?;
+        self.concat(start, previous.shifted(elapsed), target, mode)
+    }
+
+    fn continue_plan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        start.validate()?;
+        let not_now = PlanError::Infeasible {
+            reason: "the previous plan cannot be continued",
+        };
+        if previous.kind() != PlanKind::Target
+            || !(elapsed.is_finite() && elapsed >= 0.0)
+            || elapsed >= previous.stop_start()
+        {
+            return Err(not_now);
+        }
+        let (min, max) = (
+            self.settings.travel_min.unwrap_or(f64::NEG_INFINITY),
+            self.settings.travel_max.unwrap_or(f64::INFINITY),
+        );
+        if !(target.is_finite() && target >= min && target <= max) {
+            return Err(not_now);
+        }
+        // The previous plan's speed change from now on, as the fixed part of the new plan.
+        let mut speed_change = previous.shifted(elapsed);
+        let keep = speed_change.stop_from;
+        let pulses = speed_change.pulses;
+        speed_change.set_pulses(&pulses[..keep]);
+        self.grid.build(
+            start.rope_length,
+            start.hoist.map(|h| (h.target, h.speed)),
+            mode,
+        )?;
+        let lag = self.lag();
+        let b = Base {
+            state: self.grid.start_state(start.trolley, start.sway),
+            release: speed_change,
+            v_eff: start.trolley.v + lag * start.trolley.a + speed_change.moments().0,
+            t_r: speed_change.duration(),
+        };
+        if !(b.v_eff.abs() >= 1e-6 && b.v_eff.abs() <= self.limits.max_speed * (1.0 + 1e-9)) {
+            return Err(not_now);
+        }
+        let (m, _) = self.nominal(start, &b, b.v_eff);
+        let m = self
+            .full_stop(start, &b, target, m, &b.release, b.state)
+            .ok_or(not_now)?;
+        self.refine(start, &b, target, m)
+    }
+
     /// Newton on the simulated models from the closed-form layout: (p1, d) of the speed
     /// change (its start fixed), then the stop's closed form for the sway actually left and
     /// Newton on (t2, d2, p3).
-    fn refine(&self, start: &PlanStart, b: &Base, target: f64, mut m: Moves) -> Result<Plan, PlanError> {
+    fn refine(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        target: f64,
+        mut m: Moves,
+    ) -> Result<Plan, PlanError> {
         let mut iterations = 0;
         if m.pa >= EMPTY {
             let (p1, d, it, _) = self.solve_pair(b, m.sa, m.pa, m.s1, m.p1, m.d);
@@ -905,11 +1147,11 @@ impl Planner {
         }
         let end_a = self.end_a(b, &m);
         let from = self.snapshot(b, &m, &plan_a);
-        let m = self
-            .full_stop(start, b, target, m, &plan_a, from)
-            .ok_or(PlanError::Infeasible {
-                reason: "the stop cannot cancel the sway the speed change left",
-            })?;
+        let m =
+            self.full_stop(start, b, target, m, &plan_a, from)
+                .ok_or(PlanError::Infeasible {
+                    reason: "the stop cannot cancel the sway the speed change left",
+                })?;
         let mut m = m;
         let (sd, pd) = (m.sd, m.pd);
         let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
@@ -953,7 +1195,8 @@ impl Planner {
             });
         }
         [m.t2, m.d2, m.p3] = out.x;
-        let plan = self.plan_full(b, &m);
+        let mut plan = self.plan_full(b, &m);
+        plan.stop_from = plan_a.pulses().len();
         let plan = self.finish(b, plan, PlanKind::Target, m.v, iterations);
         self.accept(plan, target)
     }
@@ -961,7 +1204,15 @@ impl Planner {
     /// Newton on (p1, d) for zero sway at the end of a speed change of total width `pa`
     /// (sign `sa`) starting at `s1`. Returns (p1, d, iterations, converged); when not
     /// converged, the start values (the next phase then has to cancel what is left).
-    fn solve_pair(&self, b: &Base, sa: f64, pa: f64, s1: f64, p1: f64, d: f64) -> (f64, f64, u32, bool) {
+    fn solve_pair(
+        &self,
+        b: &Base,
+        sa: f64,
+        pa: f64,
+        s1: f64,
+        p1: f64,
+        d: f64,
+    ) -> (f64, f64, u32, bool) {
         let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
         let half_t = self.half_period(s1);
         let mut eval = |x: &[f64; 2], k: u64| {
@@ -993,7 +1244,14 @@ impl Planner {
     }
 
     /// Runs the finished plan to rest and records the prediction.
-    fn finish(&self, b: &Base, mut plan: Plan, kind: PlanKind, cruise: f64, iterations: u32) -> Plan {
+    fn finish(
+        &self,
+        b: &Base,
+        mut plan: Plan,
+        kind: PlanKind,
+        cruise: f64,
+        iterations: u32,
+    ) -> Plan {
         let k = self
             .grid
             .ceil_k(plan.duration() + 10.0 * self.lag() + EVAL_MARGIN);
@@ -1008,12 +1266,21 @@ impl Planner {
 
     /// Final checks of a target plan: on target, no sway, within the limits.
     fn accept(&self, plan: Plan, target: f64) -> Result<Plan, PlanError> {
+        // The final run stops at a different grid point than the solver's last evaluation:
+        // allow for that.
+        let limit = if plan.kind == PlanKind::Hold {
+            HOLD_SWAY
+        } else {
+            2.0 * SWAY_TOLERANCE
+        };
+        self.accept_within(plan, target, limit)
+    }
+
+    fn accept_within(&self, plan: Plan, target: f64, sway_limit: f64) -> Result<Plan, PlanError> {
         let w = self.grid.mode_at(plan.duration()).omega;
         let sway = plan.end_sway.amplitude(w);
         let position = plan.end_position - target;
-        // The final run stops at a different grid point than the solver's last evaluation:
-        // allow for that.
-        if !(sway < 2.0 * SWAY_TOLERANCE && position.abs() < POSITION_TOLERANCE) {
+        if !(sway < sway_limit && position.abs() < POSITION_TOLERANCE) {
             return Err(PlanError::NotConverged {
                 phase: "the move",
                 iterations: plan.iterations,
@@ -1028,7 +1295,12 @@ impl Planner {
     /// The pulses do not overlap (so |u| <= a_ff and |du/dt| <= j), the cruise is within
     /// the max speed, and everything is finite.
     fn check_limits(&self, plan: &Plan) -> Result<(), PlanError> {
-        let mut prev_end = plan.release().1;
+        let (_, release_time) = plan.release();
+        let mut prev_end = if release_time > 0.0 {
+            release_time
+        } else {
+            f64::NEG_INFINITY
+        };
         for p in plan.pulses() {
             let ok = [p.start, p.amplitude, p.rise, p.flat]
                 .iter()
@@ -1044,7 +1316,9 @@ impl Planner {
             }
             prev_end = p.end();
         }
-        if !(plan.cruise_speed.abs() <= self.limits.max_speed * (1.0 + 1e-9)) {
+        if plan.cruise_speed.is_nan()
+            || plan.cruise_speed.abs() > self.limits.max_speed * (1.0 + 1e-9)
+        {
             return Err(PlanError::Infeasible {
                 reason: "the cruise speed exceeds the max speed",
             });

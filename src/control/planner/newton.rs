@@ -80,10 +80,9 @@ pub(crate) fn solve<const N: usize, K: Copy>(
             };
         };
         let mut scale: f64 = 1.0;
-        for i in 0..N {
-            let s = step[i].abs();
-            if s > problem.max_step[i] {
-                scale = scale.min(problem.max_step[i] / s);
+        for (s, max) in step.iter().zip(problem.max_step) {
+            if s.abs() > max {
+                scale = scale.min(max / s.abs());
             }
         }
         if !scale.is_finite() || step.iter().any(|v| !v.is_finite()) {
@@ -123,10 +122,11 @@ fn gauss<const N: usize>(mut j: [[f64; N]; N], mut r: [f64; N]) -> Option<[f64; 
         }
         j.swap(c, piv);
         r.swap(c, piv);
+        let pivot_row = j[c];
         for row in c + 1..N {
-            let f = j[row][c] / j[c][c];
-            for k in c..N {
-                j[row][k] -= f * j[c][k];
+            let f = j[row][c] / pivot_row[c];
+            for (x, p) in j[row].iter_mut().zip(pivot_row).skip(c) {
+                *x -= f * p;
             }
             r[row] -= f * r[c];
         }

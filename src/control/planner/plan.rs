@@ -3,8 +3,9 @@
 
 use crate::control::modal::Oscillator;
 
-/// Most pulses a plan holds: two for the speed change to cruise, two for the stop.
-pub const MAX_PULSES: usize = 4;
+/// Most pulses a plan holds: two for the speed change to cruise, two for the stop; a
+/// replan that finishes the previous stop first and then moves on holds six.
+pub const MAX_PULSES: usize = 6;
 
 /// One jerk-limited acceleration pulse: a ramp up over `rise`, a plateau of `flat`, a ramp
 /// down over `rise`. Its area (the speed it adds) is `amplitude * (rise + flat)` and its
@@ -115,6 +116,27 @@ impl Pulse {
         }
     }
 
+    /// Integral of the command and of time x command over [t0, inf): (speed added, first
+    /// moment) [m/s, m]. Exact (the pulse is piecewise linear).
+    pub fn moments_from(&self, t0: f64) -> (f64, f64) {
+        if self.is_empty() {
+            return (0.0, 0.0);
+        }
+        let c = self.corners();
+        let a = self.amplitude;
+        let mut acc = (0.0, 0.0);
+        for (lo, hi, u_lo, u_hi) in [
+            (c[0], c[1], 0.0, a),
+            (c[1], c[2], a, a),
+            (c[2], c[3], a, 0.0),
+        ] {
+            let seg = linear_moments(lo, hi, u_lo, u_hi, t0);
+            acc.0 += seg.0;
+            acc.1 += seg.1;
+        }
+        acc
+    }
+
     /// Its corner times, in order.
     pub(crate) fn corners(&self) -> [f64; 4] {
         let s = self.start;
@@ -125,6 +147,24 @@ impl Pulse {
             s + 2.0 * self.rise + self.flat,
         ]
     }
+}
+
+/// Moments of a command linear from (lo, u_lo) to (hi, u_hi), over the part after t0.
+fn linear_moments(lo: f64, hi: f64, u_lo: f64, u_hi: f64, t0: f64) -> (f64, f64) {
+    if hi.is_nan() || lo.is_nan() || hi <= lo || hi <= t0 {
+        return (0.0, 0.0);
+    }
+    let (a, ua) = if lo < t0 {
+        (t0, u_lo + (u_hi - u_lo) * (t0 - lo) / (hi - lo))
+    } else {
+        (lo, u_lo)
+    };
+    let w = hi - a;
+    // integral of u and of t u for u linear on [a, hi]
+    (
+        0.5 * w * (ua + u_hi),
+        w / 6.0 * (a * (2.0 * ua + u_hi) + hi * (ua + 2.0 * u_hi)),
+    )
 }
 
 /// What made a plan.
@@ -159,6 +199,8 @@ pub struct Plan {
     pub(crate) cruise_speed: f64,
     pub(crate) iterations: u32,
     pub(crate) kind: PlanKind,
+    /// Index of the first pulse of the stop (`count` when the plan has no separate stop).
+    pub(crate) stop_from: usize,
 }
 
 impl Plan {
@@ -195,7 +237,59 @@ impl Plan {
             .pulses()
             .iter()
             .map(Pulse::end)
-            .fold(self.release_time, f64::max);
+            .fold(self.release_time, f64::max)
+            .max(0.0);
+        self.stop_from = self.count;
+    }
+
+    /// Moments of the command over [0, inf): (integral of u, integral of t u).
+    pub(crate) fn moments(&self) -> (f64, f64) {
+        let mut acc = linear_moments(0.0, self.release_time, self.release_from, 0.0, 0.0);
+        for p in self.pulses() {
+            let m = p.moments_from(0.0);
+            acc.0 += m.0;
+            acc.1 += m.1;
+        }
+        acc
+    }
+
+    /// The rest of this plan seen from `elapsed` seconds after its start (t = 0 of the
+    /// result is then): pulses already under way keep a negative start.
+    pub(crate) fn shifted(&self, elapsed: f64) -> Plan {
+        let e = elapsed.max(0.0);
+        let mut p = *self;
+        if e < self.release_time {
+            p.release_from = self.release_from * (1.0 - e / self.release_time);
+            p.release_time = self.release_time - e;
+        } else {
+            p.release_from = 0.0;
+            p.release_time = 0.0;
+        }
+        let mut kept = [Pulse::default(); MAX_PULSES];
+        let mut n = 0;
+        let mut stop_from = None;
+        for (i, q) in self.pulses().iter().enumerate() {
+            if q.end() - e > 0.0 {
+                if i >= self.stop_from && stop_from.is_none() {
+                    stop_from = Some(n);
+                }
+                kept[n] = Pulse {
+                    start: q.start - e,
+                    ..*q
+                };
+                n += 1;
+            }
+        }
+        p.set_pulses(&kept[..n]);
+        p.stop_from = stop_from.unwrap_or(p.count);
+        p
+    }
+
+    /// Start of the stop pair [s] (infinite when the plan has none).
+    pub(crate) fn stop_start(&self) -> f64 {
+        self.pulses()
+            .get(self.stop_from)
+            .map_or(f64::INFINITY, |p| p.start)
     }
 
     /// The acceleration command at `t` [s] since the plan start [m/s^2]: 0 after the end
@@ -224,8 +318,9 @@ impl Plan {
         } else {
             0.5 * self.release_from * self.release_time
         };
+        // Pulses under way at t = 0 (a replan's) count from 0 only.
         for p in self.pulses() {
-            f += p.integral(t);
+            f += p.integral(t) - p.integral(0.0);
         }
         f
     }

@@ -160,11 +160,7 @@ impl Grid {
     pub fn start_state(&self, trolley: LaggedTrolley, sway: Oscillator) -> SimState {
         let mut osc = sway;
         osc.remode(&self.start_mode, &self.cell_of_k(0).mode);
-        SimState {
-            k: 0,
-            trolley,
-            osc,
-        }
+        SimState { k: 0, trolley, osc }
     }
 
     /// The forecast rope length at `t` [m].

@@ -1,3 +1,6 @@
+//! The planner against its own models (replayed finely, as the controller's reference will
+//! run them) and against the nonlinear two-cable model.
+
 use super::*;
 use crate::control::frequency::sway_mode;
 use crate::control::settings::EffectiveLength;
@@ -13,9 +16,25 @@ fn planner() -> Planner {
     Planner::new(PlannerSettings::default(), PlanLimits::default()).unwrap()
 }
 
-/// Replays `plan` at 1 ms through the models (command held at its 1 ms mean, the mode
-/// re-evaluated every ms on the forecast, remode at each change) until `t_end`.
-/// Returns (trolley, sway, mode at the end, max |v|, max |u|, max |du/dt|).
+fn hoisting(from: f64, to: f64, speed: f64) -> PlanStart {
+    PlanStart {
+        hoist: Some(HoistForecast { target: to, speed }),
+        ..PlanStart::at_rest(0.0, from)
+    }
+}
+
+/// The forecast rope length `t` after `start`.
+fn length_at(start: &PlanStart, t: f64) -> f64 {
+    match start.hoist {
+        Some(h) if h.speed > 0.0 => {
+            let dist = h.target - start.rope_length;
+            start.rope_length + dist.signum() * h.speed * t.min(dist.abs() / h.speed)
+        }
+        _ => start.rope_length,
+    }
+}
+
+/// What a replay of a plan through the models saw.
 struct Replay {
     trolley: LaggedTrolley,
     osc: Oscillator,
@@ -23,45 +42,50 @@ struct Replay {
     max_speed: f64,
     max_u: f64,
     max_jerk: f64,
+    /// Last time the trolley moved faster than 1 mm/s [s].
     stop_time: f64,
 }
 
-fn replay(
+impl Replay {
+    fn sway(&self) -> f64 {
+        self.osc.amplitude(self.mode.omega)
+    }
+}
+
+/// Replays `plan` from `start` through the models the way the controller's reference runs
+/// them: every `dt` the command's mean over the cycle, held, through [`LaggedTrolley`] and
+/// the [`Oscillator`] with the mode at the forecast length of that cycle, remode at every
+/// change. Until `t_end`.
+fn replay_at(
     plan: &Plan,
     start: &PlanStart,
     mode: &dyn Fn(f64) -> ModeParams,
-    lag: f64,
+    dt: f64,
     t_end: f64,
 ) -> Replay {
-    let dt = 1e-3;
     let mut tr = start.trolley;
     let mut osc = start.sway;
-    let length = |t: f64| match start.hoist {
-        Some(h) if h.speed > 0.0 => {
-            let dist = h.target - start.rope_length;
-            let dur = dist.abs() / h.speed;
-            start.rope_length + dist.signum() * h.speed * t.min(dur)
-        }
-        _ => start.rope_length,
-    };
-    let mut m = mode(length(0.5 * dt));
+    let mut m = mode(length_at(start, 0.0));
     let n = (t_end / dt).ceil() as usize;
     let (mut max_speed, mut max_u, mut max_jerk): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut prev_u = plan.command(0.0);
     let mut stop_time = 0.0;
+    // The jerk is checked on the exact command at 1 ms whatever the cycle.
+    for k in 0..(t_end / 1e-3).ceil() as usize {
+        let t = (k + 1) as f64 * 1e-3;
+        let uc = plan.command(t);
+        max_u = max_u.max(uc.abs());
+        max_jerk = max_jerk.max((uc - prev_u).abs() / 1e-3);
+        prev_u = uc;
+    }
     for k in 0..n {
         let t = k as f64 * dt;
-        let u = plan.command_mean(t, dt);
-        let a = tr.step(u, lag, dt);
-        osc.step(&m, a, dt);
-        let next = mode(length(t + 1.5 * dt));
+        let next = mode(length_at(start, t + 0.5 * dt));
         osc.remode(&m, &next);
         m = next;
+        let a = tr.step(plan.command_mean(t, dt), 0.1, dt);
+        osc.step(&m, a, dt);
         max_speed = max_speed.max(tr.v.abs());
-        let uc = plan.command(t + dt);
-        max_u = max_u.max(uc.abs());
-        max_jerk = max_jerk.max((uc - prev_u).abs() / dt);
-        prev_u = uc;
         if tr.v.abs() > 1e-3 {
             stop_time = t + dt;
         }
@@ -77,293 +101,667 @@ fn replay(
     }
 }
 
-#[test]
-fn probe_basic() {
-    let mut pl = planner();
-    let mode = crane_mode(50e3);
-    let start = PlanStart::at_rest(0.0, 25.0);
-    let plan = pl.plan(&start, 40.0, &mode).unwrap();
-    println!("{plan:#?}");
-    let r = replay(&plan, &start, &mode, 0.1, plan.duration() + 5.0);
-    println!(
-        "x {} v {} sway {:e} stop {} maxv {} maxu {} maxj {}",
-        r.trolley.x,
-        r.trolley.v,
-        r.osc.amplitude(r.mode.omega),
-        r.stop_time,
-        r.max_speed,
-        r.max_u,
-        r.max_jerk
-    );
+fn replay(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t_end: f64) -> Replay {
+    replay_at(plan, start, mode, 1e-3, t_end)
 }
 
+/// The state `t` into `plan` (replayed at 1 ms), as a new start.
 fn state_at(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t: f64) -> PlanStart {
-    let r = replay(plan, start, mode, 0.1, t);
-    let lo = match start.hoist {
-        Some(h) if h.speed > 0.0 => {
-            let dist = h.target - start.rope_length;
-            start.rope_length + dist.signum() * h.speed * t.min(dist.abs() / h.speed)
-        }
-        _ => start.rope_length,
-    };
+    let r = replay(plan, start, mode, t);
     PlanStart {
         trolley: r.trolley,
         command: plan.command(t),
         sway: r.osc,
-        rope_length: lo,
+        rope_length: length_at(start, t),
         hoist: start.hoist,
     }
 }
 
-fn report(name: &str, pl: &mut Planner, start: &PlanStart, target: f64, mode: &dyn Fn(f64) -> ModeParams) {
-    let t0 = std::time::Instant::now();
-    let res = pl.plan(start, target, mode);
-    let el = t0.elapsed();
-    match res {
-        Ok(plan) => {
-            let r = replay(&plan, start, mode, 0.1, plan.duration() + 5.0);
-            println!(
-                "{name}: ok it {} V {:.3} dur {:.2} x {:.5} sway {:.2e} stop {:.2} maxv {:.3} maxu {:.3} maxj {:.3} [{:?}]",
-                plan.iterations(), plan.cruise_speed(), plan.duration(), r.trolley.x - target,
-                r.osc.amplitude(r.mode.omega), r.stop_time, r.max_speed, r.max_u, r.max_jerk, el
-            );
-        }
-        Err(e) => println!("{name}: ERR {e} [{el:?}]"),
-    }
+/// Checks a plan through the fine replay: at rest on `target` with no sway, within the
+/// limits. Returns the replay.
+fn check(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, target: f64) -> Replay {
+    let r = replay(plan, start, mode, plan.duration() + 3.0);
+    let l = PlanLimits::default();
+    // The brief's bound is 1e-4 rad-equivalent; measured at most 1.1e-5 (a hoisting
+    // replan: the plan's mode changes every 0.1 s, the replay's every 1 ms).
+    assert!(r.sway() < 3e-5, "end sway {:e} rad", r.sway());
+    assert!(
+        (r.trolley.x - target).abs() < 1e-3,
+        "end at {} for {target}",
+        r.trolley.x
+    );
+    assert!(r.trolley.v.abs() < 1e-6, "still moving at {}", r.trolley.v);
+    assert!(r.max_u <= l.max_acceleration + 1e-12, "|u| {}", r.max_u);
+    assert!(
+        r.max_jerk <= l.max_jerk * (1.0 + 1e-9),
+        "jerk {}",
+        r.max_jerk
+    );
+    assert!(r.max_speed <= l.max_speed + 1e-9, "speed {}", r.max_speed);
+    r
 }
 
 #[test]
-fn probe_scenarios() {
+fn from_rest_40m_at_3ms_within_the_transfer_time_goal() {
     let mut pl = planner();
     let mode = crane_mode(50e3);
-    let rest = PlanStart::at_rest(0.0, 25.0);
-    report("rest 40", &mut pl, &rest, 40.0, &mode);
-    report("rest -40", &mut pl, &rest, -40.0, &mode);
+    let start = PlanStart::at_rest(0.0, 25.0);
+    let plan = pl.plan(&start, 40.0, &mode).unwrap();
+    assert_eq!(plan.kind(), PlanKind::Target);
+    assert_eq!(plan.pulses().len(), 4);
+    assert!((plan.cruise_speed() - 3.0).abs() < 1e-12);
+    let r = check(&plan, &start, &mode, 40.0);
+    // Measured: 1.1e-7 rad at 1 ms, 1.2e-7 at the 10 ms controller cycle.
+    assert!(r.sway() < 1e-6, "{:e}", r.sway());
+    let cycle = replay_at(&plan, &start, &mode, 0.01, plan.duration() + 3.0);
+    assert!(cycle.sway() < 1e-6, "{:e}", cycle.sway());
+    // Rigid-body minimum 40/3 + 3/0.5 = 19.33 s; the goal allows half a period more.
+    let goal = 40.0 / 3.0 + 3.0 / 0.5 + 0.5 * mode(25.0).period();
+    assert!(
+        r.stop_time <= goal,
+        "stopped at {} s, goal {goal} s",
+        r.stop_time
+    );
+    assert!(r.stop_time < 22.1, "{}", r.stop_time);
+    assert!((plan.end_position() - 40.0).abs() < 1e-3);
+    // From rest without sway the symmetric start values are the solution.
+    assert!(plan.iterations() <= 1, "{}", plan.iterations());
+    // The same backwards.
+    let back = pl.plan(&start, -40.0, &mode).unwrap();
+    check(&back, &start, &mode, -40.0);
+}
+
+#[test]
+fn short_moves_lower_the_cruise_speed() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart::at_rest(5.0, 25.0);
+    let mut last = 0.0;
     for d in [0.01, 0.1, 0.5, 2.0, 5.0, 10.0, 20.0] {
-        report(&format!("rest {d}"), &mut pl, &rest, d, &mode);
-    }
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
-    report("hoist 15-35", &mut pl, &hoist, 40.0, &mode);
-    let raise = PlanStart { hoist: Some(HoistForecast { target: 15.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 35.0) };
-    report("hoist 35-15", &mut pl, &raise, 40.0, &mode);
-    let sway = PlanStart { sway: Oscillator { phi: 0.02, rate: 0.0 }, ..rest };
-    report("sway 0.02", &mut pl, &sway, 40.0, &mode);
-    let sway = PlanStart { sway: Oscillator { phi: 0.0, rate: 0.02 }, ..rest };
-    report("sway rate 0.02", &mut pl, &sway, 40.0, &mode);
-    let base = pl.plan(&rest, 40.0, &mode).unwrap();
-    for t in [1.0, 2.5, 4.0, 6.0, 8.0, 10.0, 14.0, 16.0, 19.0] {
-        let s = state_at(&base, &rest, &mode, t);
-        for tgt in [40.0, 30.0, 50.0, 20.0, 0.0, -10.0] {
-            report(&format!("replan t {t} x {:.1} v {:.2} -> {tgt}", s.trolley.x, s.trolley.v), &mut pl, &s, tgt, &mode);
-        }
-    }
-    let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
-    for t in [3.0, 8.0, 12.0] {
-        let s = state_at(&hb, &hoist, &mode, t);
-        for tgt in [40.0, 30.0, 10.0] {
-            report(&format!("hoist replan t {t} x {:.1} v {:.2} -> {tgt}", s.trolley.x, s.trolley.v), &mut pl, &s, tgt, &mode);
-        }
+        let plan = pl.plan(&start, 5.0 + d, &mode).unwrap();
+        check(&plan, &start, &mode, 5.0 + d);
+        assert!(
+            plan.cruise_speed() > last && plan.cruise_speed() < 3.0,
+            "{d}"
+        );
+        last = plan.cruise_speed();
     }
 }
 
 #[test]
-fn probe_cells() {
-    let mode = crane_mode(50e3);
-    for hc in [0.1, 0.05, 0.025, 0.01, 0.001] {
-        let n = (17.0f64 / hc).round() as usize;
-        let mut o = Oscillator { phi: 0.05, rate: 0.0 };
-        let mut m = mode(18.0 + 0.5 * hc);
-        for c in 0..n {
-            o.step(&m, 0.0, hc);
-            let next = mode(18.0 + (c as f64 + 1.5) * hc);
-            o.remode(&m, &next);
-            m = next;
-        }
-        println!("hc {hc}: phi {:.9} rate {:.9}", o.phi, o.rate);
-    }
-}
-
-
-#[test]
-fn probe_debug() {
+fn short_ropes_lower_the_cruise_speed_so_two_pulses_fit() {
+    // At 8 m the period is 5.5 s: two pulses of P/2 = V / (2 a_ff) fit in T/2 only below
+    // a_ff (T - 2 a_ff / j - 0.1 s) = 2.34 m/s.
     let mut pl = planner();
     let mode = crane_mode(50e3);
-    let rest = PlanStart::at_rest(0.0, 25.0);
-    let base = pl.plan(&rest, 40.0, &mode).unwrap();
-    for (t, target) in [(13.0, 0.0)] {
-        let s = state_at(&base, &rest, &mode, t);
-        pl.grid.build(s.rope_length, None, &mode).unwrap();
-        let b = pl.base(&s);
-        println!("== t {t} -> {target}: x {} v_eff {} sway {:?}", s.trolley.x, b.v_eff, s.sway);
-        let fit = pl.a_ff() * (pl.grid.min_period - 2.0 * pl.ramp() - 2.0 * PULSE_GAP);
-        let vm = 3.0f64.min(fit);
-        let range = ((-vm).max(b.v_eff - fit), vm.min(b.v_eff + fit));
-        let r = pl.residue(&b.release, b.state, b.t_r + 0.5 * pl.half_period(b.t_r));
-        let (m, _) = pl.nominal(&s, &b, b.v_eff);
-        let so = pl.full_stop(&s, &b, target, m, &b.release, b.state);
-        println!("stop only: {so:?} end {:?}", so.map(|m| pl.end_d(&b, &m)));
-        let bp = pl.by_position(&s, &b, &r, target, range);
-        println!("by_position: {bp:?} end {:?}", bp.map(|m| pl.end_d(&b, &m)));
-        let bs = pl.by_scan(&s, &b, &r, target, range);
-        println!("by_scan: {bs:?} end {:?}", bs.map(|m| pl.end_d(&b, &m)));
-        for i in 0..=12 {
-            let v = range.0 + (range.1 - range.0) * i as f64 / 12.0;
-            let q = pl.quick(&s, &b, &r, target, v);
-            println!("  v {v:.3}: {:?}", q.map(|(m, ok)| (ok, pl.end_d(&b, &m), m.s1, m.t2)));
+    let start = PlanStart::at_rest(0.0, 8.0);
+    let plan = pl.plan(&start, 60.0, &mode).unwrap();
+    let t = mode(8.0).period();
+    let fit = 0.45 * (t - 2.0 * 0.45 / 4.0 - 0.1);
+    assert!(
+        (plan.cruise_speed() - fit).abs() < 1e-9,
+        "{} vs {fit}",
+        plan.cruise_speed()
+    );
+    check(&plan, &start, &mode, 60.0);
+}
+
+#[test]
+fn hoisting_during_the_move() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
+        let start = hoisting(from, to, 1.0);
+        let plan = pl.plan(&start, 40.0, &mode).unwrap();
+        let r = check(&plan, &start, &mode, 40.0);
+        // Measured: 2.0e-6 (lowering) and 2.9e-6 rad (raising) against the 1 ms replay,
+        // which re-evaluates the mode every ms (the plan every 0.1 s).
+        assert!(r.sway() < 1e-5, "{from} -> {to}: {:e}", r.sway());
+        assert!(plan.iterations() <= 12, "{}", plan.iterations());
+    }
+}
+
+#[test]
+fn from_an_initial_sway() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    for sway in [
+        Oscillator {
+            phi: 0.02,
+            rate: 0.0,
+        },
+        Oscillator {
+            phi: -0.01,
+            rate: 0.015,
+        },
+    ] {
+        let start = PlanStart {
+            sway,
+            ..PlanStart::at_rest(0.0, 25.0)
+        };
+        let plan = pl.plan(&start, 40.0, &mode).unwrap();
+        check(&plan, &start, &mode, 40.0);
+        // The speed change's pulses are no longer equal: they cancel the start sway too.
+        let p = plan.pulses();
+        assert!((p[0].flat - p[1].flat).abs() > 0.01, "{p:?}");
+    }
+}
+
+#[test]
+fn with_the_drive_accelerating_and_a_command_to_release() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart {
+        trolley: LaggedTrolley {
+            x: 2.0,
+            v: 0.8,
+            a: 0.3,
+        },
+        command: 0.4,
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    let plan = pl.plan(&start, 30.0, &mode).unwrap();
+    let (u0, t_r) = plan.release();
+    assert_eq!(u0, 0.4);
+    assert!((t_r - 0.1).abs() < 1e-12);
+    assert_eq!(plan.command(0.0), 0.4);
+    check(&plan, &start, &mode, 30.0);
+}
+
+#[test]
+fn replans_from_a_moving_trolley() {
+    // Every 0.5 s of a 40 m move, to targets ahead, at, behind and behind the start.
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart::at_rest(0.0, 25.0);
+    let base = pl.plan(&start, 40.0, &mode).unwrap();
+    let mut t = 0.5;
+    let mut iterations = vec![];
+    while t < base.duration() {
+        let now = state_at(&base, &start, &mode, t);
+        for target in [-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
+            let plan = pl
+                .replan(&base, t, &now, target, &mode)
+                .unwrap_or_else(|e| panic!("t {t} -> {target}: {e}"));
+            check(&plan, &now, &mode, target);
+            iterations.push(plan.iterations());
+        }
+        t += 0.5;
+    }
+    iterations.sort_unstable();
+    let n = iterations.len();
+    assert!(
+        iterations[n / 2] <= 2,
+        "median iterations {}",
+        iterations[n / 2]
+    );
+    // plan() alone from a cruising trolley: target behind it.
+    let cruising = state_at(&base, &start, &mode, 10.0);
+    let plan = pl.plan(&cruising, 5.0, &mode).unwrap();
+    assert!(plan.cruise_speed() < 0.0);
+    check(&plan, &cruising, &mode, 5.0);
+}
+
+#[test]
+fn replans_while_hoisting_mostly_succeed() {
+    // Measured: 4 and 10 of 344 replans fail (targets that need the trolley to turn
+    // round while the sway of the first speed change is at its largest); the caller then
+    // stops with `shaped_stop`.
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
+        let start = hoisting(from, to, 1.0);
+        let base = pl.plan(&start, 40.0, &mode).unwrap();
+        let (mut ok, mut n) = (0, 0);
+        let mut t = 0.5;
+        while t < base.duration() {
+            let now = state_at(&base, &start, &mode, t);
+            for target in [-10.0, 10.0, 20.0, 40.0, 60.0] {
+                n += 1;
+                if let Ok(plan) = pl.replan(&base, t, &now, target, &mode) {
+                    check(&plan, &now, &mode, target);
+                    ok += 1;
+                }
+            }
+            t += 0.5;
+        }
+        assert!(ok * 100 >= 95 * n, "{from} -> {to}: {ok} of {n}");
+    }
+}
+
+#[test]
+fn replan_with_the_same_target_continues_the_speed_change() {
+    // Between the two acceleration pulses the first pulse's sway is exactly what the
+    // second cancels: a fresh pair has no margin to; the continued plan keeps it.
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = hoisting(35.0, 15.0, 1.0);
+    let base = pl.plan(&start, 40.0, &mode).unwrap();
+    let now = state_at(&base, &start, &mode, 5.0);
+    let plan = pl.replan(&base, 5.0, &now, 40.0, &mode).unwrap();
+    check(&plan, &now, &mode, 40.0);
+    // The second acceleration pulse is the previous plan's, 5 s later.
+    let before = base.pulses()[1];
+    let after = plan.pulses()[0];
+    assert!(
+        (after.start - (before.start - 5.0)).abs() < 1e-12,
+        "{after:?} {before:?}"
+    );
+    assert_eq!(after.flat, before.flat);
+}
+
+#[test]
+fn too_fast_for_the_rope_slows_down_first() {
+    // 3 m/s on a 4 m rope: two stop pulses of 3.3 s do not fit in half a period (2.0 s):
+    // the plan brakes to a speed that does, cruises, then stops.
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let fast = PlanStart {
+        trolley: LaggedTrolley {
+            x: 0.0,
+            v: 3.0,
+            a: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 4.0)
+    };
+    let plan = pl.plan(&fast, 100.0, &mode).unwrap();
+    assert!(plan.cruise_speed() < 2.0, "{}", plan.cruise_speed());
+    check(&plan, &fast, &mode, 100.0);
+}
+
+#[test]
+fn too_fast_for_a_very_short_rope_stops_then_moves() {
+    // 3 m/s on a 3 m rope (T 3.5 s): two pulses fit below 0.45 (3.5 - 0.325) = 1.4 m/s and
+    // the speed change from 3 m/s down to that does not fit either: the plan is a solved
+    // shaped stop (unequal pulses) and a move from rest.
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let fast = PlanStart {
+        trolley: LaggedTrolley {
+            x: 0.0,
+            v: 3.0,
+            a: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 3.0)
+    };
+    let plan = pl.plan(&fast, 100.0, &mode).unwrap();
+    assert_eq!(plan.pulses().len(), 6);
+    check(&plan, &fast, &mode, 100.0);
+}
+
+#[test]
+fn infeasible_is_an_error_and_the_shaped_stop_brings_the_trolley_to_rest() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let cruising = PlanStart {
+        trolley: LaggedTrolley {
+            x: 0.0,
+            v: 3.0,
+            a: 0.0,
+        },
+        sway: Oscillator {
+            phi: 0.01,
+            rate: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    // 20 km at 3 m/s: longer than the planner's hour.
+    let err = pl.plan(&cruising, 20_000.0, &mode).unwrap_err();
+    assert!(matches!(err, PlanError::Infeasible { .. }), "{err}");
+    let stop = pl.shaped_stop(&cruising, &mode);
+    assert_eq!(stop.kind(), PlanKind::ShapedStop);
+    let r = replay(&stop, &cruising, &mode, stop.duration() + 3.0);
+    assert!(
+        r.trolley.v.abs() < 1e-6 && r.sway() < 1e-5,
+        "{} {:e}",
+        r.trolley.v,
+        r.sway()
+    );
+    assert!(r.max_u <= 0.5 && r.max_jerk <= 4.0 * (1.0 + 1e-9));
+    // Too much sway for two stop pulses to cancel: the ZV stop still stops the trolley.
+    let swaying = PlanStart {
+        trolley: LaggedTrolley {
+            x: 0.0,
+            v: 1.0,
+            a: 0.0,
+        },
+        sway: Oscillator {
+            phi: 0.2,
+            rate: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    let stop = pl.shaped_stop(&swaying, &mode);
+    assert_eq!(stop.kind(), PlanKind::ZvStop);
+    let r = replay(&stop, &swaying, &mode, stop.duration() + 3.0);
+    assert!(r.trolley.v.abs() < 1e-6, "{}", r.trolley.v);
+    assert!(r.max_u <= 0.5 && r.max_jerk <= 4.0 * (1.0 + 1e-9));
+}
+
+#[test]
+fn shaped_stop_cancels_the_sway_where_it_can() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart::at_rest(0.0, 25.0);
+    let base = pl.plan(&start, 40.0, &mode).unwrap();
+    for t in [2.0, 4.0, 10.0, 15.0] {
+        let now = state_at(&base, &start, &mode, t);
+        let stop = pl.shaped_stop(&now, &mode);
+        assert_eq!(stop.kind(), PlanKind::ShapedStop, "t {t}");
+        let r = replay(&stop, &now, &mode, stop.duration() + 3.0);
+        assert!(r.trolley.v.abs() < 1e-6, "t {t}: {}", r.trolley.v);
+        assert!(r.sway() < 1e-5, "t {t}: {:e}", r.sway());
+        assert!(r.max_u <= 0.5 && r.max_jerk <= 4.0 * (1.0 + 1e-9));
+    }
+}
+
+#[test]
+fn shaped_stop_is_always_a_finite_plan_within_the_limits() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let bad_mode = |_: f64| ModeParams {
+        omega: f64::NAN,
+        coupling: 1.0,
+        modal_mass: 1.0,
+    };
+    let garbage = PlanStart {
+        trolley: LaggedTrolley {
+            x: f64::NAN,
+            v: 1e12,
+            a: f64::INFINITY,
+        },
+        command: f64::NAN,
+        sway: Oscillator {
+            phi: f64::NAN,
+            rate: 1.0,
+        },
+        rope_length: -3.0,
+        hoist: Some(HoistForecast {
+            target: f64::NAN,
+            speed: -1.0,
+        }),
+    };
+    let moving = PlanStart {
+        trolley: LaggedTrolley {
+            x: 1.0,
+            v: -2.0,
+            a: 0.0,
+        },
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    let cases: [(&PlanStart, &dyn Fn(f64) -> ModeParams); 3] = [
+        (&garbage, &mode),
+        (&moving, &bad_mode),
+        (&garbage, &bad_mode),
+    ];
+    for (start, m) in cases {
+        let stop = pl.shaped_stop(start, m);
+        assert!(stop.duration().is_finite());
+        for k in 0..20_000 {
+            let u = stop.command(k as f64 * 0.01);
+            assert!(u.is_finite() && u.abs() <= 0.5);
         }
     }
+    // Without a mode: a plain stop from -2 m/s.
+    let stop = pl.shaped_stop(&moving, &bad_mode);
+    let mut tr = moving.trolley;
+    for k in 0..2000 {
+        tr.step(stop.command_mean(k as f64 * 0.01, 0.01), 0.1, 0.01);
+    }
+    assert!(tr.v.abs() < 1e-6, "{}", tr.v);
+}
+
+#[test]
+fn bad_inputs_are_errors_not_panics() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let ok = PlanStart::at_rest(0.0, 25.0);
+    assert!(matches!(
+        pl.plan(&ok, f64::NAN, &mode),
+        Err(PlanError::InvalidInput { .. })
+    ));
+    let mut s = ok;
+    s.trolley.v = f64::INFINITY;
+    assert!(matches!(
+        pl.plan(&s, 10.0, &mode),
+        Err(PlanError::InvalidInput {
+            name: "trolley velocity",
+            ..
+        })
+    ));
+    let mut s = ok;
+    s.hoist = Some(HoistForecast {
+        target: 30.0,
+        speed: f64::NAN,
+    });
+    assert!(matches!(
+        pl.plan(&s, 10.0, &mode),
+        Err(PlanError::InvalidInput {
+            name: "hoist speed",
+            ..
+        })
+    ));
+    let bad_mode = |lo: f64| ModeParams {
+        omega: if lo > 30.0 { -1.0 } else { 0.6 },
+        coupling: 0.04,
+        modal_mass: 3e7,
+    };
+    let mut s = ok;
+    s.hoist = Some(HoistForecast {
+        target: 35.0,
+        speed: 1.0,
+    });
+    assert!(matches!(
+        pl.plan(&s, 10.0, &bad_mode),
+        Err(PlanError::InvalidMode { .. })
+    ));
+}
+
+#[test]
+fn target_outside_the_travel_limits_is_refused() {
+    let settings = PlannerSettings {
+        travel_min: Some(-5.0),
+        travel_max: Some(60.0),
+        ..PlannerSettings::default()
+    };
+    let mut pl = Planner::new(settings, PlanLimits::default()).unwrap();
+    let mode = crane_mode(50e3);
+    let start = PlanStart::at_rest(0.0, 25.0);
+    assert!(matches!(
+        pl.plan(&start, 61.0, &mode),
+        Err(PlanError::TargetOutOfRange { .. })
+    ));
+    assert!(matches!(
+        pl.plan(&start, -6.0, &mode),
+        Err(PlanError::TargetOutOfRange { .. })
+    ));
+    assert!(pl.plan(&start, 60.0, &mode).is_ok());
+}
+
+#[test]
+fn at_the_target_is_a_hold() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart::at_rest(12.0, 25.0);
+    let plan = pl.plan(&start, 12.0005, &mode).unwrap();
+    assert_eq!(plan.kind(), PlanKind::Hold);
+    assert_eq!(plan.duration(), 0.0);
+    assert_eq!(plan.command(0.0), 0.0);
+}
+
+#[test]
+fn settings_are_validated_with_the_key_named() {
+    let cases: [(PlannerSettings, &str); 4] = [
+        (
+            PlannerSettings {
+                feedforward_fraction: 1.2,
+                ..PlannerSettings::default()
+            },
+            "controller.planner.feedforward_fraction",
+        ),
+        (
+            PlannerSettings {
+                drive_lag: f64::NAN,
+                ..PlannerSettings::default()
+            },
+            "controller.planner.drive_lag",
+        ),
+        (
+            PlannerSettings {
+                step: 0.5,
+                ..PlannerSettings::default()
+            },
+            "controller.planner.step",
+        ),
+        (
+            PlannerSettings {
+                travel_min: Some(10.0),
+                travel_max: Some(5.0),
+                ..PlannerSettings::default()
+            },
+            "controller.planner.travel_max",
+        ),
+    ];
+    for (s, key) in cases {
+        assert_eq!(Planner::new(s, PlanLimits::default()).unwrap_err().key, key);
+    }
+    let limits = PlanLimits {
+        max_jerk: 0.0,
+        ..PlanLimits::default()
+    };
+    assert_eq!(
+        Planner::new(PlannerSettings::default(), limits)
+            .unwrap_err()
+            .key,
+        "controller.limits.max_jerk"
+    );
+    let text = toml::to_string(&PlannerSettings::default()).unwrap();
+    assert_eq!(
+        toml::from_str::<PlannerSettings>(&text).unwrap(),
+        PlannerSettings::default()
+    );
+    assert!(toml::from_str::<PlannerSettings>("stepp = 0.01").is_err());
+}
+
+#[test]
+fn plan_is_a_small_copy_value() {
+    fn is_copy<T: Copy>() {}
+    is_copy::<Plan>();
+    assert!(
+        std::mem::size_of::<Plan>() <= 320,
+        "{}",
+        std::mem::size_of::<Plan>()
+    );
+}
+
+#[test]
+fn command_mean_integrates_the_command_exactly() {
+    let mut pl = planner();
+    let mode = crane_mode(50e3);
+    let start = PlanStart {
+        command: -0.3,
+        ..PlanStart::at_rest(0.0, 25.0)
+    };
+    let plan = pl.plan(&start, 20.0, &mode).unwrap();
+    // Midpoint sums of the command at 0.1 ms against the closed-form mean over 10 ms.
+    for k in 0..1500 {
+        let t = k as f64 * 0.01;
+        let mut sum = 0.0;
+        for j in 0..100 {
+            sum += plan.command(t + (j as f64 + 0.5) * 1e-4);
+        }
+        assert!(
+            (sum / 100.0 - plan.command_mean(t, 0.01)).abs() < 1e-6,
+            "t {t}"
+        );
+    }
+    assert_eq!(plan.command(plan.duration() + 0.01), 0.0);
+    assert_eq!(plan.command(f64::NAN), plan.command(0.0));
 }
 
 /// Drives the nonlinear two-cable model open loop with `plan` (held at its 10 ms means, a
-/// 0.1 s drive lag, RK4 at 1 ms) and returns (residual sway 5..30 s after the stop [m],
-/// final position [m], stop time [s]).
-fn nonlinear_residual(plan: &Plan, m: f64, lo: f64, hoist: Option<(f64, f64)>) -> (f64, f64, f64) {
+/// 0.1 s drive lag, RK4 at 1 ms); returns the residual sway max |x - u| from 5 s to 30 s
+/// after the plan's command has ended and the drive settled (+1 s) [m], and the final
+/// trolley position [m].
+fn nonlinear_residual(plan: &Plan, m: f64, start: &PlanStart) -> (f64, f64) {
     use crate::model::{Hoist, NonlinearModel};
     use crate::sim::drive::TrolleyDrive;
     let model = NonlinearModel::new(CraneParams::default(), m).unwrap();
-    let mut state = model.equilibrium(0.0, lo);
+    let mut state = model.equilibrium(0.0, start.rope_length);
     let mut drive = TrolleyDrive::new(0.0, 0.5, 3.5, 0.1);
     let h = 1e-3;
     let stop = plan.duration() + 1.0;
     let n = ((stop + 30.0) / h).round() as usize;
     let mut u = 0.0;
     let mut residual: f64 = 0.0;
-    let mut length = lo;
     for k in 0..n {
         let t = k as f64 * h;
         if k % 10 == 0 {
             u = plan.command_mean(t, 0.01);
         }
-        let rate = match hoist {
-            Some((target, speed)) if (target - length).abs() > 1e-9 => {
-                let r = speed * (target - length).signum();
-                if ((target - length) / r) < h { (target - length) / h } else { r }
-            }
-            _ => 0.0,
-        };
+        let (l0, l1) = (length_at(start, t), length_at(start, t + h));
         let seg = drive.step(u, h);
-        model.step(&mut state, seg, Hoist { length, rate }, h);
-        length += rate * h;
+        model.step(
+            &mut state,
+            seg,
+            Hoist {
+                length: l0,
+                rate: (l1 - l0) / h,
+            },
+            h,
+        );
         if t >= stop + 5.0 {
             residual = residual.max((state.x - drive.position).abs());
         }
     }
-    (residual, drive.position, stop)
+    (residual, drive.position)
 }
 
 #[test]
-fn probe_nonlinear() {
+fn against_the_nonlinear_model_open_loop() {
+    // Open loop, Eq. 47 at the unstretched length: what is left is the single-mode model's
+    // error against the two-cable model (the feedback on the model error removes it).
+    // Measured [mm] (20/50/80 t x 15/25/35 m):
+    //   20 t: 12.6 25.6 12.4   50 t: 56.6 58.9 24.0   80 t: 101.6 86.1 32.1
+    // hoisting 15 -> 35 m at 1 m/s, 50 t: 166 mm; 35 -> 15 m: 153 mm.
     let mut pl = planner();
+    let mut worst: f64 = 0.0;
     for m in [20e3, 50e3, 80e3] {
         for lo in [15.0, 25.0, 35.0] {
             let mode = crane_mode(m);
-            let plan = pl.plan(&PlanStart::at_rest(0.0, lo), 40.0, &mode).unwrap();
-            let (r, x, stop) = nonlinear_residual(&plan, m, lo, None);
-            println!("{} t {} m: residual {:.1} mm, x {:.4}, stop {:.2}, T {:.2}", m / 1e3, lo, r * 1e3, x, stop, mode(lo).period());
+            let start = PlanStart::at_rest(0.0, lo);
+            let plan = pl.plan(&start, 40.0, &mode).unwrap();
+            let (r, x) = nonlinear_residual(&plan, m, &start);
+            assert!((x - 40.0).abs() < 2e-3, "{m} {lo}: {x}");
+            worst = worst.max(r);
         }
     }
-    for (m, a, bb) in [(50e3, 15.0, 35.0), (50e3, 35.0, 15.0), (80e3, 15.0, 35.0)] {
-        let mode = crane_mode(m);
-        let start = PlanStart { hoist: Some(HoistForecast { target: bb, speed: 1.0 }), ..PlanStart::at_rest(0.0, a) };
+    assert!(worst < 0.12, "worst residual {worst} m");
+    let mode = crane_mode(50e3);
+    for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
+        let start = hoisting(from, to, 1.0);
         let plan = pl.plan(&start, 40.0, &mode).unwrap();
-        let (r, x, _) = nonlinear_residual(&plan, m, a, Some((bb, 1.0)));
-        println!("{} t hoist {a}->{bb}: residual {:.1} mm, x {:.4}", m / 1e3, r * 1e3, x);
+        let (r, x) = nonlinear_residual(&plan, 50e3, &start);
+        assert!(
+            (x - 40.0).abs() < 2e-3 && r < 0.2,
+            "{from} -> {to}: {r} m, at {x}"
+        );
     }
 }
 
 #[test]
-fn probe_debug3() {
+#[ignore = "prints the nonlinear-plant table: cargo test --lib planner -- --ignored --nocapture"]
+fn print_nonlinear_table() {
     let mut pl = planner();
-    let mode = crane_mode(50e3);
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
-    let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
-    let s = state_at(&hb, &hoist, &mode, 3.0);
-    let target = 10.0;
-    pl.grid.build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode).unwrap();
-    let b = pl.base(&s);
-    let fit = pl.a_ff() * (pl.grid.min_period - 2.0 * pl.ramp() - 2.0 * PULSE_GAP);
-    let vm = 3.0f64.min(fit);
-    let range = ((-vm).max(b.v_eff - fit), vm.min(b.v_eff + fit));
-    let r = pl.residue(&b.release, b.state, b.t_r + 0.5 * pl.half_period(b.t_r));
-    let (m, _) = pl.nominal(&s, &b, b.v_eff);
-    let so = pl.full_stop(&s, &b, target, m, &b.release, b.state);
-    println!("stop only: {so:?}");
-    if let Some(m) = so { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
-    let bp = pl.by_position(&s, &b, &r, target, range);
-    println!("by_position: {bp:?}");
-    if let Some(m) = bp { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
-    let bs = pl.by_scan(&s, &b, &r, target, range);
-    println!("by_scan: {bs:?}");
-    if let Some(m) = bs { println!("  refine {:?}", pl.refine(&s, &b, target, m).map(|p| p.duration())); }
-}
-
-#[test]
-fn probe_debug4() {
-    let mut pl = planner();
-    let mode = crane_mode(50e3);
-    let hoist = PlanStart { hoist: Some(HoistForecast { target: 35.0, speed: 1.0 }), ..PlanStart::at_rest(0.0, 15.0) };
-    let hb = pl.plan(&hoist, 40.0, &mode).unwrap();
-    let s = state_at(&hb, &hoist, &mode, 3.0);
-    let target = 10.0;
-    pl.grid.build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), &mode).unwrap();
-    let b = pl.base(&s);
-    let (m0, _) = pl.nominal(&s, &b, b.v_eff);
-    let from4 = pl.snapshot(&b, &m0, &b.release);
-    println!("from4 k {}", from4.k);
-    for (name, from) in [("base", b.state), ("snap", from4)] {
-        let mut m = m0;
-        let end_a = pl.end_a(&b, &m);
-        for it in 0..4 {
-            let t2 = pl.t2_for(&s, &b.release, &m, target);
-            m.t2 = t2.max(end_a);
-            let t_mid = m.t2 + 0.5 * pl.half_period(m.t2) + 0.25 * m.pd;
-            let r = pl.residue(&b.release, from, t_mid);
-            let p = pl.shape(m.sd, m.pd, r.omega, false).solve(r.y, r.t0, m.t2, false);
-            println!("{name} it {it}: t2 {t2} y {} t0 {} pair {p:?}", r.y, r.t0);
-            if let Some(p) = p { m.p3 = p.p1; m.d2 = p.d; }
+    for m in [20e3, 50e3, 80e3] {
+        let mut row = format!("{:>3} t:", m / 1e3);
+        for lo in [15.0, 25.0, 35.0] {
+            let mode = crane_mode(m);
+            let start = PlanStart::at_rest(0.0, lo);
+            let plan = pl.plan(&start, 40.0, &mode).unwrap();
+            let (r, _) = nonlinear_residual(&plan, m, &start);
+            row += &format!(" {:6.1}", r * 1e3);
         }
-    }
-}
-
-#[test]
-fn probe_replan_stats() {
-    let mut pl = planner();
-    for (m, lo, hoist) in [(50e3, 25.0, None), (20e3, 15.0, None), (80e3, 35.0, None), (50e3, 15.0, Some(HoistForecast { target: 35.0, speed: 1.0 })), (50e3, 35.0, Some(HoistForecast { target: 15.0, speed: 1.0 }))] {
-        let mode = crane_mode(m);
-        let start = PlanStart { hoist, ..PlanStart::at_rest(0.0, lo) };
-        let base = pl.plan(&start, 40.0, &mode).unwrap();
-        let (mut n, mut fail, mut worst_sway, mut worst_x): (usize, usize, f64, f64) = (0, 0, 0.0, 0.0);
-        let mut times = vec![];
-        let mut its = vec![];
-        let mut fails = vec![];
-        let mut t = 0.5;
-        while t < base.duration() {
-            let s = state_at(&base, &start, &mode, t);
-            for tgt in [-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
-                n += 1;
-                let t0 = std::time::Instant::now();
-                let res = pl.plan(&s, tgt, &mode);
-                times.push(t0.elapsed().as_secs_f64() * 1e6);
-                if *times.last().unwrap() > 1000.0 {
-                    println!("   slow: t {t} -> {tgt}: {:.0} us {:?}", times.last().unwrap(), res.as_ref().map(|p| (p.duration(), p.cruise_speed(), p.iterations())));
-                }
-                match res {
-                    Ok(p) => {
-                        its.push(p.iterations());
-                        let r = replay(&p, &s, &mode, 0.1, p.duration() + 3.0);
-                        worst_sway = worst_sway.max(r.osc.amplitude(r.mode.omega));
-                        worst_x = worst_x.max((r.trolley.x - tgt).abs());
-                        assert!(r.max_u <= 0.5 + 1e-9 && r.max_jerk <= 4.0 + 1e-6 && r.max_speed <= 3.0 + 1e-6, "limits {t} {tgt}");
-                    }
-                    Err(_) => { fail += 1; fails.push((t, tgt)); }
-                }
-            }
-            t += 0.5;
-        }
-        times.sort_by(f64::total_cmp);
-        its.sort();
-        println!("{} t {lo} m hoist {:?}: {n} replans, {fail} failed, time median {:.0} us p90 {:.0} max {:.0}, iterations median {} max {}, worst sway {:.1e} worst x {:.1e}",
-            m / 1e3, hoist.map(|h| h.target), times[n / 2], times[n * 9 / 10], times[n - 1], its[its.len() / 2], its[its.len() - 1], worst_sway, worst_x);
-        println!("   failed: {fails:?}");
+        println!("{row}  mm (15 / 25 / 35 m)");
     }
 }

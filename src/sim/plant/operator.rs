@@ -177,7 +177,12 @@ impl OperatorProgram {
             None if t >= 0.0 && !self.repeat => self.steps.len().checked_sub(1)?,
             None => return None,
         };
-        let last = self.steps.iter().take(i + 1).rev().find(|s| s.travel.is_some())?;
+        let last = self
+            .steps
+            .iter()
+            .take(i + 1)
+            .rev()
+            .find(|s| s.travel.is_some())?;
         if !last.positioning {
             return None;
         }
