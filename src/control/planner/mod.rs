@@ -64,6 +64,12 @@ use super::settings::{Limits, SettingError};
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};
 use sim::{Grid, SimState};
 
+/// Most Newton updates of one solve (a pulse pair).
+pub const MAX_NEWTON_ITERATIONS: u32 = newton::MAX_ITERATIONS;
+/// Most Newton updates a plan reports ([`Plan::iterations`]): a stop, a speed change and a
+/// stop (the stop-then-move fallback).
+pub const MAX_PLAN_ITERATIONS: u32 = 3 * MAX_NEWTON_ITERATIONS;
+
 /// Sway residual below which a speed change counts as shaped [rad] (1e-4 mrad).
 pub const SWAY_TOLERANCE: f64 = 1e-7;
 /// Position residual below which the stop counts as on target [m].
@@ -861,15 +867,18 @@ impl Planner {
                 reason: "no shaped stop to start from",
             });
         }
-        self.concat(start, stop, target, mode)
+        let iterations = stop.iterations();
+        self.concat(start, stop, iterations, target, mode)
     }
 
     /// `first` (ending at rest) from `start`, then a fresh move from where it ends to
-    /// `target`; the prediction is of the whole.
+    /// `target`; the prediction is of the whole. `first_iterations`: the Newton updates that
+    /// made `first` (0 when it is the previous plan's rest).
     fn concat(
         &mut self,
         start: &PlanStart,
         first: Plan,
+        first_iterations: u32,
         target: f64,
         mode: &dyn Fn(f64) -> ModeParams,
     ) -> Result<Plan, PlanError> {
@@ -920,7 +929,7 @@ impl Planner {
             plan,
             PlanKind::Target,
             next.cruise_speed(),
-            first.iterations() + next.iterations(),
+            first_iterations + next.iterations(),
         );
         // A held second part keeps the sway the first leaves (at most HOLD_SWAY).
         let limit = if next.kind() == PlanKind::Hold {
@@ -1068,7 +1077,7 @@ impl Planner {
             });
         }
         start.validate()?;
-        self.concat(start, previous.shifted(elapsed), target, mode)
+        self.concat(start, previous.shifted(elapsed), 0, target, mode)
     }
 
     fn continue_plan(
@@ -1343,7 +1352,12 @@ impl Planner {
         // A speed beyond any plausible one is garbage: stop from a bounded speed.
         let v_cap = 10.0 * self.limits.max_speed;
         s.trolley.v = clean(s.trolley.v).clamp(-v_cap, v_cap);
-        let a_cap = 2.0 * self.limits.max_acceleration;
+        // The lag's pending speed (lag a) bounded the same way.
+        let a_cap = if self.lag() > 0.0 {
+            v_cap / self.lag()
+        } else {
+            f64::INFINITY
+        };
         s.trolley.a = clean(s.trolley.a).clamp(-a_cap, a_cap);
         s.command = clean(s.command);
         s.sway.phi = clean(s.sway.phi);
