@@ -10,7 +10,10 @@
 //! command is piecewise linear, its integral is closed-form), which is what a controller
 //! sending [`Plan::command_mean`] does. Where nothing happens (the command constant and the
 //! lag settled: 10 lag times after the last corner) one step spans up to the next corner or
-//! the next cell boundary: both models are exact for a held input.
+//! the next cell boundary: both models are exact for a held input. In between, while the
+//! lag's transient decays, held steps double in length every 3 lag ln 2 (the error of a
+//! held step against the decaying input goes as e^(-age/lag) length^3: so it stays as at
+//! the corner).
 
 use crate::control::drive_model::LaggedTrolley;
 use crate::control::modal::{ModeParams, Oscillator};
@@ -30,6 +33,8 @@ pub(crate) struct Cell {
     pub mode: ModeParams,
     sin_h: f64,
     cos_h: f64,
+    sin_2h: f64,
+    cos_2h: f64,
     sin_c: f64,
     cos_c: f64,
 }
@@ -37,11 +42,14 @@ pub(crate) struct Cell {
 impl Cell {
     fn new(mode: ModeParams, h: f64, hc: f64) -> Self {
         let (sin_h, cos_h) = (mode.omega * h).sin_cos();
+        let (sin_2h, cos_2h) = (mode.omega * 2.0 * h).sin_cos();
         let (sin_c, cos_c) = (mode.omega * hc).sin_cos();
         Self {
             mode,
             sin_h,
             cos_h,
+            sin_2h,
+            cos_2h,
             sin_c,
             cos_c,
         }
@@ -63,8 +71,11 @@ pub(crate) struct Grid {
     pub h: f64,
     pub lag: f64,
     decay_h: f64,
+    decay_2h: f64,
     decay_c: f64,
     window: f64,
+    /// Age after a corner at which held steps may double in length [s]: 3 lag ln 2.
+    doubling: f64,
     cells: Vec<Cell>,
     tail: Cell,
     /// Start length, signed hoist rate, and when the hoist reaches its target [s].
@@ -88,12 +99,18 @@ impl Grid {
             h,
             lag,
             decay_h: if lag > 0.0 { (-h / lag).exp() } else { 0.0 },
+            decay_2h: if lag > 0.0 {
+                (-2.0 * h / lag).exp()
+            } else {
+                0.0
+            },
             decay_c: if lag > 0.0 {
                 (-h * CELL_STEPS as f64 / lag).exp()
             } else {
                 0.0
             },
             window: SETTLE_LAGS * lag,
+            doubling: 3.0 * lag * std::f64::consts::LN_2,
             cells: Vec::with_capacity(MAX_CELLS),
             tail: Cell::new(placeholder, h, h * CELL_STEPS as f64),
             lo0: 0.0,
@@ -205,6 +222,11 @@ impl Grid {
             if m == 1 {
                 let a = s.trolley.step_decayed(u, self.lag, self.h, self.decay_h);
                 s.osc.step_rotated(&cell.mode, a, cell.sin_h, cell.cos_h);
+            } else if m == 2 {
+                let a = s
+                    .trolley
+                    .step_decayed(u, self.lag, 2.0 * self.h, self.decay_2h);
+                s.osc.step_rotated(&cell.mode, a, cell.sin_2h, cell.cos_2h);
             } else if m == CELL_STEPS {
                 let dt = self.cell_len();
                 let a = s.trolley.step_decayed(u, self.lag, dt, self.decay_c);
@@ -249,19 +271,28 @@ impl Grid {
                 ci += 1;
             }
             let next = if ci < n { corners[ci] } else { f64::INFINITY };
+            let kn = if next.is_finite() {
+                self.floor_k(next)
+            } else {
+                k_stop
+            };
+            // Steps only over a constant command (not a long ramp) may be long.
+            let flat = || {
+                !next.is_finite()
+                    || (plan.command(0.5 * (t + next)) - plan.command(t)).abs() <= 1e-12
+            };
+            let age = t - last;
             let mut k_end = s.k + 1;
-            if t >= last + self.window {
-                let kn = if next.is_finite() {
-                    self.floor_k(next)
-                } else {
-                    k_stop
-                };
-                // A long step only over a constant command (not a long ramp).
-                let flat = !next.is_finite()
-                    || (plan.command(0.5 * (t + next)) - plan.command(t)).abs() <= 1e-12;
-                if flat {
+            if age >= self.window {
+                if flat() {
                     k_end = kn.min(k_stop).max(s.k + 1);
                 }
+            } else if age >= self.doubling && kn > s.k + 1 && flat() {
+                // The lag's transient decays as e^(-age/lag); the error of a held step
+                // grows as its length cubed: steps of 2^i grid steps once
+                // age >= i 3 lag ln 2 keep the error per step as at the corner.
+                let i = ((age / self.doubling) as u32).min(4);
+                k_end = (s.k + (1u64 << i)).min(kn).min(k_stop);
             }
             if let Some(ks) = snapshot {
                 if ks > s.k && ks < k_end {
