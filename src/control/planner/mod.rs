@@ -23,26 +23,39 @@
 //! (w, b, mu) comes from the caller's function of rope length, evaluated on the forecast
 //! lo(t): a ramp from the current length toward the hoist target at the hoist speed
 //! (constant when unknown); at every mode change `remode` keeps mu phi' continuous. See
-//! [`sim`] for the grid.
+//! `planner/sim.rs` for the grid.
 //!
 //! # The solver
 //!
-//! Newton with a forward-difference Jacobian (0.01 s), at most 8 updates per solve, from
-//! p = P/2, d = T/2 (T: the period expected during the pulses); converged when
-//! sqrt(phi^2 + (phi'/w)^2) < 1e-7 rad (1e-4 mrad) and, for the stop, |x - target| < 1 mm.
-//! The position equation is nearly linear in t2: its start value comes from the exact
-//! rest position of the lagged trolley, x_rest = x0 - lag^2 a0 - sum A_i (c_i + lag)
-//! (A_i, c_i: area and centroid of each command piece), so Newton mostly works on the sway.
+//! Newton with a forward-difference Jacobian (0.01 s), at most 8 updates per solve,
+//! converged when sqrt(phi^2 + (phi'/w)^2) < 1e-7 rad (1e-4 mrad) and, for the stop,
+//! |x - target| < 1 mm. From rest without sway it starts from p = P/2, d = T/2, which is
+//! then the solution (two equal pulses half a period apart cancel whatever the pulse shape
+//! and lag). With sway to cancel it starts from the closed form of `planner/closed.rs`: with the
+//! mode held, the model is linear time-invariant and its residual after all input is a sum
+//! of transforms of the command pieces, so (p1, d) solve |Z - G(p1)| = |G(P - p1)| (a
+//! scan and regula falsi) and d = -arg((Z - G(p1)) / G(P - p1)) / w. When no split cancels
+//! the sway from the release end, the speed change starts later (up to a period, in T/32).
+//! The stop's t2 comes from the exact rest position of the lagged trolley,
+//! x_rest = x0 - lag^2 a0 - integral of u(t) (t + lag) dt, linear in t2: x = X0 + V t2.
 //!
 //! # Choosing V
 //!
-//! Two pulses of width P/2 fit half a period only if P/2 + a_ff / j < T/2: V is limited to
-//! a_ff (T_min - 2 a_ff / j - 0.1 s) (T_min: the shortest period on the forecast), and
-//! to the max speed. A move too short to reach that is planned at the V for which the
-//! nominal profile (p = P/2, d = T/2, a 0.25 s gap before the stop) ends at the target, found
-//! by bisection (the end position grows monotonically with V); a target behind the
-//! trolley or too close to stop in front gives a negative V (brake, reverse, stop).
+//! Two pulses of width P/2 fit half a period only if P/2 + a_ff / j < T/2: V is kept within
+//! a_ff (T_min - 2 a_ff / j - 0.1 s) of 0 and of the start speed (T_min: the shortest
+//! period on the forecast), and within the max speed. Candidates, the earliest end wins:
+//! - the stop alone (cruise on at the current speed, then stop);
+//! - the nominal route: the V for which the nominal move (p = P/2, d = T/2, the stop 0.25 s
+//!   after the speed change) ends at the target, by bisection on the side of the speed
+//!   range the position calls for (the rest position grows with V), corrected twice for
+//!   what the solved speed change shifts; a move too short for the max speed gets a lower
+//!   V, a target behind the trolley or too close in front a negative one;
+//! - with sway to cancel (a replan during a speed change), a scan of V over the range,
+//!   refined by bisection at the edge of feasibility.
 //!
+//! When none works and the trolley moves, the plan is a solved shaped stop and then a move
+//! from rest (six pulses). [`Planner::replan`] also tries keeping the running plan's speed
+//! change and solving the stop again, and finishing the running plan before a new move.
 //! A plan that cannot be solved is an error ([`PlanError`]); [`Planner::shaped_stop`] then
 //! brings the trolley to rest with zero sway where it can, and always returns a plan.
 
@@ -339,12 +352,15 @@ struct Base {
 /// Both speed changes of a move: to the cruise speed (A, may be empty) and the stop (D).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Moves {
+    /// Cruise speed [m/s].
     v: f64,
+    /// A: sign, total width P [s], first pulse start, first width, second pulse delay.
     sa: f64,
     pa: f64,
     s1: f64,
     p1: f64,
     d: f64,
+    /// D: sign, total width, start t2, first width p3, second pulse delay d2.
     sd: f64,
     pd: f64,
     t2: f64,
@@ -352,7 +368,7 @@ struct Moves {
     d2: f64,
 }
 
-/// The residue a pulse pair must cancel (see [`closed`]): transform, origin, frequency.
+/// The residue a pulse pair must cancel (see `closed.rs`): transform, origin, frequency.
 #[derive(Debug, Clone, Copy)]
 struct Residue {
     y: closed::C,
@@ -362,8 +378,8 @@ struct Residue {
 
 /// Widths below this (in seconds at a_ff) are no pulse.
 const EMPTY: f64 = 1e-9;
-/// Residue (relative to a_ff / w, the transform of a pulse of a radian) above which the
-/// scan route is tried as well.
+/// Residue |Y| (relative to a_ff / w, the scale of a pulse's transform) above which the
+/// scan route is tried as well: sway left from a speed change under way.
 const RESIDUE_SCAN: f64 = 0.02;
 /// A stop pair narrower than this [s] may fall back to the symmetric start values.
 const SMALL_STOP: f64 = 1.0;
@@ -497,7 +513,7 @@ impl Planner {
         self.half_period(t0 + 0.5 * (first + 0.5 * p))
     }
 
-    /// What the pulses still to come must cancel: the transform Y (see [`closed`]) of the
+    /// What the pulses still to come must cancel: the transform Y (see `closed.rs`) of the
     /// motion `without` them, simulated from `from` to the grid point at or after `t_mid`
     /// (and after `without` has ended), with the mode there.
     fn residue(&self, without: &Plan, from: SimState, t_mid: f64) -> Residue {

@@ -23,8 +23,9 @@ use super::PlanError;
 
 /// Grid steps per mode cell.
 pub(crate) const CELL_STEPS: u64 = 4;
-/// Most mode cells of a forecast; a hoist lasting longer is taken to stop there.
-pub(crate) const MAX_CELLS: usize = 8192;
+/// Most mode cells of a forecast (410 s of hoisting at the default step); a hoist lasting
+/// longer is taken to stop there.
+pub(crate) const MAX_CELLS: usize = 4096;
 /// The lag counts as settled this many lag times after a corner of the command.
 const SETTLE_LAGS: f64 = 10.0;
 
