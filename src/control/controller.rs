@@ -10,12 +10,14 @@ use crate::model::{CraneParams, ModelError};
 
 use super::delay_line::DelayLine;
 use super::estimator::{ObserverGains, SwayObserver};
+use super::filter::FirstOrder;
 use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::limits::Limiter;
 use super::mass_filter::MassFilter;
 use super::modes::{requested_mode, validate, ModeMachine};
 use super::phase_shaper::SwayForecast;
+use super::planner::HoistForecast;
 use super::settings::{
     ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
 };
@@ -32,6 +34,8 @@ pub const AT_REST_SPEED: f64 = 0.01;
 pub enum ControlError {
     #[error(transparent)]
     Setting(#[from] SettingError),
+    #[error(transparent)]
+    Law(#[from] super::two_dof::LawError),
     #[error("crane parameters: {0}")]
     Crane(#[from] ModelError),
     #[error(
@@ -90,42 +94,6 @@ pub struct Controller {
 
 /// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
 pub const HOIST_RATE_DEADBAND: f64 = 0.05;
-
-/// A first-order filter coefficient 1 - exp(-dt / tc), cached for the last dt (the cycle
-/// period almost always repeats, so exp runs once).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FirstOrder {
-    dt: f64,
-    alpha: f64,
-}
-
-impl FirstOrder {
-    pub const fn new() -> Self {
-        Self {
-            dt: f64::NAN,
-            alpha: 1.0,
-        }
-    }
-
-    /// 1 - exp(-dt / tc) (1 when tc is 0).
-    pub fn get(&mut self, dt: f64, tc: f64) -> f64 {
-        if dt != self.dt {
-            self.dt = dt;
-            self.alpha = if tc > 0.0 {
-                1.0 - (-dt / tc).exp()
-            } else {
-                1.0
-            };
-        }
-        self.alpha
-    }
-}
-
-impl Default for FirstOrder {
-    fn default() -> Self {
-        Self::new()
-    }
-}
 
 impl Controller {
     /// Builds a controller for crane `params` with `settings`, run every `cycle_period` [s].
@@ -196,7 +164,7 @@ impl Controller {
             last_mode: None,
             frozen_delay: 0.0,
             accel_alpha: FirstOrder::new(),
-            two_dof: TwoDof::new(&settings, t_max, cycle_period),
+            two_dof: TwoDof::new(&settings, t_max, cycle_period)?,
             model_mass: 0.0,
             hoist_rate: 0.0,
             previous_length: f64::NAN,
@@ -514,9 +482,34 @@ impl Controller {
             (_, Some(f)) => f.omega.min(mode.omega),
             _ => mode.omega,
         };
+        let model_mass = self.model_mass;
+        let params = self.params;
+        let (model, eff, lo_min, lo_max) = (
+            s.frequency_model,
+            s.effective_length,
+            s.cable_length_min,
+            s.cable_length_max,
+        );
+        let mode_at = move |l: f64| {
+            sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), model_mass).params()
+        };
+        let hoist = match (inputs.hoist_target, inputs.hoist_speed) {
+            (Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
+                Some(HoistForecast {
+                    target: t.clamp(lo_min, lo_max),
+                    speed: v,
+                })
+            }
+            _ => None,
+        };
         let law = self.two_dof.step(&LawInputs {
             slowest_omega,
             forecast,
+            positioning: inputs.positioning,
+            target: inputs.target_position.filter(|t| t.is_finite()),
+            rope_length: lo,
+            hoist,
+            mode_at: &mode_at,
             x: inputs.trolley_position,
             v: inputs.trolley_velocity,
             demand,
@@ -549,7 +542,8 @@ impl Controller {
                 no_sway_source: no_source,
                 limited,
                 sensorless,
-                ..Status::default()
+                positioning: law.positioning,
+                target_refused: law.target_refused,
             },
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),

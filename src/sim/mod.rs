@@ -1,6 +1,11 @@
-//! The simulated crane: a pure plant (the nonlinear model with drives, an operator program,
-//! sensors and disturbances) described by scenario files, and an offline closed-loop runner
-//! that puts a controller in the loop and measures how well it removes the sway.
+//! The simulated crane, in three parts:
+//! - [`plant`]: the pure plant (the nonlinear model with drives, an operator program,
+//!   sensors and disturbances) described by scenario files;
+//! - [`plc`]: the simulated PLC around it (its contract logic, registers, settings, error,
+//!   request rules, the Modbus TCP server and its pacer);
+//! - [`offline`]: the closed-loop runner that puts a controller in the loop and scores how
+//!   well it removes the sway, the controller variants, and the deterministic harness that
+//!   runs the daemon's cycle core against the simulated PLC in virtual time.
 //!
 //! Driving the plant the way a PLC does (here: bypass, the operator demand straight to the
 //! drive, at 1 kHz):
@@ -24,12 +29,14 @@ pub mod plant;
 pub mod plc;
 
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
-pub use offline::{closed_loop, metrics, variant};
-pub use plant::{drive, gust, hoist, operator, scenario, sensor};
+pub use offline::{closed_loop, score, variant};
+pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor};
 pub use plc::{pacer, plc_logic, server, settings, sim_registers, simulated_plc};
 
+pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
 pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
-pub use plc::server::{run_sim, RunningSim, ServerStats, SimError, SimHandle, SimServer};
+pub use plc::error::SimError;
+pub use plc::server::{run_sim, RunningSim, ServerStats, SimHandle, SimServer};
 pub use plc::settings::{SimConfig, SimSettings};
 pub use plc::simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -1,4 +1,5 @@
-//! Sway metrics of one closed-loop run, computed from its recorded time series.
+//! The score of one closed-loop run: its sway figures (residual sway, stop time, settling,
+//! position error), computed from the recorded time series.
 //!
 //! Definitions (the issue's, made exact):
 //! - the trolley *stops* at the first instant after its speed has fallen below
@@ -47,9 +48,9 @@ pub struct Sample {
     pub operator_position: f64,
 }
 
-/// Metrics of one run (lengths in metres, times in seconds).
+/// The score of one run (lengths in metres, times in seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Metrics {
+pub struct Score {
     pub peak_sway: f64,
     pub residual_sway: f64,
     /// Residual sway in a window common to every variant: 5 s .. 30 s after the operator's
@@ -75,19 +76,56 @@ pub struct Metrics {
     pub period_at_stop: f64,
 }
 
-impl Metrics {
+impl Score {
     /// The quay-crane tender goal of issue 3: residual sway (5 s .. 30 s after the stop)
     /// within `band` and a transfer no more than half a sway period above the operator's
     /// own (rigid-body minimum) move time.
     pub fn meets_goal(&self, band: f64) -> bool {
-        self.residual_sway <= band
-            && self.transfer_time <= self.operator_move_time + 0.5 * self.period_at_stop
+        self.residual_sway <= band && self.transfer_time <= self.transfer_bound()
+    }
+
+    /// The longest transfer the goal allows [s]: the operator's own (rigid-body minimum)
+    /// move time plus half the sway period at the stop. Half a period is what an input
+    /// shaper inherently adds; anything beyond it is time the anti-sway takes from the
+    /// terminal's moves per hour.
+    pub fn transfer_bound(&self) -> f64 {
+        self.operator_move_time + 0.5 * self.period_at_stop
     }
 }
 
-/// What the metrics need besides the samples.
+/// How a positioning (target-mode) move ended, judged against its target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TargetScore {
+    /// The target trolley position [m].
+    pub target: f64,
+    /// Trolley position at the end of the run minus the target [m].
+    pub end_error: f64,
+    /// Largest distance the trolley ran past the target in the direction of travel, from
+    /// the start of the move on [m] (0 when it never passed it). A trolley that overshoots
+    /// and comes back ends on target but has still swung the load over the next lane.
+    pub overshoot: f64,
+}
+
+/// The target score of a positioning move that starts at `start` [s] towards `target`
+/// [m], travelling in `direction` (+1 or -1).
+pub fn target_score(samples: &[Sample], start: f64, direction: f64, target: f64) -> TargetScore {
+    let overshoot = samples
+        .iter()
+        .filter(|s| s.t >= start)
+        .map(|s| (s.trolley_position - target) * direction.signum())
+        .fold(0.0, f64::max);
+    TargetScore {
+        target,
+        end_error: samples
+            .last()
+            .map_or(f64::NAN, |s| s.trolley_position - target),
+        overshoot,
+    }
+}
+
+/// What the score needs besides the samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MetricsSpec {
+pub struct ScoreSpec {
     /// Start of the first trolley move [s] (0 when there is none).
     pub move_start: f64,
     /// End of the gust [s], if any.
@@ -106,8 +144,8 @@ fn max_abs_offset(samples: &[Sample], from: f64, to: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Computes the metrics of a run from its samples (in time order).
-pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
+/// Computes the score of a run from its samples (in time order).
+pub fn compute(samples: &[Sample], spec: &ScoreSpec) -> Score {
     let end = samples.last().map_or(0.0, |s| s.t);
     // Last sample still travelling at stop_speed or more.
     let last_fast = samples
@@ -141,7 +179,7 @@ pub fn compute(samples: &[Sample], spec: &MetricsSpec) -> Metrics {
         .last()
         .map_or(0.0, |s| s.trolley_position - s.operator_position);
     let max_command = samples.iter().map(|s| s.command.abs()).fold(0.0, f64::max);
-    Metrics {
+    Score {
         peak_sway,
         residual_sway,
         residual_sway_fixed_window,
@@ -179,6 +217,20 @@ mod tests {
     }
 
     #[test]
+    fn target_overshoot_counts_only_past_the_target_in_the_direction_of_travel() {
+        let mut s: Vec<Sample> = (0..5).map(|k| sample(f64::from(k), 0.0, 0.0)).collect();
+        for (x, p) in s.iter_mut().zip([0.0, -30.0, -40.06, -39.9, -40.01]) {
+            x.trolley_position = p;
+        }
+        let m = target_score(&s, 0.0, -1.0, -40.0);
+        assert!((m.overshoot - 0.06).abs() < 1e-9, "{}", m.overshoot);
+        assert!((m.end_error + 0.01).abs() < 1e-9, "{}", m.end_error);
+        // Short of the target in the direction of travel is no overshoot.
+        let m = target_score(&s, 0.0, 1.0, 40.0);
+        assert_eq!(m.overshoot, 0.0);
+    }
+
+    #[test]
     fn windows_follow_the_definitions() {
         // Moves 1..10 s, then a sway of amplitude decaying 0.3 -> 0 over 60 s.
         let mut s = Vec::new();
@@ -194,7 +246,7 @@ mod tests {
         }
         let m = compute(
             &s,
-            &MetricsSpec {
+            &ScoreSpec {
                 move_start: 1.0,
                 gust_end: None,
                 stop_speed: 0.05,
