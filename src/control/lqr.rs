@@ -489,9 +489,11 @@ mod tests {
         assert!((t.feedback(0.6, &xi) - want).abs() < 1e-15);
     }
 
+    type Spoil = fn(&mut LqrWeights);
+
     #[test]
     fn bad_weights_name_the_key() {
-        let cases: [(fn(&mut LqrWeights), &str); 7] = [
+        let cases: [(Spoil, &str); 7] = [
             (|w| w.q_position = 0.0, "controller.lqr.q_position"),
             (|w| w.q_velocity = f64::NAN, "controller.lqr.q_velocity"),
             (|w| w.q_sway = -1.0, "controller.lqr.q_sway"),

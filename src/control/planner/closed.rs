@@ -134,8 +134,8 @@ impl PairShape {
         let mut best: Option<(f64, f64, f64, bool)> = None;
         let step = self.total / SCAN as f64;
         let mut prev = h(table[0].0, table[0].1);
-        for i in 1..=SCAN {
-            let cur = h(table[i].0, table[i].1);
+        for (i, &(g1, g2)) in table.iter().enumerate().skip(1) {
+            let cur = h(g1, g2);
             if prev == 0.0 || prev.signum() != cur.signum() {
                 // Illinois (regula falsi that halves the stale end) in [p_{i-1}, p_i].
                 let (mut a, mut b) = ((i - 1) as f64 * step, i as f64 * step);

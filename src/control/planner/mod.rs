@@ -23,26 +23,39 @@
 //! (w, b, mu) comes from the caller's function of rope length, evaluated on the forecast
 //! lo(t): a ramp from the current length toward the hoist target at the hoist speed
 //! (constant when unknown); at every mode change `remode` keeps mu phi' continuous. See
-//! [`sim`] for the grid.
+//! `planner/sim.rs` for the grid.
 //!
 //! # The solver
 //!
-//! Newton with a forward-difference Jacobian (0.01 s), at most 8 updates per solve, from
-//! p = P/2, d = T/2 (T: the period expected during the pulses); converged when
-//! sqrt(phi^2 + (phi'/w)^2) < 1e-7 rad (1e-4 mrad) and, for the stop, |x - target| < 1 mm.
-//! The position equation is nearly linear in t2: its start value comes from the exact
-//! rest position of the lagged trolley, x_rest = x0 - lag^2 a0 - sum A_i (c_i + lag)
-//! (A_i, c_i: area and centroid of each command piece), so Newton mostly works on the sway.
+//! Newton with a forward-difference Jacobian (0.01 s), at most 8 updates per solve,
+//! converged when sqrt(phi^2 + (phi'/w)^2) < 1e-7 rad (1e-4 mrad) and, for the stop,
+//! |x - target| < 1 mm. From rest without sway it starts from p = P/2, d = T/2, which is
+//! then the solution (two equal pulses half a period apart cancel whatever the pulse shape
+//! and lag). With sway to cancel it starts from the closed form of `planner/closed.rs`: with the
+//! mode held, the model is linear time-invariant and its residual after all input is a sum
+//! of transforms of the command pieces, so (p1, d) solve |Z - G(p1)| = |G(P - p1)| (a
+//! scan and regula falsi) and d = -arg((Z - G(p1)) / G(P - p1)) / w. When no split cancels
+//! the sway from the release end, the speed change starts later (up to a period, in T/32).
+//! The stop's t2 comes from the exact rest position of the lagged trolley,
+//! x_rest = x0 - lag^2 a0 - integral of u(t) (t + lag) dt, linear in t2: x = X0 + V t2.
 //!
 //! # Choosing V
 //!
-//! Two pulses of width P/2 fit half a period only if P/2 + a_ff / j < T/2: V is limited to
-//! a_ff (T_min - 2 a_ff / j - 0.1 s) (T_min: the shortest period on the forecast), and
-//! to the max speed. A move too short to reach that is planned at the V for which the
-//! nominal profile (p = P/2, d = T/2, a 0.25 s gap before the stop) ends at the target, found
-//! by bisection (the end position grows monotonically with V); a target behind the
-//! trolley or too close to stop in front gives a negative V (brake, reverse, stop).
+//! Two pulses of width P/2 fit half a period only if P/2 + a_ff / j < T/2: V is kept within
+//! a_ff (T_min - 2 a_ff / j - 0.1 s) of 0 and of the start speed (T_min: the shortest
+//! period on the forecast), and within the max speed. Candidates, the earliest end wins:
+//! - the stop alone (cruise on at the current speed, then stop);
+//! - the nominal route: the V for which the nominal move (p = P/2, d = T/2, the stop 0.25 s
+//!   after the speed change) ends at the target, by bisection on the side of the speed
+//!   range the position calls for (the rest position grows with V), corrected twice for
+//!   what the solved speed change shifts; a move too short for the max speed gets a lower
+//!   V, a target behind the trolley or too close in front a negative one;
+//! - with sway to cancel (a replan during a speed change), a scan of V over the range,
+//!   refined by bisection at the edge of feasibility.
 //!
+//! When none works and the trolley moves, the plan is a solved shaped stop and then a move
+//! from rest (six pulses). [`Planner::replan`] also tries keeping the running plan's speed
+//! change and solving the stop again, and finishing the running plan before a new move.
 //! A plan that cannot be solved is an error ([`PlanError`]); [`Planner::shaped_stop`] then
 //! brings the trolley to rest with zero sway where it can, and always returns a plan.
 
@@ -64,10 +77,20 @@ use super::settings::{Limits, SettingError};
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};
 use sim::{Grid, SimState};
 
+/// Most Newton updates of one solve (a pulse pair).
+pub const MAX_NEWTON_ITERATIONS: u32 = newton::MAX_ITERATIONS;
+/// Most Newton updates a plan reports ([`Plan::iterations`]): a stop, a speed change and a
+/// stop (the stop-then-move fallback).
+pub const MAX_PLAN_ITERATIONS: u32 = 3 * MAX_NEWTON_ITERATIONS;
+
 /// Sway residual below which a speed change counts as shaped [rad] (1e-4 mrad).
 pub const SWAY_TOLERANCE: f64 = 1e-7;
 /// Position residual below which the stop counts as on target [m].
 pub const POSITION_TOLERANCE: f64 = 1e-3;
+/// At rest within [`POSITION_TOLERANCE`] of the target with less sway than this [rad], a
+/// plan is a [`PlanKind::Hold`]: two pulses small enough for such a move cannot cancel it,
+/// the feedback damps it.
+pub const HOLD_SWAY: f64 = 1e-4;
 /// Nominal time between the end of the speed change and the start of the stop [s].
 const CRUISE_GAP: f64 = 0.25;
 /// Smallest gap kept between the two pulses of a speed change in the speed limit [s].
@@ -329,12 +352,15 @@ struct Base {
 /// Both speed changes of a move: to the cruise speed (A, may be empty) and the stop (D).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Moves {
+    /// Cruise speed [m/s].
     v: f64,
+    /// A: sign, total width P [s], first pulse start, first width, second pulse delay.
     sa: f64,
     pa: f64,
     s1: f64,
     p1: f64,
     d: f64,
+    /// D: sign, total width, start t2, first width p3, second pulse delay d2.
     sd: f64,
     pd: f64,
     t2: f64,
@@ -342,7 +368,7 @@ struct Moves {
     d2: f64,
 }
 
-/// The residue a pulse pair must cancel (see [`closed`]): transform, origin, frequency.
+/// The residue a pulse pair must cancel (see `closed.rs`): transform, origin, frequency.
 #[derive(Debug, Clone, Copy)]
 struct Residue {
     y: closed::C,
@@ -352,8 +378,8 @@ struct Residue {
 
 /// Widths below this (in seconds at a_ff) are no pulse.
 const EMPTY: f64 = 1e-9;
-/// Residue (relative to a_ff / w, the transform of a pulse of a radian) above which the
-/// scan route is tried as well.
+/// Residue |Y| (relative to a_ff / w, the scale of a pulse's transform) above which the
+/// scan route is tried as well: sway left from a speed change under way.
 const RESIDUE_SCAN: f64 = 0.02;
 /// A stop pair narrower than this [s] may fall back to the symmetric start values.
 const SMALL_STOP: f64 = 1.0;
@@ -469,17 +495,12 @@ impl Planner {
     }
 
     /// Exact rest position of the lagged trolley under `plan` when the plan brings the speed
-    /// to zero: x0 - lag^2 a0 - sum A_i (c_i + lag) over the command pieces (area A_i,
-    /// centroid c_i; the release ramp's centroid is at t_r / 3).
+    /// to zero: with a' = (u - a) / lag and v0 + lag a0 + integral u = 0,
+    /// x_rest = x0 - lag^2 a0 - integral of u(t) (t + lag) over t >= 0.
     fn rest_position(&self, start: &PlanStart, plan: &Plan) -> f64 {
         let lag = self.lag();
-        let (u0, t_r) = plan.release();
-        let mut x =
-            start.trolley.x - lag * lag * start.trolley.a - 0.5 * u0 * t_r * (t_r / 3.0 + lag);
-        for p in plan.pulses() {
-            x -= p.area() * (p.centroid() + lag);
-        }
-        x
+        let (m0, m1) = plan.moments();
+        start.trolley.x - lag * lag * start.trolley.a - (m1 + lag * m0)
     }
 
     fn half_period(&self, t: f64) -> f64 {
@@ -492,7 +513,7 @@ impl Planner {
         self.half_period(t0 + 0.5 * (first + 0.5 * p))
     }
 
-    /// What the pulses still to come must cancel: the transform Y (see [`closed`]) of the
+    /// What the pulses still to come must cancel: the transform Y (see `closed.rs`) of the
     /// motion `without` them, simulated from `from` to the grid point at or after `t_mid`
     /// (and after `without` has ended), with the mode there.
     fn residue(&self, without: &Plan, from: SimState, t_mid: f64) -> Residue {
@@ -529,7 +550,10 @@ impl Planner {
     /// The speed change's pair from the start's residue: at the release end or up to a
     /// period later; `None` when no (non-degenerate) pair of this total width cancels it.
     fn a_pair(&self, b: &Base, r: &Residue, sa: f64, pa: f64) -> Option<closed::Pair> {
-        self.shape(sa, pa, r.omega, true)
+        // Roots at an edge (a pulse almost empty) are badly conditioned for Newton: a
+        // delayed start with a proper split is preferred (a replan that simply continues
+        // the previous speed change is `Planner::replan`'s business).
+        self.shape(sa, pa, r.omega, false)
             .solve(r.y, r.t0, b.t_r, true)
             .filter(|p| !p.degenerate)
     }
@@ -827,7 +851,112 @@ impl Planner {
 
     /// Plans the move from `start` to `target` [m]. `mode` gives the sway mode at a rope
     /// length; it is called at the start and end lengths and once per 0.1 s of hoisting.
+    ///
+    /// When no speed change + stop reaches the target with the sway cancelled (a target
+    /// change while a speed change's sway is large), and the trolley is moving: a shaped
+    /// stop (solved, see [`Planner::shaped_stop`]) and then a move from rest.
     pub fn plan(
+        &mut self,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        match self.plan_direct(start, target, mode) {
+            Ok(plan) => Ok(plan),
+            Err(e @ (PlanError::Infeasible { .. } | PlanError::NotConverged { .. })) => {
+                self.stop_then_go(start, target, mode).map_err(|_| e)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn stop_then_go(
+        &mut self,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let moving = (start.trolley.v + self.lag() * start.trolley.a).abs() > 1e-3;
+        let stop = self.shaped_stop(start, mode);
+        if !moving || stop.kind() != PlanKind::ShapedStop {
+            return Err(PlanError::Infeasible {
+                reason: "no shaped stop to start from",
+            });
+        }
+        let iterations = stop.iterations();
+        self.concat(start, stop, iterations, target, mode)
+    }
+
+    /// `first` (ending at rest) from `start`, then a fresh move from where it ends to
+    /// `target`; the prediction is of the whole. `first_iterations`: the Newton updates that
+    /// made `first` (0 when it is the previous plan's rest).
+    fn concat(
+        &mut self,
+        start: &PlanStart,
+        first: Plan,
+        first_iterations: u32,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let not_now = PlanError::Infeasible {
+            reason: "too many pulses to finish the previous motion first",
+        };
+        if first.pulses().len() + 4 > MAX_PULSES {
+            return Err(not_now);
+        }
+        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        self.grid.build(start.rope_length, hoist, mode)?;
+        let state = self.grid.start_state(start.trolley, start.sway);
+        let k_end = self
+            .grid
+            .ceil_k(first.duration() + 10.0 * self.lag() + EVAL_MARGIN);
+        let t_end = k_end as f64 * self.grid.h;
+        let (at_end, _) = self.grid.run(&first, state, k_end, None);
+        let then = PlanStart {
+            trolley: at_end.trolley,
+            command: 0.0,
+            sway: at_end.osc,
+            rope_length: self.grid.length_at(t_end),
+            hoist: start.hoist,
+        };
+        let next = self.plan_direct(&then, target, mode)?;
+        let mut pulses = [Pulse::default(); MAX_PULSES];
+        let n = first.pulses().len();
+        pulses[..n].copy_from_slice(first.pulses());
+        for (i, p) in next.pulses().iter().enumerate() {
+            pulses[n + i] = Pulse {
+                start: p.start + t_end,
+                ..*p
+            };
+        }
+        let mut plan = first;
+        plan.set_pulses(&pulses[..n + next.pulses().len()]);
+        plan.stop_from = n + next.stop_from;
+        // The prediction of the whole, from now.
+        self.grid.build(start.rope_length, hoist, mode)?;
+        let b = Base {
+            state,
+            release: first,
+            v_eff: 0.0,
+            t_r: 0.0,
+        };
+        let plan = self.finish(
+            &b,
+            plan,
+            PlanKind::Target,
+            next.cruise_speed(),
+            first_iterations + next.iterations(),
+        );
+        // A held second part keeps the sway the first leaves (at most HOLD_SWAY).
+        let limit = if next.kind() == PlanKind::Hold {
+            HOLD_SWAY
+        } else {
+            2.0 * SWAY_TOLERANCE
+        };
+        self.accept_within(plan, target, limit)
+    }
+
+    fn plan_direct(
         &mut self,
         start: &PlanStart,
         target: f64,
@@ -853,17 +982,18 @@ impl Planner {
             mode,
         )?;
         let b = self.base(start);
+        // At rest on the target: nothing to plan (a little sway left is the feedback's).
         let amplitude = start.sway.amplitude(self.grid.mode_at(0.0).omega);
-        if b.v_eff.abs() < EMPTY && amplitude < SWAY_TOLERANCE {
+        if b.v_eff.abs() < 1e-6 && amplitude < HOLD_SWAY {
             let x = self.rest_position(start, &b.release);
-            if (x - target).abs() < 0.1 * POSITION_TOLERANCE {
+            if (x - target).abs() < POSITION_TOLERANCE {
                 return Ok(self.finish(&b, b.release, PlanKind::Hold, 0.0, 0));
             }
         }
 
         // Speed range: two pulses of P/2 must fit in half a period.
         let fit = self.a_ff() * (self.grid.min_period - 2.0 * self.ramp() - 2.0 * PULSE_GAP);
-        if !(fit > 0.0) {
+        if fit.is_nan() || fit <= 0.0 {
             return Err(PlanError::Infeasible {
                 reason: "the sway period is too short for two pulses at this jerk limit",
             });
@@ -911,6 +1041,111 @@ impl Planner {
             }
         }
         Err(last_err)
+    }
+
+    /// Replans a running plan: `previous` started `elapsed` seconds ago and `start` is the
+    /// state now (the target, the hoist forecast or the mode changed). Two candidates, the
+    /// earlier end wins:
+    /// - the previous speed change continues as planned (its sway cancellation is already
+    ///   under way) and only the stop is solved again, for the new target and forecast
+    ///   (while the previous plan has not begun its stop);
+    /// - a fresh [`Planner::plan`] from `start`.
+    ///
+    /// The first keeps a replan with the same cruise speed from depending on a new pair
+    /// being able to cancel the sway the old one left mid-way (at the old plan's solution
+    /// exactly, with no margin). Errors as [`Planner::plan`]'s (the fresh plan's).
+    pub fn replan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        let continued = self.continue_plan(previous, elapsed, start, target, mode);
+        let fresh = self.plan(start, target, mode);
+        let best = match (continued, fresh) {
+            (Ok(c), Ok(f)) => Ok(if c.duration() <= f.duration() { c } else { f }),
+            (Ok(c), Err(_)) => Ok(c),
+            (Err(_), fresh) => fresh,
+        };
+        match best {
+            Ok(plan) => Ok(plan),
+            Err(e) => self
+                .chain_plan(previous, elapsed, start, target, mode)
+                .map_err(|_| e),
+        }
+    }
+
+    /// The last resort of a replan: the previous plan runs to its end (at rest, no sway, at
+    /// its target), then a fresh move from there.
+    fn chain_plan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        if previous.kind() != PlanKind::Target || !(elapsed.is_finite() && elapsed >= 0.0) {
+            return Err(PlanError::Infeasible {
+                reason: "the previous plan cannot be continued",
+            });
+        }
+        start.validate()?;
+        self.concat(start, previous.shifted(elapsed), 0, target, mode)
+    }
+
+    fn continue_plan(
+        &mut self,
+        previous: &Plan,
+        elapsed: f64,
+        start: &PlanStart,
+        target: f64,
+        mode: &dyn Fn(f64) -> ModeParams,
+    ) -> Result<Plan, PlanError> {
+        start.validate()?;
+        let not_now = PlanError::Infeasible {
+            reason: "the previous plan cannot be continued",
+        };
+        if previous.kind() != PlanKind::Target
+            || !(elapsed.is_finite() && elapsed >= 0.0)
+            || elapsed >= previous.stop_start()
+        {
+            return Err(not_now);
+        }
+        let (min, max) = (
+            self.settings.travel_min.unwrap_or(f64::NEG_INFINITY),
+            self.settings.travel_max.unwrap_or(f64::INFINITY),
+        );
+        if !(target.is_finite() && target >= min && target <= max) {
+            return Err(not_now);
+        }
+        // The previous plan's speed change from now on, as the fixed part of the new plan.
+        let mut speed_change = previous.shifted(elapsed);
+        let keep = speed_change.stop_from;
+        let pulses = speed_change.pulses;
+        speed_change.set_pulses(&pulses[..keep]);
+        self.grid.build(
+            start.rope_length,
+            start.hoist.map(|h| (h.target, h.speed)),
+            mode,
+        )?;
+        let lag = self.lag();
+        let b = Base {
+            state: self.grid.start_state(start.trolley, start.sway),
+            release: speed_change,
+            v_eff: start.trolley.v + lag * start.trolley.a + speed_change.moments().0,
+            t_r: speed_change.duration(),
+        };
+        if !(b.v_eff.abs() >= 1e-6 && b.v_eff.abs() <= self.limits.max_speed * (1.0 + 1e-9)) {
+            return Err(not_now);
+        }
+        let (m, _) = self.nominal(start, &b, b.v_eff);
+        let m = self
+            .full_stop(start, &b, target, m, &b.release, b.state)
+            .ok_or(not_now)?;
+        self.refine(start, &b, target, m)
     }
 
     /// Newton on the simulated models from the closed-form layout: (p1, d) of the speed
@@ -985,7 +1220,8 @@ impl Planner {
             });
         }
         [m.t2, m.d2, m.p3] = out.x;
-        let plan = self.plan_full(b, &m);
+        let mut plan = self.plan_full(b, &m);
+        plan.stop_from = plan_a.pulses().len();
         let plan = self.finish(b, plan, PlanKind::Target, m.v, iterations);
         self.accept(plan, target)
     }
@@ -1055,12 +1291,21 @@ impl Planner {
 
     /// Final checks of a target plan: on target, no sway, within the limits.
     fn accept(&self, plan: Plan, target: f64) -> Result<Plan, PlanError> {
+        // The final run stops at a different grid point than the solver's last evaluation:
+        // allow for that.
+        let limit = if plan.kind == PlanKind::Hold {
+            HOLD_SWAY
+        } else {
+            2.0 * SWAY_TOLERANCE
+        };
+        self.accept_within(plan, target, limit)
+    }
+
+    fn accept_within(&self, plan: Plan, target: f64, sway_limit: f64) -> Result<Plan, PlanError> {
         let w = self.grid.mode_at(plan.duration()).omega;
         let sway = plan.end_sway.amplitude(w);
         let position = plan.end_position - target;
-        // The final run stops at a different grid point than the solver's last evaluation:
-        // allow for that.
-        if !(sway < 2.0 * SWAY_TOLERANCE && position.abs() < POSITION_TOLERANCE) {
+        if !(sway < sway_limit && position.abs() < POSITION_TOLERANCE) {
             return Err(PlanError::NotConverged {
                 phase: "the move",
                 iterations: plan.iterations,
@@ -1075,7 +1320,12 @@ impl Planner {
     /// The pulses do not overlap (so |u| <= a_ff and |du/dt| <= j), the cruise is within
     /// the max speed, and everything is finite.
     fn check_limits(&self, plan: &Plan) -> Result<(), PlanError> {
-        let mut prev_end = plan.release().1;
+        let (_, release_time) = plan.release();
+        let mut prev_end = if release_time > 0.0 {
+            release_time
+        } else {
+            f64::NEG_INFINITY
+        };
         for p in plan.pulses() {
             let ok = [p.start, p.amplitude, p.rise, p.flat]
                 .iter()
@@ -1091,7 +1341,9 @@ impl Planner {
             }
             prev_end = p.end();
         }
-        if !(plan.cruise_speed.abs() <= self.limits.max_speed * (1.0 + 1e-9)) {
+        if plan.cruise_speed.is_nan()
+            || plan.cruise_speed.abs() > self.limits.max_speed * (1.0 + 1e-9)
+        {
             return Err(PlanError::Infeasible {
                 reason: "the cruise speed exceeds the max speed",
             });
@@ -1116,7 +1368,12 @@ impl Planner {
         // A speed beyond any plausible one is garbage: stop from a bounded speed.
         let v_cap = 10.0 * self.limits.max_speed;
         s.trolley.v = clean(s.trolley.v).clamp(-v_cap, v_cap);
-        let a_cap = 2.0 * self.limits.max_acceleration;
+        // The lag's pending speed (lag a) bounded the same way.
+        let a_cap = if self.lag() > 0.0 {
+            v_cap / self.lag()
+        } else {
+            f64::INFINITY
+        };
         s.trolley.a = clean(s.trolley.a).clamp(-a_cap, a_cap);
         s.command = clean(s.command);
         s.sway.phi = clean(s.sway.phi);
