@@ -337,18 +337,29 @@ impl PhaseShaper {
                 break;
             }
             let mut sum_at = 0.0;
-            for i in 0..imp.count {
-                times[i] = shift + forecast.time_for_phase(shift, imp.phases[i]);
-                sum_at += imp.amplitudes[i] * times[i];
+            for ((t, phase), a) in times
+                .iter_mut()
+                .zip(imp.phases)
+                .zip(imp.amplitudes)
+                .take(imp.count)
+            {
+                *t = shift + forecast.time_for_phase(shift, phase);
+                sum_at += a * *t;
             }
             shift = (shift + mean_delay - sum_at).max(0.0);
         }
         let start = self.phase + forecast.phase_to(shift);
-        for i in 0..imp.count {
-            times[i] = shift + forecast.time_for_phase(shift, imp.phases[i]);
-            self.queues[i].push(Pending {
-                due: start + imp.phases[i],
-                dv: dv * imp.amplitudes[i],
+        for (((t, q), phase), a) in times
+            .iter_mut()
+            .zip(self.queues.iter_mut())
+            .zip(imp.phases)
+            .zip(imp.amplitudes)
+            .take(imp.count)
+        {
+            *t = shift + forecast.time_for_phase(shift, phase);
+            q.push(Pending {
+                due: start + phase,
+                dv: dv * a,
             });
         }
         self.delays = times;

@@ -425,7 +425,8 @@ impl TwoDof {
             (None, _) => false,
             (Some(_), None) => true,
             (Some((t, h)), Some((t0, h0))) => {
-                !((t - t0).abs() <= TARGET_CHANGE)
+                (t - t0).abs() > TARGET_CHANGE
+                    || t0.is_nan()
                     // A new hoist target is a reason to replan; one that goes away (the hoist
                     // arrived) is not.
                     || match (h, h0) {
