@@ -29,12 +29,24 @@ fn demo_runs_both_moves_and_writes_the_plot() {
         .lines()
         .find(|l| l.starts_with("| residual sway"))
         .unwrap_or_else(|| panic!("no summary in\n{text}"));
-    // | residual sway (...) | 4144 mm | 56 mm | -99% |
+    // | residual sway (...) | 4144 mm | 4 mm | -100% | 4 mm | -100% |
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
     let mm = |c: &str| -> f64 { c.trim_end_matches(" mm").parse().unwrap() };
-    let (bypass, active) = (mm(cells[2]), mm(cells[3]));
+    let (bypass, active, target) = (mm(cells[2]), mm(cells[3]), mm(cells[5]));
     assert!(bypass > 1000.0, "{row}");
-    assert!(active <= 0.2 * bypass, "{row}");
+    // The tender goal: within 50 mm from 5 s after the stop, in both modes.
+    assert!(active <= 50.0 && target <= 50.0, "{row}");
+    // ... in the operator's time: transfer within the rigid-body minimum (19.33 s) + 0.5 T
+    // (T = 9.91 s at 25 m / 50 t): 24.3 s. Measured 22.7 s joystick, 21.7 s target mode.
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| transfer time"))
+        .unwrap_or_else(|| panic!("no transfer row in\n{text}"));
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let s = |c: &str| -> f64 { c.trim_end_matches(" s").parse().unwrap() };
+    let (bypass, active, target) = (s(cells[2]), s(cells[3]), s(cells[5]));
+    assert!((bypass - 19.4).abs() < 0.3, "{row}");
+    assert!(active <= 24.3 && target <= 24.3, "{row}");
     assert!(
         text.contains("mode active"),
         "live progress shows the mode:\n{text}"

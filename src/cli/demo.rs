@@ -103,10 +103,15 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         "standard move: {} — 40 m at up to 3 m/s and 0.5 m/s^2",
         scenario.description
     );
+    // The same move as a positioning move: the PLC publishes the end point as the target
+    // (control word bit 2 comes from the simulated PLC's operator program).
+    let mut target_scenario = scenario.clone();
+    target_scenario.operator.positioning = true;
     let runs = rt.block_on(async {
         let bypass = one_run(&settings, &scenario, args.speed, 0, "bypass").await?;
         let active = one_run(&settings, &scenario, args.speed, 1, "anti-sway").await?;
-        anyhow::Ok([bypass, active])
+        let target = one_run(&settings, &target_scenario, args.speed, 1, "target mode").await?;
+        anyhow::Ok([bypass, active, target])
     })?;
     summary(&runs);
     write_outputs(&args.out, &runs)?;
@@ -282,8 +287,8 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "never".into(), |v| format!("{v:.1} s"))
 }
 
-fn summary(runs: &[Run; 2]) {
-    let [b, a] = [&runs[0].score, &runs[1].score];
+fn summary(runs: &[Run; 3]) {
+    let [b, a, t] = [&runs[0].score, &runs[1].score, &runs[2].score];
     let pct = |x: f64, y: f64| {
         if x > 0.0 {
             format!("{:+.0}%", 100.0 * (y - x) / x)
@@ -292,36 +297,47 @@ fn summary(runs: &[Run; 2]) {
         }
     };
     println!();
-    println!("| standard move (50 t, 25 m, 40 m) | bypass | anti-sway (daemon ACTIVE) | change |");
-    println!("|---|---:|---:|---:|");
     println!(
-        "| peak sway during the move | {:.0} mm | {:.0} mm | {} |",
+        "| standard move (50 t, 25 m, 40 m) | bypass | anti-sway, joystick | change | anti-sway, target mode | change |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|");
+    println!(
+        "| transfer time (move start to trolley stop) | {:.1} s | {:.1} s | {} | {:.1} s | {} |",
+        b.transfer_time,
+        a.transfer_time,
+        pct(b.transfer_time, a.transfer_time),
+        t.transfer_time,
+        pct(b.transfer_time, t.transfer_time)
+    );
+    println!(
+        "| peak sway during the move | {:.0} mm | {:.0} mm | {} | {:.0} mm | {} |",
         b.peak_sway * 1e3,
         a.peak_sway * 1e3,
-        pct(b.peak_sway, a.peak_sway)
+        pct(b.peak_sway, a.peak_sway),
+        t.peak_sway * 1e3,
+        pct(b.peak_sway, t.peak_sway)
     );
     println!(
-        "| residual sway (5..30 s after the trolley stops) | {:.0} mm | {:.0} mm | {} |",
+        "| residual sway (5..30 s after the trolley stops) | {:.0} mm | {:.0} mm | {} | {:.0} mm | {} |",
         b.residual_sway * 1e3,
         a.residual_sway * 1e3,
-        pct(b.residual_sway, a.residual_sway)
+        pct(b.residual_sway, a.residual_sway),
+        t.residual_sway * 1e3,
+        pct(b.residual_sway, t.residual_sway)
     );
     println!(
-        "| settle time within +-50 mm after the stop | {} | {} | |",
+        "| settle time within +-50 mm after the stop | {} | {} | | {} | |",
         fmt_opt(b.settle_time),
-        fmt_opt(a.settle_time)
+        fmt_opt(a.settle_time),
+        fmt_opt(t.settle_time)
     );
     println!(
-        "| transfer time (move start to trolley stop) | {:.1} s | {:.1} s | |",
-        b.transfer_time, a.transfer_time
-    );
-    println!(
-        "| final position error vs the operator's move | {:.3} m | {:.3} m | |",
-        b.final_position_error, a.final_position_error
+        "| final position error vs the operator's move / the target | {:.3} m | {:.3} m | | {:.3} m | |",
+        b.final_position_error, a.final_position_error, t.final_position_error
     );
 }
 
-fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
+fn write_outputs(dir: &Path, runs: &[Run; 3]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let since = |r: &Run, f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
         r.samples.iter().map(|s| (s.t - MOVE_START, f(s))).collect()
@@ -340,8 +356,12 @@ fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
                 since(&runs[0], |s| s.lateral_offset),
             ),
             Series::line(
-                "anti-sway daemon ACTIVE",
+                "anti-sway daemon ACTIVE, joystick",
                 since(&runs[1], |s| s.lateral_offset),
+            ),
+            Series::line(
+                "anti-sway daemon ACTIVE, target mode",
+                since(&runs[2], |s| s.lateral_offset),
             ),
         ],
     )
@@ -356,7 +376,14 @@ fn write_outputs(dir: &Path, runs: &[Run; 2]) -> anyhow::Result<()> {
         },
         &[
             Series::line("bypass", since(&runs[0], |s| s.trolley_position)),
-            Series::line("anti-sway", since(&runs[1], |s| s.trolley_position)),
+            Series::line(
+                "anti-sway, joystick",
+                since(&runs[1], |s| s.trolley_position),
+            ),
+            Series::line(
+                "anti-sway, target mode",
+                since(&runs[2], |s| s.trolley_position),
+            ),
             Series::line(
                 "operator's own motion",
                 since(&runs[1], |s| s.operator_position),
