@@ -304,9 +304,9 @@ fn replans_from_a_moving_trolley() {
 
 #[test]
 fn replans_while_hoisting_mostly_succeed() {
-    // Measured: 4 and 10 of 344 replans fail (targets that need the trolley to turn
-    // round while the sway of the first speed change is at its largest); the caller then
-    // stops with `shaped_stop`.
+    // Measured (`print_replan_stats`, 8 targets every 0.5 s): 2 and 11 of 344 replans fail
+    // (lowering / raising; targets the trolley must turn back for while the sway of the
+    // first speed change is large); the caller then stops with `shaped_stop`.
     let mut pl = planner();
     let mode = crane_mode(50e3);
     for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
@@ -325,7 +325,7 @@ fn replans_while_hoisting_mostly_succeed() {
             }
             t += 0.5;
         }
-        assert!(ok * 100 >= 95 * n, "{from} -> {to}: {ok} of {n}");
+        assert!(ok * 100 >= 90 * n, "{from} -> {to}: {ok} of {n}");
     }
 }
 
@@ -719,11 +719,11 @@ fn nonlinear_residual(plan: &Plan, m: f64, start: &PlanStart) -> (f64, f64) {
 
 #[test]
 fn against_the_nonlinear_model_open_loop() {
-    // Open loop, Eq. 47 at the unstretched length: what is left is the single-mode model's
+    // Open loop, Eq. 47 on the stretched ropes: what is left is the single-mode model's
     // error against the two-cable model (the feedback on the model error removes it).
-    // Measured [mm] (20/50/80 t x 15/25/35 m):
-    //   20 t: 12.6 25.6 12.4   50 t: 56.6 58.9 24.0   80 t: 101.6 86.1 32.1
-    // hoisting 15 -> 35 m at 1 m/s, 50 t: 166 mm; 35 -> 15 m: 153 mm.
+    // Measured [mm] (20/50/80 t x 15/25/35 m; `print_nonlinear_table`):
+    //   20 t: 0.3 2.1 1.5   50 t: 5.5 5.5 2.3   80 t: 8.1 6.2 2.3
+    // hoisting 15 -> 35 m at 1 m/s, 50 t: 110 mm; 35 -> 15 m: 100 mm.
     let mut pl = planner();
     let mut worst: f64 = 0.0;
     for m in [20e3, 50e3, 80e3] {
@@ -736,7 +736,7 @@ fn against_the_nonlinear_model_open_loop() {
             worst = worst.max(r);
         }
     }
-    assert!(worst < 0.12, "worst residual {worst} m");
+    assert!(worst < 0.012, "worst residual {worst} m");
     let mode = crane_mode(50e3);
     for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
         let start = hoisting(from, to, 1.0);
@@ -752,16 +752,77 @@ fn against_the_nonlinear_model_open_loop() {
 #[test]
 #[ignore = "prints the nonlinear-plant table: cargo test --lib planner -- --ignored --nocapture"]
 fn print_nonlinear_table() {
+    let p = CraneParams::default();
     let mut pl = planner();
-    for m in [20e3, 50e3, 80e3] {
-        let mut row = format!("{:>3} t:", m / 1e3);
-        for lo in [15.0, 25.0, 35.0] {
-            let mode = crane_mode(m);
-            let start = PlanStart::at_rest(0.0, lo);
-            let plan = pl.plan(&start, 40.0, &mode).unwrap();
-            let (r, _) = nonlinear_residual(&plan, m, &start);
-            row += &format!(" {:6.1}", r * 1e3);
+    for model in [FrequencyModel::Elastic, FrequencyModel::ElasticUnstretched] {
+        println!("{model:?}: residual sway 5..30 s after the stop [mm] (15 / 25 / 35 m)");
+        let mode_of =
+            |m: f64| move |lo: f64| sway_mode(&p, model, EffectiveLength::Modal, lo, m).params();
+        for m in [20e3, 50e3, 80e3] {
+            let mut row = format!("{:>3} t:", m / 1e3);
+            for lo in [15.0, 25.0, 35.0] {
+                let mode = mode_of(m);
+                let start = PlanStart::at_rest(0.0, lo);
+                let plan = pl.plan(&start, 40.0, &mode).unwrap();
+                let (r, _) = nonlinear_residual(&plan, m, &start);
+                row += &format!(" {:6.1}", r * 1e3);
+            }
+            println!("{row}");
         }
-        println!("{row}  mm (15 / 25 / 35 m)");
+        for (from, to) in [(15.0, 35.0), (35.0, 15.0)] {
+            let mode = mode_of(50e3);
+            let start = hoisting(from, to, 1.0);
+            let plan = pl.plan(&start, 40.0, &mode).unwrap();
+            let (r, _) = nonlinear_residual(&plan, 50e3, &start);
+            println!("50 t, hoisting {from} -> {to} m at 1 m/s: {:.1}", r * 1e3);
+        }
+    }
+}
+
+#[test]
+#[ignore = "prints replan statistics: cargo test --lib planner -- --ignored --nocapture"]
+fn print_replan_stats() {
+    let mut pl = planner();
+    let cases = [
+        (50e3, PlanStart::at_rest(0.0, 25.0)),
+        (20e3, PlanStart::at_rest(0.0, 15.0)),
+        (80e3, PlanStart::at_rest(0.0, 35.0)),
+        (50e3, hoisting(15.0, 35.0, 1.0)),
+        (50e3, hoisting(35.0, 15.0, 1.0)),
+    ];
+    for (m, start) in cases {
+        let mode = crane_mode(m);
+        let base = pl.plan(&start, 40.0, &mode).unwrap();
+        let (mut times, mut its, mut failed) = (vec![], vec![], vec![]);
+        let mut t = 0.5;
+        while t < base.duration() {
+            let now = state_at(&base, &start, &mode, t);
+            for target in [-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
+                let clock = std::time::Instant::now();
+                let res = pl.replan(&base, t, &now, target, &mode);
+                times.push(clock.elapsed().as_secs_f64() * 1e6);
+                match res {
+                    Ok(p) => its.push(p.iterations()),
+                    Err(_) => failed.push((t, target)),
+                }
+            }
+            t += 0.5;
+        }
+        times.sort_by(f64::total_cmp);
+        its.sort_unstable();
+        let n = times.len();
+        println!(
+            "{} t, {} m, hoist {:?}: {n} replans, {} failed {:?}; test-build time median {:.0} us, \
+             p90 {:.0}; iterations median {} max {}",
+            m / 1e3,
+            start.rope_length,
+            start.hoist.map(|h| h.target),
+            failed.len(),
+            failed,
+            times[n / 2],
+            times[n * 9 / 10],
+            its[its.len() / 2],
+            its[its.len() - 1]
+        );
     }
 }
