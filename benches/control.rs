@@ -7,6 +7,7 @@ use std::hint::black_box;
 use antisway::control::frequency::sway_mode;
 use antisway::control::modal::{ModeParams, Oscillator};
 use antisway::control::planner::{HoistForecast, PlanLimits, PlanStart, Planner, PlannerSettings};
+use antisway::control::Structure;
 use antisway::control::{
     Controller, ControllerInputs, ControllerSettings, EffectiveLength, ShaperKind, SwaySource,
 };
@@ -42,17 +43,31 @@ fn bench(c: &mut Criterion) {
             ))
         })
     });
+    // The default (two-degree-of-freedom, UM-ZV + LQR) in joystick mode with the sensor and
+    // sensorless, and the classic SSC on the whole sway for comparison.
     let variants = [
-        ("step_ssc_sensor", ShaperKind::None, SwaySource::Sensor),
         (
-            "step_ssc_sensorless",
-            ShaperKind::None,
+            "step_default_joystick",
+            Structure::TwoDof,
+            ShaperKind::UmZv,
+            SwaySource::Auto,
+        ),
+        (
+            "step_default_sensorless",
+            Structure::TwoDof,
+            ShaperKind::UmZv,
             SwaySource::Estimate,
         ),
-        ("step_ssc_zvd", ShaperKind::Zvd, SwaySource::Auto),
+        (
+            "step_classic_ssc",
+            Structure::Classic,
+            ShaperKind::None,
+            SwaySource::Auto,
+        ),
     ];
-    for (name, shaper, source) in variants {
+    for (name, structure, shaper, source) in variants {
         let settings = ControllerSettings {
+            structure,
             shaper,
             sway_source: source,
             ..ControllerSettings::default()
