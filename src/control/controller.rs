@@ -211,6 +211,25 @@ impl Controller {
             .apply(demand, inputs.trolley_velocity, dt, false)
     }
 
+    /// ACTIVE: the anti-sway command blended with the operator demand (bumpless transfer),
+    /// then every limit; otherwise bypass. Returns the command and whether a limit acted.
+    fn blend_and_limit(
+        &mut self,
+        inputs: &ControllerInputs,
+        decision: &super::modes::ModeDecision,
+        anti_sway: f64,
+        dt: f64,
+    ) -> (f64, bool) {
+        if decision.mode == Mode::Active {
+            let b = decision.blend;
+            let desired = b * anti_sway + (1.0 - b) * inputs.operator_acceleration;
+            self.limiter
+                .apply(desired, inputs.trolley_velocity, dt, true)
+        } else {
+            self.bypass(inputs, dt)
+        }
+    }
+
     fn frequency_outputs(&self) -> (f64, f64) {
         match self.last_mode {
             Some(m) => (
@@ -402,14 +421,8 @@ impl Controller {
             0.0
         };
         let amax = s.limits.max_acceleration;
-        let (acceleration, limited) = if decision.mode == Mode::Active {
-            let b = decision.blend;
-            let desired = b * anti_sway + (1.0 - b) * inputs.operator_acceleration;
-            let (a, lim) = self.limiter.apply(desired, v, dt, true);
-            (a, lim || corr.clamped)
-        } else {
-            self.bypass(inputs, dt)
-        };
+        let (acceleration, limited) = self.blend_and_limit(inputs, &decision, anti_sway, dt);
+        let limited = limited || (decision.mode == Mode::Active && corr.clamped);
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
         ControllerOutputs {
             acceleration,
@@ -520,14 +533,7 @@ impl Controller {
             restart: decision.restart,
         });
         let anti_sway = law.acceleration;
-        let v = inputs.trolley_velocity;
-        let (acceleration, limited) = if decision.mode == Mode::Active {
-            let b = decision.blend;
-            let desired = b * anti_sway + (1.0 - b) * inputs.operator_acceleration;
-            self.limiter.apply(desired, v, dt, true)
-        } else {
-            self.bypass(inputs, dt)
-        };
+        let (acceleration, limited) = self.blend_and_limit(inputs, decision, anti_sway, dt);
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
         ControllerOutputs {
             acceleration,

@@ -1,7 +1,7 @@
 //! The sway observer: a model-based estimate of the centre-line sway angle phi and its rate,
 //! corrected by the sway sensor when one is used.
 //!
-//! Model (single sway mode, see `frequency::elastic_coupling`):
+//! Model (single sway mode, see `model::sway_modal`):
 //!
 //! ```text
 //! phi'' + w^2 phi = -b a_trolley

@@ -3,9 +3,7 @@
 //! the law and the observer derive from it (period, the trolley-acceleration coupling b, the
 //! modal mass, the effective length L_e). The physics is `model::sway_modal`.
 
-use crate::model::{
-    frequency::sway_blocks, rigid_omega_sq, sway_modal, CraneParams, FrequencyModel,
-};
+use crate::model::{rigid_omega_sq, sway_modal, CraneParams, FrequencyModel};
 
 use super::settings::EffectiveLength;
 
@@ -39,22 +37,6 @@ impl SwayMode {
             modal_mass: self.modal_mass,
         }
     }
-}
-
-/// Coupling of the sway mode to the trolley acceleration, seen on the centre-line angle phi.
-///
-/// With the (phi, theta) blocks of Eq. 44, a trolley acceleration a puts the generalised
-/// inertial force f = -m a [lo, R] on (phi, theta). Projecting on the sway mode shape v
-/// (the eigenvector of the smaller root) gives eta'' + w^2 eta = v.f / (v' M v) with
-/// phi = v_phi eta, hence b = m v_phi (lo v_phi + R v_theta) / (v' M v). For a point-mass
-/// pendulum this is 1 / lo = w^2 / g.
-pub fn elastic_coupling(p: &CraneParams, lo: f64, m: f64, omega_sq: f64) -> f64 {
-    let [m_pp, m_pt, m_tt, k_pp, k_pt, _k_tt] = sway_blocks(p, lo, m);
-    // (K - lambda M) v = 0, first row: (k_pp - l m_pp) v_p + (k_pt - l m_pt) v_t = 0.
-    let vp = k_pt - omega_sq * m_pt;
-    let vt = -(k_pp - omega_sq * m_pp);
-    let vmv = m_pp * vp * vp + 2.0 * m_pt * vp * vt + m_tt * vt * vt;
-    m * vp * (lo * vp + p.r * vt) / vmv
 }
 
 /// The sway mode at cable length `lo` [m] and mass `m` [kg]. Callers pass an operating
