@@ -36,9 +36,9 @@
 //! interpolated linearly each cycle, clamped at the ends.
 
 use nalgebra::{SMatrix, SVector};
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use super::settings::LqrWeights;
 use super::settings::SettingError;
 
 /// State dimension of the error model.
@@ -68,82 +68,6 @@ pub enum LqrError {
     /// The solution does not make A - B K stable, or its residual is not small.
     #[error("Riccati solve at w = {omega} rad/s: {reason}")]
     BadSolution { omega: f64, reason: &'static str },
-}
-
-/// LQR weights and the scheduling range, as under `[controller.lqr]` in the configuration.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LqrWeights {
-    /// Weight on the position error x - x_ref [1/m^2].
-    pub q_position: f64,
-    /// Weight on the velocity error v - v_ref [s^2/m^2].
-    pub q_velocity: f64,
-    /// Weight on the sway error e/b, multiplied by w^2 in Q (potential-energy form).
-    pub q_sway: f64,
-    /// Weight on the sway-rate error e'/b.
-    pub q_sway_rate: f64,
-    /// Weight on the feedback acceleration [s^4/m^2].
-    pub r_acceleration: f64,
-    /// Lowest sway frequency of the gain table [rad/s]; below it the gain at omega_min.
-    pub omega_min: f64,
-    /// Highest sway frequency of the gain table [rad/s]; above it the gain at omega_max.
-    pub omega_max: f64,
-}
-
-impl Default for LqrWeights {
-    /// Q = diag(1, 0.1, 10 w^2, 10), R = 2, w in 0.35..1.2 rad/s. (The more aggressive
-    /// Q = (1, 1, 30), R = 1 limit-cycled at +-0.5 m/s^2 after raising 35 -> 15 m.)
-    fn default() -> Self {
-        Self {
-            q_position: 1.0,
-            q_velocity: 0.1,
-            q_sway: 10.0,
-            q_sway_rate: 10.0,
-            r_acceleration: 2.0,
-            omega_min: 0.35,
-            omega_max: 1.2,
-        }
-    }
-}
-
-fn setting(key: &'static str, requirement: &'static str, value: f64) -> SettingError {
-    SettingError {
-        key,
-        requirement,
-        value: value.to_string(),
-    }
-}
-
-fn positive(key: &'static str, v: f64) -> Result<(), SettingError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(setting(key, "a finite number > 0", v))
-    }
-}
-
-impl LqrWeights {
-    /// Checks every weight (finite, > 0) and the range (0 < omega_min < omega_max <= 20).
-    /// The error names the key, e.g. `controller.lqr.q_position`.
-    pub fn validate(&self) -> Result<(), SettingError> {
-        positive("controller.lqr.q_position", self.q_position)?;
-        positive("controller.lqr.q_velocity", self.q_velocity)?;
-        positive("controller.lqr.q_sway", self.q_sway)?;
-        positive("controller.lqr.q_sway_rate", self.q_sway_rate)?;
-        positive("controller.lqr.r_acceleration", self.r_acceleration)?;
-        positive("controller.lqr.omega_min", self.omega_min)?;
-        if !(self.omega_max.is_finite()
-            && self.omega_max > self.omega_min
-            && self.omega_max <= 20.0)
-        {
-            return Err(setting(
-                "controller.lqr.omega_max",
-                "greater than controller.lqr.omega_min and at most 20 rad/s",
-                self.omega_max,
-            ));
-        }
-        Ok(())
-    }
 }
 
 /// The error model's A at frequency `omega`.
@@ -199,7 +123,12 @@ const KLEINMAN_STEPS: usize = 3;
 pub fn solve(weights: &LqrWeights, omega: f64) -> Result<LqrSolution, LqrError> {
     weights.validate()?;
     if !(omega.is_finite() && omega > 0.0) {
-        return Err(setting("omega", "a finite number > 0", omega).into());
+        return Err(SettingError {
+            key: "omega",
+            requirement: "a finite number > 0",
+            value: omega.to_string(),
+        }
+        .into());
     }
     let a = a_matrix(omega);
     let b = b_vector();

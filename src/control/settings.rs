@@ -95,6 +95,66 @@ impl Default for PositioningSettings {
     }
 }
 
+/// LQR weights and the scheduling range, as under `[controller.lqr]` in the configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrWeights {
+    /// Weight on the position error x - x_ref [1/m^2].
+    pub q_position: f64,
+    /// Weight on the velocity error v - v_ref [s^2/m^2].
+    pub q_velocity: f64,
+    /// Weight on the sway error e/b, multiplied by w^2 in Q (potential-energy form).
+    pub q_sway: f64,
+    /// Weight on the sway-rate error e'/b.
+    pub q_sway_rate: f64,
+    /// Weight on the feedback acceleration [s^4/m^2].
+    pub r_acceleration: f64,
+    /// Lowest sway frequency of the gain table [rad/s]; below it the gain at omega_min.
+    pub omega_min: f64,
+    /// Highest sway frequency of the gain table [rad/s]; above it the gain at omega_max.
+    pub omega_max: f64,
+}
+
+impl Default for LqrWeights {
+    /// Q = diag(1, 0.1, 10 w^2, 10), R = 2, w in 0.35..1.2 rad/s. (The more aggressive
+    /// Q = (1, 1, 30), R = 1 limit-cycled at +-0.5 m/s^2 after raising 35 -> 15 m.)
+    fn default() -> Self {
+        Self {
+            q_position: 1.0,
+            q_velocity: 0.1,
+            q_sway: 10.0,
+            q_sway_rate: 10.0,
+            r_acceleration: 2.0,
+            omega_min: 0.35,
+            omega_max: 1.2,
+        }
+    }
+}
+
+impl LqrWeights {
+    /// Checks every weight (finite, > 0) and the range (0 < omega_min < omega_max <= 20).
+    /// The error names the key, e.g. `controller.lqr.q_position`.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        positive("controller.lqr.q_position", self.q_position)?;
+        positive("controller.lqr.q_velocity", self.q_velocity)?;
+        positive("controller.lqr.q_sway", self.q_sway)?;
+        positive("controller.lqr.q_sway_rate", self.q_sway_rate)?;
+        positive("controller.lqr.r_acceleration", self.r_acceleration)?;
+        positive("controller.lqr.omega_min", self.omega_min)?;
+        if !(self.omega_max.is_finite()
+            && self.omega_max > self.omega_min
+            && self.omega_max <= 20.0)
+        {
+            return Err(err(
+                "controller.lqr.omega_max",
+                "greater than controller.lqr.omega_min and at most 20 rad/s",
+                self.omega_max,
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Which sway angle the SSC law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -251,7 +311,7 @@ pub struct ControllerSettings {
     /// Positioning (target) mode.
     pub positioning: PositioningSettings,
     /// LQR weights of the `lqr` feedback law.
-    pub lqr: crate::control::lqr::LqrWeights,
+    pub lqr: LqrWeights,
     /// Sway frequency formula recomputed every cycle: `elastic` (Eq. 47, cable length and
     /// filtered load-cell mass) or `rigid` (Eq. 1, cable length only).
     pub frequency_model: FrequencyModel,
@@ -319,10 +379,10 @@ impl Default for ControllerSettings {
             // Tuned on the matrix (docs/tuning.md): a softer position weight and a firmer
             // sway weight than the textbook (1, 0.1, 10, 10; 2) damp a hoisted move's
             // residue within the 5 s window.
-            lqr: crate::control::lqr::LqrWeights {
+            lqr: LqrWeights {
                 q_position: 0.3,
                 q_sway: 20.0,
-                ..crate::control::lqr::LqrWeights::default()
+                ..LqrWeights::default()
             },
             frequency_model: FrequencyModel::Elastic,
             feedback: true,
