@@ -13,8 +13,7 @@
 use super::filter::FirstOrder;
 use super::settings::MassFilterSettings;
 
-/// The largest median window the filter holds (fixed storage, no allocation).
-pub const MAX_MEDIAN_WINDOW: usize = 15;
+pub use super::settings::MAX_MEDIAN_WINDOW;
 
 /// Consecutive non-finite samples tolerated (the last good value is held) before the
 /// filter reports that it has no valid mass.

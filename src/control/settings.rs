@@ -226,6 +226,9 @@ impl Default for Limits {
     }
 }
 
+/// The largest median window the filter holds (fixed storage, no allocation).
+pub const MAX_MEDIAN_WINDOW: usize = 15;
+
 /// Load-cell filter: median against spikes, slew-rate limit, then first-order smoothing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -501,7 +504,7 @@ impl ControllerSettings {
             ));
         }
         let w = self.mass_filter.median_window;
-        if w == 0 || w > crate::control::mass_filter::MAX_MEDIAN_WINDOW || w % 2 == 0 {
+        if w == 0 || w > MAX_MEDIAN_WINDOW || w % 2 == 0 {
             return Err(err(
                 "controller.mass_filter.median_window",
                 "an odd number of samples from 1 to 15",
