@@ -793,34 +793,28 @@ fn print_replan_stats() {
     for (m, start) in cases {
         let mode = crane_mode(m);
         let base = pl.plan(&start, 40.0, &mode).unwrap();
-        let (mut times, mut its, mut failed) = (vec![], vec![], vec![]);
+        let (mut its, mut failed) = (vec![], vec![]);
         let mut t = 0.5;
         while t < base.duration() {
             let now = state_at(&base, &start, &mode, t);
             for target in [-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
-                let clock = std::time::Instant::now();
-                let res = pl.replan(&base, t, &now, target, &mode);
-                times.push(clock.elapsed().as_secs_f64() * 1e6);
-                match res {
+                // Timing lives in benches/control.rs (plan_replan_mid_acceleration).
+                match pl.replan(&base, t, &now, target, &mode) {
                     Ok(p) => its.push(p.iterations()),
                     Err(_) => failed.push((t, target)),
                 }
             }
             t += 0.5;
         }
-        times.sort_by(f64::total_cmp);
         its.sort_unstable();
-        let n = times.len();
+        let n = its.len() + failed.len();
         println!(
-            "{} t, {} m, hoist {:?}: {n} replans, {} failed {:?}; test-build time median {:.0} us, \
-             p90 {:.0}; iterations median {} max {}",
+            "{} t, {} m, hoist {:?}: {n} replans, {} failed {:?}; iterations median {} max {}",
             m / 1e3,
             start.rope_length,
             start.hoist.map(|h| h.target),
             failed.len(),
             failed,
-            times[n / 2],
-            times[n * 9 / 10],
             its[its.len() / 2],
             its[its.len() - 1]
         );
