@@ -208,10 +208,11 @@ fn check(title: &str, cases: &[Scenario]) {
         .iter()
         .filter(|o| !o.failed.is_empty() && !is_known_gap(&o.name))
         .collect();
+    let met = outcomes.iter().filter(|o| o.failed.is_empty()).count();
     table += &format!(
-        "{title}: {} of {} cases pass ({:.1} s)\n",
-        outcomes.len() - failures.len(),
+        "{title}: {met} of {} cases meet every bound, {} known gaps ({:.1} s)\n",
         outcomes.len(),
+        gaps.len(),
         started.elapsed().as_secs_f64()
     );
     eprintln!("{table}");

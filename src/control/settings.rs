@@ -284,6 +284,11 @@ pub struct ObserverSettings {
     pub damping: f64,
     /// A sensor reading with |phi| above this is treated as invalid [rad].
     pub max_sensor_angle: f64,
+    /// The same ratio for the two-degree-of-freedom structure's observer. Lower than the
+    /// classic one: the LQR acts on the observed sway rate, and at 3 w the sensor's view of
+    /// the 1.3 Hz stretch mode came through and made the command chatter after raising a
+    /// load 35 -> 15 m (docs/tuning.md).
+    pub two_dof_bandwidth_ratio: f64,
 }
 
 impl Default for ObserverSettings {
@@ -292,6 +297,7 @@ impl Default for ObserverSettings {
             bandwidth_ratio: 3.0,
             damping: 0.7,
             max_sensor_angle: 0.35,
+            two_dof_bandwidth_ratio: 2.0,
         }
     }
 }
@@ -523,6 +529,10 @@ impl ControllerSettings {
             self.observer.bandwidth_ratio,
         )?;
         positive("controller.observer.damping", self.observer.damping)?;
+        positive(
+            "controller.observer.two_dof_bandwidth_ratio",
+            self.observer.two_dof_bandwidth_ratio,
+        )?;
         open(
             "controller.observer.max_sensor_angle",
             "in (0, 1.5) rad",

@@ -242,7 +242,7 @@ impl TwoDof {
             rest_speed: s.operator_rest_speed,
             max_jerk: s.limits.max_jerk,
             gains: ObserverGains {
-                bandwidth_ratio: s.observer.bandwidth_ratio,
+                bandwidth_ratio: s.observer.two_dof_bandwidth_ratio,
                 damping: s.observer.damping,
             },
             tracking: Tracking::new(s.tracking.bandwidth, s.tracking.damping),
