@@ -230,11 +230,11 @@ fn check(title: &str, cases: &[Scenario]) {
 }
 
 /// The cases the shipped default does not bring within the goal yet (measured, see
-/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 60-72 mm;
+/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-65 mm;
 /// sensorless residual 109-148 mm), and every hoisting-during-travel case (joystick: the
-/// move ends 52-157 mm from the operator's end point, raising 35 -> 15 m leaves a command
-/// chatter at the 1.3 Hz stretch mode that keeps the trolley from stopping; target mode:
-/// the planned stop overshoots 108-209 mm and the transfer runs 0.1-8 s over the bound).
+/// move ends 52-135 mm from the operator's end point, raising 35 -> 15 m stops 8 s late;
+/// target mode: the planned stop overshoots 88-199 mm and the transfer runs up to 7 s over
+/// the bound).
 fn is_known_gap(name: &str) -> bool {
     name.contains("lc-20_target")
         || name.starts_with("hoist_while_travelling")
