@@ -95,6 +95,19 @@ pub struct Controller {
 /// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
 pub const HOIST_RATE_DEADBAND: f64 = 0.05;
 
+/// The status of a cycle that is not a fault.
+fn running_status(mode: Mode, no_sway_source: bool, limited: bool, sensorless: bool) -> Status {
+    Status {
+        active: mode == Mode::Active,
+        shadow: mode == Mode::Shadow,
+        fault: false,
+        no_sway_source,
+        limited,
+        sensorless,
+        ..Status::default()
+    }
+}
+
 impl Controller {
     /// Builds a controller for crane `params` with `settings`, run every `cycle_period` [s].
     /// Checks everything; the error names the setting to fix.
@@ -430,15 +443,7 @@ impl Controller {
             rigid_frequency_hz,
             sway_angle: self.observer.angle(),
             mode: decision.mode,
-            status: Status {
-                active: decision.mode == Mode::Active,
-                shadow: decision.mode == Mode::Shadow,
-                fault: false,
-                no_sway_source: no_source,
-                limited,
-                sensorless,
-                ..Status::default()
-            },
+            status: running_status(decision.mode, no_source, limited, sensorless),
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),
             delay: tau,
@@ -462,22 +467,30 @@ impl Controller {
         let amax = s.limits.max_acceleration;
         let demand = inputs.operator_acceleration.clamp(-amax, amax);
         let engaged = decision.blend > 0.0 && !decision.restart;
-        let forecast_mode = |lo: f64| {
-            sway_mode(
-                &self.params,
-                s.frequency_model,
-                s.effective_length,
-                lo.clamp(s.cable_length_min, s.cable_length_max),
-                self.model_mass,
-            )
-        };
+        // The sway mode at any rope length with the model mass: the forecast, the mean
+        // delay and the planner all take it from here.
+        let (params, model_mass) = (self.params, self.model_mass);
+        let (model, eff, lo_min, lo_max) = (
+            s.frequency_model,
+            s.effective_length,
+            s.cable_length_min,
+            s.cable_length_max,
+        );
+        let forecast_mode =
+            move |l: f64| sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), model_mass);
+        let mode_at = move |l: f64| forecast_mode(l).params();
         // Where the rope is going: the PLC's hoist target at its speed when given, else the
-        // measured hoist rate over one period.
+        // measured hoist rate over one period. The mode at the hoist target is evaluated
+        // once per cycle.
         let lo = inputs.cable_length;
         let rate = self.hoist_rate;
-        let (far, duration) = match (inputs.hoist_target, inputs.hoist_speed) {
-            (Some(t), Some(v)) if v.is_finite() && v > 1e-3 && (t - lo).abs() > 0.01 => {
-                (Some(forecast_mode(t)), (t - lo).abs() / v)
+        let target_mode = inputs
+            .hoist_target
+            .filter(|t| (lo_min..=lo_max).contains(t))
+            .map(forecast_mode);
+        let (far, duration) = match (inputs.hoist_target, inputs.hoist_speed, target_mode) {
+            (Some(t), Some(v), Some(tm)) if v.is_finite() && v > 1e-3 && (t - lo).abs() > 0.01 => {
+                (Some(tm), (t - lo).abs() / v)
             }
             _ if rate.abs() > HOIST_RATE_DEADBAND => {
                 (Some(forecast_mode(lo + rate * mode.period)), mode.period)
@@ -488,23 +501,10 @@ impl Controller {
             Some(f) => SwayForecast::ramp(&mode.params(), &f.params(), duration),
             None => SwayForecast::constant(&mode.params()),
         };
-        let slowest_omega = match (inputs.hoist_target, far) {
-            (Some(t), _) if (s.cable_length_min..=s.cable_length_max).contains(&t) => {
-                forecast_mode(t).omega.min(mode.omega)
-            }
-            (_, Some(f)) => f.omega.min(mode.omega),
-            _ => mode.omega,
-        };
-        let model_mass = self.model_mass;
-        let params = self.params;
-        let (model, eff, lo_min, lo_max) = (
-            s.frequency_model,
-            s.effective_length,
-            s.cable_length_min,
-            s.cable_length_max,
-        );
-        let mode_at = move |l: f64| {
-            sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), model_mass).params()
+        let slowest_omega = match (target_mode, far) {
+            (Some(tm), _) => tm.omega.min(mode.omega),
+            (None, Some(f)) => f.omega.min(mode.omega),
+            (None, None) => mode.omega,
         };
         let hoist = match (inputs.hoist_target, inputs.hoist_speed) {
             (Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
@@ -542,14 +542,9 @@ impl Controller {
             sway_angle: law.sway_angle,
             mode: decision.mode,
             status: Status {
-                active: decision.mode == Mode::Active,
-                shadow: decision.mode == Mode::Shadow,
-                fault: false,
-                no_sway_source: no_source,
-                limited,
-                sensorless,
                 positioning: law.positioning,
                 target_refused: law.target_refused,
+                ..running_status(decision.mode, no_source, limited, sensorless)
             },
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),

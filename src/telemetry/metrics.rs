@@ -12,7 +12,6 @@ use prometheus::{
     Encoder, Gauge, Histogram, HistogramOpts, IntCounter, IntCounterVec, IntGauge, IntGaugeVec,
     Opts, Registry, TextEncoder,
 };
-use thiserror::Error;
 
 use super::process::ProcessMetrics;
 use crate::control::io::Mode;
@@ -27,16 +26,7 @@ pub const CONTENT_TYPE: &str = prometheus::TEXT_FORMAT;
 /// p99 stays resolvable whether the cycle is 1 ms or 100 ms.
 pub const CYCLE_BUCKET_FACTORS: [f64; 9] = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0];
 
-/// Building the registry failed (a bad cycle period, or a programming error in a name).
-#[derive(Debug, Error)]
-pub enum MetricsError {
-    /// The cycle period must be finite and > 0: the histogram buckets are derived from it.
-    #[error("cycle period must be > 0 to size the cycle-duration histogram buckets (got {0:?})")]
-    InvalidCyclePeriod(Duration),
-    /// The prometheus crate rejected a metric definition or label value.
-    #[error("prometheus metric definition rejected: {0}")]
-    Prometheus(#[from] prometheus::Error),
-}
+pub use super::metrics_error::MetricsError;
 
 /// Direction of a Modbus transaction, label `op` of `antisway_modbus_requests_total`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

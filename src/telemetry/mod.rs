@@ -8,6 +8,7 @@
 pub mod http;
 pub mod logging;
 pub mod metrics;
+pub mod metrics_error;
 mod process;
 pub mod systemd;
 

@@ -8,7 +8,7 @@
 
 use prometheus::{Counter, Gauge, IntGauge, Registry};
 
-use super::metrics::MetricsError;
+use super::metrics_error::MetricsError;
 
 /// Clock ticks per second of `/proc/<pid>/stat` times (`USER_HZ`). It is 100 on every
 /// mainstream Linux architecture (x86, arm, arm64, riscv, ppc, s390); reading it would need

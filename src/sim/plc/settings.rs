@@ -24,9 +24,8 @@ use std::net::SocketAddr;
 use serde::{Deserialize, Serialize};
 
 use super::error::SimError;
-use super::simulated_plc::scenario_for;
 use crate::plc::RegisterMap;
-use crate::sim::plant::scenario::{CraneSection, Scenario};
+use crate::sim::plant::scenario::{CraneSection, OperatorSection, Scenario, Step};
 
 /// `[sim]` settings. Every key has a default; unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,6 +177,40 @@ impl SimConfig {
         s.validate()?;
         Ok(s)
     }
+}
+
+/// The built-in operator program: the repeating container cycle.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../../config/scenarios/container_cycle.toml");
+
+/// The scenario the sim runs for these settings: the file (or the built-in container
+/// cycle), with the settings' sensor and fixed-demand overrides applied.
+pub fn scenario_for(settings: &SimSettings) -> Result<Scenario, SimError> {
+    let base = if settings.scenario_file.is_empty() {
+        Scenario::from_toml_str(DEFAULT_SCENARIO, "built-in container_cycle.toml")?
+    } else {
+        Scenario::from_file(std::path::Path::new(&settings.scenario_file))?
+    };
+    Ok(apply_overrides(base, settings))
+}
+
+/// Applies `sensor_present` and `operator_demand` to a scenario.
+pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenario {
+    if let Some(present) = settings.sensor_present {
+        scenario.sensor.present = present;
+    }
+    if settings.operator_demand.is_some() {
+        // A parked crane: no travel, hoist or load change; the demand is the fixed value.
+        scenario.operator = OperatorSection {
+            repeat: true,
+            time_quantum: scenario.operator.time_quantum,
+            positioning: false,
+            steps: vec![Step {
+                wait: 1.0,
+                ..Step::default()
+            }],
+        };
+    }
+    scenario
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use super::error::SimError;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
-use crate::sim::plant::scenario::{OperatorSection, Scenario, Step};
+use crate::sim::plant::scenario::Scenario;
 use crate::sim::plant::{Measurements, Plant, Truth};
 
 /// What the simulated PLC looks like after its last scan (for tests, the demo and logs).
@@ -56,39 +56,7 @@ pub struct SimSnapshot {
     pub encode_errors: u64,
 }
 
-/// The built-in operator program: the repeating container cycle.
-pub const DEFAULT_SCENARIO: &str = include_str!("../../../config/scenarios/container_cycle.toml");
-
-/// The scenario the sim runs for these settings: the file (or the built-in container
-/// cycle), with the settings' sensor and fixed-demand overrides applied.
-pub fn scenario_for(settings: &SimSettings) -> Result<Scenario, SimError> {
-    let base = if settings.scenario_file.is_empty() {
-        Scenario::from_toml_str(DEFAULT_SCENARIO, "built-in container_cycle.toml")?
-    } else {
-        Scenario::from_file(std::path::Path::new(&settings.scenario_file))?
-    };
-    Ok(apply_overrides(base, settings))
-}
-
-/// Applies `sensor_present` and `operator_demand` to a scenario.
-pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenario {
-    if let Some(present) = settings.sensor_present {
-        scenario.sensor.present = present;
-    }
-    if settings.operator_demand.is_some() {
-        // A parked crane: no travel, hoist or load change; the demand is the fixed value.
-        scenario.operator = OperatorSection {
-            repeat: true,
-            time_quantum: scenario.operator.time_quantum,
-            positioning: false,
-            steps: vec![Step {
-                wait: 1.0,
-                ..Step::default()
-            }],
-        };
-    }
-    scenario
-}
+pub use super::settings::{apply_overrides, scenario_for, DEFAULT_SCENARIO};
 
 /// The plant, the PLC logic and the register plan.
 #[derive(Debug, Clone)]
