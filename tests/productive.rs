@@ -230,17 +230,17 @@ fn check(title: &str, cases: &[Scenario]) {
 }
 
 /// The cases the shipped default does not bring within the goal yet (measured, see
-/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-65 mm;
-/// sensorless residual 109-148 mm), and every hoisting-during-travel case (joystick: the
-/// move ends 52-135 mm from the operator's end point, raising 35 -> 15 m stops 8 s late;
-/// target mode: the planned stop overshoots 88-199 mm and the transfer runs up to 7 s over
-/// the bound).
+/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-96 mm;
+/// sensorless residual 100-164 mm), the short rope sensorless with the load cell 20 % heavy
+/// (101 mm), and joystick moves while hoisting (the move ends 52-135 mm from the
+/// operator's end point, raising 35 -> 15 m stops 8 s late).
 fn is_known_gap(name: &str) -> bool {
-    name.contains("lc-20_target")
-        || name.starts_with("hoist_while_travelling")
+    let hoisting = name.starts_with("hoist_while_travelling")
         || name.starts_with("raise_while_travelling")
-        || name.starts_with("lower_65t")
-        || (name.starts_with("short_rope") && name.contains("target") && !name.contains("lc+0"))
+        || name.starts_with("lower_65t");
+    name.contains("lc-20_target")
+        || (hoisting && name.contains("joystick"))
+        || name == "short_rope_80t_12m_lc+20_target_sensorless"
 }
 
 /// The ceilings a known gap must still respect: whatever the tuning, no case may leave

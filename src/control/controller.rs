@@ -522,6 +522,7 @@ impl Controller {
             target: inputs.target_position.filter(|t| t.is_finite()),
             rope_length: lo,
             hoist,
+            hoist_rate: rate,
             mode_at: &mode_at,
             x: inputs.trolley_position,
             v: inputs.trolley_velocity,

@@ -78,6 +78,9 @@ pub struct LawInputs<'a> {
     /// Rope length now and where the hoist is going (for the planner).
     pub rope_length: f64,
     pub hoist: Option<HoistForecast>,
+    /// Measured hoist rate [m/s] (filtered): a hoist target the rope does not move toward
+    /// yet is not in the plan's forecast (the PLC may announce it before the hoist starts).
+    pub hoist_rate: f64,
     /// The sway mode at a rope length, with the model mass (for the planner).
     pub mode_at: &'a dyn Fn(f64) -> ModeParams,
 }
@@ -152,6 +155,10 @@ impl RunningPlan {
 /// The rope may stray this far [m] from the plan's forecast (a hoist that starts late, or
 /// changes speed) before the move is replanned from where it is.
 const REPLAN_LENGTH: f64 = 0.5;
+
+/// A measured hoist rate above this [m/s] is a hoist under way (below it an announced hoist
+/// target is not in the forecast yet).
+const HOIST_MOVING: f64 = 0.05;
 
 /// Replans of one move at most, for the rope straying from the forecast.
 const MAX_REPLANS: u32 = 3;
@@ -479,6 +486,11 @@ impl TwoDof {
     }
 
     fn plan_start(&self, i: &LawInputs, fresh: bool) -> PlanStart {
+        // The forecast holds the rope until the hoist is seen moving: the hoist may start
+        // seconds after its target is announced, and a forecast that starts it at once
+        // plans the stop for a rope that is not there (the move is replanned once the
+        // rope leaves the held length).
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
         PlanStart {
             trolley: self.reference,
             command: self.feedforward,
@@ -488,7 +500,7 @@ impl TwoDof {
                 self.reference_sway
             },
             rope_length: i.rope_length,
-            hoist: i.hoist,
+            hoist,
         }
     }
 
@@ -503,7 +515,7 @@ impl TwoDof {
                 p.replans += 1;
                 p.rope_length = start.rope_length;
                 p.hoist = start.hoist;
-                if let Ok(plan) = self.planner.plan(&start, target, i.mode_at) {
+                if let Ok(plan) = self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
                     p.plan = plan;
                     p.t = 0.0;
                 } else {
