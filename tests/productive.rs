@@ -231,17 +231,24 @@ fn check(title: &str, cases: &[Scenario]) {
 
 /// The cases the shipped default does not bring within the goal yet (measured, see
 /// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-96 mm;
-/// sensorless residual 100-164 mm), the short rope sensorless with the load cell 20 % heavy
-/// (101 mm), and joystick moves while hoisting (the move ends 52-135 mm from the
-/// operator's end point, raising 35 -> 15 m stops 8 s late).
+/// sensorless residual 100-164 mm), and the cases of [`KNOWN_GAPS`].
 fn is_known_gap(name: &str) -> bool {
-    let hoisting = name.starts_with("hoist_while_travelling")
-        || name.starts_with("raise_while_travelling")
-        || name.starts_with("lower_65t");
-    name.contains("lc-20_target")
-        || (hoisting && name.contains("joystick"))
-        || name == "short_rope_80t_12m_lc+20_target_sensorless"
+    name.contains("lc-20_target") || KNOWN_GAPS.contains(&name)
 }
+
+/// Raising 35 -> 15 m in joystick mode: the feedback keeps the trolley creeping after the
+/// move (transfer 31.4 s against 23.1 s); lowering 15 -> 35 m with the load cell 20 %
+/// light leaves 52 mm (sensorless 121 mm); the short rope sensorless with the load cell
+/// 20 % heavy 101 mm; raising with it 20 % light, sensorless, 115 mm.
+const KNOWN_GAPS: [&str; 7] = [
+    "hoist_while_travelling_lc-20_joystick",
+    "hoist_while_travelling_lc-20_joystick_sensorless",
+    "raise_while_travelling_lc+0_joystick",
+    "raise_while_travelling_lc+20_joystick",
+    "raise_while_travelling_lc-20_joystick",
+    "raise_while_travelling_lc-20_joystick_sensorless",
+    "short_rope_80t_12m_lc+20_target_sensorless",
+];
 
 /// The ceilings a known gap must still respect: whatever the tuning, no case may leave
 /// more than 200 mm of sway (sensor) or 250 mm (sensorless), end more than 200 mm from

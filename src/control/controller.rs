@@ -489,7 +489,14 @@ impl Controller {
             .filter(|t| (lo_min..=lo_max).contains(t))
             .map(forecast_mode);
         let (far, duration) = match (inputs.hoist_target, inputs.hoist_speed, target_mode) {
-            (Some(t), Some(v), Some(tm)) if v.is_finite() && v > 1e-3 && (t - lo).abs() > 0.01 => {
+            // An announced hoist the rope does not follow yet is not forecast (the PLC may
+            // give the target seconds before the hoist starts).
+            (Some(t), Some(v), Some(tm))
+                if v.is_finite()
+                    && v > 1e-3
+                    && (t - lo).abs() > 0.01
+                    && rate.abs() > HOIST_RATE_DEADBAND =>
+            {
                 (Some(tm), (t - lo).abs() / v)
             }
             _ if rate.abs() > HOIST_RATE_DEADBAND => {

@@ -153,11 +153,13 @@ impl SwayForecast {
 /// Rounds of the mean-delay shift (each re-solves the impulse times from the new start).
 const SHIFT_ROUNDS: usize = 3;
 
-/// One scheduled impulse: a velocity change due when the swing's phase reaches `due`.
+/// One scheduled impulse: a velocity change due when the swing's phase reaches `due`,
+/// expected (by the forecast it was scheduled with) at time `expected` [s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Pending {
     due: f64,
     dv: f64,
+    expected: f64,
 }
 
 /// A fixed-capacity FIFO of pending impulses (one per cycle at most: no allocation after
@@ -201,10 +203,12 @@ impl Queue {
         }
     }
 
-    /// Removes every impulse at the front that is due by `phase`; returns their sum.
-    fn pop_due(&mut self, phase: f64) -> f64 {
+    /// Removes every impulse at the front that is due by `phase`; returns their sum and
+    /// the sum of dv (t_expected) over them.
+    fn pop_due(&mut self, phase: f64) -> (f64, f64) {
         let cap = self.items.len();
         let mut sum = 0.0;
+        let mut moment = 0.0;
         while self.len > 0 {
             let Some(front) = self.items.get(self.head).copied() else {
                 break;
@@ -213,10 +217,11 @@ impl Queue {
                 break;
             }
             sum += front.dv;
+            moment += front.dv * front.expected;
             self.head = (self.head + 1) % cap;
             self.len -= 1;
         }
-        sum
+        (sum, moment)
     }
 }
 
@@ -230,6 +235,15 @@ pub struct PhaseShaper {
     /// The swing's accumulated phase [rad], from the frequency of every cycle.
     phase: f64,
     delays: [f64; 3],
+    /// Time since the last clear [s] (the impulses' expected and actual times).
+    time: f64,
+    /// The operator's speed: the sum of every change so far [m/s].
+    speed: f64,
+    /// Lead of the shaped move over the operator's: sum over changes of dv t_change minus
+    /// sum over impulses of dv t_release (released ones at their actual time, pending ones
+    /// where the forecast put them) [m]. At rest it is how far the shaped move ends from
+    /// the operator's; with every mean delay D it is -D x speed.
+    lead: f64,
 }
 
 impl PhaseShaper {
@@ -250,6 +264,9 @@ impl PhaseShaper {
             queues: [Queue::new(n), Queue::new(n), Queue::new(n)],
             phase: 0.0,
             delays: [0.0; 3],
+            time: 0.0,
+            speed: 0.0,
+            lead: 0.0,
         }
     }
 
@@ -263,6 +280,15 @@ impl PhaseShaper {
         self.queues.iter_mut().for_each(Queue::clear);
         self.phase = 0.0;
         self.delays = [0.0; 3];
+        self.time = 0.0;
+        self.speed = 0.0;
+        self.lead = 0.0;
+    }
+
+    /// How far the shaped move is off the operator's move delayed by `mean_delay` [m]
+    /// (what the end position will be off by unless later changes make it up).
+    pub fn position_debt(&self, mean_delay: f64) -> f64 {
+        self.lead + mean_delay * self.speed
     }
 
     /// Whether impulses are still pending (the shaped move is not finished).
@@ -319,17 +345,44 @@ impl PhaseShaper {
             1.0
         };
         if dv != 0.0 {
-            self.schedule_change(dv, forecast, mean_delay);
+            self.schedule_change(dv, dt, forecast, mean_delay);
         }
         // Due by the middle of this cycle: applied over it.
         let now = self.phase + 0.5 * omega * dt;
-        let out: f64 = self.queues.iter_mut().map(|q| q.pop_due(now)).sum();
+        let released = self.time + 0.5 * dt;
+        let mut out = 0.0;
+        for q in &mut self.queues {
+            let (sum, moment) = q.pop_due(now);
+            out += sum;
+            // Released now rather than when the forecast expected it.
+            self.lead -= sum * released - moment;
+        }
         self.phase += omega * dt;
+        self.time += dt;
+        if !self.pending() && self.speed.abs() < 1e-9 {
+            // At rest with nothing to come: the move is over, what is left is its end.
+            self.speed = 0.0;
+            self.lead = 0.0;
+            self.time = 0.0;
+        }
         out / dt
     }
 
-    fn schedule_change(&mut self, dv: f64, forecast: &SwayForecast, mean_delay: f64) {
+    fn schedule_change(&mut self, dv: f64, dt: f64, forecast: &SwayForecast, mean_delay: f64) {
         let imp = self.impulses;
+        // A change toward rest pays back its share of the position debt (the forecast the
+        // earlier impulses were timed by may have been wrong: a hoist that starts late):
+        // its mean delay is moved by -debt / speed, so that the debt falls in proportion
+        // to the speed and is zero when the operator's speed is.
+        let v = self.speed;
+        let slowing = v != 0.0 && (v + dv) * v >= 0.0 && (v + dv).abs() < v.abs();
+        let mean_delay = if slowing && mean_delay > 0.0 {
+            let shift = (-self.position_debt(mean_delay) / v).clamp(-mean_delay, mean_delay);
+            mean_delay + shift
+        } else {
+            mean_delay
+        };
+        self.speed += dv;
         let mut shift = 0.0;
         let mut times = [0.0; 3];
         for _ in 0..SHIFT_ROUNDS {
@@ -357,10 +410,15 @@ impl PhaseShaper {
             .take(imp.count)
         {
             *t = shift + forecast.time_for_phase(shift, phase);
+            // Released in the first cycle whose middle the due phase has passed (see
+            // `step`): expected there, so that only the forecast's error counts as debt.
+            let released = ((*t / dt - 0.5).ceil().max(0.0) + 0.5) * dt;
             q.push(Pending {
                 due: start + phase,
                 dv: dv * a,
+                expected: self.time + released,
             });
+            self.lead -= dv * a * (released - 0.5 * dt);
         }
         self.delays = times;
     }
@@ -425,6 +483,19 @@ pub(super) mod tests {
         period: &dyn Fn(f64) -> f64,
         hold_mean: bool,
     ) -> MoveResult {
+        let end = mode_at(period(19.33));
+        shaped_move_forecast(kind, period, hold_mean, &|t, mode| {
+            SwayForecast::ramp(mode, &end, 19.33 - t)
+        })
+    }
+
+    /// [`shaped_move`] with the forecast `forecast(t, mode now)` the shaper is given.
+    pub(crate) fn shaped_move_forecast(
+        kind: ShaperKind,
+        period: &dyn Fn(f64) -> f64,
+        hold_mean: bool,
+        forecast: &dyn Fn(f64, &ModeParams) -> SwayForecast,
+    ) -> MoveResult {
         let dt = 0.01;
         let mut sh = PhaseShaper::new(kind, 20.0, dt);
         let slowest = mode_at(period(0.0).max(period(19.33))).omega;
@@ -455,7 +526,7 @@ pub(super) mod tests {
                 raw.remode(&o, &mode);
             }
             last = Some(mode);
-            let forecast = SwayForecast::ramp(&mode, &mode_at(period(19.33)), 19.33 - t);
+            let forecast = forecast(t, &mode);
             let shaped = sh.step(a * dt, dt, mode.omega, &forecast, mean);
             let classic = cl.step([x, v, a], dt, mode.omega, 0.0);
             a1.step(&mode, shaped, dt);
@@ -530,6 +601,40 @@ pub(super) mod tests {
                 );
                 assert!(
                     r.position_error.abs() < 0.1 && r.speed_error.abs() < 1e-9,
+                    "{kind:?} lowering={lowering}: {} m, {} m/s",
+                    r.position_error,
+                    r.speed_error
+                );
+            }
+        }
+    }
+
+    /// The hoist starts 2 s after the move (the PLC announced it with the move): until the
+    /// rope moves the forecast says the period stays, so the impulses of the first changes
+    /// are timed by a wrong forecast. The changes toward rest pay back the position debt,
+    /// so the shaped move still ends where the operator's does.
+    #[test]
+    fn a_late_hoist_is_made_up_by_the_deceleration() {
+        for kind in [ShaperKind::Zv, ShaperKind::UmZv, ShaperKind::Zvd] {
+            for lowering in [true, false] {
+                let (p0, p1) = if lowering { (7.6, 11.8) } else { (11.8, 7.6) };
+                let (start, end) = (2.0, 16.0);
+                let period =
+                    move |t: f64| p0 + (p1 - p0) * ((t - start) / (end - start)).clamp(0.0, 1.0);
+                let last = mode_at(p1);
+                let r = shaped_move_forecast(kind, &period, true, &|t, mode| {
+                    if t < start {
+                        SwayForecast::constant(mode)
+                    } else {
+                        SwayForecast::ramp(mode, &last, end - t)
+                    }
+                });
+                eprintln!(
+                    "{kind:?} lowering={lowering}: end {:+.4} m, residual {:.4}",
+                    r.position_error, r.follow
+                );
+                assert!(
+                    r.position_error.abs() < 0.01 && r.speed_error.abs() < 1e-9,
                     "{kind:?} lowering={lowering}: {} m, {} m/s",
                     r.position_error,
                     r.speed_error
