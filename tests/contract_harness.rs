@@ -372,7 +372,9 @@ fn positioning_signals_reach_the_controller_and_nan_means_none() {
 /// The standard 40 m move (50 t, 25 m of rope; `config/scenarios/grid_50t_25m.toml` with a
 /// 10 s pause first): residual sway (max |payload - trolley| from 5 s to 30 s after the
 /// trolley stops) with the daemon ACTIVE is >= 80% below the same move in bypass, the
-/// daemon driving the trolley through the simulated PLC's contract the whole move.
+/// daemon driving the trolley through the simulated PLC's contract the whole move; and the
+/// move meets the tender goal: residual <= 50 mm and transfer <= the rigid-body minimum
+/// (19.33 s) + 0.5 T (T the Eq. 47 period at the stop).
 #[test]
 fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
     let path = concat!(
@@ -420,7 +422,12 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
         (compute(&samples, &spec), samples, daemon)
     };
     let (b, _, _) = run(0);
-    let (c, samples, daemon) = run(ENABLE);
+    let (mut c, samples, daemon) = run(ENABLE);
+    let params = scenario.crane.params().unwrap();
+    c.period_at_stop = antisway::model::Frequencies::from_omega_sq(
+        antisway::model::elastic_omega_sq(&params, 25.0, 50e3),
+    )
+    .period;
     let moving = samples
         .iter()
         .zip(&daemon)
@@ -453,4 +460,18 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
         c.residual_sway,
         b.residual_sway
     );
+    eprintln!(
+        "daemon ACTIVE transfer {:.2} s, bound {:.2} s (19.33 s + 0.5 x {:.2} s)",
+        c.transfer_time,
+        c.transfer_bound(),
+        c.period_at_stop
+    );
+    assert!(c.moved && c.residual_sway <= 0.05, "{c:?}");
+    assert!(
+        c.transfer_time <= c.transfer_bound(),
+        "transfer {:.2} s > {:.2} s",
+        c.transfer_time,
+        c.transfer_bound()
+    );
+    assert!(c.meets_goal(0.05));
 }

@@ -97,6 +97,9 @@ fn judge(s: &Scenario, r: &Run) -> Outcome {
     if !m.window_complete {
         failed.push("residual window cut by the run end".to_string());
     }
+    if !m.moved {
+        failed.push("the trolley never moved".to_string());
+    }
     let band = if s.sensor.present {
         BAND
     } else {

@@ -74,14 +74,18 @@ pub struct Score {
     pub operator_move_time: f64,
     /// Eq. 47 sway period at the stop (true mass, cable length then) [s].
     pub period_at_stop: f64,
+    /// False when the operator moved (operator_move_time > 0) but the trolley never
+    /// reached the stop speed: nothing was transferred, so nothing can meet the goal.
+    pub moved: bool,
 }
 
 impl Score {
     /// The quay-crane tender goal of issue 3: residual sway (5 s .. 30 s after the stop)
     /// within `band` and a transfer no more than half a sway period above the operator's
     /// own (rigid-body minimum) move time.
+    /// A trolley that never moved although the operator asked for a move meets nothing.
     pub fn meets_goal(&self, band: f64) -> bool {
-        self.residual_sway <= band && self.transfer_time <= self.transfer_bound()
+        self.moved && self.residual_sway <= band && self.transfer_time <= self.transfer_bound()
     }
 
     /// The longest transfer the goal allows [s]: the operator's own (rigid-body minimum)
@@ -192,6 +196,7 @@ pub fn compute(samples: &[Sample], spec: &ScoreSpec) -> Score {
         window_complete: end >= reference_time + 30.0,
         operator_move_time: spec.operator_move_time,
         period_at_stop: f64::NAN,
+        moved: spec.operator_move_time <= 0.0 || last_fast.is_some(),
     }
 }
 
@@ -268,5 +273,30 @@ mod tests {
         let st = m.settle_time.unwrap();
         assert!(st > 46.0 && st < 50.1, "{st}");
         assert!(m.window_complete);
+    }
+
+    #[test]
+    fn a_trolley_that_never_moved_does_not_meet_the_goal() {
+        // The operator's move takes 9 s; the trolley stays put, no sway at all.
+        let s: Vec<Sample> = (0..7000)
+            .map(|k| sample(f64::from(k) * 0.01, 0.0, 0.0))
+            .collect();
+        let mut spec = ScoreSpec {
+            move_start: 1.0,
+            gust_end: None,
+            stop_speed: 0.05,
+            settle_band: 0.05,
+            operator_move_time: 9.0,
+        };
+        let mut m = compute(&s, &spec);
+        m.period_at_stop = 10.0;
+        assert!(!m.moved);
+        assert_eq!(m.transfer_time, 0.0);
+        assert!(!m.meets_goal(0.05));
+        // No operator move (a gust at rest): standing still is right.
+        spec.operator_move_time = 0.0;
+        let mut m = compute(&s, &spec);
+        m.period_at_stop = 10.0;
+        assert!(m.moved && m.meets_goal(0.05));
     }
 }
