@@ -253,26 +253,34 @@ const KNOWN_GAPS: [&str; 7] = [
     "short_rope_80t_12m_lc+20_target_sensorless",
 ];
 
-/// The ceilings a known gap must still respect: whatever the tuning, no case may leave
-/// more than 200 mm of sway (sensor) or 250 mm (sensorless), end more than 200 mm from
-/// where it should, or overshoot the target by more than 250 mm.
+/// The ceilings a known gap must still respect, a little above the worst measured (see
+/// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 180 mm
+/// (sensorless; measured 52 / 164 mm), end more than 50 mm from where it should (the goal:
+/// every known gap meets it), overshoot the target by more than 110 mm (96 mm) or run more
+/// than 8.5 s over the transfer bound (8.24 s).
 fn gap_violations(o: &Outcome) -> Option<String> {
     let limit = if o.name.contains("sensorless") {
-        0.25
+        0.18
     } else {
-        0.2
+        0.06
     };
     let mut v = Vec::new();
     if o.residual > limit {
         v.push(format!("residual {:.0} mm", o.residual * 1e3));
     }
-    if o.end_error.abs() > 0.2 {
+    if o.end_error.abs() > 0.05 {
         v.push(format!("end {:.0} mm", o.end_error * 1e3));
     }
-    if o.overshoot.is_some_and(|x| x > 0.25) {
+    if o.overshoot.is_some_and(|x| x > 0.11) {
         v.push(format!(
             "overshoot {:.0} mm",
             o.overshoot.unwrap_or(0.0) * 1e3
+        ));
+    }
+    if o.transfer - o.bound > 8.5 {
+        v.push(format!(
+            "transfer {:.2} s over the bound",
+            o.transfer - o.bound
         ));
     }
     (!v.is_empty()).then(|| v.join(", "))
