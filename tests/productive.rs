@@ -233,8 +233,9 @@ fn check(title: &str, cases: &[Scenario]) {
 }
 
 /// The cases the shipped default does not bring within the goal yet (measured, see
-/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-96 mm;
-/// sensorless residual 100-164 mm), and the cases of [`KNOWN_GAPS`].
+/// docs/tuning.md): target mode with a load cell reading 20 % light (overshoot 53-76 mm
+/// raising and on the short rope; sensorless residual 100-165 mm), and the cases of
+/// [`KNOWN_GAPS`].
 fn is_known_gap(name: &str) -> bool {
     name.contains("lc-20_target") || KNOWN_GAPS.contains(&name)
 }
@@ -256,7 +257,7 @@ const KNOWN_GAPS: [&str; 7] = [
 /// The ceilings a known gap must still respect, a little above the worst measured (see
 /// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 180 mm
 /// (sensorless; measured 52 / 164 mm), end more than 50 mm from where it should (the goal:
-/// every known gap meets it), overshoot the target by more than 110 mm (96 mm) or run more
+/// every known gap meets it), overshoot the target by more than 85 mm (76 mm) or run more
 /// than 8.5 s over the transfer bound (8.24 s).
 fn gap_violations(o: &Outcome) -> Option<String> {
     let limit = if o.name.contains("sensorless") {
@@ -271,7 +272,7 @@ fn gap_violations(o: &Outcome) -> Option<String> {
     if o.end_error.abs() > 0.05 {
         v.push(format!("end {:.0} mm", o.end_error * 1e3));
     }
-    if o.overshoot.is_some_and(|x| x > 0.11) {
+    if o.overshoot.is_some_and(|x| x > 0.085) {
         v.push(format!(
             "overshoot {:.0} mm",
             o.overshoot.unwrap_or(0.0) * 1e3

@@ -422,8 +422,12 @@ mod tests {
 
     #[test]
     fn bad_weights_name_the_key() {
-        let cases: [(Spoil, &str); 7] = [
+        let cases: [(Spoil, &str); 8] = [
             (|w| w.q_position = 0.0, "controller.lqr.q_position"),
+            (
+                |w| w.q_position_positioning = f64::NAN,
+                "controller.lqr.q_position_positioning",
+            ),
             (|w| w.q_velocity = f64::NAN, "controller.lqr.q_velocity"),
             (|w| w.q_sway = -1.0, "controller.lqr.q_sway"),
             (

@@ -101,6 +101,9 @@ impl Default for PositioningSettings {
 pub struct LqrWeights {
     /// Weight on the position error x - x_ref [1/m^2].
     pub q_position: f64,
+    /// Weight on the position error while positioning mode runs a plan [1/m^2]: stiffer,
+    /// so that the feedback takes out a model error without running past the target.
+    pub q_position_positioning: f64,
     /// Weight on the velocity error v - v_ref [s^2/m^2].
     pub q_velocity: f64,
     /// Weight on the sway error e/b, multiplied by w^2 in Q (potential-energy form).
@@ -121,6 +124,7 @@ impl Default for LqrWeights {
     fn default() -> Self {
         Self {
             q_position: 1.0,
+            q_position_positioning: 1.0,
             q_velocity: 0.1,
             q_sway: 10.0,
             q_sway_rate: 10.0,
@@ -136,6 +140,10 @@ impl LqrWeights {
     /// The error names the key, e.g. `controller.lqr.q_position`.
     pub fn validate(&self) -> Result<(), SettingError> {
         positive("controller.lqr.q_position", self.q_position)?;
+        positive(
+            "controller.lqr.q_position_positioning",
+            self.q_position_positioning,
+        )?;
         positive("controller.lqr.q_velocity", self.q_velocity)?;
         positive("controller.lqr.q_sway", self.q_sway)?;
         positive("controller.lqr.q_sway_rate", self.q_sway_rate)?;
@@ -390,6 +398,7 @@ impl Default for ControllerSettings {
             // residue within the 5 s window.
             lqr: LqrWeights {
                 q_position: 0.3,
+                q_position_positioning: 3.0,
                 q_sway: 20.0,
                 ..LqrWeights::default()
             },

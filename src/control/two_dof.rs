@@ -31,7 +31,7 @@ use super::modal::{ModeParams, Oscillator};
 use super::modal_observer::ModalObserver;
 use super::phase_shaper::{PhaseShaper, SwayForecast};
 use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings};
-use super::settings::{ControllerSettings, FeedbackLaw, SettingError};
+use super::settings::{ControllerSettings, FeedbackLaw, LqrWeights, SettingError};
 use super::ssc::{correction, OperatorMotion, Tracking, REST_DEMAND_DEADBAND};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
@@ -194,8 +194,10 @@ pub struct TwoDof {
     /// [e, e', e''] for the SSC law.
     errors: DelayLine<3>,
     started: bool,
-    /// The LQR gain table (`lqr` law only).
+    /// The LQR gain table (`lqr` law only), and the one with the positioning weight on
+    /// the position error (while a plan runs).
     lqr: Option<GainTable>,
+    lqr_positioning: Option<GainTable>,
     planner: Planner,
     plan: Option<RunningPlan>,
     /// The target and hoist target the running (or refused) plan was made for.
@@ -212,10 +214,17 @@ impl TwoDof {
         cycle_period: f64,
     ) -> Result<Self, LawError> {
         let s = settings;
-        let lqr = if s.feedback_law == FeedbackLaw::Lqr {
-            Some(GainTable::new(s.lqr)?)
+        let (lqr, lqr_positioning) = if s.feedback_law == FeedbackLaw::Lqr {
+            let positioning = LqrWeights {
+                q_position: s.lqr.q_position_positioning,
+                ..s.lqr
+            };
+            (
+                Some(GainTable::new(s.lqr)?),
+                Some(GainTable::new(positioning)?),
+            )
         } else {
-            None
+            (None, None)
         };
         let planner = Planner::new(
             PlannerSettings {
@@ -234,6 +243,7 @@ impl TwoDof {
         .map_err(LawError::Planner)?;
         Ok(Self {
             lqr,
+            lqr_positioning,
             planner,
             plan: None,
             planned_for: None,
@@ -362,10 +372,12 @@ impl TwoDof {
                     e / b,
                     e_rate / b,
                 ];
-                let a = self
-                    .lqr
-                    .as_ref()
-                    .map_or(0.0, |t| t.feedback(mode.omega, &xi));
+                let table = if self.plan.is_some() {
+                    self.lqr_positioning.as_ref()
+                } else {
+                    self.lqr.as_ref()
+                };
+                let a = table.map_or(0.0, |t| t.feedback(mode.omega, &xi));
                 (a, 0.0, self.reference.x - i.x)
             }
             FeedbackLaw::None | FeedbackLaw::Lqr => {
