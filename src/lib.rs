@@ -6,11 +6,13 @@
 //! may import what are in docs/architecture.md, checked by `tests/layering.rs`.
 #![forbid(unsafe_code)]
 
+pub mod calibrate;
 pub mod control;
 pub mod daemon;
 pub mod model;
 pub mod plc;
 pub mod plot;
+pub mod recorder;
 pub mod settings;
 pub mod sim;
 pub mod study;

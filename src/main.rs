@@ -23,6 +23,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Simulated PLC + daemon on loopback: a container move in bypass, then with anti-sway.
     Demo(cli::demo::DemoArgs),
+    /// Fit the crane's sway model (k, J, rope-length offset) to recorded free sways.
+    Calibrate(cli::calibrate::CalibrateArgs),
     /// Validate the settings and print the effective values (exit 2 with the key named).
     CheckConfig(cli::check_config::CheckConfigArgs),
     /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Freq(args) => cli::freq::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::CheckConfig(args) => cli::check_config::run(args),
+        Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),

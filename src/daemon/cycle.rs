@@ -12,6 +12,7 @@ use tokio::time::MissedTickBehavior;
 use super::core::CycleCore;
 use super::link::PlcLink;
 use super::publish::{CycleOutcome, LinkState, Publisher};
+use super::recording::FlightRecorder;
 use super::stats::CycleStats;
 
 /// What the loop hands back when it stops.
@@ -30,6 +31,7 @@ pub async fn run<L, S>(
     mut publisher: Publisher,
     period: std::time::Duration,
     epoch: Instant,
+    recorder: Option<&FlightRecorder>,
     stop: S,
 ) -> LoopSummary
 where
@@ -59,7 +61,11 @@ where
         let read = read
             .map(|inputs| (inputs, secs(tick.into_std())))
             .map_err(|e| e.fault());
-        let report = core.step(read, secs(Instant::now()));
+        let now = secs(Instant::now());
+        let report = core.step(read, now);
+        if let Some(r) = recorder {
+            r.cycle(now, &report);
+        }
 
         // write (also in FAULT: the status word tells the PLC to bypass)
         let write = link.write(&report.outputs).await;

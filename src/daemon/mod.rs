@@ -9,6 +9,7 @@ pub mod cycle;
 pub mod fault;
 pub mod link;
 pub mod publish;
+pub mod recording;
 pub mod service;
 pub mod shutdown;
 pub mod stats;

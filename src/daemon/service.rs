@@ -17,6 +17,7 @@ use super::core::CycleCore;
 use super::cycle;
 use super::link::{session_settings, PlcLink};
 use super::publish::{daemon_metrics, PublishContext, Publisher, Snapshot};
+use super::recording::FlightRecorder;
 use super::shutdown;
 use super::stats::CycleStats;
 
@@ -112,9 +113,25 @@ where
         snapshot: opts.snapshot,
         record: opts.record,
     };
+    let recorder = match FlightRecorder::start(settings) {
+        Ok(r) => r,
+        Err(e) => {
+            tracing::warn!(error = %e, "flight recorder not started; running without it");
+            None
+        }
+    };
     let epoch = Instant::now();
     let publisher = Publisher::new(ctx, session.reconnects());
-    let summary = cycle::run(&mut session, &mut core, publisher, period, epoch, stop).await;
+    let summary = cycle::run(
+        &mut session,
+        &mut core,
+        publisher,
+        period,
+        epoch,
+        recorder.as_ref().map(|(r, _)| r),
+        stop,
+    )
+    .await;
     let wall = epoch.elapsed();
 
     if let Err(e) = opts.notifier.stopping() {
@@ -142,6 +159,9 @@ where
         }
     };
     session.disconnect().await;
+    if let Some((_, thread)) = recorder {
+        thread.stop();
+    }
     let _ = http_stop_tx.send(());
     if let Err(e) = http.wait().await {
         tracing::warn!(error = %e, "telemetry server stopped with an error");

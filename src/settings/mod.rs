@@ -23,7 +23,7 @@ use crate::model::CraneParams;
 
 pub use crate::sim::{SimConfig, SimSettings};
 pub use error::{Issues, SettingIssue, SettingsError};
-pub use sections::{CycleSettings, LogFormat, PlcSettings, TelemetrySettings};
+pub use sections::{CycleSettings, LogFormat, PlcSettings, RecorderSettings, TelemetrySettings};
 
 /// Prefix of the environment overrides.
 pub const ENV_PREFIX: &str = "ANTISWAY";
@@ -48,6 +48,8 @@ pub struct Settings {
     pub telemetry: TelemetrySettings,
     /// `[sim]`: the simulated PLC.
     pub sim: SimSettings,
+    /// `[recorder]`: the flight recorder.
+    pub recorder: RecorderSettings,
 }
 
 impl Settings {
@@ -63,6 +65,7 @@ impl Settings {
         self.plc.check(&mut issues);
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
+        self.recorder.check(&mut issues);
         match self.sim.validate() {
             Err(crate::sim::SimError::Setting { key, message }) => issues.push(key, message),
             Err(e) => issues.push("sim", e.to_string()),

@@ -203,3 +203,48 @@ impl TelemetrySettings {
         );
     }
 }
+
+/// `[recorder]`: the flight recorder (every cycle in a ring, written on FAULT, SIGUSR1, or
+/// continuously; docs/commissioning.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecorderSettings {
+    /// Crane time the ring holds [s]; 0 turns the recorder off.
+    pub seconds: f64,
+    /// Directory for the recording files (created if missing).
+    pub dir: String,
+    /// Write every cycle to rotating files as well (for commissioning: `antisway calibrate`).
+    pub continuous: bool,
+    /// Size of one continuous file before the next one is started [MB].
+    pub file_max_mb: f64,
+    /// Continuous files kept; the oldest is deleted beyond this.
+    pub max_files: u32,
+}
+
+impl Default for RecorderSettings {
+    fn default() -> Self {
+        Self {
+            seconds: 120.0,
+            dir: "/var/lib/antisway/recordings".into(),
+            continuous: false,
+            file_max_mb: 16.0,
+            max_files: 16,
+        }
+    }
+}
+
+impl RecorderSettings {
+    pub(crate) fn check(&self, issues: &mut Issues) {
+        issues.range("recorder.seconds", self.seconds, 0.0, 3600.0);
+        if self.dir.trim().is_empty() {
+            issues.push("recorder.dir", "must name a directory");
+        }
+        issues.range("recorder.file_max_mb", self.file_max_mb, 0.1, 4096.0);
+        issues.range(
+            "recorder.max_files",
+            f64::from(self.max_files),
+            1.0,
+            10_000.0,
+        );
+    }
+}

@@ -37,7 +37,10 @@ pub struct Harness {
     core: CycleCore,
     plc: SimulatedPlc,
     image: RegisterImage,
+    /// The daemon's read/write plan.
     plan: Plan,
+    /// The PLC's own plan (the same unless built by [`Harness::with_plc_map`]).
+    plc_plan: Plan,
     /// Daemon cycle period [s of crane time].
     period: f64,
     /// Cycles run so far.
@@ -61,10 +64,21 @@ impl Harness {
 
     /// As [`Harness::new`], with this scenario (its `[sim]` overrides already applied).
     pub fn with_scenario(settings: &Settings, scenario: &Scenario) -> Result<Self, HarnessError> {
-        let map = &settings.plc.map;
-        let plc = SimulatedPlc::new(scenario, map, &settings.sim)?;
-        let mut plc = plc;
-        let plan = Plan::new(map).map_err(SimError::from)?;
+        Self::with_plc_map(settings, scenario, &settings.plc.map)
+    }
+
+    /// As [`Harness::with_scenario`], but the PLC encodes its registers with `plc_map`
+    /// while the daemon decodes them with its own `settings.plc.map`: how a daemon whose
+    /// map corrects an offset (a rope-length encoder calibrated by `antisway calibrate`)
+    /// sees a PLC that sends the raw reading. The two maps must place the same registers.
+    pub fn with_plc_map(
+        settings: &Settings,
+        scenario: &Scenario,
+        plc_map: &crate::plc::RegisterMap,
+    ) -> Result<Self, HarnessError> {
+        let mut plc = SimulatedPlc::new(scenario, plc_map, &settings.sim)?;
+        let plc_plan = Plan::new(plc_map).map_err(SimError::from)?;
+        let plan = Plan::new(&settings.plc.map).map_err(SimError::from)?;
         let mut image = plc.new_image();
         // The PLC scans once at power-on, before any client can read (as the server does).
         plc.scan(&mut image);
@@ -73,6 +87,7 @@ impl Harness {
             plc,
             image,
             plan,
+            plc_plan,
             period: settings.cycle.period_ms / 1000.0,
             cycles: 0,
             forced: Vec::new(),
@@ -208,26 +223,24 @@ impl Harness {
         if self.forced.is_empty() {
             return;
         }
-        if let Ok(mut inputs) = self.decode() {
+        if let Ok(mut inputs) = self.decode_with(&self.plc_plan) {
             for &(s, v) in &self.forced {
                 inputs.set(s, v);
             }
             // A value the map's type cannot carry is simply not written (as on a real PLC,
             // the register keeps its last value).
-            let _ = self.plan.encode_inputs_into(&inputs, &mut self.image);
+            let _ = self.plc_plan.encode_inputs_into(&inputs, &mut self.image);
         }
     }
 
     fn decode(&self) -> Result<PlcInputs, DaemonFault> {
-        let blocks: Option<Vec<Block>> = self
-            .plan
-            .reads()
-            .iter()
-            .map(|r| self.image.read(r))
-            .collect();
+        self.decode_with(&self.plan)
+    }
+
+    fn decode_with(&self, plan: &Plan) -> Result<PlcInputs, DaemonFault> {
+        let blocks: Option<Vec<Block>> = plan.reads().iter().map(|r| self.image.read(r)).collect();
         let blocks = blocks.ok_or(DaemonFault::PlcException)?;
-        self.plan
-            .decode_inputs(&blocks)
+        plan.decode_inputs(&blocks)
             .map_err(|_| DaemonFault::PlcProtocol)
     }
 

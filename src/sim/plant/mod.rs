@@ -118,6 +118,8 @@ pub struct Plant {
     sensor: SwaySensor,
     load_cell: LoadCell,
     gust: Option<Gust>,
+    /// `hoist.length_encoder_offset` [m].
+    encoder_offset: f64,
 }
 
 impl Plant {
@@ -158,6 +160,7 @@ impl Plant {
                 scenario.payload.mass,
             ),
             gust: scenario.gust.as_ref().map(Gust::from),
+            encoder_offset: scenario.hoist.length_encoder_offset,
         };
         plant.apply_operator_events();
         Ok(plant)
@@ -205,14 +208,14 @@ impl Plant {
             time: self.time,
             trolley_position: self.trolley.position,
             trolley_velocity: self.trolley.velocity,
-            cable_length: self.hoist.length,
+            cable_length: self.hoist.length + self.encoder_offset,
             mass: self.load_cell.reading(),
             sway_angle: self.sensor.reading(),
             operator_acceleration: if target.is_some() { 0.0 } else { demand },
             fallback_acceleration: demand,
             positioning: target.is_some(),
             target_position: target.map(|d| self.initial_position + d),
-            hoist_target: hoist.map(|h| h.target),
+            hoist_target: hoist.map(|h| h.target + self.encoder_offset),
             hoist_speed: hoist.map(|h| h.speed),
         }
     }

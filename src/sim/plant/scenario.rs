@@ -118,6 +118,10 @@ pub struct HoistSection {
     /// Hoist acceleration limit [m/s^2] (speed ramps, smooth stop at the target).
     #[serde(default = "default_hoist_acceleration")]
     pub max_acceleration: f64,
+    /// What the rope-length encoder reads above the true unstretched length [m] (the
+    /// PLC's cable length and hoist target carry it; the physics does not). Default 0.
+    #[serde(default)]
+    pub length_encoder_offset: f64,
 }
 
 fn default_hoist_speed() -> f64 {
@@ -408,6 +412,10 @@ impl Scenario {
         }
         positive("hoist.max_speed", self.hoist.max_speed)?;
         positive("hoist.max_acceleration", self.hoist.max_acceleration)?;
+        finite(
+            "hoist.length_encoder_offset",
+            self.hoist.length_encoder_offset,
+        )?;
         finite("trolley.initial_position", self.trolley.initial_position)?;
         positive("trolley.max_acceleration", self.trolley.max_acceleration)?;
         positive("trolley.max_speed", self.trolley.max_speed)?;

@@ -1,0 +1,15 @@
+//! Commissioning: fit the crane's sway model (rope stiffness, payload inertia, rope-length
+//! encoder offset) to free sways recorded on the crane itself (`antisway calibrate`), and
+//! time free sways online (the daemon's model check).
+//!
+//! Pure: recordings in, numbers out. Reading files is `recorder::csv`; printing is the CLI's.
+
+pub mod fit;
+pub mod period;
+pub mod segments;
+pub mod session;
+
+pub use fit::{fit, predicted_period, Fit, FitError, PeriodPoint};
+pub use period::{measure, FreeSway, PeriodError, PeriodOptions};
+pub use segments::{free_sway_segments, Segment, SegmentRules};
+pub use session::{calibrate, Calibration, CalibrationError, MeasuredSegment};

@@ -1,0 +1,418 @@
+//! The daemon's flight recorder: the cycle pushes one [`Record`] per cycle into a ring
+//! (never waiting: `try_lock`, a record lost to contention is counted), and a writer thread
+//! turns the ring into CSV files — on a FAULT episode's start, on request (SIGUSR1), and
+//! continuously into rotating files. File I/O never happens on the cycle's thread.
+
+use std::fs;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use crate::plc::ControlWord;
+use crate::recorder::{csv, Record, Ring};
+use crate::settings::{RecorderSettings, Settings};
+
+use super::core::CycleReport;
+use super::supervisor::Transition;
+
+/// The record of one cycle at `now` [s since the daemon started].
+pub fn record_of(now: f64, report: &CycleReport) -> Record {
+    let mut r = Record {
+        time: now,
+        mode: report.mode,
+        status: report.outputs.status_word.0,
+        command: report.outputs.acceleration_command,
+        ..Record::default()
+    };
+    if let Some(i) = &report.inputs {
+        r.trolley_position = i.trolley_position;
+        r.trolley_velocity = i.trolley_velocity;
+        r.cable_length = i.cable_length;
+        r.mass = i.mass;
+        r.sway_measured = i.sway_angle.unwrap_or(f64::NAN);
+        r.operator_acceleration = i.operator_acceleration;
+        r.target_position = i.target_position.unwrap_or(f64::NAN);
+        r.hoist_target = i.hoist_target.unwrap_or(f64::NAN);
+        let mut w = 0;
+        if i.enable {
+            w |= ControlWord::ENABLE;
+        }
+        if i.shadow {
+            w |= ControlWord::SHADOW;
+        }
+        if i.positioning {
+            w |= ControlWord::POSITIONING;
+        }
+        r.control_word = w;
+    }
+    if let Some(c) = &report.controller {
+        r.sway_used = c.sway_angle;
+        r.frequency_hz = c.frequency_hz;
+        r.model_mass = c.filtered_mass;
+    }
+    r
+}
+
+/// Why a file is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DumpReason {
+    /// A FAULT episode started (the label of its reason).
+    Fault(&'static str),
+    /// An operator asked (SIGUSR1).
+    Requested,
+}
+
+impl DumpReason {
+    fn tag(self) -> String {
+        match self {
+            DumpReason::Fault(label) => format!("fault-{label}"),
+            DumpReason::Requested => "requested".into(),
+        }
+    }
+}
+
+enum Command {
+    Dump(DumpReason),
+    Stop,
+}
+
+/// Counters of the recorder (exported as metrics by the publisher).
+#[derive(Debug, Default)]
+pub struct RecorderCounters {
+    /// Records lost because the writer held the ring at that instant.
+    pub dropped: AtomicU64,
+    /// Files written (dumps and continuous files).
+    pub files: AtomicU64,
+    /// Failed writes (directory missing and not creatable, disk full, ...).
+    pub errors: AtomicU64,
+    /// Dump requests lost because the writer was busy with four others.
+    pub requests_dropped: AtomicU64,
+}
+
+struct Shared {
+    ring: Mutex<Ring>,
+    counters: RecorderCounters,
+}
+
+/// The cycle's handle: cheap to clone, never blocks.
+#[derive(Clone)]
+pub struct FlightRecorder {
+    shared: Arc<Shared>,
+    tx: SyncSender<Command>,
+    /// Crane seconds per clock second (`cycle.time_scale`): records carry crane time.
+    time_scale: f64,
+}
+
+impl std::fmt::Debug for FlightRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FlightRecorder").finish_non_exhaustive()
+    }
+}
+
+/// The writer thread; joining it flushes the continuous file.
+pub struct RecorderThread {
+    handle: Option<std::thread::JoinHandle<()>>,
+    tx: SyncSender<Command>,
+}
+
+impl RecorderThread {
+    /// Stops the writer after it has written what it holds.
+    pub fn stop(mut self) {
+        let _ = self.tx.send(Command::Stop);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+impl FlightRecorder {
+    /// The recorder of `settings` (None when `recorder.seconds` is 0) and its writer thread.
+    pub fn start(settings: &Settings) -> io::Result<Option<(FlightRecorder, RecorderThread)>> {
+        let rs = settings.recorder.clone();
+        let period_s = settings.cycle.period_ms / 1000.0 * settings.cycle.time_scale;
+        if rs.seconds <= 0.0 {
+            return Ok(None);
+        }
+        let capacity = (rs.seconds / period_s).ceil().max(1.0) as usize;
+        let shared = Arc::new(Shared {
+            ring: Mutex::new(Ring::new(capacity)),
+            counters: RecorderCounters::default(),
+        });
+        let (tx, rx) = mpsc::sync_channel(4);
+        let comment = header_comment(settings);
+        let writer = Writer {
+            shared: shared.clone(),
+            settings: rs,
+            comment,
+            buffer: Vec::with_capacity(capacity),
+            continuous: None,
+            last_pushed: 0,
+        };
+        let handle = std::thread::Builder::new()
+            .name("antisway-recorder".into())
+            .spawn(move || writer.run(rx))?;
+        Ok(Some((
+            FlightRecorder {
+                shared,
+                tx: tx.clone(),
+                time_scale: settings.cycle.time_scale,
+            },
+            RecorderThread {
+                handle: Some(handle),
+                tx,
+            },
+        )))
+    }
+
+    /// Records one cycle. Never waits: if the writer is copying the ring at this instant,
+    /// the record is dropped and counted.
+    pub fn push(&self, record: Record) {
+        match self.shared.ring.try_lock() {
+            Ok(mut ring) => ring.push(record),
+            Err(_) => {
+                self.shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Records the cycle of `report` (`now`: clock seconds since the daemon started) and
+    /// asks for a dump when it starts a FAULT episode.
+    pub fn cycle(&self, now: f64, report: &CycleReport) {
+        self.push(record_of(now * self.time_scale, report));
+        if let Some(Transition::Faulted {
+            reason,
+            previous: None,
+        }) = report.transition
+        {
+            self.request(DumpReason::Fault(reason.label()));
+        }
+    }
+
+    /// Asks the writer for a file of the ring (non-blocking; counted when the writer is
+    /// already four requests behind).
+    pub fn request(&self, reason: DumpReason) {
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) =
+            self.tx.try_send(Command::Dump(reason))
+        {
+            self.shared
+                .counters
+                .requests_dropped
+                .fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    pub fn counters(&self) -> &RecorderCounters {
+        &self.shared.counters
+    }
+
+    /// Records held and the ring's capacity.
+    pub fn fill(&self) -> (usize, usize) {
+        match self.shared.ring.lock() {
+            Ok(r) => (r.len(), r.capacity()),
+            Err(_) => (0, 0),
+        }
+    }
+}
+
+fn header_comment(settings: &Settings) -> String {
+    let c = &settings.crane;
+    let offset = settings
+        .plc
+        .map
+        .spec(crate::plc::Signal::CableLength)
+        .map_or(0.0, |s| s.offset);
+    format!(
+        "antisway {} flight recorder\ncrane: d = {}, w = {}, r = {}, k = {}, gyration_radius = {}, g = {}\n\
+plc.map.cable_length.offset = {offset}\ncycle.period_ms = {}, cycle.time_scale = {}",
+        env!("CARGO_PKG_VERSION"),
+        c.d,
+        c.w,
+        c.r,
+        c.k,
+        c.gyration_radius,
+        c.g,
+        settings.cycle.period_ms,
+        settings.cycle.time_scale
+    )
+}
+
+struct Continuous {
+    file: BufWriter<fs::File>,
+    bytes: u64,
+}
+
+struct Writer {
+    shared: Arc<Shared>,
+    settings: RecorderSettings,
+    comment: String,
+    buffer: Vec<Record>,
+    continuous: Option<Continuous>,
+    last_pushed: u64,
+}
+
+fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+impl Writer {
+    fn run(mut self, rx: mpsc::Receiver<Command>) {
+        loop {
+            match rx.recv_timeout(Duration::from_millis(500)) {
+                Ok(Command::Dump(reason)) => {
+                    if let Err(e) = self.dump(reason) {
+                        self.failed(&e, "recording dump");
+                    }
+                }
+                Ok(Command::Stop) | Err(RecvTimeoutError::Disconnected) => {
+                    if let Err(e) = self.flush_continuous() {
+                        self.failed(&e, "continuous recording");
+                    }
+                    if let Some(c) = self.continuous.as_mut() {
+                        let _ = c.file.flush();
+                    }
+                    return;
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            if self.settings.continuous {
+                if let Err(e) = self.flush_continuous() {
+                    self.failed(&e, "continuous recording");
+                }
+            }
+        }
+    }
+
+    fn failed(&self, e: &io::Error, what: &str) {
+        let n = self.shared.counters.errors.fetch_add(1, Ordering::Relaxed);
+        // One line for the first failure and then one per hundred: a full disk must not
+        // flood the journal.
+        if n % 100 == 0 {
+            tracing::warn!(error = %e, dir = %self.settings.dir, failures = n + 1, "{what} not written");
+        }
+    }
+
+    fn snapshot(&mut self) -> u64 {
+        match self.shared.ring.lock() {
+            Ok(ring) => {
+                ring.copy_into(&mut self.buffer);
+                ring.pushed()
+            }
+            Err(_) => {
+                self.buffer.clear();
+                0
+            }
+        }
+    }
+
+    fn dump(&mut self, reason: DumpReason) -> io::Result<PathBuf> {
+        self.snapshot();
+        let dir = Path::new(&self.settings.dir);
+        fs::create_dir_all(dir)?;
+        let path = dir.join(format!("{:.3}-{}.csv", unix_now(), reason.tag()));
+        let mut out = BufWriter::new(fs::File::create(&path)?);
+        let span = match (self.buffer.first(), self.buffer.last()) {
+            (Some(a), Some(b)) => b.time - a.time,
+            _ => 0.0,
+        };
+        let comment = format!(
+            "{}\nreason: {}\nrecords: {}, {span:.1} s",
+            self.comment,
+            reason.tag(),
+            self.buffer.len()
+        );
+        csv::write_records(&mut out, &comment, self.buffer.iter())?;
+        out.flush()?;
+        self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
+        tracing::info!(file = %path.display(), records = self.buffer.len(), seconds = span, "flight recording written");
+        Ok(path)
+    }
+
+    fn flush_continuous(&mut self) -> io::Result<()> {
+        if !self.settings.continuous {
+            return Ok(());
+        }
+        let pushed = self.snapshot();
+        let new = pushed.saturating_sub(self.last_pushed) as usize;
+        self.last_pushed = pushed;
+        if new == 0 {
+            return Ok(());
+        }
+        let skip = self.buffer.len().saturating_sub(new);
+        let max_bytes = (self.settings.file_max_mb * 1e6) as u64;
+        if self
+            .continuous
+            .as_ref()
+            .is_some_and(|c| c.bytes >= max_bytes)
+        {
+            if let Some(mut c) = self.continuous.take() {
+                c.file.flush()?;
+            }
+            self.prune()?;
+        }
+        if self.continuous.is_none() {
+            let dir = Path::new(&self.settings.dir);
+            fs::create_dir_all(dir)?;
+            let path = dir.join(format!("continuous-{:.3}.csv", unix_now()));
+            let mut file = BufWriter::new(fs::File::create(&path)?);
+            csv::write_records(&mut file, &self.comment, std::iter::empty())?;
+            self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
+            tracing::info!(file = %path.display(), "continuous recording started");
+            self.continuous = Some(Continuous { file, bytes: 0 });
+        }
+        if let Some(c) = self.continuous.as_mut() {
+            let mut counting = CountingWriter {
+                inner: &mut c.file,
+                bytes: 0,
+            };
+            for r in self.buffer.iter().skip(skip) {
+                csv::write_record(&mut counting, r)?;
+            }
+            c.bytes += counting.bytes;
+            c.file.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Deletes the oldest continuous files beyond `max_files - 1` (one is about to start).
+    fn prune(&self) -> io::Result<()> {
+        let dir = Path::new(&self.settings.dir);
+        let mut files: Vec<PathBuf> = fs::read_dir(dir)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("continuous-") && n.ends_with(".csv"))
+            })
+            .collect();
+        // Names carry the unix time with a fixed number of decimals: lexical = time order
+        // for the next three centuries.
+        files.sort();
+        let keep = (self.settings.max_files as usize).saturating_sub(1);
+        let excess = files.len().saturating_sub(keep);
+        for p in files.iter().take(excess) {
+            fs::remove_file(p)?;
+        }
+        Ok(())
+    }
+}
+
+struct CountingWriter<'a, W: Write> {
+    inner: &'a mut W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for CountingWriter<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
