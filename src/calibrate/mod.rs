@@ -5,6 +5,7 @@
 //! Pure: recordings in, numbers out. Reading files is `recorder::csv`; printing is the CLI's.
 
 pub mod fit;
+pub mod online;
 pub mod period;
 pub mod segments;
 pub mod session;

@@ -47,7 +47,7 @@ pub struct Segment {
     pub angles: Vec<f64>,
 }
 
-fn is_free(r: &Record, rules: &SegmentRules) -> bool {
+pub fn is_free(r: &Record, rules: &SegmentRules) -> bool {
     r.sway_measured.is_finite()
         && r.cable_length.is_finite()
         && r.mass.is_finite()

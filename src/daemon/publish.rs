@@ -17,6 +17,7 @@ use tokio::sync::watch;
 
 use crate::control::Mode;
 use crate::plc::StatusWord;
+use crate::telemetry::live::{LiveBoard, LiveSample};
 use crate::telemetry::{CycleSample, Metrics, MetricsError, ModbusOp, Notifier, Readiness};
 
 use super::core::CycleReport;
@@ -70,6 +71,18 @@ pub struct PublishContext {
     pub snapshot: Option<watch::Sender<Snapshot>>,
     /// Record per-cycle timing samples (bench mode), preallocated for this many cycles.
     pub record: Option<usize>,
+    /// The `/live` page's board and what it needs: crane seconds per clock second and the
+    /// sheave-to-payload distance R [m] (payload offset = (lo + R) x sway angle).
+    pub live: Option<LiveContext>,
+}
+
+/// See [`PublishContext::live`].
+#[derive(Debug, Clone)]
+pub struct LiveContext {
+    pub board: Arc<LiveBoard>,
+    pub time_scale: f64,
+    pub payload_arm: f64,
+    pub epoch: Instant,
 }
 
 /// The connection as the link reports it after the cycle.
@@ -253,6 +266,22 @@ impl Publisher {
         }
         self.ctx.readiness.set_mode(report.mode);
         self.ctx.readiness.cycle_completed_at(end);
+        if let Some(live) = &self.ctx.live {
+            let lo = inputs.map_or(f64::NAN, |i| i.cable_length);
+            let phi = out.map_or(f64::NAN, |o| o.sway_angle);
+            live.board.publish(&LiveSample {
+                time: end.saturating_duration_since(live.epoch).as_secs_f64() * live.time_scale,
+                mode: report.mode,
+                status_word: report.outputs.status_word.bits(),
+                sway_offset: (lo + live.payload_arm) * phi,
+                sway_angle: phi,
+                command: report.outputs.acceleration_command,
+                operator_demand: inputs.map_or(f64::NAN, |i| i.operator_acceleration),
+                frequency_hz: out.map_or(f64::NAN, |o| o.frequency_hz),
+                trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
+                cable_length: lo,
+            });
+        }
     }
 
     /// READY after the first good cycle, WATCHDOG every cycle, STATUS rate-limited.

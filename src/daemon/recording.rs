@@ -11,9 +11,13 @@ use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use crate::calibrate::online::FreeSwayMonitor;
+use crate::calibrate::SegmentRules;
 use crate::plc::ControlWord;
 use crate::recorder::{csv, Record, Ring};
 use crate::settings::{RecorderSettings, Settings};
+use crate::telemetry::commissioning::CommissioningMetrics;
+use crate::telemetry::live::LiveBoard;
 
 use super::core::CycleReport;
 use super::supervisor::Transition;
@@ -129,8 +133,13 @@ impl RecorderThread {
 }
 
 impl FlightRecorder {
-    /// The recorder of `settings` (None when `recorder.seconds` is 0) and its writer thread.
-    pub fn start(settings: &Settings) -> io::Result<Option<(FlightRecorder, RecorderThread)>> {
+    /// The recorder of `settings` (None when `recorder.seconds` is 0) and its writer thread,
+    /// which also runs the online model check and updates `metrics`.
+    pub fn start(
+        settings: &Settings,
+        metrics: Option<CommissioningMetrics>,
+        live: Option<Arc<LiveBoard>>,
+    ) -> io::Result<Option<(FlightRecorder, RecorderThread)>> {
         let rs = settings.recorder.clone();
         let period_s = settings.cycle.period_ms / 1000.0 * settings.cycle.time_scale;
         if rs.seconds <= 0.0 {
@@ -148,8 +157,14 @@ impl FlightRecorder {
             settings: rs,
             comment,
             buffer: Vec::with_capacity(capacity),
+            fresh: Vec::new(),
             continuous: None,
             last_pushed: 0,
+            monitor: FreeSwayMonitor::new(SegmentRules::default(), 0.005),
+            metrics,
+            live,
+            period_s,
+            reported: RecorderTotals::default(),
         };
         let handle = std::thread::Builder::new()
             .name("antisway-recorder".into())
@@ -244,13 +259,29 @@ struct Continuous {
     bytes: u64,
 }
 
+/// Counter values already added to the prometheus counters.
+#[derive(Default)]
+struct RecorderTotals {
+    dropped: u64,
+    files: u64,
+    errors: u64,
+}
+
 struct Writer {
     shared: Arc<Shared>,
     settings: RecorderSettings,
     comment: String,
+    /// A whole-ring copy for dumps.
     buffer: Vec<Record>,
+    /// The records pushed since the last poll (continuous file, model check).
+    fresh: Vec<Record>,
     continuous: Option<Continuous>,
     last_pushed: u64,
+    monitor: FreeSwayMonitor,
+    metrics: Option<CommissioningMetrics>,
+    live: Option<Arc<LiveBoard>>,
+    period_s: f64,
+    reported: RecorderTotals,
 }
 
 fn unix_now() -> f64 {
@@ -269,9 +300,10 @@ impl Writer {
                     }
                 }
                 Ok(Command::Stop) | Err(RecvTimeoutError::Disconnected) => {
-                    if let Err(e) = self.flush_continuous() {
+                    if let Err(e) = self.poll() {
                         self.failed(&e, "continuous recording");
                     }
+                    self.publish();
                     if let Some(c) = self.continuous.as_mut() {
                         let _ = c.file.flush();
                     }
@@ -279,12 +311,69 @@ impl Writer {
                 }
                 Err(RecvTimeoutError::Timeout) => {}
             }
-            if self.settings.continuous {
-                if let Err(e) = self.flush_continuous() {
-                    self.failed(&e, "continuous recording");
+            if let Err(e) = self.poll() {
+                self.failed(&e, "continuous recording");
+            }
+            self.publish();
+        }
+    }
+
+    /// Takes the records pushed since the last poll: model check, continuous file.
+    fn poll(&mut self) -> io::Result<()> {
+        self.fresh.clear();
+        let held = match self.shared.ring.lock() {
+            Ok(ring) => {
+                self.last_pushed = ring.copy_newer(self.last_pushed, &mut self.fresh);
+                ring.len()
+            }
+            Err(_) => 0,
+        };
+        if let Some(m) = &self.metrics {
+            m.seconds_held.set(held as f64 * self.period_s);
+        }
+        if let Some(l) = &self.live {
+            l.recorder(
+                held as f64 * self.period_s,
+                self.shared.counters.files.load(Ordering::Relaxed),
+            );
+        }
+        for r in &self.fresh {
+            if let Some(c) = self.monitor.push(r) {
+                tracing::info!(
+                    measured_s = c.measured_period,
+                    model_s = c.model_period,
+                    error_percent = c.error_ratio * 100.0,
+                    cable_length_m = c.cable_length,
+                    mass_kg = c.mass,
+                    "free sway timed against the model"
+                );
+                if let Some(m) = &self.metrics {
+                    m.model_check(c.measured_period, c.model_period, c.error_ratio);
+                }
+                if let Some(l) = &self.live {
+                    l.model_check(c.measured_period, c.model_period);
                 }
             }
         }
+        self.write_continuous()
+    }
+
+    /// Adds the counters' growth to the prometheus counters.
+    fn publish(&mut self) {
+        let Some(m) = &self.metrics else { return };
+        let c = &self.shared.counters;
+        let now = RecorderTotals {
+            dropped: c.dropped.load(Ordering::Relaxed),
+            files: c.files.load(Ordering::Relaxed),
+            errors: c.errors.load(Ordering::Relaxed),
+        };
+        m.records_dropped
+            .inc_by(now.dropped.saturating_sub(self.reported.dropped));
+        m.files
+            .inc_by(now.files.saturating_sub(self.reported.files));
+        m.write_errors
+            .inc_by(now.errors.saturating_sub(self.reported.errors));
+        self.reported = now;
     }
 
     fn failed(&self, e: &io::Error, what: &str) {
@@ -296,16 +385,10 @@ impl Writer {
         }
     }
 
-    fn snapshot(&mut self) -> u64 {
+    fn snapshot(&mut self) {
         match self.shared.ring.lock() {
-            Ok(ring) => {
-                ring.copy_into(&mut self.buffer);
-                ring.pushed()
-            }
-            Err(_) => {
-                self.buffer.clear();
-                0
-            }
+            Ok(ring) => ring.copy_into(&mut self.buffer),
+            Err(_) => self.buffer.clear(),
         }
     }
 
@@ -332,17 +415,10 @@ impl Writer {
         Ok(path)
     }
 
-    fn flush_continuous(&mut self) -> io::Result<()> {
-        if !self.settings.continuous {
+    fn write_continuous(&mut self) -> io::Result<()> {
+        if !self.settings.continuous || self.fresh.is_empty() {
             return Ok(());
         }
-        let pushed = self.snapshot();
-        let new = pushed.saturating_sub(self.last_pushed) as usize;
-        self.last_pushed = pushed;
-        if new == 0 {
-            return Ok(());
-        }
-        let skip = self.buffer.len().saturating_sub(new);
         let max_bytes = (self.settings.file_max_mb * 1e6) as u64;
         if self
             .continuous
@@ -352,9 +428,9 @@ impl Writer {
             if let Some(mut c) = self.continuous.take() {
                 c.file.flush()?;
             }
-            self.prune()?;
         }
         if self.continuous.is_none() {
+            self.prune()?;
             let dir = Path::new(&self.settings.dir);
             fs::create_dir_all(dir)?;
             let path = dir.join(format!("continuous-{:.3}.csv", unix_now()));
@@ -369,7 +445,7 @@ impl Writer {
                 inner: &mut c.file,
                 bytes: 0,
             };
-            for r in self.buffer.iter().skip(skip) {
+            for r in &self.fresh {
                 csv::write_record(&mut counting, r)?;
             }
             c.bytes += counting.bytes;

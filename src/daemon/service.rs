@@ -16,10 +16,12 @@ use crate::telemetry::{HttpServer, Notifier, Readiness};
 use super::core::CycleCore;
 use super::cycle;
 use super::link::{session_settings, PlcLink};
-use super::publish::{daemon_metrics, PublishContext, Publisher, Snapshot};
+use super::publish::{daemon_metrics, LiveContext, PublishContext, Publisher, Snapshot};
 use super::recording::FlightRecorder;
 use super::shutdown;
 use super::stats::CycleStats;
+use crate::telemetry::commissioning::CommissioningMetrics;
+use crate::telemetry::live::LiveBoard;
 
 /// The daemon could not start.
 #[derive(Debug, Error)]
@@ -90,11 +92,17 @@ where
         .parse()
         .map_err(|_| ServiceError::Bind(settings.telemetry.bind.clone()))?;
     let (http_stop_tx, http_stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let http: HttpServer =
-        crate::telemetry::serve(bind, metrics.clone(), readiness.clone(), async {
+    let live = Arc::new(LiveBoard::default());
+    let http: HttpServer = crate::telemetry::serve_with_live(
+        bind,
+        metrics.clone(),
+        readiness.clone(),
+        live.clone(),
+        async {
             let _ = http_stop_rx.await;
-        })
-        .await?;
+        },
+    )
+    .await?;
     tracing::info!(
         metrics = %format!("http://{}/metrics", http.local_addr()),
         plc = %settings.plc.address,
@@ -112,8 +120,21 @@ where
         status_interval: Duration::from_secs_f64(settings.telemetry.status_interval_ms / 1000.0),
         snapshot: opts.snapshot,
         record: opts.record,
+        live: Some(LiveContext {
+            board: live.clone(),
+            time_scale: settings.cycle.time_scale,
+            payload_arm: settings.crane.r,
+            epoch: Instant::now(),
+        }),
     };
-    let recorder = match FlightRecorder::start(settings) {
+    let commissioning = match CommissioningMetrics::register(metrics.registry()) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            tracing::warn!(error = %e, "recorder metrics not registered");
+            None
+        }
+    };
+    let recorder = match FlightRecorder::start(settings, commissioning, Some(live.clone())) {
         Ok(r) => r,
         Err(e) => {
             tracing::warn!(error = %e, "flight recorder not started; running without it");

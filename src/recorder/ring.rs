@@ -71,6 +71,14 @@ impl Ring {
         out.extend(self.iter().copied());
     }
 
+    /// Appends to `out` the records pushed after the first `since` (as many as are still
+    /// held), oldest first; returns the number pushed so far, the `since` of the next call.
+    pub fn copy_newer(&self, since: u64, out: &mut Vec<Record>) -> u64 {
+        let new = (self.pushed.saturating_sub(since)).min(self.len as u64) as usize;
+        out.extend(self.iter().skip(self.len - new).copied());
+        self.pushed
+    }
+
     /// The held records no older than `seconds` before the newest one, oldest first.
     pub fn last_seconds(&self, seconds: f64) -> impl Iterator<Item = &Record> {
         let newest = self.iter().last().map_or(f64::NAN, |r| r.time);
@@ -105,6 +113,16 @@ mod tests {
         r.copy_into(&mut out);
         assert_eq!(out.len(), 3);
         assert_eq!(out[0].time, 2.0);
+        let mut newer = Vec::new();
+        assert_eq!(r.copy_newer(3, &mut newer), 5);
+        assert_eq!(
+            newer.iter().map(|x| x.time).collect::<Vec<_>>(),
+            vec![3.0, 4.0]
+        );
+        newer.clear();
+        // More pushed than held since: only what is still held.
+        r.copy_newer(0, &mut newer);
+        assert_eq!(newer.len(), 3);
     }
 
     #[test]

@@ -19,6 +19,7 @@ use axum::Router;
 use thiserror::Error;
 use tokio::task::JoinHandle;
 
+use super::live::LiveBoard;
 use super::metrics::{Metrics, CONTENT_TYPE};
 use crate::control::io::Mode;
 
@@ -272,6 +273,20 @@ pub async fn serve<F>(
 where
     F: Future<Output = ()> + Send + 'static,
 {
+    serve_with_live(bind, metrics, readiness, Arc::default(), shutdown).await
+}
+
+/// [`serve`] with the `/live` page fed from `live`.
+pub async fn serve_with_live<F>(
+    bind: SocketAddr,
+    metrics: Arc<Metrics>,
+    readiness: Arc<Readiness>,
+    live: Arc<LiveBoard>,
+    shutdown: F,
+) -> Result<HttpServer, HttpError>
+where
+    F: Future<Output = ()> + Send + 'static,
+{
     let listener = tokio::net::TcpListener::bind(bind)
         .await
         .map_err(|source| HttpError::Bind { addr: bind, source })?;
@@ -282,14 +297,20 @@ where
         .route("/metrics", get(metrics_handler))
         .route("/healthz", get(healthz_handler))
         .route("/readyz", get(readyz_handler))
-        .with_state(AppState { metrics, readiness });
+        .with_state(AppState { metrics, readiness })
+        .merge(
+            Router::new()
+                .route("/live", get(super::live::page))
+                .route("/live.json", get(super::live::json))
+                .with_state(live),
+        );
     let task = tokio::spawn(async move {
         axum::serve(listener, app)
             .with_graceful_shutdown(shutdown)
             .await
             .map_err(HttpError::Serve)
     });
-    tracing::info!(%local_addr, "telemetry HTTP listening (/metrics /healthz /readyz)");
+    tracing::info!(%local_addr, "telemetry HTTP listening (/metrics /healthz /readyz /live)");
     Ok(HttpServer { local_addr, task })
 }
 
