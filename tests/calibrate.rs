@@ -261,6 +261,7 @@ fn calibrate_recovers_the_period_and_the_goal_on_a_different_crane() {
     // The grid: before (default model on this crane) vs after (calibrated settings).
     let before = Settings::default();
     let mut failures = Vec::new();
+    let (mut worst_blind_before, mut worst_blind_after) = (0.0_f64, 0.0_f64);
     eprintln!("grid on the k = 0.6e6 crane: residual [mm] / transfer [s] (bound)");
     for m in ["20t", "50t", "80t"] {
         for l in ["15m", "25m", "35m"] {
@@ -277,6 +278,25 @@ fn calibrate_recovers_the_period_and_the_goal_on_a_different_crane() {
             if ra > 0.05 || ta > bound {
                 failures.push(format!("{m} {l}: {:.0} mm {ta:.2} s", ra * 1e3));
             }
+            // Sensorless (the sway estimated from the model alone): where the model's error
+            // shows most. Printed for docs/commissioning.md.
+            let mut blind = sc.clone();
+            blind.sensor.present = false;
+            let (rbs, tbs, _) = score(&before, &blind);
+            let (ras, tas, bound_s) = score(&after, &blind);
+            worst_blind_before = worst_blind_before.max(rbs);
+            worst_blind_after = worst_blind_after.max(ras);
+            if ras > 0.05 || tas > bound_s {
+                failures.push(format!(
+                    "{m} {l} sensorless: {:.0} mm {tas:.2} s",
+                    ras * 1e3
+                ));
+            }
+            eprintln!(
+                "  {m} {l} sensorless: before {:5.0} mm {tbs:5.2} s | after {:5.0} mm {tas:5.2} s",
+                rbs * 1e3,
+                ras * 1e3
+            );
         }
     }
     assert!(

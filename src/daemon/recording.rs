@@ -410,7 +410,9 @@ impl Writer {
         );
         csv::write_records(&mut out, &comment, self.buffer.iter())?;
         out.flush()?;
+        drop(out);
         self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
+        self.prune_dumps()?;
         tracing::info!(file = %path.display(), records = self.buffer.len(), seconds = span, "flight recording written");
         Ok(path)
     }
@@ -456,19 +458,29 @@ impl Writer {
 
     /// Deletes the oldest continuous files beyond `max_files - 1` (one is about to start).
     fn prune(&self) -> io::Result<()> {
+        self.prune_matching(|n| n.starts_with("continuous-"), 1)
+    }
+
+    /// Deletes the oldest dumps (FAULT, requested) beyond `max_files`: a flapping link must
+    /// not fill the disk with one file per episode.
+    fn prune_dumps(&self) -> io::Result<()> {
+        self.prune_matching(|n| !n.starts_with("continuous-"), 0)
+    }
+
+    fn prune_matching(&self, keep_if: impl Fn(&str) -> bool, room: usize) -> io::Result<()> {
         let dir = Path::new(&self.settings.dir);
         let mut files: Vec<PathBuf> = fs::read_dir(dir)?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
                 p.file_name()
                     .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("continuous-") && n.ends_with(".csv"))
+                    .is_some_and(|n| n.ends_with(".csv") && keep_if(n))
             })
             .collect();
-        // Names carry the unix time with a fixed number of decimals: lexical = time order
-        // for the next three centuries.
+        // Names start with the unix time with a fixed number of decimals (or the fixed
+        // `continuous-` prefix): lexical = time order for the next three centuries.
         files.sort();
-        let keep = (self.settings.max_files as usize).saturating_sub(1);
+        let keep = (self.settings.max_files as usize).saturating_sub(room);
         let excess = files.len().saturating_sub(keep);
         for p in files.iter().take(excess) {
             fs::remove_file(p)?;
@@ -490,5 +502,40 @@ impl<W: Write> Write for CountingWriter<'_, W> {
     }
     fn flush(&mut self) -> io::Result<()> {
         self.inner.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dumps_are_written_in_time_order_and_capped_at_max_files() {
+        let dir = std::env::temp_dir().join(format!("antisway-rec-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        let mut s = Settings::default();
+        s.recorder.dir = dir.to_string_lossy().into_owned();
+        s.recorder.seconds = 1.0;
+        s.recorder.max_files = 2;
+        let (rec, thread) = FlightRecorder::start(&s, None, None).unwrap().unwrap();
+        for i in 0..250 {
+            rec.push(Record {
+                time: f64::from(i) * 0.01,
+                ..Record::default()
+            });
+        }
+        assert_eq!(rec.fill(), (100, 100), "1 s at 100 Hz");
+        for _ in 0..4 {
+            rec.request(DumpReason::Fault("stale_input"));
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        thread.stop();
+        let files: Vec<_> = fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).collect();
+        assert_eq!(files.len(), 2, "{files:?}");
+        let records = csv::read_records(&files[0].path()).unwrap();
+        assert_eq!(records.len(), 100);
+        assert!((records[0].time - 1.5).abs() < 1e-9 && (records[99].time - 2.49).abs() < 1e-9);
+        assert_eq!(rec.counters().files.load(Ordering::Relaxed), 4);
+        fs::remove_dir_all(&dir).ok();
     }
 }

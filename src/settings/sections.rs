@@ -217,7 +217,8 @@ pub struct RecorderSettings {
     pub continuous: bool,
     /// Size of one continuous file before the next one is started [MB].
     pub file_max_mb: f64,
-    /// Continuous files kept; the oldest is deleted beyond this.
+    /// Files kept of each kind (continuous files; FAULT and requested dumps); the oldest of
+    /// the kind is deleted beyond this.
     pub max_files: u32,
 }
 
