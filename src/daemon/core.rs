@@ -9,6 +9,12 @@
 //!   wrong), and 0 only when there is no fresh demand to copy (no read, an expired read, a
 //!   frozen PLC, or the demand itself invalid); the PLC ignores the register then, since
 //!   ACTIVE is clear.
+//! - Every command written, in every mode (bypass, SHADOW, FAULT, shutdown), is within
+//!   `controller.limits.max_acceleration`: a larger operator demand is clamped and flagged
+//!   (status bit 6, command limited).
+//! - A write the PLC refused (a Modbus exception on the write) is a fault
+//!   (`write_rejected`) for the next cycle: a PLC that does not take the command must not
+//!   be told it is ACTIVE.
 //! - While the supervisor is in FAULT (including the recovery hysteresis) the controller runs
 //!   with the enable request masked, so it tracks the crane and switches in bumplessly.
 
@@ -67,6 +73,10 @@ pub struct CycleCore {
     /// The last fresh, validated operator demand and when it was read.
     last_demand: Option<(f64, f64)>,
     max_age_s: f64,
+    /// `controller.limits.max_acceleration`: the bound of every written command.
+    max_command: f64,
+    /// The last write's failure, reported at the next cycle (see [`CycleCore::write_done`]).
+    write_fault: Option<DaemonFault>,
 }
 
 impl CycleCore {
@@ -86,7 +96,26 @@ impl CycleCore {
             gap: false,
             last_demand: None,
             max_age_s: settings.cycle.max_input_age_ms / 1000.0,
+            max_command: settings.controller.limits.max_acceleration,
+            write_fault: None,
         })
+    }
+
+    /// Tells the core how this cycle's write went (`None`: acknowledged). A refused write
+    /// (Modbus exception) faults the next cycle as `write_rejected`; a lost connection is
+    /// seen by the next read anyway.
+    pub fn write_done(&mut self, fault: Option<DaemonFault>) {
+        self.write_fault = fault;
+    }
+
+    /// `command` within the command limit, and whether it had to be clamped. A non-finite
+    /// value becomes 0 (the callers only pass finite ones).
+    fn limit(&self, command: f64) -> (f64, bool) {
+        if !command.is_finite() {
+            return (0.0, true);
+        }
+        let c = command.clamp(-self.max_command, self.max_command);
+        (c, c != command)
     }
 
     /// The supervisor's state.
@@ -104,6 +133,11 @@ impl CycleCore {
                 .check(raw, *read_at, now)
                 .map(|v| (v, *read_at)),
             Err(f) => Err(*f),
+        };
+        // A refused write of the previous cycle faults this one (the read itself was fine).
+        let checked = match (checked, self.write_fault.take()) {
+            (Ok(_), Some(w)) => Err(w),
+            (c, _) => c,
         };
         self.heartbeat = self.heartbeat.wrapping_add(1);
         match checked {
@@ -154,13 +188,15 @@ impl CycleCore {
                 } else {
                     demand
                 };
+                let (command, limited) = self.limit(command);
                 let status_word = status::compose(&StatusParts {
                     health,
                     fault,
                     controller: Some(&out),
                     sway_rejected: v.sway_rejected(),
                     mass_held: v.mass_held && fault.is_none(),
-                });
+                })
+                .with(StatusWord::COMMAND_LIMITED, limited || out.status.limited);
                 let mode = if health.is_ok() {
                     out.mode
                 } else {
@@ -190,6 +226,13 @@ impl CycleCore {
                 // (e.g. the cable length was NaN but the demand is fine).
                 let limits = self.validator.limits();
                 let (demand, rejected) = match (&read, fault) {
+                    (Ok((raw, _)), DaemonFault::WriteRejected) => {
+                        let d = raw.number(Signal::OperatorAcceleration);
+                        (
+                            if limits.demand_usable(d) { d } else { 0.0 },
+                            SignalSet::EMPTY,
+                        )
+                    }
                     (Ok((raw, _)), DaemonFault::InvalidInput(sig)) => {
                         let mut rejected = SignalSet::EMPTY;
                         rejected.insert(sig);
@@ -203,13 +246,15 @@ impl CycleCore {
                     }
                     _ => (0.0, SignalSet::EMPTY),
                 };
+                let (demand, limited) = self.limit(demand);
                 let status_word = status::compose(&StatusParts {
                     health,
                     fault: Some(fault),
                     controller: None,
                     sway_rejected: false,
                     mass_held: false,
-                });
+                })
+                .with(StatusWord::COMMAND_LIMITED, limited);
                 CycleReport {
                     outputs: PlcOutputs {
                         acceleration_command: demand,
@@ -235,7 +280,7 @@ impl CycleCore {
     pub fn shutdown_outputs(&mut self, now: f64) -> PlcOutputs {
         self.heartbeat = self.heartbeat.wrapping_add(1);
         let command = match self.last_demand {
-            Some((d, at)) if now - at <= self.max_age_s && d.is_finite() => d,
+            Some((d, at)) if now - at <= self.max_age_s && d.is_finite() => self.limit(d).0,
             _ => 0.0,
         };
         PlcOutputs {
@@ -387,5 +432,81 @@ mod tests {
             o.acceleration_command, 0.0,
             "demand older than its TTL is not copied"
         );
+    }
+
+    /// Defect: bypass copied the operator demand unclamped (5.0 m/s^2 was written while
+    /// `max_acceleration` is 1). Every mode clamps, flags bit 6.
+    #[test]
+    fn the_operator_demand_is_clamped_to_the_limits_in_every_mode() {
+        for cw in [0, CONTROL_SHADOW | CONTROL_ENABLE, CONTROL_ENABLE] {
+            let mut core = CycleCore::new(&Settings::default()).unwrap();
+            let (r, t) = run(&mut core, 0.0, 50, cw, 5.0);
+            assert_eq!(r.outputs.acceleration_command.abs(), 1.0, "cw {cw}: {r:?}");
+            assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
+            let (r, t) = run(&mut core, t, 5, cw, -7.5);
+            assert!(r.outputs.acceleration_command >= -1.0, "{r:?}");
+            assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
+            // FAULT (an invalid cable length): bypass copies the demand, clamped
+            let bad = raw(4242, cw, 5.0).with(Signal::CableLength, f64::NAN);
+            let r = core.step(Ok((bad, t)), t);
+            assert_eq!(r.mode, Mode::Fault);
+            assert_eq!(r.outputs.acceleration_command, 1.0);
+            assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
+            // the last fresh demand (-7.5), clamped
+            assert_eq!(core.shutdown_outputs(t).acceleration_command, -1.0);
+        }
+        // within the limits: not flagged, copied exactly
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, _) = run(&mut core, 0.0, 50, 0, 0.4);
+        assert_eq!(r.outputs.acceleration_command, 0.4);
+        assert!(!r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
+    }
+
+    /// Defect: a write the PLC refuses left the daemon ACTIVE. It is a fault
+    /// (`write_rejected`) from the next cycle until writes are taken again.
+    #[test]
+    fn a_refused_write_faults_the_next_cycle_and_recovers_with_hysteresis() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let (r, t) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+        core.write_done(Some(DaemonFault::WriteRejected));
+        let r = core.step(Ok((raw(5000, CONTROL_ENABLE, 0.3), t)), t);
+        assert_eq!(r.fault, Some(DaemonFault::WriteRejected));
+        assert_eq!(r.mode, Mode::Fault);
+        assert!(!r.outputs.status_word.has(StatusWord::ACTIVE));
+        assert!(r.outputs.status_word.has(StatusWord::FAULT));
+        assert_eq!(r.outputs.acceleration_command, 0.3, "bypass: the demand");
+        assert!(matches!(
+            r.transition,
+            Some(Transition::Faulted {
+                reason: DaemonFault::WriteRejected,
+                ..
+            })
+        ));
+        // still refused: same episode, no new transition
+        core.write_done(Some(DaemonFault::WriteRejected));
+        let r = core.step(Ok((raw(5001, CONTROL_ENABLE, 0.3), t + 0.01)), t + 0.01);
+        assert!(r.transition.is_none() && r.mode == Mode::Fault);
+        core.write_done(None);
+        let (r, _) = run(&mut core, t + 0.02, 200, CONTROL_ENABLE, 0.3);
+        assert_eq!(r.mode, Mode::Active);
+    }
+
+    /// Defect: a raw mass above `controller.mass_max` stayed ACTIVE for 2 s (the check was on
+    /// the filtered mass). It faults on the first such read.
+    #[test]
+    fn a_raw_mass_above_mass_max_faults_at_once() {
+        let mut core = CycleCore::new(&Settings::default()).unwrap(); // mass_max 100 t
+        let (r, t) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.0);
+        assert_eq!(r.mode, Mode::Active);
+        let heavy = raw(6000, CONTROL_ENABLE, 0.0).with(Signal::Mass, 150_000.0);
+        let r = core.step(Ok((heavy, t)), t);
+        assert_eq!(
+            r.fault,
+            Some(DaemonFault::Controller(
+                crate::control::FaultReason::MassOutOfRange
+            ))
+        );
+        assert!(!r.outputs.status_word.has(StatusWord::ACTIVE));
     }
 }

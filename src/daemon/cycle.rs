@@ -63,6 +63,7 @@ where
 
         // write (also in FAULT: the status word tells the PLC to bypass)
         let write = link.write(&report.outputs).await;
+        core.write_done(write.as_ref().err().map(|e| e.write_fault()));
         let end = Instant::now();
         publisher.cycle(&CycleOutcome {
             report: &report,

@@ -21,6 +21,9 @@ pub enum DaemonFault {
     PlcException,
     /// The reply could not be decoded (wrong length, protocol error).
     PlcProtocol,
+    /// The PLC refused the command write (a Modbus exception on the write): it is not
+    /// taking the command, so the daemon must not claim ACTIVE.
+    WriteRejected,
     /// The PLC heartbeat register stayed unchanged longer than `cycle.heartbeat_timeout_ms`.
     HeartbeatFrozen,
     /// The read is older than `cycle.max_input_age_ms` (its time to live expired).
@@ -49,11 +52,12 @@ impl DaemonFault {
     /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
     /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
-    pub const ALL: [DaemonFault; 13] = [
+    pub const ALL: [DaemonFault; 14] = [
         Self::PlcUnreachable,
         Self::PlcTimeout,
         Self::PlcException,
         Self::PlcProtocol,
+        Self::WriteRejected,
         Self::HeartbeatFrozen,
         Self::StaleInput,
         Self::InvalidInput(Signal::Mass),
@@ -88,6 +92,7 @@ impl DaemonFault {
             Self::PlcTimeout => "modbus_timeout",
             Self::PlcException => "modbus_exception",
             Self::PlcProtocol => "modbus_protocol",
+            Self::WriteRejected => "write_rejected",
             Self::HeartbeatFrozen => "plc_heartbeat_frozen",
             Self::StaleInput => "stale_input",
             Self::InvalidInput(_) => "invalid_input",
@@ -135,6 +140,7 @@ impl fmt::Display for DaemonFault {
             Self::PlcTimeout => write!(f, "PLC request timed out"),
             Self::PlcException => write!(f, "PLC answered with a Modbus exception"),
             Self::PlcProtocol => write!(f, "PLC reply could not be decoded"),
+            Self::WriteRejected => write!(f, "PLC refused the command write"),
             Self::HeartbeatFrozen => write!(f, "PLC heartbeat frozen"),
             Self::StaleInput => write!(f, "PLC data older than its time to live"),
             Self::InvalidInput(s) => write!(f, "invalid input: {s}"),

@@ -60,6 +60,15 @@ impl LinkError {
         }
     }
 
+    /// The supervisor's reason for a failed WRITE: a refusal (Modbus exception) is
+    /// `write_rejected`; anything else is the same as on a read.
+    pub fn write_fault(&self) -> DaemonFault {
+        match self.kind {
+            LinkErrorKind::Exception => DaemonFault::WriteRejected,
+            _ => self.fault(),
+        }
+    }
+
     /// Whether a request went on the wire (a fast-fail while disconnected sent nothing).
     pub fn sent(&self) -> bool {
         self.kind != LinkErrorKind::NotConnected
@@ -114,6 +123,8 @@ pub fn session_settings(plc: &crate::settings::PlcSettings) -> SessionSettings {
         request_timeout: ms(plc.request_timeout_ms),
         backoff_min: ms(plc.backoff_min_ms),
         backoff_max: ms(plc.backoff_max_ms),
+        // A link is stable again after one backoff cap of service, at least 1 s.
+        stable_after: ms(plc.backoff_max_ms.max(1000.0)),
         ..SessionSettings::default()
     }
 }

@@ -3,12 +3,18 @@
 //! loop ([`super::cycle`]) only times the cycle and hands its outcome over.
 //!
 //! Counting rule (one for every counter, see `docs/operations.md`):
-//! - `antisway_faults_total{reason}` counts TRANSITIONS: into FAULT, or to a new reason
-//!   while in FAULT; a fault that persists is one count, however long it lasts.
+//! - `antisway_faults_total{reason}` counts EPISODES: one per transition into FAULT, under
+//!   the reason that started it; a fault that persists, or changes its reason before it
+//!   clears (a flapping link: timeout, unreachable, timeout ...), is one count and one
+//!   FAULT line. Reason changes inside an episode are logged at most once per
+//!   [`REASON_LOG_WINDOW`] with the number of changes, and the recovery line gives the
+//!   total.
 //! - `antisway_invalid_inputs_total{signal}` counts CYCLES: each cycle in which the signal's
 //!   value was not used as read (the signal of a value fault, a frozen PLC heartbeat, a
 //!   dropped sway reading, a held mass, reserved control-word bits, an infinite hoist
 //!   target or speed).
+//! - `antisway_command_limited_total` counts CYCLES whose written command was clamped to
+//!   the command limits (status bit 6), in any mode.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -40,6 +46,9 @@ pub struct Snapshot {
     pub fault: Option<DaemonFault>,
 }
 
+/// Reason changes inside one fault episode are logged at most once per this window.
+pub const REASON_LOG_WINDOW: Duration = Duration::from_secs(10);
+
 /// The daemon's metrics: the registry for this cycle period, with every fault reason of
 /// [`DaemonFault`] declared at 0.
 pub fn daemon_metrics(period: Duration) -> Result<Metrics, MetricsError> {
@@ -50,11 +59,18 @@ pub fn daemon_metrics(period: Duration) -> Result<Metrics, MetricsError> {
 
 /// Counts one cycle's faults and rejected inputs (the counting rule of the module docs).
 pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
-    if let Some(Transition::Faulted { reason, .. }) = report.transition {
+    if let Some(Transition::Faulted {
+        reason,
+        previous: None,
+    }) = report.transition
+    {
         metrics.fault(reason.label());
     }
     for signal in report.rejected.iter() {
         metrics.invalid_input(signal);
+    }
+    if report.outputs.status_word.has(StatusWord::COMMAND_LIMITED) {
+        metrics.command_limited();
     }
 }
 
@@ -104,7 +120,11 @@ pub struct Publisher {
     reconnects_seen: u64,
     connected_seen: bool,
     last_read_error: Option<String>,
+    last_write_error: Option<String>,
     systemd_warned: bool,
+    /// Reason changes in the current fault episode, and their log limit.
+    reason_changes: u64,
+    reason_log: crate::plc::log_limit::LogLimit,
 }
 
 impl Publisher {
@@ -125,7 +145,10 @@ impl Publisher {
             reconnects_seen: reconnects,
             connected_seen: false,
             last_read_error: None,
+            last_write_error: None,
             systemd_warned: false,
+            reason_changes: 0,
+            reason_log: crate::plc::log_limit::LogLimit::new(REASON_LOG_WINDOW),
         }
     }
 
@@ -182,7 +205,16 @@ impl Publisher {
         }
         let latency = c.end.saturating_duration_since(c.start);
         self.link(c.link);
-        log_transition(report, self.last_read_error.as_deref(), c.write_error);
+        if self.episode(report, c.end) {
+            log_transition(
+                report,
+                self.last_read_error.as_deref(),
+                self.last_write_error.as_deref(),
+                c.write_error,
+                self.reason_changes,
+            );
+        }
+        self.last_write_error = c.write_error.map(|e| e.message.clone());
         count_cycle(&self.ctx.metrics, report);
         self.mode_change(report);
         self.metrics_and_readiness(report, latency, c.end);
@@ -199,12 +231,35 @@ impl Publisher {
         self.snapshot(report);
     }
 
+    /// Tracks the fault episode; whether this cycle's transition gets its log line (a
+    /// reason change inside an episode is rate-limited).
+    fn episode(&mut self, report: &CycleReport, now: Instant) -> bool {
+        match report.transition {
+            Some(Transition::Faulted { previous: None, .. }) => {
+                self.reason_changes = 0;
+                self.reason_log.reset();
+                // the episode's first line; reason changes within the window are summarised
+                let _ = self.reason_log.event(now);
+                true
+            }
+            Some(Transition::Faulted {
+                previous: Some(_), ..
+            }) => {
+                self.reason_changes += 1;
+                self.reason_log.event(now).is_some()
+            }
+            Some(_) => true,
+            None => false,
+        }
+    }
+
     fn link(&mut self, link: LinkState) {
         if link.reconnects > self.reconnects_seen {
             for _ in self.reconnects_seen..link.reconnects {
                 self.ctx.metrics.plc_reconnected();
             }
-            tracing::info!(reconnects = link.reconnects, "reconnected to the PLC");
+            // The session logs the reconnect itself (once, rate-limited on a flapping link).
+            tracing::debug!(reconnects = link.reconnects, "reconnected to the PLC");
             self.reconnects_seen = link.reconnects;
         }
         if link.connected != self.connected_seen {
@@ -316,7 +371,13 @@ fn count_error(metrics: &Metrics, op: ModbusOp, e: &LinkError) {
     }
 }
 
-fn log_transition(report: &CycleReport, link_error: Option<&str>, write_error: Option<&LinkError>) {
+fn log_transition(
+    report: &CycleReport,
+    link_error: Option<&str>,
+    previous_write_error: Option<&str>,
+    write_error: Option<&LinkError>,
+    reason_changes: u64,
+) {
     let Some(t) = report.transition else {
         return;
     };
@@ -326,8 +387,19 @@ fn log_transition(report: &CycleReport, link_error: Option<&str>, write_error: O
             "first good cycle: PLC inputs valid, mode {}",
             report.mode.as_str()
         ),
+        Transition::Faulted {
+            reason,
+            previous: Some(previous),
+        } => tracing::warn!(
+            reason = reason.label(),
+            previous = previous.label(),
+            reason_changes,
+            "FAULT continues, now: {reason} ({reason_changes} reason changes in this episode; still bypass)"
+        ),
         Transition::Faulted { reason, previous } => {
-            let detail = if reason.is_stale()
+            let detail = if reason == DaemonFault::WriteRejected {
+                previous_write_error
+            } else if reason.is_stale()
                 && !matches!(
                     reason,
                     DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
@@ -347,6 +419,7 @@ fn log_transition(report: &CycleReport, link_error: Option<&str>, write_error: O
         Transition::Recovered { reason, cycles } => tracing::info!(
             reason = reason.label(),
             cycles,
+            reason_changes,
             mode = report.mode.as_str(),
             "recovered from {reason} after {cycles} good cycles"
         ),

@@ -10,7 +10,8 @@
 //!   PLC repeating old values: FAULT heartbeat frozen;
 //! - position, velocity, cable length and operator demand must be finite and physically
 //!   possible, else FAULT invalid input naming the signal;
-//! - the mass must be physically possible when finite (else FAULT); a NaN/infinite mass
+//! - the mass must be physically possible when finite (else FAULT), and a raw reading
+//!   above `controller.mass_max` faults at once (mass out of range); a NaN/infinite mass
 //!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
 //!   last good value for at most `control::mass_filter::MAX_HELD_SAMPLES` steps (status
 //!   bit 12), then faults, which the daemon reports as invalid input: mass;
@@ -24,7 +25,7 @@
 //! Every signal whose value was not used as read is in [`Validated::rejected`] (the
 //! `antisway_invalid_inputs_total` counter counts it once per cycle).
 
-use crate::control::ControllerInputs;
+use crate::control::{ControllerInputs, FaultReason};
 use crate::plc::{PlcInputs, Signal, SignalSet};
 use crate::settings::{CycleSettings, Settings};
 
@@ -44,6 +45,9 @@ pub struct PhysicalLimits {
     pub max_cable_length: f64,
     /// Heaviest suspended load [kg] (twin-40 + spreader stays below 150 t).
     pub max_mass: f64,
+    /// `controller.mass_max`: a RAW reading above it faults at once (mass out of range),
+    /// not only once the filtered mass gets there.
+    pub mass_max: f64,
     /// |operator acceleration demand| bound [m/s^2].
     pub max_abs_demand: f64,
     /// |sway angle| a sensor may plausibly report [rad]; beyond it the sensor value is
@@ -60,6 +64,7 @@ impl PhysicalLimits {
             min_cable_length: s.crane.min_cable_length(),
             max_cable_length: 200.0,
             max_mass: 200_000.0,
+            mass_max: s.controller.mass_max,
             max_abs_demand: 10.0,
             max_abs_sway: 1.0,
         }
@@ -167,6 +172,9 @@ impl InputValidator {
             rejected.insert(Signal::Mass);
         } else {
             bounded(Signal::Mass, mass, f64::MIN_POSITIVE, l.max_mass)?;
+            if mass > l.mass_max {
+                return Err(DaemonFault::Controller(FaultReason::MassOutOfRange));
+            }
         }
         let sway_angle = match raw.optional(Signal::SwayAngle) {
             Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => Some(a),

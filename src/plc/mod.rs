@@ -15,6 +15,7 @@ pub mod backoff;
 pub mod contract;
 pub mod error;
 pub mod image;
+pub mod log_limit;
 pub mod map;
 pub mod modbus;
 pub mod plan;

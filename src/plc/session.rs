@@ -13,7 +13,12 @@
 //! - A call whose future is dropped mid-request (cancelled by the caller) leaves an answer
 //!   in flight; the next call replaces that connection at once (no backoff).
 //! - Every outcome is counted in [`SessionCounters`] (a plain struct the daemon exports) and
-//!   each state change is logged once.
+//!   each state change is logged once; on a flapping link (drops, reconnects and failed
+//!   connects again and again) one line per kind is logged per [`LOG_WINDOW`], the next
+//!   one saying how many were suppressed.
+//! - The reconnect backoff is reset only after the connection has served for
+//!   [`SessionSettings::stable_after`] without an error: a PLC that answers once and then
+//!   resets is retried ever more slowly (up to `backoff_max`), not every `backoff_min`.
 
 use std::borrow::Cow;
 use std::io;
@@ -28,9 +33,13 @@ use tokio_modbus::prelude::{Request, Response, Slave, SlaveContext};
 use super::backoff::Backoff;
 use super::contract::{PlcInputs, PlcOutputs};
 use super::error::{ErrorKind, MapError, Operation, PlcError};
+use super::log_limit::LogLimit;
 use super::map::RegisterMap;
 use super::modbus::{Block, RegisterKind};
 use super::plan::Plan;
+
+/// At most one line per kind (drop, reconnect, failed connect) per window on a flapping link.
+pub const LOG_WINDOW: Duration = Duration::from_secs(10);
 
 /// How to reach the PLC and how patient to be.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +56,9 @@ pub struct SessionSettings {
     pub backoff_max: Duration,
     /// TCP keepalive idle time (probes then every second, 3 probes).
     pub keepalive_idle: Duration,
+    /// A connection counts as stable (the backoff starts again from `backoff_min`) once it
+    /// has served this long without an error.
+    pub stable_after: Duration,
 }
 
 impl Default for SessionSettings {
@@ -58,6 +70,7 @@ impl Default for SessionSettings {
             backoff_min: Duration::from_millis(50),
             backoff_max: Duration::from_secs(5),
             keepalive_idle: Duration::from_secs(5),
+            stable_after: Duration::from_secs(5),
         }
     }
 }
@@ -140,6 +153,11 @@ pub struct Session {
     /// future was dropped mid-request (cancelled by the caller): its answer may still
     /// arrive, so that connection cannot be trusted and is replaced.
     in_flight: bool,
+    /// When the current connection was opened.
+    connected_at: Option<Instant>,
+    drop_log: LogLimit,
+    reconnect_log: LogLimit,
+    connect_fail_log: LogLimit,
 }
 
 impl std::fmt::Debug for Session {
@@ -170,6 +188,10 @@ impl Session {
             counters: SessionCounters::default(),
             last_error: "never connected".to_owned(),
             in_flight: false,
+            connected_at: None,
+            drop_log: LogLimit::new(LOG_WINDOW),
+            reconnect_log: LogLimit::new(LOG_WINDOW),
+            connect_fail_log: LogLimit::new(LOG_WINDOW),
         }
     }
 
@@ -225,10 +247,13 @@ impl Session {
                     Slave(self.plan.placed().first().map_or(1, |p| p.unit_id)),
                 ));
                 self.next_attempt = None;
+                self.connected_at = Some(now);
                 self.counters.connects += 1;
                 if self.counters.connects > 1 {
                     self.counters.reconnects += 1;
-                    tracing::info!(%peer, failed_attempts = self.backoff.failures(), "PLC connection re-established");
+                    if let Some(suppressed) = self.reconnect_log.event(now.into_std()) {
+                        tracing::info!(%peer, failed_attempts = self.backoff.failures(), reconnects = self.counters.reconnects, suppressed, "PLC connection re-established");
+                    }
                 } else {
                     tracing::info!(%peer, "PLC connected");
                 }
@@ -237,13 +262,15 @@ impl Session {
             Err(e) => {
                 self.counters.connect_failures += 1;
                 self.counters.errors.bump(e.kind());
-                let first = self.backoff.failures() == 0;
                 let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
                 self.next_attempt = Some(now + delay);
-                if first {
-                    tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed; retrying with backoff");
-                } else {
-                    tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed again");
+                match self.connect_fail_log.event(now.into_std()) {
+                    Some(suppressed) => {
+                        tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, failures = self.counters.connect_failures, suppressed, "PLC connect failed; retrying with backoff")
+                    }
+                    None => {
+                        tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed again")
+                    }
                 }
                 self.last_error = e.to_string();
                 Err(e)
@@ -294,7 +321,7 @@ impl Session {
         }
         match self.plan.decode_inputs(&blocks) {
             Ok(inputs) => {
-                self.backoff.reset();
+                self.served();
                 Ok(inputs)
             }
             Err(e) => Err(self.fail(PlcError::Decode(e))),
@@ -342,8 +369,22 @@ impl Session {
                 }
             }
         }
-        self.backoff.reset();
+        self.served();
         Ok(())
+    }
+
+    /// A transaction succeeded: once the connection has been up for `stable_after`, the
+    /// link is stable again (backoff from `backoff_min`, the next drop logged at once).
+    fn served(&mut self) {
+        let stable = self
+            .connected_at
+            .is_some_and(|t| t.elapsed() >= self.settings.stable_after);
+        if stable && self.backoff.failures() > 0 {
+            self.backoff.reset();
+            self.drop_log.reset();
+            self.reconnect_log.reset();
+            self.connect_fail_log.reset();
+        }
     }
 
     /// One request under the timeout; errors are counted and, if they call for it, drop
@@ -394,9 +435,18 @@ impl Session {
         }
         if kind.drops_connection() && self.ctx.take().is_some() {
             self.counters.disconnects += 1;
+            self.connected_at = None;
             let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
-            self.next_attempt = Some(Instant::now() + delay);
-            tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connection dropped; reconnecting");
+            let now = Instant::now();
+            self.next_attempt = Some(now + delay);
+            match self.drop_log.event(now.into_std()) {
+                Some(suppressed) => {
+                    tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, disconnects = self.counters.disconnects, suppressed, "PLC connection dropped; reconnecting")
+                }
+                None => {
+                    tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connection dropped again")
+                }
+            }
         } else {
             tracing::debug!(error = %e, "PLC request failed");
         }

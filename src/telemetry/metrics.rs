@@ -192,6 +192,7 @@ pub struct Metrics {
     cycle_duration: Histogram,
     cycles: IntCounter,
     overruns: IntCounter,
+    command_limited: IntCounter,
     skipped_ticks: IntCounter,
     modbus_requests: OpCounters,
     modbus_errors: ErrorCounters,
@@ -388,6 +389,11 @@ impl Metrics {
                 "antisway_cycle_overruns_total",
                 "Cycles whose work took longer than the cycle period.",
             )?,
+            command_limited: counter(
+                &registry,
+                "antisway_command_limited_total",
+                "Cycles whose written command was clamped to the command limits (any mode).",
+            )?,
             skipped_ticks: counter(
                 &registry,
                 "antisway_skipped_ticks_total",
@@ -492,6 +498,11 @@ impl Metrics {
     /// Count a cycle whose work exceeded the period.
     pub fn cycle_overrun(&self) {
         self.overruns.inc();
+    }
+
+    /// Count a cycle whose written command was clamped (status bit 6).
+    pub fn command_limited(&self) {
+        self.command_limited.inc();
     }
 
     /// Count `n` ticks skipped by the scheduler.
