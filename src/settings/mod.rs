@@ -11,11 +11,12 @@
 
 pub mod error;
 pub mod sections;
+mod typed;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use config::{Config, Environment, File, FileFormat};
+use config::{Config, File, FileFormat};
 use serde::{Deserialize, Serialize};
 
 use crate::control::{ControlError, Controller, ControllerSettings};
@@ -31,6 +32,15 @@ pub const ENV_PREFIX: &str = "ANTISWAY";
 pub const SYSTEM_FILE: &str = "/etc/antisway/antisway.toml";
 /// The repository's documented defaults, used when neither of the above exists.
 pub const REPO_FILE: &str = "config/default.toml";
+
+/// Physical upper bound of `controller.limits.max_acceleration` [m/s^2].
+pub const MAX_ACCELERATION: f64 = 5.0;
+/// Physical upper bound of `controller.limits.max_jerk` [m/s^3].
+pub const MAX_JERK: f64 = 50.0;
+/// Physical upper bound of `controller.limits.max_speed` [m/s] (the input bound is 10).
+pub const MAX_SPEED: f64 = 10.0;
+/// Physical upper bound of `controller.limits.max_correction` [m].
+pub const MAX_CORRECTION: f64 = 10.0;
 
 /// The whole settings tree.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -59,6 +69,30 @@ impl Settings {
         }
         if let Err(e) = self.controller.validate() {
             issues.push(e.key, format!("must be {}, got {}", e.requirement, e.value));
+        }
+        // Physical upper bounds of the command limits (a quay-crane trolley drive is rated
+        // well below these; a larger value is a unit or typing mistake).
+        let l = &self.controller.limits;
+        for (key, v, max) in [
+            (
+                "controller.limits.max_acceleration",
+                l.max_acceleration,
+                MAX_ACCELERATION,
+            ),
+            ("controller.limits.max_jerk", l.max_jerk, MAX_JERK),
+            ("controller.limits.max_speed", l.max_speed, MAX_SPEED),
+            (
+                "controller.limits.max_correction",
+                l.max_correction,
+                MAX_CORRECTION,
+            ),
+        ] {
+            if v.is_finite() && v > max {
+                issues.push(
+                    key,
+                    format!("must be at most {max} (physical bound), got {v}"),
+                );
+            }
         }
         self.plc.check(&mut issues);
         self.cycle.check(&mut issues);
@@ -205,22 +239,27 @@ pub fn load_from(
         &defaults_toml(file_has_map)?,
         FileFormat::Toml,
     ));
+    // Types are checked against the defaults before the `config` crate merges (it would
+    // convert `true` or `"500"` into a number silently): see `typed.rs`.
+    let reference = toml::Table::try_from(Settings::default())
+        .map_err(|e| SettingsError::Parse(format!("built-in defaults: {e}")))?;
+    let mut issues = Issues::default();
     if let Some(text) = &text {
+        if let Ok(layer) = toml::from_str::<toml::Table>(text) {
+            let origin = match &file {
+                FileLayer::Explicit(p) | FileLayer::Found(p) => p.display().to_string(),
+                FileLayer::None => "file".into(),
+            };
+            typed::check_layer(&reference, &layer, &origin, &mut issues);
+        }
         builder = builder.add_source(File::from_str(text, FileFormat::Toml));
     }
-    // Keep only our variables so that an unrelated `ANTISWAY_FOO` cannot trip parsing.
-    let prefix = format!("{ENV_PREFIX}__");
-    let ours: HashMap<String, String> = env
-        .into_iter()
-        .filter(|(k, _)| k.to_ascii_uppercase().starts_with(&prefix))
-        .collect();
-    builder = builder.add_source(
-        Environment::with_prefix(ENV_PREFIX)
-            .prefix_separator("__")
-            .separator("__")
-            .try_parsing(true)
-            .source(Some(ours)),
-    );
+    // Only `ANTISWAY__*` variables, each parsed by the type of its key.
+    let env_layer = typed::env_layer(&reference, &env, ENV_PREFIX, &mut issues);
+    issues.into_result()?;
+    let env_text = toml::to_string(&env_layer)
+        .map_err(|e| SettingsError::Parse(format!("environment: {e}")))?;
+    builder = builder.add_source(File::from_str(&env_text, FileFormat::Toml));
     let merged = builder.build().map_err(|e| parse_error(&file, e))?;
     let settings: Settings = merged
         .try_deserialize()

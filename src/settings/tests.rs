@@ -295,3 +295,73 @@ fn config_default_toml_is_the_defaults_and_documents_every_key() {
         }
     }
 }
+
+/// Defect: `period_ms = true` was taken as 1.0, `recovery_cycles = 1.5` as 2 and
+/// `heartbeat_timeout_ms = "500"` as 500, in the file and in the environment. Each is an
+/// error naming its key.
+#[test]
+fn wrong_value_types_are_errors_naming_the_key_in_file_and_env() {
+    let cases = [
+        ("cycle", "period_ms", "true", "TRUE"),
+        ("cycle", "recovery_cycles", "1.5", "1.5"),
+        ("cycle", "heartbeat_timeout_ms", "\"500\"", "five hundred"),
+        ("plc", "address", "5020", ""),
+    ];
+    for (section, key, file_value, env_value) in cases {
+        let full = format!("{section}.{key}");
+        let f = file(&format!("[{section}]\n{key} = {file_value}\n"));
+        let e = load_from(Some(&f.0), &[], env(&[]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&full), "file {full} = {file_value}: {e}");
+        if !env_value.is_empty() {
+            let var = format!(
+                "ANTISWAY__{}__{}",
+                section.to_uppercase(),
+                key.to_uppercase()
+            );
+            let e = load_from(None, &[], env(&[(&var, env_value)]))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&full), "env {var}={env_value}: {e}");
+        }
+    }
+    // the right types still load, an integer for a float key included
+    let f = file("[cycle]\nperiod_ms = 5\nrecovery_cycles = 3\n");
+    let l = load_from(
+        Some(&f.0),
+        &[],
+        env(&[("ANTISWAY__CYCLE__HEARTBEAT_TIMEOUT_MS", "400")]),
+    )
+    .unwrap();
+    assert_eq!(l.settings.cycle.period_ms, 5.0);
+    assert_eq!(l.settings.cycle.heartbeat_timeout_ms, 400.0);
+    // a string key keeps the text as written
+    let l = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__PLC__ADDRESS", "127.0.0.1:1502")]),
+    )
+    .unwrap();
+    assert_eq!(l.settings.plc.address, "127.0.0.1:1502");
+}
+
+/// Defect: `controller.limits.max_acceleration = 1e6` was accepted.
+#[test]
+fn command_limits_have_physical_upper_bounds() {
+    for (key, v) in [
+        ("max_acceleration", "1e6"),
+        ("max_jerk", "1000.0"),
+        ("max_speed", "50.0"),
+        ("max_correction", "100.0"),
+    ] {
+        let f = file(&format!("[controller.limits]\n{key} = {v}\n"));
+        let e = load_from(Some(&f.0), &[], env(&[]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("controller.limits.{key}")),
+            "{key}: {e}"
+        );
+    }
+}
