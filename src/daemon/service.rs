@@ -89,11 +89,16 @@ where
         .parse()
         .map_err(|_| ServiceError::Bind(settings.telemetry.bind.clone()))?;
     let (http_stop_tx, http_stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let http: HttpServer =
-        crate::telemetry::serve(bind, metrics.clone(), readiness.clone(), async {
+    let http: HttpServer = crate::telemetry::serve_with(
+        bind,
+        metrics.clone(),
+        readiness.clone(),
+        settings.telemetry.http_limits(),
+        async {
             let _ = http_stop_rx.await;
-        })
-        .await?;
+        },
+    )
+    .await?;
     tracing::info!(
         metrics = %format!("http://{}/metrics", http.local_addr()),
         plc = %settings.plc.address,

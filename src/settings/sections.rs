@@ -173,6 +173,13 @@ pub struct TelemetrySettings {
     pub log_level: String,
     /// Shortest interval between two systemd `STATUS=` updates [ms].
     pub status_interval_ms: f64,
+    /// Most HTTP connections open at once; more are refused (closed at once). Capped
+    /// further at start so that at least half of the file-descriptor limit stays free for
+    /// the PLC link.
+    pub max_connections: u32,
+    /// A client must send its whole request header within this time [ms], else the
+    /// connection is closed (slowloris); also the longest a connection may sit idle.
+    pub header_timeout_ms: f64,
 }
 
 impl Default for TelemetrySettings {
@@ -182,6 +189,8 @@ impl Default for TelemetrySettings {
             log_format: LogFormat::Text,
             log_level: "info".into(),
             status_interval_ms: 1000.0,
+            max_connections: 32,
+            header_timeout_ms: 2000.0,
         }
     }
 }
@@ -201,5 +210,27 @@ impl TelemetrySettings {
             10.0,
             3_600_000.0,
         );
+        if self.max_connections == 0 || self.max_connections > 4096 {
+            issues.push(
+                "telemetry.max_connections",
+                format!("must be between 1 and 4096, got {}", self.max_connections),
+            );
+        }
+        issues.range(
+            "telemetry.header_timeout_ms",
+            self.header_timeout_ms,
+            10.0,
+            60_000.0,
+        );
+    }
+
+    /// The HTTP server's limits.
+    pub fn http_limits(&self) -> crate::telemetry::HttpLimits {
+        crate::telemetry::HttpLimits {
+            max_connections: self.max_connections as usize,
+            header_timeout: std::time::Duration::from_secs_f64(
+                self.header_timeout_ms.max(10.0) / 1000.0,
+            ),
+        }
     }
 }

@@ -19,6 +19,7 @@ use axum::Router;
 use thiserror::Error;
 use tokio::task::JoinHandle;
 
+pub use super::listener::HttpLimits;
 use super::metrics::{Metrics, CONTENT_TYPE};
 use crate::control::io::Mode;
 
@@ -184,23 +185,47 @@ impl Readiness {
     }
 }
 
+/// One rendering of the exposition and when it started.
+type Rendering = (Instant, Arc<String>);
+
 #[derive(Clone)]
 struct AppState {
     metrics: Arc<Metrics>,
     readiness: Arc<Readiness>,
+    /// The last rendering and when it started: one rendering at a time, shared by every
+    /// scrape that was waiting for it.
+    rendered: Arc<tokio::sync::Mutex<Option<Rendering>>>,
+}
+
+/// Renders the exposition, at most one rendering at a time: a scrape that arrives while
+/// another renders waits (without a thread) and takes a rendering that started after it
+/// arrived, so N concurrent scrapers cost one blocking thread, not N, and nobody gets data
+/// older than their own request.
+async fn render(s: &AppState) -> Result<Arc<String>, tokio::task::JoinError> {
+    let arrived = Instant::now();
+    let mut slot = s.rendered.lock().await;
+    if let Some((started, body)) = slot.as_ref() {
+        if *started >= arrived {
+            return Ok(body.clone());
+        }
+    }
+    let started = Instant::now();
+    // Encoding takes a few hundred microseconds (`cargo bench --bench telemetry`): on the
+    // blocking pool (one thread at most, see above) so it never occupies an async worker.
+    let metrics = s.metrics.clone();
+    let body = Arc::new(tokio::task::spawn_blocking(move || metrics.encode()).await?);
+    *slot = Some((started, body.clone()));
+    Ok(body)
 }
 
 async fn metrics_handler(State(s): State<AppState>) -> Response {
-    // Encoding takes a few hundred microseconds (`cargo bench --bench telemetry`): do it on the
-    // blocking pool so it never occupies an async worker the control cycle may need.
-    let metrics = s.metrics.clone();
-    match tokio::task::spawn_blocking(move || metrics.encode()).await {
+    match render(&s).await {
         Ok(body) => (
             [
                 (header::CONTENT_TYPE, CONTENT_TYPE),
                 (header::CACHE_CONTROL, "no-store"),
             ],
-            body,
+            String::clone(&body),
         )
             .into_response(),
         Err(e) => {
@@ -253,20 +278,38 @@ impl HttpServer {
         self.local_addr
     }
 
-    /// Wait until the server stops (after the shutdown future resolves and open requests end).
+    /// Wait until the server stops (after the shutdown future resolves; open requests get a
+    /// short grace, then are dropped).
     pub async fn wait(self) -> Result<(), HttpError> {
         self.task.await?
     }
 }
 
-/// Bind `bind` and serve `/metrics`, `/healthz` and `/readyz` until `shutdown` resolves.
-///
-/// Returns once the socket is bound, so a bad bind address fails here, before the daemon
-/// reports ready. Must be called inside a tokio runtime.
+/// Bind `bind` and serve `/metrics`, `/healthz` and `/readyz` until `shutdown` resolves,
+/// with the default [`HttpLimits`]. See [`serve_with`].
 pub async fn serve<F>(
     bind: SocketAddr,
     metrics: Arc<Metrics>,
     readiness: Arc<Readiness>,
+    shutdown: F,
+) -> Result<HttpServer, HttpError>
+where
+    F: Future<Output = ()> + Send + 'static,
+{
+    serve_with(bind, metrics, readiness, HttpLimits::default(), shutdown).await
+}
+
+/// Bind `bind` and serve `/metrics`, `/healthz` and `/readyz` until `shutdown` resolves,
+/// within `limits` (connection cap, header timeout; see [`super::listener`]). After
+/// `shutdown` open connections get [`super::listener::SHUTDOWN_GRACE`], then are dropped.
+///
+/// Returns once the socket is bound, so a bad bind address fails here, before the daemon
+/// reports ready. Must be called inside a tokio runtime.
+pub async fn serve_with<F>(
+    bind: SocketAddr,
+    metrics: Arc<Metrics>,
+    readiness: Arc<Readiness>,
+    limits: HttpLimits,
     shutdown: F,
 ) -> Result<HttpServer, HttpError>
 where
@@ -282,12 +325,14 @@ where
         .route("/metrics", get(metrics_handler))
         .route("/healthz", get(healthz_handler))
         .route("/readyz", get(readyz_handler))
-        .with_state(AppState { metrics, readiness });
+        .with_state(AppState {
+            metrics,
+            readiness,
+            rendered: Arc::new(tokio::sync::Mutex::new(None)),
+        });
     let task = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(shutdown)
-            .await
-            .map_err(HttpError::Serve)
+        super::listener::run(listener, app, limits, shutdown).await;
+        Ok(())
     });
     tracing::info!(%local_addr, "telemetry HTTP listening (/metrics /healthz /readyz)");
     Ok(HttpServer { local_addr, task })

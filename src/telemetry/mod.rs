@@ -6,13 +6,16 @@
 //! cycle) and the HTTP server reads them on its own tasks.
 
 pub mod http;
+pub mod listener;
 pub mod logging;
 pub mod metrics;
 pub mod metrics_error;
 mod process;
 pub mod systemd;
 
-pub use http::{serve, HttpError, HttpServer, Readiness, ReadyState, DEFAULT_BIND};
+pub use http::{
+    serve, serve_with, HttpError, HttpLimits, HttpServer, Readiness, ReadyState, DEFAULT_BIND,
+};
 pub use logging::{LogFormat, LoggingError};
 pub use metrics::{CycleSample, Metrics, MetricsError, ModbusErrorKind, ModbusOp};
 pub use systemd::{Notifier, SystemdError};
