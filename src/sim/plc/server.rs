@@ -29,6 +29,66 @@ use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
 use crate::sim::plant::scenario::Scenario;
 
+/// Most client connections served at once; more are closed at once (descriptors stay free
+/// for the clients already connected).
+pub const MAX_CLIENTS: u64 = 64;
+
+/// First pause after a failed `accept()` (grows linearly to 20x).
+const ACCEPT_BACKOFF: Duration = Duration::from_millis(50);
+
+/// A client connection that counts itself in the open-connection count while it lives.
+struct CountedStream {
+    inner: TcpStream,
+    open: Arc<AtomicU64>,
+}
+
+impl CountedStream {
+    fn new(inner: TcpStream, open: Arc<AtomicU64>) -> Self {
+        open.fetch_add(1, Ordering::Relaxed);
+        Self { inner, open }
+    }
+}
+
+impl Drop for CountedStream {
+    fn drop(&mut self) {
+        self.open.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+impl tokio::io::AsyncRead for CountedStream {
+    fn poll_read(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &mut tokio::io::ReadBuf<'_>,
+    ) -> std::task::Poll<io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_read(cx, buf)
+    }
+}
+
+impl tokio::io::AsyncWrite for CountedStream {
+    fn poll_write(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &[u8],
+    ) -> std::task::Poll<io::Result<usize>> {
+        std::pin::Pin::new(&mut self.inner).poll_write(cx, buf)
+    }
+
+    fn poll_flush(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_flush(cx)
+    }
+
+    fn poll_shutdown(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_shutdown(cx)
+    }
+}
+
 /// Request counters (for tests and logs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ServerStats {
@@ -245,15 +305,23 @@ impl SimServer {
         } = self;
         let server = Server::new(listener);
         let svc_shared = Arc::clone(&shared);
+        let open = Arc::new(AtomicU64::new(0));
         let on_connected = move |stream: TcpStream, peer: SocketAddr| {
             let shared = Arc::clone(&svc_shared);
+            let open = Arc::clone(&open);
             async move {
+                if open.load(Ordering::Relaxed) >= MAX_CLIENTS {
+                    // Over the cap: close at once, keep descriptors for the others.
+                    tracing::debug!(%peer, "Modbus client refused: {MAX_CLIENTS} connections open");
+                    return Ok(None);
+                }
                 // A PLC answers small requests: do not let Nagle hold responses back.
                 if let Err(e) = stream.set_nodelay(true) {
                     tracing::debug!(%peer, "TCP_NODELAY not set: {e}");
                 }
                 shared.connections.fetch_add(1, Ordering::Relaxed);
                 tracing::debug!(%peer, "Modbus client connected");
+                let stream = CountedStream::new(stream, open);
                 Ok(Some((PlcService { shared }, stream)))
             }
         };
@@ -262,8 +330,25 @@ impl SimServer {
         };
         let plant = tokio::spawn(run_plant(plc, Arc::clone(&shared), settings));
         let abort = plant.abort_handle();
-        let result = tokio::select! {
-            r = server.serve(&on_connected, on_process_error) => r.map_err(SimError::Serve),
+        // An accept() failure (e.g. "too many open files") ends tokio-modbus's loop; the
+        // simulator logs it (rate-limited), backs off and serves again instead of exiting.
+        let serve_forever = async {
+            let mut failures: u64 = 0;
+            loop {
+                let e = match server.serve(&on_connected, on_process_error).await {
+                    Ok(()) => io::Error::other("Modbus server loop ended"),
+                    Err(e) => e,
+                };
+                failures += 1;
+                let pause = ACCEPT_BACKOFF.saturating_mul(failures.min(20) as u32);
+                if failures.is_power_of_two() {
+                    tracing::warn!(error = %e, failures, retry_in = ?pause, "simulated PLC: accept failed; serving again after a pause");
+                }
+                tokio::time::sleep(pause).await;
+            }
+        };
+        let result: Result<(), SimError> = tokio::select! {
+            () = serve_forever => Ok(()),
             () = shutdown => Ok(()),
         };
         abort.abort();
