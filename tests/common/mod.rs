@@ -57,6 +57,8 @@ impl Image {
 #[derive(Clone)]
 struct Service {
     image: Image,
+    /// 0: writes accepted; else every write is answered with this exception code.
+    reject_writes: Arc<std::sync::atomic::AtomicU8>,
 }
 
 impl tokio_modbus::server::Service for Service {
@@ -75,6 +77,11 @@ impl tokio_modbus::server::Service for Service {
                     None => Err(ExceptionCode::IllegalDataAddress),
                 }
             }
+            Request::WriteMultipleRegisters(..)
+                if self.reject_writes.load(Ordering::Relaxed) != 0 =>
+            {
+                Err(exception(self.reject_writes.load(Ordering::Relaxed)))
+            }
             Request::WriteMultipleRegisters(a, words) => {
                 let start = a as usize;
                 if start + words.len() > regs.len() || start < 100 {
@@ -90,6 +97,18 @@ impl tokio_modbus::server::Service for Service {
     }
 }
 
+/// The exception of a Modbus exception code (01 illegal function, 02 illegal data
+/// address, 03 illegal data value, 04 server device failure, 06 server device busy).
+pub fn exception(code: u8) -> ExceptionCode {
+    match code {
+        1 => ExceptionCode::IllegalFunction,
+        2 => ExceptionCode::IllegalDataAddress,
+        3 => ExceptionCode::IllegalDataValue,
+        6 => ExceptionCode::ServerDeviceBusy,
+        _ => ExceptionCode::ServerDeviceFailure,
+    }
+}
+
 /// The default-map PLC: inputs at 0..20 (f32 ABCD, heartbeat 12, control word 13, the
 /// positioning signals at 14..20), outputs at 100..108. A background thread advances the PLC heartbeat every 10 ms unless frozen.
 /// Runs on its own tokio runtime: `stop()` drops it, which closes every connection, like a
@@ -98,6 +117,8 @@ pub struct TestPlc {
     pub image: Image,
     pub addr: SocketAddr,
     pub freeze_heartbeat: Arc<AtomicBool>,
+    /// Set to an exception code to refuse every write with it (0: accept).
+    pub reject_writes: Arc<std::sync::atomic::AtomicU8>,
     rt: Option<tokio::runtime::Runtime>,
 }
 
@@ -118,6 +139,7 @@ impl TestPlc {
             image,
             addr: SocketAddr::from(([127, 0, 0, 1], port)),
             freeze_heartbeat: freeze,
+            reject_writes: Arc::new(std::sync::atomic::AtomicU8::new(0)),
             rt: None,
         };
         plc.restart();
@@ -143,6 +165,7 @@ impl TestPlc {
             .build()
             .unwrap();
         let image = self.image.clone();
+        let reject = self.reject_writes.clone();
         let addr = self.addr;
         let listener = rt.block_on(async {
             let sock = tokio::net::TcpSocket::new_v4().unwrap();
@@ -154,10 +177,12 @@ impl TestPlc {
             let server = Server::new(listener);
             let on_connected = |stream, socket_addr| {
                 let image = image.clone();
+                let reject = reject.clone();
                 async move {
                     accept_tcp_connection(stream, socket_addr, move |_| {
                         Ok(Some(Service {
                             image: image.clone(),
+                            reject_writes: reject.clone(),
                         }))
                     })
                 }
@@ -263,8 +288,16 @@ impl Daemon {
 
     /// Sends SIGTERM and waits for the exit code.
     pub fn terminate(&mut self) -> Option<i32> {
+        self.signal("TERM")
+    }
+
+    /// Sends the signal (`kill -NAME`) and waits up to 5 s for the exit code.
+    pub fn signal(&mut self, name: &str) -> Option<i32> {
         let pid = self.child.id().to_string();
-        Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+        Command::new("kill")
+            .args([&format!("-{name}"), &pid])
+            .status()
+            .unwrap();
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_secs(5) {
             if let Some(s) = self.child.try_wait().unwrap() {
