@@ -505,7 +505,7 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
 
 fn render(rows: &[Row]) -> String {
     let mut t = String::from(
-        "| fault (400 ms; heartbeat 600 ms) | fault counted (reason) | FAULT lines | PLC on the operator after [ms] | ACTIVE again after the fault cleared [ms] | writes during the fault | max abs command [m/s²] |\n|---|---|---:|---:|---:|---:|---:|\n",
+        "| fault (400 ms; heartbeat 600 ms) | fault counted (reason) | FAULT lines | PLC on the operator after [ms] | ACTIVE again after the fault cleared [ms] | writes checked | max abs command [m/s²] |\n|---|---|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let ms = |v: Option<u128>| v.map_or("-".to_string(), |v| v.to_string());
