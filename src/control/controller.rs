@@ -57,6 +57,8 @@ pub enum ControlError {
 /// [`Controller::step`] every cycle.
 #[derive(Debug, Clone)]
 pub struct Controller {
+    /// Plausibility of the sway sensor against the model (stuck, biased, jumping).
+    sway_monitor: super::sway_monitor::SwayMonitor,
     params: CraneParams,
     settings: ControllerSettings,
     cycle_period: f64,
@@ -155,6 +157,7 @@ impl Controller {
         };
         let delay_span = settings.delay_fraction * t_max * 1.02;
         Ok(Self {
+            sway_monitor: super::sway_monitor::SwayMonitor::new(),
             params,
             gains: ObserverGains {
                 bandwidth_ratio: settings.observer.bandwidth_ratio,
@@ -216,6 +219,8 @@ impl Controller {
         self.feedback_weight = 0.0;
         self.last_mode = None;
         self.two_dof.reset();
+        // The sway monitor keeps its history: a stuck sensor stays rejected across a
+        // restart (a link gap), and a jump across the gap is still judged.
     }
 
     fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
@@ -314,6 +319,18 @@ impl Controller {
         let reading = inputs
             .sway_angle
             .filter(|y| y.is_finite() && y.abs() <= s.observer.max_sensor_angle);
+        // A reading the pendulum model says cannot be true is dropped (sensorless).
+        let reading = match s.sway_source {
+            SwaySource::Estimate => reading,
+            _ => self.sway_monitor.check(
+                reading,
+                inputs.trolley_velocity,
+                mode.omega,
+                mode.coupling,
+                dt,
+            ),
+        };
+        let sensor_rejected = self.sway_monitor.rejected().is_some();
         let (measurement, sensorless, no_source) = match s.sway_source {
             SwaySource::Auto => (reading, reading.is_none(), false),
             SwaySource::Sensor => (reading, false, reading.is_none()),
@@ -321,7 +338,7 @@ impl Controller {
         };
 
         if s.structure == Structure::TwoDof {
-            return self.two_dof_outputs(
+            let mut out = self.two_dof_outputs(
                 inputs,
                 dt,
                 &decision,
@@ -330,6 +347,8 @@ impl Controller {
                 m,
                 (sensorless, no_source),
             );
+            out.status.sensor_rejected = sensor_rejected;
+            return out;
         }
 
         // Trolley acceleration from the measured velocity (for phi'' of the model).
@@ -443,7 +462,10 @@ impl Controller {
             rigid_frequency_hz,
             sway_angle: self.observer.angle(),
             mode: decision.mode,
-            status: running_status(decision.mode, no_source, limited, sensorless),
+            status: Status {
+                sensor_rejected,
+                ..running_status(decision.mode, no_source, limited, sensorless)
+            },
             fault: None,
             anti_sway_acceleration: anti_sway.clamp(-amax, amax),
             delay: tau,

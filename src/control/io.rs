@@ -100,6 +100,9 @@ pub struct Status {
     /// Status bit 10: the target was refused (outside the travel limits, not finite) or no
     /// sway-free plan exists; the trolley is brought to a shaped stop instead.
     pub target_refused: bool,
+    /// Status bit 8: the sway sensor's readings are implausible against the model (stuck,
+    /// biased, jumping: `sway_monitor`) and ignored; the sensorless estimate is in use.
+    pub sensor_rejected: bool,
 }
 
 /// One cycle's results.

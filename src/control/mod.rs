@@ -23,6 +23,7 @@ pub mod planner;
 pub mod settings;
 pub mod shaper;
 pub mod ssc;
+pub mod sway_monitor;
 pub mod tuning;
 pub mod two_dof;
 

@@ -202,6 +202,10 @@ impl CycleCore {
                 } else {
                     Mode::Fault
                 };
+                let mut rejected = v.rejected;
+                if out.status.sensor_rejected {
+                    rejected.insert(Signal::SwayAngle);
+                }
                 CycleReport {
                     outputs: PlcOutputs {
                         acceleration_command: command,
@@ -215,7 +219,7 @@ impl CycleCore {
                     inputs: Some(v.inputs),
                     controller: Some(out),
                     mode,
-                    rejected: v.rejected,
+                    rejected,
                 }
             }
             Err(fault) => {

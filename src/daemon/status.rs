@@ -54,8 +54,12 @@ pub fn compose(p: &StatusParts<'_>) -> StatusWord {
             .with(StatusWord::STALE_INPUT, f.is_stale())
             .with(StatusWord::INVALID_INPUT, f.is_invalid());
     }
-    w.with(StatusWord::SWAY_SENSOR_REJECTED, p.sway_rejected)
-        .with(StatusWord::MASS_HELD, p.mass_held)
+    let model_rejected = p.controller.is_some_and(|c| c.status.sensor_rejected);
+    w.with(
+        StatusWord::SWAY_SENSOR_REJECTED,
+        p.sway_rejected || model_rejected,
+    )
+    .with(StatusWord::MASS_HELD, p.mass_held)
 }
 
 #[cfg(test)]
