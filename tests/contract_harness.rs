@@ -226,8 +226,9 @@ fn a_bad_value_bypasses_with_the_operator_demand_of_the_same_read() {
     }
     h.release(Signal::OperatorAcceleration);
     active(&mut h);
-    // Two transitions: into FAULT (cable length), then to a new reason (the demand).
-    assert_eq!(faults(&h, "invalid_input"), 2.0);
+    // One episode: into FAULT (cable length), then a new reason (the demand) before it
+    // cleared is not counted again.
+    assert_eq!(faults(&h, "invalid_input"), 1.0);
     assert_eq!(
         invalid(&h, Signal::CableLength),
         31.0,

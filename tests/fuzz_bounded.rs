@@ -1,0 +1,107 @@
+//! Bounded fuzzing in the normal suite (proptest; cargo-fuzz needs a nightly toolchain, which
+//! this project's CI does not install): the register decode plus input validation, the
+//! settings loader, and the simulator's request handling, each on random input, must never
+//! panic, and what they accept must be safe to act on. 512 cases each (`PROPTEST_CASES`
+//! raises it: `PROPTEST_CASES=20000 cargo test --test fuzz_bounded`).
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::io::Write;
+
+use antisway::daemon::core::CycleCore;
+use antisway::plc::{Block, Plan, RegisterImage, RegisterMap};
+use antisway::settings::{load_from, Settings};
+use antisway::sim::plc::requests::answer;
+use antisway::sim::plc::sim_registers::Layout;
+use proptest::prelude::*;
+use tokio_modbus::prelude::{Request, SlaveRequest};
+
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(512),
+        ..ProptestConfig::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Any register contents (any length) decode or fail cleanly; a decoded read that the
+    /// cycle core acts on gives a finite command within the limits, and no ACTIVE with FAULT.
+    #[test]
+    fn register_decode_and_the_cycle_never_panic(words in prop::collection::vec(any::<u16>(), 0..40), steps in 1usize..20) {
+        let plan = Plan::new(&RegisterMap::default()).unwrap();
+        let mut core = CycleCore::new(&Settings::default()).unwrap();
+        let mut w = words.clone();
+        for k in 0..steps {
+            if let Some(x) = w.get_mut(12) {
+                *x = k as u16; // a live heartbeat
+            }
+            let decoded = plan.decode_inputs(&[Block::Words(w.clone())]);
+            let t = k as f64 * 0.01;
+            let read = decoded.map(|i| (i, t)).map_err(|_| antisway::daemon::fault::DaemonFault::PlcProtocol);
+            let r = core.step(read, t);
+            let c = r.outputs.acceleration_command;
+            prop_assert!(c.is_finite() && c.abs() <= 1.0, "command {c}");
+            let s = r.outputs.status_word;
+            prop_assert!(!(s.has(antisway::plc::StatusWord::ACTIVE) && s.has(antisway::plc::StatusWord::FAULT)));
+        }
+    }
+
+    /// Random settings text never panics the loader: it loads (then it validates) or is
+    /// refused with a message naming a key or the parse error.
+    #[test]
+    fn the_settings_loader_never_panics(
+        section in prop::sample::select(vec!["cycle", "plc", "controller", "controller.limits", "telemetry", "sim", "crane", "plc.map.mass", "nonsense"]),
+        key in prop::sample::select(vec!["period_ms", "recovery_cycles", "address", "max_acceleration", "bind", "speed", "k", "type", "scale", "x"]),
+        value in prop::sample::select(vec!["true", "1.5", "-1", "0", "1e308", "nan", "inf", "\"500\"", "[1, 2]", "{ a = 1 }", "\"127.0.0.1:0\"", "99999999999999999999", "\"f32\""]),
+        junk in "[ -~]{0,20}",
+    ) {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("antisway-fuzz-{}-{n}.toml", std::process::id()));
+        let text = format!("[{section}]\n{key} = {value}\n# {junk}\n");
+        std::fs::File::create(&path).unwrap().write_all(text.as_bytes()).unwrap();
+        let env: HashMap<String, String> = [(format!("ANTISWAY__{}__{}", section.replace('.', "__").to_uppercase(), key.to_uppercase()), junk.clone())].into_iter().collect();
+        for e in [HashMap::new(), env] {
+            match load_from(Some(&path), &[], e) {
+                Ok(l) => prop_assert!(l.settings.validate().is_ok()),
+                Err(err) => prop_assert!(!err.to_string().is_empty()),
+            }
+        }
+        let _ = std::fs::remove_file(&path);
+    }
+
+    /// Any request to the simulated PLC is answered or refused with an exception, never a
+    /// panic, whatever its unit, function, address and quantity.
+    #[test]
+    fn the_simulators_request_handling_never_panics(
+        unit in any::<u8>(),
+        function in 0u8..10,
+        address in any::<u16>(),
+        quantity in any::<u16>(),
+        words in prop::collection::vec(any::<u16>(), 0..130),
+    ) {
+        let plan = Plan::new(&RegisterMap::default()).unwrap();
+        let layout = Layout::new(1, plan.placed(), &[], 200, 300).unwrap();
+        let mut image = RegisterImage::default();
+        image.ensure_unit(1);
+        let bits: Vec<bool> = words.iter().map(|w| w & 1 == 1).collect();
+        let request = match function {
+            0 => Request::ReadHoldingRegisters(address, quantity),
+            1 => Request::ReadInputRegisters(address, quantity),
+            2 => Request::ReadCoils(address, quantity),
+            3 => Request::ReadDiscreteInputs(address, quantity),
+            4 => Request::WriteSingleRegister(address, quantity),
+            5 => Request::WriteMultipleRegisters(address, Cow::Owned(words.clone())),
+            6 => Request::WriteSingleCoil(address, quantity & 1 == 1),
+            7 => Request::WriteMultipleCoils(address, Cow::Owned(bits)),
+            8 => Request::MaskWriteRegister(address, quantity, !quantity),
+            _ => Request::ReadWriteMultipleRegisters(address, quantity, address.wrapping_add(7), Cow::Owned(words.clone())),
+        };
+        let _ = answer(&mut image, &layout, &SlaveRequest { slave: unit, request });
+    }
+}
