@@ -97,6 +97,7 @@ where
         bind,
         metrics.clone(),
         readiness.clone(),
+        settings.telemetry.http_limits(),
         live.clone(),
         async {
             let _ = http_stop_rx.await;

@@ -8,6 +8,7 @@
 pub mod commissioning;
 pub mod http;
 pub mod live;
+pub mod listener;
 pub mod logging;
 pub mod metrics;
 pub mod metrics_error;
@@ -15,7 +16,8 @@ mod process;
 pub mod systemd;
 
 pub use http::{
-    serve, serve_with_live, HttpError, HttpServer, Readiness, ReadyState, DEFAULT_BIND,
+    serve, serve_with, serve_with_live, HttpError, HttpLimits, HttpServer, Readiness, ReadyState,
+    DEFAULT_BIND,
 };
 pub use logging::{LogFormat, LoggingError};
 pub use metrics::{CycleSample, Metrics, MetricsError, ModbusErrorKind, ModbusOp};
