@@ -306,7 +306,8 @@ fn a_nan_mass_is_held_for_a_bounded_time_then_faults() {
 }
 
 /// The PLC's side of a lost link: no more writes, so its watchdog hands the drive back to
-/// the operator within watchdog + one scan; the daemon bypasses and recovers.
+/// the operator within watchdog + one scan; the daemon coasts through the first 50 ms
+/// (`cycle.max_coast_ms`), then bypasses and recovers.
 #[test]
 fn a_lost_link_hands_the_drive_back_within_the_watchdog() {
     let mut h = harness(ENABLE);
@@ -315,7 +316,7 @@ fn a_lost_link_hands_the_drive_back_within_the_watchdog() {
     assert_eq!(h.snapshot().source, DriveSource::Daemon);
     h.set_link_up(false);
     let cut = h.time();
-    let r = h.cycle();
+    let (r, _) = h.run_until(0.1, |r| r.fault.is_some()).unwrap();
     assert_eq!(r.fault, Some(DaemonFault::PlcUnreachable));
     assert_eq!(
         r.outputs.acceleration_command, 0.0,
@@ -334,6 +335,118 @@ fn a_lost_link_hands_the_drive_back_within_the_watchdog() {
     active(&mut h);
     h.run(0.1);
     assert_eq!(h.snapshot().source, DriveSource::Daemon);
+}
+
+/// The standard move (config/scenarios/grid_50t_25m.toml) with the daemon ACTIVE, in two identical harnesses; in
+/// the second one reply is dropped (the request times out) at `drop_at` s.
+fn twin_runs(drop_at: f64, seconds: f64) -> (Vec<CycleReport>, Vec<CycleReport>, Harness) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/grid_50t_25m.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let scenario = antisway::sim::Scenario::from_toml_str(&text, "standard move").unwrap();
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE;
+    let scenario = antisway::sim::simulated_plc::apply_overrides(scenario, &s.sim);
+    let run = |drop: bool| {
+        let metrics = daemon_metrics(std::time::Duration::from_millis(10)).unwrap();
+        let mut h = Harness::with_scenario(&s, &scenario)
+            .unwrap()
+            .with_metrics(metrics);
+        let mut reports = h.run(drop_at);
+        if drop {
+            h.drop_replies(1);
+        }
+        reports.extend(h.run(seconds - drop_at));
+        (reports, h)
+    };
+    let (reference, _) = run(false);
+    let (dropped, h) = run(true);
+    (reference, dropped, h)
+}
+
+/// One dropped reply while ACTIVE is not a fault: the cycle coasts on the model (status bit
+/// 11, counted), stays ACTIVE, and the command goes on as if the reply had come.
+#[test]
+fn one_dropped_reply_coasts_without_a_fault() {
+    let drop_at = 2.0; // the trolley accelerates at about 0.5 m/s^2
+    let (reference, dropped, h) = twin_runs(drop_at, 6.0);
+    let i = (drop_at / 0.01).round() as usize;
+    let coast = &dropped[i];
+    assert!(coast.coasting, "{coast:?}");
+    assert_eq!(coast.fault, None);
+    let w = status(coast);
+    assert!(
+        w.has(StatusWord::COASTING | StatusWord::ACTIVE) && !w.has(StatusWord::FAULT),
+        "{w:?}"
+    );
+    assert_eq!(dropped.iter().filter(|r| r.coasting).count(), 1);
+    assert!(dropped.iter().all(|r| r.fault.is_none()));
+    assert!(dropped[i..]
+        .iter()
+        .all(|r| status(r).has(StatusWord::ACTIVE)));
+    // Continuous: the coasted command is the reference's within 0.01 m/s^2 (1 % of the
+    // acceleration limit), and a second later the two runs agree within 1e-3 m/s^2.
+    let (c, c0) = (
+        coast.outputs.acceleration_command,
+        reference[i].outputs.acceleration_command,
+    );
+    assert!(c0.abs() > 0.05, "the move is under way: command {c0}");
+    assert!((c - c0).abs() < 0.01, "coast {c} vs reference {c0}");
+    let step = (c - dropped[i - 1].outputs.acceleration_command).abs();
+    let ref_step = (c0 - reference[i - 1].outputs.acceleration_command).abs();
+    assert!(step <= ref_step + 0.01, "jump {step} vs {ref_step}");
+    let later = i + 100;
+    let d = (dropped[later].outputs.acceleration_command
+        - reference[later].outputs.acceleration_command)
+        .abs();
+    assert!(d < 1e-3, "{d} m/s^2 apart 1 s later");
+    assert_eq!(counter(&h, "antisway_coasting_cycles_total"), 1.0);
+    assert_eq!(faults(&h, "modbus_timeout"), 0.0);
+}
+
+/// A 200 ms outage: coast for at most `cycle.max_coast_ms` (50 ms), FAULT within 50 ms +
+/// one cycle of the last good read, bypass, then recovery 200 ms after the link is back.
+#[test]
+fn a_200_ms_outage_faults_within_the_coast_window_and_recovers() {
+    let mut h = harness(ENABLE);
+    active(&mut h);
+    h.run(1.0);
+    let last_good = h.time() - 0.01;
+    h.drop_replies(20); // 200 ms of requests without a reply
+    let outage = h.run(0.2);
+    let coasted = outage.iter().take_while(|r| r.coasting).count();
+    let first_fault = outage.iter().position(|r| r.fault.is_some()).unwrap();
+    assert_eq!(first_fault, coasted, "coast, then FAULT: nothing between");
+    let fault_at = last_good + 0.01 * (first_fault + 1) as f64;
+    assert!(
+        fault_at - last_good <= 0.05 + 0.01 + 1e-9,
+        "FAULT {} s after the last good read",
+        fault_at - last_good
+    );
+    assert!(coasted >= 3, "coasted {coasted} cycles");
+    for r in &outage[first_fault..] {
+        assert_eq!(r.fault, Some(DaemonFault::PlcTimeout));
+        assert!(!status(r).has(StatusWord::ACTIVE) && !status(r).has(StatusWord::COASTING));
+        assert_eq!(
+            r.outputs.acceleration_command, 0.0,
+            "bypass: no read to copy"
+        );
+    }
+    // Back: 200 ms of good inputs, then ACTIVE again.
+    let (_, back) = h.run_until(0.1, |r| r.fault.is_none()).unwrap();
+    let t = active(&mut h);
+    assert!(
+        (t - back - 0.2).abs() < 1e-9,
+        "ACTIVE {} s after the link came back",
+        t - back
+    );
+    assert_eq!(faults(&h, "modbus_timeout"), 1.0, "one transition");
+    assert_eq!(
+        counter(&h, "antisway_coasting_cycles_total"),
+        coasted as f64
+    );
 }
 
 /// The positioning signals on the wire: registers 14/16/18 and control word bit 2 reach

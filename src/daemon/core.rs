@@ -16,10 +16,11 @@ use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutpu
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
 
+use super::coast;
 use super::fault::DaemonFault;
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
-use super::validate::{InputValidator, PhysicalLimits};
+use super::validate::{InputValidator, PhysicalLimits, Validated};
 
 /// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
 /// sub-steps (the controller itself rejects steps above `control::modes::MAX_STEP_CYCLES`).
@@ -47,6 +48,9 @@ pub struct CycleReport {
     /// Input signals whose value was not used as read this cycle (a value fault's signal
     /// included): what `antisway_invalid_inputs_total` counts.
     pub rejected: SignalSet,
+    /// The read was late or missing and the controller coasted on its model (status bit
+    /// 11); `inputs` are then the predicted ones.
+    pub coasting: bool,
 }
 
 /// The per-cycle state of the daemon: validator, supervisor, controller, heartbeat.
@@ -67,6 +71,23 @@ pub struct CycleCore {
     /// The last fresh, validated operator demand and when it was read.
     last_demand: Option<(f64, f64)>,
     max_age_s: f64,
+    /// `cycle.max_coast_ms` [s].
+    max_coast_s: f64,
+    /// What a coast goes on from: the last trusted cycle (or coast step).
+    coast: Option<CoastState>,
+}
+
+/// The state a coast predicts from.
+#[derive(Debug, Clone, Copy)]
+struct CoastState {
+    /// The inputs of the last step (read, or predicted while coasting).
+    inputs: ControllerInputs,
+    /// The command written on that step [m/s^2].
+    command: f64,
+    /// When the last good read was requested [s]: coasting ends `max_coast_s` after it.
+    read_at: f64,
+    /// When `inputs` hold [s].
+    at: f64,
 }
 
 impl CycleCore {
@@ -77,7 +98,7 @@ impl CycleCore {
         let controller = Controller::new(settings.crane, settings.controller.clone(), period_s)?;
         Ok(Self {
             validator: InputValidator::new(PhysicalLimits::for_settings(settings), &settings.cycle),
-            supervisor: Supervisor::new(settings.cycle.recovery_cycles),
+            supervisor: Supervisor::new(settings.cycle.recovery_s()),
             controller,
             period_s,
             time_scale,
@@ -86,6 +107,8 @@ impl CycleCore {
             gap: false,
             last_demand: None,
             max_age_s: settings.cycle.max_input_age_ms / 1000.0,
+            max_coast_s: settings.cycle.max_coast_ms / 1000.0,
+            coast: None,
         })
     }
 
@@ -96,136 +119,231 @@ impl CycleCore {
 
     /// Runs one cycle. `read` is the decoded read and the time its request was sent, or the
     /// fault that prevented it; `now` is the clock when the command is about to be written
-    /// (seconds, monotonic).
+    /// (seconds, monotonic). A failed read is taken as attempted at `now`; the loop, which
+    /// knows the cycle's scheduled time, calls [`CycleCore::cycle`].
     pub fn step(&mut self, read: Result<(PlcInputs, f64), DaemonFault>, now: f64) -> CycleReport {
-        let checked = match &read {
-            Ok((raw, read_at)) => self
-                .validator
-                .check(raw, *read_at, now)
-                .map(|v| (v, *read_at)),
-            Err(f) => Err(*f),
+        match read {
+            Ok((raw, read_at)) => self.cycle(Ok(&raw), read_at, now),
+            Err(f) => self.cycle(Err(f), now, now),
+        }
+    }
+
+    /// Runs one cycle: `read` is the decoded read (or why there is none) of the request sent
+    /// at `read_at` (the cycle's scheduled time); `now` is the clock when the command is
+    /// about to be written (seconds, monotonic).
+    pub fn cycle(
+        &mut self,
+        read: Result<&PlcInputs, DaemonFault>,
+        read_at: f64,
+        now: f64,
+    ) -> CycleReport {
+        let checked = match read {
+            Ok(raw) => self.validator.check(raw, read_at, now),
+            Err(f) => Err(f),
         };
         self.heartbeat = self.heartbeat.wrapping_add(1);
         match checked {
-            Ok((v, read_at)) => {
-                let trusted = self.supervisor.health().is_ok();
-                let mut inputs = v.inputs;
-                if !trusted {
-                    inputs.enable = false;
-                    inputs.shadow = false;
-                }
-                // The controller integrates with dt (operator motion, delay line), so it gets
-                // the true elapsed time, skipped ticks included: a late cycle is covered by
-                // sub-steps of at most SUBSTEP_PERIODS periods with these (latest) inputs, as
-                // the PLC itself holds them. Restarting the controller instead would re-seed
-                // its operator motion from the measured velocity (a lasting creep), so that
-                // is kept for real gaps (no usable read, or longer than MAX_STALL_PERIODS).
-                let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
-                if self.gap
-                    || elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s)
-                {
-                    self.controller.reset();
-                    self.gap = false;
-                    self.last_step_at = None;
-                }
-                let elapsed = match (self.last_step_at, elapsed) {
-                    (Some(_), Some(e)) => e.max(0.25 * self.period_s),
-                    _ => self.period_s,
-                };
-                let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
-                    .ceil()
-                    .max(1.0);
-                let dt = elapsed / substeps;
-                self.last_step_at = Some(read_at);
-                self.last_demand = Some((v.inputs.operator_acceleration, read_at));
-                for _ in 1..(substeps as u32) {
-                    let _ = self.controller.step(&inputs, dt);
-                }
-                let out = self.controller.step(&inputs, dt);
-                let fault = match (out.mode, out.fault) {
-                    (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
-                    _ => None,
-                };
-                let transition = self.supervisor.observe(fault);
-                let health = self.supervisor.health();
-                let demand = v.inputs.operator_acceleration;
-                let command = if health.is_ok() && out.acceleration.is_finite() {
-                    out.acceleration
-                } else {
-                    demand
-                };
-                let status_word = status::compose(&StatusParts {
-                    health,
-                    fault,
-                    controller: Some(&out),
-                    sway_rejected: v.sway_rejected(),
-                    mass_held: v.mass_held && fault.is_none(),
-                });
-                let mode = if health.is_ok() {
-                    out.mode
-                } else {
-                    Mode::Fault
-                };
-                CycleReport {
-                    outputs: PlcOutputs {
-                        acceleration_command: command,
-                        frequency_hz: finite_or_zero(out.frequency_hz),
-                        sway_angle: finite_or_zero(out.sway_angle),
-                        daemon_heartbeat: self.heartbeat,
-                        status_word,
-                    },
-                    fault,
-                    transition,
-                    inputs: Some(v.inputs),
-                    controller: Some(out),
-                    mode,
-                    rejected: v.rejected,
-                }
-            }
+            Ok(v) => self.good_cycle(&v, read_at),
             Err(fault) => {
-                self.gap = true;
-                let transition = self.supervisor.observe(Some(fault));
-                let health = self.supervisor.health();
-                // Copy the operator demand whenever this very read delivered a usable one
-                // (e.g. the cable length was NaN but the demand is fine).
-                let limits = self.validator.limits();
-                let (demand, rejected) = match (&read, fault) {
-                    (Ok((raw, _)), DaemonFault::InvalidInput(sig)) => {
-                        let mut rejected = SignalSet::EMPTY;
-                        rejected.insert(sig);
-                        let d = raw.number(Signal::OperatorAcceleration);
-                        (if limits.demand_usable(d) { d } else { 0.0 }, rejected)
-                    }
-                    (_, DaemonFault::HeartbeatFrozen) => {
-                        let mut rejected = SignalSet::EMPTY;
-                        rejected.insert(Signal::PlcHeartbeat);
-                        (0.0, rejected)
-                    }
-                    _ => (0.0, SignalSet::EMPTY),
-                };
-                let status_word = status::compose(&StatusParts {
-                    health,
-                    fault: Some(fault),
-                    controller: None,
-                    sway_rejected: false,
-                    mass_held: false,
-                });
-                CycleReport {
-                    outputs: PlcOutputs {
-                        acceleration_command: demand,
-                        frequency_hz: 0.0,
-                        sway_angle: 0.0,
-                        daemon_heartbeat: self.heartbeat,
-                        status_word,
-                    },
-                    fault: Some(fault),
-                    transition,
-                    inputs: None,
-                    controller: None,
-                    mode: Mode::Fault,
-                    rejected,
+                if let Some(report) = self.coast(fault, read_at, now) {
+                    return report;
                 }
+                self.bad_cycle(read, fault, read_at)
             }
+        }
+    }
+
+    /// Steps the controller on `inputs` read at `read_at`, with the true elapsed time since
+    /// its last step.
+    fn step_controller(&mut self, inputs: &ControllerInputs, read_at: f64) -> ControllerOutputs {
+        // The controller integrates with dt (operator motion, delay line), so it gets
+        // the true elapsed time, skipped ticks included: a late cycle is covered by
+        // sub-steps of at most SUBSTEP_PERIODS periods with these (latest) inputs, as
+        // the PLC itself holds them. Restarting the controller instead would re-seed
+        // its operator motion from the measured velocity (a lasting creep), so that
+        // is kept for real gaps (no usable read, or longer than MAX_STALL_PERIODS).
+        let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
+        if self.gap || elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s)
+        {
+            self.controller.reset();
+            self.gap = false;
+            self.last_step_at = None;
+        }
+        let elapsed = match (self.last_step_at, elapsed) {
+            (Some(_), Some(e)) => e.max(0.25 * self.period_s),
+            _ => self.period_s,
+        };
+        let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
+            .ceil()
+            .max(1.0);
+        let dt = elapsed / substeps;
+        self.last_step_at = Some(read_at);
+        for _ in 1..(substeps as u32) {
+            let _ = self.controller.step(inputs, dt);
+        }
+        self.controller.step(inputs, dt)
+    }
+
+    fn good_cycle(&mut self, v: &Validated, read_at: f64) -> CycleReport {
+        let trusted = self.supervisor.health().is_ok();
+        let mut inputs = v.inputs;
+        if !trusted {
+            inputs.enable = false;
+            inputs.shadow = false;
+        }
+        self.last_demand = Some((v.inputs.operator_acceleration, read_at));
+        let out = self.step_controller(&inputs, read_at);
+        let fault = match (out.mode, out.fault) {
+            (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
+            _ => None,
+        };
+        let transition = self.supervisor.observe(fault, read_at);
+        let health = self.supervisor.health();
+        let demand = v.inputs.operator_acceleration;
+        let command = if health.is_ok() && out.acceleration.is_finite() {
+            out.acceleration
+        } else {
+            demand
+        };
+        self.coast = (health.is_ok() && fault.is_none()).then_some(CoastState {
+            inputs: v.inputs,
+            command,
+            read_at,
+            at: read_at,
+        });
+        let status_word = status::compose(&StatusParts {
+            health,
+            fault,
+            controller: Some(&out),
+            sway_rejected: v.sway_rejected(),
+            mass_held: v.mass_held && fault.is_none(),
+        });
+        let mode = if health.is_ok() {
+            out.mode
+        } else {
+            Mode::Fault
+        };
+        CycleReport {
+            outputs: PlcOutputs {
+                acceleration_command: command,
+                frequency_hz: finite_or_zero(out.frequency_hz),
+                sway_angle: finite_or_zero(out.sway_angle),
+                daemon_heartbeat: self.heartbeat,
+                status_word,
+            },
+            fault,
+            transition,
+            inputs: Some(v.inputs),
+            controller: Some(out),
+            mode,
+            rejected: v.rejected,
+            coasting: false,
+        }
+    }
+
+    /// A late or missing read while everything was trusted: the controller goes on from
+    /// its model (predicted trolley state, observer without a measurement) as long as the
+    /// last good read is within `cycle.max_coast_ms` and its time to live. `None`: FAULT.
+    fn coast(&mut self, fault: DaemonFault, read_at: f64, now: f64) -> Option<CycleReport> {
+        let c = self.coast?;
+        let coastable = matches!(
+            fault,
+            DaemonFault::PlcTimeout
+                | DaemonFault::PlcUnreachable
+                | DaemonFault::PlcProtocol
+                | DaemonFault::StaleInput
+        );
+        let within = read_at - c.read_at <= self.max_coast_s + coast::TIME_SLACK
+            && now - c.read_at <= self.max_age_s;
+        if !(coastable && within && self.supervisor.health().is_ok()) {
+            return None;
+        }
+        let inputs = coast::predict(&c.inputs, c.command, (read_at - c.at) * self.time_scale);
+        let out = self.step_controller(&inputs, read_at);
+        if out.mode == Mode::Fault || !out.acceleration.is_finite() {
+            return None;
+        }
+        self.coast = Some(CoastState {
+            inputs,
+            command: out.acceleration,
+            at: read_at,
+            ..c
+        });
+        let status_word = status::compose(&StatusParts {
+            health: self.supervisor.health(),
+            fault: None,
+            controller: Some(&out),
+            sway_rejected: false,
+            mass_held: false,
+        })
+        .with(StatusWord::COASTING, true);
+        Some(CycleReport {
+            outputs: PlcOutputs {
+                acceleration_command: out.acceleration,
+                frequency_hz: finite_or_zero(out.frequency_hz),
+                sway_angle: finite_or_zero(out.sway_angle),
+                daemon_heartbeat: self.heartbeat,
+                status_word,
+            },
+            fault: None,
+            transition: None,
+            inputs: Some(inputs),
+            controller: Some(out),
+            mode: out.mode,
+            rejected: SignalSet::EMPTY,
+            coasting: true,
+        })
+    }
+
+    fn bad_cycle(
+        &mut self,
+        read: Result<&PlcInputs, DaemonFault>,
+        fault: DaemonFault,
+        read_at: f64,
+    ) -> CycleReport {
+        self.gap = true;
+        self.coast = None;
+        let transition = self.supervisor.observe(Some(fault), read_at);
+        let health = self.supervisor.health();
+        // Copy the operator demand whenever this very read delivered a usable one
+        // (e.g. the cable length was NaN but the demand is fine).
+        let limits = self.validator.limits();
+        let (demand, rejected) = match (read, fault) {
+            (Ok(raw), DaemonFault::InvalidInput(sig)) => {
+                let mut rejected = SignalSet::EMPTY;
+                rejected.insert(sig);
+                let d = raw.number(Signal::OperatorAcceleration);
+                (if limits.demand_usable(d) { d } else { 0.0 }, rejected)
+            }
+            (_, DaemonFault::HeartbeatFrozen) => {
+                let mut rejected = SignalSet::EMPTY;
+                rejected.insert(Signal::PlcHeartbeat);
+                (0.0, rejected)
+            }
+            _ => (0.0, SignalSet::EMPTY),
+        };
+        let status_word = status::compose(&StatusParts {
+            health,
+            fault: Some(fault),
+            controller: None,
+            sway_rejected: false,
+            mass_held: false,
+        });
+        CycleReport {
+            outputs: PlcOutputs {
+                acceleration_command: demand,
+                frequency_hz: 0.0,
+                sway_angle: 0.0,
+                daemon_heartbeat: self.heartbeat,
+                status_word,
+            },
+            fault: Some(fault),
+            transition,
+            inputs: None,
+            controller: None,
+            mode: Mode::Fault,
+            rejected,
+            coasting: false,
         }
     }
 
@@ -311,7 +429,8 @@ mod tests {
 
     #[test]
     fn lost_plc_faults_at_once_writes_no_stale_command_and_recovers_with_hysteresis() {
-        let s = Settings::default(); // recovery_cycles = 20
+        let mut s = Settings::default(); // 200 ms recovery = 20 cycles
+        s.cycle.max_coast_ms = 0.0; // no coasting: the first missing read faults
         let mut core = CycleCore::new(&s).unwrap();
         let (_, t) = run(&mut core, 0.0, 150, CONTROL_ENABLE, 0.3);
         let hb0 = core

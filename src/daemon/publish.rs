@@ -56,6 +56,9 @@ pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
     for signal in report.rejected.iter() {
         metrics.invalid_input(signal);
     }
+    if report.coasting {
+        metrics.coasting_cycle();
+    }
 }
 
 /// The publisher's collaborators. Everything is shared (`Arc`) with the HTTP server.

@@ -82,7 +82,7 @@ impl StatusWord {
     pub const POSITIONING: u16 = 1 << 9;
     /// bit 10: the target was refused or no sway-free plan exists: shaped stop instead.
     pub const TARGET_REFUSED: u16 = 1 << 10;
-    /// bit 11: coasting on the model through a late read. Reserved: nothing sets it yet.
+    /// bit 11: coasting on the model through a late or missing read (`cycle.max_coast_ms`).
     pub const COASTING: u16 = 1 << 11;
     /// bit 12: the load cell sent no usable value; the last good mass is held (for at most
     /// `control::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).

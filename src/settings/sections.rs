@@ -92,8 +92,23 @@ pub struct CycleSettings {
     pub max_input_age_ms: f64,
     /// The PLC heartbeat may stay unchanged this long [ms] before the PLC is considered hung.
     pub heartbeat_timeout_ms: f64,
-    /// Consecutive good cycles needed to leave FAULT (hysteresis against flapping).
-    pub recovery_cycles: u32,
+    /// How long the inputs must stay good before FAULT is left [ms] (hysteresis against
+    /// flapping; time, not cycles, so it means the same at every period).
+    pub recovery_ms: f64,
+    /// Deprecated (the hysteresis used to count cycles): when set, the hysteresis is
+    /// `recovery_cycles x period_ms` and `recovery_ms` is ignored. Old files keep working.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recovery_cycles: Option<u32>,
+    /// Longest time [ms] the controller coasts on its model through late or missing reads
+    /// (status bit 11) before FAULT; 0 = never coast. At most `max_input_age_ms`: the last
+    /// good read is never used past its time to live.
+    pub max_coast_ms: f64,
+    /// SCHED_FIFO priority of the cycle thread, 1..99; 0 = normal scheduling.
+    pub realtime_priority: u8,
+    /// CPUs the cycle thread may run on (e.g. `[1]`); empty = any.
+    pub cpu_affinity: Vec<usize>,
+    /// Lock the process's memory (`mlockall`) so the cycle never waits on a page fault.
+    pub lock_memory: bool,
     /// Crane seconds per wall-clock second as seen by the controller. ONLY for running
     /// against the simulator at `--speed N` (set it to N); always 1 on a real crane.
     pub time_scale: f64,
@@ -105,7 +120,12 @@ impl Default for CycleSettings {
             period_ms: 10.0,
             max_input_age_ms: 50.0,
             heartbeat_timeout_ms: 500.0,
-            recovery_cycles: 20,
+            recovery_ms: 200.0,
+            recovery_cycles: None,
+            max_coast_ms: 50.0,
+            realtime_priority: 0,
+            cpu_affinity: Vec::new(),
+            lock_memory: false,
             time_scale: 1.0,
         }
     }
@@ -152,11 +172,54 @@ impl CycleSettings {
                 ),
             );
         }
-        if self.recovery_cycles == 0 || self.recovery_cycles > 100_000 {
+        if let Some(n) = self.recovery_cycles {
+            if n == 0 || n > 100_000 {
+                issues.push(
+                    "cycle.recovery_cycles",
+                    format!("must be between 1 and 100000, got {n}"),
+                );
+            }
+        }
+        issues.range("cycle.recovery_ms", self.recovery_ms, 0.0, 600_000.0);
+        issues.range("cycle.max_coast_ms", self.max_coast_ms, 0.0, 10_000.0);
+        if self.max_coast_ms.is_finite()
+            && self.max_input_age_ms.is_finite()
+            && self.max_coast_ms > self.max_input_age_ms
+        {
             issues.push(
-                "cycle.recovery_cycles",
-                format!("must be between 1 and 100000, got {}", self.recovery_cycles),
+                "cycle.max_coast_ms",
+                format!(
+                    "must be <= cycle.max_input_age_ms ({} ms): the last good read is never used past its time to live, got {}",
+                    self.max_input_age_ms, self.max_coast_ms
+                ),
             );
+        }
+        if self.realtime_priority > 99 {
+            issues.push(
+                "cycle.realtime_priority",
+                format!(
+                    "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..99, got {}",
+                    self.realtime_priority
+                ),
+            );
+        }
+        let cpus = std::thread::available_parallelism().map_or(1024, |n| n.get().max(1024));
+        for &cpu in &self.cpu_affinity {
+            if cpu >= cpus {
+                issues.push(
+                    "cycle.cpu_affinity",
+                    format!("CPU {cpu} is not a CPU number (0..{})", cpus - 1),
+                );
+            }
+        }
+    }
+
+    /// The recovery hysteresis [s]: `recovery_ms`, or the deprecated `recovery_cycles`
+    /// periods when that key is set.
+    pub fn recovery_s(&self) -> f64 {
+        match self.recovery_cycles {
+            Some(n) => f64::from(n) * self.period_ms / 1000.0,
+            None => self.recovery_ms / 1000.0,
         }
     }
 }

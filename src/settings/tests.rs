@@ -73,7 +73,11 @@ fn file_then_env_layering() {
     )
     .unwrap();
     assert_eq!(l.settings.cycle.period_ms, 2.0, "env beats file");
-    assert_eq!(l.settings.cycle.recovery_cycles, 7, "file beats defaults");
+    assert_eq!(
+        l.settings.cycle.recovery_cycles,
+        Some(7),
+        "file beats defaults"
+    );
     assert_eq!(l.settings.plc.address, "127.0.0.1:1502");
     assert_eq!(l.settings.telemetry.log_format, LogFormat::Json);
     assert_eq!(l.settings.crane.k, 2e6);
@@ -294,4 +298,27 @@ fn config_default_toml_is_the_defaults_and_documents_every_key() {
             );
         }
     }
+}
+
+#[test]
+fn cycle_timing_and_realtime_keys_are_checked_by_name() {
+    let f = file(
+        "[cycle]\nmax_coast_ms = 80\nrecovery_ms = -1\nrealtime_priority = 120\ncpu_affinity = [4096]\n",
+    );
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    for key in [
+        "cycle.max_coast_ms: must be <= cycle.max_input_age_ms (50 ms)",
+        "cycle.recovery_ms:",
+        "cycle.realtime_priority:",
+        "cycle.cpu_affinity: CPU 4096",
+    ] {
+        assert!(e.contains(key), "missing {key} in {e}");
+    }
+    // The old cycle count still works and means cycles of the period.
+    let f = file("[cycle]\nperiod_ms = 5\nrecovery_cycles = 10\n");
+    let l = load_from(Some(&f.0), &[], env(&[])).unwrap();
+    assert!((l.settings.cycle.recovery_s() - 0.05).abs() < 1e-12);
+    assert!((Settings::default().cycle.recovery_s() - 0.2).abs() < 1e-12);
 }

@@ -193,6 +193,8 @@ pub struct Metrics {
     cycles: IntCounter,
     overruns: IntCounter,
     skipped_ticks: IntCounter,
+    coasting: IntCounter,
+    log_dropped: IntCounter,
     modbus_requests: OpCounters,
     modbus_errors: ErrorCounters,
     reconnects: IntCounter,
@@ -393,6 +395,16 @@ impl Metrics {
                 "antisway_skipped_ticks_total",
                 "Cycle ticks skipped (not bunched) after an overrun or a stall.",
             )?,
+            coasting: counter(
+                &registry,
+                "antisway_coasting_cycles_total",
+                "Cycles coasted on the model through a late or missing PLC read (status bit 11).",
+            )?,
+            log_dropped: counter(
+                &registry,
+                "antisway_log_events_dropped_total",
+                "Log events of the control cycle dropped because the log queue was full.",
+            )?,
             modbus_requests,
             modbus_errors,
             reconnects: counter(
@@ -492,6 +504,16 @@ impl Metrics {
     /// Count a cycle whose work exceeded the period.
     pub fn cycle_overrun(&self) {
         self.overruns.inc();
+    }
+
+    /// Count one cycle coasted on the model (status bit 11).
+    pub fn coasting_cycle(&self) {
+        self.coasting.inc();
+    }
+
+    /// Count `n` log events dropped by the control cycle (queue full).
+    pub fn log_events_dropped(&self, n: u64) {
+        self.log_dropped.inc_by(n);
     }
 
     /// Count `n` ticks skipped by the scheduler.

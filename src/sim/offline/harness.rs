@@ -44,6 +44,8 @@ pub struct Harness {
     cycles: u64,
     forced: Vec<(Signal, Value)>,
     link_up: bool,
+    /// Reads still to fail with a timeout (replies the PLC drops).
+    dropped_replies: u32,
     /// How long after its read the daemon writes [s] (the request round trip).
     latency: f64,
     metrics: Option<Metrics>,
@@ -77,6 +79,7 @@ impl Harness {
             cycles: 0,
             forced: Vec::new(),
             link_up: true,
+            dropped_replies: 0,
             latency: 0.001,
             metrics: None,
         })
@@ -148,12 +151,19 @@ impl Harness {
         self.link_up = up;
     }
 
+    /// The next `n` reads get no reply (the request times out; the link stays up).
+    pub fn drop_replies(&mut self, n: u32) {
+        self.dropped_replies = n;
+    }
+
     /// Runs one daemon cycle: the plant up to the cycle's time, read, step, write.
     pub fn cycle(&mut self) -> CycleReport {
         let now = self.time();
         self.advance_plant_to(now);
-        let read = self.read().map(|inputs| (inputs, now));
-        let report = self.core.step(read, now + self.latency);
+        let read = self.read();
+        let report = self
+            .core
+            .cycle(read.as_ref().map_err(|f| *f), now, now + self.latency);
         if self.link_up {
             if let Ok(blocks) = self.plan.encode_outputs(&report.outputs) {
                 for block in &blocks {
@@ -231,9 +241,13 @@ impl Harness {
             .map_err(|_| DaemonFault::PlcProtocol)
     }
 
-    fn read(&self) -> Result<PlcInputs, DaemonFault> {
+    fn read(&mut self) -> Result<PlcInputs, DaemonFault> {
         if !self.link_up {
             return Err(DaemonFault::PlcUnreachable);
+        }
+        if self.dropped_replies > 0 {
+            self.dropped_replies -= 1;
+            return Err(DaemonFault::PlcTimeout);
         }
         self.decode()
     }
