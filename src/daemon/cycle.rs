@@ -1,17 +1,24 @@
-//! The tokio control loop: one `tokio::time::interval` tick per cycle with
-//! `MissedTickBehavior::Skip` (a late loop skips ticks and counts them, it never bunches
-//! cycles), then tick -> read -> [`CycleCore::step`] -> write -> [`Publisher::cycle`].
-//! The systemd watchdog is fed from the publisher each cycle, so a stalled loop stops the
-//! pings.
+//! The control cycle on its own OS thread: read -> [`CycleCore::cycle`] -> write ->
+//! [`CycleSink::cycle`], paced by absolute deadlines ([`Pacer`]: cycle n at
+//! `start + n * period`; a cycle that ends after the next deadline is an overrun and the
+//! missed deadlines are skipped, never bunched). The I/O runs on a current-thread tokio
+//! runtime owned by this thread (tokio-modbus), so nothing else (HTTP, metrics rendering,
+//! logging, systemd) is scheduled in between; between cycles the thread sleeps until the
+//! deadline (`park_timeout`, woken early by a stop).
+//!
+//! A read gets at most `read_budget` (`min(plc.request_timeout_ms, cycle.max_coast_ms / 2)`):
+//! a reply that has not come by then is a missing read and the cycle coasts on, instead of
+//! waiting for it (the session replaces the connection of a cancelled request at once).
 
-use std::future::Future;
-use std::time::Instant;
-
-use tokio::time::MissedTickBehavior;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use super::core::CycleCore;
-use super::link::PlcLink;
-use super::publish::{CycleOutcome, LinkState, Publisher};
+use super::link::{LinkError, LinkErrorKind, PlcLink};
+use super::pacer::{wait_until, Pacer};
+use super::publish::{CycleOutcome, CycleSink, LinkState};
+use super::shutdown;
 use super::stats::CycleStats;
 
 /// What the loop hands back when it stops.
@@ -20,51 +27,109 @@ pub struct LoopSummary {
     pub stats: CycleStats,
     /// Clock of the last cycle (seconds since the loop's epoch) for the shutdown write.
     pub last_now: f64,
+    /// The shutdown bypass write succeeded.
+    pub bypass_written: bool,
 }
 
-/// Runs cycles every `period` until `stop` resolves. The shutdown write is the caller's
-/// ([`super::shutdown::write_bypass`]).
-pub async fn run<L, S>(
-    link: &mut L,
-    core: &mut CycleCore,
-    mut publisher: Publisher,
-    period: std::time::Duration,
+/// The control cycle and everything it owns. Build it on the thread that runs it.
+pub struct CycleRunner<L: PlcLink> {
+    rt: tokio::runtime::Runtime,
+    link: L,
+    core: CycleCore,
+    sink: CycleSink,
+    pacer: Pacer,
     epoch: Instant,
-    stop: S,
-) -> LoopSummary
-where
-    L: PlcLink,
-    S: Future<Output = ()>,
-{
-    let mut interval = tokio::time::interval(period);
-    interval.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let secs = |t: Instant| t.saturating_duration_since(epoch).as_secs_f64();
-    tokio::pin!(stop);
-    loop {
-        let tick = tokio::select! {
-            biased;
-            () = &mut stop => break,
-            t = interval.tick() => t,
-        };
-        publisher.tick(tick);
+    read_budget: Duration,
+    stop: Arc<AtomicBool>,
+    /// When the last cycle ended.
+    last_end: Option<Instant>,
+}
+
+impl<L: PlcLink> CycleRunner<L> {
+    /// A runner whose first deadline is `epoch` (`stop` ends [`CycleRunner::run`]).
+    pub fn new(
+        link: L,
+        core: CycleCore,
+        sink: CycleSink,
+        period: Duration,
+        read_budget: Duration,
+        epoch: Instant,
+        stop: Arc<AtomicBool>,
+    ) -> std::io::Result<Self> {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()?;
+        Ok(Self {
+            rt,
+            link,
+            core,
+            sink,
+            pacer: Pacer::new(epoch, period),
+            epoch,
+            read_budget,
+            stop,
+            last_end: None,
+        })
+    }
+
+    /// Runs cycles until stopped, or `limit` cycles; returns how many ran.
+    pub fn run(&mut self, limit: Option<u64>) -> u64 {
+        let mut n = 0;
+        while limit.is_none_or(|l| n < l) {
+            let deadline = self.pacer.next(self.last_end.unwrap_or(self.epoch));
+            if deadline.skipped > 0 {
+                self.sink.overrun(deadline.skipped);
+            }
+            if !wait_until(deadline.at, &self.stop) {
+                break;
+            }
+            self.one_cycle(deadline.at);
+            n += 1;
+        }
+        n
+    }
+
+    fn one_cycle(&mut self, due: Instant) {
+        let Self {
+            rt,
+            link,
+            core,
+            sink,
+            epoch,
+            read_budget,
+            last_end,
+            ..
+        } = self;
+        let epoch = *epoch;
+        let secs = |t: Instant| t.saturating_duration_since(epoch).as_secs_f64();
         let start = Instant::now();
-        publisher.cycle_started(start);
-
-        // The read is stamped with the cycle's scheduled tick: never later than the request
-        // (so its age is not underestimated), and the controller's dt between two reads is
-        // then an exact multiple of the period, free of wake-up jitter (the controller
-        // integrates the operator demand with it).
-        let read = link.read().await;
-        publisher.read_done(&read);
-        let read = read
-            .map(|inputs| (inputs, secs(tick.into_std())))
-            .map_err(|e| e.fault());
-        let report = core.step(read, secs(Instant::now()));
-
-        // write (also in FAULT: the status word tells the PLC to bypass)
-        let write = link.write(&report.outputs).await;
+        sink.cycle_started(start, start.saturating_duration_since(due));
+        let budget = *read_budget;
+        let (report, write) = rt.block_on(async {
+            let read = match tokio::time::timeout(budget, link.read()).await {
+                Ok(r) => r,
+                Err(_) => Err(LinkError::new(
+                    LinkErrorKind::Timeout,
+                    format!(
+                        "no reply within the cycle's read budget of {} ms",
+                        budget.as_millis()
+                    ),
+                )),
+            };
+            sink.read_done(&read);
+            // The read is stamped with the cycle's deadline: never later than the request
+            // (so its age is not underestimated), and the controller's dt between two reads
+            // is a multiple of the period, free of wake-up jitter.
+            let report = match &read {
+                Ok(inputs) => core.cycle(Ok(inputs), secs(due), secs(Instant::now())),
+                Err(e) => core.cycle(Err(e.fault()), secs(due), secs(Instant::now())),
+            };
+            // write (also in FAULT: the status word tells the PLC to bypass)
+            let write = link.write(&report.outputs).await;
+            (report, write)
+        });
         let end = Instant::now();
-        publisher.cycle(&CycleOutcome {
+        sink.cycle(&CycleOutcome {
             report: &report,
             write_error: write.as_ref().err(),
             link: LinkState {
@@ -74,9 +139,24 @@ where
             start,
             end,
         });
+        *last_end = Some(end);
     }
-    LoopSummary {
-        stats: publisher.into_stats(),
-        last_now: secs(Instant::now()),
+
+    /// Writes the bypass registers (bounded by `limit`) and hands back the statistics.
+    pub fn shutdown(mut self, limit: Duration) -> LoopSummary {
+        let now = self.epoch.elapsed().as_secs_f64();
+        let written = self.rt.block_on(async {
+            let r = shutdown::write_bypass(&mut self.link, &mut self.core, now, limit).await;
+            if let Err(e) = &r {
+                tracing::warn!(error = %e, "could not write the bypass status; the PLC falls back on its heartbeat watchdog");
+            }
+            self.link.close().await;
+            r.is_ok()
+        });
+        LoopSummary {
+            stats: self.sink.into_stats(),
+            last_now: now,
+            bypass_written: written,
+        }
     }
 }

@@ -89,6 +89,10 @@ pub trait PlcLink {
     fn is_connected(&self) -> bool;
     /// Successful reconnections since start (the first connect is not counted).
     fn reconnects(&self) -> u64;
+    /// Closes the connection cleanly (at shutdown, after the bypass write).
+    fn close(&mut self) -> impl Future<Output = ()> + Send {
+        async {}
+    }
 }
 
 impl From<PlcError> for LinkError {
@@ -133,5 +137,9 @@ impl PlcLink for Session {
 
     fn reconnects(&self) -> u64 {
         self.counters().reconnects
+    }
+
+    async fn close(&mut self) {
+        self.disconnect().await;
     }
 }

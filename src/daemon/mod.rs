@@ -7,9 +7,12 @@
 pub mod coast;
 pub mod core;
 pub mod cycle;
+pub mod cycle_log;
 pub mod fault;
 pub mod link;
+pub mod pacer;
 pub mod publish;
+pub mod realtime;
 pub mod service;
 pub mod shutdown;
 pub mod stats;

@@ -1,6 +1,13 @@
-//! Everything a cycle tells the outside world, after its write: metrics, log lines,
-//! `/readyz`, systemd (READY, WATCHDOG, STATUS) and the live snapshot for a display. The
-//! loop ([`super::cycle`]) only times the cycle and hands its outcome over.
+//! Everything a cycle tells the outside world, in two halves on two threads:
+//!
+//! - [`CycleSink`], on the control cycle's thread, after each write: lock-free atomics only
+//!   (metrics with pre-resolved label handles, `/readyz` state), the bench samples (buffers
+//!   preallocated), the latest [`Snapshot`] through a triple buffer (single writer, never
+//!   waits), and log events into a bounded queue (a full queue drops the event and counts it
+//!   in `antisway_log_events_dropped_total`; the cycle never waits on logging).
+//! - [`Publisher`], on the service's runtime: drains the log queue into `tracing`, and
+//!   reads the snapshot for systemd (READY, STATUS, and WATCHDOG=1 only while the cycle
+//!   counter advances: a stalled cycle stops the pings) and for live displays.
 //!
 //! Counting rule (one for every counter, see `docs/operations.md`):
 //! - `antisway_faults_total{reason}` counts TRANSITIONS: into FAULT, or to a new reason
@@ -10,6 +17,7 @@
 //!   dropped sway reading, a held mass, reserved control-word bits, an infinite hoist
 //!   target or speed).
 
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -25,7 +33,10 @@ use super::link::LinkError;
 use super::stats::CycleStats;
 use super::supervisor::Transition;
 
-/// What the loop publishes every cycle for live displays (`antisway demo`).
+/// Log events the cycle may queue before it starts dropping them.
+pub const LOG_QUEUE: usize = 256;
+
+/// The latest cycle, as the cycle thread hands it over (live displays, systemd).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Snapshot {
     pub cycles: u64,
@@ -38,6 +49,80 @@ pub struct Snapshot {
     pub trolley_position: f64,
     pub cable_length: f64,
     pub fault: Option<DaemonFault>,
+    /// Filtered load-cell mass [kg] (NaN when the controller did not run).
+    pub mass: f64,
+    /// The supervisor trusted the inputs and the write went through.
+    pub good: bool,
+}
+
+/// A log line the cycle thread wants written, by the publisher.
+#[derive(Debug)]
+pub enum CycleEvent {
+    /// A supervisor transition (`detail`: the link error behind a communication fault).
+    Transition {
+        transition: Transition,
+        mode: Mode,
+        status_word: StatusWord,
+        detail: Option<String>,
+    },
+    /// The published mode changed.
+    ModeChange {
+        from: Mode,
+        to: Mode,
+        status_word: StatusWord,
+    },
+    /// The PLC connection came back.
+    Reconnected { reconnects: u64 },
+    /// A line formatted on the cycle thread by its own log subscriber (PLC session,
+    /// tokio-modbus, real-time setup), written as is.
+    Line(Vec<u8>),
+}
+
+/// The sending half of the log queue: never blocks, drops and counts when full.
+#[derive(Debug, Clone)]
+pub struct EventSender {
+    tx: SyncSender<CycleEvent>,
+    metrics: Arc<Metrics>,
+}
+
+impl EventSender {
+    /// Queues `e`; a full (or closed) queue drops it and counts it.
+    pub fn send(&self, e: CycleEvent) {
+        match self.tx.try_send(e) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.metrics.log_events_dropped(1);
+            }
+        }
+    }
+}
+
+/// The log queue, the snapshot buffer and both ends of each.
+pub fn handoff(metrics: Arc<Metrics>) -> (HandoffIn, HandoffOut) {
+    let (tx, rx) = std::sync::mpsc::sync_channel(LOG_QUEUE);
+    let (input, output) = triple_buffer::triple_buffer(&Snapshot::default());
+    (
+        HandoffIn {
+            events: EventSender { tx, metrics },
+            snapshot: input,
+        },
+        HandoffOut {
+            events: rx,
+            snapshot: output,
+        },
+    )
+}
+
+/// The cycle thread's end.
+pub struct HandoffIn {
+    pub events: EventSender,
+    pub snapshot: triple_buffer::Input<Snapshot>,
+}
+
+/// The publisher's end.
+pub struct HandoffOut {
+    pub events: Receiver<CycleEvent>,
+    pub snapshot: triple_buffer::Output<Snapshot>,
 }
 
 /// The daemon's metrics: the registry for this cycle period, with every fault reason of
@@ -61,20 +146,6 @@ pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
     }
 }
 
-/// The publisher's collaborators. Everything is shared (`Arc`) with the HTTP server.
-pub struct PublishContext {
-    pub period: Duration,
-    pub metrics: Arc<Metrics>,
-    pub readiness: Arc<Readiness>,
-    pub notifier: Arc<Notifier>,
-    /// Shortest interval between two systemd `STATUS=` lines.
-    pub status_interval: Duration,
-    /// Live snapshot for a terminal display, if anyone listens.
-    pub snapshot: Option<watch::Sender<Snapshot>>,
-    /// Record per-cycle timing samples (bench mode), preallocated for this many cycles.
-    pub record: Option<usize>,
-}
-
 /// The connection as the link reports it after the cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinkState {
@@ -95,41 +166,51 @@ pub struct CycleOutcome<'a> {
     pub end: Instant,
 }
 
-/// The state behind the one-line-per-change logs and the systemd handshake.
-pub struct Publisher {
-    ctx: PublishContext,
+/// The cycle thread's publishing half (see the module docs): nothing here blocks or
+/// allocates in a healthy cycle.
+pub struct CycleSink {
+    period: Duration,
+    metrics: Arc<Metrics>,
+    readiness: Arc<Readiness>,
     stats: CycleStats,
-    last_tick: Option<tokio::time::Instant>,
+    record: bool,
     last_start: Option<Instant>,
     published_mode: Option<Mode>,
-    ready_sent: bool,
-    last_status: Option<Instant>,
     reconnects_seen: u64,
     connected_seen: bool,
     last_read_error: Option<String>,
-    systemd_warned: bool,
+    out: HandoffIn,
 }
 
-impl Publisher {
-    /// `reconnects` is the link's count at start (the first connect is not counted).
-    pub fn new(ctx: PublishContext, reconnects: u64) -> Self {
-        let stats = ctx
-            .record
-            .map(CycleStats::with_capacity)
-            .unwrap_or_default();
+impl CycleSink {
+    /// `reconnects` is the link's count at start (the first connect is not counted);
+    /// `record`: keep per-cycle timing samples for this many cycles (bench mode).
+    pub fn new(
+        period: Duration,
+        metrics: Arc<Metrics>,
+        readiness: Arc<Readiness>,
+        out: HandoffIn,
+        record: Option<usize>,
+        reconnects: u64,
+    ) -> Self {
         Self {
-            ctx,
-            stats,
-            last_tick: None,
+            period,
+            metrics,
+            readiness,
+            stats: record.map(CycleStats::with_capacity).unwrap_or_default(),
+            record: record.is_some(),
             last_start: None,
             published_mode: None,
-            ready_sent: false,
-            last_status: None,
             reconnects_seen: reconnects,
             connected_seen: false,
             last_read_error: None,
-            systemd_warned: false,
+            out,
         }
+    }
+
+    /// The log queue (for the cycle thread's own log subscriber).
+    pub fn events(&self) -> &EventSender {
+        &self.out.events
     }
 
     /// The statistics so far (handed back when the loop stops).
@@ -137,30 +218,26 @@ impl Publisher {
         self.stats
     }
 
-    /// A tick fired: counts the ticks skipped since the last one (a late loop skips, it
-    /// never bunches cycles).
-    pub fn tick(&mut self, tick: tokio::time::Instant) {
-        if let Some(prev) = self.last_tick {
-            let gap =
-                tick.saturating_duration_since(prev).as_secs_f64() / self.ctx.period.as_secs_f64();
-            let skipped = (gap.round() as u64).saturating_sub(1);
-            if skipped > 0 {
-                self.ctx.metrics.ticks_skipped(skipped);
-                self.stats.skipped += skipped;
-            }
+    /// The cycle ended after the next deadline: `skipped` deadlines were dropped.
+    pub fn overrun(&mut self, skipped: u64) {
+        self.metrics.cycle_overrun();
+        self.stats.overruns += 1;
+        if skipped > 0 {
+            self.metrics.ticks_skipped(skipped);
+            self.stats.skipped += skipped;
         }
-        self.last_tick = Some(tick);
     }
 
-    /// The cycle's work starts (for the jitter statistics).
-    pub fn cycle_started(&mut self, start: Instant) {
-        if self.ctx.record.is_some() {
+    /// The cycle's work starts `late` after its deadline (for the jitter statistics).
+    pub fn cycle_started(&mut self, start: Instant, late: Duration) {
+        if self.record {
             if let Some(prev) = self.last_start {
                 let dt = start.saturating_duration_since(prev).as_secs_f64();
                 self.stats
                     .jitter
-                    .push((dt - self.ctx.period.as_secs_f64()).abs());
+                    .push((dt - self.period.as_secs_f64()).abs());
             }
+            self.stats.wake.push(late.as_secs_f64());
         }
         self.last_start = Some(start);
     }
@@ -168,9 +245,9 @@ impl Publisher {
     /// The read's outcome: counts the request and remembers a failure for the fault log.
     pub fn read_done<T>(&mut self, read: &Result<T, LinkError>) {
         match read {
-            Ok(_) => self.ctx.metrics.modbus_request(ModbusOp::Read),
+            Ok(_) => self.metrics.modbus_request(ModbusOp::Read),
             Err(e) => {
-                count_error(&self.ctx.metrics, ModbusOp::Read, e);
+                count_error(&self.metrics, ModbusOp::Read, e);
                 self.last_read_error = Some(e.message.clone());
             }
         }
@@ -180,41 +257,87 @@ impl Publisher {
     pub fn cycle(&mut self, c: &CycleOutcome<'_>) {
         let report = c.report;
         match c.write_error {
-            None => self.ctx.metrics.modbus_request(ModbusOp::Write),
-            Some(e) => count_error(&self.ctx.metrics, ModbusOp::Write, e),
+            None => self.metrics.modbus_request(ModbusOp::Write),
+            Some(e) => count_error(&self.metrics, ModbusOp::Write, e),
         }
         let latency = c.end.saturating_duration_since(c.start);
         self.link(c.link);
-        log_transition(report, self.last_read_error.as_deref(), c.write_error);
-        count_cycle(&self.ctx.metrics, report);
+        self.transition(report, c.write_error);
+        count_cycle(&self.metrics, report);
         self.mode_change(report);
-        self.metrics_and_readiness(report, latency, c.end);
+        self.observe(report, latency);
+        self.readiness.set_mode(report.mode);
+        self.readiness.cycle_completed_at(c.end);
         self.stats.cycles += 1;
         if report.fault.is_some() || c.write_error.is_some() {
             self.stats.faulted += 1;
         }
-        if self.ctx.record.is_some() {
+        if report.coasting {
+            self.stats.coasted += 1;
+        }
+        if self.record {
             self.stats.latency.push(latency.as_secs_f64());
         }
         // The supervisor trusts the inputs exactly when the published mode is not FAULT.
         let good = report.mode != Mode::Fault && c.write_error.is_none();
-        self.systemd(report, good, c.end);
-        self.snapshot(report);
+        let inputs = report.inputs.unwrap_or_default();
+        self.out.snapshot.write(Snapshot {
+            cycles: self.stats.cycles,
+            mode: report.mode,
+            frequency_hz: report.outputs.frequency_hz,
+            sway_angle: report.outputs.sway_angle,
+            command: report.outputs.acceleration_command,
+            operator_demand: inputs.operator_acceleration,
+            status_word: report.outputs.status_word,
+            trolley_position: inputs.trolley_position,
+            cable_length: inputs.cable_length,
+            fault: report.fault,
+            mass: report.controller.map_or(f64::NAN, |o| o.filtered_mass),
+            good,
+        });
     }
 
     fn link(&mut self, link: LinkState) {
         if link.reconnects > self.reconnects_seen {
             for _ in self.reconnects_seen..link.reconnects {
-                self.ctx.metrics.plc_reconnected();
+                self.metrics.plc_reconnected();
             }
-            tracing::info!(reconnects = link.reconnects, "reconnected to the PLC");
+            self.out.events.send(CycleEvent::Reconnected {
+                reconnects: link.reconnects,
+            });
             self.reconnects_seen = link.reconnects;
         }
         if link.connected != self.connected_seen {
-            self.ctx.metrics.set_plc_connected(link.connected);
-            self.ctx.readiness.set_plc_connected(link.connected);
+            self.metrics.set_plc_connected(link.connected);
+            self.readiness.set_plc_connected(link.connected);
             self.connected_seen = link.connected;
         }
+    }
+
+    fn transition(&mut self, report: &CycleReport, write_error: Option<&LinkError>) {
+        let Some(t) = report.transition else {
+            return;
+        };
+        let detail = match t {
+            Transition::Faulted { reason, .. }
+                if reason.is_stale()
+                    && !matches!(
+                        reason,
+                        DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
+                    ) =>
+            {
+                self.last_read_error
+                    .take()
+                    .or(write_error.map(|e| e.message.clone()))
+            }
+            _ => None,
+        };
+        self.out.events.send(CycleEvent::Transition {
+            transition: t,
+            mode: report.mode,
+            status_word: report.outputs.status_word,
+            detail,
+        });
     }
 
     fn mode_change(&mut self, report: &CycleReport) {
@@ -222,22 +345,18 @@ impl Publisher {
             return;
         }
         if let Some(from) = self.published_mode {
-            tracing::info!(
-                from = from.as_str(),
-                to = report.mode.as_str(),
-                status_word = format_args!("{:#06x}", report.outputs.status_word.bits()),
-                "mode {} -> {}",
-                from.as_str(),
-                report.mode.as_str()
-            );
+            self.out.events.send(CycleEvent::ModeChange {
+                from,
+                to: report.mode,
+                status_word: report.outputs.status_word,
+            });
         }
         self.published_mode = Some(report.mode);
-        self.last_status = None; // push a STATUS= line now
     }
 
-    fn metrics_and_readiness(&mut self, report: &CycleReport, latency: Duration, end: Instant) {
+    fn observe(&mut self, report: &CycleReport, latency: Duration) {
         let (inputs, out) = (report.inputs, report.controller);
-        self.ctx.metrics.observe_cycle(&CycleSample {
+        self.metrics.observe_cycle(&CycleSample {
             duration: latency,
             trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
             trolley_velocity: inputs.map_or(f64::NAN, |i| i.trolley_velocity),
@@ -250,35 +369,92 @@ impl Publisher {
             rigid_frequency_hz: out.map_or(f64::NAN, |o| o.rigid_frequency_hz),
             mode: report.mode,
         });
-        if latency > self.ctx.period {
-            self.ctx.metrics.cycle_overrun();
-            self.stats.overruns += 1;
+    }
+}
+
+/// The publisher's collaborators.
+pub struct PublishContext {
+    pub notifier: Arc<Notifier>,
+    /// Shortest interval between two systemd `STATUS=` lines.
+    pub status_interval: Duration,
+    /// Live snapshot for a terminal display, if anyone listens.
+    pub snapshot: Option<watch::Sender<Snapshot>>,
+}
+
+/// The service runtime's publishing half (see the module docs).
+pub struct Publisher {
+    ctx: PublishContext,
+    input: HandoffOut,
+    ready_sent: bool,
+    last_status: Option<Instant>,
+    last_mode: Option<Mode>,
+    /// The cycle count at the last watchdog ping.
+    pinged_at_cycles: u64,
+    systemd_warned: bool,
+}
+
+impl Publisher {
+    pub fn new(ctx: PublishContext, input: HandoffOut) -> Self {
+        Self {
+            ctx,
+            input,
+            ready_sent: false,
+            last_status: None,
+            last_mode: None,
+            pinged_at_cycles: 0,
+            systemd_warned: false,
         }
-        self.ctx.readiness.set_mode(report.mode);
-        self.ctx.readiness.cycle_completed_at(end);
     }
 
-    /// READY after the first good cycle, WATCHDOG every cycle, STATUS rate-limited.
-    fn systemd(&mut self, report: &CycleReport, good: bool, end: Instant) {
+    /// Writes the queued log events, then publishes the latest snapshot.
+    pub fn poll(&mut self, now: Instant) {
+        while let Ok(e) = self.input.events.try_recv() {
+            log_event(e);
+        }
+        if !self.input.snapshot.updated() && self.ready_sent {
+            // No new cycle since the last poll: no watchdog ping either.
+            return;
+        }
+        let snap = *self.input.snapshot.read();
+        if snap.cycles == 0 {
+            return;
+        }
+        if self.last_mode != Some(snap.mode) {
+            self.last_mode = Some(snap.mode);
+            self.last_status = None; // push a STATUS= line now
+        }
+        self.systemd(&snap, now);
+        if let Some(tx) = &self.ctx.snapshot {
+            tx.send_replace(snap);
+        }
+    }
+
+    /// READY after the first good cycle; WATCHDOG only when the cycle counter advanced
+    /// since the last ping (paced by the notifier); STATUS rate-limited.
+    fn systemd(&mut self, snap: &Snapshot, now: Instant) {
         let mut errors = Vec::new();
-        if !self.ready_sent && good {
-            if let Err(e) = self.ctx.notifier.ready(&status_line(report)) {
+        if !self.ready_sent && snap.good {
+            if let Err(e) = self.ctx.notifier.ready(&status_line(snap)) {
                 errors.push(e);
             }
             self.ready_sent = true;
-            self.last_status = Some(end);
+            self.last_status = Some(now);
         }
-        if let Err(e) = self.ctx.notifier.watchdog_at(end) {
-            errors.push(e);
+        if snap.cycles > self.pinged_at_cycles {
+            match self.ctx.notifier.watchdog_at(now) {
+                Ok(true) => self.pinged_at_cycles = snap.cycles,
+                Ok(false) => {}
+                Err(e) => errors.push(e),
+            }
         }
         let due = self
             .last_status
-            .is_none_or(|t| end.saturating_duration_since(t) >= self.ctx.status_interval);
+            .is_none_or(|t| now.saturating_duration_since(t) >= self.ctx.status_interval);
         if self.ready_sent && due {
-            if let Err(e) = self.ctx.notifier.status(&status_line(report)) {
+            if let Err(e) = self.ctx.notifier.status(&status_line(snap)) {
                 errors.push(e);
             }
-            self.last_status = Some(end);
+            self.last_status = Some(now);
         }
         if let Some(e) = errors.first() {
             if !self.systemd_warned {
@@ -286,25 +462,6 @@ impl Publisher {
                 self.systemd_warned = true;
             }
         }
-    }
-
-    fn snapshot(&self, report: &CycleReport) {
-        let Some(tx) = &self.ctx.snapshot else {
-            return;
-        };
-        let inputs = report.inputs.unwrap_or_default();
-        tx.send_replace(Snapshot {
-            cycles: self.stats.cycles,
-            mode: report.mode,
-            frequency_hz: report.outputs.frequency_hz,
-            sway_angle: report.outputs.sway_angle,
-            command: report.outputs.acceleration_command,
-            operator_demand: inputs.operator_acceleration,
-            status_word: report.outputs.status_word,
-            trolley_position: inputs.trolley_position,
-            cable_length: inputs.cable_length,
-            fault: report.fault,
-        });
     }
 }
 
@@ -319,59 +476,73 @@ fn count_error(metrics: &Metrics, op: ModbusOp, e: &LinkError) {
     }
 }
 
-fn log_transition(report: &CycleReport, link_error: Option<&str>, write_error: Option<&LinkError>) {
-    let Some(t) = report.transition else {
-        return;
-    };
+fn log_event(e: CycleEvent) {
+    match e {
+        CycleEvent::Transition {
+            transition,
+            mode,
+            status_word,
+            detail,
+        } => log_transition(transition, mode, status_word, detail.as_deref()),
+        CycleEvent::ModeChange {
+            from,
+            to,
+            status_word,
+        } => tracing::info!(
+            from = from.as_str(),
+            to = to.as_str(),
+            status_word = format_args!("{:#06x}", status_word.bits()),
+            "mode {} -> {}",
+            from.as_str(),
+            to.as_str()
+        ),
+        CycleEvent::Reconnected { reconnects } => {
+            tracing::info!(reconnects, "reconnected to the PLC");
+        }
+        CycleEvent::Line(line) => {
+            use std::io::Write;
+            let _ = std::io::stderr().write_all(&line);
+        }
+    }
+}
+
+fn log_transition(t: Transition, mode: Mode, status_word: StatusWord, detail: Option<&str>) {
     match t {
         Transition::Started => tracing::info!(
-            mode = report.mode.as_str(),
+            mode = mode.as_str(),
             "first good cycle: PLC inputs valid, mode {}",
-            report.mode.as_str()
+            mode.as_str()
         ),
         Transition::Faulted { reason, previous } => {
-            let detail = if reason.is_stale()
-                && !matches!(
-                    reason,
-                    DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
-                ) {
-                link_error.or(write_error.map(|e| e.message.as_str()))
-            } else {
-                None
-            };
             tracing::warn!(
                 reason = reason.label(),
                 previous = previous.map(|p| p.label()),
                 detail,
-                status_word = format_args!("{:#06x}", report.outputs.status_word.bits()),
+                status_word = format_args!("{:#06x}", status_word.bits()),
                 "FAULT: {reason}; bypass (ACTIVE cleared, PLC drives from the operator demand)"
             );
         }
         Transition::Recovered { reason, cycles } => tracing::info!(
             reason = reason.label(),
             cycles,
-            mode = report.mode.as_str(),
+            mode = mode.as_str(),
             "recovered from {reason} after {cycles} good cycles"
         ),
     }
 }
 
-fn status_line(r: &CycleReport) -> String {
-    let mode = r.mode.as_str();
-    match (r.controller, r.inputs, r.fault) {
-        (_, _, Some(f)) => format!("mode {mode}: {f}"),
-        (Some(o), Some(i), None) => format!(
+fn status_line(s: &Snapshot) -> String {
+    let mode = s.mode.as_str();
+    match s.fault {
+        Some(f) => format!("mode {mode}: {f}"),
+        None if s.frequency_hz > 0.0 && s.mass.is_finite() => format!(
             "mode {mode}, sway {:.4} Hz (T {:.2} s), hoist {:.1} m, load {:.1} t",
-            o.frequency_hz,
-            if o.frequency_hz > 0.0 {
-                1.0 / o.frequency_hz
-            } else {
-                f64::NAN
-            },
-            i.cable_length,
-            i.mass / 1000.0
+            s.frequency_hz,
+            1.0 / s.frequency_hz,
+            s.cable_length,
+            s.mass / 1000.0
         ),
-        _ => format!("mode {mode}"),
+        None => format!("mode {mode}"),
     }
 }
 

@@ -1,12 +1,20 @@
 //! The whole daemon as one async function: telemetry HTTP, PLC session, control loop, and
 //! the shutdown write. `antisway run`, `antisway demo` and the integration tests call this.
+//!
+//! Two schedulers: the control cycle runs on an OS thread of its own ([`super::cycle`], a
+//! current-thread runtime for the Modbus I/O, optional SCHED_FIFO / CPU pinning / locked
+//! memory); HTTP, metrics rendering, logging and systemd run on the caller's runtime (the
+//! [`Publisher`], polled every `max(period, 10 ms)`, at most 100 ms). The cycle never waits
+//! on them: it hands over a snapshot (triple buffer) and log events (bounded queue).
 
 use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use thiserror::Error;
+
 use tokio::sync::watch;
 
 use crate::plc::session::Session;
@@ -14,10 +22,11 @@ use crate::settings::Settings;
 use crate::telemetry::{HttpServer, Notifier, Readiness};
 
 use super::core::CycleCore;
-use super::cycle;
+use super::cycle::{CycleRunner, LoopSummary};
+use super::cycle_log;
 use super::link::{session_settings, PlcLink};
-use super::publish::{daemon_metrics, PublishContext, Publisher, Snapshot};
-use super::shutdown;
+use super::publish::{daemon_metrics, handoff, CycleSink, PublishContext, Publisher, Snapshot};
+use super::realtime;
 use super::stats::CycleStats;
 
 /// The daemon could not start.
@@ -33,6 +42,10 @@ pub enum ServiceError {
     Http(#[from] crate::telemetry::HttpError),
     #[error("telemetry.bind: not an ip:port address: {0}")]
     Bind(String),
+    #[error("cannot start the control cycle thread: {0}")]
+    Thread(#[from] std::io::Error),
+    #[error("the control cycle thread ended without a summary (panicked)")]
+    CycleLost,
 }
 
 /// Optional hooks for callers other than systemd.
@@ -78,8 +91,8 @@ where
     S: Future<Output = ()>,
 {
     let period = Duration::from_secs_f64(settings.cycle.period_ms / 1000.0);
-    let mut core = CycleCore::new(settings)?;
-    let mut session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
+    let core = CycleCore::new(settings)?;
+    let session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
     let metrics = Arc::new(daemon_metrics(period)?);
     // /readyz says "stalled" when no cycle completed for 5 periods (at least 100 ms).
     let readiness = Arc::new(Readiness::new((period * 5).max(Duration::from_millis(100))));
@@ -103,45 +116,94 @@ where
     if let Some(f) = opts.on_http {
         f(http.local_addr());
     }
-    let ctx = PublishContext {
-        period,
-        metrics: metrics.clone(),
-        readiness: readiness.clone(),
-        notifier: opts.notifier.clone(),
-        status_interval: Duration::from_secs_f64(settings.telemetry.status_interval_ms / 1000.0),
-        snapshot: opts.snapshot,
-        record: opts.record,
-    };
-    let epoch = Instant::now();
-    let publisher = Publisher::new(ctx, session.reconnects());
-    let summary = cycle::run(&mut session, &mut core, publisher, period, epoch, stop).await;
-    let wall = epoch.elapsed();
 
+    let (cycle_end, publish_end) = handoff(metrics.clone());
+    let sink = CycleSink::new(
+        period,
+        metrics.clone(),
+        readiness.clone(),
+        cycle_end,
+        opts.record,
+        session.reconnects(),
+    );
+    let mut publisher = Publisher::new(
+        PublishContext {
+            notifier: opts.notifier.clone(),
+            status_interval: Duration::from_secs_f64(
+                settings.telemetry.status_interval_ms / 1000.0,
+            ),
+            snapshot: opts.snapshot,
+        },
+        publish_end,
+    );
+    let stop_flag = Arc::new(AtomicBool::new(false));
+    let epoch = Instant::now();
+    let (done_tx, mut done_rx) = tokio::sync::oneshot::channel::<LoopSummary>();
+    let cycle_settings = settings.cycle.clone();
+    let telemetry = settings.telemetry.clone();
+    let limit = Duration::from_secs_f64(settings.plc.request_timeout_ms / 1000.0 * 2.0)
+        .max(Duration::from_millis(50));
+    let budget = read_budget(settings);
+    let flag = stop_flag.clone();
+    let thread = std::thread::Builder::new()
+        .name("antisway-cycle".into())
+        .spawn(move || {
+            let _log = cycle_log::install(&telemetry, sink.events());
+            let applied = realtime::apply_to_current_thread(&cycle_settings);
+            tracing::info!(
+                priority = applied.priority,
+                cpus = ?applied.cpus,
+                memory_locked = applied.memory_locked,
+                read_budget_ms = budget.as_secs_f64() * 1000.0,
+                "control cycle thread started"
+            );
+            match CycleRunner::new(session, core, sink, period, budget, epoch, flag) {
+                Ok(mut runner) => {
+                    runner.run(None);
+                    let _ = done_tx.send(runner.shutdown(limit));
+                }
+                Err(e) => tracing::error!(error = %e, "cannot build the control cycle's runtime"),
+            }
+        })?;
+
+    // The publisher on this runtime until `stop`.
+    let every = period
+        .max(Duration::from_millis(10))
+        .min(Duration::from_millis(100));
+    let mut tick = tokio::time::interval(every);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    tokio::pin!(stop);
+    let mut early = None;
+    loop {
+        tokio::select! {
+            () = &mut stop => break,
+            r = &mut done_rx => { early = Some(r); break; }
+            _ = tick.tick() => publisher.poll(Instant::now()),
+        }
+    }
+    stop_flag.store(true, Ordering::Release);
+    thread.thread().unpark();
     if let Err(e) = opts.notifier.stopping() {
         tracing::debug!(error = %e, "systemd STOPPING=1 not delivered");
     }
-    let limit = Duration::from_secs_f64(settings.plc.request_timeout_ms / 1000.0 * 2.0)
-        .max(Duration::from_millis(50));
-    let bypass_written = match shutdown::write_bypass(
-        &mut session,
-        &mut core,
-        summary.last_now,
-        limit,
-    )
-    .await
-    {
-        Ok(()) => {
-            tracing::info!(
-                "bypass status written (ACTIVE cleared); the PLC drives from the operator demand"
-            );
-            true
-        }
-        Err(e) => {
-            tracing::warn!(error = %e, "could not write the bypass status; the PLC falls back on its heartbeat watchdog");
-            false
-        }
+    // Keep publishing (the shutdown's log lines) until the cycle thread hands back.
+    let summary = match early {
+        Some(r) => r,
+        None => loop {
+            tokio::select! {
+                r = &mut done_rx => break r,
+                _ = tick.tick() => publisher.poll(Instant::now()),
+            }
+        },
     };
-    session.disconnect().await;
+    publisher.poll(Instant::now());
+    let wall = epoch.elapsed();
+    let summary = summary.map_err(|_| ServiceError::CycleLost)?;
+    if summary.bypass_written {
+        tracing::info!(
+            "bypass status written (ACTIVE cleared); the PLC drives from the operator demand"
+        );
+    }
     let _ = http_stop_tx.send(());
     if let Err(e) = http.wait().await {
         tracing::warn!(error = %e, "telemetry server stopped with an error");
@@ -149,6 +211,20 @@ where
     Ok(ServiceSummary {
         stats: summary.stats,
         wall,
-        bypass_written,
+        bypass_written: summary.bypass_written,
     })
+}
+
+/// How long a cycle waits for a read: the request timeout, but at most half the coast
+/// window (a reply not back by then is a missing read; the cycle coasts on), and not less
+/// than 1 ms.
+pub fn read_budget(settings: &Settings) -> Duration {
+    let timeout = settings.plc.request_timeout_ms;
+    let coast = settings.cycle.max_coast_ms;
+    let ms = if coast > 0.0 {
+        timeout.min(coast / 2.0)
+    } else {
+        timeout
+    };
+    Duration::from_secs_f64(ms.max(1.0) / 1000.0)
 }

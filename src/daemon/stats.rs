@@ -11,9 +11,13 @@ pub struct CycleStats {
     pub latency: Vec<f64>,
     /// |start-to-start interval - period| of each cycle after the first [s].
     pub jitter: Vec<f64>,
-    /// Cycles whose latency exceeded the period.
+    /// How late each cycle started after its deadline [s] (wake-up latency).
+    pub wake: Vec<f64>,
+    /// Cycles coasted through a late or missing read.
+    pub coasted: u64,
+    /// Cycles that ended after the next deadline.
     pub overruns: u64,
-    /// Ticks skipped by the scheduler (the loop was late by a whole period or more).
+    /// Deadlines skipped because a cycle ended after them (never bunched).
     pub skipped: u64,
     /// Completed cycles.
     pub cycles: u64,
@@ -26,6 +30,7 @@ impl CycleStats {
         Self {
             latency: Vec::with_capacity(n),
             jitter: Vec::with_capacity(n),
+            wake: Vec::with_capacity(n),
             ..Self::default()
         }
     }

@@ -230,6 +230,32 @@ impl Plan {
         Ok(blocks)
     }
 
+    /// The outputs written straight into `image` (an in-process PLC: the deterministic
+    /// harness, the allocation test), with [`Plan::encode_outputs`]'s checks and without
+    /// building request blocks.
+    pub fn encode_outputs_into(
+        &self,
+        outputs: &PlcOutputs,
+        image: &mut RegisterImage,
+    ) -> Result<(), EncodeError> {
+        for slot in &self.write_slots {
+            let p = &slot.placed;
+            let raw = match outputs.get(p.signal) {
+                Some(Value::Number(v)) => scaled(p, v)?,
+                Some(Value::Word(w)) => word_raw(p.value_type, w),
+                Some(Value::Absent) | None => return Err(not_in_image_enc(p)),
+            };
+            let dst = match image.tables_mut(p.unit_id) {
+                Some(t) => t.dst(p.kind, p.address),
+                None => return Err(not_in_image_enc(p)),
+            };
+            if !write_raw(raw, p.word_order, dst) {
+                return Err(not_in_image_enc(p));
+            }
+        }
+        Ok(())
+    }
+
     /// SERVER: an empty image with tables for every unit the map uses.
     pub fn new_image(&self) -> RegisterImage {
         let mut image = RegisterImage::default();
