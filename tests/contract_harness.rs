@@ -420,12 +420,15 @@ fn a_200_ms_outage_faults_within_the_coast_window_and_recovers() {
     let first_fault = outage.iter().position(|r| r.fault.is_some()).unwrap();
     assert_eq!(first_fault, coasted, "coast, then FAULT: nothing between");
     let fault_at = last_good + 0.01 * (first_fault + 1) as f64;
+    // Within max_coast_ms + one cycle; here exactly 50 ms: the read due 50 ms after the last
+    // good one would act on data 51 ms old at its write (1 ms latency), past the 50 ms TTL.
     assert!(
         fault_at - last_good <= 0.05 + 0.01 + 1e-9,
         "FAULT {} s after the last good read",
         fault_at - last_good
     );
-    assert!(coasted >= 3, "coasted {coasted} cycles");
+    assert!((fault_at - last_good - 0.05).abs() < 1e-9);
+    assert_eq!(coasted, 4, "coasted {coasted} cycles");
     for r in &outage[first_fault..] {
         assert_eq!(r.fault, Some(DaemonFault::PlcTimeout));
         assert!(!status(r).has(StatusWord::ACTIVE) && !status(r).has(StatusWord::COASTING));

@@ -11,6 +11,7 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Args;
 
+use antisway::daemon::baseline::{self, Baseline};
 use antisway::daemon::service::{self, ServiceOptions, ServiceSummary};
 use antisway::daemon::shutdown;
 use antisway::daemon::stats::{self, quantile};
@@ -49,7 +50,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+        .worker_threads(1)
         .enable_all()
         .thread_name("antisway")
         .build()
@@ -77,8 +78,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     })?;
     let cpu1 = stats::process_cpu_time();
-    if bench.is_some() {
-        print_bench(&s, &summary, cpu0, cpu1);
+    if let Some(secs) = bench {
+        // The yardstick in the same run: a bare tokio-modbus loop, same PLC, same period,
+        // same thread settings, right after the daemon (at most 60 s).
+        let bare = baseline::run(&s, Duration::from_secs_f64(secs.min(60.0)));
+        print_bench(&s, &summary, cpu0, cpu1, bare);
     }
     Ok(())
 }
@@ -88,6 +92,7 @@ fn print_bench(
     r: &ServiceSummary,
     cpu0: Option<Duration>,
     cpu1: Option<Duration>,
+    bare: Result<Baseline, String>,
 ) {
     let us = |v: f64| v * 1e6;
     let st = &r.stats;
@@ -96,43 +101,70 @@ fn print_bench(
         _ => f64::NAN,
     };
     let (rss, peak) = stats::process_rss().unwrap_or((0, 0));
+    let pct = |n: u64| 100.0 * n as f64 / (st.cycles.max(1)) as f64;
     println!(
-        "antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}",
+        "antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}, realtime_priority {}",
         r.wall.as_secs_f64(),
         s.cycle.period_ms,
         1000.0 / s.cycle.period_ms,
-        s.plc.address
+        s.plc.address,
+        s.cycle.realtime_priority
     );
-    println!("| metric | value |");
-    println!("|---|---|");
-    println!("| cycles | {} ({} with a fault) |", st.cycles, st.faulted);
+    println!("| metric | daemon cycle | bare tokio-modbus loop | ratio |");
+    println!("|---|---|---|---|");
+    let (bare_lat, bare_line) = match &bare {
+        Ok(b) => (
+            b.latency.clone(),
+            format!(
+                "{} ({} failed, {} overruns)",
+                b.latency.len(),
+                b.failed,
+                b.overruns
+            ),
+        ),
+        Err(e) => (Vec::new(), format!("not run: {e}")),
+    };
     println!(
-        "| latency read->write p50 | {:.1} us |",
-        us(quantile(&st.latency, 0.5))
+        "| cycles | {} ({} with a fault) | {bare_line} | |",
+        st.cycles, st.faulted
+    );
+    for (name, q) in [("p50", 0.5), ("p99", 0.99), ("p99.9", 0.999), ("max", 1.0)] {
+        let d = quantile(&st.latency, q);
+        let b = quantile(&bare_lat, q);
+        println!(
+            "| latency read->write {name} | {:.1} us | {:.1} us | {:.2} |",
+            us(d),
+            us(b),
+            d / b
+        );
+    }
+    println!(
+        "| wake-up after the deadline p50 / p99 / p99.9 | {:.1} / {:.1} / {:.1} us | | |",
+        us(quantile(&st.wake, 0.5)),
+        us(quantile(&st.wake, 0.99)),
+        us(quantile(&st.wake, 0.999))
     );
     println!(
-        "| latency read->write p99 | {:.1} us |",
-        us(quantile(&st.latency, 0.99))
-    );
-    println!(
-        "| latency read->write max | {:.1} us |",
-        us(quantile(&st.latency, 1.0))
-    );
-    println!(
-        "| period jitter p50 | {:.1} us |",
-        us(quantile(&st.jitter, 0.5))
-    );
-    println!(
-        "| period jitter p99 | {:.1} us |",
+        "| period jitter p50 / p99 | {:.1} / {:.1} us | | |",
+        us(quantile(&st.jitter, 0.5)),
         us(quantile(&st.jitter, 0.99))
     );
-    println!("| overruns (latency > period) | {} |", st.overruns);
-    println!("| skipped ticks | {} |", st.skipped);
-    println!("| CPU (daemon process) | {cpu:.2} % of one core |");
     println!(
-        "| RSS now / peak | {:.1} MB / {:.1} MB |",
+        "| overruns (ended after the next deadline) | {} ({:.3} %) | | |",
+        st.overruns,
+        pct(st.overruns)
+    );
+    println!("| skipped deadlines | {} | | |", st.skipped);
+    println!("| coasted cycles | {} | | |", st.coasted);
+    println!(
+        "| stale-input FAULTs (link / time to live) | {} | | |",
+        st.stale_faults
+    );
+    println!("| CPU (daemon process) | {cpu:.2} % of one core | | |");
+    println!(
+        "| RSS now / peak | {:.1} MB / {:.1} MB | | |",
         rss as f64 / 1e6,
         peak as f64 / 1e6
     );
-    println!("| bypass written at stop | {} |", r.bypass_written);
+    println!("| bypass written at stop | {} | | |", r.bypass_written);
 }

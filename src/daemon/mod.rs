@@ -4,6 +4,7 @@
 //! the tokio loop so they run without a PLC, in the deterministic harness
 //! (`sim::offline::harness`) as in the tests.
 
+pub mod baseline;
 pub mod coast;
 pub mod core;
 pub mod cycle;

@@ -275,6 +275,11 @@ impl CycleSink {
         if report.coasting {
             self.stats.coasted += 1;
         }
+        if let Some(Transition::Faulted { reason, .. }) = report.transition {
+            if reason.is_stale() {
+                self.stats.stale_faults += 1;
+            }
+        }
         if self.record {
             self.stats.latency.push(latency.as_secs_f64());
         }

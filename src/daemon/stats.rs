@@ -15,6 +15,9 @@ pub struct CycleStats {
     pub wake: Vec<f64>,
     /// Cycles coasted through a late or missing read.
     pub coasted: u64,
+    /// Transitions into FAULT for a communication or staleness reason (bypass episodes
+    /// caused by the link or the clock, not by the crane's values).
+    pub stale_faults: u64,
     /// Cycles that ended after the next deadline.
     pub overruns: u64,
     /// Deadlines skipped because a cycle ended after them (never bunched).
