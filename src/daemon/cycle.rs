@@ -6,9 +6,10 @@
 //! logging, systemd) is scheduled in between; between cycles the thread sleeps until the
 //! deadline (`park_timeout`, woken early by a stop).
 //!
-//! A read gets at most `read_budget` (`min(plc.request_timeout_ms, cycle.max_coast_ms / 2)`):
-//! a reply that has not come by then is a missing read and the cycle coasts on, instead of
-//! waiting for it (the session replaces the connection of a cancelled request at once).
+//! A read (and the write) gets at most `read_budget` (`min(plc.request_timeout_ms,
+//! cycle.max_coast_ms / 2)`): a reply that has not come by then is a missing read and the
+//! cycle coasts on, instead of waiting for it (the session replaces the connection of a
+//! cancelled request at once, without the reconnect backoff of a timed-out one).
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -124,8 +125,19 @@ impl<L: PlcLink> CycleRunner<L> {
                 Ok(inputs) => core.cycle(Ok(inputs), secs(due), secs(Instant::now())),
                 Err(e) => core.cycle(Err(e.fault()), secs(due), secs(Instant::now())),
             };
-            // write (also in FAULT: the status word tells the PLC to bypass)
-            let write = link.write(&report.outputs).await;
+            // write (also in FAULT: the status word tells the PLC to bypass), with the same
+            // budget: a write not acknowledged by then is cancelled and the next cycle
+            // reconnects at once, instead of a timed-out request's reconnect backoff.
+            let write = match tokio::time::timeout(budget, link.write(&report.outputs)).await {
+                Ok(w) => w,
+                Err(_) => Err(LinkError::new(
+                    LinkErrorKind::Timeout,
+                    format!(
+                        "write not acknowledged within the cycle's budget of {} ms",
+                        budget.as_millis()
+                    ),
+                )),
+            };
             (report, write)
         });
         let end = Instant::now();

@@ -275,7 +275,11 @@ impl CycleSink {
         if report.coasting {
             self.stats.coasted += 1;
         }
-        if let Some(Transition::Faulted { reason, .. }) = report.transition {
+        if let Some(Transition::Faulted {
+            reason,
+            previous: None,
+        }) = report.transition
+        {
             if reason.is_stale() {
                 self.stats.stale_faults += 1;
             }
@@ -618,5 +622,59 @@ mod tests {
             ),
             Some(10.0)
         );
+    }
+
+    /// The watchdog proves the cycle is alive: the publisher pings only when the cycle
+    /// counter advanced since the last ping, however often it is polled.
+    #[test]
+    fn the_watchdog_is_pinged_only_while_the_cycle_counter_advances() {
+        use std::os::unix::net::UnixDatagram;
+        let path = std::env::temp_dir().join(format!("antisway-wd-{}", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let server = UnixDatagram::bind(&path).unwrap();
+        server.set_nonblocking(true).unwrap();
+        let notifier =
+            Notifier::with_socket(path.as_os_str(), Some(Duration::from_millis(40))).unwrap();
+        let metrics = Arc::new(daemon_metrics(Duration::from_millis(10)).unwrap());
+        let (mut into, out) = handoff(metrics);
+        let mut p = Publisher::new(
+            PublishContext {
+                notifier: Arc::new(notifier),
+                status_interval: Duration::from_secs(3600),
+                snapshot: None,
+            },
+            out,
+        );
+        let pings = |server: &UnixDatagram| {
+            let mut buf = [0u8; 256];
+            let mut n = 0;
+            while let Ok(len) = server.recv(&mut buf) {
+                n += String::from_utf8_lossy(&buf[..len])
+                    .matches("WATCHDOG=1")
+                    .count();
+            }
+            n
+        };
+        let t0 = Instant::now();
+        let snap = |cycles| Snapshot {
+            cycles,
+            good: true,
+            ..Snapshot::default()
+        };
+        // cycling: one ping per 10 ms pace (a quarter of 40 ms) while the counter moves
+        for k in 1..=10u64 {
+            into.snapshot.write(snap(k));
+            p.poll(t0 + Duration::from_millis(10 * k));
+        }
+        assert_eq!(pings(&server), 10);
+        // the cycle stalls: the publisher keeps polling, no ping
+        for k in 11..=40u64 {
+            p.poll(t0 + Duration::from_millis(10 * k));
+        }
+        assert_eq!(pings(&server), 0, "no cycle, no watchdog");
+        into.snapshot.write(snap(11));
+        p.poll(t0 + Duration::from_millis(410));
+        assert_eq!(pings(&server), 1);
+        let _ = std::fs::remove_file(&path);
     }
 }

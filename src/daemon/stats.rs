@@ -15,8 +15,8 @@ pub struct CycleStats {
     pub wake: Vec<f64>,
     /// Cycles coasted through a late or missing read.
     pub coasted: u64,
-    /// Transitions into FAULT for a communication or staleness reason (bypass episodes
-    /// caused by the link or the clock, not by the crane's values).
+    /// Bypass episodes (healthy -> FAULT) for a communication or staleness reason: caused
+    /// by the link or the clock, not by the crane's values.
     pub stale_faults: u64,
     /// Cycles that ended after the next deadline.
     pub overruns: u64,
