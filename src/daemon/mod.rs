@@ -4,12 +4,17 @@
 //! the tokio loop so they run without a PLC, in the deterministic harness
 //! (`sim::offline::harness`) as in the tests.
 
+pub mod baseline;
+pub mod coast;
 pub mod core;
 pub mod cycle;
+pub mod cycle_log;
 pub mod fault;
 pub mod link;
+pub mod pacer;
 pub mod publish;
 pub mod recording;
+pub mod realtime;
 pub mod service;
 pub mod shutdown;
 pub mod stats;

@@ -1,6 +1,13 @@
-//! Everything a cycle tells the outside world, after its write: metrics, log lines,
-//! `/readyz`, systemd (READY, WATCHDOG, STATUS) and the live snapshot for a display. The
-//! loop ([`super::cycle`]) only times the cycle and hands its outcome over.
+//! Everything a cycle tells the outside world, in two halves on two threads:
+//!
+//! - [`CycleSink`], on the control cycle's thread, after each write: lock-free atomics only
+//!   (metrics with pre-resolved label handles, `/readyz` state), the bench samples (buffers
+//!   preallocated), the latest [`Snapshot`] through a triple buffer (single writer, never
+//!   waits), and log events into a bounded queue (a full queue drops the event and counts it
+//!   in `antisway_log_events_dropped_total`; the cycle never waits on logging).
+//! - [`Publisher`], on the service's runtime: drains the log queue into `tracing`, and
+//!   reads the snapshot for systemd (READY, STATUS, and WATCHDOG=1 only while the cycle
+//!   counter advances: a stalled cycle stops the pings) and for live displays.
 //!
 //! Counting rule (one for every counter, see `docs/operations.md`):
 //! - `antisway_faults_total{reason}` counts EPISODES: one per transition into FAULT, under
@@ -16,6 +23,7 @@
 //! - `antisway_command_limited_total` counts CYCLES whose written command was clamped to
 //!   the command limits (status bit 6), in any mode.
 
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -23,6 +31,7 @@ use tokio::sync::watch;
 
 use crate::control::Mode;
 use crate::plc::StatusWord;
+use crate::plc::log_limit::LogLimit;
 use crate::telemetry::live::{LiveBoard, LiveSample};
 use crate::telemetry::{CycleSample, Metrics, MetricsError, ModbusOp, Notifier, Readiness};
 
@@ -32,7 +41,13 @@ use super::link::LinkError;
 use super::stats::CycleStats;
 use super::supervisor::Transition;
 
-/// What the loop publishes every cycle for live displays (`antisway demo`).
+/// Reason changes inside one fault episode are logged at most once per this window.
+pub const REASON_LOG_WINDOW: Duration = Duration::from_secs(10);
+
+/// Log events the cycle may queue before it starts dropping them.
+pub const LOG_QUEUE: usize = 256;
+
+/// The latest cycle, as the cycle thread hands it over (live displays, systemd).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Snapshot {
     pub cycles: u64,
@@ -45,10 +60,83 @@ pub struct Snapshot {
     pub trolley_position: f64,
     pub cable_length: f64,
     pub fault: Option<DaemonFault>,
+    /// Filtered load-cell mass [kg] (NaN when the controller did not run).
+    pub mass: f64,
+    /// The supervisor trusted the inputs and the write went through.
+    pub good: bool,
 }
 
-/// Reason changes inside one fault episode are logged at most once per this window.
-pub const REASON_LOG_WINDOW: Duration = Duration::from_secs(10);
+/// A log line the cycle thread wants written, by the publisher.
+#[derive(Debug)]
+pub enum CycleEvent {
+    /// A supervisor transition (`detail`: the link error behind a communication fault).
+    Transition {
+        transition: Transition,
+        mode: Mode,
+        status_word: StatusWord,
+        detail: Option<String>,
+        /// Reason changes so far in this fault episode.
+        reason_changes: u64,
+    },
+    /// The published mode changed.
+    ModeChange {
+        from: Mode,
+        to: Mode,
+        status_word: StatusWord,
+    },
+    /// The PLC connection came back.
+    Reconnected { reconnects: u64 },
+    /// A line formatted on the cycle thread by its own log subscriber (PLC session,
+    /// tokio-modbus, real-time setup), written as is.
+    Line(Vec<u8>),
+}
+
+/// The sending half of the log queue: never blocks, drops and counts when full.
+#[derive(Debug, Clone)]
+pub struct EventSender {
+    tx: SyncSender<CycleEvent>,
+    metrics: Arc<Metrics>,
+}
+
+impl EventSender {
+    /// Queues `e`; a full (or closed) queue drops it and counts it.
+    pub fn send(&self, e: CycleEvent) {
+        match self.tx.try_send(e) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.metrics.log_events_dropped(1);
+            }
+        }
+    }
+}
+
+/// The log queue, the snapshot buffer and both ends of each.
+pub fn handoff(metrics: Arc<Metrics>) -> (HandoffIn, HandoffOut) {
+    let (tx, rx) = std::sync::mpsc::sync_channel(LOG_QUEUE);
+    let (input, output) = triple_buffer::triple_buffer(&Snapshot::default());
+    (
+        HandoffIn {
+            events: EventSender { tx, metrics },
+            snapshot: input,
+        },
+        HandoffOut {
+            events: rx,
+            snapshot: output,
+        },
+    )
+}
+
+/// The cycle thread's end.
+pub struct HandoffIn {
+    pub events: EventSender,
+    pub snapshot: triple_buffer::Input<Snapshot>,
+}
+
+/// The publisher's end.
+pub struct HandoffOut {
+    pub events: Receiver<CycleEvent>,
+    pub snapshot: triple_buffer::Output<Snapshot>,
+}
 
 /// The daemon's metrics: the registry for this cycle period, with every fault reason of
 /// [`DaemonFault`] declared at 0.
@@ -73,32 +161,9 @@ pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
     if report.outputs.status_word.has(StatusWord::COMMAND_LIMITED) {
         metrics.command_limited();
     }
-}
-
-/// The publisher's collaborators. Everything is shared (`Arc`) with the HTTP server.
-pub struct PublishContext {
-    pub period: Duration,
-    pub metrics: Arc<Metrics>,
-    pub readiness: Arc<Readiness>,
-    pub notifier: Arc<Notifier>,
-    /// Shortest interval between two systemd `STATUS=` lines.
-    pub status_interval: Duration,
-    /// Live snapshot for a terminal display, if anyone listens.
-    pub snapshot: Option<watch::Sender<Snapshot>>,
-    /// Record per-cycle timing samples (bench mode), preallocated for this many cycles.
-    pub record: Option<usize>,
-    /// The `/live` page's board and what it needs: crane seconds per clock second and the
-    /// sheave-to-payload distance R [m] (payload offset = (lo + R) x sway angle).
-    pub live: Option<LiveContext>,
-}
-
-/// See [`PublishContext::live`].
-#[derive(Debug, Clone)]
-pub struct LiveContext {
-    pub board: Arc<LiveBoard>,
-    pub time_scale: f64,
-    pub payload_arm: f64,
-    pub epoch: Instant,
+    if report.coasting {
+        metrics.coasting_cycle();
+    }
 }
 
 /// The connection as the link reports it after the cycle.
@@ -121,48 +186,78 @@ pub struct CycleOutcome<'a> {
     pub end: Instant,
 }
 
-/// The state behind the one-line-per-change logs and the systemd handshake.
-pub struct Publisher {
-    ctx: PublishContext,
+/// The cycle thread's publishing half (see the module docs): nothing here blocks or
+/// allocates in a healthy cycle.
+pub struct CycleSink {
+    period: Duration,
+    metrics: Arc<Metrics>,
+    readiness: Arc<Readiness>,
     stats: CycleStats,
-    last_tick: Option<tokio::time::Instant>,
+    record: bool,
     last_start: Option<Instant>,
     published_mode: Option<Mode>,
-    ready_sent: bool,
-    last_status: Option<Instant>,
     reconnects_seen: u64,
     connected_seen: bool,
     last_read_error: Option<String>,
     last_write_error: Option<String>,
-    systemd_warned: bool,
     /// Reason changes in the current fault episode, and their log limit.
     reason_changes: u64,
-    reason_log: crate::plc::log_limit::LogLimit,
+    reason_log: LogLimit,
+    out: HandoffIn,
+    /// The `/live` page's board.
+    live: Option<LiveContext>,
 }
 
-impl Publisher {
-    /// `reconnects` is the link's count at start (the first connect is not counted).
-    pub fn new(ctx: PublishContext, reconnects: u64) -> Self {
-        let stats = ctx
-            .record
-            .map(CycleStats::with_capacity)
-            .unwrap_or_default();
+/// What the cycle publishes for `GET /live`: the board, crane seconds per clock second,
+/// the sheave-to-payload distance R [m] (payload offset = (lo + R) x sway angle).
+#[derive(Debug, Clone)]
+pub struct LiveContext {
+    pub board: Arc<LiveBoard>,
+    pub time_scale: f64,
+    pub payload_arm: f64,
+    pub epoch: Instant,
+}
+
+impl CycleSink {
+    /// `reconnects` is the link's count at start (the first connect is not counted);
+    /// `record`: keep per-cycle timing samples for this many cycles (bench mode).
+    pub fn new(
+        period: Duration,
+        metrics: Arc<Metrics>,
+        readiness: Arc<Readiness>,
+        out: HandoffIn,
+        record: Option<usize>,
+        reconnects: u64,
+    ) -> Self {
         Self {
-            ctx,
-            stats,
-            last_tick: None,
+            period,
+            metrics,
+            readiness,
+            stats: record.map(CycleStats::with_capacity).unwrap_or_default(),
+            record: record.is_some(),
             last_start: None,
             published_mode: None,
-            ready_sent: false,
-            last_status: None,
             reconnects_seen: reconnects,
             connected_seen: false,
             last_read_error: None,
             last_write_error: None,
-            systemd_warned: false,
             reason_changes: 0,
-            reason_log: crate::plc::log_limit::LogLimit::new(REASON_LOG_WINDOW),
+            reason_log: LogLimit::new(REASON_LOG_WINDOW),
+            out,
+            live: None,
         }
+    }
+
+    /// Publishes every cycle to the `/live` page's board too.
+    #[must_use]
+    pub fn with_live(mut self, live: LiveContext) -> Self {
+        self.live = Some(live);
+        self
+    }
+
+    /// The log queue (for the cycle thread's own log subscriber).
+    pub fn events(&self) -> &EventSender {
+        &self.out.events
     }
 
     /// The statistics so far (handed back when the loop stops).
@@ -170,30 +265,26 @@ impl Publisher {
         self.stats
     }
 
-    /// A tick fired: counts the ticks skipped since the last one (a late loop skips, it
-    /// never bunches cycles).
-    pub fn tick(&mut self, tick: tokio::time::Instant) {
-        if let Some(prev) = self.last_tick {
-            let gap =
-                tick.saturating_duration_since(prev).as_secs_f64() / self.ctx.period.as_secs_f64();
-            let skipped = (gap.round() as u64).saturating_sub(1);
-            if skipped > 0 {
-                self.ctx.metrics.ticks_skipped(skipped);
-                self.stats.skipped += skipped;
-            }
+    /// The cycle ended after the next deadline: `skipped` deadlines were dropped.
+    pub fn overrun(&mut self, skipped: u64) {
+        self.metrics.cycle_overrun();
+        self.stats.overruns += 1;
+        if skipped > 0 {
+            self.metrics.ticks_skipped(skipped);
+            self.stats.skipped += skipped;
         }
-        self.last_tick = Some(tick);
     }
 
-    /// The cycle's work starts (for the jitter statistics).
-    pub fn cycle_started(&mut self, start: Instant) {
-        if self.ctx.record.is_some() {
+    /// The cycle's work starts `late` after its deadline (for the jitter statistics).
+    pub fn cycle_started(&mut self, start: Instant, late: Duration) {
+        if self.record {
             if let Some(prev) = self.last_start {
                 let dt = start.saturating_duration_since(prev).as_secs_f64();
                 self.stats
                     .jitter
-                    .push((dt - self.ctx.period.as_secs_f64()).abs());
+                    .push((dt - self.period.as_secs_f64()).abs());
             }
+            self.stats.wake.push(late.as_secs_f64());
         }
         self.last_start = Some(start);
     }
@@ -201,9 +292,9 @@ impl Publisher {
     /// The read's outcome: counts the request and remembers a failure for the fault log.
     pub fn read_done<T>(&mut self, read: &Result<T, LinkError>) {
         match read {
-            Ok(_) => self.ctx.metrics.modbus_request(ModbusOp::Read),
+            Ok(_) => self.metrics.modbus_request(ModbusOp::Read),
             Err(e) => {
-                count_error(&self.ctx.metrics, ModbusOp::Read, e);
+                count_error(&self.metrics, ModbusOp::Read, e);
                 self.last_read_error = Some(e.message.clone());
             }
         }
@@ -213,35 +304,61 @@ impl Publisher {
     pub fn cycle(&mut self, c: &CycleOutcome<'_>) {
         let report = c.report;
         match c.write_error {
-            None => self.ctx.metrics.modbus_request(ModbusOp::Write),
-            Some(e) => count_error(&self.ctx.metrics, ModbusOp::Write, e),
+            None => self.metrics.modbus_request(ModbusOp::Write),
+            Some(e) => count_error(&self.metrics, ModbusOp::Write, e),
         }
         let latency = c.end.saturating_duration_since(c.start);
         self.link(c.link);
         if self.episode(report, c.end) {
-            log_transition(
-                report,
-                self.last_read_error.as_deref(),
-                self.last_write_error.as_deref(),
-                c.write_error,
-                self.reason_changes,
-            );
+            self.transition(report, c.write_error);
         }
-        self.last_write_error = c.write_error.map(|e| e.message.clone());
-        count_cycle(&self.ctx.metrics, report);
+        if let Some(e) = c.write_error {
+            if self.last_write_error.as_deref() != Some(e.message.as_str()) {
+                self.last_write_error = Some(e.message.clone());
+            }
+        }
+        count_cycle(&self.metrics, report);
         self.mode_change(report);
-        self.metrics_and_readiness(report, latency, c.end);
+        self.observe(report, latency);
+        self.live(report, c.end);
+        self.readiness.set_mode(report.mode);
+        self.readiness.cycle_completed_at(c.end);
         self.stats.cycles += 1;
         if report.fault.is_some() || c.write_error.is_some() {
             self.stats.faulted += 1;
         }
-        if self.ctx.record.is_some() {
+        if report.coasting {
+            self.stats.coasted += 1;
+        }
+        if let Some(Transition::Faulted {
+            reason,
+            previous: None,
+        }) = report.transition
+        {
+            if reason.is_stale() {
+                self.stats.stale_faults += 1;
+            }
+        }
+        if self.record {
             self.stats.latency.push(latency.as_secs_f64());
         }
         // The supervisor trusts the inputs exactly when the published mode is not FAULT.
         let good = report.mode != Mode::Fault && c.write_error.is_none();
-        self.systemd(report, good, c.end);
-        self.snapshot(report);
+        let inputs = report.inputs.unwrap_or_default();
+        self.out.snapshot.write(Snapshot {
+            cycles: self.stats.cycles,
+            mode: report.mode,
+            frequency_hz: report.outputs.frequency_hz,
+            sway_angle: report.outputs.sway_angle,
+            command: report.outputs.acceleration_command,
+            operator_demand: inputs.operator_acceleration,
+            status_word: report.outputs.status_word,
+            trolley_position: inputs.trolley_position,
+            cable_length: inputs.cable_length,
+            fault: report.fault,
+            mass: report.controller.map_or(f64::NAN, |o| o.filtered_mass),
+            good,
+        });
     }
 
     /// Tracks the fault episode; whether this cycle's transition gets its log line (a
@@ -266,20 +383,71 @@ impl Publisher {
         }
     }
 
+    fn live(&self, report: &CycleReport, end: Instant) {
+        let Some(live) = &self.live else { return };
+        let (inputs, out) = (report.inputs, report.controller);
+        let lo = inputs.map_or(f64::NAN, |i| i.cable_length);
+        let phi = out.map_or(f64::NAN, |o| o.sway_angle);
+        live.board.publish(&LiveSample {
+            time: end.saturating_duration_since(live.epoch).as_secs_f64() * live.time_scale,
+            mode: report.mode,
+            status_word: report.outputs.status_word.bits(),
+            sway_offset: (lo + live.payload_arm) * phi,
+            sway_angle: phi,
+            command: report.outputs.acceleration_command,
+            operator_demand: inputs.map_or(f64::NAN, |i| i.operator_acceleration),
+            frequency_hz: out.map_or(f64::NAN, |o| o.frequency_hz),
+            trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
+            cable_length: lo,
+        });
+    }
+
     fn link(&mut self, link: LinkState) {
         if link.reconnects > self.reconnects_seen {
             for _ in self.reconnects_seen..link.reconnects {
-                self.ctx.metrics.plc_reconnected();
+                self.metrics.plc_reconnected();
             }
-            // The session logs the reconnect itself (once, rate-limited on a flapping link).
-            tracing::debug!(reconnects = link.reconnects, "reconnected to the PLC");
+            self.out.events.send(CycleEvent::Reconnected {
+                reconnects: link.reconnects,
+            });
             self.reconnects_seen = link.reconnects;
         }
         if link.connected != self.connected_seen {
-            self.ctx.metrics.set_plc_connected(link.connected);
-            self.ctx.readiness.set_plc_connected(link.connected);
+            self.metrics.set_plc_connected(link.connected);
+            self.readiness.set_plc_connected(link.connected);
             self.connected_seen = link.connected;
         }
+    }
+
+    fn transition(&mut self, report: &CycleReport, write_error: Option<&LinkError>) {
+        let Some(t) = report.transition else {
+            return;
+        };
+        let detail = match t {
+            Transition::Faulted {
+                reason: DaemonFault::WriteRejected,
+                ..
+            } => self.last_write_error.clone(),
+            Transition::Faulted { reason, .. }
+                if reason.is_stale()
+                    && !matches!(
+                        reason,
+                        DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
+                    ) =>
+            {
+                self.last_read_error
+                    .take()
+                    .or(write_error.map(|e| e.message.clone()))
+            }
+            _ => None,
+        };
+        self.out.events.send(CycleEvent::Transition {
+            transition: t,
+            mode: report.mode,
+            status_word: report.outputs.status_word,
+            detail,
+            reason_changes: self.reason_changes,
+        });
     }
 
     fn mode_change(&mut self, report: &CycleReport) {
@@ -287,22 +455,18 @@ impl Publisher {
             return;
         }
         if let Some(from) = self.published_mode {
-            tracing::info!(
-                from = from.as_str(),
-                to = report.mode.as_str(),
-                status_word = format_args!("{:#06x}", report.outputs.status_word.bits()),
-                "mode {} -> {}",
-                from.as_str(),
-                report.mode.as_str()
-            );
+            self.out.events.send(CycleEvent::ModeChange {
+                from,
+                to: report.mode,
+                status_word: report.outputs.status_word,
+            });
         }
         self.published_mode = Some(report.mode);
-        self.last_status = None; // push a STATUS= line now
     }
 
-    fn metrics_and_readiness(&mut self, report: &CycleReport, latency: Duration, end: Instant) {
+    fn observe(&mut self, report: &CycleReport, latency: Duration) {
         let (inputs, out) = (report.inputs, report.controller);
-        self.ctx.metrics.observe_cycle(&CycleSample {
+        self.metrics.observe_cycle(&CycleSample {
             duration: latency,
             trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
             trolley_velocity: inputs.map_or(f64::NAN, |i| i.trolley_velocity),
@@ -315,51 +479,92 @@ impl Publisher {
             rigid_frequency_hz: out.map_or(f64::NAN, |o| o.rigid_frequency_hz),
             mode: report.mode,
         });
-        if latency > self.ctx.period {
-            self.ctx.metrics.cycle_overrun();
-            self.stats.overruns += 1;
-        }
-        self.ctx.readiness.set_mode(report.mode);
-        self.ctx.readiness.cycle_completed_at(end);
-        if let Some(live) = &self.ctx.live {
-            let lo = inputs.map_or(f64::NAN, |i| i.cable_length);
-            let phi = out.map_or(f64::NAN, |o| o.sway_angle);
-            live.board.publish(&LiveSample {
-                time: end.saturating_duration_since(live.epoch).as_secs_f64() * live.time_scale,
-                mode: report.mode,
-                status_word: report.outputs.status_word.bits(),
-                sway_offset: (lo + live.payload_arm) * phi,
-                sway_angle: phi,
-                command: report.outputs.acceleration_command,
-                operator_demand: inputs.map_or(f64::NAN, |i| i.operator_acceleration),
-                frequency_hz: out.map_or(f64::NAN, |o| o.frequency_hz),
-                trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
-                cable_length: lo,
-            });
+    }
+}
+
+/// The publisher's collaborators.
+pub struct PublishContext {
+    pub notifier: Arc<Notifier>,
+    /// Shortest interval between two systemd `STATUS=` lines.
+    pub status_interval: Duration,
+    /// Live snapshot for a terminal display, if anyone listens.
+    pub snapshot: Option<watch::Sender<Snapshot>>,
+}
+
+/// The service runtime's publishing half (see the module docs).
+pub struct Publisher {
+    ctx: PublishContext,
+    input: HandoffOut,
+    ready_sent: bool,
+    last_status: Option<Instant>,
+    last_mode: Option<Mode>,
+    /// The cycle count at the last watchdog ping.
+    pinged_at_cycles: u64,
+    systemd_warned: bool,
+}
+
+impl Publisher {
+    pub fn new(ctx: PublishContext, input: HandoffOut) -> Self {
+        Self {
+            ctx,
+            input,
+            ready_sent: false,
+            last_status: None,
+            last_mode: None,
+            pinged_at_cycles: 0,
+            systemd_warned: false,
         }
     }
 
-    /// READY after the first good cycle, WATCHDOG every cycle, STATUS rate-limited.
-    fn systemd(&mut self, report: &CycleReport, good: bool, end: Instant) {
+    /// Writes the queued log events, then publishes the latest snapshot.
+    pub fn poll(&mut self, now: Instant) {
+        while let Ok(e) = self.input.events.try_recv() {
+            log_event(e);
+        }
+        if !self.input.snapshot.updated() && self.ready_sent {
+            // No new cycle since the last poll: no watchdog ping either.
+            return;
+        }
+        let snap = *self.input.snapshot.read();
+        if snap.cycles == 0 {
+            return;
+        }
+        if self.last_mode != Some(snap.mode) {
+            self.last_mode = Some(snap.mode);
+            self.last_status = None; // push a STATUS= line now
+        }
+        self.systemd(&snap, now);
+        if let Some(tx) = &self.ctx.snapshot {
+            tx.send_replace(snap);
+        }
+    }
+
+    /// READY after the first good cycle; WATCHDOG only when the cycle counter advanced
+    /// since the last ping (paced by the notifier); STATUS rate-limited.
+    fn systemd(&mut self, snap: &Snapshot, now: Instant) {
         let mut errors = Vec::new();
-        if !self.ready_sent && good {
-            if let Err(e) = self.ctx.notifier.ready(&status_line(report)) {
+        if !self.ready_sent && snap.good {
+            if let Err(e) = self.ctx.notifier.ready(&status_line(snap)) {
                 errors.push(e);
             }
             self.ready_sent = true;
-            self.last_status = Some(end);
+            self.last_status = Some(now);
         }
-        if let Err(e) = self.ctx.notifier.watchdog_at(end) {
-            errors.push(e);
+        if snap.cycles > self.pinged_at_cycles {
+            match self.ctx.notifier.watchdog_at(now) {
+                Ok(true) => self.pinged_at_cycles = snap.cycles,
+                Ok(false) => {}
+                Err(e) => errors.push(e),
+            }
         }
         let due = self
             .last_status
-            .is_none_or(|t| end.saturating_duration_since(t) >= self.ctx.status_interval);
+            .is_none_or(|t| now.saturating_duration_since(t) >= self.ctx.status_interval);
         if self.ready_sent && due {
-            if let Err(e) = self.ctx.notifier.status(&status_line(report)) {
+            if let Err(e) = self.ctx.notifier.status(&status_line(snap)) {
                 errors.push(e);
             }
-            self.last_status = Some(end);
+            self.last_status = Some(now);
         }
         if let Some(e) = errors.first() {
             if !self.systemd_warned {
@@ -367,25 +572,6 @@ impl Publisher {
                 self.systemd_warned = true;
             }
         }
-    }
-
-    fn snapshot(&self, report: &CycleReport) {
-        let Some(tx) = &self.ctx.snapshot else {
-            return;
-        };
-        let inputs = report.inputs.unwrap_or_default();
-        tx.send_replace(Snapshot {
-            cycles: self.stats.cycles,
-            mode: report.mode,
-            frequency_hz: report.outputs.frequency_hz,
-            sway_angle: report.outputs.sway_angle,
-            command: report.outputs.acceleration_command,
-            operator_demand: inputs.operator_acceleration,
-            status_word: report.outputs.status_word,
-            trolley_position: inputs.trolley_position,
-            cable_length: inputs.cable_length,
-            fault: report.fault,
-        });
     }
 }
 
@@ -400,21 +586,56 @@ fn count_error(metrics: &Metrics, op: ModbusOp, e: &LinkError) {
     }
 }
 
+fn log_event(e: CycleEvent) {
+    match e {
+        CycleEvent::Transition {
+            transition,
+            mode,
+            status_word,
+            detail,
+            reason_changes,
+        } => log_transition(
+            transition,
+            mode,
+            status_word,
+            detail.as_deref(),
+            reason_changes,
+        ),
+        CycleEvent::ModeChange {
+            from,
+            to,
+            status_word,
+        } => tracing::info!(
+            from = from.as_str(),
+            to = to.as_str(),
+            status_word = format_args!("{:#06x}", status_word.bits()),
+            "mode {} -> {}",
+            from.as_str(),
+            to.as_str()
+        ),
+        CycleEvent::Reconnected { reconnects } => {
+            // The session logs the reconnect itself (once, rate-limited on a flapping link).
+            tracing::debug!(reconnects, "reconnected to the PLC");
+        }
+        CycleEvent::Line(line) => {
+            use std::io::Write;
+            let _ = std::io::stderr().write_all(&line);
+        }
+    }
+}
+
 fn log_transition(
-    report: &CycleReport,
-    link_error: Option<&str>,
-    previous_write_error: Option<&str>,
-    write_error: Option<&LinkError>,
+    t: Transition,
+    mode: Mode,
+    status_word: StatusWord,
+    detail: Option<&str>,
     reason_changes: u64,
 ) {
-    let Some(t) = report.transition else {
-        return;
-    };
     match t {
         Transition::Started => tracing::info!(
-            mode = report.mode.as_str(),
+            mode = mode.as_str(),
             "first good cycle: PLC inputs valid, mode {}",
-            report.mode.as_str()
+            mode.as_str()
         ),
         Transition::Faulted {
             reason,
@@ -426,22 +647,11 @@ fn log_transition(
             "FAULT continues, now: {reason} ({reason_changes} reason changes in this episode; still bypass)"
         ),
         Transition::Faulted { reason, previous } => {
-            let detail = if reason == DaemonFault::WriteRejected {
-                previous_write_error
-            } else if reason.is_stale()
-                && !matches!(
-                    reason,
-                    DaemonFault::StaleInput | DaemonFault::HeartbeatFrozen
-                ) {
-                link_error.or(write_error.map(|e| e.message.as_str()))
-            } else {
-                None
-            };
             tracing::warn!(
                 reason = reason.label(),
                 previous = previous.map(|p| p.label()),
                 detail,
-                status_word = format_args!("{:#06x}", report.outputs.status_word.bits()),
+                status_word = format_args!("{:#06x}", status_word.bits()),
                 "FAULT: {reason}; bypass (ACTIVE cleared, PLC drives from the operator demand)"
             );
         }
@@ -449,28 +659,24 @@ fn log_transition(
             reason = reason.label(),
             cycles,
             reason_changes,
-            mode = report.mode.as_str(),
+            mode = mode.as_str(),
             "recovered from {reason} after {cycles} good cycles"
         ),
     }
 }
 
-fn status_line(r: &CycleReport) -> String {
-    let mode = r.mode.as_str();
-    match (r.controller, r.inputs, r.fault) {
-        (_, _, Some(f)) => format!("mode {mode}: {f}"),
-        (Some(o), Some(i), None) => format!(
+fn status_line(s: &Snapshot) -> String {
+    let mode = s.mode.as_str();
+    match s.fault {
+        Some(f) => format!("mode {mode}: {f}"),
+        None if s.frequency_hz > 0.0 && s.mass.is_finite() => format!(
             "mode {mode}, sway {:.4} Hz (T {:.2} s), hoist {:.1} m, load {:.1} t",
-            o.frequency_hz,
-            if o.frequency_hz > 0.0 {
-                1.0 / o.frequency_hz
-            } else {
-                f64::NAN
-            },
-            i.cable_length,
-            i.mass / 1000.0
+            s.frequency_hz,
+            1.0 / s.frequency_hz,
+            s.cable_length,
+            s.mass / 1000.0
         ),
-        _ => format!("mode {mode}"),
+        None => format!("mode {mode}"),
     }
 }
 
@@ -541,5 +747,59 @@ mod tests {
             ),
             Some(10.0)
         );
+    }
+
+    /// The watchdog proves the cycle is alive: the publisher pings only when the cycle
+    /// counter advanced since the last ping, however often it is polled.
+    #[test]
+    fn the_watchdog_is_pinged_only_while_the_cycle_counter_advances() {
+        use std::os::unix::net::UnixDatagram;
+        let path = std::env::temp_dir().join(format!("antisway-wd-{}", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let server = UnixDatagram::bind(&path).unwrap();
+        server.set_nonblocking(true).unwrap();
+        let notifier =
+            Notifier::with_socket(path.as_os_str(), Some(Duration::from_millis(40))).unwrap();
+        let metrics = Arc::new(daemon_metrics(Duration::from_millis(10)).unwrap());
+        let (mut into, out) = handoff(metrics);
+        let mut p = Publisher::new(
+            PublishContext {
+                notifier: Arc::new(notifier),
+                status_interval: Duration::from_secs(3600),
+                snapshot: None,
+            },
+            out,
+        );
+        let pings = |server: &UnixDatagram| {
+            let mut buf = [0u8; 256];
+            let mut n = 0;
+            while let Ok(len) = server.recv(&mut buf) {
+                n += String::from_utf8_lossy(&buf[..len])
+                    .matches("WATCHDOG=1")
+                    .count();
+            }
+            n
+        };
+        let t0 = Instant::now();
+        let snap = |cycles| Snapshot {
+            cycles,
+            good: true,
+            ..Snapshot::default()
+        };
+        // cycling: one ping per 10 ms pace (a quarter of 40 ms) while the counter moves
+        for k in 1..=10u64 {
+            into.snapshot.write(snap(k));
+            p.poll(t0 + Duration::from_millis(10 * k));
+        }
+        assert_eq!(pings(&server), 10);
+        // the cycle stalls: the publisher keeps polling, no ping
+        for k in 11..=40u64 {
+            p.poll(t0 + Duration::from_millis(10 * k));
+        }
+        assert_eq!(pings(&server), 0, "no cycle, no watchdog");
+        into.snapshot.write(snap(11));
+        p.poll(t0 + Duration::from_millis(410));
+        assert_eq!(pings(&server), 1);
+        let _ = std::fs::remove_file(&path);
     }
 }

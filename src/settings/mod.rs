@@ -244,8 +244,14 @@ pub fn load_from(
     ));
     // Types are checked against the defaults before the `config` crate merges (it would
     // convert `true` or `"500"` into a number silently): see `typed.rs`.
-    let reference = toml::Table::try_from(Settings::default())
+    let mut reference = toml::Table::try_from(Settings::default())
         .map_err(|e| SettingsError::Parse(format!("built-in defaults: {e}")))?;
+    // Optional keys have no default value to take the type from: give it here.
+    if let Some(toml::Value::Table(cycle)) = reference.get_mut("cycle") {
+        cycle
+            .entry("recovery_cycles")
+            .or_insert(toml::Value::Integer(0));
+    }
     let mut issues = Issues::default();
     if let Some(text) = &text {
         if let Ok(layer) = toml::from_str::<toml::Table>(text) {
