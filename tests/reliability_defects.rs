@@ -299,3 +299,47 @@ fn the_simulator_keeps_serving_when_accept_fails() {
     let _ = child.kill();
     let _ = child.wait();
 }
+
+/// Defect 11: the daemon trusted whatever answered at `plc.address`. With
+/// `plc.expected_crane_id` set, a PLC whose crane id register holds another value is a FAULT
+/// `wrong_plc`: never ACTIVE, nothing written to it, counted and logged once; the right id
+/// connects.
+#[test]
+fn a_plc_with_the_wrong_crane_id_is_never_written_and_never_active() {
+    let plc = TestPlc::start(free_port());
+    plc.image.set_f32(DEMAND, 0.2);
+    plc.image.set_u16(CW, 0b01);
+    plc.image.set_u16(20, 7);
+    let d = Daemon::start(
+        plc.addr,
+        &[
+            ("ANTISWAY__PLC__EXPECTED_CRANE_ID", "3"),
+            ("ANTISWAY__CYCLE__RECOVERY_CYCLES", "10"),
+        ],
+    );
+    assert!(
+        wait_until(Duration::from_secs(3), || fault_count(&d, "wrong_plc")
+            == Some(1.0))
+        .is_some(),
+        "no wrong_plc fault; log:\n{}",
+        d.log_text()
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    for a in 100..108 {
+        assert_eq!(plc.image.u16(a), 0, "register {a} written on the wrong PLC");
+    }
+    assert_eq!(d.readyz().0, 503);
+    assert_eq!(fault_count(&d, "wrong_plc"), Some(1.0));
+    assert!(d
+        .log_text()
+        .contains("wrong PLC: crane id register 20 reads 7"));
+    // the right crane
+    plc.image.set_u16(20, 3);
+    assert!(
+        wait_until(Duration::from_secs(5), || plc.image.u16(STATUS) & W::ACTIVE
+            != 0)
+        .is_some(),
+        "never ACTIVE with the right crane id; log:\n{}",
+        d.log_text()
+    );
+}

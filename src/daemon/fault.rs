@@ -24,6 +24,9 @@ pub enum DaemonFault {
     /// The PLC refused the command write (a Modbus exception on the write): it is not
     /// taking the command, so the daemon must not claim ACTIVE.
     WriteRejected,
+    /// The PLC at `plc.address` is not the configured crane (`plc.expected_crane_id`
+    /// against its crane id register): nothing is written to it.
+    WrongPlc,
     /// The PLC heartbeat register stayed unchanged longer than `cycle.heartbeat_timeout_ms`.
     HeartbeatFrozen,
     /// The read is older than `cycle.max_input_age_ms` (its time to live expired).
@@ -52,12 +55,13 @@ impl DaemonFault {
     /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
     /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
-    pub const ALL: [DaemonFault; 14] = [
+    pub const ALL: [DaemonFault; 15] = [
         Self::PlcUnreachable,
         Self::PlcTimeout,
         Self::PlcException,
         Self::PlcProtocol,
         Self::WriteRejected,
+        Self::WrongPlc,
         Self::HeartbeatFrozen,
         Self::StaleInput,
         Self::InvalidInput(Signal::Mass),
@@ -93,6 +97,7 @@ impl DaemonFault {
             Self::PlcException => "modbus_exception",
             Self::PlcProtocol => "modbus_protocol",
             Self::WriteRejected => "write_rejected",
+            Self::WrongPlc => "wrong_plc",
             Self::HeartbeatFrozen => "plc_heartbeat_frozen",
             Self::StaleInput => "stale_input",
             Self::InvalidInput(_) => "invalid_input",
@@ -141,6 +146,10 @@ impl fmt::Display for DaemonFault {
             Self::PlcException => write!(f, "PLC answered with a Modbus exception"),
             Self::PlcProtocol => write!(f, "PLC reply could not be decoded"),
             Self::WriteRejected => write!(f, "PLC refused the command write"),
+            Self::WrongPlc => write!(
+                f,
+                "wrong PLC (crane id does not match plc.expected_crane_id)"
+            ),
             Self::HeartbeatFrozen => write!(f, "PLC heartbeat frozen"),
             Self::StaleInput => write!(f, "PLC data older than its time to live"),
             Self::InvalidInput(s) => write!(f, "invalid input: {s}"),

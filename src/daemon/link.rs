@@ -27,6 +27,8 @@ pub enum LinkErrorKind {
     Protocol,
     /// Registers arrived but do not fit the read plan (or an output does not fit its type).
     Decode,
+    /// The PLC at the address is not the configured crane (identity check).
+    WrongPlc,
 }
 
 /// A failed PLC transaction, with a message for the log.
@@ -57,6 +59,7 @@ impl LinkError {
             LinkErrorKind::Timeout => DaemonFault::PlcTimeout,
             LinkErrorKind::Exception => DaemonFault::PlcException,
             LinkErrorKind::Protocol | LinkErrorKind::Decode => DaemonFault::PlcProtocol,
+            LinkErrorKind::WrongPlc => DaemonFault::WrongPlc,
         }
     }
 
@@ -83,6 +86,7 @@ impl LinkError {
             LinkErrorKind::Exception => ModbusErrorKind::Exception,
             LinkErrorKind::Protocol => ModbusErrorKind::Protocol,
             LinkErrorKind::Decode => ModbusErrorKind::Decode,
+            LinkErrorKind::WrongPlc => ModbusErrorKind::Protocol,
         })
     }
 }
@@ -102,6 +106,9 @@ pub trait PlcLink {
 
 impl From<PlcError> for LinkError {
     fn from(e: PlcError) -> Self {
+        if matches!(e, PlcError::WrongPlc { .. }) {
+            return LinkError::new(LinkErrorKind::WrongPlc, e.to_string());
+        }
         let kind = match e.kind() {
             ErrorKind::NotConnected => LinkErrorKind::NotConnected,
             ErrorKind::Transport => LinkErrorKind::Unreachable,
@@ -125,17 +132,39 @@ pub fn session_settings(plc: &crate::settings::PlcSettings) -> SessionSettings {
         backoff_max: ms(plc.backoff_max_ms),
         // A link is stable again after one backoff cap of service, at least 1 s.
         stable_after: ms(plc.backoff_max_ms.max(1000.0)),
+        identity: (plc.expected_crane_id != 0).then(|| {
+            (
+                plc.map.unit_id,
+                plc.crane_id_address,
+                u16::try_from(plc.expected_crane_id).unwrap_or(u16::MAX),
+            )
+        }),
         ..SessionSettings::default()
     }
 }
 
+/// While the session waits to retry a wrong PLC, its fast failures keep that reason.
+fn keep_wrong_plc(session: &Session, e: PlcError) -> LinkError {
+    let mut l = LinkError::from(e);
+    if l.kind == LinkErrorKind::NotConnected && session.wrong_plc().is_some() {
+        l.kind = LinkErrorKind::WrongPlc;
+    }
+    l
+}
+
 impl PlcLink for Session {
     async fn read(&mut self) -> Result<PlcInputs, LinkError> {
-        self.read_inputs().await.map_err(LinkError::from)
+        match self.read_inputs().await {
+            Ok(i) => Ok(i),
+            Err(e) => Err(keep_wrong_plc(self, e)),
+        }
     }
 
     async fn write(&mut self, out: &PlcOutputs) -> Result<(), LinkError> {
-        self.write_outputs(out).await.map_err(LinkError::from)
+        match self.write_outputs(out).await {
+            Ok(()) => Ok(()),
+            Err(e) => Err(keep_wrong_plc(self, e)),
+        }
     }
 
     fn is_connected(&self) -> bool {

@@ -288,6 +288,14 @@ pub enum PlcError {
     /// The peer answered, but not with a valid response to our request.
     #[error("PLC {op}: protocol error: {message}")]
     Protocol { op: Operation, message: String },
+    /// The PLC at the address is not the configured crane: its crane id register does
+    /// not hold `plc.expected_crane_id` (or could not be read). Nothing is written to it.
+    #[error("wrong PLC: crane id register {address} reads {got}, plc.expected_crane_id is {expected}; nothing is written to this PLC")]
+    WrongPlc {
+        address: u16,
+        expected: u16,
+        got: String,
+    },
     /// The PLC refused the request with a Modbus exception.
     #[error("PLC {op}: Modbus exception {code:#04x} ({}); check the register map against the PLC program", exception_name(*code))]
     Exception { op: Operation, code: u8 },
@@ -311,7 +319,7 @@ impl PlcError {
         match self {
             PlcError::Timeout { .. } => ErrorKind::Timeout,
             PlcError::Transport { .. } => ErrorKind::Transport,
-            PlcError::Protocol { .. } => ErrorKind::Protocol,
+            PlcError::Protocol { .. } | PlcError::WrongPlc { .. } => ErrorKind::Protocol,
             PlcError::Exception { .. } => ErrorKind::Exception,
             PlcError::Decode(_) => ErrorKind::Decode,
             PlcError::Encode(_) => ErrorKind::Encode,

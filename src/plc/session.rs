@@ -59,6 +59,9 @@ pub struct SessionSettings {
     /// A connection counts as stable (the backoff starts again from `backoff_min`) once it
     /// has served this long without an error.
     pub stable_after: Duration,
+    /// Optional identity check on every connect: (unit id, holding register, expected
+    /// value). A PLC whose register holds another value is disconnected and never written.
+    pub identity: Option<(u8, u16, u16)>,
 }
 
 impl Default for SessionSettings {
@@ -71,6 +74,7 @@ impl Default for SessionSettings {
             backoff_max: Duration::from_secs(5),
             keepalive_idle: Duration::from_secs(5),
             stable_after: Duration::from_secs(5),
+            identity: None,
         }
     }
 }
@@ -155,6 +159,8 @@ pub struct Session {
     in_flight: bool,
     /// When the current connection was opened.
     connected_at: Option<Instant>,
+    /// The last connect found the wrong PLC (identity check): what its register read.
+    wrong_plc: Option<String>,
     drop_log: LogLimit,
     reconnect_log: LogLimit,
     connect_fail_log: LogLimit,
@@ -189,6 +195,7 @@ impl Session {
             last_error: "never connected".to_owned(),
             in_flight: false,
             connected_at: None,
+            wrong_plc: None,
             drop_log: LogLimit::new(LOG_WINDOW),
             reconnect_log: LogLimit::new(LOG_WINDOW),
             connect_fail_log: LogLimit::new(LOG_WINDOW),
@@ -240,12 +247,23 @@ impl Session {
                 return Err(e);
             }
         }
-        match open(&self.settings).await {
+        let opened = match open(&self.settings).await {
             Ok((stream, peer)) => {
-                self.ctx = Some(tokio_modbus::client::tcp::attach_slave(
+                let mut ctx = tokio_modbus::client::tcp::attach_slave(
                     stream,
                     Slave(self.plan.placed().first().map_or(1, |p| p.unit_id)),
-                ));
+                );
+                match self.check_identity(&mut ctx).await {
+                    Ok(()) => Ok((ctx, peer)),
+                    Err(e) => Err(e),
+                }
+            }
+            Err(e) => Err(e),
+        };
+        match opened {
+            Ok((ctx, peer)) => {
+                self.wrong_plc = None;
+                self.ctx = Some(ctx);
                 self.next_attempt = None;
                 self.connected_at = Some(now);
                 self.counters.connects += 1;
@@ -276,6 +294,42 @@ impl Session {
                 Err(e)
             }
         }
+    }
+
+    /// The identity check (if configured) on a fresh connection.
+    async fn check_identity(&mut self, ctx: &mut Context) -> Result<(), PlcError> {
+        let Some((unit, address, expected)) = self.settings.identity else {
+            return Ok(());
+        };
+        ctx.set_slave(Slave(unit));
+        self.counters.requests += 1;
+        let got = match timeout(
+            self.settings.request_timeout,
+            ctx.call(Request::ReadHoldingRegisters(address, 1)),
+        )
+        .await
+        {
+            Ok(Ok(Ok(Response::ReadHoldingRegisters(w)))) if w.len() == 1 => {
+                if w[0] == expected {
+                    return Ok(());
+                }
+                w[0].to_string()
+            }
+            Ok(Ok(Err(code))) => format!("nothing (exception {:#04x})", u8::from(code)),
+            Ok(_) => "nothing (no valid answer)".to_owned(),
+            Err(_) => "nothing (timed out)".to_owned(),
+        };
+        self.wrong_plc = Some(got.clone());
+        Err(PlcError::WrongPlc {
+            address,
+            expected,
+            got,
+        })
+    }
+
+    /// The last connect found another PLC than the configured one (identity check).
+    pub fn wrong_plc(&self) -> Option<&str> {
+        self.wrong_plc.as_deref()
     }
 
     /// Close the connection cleanly (for shutdown). The next call reconnects.

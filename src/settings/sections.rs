@@ -22,6 +22,11 @@ pub struct PlcSettings {
     pub backoff_min_ms: f64,
     /// Longest reconnect delay [ms].
     pub backoff_max_ms: f64,
+    /// Identity check: the value the PLC's crane id register must hold, 1..=65535; 0 = no
+    /// check. A PLC answering with another value is never written (FAULT `wrong_plc`).
+    pub expected_crane_id: u32,
+    /// Holding register of the crane id (u16, on the map's unit).
+    pub crane_id_address: u16,
     /// `[plc.map]`: where every signal lives (unit id, register kind, address, type, word
     /// order, scale, offset). A `[plc.map]` in a settings file replaces the default map as a
     /// whole (so a signal can be left out, e.g. no sway sensor).
@@ -36,6 +41,8 @@ impl Default for PlcSettings {
             request_timeout_ms: 50.0,
             backoff_min_ms: 50.0,
             backoff_max_ms: 1000.0,
+            expected_crane_id: 0,
+            crane_id_address: 20,
             map: RegisterMap::default(),
         }
     }
@@ -58,6 +65,15 @@ impl PlcSettings {
         );
         issues.range("plc.backoff_min_ms", self.backoff_min_ms, 1.0, 600_000.0);
         issues.range("plc.backoff_max_ms", self.backoff_max_ms, 1.0, 600_000.0);
+        if self.expected_crane_id > u32::from(u16::MAX) {
+            issues.push(
+                "plc.expected_crane_id",
+                format!(
+                    "must be 0 (no check) or 1..=65535 (a u16 register), got {}",
+                    self.expected_crane_id
+                ),
+            );
+        }
         if self.backoff_min_ms > self.backoff_max_ms {
             issues.push(
                 "plc.backoff_max_ms",
