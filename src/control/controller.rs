@@ -718,10 +718,13 @@ mod tests {
             ..classic()
         };
         let mut c = Controller::new(CraneParams::default(), s, 0.01).unwrap();
-        for _ in 0..300 {
+        // A real sensor's reading is never bit-identical for seconds (the sway monitor
+        // rejects a frozen one): 0.1 mrad of noise on it.
+        let noisy = |k: usize| Some(0.02 + if k % 2 == 0 { 1e-4 } else { -1e-4 });
+        for k in 0..300 {
             c.step(
                 &ControllerInputs {
-                    sway_angle: Some(0.02),
+                    sway_angle: noisy(k),
                     ..inputs()
                 },
                 0.01,
@@ -729,7 +732,7 @@ mod tests {
         }
         let with = c.step(
             &ControllerInputs {
-                sway_angle: Some(0.02),
+                sway_angle: noisy(300),
                 ..inputs()
             },
             0.01,
