@@ -4,14 +4,28 @@
 #   docker build -t antisway:dev .
 #
 # Stage 1: build. The toolchain matches the one the repository is developed and tested with.
+# Every file the crate compiles from is copied here: the sources, the benches the manifest
+# declares, and config/ (src/ include_str!s the scenarios under config/scenarios/).
+# `deploy/docker_check.sh` (run by `cargo test --test deploy_docker`) replays this stage's
+# COPY and RUN lines in a temp dir, so a missing file fails CI without a container engine.
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
-# Manifest first so the dependency layer is cached across source edits.
+# Dependency layer: the manifest and the lock file with stub sources, so the dependencies
+# are compiled once and this layer stays cached until Cargo.toml or Cargo.lock change.
 COPY Cargo.toml Cargo.lock ./
+RUN mkdir -p src benches \
+ && echo 'fn main() {}' > src/main.rs \
+ && touch src/lib.rs \
+ && for b in control modbus model sim_plant telemetry; do echo 'fn main() {}' > benches/$b.rs; done \
+ && cargo build --release --locked --bin antisway \
+ && rm -rf src benches
 COPY benches benches
+COPY config config
 COPY src src
-RUN cargo build --release --locked --bin antisway \
- && strip target/release/antisway
+# touch: the stubs above are newer than the copied sources (COPY keeps their mtimes), and
+# cargo must not take the stub build for an up-to-date one.
+RUN touch src/main.rs src/lib.rs \
+ && cargo build --release --locked --bin antisway
 
 # Stage 2: runtime. Same Debian release as the builder (glibc), nothing else installed.
 FROM debian:bookworm-slim
@@ -22,8 +36,13 @@ COPY --from=build /src/target/release/antisway /usr/local/bin/antisway
 COPY config /usr/share/antisway/config
 WORKDIR /usr/share/antisway
 USER antisway:antisway
-# 9187: /metrics /healthz /readyz (daemon); 5020: Modbus TCP (simulator).
-EXPOSE 9187 5020
+# 9187: /metrics /healthz /readyz (daemon); 5020: Modbus TCP and 9188: /metrics /healthz
+# (simulator).
+EXPOSE 9187 5020 9188
+# `antisway health` asks /healthz at the settings' telemetry.bind (0.0.0.0 asked on
+# loopback): no curl in the image. The simulator's service overrides it (compose file).
+HEALTHCHECK --interval=10s --timeout=3s --start-period=10s --retries=3 \
+  CMD ["/usr/local/bin/antisway", "health"]
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["/usr/local/bin/antisway"]
 CMD ["run"]

@@ -23,6 +23,9 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Simulated PLC + daemon on loopback: a container move in bypass, then with anti-sway.
     Demo(cli::demo::DemoArgs),
+    /// Ask a running daemon's /healthz (or /readyz): exit 0 when it answers ok (container
+    /// health checks; no curl needed).
+    Health(cli::health::HealthArgs),
     /// Validate the settings and print the effective values (exit 2 with the key named).
     CheckConfig(cli::check_config::CheckConfigArgs),
     /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
@@ -39,6 +42,7 @@ fn main() -> ExitCode {
         Command::Freq(args) => cli::freq::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::CheckConfig(args) => cli::check_config::run(args),
+        Command::Health(args) => cli::health::run(args),
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
@@ -47,7 +51,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("antisway: error: {e:#}");
+            eprintln!("antisway: error: {}", cli::error_line(&e));
             ExitCode::from(cli::exit_code(&e))
         }
     }

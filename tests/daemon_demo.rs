@@ -9,15 +9,31 @@ use common::antisway;
 #[test]
 fn demo_runs_both_moves_and_writes_the_plot() {
     let out_dir = std::env::temp_dir().join(format!("antisway-demo-{}", std::process::id()));
-    let out = antisway()
+    // The simulated PLC listens where sim.bind says (ANTISWAY__SIM__BIND), as the README
+    // tells: a Modbus client reaches it there while the demo runs.
+    let sim = std::net::SocketAddr::from(([127, 0, 0, 1], common::free_port()));
+    let child = antisway()
         .args(["demo", "--speed", "10", "--out"])
         .arg(&out_dir)
         .env(
             "ANTISWAY__TELEMETRY__BIND",
             format!("127.0.0.1:{}", common::free_port()),
         )
-        .output()
+        .env("ANTISWAY__SIM__BIND", sim.to_string())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .unwrap();
+    let reached = common::wait_until(std::time::Duration::from_secs(20), || {
+        common::Probe::connect(sim)
+            .and_then(|mut p| p.holding(0, 2))
+            .is_some()
+    });
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        reached.is_some(),
+        "no simulated PLC on {sim} during the demo"
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(
         out.status.code(),
@@ -47,6 +63,7 @@ fn demo_runs_both_moves_and_writes_the_plot() {
     let (bypass, active, target) = (s(cells[2]), s(cells[3]), s(cells[5]));
     assert!((bypass - 19.4).abs() < 0.3, "{row}");
     assert!(active <= 24.3 && target <= 24.3, "{row}");
+    assert!(text.contains(&format!("simulated PLC on {sim}")), "{text}");
     assert!(
         text.contains("mode active"),
         "live progress shows the mode:\n{text}"

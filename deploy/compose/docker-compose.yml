@@ -9,8 +9,6 @@
 # Every port is published on loopback only. The daemon validates plc.address as an IP
 # address (no DNS on the control path), so the simulator gets a fixed address on a private
 # network.
-version: "3.8"
-
 services:
   antisway-sim:
     build:
@@ -20,7 +18,6 @@ services:
     command: ["sim"]
     environment:
       ANTISWAY__SIM__BIND: "0.0.0.0:5020"
-      RUST_LOG: "info"
     networks:
       crane:
         ipv4_address: 172.30.0.10
@@ -39,7 +36,6 @@ services:
       # scrape it; the host port is still published on 127.0.0.1 only.
       ANTISWAY__TELEMETRY__BIND: "0.0.0.0:9187"
       ANTISWAY__TELEMETRY__LOG_FORMAT: "json"
-      RUST_LOG: "info"
     networks:
       crane:
         ipv4_address: 172.30.0.11

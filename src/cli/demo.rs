@@ -103,6 +103,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         "standard move: {} — 40 m at up to 3 m/s and 0.5 m/s^2",
         scenario.description
     );
+    println!(
+        "simulated PLC on {} (sim.bind), daemon metrics on http://{}/metrics (telemetry.bind)",
+        settings.sim.bind, settings.telemetry.bind
+    );
     // The same move as a positioning move: the PLC publishes the end point as the target
     // (control word bit 2 comes from the simulated PLC's operator program).
     let mut target_scenario = scenario.clone();
@@ -128,15 +132,16 @@ async fn start_sim(
     speed: f64,
     control_word: u16,
 ) -> anyhow::Result<RunningSim> {
+    // sim.bind (ANTISWAY__SIM__BIND; default 127.0.0.1:5020): the runs follow one another,
+    // and the listener re-binds the port at once (SO_REUSEADDR).
     let sim = SimSettings {
-        bind: "127.0.0.1:0".into(),
         speed,
         control_word,
         ..settings.sim.clone()
     };
     let server = SimServer::bind(&sim, scenario, &settings.plc.map)
         .await
-        .map_err(|e| anyhow::anyhow!("simulated PLC: {e}"))?;
+        .map_err(|e| anyhow::Error::new(e).context("simulated PLC"))?;
     Ok(server.spawn())
 }
 
@@ -163,7 +168,7 @@ fn start_daemon(
         })
         .await
         .map(|_| ())
-        .map_err(|e| anyhow::anyhow!("daemon: {e}"))
+        .map_err(|e| anyhow::Error::new(e).context("daemon"))
     });
     (stop_tx, snap_rx, task)
 }
@@ -216,6 +221,10 @@ async fn one_run(
     let cap = MOVE_START + 150.0;
     loop {
         tick.tick().await;
+        if daemon.is_finished() {
+            // It stopped on its own: an error (a busy telemetry port, say), reported below.
+            break;
+        }
         let s = sample(&handle);
         if samples.last().is_none_or(|p| s.t > p.t) {
             samples.push(s);

@@ -54,8 +54,8 @@ fn usage(e: SimError) -> anyhow::Error {
         SimError::Setting { .. }
         | SimError::Config { .. }
         | SimError::Scenario(_)
-        | SimError::Map(_)
-        | SimError::Bind { .. } => UsageError(e.to_string()).into(),
+        | SimError::Map(_) => UsageError(e.to_string()).into(),
+        // A busy or unbindable port exits 3 (cli::EXIT_BIND), not 2: it may free itself.
         other => other.into(),
     }
 }

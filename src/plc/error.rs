@@ -279,7 +279,7 @@ pub enum PlcError {
         after: std::time::Duration,
     },
     /// The TCP connection failed (refused, reset, closed by the peer).
-    #[error("PLC {op}: connection error: {source}")]
+    #[error("PLC {op}: {}", describe_transport(source))]
     Transport {
         op: Operation,
         #[source]
@@ -317,5 +317,58 @@ impl PlcError {
             PlcError::Encode(_) => ErrorKind::Encode,
             PlcError::NotConnected { .. } => ErrorKind::NotConnected,
         }
+    }
+}
+
+/// What a failed TCP exchange with the PLC means for the person reading the log. A PLC that
+/// was killed or unplugged shows up as EOF, reset, EAGAIN (os error 11) or EINPROGRESS
+/// (os error 115) depending on where the read was: all of them say the same thing.
+pub fn describe_transport(e: &std::io::Error) -> String {
+    use std::io::ErrorKind as K;
+    const EAGAIN: i32 = 11;
+    const EINPROGRESS: i32 = 115;
+    match e.kind() {
+        K::UnexpectedEof
+        | K::ConnectionReset
+        | K::ConnectionAborted
+        | K::BrokenPipe
+        | K::WouldBlock
+        | K::NotConnected => "PLC closed the connection / not answering".into(),
+        K::ConnectionRefused => {
+            "connection refused: nothing listens at plc.address (PLC down, wrong address or port)"
+                .into()
+        }
+        K::TimedOut => "PLC not answering (TCP timeout)".into(),
+        K::HostUnreachable | K::NetworkUnreachable => {
+            format!("PLC network unreachable ({e}): check cabling, routes and plc.address")
+        }
+        _ if matches!(e.raw_os_error(), Some(EAGAIN | EINPROGRESS)) => {
+            "PLC closed the connection / not answering".into()
+        }
+        _ => format!("connection error: {e}"),
+    }
+}
+
+#[cfg(test)]
+mod transport_tests {
+    use super::describe_transport;
+    use std::io::{Error, ErrorKind};
+
+    #[test]
+    fn a_dead_plc_is_named_not_an_os_error_number() {
+        for e in [
+            Error::from_raw_os_error(11),
+            Error::from_raw_os_error(115),
+            Error::from(ErrorKind::UnexpectedEof),
+            Error::from(ErrorKind::ConnectionReset),
+            Error::from(ErrorKind::BrokenPipe),
+        ] {
+            let text = describe_transport(&e);
+            assert_eq!(text, "PLC closed the connection / not answering", "{e}");
+        }
+        let refused = describe_transport(&Error::from_raw_os_error(111));
+        assert!(refused.starts_with("connection refused"), "{refused}");
+        let other = describe_transport(&Error::other("weird"));
+        assert_eq!(other, "connection error: weird");
     }
 }

@@ -1,5 +1,10 @@
 //! The standard `process_*` metrics (CPU seconds, resident memory, threads, open fds, start
-//! time), read from Linux `/proc/self` on each scrape.
+//! time), read from Linux `/proc/self` on each scrape; the start time once, at launch.
+//!
+//! The start time needs `btime` from `/proc/stat`, which systemd's `ProcSubset=pid` hides:
+//! then the wall clock when the metrics are built (daemon start, before the first PLC
+//! connection) stands in, so `process_start_time_seconds` is never 0 and still moves on
+//! every restart.
 //!
 //! The `prometheus` crate's own process collector needs the `procfs` crate, which this project
 //! does not carry; the few fields needed are parsed here instead. The names are the ones every
@@ -56,6 +61,34 @@ pub(crate) fn parse_boot_time(text: &str) -> Option<f64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
+/// `process_start_time_seconds`: boot time + the process' start after boot when `/proc`
+/// shows both, else `now` (Unix seconds, taken at launch).
+pub(crate) fn start_time_seconds(
+    self_stat: Option<&str>,
+    proc_stat: Option<&str>,
+    now: f64,
+) -> f64 {
+    match (
+        self_stat.and_then(parse_stat),
+        proc_stat.and_then(parse_boot_time),
+    ) {
+        (Some(s), Some(boot)) => boot + s.start_after_boot_seconds,
+        _ => now,
+    }
+}
+
+/// The process start time, read now (call once, at launch).
+fn read_start_time() -> f64 {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    start_time_seconds(
+        std::fs::read_to_string("/proc/self/stat").ok().as_deref(),
+        std::fs::read_to_string("/proc/stat").ok().as_deref(),
+        now,
+    )
+}
+
 /// The `process_*` metric handles; [`ProcessMetrics::refresh`] runs at scrape time.
 #[derive(Clone)]
 pub(crate) struct ProcessMetrics {
@@ -64,7 +97,6 @@ pub(crate) struct ProcessMetrics {
     vsize: Gauge,
     threads: IntGauge,
     open_fds: IntGauge,
-    start_time: Gauge,
 }
 
 impl ProcessMetrics {
@@ -93,13 +125,13 @@ impl ProcessMetrics {
         registry.register(Box::new(threads.clone()))?;
         registry.register(Box::new(open_fds.clone()))?;
         registry.register(Box::new(start_time.clone()))?;
+        start_time.set(read_start_time());
         let me = Self {
             cpu,
             rss,
             vsize,
             threads,
             open_fds,
-            start_time,
         };
         me.refresh();
         Ok(me)
@@ -120,15 +152,6 @@ impl ProcessMetrics {
             }
             self.threads.set(s.threads);
             self.vsize.set(s.virtual_bytes);
-            if self.start_time.get() == 0.0 {
-                if let Some(bt) = std::fs::read_to_string("/proc/stat")
-                    .ok()
-                    .as_deref()
-                    .and_then(parse_boot_time)
-                {
-                    self.start_time.set(bt + s.start_after_boot_seconds);
-                }
-            }
         }
         if let Some(rss) = std::fs::read_to_string("/proc/self/status")
             .ok()
@@ -175,6 +198,22 @@ mod tests {
     }
 
     #[test]
+    fn start_time_falls_back_to_launch_time_without_proc_stat() {
+        let line = "4242 (antisway) S 1 4242 4242 0 -1 4194560 600 0 0 0 \
+                    250 50 0 0 20 0 7 0 123456 987654321 2500 18446744073709551615";
+        let boot = "cpu  1 2 3\nbtime 1765600000\n";
+        assert_eq!(
+            start_time_seconds(Some(line), Some(boot), 5.0),
+            1_765_600_000.0 + 1234.56
+        );
+        // ProcSubset=pid: /proc/stat is absent; the launch time stands in, never 0.
+        let now = 1_765_700_000.5;
+        assert_eq!(start_time_seconds(Some(line), None, now), now);
+        assert_eq!(start_time_seconds(None, Some(boot), now), now);
+        assert_eq!(start_time_seconds(Some(line), Some("cpu 1\n"), now), now);
+    }
+
+    #[test]
     fn real_proc_self_values_are_plausible() {
         let r = Registry::new();
         let p = ProcessMetrics::register(&r).unwrap();
@@ -190,7 +229,12 @@ mod tests {
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap()
             .as_secs_f64();
-        let start = p.start_time.get();
+        let start = r
+            .gather()
+            .iter()
+            .find(|f| f.get_name() == "process_start_time_seconds")
+            .map(|f| f.get_metric()[0].get_gauge().get_value())
+            .unwrap();
         assert!(
             start > now - 3600.0 && start <= now + 1.0,
             "start {start} now {now}"
