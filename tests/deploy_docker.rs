@@ -32,8 +32,10 @@ fn the_build_stage_builds_from_what_the_dockerfile_copies() {
     }
     let (ok, log) = docker_check(None);
     assert!(ok, "deploy/docker_check.sh failed:\n{log}");
-    // Both the stub dependency layer and the real sources were compiled.
-    assert_eq!(log.matches("Checking antisway").count(), 2, "{log}");
+    // The real sources were compiled after they were copied (the stub layer may be cached
+    // in target/docker-check from an earlier run, as Docker's layer cache would be).
+    let after_copy = log.split("== COPY src src").nth(1).unwrap_or_default();
+    assert!(after_copy.contains("Checking antisway"), "{log}");
     assert!(log.contains("== COPY config config"), "{log}");
 }
 
