@@ -47,6 +47,21 @@ pub struct CycleReport {
     /// Input signals whose value was not used as read this cycle (a value fault's signal
     /// included): what `antisway_invalid_inputs_total` counts.
     pub rejected: SignalSet,
+    /// Payload offset from below the trolley [m]: L_e phi with the equivalent pendulum
+    /// length L_e = g / w^2 of the frequency in use and the sway angle in use; NaN without
+    /// a controller step.
+    pub payload_offset: f64,
+}
+
+/// L_e phi with L_e = g / (2 pi f)^2 [m]; NaN unless every factor is usable.
+fn payload_offset(g: f64, frequency_hz: f64, sway_angle: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * frequency_hz;
+    let x = g / (w * w) * sway_angle;
+    if frequency_hz > 0.0 && x.is_finite() {
+        x
+    } else {
+        f64::NAN
+    }
 }
 
 /// The per-cycle state of the daemon: validator, supervisor, controller, heartbeat.
@@ -180,6 +195,11 @@ impl CycleCore {
                     controller: Some(out),
                     mode,
                     rejected: v.rejected,
+                    payload_offset: payload_offset(
+                        self.controller.params().g,
+                        out.frequency_hz,
+                        out.sway_angle,
+                    ),
                 }
             }
             Err(fault) => {
@@ -224,6 +244,7 @@ impl CycleCore {
                     controller: None,
                     mode: Mode::Fault,
                     rejected,
+                    payload_offset: f64::NAN,
                 }
             }
         }
@@ -265,6 +286,16 @@ mod tests {
     const CONTROL_SHADOW: u16 = ControlWord::SHADOW;
 
     use crate::daemon::validate::sample_read as raw;
+
+    #[test]
+    fn payload_offset_is_the_equivalent_pendulum_length_times_the_angle() {
+        // f of a 25 m simple pendulum: L_e = g / w^2 = 25 m, phi = 0.01 rad -> 0.25 m.
+        let f = (9.81f64 / 25.0).sqrt() / (2.0 * std::f64::consts::PI);
+        assert!((payload_offset(9.81, f, 0.01) - 0.25).abs() < 1e-12);
+        assert!((payload_offset(9.81, f, -0.02) + 0.5).abs() < 1e-12);
+        assert!(payload_offset(9.81, 0.0, 0.01).is_nan());
+        assert!(payload_offset(9.81, f, f64::NAN).is_nan());
+    }
 
     /// Runs `n` good cycles of 10 ms starting at `t0`; returns the last report and the time.
     fn run(core: &mut CycleCore, t0: f64, n: usize, cw: u16, demand: f64) -> (CycleReport, f64) {

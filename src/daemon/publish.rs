@@ -247,6 +247,10 @@ impl Publisher {
             rigid_frequency_hz: out.map_or(f64::NAN, |o| o.rigid_frequency_hz),
             mode: report.mode,
         });
+        self.ctx.metrics.set_payload_offset(report.payload_offset);
+        self.ctx
+            .metrics
+            .set_status_bits(report.outputs.status_word.bits());
         if latency > self.ctx.period {
             self.ctx.metrics.cycle_overrun();
             self.stats.overruns += 1;

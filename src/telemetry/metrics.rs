@@ -16,6 +16,25 @@ use prometheus::{
 use super::process::ProcessMetrics;
 use crate::control::io::Mode;
 use crate::plc::signal::{Signal, SIGNAL_COUNT};
+use crate::plc::StatusWord;
+
+/// The status word's bits as `antisway_status_bit{bit}` labels, in bit order (the table of
+/// the README; `src/plc/contract.rs` defines them).
+pub const STATUS_BITS: [(u16, &str); 13] = [
+    (StatusWord::ACTIVE, "active"),
+    (StatusWord::SHADOW, "shadow"),
+    (StatusWord::FAULT, "fault"),
+    (StatusWord::STALE_INPUT, "stale_input"),
+    (StatusWord::INVALID_INPUT, "invalid_input"),
+    (StatusWord::NO_SWAY_SOURCE, "no_sway_source"),
+    (StatusWord::COMMAND_LIMITED, "command_limited"),
+    (StatusWord::SENSORLESS, "sensorless"),
+    (StatusWord::SWAY_SENSOR_REJECTED, "sway_sensor_rejected"),
+    (StatusWord::POSITIONING, "positioning"),
+    (StatusWord::TARGET_REFUSED, "target_refused"),
+    (StatusWord::COASTING, "coasting"),
+    (StatusWord::MASS_HELD, "mass_held"),
+];
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
 pub const CONTENT_TYPE: &str = prometheus::TEXT_FORMAT;
@@ -207,6 +226,8 @@ pub struct Metrics {
     mass: Gauge,
     trolley_position: Gauge,
     trolley_velocity: Gauge,
+    payload_offset: Gauge,
+    status_bits: [IntGauge; STATUS_BITS.len()],
     mode: ModeGauges,
     faults: IntCounterVec,
     invalid_inputs: SignalCounters,
@@ -375,6 +396,18 @@ impl Metrics {
 
         let process = ProcessMetrics::register(&registry)?;
 
+        let status_vec = reg(
+            &registry,
+            IntGaugeVec::new(
+                Opts::new(
+                    "antisway_status_bit",
+                    "The status word written to the PLC, one gauge per bit: 1 while set.",
+                ),
+                &["bit"],
+            )?,
+        )?;
+        let status_bits = STATUS_BITS.map(|(_, name)| status_vec.with_label_values(&[name]));
+
         Ok(Self {
             process,
             cycle_duration,
@@ -447,6 +480,11 @@ impl Metrics {
                 "antisway_trolley_velocity_meters_per_second",
                 "Trolley velocity read from the PLC.",
             )?,
+            payload_offset: nan_gauge(
+                "antisway_payload_offset_meters",
+                "Payload offset from below the trolley: L_e * sway angle, L_e = g / w^2 of the frequency in use.",
+            )?,
+            status_bits,
             mode,
             faults,
             invalid_inputs,
@@ -469,6 +507,18 @@ impl Metrics {
         self.sway_angle.set(s.sway_angle);
         self.set_frequency(s.frequency_hz, s.rigid_frequency_hz);
         self.mode.set(s.mode);
+    }
+
+    /// The payload offset L_e phi [m] (NaN when the controller did not run).
+    pub fn set_payload_offset(&self, meters: f64) {
+        self.payload_offset.set(meters);
+    }
+
+    /// The status word written this cycle, one gauge per bit of [`STATUS_BITS`].
+    pub fn set_status_bits(&self, word: u16) {
+        for (g, (mask, _)) in self.status_bits.iter().zip(STATUS_BITS) {
+            g.set(i64::from(word & mask != 0));
+        }
     }
 
     /// Set the frequency in use, its period, and the rigid Eq. 1 value beside it.
@@ -696,6 +746,35 @@ mod tests {
         assert!(sample_value(&t, "antisway_hoist_length_meters").is_nan());
         assert_eq!(sample_value(&t, "antisway_plc_connected"), 0.0);
         assert_eq!(sample_value(&t, "antisway_mode{mode=\"off\"}"), 1.0);
+    }
+
+    #[test]
+    fn status_bits_are_one_gauge_per_bit() {
+        let m = Metrics::new(Duration::from_millis(10)).unwrap();
+        let bit = |t: &str, name: &str| {
+            sample_value(t, &format!("antisway_status_bit{{bit=\"{name}\"}}"))
+        };
+        assert_eq!(bit(&m.encode(), "command_limited"), 0.0);
+        m.set_status_bits(
+            StatusWord::ACTIVE | StatusWord::COMMAND_LIMITED | StatusWord::SENSORLESS,
+        );
+        let t = m.encode();
+        for (mask, name) in STATUS_BITS {
+            let on = mask
+                & (StatusWord::ACTIVE | StatusWord::COMMAND_LIMITED | StatusWord::SENSORLESS)
+                != 0;
+            assert_eq!(bit(&t, name), if on { 1.0 } else { 0.0 }, "{name}");
+        }
+        m.set_status_bits(StatusWord::SWAY_SENSOR_REJECTED);
+        let t = m.encode();
+        assert_eq!(bit(&t, "sway_sensor_rejected"), 1.0);
+        assert_eq!(bit(&t, "command_limited"), 0.0);
+        assert!(sample_value(&t, "antisway_payload_offset_meters").is_nan());
+        m.set_payload_offset(-0.25);
+        assert_eq!(
+            sample_value(&m.encode(), "antisway_payload_offset_meters"),
+            -0.25
+        );
     }
 
     #[test]
