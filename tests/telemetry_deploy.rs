@@ -2,6 +2,8 @@
 //! the Grafana dashboard, the alert rules and docs/operations.md must be a family (or a
 //! histogram's `_bucket`/`_sum`/`_count` series) of the daemon's metrics as it builds them.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::time::Duration;
 
@@ -108,4 +110,154 @@ fn the_scanner_finds_names() {
         r.into_iter().collect::<Vec<_>>(),
         ["antisway_cycles_total", "antisway_mode"]
     );
+}
+
+fn dashboard() -> serde_json::Value {
+    let path = format!(
+        "{}/deploy/compose/grafana/dashboards/antisway.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn panel<'a>(d: &'a serde_json::Value, title: &str) -> &'a serde_json::Value {
+    d["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["title"] == title)
+        .unwrap_or_else(|| panic!("no panel {title:?}"))
+}
+
+fn exprs(d: &serde_json::Value) -> Vec<String> {
+    d["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|p| p["targets"].as_array().unwrap().iter())
+        .map(|t| t["expr"].as_str().unwrap().to_owned())
+        .collect()
+}
+
+/// The Mode tile reads at a glance: OFF grey, SHADOW blue, ACTIVE green, FAULT red (it
+/// showed FAULT on green before), and its query gives 0/1/2/3 for the four modes.
+#[test]
+fn dashboard_mode_tile_maps_each_mode_to_its_colour() {
+    let d = dashboard();
+    let p = panel(&d, "Mode");
+    let m = &p["fieldConfig"]["defaults"]["mappings"][0]["options"];
+    for (v, text, colour) in [
+        ("0", "OFF", "gray"),
+        ("1", "SHADOW", "blue"),
+        ("2", "ACTIVE", "green"),
+        ("3", "FAULT", "red"),
+    ] {
+        assert_eq!(m[v]["text"], text, "{p}");
+        assert_eq!(m[v]["color"], colour, "{p}");
+    }
+    assert_eq!(p["options"]["colorMode"], "background");
+    assert_eq!(p["options"]["textMode"], "value");
+}
+
+#[test]
+fn dashboard_mode_query_gives_the_mapped_value_in_prometheus() {
+    if !common::tool_available("promtool") {
+        return;
+    }
+    let d = dashboard();
+    let expr = panel(&d, "Mode")["targets"][0]["expr"]
+        .as_str()
+        .unwrap()
+        .replace("$crane", ".*");
+    let dir = std::env::temp_dir().join(format!("antisway-dash-mode-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("rules.yml"),
+        format!(
+            "groups:\n  - name: d\n    rules:\n      - record: dashboard:mode\n        expr: {}\n",
+            serde_json::to_string(&expr).unwrap()
+        ),
+    )
+    .unwrap();
+    // One crane per mode, each a state set with exactly one 1.
+    let mut series = String::new();
+    let mut expected = String::new();
+    for (i, mode) in ["off", "shadow", "active", "fault"].iter().enumerate() {
+        for other in ["off", "shadow", "active", "fault"] {
+            let v = if other == *mode { 1 } else { 0 };
+            series.push_str(&format!(
+                "      - series: 'antisway_mode{{job=\"antisway\",crane=\"c{i}\",mode=\"{other}\"}}'\n        values: '{v}x5'\n"
+            ));
+        }
+        expected.push_str(&format!(
+            "          - labels: 'dashboard:mode{{crane=\"c{i}\"}}'\n            value: {i}\n"
+        ));
+    }
+    std::fs::write(
+        dir.join("test.yml"),
+        format!(
+            "rule_files: [rules.yml]\nevaluation_interval: 5s\ntests:\n  - interval: 5s\n    input_series:\n{series}    promql_expr_test:\n      - expr: dashboard:mode\n        eval_time: 10s\n        exp_samples:\n{expected}"
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new("promtool")
+        .args(["test", "rules", "test.yml"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn dashboard_units_crane_variable_and_operator_panels() {
+    let d = dashboard();
+    let text = d.to_string();
+    assert!(
+        !text.contains("\"unit\":\"rad\""),
+        "Grafana's unit is radian"
+    );
+    assert_eq!(
+        panel(&d, "Sway angle")["fieldConfig"]["defaults"]["unit"],
+        "radian"
+    );
+    assert_eq!(
+        panel(&d, "Payload offset (L_e x sway angle)")["fieldConfig"]["defaults"]["unit"],
+        "lengthmm"
+    );
+    let vars = d["templating"]["list"].as_array().unwrap();
+    assert!(vars.iter().any(|v| v["name"] == "crane"), "{vars:?}");
+    let all = exprs(&d);
+    for e in &all {
+        assert!(
+            e.contains("crane=~\"$crane\""),
+            "{e} ignores the crane variable"
+        );
+    }
+    for needed in [
+        "antisway_payload_offset_meters",
+        "antisway_trolley_position_meters",
+        "antisway_trolley_velocity_meters_per_second",
+        "antisway_status_bit",
+        "antisway_build_info",
+        "process_start_time_seconds",
+        "up{job=\"antisway\"",
+    ] {
+        assert!(
+            all.iter().any(|e| e.contains(needed)),
+            "no panel shows {needed}"
+        );
+    }
+    let bits = panel(&d, "Status bits")["targets"][0]["expr"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    for b in ["command_limited", "sensorless", "sway_sensor_rejected"] {
+        assert!(bits.contains(b), "{bits}");
+    }
 }
