@@ -261,3 +261,32 @@ fn dashboard_units_crane_variable_and_operator_panels() {
         assert!(bits.contains(b), "{bits}");
     }
 }
+
+/// `promtool test rules` covers every alert of alerts.yml both firing and not firing.
+#[test]
+fn every_alert_is_tested_firing_and_not_firing() {
+    let dir = format!("{}/deploy/compose/prometheus", env!("CARGO_MANIFEST_DIR"));
+    let rules = std::fs::read_to_string(format!("{dir}/alerts.yml")).unwrap();
+    let tests = std::fs::read_to_string(format!("{dir}/alerts_test.yml")).unwrap();
+    let alerts: Vec<&str> = rules
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("- alert: "))
+        .collect();
+    assert!(alerts.len() >= 10, "{alerts:?}");
+    let lines: Vec<&str> = tests.lines().map(str::trim).collect();
+    let mut fires = BTreeSet::new();
+    let mut quiet = BTreeSet::new();
+    for (i, l) in lines.iter().enumerate() {
+        if let Some(name) = l.strip_prefix("alertname: ") {
+            match lines.get(i + 1) {
+                Some(&"exp_alerts: []") => quiet.insert(name),
+                Some(&"exp_alerts:") => fires.insert(name),
+                other => panic!("alertname {name} not followed by exp_alerts: {other:?}"),
+            };
+        }
+    }
+    for a in alerts {
+        assert!(fires.contains(a), "{a}: no promtool case where it fires");
+        assert!(quiet.contains(a), "{a}: no promtool case where it stays quiet");
+    }
+}

@@ -1,5 +1,7 @@
-# Alert suggestions for antisway (see docs/operations.md "Alerting").
+# Alert rules for antisway (see docs/operations.md "Alerting" and README "Operations").
 # Validate: promtool check rules deploy/compose/prometheus/alerts.yml
+#           promtool test rules deploy/compose/prometheus/alerts_test.yml (every alert, firing and not)
+# Every aggregation keeps job, crane and instance, so a notification says which crane.
 groups:
   - name: antisway
     rules:
@@ -9,7 +11,7 @@ groups:
         labels:
           severity: critical
         annotations:
-          summary: "antisway on {{ $labels.instance }} is not scrapeable"
+          summary: "antisway on {{ $labels.crane }} ({{ $labels.instance }}) is not scrapeable"
           description: "The daemon is down or its telemetry endpoint is unreachable. The PLC drives the trolley from the operator demand (no anti-sway)."
 
       - alert: AntiswayNotCycling
@@ -18,7 +20,7 @@ groups:
         labels:
           severity: critical
         annotations:
-          summary: "antisway control loop on {{ $labels.instance }} is not cycling"
+          summary: "antisway control loop on {{ $labels.crane }} ({{ $labels.instance }}) is not cycling"
           description: "No control cycle completed in the last minute although the process answers scrapes. systemd's watchdog should restart it."
 
       - alert: AntiswayFault
@@ -27,8 +29,17 @@ groups:
         labels:
           severity: warning
         annotations:
-          summary: "antisway on {{ $labels.instance }} is in FAULT (bypass)"
+          summary: "antisway on {{ $labels.crane }} ({{ $labels.instance }}) is in FAULT (bypass)"
           description: "Anti-sway is bypassed. The reason is in antisway_faults_total{reason} and in the daemon log."
+
+      # Short bypasses (a 200 ms stale read) end before AntiswayFault's 10 s: count episodes.
+      - alert: AntiswayFaultsFrequent
+        expr: sum by (job, crane, instance) (increase(antisway_faults_total[10m])) >= 3
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway on {{ $labels.crane }} ({{ $labels.instance }}) entered FAULT {{ $value | printf \"%.0f\" }} times in 10 minutes"
+          description: "Repeated short bypasses. sum by (reason) (increase(antisway_faults_total[10m])) names the cause: stale_input (PLC or network late), invalid_input (a sensor), plc_unreachable (link)."
 
       - alert: AntiswayPlcDisconnected
         expr: antisway_plc_connected == 0
@@ -36,16 +47,16 @@ groups:
         labels:
           severity: critical
         annotations:
-          summary: "antisway on {{ $labels.instance }} has no Modbus connection to the PLC"
+          summary: "antisway on {{ $labels.crane }} ({{ $labels.instance }}) has no Modbus connection to the PLC"
           description: "The daemon is in FAULT/bypass and retrying with backoff. Check the PLC, the network and plc.address."
 
       - alert: AntiswayModbusErrors
-        expr: sum by (instance, kind) (rate(antisway_modbus_errors_total[5m])) / ignoring(kind) group_left sum by (instance) (rate(antisway_modbus_requests_total[5m])) > 0.01
+        expr: sum by (job, crane, instance, kind) (rate(antisway_modbus_errors_total[5m])) / ignoring(kind) group_left sum by (job, crane, instance) (rate(antisway_modbus_requests_total[5m])) > 0.01
         for: 5m
         labels:
           severity: warning
         annotations:
-          summary: "more than 1% of Modbus requests fail ({{ $labels.kind }}) on {{ $labels.instance }}"
+          summary: "more than 1% of Modbus requests fail ({{ $labels.kind }}) on {{ $labels.crane }} ({{ $labels.instance }})"
           description: "Sustained Modbus errors of kind {{ $labels.kind }}: check cabling, PLC load and plc.request_timeout_ms."
 
       - alert: AntiswayReconnecting
@@ -53,32 +64,34 @@ groups:
         labels:
           severity: warning
         annotations:
-          summary: "antisway on {{ $labels.instance }} reconnected to the PLC {{ $value }} times in 10 minutes"
+          summary: "antisway on {{ $labels.crane }} ({{ $labels.instance }}) reconnected to the PLC {{ $value | printf \"%.0f\" }} times in 10 minutes"
           description: "A flapping PLC connection: each drop is a bypass period."
 
+      # A ratio, not "any overrun": a loaded 2-core host overruns a few cycles in 10^4 at
+      # 100 Hz (17 in 36,000 measured) with no effect; 1% of cycles late is a real problem.
       - alert: AntiswayCycleOverruns
-        expr: rate(antisway_cycle_overruns_total[5m]) > 0
+        expr: sum by (job, crane, instance) (increase(antisway_cycle_overruns_total[10m])) / sum by (job, crane, instance) (increase(antisway_cycles_total[10m])) > 0.01
         for: 5m
         labels:
           severity: warning
         annotations:
-          summary: "antisway cycles overrun their period on {{ $labels.instance }}"
+          summary: "{{ $value | humanizePercentage }} of antisway cycles overrun their period on {{ $labels.crane }} ({{ $labels.instance }})"
           description: "Cycles take longer than antisway_cycle_period_seconds; ticks are being skipped. Check host load or lengthen cycle.period_ms."
 
       - alert: AntiswayCycleLatencyHigh
-        expr: histogram_quantile(0.99, sum by (instance, le) (rate(antisway_cycle_duration_seconds_bucket[5m]))) > on(instance) antisway_cycle_period_seconds
+        expr: histogram_quantile(0.99, sum by (job, crane, instance, le) (rate(antisway_cycle_duration_seconds_bucket[5m]))) > on(job, crane, instance) antisway_cycle_period_seconds
         for: 5m
         labels:
           severity: warning
         annotations:
-          summary: "antisway p99 cycle latency exceeds the cycle period on {{ $labels.instance }}"
+          summary: "antisway p99 cycle latency exceeds the cycle period on {{ $labels.crane }} ({{ $labels.instance }})"
           description: "p99 read->write latency is {{ $value | humanizeDuration }}."
 
       - alert: AntiswayInvalidInputs
-        expr: sum by (instance, signal) (rate(antisway_invalid_inputs_total[5m])) > 0
+        expr: sum by (job, crane, instance, signal) (rate(antisway_invalid_inputs_total[5m])) > 0
         for: 1m
         labels:
           severity: warning
         annotations:
-          summary: "the PLC sends invalid {{ $labels.signal }} values to antisway on {{ $labels.instance }}"
+          summary: "the PLC sends invalid {{ $labels.signal }} values to antisway on {{ $labels.crane }} ({{ $labels.instance }})"
           description: "Check the sensor and the register map entry for {{ $labels.signal }}."

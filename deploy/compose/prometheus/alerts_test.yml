@@ -1,20 +1,25 @@
 # Unit tests for alerts.yml: promtool test rules deploy/compose/prometheus/alerts_test.yml
+# Every alert has a case where it fires and one where it does not; the expected labels
+# carry job and crane (the aggregations keep them).
 rule_files:
   - alerts.yml
 evaluation_interval: 5s
 tests:
-  # The PLC goes away at t=1m: plc_connected drops, mode goes to fault; the loop keeps cycling.
+  # The PLC goes away at t=1m: plc_connected drops, mode goes to fault; the loop keeps
+  # cycling, the daemon stays scrapeable, one fault episode is not "frequent".
   - interval: 5s
     input_series:
-      - series: 'antisway_plc_connected{job="antisway",instance="d:9187"}'
+      - series: 'antisway_plc_connected{job="antisway",instance="d:9187",crane="sts01"}'
         values: '1x11 0x24'
-      - series: 'antisway_mode{job="antisway",instance="d:9187",mode="fault"}'
+      - series: 'antisway_mode{job="antisway",instance="d:9187",crane="sts01",mode="fault"}'
         values: '0x11 1x24'
-      - series: 'antisway_mode{job="antisway",instance="d:9187",mode="active"}'
+      - series: 'antisway_mode{job="antisway",instance="d:9187",crane="sts01",mode="active"}'
         values: '1x11 0x24'
-      - series: 'antisway_cycles_total{job="antisway",instance="d:9187"}'
+      - series: 'antisway_faults_total{job="antisway",instance="d:9187",crane="sts01",reason="plc_unreachable"}'
+        values: '0x11 1x24'
+      - series: 'antisway_cycles_total{job="antisway",instance="d:9187",crane="sts01"}'
         values: '0+500x36'
-      - series: 'up{job="antisway",instance="d:9187"}'
+      - series: 'up{job="antisway",instance="d:9187",crane="sts01"}'
         values: '1x36'
     alert_rule_test:
       - eval_time: 55s
@@ -27,25 +32,31 @@ tests:
       - eval_time: 80s
         alertname: AntiswayPlcDisconnected
         exp_alerts:
-          - exp_labels: {severity: critical, job: antisway, instance: "d:9187"}
+          - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
-              summary: "antisway on d:9187 has no Modbus connection to the PLC"
+              summary: "antisway on sts01 (d:9187) has no Modbus connection to the PLC"
               description: "The daemon is in FAULT/bypass and retrying with backoff. Check the PLC, the network and plc.address."
       - eval_time: 80s
         alertname: AntiswayFault
         exp_alerts:
-          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", mode: fault}
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, mode: fault}
             exp_annotations:
-              summary: "antisway on d:9187 is in FAULT (bypass)"
+              summary: "antisway on sts01 (d:9187) is in FAULT (bypass)"
               description: "Anti-sway is bypassed. The reason is in antisway_faults_total{reason} and in the daemon log."
       - eval_time: 80s
         alertname: AntiswayNotCycling
+        exp_alerts: []
+      - eval_time: 160s
+        alertname: AntiswayFaultsFrequent
+        exp_alerts: []
+      - eval_time: 160s
+        alertname: AntiswayDown
         exp_alerts: []
 
   # The loop stalls: the counter stops moving while the process still answers scrapes.
   - interval: 5s
     input_series:
-      - series: 'antisway_cycles_total{job="antisway",instance="d:9187"}'
+      - series: 'antisway_cycles_total{job="antisway",instance="d:9187",crane="sts01"}'
         values: '0+500x12 6000x30'
     alert_rule_test:
       - eval_time: 60s
@@ -55,25 +66,172 @@ tests:
       - eval_time: 155s
         alertname: AntiswayNotCycling
         exp_alerts:
-          - exp_labels: {severity: critical, job: antisway, instance: "d:9187"}
+          - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
-              summary: "antisway control loop on d:9187 is not cycling"
+              summary: "antisway control loop on sts01 (d:9187) is not cycling"
               description: "No control cycle completed in the last minute although the process answers scrapes. systemd's watchdog should restart it."
 
-  # 2% of requests time out for 10 minutes.
+  # The daemon dies at t=1m: the scrape fails.
+  - interval: 5s
+    input_series:
+      - series: 'up{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '1x11 0x24'
+    alert_rule_test:
+      - eval_time: 80s
+        alertname: AntiswayDown
+        exp_alerts: []
+      # 0 since t=60s; "for: 30s" -> firing at 90s.
+      - eval_time: 95s
+        alertname: AntiswayDown
+        exp_alerts:
+          - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              summary: "antisway on sts01 (d:9187) is not scrapeable"
+              description: "The daemon is down or its telemetry endpoint is unreachable. The PLC drives the trolley from the operator demand (no anti-sway)."
+
+  # Six 200 ms stale-input bypasses in six minutes (sts01): each is over before a scrape
+  # sees mode="fault", so only the episode count tells. Two in ten minutes (sts02) is quiet.
+  - interval: 1m
+    input_series:
+      - series: 'antisway_faults_total{job="antisway",instance="d:9187",crane="sts01",reason="stale_input"}'
+        values: '0 1 2 3 4 5 6 6 6 6'
+      - series: 'antisway_mode{job="antisway",instance="d:9187",crane="sts01",mode="fault"}'
+        values: '0x9'
+      - series: 'antisway_faults_total{job="antisway",instance="e:9187",crane="sts02",reason="stale_input"}'
+        values: '0 1 1 2 2 2 2 2 2 2'
+    alert_rule_test:
+      - eval_time: 1m
+        alertname: AntiswayFaultsFrequent
+        exp_alerts: []
+      - eval_time: 6m
+        alertname: AntiswayFault
+        exp_alerts: []
+      - eval_time: 6m
+        alertname: AntiswayFaultsFrequent
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              summary: "antisway on sts01 (d:9187) entered FAULT 6 times in 10 minutes"
+              description: "Repeated short bypasses. sum by (reason) (increase(antisway_faults_total[10m])) names the cause: stale_input (PLC or network late), invalid_input (a sensor), plc_unreachable (link)."
+
+  # 2% of requests time out for 10 minutes on sts01; 0.5% on sts02 stays quiet.
   - interval: 15s
     input_series:
-      - series: 'antisway_modbus_requests_total{job="antisway",instance="d:9187",op="read"}'
+      - series: 'antisway_modbus_requests_total{job="antisway",instance="d:9187",crane="sts01",op="read"}'
         values: '0+1500x60'
-      - series: 'antisway_modbus_errors_total{job="antisway",instance="d:9187",kind="timeout"}'
+      - series: 'antisway_modbus_errors_total{job="antisway",instance="d:9187",crane="sts01",kind="timeout"}'
         values: '0+30x60'
-      - series: 'antisway_modbus_errors_total{job="antisway",instance="d:9187",kind="decode"}'
+      - series: 'antisway_modbus_errors_total{job="antisway",instance="d:9187",crane="sts01",kind="decode"}'
         values: '0x60'
+      - series: 'antisway_modbus_requests_total{job="antisway",instance="e:9187",crane="sts02",op="read"}'
+        values: '0+1500x60'
+      - series: 'antisway_modbus_errors_total{job="antisway",instance="e:9187",crane="sts02",kind="timeout"}'
+        values: '0+7x60'
     alert_rule_test:
+      - eval_time: 3m
+        alertname: AntiswayModbusErrors
+        exp_alerts: []
       - eval_time: 12m
         alertname: AntiswayModbusErrors
         exp_alerts:
-          - exp_labels: {severity: warning, instance: "d:9187", kind: timeout}
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, kind: timeout}
             exp_annotations:
-              summary: "more than 1% of Modbus requests fail (timeout) on d:9187"
+              summary: "more than 1% of Modbus requests fail (timeout) on sts01 (d:9187)"
               description: "Sustained Modbus errors of kind timeout: check cabling, PLC load and plc.request_timeout_ms."
+
+  # A flapping link: 5 reconnects in 10 minutes (sts01) fires; 2 (sts02) does not.
+  - interval: 1m
+    input_series:
+      - series: 'antisway_plc_reconnects_total{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0 1 2 3 4 5 5 5'
+      - series: 'antisway_plc_reconnects_total{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '0 1 1 2 2 2 2 2'
+    alert_rule_test:
+      - eval_time: 2m
+        alertname: AntiswayReconnecting
+        exp_alerts: []
+      - eval_time: 6m
+        alertname: AntiswayReconnecting
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              summary: "antisway on sts01 (d:9187) reconnected to the PLC 5 times in 10 minutes"
+              description: "A flapping PLC connection: each drop is a bypass period."
+
+  # 100 Hz. sts01: 1 overrun per 1500 cycles (0.07%, what a loaded 2-core host shows: the
+  # old "any overrun" rule fired on it). sts02: 3% of the cycles overrun.
+  - interval: 15s
+    input_series:
+      - series: 'antisway_cycles_total{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0+1500x60'
+      - series: 'antisway_cycle_overruns_total{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0+1x60'
+      - series: 'antisway_cycles_total{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '0+1500x60'
+      - series: 'antisway_cycle_overruns_total{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '0+45x60'
+    alert_rule_test:
+      - eval_time: 4m
+        alertname: AntiswayCycleOverruns
+        exp_alerts: []
+      - eval_time: 12m
+        alertname: AntiswayCycleOverruns
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "e:9187", crane: sts02}
+            exp_annotations:
+              summary: "3% of antisway cycles overrun their period on sts02 (e:9187)"
+              description: "Cycles take longer than antisway_cycle_period_seconds; ticks are being skipped. Check host load or lengthen cycle.period_ms."
+
+  # Period 10 ms. sts01's cycles all take < 5 ms; sts02's all 10-20 ms.
+  - interval: 15s
+    input_series:
+      - series: 'antisway_cycle_period_seconds{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0.01x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="d:9187",crane="sts01",le="0.005"}'
+        values: '0+1500x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="d:9187",crane="sts01",le="0.01"}'
+        values: '0+1500x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="d:9187",crane="sts01",le="0.02"}'
+        values: '0+1500x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="d:9187",crane="sts01",le="+Inf"}'
+        values: '0+1500x40'
+      - series: 'antisway_cycle_period_seconds{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '0.01x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="e:9187",crane="sts02",le="0.005"}'
+        values: '0x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="e:9187",crane="sts02",le="0.01"}'
+        values: '0x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="e:9187",crane="sts02",le="0.02"}'
+        values: '0+1500x40'
+      - series: 'antisway_cycle_duration_seconds_bucket{job="antisway",instance="e:9187",crane="sts02",le="+Inf"}'
+        values: '0+1500x40'
+    alert_rule_test:
+      - eval_time: 2m
+        alertname: AntiswayCycleLatencyHigh
+        exp_alerts: []
+      - eval_time: 9m
+        alertname: AntiswayCycleLatencyHigh
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "e:9187", crane: sts02}
+            exp_annotations:
+              summary: "antisway p99 cycle latency exceeds the cycle period on sts02 (e:9187)"
+              description: "p99 read->write latency is 19.9ms."
+
+  # The sway sensor sends garbage (sway_angle counted every cycle); mass is fine.
+  - interval: 15s
+    input_series:
+      - series: 'antisway_invalid_inputs_total{job="antisway",instance="d:9187",crane="sts01",signal="sway_angle"}'
+        values: '0x8 0+50x12'
+      - series: 'antisway_invalid_inputs_total{job="antisway",instance="d:9187",crane="sts01",signal="mass"}'
+        values: '0x20'
+    alert_rule_test:
+      - eval_time: 100s
+        alertname: AntiswayInvalidInputs
+        exp_alerts: []
+      - eval_time: 4m
+        alertname: AntiswayInvalidInputs
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, signal: sway_angle}
+            exp_annotations:
+              summary: "the PLC sends invalid sway_angle values to antisway on sts01 (d:9187)"
+              description: "Check the sensor and the register map entry for sway_angle."
