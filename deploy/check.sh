@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Validate the deployment files without a container engine or a running systemd:
-#   1. systemd-analyze verify        deploy/systemd/antisway.service (any warning fails)
+#   1. systemd-analyze verify        deploy/systemd/antisway.service and antisway@.service (as
+#                                    antisway@sts01), any warning fails; RestartPreventExitStatus=2,
+#                                    no RUST_LOG
 #   2. systemd-analyze security      offline exposure score must stay <= 2.0 (--threshold takes tenths: 20)
+#      systemd-sysusers              deploy/systemd/antisway.sysusers creates the user (temp root)
 #   3. promtool check config         deploy/compose/prometheus/prometheus.yml
 #   4. promtool check rules          deploy/compose/prometheus/alerts.yml
 #   5. promtool test rules           deploy/compose/prometheus/alerts_test.yml (alerts fire as documented)
@@ -11,7 +14,7 @@
 # Exits non-zero on the first failure. Run from anywhere: deploy/check.sh
 #
 # The ExecStart trick: `systemd-analyze verify` refuses a unit whose ExecStart binary does not
-# exist, and this check must not need /usr/local/bin/antisway installed (CI, a dev box). So the
+# exist, and this check must not need /usr/bin/antisway installed (CI, a dev box). So the
 # unit is copied to a temp dir under its own name with ExecStart pointed at a temp executable
 # stub; everything else in the unit is verified byte for byte as shipped.
 set -euo pipefail
@@ -26,24 +29,45 @@ need promtool prometheus
 need docker-compose docker-compose
 need python3 python3
 
-# ANTISWAY_CHECK_UNIT: check another unit file instead (the tests use it to prove a broken unit fails).
-unit="${ANTISWAY_CHECK_UNIT:-$here/systemd/antisway.service}"
-echo "== systemd-analyze verify $unit"
+# ANTISWAY_CHECK_UNIT: check another unit file instead (the tests use it to prove a broken
+# unit fails). Default: both shipped units, the single-crane one and the per-crane template.
+if [ -n "${ANTISWAY_CHECK_UNIT:-}" ]; then
+  units=("$ANTISWAY_CHECK_UNIT")
+else
+  units=("$here/systemd/antisway.service" "$here/systemd/antisway@.service")
+fi
 mkdir -p "$tmp/bin"
 printf '#!/bin/sh\nexit 0\n' >"$tmp/bin/antisway"
 chmod 0755 "$tmp/bin/antisway"
-grep -q '^ExecStart=/usr/local/bin/antisway run --config /etc/antisway/antisway.toml$' "$unit" \
-  || fail "ExecStart changed: update deploy/check.sh and docs/operations.md together"
-sed "s|/usr/local/bin/antisway|$tmp/bin/antisway|g" "$unit" >"$tmp/antisway.service"
-# verify prints warnings (unknown keys, bad values) but still exits 0: treat any output as failure.
-out="$(systemd-analyze verify --man=no "$tmp/antisway.service" 2>&1)" || fail "systemd-analyze verify: $out"
-[ -z "$out" ] || fail "systemd-analyze verify reported: $out"
-echo "   ok"
+for unit in "${units[@]}"; do
+  name="$(basename "$unit")"
+  echo "== systemd-analyze verify $name"
+  grep -Eq '^ExecStart=/usr/bin/antisway run --config /etc/antisway/(antisway|%i)\.toml$' "$unit" \
+    || fail "$name: ExecStart changed: update deploy/check.sh, Cargo.toml [package.metadata.deb] and docs/operations.md together"
+  grep -q '^RestartPreventExitStatus=2$' "$unit" \
+    || fail "$name: RestartPreventExitStatus=2 missing (a bad setting would restart forever)"
+  if grep -q '^Environment=.*RUST_LOG' "$unit"; then
+    fail "$name: sets RUST_LOG, which overrides telemetry.log_level from the settings file"
+  fi
+  sed "s|/usr/bin/antisway|$tmp/bin/antisway|g" "$unit" >"$tmp/$name"
+  # A template is checked as an instance of itself (antisway@sts01.service).
+  check="$tmp/${name/@./@sts01.}"
+  # verify prints warnings (unknown keys, bad values) but still exits 0: treat any output as failure.
+  out="$(systemd-analyze verify --man=no "$check" 2>&1)" || fail "systemd-analyze verify: $out"
+  [ -z "$out" ] || fail "systemd-analyze verify reported: $out"
+  echo "   ok"
+  echo "== systemd-analyze security --offline $name (threshold 2.0, given as 20 tenths)"
+  score="$(systemd-analyze security --offline=yes --threshold=20 "$check" 2>&1)" \
+    || fail "$name: exposure above 2.0 (or security check failed): $(echo "$score" | tail -1)"
+  echo "   $(echo "$score" | grep 'Overall exposure' | sed 's/^→ //')"
+done
 
-echo "== systemd-analyze security --offline (threshold 2.0, given as 20 tenths)"
-score="$(systemd-analyze security --offline=yes --threshold=20 "$tmp/antisway.service" 2>&1)" \
-  || fail "exposure above 2.0 (or security check failed): $(echo "$score" | tail -1)"
-echo "   $(echo "$score" | grep 'Overall exposure' | sed 's/^→ //')"
+echo "== systemd-sysusers deploy/systemd/antisway.sysusers (into a temp root)"
+mkdir -p "$tmp/root/usr/lib/sysusers.d" "$tmp/root/etc"
+cp "$here/systemd/antisway.sysusers" "$tmp/root/usr/lib/sysusers.d/antisway.conf"
+out="$(systemd-sysusers --root="$tmp/root" 2>&1)" || fail "systemd-sysusers: $out"
+grep -q '^antisway:' "$tmp/root/etc/passwd" || fail "systemd-sysusers created no antisway user: $out"
+echo "   ok"
 
 echo "== promtool check config"
 promtool check config "$here/compose/prometheus/prometheus.yml"

@@ -25,43 +25,62 @@ fn deploy_files_validate() {
     assert!(log.contains("deploy/check.sh: all checks passed"), "{log}");
 }
 
-/// The check is not a rubber stamp: a unit with a typo fails it, naming the problem.
+/// The check is not a rubber stamp: a unit with a typo, a missing RestartPreventExitStatus=2
+/// or a RUST_LOG override fails it, naming the problem; for both shipped units.
 #[test]
 fn a_broken_unit_fails_the_check() {
     if !tool_available("systemd-analyze") {
         return;
     }
-    let good = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/deploy/systemd/antisway.service"
-    ))
-    .unwrap();
-    for (what, from, to, expect) in [
-        ("bad Type", "Type=notify", "Type=notifyy", "service type"),
-        (
-            "unknown key",
-            "Restart=on-failure",
-            "Restart=on-failure\nRestartt=always",
-            "Restartt",
-        ),
-    ] {
-        let dir =
-            std::env::temp_dir().join(format!("antisway-unit-{}-{}", std::process::id(), to.len()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("antisway.service");
-        assert!(good.contains(from));
-        std::fs::write(&path, good.replacen(from, to, 1)).unwrap();
-        let out = Command::new("bash")
-            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/check.sh"))
-            .env("ANTISWAY_CHECK_UNIT", &path)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            !out.status.success(),
-            "{what}: check.sh passed a broken unit"
-        );
-        assert!(err.contains(expect), "{what}: {err}");
-        let _ = std::fs::remove_dir_all(&dir);
+    for unit in ["antisway.service", "antisway@.service"] {
+        let good = std::fs::read_to_string(format!(
+            "{}/deploy/systemd/{unit}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap();
+        for (what, from, to, expect) in [
+            ("bad Type", "Type=notify", "Type=notifyy", "service type"),
+            (
+                "unknown key",
+                "Restart=on-failure",
+                "Restart=on-failure\nRestartt=always",
+                "Restartt",
+            ),
+            (
+                "restart loop on a bad setting",
+                "RestartPreventExitStatus=2\n",
+                "",
+                "RestartPreventExitStatus=2 missing",
+            ),
+            (
+                "RUST_LOG override",
+                "Group=antisway\n",
+                "Group=antisway\nEnvironment=RUST_LOG=info\n",
+                "RUST_LOG",
+            ),
+        ] {
+            let dir = std::env::temp_dir().join(format!(
+                "antisway-unit-{}-{}-{}",
+                std::process::id(),
+                unit.len(),
+                what.len()
+            ));
+            std::fs::create_dir_all(&dir).unwrap();
+            let path = dir.join(unit);
+            assert!(good.contains(from), "{unit}: {from}");
+            std::fs::write(&path, good.replacen(from, to, 1)).unwrap();
+            let out = Command::new("bash")
+                .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/check.sh"))
+                .env("ANTISWAY_CHECK_UNIT", &path)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                !out.status.success(),
+                "{unit}, {what}: check.sh passed a broken unit"
+            );
+            assert!(err.contains(expect), "{unit}, {what}: {err}");
+            let _ = std::fs::remove_dir_all(&dir);
+        }
     }
 }
