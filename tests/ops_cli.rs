@@ -194,3 +194,38 @@ fn process_start_time_is_the_launch_time_under_procsubset_pid() {
         "start {start} not within [{before}, {after}]"
     );
 }
+
+/// `antisway sim --metrics ADDR`: the simulator's own endpoint (scraped in the compose stack
+/// and the end-to-end test) counts connected clients and reports the scan time.
+#[test]
+fn the_simulator_serves_its_own_metrics() {
+    let maddr = std::net::SocketAddr::from(([127, 0, 0, 1], free_port()));
+    let sim = Sim::start(free_port(), &["--metrics", &maddr.to_string()], &[]);
+    let up = wait_until(Duration::from_secs(10), || {
+        http_get(maddr, "/healthz").is_some_and(|(c, b)| c == 200 && b == "ok")
+    });
+    assert!(up.is_some(), "no /healthz on {maddr}");
+    let mut probe = common::Probe::connect(sim.addr).unwrap();
+    assert!(probe.holding(0, 4).is_some());
+    let text = http_get(maddr, "/metrics").unwrap().1;
+    assert_eq!(
+        metric(&text, "antisway_sim_connected_clients"),
+        Some(1.0),
+        "{text}"
+    );
+    assert!(metric(&text, "antisway_sim_requests_total").unwrap() >= 1.0);
+    assert!(metric(&text, "antisway_sim_scans_total").unwrap() >= 1.0);
+    let scan = metric(&text, "antisway_sim_scan_duration_seconds").unwrap();
+    assert!(scan > 0.0 && scan < 1.0, "{scan}");
+    if common::tool_available("promtool") {
+        common::promtool_check(&text);
+    }
+    drop(probe);
+    let gone = wait_until(Duration::from_secs(5), || {
+        metric(
+            &http_get(maddr, "/metrics").unwrap_or_default().1,
+            "antisway_sim_connected_clients",
+        ) == Some(0.0)
+    });
+    assert!(gone.is_some(), "a closed client is still counted");
+}

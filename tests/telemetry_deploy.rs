@@ -287,6 +287,9 @@ fn every_alert_is_tested_firing_and_not_firing() {
     }
     for a in alerts {
         assert!(fires.contains(a), "{a}: no promtool case where it fires");
-        assert!(quiet.contains(a), "{a}: no promtool case where it stays quiet");
+        assert!(
+            quiet.contains(a),
+            "{a}: no promtool case where it stays quiet"
+        );
     }
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use antisway::sim::metrics::{SimMetrics, CONTENT_TYPE as METRICS_CONTENT_TYPE};
 use antisway::sim::{SimError, SimServer};
 
 use super::UsageError;
@@ -38,6 +39,10 @@ pub struct SimArgs {
     /// No sway sensor: the sway register reads NaN (or the map's sentinel).
     #[arg(long)]
     pub no_sensor: bool,
+    /// Serve the simulator's own /metrics and /healthz on this address (e.g.
+    /// 127.0.0.1:9188): scan time, connected clients, requests. Off by default.
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<String>,
 }
 
 fn parse_word(s: &str) -> Result<u16, String> {
@@ -87,6 +92,12 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         s.sensor_present = Some(false);
     }
     s.validate().map_err(usage)?;
+    let metrics_bind = match &args.metrics {
+        Some(a) => Some(a.parse::<std::net::SocketAddr>().map_err(|e| {
+            UsageError(format!("--metrics: {a:?} is not an ip:port address ({e})"))
+        })?),
+        None => None,
+    };
     let scenario = cfg.scenario().map_err(usage)?;
     let _ = tracing_subscriber::fmt()
         .with_env_filter(
@@ -104,6 +115,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         let server = SimServer::bind(&cfg.settings, &scenario, &cfg.map)
             .await
             .map_err(usage)?;
+        let _metrics = match metrics_bind {
+            Some(addr) => Some(serve_metrics(addr, server.handle()).await?),
+            None => None,
+        };
         let s = &cfg.settings;
         // One line on stdout that scripts can parse for the real port.
         println!(
@@ -126,6 +141,36 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         );
         Ok(())
     })
+}
+
+/// `/metrics` (the simulator's [`SimMetrics`]) and `/healthz` on `addr`, on its own task
+/// until the returned handle is dropped at exit.
+async fn serve_metrics(
+    addr: std::net::SocketAddr,
+    handle: antisway::sim::SimHandle,
+) -> anyhow::Result<tokio::task::JoinHandle<()>> {
+    use axum::http::header;
+    use axum::routing::get;
+    let metrics = std::sync::Arc::new(SimMetrics::new(handle).context("simulator metrics")?);
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .map_err(|source| antisway::telemetry::HttpError::Bind { addr, source })?;
+    let local = listener.local_addr().unwrap_or(addr);
+    let app = axum::Router::new()
+        .route(
+            "/metrics",
+            get(move || {
+                let m = std::sync::Arc::clone(&metrics);
+                async move { ([(header::CONTENT_TYPE, METRICS_CONTENT_TYPE)], m.encode()) }
+            }),
+        )
+        .route("/healthz", get(|| async { "ok" }));
+    println!("antisway sim: metrics on http://{local}/metrics");
+    Ok(tokio::spawn(async move {
+        if let Err(e) = axum::serve(listener, app).await {
+            tracing::warn!(error = %e, "simulator metrics server stopped");
+        }
+    }))
 }
 
 /// Ctrl-C or SIGTERM (systemd, docker stop).

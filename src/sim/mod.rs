@@ -31,7 +31,7 @@ pub mod plc;
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
 pub use offline::{closed_loop, score, variant};
 pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor};
-pub use plc::{pacer, plc_logic, server, settings, sim_registers, simulated_plc};
+pub use plc::{metrics, pacer, plc_logic, server, settings, sim_registers, simulated_plc};
 
 pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
 pub use plant::scenario::{Scenario, ScenarioError};

@@ -5,6 +5,7 @@
 //! in (scaled) real time.
 
 pub mod error;
+pub mod metrics;
 pub mod pacer;
 pub mod plc_logic;
 pub mod requests;

@@ -38,6 +38,10 @@ pub struct ServerStats {
     pub requests: u64,
     /// Requests answered with an exception.
     pub exceptions: u64,
+    /// Clients connected now.
+    pub connected: u64,
+    /// Wall time of the last PLC scan (register refresh under the image lock) [ns].
+    pub last_scan_ns: u64,
 }
 
 #[derive(Debug)]
@@ -54,6 +58,10 @@ struct Shared {
     connections: AtomicU64,
     requests: AtomicU64,
     exceptions: AtomicU64,
+    /// Open client connections (a [`PlcService`] lives as long as its connection).
+    connected: AtomicU64,
+    /// Wall nanoseconds of the last scan.
+    last_scan_ns: AtomicU64,
 }
 
 impl Shared {
@@ -97,9 +105,23 @@ impl Shared {
     }
 }
 
-/// One connection's view of the PLC (cheap: a reference to the shared image).
+/// One connection's view of the PLC (cheap: a reference to the shared image). Counted in
+/// `connected` from creation to drop, i.e. for the life of its connection.
 struct PlcService {
     shared: Arc<Shared>,
+}
+
+impl PlcService {
+    fn new(shared: Arc<Shared>) -> Self {
+        shared.connected.fetch_add(1, Ordering::Relaxed);
+        Self { shared }
+    }
+}
+
+impl Drop for PlcService {
+    fn drop(&mut self) {
+        self.shared.connected.fetch_sub(1, Ordering::Relaxed);
+    }
 }
 
 impl tokio_modbus::server::Service for PlcService {
@@ -137,6 +159,8 @@ impl SimHandle {
             connections: self.shared.connections.load(Ordering::Relaxed),
             requests: self.shared.requests.load(Ordering::Relaxed),
             exceptions: self.shared.exceptions.load(Ordering::Relaxed),
+            connected: self.shared.connected.load(Ordering::Relaxed),
+            last_scan_ns: self.shared.last_scan_ns.load(Ordering::Relaxed),
         }
     }
 
@@ -207,6 +231,8 @@ impl SimServer {
             connections: AtomicU64::new(0),
             requests: AtomicU64::new(0),
             exceptions: AtomicU64::new(0),
+            connected: AtomicU64::new(0),
+            last_scan_ns: AtomicU64::new(0),
         });
         Ok(Self {
             listener,
@@ -254,7 +280,7 @@ impl SimServer {
                 }
                 shared.connections.fetch_add(1, Ordering::Relaxed);
                 tracing::debug!(%peer, "Modbus client connected");
-                Ok(Some((PlcService { shared }, stream)))
+                Ok(Some((PlcService::new(shared), stream)))
             }
         };
         let on_process_error = |e: io::Error| {
@@ -336,9 +362,13 @@ async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSett
         for _ in 0..due {
             if plc.scan_due() {
                 plc.note_slipped(pacer.slipped());
+                let t0 = Instant::now();
                 let mut st = shared.lock();
                 plc.scan(&mut st.image);
                 st.snapshot = plc.snapshot();
+                drop(st);
+                let ns = u64::try_from(t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                shared.last_scan_ns.store(ns, Ordering::Relaxed);
             }
             plc.physics_step_once();
         }
