@@ -9,7 +9,8 @@
 #   4. promtool check rules          deploy/compose/prometheus/alerts.yml
 #   5. promtool test rules           deploy/compose/prometheus/alerts_test.yml (alerts fire as documented)
 #   6. promtool check rules          every PromQL expression of the Grafana dashboard (syntax)
-#   7. docker-compose config -q      deploy/compose/docker-compose.yml
+#   7. amtool check-config           deploy/compose/alertmanager/alertmanager.yml
+#      docker-compose config -q      deploy/compose/docker-compose.yml (no version:, healthchecks)
 #   8. JSON syntax                   deploy/compose/grafana/dashboards/*.json
 # Exits non-zero on the first failure. Run from anywhere: deploy/check.sh
 #
@@ -26,6 +27,7 @@ need() { command -v "$1" >/dev/null 2>&1 || fail "$1 not found (install: $2)"; }
 
 need systemd-analyze systemd
 need promtool prometheus
+need amtool prometheus-alertmanager
 need docker-compose docker-compose
 need python3 python3
 
@@ -96,8 +98,22 @@ PY
 promtool check rules "$tmp/dashboard_rules.yml" >/dev/null || promtool check rules "$tmp/dashboard_rules.yml"
 echo "   ok"
 
+echo "== amtool check-config"
+amtool check-config "$here/compose/alertmanager/alertmanager.yml" >/dev/null \
+  || amtool check-config "$here/compose/alertmanager/alertmanager.yml"
+echo "   ok"
+
 echo "== docker-compose config -q"
 (cd "$here/compose" && docker-compose config -q)
+# The obsolete top-level version key, and every service but the webhook sink health-checked.
+! grep -q '^version:' "$here/compose/docker-compose.yml" || fail "docker-compose.yml: drop the obsolete version: key"
+(cd "$here/compose" && docker-compose config) | python3 -c '
+import sys, yaml
+c = yaml.safe_load(sys.stdin)
+missing = [n for n, s in c["services"].items() if n != "webhook" and "healthcheck" not in s]
+if missing:
+    sys.exit("docker-compose.yml: no healthcheck for " + ", ".join(missing))
+' || fail "compose healthchecks"
 echo "   ok"
 
 echo "deploy/check.sh: all checks passed"

@@ -9,7 +9,13 @@ use common::tool_available;
 
 #[test]
 fn deploy_files_validate() {
-    let tools = ["systemd-analyze", "promtool", "docker-compose", "python3"];
+    let tools = [
+        "systemd-analyze",
+        "promtool",
+        "amtool",
+        "docker-compose",
+        "python3",
+    ];
     // Every tool is looked up (each missing one is named), then the check runs if all are.
     if !tools.map(tool_available).iter().all(|&found| found) {
         return;

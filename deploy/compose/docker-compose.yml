@@ -1,41 +1,60 @@
-# antisway demo stack: simulated crane PLC + daemon + Prometheus + Grafana.
+# antisway demo stack: simulated crane PLC + daemon + Prometheus + Alertmanager + Grafana.
 #
 #   cd deploy/compose && docker-compose up --build
-#   Grafana    http://127.0.0.1:3000  (anonymous viewer; admin/admin to edit)
-#   Prometheus http://127.0.0.1:9090
-#   daemon     http://127.0.0.1:9187/metrics  /healthz  /readyz
-#   sim PLC    127.0.0.1:5020 (Modbus TCP; e.g. mbpoll -m tcp -p 5020 -a 1 -r 101 -c 8 -t 4:float 127.0.0.1)
+#   Grafana      http://127.0.0.1:3000  (anonymous viewer; admin/admin to edit)
+#   Prometheus   http://127.0.0.1:9090
+#   Alertmanager http://127.0.0.1:9093  (notifications go to the `webhook` service: docker-compose logs -f webhook)
+#   daemon       http://127.0.0.1:9187/metrics  /healthz  /readyz
+#   sim PLC      127.0.0.1:5020 (Modbus TCP; e.g. mbpoll -m tcp -p 5020 -a 1 -r 101 -c 8 -t 4:float 127.0.0.1)
+#                http://127.0.0.1:9188/metrics (the simulator's own: scan time, connected clients)
 #
 # Every port is published on loopback only. The daemon validates plc.address as an IP
 # address (no DNS on the control path), so the simulator gets a fixed address on a private
-# network.
+# network. Logs: RUST_LOG is not set, so telemetry.log_level of the settings applies.
+# Validate: docker-compose config -q (deploy/check.sh)
+
 services:
   antisway-sim:
     build:
       context: ../..
       dockerfile: Dockerfile
     image: antisway:dev
-    command: ["sim"]
+    command: ["sim", "--metrics", "0.0.0.0:9188"]
     environment:
       ANTISWAY__SIM__BIND: "0.0.0.0:5020"
+    healthcheck:
+      test: ["CMD", "/usr/local/bin/antisway", "health", "--url", "http://127.0.0.1:9188/healthz"]
+      interval: 10s
+      timeout: 3s
+      start_period: 5s
+      retries: 3
     networks:
       crane:
         ipv4_address: 172.30.0.10
     ports:
       - "127.0.0.1:5020:5020"
+      - "127.0.0.1:9188:9188"
     restart: unless-stopped
 
   antisway:
     image: antisway:dev
     command: ["run"]
     depends_on:
-      - antisway-sim
+      antisway-sim:
+        condition: service_healthy
     environment:
       ANTISWAY__PLC__ADDRESS: "172.30.0.10:5020"
       # Inside the container the endpoint must listen on all interfaces so Prometheus can
-      # scrape it; the host port is still published on 127.0.0.1 only.
+      # scrape it; the host port is still published on 127.0.0.1 only. `antisway health`
+      # (the image's HEALTHCHECK) asks it on loopback.
       ANTISWAY__TELEMETRY__BIND: "0.0.0.0:9187"
       ANTISWAY__TELEMETRY__LOG_FORMAT: "json"
+    healthcheck:
+      test: ["CMD", "/usr/local/bin/antisway", "health"]
+      interval: 10s
+      timeout: 3s
+      start_period: 10s
+      retries: 3
     networks:
       crane:
         ipv4_address: 172.30.0.11
@@ -54,11 +73,60 @@ services:
       - ./prometheus/prometheus.yml:/etc/prometheus/prometheus.yml:ro
       - ./prometheus/alerts.yml:/etc/prometheus/alerts.yml:ro
     depends_on:
-      - antisway
+      antisway:
+        condition: service_healthy
+      alertmanager:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "wget", "-q", "-O", "/dev/null", "http://127.0.0.1:9090/-/ready"]
+      interval: 10s
+      timeout: 3s
+      retries: 3
     networks:
       - crane
     ports:
       - "127.0.0.1:9090:9090"
+    restart: unless-stopped
+
+  alertmanager:
+    image: prom/alertmanager:v0.27.0
+    command:
+      - "--config.file=/etc/alertmanager/alertmanager.yml"
+      - "--storage.path=/alertmanager"
+    volumes:
+      - ./alertmanager/alertmanager.yml:/etc/alertmanager/alertmanager.yml:ro
+    depends_on:
+      webhook:
+        condition: service_started
+    healthcheck:
+      test: ["CMD", "wget", "-q", "-O", "/dev/null", "http://127.0.0.1:9093/-/ready"]
+      interval: 10s
+      timeout: 3s
+      retries: 3
+    networks:
+      - crane
+    ports:
+      - "127.0.0.1:9093:9093"
+    restart: unless-stopped
+
+  # The demo's notification receiver: prints every Alertmanager webhook POST (JSON) to its
+  # log. Point alertmanager.yml's webhook_configs at your own receiver on a real site.
+  webhook:
+    image: python:3.12-alpine
+    command:
+      - "python"
+      - "-c"
+      - |
+        import http.server, sys
+        class Hook(http.server.BaseHTTPRequestHandler):
+            def do_POST(self):
+                body = self.rfile.read(int(self.headers.get("Content-Length", 0)))
+                print(body.decode(errors="replace"), flush=True)
+                self.send_response(200)
+                self.end_headers()
+        http.server.HTTPServer(("0.0.0.0", 9099), Hook).serve_forever()
+    networks:
+      - crane
     restart: unless-stopped
 
   grafana:
@@ -72,7 +140,13 @@ services:
       - ./grafana/provisioning:/etc/grafana/provisioning:ro
       - ./grafana/dashboards:/var/lib/grafana/dashboards:ro
     depends_on:
-      - prometheus
+      prometheus:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "wget", "-q", "-O", "/dev/null", "http://127.0.0.1:3000/api/health"]
+      interval: 10s
+      timeout: 3s
+      retries: 3
     networks:
       - crane
     ports:

@@ -9,10 +9,23 @@ global:
 rule_files:
   - alerts.yml
 
+alerting:
+  alertmanagers:
+    - static_configs:
+        - targets: ["alertmanager:9093"]
+
 scrape_configs:
+  # One target per daemon; `crane` names it in every alert and on the dashboard.
   - job_name: antisway
     metrics_path: /metrics
     static_configs:
       - targets: ["antisway:9187"]
+        labels:
+          crane: "sim-1"
+  # The simulated PLC's own endpoint (demo only): scan time, connected clients.
+  - job_name: antisway-sim
+    metrics_path: /metrics
+    static_configs:
+      - targets: ["antisway-sim:9188"]
         labels:
           crane: "sim-1"
