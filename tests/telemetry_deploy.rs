@@ -9,10 +9,30 @@ use std::time::Duration;
 
 use antisway::daemon::publish::daemon_metrics;
 
+/// The simulator's own exposition (`antisway sim --metrics`), from a bound simulator.
+fn sim_exposition() -> String {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let settings = antisway::sim::SimSettings {
+            bind: "127.0.0.1:0".into(),
+            ..Default::default()
+        };
+        let server = antisway::sim::SimServer::from_settings(&settings)
+            .await
+            .unwrap();
+        antisway::sim::metrics::SimMetrics::new(server.handle())
+            .unwrap()
+            .encode()
+    })
+}
+
 fn exported_series() -> BTreeSet<String> {
     let m = daemon_metrics(Duration::from_millis(10)).unwrap();
     let mut names = BTreeSet::new();
-    for line in m.encode().lines() {
+    for line in (m.encode() + &sim_exposition()).lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {
             let mut it = rest.split(' ');
             let name = it.next().unwrap().to_owned();

@@ -229,11 +229,14 @@ mod tests {
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap()
             .as_secs_f64();
-        let start = r
-            .gather()
-            .iter()
-            .find(|f| f.get_name() == "process_start_time_seconds")
-            .map(|f| f.get_metric()[0].get_gauge().get_value())
+        let text = prometheus::TextEncoder::new()
+            .encode_to_string(&r.gather())
+            .unwrap();
+        let start: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("process_start_time_seconds "))
+            .unwrap()
+            .parse()
             .unwrap();
         assert!(
             start > now - 3600.0 && start <= now + 1.0,
