@@ -115,7 +115,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         let server = SimServer::bind(&cfg.settings, &scenario, &cfg.map)
             .await
             .map_err(usage)?;
-        let _metrics = match metrics_bind {
+        let metrics = match metrics_bind {
             Some(addr) => Some(serve_metrics(addr, server.handle()).await?),
             None => None,
         };
@@ -130,6 +130,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
             s.watchdog_crane_seconds() * 1000.0,
             s.control_word
         );
+        if let Some((local, _)) = &metrics {
+            println!("antisway sim: metrics on http://{local}/metrics");
+        }
         let last = server.run(shutdown_signal()).await?;
         println!(
             "antisway sim: stopped at crane time {:.3} s after {} scans ({} watchdog trips, {} handovers, {} physics steps slipped)",
@@ -143,12 +146,12 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     })
 }
 
-/// `/metrics` (the simulator's [`SimMetrics`]) and `/healthz` on `addr`, on its own task
-/// until the returned handle is dropped at exit.
+/// `/metrics` (the simulator's [`SimMetrics`]) and `/healthz` on `addr`, on its own task;
+/// returns the bound address.
 async fn serve_metrics(
     addr: std::net::SocketAddr,
     handle: antisway::sim::SimHandle,
-) -> anyhow::Result<tokio::task::JoinHandle<()>> {
+) -> anyhow::Result<(std::net::SocketAddr, tokio::task::JoinHandle<()>)> {
     use axum::http::header;
     use axum::routing::get;
     let metrics = std::sync::Arc::new(SimMetrics::new(handle).context("simulator metrics")?);
@@ -165,12 +168,14 @@ async fn serve_metrics(
             }),
         )
         .route("/healthz", get(|| async { "ok" }));
-    println!("antisway sim: metrics on http://{local}/metrics");
-    Ok(tokio::spawn(async move {
-        if let Err(e) = axum::serve(listener, app).await {
-            tracing::warn!(error = %e, "simulator metrics server stopped");
-        }
-    }))
+    Ok((
+        local,
+        tokio::spawn(async move {
+            if let Err(e) = axum::serve(listener, app).await {
+                tracing::warn!(error = %e, "simulator metrics server stopped");
+            }
+        }),
+    ))
 }
 
 /// Ctrl-C or SIGTERM (systemd, docker stop).
