@@ -215,8 +215,14 @@ fn the_simulator_serves_its_own_metrics() {
     );
     assert!(metric(&text, "antisway_sim_requests_total").unwrap() >= 1.0);
     assert!(metric(&text, "antisway_sim_scans_total").unwrap() >= 1.0);
-    let scan = metric(&text, "antisway_sim_scan_duration_seconds").unwrap();
-    assert!(scan > 0.0 && scan < 1.0, "{scan}");
+    // The first timed scan comes with the plant loop's first tick.
+    let mut scan = 0.0;
+    let timed = wait_until(Duration::from_secs(10), || {
+        let t = http_get(maddr, "/metrics").unwrap_or_default().1;
+        scan = metric(&t, "antisway_sim_scan_duration_seconds").unwrap_or(0.0);
+        scan > 0.0
+    });
+    assert!(timed.is_some() && scan < 1.0, "scan time {scan}");
     if common::tool_available("promtool") {
         common::promtool_check(&text);
     }
