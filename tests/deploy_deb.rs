@@ -31,7 +31,14 @@ fn the_deb_holds_the_binary_units_sysusers_conffile_and_docs() {
     std::fs::create_dir_all(&dir).unwrap();
     let deb = dir.join("antisway.deb");
     let out = Command::new("cargo")
-        .args(["deb", "--no-build", "--no-strip", "--locked", "--output"])
+        .args([
+            "deb",
+            "--no-build",
+            "--no-strip",
+            "--fast",
+            "--locked",
+            "--output",
+        ])
         .arg(&deb)
         .current_dir(repo_path(""))
         .output()
