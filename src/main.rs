@@ -25,6 +25,9 @@ enum Command {
     Demo(cli::demo::DemoArgs),
     /// Fit the crane's sway model (k, J, rope-length offset) to recorded free sways.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Ask a running daemon's /healthz (or /readyz): exit 0 when it answers ok (container
+    /// health checks; no curl needed).
+    Health(cli::health::HealthArgs),
     /// Validate the settings and print the effective values (exit 2 with the key named).
     CheckConfig(cli::check_config::CheckConfigArgs),
     /// The simulated crane PLC: a Modbus TCP server backed by the nonlinear plant.
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cli::run::run(args),
         Command::CheckConfig(args) => cli::check_config::run(args),
         Command::Calibrate(args) => cli::calibrate::run(args),
+        Command::Health(args) => cli::health::run(args),
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
@@ -50,7 +54,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("antisway: error: {e:#}");
+            eprintln!("antisway: error: {}", cli::error_line(&e));
             ExitCode::from(cli::exit_code(&e))
         }
     }

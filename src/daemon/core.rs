@@ -57,6 +57,21 @@ pub struct CycleReport {
     /// The read was late or missing and the controller coasted on its model (status bit
     /// 11); `inputs` are then the predicted ones.
     pub coasting: bool,
+    /// Payload offset from below the trolley [m]: L_e phi with the equivalent pendulum
+    /// length L_e = g / w^2 of the frequency in use and the sway angle in use; NaN without
+    /// a controller step.
+    pub payload_offset: f64,
+}
+
+/// L_e phi with L_e = g / (2 pi f)^2 [m]; NaN unless every factor is usable.
+fn payload_offset(g: f64, frequency_hz: f64, sway_angle: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * frequency_hz;
+    let x = g / (w * w) * sway_angle;
+    if frequency_hz > 0.0 && x.is_finite() {
+        x
+    } else {
+        f64::NAN
+    }
 }
 
 /// The per-cycle state of the daemon: validator, supervisor, controller, heartbeat.
@@ -278,6 +293,11 @@ impl CycleCore {
             mode,
             rejected,
             coasting: false,
+            payload_offset: payload_offset(
+                self.controller.params().g,
+                out.frequency_hz,
+                out.sway_angle,
+            ),
         }
     }
 
@@ -334,6 +354,11 @@ impl CycleCore {
             mode: out.mode,
             rejected: SignalSet::EMPTY,
             coasting: true,
+            payload_offset: payload_offset(
+                self.controller.params().g,
+                out.frequency_hz,
+                out.sway_angle,
+            ),
         })
     }
 
@@ -395,6 +420,7 @@ impl CycleCore {
             mode: Mode::Fault,
             rejected,
             coasting: false,
+            payload_offset: f64::NAN,
         }
     }
 
@@ -633,5 +659,15 @@ mod tests {
             ))
         );
         assert!(!r.outputs.status_word.has(StatusWord::ACTIVE));
+    }
+
+    #[test]
+    fn payload_offset_is_the_equivalent_pendulum_length_times_the_angle() {
+        // f of a 25 m simple pendulum: L_e = g / w^2 = 25 m, phi = 0.01 rad -> 0.25 m.
+        let f = (9.81f64 / 25.0).sqrt() / (2.0 * std::f64::consts::PI);
+        assert!((payload_offset(9.81, f, 0.01) - 0.25).abs() < 1e-12);
+        assert!((payload_offset(9.81, f, -0.02) + 0.5).abs() < 1e-12);
+        assert!(payload_offset(9.81, 0.0, 0.01).is_nan());
+        assert!(payload_offset(9.81, f, f64::NAN).is_nan());
     }
 }

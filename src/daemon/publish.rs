@@ -30,8 +30,8 @@ use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
 use crate::control::Mode;
-use crate::plc::StatusWord;
 use crate::plc::log_limit::LogLimit;
+use crate::plc::StatusWord;
 use crate::telemetry::live::{LiveBoard, LiveSample};
 use crate::telemetry::{CycleSample, Metrics, MetricsError, ModbusOp, Notifier, Readiness};
 
@@ -208,13 +208,12 @@ pub struct CycleSink {
     live: Option<LiveContext>,
 }
 
-/// What the cycle publishes for `GET /live`: the board, crane seconds per clock second,
-/// the sheave-to-payload distance R [m] (payload offset = (lo + R) x sway angle).
+/// What the cycle publishes for `GET /live`: the board and crane seconds per clock second
+/// (the payload offset is the report's, L_e phi, as `antisway_payload_offset_meters`).
 #[derive(Debug, Clone)]
 pub struct LiveContext {
     pub board: Arc<LiveBoard>,
     pub time_scale: f64,
-    pub payload_arm: f64,
     pub epoch: Instant,
 }
 
@@ -392,7 +391,7 @@ impl CycleSink {
             time: end.saturating_duration_since(live.epoch).as_secs_f64() * live.time_scale,
             mode: report.mode,
             status_word: report.outputs.status_word.bits(),
-            sway_offset: (lo + live.payload_arm) * phi,
+            sway_offset: report.payload_offset,
             sway_angle: phi,
             command: report.outputs.acceleration_command,
             operator_demand: inputs.map_or(f64::NAN, |i| i.operator_acceleration),
@@ -479,6 +478,9 @@ impl CycleSink {
             rigid_frequency_hz: out.map_or(f64::NAN, |o| o.rigid_frequency_hz),
             mode: report.mode,
         });
+        self.metrics.set_payload_offset(report.payload_offset);
+        self.metrics
+            .set_status_bits(report.outputs.status_word.bits());
     }
 }
 

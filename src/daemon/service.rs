@@ -25,9 +25,9 @@ use super::core::CycleCore;
 use super::cycle::{CycleRunner, LoopSummary};
 use super::cycle_log;
 use super::link::{session_settings, PlcLink};
+use super::publish::LiveContext;
 use super::publish::{daemon_metrics, handoff, CycleSink, PublishContext, Publisher, Snapshot};
 use super::realtime;
-use super::publish::LiveContext;
 use super::recording::FlightRecorder;
 use super::stats::CycleStats;
 use crate::telemetry::commissioning::CommissioningMetrics;
@@ -144,7 +144,6 @@ where
     .with_live(LiveContext {
         board: live.clone(),
         time_scale: settings.cycle.time_scale,
-        payload_arm: settings.crane.r,
         epoch: Instant::now(),
     });
     // The flight recorder: the cycle pushes, its own thread writes files and runs the

@@ -19,8 +19,8 @@ use axum::Router;
 use thiserror::Error;
 use tokio::task::JoinHandle;
 
-use super::live::LiveBoard;
 pub use super::listener::HttpLimits;
+use super::live::LiveBoard;
 use super::metrics::{Metrics, CONTENT_TYPE};
 use crate::control::io::Mode;
 

@@ -7,8 +7,8 @@
 
 pub mod commissioning;
 pub mod http;
-pub mod live;
 pub mod listener;
+pub mod live;
 pub mod logging;
 pub mod metrics;
 pub mod metrics_error;
