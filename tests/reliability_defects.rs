@@ -107,7 +107,7 @@ fn a_refused_write_is_a_fault_not_ready_counted_and_logged_once() {
 }
 
 /// Defect 3: SIGHUP, SIGUSR1 and SIGQUIT killed the daemon without the bypass write. HUP
-/// and USR1/USR2 are ignored with a log line; QUIT and the other terminating signals stop
+/// and USR2 are ignored with a log line, USR1 writes the flight recording; QUIT and the other terminating signals stop
 /// like SIGTERM (bypass written, exit 0).
 #[test]
 fn every_catchable_signal_is_ignored_with_a_log_line_or_stops_with_the_bypass() {
@@ -120,12 +120,14 @@ fn every_catchable_signal_is_ignored_with_a_log_line_or_stops_with_the_bypass() 
             .unwrap();
         std::thread::sleep(Duration::from_millis(300));
         assert!(d.child_alive(), "SIG{sig} killed the daemon");
-        assert!(
-            d.log_text()
-                .contains(&format!("SIG{sig} received: ignored")),
-            "{sig}: {}",
-            d.log_text()
-        );
+        // USR1 writes the flight recording (docs/commissioning.md); HUP and USR2 are
+        // ignored. Each is logged and none stops the daemon.
+        let expected = if sig == "USR1" {
+            "SIGUSR1 received: writing the flight recording".to_string()
+        } else {
+            format!("SIG{sig} received: ignored")
+        };
+        assert!(d.log_text().contains(&expected), "{sig}: {}", d.log_text());
         assert_ne!(plc.image.u16(STATUS) & W::ACTIVE, 0, "still ACTIVE");
     }
     drop(d);

@@ -72,6 +72,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let mut settings = super::check_config::load(args.config.as_deref())?.settings;
     settings.cycle.time_scale = args.speed;
     settings.cycle.period_ms = (CRANE_CYCLE * 1000.0 / args.speed).clamp(2.0, 40.0);
+    // The demo's flight recordings go beside its plots unless a directory was chosen.
+    if settings.recorder.dir == antisway::settings::RecorderSettings::default().dir {
+        settings.recorder.dir = args.out.join("recordings").display().to_string();
+    }
     settings
         .validate()
         .map_err(|e| UsageError(format!("settings for --speed {}: {e}", args.speed)))?;

@@ -59,9 +59,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let record = bench.map(|b| (b * 1000.0 / s.cycle.period_ms).ceil() as usize + 16);
     let cpu0 = stats::process_cpu_time();
     let summary = rt.block_on(async {
+        let slot = shutdown::RecorderSlot::default();
+        let set = slot.clone();
         let opts = ServiceOptions {
             notifier: Arc::new(notifier),
             record,
+            on_recorder: Some(Box::new(move |r| {
+                let _ = set.set(r);
+            })),
             ..ServiceOptions::default()
         };
         match bench {
@@ -69,12 +74,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
                 let stop = async move {
                     tokio::select! {
                         _ = tokio::time::sleep(Duration::from_secs_f64(secs)) => {}
-                        _ = shutdown::signal() => {}
+                        _ = shutdown::signal_with(slot) => {}
                     }
                 };
                 service::run(&s, opts, stop).await
             }
-            None => service::run(&s, opts, shutdown::signal()).await,
+            None => service::run(&s, opts, shutdown::signal_with(slot)).await,
         }
     })?;
     let cpu1 = stats::process_cpu_time();

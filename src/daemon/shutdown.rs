@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use super::core::CycleCore;
 use super::link::{LinkError, PlcLink};
+use super::recording::{DumpReason, FlightRecorder};
 
 /// What a catchable signal means to the daemon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,7 +15,12 @@ pub enum SignalAction {
     Stop,
     /// Logged and otherwise ignored (the daemon keeps running).
     Ignore,
+    /// Write the flight recorder's ring to a file (the daemon keeps running).
+    DumpRecorder,
 }
+
+/// Where the recorder is found once the daemon has built it (SIGUSR1 arrives any time).
+pub type RecorderSlot = std::sync::Arc<std::sync::OnceLock<Option<FlightRecorder>>>;
 
 /// The meaning of every catchable signal whose default action would end the process
 /// (docs/daemon.md, "Signals"):
@@ -23,7 +29,8 @@ pub enum SignalAction {
 ///   SIGTERM, bypass written first;
 /// - SIGHUP: ignored with a log line (the settings are read at start only; restart the
 ///   service to apply new ones), so a hang-up never stops the crane's anti-sway silently;
-/// - SIGUSR1, SIGUSR2: ignored with a log line (reserved).
+/// - SIGUSR1: write the flight recorder's ring to `recorder.dir` (docs/commissioning.md);
+/// - SIGUSR2: ignored with a log line (reserved).
 ///
 /// SIGPIPE is ignored by the Rust runtime; SIGKILL and SIGSTOP cannot be caught; SIGSEGV,
 /// SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGTRAP and SIGSYS are faults of the process itself (the
@@ -35,7 +42,7 @@ pub fn signal_table() -> Vec<(i32, &'static str, SignalAction)> {
         (libc::SIGINT, "SIGINT", Stop),
         (libc::SIGQUIT, "SIGQUIT", Stop),
         (libc::SIGHUP, "SIGHUP", Ignore),
-        (libc::SIGUSR1, "SIGUSR1", Ignore),
+        (libc::SIGUSR1, "SIGUSR1", SignalAction::DumpRecorder),
         (libc::SIGUSR2, "SIGUSR2", Ignore),
         (libc::SIGALRM, "SIGALRM", Stop),
         (libc::SIGVTALRM, "SIGVTALRM", Stop),
@@ -61,6 +68,13 @@ pub fn signal_table() -> Vec<(i32, &'static str, SignalAction)> {
 /// cannot be installed is logged; if none can, the future never resolves (the daemon then
 /// stops only by SIGKILL).
 pub fn signal() -> impl std::future::Future<Output = ()> + Send + 'static {
+    signal_with(RecorderSlot::default())
+}
+
+/// [`signal`], with SIGUSR1 dumping the recorder found in `recorder` (once set).
+pub fn signal_with(
+    recorder: RecorderSlot,
+) -> impl std::future::Future<Output = ()> + Send + 'static {
     use tokio::signal::unix::{signal, SignalKind};
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(i32, &'static str, SignalAction)>();
     let mut installed = 0;
@@ -98,6 +112,16 @@ pub fn signal() -> impl std::future::Future<Output = ()> + Send + 'static {
                 SignalAction::Ignore => {
                     tracing::info!(signal = n, "{name} received: ignored (reserved)")
                 }
+                SignalAction::DumpRecorder => match recorder.get() {
+                    Some(Some(r)) => {
+                        tracing::info!(signal = n, "{name} received: writing the flight recording");
+                        r.request(DumpReason::Requested);
+                    }
+                    _ => tracing::info!(
+                        signal = n,
+                        "{name} received: no flight recorder running (recorder.seconds = 0, or not started yet)"
+                    ),
+                },
             }
         }
         std::future::pending::<()>().await;

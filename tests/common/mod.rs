@@ -243,7 +243,14 @@ impl Daemon {
         ));
         let logf = std::fs::File::create(&log).unwrap();
         let mut c = antisway();
+        // Flight recordings of test daemons go to the temp dir, never /var/lib.
+        let recordings = std::env::temp_dir().join(format!(
+            "antisway-recordings-{}-{}",
+            std::process::id(),
+            http.port()
+        ));
         c.arg("run")
+            .env("ANTISWAY__RECORDER__DIR", &recordings)
             .env("ANTISWAY__PLC__ADDRESS", plc.to_string())
             .env("ANTISWAY__TELEMETRY__BIND", http.to_string())
             .stdout(Stdio::null())
