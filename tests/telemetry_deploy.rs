@@ -31,6 +31,8 @@ fn sim_exposition() -> String {
 
 fn exported_series() -> BTreeSet<String> {
     let m = daemon_metrics(Duration::from_millis(10)).unwrap();
+    // The daemon registers the recorder's and the model check's series beside these.
+    antisway::telemetry::commissioning::CommissioningMetrics::register(m.registry()).unwrap();
     let mut names = BTreeSet::new();
     for line in (m.encode() + &sim_exposition()).lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {

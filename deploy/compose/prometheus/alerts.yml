@@ -95,3 +95,10 @@ groups:
         annotations:
           summary: "the PLC sends invalid {{ $labels.signal }} values to antisway on {{ $labels.crane }} ({{ $labels.instance }})"
           description: "Check the sensor and the register map entry for {{ $labels.signal }}."
+      - alert: AntiswayModelOff
+        expr: max by (job, crane, instance) (antisway_model_period_off_consecutive) >= 10
+        labels:
+          severity: warning
+        annotations:
+          summary: "antisway's sway model on {{ $labels.crane }} ({{ $labels.instance }}) was off by more than 2 % for {{ $value | printf \"%.0f\" }} moves in a row"
+          description: "The free-sway period measured after each move differs from the model's (antisway_model_period_error_ratio). Record moves in SHADOW and run antisway calibrate (docs/commissioning.md)."

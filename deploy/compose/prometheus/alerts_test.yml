@@ -235,3 +235,23 @@ tests:
             exp_annotations:
               summary: "the PLC sends invalid sway_angle values to antisway on sts01 (d:9187)"
               description: "Check the sensor and the register map entry for sway_angle."
+
+  # The model check: sts01's model is off on every move from the 3rd on (10 in a row by
+  # the 12th); sts02 is off on 9 moves, then one within 2 % resets the count.
+  - interval: 1m
+    input_series:
+      - series: 'antisway_model_period_off_consecutive{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0 0 1 2 3 4 5 6 7 8 9 10 11 12'
+      - series: 'antisway_model_period_off_consecutive{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '1 2 3 4 5 6 7 8 9 0 1 2 3 4'
+    alert_rule_test:
+      - eval_time: 10m
+        alertname: AntiswayModelOff
+        exp_alerts: []
+      - eval_time: 12m
+        alertname: AntiswayModelOff
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              summary: "antisway's sway model on sts01 (d:9187) was off by more than 2 % for 11 moves in a row"
+              description: "The free-sway period measured after each move differs from the model's (antisway_model_period_error_ratio). Record moves in SHADOW and run antisway calibrate (docs/commissioning.md)."
