@@ -53,7 +53,7 @@ const IMPURE: [&str; 9] = [
 
 #[test]
 fn model_control_and_the_plant_are_pure() {
-    for layer in ["model", "control", "sim/plant"] {
+    for layer in ["model", "control", "sim/plant", "calibrate", "recorder"] {
         let hits = offending(layer, &IMPURE);
         assert!(
             hits.is_empty(),

@@ -28,6 +28,8 @@ use std::collections::VecDeque;
 
 /// Window of the stuck check [s].
 pub const STUCK_WINDOW: f64 = 2.0;
+/// Most samples the stuck-check window reserves room for.
+const MAX_WINDOW_SAMPLES: usize = 20_000;
 /// Smallest expected motion over the window the stuck check acts on [rad].
 pub const NOISE_FLOOR: f64 = 0.004;
 /// Largest plausible offset of the reading's mean [rad].
@@ -79,7 +81,11 @@ impl SwayMonitor {
 
     /// Forget everything (controller restart).
     pub fn reset(&mut self) {
+        // Keep the window's allocation: a restart after a fault allocates nothing.
+        let mut window = std::mem::take(&mut self.window);
+        window.clear();
         *self = Self::default();
+        self.window = window;
     }
 
     /// Why the sensor is rejected now, if it is.
@@ -119,6 +125,12 @@ impl SwayMonitor {
         let phi_dd = -omega * omega * y - b * self.acceleration;
         let frozen = self.t - self.same_since >= FROZEN_TIME
             && phi_dd.abs() * FROZEN_TIME * FROZEN_TIME / 2.0 > FROZEN_MIN;
+        // Room for the whole window at this step (reserved once, during the first cycles; the
+        // control cycle allocates nothing after warm-up). Capped: 2 s at 10 kHz.
+        let need = ((STUCK_WINDOW / dt).ceil() as usize + 4).min(MAX_WINDOW_SAMPLES);
+        if self.window.capacity() < need {
+            self.window.reserve(need - self.window.len().min(need));
+        }
         self.window.push_back((self.t, y, phi_dd.abs()));
         while self
             .window
