@@ -38,6 +38,9 @@ pub(crate) struct Cell {
     cos_2h: f64,
     sin_c: f64,
     cos_c: f64,
+    /// mu of this cell / mu of the next (the modal-momentum factor of `remode` at the
+    /// boundary), set once the next cell is known.
+    remode_next: f64,
 }
 
 impl Cell {
@@ -53,6 +56,7 @@ impl Cell {
             cos_2h,
             sin_c,
             cos_c,
+            remode_next: 1.0,
         }
     }
 }
@@ -162,6 +166,13 @@ impl Grid {
             }
         }
         self.tail = Cell::new(get(lo_end)?, h, hc);
+        // The remode factor at every boundary, as `Oscillator::remode` computes it.
+        let tail_mass = self.tail.mode.modal_mass;
+        for c in 0..self.cells.len() {
+            let next = self.cells.get(c + 1).map_or(tail_mass, |n| n.mode.modal_mass);
+            let here = self.cells[c].mode.modal_mass;
+            self.cells[c].remode_next = here / next;
+        }
         let start = get(lo0)?;
         self.start_mode = start;
         self.min_period = self
@@ -239,8 +250,8 @@ impl Grid {
             }
             s.k = k_next;
             if k_next == boundary {
-                let next = self.cell_of_k(k_next);
-                s.osc.remode(&cell.mode, &next.mode);
+                // Oscillator::remode with the factor computed once (valid modes: mu > 0).
+                s.osc.rate *= cell.remode_next;
             }
         }
     }
@@ -266,6 +277,9 @@ impl Grid {
         // The plan's start is a corner too (the lag state there is whatever it is).
         let mut last = 0.0;
         let mut ci = 0;
+        // Whether the command is constant over the corner interval `flat_of` (ends at
+        // corners[ci]).
+        let (mut flat_of, mut flat_here) = (None, false);
         while s.k < k_stop {
             while ci < n && corners[ci] <= t {
                 last = corners[ci];
@@ -277,10 +291,15 @@ impl Grid {
             } else {
                 k_stop
             };
-            // Steps only over a constant command (not a long ramp) may be long.
-            let flat = || {
-                !next.is_finite()
-                    || (plan.command(0.5 * (t + next)) - plan.command(t)).abs() <= 1e-12
+            // Steps only over a constant command (not a long ramp) may be long. The
+            // command is linear between corners: checked once per corner interval.
+            let mut flat = || {
+                if flat_of != Some(ci) {
+                    flat_here = !next.is_finite()
+                        || (plan.command(0.5 * (t + next)) - plan.command(t)).abs() <= 1e-12;
+                    flat_of = Some(ci);
+                }
+                flat_here
             };
             let age = t - last;
             let mut k_end = s.k + 1;
