@@ -208,6 +208,21 @@ impl PairShape {
         t
     }
 
+    /// Whether |z - G(p)|^2 - |G(total - p)|^2 has one sign with margin at every table
+    /// point for every z of norm `r` (each delay only rotates z): then no delay has a root.
+    /// By the triangle inequality, |z - g1| >= r - |g1| and <= r + |g1|; the margins
+    /// (relative 1e-9 plus 1e-12 r) are far above the rounding of the scan's own values.
+    fn no_root(r: f64, table: &[(C, C); SCAN + 1]) -> bool {
+        let tiny = 1e-12 * r;
+        let above = table
+            .iter()
+            .all(|(g1, g2)| r - g1.norm() > g2.norm() * (1.0 + 1e-9) + tiny);
+        let below = table
+            .iter()
+            .all(|(g1, g2)| r + g1.norm() < g2.norm() * (1.0 - 1e-9) - tiny);
+        r.is_finite() && (above || below)
+    }
+
     /// The pair that makes the transforms sum to `y` (origin `t0`), starting at `start`,
     /// or (`allow_delay`) as soon after it as a pair can: the start is delayed in steps of
     /// T/32 up to one period.
@@ -217,6 +232,9 @@ impl PairShape {
         }
         let sh = Shape::new(self);
         let table = self.table(&sh);
+        if Self::no_root(y.norm(), &table) {
+            return None;
+        }
         let period = std::f64::consts::TAU / self.omega;
         let steps = if allow_delay { 32 } else { 0 };
         for j in 0..=steps {
@@ -289,5 +307,38 @@ mod tests {
         let half = std::f64::consts::PI / 0.6;
         assert!((pair.p1 - 2.5).abs() < 1e-6, "{pair:?}");
         assert!((pair.d - half).abs() < 1e-6, "{pair:?}");
+    }
+
+    #[test]
+    fn the_quick_rejection_only_rejects_residues_no_delay_solves() {
+        let shape = PairShape {
+            sign: -1.0,
+            level: 0.45,
+            jerk: 4.0,
+            total: 3.0,
+            omega: 0.6,
+            empty_first_ok: false,
+        };
+        let sh = Shape::new(&shape);
+        let table = shape.table(&sh);
+        let (mut rejected, mut kept) = (0, 0);
+        for i in 0..60 {
+            let r = 0.05 * 1.1f64.powi(i);
+            for k in 0..16 {
+                let y = C::from_polar(r, k as f64 * 0.4);
+                if PairShape::no_root(r, &table) {
+                    rejected += 1;
+                    for j in 0..=32 {
+                        let z = y * C::from_polar(1.0, 0.6 * 10.472 * j as f64 / 32.0);
+                        assert!(shape.roots(&sh, z, &table).is_none(), "r {r} k {k} j {j}");
+                    }
+                } else {
+                    kept += 1;
+                }
+            }
+        }
+        // Both sides occur: large residues are rejected, small ones solved.
+        assert!(rejected > 100 && kept > 100, "{rejected} {kept}");
+        assert!(shape.solve(C::new(0.05, 0.0), 0.0, 0.0, true).is_some());
     }
 }

@@ -169,7 +169,10 @@ impl Grid {
         // The remode factor at every boundary, as `Oscillator::remode` computes it.
         let tail_mass = self.tail.mode.modal_mass;
         for c in 0..self.cells.len() {
-            let next = self.cells.get(c + 1).map_or(tail_mass, |n| n.mode.modal_mass);
+            let next = self
+                .cells
+                .get(c + 1)
+                .map_or(tail_mass, |n| n.mode.modal_mass);
             let here = self.cells[c].mode.modal_mass;
             self.cells[c].remode_next = here / next;
         }
