@@ -119,10 +119,12 @@ fn a_killed_plc_is_logged_as_closed_not_as_an_os_error() {
         .lines()
         .find(|l| l.contains("PLC connection dropped"))
         .unwrap_or_default();
-    // EOF/reset/EAGAIN when the read meets the closed socket, or the request timeout when
-    // it was in flight at the kill: both say what happened, neither is an errno.
+    // EOF/reset/EAGAIN when the read meets the closed socket, or the request timeout (or the
+    // cycle's read budget) when it was in flight at the kill: each says what happened,
+    // none is an errno.
     assert!(
         dropped.contains("PLC closed the connection / not answering")
+            || dropped.contains("PLC not answering")
             || dropped.contains("no answer within"),
         "{dropped}"
     );
