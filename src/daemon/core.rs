@@ -146,6 +146,27 @@ impl CycleCore {
         self.write_fault = fault;
     }
 
+    /// The registers of a cycle the controller stepped on (good or coasting).
+    fn stepped_outputs(
+        &self,
+        command: f64,
+        out: &ControllerOutputs,
+        status_word: StatusWord,
+    ) -> PlcOutputs {
+        PlcOutputs {
+            acceleration_command: command,
+            frequency_hz: finite_or_zero(out.frequency_hz),
+            sway_angle: finite_or_zero(out.sway_angle),
+            daemon_heartbeat: self.heartbeat,
+            status_word,
+        }
+    }
+
+    /// The payload offset of a controller step (see [`CycleReport::payload_offset`]).
+    fn payload_offset(&self, out: &ControllerOutputs) -> f64 {
+        payload_offset(self.controller.params().g, out.frequency_hz, out.sway_angle)
+    }
+
     /// `command` within the command limit, and whether it had to be clamped. A non-finite
     /// value becomes 0 (the callers only pass finite ones).
     fn limit(&self, command: f64) -> (f64, bool) {
@@ -279,13 +300,7 @@ impl CycleCore {
             rejected.insert(Signal::SwayAngle);
         }
         CycleReport {
-            outputs: PlcOutputs {
-                acceleration_command: command,
-                frequency_hz: finite_or_zero(out.frequency_hz),
-                sway_angle: finite_or_zero(out.sway_angle),
-                daemon_heartbeat: self.heartbeat,
-                status_word,
-            },
+            outputs: self.stepped_outputs(command, &out, status_word),
             fault,
             transition,
             inputs: Some(v.inputs),
@@ -293,11 +308,7 @@ impl CycleCore {
             mode,
             rejected,
             coasting: false,
-            payload_offset: payload_offset(
-                self.controller.params().g,
-                out.frequency_hz,
-                out.sway_angle,
-            ),
+            payload_offset: self.payload_offset(&out),
         }
     }
 
@@ -340,13 +351,7 @@ impl CycleCore {
         .with(StatusWord::COASTING, true)
         .with(StatusWord::COMMAND_LIMITED, limited || out.status.limited);
         Some(CycleReport {
-            outputs: PlcOutputs {
-                acceleration_command: command,
-                frequency_hz: finite_or_zero(out.frequency_hz),
-                sway_angle: finite_or_zero(out.sway_angle),
-                daemon_heartbeat: self.heartbeat,
-                status_word,
-            },
+            outputs: self.stepped_outputs(command, &out, status_word),
             fault: None,
             transition: None,
             inputs: Some(inputs),
@@ -354,11 +359,7 @@ impl CycleCore {
             mode: out.mode,
             rejected: SignalSet::EMPTY,
             coasting: true,
-            payload_offset: payload_offset(
-                self.controller.params().g,
-                out.frequency_hz,
-                out.sway_angle,
-            ),
+            payload_offset: self.payload_offset(&out),
         })
     }
 

@@ -78,12 +78,6 @@ impl Ring {
         out.extend(self.iter().skip(self.len - new).copied());
         self.pushed
     }
-
-    /// The held records no older than `seconds` before the newest one, oldest first.
-    pub fn last_seconds(&self, seconds: f64) -> impl Iterator<Item = &Record> {
-        let newest = self.iter().last().map_or(f64::NAN, |r| r.time);
-        self.iter().filter(move |r| r.time >= newest - seconds)
-    }
 }
 
 #[cfg(test)]
@@ -126,15 +120,13 @@ mod tests {
     }
 
     #[test]
-    fn partial_ring_and_time_window() {
+    fn a_partial_ring_iterates_what_it_holds() {
         let mut r = Ring::new(10);
         for t in 0..4 {
             r.push(at(t as f64 * 0.5));
         }
         let times: Vec<f64> = r.iter().map(|x| x.time).collect();
         assert_eq!(times, vec![0.0, 0.5, 1.0, 1.5]);
-        let recent: Vec<f64> = r.last_seconds(0.6).map(|x| x.time).collect();
-        assert_eq!(recent, vec![1.0, 1.5]);
     }
 
     #[test]

@@ -300,21 +300,6 @@ where
     serve_with(bind, metrics, readiness, HttpLimits::default(), shutdown).await
 }
 
-/// [`serve_with`] and the `/live` page fed from `live`.
-pub async fn serve_with_live<F>(
-    bind: SocketAddr,
-    metrics: Arc<Metrics>,
-    readiness: Arc<Readiness>,
-    limits: HttpLimits,
-    live: Arc<LiveBoard>,
-    shutdown: F,
-) -> Result<HttpServer, HttpError>
-where
-    F: Future<Output = ()> + Send + 'static,
-{
-    serve_inner(bind, metrics, readiness, limits, live, shutdown).await
-}
-
 /// Bind `bind` and serve `/metrics`, `/healthz` and `/readyz` until `shutdown` resolves,
 /// within `limits` (connection cap, header timeout; see [`super::listener`]). After
 /// `shutdown` open connections get [`super::listener::SHUTDOWN_GRACE`], then are dropped.
@@ -331,10 +316,11 @@ pub async fn serve_with<F>(
 where
     F: Future<Output = ()> + Send + 'static,
 {
-    serve_inner(bind, metrics, readiness, limits, Arc::default(), shutdown).await
+    serve_with_live(bind, metrics, readiness, limits, Arc::default(), shutdown).await
 }
 
-async fn serve_inner<F>(
+/// [`serve_with`] and the `/live` page fed from `live`.
+pub async fn serve_with_live<F>(
     bind: SocketAddr,
     metrics: Arc<Metrics>,
     readiness: Arc<Readiness>,
