@@ -4,14 +4,18 @@
 //!   0x8000 sentinel, discrete/coil bits) that encodes with its own Python code and decodes
 //!   our writes the same way;
 //! - the same server stopped and restarted on the same port (reconnect);
-//! - a TCP server that accepts and never answers (timeout).
+//! - a TCP server that accepts and never answers (timeout);
+//! - a scripted TCP server that answers each request with a chosen frame: exceptions,
+//!   another transaction or unit id, a short byte count, a write echo that does not match,
+//!   an answer sent twice.
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read};
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use antisway::plc::Signal;
@@ -353,4 +357,184 @@ async fn a_request_cancelled_by_the_caller_replaces_the_connection() {
         "{c:?}"
     );
     assert_eq!(c.errors.total(), 0);
+}
+
+/// How the scripted server answers one request.
+#[derive(Debug, Clone, Copy)]
+enum Answer {
+    /// The correct answer: register n holds n; a write is echoed.
+    Good,
+    Exception(u8),
+    /// The correct answer with the next transaction id.
+    OtherTransaction,
+    /// The correct answer from unit 9.
+    OtherUnit,
+    /// A well-framed read answer with one register less than requested.
+    OneRegisterShort,
+    /// A write echo with one register less than was sent.
+    EchoOneLess,
+    /// The correct answer twice, in one send.
+    Twice,
+}
+
+/// A TCP server answering the requests (of any connection, in order) as `script` says;
+/// requests after the script get `Good`. Builds its frames by hand, independent of ours.
+fn scripted_server(script: Vec<Answer>) -> u16 {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let script = Arc::new(Mutex::new(VecDeque::from(script)));
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(mut stream) = stream else { break };
+            let script = script.clone();
+            std::thread::spawn(move || loop {
+                let mut head = [0u8; 7];
+                if stream.read_exact(&mut head).is_err() {
+                    break;
+                }
+                let len = usize::from(u16::from_be_bytes([head[4], head[5]]));
+                let mut pdu = vec![0u8; len - 1];
+                if stream.read_exact(&mut pdu).is_err() {
+                    break;
+                }
+                let answer = script.lock().unwrap().pop_front().unwrap_or(Answer::Good);
+                let (fc, start, qty) = (
+                    pdu[0],
+                    u16::from_be_bytes([pdu[1], pdu[2]]),
+                    u16::from_be_bytes([pdu[3], pdu[4]]),
+                );
+                let mut tid = u16::from_be_bytes([head[0], head[1]]);
+                let mut unit = head[6];
+                let body: Vec<u8> = match (answer, fc) {
+                    (Answer::Exception(code), _) => vec![fc | 0x80, code],
+                    (Answer::EchoOneLess, _) => {
+                        let mut v = vec![fc];
+                        v.extend(start.to_be_bytes());
+                        v.extend((qty - 1).to_be_bytes());
+                        v
+                    }
+                    (_, 0x03 | 0x04) => {
+                        let n = if matches!(answer, Answer::OneRegisterShort) {
+                            qty - 1
+                        } else {
+                            qty
+                        };
+                        let mut v = vec![fc, (n * 2) as u8];
+                        v.extend((start..start + n).flat_map(u16::to_be_bytes));
+                        v
+                    }
+                    _ => {
+                        let mut v = vec![fc];
+                        v.extend(start.to_be_bytes());
+                        v.extend(qty.to_be_bytes());
+                        v
+                    }
+                };
+                match answer {
+                    Answer::OtherTransaction => tid = tid.wrapping_add(1),
+                    Answer::OtherUnit => unit = 9,
+                    _ => {}
+                }
+                let mut frame = tid.to_be_bytes().to_vec();
+                frame.extend([0, 0]);
+                frame.extend(((body.len() + 1) as u16).to_be_bytes());
+                frame.push(unit);
+                frame.extend(body);
+                if matches!(answer, Answer::Twice) {
+                    frame.extend_from_within(..);
+                }
+                if stream.write_all(&frame).is_err() {
+                    break;
+                }
+            });
+        }
+    });
+    port
+}
+
+/// The call's result, the call retried while the reconnect backoff runs.
+macro_rules! retrying {
+    ($call:expr) => {{
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            match $call.await {
+                Err(PlcError::NotConnected { .. }) if Instant::now() < deadline => {
+                    tokio::time::sleep(Duration::from_millis(5)).await
+                }
+                other => break other,
+            }
+        }
+    }};
+}
+
+#[tokio::test]
+async fn answers_that_do_not_fit_the_request_are_protocol_errors_and_drop_the_connection() {
+    use Answer::*;
+    let port = scripted_server(vec![
+        Exception(0x04),  // read: exception, connection kept
+        OtherTransaction, // read: protocol, dropped
+        OneRegisterShort, // read (2nd connection): protocol, dropped
+        Good,             // read (3rd): decoded
+        EchoOneLess,      // write: protocol, dropped
+        OtherUnit,        // read (4th): protocol, dropped
+        Good,             // read (5th)
+        Exception(0x02),  // write: exception, kept
+        Good,             // read
+        Good,             // write
+        Twice,            // read: protocol, dropped
+        Good,             // read (6th)
+    ]);
+    let mut session = Session::new(settings(port), &RegisterMap::default()).unwrap();
+    let out = PlcOutputs::default();
+    let protocol = |r: Result<(), PlcError>, what: &str| match r {
+        Err(PlcError::Protocol { message, .. }) => {
+            assert!(message.contains(what), "{message}");
+        }
+        other => panic!("expected a protocol error ({what}), got {other:?}"),
+    };
+
+    let e = retrying!(session.read_inputs()).unwrap_err();
+    assert!(matches!(e, PlcError::Exception { code: 0x04, .. }), "{e}");
+    assert!(session.is_connected());
+    protocol(retrying!(session.read_inputs()).map(drop), "transaction id");
+    assert!(!session.is_connected());
+    protocol(retrying!(session.read_inputs()).map(drop), "byte count 38");
+    let inputs = retrying!(session.read_inputs()).unwrap();
+    // Register n holds n: the PLC heartbeat is register 12, the control word 13.
+    assert_eq!(
+        (
+            inputs.word(Signal::PlcHeartbeat),
+            inputs.control_word().bits()
+        ),
+        (12, 13)
+    );
+    protocol(
+        retrying!(session.write_outputs(&out)),
+        "write not acknowledged as sent",
+    );
+    protocol(retrying!(session.read_inputs()).map(drop), "unit id 9");
+    retrying!(session.read_inputs()).unwrap();
+    let e = retrying!(session.write_outputs(&out)).unwrap_err();
+    assert!(matches!(e, PlcError::Exception { code: 0x02, .. }), "{e}");
+    retrying!(session.read_inputs()).unwrap();
+    retrying!(session.write_outputs(&out)).unwrap();
+    protocol(
+        retrying!(session.read_inputs()).map(drop),
+        "98 bytes received for one request, its answer frame has 49",
+    );
+    retrying!(session.read_inputs()).unwrap();
+
+    let c = session.counters();
+    assert_eq!(
+        (c.errors.protocol, c.errors.exception, c.errors.decode),
+        (5, 2, 0),
+        "{c:?}"
+    );
+    assert_eq!(
+        (c.connects, c.disconnects, c.reconnects),
+        (6, 5, 5),
+        "{c:?}"
+    );
+    assert_eq!(c.last_exception, Some(0x02));
+    assert!(session.is_connected());
 }

@@ -1,10 +1,10 @@
 //! The control cycle on its own OS thread: read -> [`CycleCore::cycle`] -> write ->
 //! [`CycleSink::cycle`], paced by absolute deadlines ([`Pacer`]: cycle n at
 //! `start + n * period`; a cycle that ends after the next deadline is an overrun and the
-//! missed deadlines are skipped, never bunched). The I/O runs on a current-thread tokio
-//! runtime owned by this thread (tokio-modbus), so nothing else (HTTP, metrics rendering,
-//! logging, systemd) is scheduled in between; between cycles the thread sleeps until the
-//! deadline (`park_timeout`, woken early by a stop).
+//! missed deadlines are skipped, never bunched). The I/O (the session's Modbus TCP client)
+//! runs on a current-thread tokio runtime owned by this thread, so nothing else (HTTP,
+//! metrics rendering, logging, systemd) is scheduled in between; between cycles the thread
+//! sleeps until the deadline (`park_timeout`, woken early by a stop).
 //!
 //! A read (and the write) gets at most `read_budget` (`min(plc.request_timeout_ms,
 //! cycle.max_coast_ms / 2)`): a reply that has not come by then is a missing read and the

@@ -87,7 +87,7 @@ pub enum CycleEvent {
     /// The PLC connection came back.
     Reconnected { reconnects: u64 },
     /// A line formatted on the cycle thread by its own log subscriber (PLC session,
-    /// tokio-modbus, real-time setup), written as is.
+    /// real-time setup), written as is.
     Line(Vec<u8>),
 }
 

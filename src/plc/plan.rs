@@ -197,8 +197,15 @@ impl Plan {
     /// that are non-finite or do not fit their integer type are refused: a PLC never sees
     /// NaN from the daemon.
     pub fn encode_outputs(&self, outputs: &PlcOutputs) -> Result<Vec<WriteBlock>, EncodeError> {
-        let mut blocks: Vec<WriteBlock> = self
-            .writes
+        let mut blocks = self.new_write_blocks();
+        self.encode_outputs_to(outputs, &mut blocks)?;
+        Ok(blocks)
+    }
+
+    /// CLIENT: one zeroed [`WriteBlock`] per span of [`Plan::writes`], for
+    /// [`Plan::encode_outputs_to`] to fill every cycle (allocated once, by the session).
+    pub fn new_write_blocks(&self) -> Vec<WriteBlock> {
+        self.writes
             .iter()
             .map(|w| WriteBlock {
                 unit_id: w.unit_id,
@@ -210,7 +217,38 @@ impl Plan {
                     Block::Words(vec![0; usize::from(w.count)])
                 },
             })
-            .collect();
+            .collect()
+    }
+
+    /// CLIENT: one empty [`Block`] per read of [`Plan::reads`] with room for its whole
+    /// response, for the session to fill every cycle without allocating.
+    pub fn new_read_blocks(&self) -> Vec<Block> {
+        self.reads
+            .iter()
+            .map(|r| {
+                if r.kind.is_bit() {
+                    Block::Bits(Vec::with_capacity(usize::from(r.count)))
+                } else {
+                    Block::Words(Vec::with_capacity(usize::from(r.count)))
+                }
+            })
+            .collect()
+    }
+
+    /// CLIENT: [`Plan::encode_outputs`] into blocks made by [`Plan::new_write_blocks`]
+    /// (the same checks, no allocation). A block that is not the plan's is an error, never
+    /// a partial write: the blocks are only sent after this returned `Ok`.
+    pub fn encode_outputs_to(
+        &self,
+        outputs: &PlcOutputs,
+        blocks: &mut [WriteBlock],
+    ) -> Result<(), EncodeError> {
+        for block in blocks.iter_mut() {
+            match &mut block.data {
+                Block::Words(w) => w.fill(0),
+                Block::Bits(b) => b.fill(false),
+            }
+        }
         for slot in &self.write_slots {
             let p = &slot.placed;
             let raw = match outputs.get(p.signal) {
@@ -227,7 +265,7 @@ impl Plan {
                 return Err(not_in_image_enc(p));
             }
         }
-        Ok(blocks)
+        Ok(())
     }
 
     /// The outputs written straight into `image` (an in-process PLC: the deterministic

@@ -1,13 +1,17 @@
 //! The Modbus TCP client session: one connection to the PLC, owned by the control cycle.
 //!
 //! Behaviour (the daemon relies on it):
-//! - The TCP stream is built here (TCP_NODELAY, keepalive, connect timeout) and attached to
-//!   tokio-modbus; every request runs under `request_timeout`.
-//! - A timeout, a transport error or a protocol error (mismatched transaction id or function
-//!   code, unexpected response) DROPS the connection: a late answer could otherwise be taken
-//!   for the next request's. The next call reconnects once the backoff delay has passed
-//!   (capped exponential, jittered); until then calls fail fast with `NotConnected` so the
-//!   cycle never blocks on a dead PLC longer than one connect timeout.
+//! - The TCP stream is built here (TCP_NODELAY, keepalive, connect timeout); every request
+//!   runs under `request_timeout`. The frames are this crate's own ([`super::frame`]):
+//!   encoded into and received in two buffers of the session, and read into response
+//!   blocks made once from the plan, so a cycle's reads and writes do not allocate.
+//! - A timeout, a transport error or a protocol error (mismatched transaction id, unit id or
+//!   function code, a length or byte count that does not fit the request, a write not
+//!   echoed as sent) DROPS the connection: a late answer could otherwise be taken for the
+//!   next request's, and a frame that does not fit cannot be trusted to end where it says.
+//!   The next call reconnects once the backoff delay has passed (capped exponential,
+//!   jittered); until then calls fail fast with `NotConnected` so the cycle never blocks on
+//!   a dead PLC longer than one connect timeout.
 //! - A Modbus exception is counted and returned but keeps the connection: the PLC is alive
 //!   and answering; the map is wrong or the PLC is refusing for its own reasons.
 //! - A call whose future is dropped mid-request (cancelled by the caller) leaves an answer
@@ -20,22 +24,21 @@
 //!   [`SessionSettings::stable_after`] without an error: a PLC that answers once and then
 //!   resets is retried ever more slowly (up to `backoff_max`), not every `backoff_min`.
 
-use std::borrow::Cow;
 use std::io;
 use std::net::SocketAddr;
 use std::time::Duration;
 
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpSocket, TcpStream};
 use tokio::time::{timeout, Instant};
-use tokio_modbus::client::{Client, Context};
-use tokio_modbus::prelude::{Request, Response, Slave, SlaveContext};
 
 use super::backoff::Backoff;
 use super::contract::{PlcInputs, PlcOutputs};
 use super::error::{ErrorKind, MapError, Operation, PlcError};
+use super::frame::{self, Buffer, FrameError, Header, Reply, Request};
 use super::log_limit::LogLimit;
 use super::map::RegisterMap;
-use super::modbus::{Block, RegisterKind};
+use super::modbus::{Block, RegisterKind, WriteBlock};
 use super::plan::Plan;
 
 /// At most one line per kind (drop, reconnect, failed connect) per window on a flapping link.
@@ -143,11 +146,66 @@ pub struct SessionCounters {
     pub last_exception: Option<u8>,
 }
 
+/// An open connection.
+struct Connection {
+    stream: TcpStream,
+    /// The next request's transaction id (wraps).
+    next_tid: u16,
+}
+
+impl Connection {
+    fn header(&mut self, unit_id: u8) -> Header {
+        let transaction_id = self.next_tid;
+        self.next_tid = self.next_tid.wrapping_add(1);
+        Header {
+            transaction_id,
+            unit_id,
+        }
+    }
+}
+
+/// The two frame buffers, made with the session and reused for every request.
+struct Frames {
+    tx: Buffer,
+    rx: Buffer,
+}
+
+/// How one request/response exchange failed, before it is named for an operation.
+enum Failed {
+    Timeout,
+    Io(io::Error),
+    Frame(FrameError),
+    /// A reply that does not fit the block of its request.
+    Shape,
+}
+
+impl Failed {
+    fn into_error(self, op: Operation, after: Duration) -> PlcError {
+        match self {
+            Failed::Timeout => PlcError::Timeout { op, after },
+            Failed::Io(source) => PlcError::Transport { op, source },
+            Failed::Frame(e) => PlcError::Protocol {
+                op,
+                message: e.to_string(),
+            },
+            Failed::Shape => PlcError::Protocol {
+                op,
+                message: "response does not fit the request".to_owned(),
+            },
+        }
+    }
+}
+
 /// One Modbus TCP connection to the PLC with the read and write plan of its register map.
 pub struct Session {
     settings: SessionSettings,
     plan: Plan,
-    ctx: Option<Context>,
+    conn: Option<Connection>,
+    frames: Box<Frames>,
+    /// One per read of the plan, with room for its response (filled every cycle).
+    read_blocks: Vec<Block>,
+    /// One per write of the plan (filled every cycle).
+    write_blocks: Vec<WriteBlock>,
     backoff: Backoff,
     /// When the next connect attempt may be made; `None`: now.
     next_attempt: Option<Instant>,
@@ -170,7 +228,7 @@ impl std::fmt::Debug for Session {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Session")
             .field("address", &self.settings.address)
-            .field("connected", &self.ctx.is_some())
+            .field("connected", &self.conn.is_some())
             .field("counters", &self.counters)
             .finish_non_exhaustive()
     }
@@ -187,8 +245,14 @@ impl Session {
         let backoff = Backoff::new(settings.backoff_min, settings.backoff_max);
         Self {
             settings,
+            conn: None,
+            frames: Box::new(Frames {
+                tx: frame::EMPTY,
+                rx: frame::EMPTY,
+            }),
+            read_blocks: plan.new_read_blocks(),
+            write_blocks: plan.new_write_blocks(),
             plan,
-            ctx: None,
             backoff,
             next_attempt: None,
             counters: SessionCounters::default(),
@@ -219,7 +283,7 @@ impl Session {
 
     /// Whether a connection is open (it may still turn out dead on the next request).
     pub fn is_connected(&self) -> bool {
-        self.ctx.is_some()
+        self.conn.is_some()
     }
 
     /// Open the connection now if it is not open, unless the backoff delay has not passed
@@ -227,13 +291,13 @@ impl Session {
     pub async fn connect(&mut self) -> Result<(), PlcError> {
         if self.in_flight {
             self.in_flight = false;
-            if self.ctx.take().is_some() {
+            if self.conn.take().is_some() {
                 // Not the PLC's fault: reconnect at once, no backoff.
                 self.counters.disconnects += 1;
                 tracing::warn!(address = %self.settings.address, "previous PLC request was cancelled mid-flight; replacing the connection");
             }
         }
-        if self.ctx.is_some() {
+        if self.conn.is_some() {
             return Ok(());
         }
         let now = Instant::now();
@@ -249,21 +313,21 @@ impl Session {
         }
         let opened = match open(&self.settings).await {
             Ok((stream, peer)) => {
-                let mut ctx = tokio_modbus::client::tcp::attach_slave(
+                let mut conn = Connection {
                     stream,
-                    Slave(self.plan.placed().first().map_or(1, |p| p.unit_id)),
-                );
-                match self.check_identity(&mut ctx).await {
-                    Ok(()) => Ok((ctx, peer)),
+                    next_tid: 0,
+                };
+                match self.check_identity(&mut conn).await {
+                    Ok(()) => Ok((conn, peer)),
                     Err(e) => Err(e),
                 }
             }
             Err(e) => Err(e),
         };
         match opened {
-            Ok((ctx, peer)) => {
+            Ok((conn, peer)) => {
                 self.wrong_plc = None;
-                self.ctx = Some(ctx);
+                self.conn = Some(conn);
                 self.next_attempt = None;
                 self.connected_at = Some(now);
                 self.counters.connects += 1;
@@ -297,27 +361,37 @@ impl Session {
     }
 
     /// The identity check (if configured) on a fresh connection.
-    async fn check_identity(&mut self, ctx: &mut Context) -> Result<(), PlcError> {
+    async fn check_identity(&mut self, conn: &mut Connection) -> Result<(), PlcError> {
         let Some((unit, address, expected)) = self.settings.identity else {
             return Ok(());
         };
-        ctx.set_slave(Slave(unit));
         self.counters.requests += 1;
-        let got = match timeout(
+        let request = Request::Read {
+            kind: RegisterKind::Holding,
+            start: address,
+            count: 1,
+        };
+        let mut in_flight = false;
+        let got = match transact(
+            conn,
+            &mut self.frames,
+            unit,
+            &request,
             self.settings.request_timeout,
-            ctx.call(Request::ReadHoldingRegisters(address, 1)),
+            &mut in_flight,
         )
         .await
         {
-            Ok(Ok(Ok(Response::ReadHoldingRegisters(w)))) if w.len() == 1 => {
-                if w[0] == expected {
-                    return Ok(());
-                }
-                w[0].to_string()
+            Ok(Reply::Words(w)) => match w.iter().next() {
+                Some(v) if v == expected => return Ok(()),
+                Some(v) => v.to_string(),
+                None => "nothing (no valid answer)".to_owned(),
+            },
+            Ok(Reply::Exception(code)) => format!("nothing (exception {code:#04x})"),
+            Ok(_) | Err(Failed::Io(_) | Failed::Frame(_) | Failed::Shape) => {
+                "nothing (no valid answer)".to_owned()
             }
-            Ok(Ok(Err(code))) => format!("nothing (exception {:#04x})", u8::from(code)),
-            Ok(_) => "nothing (no valid answer)".to_owned(),
-            Err(_) => "nothing (timed out)".to_owned(),
+            Err(Failed::Timeout) => "nothing (timed out)".to_owned(),
         };
         self.wrong_plc = Some(got.clone());
         Err(PlcError::WrongPlc {
@@ -334,15 +408,15 @@ impl Session {
 
     /// Close the connection cleanly (for shutdown). The next call reconnects.
     pub async fn disconnect(&mut self) {
-        if let Some(mut ctx) = self.ctx.take() {
-            let _ = timeout(self.settings.request_timeout, ctx.disconnect()).await;
+        if let Some(mut conn) = self.conn.take() {
+            let _ = timeout(self.settings.request_timeout, conn.stream.shutdown()).await;
         }
     }
 
-    /// Read and decode one cycle's inputs: one request per block of the read plan.
+    /// Read and decode one cycle's inputs: one request per block of the read plan, each
+    /// response checked against its request and copied into the block made for it.
     pub async fn read_inputs(&mut self) -> Result<PlcInputs, PlcError> {
         self.connect().await?;
-        let mut blocks = Vec::with_capacity(self.plan.reads().len());
         for i in 0..self.plan.reads().len() {
             let Some(&req) = self.plan.reads().get(i) else {
                 break;
@@ -353,27 +427,36 @@ impl Session {
                 start: req.start,
                 count: req.count,
             };
-            let request = match req.kind {
-                RegisterKind::Holding => Request::ReadHoldingRegisters(req.start, req.count),
-                RegisterKind::Input => Request::ReadInputRegisters(req.start, req.count),
-                RegisterKind::Coil => Request::ReadCoils(req.start, req.count),
-                RegisterKind::DiscreteInput => Request::ReadDiscreteInputs(req.start, req.count),
+            let request = Request::Read {
+                kind: req.kind,
+                start: req.start,
+                count: req.count,
             };
-            let block = match self.call(op, req.unit_id, request).await? {
-                Response::ReadHoldingRegisters(w) | Response::ReadInputRegisters(w) => {
-                    Block::Words(w)
-                }
-                Response::ReadCoils(b) | Response::ReadDiscreteInputs(b) => Block::Bits(b),
-                other => {
-                    return Err(self.fail(PlcError::Protocol {
-                        op,
-                        message: format!("unexpected response {other:?}"),
-                    }))
-                }
+            let Some(conn) = self.conn.as_mut() else {
+                return Err(self.not_connected());
             };
-            blocks.push(block);
+            self.counters.requests += 1;
+            let after = self.settings.request_timeout;
+            let outcome = transact(
+                conn,
+                &mut self.frames,
+                req.unit_id,
+                &request,
+                after,
+                &mut self.in_flight,
+            )
+            .await;
+            let failed = match outcome {
+                Ok(Reply::Exception(code)) => PlcError::Exception { op, code },
+                Ok(reply) => match store(reply, self.read_blocks.get_mut(i)) {
+                    Ok(()) => continue,
+                    Err(e) => e.into_error(op, after),
+                },
+                Err(e) => e.into_error(op, after),
+            };
+            return Err(self.fail(failed));
         }
-        match self.plan.decode_inputs(&blocks) {
+        match self.plan.decode_inputs(&self.read_blocks) {
             Ok(inputs) => {
                 self.served();
                 Ok(inputs)
@@ -386,42 +469,59 @@ impl Session {
     /// heartbeat's block last. Stops at the first failure (so the heartbeat is not
     /// refreshed next to a command that did not arrive).
     pub async fn write_outputs(&mut self, outputs: &PlcOutputs) -> Result<(), PlcError> {
-        let blocks = match self.plan.encode_outputs(outputs) {
-            Ok(b) => b,
-            Err(e) => return Err(self.fail(PlcError::Encode(e))),
-        };
+        if let Err(e) = self.plan.encode_outputs_to(outputs, &mut self.write_blocks) {
+            return Err(self.fail(PlcError::Encode(e)));
+        }
         self.connect().await?;
-        for block in blocks {
-            let (request, count) = match block.data {
-                Block::Words(w) => {
-                    let n = w.len();
-                    (
-                        Request::WriteMultipleRegisters(block.start, Cow::Owned(w)),
-                        n,
-                    )
-                }
-                Block::Bits(b) => {
-                    let n = b.len();
-                    (Request::WriteMultipleCoils(block.start, Cow::Owned(b)), n)
-                }
+        for i in 0..self.write_blocks.len() {
+            let Some(block) = self.write_blocks.get(i) else {
+                break;
             };
-            let count = u16::try_from(count).unwrap_or(u16::MAX);
+            let (request, count) = match &block.data {
+                Block::Words(words) => (
+                    Request::WriteMultipleRegisters {
+                        start: block.start,
+                        words,
+                    },
+                    words.len(),
+                ),
+                Block::Bits(bits) => (
+                    Request::WriteMultipleCoils {
+                        start: block.start,
+                        bits,
+                    },
+                    bits.len(),
+                ),
+            };
             let op = Operation::Write {
                 kind: block.kind,
                 unit_id: block.unit_id,
                 start: block.start,
-                count,
+                count: u16::try_from(count).unwrap_or(u16::MAX),
             };
-            match self.call(op, block.unit_id, request).await? {
-                Response::WriteMultipleRegisters(a, n) | Response::WriteMultipleCoils(a, n)
-                    if a == block.start && n == count => {}
-                other => {
-                    return Err(self.fail(PlcError::Protocol {
-                        op,
-                        message: format!("write not acknowledged as sent: {other:?}"),
-                    }))
-                }
-            }
+            let Some(conn) = self.conn.as_mut() else {
+                return Err(self.not_connected());
+            };
+            self.counters.requests += 1;
+            let outcome = transact(
+                conn,
+                &mut self.frames,
+                block.unit_id,
+                &request,
+                self.settings.request_timeout,
+                &mut self.in_flight,
+            )
+            .await;
+            let failed = match outcome {
+                Ok(Reply::Written) => continue,
+                Ok(Reply::Exception(code)) => PlcError::Exception { op, code },
+                Ok(Reply::Words(_) | Reply::Bits(_)) => PlcError::Protocol {
+                    op,
+                    message: "a write answered with data".to_owned(),
+                },
+                Err(e) => e.into_error(op, self.settings.request_timeout),
+            };
+            return Err(self.fail(failed));
         }
         self.served();
         Ok(())
@@ -441,43 +541,13 @@ impl Session {
         }
     }
 
-    /// One request under the timeout; errors are counted and, if they call for it, drop
-    /// the connection.
-    async fn call(
-        &mut self,
-        op: Operation,
-        unit_id: u8,
-        request: Request<'_>,
-    ) -> Result<Response, PlcError> {
-        let Some(ctx) = self.ctx.as_mut() else {
-            self.counters.errors.bump(ErrorKind::NotConnected);
-            return Err(PlcError::NotConnected {
-                retry_in: Duration::ZERO,
-                last_error: self.last_error.clone(),
-            });
-        };
-        ctx.set_slave(Slave(unit_id));
-        self.counters.requests += 1;
-        let after = self.settings.request_timeout;
-        self.in_flight = true;
-        let outcome = timeout(after, ctx.call(request)).await;
-        self.in_flight = false;
-        let result = match outcome {
-            Err(_) => Err(PlcError::Timeout { op, after }),
-            Ok(Err(tokio_modbus::Error::Transport(source))) => {
-                Err(PlcError::Transport { op, source })
-            }
-            Ok(Err(tokio_modbus::Error::Protocol(p))) => Err(PlcError::Protocol {
-                op,
-                message: p.to_string(),
-            }),
-            Ok(Ok(Err(code))) => Err(PlcError::Exception {
-                op,
-                code: u8::from(code),
-            }),
-            Ok(Ok(Ok(response))) => Ok(response),
-        };
-        result.map_err(|e| self.fail(e))
+    /// The error for a call that found no connection.
+    fn not_connected(&mut self) -> PlcError {
+        self.counters.errors.bump(ErrorKind::NotConnected);
+        PlcError::NotConnected {
+            retry_in: Duration::ZERO,
+            last_error: self.last_error.clone(),
+        }
     }
 
     /// Count an error; drop the connection for timeouts, transport and protocol errors.
@@ -487,7 +557,7 @@ impl Session {
         if let PlcError::Exception { code, .. } = &e {
             self.counters.last_exception = Some(*code);
         }
-        if kind.drops_connection() && self.ctx.take().is_some() {
+        if kind.drops_connection() && self.conn.take().is_some() {
             self.counters.disconnects += 1;
             self.connected_at = None;
             let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
@@ -506,6 +576,90 @@ impl Session {
         }
         self.last_error = e.to_string();
         e
+    }
+}
+
+/// Copies a read's reply into its block (whose capacity holds the whole response, so no
+/// allocation): registers into a word block, bits into a bit block.
+fn store(reply: Reply<'_>, block: Option<&mut Block>) -> Result<(), Failed> {
+    match (reply, block) {
+        (Reply::Words(w), Some(Block::Words(dst))) => {
+            dst.clear();
+            dst.extend(w.iter());
+            Ok(())
+        }
+        (Reply::Bits(b), Some(Block::Bits(dst))) => {
+            dst.clear();
+            dst.extend(b.iter());
+            Ok(())
+        }
+        // decode_response answers a read only with its own shape, and the plan made the
+        // blocks: not reached, but not a panic either.
+        _ => Err(Failed::Shape),
+    }
+}
+
+/// One request and its response on `conn`, under `after`: frame the request into `tx`,
+/// send it, receive into `rx` until the MBAP header and the PDU it announces (at most 253
+/// bytes) are in, and check the frame against the request. `in_flight` is set while the
+/// request is on the wire, and stays set if this future is dropped before the answer is in
+/// (the caller's cancel).
+async fn transact<'f>(
+    conn: &mut Connection,
+    frames: &'f mut Frames,
+    unit_id: u8,
+    request: &Request<'_>,
+    after: Duration,
+    in_flight: &mut bool,
+) -> Result<Reply<'f>, Failed> {
+    let header = conn.header(unit_id);
+    let Frames { tx, rx } = frames;
+    let (len, expected) = frame::encode_request(header, request, tx).map_err(Failed::Frame)?;
+    let out = tx.get(..len).unwrap_or(&[]);
+    let stream = &mut conn.stream;
+    *in_flight = true;
+    let exchange = async {
+        stream.write_all(out).await.map_err(Failed::Io)?;
+        receive(stream, rx).await
+    };
+    let received = match timeout(after, exchange).await {
+        Ok(r) => r,
+        Err(_) => Err(Failed::Timeout),
+    };
+    *in_flight = false;
+    let received = received?;
+    let rx: &'f Buffer = rx;
+    frame::decode_response(rx.get(..received).unwrap_or(&[]), &expected).map_err(Failed::Frame)
+}
+
+/// Receives one frame into `rx` and returns its length. Reads what the socket has (usually
+/// the whole answer in one call) until the header and the PDU it announces are in. With one
+/// request in flight the server owes exactly one frame: bytes beyond it answer nothing and
+/// are a protocol error (the connection is dropped, so they are never taken for the next
+/// answer).
+async fn receive(stream: &mut TcpStream, rx: &mut Buffer) -> Result<usize, Failed> {
+    let mut filled = 0;
+    let mut want = frame::HEADER_LEN;
+    loop {
+        let free = rx.get_mut(filled..).unwrap_or(&mut []);
+        let n = stream.read(free).await.map_err(Failed::Io)?;
+        if n == 0 {
+            return Err(Failed::Io(io::ErrorKind::UnexpectedEof.into()));
+        }
+        filled += n;
+        if want == frame::HEADER_LEN && filled >= frame::HEADER_LEN {
+            let head = rx.get(..frame::HEADER_LEN).unwrap_or(&[]);
+            want = frame::HEADER_LEN + frame::pdu_len(head).map_err(Failed::Frame)?;
+        }
+        if filled >= want && want > frame::HEADER_LEN {
+            if filled > want {
+                return Err(Failed::Frame(FrameError::Trailing {
+                    frame: want,
+                    received: filled,
+                }));
+            }
+            return Ok(want);
+        }
     }
 }
 
