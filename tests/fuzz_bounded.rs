@@ -1,7 +1,8 @@
 //! Bounded fuzzing in the normal suite (proptest; cargo-fuzz needs a nightly toolchain, which
 //! this project's CI does not install): the register decode plus input validation, the
-//! settings loader, and the simulator's request handling, each on random input, must never
-//! panic, and what they accept must be safe to act on. 512 cases each (`PROPTEST_CASES`
+//! settings loader, the simulator's request handling and the client's Modbus TCP frame
+//! decoder, each on random input, must never panic, and what they accept must be safe to
+//! act on. 512 cases each (`PROPTEST_CASES`
 //! raises it: `PROPTEST_CASES=20000 cargo test --test fuzz_bounded`).
 
 use std::borrow::Cow;
@@ -9,7 +10,8 @@ use std::collections::HashMap;
 use std::io::Write;
 
 use antisway::daemon::core::CycleCore;
-use antisway::plc::{Block, Plan, RegisterImage, RegisterMap};
+use antisway::plc::frame::{self, Header, Reply};
+use antisway::plc::{Block, Plan, RegisterImage, RegisterKind, RegisterMap};
 use antisway::settings::{load_from, Settings};
 use antisway::sim::plc::requests::answer;
 use antisway::sim::plc::sim_registers::Layout;
@@ -103,5 +105,92 @@ proptest! {
             _ => Request::ReadWriteMultipleRegisters(address, quantity, address.wrapping_add(7), Cow::Owned(words.clone())),
         };
         let _ = answer(&mut image, &layout, &SlaveRequest { slave: unit, request });
+    }
+
+    /// Any bytes received as the answer to any request the client sends never panic the
+    /// frame decoder: the header check and the decoder agree on the length, and an accepted
+    /// read carries exactly the requested quantity.
+    #[test]
+    fn any_response_bytes_never_panic_the_frame_decoder(
+        bytes in prop::collection::vec(any::<u8>(), 0..300),
+        function in 0u8..8,
+        start in any::<u16>(),
+        count in 0u16..2100,
+        tid in any::<u16>(),
+        unit in any::<u8>(),
+        words in prop::collection::vec(any::<u16>(), 0..130),
+    ) {
+        let bits: Vec<bool> = words.iter().map(|w| w & 1 == 1).collect();
+        let kinds = [RegisterKind::Holding, RegisterKind::Input, RegisterKind::Coil, RegisterKind::DiscreteInput];
+        let request = match function {
+            0..=3 => frame::Request::Read { kind: kinds[usize::from(function)], start, count },
+            4 => frame::Request::WriteSingleRegister { address: start, value: count },
+            5 => frame::Request::WriteSingleCoil { address: start, value: count & 1 == 1 },
+            6 => frame::Request::WriteMultipleRegisters { start, words: &words },
+            _ => frame::Request::WriteMultipleCoils { start, bits: &bits },
+        };
+        let header = Header { transaction_id: tid, unit_id: unit };
+        let mut buf = frame::EMPTY;
+        let Ok((_, expected)) = frame::encode_request(header, &request, &mut buf) else {
+            return Ok(()); // a quantity the protocol does not allow: never sent
+        };
+        // Three frames: the random bytes; a random PDU behind a header that matches the
+        // request (so the decoder gets past the header checks); and the well-formed answer
+        // (the requested byte count with random data, or the echo) with one random byte
+        // changed, or none.
+        let mbap = |pdu: &[u8]| {
+            let mut v = tid.to_be_bytes().to_vec();
+            v.extend_from_slice(&[0, 0]);
+            v.extend_from_slice(&((pdu.len() + 1) as u16).to_be_bytes());
+            v.push(unit);
+            v.extend_from_slice(pdu);
+            v
+        };
+        let random_pdu = mbap(&bytes[..bytes.len().min(253)]);
+        let fc = request.function_code();
+        let mut pdu = vec![fc];
+        match request {
+            frame::Request::Read { kind, count, .. } => {
+                let n = if kind.is_bit() { usize::from(count).div_ceil(8) } else { usize::from(count) * 2 };
+                pdu.push(n as u8);
+                pdu.extend((0..n).map(|i| bytes.get(i).copied().unwrap_or(i as u8)));
+            }
+            _ => pdu.extend_from_slice(&buf[8..12]), // the request's address and value/quantity
+        }
+        let mut answer = mbap(&pdu);
+        let good = answer.clone();
+        if let (Some(&at), Some(&x)) = (bytes.first(), bytes.get(1)) {
+            let at = usize::from(at) % (answer.len() + 1);
+            if let Some(b) = answer.get_mut(at) {
+                *b ^= x;
+            }
+        }
+        prop_assert!(frame::decode_response(&good, &expected).is_ok());
+        for adu in [&bytes[..], &random_pdu[..], &answer[..]] {
+            let announced = frame::pdu_len(adu);
+            match frame::decode_response(adu, &expected) {
+                Ok(reply) => {
+                    prop_assert_eq!(announced.ok(), Some(adu.len() - frame::HEADER_LEN));
+                    match (reply, request) {
+                        (Reply::Words(w), frame::Request::Read { count, kind, .. }) => {
+                            prop_assert!(!kind.is_bit());
+                            prop_assert_eq!(w.len(), usize::from(count));
+                            prop_assert_eq!(w.iter().count(), usize::from(count));
+                        }
+                        (Reply::Bits(b), frame::Request::Read { count, kind, .. }) => {
+                            prop_assert!(kind.is_bit());
+                            prop_assert_eq!(b.iter().count(), usize::from(count));
+                        }
+                        (Reply::Written, r) => {
+                            let is_read = matches!(r, frame::Request::Read { .. });
+                            prop_assert!(!is_read);
+                        }
+                        (Reply::Exception(_), _) => prop_assert_eq!(adu.len(), frame::HEADER_LEN + 2),
+                        (other, r) => prop_assert!(false, "{:?} for {:?}", other, r),
+                    }
+                }
+                Err(e) => prop_assert!(!e.to_string().is_empty()),
+            }
+        }
     }
 }

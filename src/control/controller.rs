@@ -6,7 +6,7 @@
 
 use thiserror::Error;
 
-use crate::model::{CraneParams, ModelError};
+use crate::model::{rotation_omega_sq, CraneParams, ModelError};
 
 use super::delay_line::DelayLine;
 use super::estimator::{ObserverGains, SwayObserver};
@@ -245,6 +245,16 @@ impl Controller {
                 .apply(desired, inputs.trolley_velocity, dt, true)
         } else {
             self.bypass(inputs, dt)
+        }
+    }
+
+    /// The payload-rotation frequency [rad/s] at rope length `lo` with the model mass, where
+    /// the observer's innovation notch sits; NaN with the notch off (not computed then).
+    fn rotation_omega(&self, lo: f64) -> f64 {
+        if self.settings.observer.rotation_notch_q > 0.0 {
+            rotation_omega_sq(&self.params, lo, self.model_mass).sqrt()
+        } else {
+            f64::NAN
         }
     }
 
@@ -559,6 +569,7 @@ impl Controller {
             dt,
             mode,
             measurement,
+            rotation_omega: self.rotation_omega(lo),
             engaged,
             restart: decision.restart,
         });

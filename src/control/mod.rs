@@ -18,6 +18,7 @@ pub mod mass_filter;
 pub mod modal;
 pub mod modal_observer;
 pub mod modes;
+pub mod notch;
 pub mod phase_shaper;
 pub mod planner;
 pub mod settings;

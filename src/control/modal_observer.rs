@@ -16,9 +16,22 @@
 //! (error dynamics s^2 + L1 s + w^2 + L2 = s^2 + 2 zeta_o w_o s + w_o^2; defaults w_o = 3 w,
 //! zeta_o = 0.7). Sensorless it is an open-loop simulation of the sway the trolley motion
 //! caused: exact for a payload that started at rest, blind to wind.
+//!
+//! With a rotation notch (`controller.observer.rotation_notch_q` > 0) the innovation y - phi
+//! passes [`Notch`] at the payload-rotation frequency first: the sensor sees that mode, the
+//! single-mode model does not (see [`super::notch`]).
 
 use super::estimator::ObserverGains;
 use super::modal::{ModeParams, Oscillator};
+use super::notch::Notch;
+
+/// Where the observer's innovation notch sits: the payload-rotation frequency [rad/s] and
+/// the notch's quality.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationNotch {
+    pub omega: f64,
+    pub q: f64,
+}
 
 /// Observer state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -27,6 +40,7 @@ pub struct ModalObserver {
     mode: Option<ModeParams>,
     velocity: f64,
     acceleration: f64,
+    notch: Notch,
 }
 
 impl ModalObserver {
@@ -39,6 +53,7 @@ impl ModalObserver {
         self.mode = Some(mode);
         self.velocity = v;
         self.acceleration = 0.0;
+        self.notch.reset();
     }
 
     /// Whether [`ModalObserver::start`] ran since the last reset.
@@ -62,7 +77,7 @@ impl ModalObserver {
     }
 
     /// Advances by `dt` [s] to the measured trolley velocity `v` with this cycle's mode and an
-    /// optional sensor reading [rad].
+    /// optional sensor reading [rad]; `notch` filters the reading's innovation.
     pub fn update(
         &mut self,
         v: f64,
@@ -70,6 +85,7 @@ impl ModalObserver {
         dt: f64,
         measurement: Option<f64>,
         gains: ObserverGains,
+        notch: Option<RotationNotch>,
     ) {
         if let Some(old) = self.mode {
             if old != mode {
@@ -90,9 +106,18 @@ impl ModalObserver {
             let l1 = (2.0 * gains.damping * wo * dt).min(0.5);
             let l2 = ((wo * wo - w * w) * dt).max(0.0);
             let e = y - self.sway.phi;
+            let e = match notch {
+                Some(n) => self.notch.filter(e, n.omega, n.q, dt),
+                None => e,
+            };
             self.sway.phi += l1 * e;
             self.sway.rate += l2 * e;
         }
+        if notch.is_none() {
+            self.notch.reset();
+        }
+        // A cycle without a reading (a coast, a dropped sample) keeps the notch's history:
+        // restarting it would put a step into the next innovations.
         if !(self.sway.phi.is_finite() && self.sway.rate.is_finite()) {
             self.sway = Oscillator::REST;
         }
@@ -123,7 +148,7 @@ mod tests {
             let a = if k < 600 { 0.5 } else { 0.0 };
             truth.step(&MODE, a, 0.01);
             v += a * 0.01;
-            obs.update(v, MODE, 0.01, None, gains);
+            obs.update(v, MODE, 0.01, None, gains, None);
         }
         assert!((obs.sway().phi - truth.phi).abs() < 1e-9);
     }
@@ -142,7 +167,7 @@ mod tests {
         };
         for _ in 0..1500 {
             truth.step(&MODE, 0.0, 0.01);
-            obs.update(0.0, MODE, 0.01, Some(truth.phi), gains);
+            obs.update(0.0, MODE, 0.01, Some(truth.phi), gains, None);
         }
         assert!(
             (obs.sway().phi - truth.phi).abs() < 1e-4,
@@ -150,5 +175,57 @@ mod tests {
             obs.sway()
         );
         assert!((obs.sway().rate - truth.rate).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_rotation_notch_keeps_the_second_mode_out_of_the_observed_rate() {
+        // A reading = the sway + 3 mrad of the rotation mode at 8.03 rad/s (50 t): the rate
+        // the feedback acts on carries the second mode without the notch, hardly with it,
+        // and the sway itself is tracked either way.
+        let gains = ObserverGains {
+            bandwidth_ratio: 2.0,
+            damping: 0.7,
+        };
+        let notch = RotationNotch {
+            omega: 8.03,
+            q: 1.0,
+        };
+        let run = |notch: Option<RotationNotch>| {
+            let mut obs = ModalObserver::default();
+            obs.start(0.0, 0.0, MODE);
+            let mut truth = Oscillator {
+                phi: 0.05,
+                rate: 0.0,
+            };
+            let (mut worst_rate, mut worst_phi) = (0.0_f64, 0.0_f64);
+            for k in 0..6000 {
+                truth.step(&MODE, 0.0, 0.01);
+                let y = truth.phi + 0.003 * (8.03 * k as f64 * 0.01).sin();
+                obs.update(0.0, MODE, 0.01, Some(y), gains, notch);
+                if k >= 3000 {
+                    worst_rate = worst_rate.max((obs.sway().rate - truth.rate).abs());
+                    worst_phi = worst_phi.max((obs.sway().phi - truth.phi).abs());
+                }
+            }
+            (worst_rate, worst_phi)
+        };
+        let (rate_plain, phi_plain) = run(None);
+        let (rate_notched, phi_notched) = run(Some(notch));
+        // A notch 10 % off the mode (the model mass wrong).
+        let (rate_off, phi_off) = run(Some(RotationNotch {
+            omega: 0.9 * 8.03,
+            q: 1.0,
+        }));
+        eprintln!(
+            "rate error {rate_plain:.2e} -> {rate_notched:.2e} ({rate_off:.2e} 10 % off), \
+             angle error {phi_plain:.2e} -> {phi_notched:.2e} ({phi_off:.2e})"
+        );
+        // Without it about a fifth of the 3 mrad comes through into the observed angle.
+        assert!(
+            phi_plain > 4e-4 && rate_plain > 3e-4,
+            "{phi_plain} {rate_plain}"
+        );
+        assert!(phi_notched < 1e-6 && rate_notched < 1e-6);
+        assert!(phi_off < 0.3 * phi_plain && rate_off < 0.3 * rate_plain);
     }
 }

@@ -294,9 +294,12 @@ pub struct ObserverSettings {
     pub max_sensor_angle: f64,
     /// The same ratio for the two-degree-of-freedom structure's observer. Lower than the
     /// classic one: the LQR acts on the observed sway rate, and at 3 w the sensor's view of
-    /// the 1.3 Hz stretch mode came through and made the command chatter after raising a
-    /// load 35 -> 15 m (docs/tuning.md).
+    /// the 1.3 Hz payload-rotation mode came through (docs/tuning.md).
     pub two_dof_bandwidth_ratio: f64,
+    /// Quality Q of the notch at the payload-rotation frequency on the two-degree-of-freedom
+    /// observer's innovation (width = frequency / Q); 0 switches it off. The sensor sees the
+    /// rotation mode (about 1.3 Hz at 50 t) that the single-mode model lacks.
+    pub rotation_notch_q: f64,
 }
 
 impl Default for ObserverSettings {
@@ -306,6 +309,7 @@ impl Default for ObserverSettings {
             damping: 0.7,
             max_sensor_angle: 0.35,
             two_dof_bandwidth_ratio: 2.0,
+            rotation_notch_q: 1.0,
         }
     }
 }
@@ -398,7 +402,7 @@ impl Default for ControllerSettings {
             // residue within the 5 s window.
             lqr: LqrWeights {
                 q_position: 0.3,
-                q_position_positioning: 3.0,
+                q_position_positioning: 40.0,
                 q_sway: 20.0,
                 ..LqrWeights::default()
             },
@@ -542,6 +546,14 @@ impl ControllerSettings {
             "controller.observer.two_dof_bandwidth_ratio",
             self.observer.two_dof_bandwidth_ratio,
         )?;
+        let q = self.observer.rotation_notch_q;
+        if !(q == 0.0 || (q.is_finite() && (0.5..=20.0).contains(&q))) {
+            return Err(err(
+                "controller.observer.rotation_notch_q",
+                "0 (no notch) or from 0.5 to 20 (a wider notch would take the sway with it)",
+                q,
+            ));
+        }
         open(
             "controller.observer.max_sensor_angle",
             "in (0, 1.5) rad",

@@ -28,7 +28,7 @@ use super::estimator::ObserverGains;
 use super::frequency::SwayMode;
 use super::lqr::{GainTable, LqrError};
 use super::modal::{ModeParams, Oscillator};
-use super::modal_observer::ModalObserver;
+use super::modal_observer::{ModalObserver, RotationNotch};
 use super::phase_shaper::{PhaseShaper, SwayForecast};
 use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings};
 use super::settings::{ControllerSettings, FeedbackLaw, LqrWeights, SettingError};
@@ -62,6 +62,9 @@ pub struct LawInputs<'a> {
     pub mode: SwayMode,
     /// The sway sensor reading this cycle, if usable.
     pub measurement: Option<f64>,
+    /// The payload-rotation mode's angular frequency [rad/s] at this operating point (the
+    /// observer's innovation notch sits there; NaN: no notch).
+    pub rotation_omega: f64,
     /// The command reaches the drive (blend > 0): the reference runs; otherwise it follows
     /// the trolley (bumpless entry).
     pub engaged: bool,
@@ -176,6 +179,8 @@ pub struct TwoDof {
     rest_speed: f64,
     max_jerk: f64,
     gains: ObserverGains,
+    /// `controller.observer.rotation_notch_q` (0: no notch).
+    notch_q: f64,
     tracking: Tracking,
     observer: ModalObserver,
     reference: LaggedTrolley,
@@ -262,6 +267,7 @@ impl TwoDof {
                 bandwidth_ratio: s.observer.two_dof_bandwidth_ratio,
                 damping: s.observer.damping,
             },
+            notch_q: s.observer.rotation_notch_q,
             tracking: Tracking::new(s.tracking.bandwidth, s.tracking.damping),
             observer: ModalObserver::default(),
             reference: LaggedTrolley::default(),
@@ -330,8 +336,13 @@ impl TwoDof {
             self.follow_trolley(i, &mode);
             self.started = true;
         } else {
+            let notch =
+                (self.notch_q > 0.0 && i.rotation_omega.is_finite()).then_some(RotationNotch {
+                    omega: i.rotation_omega,
+                    q: self.notch_q,
+                });
             self.observer
-                .update(i.v, mode, dt, i.measurement, self.gains);
+                .update(i.v, mode, dt, i.measurement, self.gains, notch);
         }
         if !i.engaged {
             self.follow_trolley(i, &mode);

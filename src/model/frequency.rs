@@ -102,12 +102,32 @@ pub fn sway_blocks(p: &CraneParams, lo: f64, m: f64) -> [f64; 6] {
 /// [`stretched_elastic_omega_sq`] uses it).
 #[inline]
 pub fn elastic_omega_sq(p: &CraneParams, lo: f64, m: f64) -> f64 {
-    let [m_pp, m_pt, m_tt, k_pp, k_pt, k_tt] = sway_blocks(p, lo, m);
-    let a = m * p.inertia(m) * lo * lo; // = M_pp M_tt - M_pt^2, computed without cancellation
+    let (b, c, root) = sway_quadratic(p, lo, m);
+    2.0 * c / (b + root)
+}
+
+/// B, C and sqrt(B^2 - 4AC) of A lambda^2 - B lambda + C = 0 on the (phi, theta) block at
+/// rope length `l` (crane-model.md); A = m J l^2 = M_pp M_tt - M_pt^2, computed without
+/// cancellation. Both roots come from here: the sway mode (Eq. 47) and the rotation mode.
+#[inline]
+fn sway_quadratic(p: &CraneParams, l: f64, m: f64) -> (f64, f64, f64) {
+    let [m_pp, m_pt, m_tt, k_pp, k_pt, k_tt] = sway_blocks(p, l, m);
+    let a = m * p.inertia(m) * l * l;
     let b = k_pp * m_tt + k_tt * m_pp - 2.0 * k_pt * m_pt;
     let c = k_pp * k_tt - k_pt * k_pt;
-    let disc = (b * b - 4.0 * a * c).max(0.0);
-    2.0 * c / (b + disc.sqrt())
+    (b, c, (b * b - 4.0 * a * c).max(0.0).sqrt())
+}
+
+/// omega^2 of the payload's rotation mode with elastic cables on the statically stretched
+/// ropes: the LARGER root of the same det(K2 - lambda M2) = 0 whose smaller root is Eq. 47,
+/// from lambda_phi lambda_theta = C / A. Not used for the sway; the observer notches it out
+/// of the sensor's innovation (the sensor sees it, the single-mode model does not). Non-finite
+/// for invalid inputs, like the other closed forms.
+#[inline]
+pub fn rotation_omega_sq(p: &CraneParams, lo: f64, m: f64) -> f64 {
+    let l = stretched_length(p, lo, m);
+    let (b, _, root) = sway_quadratic(p, l, m);
+    (b + root) / (2.0 * m * p.inertia(m) * l * l)
 }
 
 /// Newton steps of [`stretched_length`] at most. From z = lo the iteration converges
@@ -207,6 +227,28 @@ mod tests {
             f80 < f30,
             "heavier payload sways slower with elastic cables"
         );
+    }
+
+    /// The rotation mode is the largest eigenvalue of the linear model at the stretched
+    /// length (the stretch mode decouples), about 1.28 Hz at 50 t whatever the rope length.
+    #[test]
+    fn rotation_mode_is_the_linear_models_top_eigenvalue() {
+        let p = CraneParams::default();
+        for (lo, m) in [(15.0, 20e3), (25.0, 50e3), (35.0, 80e3), (12.0, 80e3)] {
+            let ours = rotation_omega_sq(&p, lo, m);
+            let eig = crate::model::linear::eigenvalues(&p, stretched_length(&p, lo, m), m)
+                .map(|e| e[2])
+                .unwrap_or(f64::NAN);
+            assert!(
+                (ours - eig).abs() <= 1e-9 * eig,
+                "{lo} m {m} kg: {ours} vs {eig}"
+            );
+            assert!(ours > 10.0 * stretched_elastic_omega_sq(&p, lo, m));
+        }
+        for lo in [15.0, 25.0, 35.0] {
+            let hz = rotation_omega_sq(&p, lo, 50e3).sqrt() / std::f64::consts::TAU;
+            assert!((1.26..1.30).contains(&hz), "{lo} m: {hz} Hz");
+        }
     }
 
     /// The Newton solution satisfies the static balance of one rope to rounding, matches

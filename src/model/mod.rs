@@ -15,8 +15,8 @@ pub mod params;
 
 pub use error::ModelError;
 pub use frequency::{
-    elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, stretched_elastic_omega_sq,
-    stretched_length, Frequencies, FrequencyModel,
+    elastic_omega_sq, rigid_omega_sq, rotation_omega_sq, stretch_omega_sq,
+    stretched_elastic_omega_sq, stretched_length, Frequencies, FrequencyModel,
 };
 pub use modal::{sway_modal, SwayModal};
 pub use nonlinear::{Hoist, NonlinearModel, State, Trolley};
