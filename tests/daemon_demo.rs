@@ -1,6 +1,8 @@
-//! `antisway demo` end to end (sim + daemon in one process), time-scaled with `--speed 10`:
+//! `antisway demo` end to end (sim + daemon in one process), time-scaled with `--speed 5`
+//! (the fastest at which the daemon still runs its shipped 10 ms crane cycle: 2 ms wall):
 //! it finishes on its own, prints the side-by-side summary with the anti-sway run's residual
-//! sway far below bypass, and writes the SVG plots and the CSV.
+//! sway far below bypass and the moves' end points where they belong, and writes the SVG
+//! plots and the CSV.
 
 mod common;
 
@@ -13,7 +15,7 @@ fn demo_runs_both_moves_and_writes_the_plot() {
     // tells: a Modbus client reaches it there while the demo runs.
     let sim = std::net::SocketAddr::from(([127, 0, 0, 1], common::free_port()));
     let child = antisway()
-        .args(["demo", "--speed", "10", "--out"])
+        .args(["demo", "--speed", "5", "--out"])
         .arg(&out_dir)
         .env(
             "ANTISWAY__TELEMETRY__BIND",
@@ -63,6 +65,19 @@ fn demo_runs_both_moves_and_writes_the_plot() {
     let (bypass, active, target) = (s(cells[2]), s(cells[3]), s(cells[5]));
     assert!((bypass - 19.4).abs() < 0.3, "{row}");
     assert!(active <= 24.3 && target <= 24.3, "{row}");
+    // Where the moves end: target mode within 20 mm of the target (measured 1..3 mm). The
+    // joystick run samples the operator's demand once a cycle over a real-time loopback
+    // link, so its end point spreads with the host's timing (1..4 mm at 2x and 4x on an idle
+    // host, -61 mm once at 5x in a CI run): only a gross bound here; the 50 mm goal is
+    // asserted in the deterministic harness (tests/productive.rs, contract_harness.rs).
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| final position error"))
+        .unwrap_or_else(|| panic!("no end-error row in\n{text}"));
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let m = |c: &str| -> f64 { c.trim_end_matches(" m").parse().unwrap() };
+    let (joystick, target) = (m(cells[3]), m(cells[5]));
+    assert!(joystick.abs() <= 0.2 && target.abs() <= 0.02, "{row}");
     assert!(text.contains(&format!("simulated PLC on {sim}")), "{text}");
     assert!(
         text.contains("mode active"),

@@ -34,8 +34,14 @@ const STANDARD_MOVE: &str = include_str!("../../config/scenarios/grid_50t_25m.to
 const MOVE_START: f64 = 3.0;
 /// The operator's own move time: 40 m at up to 3 m/s and 0.5 m/s^2 (40/3 + 3/0.5) [s].
 const MOVE_TIME: f64 = 19.33;
-/// Crane time of one controller cycle [s]; the wall period is this over the speed.
-const CRANE_CYCLE: f64 = 0.02;
+/// Crane time of one controller cycle [s], the daemon's shipped 100 Hz; the wall period is
+/// this over the speed (at least 2 ms, so at --speed above 5 the crane cycle grows). The
+/// operator demand is sampled once a cycle: each edge of it is seen up to one cycle late,
+/// and at 20 ms the difference between two edges' lateness left the joystick run up to
+/// about 35 mm from the operator's own move (0.5 m/s^2 x 10 ms x 7 s of cruise).
+const CRANE_CYCLE: f64 = 0.01;
+/// Crane time between two recorded samples of the demo's own table and plots [s].
+const SAMPLE_EVERY: f64 = 0.02;
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -100,7 +106,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         "antisway demo: simulated crane PLC + daemon on loopback, crane time x{} \
          (controller cycle {:.0} ms crane = {:.1} ms wall)",
         args.speed,
-        CRANE_CYCLE * 1000.0,
+        settings.cycle.period_ms * args.speed,
         settings.cycle.period_ms
     );
     println!(
@@ -218,7 +224,7 @@ async fn one_run(
     let handle = sim.handle().clone();
     let tty = std::io::stdout().is_terminal();
     let mut samples: Vec<Sample> = Vec::with_capacity(8192);
-    let mut tick = tokio::time::interval(Duration::from_secs_f64(CRANE_CYCLE / speed));
+    let mut tick = tokio::time::interval(Duration::from_secs_f64(SAMPLE_EVERY / speed));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut last_print = -1.0;
     let print_every = if tty { 0.25 } else { 5.0 } * speed;
