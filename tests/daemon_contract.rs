@@ -85,7 +85,7 @@ fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
     std::thread::sleep(Duration::from_millis(50));
     assert_eq!(img.f32(CMD), 0.3);
 
-    let log = d.log_text();
+    let log = d.log_text_with("mode active -> off", Duration::from_secs(2));
     for t in [
         "mode off -> shadow",
         "mode shadow -> active",

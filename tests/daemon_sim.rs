@@ -79,7 +79,7 @@ fn modes_change_through_the_plc_control_word() {
         plc_view(&mut p).is_some_and(|v| v.2 & (W::ACTIVE | W::SHADOW) == 0 && !v.3)
     })
     .is_some());
-    let log = d.log_text();
+    let log = d.log_text_with("mode active -> off", Duration::from_secs(2));
     for t in [
         "mode off -> shadow",
         "mode shadow -> active",

@@ -279,6 +279,19 @@ impl Daemon {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }
 
+    /// The log once it holds `line` (or after `timeout`): the cycle hands its log lines to
+    /// another thread, so a line can reach the file a little after the PLC saw the change.
+    pub fn log_text_with(&self, line: &str, timeout: Duration) -> String {
+        let start = Instant::now();
+        loop {
+            let log = self.log_text();
+            if log.contains(line) || start.elapsed() > timeout {
+                return log;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
     pub fn metrics(&self) -> String {
         http_get(self.http, "/metrics")
             .map(|(_, b)| b)
