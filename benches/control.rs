@@ -109,6 +109,18 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
     g.bench_function("plan_40m_25m", |b| {
         b.iter(|| black_box(planner.plan(black_box(&rest), black_box(40.0), &mode)))
     });
+    // The daemon's default: the move also made insensitive to a 1 % frequency error.
+    let mut robust = Planner::new(
+        PlannerSettings {
+            frequency_robustness: 0.01,
+            ..PlannerSettings::default()
+        },
+        PlanLimits::default(),
+    )
+    .unwrap();
+    g.bench_function("plan_40m_25m_robust", |b| {
+        b.iter(|| black_box(robust.plan(black_box(&rest), black_box(40.0), &mode)))
+    });
     let hoisting = PlanStart {
         hoist: Some(HoistForecast {
             target: 35.0,
@@ -118,6 +130,9 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
     };
     g.bench_function("plan_40m_hoist_15_35", |b| {
         b.iter(|| black_box(planner.plan(black_box(&hoisting), black_box(40.0), &mode)))
+    });
+    g.bench_function("plan_40m_hoist_15_35_robust", |b| {
+        b.iter(|| black_box(robust.plan(black_box(&hoisting), black_box(40.0), &mode)))
     });
     // 4 s into the 40 m move: between the two acceleration pulses, 1.5 m/s, 74 mrad of sway.
     let mid = PlanStart {

@@ -82,6 +82,9 @@ pub struct PositioningSettings {
     /// Trolley travel range [m]: a target outside is refused (status bit 10), never clamped.
     pub travel_min: f64,
     pub travel_max: f64,
+    /// Relative sway-frequency error a planned move is made insensitive to (the move also
+    /// ends sway-free at w (1 + this)), in [0, 0.1]; 0: off.
+    pub frequency_robustness: f64,
 }
 
 impl Default for PositioningSettings {
@@ -91,6 +94,7 @@ impl Default for PositioningSettings {
             acceleration: 0.45,
             travel_min: -50.0,
             travel_max: 150.0,
+            frequency_robustness: 0.01,
         }
     }
 }
@@ -585,6 +589,14 @@ impl ControllerSettings {
             0.0,
             self.limits.max_acceleration,
         )?;
+        let r = p.frequency_robustness;
+        if !(r.is_finite() && (0.0..=0.1).contains(&r)) {
+            return Err(err(
+                "controller.positioning.frequency_robustness",
+                "in [0, 0.1]",
+                r,
+            ));
+        }
         if !p.travel_min.is_finite() {
             return Err(err(
                 "controller.positioning.travel_min",

@@ -238,6 +238,7 @@ impl TwoDof {
                 step: PLAN_STEP,
                 travel_min: Some(s.positioning.travel_min),
                 travel_max: Some(s.positioning.travel_max),
+                frequency_robustness: s.positioning.frequency_robustness,
             },
             PlanLimits {
                 max_acceleration: s.positioning.acceleration,

@@ -62,6 +62,7 @@
 mod closed;
 mod newton;
 pub mod plan;
+mod robust;
 pub(crate) mod sim;
 
 #[cfg(test)]
@@ -79,9 +80,9 @@ use sim::{Grid, SimState};
 
 /// Most Newton updates of one solve (a pulse pair).
 pub const MAX_NEWTON_ITERATIONS: u32 = newton::MAX_ITERATIONS;
-/// Most Newton updates a plan reports ([`Plan::iterations`]): a stop, a speed change and a
-/// stop (the stop-then-move fallback).
-pub const MAX_PLAN_ITERATIONS: u32 = 3 * MAX_NEWTON_ITERATIONS;
+/// Most Newton updates a plan reports ([`Plan::iterations`]): a stop, then a speed change,
+/// a stop and the frequency-robust solve of the whole move (the stop-then-move fallback).
+pub const MAX_PLAN_ITERATIONS: u32 = 3 * MAX_NEWTON_ITERATIONS + robust::MAX_ITERATIONS;
 
 /// Sway residual below which a speed change counts as shaped [rad] (1e-4 mrad).
 pub const SWAY_TOLERANCE: f64 = 1e-7;
@@ -145,6 +146,12 @@ pub struct PlannerSettings {
     pub travel_min: Option<f64>,
     /// Highest allowed target position [m]; `None`: no limit.
     pub travel_max: Option<f64>,
+    /// Relative sway-frequency error r the move is made insensitive to, in [0, 0.1]:
+    /// besides zero sway at the model frequency w, a move from rest also leaves the same
+    /// sway at w (1 + r) as at w (1 - r) (its residual is stationary in the frequency), so
+    /// the residual of a frequency error grows with its square instead of linearly (see
+    /// `planner/robust.rs`). 0: off.
+    pub frequency_robustness: f64,
 }
 
 impl Default for PlannerSettings {
@@ -155,6 +162,7 @@ impl Default for PlannerSettings {
             step: 0.025,
             travel_min: None,
             travel_max: None,
+            frequency_robustness: 0.0,
         }
     }
 }
@@ -201,6 +209,14 @@ impl PlannerSettings {
                     return Err(setting_err(key, "a finite number", v));
                 }
             }
+        }
+        let r = self.frequency_robustness;
+        if !(r.is_finite() && (0.0..=0.1).contains(&r)) {
+            return Err(setting_err(
+                "controller.planner.frequency_robustness",
+                "in [0, 0.1]",
+                r,
+            ));
         }
         if let (Some(lo), Some(hi)) = (self.travel_min, self.travel_max) {
             if hi <= lo {
@@ -335,6 +351,10 @@ pub struct Planner {
     settings: PlannerSettings,
     limits: PlanLimits,
     grid: Grid,
+    /// The same forecast at w (1 + r) and w (1 - r) (r = frequency_robustness), built
+    /// with `grid` by a fresh plan (`robust_ready`) when the robustness is on.
+    detuned: [Grid; 2],
+    robust_ready: bool,
 }
 
 /// What every solve works from: the start as simulation state and as the release plan.
@@ -393,6 +413,11 @@ impl Planner {
             settings,
             limits,
             grid: Grid::new(settings.step, settings.drive_lag),
+            detuned: [
+                Grid::new(settings.step, settings.drive_lag),
+                Grid::new(settings.step, settings.drive_lag),
+            ],
+            robust_ready: false,
         })
     }
 
@@ -981,6 +1006,7 @@ impl Planner {
             start.hoist.map(|h| (h.target, h.speed)),
             mode,
         )?;
+        self.build_detuned(start, mode);
         let b = self.base(start);
         // At rest on the target: nothing to plan (a little sway left is the feedback's).
         let amplitude = start.sway.amplitude(self.grid.mode_at(0.0).omega);
@@ -1065,6 +1091,10 @@ impl Planner {
         let continued = self.continue_plan(previous, elapsed, start, target, mode);
         let fresh = self.plan(start, target, mode);
         let best = match (continued, fresh) {
+            // A robust fresh plan is worth a little time over a plain continued one.
+            (Ok(c), Ok(f)) if f.is_robust() && !c.is_robust() => {
+                Ok(if self.worth_it(&f, &c) { f } else { c })
+            }
             (Ok(c), Ok(f)) => Ok(if c.duration() <= f.duration() { c } else { f }),
             (Ok(c), Err(_)) => Ok(c),
             (Err(_), fresh) => fresh,
@@ -1131,6 +1161,7 @@ impl Planner {
             start.hoist.map(|h| (h.target, h.speed)),
             mode,
         )?;
+        self.robust_ready = false;
         let lag = self.lag();
         let b = Base {
             state: self.grid.start_state(start.trolley, start.sway),
@@ -1208,6 +1239,7 @@ impl Planner {
             converged: &converged,
             upper: [f64::INFINITY, f64::INFINITY, pd],
             max_step: [half_t, 0.5 * half_t, 0.5 * pd.max(newton::FD_STEP)],
+            max_iterations: newton::MAX_ITERATIONS,
         };
         let out = newton::solve(&mut problem, [m.t2, m.d2, m.p3]);
         iterations += out.iterations;
@@ -1223,7 +1255,11 @@ impl Planner {
         let mut plan = self.plan_full(b, &m);
         plan.stop_from = plan_a.pulses().len();
         let plan = self.finish(b, plan, PlanKind::Target, m.v, iterations);
-        self.accept(plan, target)
+        let plain = self.accept(plan, target)?;
+        match self.robust(start, b, target, &m, iterations) {
+            Some(robust) if self.worth_it(&robust, &plain) => Ok(robust),
+            _ => Ok(plain),
+        }
     }
 
     /// Newton on (p1, d) for zero sway at the end of a speed change of total width `pa`
@@ -1259,6 +1295,7 @@ impl Planner {
             converged: &converged,
             upper: [pa, f64::INFINITY],
             max_step: [0.5 * pa.max(newton::FD_STEP), 0.5 * half_t],
+            max_iterations: newton::MAX_ITERATIONS,
         };
         let out = newton::solve(&mut problem, [p1, d]);
         if out.converged {
@@ -1286,6 +1323,8 @@ impl Planner {
         plan.cruise_speed = cruise;
         plan.iterations = iterations;
         plan.kind = kind;
+        // Made robust only by `robust` (a continued plan copies the previous one's flag).
+        plan.robust = false;
         plan
     }
 

@@ -19,7 +19,8 @@ pub(crate) struct Outcome<const N: usize> {
 /// the evaluations of that iteration share (the evaluation time), so the Jacobian is
 /// consistent; `project` moves x into the feasible set; `upper[i]` is the bound a forward
 /// difference must not cross (a backward difference is taken there); `max_step[i]` limits
-/// one update (the whole step is scaled, keeping its direction).
+/// one update (the whole step is scaled, keeping its direction); `max_iterations` bounds
+/// the updates ([`MAX_ITERATIONS`] for a pulse pair).
 pub(crate) struct Problem<'a, const N: usize, K> {
     pub eval: &'a mut dyn FnMut(&[f64; N], K) -> [f64; N],
     pub key: &'a dyn Fn(&[f64; N]) -> K,
@@ -27,6 +28,7 @@ pub(crate) struct Problem<'a, const N: usize, K> {
     pub converged: &'a dyn Fn(&[f64; N]) -> bool,
     pub upper: [f64; N],
     pub max_step: [f64; N],
+    pub max_iterations: u32,
 }
 
 pub(crate) fn solve<const N: usize, K: Copy>(
@@ -48,7 +50,7 @@ pub(crate) fn solve<const N: usize, K: Copy>(
                 converged: true,
             };
         }
-        if !finite || iterations >= MAX_ITERATIONS {
+        if !finite || iterations >= problem.max_iterations {
             return Outcome {
                 x,
                 residual: r,

@@ -201,6 +201,8 @@ pub struct Plan {
     pub(crate) kind: PlanKind,
     /// Index of the first pulse of the stop (`count` when the plan has no separate stop).
     pub(crate) stop_from: usize,
+    /// The move also ends sway-free at the detuned frequency (`frequency_robustness`).
+    pub(crate) robust: bool,
 }
 
 impl Plan {
@@ -364,6 +366,12 @@ impl Plan {
     /// Newton iterations used, all phases together.
     pub fn iterations(&self) -> u32 {
         self.iterations
+    }
+
+    /// Whether the move is insensitive to a sway-frequency error (it also ends sway-free
+    /// at w (1 + `frequency_robustness`); see `planner/robust.rs`).
+    pub fn is_robust(&self) -> bool {
+        self.robust
     }
 
     /// What made this plan.

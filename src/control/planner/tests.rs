@@ -820,3 +820,68 @@ fn print_replan_stats() {
         );
     }
 }
+
+/// The frequency-robust move: exact at the model frequency, and a 1 % frequency error
+/// (what a load cell 20 % off does to Eq. 47) leaves a small fraction of what the plain
+/// move leaves, for a little more time.
+#[test]
+fn a_robust_move_keeps_a_frequency_error_second_order() {
+    let mode = crane_mode(50e3);
+    let robust_settings = PlannerSettings {
+        frequency_robustness: 0.01,
+        ..PlannerSettings::default()
+    };
+    for lo in [15.0, 25.0, 35.0] {
+        let start = PlanStart::at_rest(0.0, lo);
+        let plain = planner().plan(&start, 40.0, &mode).unwrap();
+        let mut pl = Planner::new(robust_settings, PlanLimits::default()).unwrap();
+        let robust = pl.plan(&start, 40.0, &mode).unwrap();
+        assert!(!plain.is_robust());
+        assert!(robust.is_robust(), "lo {lo}: no robust move");
+        check(&robust, &start, &mode, 40.0);
+        let period = mode(lo).period();
+        assert!(
+            robust.duration() <= plain.duration() + robust::ROBUST_PRICE * period,
+            "lo {lo}: {} s against {} s",
+            robust.duration(),
+            plain.duration()
+        );
+        for error in [-0.01, 0.01] {
+            let off = |l: f64| {
+                let mut m = mode(l);
+                m.omega *= 1.0 + error;
+                m
+            };
+            let left = |p: &Plan| replay(p, &start, &off, p.duration() + 3.0).sway();
+            let (a, b) = (left(&plain), left(&robust));
+            eprintln!(
+                "lo {lo} m, w {:+.0} %: plain {:.2} mrad, robust {:.3} mrad; {:.2} / {:.2} s",
+                error * 100.0,
+                a * 1e3,
+                b * 1e3,
+                plain.duration(),
+                robust.duration()
+            );
+            assert!(
+                a > 1e-3,
+                "lo {lo}: the plain move should feel the error ({a:e})"
+            );
+            assert!(
+                b < 0.1 * a,
+                "lo {lo}, error {error}: {b:e} against {a:e} rad"
+            );
+        }
+    }
+}
+
+#[test]
+fn frequency_robustness_is_validated_with_the_key_named() {
+    let s = PlannerSettings {
+        frequency_robustness: 0.2,
+        ..PlannerSettings::default()
+    };
+    assert_eq!(
+        Planner::new(s, PlanLimits::default()).unwrap_err().key,
+        "controller.planner.frequency_robustness"
+    );
+}
