@@ -12,6 +12,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use antisway::control::Mode;
+use antisway::plc::StatusWord;
 use antisway::recorder::read_records;
 
 use common::{free_port, http_get, tool_available, wait_until, Daemon, Sim};
@@ -110,9 +111,15 @@ fn a_fault_writes_the_minute_before_it_and_live_json_follows_the_cycle() {
         "{active}/{}",
         before.len()
     );
+    // Every command is finite; every reading too, except on the cycles that coasted on the
+    // model through a missing reply (status bit 11: no reading; the kill's last cycles,
+    // or a late read on a loaded host). tests/contract_harness.rs asserts the coast bound.
+    assert!(before.iter().all(|r| r.command.is_finite()));
+    let coasting = |r: &&antisway::recorder::Record| r.status & StatusWord::COASTING != 0;
     assert!(before
         .iter()
-        .all(|r| r.command.is_finite() && r.cable_length.is_finite()));
+        .filter(|r| !coasting(r))
+        .all(|r| r.cable_length.is_finite()));
     eprintln!(
         "fault recording {name}: {} records, {span:.1} s before the fault",
         records.len()
