@@ -46,20 +46,16 @@ impl Planner {
             return;
         }
         let hoist = start.hoist.map(|h| (h.target, h.speed));
-        let up = |lo: f64| {
-            let mut m = mode(lo);
-            m.omega *= 1.0 + r;
-            m
-        };
-        let down = |lo: f64| {
-            let mut m = mode(lo);
-            m.omega *= 1.0 - r;
-            m
-        };
-        self.robust_ready = self.detuned[0].build(start.rope_length, hoist, &up).is_ok()
-            && self.detuned[1]
-                .build(start.rope_length, hoist, &down)
-                .is_ok();
+        let mut ok = true;
+        for (grid, factor) in self.detuned.iter_mut().zip([1.0 + r, 1.0 - r]) {
+            let detuned = |lo: f64| {
+                let mut m = mode(lo);
+                m.omega *= factor;
+                m
+            };
+            ok = ok && grid.build(start.rope_length, hoist, &detuned).is_ok();
+        }
+        self.robust_ready = ok;
     }
 
     /// The robust move from the plain solution `m` (both pairs solved), or `None` (off, no
@@ -170,11 +166,10 @@ impl Planner {
         self.accept(plan, target).ok()
     }
 
-    /// Whether the robust `robust` is worth its time against the plain `plain`: it ends
-    /// at most [`ROBUST_PRICE`] shortest periods (of the forecast) later.
+    /// Whether `robust` (a robust move) is worth its time against `plain` (a plain one):
+    /// it ends at most [`ROBUST_PRICE`] shortest periods (of the forecast) later.
     pub(super) fn worth_it(&self, robust: &Plan, plain: &Plan) -> bool {
         robust.is_robust()
-            && (plain.is_robust()
-                || robust.duration() <= plain.duration() + ROBUST_PRICE * self.grid.min_period)
+            && robust.duration() <= plain.duration() + ROBUST_PRICE * self.grid.min_period
     }
 }
