@@ -111,14 +111,17 @@ fn a_fault_writes_the_minute_before_it_and_live_json_follows_the_cycle() {
         "{active}/{}",
         before.len()
     );
-    // Every command is finite; every reading too, except on the cycles that coasted on the
-    // model through a missing reply (status bit 11: no reading; the kill's last cycles,
-    // or a late read on a loaded host). tests/contract_harness.rs asserts the coast bound.
+    // Every command is finite; every reading too, except on the cycles that had none: a
+    // FAULT cycle (the kill's, or a short stale-input episode on a loaded host, see above)
+    // and a cycle that coasted on the model through a missing reply (status bit 11;
+    // tests/contract_harness.rs asserts the coast bound).
     assert!(before.iter().all(|r| r.command.is_finite()));
-    let coasting = |r: &&antisway::recorder::Record| r.status & StatusWord::COASTING != 0;
+    let had_reading = |r: &&antisway::recorder::Record| {
+        r.mode != Mode::Fault && r.status & StatusWord::COASTING == 0
+    };
     assert!(before
         .iter()
-        .filter(|r| !coasting(r))
+        .filter(|r| had_reading(r))
         .all(|r| r.cable_length.is_finite()));
     eprintln!(
         "fault recording {name}: {} records, {span:.1} s before the fault",
