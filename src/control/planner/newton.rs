@@ -1,5 +1,5 @@
-//! Newton's method with a forward-difference Jacobian, bounded: the planner's solver for
-//! the pulse timings.
+//! Newton's method with a forward-difference Jacobian, bounded, and Broyden's method from
+//! a given Jacobian: the planner's solvers for the pulse timings.
 
 /// Finite-difference step of the Jacobian [s].
 pub(crate) const FD_STEP: f64 = 0.01;
@@ -41,39 +41,12 @@ pub(crate) fn solve<const N: usize, K: Copy>(
     loop {
         let key = (problem.key)(&x);
         let r = (problem.eval)(&x, key);
-        let finite = r.iter().all(|v| v.is_finite());
-        if finite && (problem.converged)(&r) {
-            return Outcome {
-                x,
-                residual: r,
-                iterations,
-                converged: true,
-            };
-        }
-        if !finite || iterations >= problem.max_iterations {
-            return Outcome {
-                x,
-                residual: r,
-                iterations,
-                converged: false,
-            };
+        if let Some(done) = finished(problem, x, r, iterations) {
+            return done;
         }
         iterations += 1;
-        let mut jac = [[0.0; N]; N];
-        for i in 0..N {
-            let h = if x[i] + FD_STEP > problem.upper[i] {
-                -FD_STEP
-            } else {
-                FD_STEP
-            };
-            let mut xp = x;
-            xp[i] += h;
-            let rp = (problem.eval)(&xp, key);
-            for j in 0..N {
-                jac[j][i] = (rp[j] - r[j]) / h;
-            }
-        }
-        let Some(step) = gauss(jac, r) else {
+        let jac = jacobian(problem, &x, &r, key);
+        let Some(step) = bounded_step(jac, r, &problem.max_step) else {
             return Outcome {
                 x,
                 residual: r,
@@ -81,25 +54,128 @@ pub(crate) fn solve<const N: usize, K: Copy>(
                 converged: false,
             };
         };
-        let mut scale: f64 = 1.0;
-        for (s, max) in step.iter().zip(problem.max_step) {
-            if s.abs() > max {
-                scale = scale.min(max / s.abs());
-            }
+        for i in 0..N {
+            x[i] -= step[i];
         }
-        if !scale.is_finite() || step.iter().any(|v| !v.is_finite()) {
+        (problem.project)(&mut x);
+    }
+}
+
+/// Broyden's method from `start`, with `jac` the Jacobian of a cheaper model of the same
+/// residual there: one evaluation per update instead of N + 1, each update correcting
+/// the Jacobian along the step taken (the "good" rank-one update). The key is the start's
+/// for the whole solve (the updates are small: the model is close).
+pub(crate) fn broyden<const N: usize, K: Copy>(
+    problem: &mut Problem<'_, N, K>,
+    start: [f64; N],
+    mut jac: [[f64; N]; N],
+) -> Outcome<N> {
+    let mut x = start;
+    (problem.project)(&mut x);
+    let key = (problem.key)(&x);
+    let mut r = (problem.eval)(&x, key);
+    let mut iterations = 0;
+    loop {
+        if let Some(done) = finished(problem, x, r, iterations) {
+            return done;
+        }
+        iterations += 1;
+        let Some(step) = bounded_step(jac, r, &problem.max_step) else {
             return Outcome {
                 x,
                 residual: r,
                 iterations,
                 converged: false,
             };
-        }
+        };
+        let mut next = x;
         for i in 0..N {
-            x[i] -= scale * step[i];
+            next[i] -= step[i];
         }
-        (problem.project)(&mut x);
+        (problem.project)(&mut next);
+        let r_next = (problem.eval)(&next, key);
+        let mut dx = [0.0; N];
+        for i in 0..N {
+            dx[i] = next[i] - x[i];
+        }
+        let dx2: f64 = dx.iter().map(|v| v * v).sum();
+        if dx2 > 0.0 && r_next.iter().all(|v| v.is_finite()) {
+            for j in 0..N {
+                let predicted: f64 = (0..N).map(|i| jac[j][i] * dx[i]).sum();
+                let miss = (r_next[j] - r[j]) - predicted;
+                for i in 0..N {
+                    jac[j][i] += miss * dx[i] / dx2;
+                }
+            }
+        }
+        x = next;
+        r = r_next;
     }
+}
+
+/// The outcome when the solve ends at `x` (converged, not finite, or out of updates).
+fn finished<const N: usize, K: Copy>(
+    problem: &Problem<'_, N, K>,
+    x: [f64; N],
+    r: [f64; N],
+    iterations: u32,
+) -> Option<Outcome<N>> {
+    let finite = r.iter().all(|v| v.is_finite());
+    let converged = finite && (problem.converged)(&r);
+    (converged || !finite || iterations >= problem.max_iterations).then_some(Outcome {
+        x,
+        residual: r,
+        iterations,
+        converged,
+    })
+}
+
+/// Forward-difference Jacobian at `x` (residual `r`), backward where a forward step would
+/// cross `upper`.
+pub(crate) fn jacobian<const N: usize, K: Copy>(
+    problem: &mut Problem<'_, N, K>,
+    x: &[f64; N],
+    r: &[f64; N],
+    key: K,
+) -> [[f64; N]; N] {
+    let mut jac = [[0.0; N]; N];
+    for i in 0..N {
+        let h = if x[i] + FD_STEP > problem.upper[i] {
+            -FD_STEP
+        } else {
+            FD_STEP
+        };
+        let mut xp = *x;
+        xp[i] += h;
+        let rp = (problem.eval)(&xp, key);
+        for j in 0..N {
+            jac[j][i] = (rp[j] - r[j]) / h;
+        }
+    }
+    jac
+}
+
+/// The Newton step J s = r, scaled (direction kept) so no component exceeds its
+/// `max_step`; `None` when J is singular or the step not finite.
+fn bounded_step<const N: usize>(
+    jac: [[f64; N]; N],
+    r: [f64; N],
+    max_step: &[f64; N],
+) -> Option<[f64; N]> {
+    let mut step = gauss(jac, r)?;
+    let mut scale: f64 = 1.0;
+    for (s, max) in step.iter().zip(max_step) {
+        if s.abs() > *max {
+            scale = scale.min(max / s.abs());
+        }
+    }
+    if !scale.is_finite() || step.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    for s in &mut step {
+        *s *= scale;
+    }
+    Some(step)
 }
 
 /// Solves J s = r by Gaussian elimination with partial pivoting; `None` when J is
@@ -142,4 +218,49 @@ fn gauss<const N: usize>(mut j: [[f64; N]; N], mut r: [f64; N]) -> Option<[f64; 
         x[c] = acc / j[c][c];
     }
     Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// x^2 + y^2 = 4, x y = 1 (a root near (1.93, 0.52)): with a Jacobian 30 % off at the
+    /// start, Broyden still converges, in fewer evaluations than Newton's N + 1 per update.
+    #[test]
+    fn broyden_converges_from_a_rough_jacobian() {
+        let evals = std::cell::Cell::new(0u32);
+        let mut eval = |x: &[f64; 2], _: ()| {
+            evals.set(evals.get() + 1);
+            [x[0] * x[0] + x[1] * x[1] - 4.0, x[0] * x[1] - 1.0]
+        };
+        let converged = |r: &[f64; 2]| r[0].hypot(r[1]) < 1e-12;
+        let mut problem = Problem {
+            eval: &mut eval,
+            key: &|_: &[f64; 2]| (),
+            project: &|_: &mut [f64; 2]| {},
+            converged: &converged,
+            upper: [f64::INFINITY; 2],
+            max_step: [1.0; 2],
+            max_iterations: 20,
+        };
+        let x0 = [2.0, 0.6];
+        let exact = [[2.0 * x0[0], 2.0 * x0[1]], [x0[1], x0[0]]];
+        let rough = exact.map(|row| row.map(|v| 1.3 * v));
+        let out = broyden(&mut problem, x0, rough);
+        let broyden_evals = evals.replace(0);
+        assert!(out.converged, "{out:?}");
+        assert!((out.x[0] * out.x[1] - 1.0).abs() < 1e-12);
+        assert!(out.iterations <= 10, "{out:?}");
+        let newton = solve(&mut problem, x0);
+        let newton_evals = evals.get();
+        assert!(newton.converged);
+        assert!((newton.x[0] - out.x[0]).abs() < 1e-9);
+        // One evaluation per update against Newton's N + 1.
+        assert_eq!(broyden_evals, 1 + out.iterations);
+        assert_eq!(newton_evals, 1 + 3 * newton.iterations);
+        assert!(
+            broyden_evals < newton_evals,
+            "{broyden_evals} vs {newton_evals}"
+        );
+    }
 }

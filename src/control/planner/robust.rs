@@ -16,12 +16,17 @@
 //! pairs are already robust. It ends within 0.05 T of the plain move. The price is a swing
 //! during the cruise (up to a third of one pulse's) that the stop cancels.
 //!
-//! Newton on the five timings from the plain solution, on the two simulated forecasts
-//! (`grid` and `detuned`, the same models at w and w (1 + r)). When it does not converge
-//! or the result breaks a limit, the plain plan stands.
+//! Solved in two phases, from the plain solution: Newton on the closed-form forecast
+//! ([`Tone`]: the pulses' transforms carried to the end by the adiabatic solution of the
+//! mode, microseconds per evaluation), then Broyden's method on the simulated forecasts
+//! (`grid` and `detuned`, the same models at w (1 + r) and w (1 - r)) from the closed
+//! form's Jacobian, for what the closed form leaves out. When either does not converge or
+//! the result breaks a limit, the plain plan stands.
 
+use super::closed::{self, C};
 use super::newton;
-use super::plan::{Plan, PlanKind};
+use super::plan::{Plan, PlanKind, Pulse};
+use super::sim::{Grid, SimState};
 use super::{Base, ModeParams, Moves, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
 
 /// Difference of the sway left at w (1 + r) and w (1 - r) accepted as zero [rad]: 1e-3
@@ -33,9 +38,14 @@ const DETUNED_TOLERANCE: f64 = 1e-6;
 /// plain move uses 0.1-0.35 of it.
 pub(super) const ROBUST_PRICE: f64 = 0.3;
 
-/// Most Newton updates of the robust solve: it starts farther from its solution than a
+/// Most Newton updates on the closed form: it starts farther from its solution than a
 /// pair's solve (a third of the width moves between the pulses) and takes shorter steps.
-pub(super) const MAX_ITERATIONS: u32 = 12;
+const CLOSED_ITERATIONS: u32 = 16;
+/// Most Broyden updates on the simulated forecasts (the closed form starts them within
+/// its small error: one or two are the rule).
+const POLISH_ITERATIONS: u32 = 6;
+/// Most updates of a robust solve that is used: both phases of the start that converged.
+pub(super) const MAX_ITERATIONS: u32 = CLOSED_ITERATIONS + POLISH_ITERATIONS;
 
 impl Planner {
     /// Builds the detuned forecast for a fresh plan when the robustness is on.
@@ -61,6 +71,12 @@ impl Planner {
     /// The robust move from the plain solution `m` (both pairs solved), or `None` (off, no
     /// speed change to reshape, not converged, or outside a limit): the caller keeps the
     /// plain plan.
+    ///
+    /// Two phases. Newton on the closed-form forecast ([`Tone`], microseconds per
+    /// evaluation) finds the timings; Broyden's method on the simulated forecasts, from the
+    /// closed form's Jacobian, then corrects what the closed form leaves out (the grid's
+    /// step means; while hoisting, the amplitude changes of the mode): one simulation per
+    /// update at constant length, three while hoisting.
     pub(super) fn robust(
         &self,
         start: &PlanStart,
@@ -72,11 +88,34 @@ impl Planner {
         if !self.robust_ready || m.pa < EMPTY || m.pd < EMPTY {
             return None;
         }
+        let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
+        // One evaluation time for both phases, late enough for any move worth its price.
+        let k_end = self
+            .grid
+            .ceil_k(self.end_d(b, m) + ROBUST_PRICE * self.grid.min_period + window + 0.5);
+        let t_end = k_end as f64 * self.grid.h;
         let detuned_start = self
             .detuned
             .each_ref()
             .map(|g| g.start_state(start.trolley, start.sway));
-        let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
+        let k0 = self.grid.ceil_k(b.t_r);
+        let tones = [
+            Tone::new(&self.grid, b.release, b.state, k0, self.lag()),
+            Tone::new(
+                &self.detuned[0],
+                b.release,
+                detuned_start[0],
+                k0,
+                self.lag(),
+            ),
+            Tone::new(
+                &self.detuned[1],
+                b.release,
+                detuned_start[1],
+                k0,
+                self.lag(),
+            ),
+        ];
         let (pa, pd) = (m.pa, m.pd);
         let with = |x: &[f64; 5]| Moves {
             p1: x[0],
@@ -86,29 +125,45 @@ impl Planner {
             p3: x[4],
             ..*m
         };
-        let mut eval = |x: &[f64; 5], k: u64| {
+        let pulses = |x: &[f64; 5]| {
+            let [a1, a2] = self.pair(m.s1, m.sa, pa, x[0], x[1]);
+            let [d1, d2] = self.pair(x[2], m.sd, pd, x[4], x[3]);
+            [a1, a2, d1, d2]
+        };
+        let closed_form = |x: &[f64; 5], _: ()| {
+            let p = pulses(x);
+            let [n, up, down] = tones.each_ref().map(|t| t.end_sway(&p, t_end));
+            let x_rest = self.rest_position(start, &self.plan_full(b, &with(x)));
+            [n.0, n.1, up.0 - down.0, up.1 - down.1, x_rest - target]
+        };
+        let hoists = self.grid.hoists();
+        let mut simulated = |x: &[f64; 5], k: u64| {
             let plan = self.plan_full(b, &with(x));
-            let t = k as f64 * self.grid.h;
             let (s, _) = self.grid.run(&plan, b.state, k, None);
-            let w = self.grid.mode_at(t).omega;
-            // The sway left at w (1 + r) and at w (1 - r), in the same units.
-            let left = |i: usize| {
-                let (q, _) = self.detuned[i].run(&plan, detuned_start[i], k, None);
-                let wq = self.detuned[i].mode_at(t).omega;
-                (q.osc.phi, q.osc.rate / wq)
+            let w = self.grid.mode_at(t_end).omega;
+            let (d_phi, d_rate) = if hoists {
+                // The sway left at w (1 + r) and at w (1 - r), in the same units.
+                let left = |i: usize| {
+                    let (q, _) = self.detuned[i].run(&plan, detuned_start[i], k, None);
+                    let wq = self.detuned[i].mode_at(t_end).omega;
+                    (q.osc.phi, q.osc.rate / wq)
+                };
+                let (up, down) = (left(0), left(1));
+                (up.0 - down.0, up.1 - down.1)
+            } else {
+                // At constant length the closed form is exact but for the step means, which
+                // shift both detuned forecasts alike.
+                let p = pulses(x);
+                let (up, down) = (tones[1].end_sway(&p, t_end), tones[2].end_sway(&p, t_end));
+                (up.0 - down.0, up.1 - down.1)
             };
-            let (up, down) = (left(0), left(1));
             [
                 s.osc.phi,
                 s.osc.rate / w,
-                up.0 - down.0,
-                up.1 - down.1,
+                d_phi,
+                d_rate,
                 s.trolley.x - target,
             ]
-        };
-        let key = |x: &[f64; 5]| {
-            let stop_end = x[2] + x[3] + self.dur(pd - x[4]);
-            self.grid.ceil_k(stop_end + window)
         };
         let project = |x: &mut [f64; 5]| {
             x[0] = x[0].clamp(0.0, pa);
@@ -123,36 +178,58 @@ impl Planner {
                 && r[4].abs() < super::POSITION_TOLERANCE
         };
         let half_t = self.half_period(m.s1);
-        let mut problem = newton::Problem {
-            eval: &mut eval,
-            key: &key,
+        let upper = [pa, f64::INFINITY, f64::INFINITY, f64::INFINITY, pd];
+        let max_step = [
+            0.25 * pa.max(newton::FD_STEP),
+            0.25 * half_t,
+            0.5 * half_t,
+            0.25 * half_t,
+            0.25 * pd.max(newton::FD_STEP),
+        ];
+        let mut closed_eval = closed_form;
+        let mut model = newton::Problem {
+            eval: &mut closed_eval,
+            key: &|_: &[f64; 5]| (),
             project: &project,
             converged: &converged,
-            upper: [pa, f64::INFINITY, f64::INFINITY, f64::INFINITY, pd],
-            max_step: [
-                0.25 * pa.max(newton::FD_STEP),
-                0.25 * half_t,
-                0.5 * half_t,
-                0.25 * half_t,
-                0.25 * pd.max(newton::FD_STEP),
-            ],
-            max_iterations: MAX_ITERATIONS,
+            upper,
+            max_step,
+            max_iterations: CLOSED_ITERATIONS,
         };
         // From the plain solution, then with a third of the width moved between the
         // pulses of both pairs either way (where the robust family lies from rest).
-        let mut out = newton::solve(&mut problem, [m.p1, m.d, m.t2, m.d2, m.p3]);
+        let mut out = newton::solve(&mut model, [m.p1, m.d, m.t2, m.d2, m.p3]);
         for shift in [-1.0 / 6.0, 1.0 / 6.0] {
             if out.converged {
                 break;
             }
             let p1 = (m.p1 + shift * pa).clamp(0.0, pa);
             let p3 = (m.p3 - shift * pd).clamp(0.0, pd);
-            out = newton::solve(&mut problem, [p1, m.d, m.t2, m.d2, p3]);
+            out = newton::solve(&mut model, [p1, m.d, m.t2, m.d2, p3]);
         }
         if !out.converged {
             return None;
         }
-        let solved = with(&out.x);
+        // The move must be over (its lag settled) by the evaluation time.
+        let stop_end = out.x[2] + out.x[3] + self.dur(pd - out.x[4]);
+        if stop_end + window > t_end {
+            return None;
+        }
+        let jac = newton::jacobian(&mut model, &out.x, &out.residual, ());
+        let mut sim = newton::Problem {
+            eval: &mut simulated,
+            key: &|_: &[f64; 5]| k_end,
+            project: &project,
+            converged: &converged,
+            upper,
+            max_step,
+            max_iterations: POLISH_ITERATIONS,
+        };
+        let polished = newton::broyden(&mut sim, out.x, jac);
+        if !polished.converged {
+            return None;
+        }
+        let solved = with(&polished.x);
         let mut plan = self.plan_full(b, &solved);
         plan.stop_from = self.plan_a(b, &solved).pulses().len();
         let mut plan = self.finish(
@@ -160,7 +237,7 @@ impl Planner {
             plan,
             PlanKind::Target,
             solved.v,
-            iterations + out.iterations,
+            iterations + out.iterations + polished.iterations,
         );
         plan.robust = true;
         self.accept(plan, target).ok()
@@ -171,5 +248,223 @@ impl Planner {
     pub(super) fn worth_it(&self, robust: &Plan, plain: &Plan) -> bool {
         robust.is_robust()
             && robust.duration() <= plain.duration() + ROBUST_PRICE * self.grid.min_period
+    }
+}
+
+/// The closed-form forecast (see `closed.rs`) of the sway a move leaves, on one of the
+/// planner's forecasts: the state after the release as its free motion, each pulse's
+/// transform at the mode of its middle, carried to the end by the adiabatic (WKB)
+/// solution of the mode as the rope length changes. Exact at constant length; while
+/// hoisting its error is second order in the rate of change of the mode (the simulated
+/// phase corrects it).
+///
+/// While the mode changes, q = phi' + g phi + i w phi (g = d/dt ln(mu w) / 2) rotates with
+/// the phase (the integral of w) and scales as 1 / [`adiabatic`]; phi and phi' are
+/// continuous, so where g jumps (the hoist's end) q jumps by the change of g phi.
+struct Tone<'a> {
+    grid: &'a Grid,
+    /// The release's sway at t0 as q, carried to the phase origin (t = 0).
+    free: C,
+    lag: f64,
+}
+
+impl<'a> Tone<'a> {
+    /// From the start state `from` (on `grid`), the release run to grid point `k0`.
+    fn new(grid: &'a Grid, release: Plan, from: SimState, k0: u64, lag: f64) -> Self {
+        let (s, _) = grid.run(&release, from, k0.max(from.k), None);
+        let t0 = s.k as f64 * grid.h;
+        let mode = grid.mode_at(t0);
+        let y = closed::target_transform(
+            s.osc.phi,
+            s.osc.rate,
+            s.trolley.a,
+            mode.omega,
+            mode.coupling,
+            lag,
+        );
+        // c Y with c = b / (1 + i w lag): the complex sway phi' + i w phi the release
+        // alone leaves (the lag's acceleration still to come included).
+        let c = C::new(mode.coupling, 0.0) / C::new(1.0, mode.omega * lag);
+        let q = c * y + grid.half_log_rate(t0) * s.osc.phi;
+        let free = q * C::from_polar(adiabatic(&mode), -grid.phase_at(t0));
+        Self { grid, free, lag }
+    }
+
+    /// (phi, phi' / w) at `t_end`, after all of `pulses` and the lag have ended.
+    fn end_sway(&self, pulses: &[Pulse], t_end: f64) -> (f64, f64) {
+        let g = self.grid;
+        let hoist_end = if g.hoists() { g.hoist_end() } else { 0.0 };
+        // Normalised q (times adiabatic, phase removed) before and after the hoist's end.
+        let (mut during, mut after) = (self.free, C::new(0.0, 0.0));
+        for p in pulses {
+            if p.amplitude == 0.0 {
+                continue;
+            }
+            // About its middle: the phase there exact, its change across the pulse
+            // linearised (an error of w' D^2 / 8 for a pulse of duration D).
+            let mid = p.start + 0.5 * p.duration();
+            let mode = g.mode_at(mid);
+            let c = C::new(mode.coupling, 0.0) / C::new(1.0, mode.omega * self.lag);
+            let kick = c * closed::pulse_transform(p, mode.omega, mid);
+            let z = kick * C::from_polar(adiabatic(&mode), -g.phase_at(mid));
+            if p.start < hoist_end {
+                during -= z;
+            } else {
+                after -= z;
+            }
+        }
+        let q_at = |z: C, t: f64, mode: &ModeParams| {
+            z * C::from_polar(1.0 / adiabatic(mode), g.phase_at(t))
+        };
+        let z = if hoist_end > 0.0 && hoist_end < t_end {
+            // q just before the hoist ends, then its jump as g drops to 0.
+            let t = hoist_end - 0.5 * g.h;
+            let mode = g.mode_at(t);
+            let q = q_at(during, hoist_end, &mode);
+            let q = q - g.half_log_rate(t) * q.im / mode.omega;
+            let tail = g.mode_at(hoist_end + g.h);
+            after + q * C::from_polar(adiabatic(&tail), -g.phase_at(hoist_end))
+        } else {
+            during + after
+        };
+        let end = g.mode_at(t_end);
+        let q = q_at(z, t_end, &end);
+        let phi = q.im / end.omega;
+        let rate = q.re - g.half_log_rate(t_end) * phi;
+        (phi, rate / end.omega)
+    }
+}
+
+/// The complex sway phi' + i w phi of a free oscillation goes as 1 / this while the mode
+/// changes slowly: its action (energy / w, the energy mu (phi'^2 + w^2 phi^2) / 2) stays.
+fn adiabatic(mode: &ModeParams) -> f64 {
+    (mode.modal_mass / mode.omega).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::drive_model::LaggedTrolley;
+    use crate::control::frequency::sway_mode;
+    use crate::control::modal::Oscillator;
+    use crate::control::planner::{HoistForecast, PlanLimits, PlannerSettings};
+    use crate::control::settings::EffectiveLength;
+    use crate::model::{CraneParams, FrequencyModel};
+
+    fn mode(lo: f64) -> ModeParams {
+        let p = CraneParams::default();
+        sway_mode(
+            &p,
+            FrequencyModel::Elastic,
+            EffectiveLength::Modal,
+            lo,
+            50e3,
+        )
+        .params()
+    }
+
+    /// The sway a plain 40 m move (its first `pulses` pulses) leaves 1 % off its
+    /// frequency, by the closed form and by the simulated forecast: (closed, simulated)
+    /// as (phi, phi' / w) [rad].
+    fn detuned_sway(start: &PlanStart, pulses: usize) -> ((f64, f64), (f64, f64)) {
+        let mut planner = Planner::new(PlannerSettings::default(), PlanLimits::default()).unwrap();
+        let mut plan = planner.plan(start, 40.0, &mode).unwrap();
+        assert!(!plan.is_robust());
+        assert_eq!(plan.pulses().len(), 4);
+        let first = plan.pulses()[..pulses].to_vec();
+        plan.set_pulses(&first);
+        let detuned = |lo: f64| {
+            let mut m = mode(lo);
+            m.omega *= 1.01;
+            m
+        };
+        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        let mut grid = Grid::new(planner.grid.h, planner.lag());
+        grid.build(start.rope_length, hoist, &detuned).unwrap();
+        let from = grid.start_state(start.trolley, start.sway);
+        let k_end = grid.ceil_k(plan.duration() + 3.0);
+        let t_end = k_end as f64 * grid.h;
+        let (s, _) = grid.run(&plan, from, k_end, None);
+        let w = grid.mode_at(t_end).omega;
+        let tone = Tone::new(&grid, Plan::default(), from, 0, planner.lag());
+        (
+            tone.end_sway(plan.pulses(), t_end),
+            (s.osc.phi, s.osc.rate / w),
+        )
+    }
+
+    #[test]
+    fn the_closed_form_is_the_simulation_at_constant_length() {
+        let (closed, sim) = detuned_sway(&PlanStart::at_rest(0.0, 25.0), 4);
+        let size = sim.0.hypot(sim.1);
+        let miss = (closed.0 - sim.0).hypot(closed.1 - sim.1);
+        // A plain move 1 % off leaves a few mrad; the grid's step means differ from the
+        // exact transforms by (w h)^2 / 24 of a pulse's response.
+        assert!(size > 1e-3, "{sim:?}");
+        assert!(miss < 1e-3 * size, "closed {closed:?} sim {sim:?}");
+    }
+
+    #[test]
+    fn while_hoisting_the_closed_form_follows_the_phase_and_the_amplitude() {
+        let start = PlanStart {
+            hoist: Some(HoistForecast {
+                target: 35.0,
+                speed: 1.0,
+            }),
+            ..PlanStart::at_rest(0.0, 15.0)
+        };
+        // The first pulse alone, at 15 m, seen 25 s later at 35 m: the amplitude has gone
+        // up by the action's (mu / w)^(1/2) ratio, the phase by the integral of w.
+        let (closed, sim) = detuned_sway(&start, 1);
+        let size = sim.0.hypot(sim.1);
+        let miss = (closed.0 - sim.0).hypot(closed.1 - sim.1);
+        assert!(size > 1e-2, "{sim:?}");
+        // Measured 0.9 % (5 % with the phase taken at the pulse's start, 15 % with no
+        // amplitude change either).
+        assert!(miss < 0.02 * size, "closed {closed:?} sim {sim:?}");
+    }
+
+    /// A free sway of 50 mrad carried through a hoist 15 -> 35 m and past its end.
+    #[test]
+    fn a_free_sway_follows_the_hoist_and_its_end() {
+        for (speed, t_end) in [(1.0, 15.0), (1.0, 25.0), (0.5, 45.0)] {
+            let mut grid = Grid::new(0.025, 0.1);
+            grid.build(15.0, Some((35.0, speed)), &mode).unwrap();
+            let sway = Oscillator {
+                phi: 0.05,
+                rate: 0.0,
+            };
+            let from = grid.start_state(LaggedTrolley::default(), sway);
+            let tone = Tone::new(&grid, Plan::default(), from, 0, 0.1);
+            let k = grid.ceil_k(t_end);
+            let t = k as f64 * grid.h;
+            let (s, _) = grid.run(&Plan::default(), from, k, None);
+            let sim = (s.osc.phi, s.osc.rate / grid.mode_at(t).omega);
+            let closed = tone.end_sway(&[], t);
+            let miss = (closed.0 - sim.0).hypot(closed.1 - sim.1);
+            // Measured 0.4 % of the amplitude at most.
+            assert!(
+                miss < 0.01 * 0.05,
+                "{speed} m/s, {t_end} s: closed {closed:?} sim {sim:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_phase_is_the_integral_of_the_frequency() {
+        let mut grid = Grid::new(0.025, 0.1);
+        grid.build(15.0, Some((35.0, 1.0)), &mode).unwrap();
+        let n = 40_000;
+        let t_end = 30.0;
+        let dt = t_end / n as f64;
+        let sum: f64 = (0..n)
+            .map(|i| grid.mode_at((i as f64 + 0.5) * dt).omega * dt)
+            .sum();
+        assert!(
+            (grid.phase_at(t_end) - sum).abs() < 1e-3,
+            "{} vs {sum}",
+            grid.phase_at(t_end)
+        );
+        assert_eq!(grid.phase_at(0.0), 0.0);
     }
 }

@@ -82,6 +82,9 @@ pub(crate) struct Grid {
     /// Age after a corner at which held steps may double in length [s]: 3 lag ln 2.
     doubling: f64,
     cells: Vec<Cell>,
+    /// Sway phase at the start of each cell and at the tail's [rad]: the integral of w
+    /// from t = 0 (the closed-form forecast of a hoisting move, see `robust.rs`).
+    phase: Vec<f64>,
     tail: Cell,
     /// Start length, signed hoist rate, and when the hoist reaches its target [s].
     lo0: f64,
@@ -117,6 +120,7 @@ impl Grid {
             window: SETTLE_LAGS * lag,
             doubling: 3.0 * lag * std::f64::consts::LN_2,
             cells: Vec::with_capacity(MAX_CELLS),
+            phase: Vec::with_capacity(MAX_CELLS + 1),
             tail: Cell::new(placeholder, h, h * CELL_STEPS as f64),
             lo0: 0.0,
             rate: 0.0,
@@ -176,6 +180,13 @@ impl Grid {
             let here = self.cells[c].mode.modal_mass;
             self.cells[c].remode_next = here / next;
         }
+        self.phase.clear();
+        let mut acc = 0.0;
+        for c in &self.cells {
+            self.phase.push(acc);
+            acc += c.mode.omega * hc;
+        }
+        self.phase.push(acc);
         let start = get(lo0)?;
         self.start_mode = start;
         self.min_period = self
@@ -203,6 +214,44 @@ impl Grid {
     /// The mode the prediction uses at time `t`.
     pub fn mode_at(&self, t: f64) -> ModeParams {
         self.cell_of_k((t.max(0.0) / self.h) as u64).mode
+    }
+
+    /// Whether the forecast hoists (the mode changes along it).
+    pub fn hoists(&self) -> bool {
+        !self.cells.is_empty()
+    }
+
+    /// When the forecast's hoist ends [s] (0 without one).
+    pub fn hoist_end(&self) -> f64 {
+        self.hoist_end
+    }
+
+    /// Half the rate of change of ln(mu w) at `t` [1/s] (0 outside the hoist): how fast
+    /// the action's scale changes, by central differences of the cells' modes.
+    pub fn half_log_rate(&self, t: f64) -> f64 {
+        let n = self.cells.len();
+        if n < 2 || t < 0.0 || t >= self.hoist_end {
+            return 0.0;
+        }
+        let c = ((t / self.cell_len()) as usize).min(n - 1);
+        let (lo, hi) = (c.saturating_sub(1), (c + 1).min(n - 1));
+        let ln = |i: usize| (self.cells[i].mode.modal_mass * self.cells[i].mode.omega).ln();
+        0.5 * (ln(hi) - ln(lo)) / ((hi - lo) as f64 * self.cell_len())
+    }
+
+    /// The sway phase at `t`: the integral of the forecast's w from 0 [rad].
+    pub fn phase_at(&self, t: f64) -> f64 {
+        let t = t.max(0.0);
+        let hc = self.cell_len();
+        let n = self.cells.len();
+        let c = (t / hc) as usize;
+        match (self.cells.get(c), self.phase.get(c)) {
+            (Some(cell), Some(p)) => p + cell.mode.omega * (t - c as f64 * hc),
+            _ => {
+                let p = self.phase.get(n).copied().unwrap_or(0.0);
+                p + self.tail.mode.omega * (t - n as f64 * hc)
+            }
+        }
     }
 
     #[inline]
