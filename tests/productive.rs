@@ -245,14 +245,14 @@ fn is_known_gap(name: &str) -> bool {
 /// 23.1 s (with the load cell right or heavy it meets the goal since the observer's
 /// rotation-mode notch); lowering 15 -> 35 m with the load cell 20 % light leaves 52 mm
 /// (sensorless 121 mm); raising with it 20 % light, sensorless, 115 mm. In target mode,
-/// sensorless, with the load cell 20 % light, hoisting leaves 137 mm (lowering) and
-/// 147 mm (raising): the hoist starts 2 s after the PLC announces it, the replan then
-/// made mid-way through the speed change finds no frequency-robust move, and the plain
-/// one carries the 1 % frequency error.
-const KNOWN_GAPS: [&str; 6] = [
+/// sensorless, with the load cell 20 % light, raising leaves 147 mm: the hoist starts 2 s
+/// after the PLC announces it, and the replan made then has no frequency-robust stop
+/// within its price at 15 m (the robust stop it finds ends 2.8 s after the plain one, the
+/// goal allows 1.6 s more), so the plain one carries the 1 % frequency error. (Lowering,
+/// the robust stop is worth its time at 35 m: 137 -> 46 mm.)
+const KNOWN_GAPS: [&str; 5] = [
     "hoist_while_travelling_lc-20_joystick",
     "hoist_while_travelling_lc-20_joystick_sensorless",
-    "hoist_while_travelling_lc-20_target_sensorless",
     "raise_while_travelling_lc-20_joystick",
     "raise_while_travelling_lc-20_joystick_sensorless",
     "raise_while_travelling_lc-20_target_sensorless",

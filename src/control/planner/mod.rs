@@ -1091,9 +1091,14 @@ impl Planner {
         let continued = self.continue_plan(previous, elapsed, start, target, mode);
         let fresh = self.plan(start, target, mode);
         let best = match (continued, fresh) {
-            // A robust fresh plan is worth a little time over a plain continued one.
-            (Ok(c), Ok(f)) if f.is_robust() && !c.is_robust() => {
-                Ok(if self.worth_it(&f, &c) { f } else { c })
+            // A robust plan is worth a little time over a plain one.
+            (Ok(c), Ok(f)) if f.is_robust() != c.is_robust() => {
+                let (robust, plain) = if f.is_robust() { (f, c) } else { (c, f) };
+                Ok(if self.worth_it(&robust, &plain) {
+                    robust
+                } else {
+                    plain
+                })
             }
             (Ok(c), Ok(f)) => Ok(if c.duration() <= f.duration() { c } else { f }),
             (Ok(c), Err(_)) => Ok(c),
@@ -1161,7 +1166,7 @@ impl Planner {
             start.hoist.map(|h| (h.target, h.speed)),
             mode,
         )?;
-        self.robust_ready = false;
+        self.build_detuned(start, mode);
         let lag = self.lag();
         let b = Base {
             state: self.grid.start_state(start.trolley, start.sway),
@@ -1256,7 +1261,10 @@ impl Planner {
         plan.stop_from = plan_a.pulses().len();
         let plan = self.finish(b, plan, PlanKind::Target, m.v, iterations);
         let plain = self.accept(plan, target)?;
-        match self.robust(start, b, target, &m, iterations) {
+        let robust = self
+            .robust(start, b, target, &m, iterations)
+            .or_else(|| self.robust_stop(start, b, target, &m, iterations));
+        match robust {
             Some(robust) if self.worth_it(&robust, &plain) => Ok(robust),
             _ => Ok(plain),
         }

@@ -33,14 +33,14 @@ use super::{Base, ModeParams, Moves, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWA
 /// of what a plain move leaves there (a few mrad at r = 1 %).
 const DETUNED_TOLERANCE: f64 = 1e-6;
 
-/// Longest a robust move may take over the plain one, in shortest periods of the
-/// forecast: the transfer goal allows half a period over the rigid-body minimum and the
-/// plain move uses 0.1-0.35 of it.
+/// Longest a robust move may take over the plain one, in periods of the forecast's mode
+/// where the plain one ends: the transfer goal allows half a period (there) over the
+/// rigid-body minimum and the plain move uses 0.1-0.35 of it.
 pub(super) const ROBUST_PRICE: f64 = 0.3;
 
 /// Most Newton updates on the closed form: it starts farther from its solution than a
 /// pair's solve (a third of the width moves between the pulses) and takes shorter steps.
-const CLOSED_ITERATIONS: u32 = 16;
+const CLOSED_ITERATIONS: u32 = 24;
 /// Most Broyden updates on the simulated forecasts (the closed form starts them within
 /// its small error: one or two are the rule).
 const POLISH_ITERATIONS: u32 = 6;
@@ -70,13 +70,8 @@ impl Planner {
 
     /// The robust move from the plain solution `m` (both pairs solved), or `None` (off, no
     /// speed change to reshape, not converged, or outside a limit): the caller keeps the
-    /// plain plan.
-    ///
-    /// Two phases. Newton on the closed-form forecast ([`Tone`], microseconds per
-    /// evaluation) finds the timings; Broyden's method on the simulated forecasts, from the
-    /// closed form's Jacobian, then corrects what the closed form leaves out (the grid's
-    /// step means; while hoisting, the amplitude changes of the mode): one simulation per
-    /// update at constant length, three while hoisting.
+    /// plain plan. The five timings: the speed change's (p1, d) and the stop's
+    /// (t2, d2, p3).
     pub(super) fn robust(
         &self,
         start: &PlanStart,
@@ -88,34 +83,6 @@ impl Planner {
         if !self.robust_ready || m.pa < EMPTY || m.pd < EMPTY {
             return None;
         }
-        let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
-        // One evaluation time for both phases, late enough for any move worth its price.
-        let k_end = self
-            .grid
-            .ceil_k(self.end_d(b, m) + ROBUST_PRICE * self.grid.min_period + window + 0.5);
-        let t_end = k_end as f64 * self.grid.h;
-        let detuned_start = self
-            .detuned
-            .each_ref()
-            .map(|g| g.start_state(start.trolley, start.sway));
-        let k0 = self.grid.ceil_k(b.t_r);
-        let tones = [
-            Tone::new(&self.grid, b.release, b.state, k0, self.lag()),
-            Tone::new(
-                &self.detuned[0],
-                b.release,
-                detuned_start[0],
-                k0,
-                self.lag(),
-            ),
-            Tone::new(
-                &self.detuned[1],
-                b.release,
-                detuned_start[1],
-                k0,
-                self.lag(),
-            ),
-        ];
         let (pa, pd) = (m.pa, m.pd);
         let with = |x: &[f64; 5]| Moves {
             p1: x[0],
@@ -125,20 +92,150 @@ impl Planner {
             p3: x[4],
             ..*m
         };
-        let pulses = |x: &[f64; 5]| {
-            let [a1, a2] = self.pair(m.s1, m.sa, pa, x[0], x[1]);
-            let [d1, d2] = self.pair(x[2], m.sd, pd, x[4], x[3]);
-            [a1, a2, d1, d2]
+        let plan = |x: &[f64; 5]| self.plan_full(b, &with(x));
+        let end = |x: &[f64; 5]| x[2] + x[3] + self.dur(pd - x[4]);
+        let project = |x: &mut [f64; 5]| {
+            x[0] = x[0].clamp(0.0, pa);
+            x[1] = x[1].max(self.dur(x[0]));
+            x[2] = x[2].max(m.s1 + x[1] + self.dur(pa - x[0]));
+            x[4] = x[4].clamp(0.0, pd);
+            x[3] = x[3].max(self.dur(x[4]));
         };
+        let half_t = self.half_period(m.s1);
+        // From the plain solution, then with a third of the width moved between the
+        // pulses of both pairs either way (where the robust family lies from rest).
+        let starts = [-1.0 / 6.0, 0.0, 1.0 / 6.0].map(|shift: f64| {
+            [
+                (m.p1 + shift * pa).clamp(0.0, pa),
+                m.d,
+                m.t2,
+                m.d2,
+                (m.p3 - shift * pd).clamp(0.0, pd),
+            ]
+        });
+        let layout = Layout {
+            plan: &plan,
+            end: &end,
+            project: &project,
+            upper: [pa, f64::INFINITY, f64::INFINITY, f64::INFINITY, pd],
+            max_step: [
+                0.25 * pa.max(newton::FD_STEP),
+                0.25 * half_t,
+                0.5 * half_t,
+                0.25 * half_t,
+                0.25 * pd.max(newton::FD_STEP),
+            ],
+            starts: [starts[1], starts[0], starts[2]],
+            plain_end: self.end_d(b, m),
+            stop_from: b.release.pulses().len() + 2,
+            cruise: m.v,
+        };
+        self.solve_robust(start, b, target, &layout, iterations)
+    }
+
+    /// The robust stop when there is no speed change to reshape (the trolley cruises, or a
+    /// replan continues the previous speed change): three pulses instead of two, their
+    /// five timings the start t2, the first two widths w1, w2 (the third is the rest of
+    /// the stop's width) and the two delays, from the zero-vibration-and-derivative layout
+    /// (widths 1 : 2 : 1, delays half a period) around the plain stop `m`.
+    pub(super) fn robust_stop(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        target: f64,
+        m: &Moves,
+        iterations: u32,
+    ) -> Option<Plan> {
+        if !self.robust_ready || m.pa >= EMPTY || m.pd < EMPTY {
+            return None;
+        }
+        let (sd, pd) = (m.sd, m.pd);
+        let pulses = |x: &[f64; 5]| {
+            let w3 = (pd - x[1] - x[2]).max(0.0);
+            [
+                self.pulse(x[0], sd, x[1]),
+                self.pulse(x[0] + x[3], sd, x[2]),
+                self.pulse(x[0] + x[3] + x[4], sd, w3),
+            ]
+        };
+        let plan = |x: &[f64; 5]| self.with_pulses(&b.release, &pulses(x));
+        let end = |x: &[f64; 5]| pulses(x)[2].end();
+        let end_a = self.end_a(b, m);
+        let project = |x: &mut [f64; 5]| {
+            x[0] = x[0].max(end_a);
+            x[1] = x[1].clamp(0.0, pd);
+            x[2] = x[2].clamp(0.0, pd - x[1]);
+            x[3] = x[3].max(self.dur(x[1]));
+            x[4] = x[4].max(self.dur(x[2]));
+        };
+        let half_t = self.half_period(m.t2);
+        let layout = Layout {
+            plan: &plan,
+            end: &end,
+            project: &project,
+            upper: [f64::INFINITY, pd, pd, f64::INFINITY, f64::INFINITY],
+            max_step: [
+                0.5 * half_t,
+                0.25 * pd.max(newton::FD_STEP),
+                0.25 * pd.max(newton::FD_STEP),
+                0.25 * half_t,
+                0.25 * half_t,
+            ],
+            starts: [
+                [m.t2 - 0.5 * m.d2, 0.5 * m.p3, 0.5 * pd, m.d2, m.d2],
+                [m.t2 - 0.5 * half_t, 0.25 * pd, 0.5 * pd, half_t, half_t],
+                [m.t2, 0.5 * m.p3, 0.5 * pd, m.d2, m.d2],
+            ],
+            plain_end: self.end_d(b, m),
+            stop_from: b.release.pulses().len(),
+            cruise: m.v,
+        };
+        self.solve_robust(start, b, target, &layout, iterations)
+    }
+
+    /// Solves one robust problem in two phases. Newton on the closed-form forecast
+    /// ([`Tone`], microseconds per evaluation) finds the timings; Broyden's method on the
+    /// simulated forecasts, from the closed form's Jacobian, then corrects what the closed
+    /// form leaves out (the grid's step means; while hoisting, the second-order terms of
+    /// the changing mode): one simulation per update at constant length, three while
+    /// hoisting.
+    fn solve_robust(
+        &self,
+        start: &PlanStart,
+        b: &Base,
+        target: f64,
+        layout: &Layout<'_>,
+        iterations: u32,
+    ) -> Option<Plan> {
+        let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
+        // One evaluation time for both phases, late enough for any move worth its price.
+        let k_end = self
+            .grid
+            .ceil_k(layout.plain_end + self.robust_price(layout.plain_end) + window + 0.5);
+        let t_end = k_end as f64 * self.grid.h;
+        let detuned_start = self
+            .detuned
+            .each_ref()
+            .map(|g| g.start_state(start.trolley, start.sway));
+        let k0 = self.grid.ceil_k(b.t_r);
+        let lag = self.lag();
+        let tones = [
+            Tone::new(&self.grid, b.release, b.state, k0, lag),
+            Tone::new(&self.detuned[0], b.release, detuned_start[0], k0, lag),
+            Tone::new(&self.detuned[1], b.release, detuned_start[1], k0, lag),
+        ];
+        // The pulses after the release's (which the tones hold as free motion).
+        let fixed = b.release.pulses().len();
         let closed_form = |x: &[f64; 5], _: ()| {
-            let p = pulses(x);
-            let [n, up, down] = tones.each_ref().map(|t| t.end_sway(&p, t_end));
-            let x_rest = self.rest_position(start, &self.plan_full(b, &with(x)));
+            let plan = (layout.plan)(x);
+            let new = plan.pulses().get(fixed..).unwrap_or(&[]);
+            let [n, up, down] = tones.each_ref().map(|t| t.end_sway(new, t_end));
+            let x_rest = self.rest_position(start, &plan);
             [n.0, n.1, up.0 - down.0, up.1 - down.1, x_rest - target]
         };
         let hoists = self.grid.hoists();
         let mut simulated = |x: &[f64; 5], k: u64| {
-            let plan = self.plan_full(b, &with(x));
+            let plan = (layout.plan)(x);
             let (s, _) = self.grid.run(&plan, b.state, k, None);
             let w = self.grid.mode_at(t_end).omega;
             let (d_phi, d_rate) = if hoists {
@@ -153,8 +250,8 @@ impl Planner {
             } else {
                 // At constant length the closed form is exact but for the step means, which
                 // shift both detuned forecasts alike.
-                let p = pulses(x);
-                let (up, down) = (tones[1].end_sway(&p, t_end), tones[2].end_sway(&p, t_end));
+                let new = plan.pulses().get(fixed..).unwrap_or(&[]);
+                let (up, down) = (tones[1].end_sway(new, t_end), tones[2].end_sway(new, t_end));
                 (up.0 - down.0, up.1 - down.1)
             };
             [
@@ -165,78 +262,53 @@ impl Planner {
                 s.trolley.x - target,
             ]
         };
-        let project = |x: &mut [f64; 5]| {
-            x[0] = x[0].clamp(0.0, pa);
-            x[1] = x[1].max(self.dur(x[0]));
-            x[2] = x[2].max(m.s1 + x[1] + self.dur(pa - x[0]));
-            x[4] = x[4].clamp(0.0, pd);
-            x[3] = x[3].max(self.dur(x[4]));
-        };
         let converged = |r: &[f64; 5]| {
             r[0].hypot(r[1]) < SWAY_TOLERANCE
                 && r[2].hypot(r[3]) < DETUNED_TOLERANCE
                 && r[4].abs() < super::POSITION_TOLERANCE
         };
-        let half_t = self.half_period(m.s1);
-        let upper = [pa, f64::INFINITY, f64::INFINITY, f64::INFINITY, pd];
-        let max_step = [
-            0.25 * pa.max(newton::FD_STEP),
-            0.25 * half_t,
-            0.5 * half_t,
-            0.25 * half_t,
-            0.25 * pd.max(newton::FD_STEP),
-        ];
         let mut closed_eval = closed_form;
         let mut model = newton::Problem {
             eval: &mut closed_eval,
             key: &|_: &[f64; 5]| (),
-            project: &project,
+            project: layout.project,
             converged: &converged,
-            upper,
-            max_step,
+            upper: layout.upper,
+            max_step: layout.max_step,
             max_iterations: CLOSED_ITERATIONS,
         };
-        // From the plain solution, then with a third of the width moved between the
-        // pulses of both pairs either way (where the robust family lies from rest).
-        let mut out = newton::solve(&mut model, [m.p1, m.d, m.t2, m.d2, m.p3]);
-        for shift in [-1.0 / 6.0, 1.0 / 6.0] {
+        let mut out = newton::solve(&mut model, layout.starts[0]);
+        for x0 in &layout.starts[1..] {
             if out.converged {
                 break;
             }
-            let p1 = (m.p1 + shift * pa).clamp(0.0, pa);
-            let p3 = (m.p3 - shift * pd).clamp(0.0, pd);
-            out = newton::solve(&mut model, [p1, m.d, m.t2, m.d2, p3]);
-        }
-        if !out.converged {
-            return None;
+            out = newton::solve(&mut model, *x0);
         }
         // The move must be over (its lag settled) by the evaluation time.
-        let stop_end = out.x[2] + out.x[3] + self.dur(pd - out.x[4]);
-        if stop_end + window > t_end {
+        if !out.converged || (layout.end)(&out.x) + window > t_end {
             return None;
         }
         let jac = newton::jacobian(&mut model, &out.x, &out.residual, ());
         let mut sim = newton::Problem {
             eval: &mut simulated,
             key: &|_: &[f64; 5]| k_end,
-            project: &project,
+            project: layout.project,
             converged: &converged,
-            upper,
-            max_step,
+            upper: layout.upper,
+            max_step: layout.max_step,
             max_iterations: POLISH_ITERATIONS,
         };
         let polished = newton::broyden(&mut sim, out.x, jac);
         if !polished.converged {
             return None;
         }
-        let solved = with(&polished.x);
-        let mut plan = self.plan_full(b, &solved);
-        plan.stop_from = self.plan_a(b, &solved).pulses().len();
+        let mut plan = (layout.plan)(&polished.x);
+        plan.stop_from = layout.stop_from;
         let mut plan = self.finish(
             b,
             plan,
             PlanKind::Target,
-            solved.v,
+            layout.cruise,
             iterations + out.iterations + polished.iterations,
         );
         plan.robust = true;
@@ -244,11 +316,35 @@ impl Planner {
     }
 
     /// Whether `robust` (a robust move) is worth its time against `plain` (a plain one):
-    /// it ends at most [`ROBUST_PRICE`] shortest periods (of the forecast) later.
+    /// it ends at most [`ROBUST_PRICE`] periods later (of the forecast's mode where the
+    /// plain one ends, as the transfer goal's half period).
     pub(super) fn worth_it(&self, robust: &Plan, plain: &Plan) -> bool {
         robust.is_robust()
-            && robust.duration() <= plain.duration() + ROBUST_PRICE * self.grid.min_period
+            && robust.duration() <= plain.duration() + self.robust_price(plain.duration())
     }
+
+    /// How much later than a plain move ending at `plain_end` a robust one may end [s].
+    fn robust_price(&self, plain_end: f64) -> f64 {
+        ROBUST_PRICE * self.grid.mode_at(plain_end).period()
+    }
+}
+
+/// One robust problem: what its five timings make and where Newton starts.
+struct Layout<'a> {
+    /// The whole plan (the release's part and the pulses the timings place).
+    plan: &'a dyn Fn(&[f64; 5]) -> Plan,
+    /// When its command ends [s].
+    end: &'a dyn Fn(&[f64; 5]) -> f64,
+    project: &'a dyn Fn(&mut [f64; 5]),
+    upper: [f64; 5],
+    max_step: [f64; 5],
+    /// Newton's starts, in order, the next tried when one does not converge.
+    starts: [[f64; 5]; 3],
+    /// When the plain plan's command ends [s].
+    plain_end: f64,
+    /// Index of the stop's first pulse in the plan.
+    stop_from: usize,
+    cruise: f64,
 }
 
 /// The closed-form forecast (see `closed.rs`) of the sway a move leaves, on one of the
@@ -307,7 +403,7 @@ impl<'a> Tone<'a> {
             let c = C::new(mode.coupling, 0.0) / C::new(1.0, mode.omega * self.lag);
             let kick = c * closed::pulse_transform(p, mode.omega, mid);
             let z = kick * C::from_polar(adiabatic(&mode), -g.phase_at(mid));
-            if p.start < hoist_end {
+            if mid < hoist_end {
                 during -= z;
             } else {
                 after -= z;

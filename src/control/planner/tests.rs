@@ -885,3 +885,61 @@ fn frequency_robustness_is_validated_with_the_key_named() {
         "controller.planner.frequency_robustness"
     );
 }
+
+/// A hoist that starts after the move did (the forecast held the rope until it moved):
+/// the replan keeps the speed change under way and makes the stop robust, three pulses
+/// instead of two, so the 1 % frequency error still leaves a fraction of the plain stop's.
+#[test]
+fn a_replan_while_lowering_gets_a_robust_stop() {
+    let mode = crane_mode(40e3);
+    let robust_settings = PlannerSettings {
+        frequency_robustness: 0.01,
+        ..PlannerSettings::default()
+    };
+    let start = PlanStart::at_rest(0.0, 15.0);
+    let mut pl = Planner::new(robust_settings, PlanLimits::default()).unwrap();
+    let first = pl.plan(&start, 40.0, &mode).unwrap();
+    assert!(first.is_robust());
+    for t in [3.0, 5.0, 8.0] {
+        let mut now = state_at(&first, &start, &mode, t);
+        now.rope_length = 15.5;
+        now.hoist = Some(HoistForecast {
+            target: 35.0,
+            speed: 1.5,
+        });
+        let robust = pl.replan(&first, t, &now, 40.0, &mode).unwrap();
+        let plain = planner().replan(&first, t, &now, 40.0, &mode).unwrap();
+        assert!(robust.is_robust(), "t {t}: plain replan");
+        assert!(!plain.is_robust());
+        check(&robust, &now, &mode, 40.0);
+        // The price: at most 0.3 of the period at the stop (35 m).
+        assert!(
+            robust.duration() <= plain.duration() + 0.3 * mode(35.0).period(),
+            "t {t}: {} s against {} s",
+            robust.duration(),
+            plain.duration()
+        );
+        for error in [-0.01, 0.01] {
+            let off = |l: f64| {
+                let mut m = mode(l);
+                m.omega *= 1.0 + error;
+                m
+            };
+            let left = |p: &Plan| replay(p, &now, &off, p.duration() + 3.0).sway();
+            let (a, b) = (left(&plain), left(&robust));
+            eprintln!(
+                "replan at {t} s, w {:+.0} %: plain {:.2} mrad, robust {:.3} mrad; {:.2} / {:.2} s",
+                error * 100.0,
+                a * 1e3,
+                b * 1e3,
+                plain.duration() + t,
+                robust.duration() + t
+            );
+            assert!(
+                a > 1e-3,
+                "t {t}: the plain replan should feel the error ({a:e})"
+            );
+            assert!(b < 0.2 * a, "t {t}, error {error}: {b:e} against {a:e} rad");
+        }
+    }
+}
