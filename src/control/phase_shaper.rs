@@ -77,6 +77,21 @@ pub struct SwayForecast {
     period0: f64,
     period_rate: f64,
     ramp_end: f64,
+    /// The mode's [`excitation_gain`] along the ramp, relative to now's: 1 + gain_rate t.
+    gain_rate: f64,
+}
+
+/// How much sway a velocity impulse excites in `mode`, as it is seen later in another mode:
+/// c = b sqrt(mu / w).
+///
+/// A velocity impulse dv kicks phi' by -b dv: amplitude b dv / w, action
+/// J = mu w A^2 / 2 = dv^2 b^2 mu / (2 w). While the rope is hoisted slowly against the
+/// period the action is (adiabatically) kept, so the amplitude that impulse leaves in the mode
+/// of a later instant is dv c / sqrt(mu w) there: two impulses cancel later when their
+/// dv c cancel, not their dv. (A pendulum: c ~ L^(1/4); lowering 15 -> 19.5 m during a
+/// UM-ZV train changes it by 7 %.)
+pub fn excitation_gain(mode: &ModeParams) -> f64 {
+    mode.coupling * (mode.modal_mass / mode.omega).sqrt()
 }
 
 impl SwayForecast {
@@ -86,6 +101,7 @@ impl SwayForecast {
             period0: mode.period(),
             period_rate: 0.0,
             ramp_end: 0.0,
+            gain_rate: 0.0,
         }
     }
 
@@ -94,11 +110,45 @@ impl SwayForecast {
         if !(duration.is_finite() && duration > 1e-3 && then.is_valid() && now.is_valid()) {
             return Self::constant(now);
         }
+        let gain_rate = (excitation_gain(then) / excitation_gain(now) - 1.0) / duration;
         Self {
             period0: now.period(),
             period_rate: (then.period() - now.period()) / duration,
             ramp_end: duration,
+            gain_rate: if gain_rate.is_finite() {
+                gain_rate
+            } else {
+                0.0
+            },
         }
+    }
+
+    /// The impulse amplitudes of `imp` for impulses released at `times` [s from now]: each
+    /// divided by the excitation gain expected at its time, scaled back to the same sum, so
+    /// that the sway the impulses leave cancels while the mode changes (see
+    /// [`excitation_gain`]). A constant mode gives `imp`'s own amplitudes.
+    fn amplitudes(&self, imp: &PhaseImpulses, times: &[f64; 3]) -> [f64; 3] {
+        if self.gain_rate == 0.0 {
+            return imp.amplitudes;
+        }
+        let mut a = [0.0; 3];
+        let mut sum = 0.0;
+        let mut weighted = 0.0;
+        for ((out, &ai), &t) in a.iter_mut().zip(&imp.amplitudes).zip(times).take(imp.count) {
+            let g = 1.0 + self.gain_rate * t.clamp(0.0, self.ramp_end);
+            if !(g.is_finite() && g > 0.0) {
+                return imp.amplitudes;
+            }
+            *out = ai / g;
+            sum += ai;
+            weighted += *out;
+        }
+        let scale = sum / weighted;
+        if !(scale.is_finite() && scale > 0.0) {
+            return imp.amplitudes;
+        }
+        a.iter_mut().for_each(|x| *x *= scale);
+        a
     }
 
     /// The period expected `t` [s] from now.
@@ -185,6 +235,18 @@ impl Queue {
         self.len = 0;
     }
 
+    /// Becomes a copy of `other`, reusing this queue's storage when the capacities match
+    /// (they do for two shapers built alike: no allocation then).
+    fn copy_from(&mut self, other: &Queue) {
+        if self.items.len() == other.items.len() {
+            self.items.copy_from_slice(&other.items);
+        } else {
+            self.items.clone_from(&other.items);
+        }
+        self.head = other.head;
+        self.len = other.len;
+    }
+
     /// Appends; when full (a cycle far shorter than the configured one), the new impulse
     /// merges into the newest so no speed is ever lost.
     fn push(&mut self, p: Pending) {
@@ -268,6 +330,22 @@ impl PhaseShaper {
             speed: 0.0,
             lead: 0.0,
         }
+    }
+
+    /// Becomes a copy of `other` (the same state, pending impulses included) without
+    /// allocating when both were built with the same [`PhaseShaper::new`] arguments: a
+    /// scratch copy to run the pending impulses forward on.
+    pub fn copy_from(&mut self, other: &PhaseShaper) {
+        self.kind = other.kind;
+        self.impulses = other.impulses;
+        for (q, o) in self.queues.iter_mut().zip(&other.queues) {
+            q.copy_from(o);
+        }
+        self.phase = other.phase;
+        self.delays = other.delays;
+        self.time = other.time;
+        self.speed = other.speed;
+        self.lead = other.lead;
     }
 
     /// The shaper kind.
@@ -389,27 +467,30 @@ impl PhaseShaper {
             if mean_delay <= 0.0 {
                 break;
             }
-            let mut sum_at = 0.0;
-            for ((t, phase), a) in times
-                .iter_mut()
-                .zip(imp.phases)
-                .zip(imp.amplitudes)
-                .take(imp.count)
-            {
+            for (t, phase) in times.iter_mut().zip(imp.phases).take(imp.count) {
                 *t = shift + forecast.time_for_phase(shift, phase);
-                sum_at += a * *t;
             }
+            let amplitudes = forecast.amplitudes(&imp, &times);
+            let sum_at: f64 = times
+                .iter()
+                .zip(amplitudes)
+                .take(imp.count)
+                .map(|(t, a)| a * t)
+                .sum();
             shift = (shift + mean_delay - sum_at).max(0.0);
         }
         let start = self.phase + forecast.phase_to(shift);
+        for (t, phase) in times.iter_mut().zip(imp.phases).take(imp.count) {
+            *t = shift + forecast.time_for_phase(shift, phase);
+        }
+        let amplitudes = forecast.amplitudes(&imp, &times);
         for (((t, q), phase), a) in times
             .iter_mut()
             .zip(self.queues.iter_mut())
             .zip(imp.phases)
-            .zip(imp.amplitudes)
+            .zip(amplitudes)
             .take(imp.count)
         {
-            *t = shift + forecast.time_for_phase(shift, phase);
             // Released in the first cycle whose middle the due phase has passed (see
             // `step`): expected there, so that only the forecast's error counts as debt.
             let released = ((*t / dt - 0.5).ceil().max(0.0) + 0.5) * dt;
@@ -570,6 +651,73 @@ pub(super) mod tests {
             );
             assert!(r.position_error.abs() < 1e-6 && r.speed_error.abs() < 1e-9);
         }
+    }
+
+    /// One speed change split while the rope is paid out or hauled in at a steady rate (the
+    /// forecast right): the impulses weighted by the excitation gain leave well under 1 % of
+    /// one impulse's sway in the single-mode model, equal ones (the same forecast without
+    /// the gain) 3-4 %.
+    #[test]
+    fn weighted_impulses_cancel_while_the_mode_changes() {
+        let dt = 0.01;
+        for (p0, p1) in [(7.6, 11.8), (11.8, 7.6)] {
+            let span = 14.0;
+            let period = move |t: f64| p0 + (p1 - p0) * (t / span).clamp(0.0, 1.0);
+            let end = mode_at(p1);
+            let run = |weighted: bool| {
+                let mut sh = PhaseShaper::new(ShaperKind::UmZv, 20.0, dt);
+                let (mut shaped, mut single) = (Oscillator::REST, Oscillator::REST);
+                let mut last: Option<ModeParams> = None;
+                for k in 0..1500 {
+                    let t = k as f64 * dt;
+                    let mode = mode_at(period(t));
+                    if let Some(o) = last {
+                        shaped.remode(&o, &mode);
+                        single.remode(&o, &mode);
+                    }
+                    last = Some(mode);
+                    let mut forecast = SwayForecast::ramp(&mode, &end, span - t);
+                    if !weighted {
+                        forecast.gain_rate = 0.0;
+                    }
+                    let dv = if k == 0 { 0.1 } else { 0.0 };
+                    let a = sh.step(dv, dt, mode.omega, &forecast, 0.0);
+                    shaped.step(&mode, a, dt);
+                    single.step(&mode, if k == 0 { dv / dt } else { 0.0 }, dt);
+                }
+                assert!(!sh.pending());
+                let w = mode_at(period(15.0)).omega;
+                shaped.amplitude(w) / single.amplitude(w)
+            };
+            let (weighted, equal) = (run(true), run(false));
+            eprintln!("{p0} -> {p1}: weighted {weighted:.4}, equal {equal:.4}");
+            assert!(
+                weighted < 0.01 && weighted < 0.3 * equal,
+                "{p0} -> {p1}: {weighted} vs {equal}"
+            );
+        }
+    }
+
+    /// A copy runs on exactly as the original does.
+    #[test]
+    fn a_copied_shaper_releases_the_same_impulses() {
+        let dt = 0.01;
+        let mode = mode_at(9.0);
+        let forecast = SwayForecast::constant(&mode);
+        let mut a = PhaseShaper::new(ShaperKind::UmZv, 12.0, dt);
+        let mut b = PhaseShaper::new(ShaperKind::UmZv, 12.0, dt);
+        for _ in 0..150 {
+            a.step(0.005, dt, mode.omega, &forecast, 0.5);
+        }
+        b.copy_from(&a);
+        for _ in 0..600 {
+            let (x, y) = (
+                a.step(0.0, dt, mode.omega, &forecast, 0.5),
+                b.step(0.0, dt, mode.omega, &forecast, 0.5),
+            );
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        assert!(!a.pending() && !b.pending());
     }
 
     /// Lowering 15 -> 35 m and raising 35 -> 15 m during the move (period 7.6 <-> 11.8 s).

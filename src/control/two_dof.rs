@@ -51,6 +51,25 @@ const SPEED_SNAP: f64 = 1e-6;
 /// Time constant over which speed held back by the jerk limit is paid back [s].
 const DEBT_PAYBACK_TIME: f64 = 0.2;
 
+/// The shaped acceleration `shaped` [m/s^2] jerk-limited from last cycle's `previous`, as
+/// the command limiter will; returns the command and the new speed debt (the speed the
+/// limit has held back, `debt` before), paid back within `DEBT_PAYBACK_TIME`.
+fn limit_feedforward(shaped: f64, previous: f64, debt: f64, max_jerk: f64, dt: f64) -> (f64, f64) {
+    let step = max_jerk * dt;
+    let want = shaped + debt / DEBT_PAYBACK_TIME;
+    let u = want.clamp(previous - step, previous + step);
+    (u, debt + (shaped - u) * dt)
+}
+
+/// Longest run [periods] of the residual prediction at the end of a speed change.
+const RESIDUAL_HORIZON: f64 = 1.5;
+
+/// Shortest step of the residual prediction [s] (a fast cycle predicts on this grid).
+const RESIDUAL_STEP: f64 = 0.01;
+
+/// The rope-length forecast of the residual prediction holds the mode this long [s].
+const RESIDUAL_CELL: f64 = 0.1;
+
 /// What one cycle of the law needs besides its state.
 #[derive(Clone, Copy)]
 pub struct LawInputs<'a> {
@@ -191,6 +210,14 @@ pub struct TwoDof {
     /// Speed the jerk limit has held back from the shaped feedforward so far [m/s].
     speed_debt: f64,
     shaper: PhaseShaper,
+    /// Scratch copy of `shaper` for [`TwoDof::predict_residual`] (allocated once).
+    scratch: PhaseShaper,
+    /// The operator's demand was at rest last cycle (the residual is predicted on the
+    /// cycle it comes to rest).
+    demand_was_at_rest: bool,
+    /// The rope has been seen moving during this move (the shaper's impulses then no
+    /// longer cancel exactly in the model, see [`TwoDof::predict_residual`]).
+    hoisted: bool,
     operator: OperatorMotion,
     previous_demand: f64,
     fade: f64,
@@ -277,6 +304,9 @@ impl TwoDof {
             feedforward: 0.0,
             speed_debt: 0.0,
             shaper: PhaseShaper::new(s.shaper, longest_period * 1.05, cycle_period),
+            scratch: PhaseShaper::new(s.shaper, longest_period * 1.05, cycle_period),
+            demand_was_at_rest: true,
+            hoisted: false,
             operator: OperatorMotion::default(),
             previous_demand: 0.0,
             fade: 0.0,
@@ -322,6 +352,7 @@ impl TwoDof {
         };
         self.previous_demand = i.demand;
         self.shaper.clear();
+        self.hoisted = false;
         self.fade = 0.0;
         self.plan = None;
         self.planned_for = None;
@@ -598,10 +629,9 @@ impl TwoDof {
         // Jerk-limit the feedforward as the command limiter will, keeping the speed the limit
         // held back as a debt paid back as soon as the jerk allows: the reference still
         // reaches exactly the shaped (= the operator's) speeds.
-        let step = self.max_jerk * dt;
-        let want = shaped + self.speed_debt / DEBT_PAYBACK_TIME;
-        let u = want.clamp(self.feedforward - step, self.feedforward + step);
-        self.speed_debt += (shaped - u) * dt;
+        let (u, debt) =
+            limit_feedforward(shaped, self.feedforward, self.speed_debt, self.max_jerk, dt);
+        self.speed_debt = debt;
         self.advance_reference(u, dt, mode);
         let running = u.abs() > REST_ACCELERATION
             || self.reference.v.abs() > REST_SPEED
@@ -609,6 +639,114 @@ impl TwoDof {
             || self.shaper.pending()
             || self.speed_debt.abs() > 1e-9;
         self.update_fade(running, dt);
+        // While the rope moves the shaper's impulses do not cancel exactly (changes made
+        // before the hoist was seen moving keep equal amplitudes; the forecast is linear):
+        // when the operator's demand comes to rest, the residual the reference will carry
+        // is taken out of it, so that the feedback removes it now (in the cruise) rather
+        // than after the stop. At the operator's stop only without a sensor reading: with
+        // one, the feedback then acts in the shaper's last third and made the trolley run
+        // back at 5.5 cm/s raising 35 -> 15 m; without one, the estimate's phase drifts by
+        // the model's frequency error the longer the feedback waits.
+        let demand_at_rest = i.demand.abs() <= REST_DEMAND_DEADBAND;
+        if i.hoist_rate.abs() > HOIST_MOVING {
+            self.hoisted = true;
+        } else if self.fade <= 0.0 {
+            self.hoisted = false;
+        }
+        if demand_at_rest
+            && !self.demand_was_at_rest
+            && self.fade > 0.0
+            && self.hoisted
+            && (self.operator.velocity != 0.0 || i.measurement.is_none())
+        {
+            let r = self.predict_residual(i, mode);
+            self.reference_sway.phi -= r.phi;
+            self.reference_sway.rate -= r.rate;
+        }
+        self.demand_was_at_rest = demand_at_rest;
+    }
+
+    /// The free sway the reference is left with once the pending impulses are all out,
+    /// as it is now: the reference (drive lag, jerk limit, sway) run forward on a copy of
+    /// the shaper with the mode along the rope-length forecast (held over
+    /// `RESIDUAL_CELL`), the free response to the start state run alongside; the residual
+    /// is the start state whose free response ends where the run ends. At most
+    /// `RESIDUAL_HORIZON` periods are run.
+    fn predict_residual(&mut self, i: &LawInputs, mode: &ModeParams) -> Oscillator {
+        let dt = i.dt.max(RESIDUAL_STEP);
+        if !(dt.is_finite() && dt > 0.0 && mode.is_valid()) {
+            return Oscillator::REST;
+        }
+        let lo = i.rope_length;
+        let rate = i.hoist_rate;
+        let moving = rate.abs() > HOIST_MOVING;
+        let length_at = |t: f64| match i.hoist {
+            Some(h) if moving => {
+                let span = h.target - lo;
+                lo + (h.speed * t).min(span.abs()).copysign(span)
+            }
+            _ if moving => lo + rate * t.min(mode.period()),
+            _ => lo,
+        };
+        self.scratch.copy_from(&self.shaper);
+        let forecast = SwayForecast::constant(mode);
+        let mut reference = self.reference;
+        let mut sway = self.reference_sway;
+        let mut free = [
+            Oscillator {
+                phi: 1.0,
+                rate: 0.0,
+            },
+            Oscillator {
+                phi: 0.0,
+                rate: mode.omega,
+            },
+        ];
+        let mut feedforward = self.feedforward;
+        let mut debt = self.speed_debt;
+        let limit = (RESIDUAL_HORIZON * mode.period() / dt).ceil().min(1e6) as usize;
+        let cell = (RESIDUAL_CELL / dt).round().max(1.0) as usize;
+        let mut m = *mode;
+        let mut n = 0usize;
+        while n < limit
+            && (self.scratch.pending()
+                || debt.abs() > 1e-9
+                || feedforward.abs() > REST_ACCELERATION
+                || reference.a.abs() > REST_ACCELERATION)
+        {
+            if n > 0 && n % cell == 0 && moving {
+                let next = (i.mode_at)(length_at(n as f64 * dt));
+                if next.is_valid() && next != m {
+                    sway.remode(&m, &next);
+                    free.iter_mut().for_each(|f| f.remode(&m, &next));
+                    m = next;
+                }
+            }
+            let shaped = self
+                .scratch
+                .step(0.0, dt, m.omega, &forecast, self.mean_delay);
+            let (u, d) = limit_feedforward(shaped, feedforward, debt, self.max_jerk, dt);
+            debt = d;
+            feedforward = u;
+            let mean = reference.step(u, self.drive_lag, dt);
+            sway.step(&m, mean, dt);
+            free.iter_mut().for_each(|f| f.step(&m, 0.0, dt));
+            n += 1;
+        }
+        // sway_end = M r, M's columns the free responses to (1, 0) and (0, w).
+        let [a, b] = free;
+        let det = a.phi * b.rate - b.phi * a.rate;
+        let x = (sway.phi * b.rate - b.phi * sway.rate) / det;
+        let y = (a.phi * sway.rate - sway.phi * a.rate) / det;
+        let r = Oscillator {
+            phi: x,
+            rate: y * mode.omega,
+        };
+        if r.phi.is_finite() && r.rate.is_finite() {
+            r
+        } else {
+            Oscillator::REST
+        }
     }
 
     fn advance_reference(&mut self, u: f64, dt: f64, mode: &ModeParams) {
