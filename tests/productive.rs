@@ -240,29 +240,23 @@ fn is_known_gap(name: &str) -> bool {
     KNOWN_GAPS.contains(&name)
 }
 
-/// Raising 35 -> 15 m in joystick mode with the load cell 20 % light: the feedback damps
-/// the 85 mm the move left at up to 5.3 cm/s, so the trolley "stops" at 31.5 s against
-/// 23.1 s (with the load cell right or heavy it meets the goal since the observer's
-/// rotation-mode notch); lowering 15 -> 35 m with the load cell 20 % light leaves 52 mm
-/// (sensorless 121 mm); raising with it 20 % light, sensorless, 115 mm. In target mode,
-/// sensorless, with the load cell 20 % light, hoisting leaves 137 mm (lowering) and
-/// 147 mm (raising): the hoist starts 2 s after the PLC announces it, the replan then
-/// made mid-way through the speed change finds no frequency-robust move, and the plain
-/// one carries the 1 % frequency error.
-const KNOWN_GAPS: [&str; 6] = [
-    "hoist_while_travelling_lc-20_joystick",
-    "hoist_while_travelling_lc-20_joystick_sensorless",
+/// In target mode, sensorless, with the load cell 20 % light, hoisting leaves 137 mm
+/// (lowering) and 147 mm (raising): the hoist starts 2 s after the PLC announces it, the
+/// replan then made mid-way through the speed change finds no frequency-robust move, and the
+/// plain one carries the 1 % frequency error. (The four joystick hoisting cases with the load
+/// cell 20 % light met the goal nowhere before the excitation-weighted shaper impulses and
+/// the predicted-residual feedback: raising stopped at 31.5 s against 23.1 s, lowering left
+/// 52 mm, sensorless 115-121 mm; now 26-33 mm, sensorless 87-90 mm, within the bound.)
+const KNOWN_GAPS: [&str; 2] = [
     "hoist_while_travelling_lc-20_target_sensorless",
-    "raise_while_travelling_lc-20_joystick",
-    "raise_while_travelling_lc-20_joystick_sensorless",
     "raise_while_travelling_lc-20_target_sensorless",
 ];
 
 /// The ceilings a known gap must still respect, a little above the worst measured (see
 /// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 180 mm
-/// (sensorless 160 mm; measured 52 / 147 mm), end more than 50 mm from where it should (the goal:
+/// (sensorless 160 mm; measured 147 mm), end more than 50 mm from where it should (the goal:
 /// every known gap meets it), overshoot the target by more than 50 mm (the goal; 4 mm) or
-/// run more than 8.5 s over the transfer bound (8.39 s).
+/// run more than 8.5 s over the transfer bound (the remaining gaps are within it).
 fn gap_violations(o: &Outcome) -> Option<String> {
     let limit = if o.name.contains("sensorless") {
         0.16
