@@ -503,6 +503,8 @@ impl TwoDof {
                 self.planned_for = Some((target, hoist.or(self.planned_for.and_then(|p| p.1))));
                 let fresh = !self.moving();
                 let start = self.plan_start(i, fresh);
+                // Robust moves where nothing measures the sway (see `set_robust_moves`).
+                self.planner.set_robust_moves(i.measurement.is_none());
                 let inside = target >= self.travel.0 && target <= self.travel.1;
                 let planned = if inside {
                     self.planner.plan(&start, target, i.mode_at).ok()
@@ -567,6 +569,7 @@ impl TwoDof {
         if strayed && p.replans < MAX_REPLANS && p.t + 1.0 < p.plan.duration() {
             if let Some((target, _)) = self.planned_for.filter(|f| f.0.is_finite()) {
                 let start = self.plan_start(i, false);
+                self.planner.set_robust_moves(i.measurement.is_none());
                 p.replans += 1;
                 p.rope_length = start.rope_length;
                 p.hoist = start.hoist;

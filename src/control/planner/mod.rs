@@ -355,6 +355,10 @@ pub struct Planner {
     /// with `grid` by a fresh plan (`robust_ready`) when the robustness is on.
     detuned: [Grid; 2],
     robust_ready: bool,
+    /// Whether a robust move may cost time over the plain one (when
+    /// `frequency_robustness` > 0): the caller's choice per plan, see
+    /// [`Planner::set_robust_moves`].
+    robust_moves: bool,
 }
 
 /// What every solve works from: the start as simulation state and as the release plan.
@@ -418,7 +422,17 @@ impl Planner {
                 Grid::new(settings.step, settings.drive_lag),
             ],
             robust_ready: false,
+            robust_moves: true,
         })
+    }
+
+    /// Whether the next plans are made insensitive to a frequency error at a price in time
+    /// (on by default; only with `frequency_robustness` > 0). Off, a robust move is taken
+    /// only where it ends no later than the plain one. The controller turns it off while a
+    /// sway sensor is read: its feedback takes the model's error out, and the plain move is
+    /// up to 0.3 periods quicker.
+    pub fn set_robust_moves(&mut self, on: bool) {
+        self.robust_moves = on;
     }
 
     /// The settings in use.

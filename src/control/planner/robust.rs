@@ -323,9 +323,14 @@ impl Planner {
             && robust.duration() <= plain.duration() + self.robust_price(plain.duration())
     }
 
-    /// How much later than a plain move ending at `plain_end` a robust one may end [s].
+    /// How much later than a plain move ending at `plain_end` a robust one may end [s]
+    /// (nothing when robust moves are not wanted at a price).
     fn robust_price(&self, plain_end: f64) -> f64 {
-        ROBUST_PRICE * self.grid.mode_at(plain_end).period()
+        if self.robust_moves {
+            ROBUST_PRICE * self.grid.mode_at(plain_end).period()
+        } else {
+            0.0
+        }
     }
 }
 

@@ -943,3 +943,30 @@ fn a_replan_while_lowering_gets_a_robust_stop() {
         }
     }
 }
+
+/// With a sway sensor the controller wants no robust move that costs time: at 25 m the
+/// plain move (1.3 s quicker) is taken, at 35 m the robust one still is (it is quicker).
+#[test]
+fn without_a_price_a_robust_move_is_taken_only_where_it_is_quicker() {
+    let mode = crane_mode(50e3);
+    let robust_settings = PlannerSettings {
+        frequency_robustness: 0.01,
+        ..PlannerSettings::default()
+    };
+    for (lo, robust_kept) in [(25.0, false), (35.0, true)] {
+        let start = PlanStart::at_rest(0.0, lo);
+        let plain = planner().plan(&start, 40.0, &mode).unwrap();
+        let mut pl = Planner::new(robust_settings, PlanLimits::default()).unwrap();
+        let priced = pl.plan(&start, 40.0, &mode).unwrap();
+        pl.set_robust_moves(false);
+        let free = pl.plan(&start, 40.0, &mode).unwrap();
+        assert!(priced.is_robust(), "lo {lo}");
+        assert_eq!(free.is_robust(), robust_kept, "lo {lo}");
+        assert!(free.duration() <= plain.duration() + 1e-9, "lo {lo}");
+        if !robust_kept {
+            assert!(priced.duration() > plain.duration() + 0.5, "lo {lo}");
+            assert_eq!(free.duration(), plain.duration());
+        }
+        check(&free, &start, &mode, 40.0);
+    }
+}
