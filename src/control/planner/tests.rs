@@ -821,6 +821,22 @@ fn print_replan_stats() {
     }
 }
 
+/// The sway `plan` leaves (replayed 3 s past its end) when the true frequency is
+/// (1 + `error`) times the model's.
+fn sway_left_off(
+    plan: &Plan,
+    start: &PlanStart,
+    mode: &dyn Fn(f64) -> ModeParams,
+    error: f64,
+) -> f64 {
+    let off = |l: f64| {
+        let mut m = mode(l);
+        m.omega *= 1.0 + error;
+        m
+    };
+    replay(plan, start, &off, plan.duration() + 3.0).sway()
+}
+
 /// The frequency-robust move: exact at the model frequency, and a 1 % frequency error
 /// (what a load cell 20 % off does to Eq. 47) leaves a small fraction of what the plain
 /// move leaves, for a little more time.
@@ -847,13 +863,10 @@ fn a_robust_move_keeps_a_frequency_error_second_order() {
             plain.duration()
         );
         for error in [-0.01, 0.01] {
-            let off = |l: f64| {
-                let mut m = mode(l);
-                m.omega *= 1.0 + error;
-                m
-            };
-            let left = |p: &Plan| replay(p, &start, &off, p.duration() + 3.0).sway();
-            let (a, b) = (left(&plain), left(&robust));
+            let (a, b) = (
+                sway_left_off(&plain, &start, &mode, error),
+                sway_left_off(&robust, &start, &mode, error),
+            );
             eprintln!(
                 "lo {lo} m, w {:+.0} %: plain {:.2} mrad, robust {:.3} mrad; {:.2} / {:.2} s",
                 error * 100.0,
@@ -920,13 +933,10 @@ fn a_replan_while_lowering_gets_a_robust_stop() {
             plain.duration()
         );
         for error in [-0.01, 0.01] {
-            let off = |l: f64| {
-                let mut m = mode(l);
-                m.omega *= 1.0 + error;
-                m
-            };
-            let left = |p: &Plan| replay(p, &now, &off, p.duration() + 3.0).sway();
-            let (a, b) = (left(&plain), left(&robust));
+            let (a, b) = (
+                sway_left_off(&plain, &now, &mode, error),
+                sway_left_off(&robust, &now, &mode, error),
+            );
             eprintln!(
                 "replan at {t} s, w {:+.0} %: plain {:.2} mrad, robust {:.3} mrad; {:.2} / {:.2} s",
                 error * 100.0,
