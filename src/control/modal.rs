@@ -33,6 +33,13 @@ impl ModeParams {
         std::f64::consts::TAU / self.omega
     }
 
+    /// sqrt(mu / w): while the mode changes slowly against its period, a free sway keeps
+    /// its action (energy / w, the energy mu (phi'^2 + w^2 phi^2) / 2), so its complex
+    /// amplitude phi' + i w phi goes as 1 / this.
+    pub fn action_scale(&self) -> f64 {
+        (self.modal_mass / self.omega).sqrt()
+    }
+
     /// Whether every field is finite and positive (a usable mode).
     pub fn is_valid(&self) -> bool {
         [self.omega, self.coupling, self.modal_mass]

@@ -91,7 +91,7 @@ pub struct SwayForecast {
 /// dv c cancel, not their dv. (A pendulum: c ~ L^(1/4); lowering 15 -> 19.5 m during a
 /// UM-ZV train changes it by 7 %.)
 pub fn excitation_gain(mode: &ModeParams) -> f64 {
-    mode.coupling * (mode.modal_mass / mode.omega).sqrt()
+    mode.coupling * mode.action_scale()
 }
 
 impl SwayForecast {

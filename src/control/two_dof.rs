@@ -164,11 +164,7 @@ impl RunningPlan {
     /// The rope length the plan expects now [m].
     fn expected_length(&self) -> f64 {
         match self.hoist {
-            Some(h) => {
-                let span = h.target - self.rope_length;
-                let run = (h.speed * self.t).min(span.abs());
-                self.rope_length + run.copysign(span)
-            }
+            Some(h) => h.length_after(self.rope_length, self.t),
             None => self.rope_length,
         }
     }
@@ -684,10 +680,7 @@ impl TwoDof {
         let rate = i.hoist_rate;
         let moving = rate.abs() > HOIST_MOVING;
         let length_at = |t: f64| match i.hoist {
-            Some(h) if moving => {
-                let span = h.target - lo;
-                lo + (h.speed * t).min(span.abs()).copysign(span)
-            }
+            Some(h) if moving => h.length_after(lo, t),
             _ if moving => lo + rate * t.min(mode.period()),
             _ => lo,
         };

@@ -287,6 +287,15 @@ pub struct HoistForecast {
     pub speed: f64,
 }
 
+impl HoistForecast {
+    /// The rope length `t` [s] after it was `from` [m]: toward the target at the speed,
+    /// held there once reached.
+    pub fn length_after(&self, from: f64, t: f64) -> f64 {
+        let span = self.target - from;
+        from + (self.speed * t).min(span.abs()).copysign(span)
+    }
+}
+
 /// The state a plan starts from (t = 0 of the plan).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanStart {

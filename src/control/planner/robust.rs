@@ -360,8 +360,8 @@ struct Layout<'a> {
 /// phase corrects it).
 ///
 /// While the mode changes, q = phi' + g phi + i w phi (g = d/dt ln(mu w) / 2) rotates with
-/// the phase (the integral of w) and scales as 1 / [`adiabatic`]; phi and phi' are
-/// continuous, so where g jumps (the hoist's end) q jumps by the change of g phi.
+/// the phase (the integral of w) and scales as 1 / [`ModeParams::action_scale`]; phi and
+/// phi' are continuous, so where g jumps (the hoist's end) q jumps by the change of g phi.
 struct Tone<'a> {
     grid: &'a Grid,
     /// The release's sway at t0 as q, carried to the phase origin (t = 0).
@@ -387,7 +387,7 @@ impl<'a> Tone<'a> {
         // alone leaves (the lag's acceleration still to come included).
         let c = C::new(mode.coupling, 0.0) / C::new(1.0, mode.omega * lag);
         let q = c * y + grid.half_log_rate(t0) * s.osc.phi;
-        let free = q * C::from_polar(adiabatic(&mode), -grid.phase_at(t0));
+        let free = q * C::from_polar(mode.action_scale(), -grid.phase_at(t0));
         Self { grid, free, lag }
     }
 
@@ -395,7 +395,7 @@ impl<'a> Tone<'a> {
     fn end_sway(&self, pulses: &[Pulse], t_end: f64) -> (f64, f64) {
         let g = self.grid;
         let hoist_end = if g.hoists() { g.hoist_end() } else { 0.0 };
-        // Normalised q (times adiabatic, phase removed) before and after the hoist's end.
+        // Normalised q (times the action scale, phase removed) before and after the hoist's end.
         let (mut during, mut after) = (self.free, C::new(0.0, 0.0));
         for p in pulses {
             if p.amplitude == 0.0 {
@@ -407,7 +407,7 @@ impl<'a> Tone<'a> {
             let mode = g.mode_at(mid);
             let c = C::new(mode.coupling, 0.0) / C::new(1.0, mode.omega * self.lag);
             let kick = c * closed::pulse_transform(p, mode.omega, mid);
-            let z = kick * C::from_polar(adiabatic(&mode), -g.phase_at(mid));
+            let z = kick * C::from_polar(mode.action_scale(), -g.phase_at(mid));
             if mid < hoist_end {
                 during -= z;
             } else {
@@ -415,7 +415,7 @@ impl<'a> Tone<'a> {
             }
         }
         let q_at = |z: C, t: f64, mode: &ModeParams| {
-            z * C::from_polar(1.0 / adiabatic(mode), g.phase_at(t))
+            z * C::from_polar(1.0 / mode.action_scale(), g.phase_at(t))
         };
         let z = if hoist_end > 0.0 && hoist_end < t_end {
             // q just before the hoist ends, then its jump as g drops to 0.
@@ -424,7 +424,7 @@ impl<'a> Tone<'a> {
             let q = q_at(during, hoist_end, &mode);
             let q = q - g.half_log_rate(t) * q.im / mode.omega;
             let tail = g.mode_at(hoist_end + g.h);
-            after + q * C::from_polar(adiabatic(&tail), -g.phase_at(hoist_end))
+            after + q * C::from_polar(tail.action_scale(), -g.phase_at(hoist_end))
         } else {
             during + after
         };
@@ -434,12 +434,6 @@ impl<'a> Tone<'a> {
         let rate = q.re - g.half_log_rate(t_end) * phi;
         (phi, rate / end.omega)
     }
-}
-
-/// The complex sway phi' + i w phi of a free oscillation goes as 1 / this while the mode
-/// changes slowly: its action (energy / w, the energy mu (phi'^2 + w^2 phi^2) / 2) stays.
-fn adiabatic(mode: &ModeParams) -> f64 {
-    (mode.modal_mass / mode.omega).sqrt()
 }
 
 #[cfg(test)]
