@@ -15,6 +15,7 @@ use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::limits::Limiter;
 use super::mass_filter::MassFilter;
+use super::operator_ramp::RampState;
 use super::modes::{requested_mode, validate, ModeMachine};
 use super::phase_shaper::SwayForecast;
 use super::planner::HoistForecast;
@@ -28,6 +29,9 @@ use super::two_dof::{LawInputs, TwoDof};
 
 /// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest.
 pub const AT_REST_SPEED: f64 = 0.01;
+
+/// A joystick speed reference this small [m/s] is "released" (analogue zero noise).
+pub const JOYSTICK_DEADBAND: f64 = 1e-3;
 
 /// Why a controller could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -92,10 +96,51 @@ pub struct Controller {
     hoist_rate: f64,
     previous_length: f64,
     rate_alpha: FirstOrder,
+    /// The PLC's ramp on the joystick speed reference, run here as the PLC runs it: the
+    /// operator's own speed (`None` until it is seeded from the trolley's speed).
+    ramp: Option<RampState>,
+    /// The last usable speed reference (carried through cycles without a read) and the
+    /// last acceleration demand.
+    held_reference: Option<f64>,
+    held_demand: f64,
+    /// How long the path has been carried on held values [s].
+    held_for: f64,
+    /// The PLC's own ramp as it drives in bypass: it follows the trolley while the daemon
+    /// drives and starts from the trolley's speed when the PLC takes the drive back (the
+    /// operator side of the bumpless blend, and what the daemon expects the trolley to do
+    /// while it does not drive).
+    plc_ramp: RampState,
+    /// The last cycle's measured trolley speed (carried through cycles without a read).
+    last_speed: f64,
+    /// The daemon drove the trolley fully last cycle (ACTIVE, blend complete).
+    driving: bool,
+}
+
+/// The operator's path is carried through an I/O gap on the last reference for at most
+/// this long [s]; after a longer gap nothing is known of what the operator did, and the
+/// path restarts at the trolley.
+pub const MAX_HOLD: f64 = 2.5;
+
+/// The operator's intent for one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Intent {
+    /// The acceleration the operator's own motion has this cycle [m/s^2].
+    demand: f64,
+    /// The operator's own speed [m/s] (speed reference given), else `None`.
+    speed: Option<f64>,
+    /// The joystick is deflected (the operator asks for motion).
+    deflected: bool,
+    /// What the PLC drives from when it does not forward the command [m/s^2]: the
+    /// acceleration demand, or its own ramp from where the trolley was at the hand-over.
+    bypass: f64,
 }
 
 /// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
 pub const HOIST_RATE_DEADBAND: f64 = 0.05;
+
+fn s_structure_two_dof(s: &ControllerSettings) -> bool {
+    s.structure == Structure::TwoDof
+}
 
 /// The status of a cycle that is not a fault.
 fn running_status(mode: Mode, no_sway_source: bool, limited: bool, sensorless: bool) -> Status {
@@ -185,6 +230,13 @@ impl Controller {
             hoist_rate: 0.0,
             previous_length: f64::NAN,
             rate_alpha: FirstOrder::new(),
+            ramp: None,
+            held_reference: None,
+            held_demand: 0.0,
+            held_for: 0.0,
+            plc_ramp: RampState::REST,
+            last_speed: 0.0,
+            driving: false,
             settings,
             cycle_period,
         })
@@ -219,8 +271,144 @@ impl Controller {
         self.feedback_weight = 0.0;
         self.last_mode = None;
         self.two_dof.reset();
+        self.ramp = None;
+        self.held_reference = None;
+        self.held_demand = 0.0;
+        self.held_for = 0.0;
         // The sway monitor keeps its history: a stuck sensor stays rejected across a
         // restart (a link gap), and a jump across the gap is still judged.
+    }
+
+    /// After an I/O gap that [`Controller::hold_path`] carried the operator's path
+    /// through: like [`Controller::reset`] (the next valid cycle restarts the observer and
+    /// the modes from the measurements), but the operator's own motion, the PLC's ramp
+    /// and the reference path go on, so the return to ACTIVE converges on where the
+    /// operator's motion goes instead of on whatever speed the trolley has after the
+    /// bypass (which, integrated on, was a runaway).
+    pub fn interrupt(&mut self) {
+        if self.held_for > MAX_HOLD {
+            self.reset();
+            return;
+        }
+        self.held_for = 0.0;
+        self.observer.reset();
+        self.modes.reset();
+        self.limiter.reset(0.0);
+        self.shaping_armed = false;
+        self.trolley_acceleration = 0.0;
+        self.feedback_weight = 0.0;
+        self.two_dof.interrupt();
+    }
+
+    /// One cycle without a usable read (the daemon's FAULT cycles): the PLC drives, so
+    /// nothing is commanded, but the operator's path keeps its time: the PLC's ramp on the
+    /// last speed reference (or the last acceleration demand), and the reference path on
+    /// it.
+    pub fn hold_path(&mut self, dt: f64, reading: Option<(f64, Option<f64>)>) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        self.held_for += dt;
+        if self.held_for > MAX_HOLD {
+            return;
+        }
+        let ramp_settings = self.settings.operator_ramp;
+        let intent = match (self.held_reference, self.ramp.as_mut()) {
+            (Some(r), Some(ramp)) => {
+                let demand = ramp.step(&ramp_settings, r, dt);
+                let bypass = self.plc_ramp.step(&ramp_settings, r, dt);
+                Intent {
+                    demand,
+                    speed: Some(ramp.velocity),
+                    deflected: r.abs() > JOYSTICK_DEADBAND,
+                    bypass,
+                }
+            }
+            (Some(_), None) => return,
+            (None, _) => Intent {
+                demand: self.held_demand,
+                speed: None,
+                deflected: self.held_demand.abs() > super::ssc::REST_DEMAND_DEADBAND,
+                bypass: self.held_demand,
+            },
+        };
+        self.driving = false;
+        // What the read still had, else the trolley as the PLC drives it.
+        let (v, sway) = reading
+            .filter(|(v, _)| v.is_finite())
+            .unwrap_or((self.last_speed + intent.bypass * dt, None));
+        self.last_speed = v;
+        // The sway monitor keeps its clock (and judges what the read still had), so the
+        // first reading after the gap is not taken for a jump.
+        let max_angle = self.settings.observer.max_sensor_angle;
+        let sway = match self.last_mode {
+            Some(mode) => self.sway_monitor.check(
+                sway.filter(|y| y.is_finite() && y.abs() <= max_angle),
+                v,
+                mode.omega,
+                mode.coupling,
+                dt,
+            ),
+            None => None,
+        };
+        if self.settings.structure == Structure::TwoDof {
+            self.two_dof
+                .advance_path(intent.demand, intent.speed, (v, sway), dt);
+        }
+    }
+
+    /// The operator's intent this cycle: the PLC's ramp advanced on the speed reference
+    /// when the PLC gives one (seeded from the trolley's speed the first time, as the PLC's
+    /// own ramp starts from where the trolley is), else the acceleration demand.
+    fn intent(&mut self, inputs: &ControllerInputs, dt: f64) -> Intent {
+        let amax = self.settings.limits.max_acceleration;
+        let v = inputs.trolley_velocity;
+        let v = if v.is_finite() { v } else { self.last_speed };
+        let ramp_settings = self.settings.operator_ramp;
+        let stepping = dt.is_finite() && dt > 0.0;
+        // The PLC's own ramp follows the trolley while the daemon drives it.
+        if self.driving {
+            self.plc_ramp = RampState::from_speed(v);
+        }
+        self.last_speed = v;
+        match inputs.operator_speed_reference.filter(|r| r.is_finite()) {
+            Some(r) => {
+                let first = self.ramp.is_none();
+                let ramp = self.ramp.get_or_insert_with(|| RampState::from_speed(v));
+                if first {
+                    self.plc_ramp = *ramp;
+                }
+                let (demand, bypass) = if stepping {
+                    (
+                        ramp.step(&ramp_settings, r, dt),
+                        self.plc_ramp.step(&ramp_settings, r, dt),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                self.held_reference = Some(r);
+                Intent {
+                    demand: demand.clamp(-amax, amax),
+                    speed: Some(ramp.velocity),
+                    deflected: r.abs() > JOYSTICK_DEADBAND,
+                    bypass: bypass.clamp(-amax, amax),
+                }
+            }
+            None => {
+                let a = inputs.operator_acceleration;
+                // A PLC that switches to the acceleration demand: the ramp restarts from
+                // the trolley's speed if the reference comes back.
+                self.ramp = None;
+                self.held_reference = None;
+                self.held_demand = if a.is_finite() { a } else { 0.0 };
+                Intent {
+                    demand: a,
+                    speed: None,
+                    deflected: a.abs() > super::ssc::REST_DEMAND_DEADBAND,
+                    bypass: a,
+                }
+            }
+        }
     }
 
     fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
@@ -271,6 +459,26 @@ impl Controller {
     /// One control cycle, `dt` [s] after the previous one. Never panics; the returned
     /// acceleration is finite and within the limits for any input.
     pub fn step(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
+        let intent = self.intent(inputs, dt);
+        // In positioning mode with the joystick released the PLC has no operator motion to
+        // give: its demand is 0 (it moves on its own, or the plan does).
+        let released_positioning = inputs.positioning && !intent.deflected;
+        let intent = if released_positioning {
+            Intent {
+                demand: 0.0,
+                bypass: 0.0,
+                ..intent
+            }
+        } else {
+            intent
+        };
+        // The blend's and the bypass's operator side is what the PLC drives when it does
+        // not forward the command; the law gets the operator's own motion.
+        let effective = ControllerInputs {
+            operator_acceleration: intent.bypass,
+            ..*inputs
+        };
+        let inputs = &effective;
         let requested = requested_mode(inputs);
         let dt_mass = if dt.is_finite() {
             dt.clamp(0.0, 1.0)
@@ -287,9 +495,21 @@ impl Controller {
                 Some(m) => Ok(m),
             });
         let decision = self.modes.step(requested, check.map(|_| ()), dt);
+        self.driving = decision.mode == Mode::Active && decision.blend >= 1.0;
         let m = match (decision.mode, check) {
             (Mode::Fault, _) | (_, Err(_)) => {
-                return self.fault_outputs(inputs, dt, decision.fault)
+                // The PLC drives; the operator's path keeps its time.
+                self.driving = false;
+                if s_structure_two_dof(&self.settings) && dt.is_finite() && dt > 0.0 {
+                    let sway = inputs.sway_angle.filter(|a| a.is_finite());
+                    self.two_dof.advance_path(
+                        intent.demand,
+                        intent.speed,
+                        (self.last_speed, sway),
+                        dt.min(1.0),
+                    );
+                }
+                return self.fault_outputs(inputs, dt, decision.fault);
             }
             (_, Ok(m)) => m,
         };
@@ -356,6 +576,7 @@ impl Controller {
                 measurement,
                 m,
                 (sensorless, no_source),
+                intent,
             );
             out.status.sensor_rejected = sensor_rejected;
             return out;
@@ -494,10 +715,11 @@ impl Controller {
         measurement: Option<f64>,
         filtered_mass: f64,
         (sensorless, no_source): (bool, bool),
+        intent: Intent,
     ) -> ControllerOutputs {
         let s = &self.settings;
         let amax = s.limits.max_acceleration;
-        let demand = inputs.operator_acceleration.clamp(-amax, amax);
+        let demand = intent.demand.clamp(-amax, amax);
         let engaged = decision.blend > 0.0 && !decision.restart;
         // The sway mode at any rope length with the model mass: the forecast, the mean
         // delay and the planner all take it from here.
@@ -566,6 +788,8 @@ impl Controller {
             x: inputs.trolley_position,
             v: inputs.trolley_velocity,
             demand,
+            operator_speed: intent.speed,
+            operator_moves: intent.deflected,
             dt,
             mode,
             measurement,
@@ -573,6 +797,12 @@ impl Controller {
             engaged,
             restart: decision.restart,
         });
+        // While positioning mode has the joystick released the PLC's ramp is wherever the
+        // trolley's motion is (the plan's, or the PLC's own move): an operator who takes
+        // the joystick ramps from there.
+        if inputs.positioning && !intent.deflected && self.ramp.is_some() {
+            self.ramp = Some(RampState::from_speed(self.two_dof.reference().0.v));
+        }
         let anti_sway = law.acceleration;
         let (acceleration, limited) = self.blend_and_limit(inputs, decision, anti_sway, dt);
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();

@@ -16,8 +16,12 @@ pub struct ControllerInputs {
     /// Sway angle from a sway sensor [rad]; `None` when there is no sensor or its value is
     /// invalid.
     pub sway_angle: Option<f64>,
-    /// The operator's trolley acceleration demand [m/s^2].
+    /// The operator's trolley acceleration demand [m/s^2] (used while no speed reference is
+    /// given; 0 when the PLC has none).
     pub operator_acceleration: f64,
+    /// The joystick's trolley speed reference [m/s], before the PLC's ramp; `None` when the
+    /// PLC gives none (then `operator_acceleration` is the operator's intent).
+    pub operator_speed_reference: Option<f64>,
     /// Anti-sway enable request (PLC control word bit 0).
     pub enable: bool,
     /// Shadow-only request (PLC control word bit 1): compute and publish, but command the

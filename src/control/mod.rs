@@ -19,6 +19,7 @@ pub mod modal;
 pub mod modal_observer;
 pub mod modes;
 pub mod notch;
+pub mod operator_ramp;
 pub mod phase_shaper;
 pub mod planner;
 pub mod settings;
@@ -31,7 +32,7 @@ pub mod two_dof;
 pub use controller::{ControlError, Controller};
 pub use io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 pub use settings::{
-    ControllerSettings, EffectiveLength, FeedbackLaw, Limits, MassFilterSettings, ObserverSettings,
+    AuthoritySettings, ControllerSettings, EffectiveLength, FeedbackLaw, Limits, MassFilterSettings, ObserverSettings,
     PositioningSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
     TrackingSettings,
 };

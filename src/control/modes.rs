@@ -61,6 +61,13 @@ pub fn validate(
     if inputs.operator_acceleration.abs() > DEMAND_FAULT_FACTOR * settings.limits.max_acceleration {
         return Err(FaultReason::DemandOutOfRange);
     }
+    match inputs.operator_speed_reference {
+        Some(r) if !r.is_finite() => return Err(FaultReason::NonFiniteInput),
+        Some(r) if r.abs() > VELOCITY_FAULT_FACTOR * settings.limits.max_speed => {
+            return Err(FaultReason::DemandOutOfRange)
+        }
+        _ => {}
+    }
     Ok(())
 }
 

@@ -238,6 +238,76 @@ impl Default for Limits {
     }
 }
 
+/// `[controller.authority]`: how far the feedback may take the trolley from the operator's
+/// own path (joystick mode) or the plan (positioning mode). Every term saturates, so a wrong
+/// or lying position reading can ask for at most these (docs/safety.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AuthoritySettings {
+    /// Saturation of the LQR's position error x - x_ref [m], in (0, 5].
+    pub position_error: f64,
+    /// Saturation of the LQR's speed error v - v_ref [m/s], in (0, 2].
+    pub speed_error: f64,
+    /// On entering ACTIVE mid-move (after a fault, SHADOW or OFF), the reference path may
+    /// start at most this far [m] from the trolley; a larger gap is dropped (the path is
+    /// moved to the trolley), in [0, 20].
+    pub rejoin_distance: f64,
+}
+
+impl Default for AuthoritySettings {
+    fn default() -> Self {
+        Self {
+            position_error: 0.5,
+            speed_error: 0.5,
+            rejoin_distance: 2.0,
+        }
+    }
+}
+
+impl AuthoritySettings {
+    fn validate(&self) -> Result<(), SettingError> {
+        let check = |key: &'static str, v: f64, lo: f64, hi: f64, closed: bool| {
+            let ok = v.is_finite() && v <= hi && if closed { v >= lo } else { v > lo };
+            if ok {
+                Ok(())
+            } else {
+                Err(err(
+                    key,
+                    if closed {
+                        "in [0, 20]"
+                    } else if hi == 5.0 {
+                        "in (0, 5]"
+                    } else {
+                        "in (0, 2]"
+                    },
+                    v,
+                ))
+            }
+        };
+        check(
+            "controller.authority.position_error",
+            self.position_error,
+            0.0,
+            5.0,
+            false,
+        )?;
+        check(
+            "controller.authority.speed_error",
+            self.speed_error,
+            0.0,
+            2.0,
+            false,
+        )?;
+        check(
+            "controller.authority.rejoin_distance",
+            self.rejoin_distance,
+            0.0,
+            20.0,
+            true,
+        )
+    }
+}
+
 /// The largest median window the filter holds (fixed storage, no allocation).
 pub const MAX_MEDIAN_WINDOW: usize = 15;
 
@@ -363,6 +433,12 @@ pub struct ControllerSettings {
     pub sway_source: SwaySource,
     /// Command limits.
     pub limits: Limits,
+    /// How far the feedback may take the trolley from the operator's path or the plan.
+    pub authority: AuthoritySettings,
+    /// The PLC's ramp on the joystick speed reference: `[plc.drive]`, copied here by the
+    /// daemon and the simulator (not a `[controller]` key).
+    #[serde(skip)]
+    pub operator_ramp: crate::control::operator_ramp::DriveRamp,
     /// Shortest valid cable length [m]; shorter is a fault. Must exceed a * R of the crane.
     pub cable_length_min: f64,
     /// Longest valid cable length [m]; longer is a fault. Sizes the delay lines.
@@ -421,6 +497,8 @@ impl Default for ControllerSettings {
             shaper_damping: 0.0,
             sway_source: SwaySource::Auto,
             limits: Limits::default(),
+            authority: AuthoritySettings::default(),
+            operator_ramp: Default::default(),
             cable_length_min: 5.0,
             cable_length_max: 60.0,
             mass_min: 5_000.0,
@@ -501,6 +579,7 @@ impl ControllerSettings {
             "controller.limits.max_correction",
             self.limits.max_correction,
         )?;
+        self.authority.validate()?;
         positive("controller.cable_length_min", self.cable_length_min)?;
         positive("controller.cable_length_max", self.cable_length_max)?;
         if self.cable_length_max <= self.cable_length_min {

@@ -31,7 +31,9 @@ use super::modal::{ModeParams, Oscillator};
 use super::modal_observer::{ModalObserver, RotationNotch};
 use super::phase_shaper::{PhaseShaper, SwayForecast};
 use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings};
-use super::settings::{ControllerSettings, FeedbackLaw, LqrWeights, SettingError};
+use super::settings::{
+    AuthoritySettings, ControllerSettings, FeedbackLaw, LqrWeights, SettingError,
+};
 use super::ssc::{correction, OperatorMotion, Tracking, REST_DEMAND_DEADBAND};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
@@ -75,8 +77,16 @@ const RESIDUAL_CELL: f64 = 0.1;
 pub struct LawInputs<'a> {
     pub x: f64,
     pub v: f64,
-    /// The operator's demand, clamped to the acceleration limit [m/s^2].
+    /// The operator's demand, clamped to the acceleration limit [m/s^2]: with a speed
+    /// reference, the acceleration of the PLC's ramp on it.
     pub demand: f64,
+    /// The operator's own speed [m/s] when the PLC gives a speed reference: the PLC's ramp
+    /// on it ([`super::operator_ramp`]), exact whatever happened before. `None`: the
+    /// acceleration demand is integrated instead.
+    pub operator_speed: Option<f64>,
+    /// The joystick is deflected: the operator asks for motion (positioning mode hands
+    /// over to joystick mode at once).
+    pub operator_moves: bool,
     pub dt: f64,
     pub mode: SwayMode,
     /// The sway sensor reading this cycle, if usable.
@@ -232,6 +242,31 @@ pub struct TwoDof {
     planned_for: Option<(f64, Option<f64>)>,
     target_refused: bool,
     travel: (f64, f64),
+    /// `[controller.authority]`: LQR error saturations and the rejoin distance.
+    authority: AuthoritySettings,
+    /// The command reached the drive last cycle.
+    was_engaged: bool,
+    /// What the operator's path needs to run on through a cycle without a read (FAULT):
+    /// the last cycle's mode, forecast and slowest frequency.
+    path_context: Option<PathContext>,
+}
+
+/// The sway model the operator's path was last advanced with.
+#[derive(Debug, Clone, Copy)]
+struct PathContext {
+    mode: ModeParams,
+    forecast: SwayForecast,
+    slowest_omega: f64,
+}
+
+/// One cycle of the operator's path (the joystick feedforward and its reference).
+#[derive(Clone, Copy)]
+struct PathStep {
+    demand: f64,
+    operator_speed: Option<f64>,
+    dt: f64,
+    slowest_omega: f64,
+    forecast: SwayForecast,
 }
 
 impl TwoDof {
@@ -278,6 +313,9 @@ impl TwoDof {
             planned_for: None,
             target_refused: false,
             travel: (s.positioning.travel_min, s.positioning.travel_max),
+            authority: s.authority,
+            was_engaged: false,
+            path_context: None,
             law: s.feedback_law,
             drive_lag: s.drive_lag,
             fade_time: s.error_fade_time,
@@ -316,10 +354,59 @@ impl TwoDof {
         })
     }
 
-    /// Back to the power-on state.
+    /// Back to the power-on state: the next cycle starts the operator's path at the
+    /// trolley.
     pub fn reset(&mut self) {
         self.observer.reset();
         self.started = false;
+        self.path_context = None;
+    }
+
+    /// An interruption (an I/O gap the path and the observer were carried through with
+    /// [`TwoDof::advance_path`]): nothing to drop; the feedback's error history restarts.
+    pub fn interrupt(&mut self) {
+        self.errors.fill([0.0; 3]);
+    }
+
+    /// Advances the operator's path by one cycle without a read (the daemon's FAULT cycles):
+    /// the PLC drives meanwhile, so nothing here reaches the drive, but the path must keep
+    /// its time so that the return to ACTIVE converges on where the operator's own motion
+    /// goes. `demand` and `operator_speed` as in [`LawInputs`].
+    ///
+    /// The observer is carried too, on `trolley_speed` and `measurement` (what the read
+    /// still had, or the PLC's ramp), so the return starts from a sway state that has
+    /// kept its phase rather than from one reading.
+    pub fn advance_path(
+        &mut self,
+        demand: f64,
+        operator_speed: Option<f64>,
+        (trolley_speed, measurement): (f64, Option<f64>),
+        dt: f64,
+    ) {
+        let Some(c) = self.path_context else {
+            return;
+        };
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        if self.observer.is_started() && trolley_speed.is_finite() {
+            let measurement = measurement.filter(|m| m.is_finite());
+            self.observer
+                .update(trolley_speed, c.mode, dt, measurement, self.gains, None);
+        }
+        if self.plan.is_some() {
+            self.carry_plan(dt, &c.mode);
+            return;
+        }
+        let step = PathStep {
+            demand,
+            operator_speed,
+            dt,
+            slowest_omega: c.slowest_omega,
+            forecast: c.forecast,
+        };
+        self.path_step(&step, &c.mode);
+        self.was_engaged = false;
     }
 
     /// Whether a feedforward move is under way.
@@ -358,9 +445,14 @@ impl TwoDof {
     pub fn step(&mut self, i: &LawInputs) -> LawOutputs {
         let mode = i.mode.params();
         let dt = i.dt;
-        if i.restart || !self.started || !self.observer.is_started() {
+        let carried = self.started && self.observer.is_started() && self.path_context.is_some();
+        if !carried {
             self.observer.start(i.measurement.unwrap_or(0.0), i.v, mode);
             self.errors.fill([0.0; 3]);
+            // The first start (or one after a reset): the path starts at the trolley. A
+            // return after a fault does not come here: the observer and the operator's path
+            // were carried through it (`advance_path`), and the path knows where the
+            // operator's own motion goes, which the trolley's state after a bypass does not.
             self.follow_trolley(i, &mode);
             self.started = true;
         } else {
@@ -372,12 +464,39 @@ impl TwoDof {
             self.observer
                 .update(i.v, mode, dt, i.measurement, self.gains, notch);
         }
+        self.path_context = Some(PathContext {
+            mode,
+            forecast: i.forecast,
+            slowest_omega: i.slowest_omega,
+        });
         if !i.engaged {
-            self.follow_trolley(i, &mode);
-            self.target_refused = false;
-        } else if !self.positioning_step(i, &mode) {
-            self.feedforward_step(i, &mode);
+            // Not driving (OFF, SHADOW, the bumpless entry, a restart): the operator's path
+            // runs on in joystick mode so that the return converges on it; at rest, or in
+            // positioning mode (the PLC drives its own move, the plan is remade from the
+            // measured state on return), the reference follows the trolley.
+            let at_rest = i.v.abs() < super::controller::AT_REST_SPEED
+                && self.operator_at_rest(i)
+                && !self.shaper.pending();
+            if i.positioning && self.plan.is_some() {
+                // A planned move interrupted (a fault): the plan keeps its time, and the
+                // return replans from the measured state with it in hand (`rejoin`).
+                self.carry_plan(i.dt, &mode);
+            } else if i.positioning || self.plan.is_some() || at_rest {
+                self.follow_trolley(i, &mode);
+                self.target_refused = false;
+            } else {
+                self.feedforward_step(i, &mode);
+                self.target_refused = false;
+            }
+        } else {
+            if !self.was_engaged {
+                self.rejoin(i);
+            }
+            if !self.positioning_step(i, &mode) {
+                self.feedforward_step(i, &mode);
+            }
         }
+        self.was_engaged = i.engaged;
         let obs = self.observer.sway();
         let f = self.fade;
         let e = obs.phi - f * self.reference_sway.phi;
@@ -405,9 +524,12 @@ impl TwoDof {
                 (a, tau, c.position)
             }
             FeedbackLaw::Lqr if self.lqr.is_some() => {
+                // Every term saturates: a position or speed reading far from the reference
+                // (a lie, a re-homed encoder, a long bypass) asks for a bounded correction.
+                let (pe, ve) = (self.authority.position_error, self.authority.speed_error);
                 let xi = [
-                    i.x - self.reference.x,
-                    i.v - self.reference.v,
+                    (i.x - self.reference.x).clamp(-pe, pe),
+                    (i.v - self.reference.v).clamp(-ve, ve),
                     e / b,
                     e_rate / b,
                 ];
@@ -454,7 +576,7 @@ impl TwoDof {
     /// mode instead (no positioning request, or the operator moved the joystick: the
     /// operator always wins, the plan is dropped at once).
     fn positioning_step(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
-        let operator_moves = i.demand.abs() > REST_DEMAND_DEADBAND;
+        let operator_moves = i.operator_moves;
         if operator_moves || !i.positioning {
             self.target_refused = false;
             self.planned_for = None;
@@ -597,17 +719,122 @@ impl TwoDof {
         true
     }
 
-    /// The feedforward and the reference for one engaged cycle (joystick mode).
+    /// The operator is at rest: no speed and no demand.
+    fn operator_at_rest(&self, i: &LawInputs) -> bool {
+        self.operator.velocity == 0.0
+            && i.operator_speed.is_none_or(|v| v == 0.0)
+            && i.demand.abs() <= REST_DEMAND_DEADBAND
+    }
+
+    /// Entering ACTIVE: the reference is where the operator's path put it, which after a
+    /// bypass need not be where the trolley is. The feedback (saturated) brings the trolley
+    /// onto it; a gap beyond `authority.rejoin_distance` is dropped by moving the path.
+    fn rejoin(&mut self, i: &LawInputs) {
+        if self.plan.is_some() && i.positioning {
+            self.replan_from_trolley(i);
+            return;
+        }
+        let gap = i.x - self.reference.x;
+        let r = self.authority.rejoin_distance;
+        let shift = gap - gap.clamp(-r, r);
+        if shift != 0.0 && shift.is_finite() {
+            self.reference.x += shift;
+            self.operator.position += shift;
+        }
+    }
+
+    /// A running plan advanced by `dt` while the daemon does not drive: the reference stays
+    /// where the plan would have the trolley.
+    fn carry_plan(&mut self, dt: f64, mode: &ModeParams) {
+        if let Some(mut p) = self.plan {
+            let u = p.plan.command_mean(p.t, dt);
+            p.t += dt;
+            self.plan = Some(p);
+            self.advance_reference(u, dt, mode);
+        }
+    }
+
+    /// The return to ACTIVE in the middle of a planned move: the PLC drove meanwhile, so the
+    /// move is replanned from the measured trolley and the observed sway, continuing the
+    /// interrupted plan where it can (its speed change's sway cancellation is under way);
+    /// a shaped stop when no plan reaches the target.
+    fn replan_from_trolley(&mut self, i: &LawInputs) {
+        let (Some(p), Some((target, _))) =
+            (self.plan, self.planned_for.filter(|f| f.0.is_finite()))
+        else {
+            return;
+        };
+        // Still close to the plan (a short bypass): the plan goes on and the feedback, well
+        // inside its saturation, closes the gap. A plan solved again from a state a little
+        // off its own can need a speed the limits refuse, and the fresh plan from mid-pulse
+        // has to cancel the sway the interrupted pulse pair was about to cancel itself.
+        let near = (i.x - self.reference.x).abs() <= 0.5 * self.authority.position_error
+            && (i.v - self.reference.v).abs() <= 0.5 * self.authority.speed_error;
+        if near {
+            return;
+        }
+        let a = self.observer.trolley_acceleration();
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        let start = PlanStart {
+            trolley: LaggedTrolley { x: i.x, v: i.v, a },
+            // The command the interrupted plan has now (the drive's acceleration follows
+            // it within the lag): a continued plan starts from it without a step.
+            command: p.plan.command(p.t),
+            sway: self.observer.sway(),
+            rope_length: i.rope_length,
+            hoist,
+        };
+        self.planner.set_robust_moves(i.measurement.is_none());
+        let plan = match self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
+            Ok(plan) => plan,
+            Err(_) => {
+                self.target_refused = true;
+                self.planner.shaped_stop(&start, i.mode_at)
+            }
+        };
+        self.reference = start.trolley;
+        self.reference_sway = start.sway;
+        self.feedforward = a;
+        self.speed_debt = 0.0;
+        self.fade = 1.0;
+        self.plan = Some(RunningPlan::new(plan, &start));
+    }
+
+    /// The feedforward and the reference for one cycle of joystick mode.
     fn feedforward_step(&mut self, i: &LawInputs, mode: &ModeParams) {
+        let step = PathStep {
+            demand: i.demand,
+            operator_speed: i.operator_speed,
+            dt: i.dt,
+            slowest_omega: i.slowest_omega,
+            forecast: i.forecast,
+        };
+        self.path_step(&step, mode);
+        self.residual_step(i, mode);
+    }
+
+    /// The operator's own motion, the shaper on it and the reference, one cycle.
+    fn path_step(&mut self, i: &PathStep, mode: &ModeParams) {
         let dt = i.dt;
         let before = self.operator.velocity;
-        self.operator
-            .advance(self.previous_demand, dt, self.max_speed);
-        self.operator
-            .bleed_residue(self.previous_demand, dt, self.rest_speed);
-        if self.operator.velocity.abs() < SPEED_SNAP && i.demand.abs() <= REST_DEMAND_DEADBAND {
-            // The bleed decays for ever; below this it is over.
-            self.operator.velocity = 0.0;
+        match i.operator_speed {
+            Some(v) if v.is_finite() => {
+                // The PLC's ramp says exactly where the operator's speed is.
+                self.operator.position += 0.5 * (before + v) * dt;
+                self.operator.velocity = v;
+            }
+            _ => {
+                self.operator
+                    .advance(self.previous_demand, dt, self.max_speed);
+                self.operator
+                    .bleed_residue(self.previous_demand, dt, self.rest_speed);
+                if self.operator.velocity.abs() < SPEED_SNAP
+                    && i.demand.abs() <= REST_DEMAND_DEADBAND
+                {
+                    // The bleed decays for ever; below this it is over.
+                    self.operator.velocity = 0.0;
+                }
+            }
         }
         self.previous_demand = i.demand;
         // Hold the mean delay of the slowest period the move will see; it may grow during
@@ -638,6 +865,11 @@ impl TwoDof {
             || self.shaper.pending()
             || self.speed_debt.abs() > 1e-9;
         self.update_fade(running, dt);
+    }
+
+    /// The residual the reference will carry after a speed change while hoisting, taken
+    /// out when the operator's demand comes to rest (see below).
+    fn residual_step(&mut self, i: &LawInputs, mode: &ModeParams) {
         // While the rope moves the shaper's impulses do not cancel exactly (changes made
         // before the hoist was seen moving keep equal amplitudes; the forecast is linear):
         // when the operator's demand comes to rest, the residual the reference will carry

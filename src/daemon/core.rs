@@ -120,7 +120,9 @@ impl CycleCore {
     pub fn new(settings: &Settings) -> Result<Self, ControlError> {
         let time_scale = settings.cycle.time_scale;
         let period_s = settings.cycle.period_ms / 1000.0 * time_scale;
-        let controller = Controller::new(settings.crane, settings.controller.clone(), period_s)?;
+        let mut controller_settings = settings.controller.clone();
+        controller_settings.operator_ramp = settings.plc.drive;
+        let controller = Controller::new(settings.crane, controller_settings, period_s)?;
         Ok(Self {
             validator: InputValidator::new(PhysicalLimits::for_settings(settings), &settings.cycle),
             supervisor: Supervisor::new(settings.cycle.recovery_s()),
@@ -233,10 +235,14 @@ impl CycleCore {
         // its operator motion from the measured velocity (a lasting creep), so that
         // is kept for real gaps (no usable read, or longer than MAX_STALL_PERIODS).
         let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
-        if self.gap || elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s)
-        {
-            self.controller.reset();
+        if self.gap {
+            // The faulted cycles carried the operator's path (`hold_path`); the observer
+            // and the modes restart from this read.
+            self.controller.interrupt();
             self.gap = false;
+            self.last_step_at = None;
+        } else if elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s) {
+            self.controller.reset();
             self.last_step_at = None;
         }
         let elapsed = match (self.last_step_at, elapsed) {
@@ -371,6 +377,21 @@ impl CycleCore {
     ) -> CycleReport {
         self.gap = true;
         self.coast = None;
+        // The PLC drives; the operator's own motion goes on and so does the path the
+        // daemon will converge on when it returns (on what the read still had).
+        let fresh = matches!(
+            fault,
+            DaemonFault::InvalidInput(_) | DaemonFault::WriteRejected
+        );
+        let reading = read.ok().filter(|_| fresh).and_then(|raw| {
+            let v = raw.number(Signal::TrolleyVelocity);
+            let sway = raw
+                .optional(Signal::SwayAngle)
+                .filter(|a| a.is_finite() && a.abs() <= self.validator.limits().max_abs_sway);
+            (v.is_finite() && v.abs() <= self.validator.limits().max_abs_velocity)
+                .then_some((v, sway))
+        });
+        self.controller.hold_path(self.period_s, reading);
         let transition = self.supervisor.observe(Some(fault), read_at);
         let health = self.supervisor.health();
         // Copy the operator demand whenever this very read delivered a usable one

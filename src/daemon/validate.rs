@@ -9,7 +9,9 @@
 //! - a PLC heartbeat unchanged for longer than `cycle.heartbeat_timeout_ms` means a frozen
 //!   PLC repeating old values: FAULT heartbeat frozen;
 //! - position, velocity, cable length and operator demand must be finite and physically
-//!   possible, else FAULT invalid input naming the signal;
+//!   possible, else FAULT invalid input naming the signal; the operator's demand is the
+//!   joystick speed reference when the PLC gives one (NaN = not provided), else the
+//!   acceleration demand;
 //! - the mass must be physically possible when finite (else FAULT), and a raw reading
 //!   above `controller.mass_max` faults at once (mass out of range); a NaN/infinite mass
 //!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
@@ -26,7 +28,7 @@
 //! `antisway_invalid_inputs_total` counter counts it once per cycle).
 
 use crate::control::{ControllerInputs, FaultReason};
-use crate::plc::{PlcInputs, Signal, SignalSet};
+use crate::plc::{PlcInputs, Signal, SignalSet, Value};
 use crate::settings::{CycleSettings, Settings};
 
 use super::fault::DaemonFault;
@@ -162,8 +164,23 @@ impl InputValidator {
         if cable_length <= l.min_cable_length {
             return Err(DaemonFault::InvalidInput(Signal::CableLength));
         }
+        // The operator's intent: the joystick speed reference when the PLC gives one (NaN =
+        // not provided), else the acceleration demand, which is then required.
+        let vmax = l.max_abs_velocity;
+        let operator_speed_reference = match raw.optional(Signal::OperatorSpeedReference) {
+            Some(r) if r.is_nan() => None,
+            Some(r) => Some(bounded(Signal::OperatorSpeedReference, r, -vmax, vmax)?),
+            None => None,
+        };
         let d = l.max_abs_demand;
-        let operator_acceleration = value(Signal::OperatorAcceleration, -d, d)?;
+        let operator_acceleration = match (operator_speed_reference, raw.get(Signal::OperatorAcceleration)) {
+            (None, Some(Value::Number(_))) => value(Signal::OperatorAcceleration, -d, d)?,
+            // Mapped reference without a value, and no acceleration demand: no intent.
+            (None, _) => return Err(DaemonFault::InvalidInput(Signal::OperatorSpeedReference)),
+            // Unused while the reference is given: a usable value is passed on, else 0.
+            (Some(_), Some(Value::Number(a))) if l.demand_usable(a) => a,
+            (Some(_), _) => 0.0,
+        };
 
         let mut rejected = SignalSet::EMPTY;
         let mass = raw.number(Signal::Mass);
@@ -208,6 +225,7 @@ impl InputValidator {
                 mass: if mass_held { f64::NAN } else { mass },
                 sway_angle,
                 operator_acceleration,
+                operator_speed_reference,
                 enable: cw.enable(),
                 shadow: cw.shadow(),
                 positioning: cw.positioning(),

@@ -20,6 +20,10 @@ pub enum MapError {
     #[error("{MAP_KEY_PREFIX}.{signal}: required signal is missing; add a [{MAP_KEY_PREFIX}.{signal}] section with at least `address`")]
     MissingSignal { signal: Signal },
 
+    /// Neither operator signal is mapped: the daemon would not know what the operator asks.
+    #[error("{MAP_KEY_PREFIX}.operator_speed_reference: the map places neither the joystick speed reference nor the acceleration demand (plc.map.operator_acceleration); add at least one of the two sections")]
+    NoOperatorSignal,
+
     /// The address is beyond the Modbus data model (0..=65535).
     #[error("{MAP_KEY_PREFIX}.{signal}.address = {address} is out of range; Modbus addresses are 0..=65535")]
     AddressOutOfRange { signal: Signal, address: u32 },

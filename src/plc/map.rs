@@ -273,6 +273,11 @@ impl RegisterMap {
                 limit: MAX_READ_REGISTERS,
             });
         }
+        if self.spec(Signal::OperatorSpeedReference).is_none()
+            && self.spec(Signal::OperatorAcceleration).is_none()
+        {
+            return Err(MapError::NoOperatorSignal);
+        }
         let mut placed: Vec<Placed> = Vec::with_capacity(Signal::ALL.len());
         for signal in Signal::ALL {
             let Some(spec) = self.spec(signal) else {
@@ -469,6 +474,7 @@ mod tests {
                 (TargetPosition, 14, F32),
                 (HoistTarget, 16, F32),
                 (HoistSpeed, 18, F32),
+                (OperatorSpeedReference, 20, F32),
                 (AccelerationCommand, 100, F32),
                 (FrequencyHz, 102, F32),
                 (SwayAngleOut, 104, F32),
@@ -619,12 +625,17 @@ mod tests {
             })
         );
         assert!(msg(&map).starts_with("plc.map.mass: required signal is missing"));
-        // Optional ones may go.
+        // Optional ones may go, but one of the two operator signals must stay.
         let mut map = RegisterMap::default();
         for s in Signal::ALL.into_iter().filter(|s| !s.is_required()) {
             *map.spec_mut(s) = None;
         }
-        assert_eq!(map.validate(), Ok(()));
+        assert_eq!(map.validate(), Err(MapError::NoOperatorSignal));
+        assert!(msg(&map).starts_with("plc.map.operator_speed_reference: "));
+        for keep in [Signal::OperatorSpeedReference, Signal::OperatorAcceleration] {
+            let m = map.clone().with(keep, RegisterMap::default().spec(keep).cloned());
+            assert_eq!(m.validate(), Ok(()), "{keep}");
+        }
     }
 
     #[test]

@@ -31,6 +31,7 @@ pub enum Signal {
     TargetPosition,
     HoistTarget,
     HoistSpeed,
+    OperatorSpeedReference,
     AccelerationCommand,
     FrequencyHz,
     SwayAngleOut,
@@ -73,7 +74,7 @@ const fn row(
 }
 
 /// Number of signals.
-pub const SIGNAL_COUNT: usize = 16;
+pub const SIGNAL_COUNT: usize = 17;
 
 /// The signal table, inputs first, in the order maps are checked and listed.
 pub const SIGNALS: [SignalInfo; SIGNAL_COUNT] = {
@@ -86,11 +87,13 @@ pub const SIGNALS: [SignalInfo; SIGNAL_COUNT] = {
         row(S::Mass, "mass", In, true, false, 6),
         // Optional: leave it out when no sway sensor is fitted.
         row(S::SwayAngle, "sway_angle", In, false, false, 8),
+        // The operator's acceleration demand: optional since the speed reference (20)
+        // exists; a map must place at least one of the two.
         row(
             S::OperatorAcceleration,
             "operator_acceleration",
             In,
-            true,
+            false,
             false,
             10,
         ),
@@ -100,6 +103,16 @@ pub const SIGNALS: [SignalInfo; SIGNAL_COUNT] = {
         row(S::TargetPosition, "target_position", In, false, false, 14),
         row(S::HoistTarget, "hoist_target", In, false, false, 16),
         row(S::HoistSpeed, "hoist_speed", In, false, false, 18),
+        // The joystick's trolley speed reference [m/s] (NaN = not provided: the
+        // acceleration demand at 10 is used).
+        row(
+            S::OperatorSpeedReference,
+            "operator_speed_reference",
+            In,
+            false,
+            false,
+            20,
+        ),
         row(
             S::AccelerationCommand,
             "acceleration_command",

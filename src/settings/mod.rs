@@ -97,6 +97,17 @@ impl Settings {
             }
         }
         self.plc.check(&mut issues);
+        let ramp = self.plc.drive.acceleration;
+        if ramp.is_finite() && ramp > l.max_acceleration {
+            issues.push(
+                "plc.drive.acceleration",
+                format!(
+                    "must be at most controller.limits.max_acceleration ({}), got {ramp}: the \
+                     operator's own motion must be one the command may follow",
+                    l.max_acceleration
+                ),
+            );
+        }
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
         self.recorder.check(&mut issues);
@@ -143,6 +154,7 @@ impl Settings {
         SimConfig {
             settings: self.sim.clone(),
             map: self.plc.map.clone(),
+            drive: self.plc.drive,
             crane: crate::sim::scenario::CraneSection {
                 d: pick(c.d, d.d),
                 w: pick(c.w, d.w),

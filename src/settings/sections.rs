@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::telemetry::LogFormat;
 
 use super::error::Issues;
+use crate::control::operator_ramp::DriveRamp;
 use crate::plc::RegisterMap;
 
 /// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.
@@ -27,6 +28,9 @@ pub struct PlcSettings {
     pub expected_crane_id: u32,
     /// Holding register of the crane id (u16, on the map's unit).
     pub crane_id_address: u16,
+    /// `[plc.drive]`: the PLC's ramp on the joystick speed reference (the daemon models the
+    /// operator's own motion with it).
+    pub drive: DriveRamp,
     /// `[plc.map]`: where every signal lives (unit id, register kind, address, type, word
     /// order, scale, offset). A `[plc.map]` in a settings file replaces the default map as a
     /// whole (so a signal can be left out, e.g. no sway sensor).
@@ -42,7 +46,8 @@ impl Default for PlcSettings {
             backoff_min_ms: 50.0,
             backoff_max_ms: 1000.0,
             expected_crane_id: 0,
-            crane_id_address: 20,
+            crane_id_address: 22,
+            drive: DriveRamp::default(),
             map: RegisterMap::default(),
         }
     }
@@ -82,6 +87,9 @@ impl PlcSettings {
                     self.backoff_min_ms, self.backoff_max_ms
                 ),
             );
+        }
+        if let Err((key, requirement, value)) = self.drive.check() {
+            issues.push(key, format!("must be {requirement}, got {value}"));
         }
         if let Err(e) = self.map.validate() {
             // MapError messages start with the full key (`plc.map.<signal>...`).

@@ -176,9 +176,11 @@ pub fn run_variant_with(
     variant: Variant,
     base: &ControllerSettings,
 ) -> Result<Run, VariantError> {
-    let Some(settings) = variant.settings(base) else {
+    let Some(mut settings) = variant.settings(base) else {
         return Ok(closed_loop::run(scenario, None)?);
     };
+    // The controller models the ramp this scenario's PLC runs.
+    settings.operator_ramp = scenario.operator.ramp;
     let params = scenario.crane.params().map_err(ScenarioError::from)?;
     let mut c = Controller::new(params, settings, scenario.simulation.cycle_period)
         .map_err(|source| VariantError::Controller { variant, source })?;

@@ -20,7 +20,8 @@ use self::drive::TrolleyDrive;
 use self::gust::{step_with_force, Gust};
 use self::hoist::HoistDrive;
 use self::operator::OperatorProgram;
-use self::scenario::{Scenario, ScenarioError};
+use self::scenario::{OperatorInterface, Scenario, ScenarioError};
+use crate::control::operator_ramp::{DriveRamp, RampState};
 use self::sensor::{LoadCell, SwaySensor};
 
 /// What the PLC (and so the controller) can measure.
@@ -40,6 +41,10 @@ pub struct Measurements {
     pub sway_angle: Option<f64>,
     /// The operator's trolley acceleration demand for the coming interval [m/s^2].
     pub operator_acceleration: f64,
+    /// The joystick's trolley speed reference [m/s] (`operator.interface =
+    /// "speed_reference"`, the default; 0 in positioning mode), `None` for a PLC with only
+    /// an acceleration demand.
+    pub operator_speed_reference: Option<f64>,
     /// The PLC's own fallback drive demand [m/s^2]: equal to the operator demand in
     /// joystick mode; in positioning mode the PLC's own trapezoidal move to the target
     /// (what the trolley does when the anti-sway is not ACTIVE), while the joystick
@@ -65,6 +70,7 @@ impl Measurements {
             mass: self.mass,
             sway_angle: self.sway_angle,
             operator_acceleration: self.operator_acceleration,
+            operator_speed_reference: self.operator_speed_reference,
             enable,
             shadow,
             positioning: self.positioning,
@@ -92,8 +98,9 @@ pub struct Truth {
     pub sway_angle: f64,
     /// Payload lateral offset from the trolley, x - u [m]: the sway an operator sees.
     pub lateral_offset: f64,
-    /// Where the operator's own motion puts the trolley: its demand integrated by an ideal
-    /// drive [m], and that motion's speed [m/s].
+    /// Where the operator's own motion puts the trolley [m], and that motion's speed [m/s]:
+    /// the speed reference through the PLC's ramp (`operator.ramp`), or with an
+    /// acceleration-only PLC the demand integrated by an ideal drive.
     pub operator_position: f64,
     pub operator_velocity: f64,
     /// Gust force on the payload now [N].
@@ -114,6 +121,10 @@ pub struct Plant {
     operator_step: Option<(u64, usize)>,
     operator_position: f64,
     operator_velocity: f64,
+    /// The PLC's ramp on the speed reference (the operator's own motion).
+    operator_ramp: RampState,
+    interface: OperatorInterface,
+    ramp: DriveRamp,
     initial_position: f64,
     sensor: SwaySensor,
     load_cell: LoadCell,
@@ -152,6 +163,9 @@ impl Plant {
             operator_position: u0,
             initial_position: u0,
             operator_velocity: 0.0,
+            operator_ramp: RampState::REST,
+            interface: scenario.operator.interface,
+            ramp: scenario.operator.ramp,
             sensor: SwaySensor::new(s.present, s.noise, s.latency, s.sample_period, seed, 0.0),
             load_cell: LoadCell::new(
                 scenario.load_cell.gain_error_percent,
@@ -212,6 +226,11 @@ impl Plant {
             mass: self.load_cell.reading(),
             sway_angle: self.sensor.reading(),
             operator_acceleration: if target.is_some() { 0.0 } else { demand },
+            operator_speed_reference: match self.interface {
+                OperatorInterface::SpeedReference if target.is_some() => Some(0.0),
+                OperatorInterface::SpeedReference => Some(self.operator.speed_reference(probe)),
+                OperatorInterface::Acceleration => None,
+            },
             fallback_acceleration: demand,
             positioning: target.is_some(),
             target_position: target.map(|d| self.initial_position + d),
@@ -275,10 +294,22 @@ impl Plant {
     fn physics_tick(&mut self, command: f64, h: f64) {
         self.apply_operator_events();
         let mid = self.time + 0.5 * h;
-        // Reference motion: the operator's demand through an ideal drive.
-        let a_op = self.operator.acceleration(mid);
-        self.operator_position += self.operator_velocity * h + 0.5 * a_op * h * h;
-        self.operator_velocity += a_op * h;
+        // The operator's own motion: the speed reference through the PLC's ramp, or the
+        // acceleration demand through an ideal drive.
+        match self.interface {
+            OperatorInterface::SpeedReference => {
+                let v0 = self.operator_ramp.velocity;
+                self.operator_ramp
+                    .step(&self.ramp, self.operator.speed_reference(mid), h);
+                self.operator_position += 0.5 * (v0 + self.operator_ramp.velocity) * h;
+                self.operator_velocity = self.operator_ramp.velocity;
+            }
+            OperatorInterface::Acceleration => {
+                let a_op = self.operator.acceleration(mid);
+                self.operator_position += self.operator_velocity * h + 0.5 * a_op * h * h;
+                self.operator_velocity += a_op * h;
+            }
+        }
 
         let hd = self.operator.hoist(mid);
         let hoist = self.hoist.step(hd.target, hd.speed, h);

@@ -51,6 +51,18 @@ impl TravelPlan {
         2.0 * self.t_acc + self.t_cruise
     }
 
+    /// The joystick's speed reference `tau` into the travel [m/s]: the cruise speed from the
+    /// start until the deceleration begins, then 0 (released). Through a ramp at the
+    /// travel's acceleration this is the trapezoid of [`TravelPlan::demand`]; through any
+    /// symmetric ramp it covers the same distance (speed x time held).
+    fn speed_reference(&self, tau: f64) -> f64 {
+        if tau < 0.0 || tau >= self.t_acc + self.t_cruise {
+            0.0
+        } else {
+            self.sign * self.acceleration * self.t_acc
+        }
+    }
+
     fn demand(&self, tau: f64) -> f64 {
         if tau < 0.0 || tau >= self.duration() {
             0.0
@@ -304,6 +316,20 @@ impl OperatorProgram {
         }
     }
 
+    /// The joystick's trolley speed reference at time `t` [m/s] (see
+    /// [`TravelPlan::speed_reference`]): the same program as [`OperatorProgram::acceleration`]
+    /// for a PLC whose joystick gives a speed.
+    pub fn speed_reference(&self, t: f64) -> f64 {
+        match self.locate(t) {
+            Some((i, tau)) => self
+                .steps
+                .get(i)
+                .and_then(|s| s.travel)
+                .map_or(0.0, |tr| tr.speed_reference(tau)),
+            None => 0.0,
+        }
+    }
+
     /// What the hoist should do at time `t`.
     pub fn hoist(&self, t: f64) -> HoistDemand {
         let hold = |lo: f64| HoistDemand {
@@ -356,6 +382,8 @@ mod tests {
                 repeat,
                 time_quantum: 0.01,
                 positioning: false,
+                interface: Default::default(),
+                ramp: Default::default(),
                 steps,
             },
             15.0,
@@ -432,6 +460,35 @@ mod tests {
             program(vec![there, home], true).final_positioning_travel(),
             None
         );
+    }
+
+    /// The speed-reference form of the program, through the PLC's ramp at the travel's
+    /// acceleration, is the acceleration program: same distance, same rest.
+    #[test]
+    fn the_speed_reference_through_the_ramp_is_the_trapezoid() {
+        use crate::control::operator_ramp::{DriveRamp, RampState};
+        for d in [40.0, -2.0, 55.0] {
+            let p = program(vec![travel(d)], false);
+            let ramp = DriveRamp::default();
+            let mut s = RampState::REST;
+            let (mut x, mut v, mut worst) = (0.0, 0.0, 0.0_f64);
+            let h = 0.001;
+            for k in 0..30_000 {
+                let t = (k as f64 + 0.5) * h;
+                let v0 = s.velocity;
+                s.step(&ramp, p.speed_reference(t), h);
+                x += 0.5 * (v0 + s.velocity) * h;
+                let a = p.acceleration(t);
+                v += a * h;
+                worst = worst.max((s.velocity - v).abs());
+            }
+            let (xa, _) = integrate(&p, h, 30.0);
+            assert!((x - xa).abs() <= 1e-6, "{d}: {x} vs {xa}");
+            assert!((x - d).abs() <= 1e-6, "{d}: {x}");
+            assert_eq!(s.velocity, 0.0);
+            // The program's acceleration is the ramp's within 1 % (rounded phases).
+            assert!(worst <= 0.03, "{d}: {worst}");
+        }
     }
 
     #[test]

@@ -11,6 +11,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::control::operator_ramp::DriveRamp;
+
 use crate::model::{CraneParams, ModelError};
 
 /// Why a scenario could not be loaded or used.
@@ -260,7 +262,29 @@ pub struct OperatorSection {
     /// ACTIVE. `false`: joystick moves (the demand is the trapezoid's acceleration).
     #[serde(default)]
     pub positioning: bool,
+    /// What the PLC's joystick gives: `speed_reference` (the default: the master switch's
+    /// speed, which the PLC ramps, `ramp`) or `acceleration` (a PLC that only has an
+    /// acceleration demand: the trapezoid's acceleration, no speed reference published).
+    #[serde(default)]
+    pub interface: OperatorInterface,
+    /// The PLC's ramp on the speed reference (the daemon's `[plc.drive]`; the simulator
+    /// sets it from there). Each travel's reference is its cruise speed from its start to
+    /// the start of its deceleration, so with `ramp.acceleration` = the travel's
+    /// acceleration the ramp reproduces the trapezoid.
+    #[serde(default)]
+    pub ramp: DriveRamp,
     pub steps: Vec<Step>,
+}
+
+/// How the simulated PLC's joystick talks to the drive and to the daemon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorInterface {
+    /// A speed reference (m/s) through the PLC's ramp; "released" = ramp to rest.
+    #[default]
+    SpeedReference,
+    /// An acceleration demand (m/s^2) only.
+    Acceleration,
 }
 
 fn default_quantum() -> f64 {
@@ -482,6 +506,10 @@ impl Scenario {
         }
         if op.steps.is_empty() {
             return Err(invalid("operator.steps", "give at least one step"));
+        }
+        if let Err((key, requirement, value)) = op.ramp.check() {
+            let key = key.replace("plc.drive", "operator.ramp");
+            return Err(invalid(key, format!("must be {requirement}, got {value}")));
         }
         let min_lo = p.min_cable_length() * 1.5;
         let mut lo = self.hoist.initial_length;

@@ -25,7 +25,10 @@ use serde::{Deserialize, Serialize};
 
 use super::error::SimError;
 use crate::plc::RegisterMap;
-use crate::sim::plant::scenario::{CraneSection, OperatorSection, Scenario, Step};
+use crate::control::operator_ramp::DriveRamp;
+use crate::sim::plant::scenario::{
+    CraneSection, OperatorInterface, OperatorSection, Scenario, Step,
+};
 
 /// `[sim]` settings. Every key has a default; unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -65,6 +68,13 @@ pub struct SimSettings {
     pub panel_address: u16,
     /// First of the sim-only truth input registers (see `docs/sim.md`).
     pub truth_address: u16,
+    /// Override the scenario's `operator.interface`: `speed_reference` (the joystick gives
+    /// a speed, the PLC ramps it) or `acceleration` (a PLC with only an acceleration
+    /// demand: the PLC publishes no speed reference and drives the raw demand in bypass).
+    pub operator_interface: Option<OperatorInterface>,
+    /// Gain of the PLC's trolley speed loop in bypass [1/s], in (0, 50]: the drive gets the
+    /// ramp's acceleration plus this times (ramp speed - trolley speed).
+    pub speed_loop_gain: f64,
 }
 
 impl Default for SimSettings {
@@ -82,6 +92,8 @@ impl Default for SimSettings {
             max_lag_ms: 100.0,
             panel_address: 200,
             truth_address: 300,
+            operator_interface: None,
+            speed_loop_gain: 2.0,
         }
     }
 }
@@ -124,6 +136,15 @@ impl SimSettings {
             range("command_limit", l, 0.0, 10.0)?;
         }
         range("max_lag_ms", self.max_lag_ms, 1.0, 10_000.0)?;
+        if !(self.speed_loop_gain.is_finite()
+            && self.speed_loop_gain > 0.0
+            && self.speed_loop_gain <= 50.0)
+        {
+            return Err(bad(
+                "speed_loop_gain",
+                format!("{} is out of range: use (0, 50] 1/s", self.speed_loop_gain),
+            ));
+        }
         Ok(())
     }
 
@@ -154,6 +175,9 @@ pub struct SimConfig {
     /// Crane geometry overrides (`[crane]`), applied over the scenario's own `[crane]` so
     /// that the simulated crane is the one the daemon is configured for.
     pub crane: CraneSection,
+    /// `[plc.drive]`: the PLC's ramp on the speed reference (replaces the scenario's
+    /// `operator.ramp`, so the simulated PLC ramps as the daemon assumes).
+    pub drive: DriveRamp,
 }
 
 impl SimConfig {
@@ -174,6 +198,7 @@ impl SimConfig {
                 *dst = src;
             }
         }
+        s.operator.ramp = self.drive;
         s.validate()?;
         Ok(s)
     }
@@ -198,12 +223,17 @@ pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenar
     if let Some(present) = settings.sensor_present {
         scenario.sensor.present = present;
     }
+    if let Some(interface) = settings.operator_interface {
+        scenario.operator.interface = interface;
+    }
     if settings.operator_demand.is_some() {
         // A parked crane: no travel, hoist or load change; the demand is the fixed value.
         scenario.operator = OperatorSection {
             repeat: true,
             time_quantum: scenario.operator.time_quantum,
             positioning: false,
+            interface: OperatorInterface::Acceleration,
+            ramp: scenario.operator.ramp,
             steps: vec![Step {
                 wait: 1.0,
                 ..Step::default()

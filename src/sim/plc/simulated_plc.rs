@@ -11,6 +11,7 @@ use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, Regist
 
 use super::error::SimError;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
+use crate::control::operator_ramp::{DriveRamp, RampState};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
 use crate::sim::plant::scenario::Scenario;
@@ -72,6 +73,13 @@ pub struct SimulatedPlc {
     steps: u64,
     last_scan: Option<u64>,
     fixed_demand: Option<f64>,
+    /// The PLC's own ramp on the joystick speed reference, and its settings and speed-loop
+    /// gain: its fallback when it does not forward the daemon.
+    ramp: RampState,
+    drive_ramp: DriveRamp,
+    speed_loop_gain: f64,
+    /// The fallback demand decided at the last scan [m/s^2].
+    fallback: f64,
     decision: Decision,
     plc_heartbeat: u16,
     scans: u64,
@@ -138,6 +146,10 @@ impl SimulatedPlc {
             steps: 0,
             last_scan: None,
             fixed_demand: settings.operator_demand,
+            ramp: RampState::REST,
+            drive_ramp: scenario.operator.ramp,
+            speed_loop_gain: settings.speed_loop_gain,
+            fallback: 0.0,
             decision: Decision {
                 source: DriveSource::Operator,
                 command: 0.0,
@@ -229,9 +241,29 @@ impl SimulatedPlc {
     }
 
     /// The PLC's own drive demand: the operator's in joystick mode, the PLC's own move in
-    /// positioning mode (a fixed demand replaces both).
-    fn fallback_demand(&self, m: &Measurements) -> f64 {
-        self.fixed_demand.unwrap_or(m.fallback_acceleration)
+    /// positioning mode (a fixed demand replaces both). With a speed-reference joystick
+    /// the operator's is the PLC's ramp on the reference plus its speed loop; the ramp
+    /// starts from the trolley's speed whenever the PLC takes the drive back (and follows it
+    /// while the daemon drives or the PLC runs its own move), so "joystick released"
+    /// brings the trolley to rest from wherever it is.
+    fn fallback_demand(&mut self, m: &Measurements) -> f64 {
+        if let Some(d) = self.fixed_demand {
+            return d;
+        }
+        let dt = self.step * self.scan_every as f64;
+        match m.operator_speed_reference {
+            Some(r) if !m.positioning => {
+                if self.decision.source == DriveSource::Daemon {
+                    self.ramp = RampState::from_speed(m.trolley_velocity);
+                }
+                let a = self.ramp.step(&self.drive_ramp, r, dt);
+                a + self.speed_loop_gain * (self.ramp.velocity - m.trolley_velocity)
+            }
+            _ => {
+                self.ramp = RampState::from_speed(m.trolley_velocity);
+                m.fallback_acceleration
+            }
+        }
     }
 
     /// One PLC scan: read the daemon's registers and the panel, decide who drives, refresh
@@ -263,9 +295,10 @@ impl SimulatedPlc {
         } else {
             self.control_word
         });
+        self.fallback = self.fallback_demand(&m);
         self.decision = self
             .logic
-            .scan(now, &self.daemon, control_word, self.fallback_demand(&m));
+            .scan(now, &self.daemon, control_word, self.fallback);
 
         if self.faults & faults::FREEZE_INPUTS == 0 {
             if self.faults & faults::FREEZE_HEARTBEAT == 0 {
@@ -288,6 +321,10 @@ impl SimulatedPlc {
                 .with(Signal::Mass, m.mass)
                 .with(Signal::SwayAngle, sway)
                 .with(Signal::OperatorAcceleration, operator)
+                .with(
+                    Signal::OperatorSpeedReference,
+                    nan_if_none(m.operator_speed_reference),
+                )
                 .with(Signal::PlcHeartbeat, self.plc_heartbeat)
                 .with(Signal::ControlWord, control_word)
                 .with(Signal::TargetPosition, nan_if_none(m.target_position))
@@ -346,7 +383,7 @@ impl SimulatedPlc {
             fallback_reasons: self.decision.reasons,
             drive_command: self.decision.command,
             operator_demand: self.operator_demand(&m),
-            fallback_demand: self.fallback_demand(&m),
+            fallback_demand: self.fallback,
             daemon: self.daemon,
             last_heartbeat_change: self.logic.last_heartbeat_change(),
             control_word: self.control_word,

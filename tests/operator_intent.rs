@@ -1,0 +1,366 @@
+//! The operator's intent, exactly: the joystick's speed reference through the PLC's ramp is
+//! the operator's own motion, and whatever happens in between (a fault mid-move, a bypass,
+//! SHADOW), a released joystick brings the crane to rest where that motion ends.
+//!
+//! Everything runs in the deterministic harness: the daemon's cycle core and the simulated
+//! PLC (the plant's nonlinear model, its drive, the PLC's own ramp and speed loop) exchange
+//! one register image in virtual time, so the trolley and payload measured are the true
+//! ones. The fault is the PLC's cable-length reading going NaN (the simulator's panel fault
+//! bit), as the field report had it: the daemon writes bypass, the PLC drives from its own
+//! ramp "from where the trolley is", and the daemon comes back by itself.
+
+use antisway::model::{elastic_omega_sq, CraneParams, Frequencies};
+use antisway::plc::StatusWord;
+use antisway::settings::Settings;
+use antisway::sim::offline::harness::Harness;
+use antisway::sim::plc_logic::DriveSource;
+use antisway::sim::scenario::OperatorInterface;
+use antisway::sim::score::{compute, target_score, Sample, Score, ScoreSpec, TargetScore};
+use antisway::sim::sim_registers::faults;
+use antisway::sim::simulated_plc::apply_overrides;
+use antisway::sim::Scenario;
+
+const ENABLE: u16 = 0b001;
+const SHADOW: u16 = 0b010;
+
+/// Start of the move [s] (a 2 s pause first).
+const MOVE_START: f64 = 2.0;
+/// The joystick is released 13.33 s into the 40 m move (the start of the trapezoid's
+/// deceleration); the PLC's ramp (0.5 m/s^2) then takes 6 s to bring 3 m/s to rest.
+const RELEASE: f64 = 13.33;
+const RAMP: f64 = 6.0;
+/// The standard move's target (positioning mode) [m].
+const TARGET: f64 = 40.0;
+
+/// The standard move: 50 t, 25 m of rope, 40 m at 3 m/s and 0.5 m/s^2, sway sensor.
+fn scenario(interface: OperatorInterface, positioning: bool) -> Scenario {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/grid_50t_25m.toml"
+    );
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("wait = 1.0", "wait = 2.0");
+    let mut s = Scenario::from_toml_str(&text, "standard move").unwrap();
+    s.operator.interface = interface;
+    s.operator.positioning = positioning;
+    s
+}
+
+/// One sway period at 25 m / 50 t [s].
+fn period() -> f64 {
+    Frequencies::from_omega_sq(elastic_omega_sq(&CraneParams::default(), 25.0, 50e3)).period
+}
+
+/// What one run did.
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    score: Score,
+    target: TargetScore,
+    /// Where the operator's own motion ends [m].
+    operator_end: f64,
+    /// |trolley speed| one period plus the ramp time after the release, and the largest
+    /// from then to the end [m/s].
+    speed_at_rest_time: f64,
+    speed_after: f64,
+    /// |trolley speed| at the end of the run (100 s) [m/s].
+    end_speed: f64,
+    /// FAULT cycles, and cycles the daemon drove the trolley after the fault.
+    fault_cycles: usize,
+    daemon_after: usize,
+    /// Largest acceleration command written (finite) [m/s^2].
+    max_command: f64,
+}
+
+impl Outcome {
+    /// Trolley end minus the operator's own motion's end [m].
+    fn end_gap(&self) -> f64 {
+        self.score.final_position_error
+    }
+}
+
+/// The standard move with the cable length NaN for `fault_for` seconds from `fault_at`
+/// after the move start (no fault with `fault_for` = 0), the PLC's control word `word`
+/// (changed to `then` at `switch_at` after the move start, if given).
+fn run(
+    interface: OperatorInterface,
+    positioning: bool,
+    (fault_at, fault_for): (f64, f64),
+    word: u16,
+    switch: Option<(f64, u16)>,
+) -> Outcome {
+    let mut s = Settings::default();
+    s.sim.control_word = word;
+    let sc = apply_overrides(scenario(interface, positioning), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    let (t0, t1) = (MOVE_START + fault_at, MOVE_START + fault_at + fault_for);
+    let rest_time = MOVE_START + RELEASE + RAMP + period();
+    let (mut samples, mut fault_cycles, mut daemon_after) = (Vec::new(), 0, 0);
+    let (mut speed_at_rest_time, mut speed_after, mut max_command) = (f64::NAN, 0.0_f64, 0.0_f64);
+    let mut switched = false;
+    while h.time() < 100.0 {
+        let t = h.time();
+        if let Some((at, then)) = switch {
+            if !switched && t >= MOVE_START + at {
+                h.set_control_word(then);
+                switched = true;
+            }
+        }
+        let injecting = fault_for > 0.0 && t >= t0 && t < t1;
+        h.set_faults(if injecting { faults::CABLE_NAN } else { 0 });
+        let r = h.cycle();
+        if r.outputs.status_word.has(StatusWord::FAULT) {
+            fault_cycles += 1;
+        }
+        let c = r.outputs.acceleration_command;
+        assert!(c.is_finite(), "a non-finite command at {t}");
+        max_command = max_command.max(c.abs());
+        let snap = h.snapshot();
+        let tr = snap.truth;
+        if t > t1 && snap.source == DriveSource::Daemon {
+            daemon_after += 1;
+        }
+        if t >= rest_time {
+            if speed_at_rest_time.is_nan() {
+                speed_at_rest_time = tr.trolley.velocity.abs();
+            }
+            speed_after = speed_after.max(tr.trolley.velocity.abs());
+        }
+        samples.push(Sample {
+            t: snap.time,
+            trolley_position: tr.trolley.position,
+            trolley_velocity: tr.trolley.velocity,
+            command: snap.drive_command,
+            operator_acceleration: snap.operator_demand,
+            lateral_offset: tr.lateral_offset,
+            sway_angle: tr.sway_angle,
+            sway_angle_used: f64::NAN,
+            frequency_hz: f64::NAN,
+            cable_length: tr.cable_length,
+            mass: tr.mass,
+            operator_position: tr.operator_position,
+        });
+    }
+    let spec = ScoreSpec {
+        move_start: MOVE_START,
+        gust_end: None,
+        stop_speed: 0.05,
+        settle_band: 0.05,
+        operator_move_time: RELEASE + RAMP,
+    };
+    let mut score = compute(&samples, &spec);
+    score.period_at_stop = period();
+    let target = target_score(&samples, MOVE_START, 1.0, TARGET);
+    Outcome {
+        score,
+        target,
+        operator_end: samples.last().map_or(f64::NAN, |s| s.operator_position),
+        speed_at_rest_time,
+        speed_after,
+        end_speed: samples.last().map_or(f64::NAN, |s| s.trolley_velocity.abs()),
+        fault_cycles,
+        daemon_after,
+        max_command,
+    }
+}
+
+fn print_row(label: &str, at: f64, dur: f64, o: &Outcome) {
+    eprintln!(
+        "| {label} | {at} | {dur} | {} | {:+.3} | {:+.3} | {:.3} | {:.3} | {:.0} | {:.2} |",
+        o.fault_cycles,
+        o.end_gap(),
+        o.target.end_error,
+        o.speed_at_rest_time,
+        o.speed_after,
+        o.score.residual_sway * 1e3,
+        o.score.stop_time - MOVE_START,
+    );
+}
+
+fn header() {
+    eprintln!(
+        "| case | fault at [s into the move] | for [s] | FAULT cycles | end - operator's end [m] | end - target [m] | |v| at release + ramp + T [m/s] | max |v| after [m/s] | residual 5-30 s after the stop [mm] | stop [s into the move] |"
+    );
+    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+}
+
+/// The field report's runaway: a 0.2 s fault 3 s, 6.5 s and 7.5 s into a joystick move.
+/// Before, the trolley ran on at 0.82 m/s once the operator had stopped. Now it is at rest
+/// one period plus the ramp time after the reference ends, within 0.3 m of where the
+/// operator's own motion ends, with the residual within the tender's 50 mm.
+#[test]
+fn a_short_fault_mid_move_leaves_no_runaway_and_ends_where_the_operator_did() {
+    header();
+    let base = run(OperatorInterface::SpeedReference, false, (0.0, 0.0), ENABLE, None);
+    print_row("no fault", 0.0, 0.0, &base);
+    assert_eq!(base.fault_cycles, 0);
+    for at in [3.0, 6.5, 7.5] {
+        let o = run(OperatorInterface::SpeedReference, false, (at, 0.2), ENABLE, None);
+        print_row("joystick, speed reference", at, 0.2, &o);
+        assert!(o.fault_cycles > 0, "the fault was not seen: {o:?}");
+        assert!(o.daemon_after > 0, "the daemon never drove again: {o:?}");
+        assert!(o.speed_at_rest_time <= 0.02, "{at}: still moving: {o:?}");
+        assert!(o.speed_after <= 0.02, "{at}: moving again: {o:?}");
+        assert!(o.end_gap().abs() <= 0.3, "{at}: {o:?}");
+        assert!(o.score.residual_sway <= 0.05, "{at}: {o:?}");
+        assert!((o.operator_end - TARGET).abs() <= 0.01, "{o:?}");
+    }
+}
+
+/// Every phase of a joystick move (accelerating, cruising, braking, stopped) x faults of
+/// 0.05 to 2 s, with the speed reference and with an acceleration-only PLC: never a speed
+/// the operator did not ask for, at rest where the operator's own motion ends (within
+/// 0.3 m), residual within 50 mm. Short faults (<= 0.2 s) outside the braking phase leave
+/// the trolley at rest one period plus the ramp time after the joystick is released.
+///
+/// Known gap (docs/control.md): a fault of 1-2 s, or one in the braking phase, lets the
+/// PLC's unshaped ramp swing the load (up to 2 m); the feedback then damps it and brings
+/// the trolley onto the operator's path at up to 0.14 m/s, and the trolley comes to rest
+/// up to 50 s after the release instead of within one period plus the ramp time.
+#[test]
+fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did() {
+    header();
+    let mut worst = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    let mut gap_speed = 0.0_f64;
+    for (interface, label) in [
+        (OperatorInterface::SpeedReference, "joystick, speed reference"),
+        (OperatorInterface::Acceleration, "joystick, acceleration demand"),
+    ] {
+        for at in [1.0, 3.0, 6.5, 7.5, 15.0, 22.0] {
+            for dur in [0.05, 0.2, 1.0, 2.0] {
+                let o = run(interface, false, (at, dur), ENABLE, None);
+                print_row(label, at, dur, &o);
+                assert!(o.fault_cycles > 0, "{label} {at} {dur}: not seen");
+                assert!(o.daemon_after > 0, "{label} {at} {dur}: never drove again");
+                worst.0 = worst.0.max(o.end_gap().abs());
+                worst.2 = worst.2.max(o.score.residual_sway);
+                worst.3 = worst.3.max(o.end_speed);
+                if dur <= 0.2 && at != 15.0 {
+                    worst.1 = worst.1.max(o.speed_at_rest_time);
+                } else {
+                    gap_speed = gap_speed.max(o.speed_at_rest_time);
+                }
+            }
+        }
+    }
+    eprintln!(
+        "worst: end {:.3} m, |v| at rest time {:.3} m/s (known gap: {gap_speed:.3}), residual {:.0} mm, |v| at the end {:.4} m/s",
+        worst.0,
+        worst.1,
+        worst.2 * 1e3,
+        worst.3
+    );
+    assert!(worst.0 <= 0.3, "{worst:?}");
+    assert!(worst.1 <= 0.02, "{worst:?}");
+    assert!(worst.2 <= 0.05, "{worst:?}");
+    assert!(worst.3 <= 0.02, "{worst:?}");
+    // The known gap: bounded, and this fails once it is closed (then tighten the test).
+    assert!(gap_speed <= 0.15, "known gap grew: {gap_speed}");
+    assert!(gap_speed > 0.02, "known gap closed ({gap_speed} m/s): update the test and docs");
+}
+
+/// The same faults during a positioning move: the return replans from the measured state;
+/// the trolley ends on the target (within 20 mm) with the residual within 50 mm.
+#[test]
+fn faults_at_every_phase_of_a_positioning_move_end_on_the_target() {
+    header();
+    let mut worst = (0.0_f64, 0.0_f64);
+    for at in [1.0, 3.0, 6.5, 7.5, 15.0, 22.0] {
+        for dur in [0.05, 0.2, 1.0, 2.0] {
+            let o = run(OperatorInterface::SpeedReference, true, (at, dur), ENABLE, None);
+            print_row("positioning", at, dur, &o);
+            assert!(o.fault_cycles > 0, "{at} {dur}: not seen");
+            worst.0 = worst.0.max(o.target.end_error.abs());
+            worst.1 = worst.1.max(o.score.residual_sway);
+        }
+    }
+    eprintln!(
+        "worst: end error {:.3} m, residual {:.0} mm",
+        worst.0,
+        worst.1 * 1e3
+    );
+    assert!(worst.0 <= 0.02, "{worst:?}");
+    assert!(worst.1 <= 0.05, "{worst:?}");
+}
+
+/// SHADOW or OFF (the PLC drives the operator's raw ramp) switched to ACTIVE mid-move, and
+/// ACTIVE switched to SHADOW mid-move: at rest at the end, no command beyond the limits.
+///
+/// Entering ACTIVE mid-move, the reference path (the shaped operator motion, which lags
+/// the raw ramp by the shaper's mean delay T/6 x the speed) starts at most
+/// `controller.authority.rejoin_distance` (2 m) behind the trolley: the trolley is held
+/// back by up to 2 m and the rest of the lag shows at the end, as a stop beyond the
+/// operator's raw one by at most T/6 x 3 m/s - 2 m (3 m at 25 m of rope). Leaving ACTIVE
+/// mid-move, the PLC's ramp takes over from where the trolley is, so the trolley keeps the
+/// shaper's lag (it stops short of the raw ramp's end by up to T/6 x the speed) and the
+/// PLC's unshaped stop swings the load: that is the PLC's, not the daemon's.
+#[test]
+fn shadow_and_active_hand_overs_mid_move_end_at_rest() {
+    header();
+    let lag = period() / 6.0 * 3.0;
+    let mut worst = (0.0_f64, 0.0_f64, 0.0_f64);
+    for (word, then, label) in [
+        (ENABLE | SHADOW, ENABLE, "SHADOW -> ACTIVE"),
+        (0, ENABLE, "OFF -> ACTIVE"),
+        (ENABLE, ENABLE | SHADOW, "ACTIVE -> SHADOW"),
+    ] {
+        for at in [3.0, 7.5, 15.0] {
+            let o = run(
+                OperatorInterface::SpeedReference,
+                false,
+                (0.0, 0.0),
+                word,
+                Some((at, then)),
+            );
+            print_row(label, at, 0.0, &o);
+            worst.0 = worst.0.max(o.end_speed);
+            if then == ENABLE {
+                worst.1 = worst.1.max(o.end_gap());
+                assert!(o.end_gap() >= -0.3, "{label} {at}: {o:?}");
+                assert!(o.score.residual_sway <= 0.05, "{label} {at}: {o:?}");
+            } else {
+                worst.2 = worst.2.max(-o.end_gap());
+            }
+            assert!(o.max_command <= 1.0, "{label} {at}: {o:?}");
+        }
+    }
+    eprintln!(
+        "worst: |v| at the end {:.4} m/s, entering ACTIVE ends {:.2} m beyond (bound {:.2}), leaving it {:.2} m short (bound {:.2})",
+        worst.0,
+        worst.1,
+        lag - 2.0 + 0.3,
+        worst.2,
+        lag + 0.3
+    );
+    assert!(worst.0 <= 0.02, "{worst:?}");
+    assert!(worst.1 <= lag - 2.0 + 0.3, "{worst:?}");
+    assert!(worst.2 <= lag + 0.3, "{worst:?}");
+}
+
+#[test]
+#[ignore]
+fn trace_probe() {
+    let pos = std::env::var("P").map(|v| v == "1").unwrap_or(false);
+    let at: f64 = std::env::var("AT").ok().and_then(|v| v.parse().ok()).unwrap_or(15.0);
+    let dur: f64 = std::env::var("DUR").ok().and_then(|v| v.parse().ok()).unwrap_or(2.0);
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE;
+    let sc = apply_overrides(scenario(OperatorInterface::SpeedReference, pos), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    let (t0, t1) = (MOVE_START + at, MOVE_START + at + dur);
+    while h.time() < 60.0 {
+        let t = h.time();
+        h.set_faults(if t >= t0 && t < t1 { faults::CABLE_NAN } else { 0 });
+        let r = h.cycle();
+        let snap = h.snapshot();
+        let k = (t * 100.0).round() as i64;
+        if t > t0 - 1.0 && k % 20 == 0 {
+            let c = r.controller;
+            eprintln!(
+                "t {t:.2} src {:?} x {:.3} v {:.3} cmd {:.3} mode {:?} st {:016b} corr {:?} off {:.3}",
+                snap.source, snap.truth.trolley.position, snap.truth.trolley.velocity,
+                r.outputs.acceleration_command, r.mode, r.outputs.status_word.bits(), c.map(|c| c.correction), snap.truth.lateral_offset
+            );
+        }
+    }
+}
