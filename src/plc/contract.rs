@@ -123,11 +123,14 @@ pub struct PlcInputs {
 }
 
 impl Default for PlcInputs {
-    /// Zero for every required number and word, absent for every optional signal.
+    /// Zero for every required number and word and for the acceleration demand (the one
+    /// operator signal every map had before the speed reference), absent for every other
+    /// optional signal.
     fn default() -> Self {
         let mut values = [Value::Absent; SIGNAL_COUNT];
         for (slot, info) in values.iter_mut().zip(SIGNALS) {
-            if info.direction == Direction::Input && info.required {
+            let zero = info.required || info.signal == Signal::OperatorAcceleration;
+            if info.direction == Direction::Input && zero {
                 *slot = if info.word {
                     Value::Word(0)
                 } else {

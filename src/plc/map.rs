@@ -273,11 +273,6 @@ impl RegisterMap {
                 limit: MAX_READ_REGISTERS,
             });
         }
-        if self.spec(Signal::OperatorSpeedReference).is_none()
-            && self.spec(Signal::OperatorAcceleration).is_none()
-        {
-            return Err(MapError::NoOperatorSignal);
-        }
         let mut placed: Vec<Placed> = Vec::with_capacity(Signal::ALL.len());
         for signal in Signal::ALL {
             let Some(spec) = self.spec(signal) else {
@@ -323,6 +318,11 @@ impl RegisterMap {
                 });
             }
             placed.push(p);
+        }
+        if self.spec(Signal::OperatorSpeedReference).is_none()
+            && self.spec(Signal::OperatorAcceleration).is_none()
+        {
+            return Err(MapError::NoOperatorSignal);
         }
         Ok(placed)
     }

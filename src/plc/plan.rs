@@ -594,6 +594,7 @@ mod tests {
             .with(Signal::TargetPosition, -3.5)
             .with(Signal::HoistTarget, 12.0)
             .with(Signal::HoistSpeed, 0.75)
+            .with(Signal::OperatorSpeedReference, 1.5)
     }
 
     #[test]
@@ -605,7 +606,7 @@ mod tests {
                 unit_id: 1,
                 kind: RegisterKind::Holding,
                 start: 0,
-                count: 20
+                count: 22
             }]
         );
         assert_eq!(
@@ -854,15 +855,15 @@ mod tests {
             Err(DecodeError::ResponseCount { .. })
         ));
         assert!(matches!(
-            c.decode_inputs(&[Block::Words(vec![0; 19])]),
+            c.decode_inputs(&[Block::Words(vec![0; 21])]),
             Err(DecodeError::ShortResponse {
-                expected: 20,
-                got: 19,
+                expected: 22,
+                got: 21,
                 ..
             })
         ));
         assert!(matches!(
-            c.decode_inputs(&[Block::Bits(vec![false; 20])]),
+            c.decode_inputs(&[Block::Bits(vec![false; 22])]),
             Err(DecodeError::WrongShape { .. })
         ));
         // Longer than asked is tolerated (the extra is ignored).
@@ -905,9 +906,9 @@ mod tests {
         assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 100, 9));
         assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 0, 1));
         assert!(!c.is_daemon_writable(2, RegisterKind::Holding, 100, 1));
-        assert!(c.is_readable(1, RegisterKind::Holding, 0, 20));
+        assert!(c.is_readable(1, RegisterKind::Holding, 0, 22));
         assert!(c.is_readable(1, RegisterKind::Holding, 104, 4));
-        assert!(!c.is_readable(1, RegisterKind::Holding, 0, 21));
+        assert!(!c.is_readable(1, RegisterKind::Holding, 0, 23));
         assert!(!c.is_readable(1, RegisterKind::Input, 0, 1));
         assert!(!c.is_readable(1, RegisterKind::Holding, 65535, 0));
     }

@@ -268,10 +268,10 @@ mod tests {
     fn default_layout_answers_the_map_and_the_sim_blocks() {
         let l = layout(200, 300).unwrap();
         use RegisterKind::*;
-        assert!(l.is_readable(1, Holding, 0, 20));
+        assert!(l.is_readable(1, Holding, 0, 22));
         assert!(l.is_readable(1, Holding, 100, 8));
-        assert!(!l.is_readable(1, Holding, 0, 21));
-        assert!(!l.is_readable(1, Holding, 20, 1));
+        assert!(!l.is_readable(1, Holding, 0, 23));
+        assert!(!l.is_readable(1, Holding, 22, 1));
         assert!(l.is_readable(1, Holding, 200, 2));
         assert!(!l.is_readable(1, Holding, 200, 3));
         assert!(l.is_readable(1, Input, 300, TRUTH_LEN));
