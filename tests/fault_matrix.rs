@@ -213,19 +213,24 @@ fn cases() -> Vec<Case> {
             Expect::Fault(INVALID, true),
         ),
         c(
-            "operator demand 5 m/s^2 (controller refuses; bypass writes 1.0)",
-            Inject(F::Corrupt(F32(10, 5.0))),
+            "operator speed reference 8 m/s (controller refuses)",
+            Inject(F::Corrupt(F32(20, 8.0))),
             Expect::Fault(&["demand_out_of_range"], true),
         ),
         c(
-            "operator demand huge (1e30)",
-            Inject(F::Corrupt(F32(10, 1e30))),
+            "operator speed reference huge (1e30)",
+            Inject(F::Corrupt(F32(20, 1e30))),
             Expect::Fault(INVALID, true),
         ),
         c(
-            "operator demand random bits",
-            Inject(F::Corrupt(Random(10))),
+            "operator speed reference random bits",
+            Inject(F::Corrupt(Random(20))),
             Expect::Either,
+        ),
+        c(
+            "operator acceleration demand huge (1e30) beside a speed reference (unused)",
+            Inject(F::Corrupt(F32(10, 1e30))),
+            Expect::NoFault,
         ),
         c(
             "sway sensor NaN (sensorless)",

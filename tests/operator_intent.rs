@@ -157,7 +157,9 @@ fn run(
         operator_end: samples.last().map_or(f64::NAN, |s| s.operator_position),
         speed_at_rest_time,
         speed_after,
-        end_speed: samples.last().map_or(f64::NAN, |s| s.trolley_velocity.abs()),
+        end_speed: samples
+            .last()
+            .map_or(f64::NAN, |s| s.trolley_velocity.abs()),
         fault_cycles,
         daemon_after,
         max_command,
@@ -191,11 +193,23 @@ fn header() {
 #[test]
 fn a_short_fault_mid_move_leaves_no_runaway_and_ends_where_the_operator_did() {
     header();
-    let base = run(OperatorInterface::SpeedReference, false, (0.0, 0.0), ENABLE, None);
+    let base = run(
+        OperatorInterface::SpeedReference,
+        false,
+        (0.0, 0.0),
+        ENABLE,
+        None,
+    );
     print_row("no fault", 0.0, 0.0, &base);
     assert_eq!(base.fault_cycles, 0);
     for at in [3.0, 6.5, 7.5] {
-        let o = run(OperatorInterface::SpeedReference, false, (at, 0.2), ENABLE, None);
+        let o = run(
+            OperatorInterface::SpeedReference,
+            false,
+            (at, 0.2),
+            ENABLE,
+            None,
+        );
         print_row("joystick, speed reference", at, 0.2, &o);
         assert!(o.fault_cycles > 0, "the fault was not seen: {o:?}");
         assert!(o.daemon_after > 0, "the daemon never drove again: {o:?}");
@@ -223,8 +237,14 @@ fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did()
     let mut worst = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     let mut gap_speed = 0.0_f64;
     for (interface, label) in [
-        (OperatorInterface::SpeedReference, "joystick, speed reference"),
-        (OperatorInterface::Acceleration, "joystick, acceleration demand"),
+        (
+            OperatorInterface::SpeedReference,
+            "joystick, speed reference",
+        ),
+        (
+            OperatorInterface::Acceleration,
+            "joystick, acceleration demand",
+        ),
     ] {
         for at in [1.0, 3.0, 6.5, 7.5, 15.0, 22.0] {
             for dur in [0.05, 0.2, 1.0, 2.0] {
@@ -256,7 +276,10 @@ fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did()
     assert!(worst.3 <= 0.02, "{worst:?}");
     // The known gap: bounded, and this fails once it is closed (then tighten the test).
     assert!(gap_speed <= 0.15, "known gap grew: {gap_speed}");
-    assert!(gap_speed > 0.02, "known gap closed ({gap_speed} m/s): update the test and docs");
+    assert!(
+        gap_speed > 0.02,
+        "known gap closed ({gap_speed} m/s): update the test and docs"
+    );
 }
 
 /// The same faults during a positioning move: the return replans from the measured state;
@@ -267,7 +290,13 @@ fn faults_at_every_phase_of_a_positioning_move_end_on_the_target() {
     let mut worst = (0.0_f64, 0.0_f64);
     for at in [1.0, 3.0, 6.5, 7.5, 15.0, 22.0] {
         for dur in [0.05, 0.2, 1.0, 2.0] {
-            let o = run(OperatorInterface::SpeedReference, true, (at, dur), ENABLE, None);
+            let o = run(
+                OperatorInterface::SpeedReference,
+                true,
+                (at, dur),
+                ENABLE,
+                None,
+            );
             print_row("positioning", at, dur, &o);
             assert!(o.fault_cycles > 0, "{at} {dur}: not seen");
             worst.0 = worst.0.max(o.target.end_error.abs());
@@ -337,12 +366,146 @@ fn shadow_and_active_hand_overs_mid_move_end_at_rest() {
     assert!(worst.2 <= lag + 0.3, "{worst:?}");
 }
 
+/// A random joystick program (one or two travels of 3-50 m at 1-3 m/s, rope 15-35 m,
+/// 20-80 t) with a random fault (0.05-2 s, anywhere from the start to after the stop).
+struct Case {
+    text: String,
+    length: f64,
+    mass: f64,
+    fault: (f64, f64),
+    travels: usize,
+}
+
+fn case_text(length: f64, mass: f64, travels: &[(f64, f64)]) -> String {
+    let mut t = format!(
+        "name = \"random\"\nseed = 3\n[payload]\nmass = {mass}\n[hoist]\ninitial_length = {length}\n\
+         [sensor]\nnoise = 0.0005\nlatency = 0.02\nsample_period = 0.02\n[load_cell]\nnoise = 200.0\n\
+         [[operator.steps]]\nwait = 2.0\n"
+    );
+    for (i, (d, v)) in travels.iter().enumerate() {
+        if i > 0 {
+            t.push_str("[[operator.steps]]\nwait = 3.0\n");
+        }
+        t.push_str(&format!(
+            "[[operator.steps]]\ntravel = {{ distance = {d}, speed = {v}, acceleration = 0.5 }}\n"
+        ));
+    }
+    t
+}
+
+/// Runs a case; returns (|v| one period after the last travel's end, |v| at the end, end
+/// minus the operator's end, largest payload offset over the last 10 s, largest |command|).
+fn run_case(c: &Case) -> (f64, f64, f64, f64, f64) {
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE;
+    let sc = Scenario::from_toml_str(&c.text, "random").unwrap();
+    let sc = apply_overrides(sc, &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    let t_period =
+        Frequencies::from_omega_sq(elastic_omega_sq(&CraneParams::default(), c.length, c.mass))
+            .period;
+    let end_of_moves = {
+        let p = antisway::sim::Plant::new(&sc).unwrap();
+        p.operator().last_travel_end()
+    };
+    let rest_time = end_of_moves + t_period;
+    let until = end_of_moves + 60.0;
+    let (t0, t1) = (c.fault.0, c.fault.0 + c.fault.1);
+    let (mut v_rest, mut last_offset, mut max_cmd) = (f64::NAN, 0.0_f64, 0.0_f64);
+    let mut last = None;
+    while h.time() < until {
+        let t = h.time();
+        h.set_faults(if t >= t0 && t < t1 {
+            faults::CABLE_NAN
+        } else {
+            0
+        });
+        let r = h.cycle();
+        let cmd = r.outputs.acceleration_command;
+        max_cmd = max_cmd.max(if cmd.is_finite() {
+            cmd.abs()
+        } else {
+            f64::INFINITY
+        });
+        let snap = h.snapshot();
+        if t >= rest_time && v_rest.is_nan() {
+            v_rest = snap.truth.trolley.velocity.abs();
+        }
+        if t >= until - 10.0 {
+            last_offset = last_offset.max(snap.truth.lateral_offset.abs());
+        }
+        last = Some(snap.truth);
+    }
+    let tr = last.unwrap();
+    (
+        v_rest,
+        tr.trolley.velocity.abs(),
+        tr.trolley.position - tr.operator_position,
+        last_offset,
+        max_cmd,
+    )
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 16,
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Whatever the program and wherever a fault falls: the crane ends at rest where the
+    /// operator's own motion ends (within 0.3 m), with the load still (within 50 mm), and
+    /// every command within the limit; with one travel and a short fault (<= 0.2 s) that
+    /// ends before the joystick is released, at rest one sway period after the operator's
+    /// motion has ended (the ramp time after the release).
+    #[test]
+    fn a_released_joystick_brings_the_crane_to_rest_where_the_operator_stopped(
+        length in 15.0f64..35.0,
+        mass in 20e3f64..80e3,
+        d1 in prop_oneof_distance(),
+        v1 in 1.0f64..3.0,
+        second in proptest::option::of((prop_oneof_distance(), 1.0f64..3.0)),
+        at in 0.0f64..1.0,
+        dur in 0.05f64..2.0,
+    ) {
+        let mut travels = vec![(d1, v1)];
+        if let Some(t) = second {
+            travels.push(t);
+        }
+        let text = case_text(length, mass, &travels);
+        let sc = Scenario::from_toml_str(&text, "random").unwrap();
+        let end = antisway::sim::Plant::new(&sc).unwrap().operator().last_travel_end();
+        let case = Case { text, length, mass, fault: (at * (end + 5.0), dur), travels: travels.len() };
+        let (v_rest, v_end, gap, offset, max_cmd) = run_case(&case);
+        proptest::prop_assert!(v_end <= 0.02, "still moving: {v_end} m/s ({:?})", case.fault);
+        proptest::prop_assert!(gap.abs() <= 0.3, "end {gap} m from the operator's ({:?})", case.fault);
+        proptest::prop_assert!(offset <= 0.05, "load swinging {offset} m ({:?})", case.fault);
+        proptest::prop_assert!(max_cmd <= 1.0, "command {max_cmd}");
+        // The release of a single travel: its trapezoid's deceleration start.
+        let release = end - (v1 / 0.5).min((d1.abs() / 0.5).sqrt());
+        if case.travels == 1 && dur <= 0.2 && case.fault.0 + dur < release {
+            proptest::prop_assert!(v_rest <= 0.02, "not at rest a period after: {v_rest} m/s ({:?})", case.fault);
+        }
+    }
+}
+
+fn prop_oneof_distance() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::strategy::Strategy;
+    (3.0f64..50.0, proptest::bool::ANY).prop_map(|(d, neg)| if neg { -d } else { d })
+}
+
 #[test]
 #[ignore]
 fn trace_probe() {
     let pos = std::env::var("P").map(|v| v == "1").unwrap_or(false);
-    let at: f64 = std::env::var("AT").ok().and_then(|v| v.parse().ok()).unwrap_or(15.0);
-    let dur: f64 = std::env::var("DUR").ok().and_then(|v| v.parse().ok()).unwrap_or(2.0);
+    let at: f64 = std::env::var("AT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(15.0);
+    let dur: f64 = std::env::var("DUR")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2.0);
     let mut s = Settings::default();
     s.sim.control_word = ENABLE;
     let sc = apply_overrides(scenario(OperatorInterface::SpeedReference, pos), &s.sim);
@@ -350,7 +513,11 @@ fn trace_probe() {
     let (t0, t1) = (MOVE_START + at, MOVE_START + at + dur);
     while h.time() < 60.0 {
         let t = h.time();
-        h.set_faults(if t >= t0 && t < t1 { faults::CABLE_NAN } else { 0 });
+        h.set_faults(if t >= t0 && t < t1 {
+            faults::CABLE_NAN
+        } else {
+            0
+        });
         let r = h.cycle();
         let snap = h.snapshot();
         let k = (t * 100.0).round() as i64;

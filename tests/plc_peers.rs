@@ -498,7 +498,7 @@ async fn answers_that_do_not_fit_the_request_are_protocol_errors_and_drop_the_co
     assert!(session.is_connected());
     protocol(retrying!(session.read_inputs()).map(drop), "transaction id");
     assert!(!session.is_connected());
-    protocol(retrying!(session.read_inputs()).map(drop), "byte count 38");
+    protocol(retrying!(session.read_inputs()).map(drop), "byte count 42");
     let inputs = retrying!(session.read_inputs()).unwrap();
     // Register n holds n: the PLC heartbeat is register 12, the control word 13.
     assert_eq!(
@@ -520,7 +520,7 @@ async fn answers_that_do_not_fit_the_request_are_protocol_errors_and_drop_the_co
     retrying!(session.write_outputs(&out)).unwrap();
     protocol(
         retrying!(session.read_inputs()).map(drop),
-        "98 bytes received for one request, its answer frame has 49",
+        "106 bytes received for one request, its answer frame has 53",
     );
     retrying!(session.read_inputs()).unwrap();
 

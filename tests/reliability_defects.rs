@@ -330,7 +330,7 @@ fn a_plc_with_the_wrong_crane_id_is_never_written_and_never_active() {
     let plc = TestPlc::start(free_port());
     plc.image.set_f32(DEMAND, 0.2);
     plc.image.set_u16(CW, 0b01);
-    plc.image.set_u16(20, 7);
+    plc.image.set_u16(22, 7);
     let d = Daemon::start(
         plc.addr,
         &[
@@ -353,9 +353,9 @@ fn a_plc_with_the_wrong_crane_id_is_never_written_and_never_active() {
     assert_eq!(fault_count(&d, "wrong_plc"), Some(1.0));
     assert!(d
         .log_text()
-        .contains("wrong PLC: crane id register 20 reads 7"));
+        .contains("wrong PLC: crane id register 22 reads 7"));
     // the right crane
-    plc.image.set_u16(20, 3);
+    plc.image.set_u16(22, 3);
     assert!(
         wait_until(Duration::from_secs(5), || plc.image.u16(STATUS) & W::ACTIVE
             != 0)

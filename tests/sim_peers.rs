@@ -178,7 +178,7 @@ async fn mbpoll_reads_the_simulator() {
     assert_eq!(t[5], (310, 10_000.0));
 
     // Exceptions as mbpoll reports them.
-    let (ok, out, err) = run("mbpoll", mbpoll_args(port, &["-0", "-r", "20", "-c", "1"])).await;
+    let (ok, out, err) = run("mbpoll", mbpoll_args(port, &["-0", "-r", "22", "-c", "1"])).await;
     assert!(!ok);
     assert!(
         format!("{out}{err}").contains("Illegal data address"),

@@ -138,11 +138,11 @@ async fn exceptions_for_bad_requests_and_plc_owned_writes() {
     let ill_value = Some(ExceptionCode::IllegalDataValue);
     // Not served.
     assert_eq!(
-        ctx.read_holding_registers(20, 1).await.unwrap().err(),
+        ctx.read_holding_registers(22, 1).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(
-        ctx.read_holding_registers(0, 21).await.unwrap().err(),
+        ctx.read_holding_registers(0, 23).await.unwrap().err(),
         ill_addr
     );
     assert_eq!(

@@ -15,8 +15,8 @@ use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::limits::Limiter;
 use super::mass_filter::MassFilter;
-use super::operator_ramp::RampState;
 use super::modes::{requested_mode, validate, ModeMachine};
+use super::operator_ramp::RampState;
 use super::phase_shaper::SwayForecast;
 use super::planner::HoistForecast;
 use super::settings::{
@@ -635,8 +635,10 @@ impl Controller {
         } else {
             (mode.omega, s.shaper_damping)
         };
-        let demand = inputs
-            .operator_acceleration
+        // The classic law integrates the operator's own motion from its acceleration (the
+        // PLC's ramp on a speed reference, else the demand).
+        let demand = intent
+            .demand
             .clamp(-s.limits.max_acceleration, s.limits.max_acceleration);
 
         // The operator's own (raw) motion: follows the trolley while disengaged (bumpless

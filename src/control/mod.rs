@@ -32,7 +32,7 @@ pub mod two_dof;
 pub use controller::{ControlError, Controller};
 pub use io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 pub use settings::{
-    AuthoritySettings, ControllerSettings, EffectiveLength, FeedbackLaw, Limits, MassFilterSettings, ObserverSettings,
-    PositioningSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
-    TrackingSettings,
+    AuthoritySettings, ControllerSettings, EffectiveLength, FeedbackLaw, Limits,
+    MassFilterSettings, ObserverSettings, PositioningSettings, SettingError, ShaperKind,
+    ShaperTuning, Structure, SwaySource, TrackingSettings,
 };

@@ -95,7 +95,11 @@ impl RampState {
         if !(dt.is_finite() && dt > 0.0) {
             return 0.0;
         }
-        let target = if reference.is_finite() { reference } else { 0.0 };
+        let target = if reference.is_finite() {
+            reference
+        } else {
+            0.0
+        };
         let amax = ramp.acceleration;
         let gap = target - self.velocity;
         let a = if ramp.jerk > 0.0 {

@@ -173,7 +173,10 @@ impl InputValidator {
             None => None,
         };
         let d = l.max_abs_demand;
-        let operator_acceleration = match (operator_speed_reference, raw.get(Signal::OperatorAcceleration)) {
+        let operator_acceleration = match (
+            operator_speed_reference,
+            raw.get(Signal::OperatorAcceleration),
+        ) {
             (None, Some(Value::Number(_))) => value(Signal::OperatorAcceleration, -d, d)?,
             // Mapped reference without a value, and no acceleration demand: no intent.
             (None, _) => return Err(DaemonFault::InvalidInput(Signal::OperatorSpeedReference)),

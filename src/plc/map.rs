@@ -633,7 +633,9 @@ mod tests {
         assert_eq!(map.validate(), Err(MapError::NoOperatorSignal));
         assert!(msg(&map).starts_with("plc.map.operator_speed_reference: "));
         for keep in [Signal::OperatorSpeedReference, Signal::OperatorAcceleration] {
-            let m = map.clone().with(keep, RegisterMap::default().spec(keep).cloned());
+            let m = map
+                .clone()
+                .with(keep, RegisterMap::default().spec(keep).cloned());
             assert_eq!(m.validate(), Ok(()), "{keep}");
         }
     }

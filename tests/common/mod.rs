@@ -134,6 +134,7 @@ impl TestPlc {
         image.set_f32(14, f32::NAN); // no positioning target
         image.set_f32(16, f32::NAN); // hoist target unknown
         image.set_f32(18, f32::NAN); // hoist speed unknown
+        image.set_f32(20, f32::NAN); // no speed reference: the acceleration demand at 10
         let freeze = Arc::new(AtomicBool::new(false));
         let mut plc = Self {
             image,

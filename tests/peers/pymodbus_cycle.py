@@ -23,7 +23,7 @@ def main(port, n):
     samples = []
     for i in range(n + n // 10):
         t0 = time.perf_counter_ns()
-        r = client.read_holding_registers(0, count=20, device_id=1)
+        r = client.read_holding_registers(0, count=22, device_id=1)
         if r.isError() or len(r.registers) != 20:
             raise SystemExit(f"read failed: {r}")
         out[6] = i & 0xFFFF

@@ -40,7 +40,7 @@ def main(port):
         "plc_heartbeat": regs[12],
         "control_word": regs[13],
         # Access rules.
-        "read_beyond_map": exception_code(client.read_holding_registers(0, count=21, device_id=1)),
+        "read_beyond_map": exception_code(client.read_holding_registers(0, count=23, device_id=1)),
         "read_input_table": exception_code(client.read_input_registers(0, count=1, device_id=1)),
         "write_plc_owned": exception_code(client.write_register(12, 99, device_id=1)),
         "write_past_outputs": exception_code(client.write_registers(100, [0] * 9, device_id=1)),

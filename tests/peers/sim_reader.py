@@ -67,7 +67,7 @@ def main():
 
     # Exceptions: 02 for an unserved address and for a PLC-owned register, 03 for a
     # quantity beyond 125.
-    rr = c.read_holding_registers(20, count=1, device_id=1)
+    rr = c.read_holding_registers(22, count=1, device_id=1)
     assert rr.isError() and rr.exception_code == 2, rr
     rr = c.write_register(4, 0, device_id=1)
     assert rr.isError() and rr.exception_code == 2, rr

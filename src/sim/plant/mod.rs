@@ -21,8 +21,8 @@ use self::gust::{step_with_force, Gust};
 use self::hoist::HoistDrive;
 use self::operator::OperatorProgram;
 use self::scenario::{OperatorInterface, Scenario, ScenarioError};
-use crate::control::operator_ramp::{DriveRamp, RampState};
 use self::sensor::{LoadCell, SwaySensor};
+use crate::control::operator_ramp::{DriveRamp, RampState};
 
 /// What the PLC (and so the controller) can measure.
 #[derive(Debug, Clone, Copy, PartialEq)]

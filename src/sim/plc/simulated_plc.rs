@@ -11,9 +11,9 @@ use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, Regist
 
 use super::error::SimError;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
-use crate::control::operator_ramp::{DriveRamp, RampState};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
+use crate::control::operator_ramp::{DriveRamp, RampState};
 use crate::sim::plant::scenario::Scenario;
 use crate::sim::plant::{Measurements, Plant, Truth};
 
