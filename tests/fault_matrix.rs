@@ -238,9 +238,9 @@ fn cases() -> Vec<Case> {
             Expect::Fault(&["plc_heartbeat_frozen"], false),
         ),
         c(
-            "control word toggling",
+            "control word toggling (mode flapping)",
             Inject(F::ToggleControlWord),
-            Expect::NoFault,
+            Expect::Fault(&["mode_flapping"], false),
         ),
         c(
             "simulator stopped, restarted",

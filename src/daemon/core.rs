@@ -17,13 +17,18 @@
 //!   be told it is ACTIVE.
 //! - While the supervisor is in FAULT (including the recovery hysteresis) the controller runs
 //!   with the enable request masked, so it tracks the crane and switches in bumplessly.
+//! - Every validated read is also checked against the others ([`super::consistency`]): a
+//!   signal that disagrees is FAULT `inconsistent_input` (status bit 13), bypass like an
+//!   invalid value, and the controller restarts from the crane's state once it agrees again.
 
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
 
 use super::coast;
+use super::consistency::{ConsistencyMonitor, Reading};
 use super::fault::DaemonFault;
+use super::refusal::{RefusalWatch, TargetRefusal};
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
 use super::validate::{InputValidator, PhysicalLimits, Validated};
@@ -61,6 +66,12 @@ pub struct CycleReport {
     /// length L_e = g / w^2 of the frequency in use and the sway angle in use; NaN without
     /// a controller step.
     pub payload_offset: f64,
+    /// Input signals judged inconsistent this cycle: the signal of an `inconsistent_input`
+    /// fault, and the sway sensor when the controller's sway monitor rejects it against the
+    /// model (what `antisway_inconsistent_inputs_total` counts).
+    pub inconsistent: SignalSet,
+    /// A target refusal that started this cycle (counted and logged once).
+    pub target_refusal: Option<TargetRefusal>,
 }
 
 /// L_e phi with L_e = g / (2 pi f)^2 [m]; NaN unless every factor is usable.
@@ -100,6 +111,10 @@ pub struct CycleCore {
     max_command: f64,
     /// The last write's failure, reported at the next cycle (see [`CycleCore::write_done`]).
     write_fault: Option<DaemonFault>,
+    /// The signals checked against each other.
+    consistency: ConsistencyMonitor,
+    /// Target refusals as events.
+    refusals: RefusalWatch,
 }
 
 /// The state a coast predicts from.
@@ -136,6 +151,11 @@ impl CycleCore {
             coast: None,
             max_command: settings.controller.limits.max_acceleration,
             write_fault: None,
+            consistency: ConsistencyMonitor::new(settings.controller.limits.max_acceleration),
+            refusals: RefusalWatch::new(
+                settings.controller.positioning.travel_min,
+                settings.controller.positioning.travel_max,
+            ),
         })
     }
 
@@ -206,6 +226,8 @@ impl CycleCore {
             Ok(raw) => self.validator.check(raw, read_at, now),
             Err(f) => Err(f),
         };
+        // A plausible read whose signals disagree is not acted on either.
+        let checked = checked.and_then(|v| self.consistent(v, read_at));
         // A refused write of the previous cycle faults this one (the read itself was fine).
         let checked = match (checked, self.write_fault.take()) {
             (Ok(_), Some(w)) => Err(w),
@@ -221,6 +243,26 @@ impl CycleCore {
                 self.bad_cycle(read, fault, read_at)
             }
         }
+    }
+
+    /// `v` if its signals agree with each other and with the previous reads.
+    fn consistent(&mut self, v: Validated, read_at: f64) -> Result<Validated, DaemonFault> {
+        let i = &v.inputs;
+        let reading = Reading {
+            position: i.trolley_position,
+            velocity: i.trolley_velocity,
+            cable_length: i.cable_length,
+            mass: i.mass,
+        };
+        match self.consistency.check(&reading, read_at * self.time_scale) {
+            Some(signal) => Err(DaemonFault::InconsistentInput(signal)),
+            None => Ok(v),
+        }
+    }
+
+    /// The residuals of the consistency check after the last read.
+    pub fn residuals(&self) -> super::consistency::Residuals {
+        self.consistency.residuals()
     }
 
     /// Steps the controller on `inputs` read at `read_at`, with the true elapsed time since
@@ -295,10 +337,23 @@ impl CycleCore {
         } else {
             Mode::Fault
         };
+        let status_word = status_word.with(StatusWord::TARGET_REFUSED, v.target_refused);
         let mut rejected = v.rejected;
+        let mut inconsistent = SignalSet::EMPTY;
         if out.status.sensor_rejected {
             rejected.insert(Signal::SwayAngle);
+            inconsistent.insert(Signal::SwayAngle);
         }
+        let target = if v.target_refused {
+            v.raw_target
+        } else {
+            v.inputs.target_position
+        };
+        let target_refusal = self.refusals.observe(
+            target.filter(|_| v.target_refused || v.inputs.positioning),
+            v.target_refused,
+            out.status.target_refused,
+        );
         CycleReport {
             outputs: self.stepped_outputs(command, &out, status_word),
             fault,
@@ -309,6 +364,8 @@ impl CycleCore {
             rejected,
             coasting: false,
             payload_offset: self.payload_offset(&out),
+            inconsistent,
+            target_refusal,
         }
     }
 
@@ -360,6 +417,8 @@ impl CycleCore {
             rejected: SignalSet::EMPTY,
             coasting: true,
             payload_offset: self.payload_offset(&out),
+            inconsistent: SignalSet::EMPTY,
+            target_refusal: None,
         })
     }
 
@@ -395,6 +454,16 @@ impl CycleCore {
                 rejected.insert(Signal::PlcHeartbeat);
                 (0.0, rejected)
             }
+            // Signals that disagree, or a flapping mode request: the demand of the same
+            // read is still the operator's.
+            (Ok(raw), DaemonFault::InconsistentInput(_) | DaemonFault::ModeFlapping) => {
+                let mut rejected = SignalSet::EMPTY;
+                if let Some(sig) = fault.signal() {
+                    rejected.insert(sig);
+                }
+                let d = raw.number(Signal::OperatorAcceleration);
+                (if limits.demand_usable(d) { d } else { 0.0 }, rejected)
+            }
             _ => (0.0, SignalSet::EMPTY),
         };
         let (demand, limited) = self.limit(demand);
@@ -422,6 +491,11 @@ impl CycleCore {
             rejected,
             coasting: false,
             payload_offset: f64::NAN,
+            inconsistent: match fault {
+                DaemonFault::InconsistentInput(_) => rejected,
+                _ => SignalSet::EMPTY,
+            },
+            target_refusal: None,
         }
     }
 

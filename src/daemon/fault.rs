@@ -33,6 +33,12 @@ pub enum DaemonFault {
     StaleInput,
     /// An input was NaN/infinite or physically impossible; the signal is named.
     InvalidInput(#[serde(serialize_with = "signal_name")] Signal),
+    /// An input disagrees with the others or with what the drive can do (analytical
+    /// redundancy, `daemon::consistency`); the signal is named.
+    InconsistentInput(#[serde(serialize_with = "signal_name")] Signal),
+    /// The PLC control word changed more than `cycle.max_mode_changes_per_s` times within
+    /// a second; bypass until it has been steady for `cycle.mode_steady_ms`.
+    ModeFlapping,
     /// The controller refused the operating point (see `control::FaultReason`).
     Controller(FaultReason),
 }
@@ -55,7 +61,7 @@ impl DaemonFault {
     /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
     /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
-    pub const ALL: [DaemonFault; 15] = [
+    pub const ALL: [DaemonFault; 17] = [
         Self::PlcUnreachable,
         Self::PlcTimeout,
         Self::PlcException,
@@ -65,6 +71,8 @@ impl DaemonFault {
         Self::HeartbeatFrozen,
         Self::StaleInput,
         Self::InvalidInput(Signal::Mass),
+        Self::InconsistentInput(Signal::TrolleyPosition),
+        Self::ModeFlapping,
         Self::Controller(CONTROLLER_REASONS[0]),
         Self::Controller(CONTROLLER_REASONS[1]),
         Self::Controller(CONTROLLER_REASONS[2]),
@@ -101,6 +109,8 @@ impl DaemonFault {
             Self::HeartbeatFrozen => "plc_heartbeat_frozen",
             Self::StaleInput => "stale_input",
             Self::InvalidInput(_) => "invalid_input",
+            Self::InconsistentInput(_) => "inconsistent_input",
+            Self::ModeFlapping => "mode_flapping",
             Self::Controller(r) => controller_label(*r),
         }
     }
@@ -121,6 +131,22 @@ impl DaemonFault {
     /// Status word bit 4: an input value was rejected.
     pub fn is_invalid(&self) -> bool {
         matches!(self, Self::InvalidInput(_) | Self::Controller(_))
+    }
+
+    /// Status word bit 13: inputs that disagree with each other.
+    pub fn is_inconsistent(&self) -> bool {
+        matches!(self, Self::InconsistentInput(_))
+    }
+
+    /// The input signal this fault names, if any (counted on
+    /// `antisway_invalid_inputs_total{signal}`).
+    pub fn signal(&self) -> Option<Signal> {
+        match self {
+            Self::InvalidInput(s) | Self::InconsistentInput(s) => Some(*s),
+            Self::ModeFlapping => Some(Signal::ControlWord),
+            Self::HeartbeatFrozen => Some(Signal::PlcHeartbeat),
+            _ => None,
+        }
     }
 }
 
@@ -153,6 +179,11 @@ impl fmt::Display for DaemonFault {
             Self::HeartbeatFrozen => write!(f, "PLC heartbeat frozen"),
             Self::StaleInput => write!(f, "PLC data older than its time to live"),
             Self::InvalidInput(s) => write!(f, "invalid input: {s}"),
+            Self::InconsistentInput(s) => write!(
+                f,
+                "inconsistent input: {s} disagrees with the other signals"
+            ),
+            Self::ModeFlapping => write!(f, "mode flapping: the PLC control word keeps changing"),
             Self::Controller(r) => write!(f, "controller fault: {r:?}"),
         }
     }
@@ -179,7 +210,9 @@ mod tests {
         // Every fault maps to a listed label, whatever signal it names.
         for s in Signal::ALL {
             assert!(labels.contains(&DaemonFault::InvalidInput(s).label()));
+            assert!(labels.contains(&DaemonFault::InconsistentInput(s).label()));
         }
+        assert!(labels.contains(&"inconsistent_input") && labels.contains(&"mode_flapping"));
     }
 
     #[test]

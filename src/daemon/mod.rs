@@ -6,6 +6,7 @@
 
 pub mod baseline;
 pub mod coast;
+pub mod consistency;
 pub mod core;
 pub mod cycle;
 pub mod cycle_log;
@@ -15,11 +16,13 @@ pub mod pacer;
 pub mod publish;
 pub mod realtime;
 pub mod recording;
+pub mod refusal;
 pub mod service;
 pub mod shutdown;
 pub mod stats;
 pub mod status;
 pub mod supervisor;
+pub mod trust_window;
 pub mod validate;
 
 pub use fault::DaemonFault;

@@ -38,6 +38,7 @@ use crate::telemetry::{CycleSample, Metrics, MetricsError, ModbusOp, Notifier, R
 use super::core::CycleReport;
 use super::fault::DaemonFault;
 use super::link::LinkError;
+use super::refusal::{RefusalReason, TargetRefusal};
 use super::stats::CycleStats;
 use super::supervisor::Transition;
 
@@ -86,6 +87,12 @@ pub enum CycleEvent {
     },
     /// The PLC connection came back.
     Reconnected { reconnects: u64 },
+    /// A positioning target was refused (rate-limited: `suppressed` refusals since the
+    /// last line were counted, not logged).
+    TargetRefused {
+        refusal: TargetRefusal,
+        suppressed: u64,
+    },
     /// A line formatted on the cycle thread by its own log subscriber (PLC session,
     /// real-time setup), written as is.
     Line(Vec<u8>),
@@ -143,6 +150,7 @@ pub struct HandoffOut {
 pub fn daemon_metrics(period: Duration) -> Result<Metrics, MetricsError> {
     let metrics = Metrics::new(period)?;
     metrics.declare_fault_reasons(DaemonFault::labels());
+    metrics.declare_refusal_reasons(RefusalReason::ALL.map(RefusalReason::label));
     Ok(metrics)
 }
 
@@ -157,6 +165,12 @@ pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
     }
     for signal in report.rejected.iter() {
         metrics.invalid_input(signal);
+    }
+    for signal in report.inconsistent.iter() {
+        metrics.inconsistent_input(signal);
+    }
+    if let Some(r) = report.target_refusal {
+        metrics.target_refused(r.reason.label());
     }
     if report.outputs.status_word.has(StatusWord::COMMAND_LIMITED) {
         metrics.command_limited();
@@ -203,6 +217,8 @@ pub struct CycleSink {
     /// Reason changes in the current fault episode, and their log limit.
     reason_changes: u64,
     reason_log: LogLimit,
+    /// Target refusals are logged at most once per [`REASON_LOG_WINDOW`].
+    refusal_log: LogLimit,
     out: HandoffIn,
     /// The `/live` page's board.
     live: Option<LiveContext>,
@@ -242,6 +258,7 @@ impl CycleSink {
             last_write_error: None,
             reason_changes: 0,
             reason_log: LogLimit::new(REASON_LOG_WINDOW),
+            refusal_log: LogLimit::new(REASON_LOG_WINDOW),
             out,
             live: None,
         }
@@ -317,6 +334,14 @@ impl CycleSink {
             }
         }
         count_cycle(&self.metrics, report);
+        if let Some(refusal) = report.target_refusal {
+            if let Some(suppressed) = self.refusal_log.event(c.end) {
+                self.out.events.send(CycleEvent::TargetRefused {
+                    refusal,
+                    suppressed,
+                });
+            }
+        }
         self.mode_change(report);
         self.observe(report, latency);
         self.live(report, c.end);
@@ -614,6 +639,17 @@ fn log_event(e: CycleEvent) {
             "mode {} -> {}",
             from.as_str(),
             to.as_str()
+        ),
+        CycleEvent::TargetRefused {
+            refusal,
+            suppressed,
+        } => tracing::warn!(
+            reason = refusal.reason.label(),
+            target = refusal.target,
+            suppressed,
+            "target {} m refused ({}): shaped stop instead ({suppressed} more refusals since the last line, counted in antisway_target_refusals_total)",
+            refusal.target,
+            refusal.reason.label()
         ),
         CycleEvent::Reconnected { reconnects } => {
             // The session logs the reconnect itself (once, rate-limited on a flapping link).

@@ -52,7 +52,8 @@ pub fn compose(p: &StatusParts<'_>) -> StatusWord {
         w = w
             .with(StatusWord::FAULT, true)
             .with(StatusWord::STALE_INPUT, f.is_stale())
-            .with(StatusWord::INVALID_INPUT, f.is_invalid());
+            .with(StatusWord::INVALID_INPUT, f.is_invalid())
+            .with(StatusWord::INCONSISTENT, f.is_inconsistent());
     }
     let model_rejected = p.controller.is_some_and(|c| c.status.sensor_rejected);
     w.with(

@@ -6,21 +6,29 @@
 //! The rules, in order:
 //! - a read older than `cycle.max_input_age_ms` (its time to live) describes a crane that
 //!   may have moved on: FAULT stale input;
-//! - a PLC heartbeat unchanged for longer than `cycle.heartbeat_timeout_ms` means a frozen
-//!   PLC repeating old values: FAULT heartbeat frozen;
+//! - a PLC heartbeat that has not ADVANCED (forward difference modulo 2^16 in 1..=32767)
+//!   for longer than `cycle.heartbeat_timeout_ms` means a frozen PLC repeating old values:
+//!   FAULT heartbeat frozen (a register alternating between two values, or running
+//!   backwards, is frozen; `trust_window::HeartbeatWatch`);
 //! - position, velocity, cable length and operator demand must be finite and physically
 //!   possible, else FAULT invalid input naming the signal;
 //! - the mass must be physically possible when finite (else FAULT), and a raw reading
 //!   above `controller.mass_max` faults at once (mass out of range); a NaN/infinite mass
 //!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
 //!   last good value for at most `control::mass_filter::MAX_HELD_SAMPLES` steps (status
-//!   bit 12), then faults, which the daemon reports as invalid input: mass;
+//!   bit 12), then faults, which the daemon reports as invalid input: mass; more than
+//!   `cycle.max_invalid_share` of the readings of the last `cycle.invalid_window_ms`
+//!   non-finite is FAULT invalid input: mass even when no two are consecutive;
 //! - a mapped sway sensor with no usable value (NaN, sentinel, infinity, beyond
 //!   `max_abs_sway`) is dropped for this cycle, not a fault (status bit 8, the sensorless
-//!   estimate takes over);
+//!   estimate takes over); more than `cycle.max_invalid_share` of its readings dropped
+//!   within the window and the sensor is treated as absent until the share is back below;
 //! - positioning signals are optional: a NaN target means "no target", a non-finite hoist
-//!   target or speed means "unknown"; none of them faults;
-//! - reserved control-word bits are ignored (and counted).
+//!   target or speed means "unknown"; none of them faults; an infinite target is refused
+//!   (status bit 10, [`Validated::target_refused`]);
+//! - reserved control-word bits are ignored (and counted);
+//! - more than `cycle.max_mode_changes_per_s` control-word changes within a second is
+//!   FAULT mode flapping until the word has been steady for `cycle.mode_steady_ms`.
 //!
 //! Every signal whose value was not used as read is in [`Validated::rejected`] (the
 //! `antisway_invalid_inputs_total` counter counts it once per cycle).
@@ -30,6 +38,7 @@ use crate::plc::{PlcInputs, Signal, SignalSet};
 use crate::settings::{CycleSettings, Settings};
 
 use super::fault::DaemonFault;
+use super::trust_window::{FlapWatch, HeartbeatWatch, ShareWindow};
 
 /// Physical plausibility bounds. Values outside are sensor or mapping faults, not crane
 /// states (a wrong scale or word order typically gives 1e38 or 1e-40, caught here).
@@ -76,13 +85,6 @@ impl PhysicalLimits {
     }
 }
 
-/// Tracks when the PLC heartbeat last changed.
-#[derive(Debug, Clone, Copy, Default)]
-struct HeartbeatWatch {
-    last: Option<u16>,
-    changed_at: f64,
-}
-
 /// A read that may be acted on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Validated {
@@ -92,6 +94,10 @@ pub struct Validated {
     pub rejected: SignalSet,
     /// The mass is non-finite and the controller holds its last good value.
     pub mass_held: bool,
+    /// The target was refused here (infinite): status bit 10, counted and logged.
+    pub target_refused: bool,
+    /// The target as read (`None`: absent or NaN), infinite ones included.
+    pub raw_target: Option<f64>,
 }
 
 impl Validated {
@@ -108,6 +114,11 @@ pub struct InputValidator {
     max_age_s: f64,
     heartbeat_timeout_s: f64,
     heartbeat: HeartbeatWatch,
+    /// Unusable load-cell and sway-sensor readings over `cycle.invalid_window_ms`.
+    mass_window: ShareWindow,
+    sway_window: ShareWindow,
+    max_invalid_share: f64,
+    flap: FlapWatch,
 }
 
 impl InputValidator {
@@ -117,6 +128,10 @@ impl InputValidator {
             max_age_s: cycle.max_input_age_ms / 1000.0,
             heartbeat_timeout_s: cycle.heartbeat_timeout_ms / 1000.0,
             heartbeat: HeartbeatWatch::default(),
+            mass_window: ShareWindow::new(cycle.invalid_window_reads()),
+            sway_window: ShareWindow::new(cycle.invalid_window_reads()),
+            max_invalid_share: cycle.max_invalid_share,
+            flap: FlapWatch::new(cycle.max_mode_changes_per_s, cycle.mode_steady_ms / 1000.0),
         }
     }
 
@@ -139,18 +154,12 @@ impl InputValidator {
         if !(age.is_finite() && age <= self.max_age_s) {
             return Err(DaemonFault::StaleInput);
         }
-        match self.heartbeat.last {
-            Some(last) if last == raw.word(Signal::PlcHeartbeat) => {
-                if read_at - self.heartbeat.changed_at > self.heartbeat_timeout_s {
-                    return Err(DaemonFault::HeartbeatFrozen);
-                }
-            }
-            _ => {
-                self.heartbeat = HeartbeatWatch {
-                    last: Some(raw.word(Signal::PlcHeartbeat)),
-                    changed_at: read_at,
-                };
-            }
+        if self
+            .heartbeat
+            .observe(raw.word(Signal::PlcHeartbeat), read_at)
+            > self.heartbeat_timeout_s
+        {
+            return Err(DaemonFault::HeartbeatFrozen);
         }
         let l = &self.limits;
         let value = |s: Signal, min: f64, max: f64| bounded(s, raw.number(s), min, max);
@@ -168,6 +177,9 @@ impl InputValidator {
         let mut rejected = SignalSet::EMPTY;
         let mass = raw.number(Signal::Mass);
         let mass_held = !mass.is_finite();
+        if self.mass_window.push(mass_held) > self.max_invalid_share {
+            return Err(DaemonFault::InvalidInput(Signal::Mass));
+        }
         if mass_held {
             rejected.insert(Signal::Mass);
         } else {
@@ -183,6 +195,14 @@ impl InputValidator {
                 None
             }
             None => None,
+        };
+        let sway_angle = match raw.optional(Signal::SwayAngle) {
+            // A sensor that drops more than the share of its readings counts as absent.
+            Some(_) if self.sway_window.push(sway_angle.is_none()) > self.max_invalid_share => {
+                rejected.insert(Signal::SwayAngle);
+                None
+            }
+            _ => sway_angle,
         };
         let mut known = |signal: Signal, v: Option<f64>| match v {
             Some(x) if x.is_finite() => Some(x),
@@ -200,6 +220,18 @@ impl InputValidator {
         if cw.reserved() != 0 {
             rejected.insert(Signal::ControlWord);
         }
+        if self
+            .flap
+            .observe(cw.bits() & crate::plc::ControlWord::DEFINED, read_at)
+        {
+            return Err(DaemonFault::ModeFlapping);
+        }
+        // NaN = no target; an infinite one is refused here (status bit 10).
+        let target = raw.optional(Signal::TargetPosition).filter(|t| !t.is_nan());
+        let target_refused = target.is_some_and(f64::is_infinite);
+        if target_refused {
+            rejected.insert(Signal::TargetPosition);
+        }
         Ok(Validated {
             inputs: ControllerInputs {
                 trolley_position,
@@ -211,13 +243,14 @@ impl InputValidator {
                 enable: cw.enable(),
                 shadow: cw.shadow(),
                 positioning: cw.positioning(),
-                // NaN = no target; an infinite one goes on, for the controller to refuse.
-                target_position: raw.optional(Signal::TargetPosition).filter(|t| !t.is_nan()),
+                target_position: target.filter(|t| t.is_finite()),
                 hoist_target,
                 hoist_speed,
             },
             rejected,
             mass_held,
+            target_refused,
+            raw_target: target,
         })
     }
 }
@@ -379,9 +412,110 @@ mod tests {
             (ok.inputs.hoist_target, ok.inputs.hoist_speed),
             (Some(12.5), Some(0.8))
         );
-        // An infinite target is passed on: the controller refuses it (status bit 10).
-        let r = raw(3).with(Signal::TargetPosition, f64::INFINITY);
-        let ok = v.check(&r, 0.02, 0.02).unwrap();
-        assert_eq!(ok.inputs.target_position, Some(f64::INFINITY));
+        // An infinite target is refused here (status bit 10), NaN stays "no target".
+        for (i, inf) in [f64::INFINITY, f64::NEG_INFINITY].into_iter().enumerate() {
+            let r = raw(3 + i as u16).with(Signal::TargetPosition, inf);
+            let t = 0.02 + 0.01 * i as f64;
+            let ok = v.check(&r, t, t).unwrap();
+            assert_eq!(ok.inputs.target_position, None);
+            assert!(ok.target_refused && ok.rejected.contains(Signal::TargetPosition));
+        }
+        let r = raw(9).with(Signal::TargetPosition, f64::NAN);
+        assert!(!v.check(&r, 0.05, 0.05).unwrap().target_refused);
+    }
+
+    #[test]
+    fn a_heartbeat_alternating_between_two_values_is_frozen() {
+        let mut v = validator(); // 500 ms bound
+        let mut first = None;
+        for k in 0..100u16 {
+            let t = f64::from(k) * 0.01;
+            if v.check(&raw(40 + k % 2), t, t) == Err(DaemonFault::HeartbeatFrozen) {
+                first.get_or_insert(t);
+            }
+        }
+        let t = first.expect("alternating heartbeat taken as alive");
+        assert!((0.5..=0.52).contains(&t), "frozen at {t}");
+        // advancing by 3 per read across the wrap is alive
+        let mut v = validator();
+        for k in 0..100u16 {
+            let t = f64::from(k) * 0.01;
+            let hb = 65_400u16.wrapping_add(3 * k);
+            assert!(v.check(&raw(hb), t, t).is_ok(), "hb {hb}");
+        }
+    }
+
+    #[test]
+    fn a_load_cell_nan_most_of_the_time_faults_though_never_ten_in_a_row() {
+        let mut v = validator(); // 50 % of 1 s
+        let mut first = None;
+        for k in 0..300u16 {
+            let t = f64::from(k) * 0.01;
+            let mass = if k % 10 == 0 { 30_000.0 } else { f64::NAN };
+            let r = raw(k).with(Signal::Mass, mass);
+            if v.check(&r, t, t) == Err(DaemonFault::InvalidInput(Signal::Mass)) {
+                first.get_or_insert(k);
+            }
+        }
+        // the 51st NaN of the window
+        assert_eq!(first, Some(56));
+        // a NaN now and then (10 %) never faults
+        let mut v = validator();
+        for k in 0..1000u16 {
+            let t = f64::from(k) * 0.01;
+            let mass = if k % 10 == 0 { f64::NAN } else { 30_000.0 };
+            assert!(v.check(&raw(k).with(Signal::Mass, mass), t, t).is_ok());
+        }
+    }
+
+    #[test]
+    fn a_sway_sensor_dropping_most_readings_counts_as_absent() {
+        let mut v = validator();
+        let mut absent = 0;
+        for k in 0..300u16 {
+            let t = f64::from(k) * 0.01;
+            let a = if k % 4 == 0 { 0.01 } else { f64::NAN };
+            let ok = v.check(&raw(k).with(Signal::SwayAngle, a), t, t).unwrap();
+            assert!(ok.inputs.sway_angle.is_none() || k % 4 == 0);
+            if k >= 200 && k % 4 == 0 {
+                assert!(
+                    ok.inputs.sway_angle.is_none() && ok.sway_rejected(),
+                    "k={k}"
+                );
+                absent += 1;
+            }
+        }
+        assert_eq!(absent, 25);
+    }
+
+    #[test]
+    fn a_control_word_toggling_every_read_is_mode_flapping_until_steady() {
+        let mut v = validator(); // 4 changes per s, steady 1 s
+        let mut first = None;
+        let mut t = 0.0;
+        for k in 0..100u16 {
+            let cw = if k % 2 == 0 {
+                ControlWord::ENABLE
+            } else {
+                ControlWord::ENABLE | ControlWord::SHADOW
+            };
+            let r = sample_read(k, cw, 0.5);
+            if v.check(&r, t, t) == Err(DaemonFault::ModeFlapping) {
+                first.get_or_insert(k);
+            }
+            t += 0.01;
+        }
+        assert_eq!(first, Some(5), "the 5th change within a second");
+        let mut back = None;
+        for k in 100..300u16 {
+            if v.check(&sample_read(k, ControlWord::ENABLE, 0.5), t, t)
+                .is_ok()
+            {
+                back.get_or_insert(k);
+            }
+            t += 0.01;
+        }
+        // the last change was read 100 (back to ENABLE); steady for 1 s from there
+        assert!(back.is_some_and(|k| (199..=201).contains(&k)), "{back:?}");
     }
 }

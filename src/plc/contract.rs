@@ -87,6 +87,9 @@ impl StatusWord {
     /// bit 12: the load cell sent no usable value; the last good mass is held (for at most
     /// `control::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).
     pub const MASS_HELD: u16 = 1 << 12;
+    /// bit 13: inconsistent input or authority exceeded; the reason in logs and metrics
+    /// (`inconsistent_input`: a signal disagrees with the others, `daemon::consistency`).
+    pub const INCONSISTENT: u16 = 1 << 13;
 
     pub const fn bits(self) -> u16 {
         self.0
@@ -310,6 +313,7 @@ mod tests {
             StatusWord::TARGET_REFUSED,
             StatusWord::COASTING,
             StatusWord::MASS_HELD,
+            StatusWord::INCONSISTENT,
         ];
         for (i, b) in bits.iter().enumerate() {
             assert_eq!(*b, 1 << i);

@@ -128,6 +128,16 @@ pub struct CycleSettings {
     /// Crane seconds per wall-clock second as seen by the controller. ONLY for running
     /// against the simulator at `--speed N` (set it to N); always 1 on a real crane.
     pub time_scale: f64,
+    /// More control-word changes than this within one second is mode flapping: FAULT
+    /// `mode_flapping` (bypass) until the word has been steady for `mode_steady_ms`.
+    pub max_mode_changes_per_s: u32,
+    /// How long the control word must stay unchanged to end mode flapping [ms].
+    pub mode_steady_ms: f64,
+    /// Window over which the share of unusable readings of a signal is judged [ms].
+    pub invalid_window_ms: f64,
+    /// More than this share of unusable readings within `invalid_window_ms` is a FAULT
+    /// (load cell) or no sensor (sway sensor), even when no two are consecutive.
+    pub max_invalid_share: f64,
 }
 
 impl Default for CycleSettings {
@@ -143,6 +153,10 @@ impl Default for CycleSettings {
             cpu_affinity: Vec::new(),
             lock_memory: false,
             time_scale: 1.0,
+            max_mode_changes_per_s: 4,
+            mode_steady_ms: 1000.0,
+            invalid_window_ms: 1000.0,
+            max_invalid_share: 0.5,
         }
     }
 }
@@ -227,6 +241,55 @@ impl CycleSettings {
                     format!("CPU {cpu} is not a CPU number (0..{})", cpus - 1),
                 );
             }
+        }
+        self.check_trust_window(issues);
+    }
+
+    /// The keys of the input-trust windows (`daemon::trust_window`).
+    fn check_trust_window(&self, issues: &mut Issues) {
+        let max_changes = crate::daemon::trust_window::MAX_CHANGES_PER_S;
+        if self.max_mode_changes_per_s == 0
+            || usize::try_from(self.max_mode_changes_per_s).map_or(true, |n| n > max_changes)
+        {
+            issues.push(
+                "cycle.max_mode_changes_per_s",
+                format!(
+                    "must be between 1 and {max_changes}, got {}",
+                    self.max_mode_changes_per_s
+                ),
+            );
+        }
+        issues.range("cycle.mode_steady_ms", self.mode_steady_ms, 0.0, 600_000.0);
+        issues.range("cycle.max_invalid_share", self.max_invalid_share, 0.01, 1.0);
+        issues.range(
+            "cycle.invalid_window_ms",
+            self.invalid_window_ms,
+            10.0,
+            60_000.0,
+        );
+        let reads = crate::daemon::trust_window::MAX_WINDOW_READS as f64;
+        if self.invalid_window_ms.is_finite()
+            && self.period_ms.is_finite()
+            && self.period_ms > 0.0
+            && self.invalid_window_ms / self.period_ms > reads
+        {
+            issues.push(
+                "cycle.invalid_window_ms",
+                format!(
+                    "must span at most {reads} cycles (cycle.period_ms = {} ms), got {}",
+                    self.period_ms, self.invalid_window_ms
+                ),
+            );
+        }
+    }
+
+    /// Reads in the invalid-share window (`invalid_window_ms / period_ms`, at least 1).
+    pub fn invalid_window_reads(&self) -> usize {
+        let n = (self.invalid_window_ms / self.period_ms).round();
+        if n.is_finite() && n >= 1.0 {
+            n as usize
+        } else {
+            1
         }
     }
 

@@ -20,7 +20,7 @@ use crate::plc::StatusWord;
 
 /// The status word's bits as `antisway_status_bit{bit}` labels, in bit order (the table of
 /// the README; `src/plc/contract.rs` defines them).
-pub const STATUS_BITS: [(u16, &str); 13] = [
+pub const STATUS_BITS: [(u16, &str); 14] = [
     (StatusWord::ACTIVE, "active"),
     (StatusWord::SHADOW, "shadow"),
     (StatusWord::FAULT, "fault"),
@@ -34,6 +34,7 @@ pub const STATUS_BITS: [(u16, &str); 13] = [
     (StatusWord::TARGET_REFUSED, "target_refused"),
     (StatusWord::COASTING, "coasting"),
     (StatusWord::MASS_HELD, "mass_held"),
+    (StatusWord::INCONSISTENT, "inconsistent"),
 ];
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
@@ -234,6 +235,8 @@ pub struct Metrics {
     mode: ModeGauges,
     faults: IntCounterVec,
     invalid_inputs: SignalCounters,
+    inconsistent_inputs: SignalCounters,
+    target_refusals: IntCounterVec,
     process: ProcessMetrics,
 }
 
@@ -359,6 +362,33 @@ impl Metrics {
                 *slot = Some(invalid_vec.with_label_values(&[signal.name()]));
             }
         }
+
+        let inconsistent_vec = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_inconsistent_inputs_total",
+                    "Cycles in which a PLC input disagreed with the others or with the model, by signal.",
+                ),
+                &["signal"],
+            )?,
+        )?;
+        let mut inconsistent_inputs = SignalCounters(Default::default());
+        for signal in Signal::inputs() {
+            if let Some(slot) = inconsistent_inputs.0.get_mut(signal as usize) {
+                *slot = Some(inconsistent_vec.with_label_values(&[signal.name()]));
+            }
+        }
+        let target_refusals = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_target_refusals_total",
+                    "Positioning targets refused (status bit 10), by reason; one per refusal, not per cycle.",
+                ),
+                &["reason"],
+            )?,
+        )?;
 
         let mode_vec = reg(
             &registry,
@@ -506,6 +536,8 @@ impl Metrics {
             mode,
             faults,
             invalid_inputs,
+            inconsistent_inputs,
+            target_refusals,
             registry,
         })
     }
@@ -609,6 +641,25 @@ impl Metrics {
         if let Some(c) = self.invalid_inputs.get(signal) {
             c.inc();
         }
+    }
+
+    /// Count a cycle in which input `signal` disagreed with the others or with the model.
+    pub fn inconsistent_input(&self, signal: Signal) {
+        if let Some(c) = self.inconsistent_inputs.get(signal) {
+            c.inc();
+        }
+    }
+
+    /// Creates `antisway_target_refusals_total{reason}` at 0 for each reason.
+    pub fn declare_refusal_reasons<'a>(&self, reasons: impl IntoIterator<Item = &'a str>) {
+        for reason in reasons {
+            self.target_refusals.with_label_values(&[reason]);
+        }
+    }
+
+    /// Count one target refusal (a refusal event, not a cycle).
+    pub fn target_refused(&self, reason: &str) {
+        self.target_refusals.with_label_values(&[reason]).inc();
     }
 
     /// Creates `antisway_faults_total{reason}` at 0 for each reason, so that `rate()` and

@@ -292,7 +292,7 @@ impl Plant {
         self.time += h;
         let angle = self.model.sway_angle(&self.state, self.trolley.position);
         self.sensor.observe(self.time, angle);
-        self.load_cell.observe(self.model.mass);
+        self.load_cell.observe(self.model.mass, h);
     }
 }
 

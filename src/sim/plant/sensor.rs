@@ -112,6 +112,14 @@ impl SwaySensor {
     }
 }
 
+/// How long a pick-up or a set-down takes to reach the load cell [s]: the ropes take the
+/// load up (or give it to the ground) through their stretch while the hoist creeps, and
+/// the PLC filters the load cell. The plant's true mass steps when the step's event
+/// begins (the container is locked on or released); the weighed mass follows it at
+/// `|change| / LOAD_TRANSFER_TIME`, as a real crane's does: a mass that jumps within one
+/// read while the load hangs is a broken load cell (`daemon::consistency`).
+pub const LOAD_TRANSFER_TIME: f64 = 1.0;
+
 /// A load cell with a calibration (gain) error and noise.
 #[derive(Debug, Clone)]
 pub struct LoadCell {
@@ -119,6 +127,11 @@ pub struct LoadCell {
     noise: f64,
     reading: f64,
     gauss: Gaussian,
+    /// The mass the ropes carry as weighed, moving toward the true mass [kg].
+    weighed: f64,
+    /// The true mass of the change in progress and the transfer rate [kg/s].
+    target: f64,
+    rate: f64,
 }
 
 impl LoadCell {
@@ -129,12 +142,26 @@ impl LoadCell {
             noise,
             reading: initial_mass * gain,
             gauss: Gaussian::new(seed),
+            weighed: initial_mass,
+            target: initial_mass,
+            rate: 0.0,
         }
     }
 
-    /// Weighs `true_mass` (called once per physics step).
-    pub fn observe(&mut self, true_mass: f64) {
-        self.reading = true_mass * self.gain + self.noise * self.gauss.sample();
+    /// Weighs `true_mass` after a physics step of `h` seconds (called once per step): a
+    /// change of the true mass reaches the reading over [`LOAD_TRANSFER_TIME`].
+    pub fn observe(&mut self, true_mass: f64, h: f64) {
+        if true_mass.to_bits() != self.target.to_bits() {
+            self.target = true_mass;
+            self.rate = (true_mass - self.weighed).abs() / LOAD_TRANSFER_TIME;
+        }
+        let step = if h.is_finite() && h > 0.0 {
+            self.rate * h
+        } else {
+            0.0
+        };
+        self.weighed += (self.target - self.weighed).clamp(-step, step);
+        self.reading = self.weighed * self.gain + self.noise * self.gauss.sample();
     }
 
     /// The reading now [kg].
@@ -213,7 +240,25 @@ mod tests {
     #[test]
     fn load_cell_gain_error() {
         let mut c = LoadCell::new(20.0, 0.0, 1, 80e3);
-        c.observe(80e3);
+        c.observe(80e3, 0.001);
         assert!((c.reading() - 96e3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_pick_up_reaches_the_load_cell_over_the_transfer_time() {
+        let mut c = LoadCell::new(0.0, 0.0, 1, 10e3);
+        let mut readings = Vec::new();
+        for _ in 0..1500 {
+            c.observe(40e3, 0.001);
+            readings.push(c.reading());
+        }
+        // 30 t/s: half way after 0.5 s, all of it after 1 s, never faster
+        assert!((readings[499] - 25e3).abs() < 1.0, "{}", readings[499]);
+        assert!((readings[1499] - 40e3).abs() < 1e-6);
+        let fastest = readings
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(fastest <= 30.0 + 1e-6, "{fastest} kg per ms");
     }
 }

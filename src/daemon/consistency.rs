@@ -1,0 +1,446 @@
+//! Analytical redundancy: the crane's signals checked against each other and against what
+//! the drive can physically do. Each value may be plausible alone and still be a lie: a
+//! trolley-position register that steps +50 m on a parked crane is within every bound, but
+//! the velocity says the trolley did not move. Pure: the caller passes the time (crane
+//! seconds on a monotonic clock); no clock, no I/O.
+//!
+//! Residuals (one per signal), each a leaky sum `e <- lambda e + r` with
+//! `lambda = exp(-dt / RESIDUAL_TAU)`: a one-read glitch of the sampling (a read that saw a
+//! PLC scan one scan older than the previous one) gives `+r` then `-r` and cancels, a step
+//! stays in the sum and decays with `RESIDUAL_TAU`, so a lasting offset (a re-homed
+//! encoder) is a fault episode that clears by itself once the increments agree again.
+//! - **position**: `r = (x_k - x_{k-1}) - (v_k + v_{k-1}) dt / 2` (the trapezoid of the two
+//!   velocity readings: exact for a linear velocity, so a jerk-limited move leaves
+//!   millimetres). Signed sum: sampling skew cancels.
+//! - **velocity**: `r = max(0, |v_k - v_{k-1}| - a_max dt)` with `a_max` =
+//!   [`ACCELERATION_FACTOR`] x `controller.limits.max_acceleration` (the drive cannot
+//!   accelerate faster; the factor covers an emergency stop and the drive lag, whose true
+//!   value may be 0.025-0.2 s). Sum of the excess: an alternating velocity cannot cancel.
+//! - **cable length**: `r = max(0, |L_k - L_{k-1}| - HOIST_SPEED dt)`: no hoist moves the
+//!   rope faster.
+//! - **mass**: `r = max(0, |m_k - m_{k-1}| - (MASS_RATE dt + MASS_NOISE))`: a load is
+//!   taken up or set down through the ropes' stretch and the PLC's load-cell filter (the
+//!   simulator spreads a pick-up over `sim::plant::sensor::LOAD_TRANSFER_TIME`), never in one
+//!   read; [`MASS_NOISE`] is the per-read allowance for load-cell noise. While the hoist
+//!   moves (a lift-off or a landing, where the load transfers at hoist speed) the rate
+//!   bound is [`MASS_RATE_HOISTING`].
+//!
+//! A residual past its threshold for [`CONFIRM_CYCLES`] consecutive reads, or past
+//! [`GROSS_FACTOR`] times it on one read, names the signal ([`ConsistencyMonitor::check`]);
+//! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sway_monitor`'s job: the
+//! daemon reports its rejection under the same `sway_angle` label (no FAULT: the
+//! sensorless estimate takes over).
+
+use crate::plc::Signal;
+
+/// Time constant of every residual's leaky sum [s].
+pub const RESIDUAL_TAU: f64 = 0.2;
+/// Consecutive reads a residual must stay past its threshold before the signal is named
+/// (30 ms at the 10 ms cycle: well inside the 100 ms goal, and a one-read glitch never
+/// trips it).
+pub const CONFIRM_CYCLES: u32 = 3;
+/// A residual past this many times its threshold is named at once, without waiting for
+/// the confirmation: a sampling glitch is a fraction of the threshold, a lie this large is
+/// never acted on even for one cycle.
+pub const GROSS_FACTOR: f64 = 3.0;
+/// A gap between two reads longer than this [s] restarts the residuals (the trapezoid no
+/// longer describes the motion in between).
+pub const MAX_GAP: f64 = 0.25;
+
+/// Position residual threshold [m]: encoder resolution (1 mm), f32 at 1000 m (61 um) and
+/// the sampling skew of a read, with margin.
+pub const POSITION_TOLERANCE: f64 = 0.1;
+/// Extra position tolerance per m/s of trolley speed [s]: a read whose PLC data is up to
+/// this much older or newer than the previous one's (scan period, request latency, host
+/// jitter) shifts the increment by `|v|` times it until the next read takes it back.
+pub const POSITION_SKEW: f64 = 0.05;
+/// `a_max` of the velocity residual, in multiples of `controller.limits.max_acceleration`.
+pub const ACCELERATION_FACTOR: f64 = 3.0;
+/// Velocity residual threshold [m/s]: sum of the excess over `a_max dt` (velocity
+/// resolution 1 mm/s; a read skewed by 50 ms at 1 m/s^2 is 0.05 m/s, twice).
+pub const VELOCITY_TOLERANCE: f64 = 0.3;
+/// Fastest rope speed of any hoist [m/s] (quay cranes hoist an empty spreader at up to
+/// 3-3.5 m/s).
+pub const HOIST_SPEED: f64 = 5.0;
+/// Cable-length residual threshold [m] (encoder resolution 1 mm, skew at 2 m/s x 50 ms).
+pub const CABLE_LENGTH_TOLERANCE: f64 = 0.3;
+/// Fastest load transfer while the hoist stands [kg/s]: a 30 t container taken up in 0.5 s.
+pub const MASS_RATE: f64 = 60_000.0;
+/// Fastest load transfer while the hoist moves [kg/s] (a lift-off at hoist speed).
+pub const MASS_RATE_HOISTING: f64 = 300_000.0;
+/// Rope speed above which the hoist counts as moving for the mass check [m/s].
+pub const HOIST_MOVING: f64 = 0.05;
+/// Per-read allowance for load-cell noise [kg] (5 sigma of a 400 kg-noise load cell).
+pub const MASS_NOISE: f64 = 2_000.0;
+/// Mass residual threshold [kg].
+pub const MASS_TOLERANCE: f64 = 8_000.0;
+
+/// One validated read, as the residuals need it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// Trolley position [m].
+    pub position: f64,
+    /// Trolley velocity [m/s].
+    pub velocity: f64,
+    /// Hoist (unstretched cable) length [m].
+    pub cable_length: f64,
+    /// Load-cell mass [kg]; NaN while the controller holds the last good one.
+    pub mass: f64,
+}
+
+/// One residual: its leaky sum and how many reads in a row it has been past its threshold.
+#[derive(Debug, Clone, Copy, Default)]
+struct Residual {
+    sum: f64,
+    over: u32,
+}
+
+impl Residual {
+    /// Adds `r` (after decaying by `lambda`); whether the sum is past `tolerance` for
+    /// [`CONFIRM_CYCLES`] reads in a row, or past [`GROSS_FACTOR`] times it. A non-finite
+    /// `r` counts as past.
+    fn feed(&mut self, r: f64, lambda: f64, tolerance: f64) -> bool {
+        self.sum = lambda * self.sum + r;
+        if !self.sum.is_finite() {
+            self.sum = f64::INFINITY;
+        }
+        if self.sum.abs() > tolerance {
+            self.over = self.over.saturating_add(1);
+        } else {
+            self.over = 0;
+        }
+        self.over >= CONFIRM_CYCLES || self.sum.abs() > GROSS_FACTOR * tolerance
+    }
+
+    fn value(&self) -> f64 {
+        self.sum
+    }
+}
+
+/// The residuals' values after the last read (for tests, logs and the docs' tables).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Residuals {
+    /// Position [m].
+    pub position: f64,
+    /// Velocity [m/s].
+    pub velocity: f64,
+    /// Cable length [m].
+    pub cable_length: f64,
+    /// Mass [kg].
+    pub mass: f64,
+}
+
+/// See the module docs.
+#[derive(Debug, Clone)]
+pub struct ConsistencyMonitor {
+    /// `a_max` of the velocity residual [m/s^2].
+    max_acceleration: f64,
+    previous: Option<(f64, Reading)>,
+    /// The last finite mass and its time (a held mass is skipped, not compared).
+    previous_mass: Option<f64>,
+    position: Residual,
+    velocity: Residual,
+    cable_length: Residual,
+    mass: Residual,
+}
+
+impl ConsistencyMonitor {
+    /// `max_acceleration`: `controller.limits.max_acceleration` [m/s^2].
+    pub fn new(max_acceleration: f64) -> Self {
+        let a = if max_acceleration.is_finite() && max_acceleration > 0.0 {
+            max_acceleration
+        } else {
+            1.0
+        };
+        Self {
+            max_acceleration: ACCELERATION_FACTOR * a,
+            previous: None,
+            previous_mass: None,
+            position: Residual::default(),
+            velocity: Residual::default(),
+            cable_length: Residual::default(),
+            mass: Residual::default(),
+        }
+    }
+
+    /// Forgets the history (the next read starts the residuals afresh).
+    pub fn reset(&mut self) {
+        *self = Self::new(self.max_acceleration / ACCELERATION_FACTOR);
+    }
+
+    /// The residuals after the last read.
+    pub fn residuals(&self) -> Residuals {
+        Residuals {
+            position: self.position.value(),
+            velocity: self.velocity.value(),
+            cable_length: self.cable_length.value(),
+            mass: self.mass.value(),
+        }
+    }
+
+    /// Judges the read `r` taken at `t` [s of crane time]; returns the first signal whose
+    /// residual is confirmed past its threshold (position, velocity, cable length, mass),
+    /// or `None` when they agree. A read not later than the previous one, or after a gap
+    /// longer than [`MAX_GAP`], restarts the residuals.
+    pub fn check(&mut self, r: &Reading, t: f64) -> Option<Signal> {
+        let Some((t0, p)) = self.previous else {
+            self.previous = Some((t, *r));
+            self.previous_mass = r.mass.is_finite().then_some(r.mass);
+            return None;
+        };
+        let dt = t - t0;
+        if !(dt.is_finite() && dt > 0.0) {
+            // The same read twice (or time going backwards): nothing to compare.
+            return None;
+        }
+        if dt > MAX_GAP {
+            self.reset();
+            self.previous = Some((t, *r));
+            self.previous_mass = r.mass.is_finite().then_some(r.mass);
+            return None;
+        }
+        self.previous = Some((t, *r));
+        let lambda = (-dt / RESIDUAL_TAU).exp();
+        let position = self.position.feed(
+            (r.position - p.position) - 0.5 * (r.velocity + p.velocity) * dt,
+            lambda,
+            POSITION_TOLERANCE + POSITION_SKEW * r.velocity.abs().max(p.velocity.abs()),
+        );
+        let velocity = self.velocity.feed(
+            excess(r.velocity - p.velocity, self.max_acceleration * dt),
+            lambda,
+            VELOCITY_TOLERANCE,
+        );
+        let rope = r.cable_length - p.cable_length;
+        let cable_length = self.cable_length.feed(
+            excess(rope, HOIST_SPEED * dt),
+            lambda,
+            CABLE_LENGTH_TOLERANCE,
+        );
+        let mass = match (self.previous_mass, r.mass.is_finite()) {
+            (Some(m0), true) => {
+                let rate = if rope.abs() > HOIST_MOVING * dt {
+                    MASS_RATE_HOISTING
+                } else {
+                    MASS_RATE
+                };
+                self.mass.feed(
+                    excess(r.mass - m0, rate * dt + MASS_NOISE),
+                    lambda,
+                    MASS_TOLERANCE,
+                )
+            }
+            // A held (NaN) mass: the residual decays, nothing is compared.
+            _ => self.mass.feed(0.0, lambda, MASS_TOLERANCE),
+        };
+        if r.mass.is_finite() {
+            self.previous_mass = Some(r.mass);
+        }
+        [
+            (position, Signal::TrolleyPosition),
+            (velocity, Signal::TrolleyVelocity),
+            (cable_length, Signal::CableLength),
+            (mass, Signal::Mass),
+        ]
+        .into_iter()
+        .find_map(|(bad, s)| bad.then_some(s))
+    }
+}
+
+/// How far `|change|` exceeds `allowed` (0 within it; infinity for a non-finite change).
+fn excess(change: f64, allowed: f64) -> f64 {
+    if change.is_finite() {
+        (change.abs() - allowed).max(0.0)
+    } else {
+        f64::INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.01;
+
+    fn parked() -> Reading {
+        Reading {
+            position: 10.0,
+            velocity: 0.0,
+            cable_length: 25.0,
+            mass: 40_000.0,
+        }
+    }
+
+    /// Feeds `n` reads from `f(k)` 10 ms apart from `t0`; the first read index naming a
+    /// signal, and that signal.
+    fn run(
+        m: &mut ConsistencyMonitor,
+        t0: f64,
+        n: usize,
+        f: impl Fn(usize) -> Reading,
+    ) -> Option<(usize, Signal)> {
+        let mut first = None;
+        for k in 0..n {
+            if let Some(s) = m.check(&f(k), t0 + k as f64 * DT) {
+                first.get_or_insert((k, s));
+            }
+        }
+        first
+    }
+
+    #[test]
+    fn a_jerk_limited_move_with_hoisting_and_a_pick_up_agrees() {
+        // 0 -> 3 m/s at 1 m/s^2 (jerk-limited edges), hoisting at 2 m/s, a 30 t pick-up
+        // over 1 s, load-cell noise of +-400 kg alternating.
+        let mut m = ConsistencyMonitor::new(1.0);
+        let (mut x, mut v, mut a) = (0.0f64, 0.0f64, 0.0f64);
+        let mut worst = Residuals::default();
+        for k in 0..3000 {
+            let t = k as f64 * DT;
+            let target = if t < 3.0 {
+                1.0
+            } else if t < 10.0 {
+                0.0
+            } else {
+                -1.0
+            };
+            let target = if v <= 0.0 && t >= 10.0 { 0.0 } else { target };
+            a += (target - a).clamp(-5.0 * DT, 5.0 * DT);
+            let v1 = v + a * DT;
+            x += 0.5 * (v + v1) * DT;
+            v = v1;
+            let r = Reading {
+                position: x,
+                velocity: v,
+                cable_length: 15.0 + 2.0 * (t.min(10.0)),
+                mass: 10_000.0
+                    + 30_000.0 * ((t - 20.0).clamp(0.0, 1.0))
+                    + if k % 2 == 0 { 400.0 } else { -400.0 },
+            };
+            assert_eq!(m.check(&r, t), None, "t={t}");
+            let e = m.residuals();
+            worst.position = worst.position.max(e.position.abs());
+            worst.velocity = worst.velocity.max(e.velocity);
+            worst.mass = worst.mass.max(e.mass);
+        }
+        assert!(worst.position <= 0.01, "{worst:?}");
+        assert!(worst.velocity <= 1e-9 && worst.mass <= 1e-9, "{worst:?}");
+    }
+
+    #[test]
+    fn a_position_step_is_named_at_once_and_clears_after_it() {
+        for step in [50.0, 2.0] {
+            let mut m = ConsistencyMonitor::new(1.0);
+            run(&mut m, 0.0, 100, |_| parked());
+            let got = run(&mut m, 1.0, 300, |_| Reading {
+                position: 10.0 + step,
+                ..parked()
+            });
+            assert_eq!(got, Some((0, Signal::TrolleyPosition)), "step {step}");
+            // 3 s later it agrees again (the offset is history).
+            assert_eq!(
+                m.check(
+                    &Reading {
+                        position: 10.0 + step,
+                        ..parked()
+                    },
+                    4.0
+                ),
+                None
+            );
+        }
+    }
+
+    #[test]
+    fn alternating_position_velocity_and_steps_of_rope_and_mass_are_named() {
+        let cases: [(Signal, fn(usize) -> Reading); 4] = [
+            (Signal::TrolleyPosition, |k| Reading {
+                position: if k % 2 == 0 { 15.0 } else { 5.0 },
+                ..parked()
+            }),
+            (Signal::TrolleyVelocity, |k| Reading {
+                velocity: if k % 2 == 0 { 3.0 } else { -3.0 },
+                ..parked()
+            }),
+            (Signal::CableLength, |_| Reading {
+                cable_length: 30.0,
+                ..parked()
+            }),
+            (Signal::Mass, |_| Reading {
+                mass: 70_000.0,
+                ..parked()
+            }),
+        ];
+        for (signal, f) in cases {
+            let mut m = ConsistencyMonitor::new(1.0);
+            run(&mut m, 0.0, 100, |_| parked());
+            let got = run(&mut m, 1.0, 50, f);
+            assert_eq!(got.map(|g| g.1), Some(signal));
+            assert!(got.is_some_and(|g| g.0 <= 3), "{signal}: {got:?}");
+        }
+    }
+
+    #[test]
+    fn a_small_lasting_offset_is_named_after_the_confirmation() {
+        // +0.25 m: past the 0.1 m threshold, short of 3 x it: three reads
+        let mut m = ConsistencyMonitor::new(1.0);
+        run(&mut m, 0.0, 100, |_| parked());
+        let got = run(&mut m, 1.0, 50, |_| Reading {
+            position: 10.25,
+            ..parked()
+        });
+        assert_eq!(
+            got,
+            Some((CONFIRM_CYCLES as usize - 1, Signal::TrolleyPosition))
+        );
+    }
+
+    #[test]
+    fn a_one_read_sampling_glitch_is_not_a_fault() {
+        // At 3 m/s, one read repeats the previous scan (increment 0), the next catches up.
+        let mut m = ConsistencyMonitor::new(1.0);
+        let got = run(&mut m, 0.0, 500, |k| {
+            let kk = if k % 7 == 3 { k - 1 } else { k };
+            Reading {
+                position: 3.0 * kk as f64 * DT,
+                velocity: 3.0,
+                ..parked()
+            }
+        });
+        assert_eq!(got, None);
+    }
+
+    #[test]
+    fn a_non_finite_value_or_a_gap_never_panics() {
+        let mut m = ConsistencyMonitor::new(f64::NAN);
+        run(&mut m, 0.0, 10, |_| parked());
+        assert!(m
+            .check(
+                &Reading {
+                    mass: f64::NAN,
+                    ..parked()
+                },
+                0.2
+            )
+            .is_none());
+        // a 1 s gap restarts: a moved trolley is not compared across it
+        assert!(m
+            .check(
+                &Reading {
+                    position: 30.0,
+                    ..parked()
+                },
+                1.2
+            )
+            .is_none());
+        assert!(m
+            .check(
+                &Reading {
+                    position: 30.0,
+                    ..parked()
+                },
+                1.2
+            )
+            .is_none());
+    }
+}
