@@ -237,7 +237,9 @@ fn a_bad_value_bypasses_with_the_operator_demand_of_the_same_read() {
 }
 
 /// A mapped sway sensor that sends NaN (the register, or the map's sentinel) is dropped
-/// for the cycle: status bit 8 and the sensorless estimate, no FAULT, still ACTIVE.
+/// for the cycle: status bit 8 and the sensorless estimate, no FAULT, still ACTIVE. A
+/// sensor that dropped more than `cycle.max_invalid_share` (50 %) of the readings of the
+/// last `cycle.invalid_window_ms` (1 s) counts as absent until the window has forgotten.
 #[test]
 fn a_nan_sway_reading_sets_bit_8_and_keeps_active() {
     let mut h = harness(ENABLE);
@@ -245,7 +247,7 @@ fn a_nan_sway_reading_sets_bit_8_and_keeps_active() {
     h.run(1.0);
     h.force(Signal::SwayAngle, Value::Number(f64::NAN));
     h.run(0.02);
-    for r in h.run(0.5) {
+    for r in h.run(0.3) {
         let w = status(&r);
         assert!(
             w.has(StatusWord::ACTIVE | StatusWord::SWAY_SENSOR_REJECTED),
@@ -261,7 +263,25 @@ fn a_nan_sway_reading_sets_bit_8_and_keeps_active() {
     h.run(0.02);
     let r = h.run(0.01).pop().unwrap();
     assert!(!status(&r).has(StatusWord::SWAY_SENSOR_REJECTED));
-    assert!(invalid(&h, Signal::SwayAngle) >= 50.0);
+    assert!(invalid(&h, Signal::SwayAngle) >= 30.0);
+    // 0.6 s without a reading: 60 % of the window; good readings are not used until the
+    // share is back to 50 %, then they are.
+    h.run(1.0);
+    h.force(Signal::SwayAngle, Value::Number(f64::NAN));
+    h.run(0.6);
+    h.release(Signal::SwayAngle);
+    h.run(0.02);
+    let held: Vec<bool> = h
+        .run(1.0)
+        .iter()
+        .map(|r| status(r).has(StatusWord::SWAY_SENSOR_REJECTED))
+        .collect();
+    let back = held.iter().position(|rejected| !rejected).unwrap();
+    assert!(held[back..].iter().all(|rejected| !rejected));
+    assert!(
+        (0.05..=0.6).contains(&(back as f64 * 0.01)),
+        "back after {back} cycles"
+    );
     // The simulator's own "sensor absent" injection is the same thing on the wire.
     h.set_faults(faults::SENSOR_ABSENT);
     h.run(0.02);

@@ -137,6 +137,11 @@ fn parked_case(
     }
 }
 
+/// `x <= bound`, false for NaN.
+fn within(x: f64, bound: f64) -> bool {
+    x <= bound
+}
+
 fn f(v: f64) -> Option<Value> {
     Some(Value::Number(v))
 }
@@ -222,7 +227,7 @@ fn a_parked_crane_faults_within_100_ms_on_each_corrupted_signal_and_stays_put() 
                 if fault != DaemonFault::InconsistentInput(sig) {
                     problems.push(format!("{name}: {fault}"));
                 }
-                if !(t <= 0.1) {
+                if !within(t, 0.1) {
                     problems.push(format!("{name}: FAULT after {t} s"));
                 }
                 // the confirmation: at most CONFIRM_CYCLES - 1 corrupted reads acted on
@@ -240,10 +245,10 @@ fn a_parked_crane_faults_within_100_ms_on_each_corrupted_signal_and_stays_put() 
             (None, Some((_, fault))) => problems.push(format!("{name}: false alarm {fault}")),
             (None, None) => {}
         }
-        if !(o.displacement <= 0.10) {
+        if !within(o.displacement, 0.10) {
             problems.push(format!("{name}: trolley moved {} m", o.displacement));
         }
-        if !(o.sway <= 0.05) {
+        if !within(o.sway, 0.05) {
             problems.push(format!("{name}: payload swung {} m", o.sway));
         }
         if !o.active_at_end {

@@ -5,10 +5,12 @@
 //! (seeded). Asserted over every one of the 8.64 million cycles: the written command is
 //! finite and within `controller.limits.max_acceleration`; ACTIVE never with FAULT; never
 //! ACTIVE on a cycle with a fault; every fault episode recovers to ACTIVE once its cause
-//! clears; the process's resident memory grows by at most 2 MB from hour 1 to hour 24.
+//! clears; no `inconsistent_input` or `mode_flapping` fault (nothing injected disagrees:
+//! a false alarm of the consistency checks); the process's resident memory grows by at most 2 MB from hour 1 to hour 24.
 //! `SOAK_HOURS=N` changes the length (docs/reliability.md has the figures).
 
 use antisway::control::Mode;
+use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord as W, Value};
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
@@ -104,6 +106,7 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
     let (mut cycles, mut bad_writes, mut active_with_fault) = (0u64, 0u64, 0u64);
     let (mut injected, mut episodes, mut recovered) = (0u64, 0u64, 0u64);
     let mut in_episode = false;
+    let mut false_alarms = 0u64;
     let mut max_abs: f64 = 0.0;
     let mut rss_1h = None;
     while h.time() < end {
@@ -145,6 +148,12 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
             bad_writes += 1;
         }
         max_abs = max_abs.max(c.abs());
+        if matches!(
+            r.fault,
+            Some(DaemonFault::InconsistentInput(_) | DaemonFault::ModeFlapping)
+        ) {
+            false_alarms += 1;
+        }
         if w.has(W::ACTIVE) && (w.has(W::FAULT) || r.fault.is_some()) {
             active_with_fault += 1;
         }
@@ -175,9 +184,11 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
     eprintln!(
         "soak {hours} h of crane time: {cycles} cycles, {injected} faults injected, {episodes} FAULT episodes, \
          {recovered} recovered, {bad_writes} bad writes, {active_with_fault} ACTIVE with a fault, \
+         {false_alarms} cycles with an inconsistent_input or mode_flapping fault, \
          largest |command| {max_abs:.3} m/s^2 (limit {limit}), RSS {rss_1h:?} kB at 1 h -> {rss_end:?} kB at the end"
     );
     assert_eq!(bad_writes, 0);
+    assert_eq!(false_alarms, 0, "consistency false alarms");
     assert_eq!(active_with_fault, 0);
     assert!(injected > 0);
     assert_eq!(episodes, recovered, "every FAULT episode recovers");

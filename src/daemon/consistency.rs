@@ -353,7 +353,8 @@ mod tests {
 
     #[test]
     fn alternating_position_velocity_and_steps_of_rope_and_mass_are_named() {
-        let cases: [(Signal, fn(usize) -> Reading); 4] = [
+        type Corrupt = fn(usize) -> Reading;
+        let cases: [(Signal, Corrupt); 4] = [
             (Signal::TrolleyPosition, |k| Reading {
                 position: if k % 2 == 0 { 15.0 } else { 5.0 },
                 ..parked()
