@@ -180,7 +180,9 @@ fn cases() -> Vec<Case> {
         c(
             "cable length above controller range (100 m)",
             cable(100.0),
-            Expect::Fault(&["cable_length_out_of_range"], true),
+            // a 30 -> 100 m jump within one read is also faster than any hoist: whichever
+            // check sees it first names it
+            Expect::Fault(&["inconsistent_input", "cable_length_out_of_range"], true),
         ),
         c(
             "cable length random bits",

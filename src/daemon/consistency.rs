@@ -25,6 +25,11 @@
 //!   moves (a lift-off or a landing, where the load transfers at hoist speed) the rate
 //!   bound is [`MASS_RATE_HOISTING`].
 //!
+//! Every threshold is widened by what its signal can change within the read's skew
+//! ([`Reading::skew`]: a cycle that ran late got newer data than its time stamp says; the
+//! validator bounds the skew by the read's time to live), so a loaded host or a
+//! time-scaled simulator (`cycle.time_scale`) is no false alarm.
+//!
 //! A residual past its threshold for [`CONFIRM_CYCLES`] consecutive reads, or past
 //! [`GROSS_FACTOR`] times it on one read, names the signal ([`ConsistencyMonitor::check`]);
 //! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sway_monitor`'s job: the
@@ -86,6 +91,11 @@ pub struct Reading {
     pub cable_length: f64,
     /// Load-cell mass [kg]; NaN while the controller holds the last good one.
     pub mass: f64,
+    /// How far the PLC's sampling of this read may lie from its time stamp [s of crane
+    /// time]: the time from the scheduled read to the write (a late cycle sends its request
+    /// late and gets newer data than its stamp says). Widens every threshold by what the
+    /// signal can change in that time.
+    pub skew: f64,
 }
 
 /// One residual: its leaky sum and how many reads in a row it has been past its threshold.
@@ -201,21 +211,24 @@ impl ConsistencyMonitor {
         }
         self.previous = Some((t, *r));
         let lambda = (-dt / RESIDUAL_TAU).exp();
+        // The sampling of both reads may be off their stamps.
+        let skew = finite_or_zero(r.skew).max(finite_or_zero(p.skew));
         let position = self.position.feed(
             (r.position - p.position) - 0.5 * (r.velocity + p.velocity) * dt,
             lambda,
-            POSITION_TOLERANCE + POSITION_SKEW * r.velocity.abs().max(p.velocity.abs()),
+            POSITION_TOLERANCE
+                + (POSITION_SKEW + 2.0 * skew) * r.velocity.abs().max(p.velocity.abs()),
         );
         let velocity = self.velocity.feed(
             excess(r.velocity - p.velocity, self.max_acceleration * dt),
             lambda,
-            VELOCITY_TOLERANCE,
+            VELOCITY_TOLERANCE + 2.0 * skew * self.max_acceleration,
         );
         let rope = r.cable_length - p.cable_length;
         let cable_length = self.cable_length.feed(
             excess(rope, HOIST_SPEED * dt),
             lambda,
-            CABLE_LENGTH_TOLERANCE,
+            CABLE_LENGTH_TOLERANCE + 2.0 * skew * HOIST_SPEED,
         );
         let mass = match (self.previous_mass, r.mass.is_finite()) {
             (Some(m0), true) => {
@@ -227,7 +240,7 @@ impl ConsistencyMonitor {
                 self.mass.feed(
                     excess(r.mass - m0, rate * dt + MASS_NOISE),
                     lambda,
-                    MASS_TOLERANCE,
+                    MASS_TOLERANCE + 2.0 * skew * rate,
                 )
             }
             // A held (NaN) mass: the residual decays, nothing is compared.
@@ -244,6 +257,15 @@ impl ConsistencyMonitor {
         ]
         .into_iter()
         .find_map(|(bad, s)| bad.then_some(s))
+    }
+}
+
+/// `x`, or 0 when it is not a finite non-negative number.
+fn finite_or_zero(x: f64) -> f64 {
+    if x.is_finite() && x > 0.0 {
+        x
+    } else {
+        0.0
     }
 }
 
@@ -268,6 +290,7 @@ mod tests {
             velocity: 0.0,
             cable_length: 25.0,
             mass: 40_000.0,
+            skew: 0.001,
         }
     }
 
@@ -310,6 +333,7 @@ mod tests {
             x += 0.5 * (v + v1) * DT;
             v = v1;
             let r = Reading {
+                skew: 0.001,
                 position: x,
                 velocity: v,
                 cable_length: 15.0 + 2.0 * (t.min(10.0)),

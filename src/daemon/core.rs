@@ -227,7 +227,7 @@ impl CycleCore {
             Err(f) => Err(f),
         };
         // A plausible read whose signals disagree is not acted on either.
-        let checked = checked.and_then(|v| self.consistent(v, read_at));
+        let checked = checked.and_then(|v| self.consistent(v, read_at, now));
         // A refused write of the previous cycle faults this one (the read itself was fine).
         let checked = match (checked, self.write_fault.take()) {
             (Ok(_), Some(w)) => Err(w),
@@ -246,13 +246,20 @@ impl CycleCore {
     }
 
     /// `v` if its signals agree with each other and with the previous reads.
-    fn consistent(&mut self, v: Validated, read_at: f64) -> Result<Validated, DaemonFault> {
+    fn consistent(
+        &mut self,
+        v: Validated,
+        read_at: f64,
+        now: f64,
+    ) -> Result<Validated, DaemonFault> {
         let i = &v.inputs;
         let reading = Reading {
             position: i.trolley_position,
             velocity: i.trolley_velocity,
             cable_length: i.cable_length,
             mass: i.mass,
+            // the validator has bounded now - read_at by the read's time to live
+            skew: (now - read_at) * self.time_scale,
         };
         match self.consistency.check(&reading, read_at * self.time_scale) {
             Some(signal) => Err(DaemonFault::InconsistentInput(signal)),

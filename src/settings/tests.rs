@@ -392,3 +392,38 @@ fn cycle_timing_and_realtime_keys_are_checked_by_name() {
     assert!((l.settings.cycle.recovery_s() - 0.05).abs() < 1e-12);
     assert!((Settings::default().cycle.recovery_s() - 0.2).abs() < 1e-12);
 }
+
+#[test]
+fn input_trust_window_keys_are_checked_by_name() {
+    let f = file(
+        "[cycle]\nperiod_ms = 1\nmax_mode_changes_per_s = 0\nmode_steady_ms = -5\ninvalid_window_ms = 5000\nmax_invalid_share = 1.5\n",
+    );
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    for key in [
+        "cycle.max_mode_changes_per_s: must be between 1 and 50, got 0",
+        "cycle.mode_steady_ms:",
+        "cycle.invalid_window_ms: must span at most 1024 cycles",
+        "cycle.max_invalid_share:",
+    ] {
+        assert!(e.contains(key), "missing {key} in {e}");
+    }
+    // From the environment too, and a fraction is no count.
+    let e = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__CYCLE__MAX_MODE_CHANGES_PER_S", "2.5")]),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("cycle.max_mode_changes_per_s"), "{e}");
+    let l = load_from(
+        None,
+        &[],
+        env(&[("ANTISWAY__CYCLE__MAX_MODE_CHANGES_PER_S", "8")]),
+    )
+    .unwrap();
+    assert_eq!(l.settings.cycle.max_mode_changes_per_s, 8);
+    assert_eq!(Settings::default().cycle.invalid_window_reads(), 100);
+}
