@@ -74,6 +74,7 @@ const TIMEOUT: &[&str] = &["modbus_timeout", "plc_unreachable"];
 const EXC: &[&str] = &["modbus_exception"];
 const WREJ: &[&str] = &["write_rejected"];
 const INVALID: &[&str] = &["invalid_input"];
+const INCONSISTENT: &[&str] = &["inconsistent_input"];
 
 fn cases() -> Vec<Case> {
     use Action::{Inject, StopSim};
@@ -193,6 +194,21 @@ fn cases() -> Vec<Case> {
             "trolley position NaN",
             Inject(F::Corrupt(F32(0, f32::NAN))),
             Expect::Fault(INVALID, true),
+        ),
+        c(
+            "trolley position step to 100 m (plausible alone)",
+            Inject(F::Corrupt(F32(0, 100.0))),
+            Expect::Fault(INCONSISTENT, true),
+        ),
+        c(
+            "cable length step to 45 m (plausible alone)",
+            cable(45.0),
+            Expect::Fault(INCONSISTENT, true),
+        ),
+        c(
+            "mass step to 90 t (plausible alone)",
+            Inject(F::Corrupt(F32(6, 90_000.0))),
+            Expect::Fault(INCONSISTENT, true),
         ),
         c(
             "trolley velocity -inf",
