@@ -18,7 +18,7 @@ use crate::control::io::Mode;
 pub const PAGE: &str = include_str!("live.html");
 
 /// Names of the status-word bits, for the page (README "PLC contract").
-pub const STATUS_BITS: [&str; 13] = [
+pub const STATUS_BITS: [&str; 14] = [
     "active",
     "shadow",
     "fault",
@@ -32,6 +32,7 @@ pub const STATUS_BITS: [&str; 13] = [
     "target refused",
     "coasting",
     "mass held",
+    "inconsistent",
 ];
 
 #[derive(Debug, Default)]
