@@ -81,11 +81,12 @@ async fn wait_for(
 async fn our_client_decodes_the_plant() {
     let sim = start(SimSettings::default()).await;
     let mut ctx = connect(sim.local_addr()).await;
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // The container cycle starts by picking up a 40 t box at 30 m of cable (hoist 15..30 m);
+    // the load cell takes the pick-up over `LOAD_TRANSFER_TIME` (1 s), so read after it.
+    tokio::time::sleep(Duration::from_millis(1200)).await;
     let a = read_inputs(&mut ctx).await;
     let t_a = crane_time(&mut ctx).await;
     let snap = sim.handle().snapshot();
-    // The container cycle starts by picking up a 40 t box at 30 m of cable (hoist 15..30 m).
     assert!(
         (15.0..=30.0).contains(&a.number(Signal::CableLength)),
         "{a:?}"
