@@ -74,6 +74,7 @@ const TIMEOUT: &[&str] = &["modbus_timeout", "plc_unreachable"];
 const EXC: &[&str] = &["modbus_exception"];
 const WREJ: &[&str] = &["write_rejected"];
 const INVALID: &[&str] = &["invalid_input"];
+const INCONSISTENT: &[&str] = &["inconsistent_input"];
 
 fn cases() -> Vec<Case> {
     use Action::{Inject, StopSim};
@@ -180,7 +181,9 @@ fn cases() -> Vec<Case> {
         c(
             "cable length above controller range (100 m)",
             cable(100.0),
-            Expect::Fault(&["cable_length_out_of_range"], true),
+            // a 30 -> 100 m jump within one read is also faster than any hoist: whichever
+            // check sees it first names it
+            Expect::Fault(&["inconsistent_input", "cable_length_out_of_range"], true),
         ),
         c(
             "cable length random bits",
@@ -191,6 +194,21 @@ fn cases() -> Vec<Case> {
             "trolley position NaN",
             Inject(F::Corrupt(F32(0, f32::NAN))),
             Expect::Fault(INVALID, true),
+        ),
+        c(
+            "trolley position step to 100 m (plausible alone)",
+            Inject(F::Corrupt(F32(0, 100.0))),
+            Expect::Fault(INCONSISTENT, true),
+        ),
+        c(
+            "cable length step to 45 m (plausible alone)",
+            cable(45.0),
+            Expect::Fault(INCONSISTENT, true),
+        ),
+        c(
+            "mass step to 90 t (plausible alone)",
+            Inject(F::Corrupt(F32(6, 90_000.0))),
+            Expect::Fault(INCONSISTENT, true),
         ),
         c(
             "trolley velocity -inf",
@@ -243,9 +261,9 @@ fn cases() -> Vec<Case> {
             Expect::Fault(&["plc_heartbeat_frozen"], false),
         ),
         c(
-            "control word toggling",
+            "control word toggling (mode flapping)",
             Inject(F::ToggleControlWord),
-            Expect::NoFault,
+            Expect::Fault(&["mode_flapping"], false),
         ),
         c(
             "simulator stopped, restarted",
