@@ -531,3 +531,36 @@ fn trace_probe() {
         }
     }
 }
+
+#[test]
+#[ignore]
+fn rehome_probe() {
+    use antisway::plc::{Signal, Value};
+    let mut s = Settings::default();
+    s.sim.operator_demand = Some(0.0);
+    s.sim.control_word = ENABLE;
+    let mut h = Harness::new(&s).unwrap();
+    h.run(4.0);
+    let x = h.snapshot().measurements.trolley_position;
+    h.force(Signal::TrolleyPosition, Value::Number(x + 2.0));
+    for k in 0..1500 {
+        if k == 200 {
+            h.release(Signal::TrolleyPosition);
+        }
+        let r = h.cycle();
+        let snap = h.snapshot();
+        if k % 10 == 0 {
+            eprintln!(
+                "t {:.2} x {:.4} v {:.4} cmd {:.4} mode {:?} f {:?} corr {:?} st {:016b}",
+                snap.time,
+                snap.truth.trolley.position,
+                snap.truth.trolley.velocity,
+                r.outputs.acceleration_command,
+                r.mode,
+                r.fault,
+                r.controller.map(|c| c.correction),
+                r.outputs.status_word.bits()
+            );
+        }
+    }
+}

@@ -474,9 +474,7 @@ impl TwoDof {
             // runs on in joystick mode so that the return converges on it; at rest, or in
             // positioning mode (the PLC drives its own move, the plan is remade from the
             // measured state on return), the reference follows the trolley.
-            let at_rest = i.v.abs() < super::controller::AT_REST_SPEED
-                && self.operator_at_rest(i)
-                && !self.shaper.pending();
+            let at_rest = self.all_at_rest(i);
             if i.positioning && self.plan.is_some() {
                 // A planned move interrupted (a fault): the plan keeps its time, and the
                 // return replans from the measured state with it in hand (`rejoin`).
@@ -719,10 +717,19 @@ impl TwoDof {
         true
     }
 
+    /// The trolley, the operator and the reference path are at rest: nothing the path
+    /// still has to do (a shaped stop's last impulse, integration residue) is worth a
+    /// parked trolley's motion.
+    fn all_at_rest(&self, i: &LawInputs) -> bool {
+        let still = super::controller::AT_REST_SPEED;
+        i.v.abs() < still && self.operator_at_rest(i) && self.reference.v.abs() < still
+    }
+
     /// The operator is at rest: no speed and no demand.
     fn operator_at_rest(&self, i: &LawInputs) -> bool {
-        self.operator.velocity == 0.0
-            && i.operator_speed.is_none_or(|v| v == 0.0)
+        let still = super::controller::AT_REST_SPEED;
+        self.operator.velocity.abs() < still
+            && i.operator_speed.is_none_or(|v| v.abs() < still)
             && i.demand.abs() <= REST_DEMAND_DEADBAND
     }
 
@@ -735,7 +742,13 @@ impl TwoDof {
             return;
         }
         let gap = i.x - self.reference.x;
-        let r = self.authority.rejoin_distance;
+        // A parked trolley with the operator at rest is never driven toward a path left
+        // elsewhere (a re-homed encoder, a move the PLC finished on its own).
+        let r = if self.all_at_rest(i) {
+            0.0
+        } else {
+            self.authority.rejoin_distance
+        };
         let shift = gap - gap.clamp(-r, r);
         if shift != 0.0 && shift.is_finite() {
             self.reference.x += shift;
