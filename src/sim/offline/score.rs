@@ -3,7 +3,8 @@
 //!
 //! Definitions (the issue's, made exact):
 //! - the trolley *stops* at the first instant after its speed has fallen below
-//!   `stop_speed` for good at which it is below a tenth of that (so a trolley that decelerates
+//!   `stop_speed` for good at which it is below a tenth of that, or passes through zero
+//!   between two samples (so a trolley that decelerates
 //!   to rest stops when it reaches rest, and one still making small corrections is not
 //!   counted as travelling);
 //! - the *reference* time is that stop, or the end of the gust if that is later; in a
@@ -159,11 +160,18 @@ pub fn compute(samples: &[Sample], spec: &ScoreSpec) -> Score {
         // No operator move (a disturbance case): the trolley's corrections are not a transfer.
         _ if spec.operator_move_time <= 0.0 => spec.move_start,
         None => spec.move_start,
+        // Below a tenth, or the speed passing through zero between two samples (a trolley
+        // braking at 0.5 m/s^2 changes speed by 5 mm/s per 10 ms sample and can step over
+        // the tenth without ever being inside it).
         Some(i) => samples
-            .iter()
-            .skip(i)
-            .find(|s| s.trolley_velocity.abs() < 0.1 * spec.stop_speed)
-            .map_or(end, |s| s.t),
+            .get(i..)
+            .unwrap_or(&[])
+            .windows(2)
+            .find(|w| {
+                let (a, b) = (w[0].trolley_velocity, w[1].trolley_velocity);
+                b.abs() < 0.1 * spec.stop_speed || (a * b < 0.0 && a.abs() < spec.stop_speed)
+            })
+            .map_or(end, |w| w[1].t),
     };
     let reference_time = spec.gust_end.map_or(stop_time, |g| stop_time.max(g));
     let peak_sway = max_abs_offset(samples, spec.move_start, stop_time);
