@@ -137,3 +137,70 @@ fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
     );
     common::promtool_check(&m);
 }
+
+/// The field report's runaway, reproduced as reported: `antisway sim` with the standard
+/// move's scenario plus `antisway run`, over loopback Modbus TCP in real time (the sim at
+/// 4x), the sim's panel fault bit (cable length NaN, holding 201 bit 3) for 0.2 s of crane
+/// time 7.5 s into the move. Before, the daemon drove the trolley on at -0.823 m/s after
+/// the operator's move (-57 m at 79 s). Now the trolley is at rest where the operator's own
+/// motion ends.
+#[test]
+fn a_fault_mid_move_over_modbus_leaves_the_trolley_at_rest_where_the_operator_stopped() {
+    let scenario = common::repo_path("config/scenarios/grid_50t_25m.toml");
+    let sim = Sim::start(
+        free_port(),
+        &[
+            "--speed",
+            "4",
+            "--scenario",
+            &scenario.display().to_string(),
+        ],
+        &[],
+    );
+    // The daemon on the sim's crane clock (as `antisway demo --speed 4` runs it).
+    let d = Daemon::start(sim.addr, &[("ANTISWAY__CYCLE__TIME_SCALE", "4")]);
+    let mut p = Probe::connect(sim.addr).unwrap();
+    let crane_time = |p: &mut Probe| p.input(TRUTH, 19).map(|t| f32_at(&t, 0));
+    // The move starts at 1 s; the fault 7.5 s into it, for 0.2 s of crane time.
+    let (fault_at, fault_end) = (8.5, 8.7);
+    let mut injected = (false, false);
+    let mut saw_fault = false;
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        assert!(std::time::Instant::now() < deadline, "{}", d.log_text());
+        let Some(t) = crane_time(&mut p) else {
+            continue;
+        };
+        if !injected.0 && t >= fault_at {
+            p.write(PANEL + 1, &[1 << 3]).unwrap();
+            injected.0 = true;
+        }
+        if injected.0 && !injected.1 && t >= fault_end {
+            p.write(PANEL + 1, &[0]).unwrap();
+            injected.1 = true;
+        }
+        if injected.0 && !injected.1 {
+            saw_fault |= p.holding(107, 1).is_some_and(|w| w[0] & W::FAULT != 0);
+        }
+        // Release 13.33 s into the move, the ramp 6 s, one period 9.9 s, and a margin.
+        if t >= 1.0 + 13.33 + 6.0 + 9.9 + 5.0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pos = p.holding(0, 4).unwrap();
+    let (x, v) = (f32_at(&pos, 0), f32_at(&pos, 2));
+    let truth = p.input(TRUTH, 19).unwrap();
+    let operator_end = f32_at(&truth, 12);
+    eprintln!(
+        "fault 7.5 s into the move over Modbus: trolley at {x:.3} m moving {v:+.4} m/s, the operator's own motion ends at {operator_end:.3} m"
+    );
+    assert!(saw_fault, "the fault never showed: {}", d.log_text());
+    assert!(v.abs() <= 0.02, "still moving at {v} m/s: {}", d.log_text());
+    assert!(
+        (x - operator_end).abs() <= 0.3,
+        "{x} m vs the operator's {operator_end} m"
+    );
+    let ready = d.readyz();
+    assert_eq!(ready.0, 200, "{ready:?}");
+}

@@ -121,6 +121,17 @@ pub struct Controller {
 /// path restarts at the trolley.
 pub const MAX_HOLD: f64 = 2.5;
 
+/// What a faulted read still had (one value was bad, the rest of it usable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldReading {
+    /// Trolley velocity [m/s].
+    pub trolley_speed: f64,
+    /// The sway sensor's reading [rad], if usable.
+    pub sway_angle: Option<f64>,
+    /// The joystick's speed reference [m/s], if usable.
+    pub speed_reference: Option<f64>,
+}
+
 /// The operator's intent for one cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Intent {
@@ -304,14 +315,22 @@ impl Controller {
     /// nothing is commanded, but the operator's path keeps its time: the PLC's ramp on the
     /// last speed reference (or the last acceleration demand), and the reference path on
     /// it.
-    pub fn hold_path(&mut self, dt: f64, reading: Option<(f64, Option<f64>)>) {
+    pub fn hold_path(&mut self, dt: f64, reading: Option<HeldReading>) {
         if !(dt.is_finite() && dt > 0.0) {
             return;
         }
-        self.held_for += dt;
+        // A read with one bad value still tells what the joystick says.
+        if let Some(r) = reading.and_then(|r| r.speed_reference) {
+            if self.held_reference.is_some() {
+                self.held_reference = Some(r);
+            }
+        } else {
+            self.held_for += dt;
+        }
         if self.held_for > MAX_HOLD {
             return;
         }
+        let reading = reading.map(|r| (r.trolley_speed, r.sway_angle));
         let ramp_settings = self.settings.operator_ramp;
         let intent = match (self.held_reference, self.ramp.as_mut()) {
             (Some(r), Some(ramp)) => {

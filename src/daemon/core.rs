@@ -21,6 +21,7 @@
 //!   signal that disagrees is FAULT `inconsistent_input` (status bit 13), bypass like an
 //!   invalid value, and the controller restarts from the crane's state once it agrees again.
 
+use crate::control::controller::HeldReading;
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
@@ -450,12 +451,19 @@ impl CycleCore {
             DaemonFault::InvalidInput(_) | DaemonFault::WriteRejected
         );
         let reading = read.ok().filter(|_| fresh).and_then(|raw| {
+            let l = self.validator.limits();
             let v = raw.number(Signal::TrolleyVelocity);
             let sway = raw
                 .optional(Signal::SwayAngle)
-                .filter(|a| a.is_finite() && a.abs() <= self.validator.limits().max_abs_sway);
-            (v.is_finite() && v.abs() <= self.validator.limits().max_abs_velocity)
-                .then_some((v, sway))
+                .filter(|a| a.is_finite() && a.abs() <= l.max_abs_sway);
+            let speed_reference = raw
+                .optional(Signal::OperatorSpeedReference)
+                .filter(|r| r.is_finite() && r.abs() <= l.max_abs_velocity);
+            (v.is_finite() && v.abs() <= l.max_abs_velocity).then_some(HeldReading {
+                trolley_speed: v,
+                sway_angle: sway,
+                speed_reference,
+            })
         });
         self.controller.hold_path(self.period_s, reading);
         let transition = self.supervisor.observe(Some(fault), read_at);

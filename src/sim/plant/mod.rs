@@ -177,6 +177,7 @@ impl Plant {
             encoder_offset: scenario.hoist.length_encoder_offset,
         };
         plant.apply_operator_events();
+        plant.load_cell.settle(plant.model.mass);
         Ok(plant)
     }
 

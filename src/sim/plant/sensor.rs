@@ -164,6 +164,15 @@ impl LoadCell {
         self.reading = self.weighed * self.gain + self.noise * self.gauss.sample();
     }
 
+    /// Power-on with `mass` already on the ropes: the weighed mass is that mass, no
+    /// transfer in progress (the first step's mass is not a pick-up).
+    pub fn settle(&mut self, mass: f64) {
+        self.weighed = mass;
+        self.target = mass;
+        self.rate = 0.0;
+        self.reading = mass * self.gain;
+    }
+
     /// The reading now [kg].
     pub fn reading(&self) -> f64 {
         self.reading
