@@ -27,8 +27,7 @@ use super::ssc::{correction, Correction, OperatorMotion, Tracking};
 use super::tuning::dominant_root;
 use super::two_dof::{LawInputs, TwoDof};
 
-/// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest.
-pub const AT_REST_SPEED: f64 = 0.01;
+pub use super::ssc::AT_REST_SPEED;
 
 /// A joystick speed reference this small [m/s] is "released" (analogue zero noise).
 pub const JOYSTICK_DEADBAND: f64 = 1e-3;

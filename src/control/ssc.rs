@@ -66,6 +66,10 @@ impl OperatorMotion {
     }
 }
 
+/// Below this trolley speed [m/s] a (re)start assumes the trolley has been at rest, and an
+/// operator's speed or a reference path counts as at rest.
+pub const AT_REST_SPEED: f64 = 0.01;
+
 /// Time constant of [`OperatorMotion::bleed_residue`] [s].
 pub const REST_BLEED_TIME: f64 = 0.5;
 

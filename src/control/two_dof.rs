@@ -34,7 +34,7 @@ use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, Planne
 use super::settings::{
     AuthoritySettings, ControllerSettings, FeedbackLaw, LqrWeights, SettingError,
 };
-use super::ssc::{correction, OperatorMotion, Tracking, REST_DEMAND_DEADBAND};
+use super::ssc::{correction, OperatorMotion, Tracking, AT_REST_SPEED, REST_DEMAND_DEADBAND};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
 /// finished (the fade to whole-sway feedback may start).
@@ -721,13 +721,13 @@ impl TwoDof {
     /// still has to do (a shaped stop's last impulse, integration residue) is worth a
     /// parked trolley's motion.
     fn all_at_rest(&self, i: &LawInputs) -> bool {
-        let still = super::controller::AT_REST_SPEED;
+        let still = AT_REST_SPEED;
         i.v.abs() < still && self.operator_at_rest(i) && self.reference.v.abs() < still
     }
 
     /// The operator is at rest: no speed and no demand.
     fn operator_at_rest(&self, i: &LawInputs) -> bool {
-        let still = super::controller::AT_REST_SPEED;
+        let still = AT_REST_SPEED;
         self.operator.velocity.abs() < still
             && i.operator_speed.is_none_or(|v| v.abs() < still)
             && i.demand.abs() <= REST_DEMAND_DEADBAND

@@ -304,30 +304,23 @@ impl OperatorProgram {
         self.steps.get(index).and_then(|s| s.mass)
     }
 
+    /// The travel running at `t` and the time into it, if one is.
+    fn travel_at(&self, t: f64) -> Option<(TravelPlan, f64)> {
+        let (i, tau) = self.locate(t)?;
+        self.steps.get(i)?.travel.map(|tr| (tr, tau))
+    }
+
     /// Trolley acceleration demand at time `t` [m/s^2].
     pub fn acceleration(&self, t: f64) -> f64 {
-        match self.locate(t) {
-            Some((i, tau)) => self
-                .steps
-                .get(i)
-                .and_then(|s| s.travel)
-                .map_or(0.0, |tr| tr.demand(tau)),
-            None => 0.0,
-        }
+        self.travel_at(t).map_or(0.0, |(tr, tau)| tr.demand(tau))
     }
 
     /// The joystick's trolley speed reference at time `t` [m/s] (see
     /// [`TravelPlan::speed_reference`]): the same program as [`OperatorProgram::acceleration`]
     /// for a PLC whose joystick gives a speed.
     pub fn speed_reference(&self, t: f64) -> f64 {
-        match self.locate(t) {
-            Some((i, tau)) => self
-                .steps
-                .get(i)
-                .and_then(|s| s.travel)
-                .map_or(0.0, |tr| tr.speed_reference(tau)),
-            None => 0.0,
-        }
+        self.travel_at(t)
+            .map_or(0.0, |(tr, tau)| tr.speed_reference(tau))
     }
 
     /// What the hoist should do at time `t`.
