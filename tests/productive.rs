@@ -1,4 +1,4 @@
-//! The productive anti-sway matrix of docs/control-design.md (section 5), run on the
+//! The productive anti-sway matrix of the two-degree-of-freedom design (docs/control.md, docs/tuning.md), run on the
 //! `default` variant (exactly `ControllerSettings::default()`, the daemon's controller)
 //! through the library, on the nonlinear plant of the shipped scenario files.
 //!

@@ -1,6 +1,7 @@
 //! The SSC delayed position-feedback law, realised as a trolley acceleration command.
 //!
-//! Law (crane-model.md): x_ref(t) = x_op(t) + kc L_e phi(t - tau), tau = c T.
+//! Law (the delayed position feedback; derivation in docs/control.md, "The SSC law as an
+//! acceleration command"): x_ref(t) = x_op(t) + kc L_e phi(t - tau), tau = c T.
 //!
 //! A drive that takes an acceleration command cannot be handed a position. Differentiating
 //! the law twice gives its acceleration form

@@ -107,7 +107,7 @@ pub fn elastic_omega_sq(p: &CraneParams, lo: f64, m: f64) -> f64 {
 }
 
 /// B, C and sqrt(B^2 - 4AC) of A lambda^2 - B lambda + C = 0 on the (phi, theta) block at
-/// rope length `l` (crane-model.md); A = m J l^2 = M_pp M_tt - M_pt^2, computed without
+/// rope length `l` (docs/model.md); A = m J l^2 = M_pp M_tt - M_pt^2, computed without
 /// cancellation. Both roots come from here: the sway mode (Eq. 47) and the rotation mode.
 #[inline]
 fn sway_quadratic(p: &CraneParams, l: f64, m: f64) -> (f64, f64, f64) {

@@ -82,7 +82,7 @@ pub fn eigenvalues(p: &CraneParams, lo: f64, m: f64) -> Result<[f64; 3], ModelEr
 ///
 /// Reconstructed from the garbled text of the paper and re-derived from the (phi, theta)
 /// block of Eq. 44 (the braces are 2B and the radicand is 4(B^2 - 4AC) in the notation of
-/// crane-model.md). This textbook root form cancels as J -> 0 and costs more; it is kept only
+/// docs/model.md). This textbook root form cancels as J -> 0 and costs more; it is kept only
 /// as the reference the tests compare [`super::elastic_omega_sq`] against.
 pub fn paper_eq47_omega_sq(p: &CraneParams, lo: f64, m: f64) -> f64 {
     let (a, w, r, k, g) = (p.a(), p.w, p.r, p.k, p.g);

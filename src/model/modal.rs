@@ -5,7 +5,7 @@
 //! ```
 //!
 //! with its modal mass mu, so that a user can keep the modal momentum mu phi' continuous while
-//! hoisting changes w, b and mu (control-design.md, section 2). The observer, the feedforward
+//! hoisting changes w, b and mu (docs/control.md, "The default: two degrees of freedom"). The observer, the feedforward
 //! reference and the planner all use this one model.
 //!
 //! Derivation (elastic models), on the (phi, theta) block of Eq. 44 at the length used L:

@@ -1,4 +1,4 @@
-//! Crane parameters (the symbols of crane-model.md) with validation.
+//! Crane parameters (the symbols of docs/model.md) with validation.
 
 use serde::{Deserialize, Serialize};
 
@@ -6,7 +6,7 @@ use super::error::{positive, ModelError};
 
 /// Radius of gyration of a uniform block with a 40-ft container's cross-section
 /// (2.44 m wide, 2.59 m high): sqrt((2.44^2 + 2.59^2) / 12) = 1.027201 m.
-/// The paper does not give J; see crane-model.md.
+/// The paper does not give J; docs/model.md gives the default and why.
 pub const DEFAULT_GYRATION_RADIUS: f64 = 1.027_200_889_148_109_5;
 
 /// Geometry, cable stiffness and gravity of one crane. The suspended mass and the cable

@@ -46,7 +46,7 @@ pub const MAX_CORRECTION: f64 = 10.0;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
-    /// `[crane]`: geometry and cable stiffness (crane-model.md symbols).
+    /// `[crane]`: geometry and cable stiffness (symbols of docs/model.md).
     pub crane: CraneParams,
     /// `[controller]`: the SSC law, shaper, limits, sway source (see docs/tuning.md).
     pub controller: ControllerSettings,
