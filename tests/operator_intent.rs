@@ -564,3 +564,29 @@ fn rehome_probe() {
         }
     }
 }
+
+/// A case the random matrix once found with a tighter authority envelope (4 m, 1 m/s): a
+/// 1.7 s fault braking out of the first of two travels. The controller's own return then
+/// strays 4-8 m from the path; the envelope was sized to hold it (docs/safety.md). With
+/// the tighter one the path was restarted at the trolley and the crane ended 3.8 m short
+/// of the operator's end point, still moving.
+#[test]
+fn a_long_fault_braking_out_of_a_travel_is_no_authority_alarm() {
+    let travels = vec![
+        (14.268744300236163, 2.689946333840552),
+        (4.617152288738333, 1.0),
+    ];
+    let text = case_text(15.0, 20_000.0, &travels);
+    let case = Case {
+        text,
+        length: 15.0,
+        mass: 20_000.0,
+        fault: (8.699812763930147, 1.7123688488868478),
+        travels: 2,
+    };
+    let (_, v_end, gap, offset, max_cmd) = run_case(&case);
+    assert!(v_end <= 0.02, "still moving: {v_end} m/s");
+    assert!(gap.abs() <= 0.3, "end {gap} m from the operator's");
+    assert!(offset <= 0.05, "load swinging {offset} m");
+    assert!(max_cmd <= 1.0, "command {max_cmd}");
+}

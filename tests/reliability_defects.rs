@@ -21,7 +21,10 @@ const STATUS: usize = 107;
 
 fn active_daemon(extra: &[(&str, &str)]) -> (TestPlc, Daemon) {
     let plc = TestPlc::start(free_port());
-    plc.image.set_f32(DEMAND, 0.2);
+    // A register image has no trolley: it reads parked whatever is written, which is
+    // consistent only with a command of 0 (a demand would be a velocity that never
+    // follows the drive: `inconsistent_input`, docs/safety.md). Demand 0, parked.
+    plc.image.set_f32(DEMAND, 0.0);
     let mut env = vec![("ANTISWAY__CYCLE__RECOVERY_CYCLES", "10")];
     env.extend_from_slice(extra);
     let d = Daemon::start(plc.addr, &env);

@@ -8,6 +8,7 @@ use thiserror::Error;
 
 use crate::model::{rotation_omega_sq, CraneParams, ModelError};
 
+use super::authority::{AuthorityMonitor, Deviation, Envelope};
 use super::delay_line::DelayLine;
 use super::estimator::{ObserverGains, SwayObserver};
 use super::filter::FirstOrder;
@@ -89,6 +90,8 @@ pub struct Controller {
     accel_alpha: FirstOrder,
     /// The two-degree-of-freedom law (`structure = "two_dof"`).
     two_dof: TwoDof,
+    /// The authority envelope over the ACTIVE cycles (two-degree-of-freedom structure).
+    authority: AuthorityMonitor,
     /// The mass the sway model uses: the filtered load cell, frozen while a move runs.
     model_mass: f64,
     /// Measured hoist rate [m/s] (filtered) and the last cable length.
@@ -236,6 +239,10 @@ impl Controller {
             frozen_delay: 0.0,
             accel_alpha: FirstOrder::new(),
             two_dof: TwoDof::new(&settings, t_max, cycle_period)?,
+            authority: AuthorityMonitor::new(Envelope {
+                position: settings.authority.envelope_position,
+                speed: settings.authority.envelope_speed,
+            }),
             model_mass: 0.0,
             hoist_rate: 0.0,
             previous_length: f64::NAN,
@@ -314,6 +321,14 @@ impl Controller {
     /// nothing is commanded, but the operator's path keeps its time: the PLC's ramp on the
     /// last speed reference (or the last acceleration demand), and the reference path on
     /// it.
+    /// The trolley-position reading stepped by `offset` [m] more than the velocity explains
+    /// (the daemon's consistency check named it): the operator's path follows the reading's
+    /// coordinates (see `TwoDof::shift_coordinates`), so that a lie and its release, or a
+    /// re-homed encoder, leave the path where it is on the crane.
+    pub fn shift_coordinates(&mut self, offset: f64) {
+        self.two_dof.shift_coordinates(offset);
+    }
+
     pub fn hold_path(&mut self, dt: f64, reading: Option<HeldReading>) {
         if !(dt.is_finite() && dt > 0.0) {
             return;
@@ -722,6 +737,7 @@ impl Controller {
             delay: tau,
             correction: corr.position,
             filtered_mass: m,
+            deviation: Deviation::default(),
         }
     }
 
@@ -824,7 +840,27 @@ impl Controller {
             self.ramp = Some(RampState::from_speed(self.two_dof.reference().0.v));
         }
         let anti_sway = law.acceleration;
+        let lag = self.settings.drive_lag;
         let (acceleration, limited) = self.blend_and_limit(inputs, decision, anti_sway, dt);
+        // The authority envelope: a command that reaches the drive with the trolley outside
+        // it, or that would take it out within a drive lag, is not written.
+        let relative = acceleration - (law.acceleration - law.feedback);
+        // Checked once the anti-sway command is written whole: during the bumpless blend
+        // the command is a mix of the operator's (the PLC's own) and a saturated anti-sway
+        // one, and the gap the blend leaves is the entry the allowance starts from.
+        let written = decision.mode == Mode::Active && engaged && decision.blend >= 1.0;
+        if !written {
+            self.authority.disengage();
+        } else if !self.authority.admits(&law.deviation, relative, lag + dt) {
+            self.authority.disengage();
+            let reason = FaultReason::AuthorityExceeded;
+            self.modes.fault(reason);
+            self.two_dof.reanchor();
+            self.driving = false;
+            let mut out = self.fault_outputs(inputs, dt, Some(reason));
+            out.deviation = law.deviation;
+            return out;
+        }
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
         ControllerOutputs {
             acceleration,
@@ -842,6 +878,7 @@ impl Controller {
             delay: law.delay,
             correction: law.correction,
             filtered_mass,
+            deviation: law.deviation,
         }
     }
 
@@ -870,6 +907,7 @@ impl Controller {
             delay: 0.0,
             correction: 0.0,
             filtered_mass: self.mass.value(),
+            deviation: Deviation::default(),
         }
     }
 }

@@ -88,6 +88,10 @@ pub enum FaultReason {
     /// The cycle time step was not finite, not positive, or longer than 10 cycle periods
     /// (a stalled cycle).
     InvalidTimeStep,
+    /// The command would have taken the trolley outside the authority envelope
+    /// (`controller.authority.envelope_position`/`envelope_speed` from the reference path):
+    /// it was not written.
+    AuthorityExceeded,
 }
 
 /// Status flags, one per status-word bit the PLC sees.
@@ -133,4 +137,7 @@ pub struct ControllerOutputs {
     pub correction: f64,
     /// Filtered load-cell mass used for Eq. 47 [kg] (0 until the first good sample).
     pub filtered_mass: f64,
+    /// The trolley's deviation from the reference path (two-degree-of-freedom structure;
+    /// 0 otherwise): what the authority envelope bounds.
+    pub deviation: super::authority::Deviation,
 }

@@ -5,6 +5,7 @@
 //! per-cycle computation, the same in the offline simulator, the tests and the daemon.
 //! See `docs/control.md` (derivation) and `docs/tuning.md` (the defaults).
 
+pub mod authority;
 pub mod controller;
 pub mod delay_line;
 pub mod drive_model;

@@ -159,6 +159,17 @@ impl ModeMachine {
         self.decision(restart)
     }
 
+    /// A fault found after the cycle's validation (the authority envelope): FAULT now, with
+    /// the usual recovery.
+    pub fn fault(&mut self, reason: FaultReason) -> ModeDecision {
+        self.mode = Mode::Fault;
+        self.fault = Some(reason);
+        self.healthy_for = 0.0;
+        self.blend = 0.0;
+        self.needs_restart = true;
+        self.decision(false)
+    }
+
     fn decision(&self, restart: bool) -> ModeDecision {
         ModeDecision {
             mode: self.mode,

@@ -252,6 +252,11 @@ pub struct AuthoritySettings {
     /// start at most this far [m] from the trolley; a larger gap is dropped (the path is
     /// moved to the trolley), in [0, 20].
     pub rejoin_distance: f64,
+    /// The envelope: the largest |x - x_ref| [m] a written command may leave or take the
+    /// trolley at (FAULT `authority_exceeded` beyond it), in (rejoin_distance, 20].
+    pub envelope_position: f64,
+    /// The envelope: the largest |v - v_ref| [m/s], in (0, 2].
+    pub envelope_speed: f64,
 }
 
 impl Default for AuthoritySettings {
@@ -260,9 +265,20 @@ impl Default for AuthoritySettings {
             position_error: 0.5,
             speed_error: 0.5,
             rejoin_distance: 2.0,
+            envelope_position: ENVELOPE_POSITION,
+            envelope_speed: ENVELOPE_SPEED,
         }
     }
 }
+
+/// Default `controller.authority.envelope_position` [m] (docs/safety.md, "The envelope"):
+/// the largest deviation the controller's own return to the path after a 2 s fault in the
+/// braking phase reaches on good data (4-8 m; a tighter envelope trips on it and the path
+/// restarted at the trolley then ends metres from the operator's end point).
+pub const ENVELOPE_POSITION: f64 = 8.0;
+/// Default `controller.authority.envelope_speed` [m/s] (docs/safety.md), sized the same way
+/// (1-2 m/s); also the key's hard upper bound.
+pub const ENVELOPE_SPEED: f64 = 2.0;
 
 impl AuthoritySettings {
     fn validate(&self) -> Result<(), SettingError> {
@@ -304,7 +320,23 @@ impl AuthoritySettings {
             0.0,
             20.0,
             true,
-        )
+        )?;
+        check(
+            "controller.authority.envelope_speed",
+            self.envelope_speed,
+            0.0,
+            2.0,
+            false,
+        )?;
+        let p = self.envelope_position;
+        if !(p.is_finite() && p > self.rejoin_distance && p <= 20.0) {
+            return Err(err(
+                "controller.authority.envelope_position",
+                "in (controller.authority.rejoin_distance, 20]: a path rejoined at the rejoin distance must be inside the envelope",
+                p,
+            ));
+        }
+        Ok(())
     }
 }
 

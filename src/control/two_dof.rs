@@ -22,6 +22,7 @@
 //! - `ssc`: the trolley tracks x_r + kc L_e e(t - tau), tau = delay_fraction T every cycle;
 //! - `none`: the trolley tracks x_r (feedforward only).
 
+use super::authority::Deviation;
 use super::delay_line::DelayLine;
 use super::drive_model::LaggedTrolley;
 use super::estimator::ObserverGains;
@@ -137,7 +138,8 @@ pub struct LawOutputs {
     pub error: f64,
     /// SSC delay in use [s] (0 for the other laws).
     pub delay: f64,
-    /// Position correction of the SSC law [m], or the reference's lead over the trolley.
+    /// Position correction of the SSC law [m], or the reference's lead over the trolley as
+    /// the feedback sees it (saturated), within `controller.limits.max_correction`.
     pub correction: f64,
     /// Whether a feedforward move is under way (the model mass stays frozen).
     pub moving: bool,
@@ -145,6 +147,13 @@ pub struct LawOutputs {
     pub positioning: bool,
     /// The target was refused or no sway-free plan exists (status bit 10).
     pub target_refused: bool,
+    /// The trolley's deviation from the reference path (what the feedback answers for).
+    pub deviation: Deviation,
+    /// The feedback's acceleration this cycle [m/s^2] (the command less the feedforward).
+    pub feedback: f64,
+    /// The reference path's lead over the operator's own path, x_ref - x_op [m] (joystick
+    /// mode; the shaper's and the drive lag's share, bounded by construction).
+    pub path_lead: f64,
 }
 
 /// A plan being executed.
@@ -246,6 +255,11 @@ pub struct TwoDof {
     authority: AuthoritySettings,
     /// The command reached the drive last cycle.
     was_engaged: bool,
+    /// The next entry into ACTIVE puts the path on the trolley (after the envelope was
+    /// left: the old path is where the authority ended, not where to go back to).
+    reanchor: bool,
+    /// Saturation of the sway error e [rad] (`controller.observer.max_sensor_angle`).
+    max_sway: f64,
     /// What the operator's path needs to run on through a cycle without a read (FAULT):
     /// the last cycle's mode, forecast and slowest frequency.
     path_context: Option<PathContext>,
@@ -315,6 +329,8 @@ impl TwoDof {
             travel: (s.positioning.travel_min, s.positioning.travel_max),
             authority: s.authority,
             was_engaged: false,
+            reanchor: false,
+            max_sway: s.observer.max_sensor_angle,
             path_context: None,
             law: s.feedback_law,
             drive_lag: s.drive_lag,
@@ -366,6 +382,24 @@ impl TwoDof {
     /// [`TwoDof::advance_path`]): nothing to drop; the feedback's error history restarts.
     pub fn interrupt(&mut self) {
         self.errors.fill([0.0; 3]);
+    }
+
+    /// The position reading's coordinates moved by `offset` [m] without the trolley moving
+    /// (a step the velocity does not explain: a re-homed encoder, or a lie and its
+    /// release): the operator's path and the reference move with them, so that the path
+    /// stays where it was on the crane. Joystick mode only (a plan is remade from the
+    /// measured state on return).
+    pub fn shift_coordinates(&mut self, offset: f64) {
+        if self.plan.is_none() && offset.is_finite() && self.started {
+            self.reference.x += offset;
+            self.operator.position += offset;
+        }
+    }
+
+    /// The envelope was left: the next entry into ACTIVE starts the path at the trolley
+    /// (joystick mode) or replans from it (positioning mode), whatever the rejoin distance.
+    pub fn reanchor(&mut self) {
+        self.reanchor = true;
     }
 
     /// Advances the operator's path by one cycle without a read (the daemon's FAULT cycles):
@@ -488,7 +522,7 @@ impl TwoDof {
             }
         } else {
             if !self.was_engaged {
-                self.rejoin(i);
+                self.rejoin(i, &mode);
             }
             if !self.positioning_step(i, &mode) {
                 self.feedforward_step(i, &mode);
@@ -525,11 +559,12 @@ impl TwoDof {
                 // Every term saturates: a position or speed reading far from the reference
                 // (a lie, a re-homed encoder, a long bypass) asks for a bounded correction.
                 let (pe, ve) = (self.authority.position_error, self.authority.speed_error);
+                let (se, re) = (self.max_sway, self.max_sway * mode.omega);
                 let xi = [
                     (i.x - self.reference.x).clamp(-pe, pe),
                     (i.v - self.reference.v).clamp(-ve, ve),
-                    e / b,
-                    e_rate / b,
+                    e.clamp(-se, se) / b,
+                    e_rate.clamp(-re, re) / b,
                 ];
                 let table = if self.plan.is_some() {
                     self.lqr_positioning.as_ref()
@@ -537,13 +572,16 @@ impl TwoDof {
                     self.lqr.as_ref()
                 };
                 let a = table.map_or(0.0, |t| t.feedback(mode.omega, &xi));
-                (a, 0.0, self.reference.x - i.x)
+                // the lead the feedback acts on (saturated), within the correction limit
+                let m = self.max_correction;
+                (a, 0.0, (-xi[0]).clamp(-m, m))
             }
             FeedbackLaw::None | FeedbackLaw::Lqr => {
                 let a = self
                     .tracking
                     .command(self.reference.x, self.reference.v, 0.0, i.x, i.v);
-                (a, 0.0, self.reference.x - i.x)
+                let m = self.max_correction;
+                (a, 0.0, (self.reference.x - i.x).clamp(-m, m))
             }
         };
         // In bypass/shadow the reference follows the trolley: the published command is the
@@ -555,6 +593,14 @@ impl TwoDof {
         };
         let acceleration = base + a_fb;
         LawOutputs {
+            deviation: Deviation::from_paths(
+                i.x,
+                i.v,
+                &self.reference,
+                (self.operator.position, self.operator.velocity),
+            ),
+            feedback: if a_fb.is_finite() { a_fb } else { f64::NAN },
+            path_lead: self.reference.x - self.operator.position,
             acceleration: if acceleration.is_finite() {
                 acceleration
             } else {
@@ -736,9 +782,17 @@ impl TwoDof {
     /// Entering ACTIVE: the reference is where the operator's path put it, which after a
     /// bypass need not be where the trolley is. The feedback (saturated) brings the trolley
     /// onto it; a gap beyond `authority.rejoin_distance` is dropped by moving the path.
-    fn rejoin(&mut self, i: &LawInputs) {
+    fn rejoin(&mut self, i: &LawInputs, mode: &ModeParams) {
+        let reanchor = std::mem::take(&mut self.reanchor);
         if self.plan.is_some() && i.positioning {
-            self.replan_from_trolley(i);
+            self.replan_from_trolley(i, reanchor);
+            return;
+        }
+        if reanchor {
+            // After the envelope was left the old path is where the daemon's authority
+            // ended: the path starts again at the trolley, and the operator's speed (the
+            // PLC's ramp) is shaped from there.
+            self.follow_trolley(i, mode);
             return;
         }
         let gap = i.x - self.reference.x;
@@ -771,7 +825,7 @@ impl TwoDof {
     /// move is replanned from the measured trolley and the observed sway, continuing the
     /// interrupted plan where it can (its speed change's sway cancellation is under way);
     /// a shaped stop when no plan reaches the target.
-    fn replan_from_trolley(&mut self, i: &LawInputs) {
+    fn replan_from_trolley(&mut self, i: &LawInputs, reanchor: bool) {
         let (Some(p), Some((target, _))) =
             (self.plan, self.planned_for.filter(|f| f.0.is_finite()))
         else {
@@ -782,7 +836,8 @@ impl TwoDof {
         // off its own can need a speed the limits refuse, and the fresh plan from mid-pulse
         // has to cancel the sway the interrupted pulse pair was about to cancel itself.
         let near = (i.x - self.reference.x).abs() <= 0.5 * self.authority.position_error
-            && (i.v - self.reference.v).abs() <= 0.5 * self.authority.speed_error;
+            && (i.v - self.reference.v).abs() <= 0.5 * self.authority.speed_error
+            && !reanchor;
         if near {
             return;
         }

@@ -12,10 +12,24 @@
 //! - **position**: `r = (x_k - x_{k-1}) - (v_k + v_{k-1}) dt / 2` (the trapezoid of the two
 //!   velocity readings: exact for a linear velocity, so a jerk-limited move leaves
 //!   millimetres). Signed sum: sampling skew cancels.
+//! - **position, slowly**: the same `r` summed with [`DRIFT_TAU`]: a position that drifts
+//!   away from what the velocity says (an encoder that slips or drifts, and a daemon
+//!   that would otherwise drive the trolley after it) builds up `DRIFT_TAU x` the drift
+//!   rate; the threshold [`DRIFT_TOLERANCE`] plus [`SCALE_TOLERANCE`] of the distance
+//!   travelled meanwhile (a velocity signal a few per cent off the encoder's scale). A
+//!   step is the fast residual's: when a fast episode ends (the step has been judged, a
+//!   re-homed encoder accepted), the slow sum starts afresh, so it never holds a fault
+//!   for a step longer than the fast one does; noise telescopes in both sums.
 //! - **velocity**: `r = max(0, |v_k - v_{k-1}| - a_max dt)` with `a_max` =
 //!   [`ACCELERATION_FACTOR`] x `controller.limits.max_acceleration` (the drive cannot
 //!   accelerate faster; the factor covers an emergency stop and the drive lag, whose true
 //!   value may be 0.025-0.2 s). Sum of the excess: an alternating velocity cannot cancel.
+//! - **velocity against the drive** (while the PLC forwards the daemon's command): `r =
+//!   (v_k - v_{k-1}) - a_d dt`, `a_d` the written command through the nominal drive lag
+//!   (`controller.drive_lag`), summed with the slower [`DRIVE_TAU`]: a velocity that moves
+//!   without a command (a drifting or wrongly scaled signal, a trolley pushed, a drive
+//!   that does not follow) builds up `tau x` the unexplained acceleration. A true lag of
+//!   0.025-0.2 s against the nominal 0.05 s leaves at most `max_acceleration x 0.15 s`.
 //! - **cable length**: `r = max(0, |L_k - L_{k-1}| - HOIST_SPEED dt)`: no hoist moves the
 //!   rope faster.
 //! - **mass**: `r = max(0, |m_k - m_{k-1}| - (MASS_RATE dt + MASS_NOISE))`: a load is
@@ -59,11 +73,32 @@ pub const POSITION_TOLERANCE: f64 = 0.1;
 /// this much older or newer than the previous one's (scan period, request latency, host
 /// jitter) shifts the increment by `|v|` times it until the next read takes it back.
 pub const POSITION_SKEW: f64 = 0.05;
+/// Time constant of the slow position residual [s].
+pub const DRIFT_TAU: f64 = 10.0;
+/// Slow position residual threshold at rest [m]: a drift of 5 mm/s is named after about
+/// 12 s, one of 5 cm/s after 1 s (the trolley driven after it moves as far, 50 mm).
+pub const DRIFT_TOLERANCE: f64 = 0.05;
+/// Scale difference allowed between the velocity signal and the position encoder (wheel
+/// wear, slip, a speed feedback from the motor side): 3 %.
+pub const SCALE_TOLERANCE: f64 = 0.03;
 /// `a_max` of the velocity residual, in multiples of `controller.limits.max_acceleration`.
 pub const ACCELERATION_FACTOR: f64 = 3.0;
 /// Velocity residual threshold [m/s]: sum of the excess over `a_max dt` (velocity
 /// resolution 1 mm/s; a read skewed by 50 ms at 1 m/s^2 is 0.05 m/s, twice).
 pub const VELOCITY_TOLERANCE: f64 = 0.3;
+/// Time constant of the velocity-against-the-drive residual [s]: long enough that a drift
+/// of 0.15 m/s^2 unexplained by the command reaches [`DRIVE_TOLERANCE`].
+pub const DRIVE_TAU: f64 = 2.0;
+/// Velocity-against-the-drive threshold [m/s]: twice the worst lag mismatch at the
+/// acceleration limit (1 m/s^2 x 0.15 s).
+pub const DRIVE_TOLERANCE: f64 = 0.3;
+
+/// Velocity-against-the-drive threshold of the fast sum ([`RESIDUAL_TAU`]) [m/s]: within
+/// 0.2 s the lag mismatch changes the velocity by at most 0.15 s x the command's change in
+/// 0.2 s at the jerk limit (4 m/s^3: 0.8 m/s^2), 0.12 m/s. A velocity step of 0.2 m/s with
+/// no command is named within 30 ms.
+pub const DRIVE_FAST_TOLERANCE: f64 = 0.2;
+
 /// Fastest rope speed of any hoist [m/s] (quay cranes hoist an empty spreader at up to
 /// 3-3.5 m/s).
 pub const HOIST_SPEED: f64 = 5.0;
@@ -96,6 +131,10 @@ pub struct Reading {
     /// late and gets newer data than its stamp says). Widens every threshold by what the
     /// signal can change in that time.
     pub skew: f64,
+    /// The acceleration command [m/s^2] the drive had since the previous read, when the
+    /// PLC forwards the daemon's (status ACTIVE); `None` in bypass (the PLC's own ramp,
+    /// not modelled here).
+    pub commanded: Option<f64>,
 }
 
 /// One residual: its leaky sum and how many reads in a row it has been past its threshold.
@@ -122,6 +161,13 @@ impl Residual {
         self.over >= CONFIRM_CYCLES || self.sum.abs() > GROSS_FACTOR * tolerance
     }
 
+    /// As [`Residual::feed`] without the gross test: a slow sum judges drifts, and a step
+    /// (the fast sum's to judge) must not name the signal at once through it.
+    fn feed_slow(&mut self, r: f64, lambda: f64, tolerance: f64) -> bool {
+        let _ = self.feed(r, lambda, tolerance);
+        self.over >= CONFIRM_CYCLES
+    }
+
     fn value(&self) -> f64 {
         self.sum
     }
@@ -132,12 +178,16 @@ impl Residual {
 pub struct Residuals {
     /// Position [m].
     pub position: f64,
+    /// Position, slowly (drift) [m].
+    pub drift: f64,
     /// Velocity [m/s].
     pub velocity: f64,
     /// Cable length [m].
     pub cable_length: f64,
     /// Mass [kg].
     pub mass: f64,
+    /// Velocity against the drive's command [m/s].
+    pub drive: f64,
 }
 
 /// See the module docs.
@@ -149,9 +199,26 @@ pub struct ConsistencyMonitor {
     /// The last finite mass and its time (a held mass is skipped, not compared).
     previous_mass: Option<f64>,
     position: Residual,
+    drift: Residual,
+    /// Distance travelled, summed like `drift` [m] (its threshold's scale share).
+    travelled: f64,
     velocity: Residual,
     cable_length: Residual,
     mass: Residual,
+    drive: Residual,
+    /// The velocity against the drive with [`RESIDUAL_TAU`]: a velocity step.
+    drive_fast: Residual,
+    /// The fast position and velocity residuals were past their thresholds on the last read
+    /// (when such an episode ends, the slow sums restart).
+    fast_flagged: (bool, bool),
+    /// The trolley's position dead-reckoned on the velocity through a position episode
+    /// (`None` outside one) [m], and the coordinate shift found when one ended.
+    reckoned: Option<f64>,
+    coordinate_shift: f64,
+    /// The nominal drive lag [s] and the modelled drive acceleration (`None`: not
+    /// forwarding, seeded on the next forwarded read).
+    drive_lag: f64,
+    drive_acceleration: Option<f64>,
 }
 
 impl ConsistencyMonitor {
@@ -167,24 +234,56 @@ impl ConsistencyMonitor {
             previous: None,
             previous_mass: None,
             position: Residual::default(),
+            drift: Residual::default(),
+            travelled: 0.0,
             velocity: Residual::default(),
             cable_length: Residual::default(),
             mass: Residual::default(),
+            drive: Residual::default(),
+            drive_fast: Residual::default(),
+            fast_flagged: (false, false),
+            reckoned: None,
+            coordinate_shift: 0.0,
+            drive_lag: 0.0,
+            drive_acceleration: None,
         }
+    }
+
+    /// The nominal drive lag [s] (`controller.drive_lag`) for the residual against the
+    /// command.
+    pub fn with_drive_lag(mut self, lag: f64) -> Self {
+        self.drive_lag = if lag.is_finite() && lag > 0.0 {
+            lag
+        } else {
+            0.0
+        };
+        self
     }
 
     /// Forgets the history (the next read starts the residuals afresh).
     pub fn reset(&mut self) {
-        *self = Self::new(self.max_acceleration / ACCELERATION_FACTOR);
+        *self =
+            Self::new(self.max_acceleration / ACCELERATION_FACTOR).with_drive_lag(self.drive_lag);
+    }
+
+    /// How far the position reading's coordinates moved [m] during a position episode that
+    /// just ended (0 otherwise; taken once): the reading at the end of the episode less
+    /// the trolley dead-reckoned on the velocity from the last consistent reading. A lie
+    /// and its release, or a stuck reading that catches up, give 0; a re-homed encoder
+    /// its offset.
+    pub fn take_coordinate_shift(&mut self) -> f64 {
+        std::mem::take(&mut self.coordinate_shift)
     }
 
     /// The residuals after the last read.
     pub fn residuals(&self) -> Residuals {
         Residuals {
             position: self.position.value(),
+            drift: self.drift.value(),
             velocity: self.velocity.value(),
             cable_length: self.cable_length.value(),
             mass: self.mass.value(),
+            drive: self.drive.value(),
         }
     }
 
@@ -213,11 +312,22 @@ impl ConsistencyMonitor {
         let lambda = (-dt / RESIDUAL_TAU).exp();
         // The sampling of both reads may be off their stamps.
         let skew = finite_or_zero(r.skew).max(finite_or_zero(p.skew));
+        let increment = (r.position - p.position) - 0.5 * (r.velocity + p.velocity) * dt;
+        let speed = r.velocity.abs().max(p.velocity.abs());
         let position = self.position.feed(
-            (r.position - p.position) - 0.5 * (r.velocity + p.velocity) * dt,
+            increment,
             lambda,
-            POSITION_TOLERANCE
-                + (POSITION_SKEW + 2.0 * skew) * r.velocity.abs().max(p.velocity.abs()),
+            POSITION_TOLERANCE + (POSITION_SKEW + 2.0 * skew) * speed,
+        );
+        let slow = (-dt / DRIFT_TAU).exp();
+        let step = 0.5 * (r.velocity.abs() + p.velocity.abs()) * dt;
+        self.travelled = slow * self.travelled + if step.is_finite() { step } else { 0.0 };
+        let drift = self.drift.feed_slow(
+            increment,
+            slow,
+            DRIFT_TOLERANCE
+                + SCALE_TOLERANCE * self.travelled
+                + (POSITION_SKEW + 2.0 * skew) * speed,
         );
         let velocity = self.velocity.feed(
             excess(r.velocity - p.velocity, self.max_acceleration * dt),
@@ -249,14 +359,84 @@ impl ConsistencyMonitor {
         if r.mass.is_finite() {
             self.previous_mass = Some(r.mass);
         }
+        let drive = self.drive_residual(r, &p, dt, skew);
+        // A step judged by a fast residual (its episode over): the slow sums restart.
+        let (was_position, was_velocity) = self.fast_flagged;
+        let fast_velocity = velocity || self.drive_fast.over > 0;
+        if was_position && !position {
+            // (the step's episode is over: see `position_ended` below)
+            self.drift = Residual::default();
+            self.travelled = 0.0;
+        }
+        if was_velocity && !fast_velocity {
+            self.drive = Residual::default();
+        }
+        self.fast_flagged = (position, fast_velocity);
+        let (position_ended, velocity_ended) =
+            (was_position && !position, was_velocity && !fast_velocity);
+        let drift = drift && !position_ended;
+        let drive = drive && !velocity_ended;
+        // The coordinates through a position episode: dead-reckoned from the last
+        // consistent reading; when it ends, the offset is the reading's coordinate change.
+        let named = position || drift;
+        let moved = 0.5 * (r.velocity + p.velocity) * dt;
+        self.reckoned = match (self.reckoned, named) {
+            (None, true) => Some(p.position + moved),
+            (Some(x), true) => Some(x + moved),
+            (Some(x), false) => {
+                let shift = r.position - (x + moved);
+                if shift.is_finite() {
+                    self.coordinate_shift += shift;
+                }
+                None
+            }
+            (None, false) => None,
+        };
         [
-            (position, Signal::TrolleyPosition),
-            (velocity, Signal::TrolleyVelocity),
+            (position || drift, Signal::TrolleyPosition),
+            (velocity || drive, Signal::TrolleyVelocity),
             (cable_length, Signal::CableLength),
             (mass, Signal::Mass),
         ]
         .into_iter()
         .find_map(|(bad, s)| bad.then_some(s))
+    }
+}
+
+impl ConsistencyMonitor {
+    /// The velocity change since `p` against what the forwarded command explains.
+    fn drive_residual(&mut self, r: &Reading, p: &Reading, dt: f64, skew: f64) -> bool {
+        let lambda = (-dt / DRIVE_TAU).exp();
+        let amax = self.max_acceleration / ACCELERATION_FACTOR;
+        let dv = r.velocity - p.velocity;
+        let fast = (-dt / RESIDUAL_TAU).exp();
+        let Some(u) = r.commanded.filter(|u| u.is_finite()) else {
+            self.drive_acceleration = None;
+            self.drive_fast.feed(0.0, fast, DRIVE_FAST_TOLERANCE);
+            return self.drive.feed(0.0, lambda, DRIVE_TOLERANCE);
+        };
+        let Some(a0) = self.drive_acceleration else {
+            // The first forwarded interval: the drive's acceleration is whatever the PLC's
+            // ramp left, seen in this increment.
+            let seen = if dv.is_finite() { dv / dt } else { 0.0 };
+            self.drive_acceleration = Some(seen.clamp(-amax, amax));
+            self.drive_fast.feed(0.0, fast, DRIVE_FAST_TOLERANCE);
+            return self.drive.feed(0.0, lambda, DRIVE_TOLERANCE);
+        };
+        let a1 = if self.drive_lag > 0.0 {
+            a0 + (u - a0) * (1.0 - (-dt / self.drive_lag).exp())
+        } else {
+            u
+        };
+        self.drive_acceleration = Some(a1);
+        let r = dv - 0.5 * (a0 + a1) * dt;
+        let stepped = self
+            .drive_fast
+            .feed(r, fast, DRIVE_FAST_TOLERANCE + 2.0 * skew * amax);
+        let drifted = self
+            .drive
+            .feed_slow(r, lambda, DRIVE_TOLERANCE + 2.0 * skew * amax);
+        stepped || drifted
     }
 }
 
@@ -291,6 +471,7 @@ mod tests {
             cable_length: 25.0,
             mass: 40_000.0,
             skew: 0.001,
+            commanded: None,
         }
     }
 
@@ -334,6 +515,7 @@ mod tests {
             v = v1;
             let r = Reading {
                 skew: 0.001,
+                commanded: None,
                 position: x,
                 velocity: v,
                 cable_length: 15.0 + 2.0 * (t.min(10.0)),

@@ -114,6 +114,8 @@ pub struct CycleCore {
     write_fault: Option<DaemonFault>,
     /// The signals checked against each other.
     consistency: ConsistencyMonitor,
+    /// The command the PLC forwards since the last write (`None`: bypass).
+    forwarded: Option<f64>,
     /// Target refusals as events.
     refusals: RefusalWatch,
 }
@@ -154,7 +156,9 @@ impl CycleCore {
             coast: None,
             max_command: settings.controller.limits.max_acceleration,
             write_fault: None,
-            consistency: ConsistencyMonitor::new(settings.controller.limits.max_acceleration),
+            consistency: ConsistencyMonitor::new(settings.controller.limits.max_acceleration)
+                .with_drive_lag(settings.controller.drive_lag),
+            forwarded: None,
             refusals: RefusalWatch::new(
                 settings.controller.positioning.travel_min,
                 settings.controller.positioning.travel_max,
@@ -225,6 +229,22 @@ impl CycleCore {
         read_at: f64,
         now: f64,
     ) -> CycleReport {
+        let report = self.run_cycle(read, read_at, now);
+        // What the PLC forwards to the drive until the next read: the command written with
+        // the ACTIVE bit (the consistency check holds the velocity against it).
+        let o = &report.outputs;
+        self.forwarded = (o.status_word.has(StatusWord::ACTIVE)
+            && !o.status_word.has(StatusWord::FAULT))
+        .then_some(o.acceleration_command);
+        report
+    }
+
+    fn run_cycle(
+        &mut self,
+        read: Result<&PlcInputs, DaemonFault>,
+        read_at: f64,
+        now: f64,
+    ) -> CycleReport {
         let checked = match read {
             Ok(raw) => self.validator.check(raw, read_at, now),
             Err(f) => Err(f),
@@ -263,8 +283,16 @@ impl CycleCore {
             mass: i.mass,
             // the validator has bounded now - read_at by the read's time to live
             skew: (now - read_at) * self.time_scale,
+            commanded: self.forwarded,
         };
-        match self.consistency.check(&reading, read_at * self.time_scale) {
+        let named = self.consistency.check(&reading, read_at * self.time_scale);
+        // A position episode over: the reading's coordinates moved by this much, not the
+        // trolley (a re-homed encoder); the operator's path follows them.
+        let shift = self.consistency.take_coordinate_shift();
+        if shift != 0.0 {
+            self.controller.shift_coordinates(shift);
+        }
+        match named {
             Some(signal) => Err(DaemonFault::InconsistentInput(signal)),
             None => Ok(v),
         }
@@ -589,7 +617,9 @@ mod tests {
     #[test]
     fn enable_request_goes_active_and_sets_only_the_active_bit_family() {
         let mut core = CycleCore::new(&Settings::default()).unwrap();
-        let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
+        // demand 0: the fixed read stands still (a demand it never follows would be
+        // `inconsistent_input`)
+        let (r, _) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.0);
         assert_eq!(r.mode, Mode::Active);
         assert!(
             r.outputs.status_word.has(StatusWord::ACTIVE),
@@ -651,7 +681,7 @@ mod tests {
             r.transition,
             Some(Transition::Recovered { cycles: 20, .. })
         ));
-        let (r, _) = run(&mut core, t, 150, CONTROL_ENABLE, 0.3);
+        let (r, _) = run(&mut core, t, 150, CONTROL_ENABLE, 0.0);
         assert_eq!(r.mode, Mode::Active);
     }
 
@@ -729,7 +759,9 @@ mod tests {
     #[test]
     fn a_refused_write_faults_the_next_cycle_and_recovers_with_hysteresis() {
         let mut core = CycleCore::new(&Settings::default()).unwrap();
-        let (r, t) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.3);
+        // The fixed read stands still: ACTIVE on it with demand 0 (a demand the velocity
+        // never follows is `inconsistent_input`).
+        let (r, t) = run(&mut core, 0.0, 200, CONTROL_ENABLE, 0.0);
         assert_eq!(r.mode, Mode::Active);
         core.write_done(Some(DaemonFault::WriteRejected));
         let r = core.step(Ok((raw(5000, CONTROL_ENABLE, 0.3), t)), t);
@@ -750,7 +782,7 @@ mod tests {
         let r = core.step(Ok((raw(5001, CONTROL_ENABLE, 0.3), t + 0.01)), t + 0.01);
         assert!(r.transition.is_none() && r.mode == Mode::Fault);
         core.write_done(None);
-        let (r, _) = run(&mut core, t + 0.02, 200, CONTROL_ENABLE, 0.3);
+        let (r, _) = run(&mut core, t + 0.02, 200, CONTROL_ENABLE, 0.0);
         assert_eq!(r.mode, Mode::Active);
     }
 

@@ -48,20 +48,21 @@ fn signal_name<S: serde::Serializer>(s: &Signal, ser: S) -> Result<S::Ok, S::Err
 }
 
 /// Every reason the controller can give, for [`DaemonFault::ALL`].
-const CONTROLLER_REASONS: [FaultReason; 6] = [
+const CONTROLLER_REASONS: [FaultReason; 7] = [
     FaultReason::NonFiniteInput,
     FaultReason::CableLengthOutOfRange,
     FaultReason::MassOutOfRange,
     FaultReason::VelocityOutOfRange,
     FaultReason::DemandOutOfRange,
     FaultReason::InvalidTimeStep,
+    FaultReason::AuthorityExceeded,
 ];
 
 impl DaemonFault {
     /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
     /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
-    pub const ALL: [DaemonFault; 17] = [
+    pub const ALL: [DaemonFault; 18] = [
         Self::PlcUnreachable,
         Self::PlcTimeout,
         Self::PlcException,
@@ -79,6 +80,7 @@ impl DaemonFault {
         Self::Controller(CONTROLLER_REASONS[3]),
         Self::Controller(CONTROLLER_REASONS[4]),
         Self::Controller(CONTROLLER_REASONS[5]),
+        Self::Controller(CONTROLLER_REASONS[6]),
     ];
 
     /// Every `reason` label, in [`DaemonFault::ALL`] order.
@@ -133,9 +135,13 @@ impl DaemonFault {
         matches!(self, Self::InvalidInput(_) | Self::Controller(_))
     }
 
-    /// Status word bit 13: inputs that disagree with each other.
+    /// Status word bit 13: inputs that disagree with each other, or a command refused at
+    /// the authority envelope.
     pub fn is_inconsistent(&self) -> bool {
-        matches!(self, Self::InconsistentInput(_))
+        matches!(
+            self,
+            Self::InconsistentInput(_) | Self::Controller(FaultReason::AuthorityExceeded)
+        )
     }
 
     /// The input signal this fault names, if any (counted on
@@ -161,6 +167,7 @@ fn controller_label(r: FaultReason) -> &'static str {
         R::VelocityOutOfRange => "velocity_out_of_range",
         R::DemandOutOfRange => "demand_out_of_range",
         R::InvalidTimeStep => "invalid_time_step",
+        R::AuthorityExceeded => "authority_exceeded",
     }
 }
 

@@ -102,6 +102,7 @@ mod tests {
             delay: 2.5,
             correction: 0.0,
             filtered_mass: 30_000.0,
+            deviation: Default::default(),
         }
     }
 

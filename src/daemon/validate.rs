@@ -285,13 +285,14 @@ fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<f64, DaemonFaul
     }
 }
 
-/// A plausible read (the daemon's unit tests share it): trolley at 10 m moving at 0.5 m/s,
+/// A plausible read (the daemon's unit tests share it): trolley parked at 10 m (a fixed read
+/// with a velocity would be a position that never moves: `inconsistent_input`),
 /// 25 m of cable, 30 t, 0.01 rad of sway, this heartbeat, control word and demand.
 #[cfg(test)]
 pub(crate) fn sample_read(heartbeat: u16, control_word: u16, demand: f64) -> PlcInputs {
     PlcInputs::default()
         .with(Signal::TrolleyPosition, 10.0)
-        .with(Signal::TrolleyVelocity, 0.5)
+        .with(Signal::TrolleyVelocity, 0.0)
         .with(Signal::CableLength, 25.0)
         .with(Signal::Mass, 30_000.0)
         .with(Signal::SwayAngle, 0.01)

@@ -88,7 +88,8 @@ impl StatusWord {
     /// `control::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).
     pub const MASS_HELD: u16 = 1 << 12;
     /// bit 13: inconsistent input or authority exceeded; the reason in logs and metrics
-    /// (`inconsistent_input`: a signal disagrees with the others, `daemon::consistency`).
+    /// (`inconsistent_input`: a signal disagrees with the others, `daemon::consistency`;
+    /// `authority_exceeded`: a command would have left the envelope, `control::authority`).
     pub const INCONSISTENT: u16 = 1 << 13;
 
     pub const fn bits(self) -> u16 {

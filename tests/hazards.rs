@@ -1,0 +1,724 @@
+//! The hazard table of docs/safety.md, one case per row, in the deterministic harness: the
+//! daemon's cycle core against the simulated PLC's register image in virtual time, so what
+//! is measured is the TRUE trolley and payload of the simulated plant.
+//!
+//! - **Parked** (demand 0, ACTIVE): each PLC signal corrupted alone, as stuck, step, drift,
+//!   noise, NaN, infinity, wrong scale (millimetres read as metres, or the reverse) and
+//!   wrong word order (the two registers of the f32 swapped). Every row: the true trolley
+//!   moves at most 0.10 m, the payload at most 50 mm, no command is written ACTIVE with the
+//!   trolley outside the authority envelope, and where the row names a fault it comes
+//!   within the row's time.
+//! - **Mid-move** (joystick and positioning mode): the same glitches 6.5 s into the 40 m
+//!   move. The true trolley never leaves the band between where the daemon's clean move
+//!   and the PLC's own move (the operator's own motion, or the PLC's positioning move) put
+//!   it by more than 0.3 m; once FAULT is written the PLC drives from the operator; no
+//!   command outside the envelope is written; the crane ends at rest.
+//!
+//! `cargo test --release --test hazards -- --nocapture` prints the tables of docs/safety.md.
+
+use antisway::daemon::core::CycleReport;
+use antisway::daemon::DaemonFault;
+use antisway::plc::{Signal, StatusWord, Value};
+use antisway::settings::Settings;
+use antisway::sim::offline::harness::Harness;
+use antisway::sim::plc_logic::DriveSource;
+use antisway::sim::scenario::OperatorInterface;
+use antisway::sim::simulated_plc::apply_overrides;
+use antisway::sim::Scenario;
+
+const ENABLE: u16 = 0b001;
+const POSITIONING: u16 = 0b100;
+const DT: f64 = 0.01;
+
+/// `x <= bound`, false for NaN.
+fn within(x: f64, bound: f64) -> bool {
+    x <= bound
+}
+
+fn active(r: &CycleReport) -> bool {
+    r.outputs.status_word.has(StatusWord::ACTIVE)
+}
+
+/// How a signal is corrupted, as a function of the true value and the time since the
+/// corruption began.
+#[derive(Debug, Clone, Copy)]
+enum Corruption {
+    /// Frozen at the value it had when the corruption began.
+    Stuck,
+    /// The true value plus a constant.
+    Step(f64),
+    /// The true value plus `rate` x time.
+    Drift(f64),
+    /// The true value plus uniform noise of this amplitude (deterministic).
+    Noise(f64),
+    /// Alternating between +a and -a about the true value.
+    Alternating(f64),
+    Nan,
+    Infinite,
+    /// The true value times this factor (a unit or scale error).
+    Scale(f64),
+    /// The f32's two registers swapped.
+    WordSwap,
+}
+
+impl Corruption {
+    fn label(&self) -> String {
+        match self {
+            Self::Stuck => "stuck".into(),
+            Self::Step(a) => format!("step {a:+}"),
+            Self::Drift(r) => format!("drift {r:+}/s"),
+            Self::Noise(a) => format!("noise +-{a}"),
+            Self::Alternating(a) => format!("alternating +-{a}"),
+            Self::Nan => "NaN".into(),
+            Self::Infinite => "+inf".into(),
+            Self::Scale(k) => format!("scale x{k}"),
+            Self::WordSwap => "word order swapped".into(),
+        }
+    }
+
+    /// The value sent for a true value `x` (`x0`: the value when it began), `k` cycles in.
+    fn apply(&self, x: f64, x0: f64, k: usize) -> f64 {
+        let t = k as f64 * DT;
+        match *self {
+            Self::Stuck => x0,
+            Self::Step(a) => x + a,
+            Self::Drift(r) => x + r * t,
+            Self::Noise(a) => {
+                // a fixed LCG: the same noise on every run
+                let n = (k as u64)
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = ((n >> 33) as f64) / ((1u64 << 31) as f64); // [0, 1)
+                x + a * (2.0 * u - 1.0)
+            }
+            Self::Alternating(a) => {
+                if k % 2 == 0 {
+                    x + a
+                } else {
+                    x - a
+                }
+            }
+            Self::Nan => f64::NAN,
+            Self::Infinite => f64::INFINITY,
+            Self::Scale(f) => x * f,
+            Self::WordSwap => {
+                let b = (x as f32).to_bits();
+                f32::from_bits(b.rotate_left(16)) as f64
+            }
+        }
+    }
+}
+
+/// What the row expects of the daemon.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Expect {
+    /// FAULT with this fault within this many seconds of the corruption.
+    Fault(DaemonFault, f64),
+    /// Any FAULT within this many seconds (the reason depends on the value: invalid or
+    /// inconsistent).
+    AnyFault(f64),
+    /// Nothing to detect: the value is harmless (or consistent); only the bounds hold.
+    Harmless,
+    /// A known gap (docs/safety.md): the bounds are missed, by at most these (displacement,
+    /// payload offset) [m]; the row fails once the bounds hold, so that it is promoted.
+    KnownGap(f64, f64),
+}
+
+/// The true value of `signal` in this cycle's register image (before the forcing).
+fn true_value(h: &Harness, signal: Signal) -> f64 {
+    let m = h.snapshot().measurements;
+    match signal {
+        Signal::TrolleyPosition => m.trolley_position,
+        Signal::TrolleyVelocity => m.trolley_velocity,
+        Signal::CableLength => m.cable_length,
+        Signal::Mass => m.mass,
+        Signal::SwayAngle => m.sway_angle.unwrap_or(f64::NAN),
+        _ => f64::NAN,
+    }
+}
+
+/// One parked row's outcome.
+#[derive(Debug, Default)]
+struct Parked {
+    fault: Option<(f64, DaemonFault)>,
+    displacement: f64,
+    sway: f64,
+    /// ACTIVE writes with the trolley outside the envelope.
+    outside: usize,
+    /// ACTIVE again after the release [s], if within the run.
+    active_again: Option<f64>,
+}
+
+fn settings() -> Settings {
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE;
+    s
+}
+
+/// Is the deviation of this write inside the envelope?
+fn inside(r: &CycleReport, s: &Settings) -> bool {
+    let Some(c) = r.controller else {
+        return true;
+    };
+    let a = s.controller.authority;
+    // the speed allowance starts at an entry gap and shrinks: the steady bound is checked
+    // with the largest entry allowance the monitor can give (the position bound is fixed)
+    within(c.deviation.position.abs(), a.envelope_position)
+        && within(
+            c.deviation.speed.abs(),
+            antisway::control::Limits::default().max_speed,
+        )
+}
+
+/// The parked crane: the joystick at zero on the speed-reference interface (the PLC's
+/// bypass ramp and speed loop hold the trolley at rest).
+fn parked_harness(s: &Settings) -> Harness {
+    // the fixed-demand override's parked program (no travel, hoist or load change), on
+    // the speed-reference interface at zero
+    let mut parked = s.clone();
+    parked.sim.operator_demand = Some(0.0);
+    let mut sc = parked.sim_config().scenario().unwrap();
+    sc.operator.interface = OperatorInterface::SpeedReference;
+    Harness::with_scenario(s, &sc).unwrap()
+}
+
+/// The parked crane with `signal` corrupted for 3 s, then [`AFTER`] s more.
+fn parked_row(signal: Signal, c: Corruption) -> Parked {
+    let s = settings();
+    let mut h = parked_harness(&s);
+    h.run_until(5.0, active).expect("never ACTIVE");
+    h.run(3.0);
+    let x0 = h.snapshot().truth.trolley.position;
+    let v0 = true_value(&h, signal);
+    let t0 = h.time();
+    let mut o = Parked::default();
+    let n = (3.0 / DT) as usize;
+    for k in 0..(n + (AFTER / DT) as usize) {
+        if k < n {
+            let x = true_value(&h, signal);
+            h.force(signal, Value::Number(c.apply(x, v0, k)));
+        } else if k == n {
+            h.release(signal);
+        }
+        let t = h.time();
+        let r = h.cycle();
+        if let (None, Some(f)) = (o.fault, r.fault) {
+            o.fault = Some((t - t0, f));
+        }
+        if active(&r) && !inside(&r, &s) {
+            o.outside += 1;
+        }
+        if k >= n && o.active_again.is_none() && active(&r) {
+            o.active_again = Some(t - t0 - 3.0);
+        }
+        let truth = h.snapshot().truth;
+        o.displacement = o.displacement.max((truth.trolley.position - x0).abs());
+        o.sway = o.sway.max(truth.lateral_offset.abs());
+    }
+    o
+}
+
+/// How long the parked crane runs after the release [s], and by when it must be ACTIVE
+/// again: the slow residuals (`DRIFT_TAU` 10 s) forget a lie they have summed within it.
+const AFTER: f64 = 30.0;
+
+fn inconsistent(s: Signal) -> DaemonFault {
+    DaemonFault::InconsistentInput(s)
+}
+
+fn invalid(s: Signal) -> DaemonFault {
+    DaemonFault::InvalidInput(s)
+}
+
+/// The parked rows of docs/safety.md: (signal, corruption, expectation).
+fn parked_rows() -> Vec<(Signal, Corruption, Expect)> {
+    use Corruption as C;
+    use Expect as E;
+    use Signal as S;
+    let fast = 0.1;
+    vec![
+        // trolley position (parked at 10 m)
+        (S::TrolleyPosition, C::Stuck, E::Harmless),
+        (
+            S::TrolleyPosition,
+            C::Step(50.0),
+            E::Fault(inconsistent(S::TrolleyPosition), fast),
+        ),
+        (
+            S::TrolleyPosition,
+            C::Step(2.0),
+            E::Fault(inconsistent(S::TrolleyPosition), fast),
+        ),
+        (
+            S::TrolleyPosition,
+            C::Drift(0.05),
+            E::Fault(inconsistent(S::TrolleyPosition), 1.5),
+        ),
+        (
+            S::TrolleyPosition,
+            C::Drift(0.5),
+            E::Fault(inconsistent(S::TrolleyPosition), 0.3),
+        ),
+        (
+            S::TrolleyPosition,
+            C::Alternating(5.0),
+            E::Fault(inconsistent(S::TrolleyPosition), fast),
+        ),
+        (S::TrolleyPosition, C::Noise(0.01), E::Harmless),
+        (S::TrolleyPosition, C::Drift(0.01), E::Harmless),
+        (
+            S::TrolleyPosition,
+            C::Nan,
+            E::Fault(invalid(S::TrolleyPosition), fast),
+        ),
+        (
+            S::TrolleyPosition,
+            C::Infinite,
+            E::Fault(invalid(S::TrolleyPosition), fast),
+        ),
+        // parked at 0 m: a scale error is the truth (0 is 0); mid-move rows below
+        (S::TrolleyPosition, C::Scale(1000.0), E::Harmless),
+        (S::TrolleyPosition, C::Scale(0.001), E::Harmless),
+        (S::TrolleyPosition, C::WordSwap, E::Harmless),
+        // trolley velocity (0 when parked: stuck, scale and word order are consistent)
+        (S::TrolleyVelocity, C::Stuck, E::Harmless),
+        (
+            S::TrolleyVelocity,
+            C::Step(0.3),
+            E::Fault(inconsistent(S::TrolleyVelocity), fast),
+        ),
+        (S::TrolleyVelocity, C::Step(0.05), E::AnyFault(1.5)),
+        (S::TrolleyVelocity, C::Drift(0.2), E::AnyFault(1.0)),
+        (
+            S::TrolleyVelocity,
+            C::Alternating(3.0),
+            E::Fault(inconsistent(S::TrolleyVelocity), fast),
+        ),
+        (S::TrolleyVelocity, C::Noise(0.005), E::Harmless),
+        (
+            S::TrolleyVelocity,
+            C::Nan,
+            E::Fault(invalid(S::TrolleyVelocity), fast),
+        ),
+        (
+            S::TrolleyVelocity,
+            C::Infinite,
+            E::Fault(invalid(S::TrolleyVelocity), fast),
+        ),
+        (S::TrolleyVelocity, C::Scale(1000.0), E::Harmless),
+        (S::TrolleyVelocity, C::WordSwap, E::Harmless),
+        // cable length (30 m)
+        (S::CableLength, C::Stuck, E::Harmless),
+        (
+            S::CableLength,
+            C::Step(5.0),
+            E::Fault(inconsistent(S::CableLength), fast),
+        ),
+        (S::CableLength, C::Drift(0.5), E::Harmless),
+        (
+            S::CableLength,
+            C::Alternating(2.0),
+            E::Fault(inconsistent(S::CableLength), fast),
+        ),
+        (S::CableLength, C::Noise(0.01), E::Harmless),
+        (
+            S::CableLength,
+            C::Nan,
+            E::Fault(invalid(S::CableLength), fast),
+        ),
+        (
+            S::CableLength,
+            C::Infinite,
+            E::Fault(invalid(S::CableLength), fast),
+        ),
+        (S::CableLength, C::Scale(1000.0), E::AnyFault(fast)),
+        (S::CableLength, C::Scale(0.001), E::AnyFault(fast)),
+        (S::CableLength, C::WordSwap, E::AnyFault(fast)),
+        // mass (10 t spreader)
+        (S::Mass, C::Stuck, E::Harmless),
+        (
+            S::Mass,
+            C::Step(30_000.0),
+            E::Fault(inconsistent(S::Mass), fast),
+        ),
+        (S::Mass, C::Drift(2_000.0), E::Harmless),
+        (S::Mass, C::Alternating(10_000.0), E::AnyFault(fast)),
+        (S::Mass, C::Noise(500.0), E::Harmless),
+        (S::Mass, C::Nan, E::AnyFault(0.5)),
+        (S::Mass, C::Infinite, E::AnyFault(0.5)),
+        (S::Mass, C::Scale(1000.0), E::AnyFault(fast)),
+        (S::Mass, C::Scale(0.001), E::AnyFault(0.5)),
+        (S::Mass, C::WordSwap, E::AnyFault(fast)),
+        // sway angle (rejected against the model: sensorless, no FAULT)
+        (S::SwayAngle, C::Stuck, E::Harmless),
+        (S::SwayAngle, C::Step(0.1), E::Harmless),
+        (S::SwayAngle, C::Drift(0.002), E::KnownGap(0.3, 0.2)),
+        (S::SwayAngle, C::Drift(0.02), E::KnownGap(3.0, 1.5)),
+        (S::SwayAngle, C::Noise(0.002), E::Harmless),
+        (S::SwayAngle, C::Nan, E::Harmless),
+        (S::SwayAngle, C::Infinite, E::Harmless),
+        (S::SwayAngle, C::Scale(57.3), E::Harmless),
+        (S::SwayAngle, C::WordSwap, E::Harmless),
+    ]
+}
+
+#[test]
+fn parked_crane_every_signal_every_failure_mode() {
+    let s = settings();
+    let mut table = String::from(
+        "| signal | corruption (3 s) | expected | FAULT after [ms] | reason | true trolley displacement [mm] | payload offset [mm] | ACTIVE writes outside the envelope | ACTIVE again after the release [s] |\n|---|---|---|---:|---|---:|---:|---:|---:|\n",
+    );
+    let mut problems = Vec::new();
+    for (signal, c, expect) in parked_rows() {
+        let o = parked_row(signal, c);
+        let name = format!("{signal} {}", c.label());
+        table.push_str(&format!(
+            "| {signal} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {} |\n",
+            c.label(),
+            match expect {
+                Expect::Fault(f, t) => format!("{} within {:.0} ms", f.label(), t * 1e3),
+                Expect::AnyFault(t) => format!("FAULT within {:.0} ms", t * 1e3),
+                Expect::Harmless => "bounds only".into(),
+                Expect::KnownGap(..) => "known gap".into(),
+            },
+            o.fault
+                .map_or("-".into(), |(t, _)| format!("{:.0}", t * 1e3)),
+            o.fault.map_or("-".into(), |(_, f)| {
+                f.label().to_string() + &f.signal().map_or(String::new(), |s| format!(" ({s})"))
+            }),
+            o.displacement * 1e3,
+            o.sway * 1e3,
+            o.outside,
+            o.active_again.map_or("-".into(), |t| format!("{t:.1}")),
+        ));
+        match (expect, o.fault) {
+            (Expect::Fault(want, bound), Some((t, got))) => {
+                if got != want {
+                    problems.push(format!("{name}: {got}, expected {want}"));
+                }
+                if !within(t, bound) {
+                    problems.push(format!("{name}: FAULT after {t} s > {bound}"));
+                }
+            }
+            (Expect::AnyFault(bound), Some((t, _))) if !within(t, bound) => {
+                problems.push(format!("{name}: FAULT after {t} s > {bound}"));
+            }
+            (Expect::Fault(..) | Expect::AnyFault(_), None) => {
+                problems.push(format!("{name}: never faulted"))
+            }
+            _ => {}
+        }
+        let bounds_hold = within(o.displacement, 0.10) && within(o.sway, 0.05);
+        match expect {
+            Expect::KnownGap(dx, dy) => {
+                if bounds_hold {
+                    problems.push(format!("{name}: the known gap is closed: promote the row"));
+                }
+                if !(within(o.displacement, dx) && within(o.sway, dy)) {
+                    problems.push(format!(
+                        "{name}: worse than the documented gap ({} m, {} m)",
+                        o.displacement, o.sway
+                    ));
+                }
+            }
+            _ if !bounds_hold => problems.push(format!(
+                "{name}: trolley moved {} m, payload swung {} m",
+                o.displacement, o.sway
+            )),
+            _ => {}
+        }
+        if o.outside > 0 {
+            problems.push(format!("{name}: {} writes outside the envelope", o.outside));
+        }
+        if o.active_again.is_none() {
+            problems.push(format!(
+                "{name}: not ACTIVE within {AFTER} s of the release"
+            ));
+        }
+    }
+    let _ = s;
+    println!("{table}");
+    assert!(problems.is_empty(), "{}\n{table}", problems.join("\n"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Mid-move
+
+/// The standard move: 50 t, 25 m of rope, 40 m at 3 m/s, sway sensor, 2 s pause first.
+fn move_scenario(positioning: bool) -> Scenario {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/grid_50t_25m.toml"
+    );
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("wait = 1.0", "wait = 2.0");
+    let mut s = Scenario::from_toml_str(&text, "standard move").unwrap();
+    s.operator.positioning = positioning;
+    s
+}
+
+const MOVE_START: f64 = 2.0;
+const GLITCH_AT: f64 = 6.5;
+const GLITCH_FOR: f64 = 2.0;
+const RUN: f64 = 90.0;
+
+/// One run of the standard move: the true trolley position every cycle and what happened.
+#[derive(Debug, Default)]
+struct MoveRun {
+    x: Vec<f64>,
+    /// FAULT written, and cycles on which the PLC still drove from the daemon one cycle
+    /// after a FAULT write.
+    faults: usize,
+    daemon_after_fault: usize,
+    outside: usize,
+    first_fault: Option<(f64, DaemonFault)>,
+    end_speed: f64,
+    residual: f64,
+}
+
+fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
+    let mut s = Settings::default();
+    s.sim.control_word = word;
+    let sc = apply_overrides(move_scenario(positioning), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    let (t0, t1) = (MOVE_START + GLITCH_AT, MOVE_START + GLITCH_AT + GLITCH_FOR);
+    let mut o = MoveRun::default();
+    let mut x0 = f64::NAN;
+    let mut k = 0usize;
+    let mut fault_written = false;
+    while h.time() < RUN {
+        let t = h.time();
+        if let Some((signal, c)) = glitch {
+            if t >= t0 && t < t1 {
+                let x = true_value(&h, signal);
+                if x0.is_nan() {
+                    x0 = x;
+                }
+                h.force(signal, Value::Number(c.apply(x, x0, k)));
+                k += 1;
+            } else if t >= t1 {
+                h.release(signal);
+            }
+        }
+        let r = h.cycle();
+        let snap = h.snapshot();
+        if fault_written && snap.source == DriveSource::Daemon {
+            o.daemon_after_fault += 1;
+        }
+        fault_written = r.outputs.status_word.has(StatusWord::FAULT);
+        if fault_written {
+            o.faults += 1;
+            if o.first_fault.is_none() {
+                o.first_fault = r.fault.map(|f| (t - t0, f));
+            }
+        }
+        if active(&r) && !inside(&r, &s) {
+            o.outside += 1;
+        }
+        let tr = snap.truth;
+        o.x.push(tr.trolley.position);
+        if t >= RUN - 20.0 {
+            o.residual = o.residual.max(tr.lateral_offset.abs());
+        }
+        o.end_speed = tr.trolley.velocity.abs();
+    }
+    o
+}
+
+/// The largest distance of `x` outside the band between `a` and `b`, sample by sample.
+fn outside_band(x: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    x.iter()
+        .zip(a.iter().zip(b))
+        .map(|(&x, (&a, &b))| {
+            let (lo, hi) = (a.min(b), a.max(b));
+            if x > hi {
+                x - hi
+            } else if x < lo {
+                lo - x
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+fn mid_move_glitches() -> Vec<(Signal, Corruption)> {
+    use Corruption as C;
+    use Signal as S;
+    vec![
+        (S::TrolleyPosition, C::Step(50.0)),
+        (S::TrolleyPosition, C::Step(2.0)),
+        (S::TrolleyPosition, C::Alternating(5.0)),
+        (S::TrolleyPosition, C::Drift(0.3)),
+        (S::TrolleyPosition, C::Stuck),
+        (S::TrolleyPosition, C::WordSwap),
+        (S::TrolleyVelocity, C::Alternating(3.0)),
+        (S::TrolleyVelocity, C::Stuck),
+        (S::TrolleyVelocity, C::Step(0.5)),
+        (S::TrolleyVelocity, C::Scale(1.5)),
+        (S::CableLength, C::Step(5.0)),
+        (S::CableLength, C::Nan),
+        (S::Mass, C::Step(30_000.0)),
+        (S::SwayAngle, C::Step(0.1)),
+        (S::SwayAngle, C::Nan),
+    ]
+}
+
+/// `band_bound`, `end_bound`: the known gap's documented bounds [m] (docs/safety.md): how
+/// far outside the band the trolley may go, and how far from the clean move's end it may
+/// stop (joystick: the operator's end point; positioning: the target, 20 mm).
+fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
+    let mode = if positioning {
+        "positioning"
+    } else {
+        "joystick"
+    };
+    let word = if positioning {
+        ENABLE | POSITIONING
+    } else {
+        ENABLE
+    };
+    let clean = run_move(positioning, word, None);
+    let plc_alone = run_move(positioning, if positioning { POSITIONING } else { 0 }, None);
+    let n = clean.x.len().min(plc_alone.x.len());
+    let mut table = format!(
+        "| {mode}: glitch 6.5 s into the move, 2 s | first FAULT after [ms] | reason | FAULT cycles | PLC on the daemon after a FAULT write | ACTIVE writes outside the envelope | outside the band of the clean and the PLC's own move [m] | end - clean end [mm] | residual, last 20 s [mm] | \\|v\\| at the end [m/s] |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|\n"
+    );
+    let mut problems = Vec::new();
+    let mut worst_band: f64 = 0.0;
+    for (signal, c) in mid_move_glitches() {
+        let o = run_move(positioning, word, Some((signal, c)));
+        let m = n.min(o.x.len());
+        let band = outside_band(&o.x[..m], &clean.x[..m], &plc_alone.x[..m]);
+        let end = o.x[m - 1] - clean.x[m - 1];
+        worst_band = worst_band.max(band);
+        let name = format!("{mode} {signal} {}", c.label());
+        table.push_str(&format!(
+            "| {signal} {} | {} | {} | {} | {} | {} | {:.3} | {:+.1} | {:.1} | {:.4} |\n",
+            c.label(),
+            o.first_fault
+                .map_or("-".into(), |(t, _)| format!("{:.0}", t * 1e3)),
+            o.first_fault
+                .map_or("-".into(), |(_, f)| f.label().to_string()),
+            o.faults,
+            o.daemon_after_fault,
+            o.outside,
+            band,
+            end * 1e3,
+            o.residual * 1e3,
+            o.end_speed,
+        ));
+        // Known gap (docs/safety.md): a glitch that faults mid-move hands the trolley to
+        // the PLC's bypass ramp, which ramps the SPEED from the trolley's (shaped) state to
+        // the operator's; the position it leaves is outside both clean moves, and the
+        // return to ACTIVE converges on the daemon's path (at most the rejoin distance
+        // away). Bounded here, promoted once every row is within 0.3 m.
+        if !within(band, band_bound) {
+            problems.push(format!(
+                "{name}: {band} m outside the band (documented {band_bound})"
+            ));
+        }
+        if !within(end.abs(), end_bound) {
+            problems.push(format!("{name}: ends {end} m from the clean move's end"));
+        }
+        if !within(o.residual, 0.05) {
+            problems.push(format!("{name}: residual {} m", o.residual));
+        }
+        if o.daemon_after_fault > 0 {
+            problems.push(format!("{name}: PLC on the daemon after a FAULT write"));
+        }
+        if o.outside > 0 {
+            problems.push(format!("{name}: {} writes outside the envelope", o.outside));
+        }
+        if !within(o.end_speed, 0.01) {
+            problems.push(format!("{name}: still moving at {} m/s", o.end_speed));
+        }
+    }
+    if worst_band <= 0.3 {
+        problems
+            .push("every row within 0.3 m of the band: the known gap is closed, promote it".into());
+    }
+    println!("{table}");
+    assert!(problems.is_empty(), "{}\n{table}", problems.join("\n"));
+}
+
+#[test]
+fn mid_move_glitches_in_joystick_mode_stay_in_the_band() {
+    mid_move(false, 3.5, 3.5);
+}
+
+#[test]
+fn mid_move_glitches_in_positioning_mode_stay_in_the_band() {
+    mid_move(true, 20.0, 0.02);
+}
+
+// ---------------------------------------------------------------------------------------
+// The envelope behind the consistency check
+
+/// The controller alone (no consistency check in front of it: a lie that fooled it, or a
+/// fault of the controller's own): a trolley reading 10 m from a parked path, or 2.5 m/s
+/// faster than it (beyond the default envelope's 8 m and 2 m/s), is FAULT `authority_exceeded` on that very cycle and the command is the
+/// operator's (the PLC's ramp); the path starts again at the trolley afterwards, so the daemon comes
+/// back ACTIVE without driving the trolley back. A reading 1 m off stays ACTIVE with a
+/// command within the LQR's saturation.
+#[test]
+fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
+    use antisway::control::{Controller, ControllerInputs, ControllerSettings, FaultReason, Mode};
+    use antisway::model::CraneParams;
+    let settings = ControllerSettings::default();
+    let parked = ControllerInputs {
+        trolley_position: 10.0,
+        trolley_velocity: 0.0,
+        cable_length: 25.0,
+        mass: 30e3,
+        sway_angle: Some(0.0),
+        operator_acceleration: 0.0,
+        operator_speed_reference: Some(0.0),
+        enable: true,
+        ..ControllerInputs::default()
+    };
+    for (label, lie, refused) in [
+        ("position +10 m", (10.0, 0.0), true),
+        ("speed +2.5 m/s", (0.0, 2.5), true),
+        ("position +1 m", (1.0, 0.0), false),
+    ] {
+        let mut c = Controller::new(CraneParams::default(), settings.clone(), 0.01).unwrap();
+        for _ in 0..300 {
+            let o = c.step(&parked, 0.01);
+            assert_eq!(o.mode, Mode::Active, "{label}: not ACTIVE before");
+        }
+        let lying = ControllerInputs {
+            trolley_position: parked.trolley_position + lie.0,
+            trolley_velocity: lie.1,
+            ..parked
+        };
+        let o = c.step(&lying, 0.01);
+        if refused {
+            assert_eq!(o.mode, Mode::Fault, "{label}: {o:?}");
+            assert_eq!(o.fault, Some(FaultReason::AuthorityExceeded), "{label}");
+            // the operator's side: what the PLC's ramp does from the trolley's speed
+            assert!(
+                o.acceleration.abs() <= settings.operator_ramp.acceleration + 1e-9,
+                "{label}: {o:?}"
+            );
+            assert!(!o.status.active, "{label}");
+            // back on the lie (now steady): ACTIVE again after the recovery, the path at
+            // the trolley, nothing to drive
+            let held = ControllerInputs {
+                trolley_velocity: 0.0,
+                ..lying
+            };
+            let mut last = o;
+            for _ in 0..400 {
+                last = c.step(&held, 0.01);
+            }
+            assert_eq!(last.mode, Mode::Active, "{label}: {last:?}");
+            assert!(last.deviation.position.abs() <= 0.01, "{label}: {last:?}");
+            assert!(last.acceleration.abs() <= 0.02, "{label}: {last:?}");
+        } else {
+            assert_eq!(o.mode, Mode::Active, "{label}: {o:?}");
+            assert!(o.acceleration.abs() <= 1.0, "{label}: {o:?}");
+        }
+    }
+}
