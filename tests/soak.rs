@@ -9,7 +9,7 @@
 //! a false alarm of the consistency checks); the process's resident memory grows by at most 2 MB from hour 1 to hour 24.
 //! `SOAK_HOURS=N` changes the length (docs/reliability.md has the figures).
 
-use antisway::control::Mode;
+use antisway::control::{FaultReason, Mode};
 use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord as W, Value};
 use antisway::settings::Settings;
@@ -107,6 +107,7 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
     let (mut injected, mut episodes, mut recovered) = (0u64, 0u64, 0u64);
     let mut in_episode = false;
     let mut false_alarms = 0u64;
+    let mut authority = 0u64;
     let mut max_abs: f64 = 0.0;
     let mut rss_1h = None;
     while h.time() < end {
@@ -154,6 +155,12 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
         ) {
             false_alarms += 1;
         }
+        // Not a false alarm but a catch, reported (docs/safety.md, known gaps): in the
+        // container cycle's positioning legs the controller's own feedback has driven the
+        // trolley away from a plan at rest; the envelope refuses it.
+        if r.fault == Some(DaemonFault::Controller(FaultReason::AuthorityExceeded)) {
+            authority += 1;
+        }
         if w.has(W::ACTIVE) && (w.has(W::FAULT) || r.fault.is_some()) {
             active_with_fault += 1;
         }
@@ -185,6 +192,7 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
         "soak {hours} h of crane time: {cycles} cycles, {injected} faults injected, {episodes} FAULT episodes, \
          {recovered} recovered, {bad_writes} bad writes, {active_with_fault} ACTIVE with a fault, \
          {false_alarms} cycles with an inconsistent_input or mode_flapping fault, \
+         {authority} cycles with authority_exceeded, \
          largest |command| {max_abs:.3} m/s^2 (limit {limit}), RSS {rss_1h:?} kB at 1 h -> {rss_end:?} kB at the end"
     );
     assert_eq!(bad_writes, 0);
