@@ -16,6 +16,9 @@
 //!
 //! `cargo test --release --test hazards -- --nocapture` prints the tables of docs/safety.md.
 
+mod standard_move;
+use standard_move::standard_move;
+
 use antisway::daemon::core::CycleReport;
 use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord, Value};
@@ -24,7 +27,6 @@ use antisway::sim::offline::harness::Harness;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::scenario::OperatorInterface;
 use antisway::sim::simulated_plc::apply_overrides;
-use antisway::sim::Scenario;
 
 const ENABLE: u16 = 0b001;
 const POSITIONING: u16 = 0b100;
@@ -444,20 +446,6 @@ fn parked_crane_every_signal_every_failure_mode() {
 // ---------------------------------------------------------------------------------------
 // Mid-move
 
-/// The standard move: 50 t, 25 m of rope, 40 m at 3 m/s, sway sensor, 2 s pause first.
-fn move_scenario(positioning: bool) -> Scenario {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/grid_50t_25m.toml"
-    );
-    let text = std::fs::read_to_string(path)
-        .unwrap()
-        .replace("wait = 1.0", "wait = 2.0");
-    let mut s = Scenario::from_toml_str(&text, "standard move").unwrap();
-    s.operator.positioning = positioning;
-    s
-}
-
 const MOVE_START: f64 = 2.0;
 const GLITCH_AT: f64 = 6.5;
 const GLITCH_FOR: f64 = 2.0;
@@ -480,7 +468,7 @@ struct MoveRun {
 fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
     let mut s = Settings::default();
     s.sim.control_word = word;
-    let sc = apply_overrides(move_scenario(positioning), &s.sim);
+    let sc = apply_overrides(standard_move(positioning), &s.sim);
     let mut h = Harness::with_scenario(&s, &sc).unwrap();
     let (t0, t1) = (MOVE_START + GLITCH_AT, MOVE_START + GLITCH_AT + GLITCH_FOR);
     let mut o = MoveRun::default();

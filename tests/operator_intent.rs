@@ -9,6 +9,9 @@
 //! bit), as the field report had it: the daemon writes bypass, the PLC drives from its own
 //! ramp "from where the trolley is", and the daemon comes back by itself.
 
+mod standard_move;
+use standard_move::standard_move;
+
 use antisway::model::{elastic_omega_sq, CraneParams, Frequencies};
 use antisway::plc::StatusWord;
 use antisway::settings::Settings;
@@ -32,18 +35,10 @@ const RAMP: f64 = 6.0;
 /// The standard move's target (positioning mode) [m].
 const TARGET: f64 = 40.0;
 
-/// The standard move: 50 t, 25 m of rope, 40 m at 3 m/s and 0.5 m/s^2, sway sensor.
+/// The standard move (`standard_move`) with this operator interface.
 fn scenario(interface: OperatorInterface, positioning: bool) -> Scenario {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/scenarios/grid_50t_25m.toml"
-    );
-    let text = std::fs::read_to_string(path)
-        .unwrap()
-        .replace("wait = 1.0", "wait = 2.0");
-    let mut s = Scenario::from_toml_str(&text, "standard move").unwrap();
+    let mut s = standard_move(positioning);
     s.operator.interface = interface;
-    s.operator.positioning = positioning;
     s
 }
 

@@ -30,14 +30,6 @@ pub struct Deviation {
 }
 
 impl Deviation {
-    /// The deviation of the measured trolley (`x`, `v`) from `reference`.
-    pub fn of(x: f64, v: f64, reference: &LaggedTrolley) -> Self {
-        Self {
-            position: x - reference.x,
-            speed: v - reference.v,
-        }
-    }
-
     /// The deviation of the measured trolley (`x`, `v`) from the hull of the reference
     /// path and the operator's own path (`operator`: position, speed): 0 between them,
     /// the signed distance to the nearer one outside. Between the two is where the
@@ -174,11 +166,11 @@ mod tests {
             v: 1.0,
             a: 0.0,
         };
-        assert!(E.contains(&Deviation::of(10.9, 1.3, &r)));
-        assert!(!E.contains(&Deviation::of(11.1, 1.0, &r)));
-        assert!(!E.contains(&Deviation::of(10.0, 0.5, &r)));
-        assert!(!E.contains(&Deviation::of(f64::NAN, 1.0, &r)));
-        assert!(!E.contains(&Deviation::of(10.0, f64::INFINITY, &r)));
+        assert!(E.contains(&Deviation::from_paths(10.9, 1.3, &r, (r.x, r.v))));
+        assert!(!E.contains(&Deviation::from_paths(11.1, 1.0, &r, (r.x, r.v))));
+        assert!(!E.contains(&Deviation::from_paths(10.0, 0.5, &r, (r.x, r.v))));
+        assert!(!E.contains(&Deviation::from_paths(f64::NAN, 1.0, &r, (r.x, r.v))));
+        assert!(!E.contains(&Deviation::from_paths(10.0, f64::INFINITY, &r, (r.x, r.v))));
     }
 
     #[test]

@@ -121,12 +121,7 @@ impl ModeMachine {
         dt: f64,
     ) -> ModeDecision {
         if let Err(reason) = check {
-            self.mode = Mode::Fault;
-            self.fault = Some(reason);
-            self.healthy_for = 0.0;
-            self.blend = 0.0;
-            self.needs_restart = true;
-            return self.decision(false);
+            return self.fault(reason);
         }
         if self.mode == Mode::Fault {
             self.healthy_for += dt;

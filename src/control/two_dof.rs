@@ -151,9 +151,6 @@ pub struct LawOutputs {
     pub deviation: Deviation,
     /// The feedback's acceleration this cycle [m/s^2] (the command less the feedforward).
     pub feedback: f64,
-    /// The reference path's lead over the operator's own path, x_ref - x_op [m] (joystick
-    /// mode; the shaper's and the drive lag's share, bounded by construction).
-    pub path_lead: f64,
 }
 
 /// A plan being executed.
@@ -600,7 +597,6 @@ impl TwoDof {
                 (self.operator.position, self.operator.velocity),
             ),
             feedback: if a_fb.is_finite() { a_fb } else { f64::NAN },
-            path_lead: self.reference.x - self.operator.position,
             acceleration: if acceleration.is_finite() {
                 acceleration
             } else {
