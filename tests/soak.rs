@@ -6,7 +6,8 @@
 //! finite and within `controller.limits.max_acceleration`; ACTIVE never with FAULT; never
 //! ACTIVE on a cycle with a fault; every fault episode recovers to ACTIVE once its cause
 //! clears; no `inconsistent_input` or `mode_flapping` fault (nothing injected disagrees:
-//! a false alarm of the consistency checks); the process's resident memory grows by at most 2 MB from hour 1 to hour 24.
+//! a false alarm of the consistency checks); no `authority_exceeded` fault (nothing
+//! injected sends the trolley anywhere: the controller running away); the process's resident memory grows by at most 2 MB from hour 1 to hour 24.
 //! `SOAK_HOURS=N` changes the length (docs/reliability.md has the figures).
 
 use antisway::control::{FaultReason, Mode};
@@ -155,9 +156,10 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
         ) {
             false_alarms += 1;
         }
-        // Not a false alarm but a catch, reported (docs/safety.md, known gaps): in the
-        // container cycle's positioning legs the controller's own feedback has driven the
-        // trolley away from a plan at rest; the envelope refuses it.
+        // Nothing injected moves the trolley away from the operator or the plan: an
+        // authority_exceeded fault here is the controller running away (before the
+        // simulator re-established the physics at each set-down, an undamped, spinning
+        // payload drove it out of the envelope 16 400 times in 24 h).
         if r.fault == Some(DaemonFault::Controller(FaultReason::AuthorityExceeded)) {
             authority += 1;
         }
@@ -197,6 +199,7 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
     );
     assert_eq!(bad_writes, 0);
     assert_eq!(false_alarms, 0, "consistency false alarms");
+    assert_eq!(authority, 0, "cycles refused by the authority envelope");
     assert_eq!(active_with_fault, 0);
     assert!(injected > 0);
     assert_eq!(episodes, recovered, "every FAULT episode recovers");

@@ -270,11 +270,35 @@ impl Plant {
         if now != self.operator_step {
             if let Some((_, i)) = now {
                 if let Some(m) = self.operator.mass_at_step(i) {
-                    self.model.mass = m;
+                    self.change_load(m);
                 }
             }
             self.operator_step = now;
         }
+    }
+
+    /// A pick-up or a set-down: the load `mass` [kg] now hangs from the ropes. On a real
+    /// crane the load changes while it stands on the deck or the quay: the landing takes the
+    /// sway and the rope bounce out, and the ropes take up (or give back) the load's weight
+    /// while the spreader stands still. So the payload starts again in the static equilibrium
+    /// of the new load (its rope stretch), turned with the trolley and the hoist (their
+    /// velocities), with no sway and no rotation. Swapping the mass alone would keep the old
+    /// load's rope stretch: a set-down from 40 t to 10 t then launched the spreader upwards
+    /// with the released strain energy, the ropes went slack, and an undamped plant kept the
+    /// energy for ever (free-sway period 7.6 % off Eq. 47 after a set-down; in a repeating
+    /// container cycle the payload ended up spinning).
+    fn change_load(&mut self, mass: f64) {
+        if mass == self.model.mass {
+            return;
+        }
+        self.model.mass = mass;
+        let mut s = self
+            .model
+            .equilibrium(self.trolley.position, self.hoist.length);
+        s.vx = self.trolley.velocity;
+        // + rate = lowering: the payload moves down (y is negative below the rail).
+        s.vy = -self.hoist.rate;
+        self.state = s;
     }
 
     /// Advances the plant by `dt` seconds with the trolley drive commanded to accelerate at
@@ -420,6 +444,90 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
         let t = p.truth();
         assert!(t.trolley.position.is_finite() && t.payload.x.is_finite());
         assert!(t.trolley.acceleration.abs() <= 1.0 + 1e-12);
+    }
+
+    /// Free-sway periods [s] after each load change of a pick/set-down sequence at rope
+    /// length `lo`: the load starts at `masses[0]`; each later mass is a load change on the
+    /// deck, then a 1 m nudge of the trolley and 80 s of free sway, timed from the upward
+    /// zero crossings of the payload's lateral offset.
+    fn periods_after_load_changes(lo: f64, masses: &[f64]) -> Vec<(f64, f64)> {
+        let mut steps = String::new();
+        for (i, m) in masses.iter().enumerate() {
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            steps += &format!(
+                "[[operator.steps]]\nmass = {m:.1}\nwait = 1.0\n\
+                 [[operator.steps]]\ntravel = {{ distance = {:.1}, speed = 0.5, acceleration = 0.5 }}\n\
+                 [[operator.steps]]\nwait = 80.0\n",
+                sign
+            );
+        }
+        let text = format!(
+            "name = \"t\"\n[payload]\nmass = {:.1}\n[hoist]\ninitial_length = {lo:.1}\n{steps}",
+            masses[0]
+        );
+        let s = Scenario::from_toml_str(&text, "inline").unwrap();
+        let mut p = Plant::new(&s).unwrap();
+        let dt = 0.01;
+        let mut out = Vec::new();
+        let (mut mass, mut moved, mut rest_since, mut samples) =
+            (p.truth().mass, false, None, Vec::new());
+        let mut finish = |mass: f64, samples: &mut Vec<f64>| {
+            let ups: Vec<f64> = samples
+                .windows(2)
+                .enumerate()
+                .filter(|(_, w)| w[0] < 0.0 && w[1] >= 0.0)
+                .map(|(i, w)| (i as f64 + w[0] / (w[0] - w[1])) * dt)
+                .collect();
+            let n = ups.len();
+            assert!(n >= 4, "{n} crossings at {mass} kg");
+            out.push((mass, (ups[n - 1] - ups[0]) / (n - 1) as f64));
+            samples.clear();
+        };
+        while !p.operator_done() {
+            let m = p.measurements();
+            p.step(m.operator_acceleration, dt);
+            let t = p.truth();
+            if t.mass != mass {
+                finish(mass, &mut samples);
+                (mass, moved, rest_since) = (t.mass, false, None);
+            }
+            if t.trolley.velocity.abs() > 1e-6 {
+                moved = true;
+                rest_since = None;
+            } else if moved && rest_since.is_none() {
+                rest_since = Some(t.time);
+            }
+            if rest_since.is_some_and(|r| t.time > r + 2.0) {
+                samples.push(t.lateral_offset);
+            }
+        }
+        finish(mass, &mut samples);
+        out
+    }
+
+    #[test]
+    fn free_sway_after_every_pick_up_and_set_down_has_the_period_of_eq_47() {
+        for (lo, masses) in [
+            (30.0, [10e3, 40e3, 10e3, 40e3]),
+            (15.0, [20e3, 50e3, 20e3, 50e3]),
+        ] {
+            let periods = periods_after_load_changes(lo, &masses);
+            assert_eq!(periods.len(), masses.len());
+            for (mass, period) in periods {
+                let model = NonlinearModel::new(CraneParams::default(), mass).unwrap();
+                let w2 = crate::model::stretched_elastic_omega_sq(&model.params, lo, mass);
+                let expected = 2.0 * std::f64::consts::PI / w2.sqrt();
+                let error = (period - expected).abs() / expected;
+                eprintln!(
+                    "{lo} m {mass} kg: {period:.4} s vs {expected:.4} s ({:+.3} %)",
+                    100.0 * (period - expected) / expected
+                );
+                assert!(
+                    error <= 0.003,
+                    "{lo} m, {mass} kg: period {period:.4} s against Eq. 47 (stretched) {expected:.4} s"
+                );
+            }
+        }
     }
 
     #[test]
