@@ -29,7 +29,12 @@ RUN touch src/main.rs src/lib.rs \
 
 # Stage 2: runtime. Same Debian release as the builder (glibc), nothing else installed.
 FROM debian:bookworm-slim
-RUN useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin antisway
+# The image's user, and the one directory it writes: the flight recordings (recorder.dir,
+# default /var/lib/antisway/recordings), owned by that user. It is a volume, so FAULT dumps
+# outlive the container; a fresh named volume takes this owner and mode from the image.
+RUN useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin antisway \
+ && install -d -o antisway -g antisway -m 0750 /var/lib/antisway /var/lib/antisway/recordings
+VOLUME /var/lib/antisway
 COPY --from=build /src/target/release/antisway /usr/local/bin/antisway
 # Settings lookup: --config FILE, else /etc/antisway/antisway.toml (mount one to configure a
 # real crane), else config/default.toml relative to the working directory (shipped here).

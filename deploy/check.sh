@@ -3,7 +3,7 @@
 #   1. systemd-analyze verify        deploy/systemd/antisway.service and antisway@.service (as
 #                                    antisway@sts01), any warning fails; RestartPreventExitStatus=2,
 #                                    no RUST_LOG
-#   2. systemd-analyze security      offline exposure score must stay <= 2.0 (--threshold takes tenths: 20)
+#   2. systemd-analyze security      offline exposure score must stay <= 1.5 (--threshold takes tenths: 15)
 #      systemd-sysusers              deploy/systemd/antisway.sysusers creates the user (temp root)
 #   3. promtool check config         deploy/compose/prometheus/prometheus.yml
 #   4. promtool check rules          deploy/compose/prometheus/alerts.yml
@@ -58,9 +58,9 @@ for unit in "${units[@]}"; do
   out="$(systemd-analyze verify --man=no "$check" 2>&1)" || fail "systemd-analyze verify: $out"
   [ -z "$out" ] || fail "systemd-analyze verify reported: $out"
   echo "   ok"
-  echo "== systemd-analyze security --offline $name (threshold 2.0, given as 20 tenths)"
-  score="$(systemd-analyze security --offline=yes --threshold=20 "$check" 2>&1)" \
-    || fail "$name: exposure above 2.0 (or security check failed): $(echo "$score" | tail -1)"
+  echo "== systemd-analyze security --offline $name (threshold 1.5, given as 15 tenths)"
+  score="$(systemd-analyze security --offline=yes --threshold=15 "$check" 2>&1)" \
+    || fail "$name: exposure above 1.5 (or security check failed): $(echo "$score" | tail -1)"
   echo "   $(echo "$score" | grep 'Overall exposure' | sed 's/^→ //')"
 done
 

@@ -49,6 +49,11 @@ services:
       # (the image's HEALTHCHECK) asks it on loopback.
       ANTISWAY__TELEMETRY__BIND: "0.0.0.0:9187"
       ANTISWAY__TELEMETRY__LOG_FORMAT: "json"
+    # The flight recordings (FAULT and SIGUSR1 dumps) outlive the container:
+    #   docker-compose kill -s SIGUSR1 antisway
+    #   docker-compose exec antisway ls /var/lib/antisway/recordings
+    volumes:
+      - recordings:/var/lib/antisway
     healthcheck:
       test: ["CMD", "/usr/local/bin/antisway", "health"]
       interval: 10s
@@ -152,6 +157,10 @@ services:
     ports:
       - "127.0.0.1:3000:3000"
     restart: unless-stopped
+
+volumes:
+  # Created from the image's /var/lib/antisway: owned by its user (uid 10001), mode 0750.
+  recordings:
 
 networks:
   crane:

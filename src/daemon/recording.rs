@@ -150,6 +150,21 @@ impl FlightRecorder {
             ring: Mutex::new(Ring::new(capacity)),
             counters: RecorderCounters::default(),
         });
+        // A directory that cannot take files would lose every FAULT dump without a word
+        // until the first one: find out now, say so once, and export it.
+        let probed = probe_dir(Path::new(&rs.dir));
+        if let Err(e) = &probed {
+            tracing::warn!(
+                error = %e,
+                dir = %rs.dir,
+                "flight recordings cannot be written: FAULT and SIGUSR1 dumps will be lost \
+                 (give the daemon's user a writable recorder.dir; the systemd units' \
+                 StateDirectory= and the image's volume are /var/lib/antisway)"
+            );
+        }
+        if let Some(m) = &metrics {
+            m.writable.set(if probed.is_ok() { 1.0 } else { 0.0 });
+        }
         let (tx, rx) = mpsc::sync_channel(4);
         let comment = header_comment(settings);
         let writer = Writer {
@@ -284,6 +299,21 @@ struct Writer {
     reported: RecorderTotals,
 }
 
+/// Whether `dir` takes files: created if missing, then a probe file is created (never
+/// through an existing name), written and removed, as a dump and its pruning would do.
+pub fn probe_dir(dir: &Path) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)?;
+    let written = f.write_all(b"probe\n").and_then(|()| f.flush());
+    drop(f);
+    let removed = fs::remove_file(&probe);
+    written.and(removed)
+}
+
 fn unix_now() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -376,7 +406,15 @@ impl Writer {
         self.reported = now;
     }
 
+    /// `antisway_recorder_writable` after a file was written (1) or not (0).
+    fn writable(&self, ok: bool) {
+        if let Some(m) = &self.metrics {
+            m.writable.set(if ok { 1.0 } else { 0.0 });
+        }
+    }
+
     fn failed(&self, e: &io::Error, what: &str) {
+        self.writable(false);
         let n = self.shared.counters.errors.fetch_add(1, Ordering::Relaxed);
         // One line for the first failure and then one per hundred: a full disk must not
         // flood the journal.
@@ -412,6 +450,7 @@ impl Writer {
         out.flush()?;
         drop(out);
         self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
+        self.writable(true);
         self.prune_dumps()?;
         tracing::info!(file = %path.display(), records = self.buffer.len(), seconds = span, "flight recording written");
         Ok(path)
@@ -439,6 +478,7 @@ impl Writer {
             let mut file = BufWriter::new(fs::File::create(&path)?);
             csv::write_records(&mut file, &self.comment, std::iter::empty())?;
             self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
+            self.writable(true);
             tracing::info!(file = %path.display(), "continuous recording started");
             self.continuous = Some(Continuous { file, bytes: 0 });
         }

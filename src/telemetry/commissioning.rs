@@ -22,6 +22,9 @@ pub struct CommissioningMetrics {
     pub files: IntCounter,
     pub write_errors: IntCounter,
     pub seconds_held: Gauge,
+    /// 1 while the recording directory takes files, 0 once a probe or a write failed
+    /// there, NaN before the first probe (recorder off).
+    pub writable: Gauge,
 }
 
 impl std::fmt::Debug for CommissioningMetrics {
@@ -32,7 +35,9 @@ impl std::fmt::Debug for CommissioningMetrics {
 }
 
 impl CommissioningMetrics {
-    /// Registers every series in `registry` (0 until the first event).
+    /// Registers every series in `registry`. Counters start at 0; the model-check gauges
+    /// and `antisway_recorder_writable` are NaN until there is something to say (a
+    /// plausible 0 would read as a measurement).
     pub fn register(registry: &Registry) -> Result<Self, MetricsError> {
         let gauge = |n: &str, h: &str| -> Result<Gauge, MetricsError> {
             let g = Gauge::new(n, h)?;
@@ -49,7 +54,7 @@ impl CommissioningMetrics {
             "Consecutive free-sway checks whose model period was off by more than 2 %.",
         )?;
         registry.register(Box::new(off.clone()))?;
-        Ok(Self {
+        let metrics = Self {
             period_measured: gauge(
                 "antisway_sway_period_measured_seconds",
                 "Free-sway period measured after the last move (sway sensor).",
@@ -83,7 +88,20 @@ impl CommissioningMetrics {
                 "antisway_recorder_seconds_held",
                 "Crane time the flight recorder's ring holds now.",
             )?,
-        })
+            writable: gauge(
+                "antisway_recorder_writable",
+                "1 if the recording directory takes files, 0 if the start-up probe or the last write failed there (NaN: not probed, recorder off).",
+            )?,
+        };
+        for g in [
+            &metrics.period_measured,
+            &metrics.period_model,
+            &metrics.error_ratio,
+            &metrics.writable,
+        ] {
+            g.set(f64::NAN);
+        }
+        Ok(metrics)
     }
 
     /// Publishes one model check.
