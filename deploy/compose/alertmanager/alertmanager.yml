@@ -11,3 +11,15 @@ receivers:
     webhook_configs:
       - url: http://webhook:9099/
         send_resolved: true
+# One page per cause. A PLC drop puts the daemon in FAULT (bypass) as well: while
+# AntiswayPlcDisconnected fires for a crane, its AntiswayFault and AntiswayFaultsFrequent
+# are held back (alerts.yml gives the disconnect the shorter `for:`, so it is firing first).
+# A daemon that cannot be scraped says nothing else that can be trusted: AntiswayDown holds
+# back every other antisway alert of that crane.
+inhibit_rules:
+  - source_matchers: ['alertname="AntiswayPlcDisconnected"']
+    target_matchers: ['alertname=~"AntiswayFault|AntiswayFaultsFrequent"']
+    equal: [job, crane, instance]
+  - source_matchers: ['alertname="AntiswayDown"']
+    target_matchers: ['alertname=~"Antisway.+"', 'alertname!="AntiswayDown"']
+    equal: [job, crane, instance]

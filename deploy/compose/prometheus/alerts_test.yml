@@ -28,12 +28,14 @@ tests:
       - eval_time: 55s
         alertname: AntiswayFault
         exp_alerts: []
-      # 0 since t=60s; "for: 15s" -> firing at 75s.
+      # 0 since t=60s; "for: 5s" -> firing at 65s, before AntiswayFault (10 s), which
+      # Alertmanager then holds back (inhibit_rules; tests/deploy_alerts.rs).
       - eval_time: 80s
         alertname: AntiswayPlcDisconnected
         exp_alerts:
           - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayplcdisconnected"
               summary: "antisway on sts01 (d:9187) has no Modbus connection to the PLC"
               description: "The daemon is in FAULT/bypass and retrying with backoff. Check the PLC, the network and plc.address."
       - eval_time: 80s
@@ -41,6 +43,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, mode: fault}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayfault"
               summary: "antisway on sts01 (d:9187) is in FAULT (bypass)"
               description: "Anti-sway is bypassed. The reason is in antisway_faults_total{reason} and in the daemon log."
       - eval_time: 80s
@@ -68,6 +71,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaynotcycling"
               summary: "antisway control loop on sts01 (d:9187) is not cycling"
               description: "No control cycle completed in the last minute although the process answers scrapes. systemd's watchdog should restart it."
 
@@ -86,6 +90,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaydown"
               summary: "antisway on sts01 (d:9187) is not scrapeable"
               description: "The daemon is down or its telemetry endpoint is unreachable. The PLC drives the trolley from the operator demand (no anti-sway)."
 
@@ -111,6 +116,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayfaultsfrequent"
               summary: "antisway on sts01 (d:9187) entered FAULT 6 times in 10 minutes"
               description: "Repeated short bypasses. sum by (reason) (increase(antisway_faults_total[10m])) names the cause: stale_input (PLC or network late), invalid_input (a sensor), plc_unreachable (link)."
 
@@ -136,6 +142,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, kind: timeout}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaymodbuserrors"
               summary: "more than 1% of Modbus requests fail (timeout) on sts01 (d:9187)"
               description: "Sustained Modbus errors of kind timeout: check cabling, PLC load and plc.request_timeout_ms."
 
@@ -155,6 +162,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayreconnecting"
               summary: "antisway on sts01 (d:9187) reconnected to the PLC 5 times in 10 minutes"
               description: "A flapping PLC connection: each drop is a bypass period."
 
@@ -179,6 +187,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "e:9187", crane: sts02}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaycycleoverruns"
               summary: "3% of antisway cycles overrun their period on sts02 (e:9187)"
               description: "Cycles take longer than antisway_cycle_period_seconds; ticks are being skipped. Check host load or lengthen cycle.period_ms."
 
@@ -214,6 +223,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "e:9187", crane: sts02}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaycyclelatencyhigh"
               summary: "antisway p99 cycle latency exceeds the cycle period on sts02 (e:9187)"
               description: "p99 read->write latency is 19.9ms."
 
@@ -233,6 +243,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01, signal: sway_angle}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayinvalidinputs"
               summary: "the PLC sends invalid sway_angle values to antisway on sts01 (d:9187)"
               description: "Check the sensor and the register map entry for sway_angle."
 
@@ -253,5 +264,95 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
             exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswaymodeloff"
               summary: "antisway's sway model on sts01 (d:9187) was off by more than 2 % for 11 moves in a row"
               description: "The free-sway period measured after each move differs from the model's (antisway_model_period_error_ratio). Record moves in SHADOW and run antisway calibrate (docs/commissioning.md)."
+
+  # The recorder: sts01 starts with a directory it cannot write (writable 0, no write
+  # yet); sts02's dumps fail from t=5m (a full disk); sts03 writes fine.
+  - interval: 1m
+    input_series:
+      - series: 'antisway_recorder_writable{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0x20'
+      - series: 'antisway_recorder_write_errors_total{job="antisway",instance="d:9187",crane="sts01"}'
+        values: '0x20'
+      - series: 'antisway_recorder_writable{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '1x4 0x15'
+      - series: 'antisway_recorder_write_errors_total{job="antisway",instance="e:9187",crane="sts02"}'
+        values: '0x4 1x15'
+      - series: 'antisway_recorder_writable{job="antisway",instance="f:9187",crane="sts03"}'
+        values: '1x20'
+      - series: 'antisway_recorder_write_errors_total{job="antisway",instance="f:9187",crane="sts03"}'
+        values: '0x20'
+    alert_rule_test:
+      - eval_time: 3m
+        alertname: AntiswayRecorderNotWriting
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayrecordernotwriting"
+              summary: "antisway on sts01 (d:9187) cannot write its flight recordings"
+              description: "FAULT and SIGUSR1 dumps are lost. The daemon log names recorder.dir and the error (permission, missing volume, full disk)."
+      - eval_time: 8m
+        alertname: AntiswayRecorderNotWriting
+        exp_alerts:
+          - exp_labels: {severity: warning, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayrecordernotwriting"
+              summary: "antisway on sts01 (d:9187) cannot write its flight recordings"
+              description: "FAULT and SIGUSR1 dumps are lost. The daemon log names recorder.dir and the error (permission, missing volume, full disk)."
+          - exp_labels: {severity: warning, job: antisway, instance: "e:9187", crane: sts02}
+            exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayrecordernotwriting"
+              summary: "antisway on sts02 (e:9187) cannot write its flight recordings"
+              description: "FAULT and SIGUSR1 dumps are lost. The daemon log names recorder.dir and the error (permission, missing volume, full disk)."
+
+  - interval: 1m
+    input_series:
+      - series: 'antisway_recorder_writable{job="antisway",instance="f:9187",crane="sts03"}'
+        values: '1x20'
+      - series: 'antisway_recorder_write_errors_total{job="antisway",instance="f:9187",crane="sts03"}'
+        values: '0x20'
+    alert_rule_test:
+      - eval_time: 10m
+        alertname: AntiswayRecorderNotWriting
+        exp_alerts: []
+
+  # The safety faults: one authority_exceeded episode on sts01 at t=3m, one
+  # inconsistent_input episode on sts02 at t=4m; both page at once and stay for the 10
+  # minutes of the window. Other reasons on sts03 page neither.
+  - interval: 1m
+    input_series:
+      - series: 'antisway_faults_total{job="antisway",instance="d:9187",crane="sts01",reason="authority_exceeded"}'
+        values: '0x2 1x20'
+      - series: 'antisway_faults_total{job="antisway",instance="e:9187",crane="sts02",reason="inconsistent_input"}'
+        values: '0x3 1x20'
+      - series: 'antisway_faults_total{job="antisway",instance="f:9187",crane="sts03",reason="stale_input"}'
+        values: '0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20'
+      - series: 'antisway_faults_total{job="antisway",instance="f:9187",crane="sts03",reason="authority_exceeded"}'
+        values: '0x20'
+      - series: 'antisway_faults_total{job="antisway",instance="f:9187",crane="sts03",reason="inconsistent_input"}'
+        values: '0x20'
+    alert_rule_test:
+      - eval_time: 2m
+        alertname: AntiswayAuthorityExceeded
+        exp_alerts: []
+      - eval_time: 2m
+        alertname: AntiswayInputsInconsistent
+        exp_alerts: []
+      - eval_time: 5m
+        alertname: AntiswayAuthorityExceeded
+        exp_alerts:
+          - exp_labels: {severity: critical, job: antisway, instance: "d:9187", crane: sts01}
+            exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayauthorityexceeded"
+              summary: "antisway on sts01 (d:9187) refused its own command at the authority envelope"
+              description: "The trolley left the envelope around the operator's path: the PLC was handed back to the operator. Keep the flight recording of the FAULT and check the drive and the position and velocity signals."
+      - eval_time: 5m
+        alertname: AntiswayInputsInconsistent
+        exp_alerts:
+          - exp_labels: {severity: critical, job: antisway, instance: "e:9187", crane: sts02}
+            exp_annotations:
+              runbook_url: "file:///usr/share/doc/antisway/runbook.md#antiswayinputsinconsistent"
+              summary: "antisway on sts02 (e:9187) found PLC inputs that disagree with each other"
+              description: "A sensor or the register map lies (position vs velocity vs drive). sum by (signal) (increase(antisway_inconsistent_inputs_total[10m])) names the signal."
