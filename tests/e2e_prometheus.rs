@@ -6,9 +6,12 @@
 //!
 //! Asserted through the HTTP APIs: `up` is 1 for both targets; the sway-frequency series
 //! equals what `antisway freq` prints for the simulated crane (5 significant digits); a
-//! killed simulator puts `AntiswayFault` on the webhook, with the `crane` label, within the
-//! rule's `for` plus two evaluation intervals (plus the one scrape that sees the fault);
-//! a restarted simulator resolves it.
+//! killed simulator puts `AntiswayPlcDisconnected` on the webhook, with the `crane` label,
+//! within the rule's `for` plus two evaluation intervals (plus the one scrape that sees it),
+//! and that is its only page: `AntiswayFault`, firing in Prometheus as well, is held back
+//! by the shipped inhibit rule;
+//! every expression of the Grafana dashboard returns data; a restarted simulator resolves
+//! the alert.
 
 mod common;
 
@@ -95,6 +98,55 @@ impl Hook {
             hit.then_some(*t)
         })
     }
+}
+
+impl Hook {
+    /// Alert names notified firing for `crane`, in order, each once.
+    fn firing(&self, crane: &str) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for (_, v) in self.bodies.lock().unwrap().iter() {
+            for a in v["alerts"].as_array().into_iter().flatten() {
+                if a["labels"]["crane"] == crane && a["status"] == "firing" {
+                    let name = a["labels"]["alertname"].as_str().unwrap_or("").to_string();
+                    if !out.contains(&name) {
+                        out.push(name);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Every (panel title, PromQL) of the dashboard, rows' nested panels included.
+fn dashboard_exprs(d: &serde_json::Value) -> Vec<(String, String)> {
+    fn walk(panels: &serde_json::Value, out: &mut Vec<(String, String)>) {
+        for p in panels.as_array().into_iter().flatten() {
+            let title = p["title"].as_str().unwrap_or("").to_string();
+            for t in p["targets"].as_array().into_iter().flatten() {
+                if let Some(e) = t["expr"].as_str() {
+                    out.push((title.clone(), e.to_string()));
+                }
+            }
+            walk(&p["panels"], out);
+        }
+    }
+    let mut out = Vec::new();
+    walk(&d["panels"], &mut out);
+    out
+}
+
+/// A dashboard expression as Grafana sends it with this stack's variables: job
+/// `antisway`, crane `sim-1`, Grafana's interval macros at this scrape interval.
+fn substitute(expr: &str) -> String {
+    expr.replace("$__rate_interval", "1m")
+        .replace("$__interval", "5s")
+        .replace("$__range", "5m")
+        .replace("${job}", "antisway")
+        .replace("$job", "antisway")
+        .replace("${crane:regex}", "sim-1")
+        .replace("${crane}", "sim-1")
+        .replace("$crane", "sim-1")
 }
 
 fn encode_query(q: &str) -> String {
@@ -317,41 +369,104 @@ fn prometheus_and_alertmanager_see_the_crane_end_to_end() {
     );
     eprintln!("sway frequency: Prometheus {seen} Hz, antisway freq {expected} Hz");
 
-    // Kill the PLC: AntiswayFault reaches the webhook with the crane label in time.
-    let for_s = rule_for_seconds(&rules, "AntiswayFault");
+    // Kill the PLC: AntiswayPlcDisconnected reaches the webhook with the crane label in
+    // time, and it is the only page: AntiswayFault fires in Prometheus too, but the shipped
+    // inhibit rule holds it back in Alertmanager.
+    let for_s = rule_for_seconds(&rules, "AntiswayPlcDisconnected");
+    let fault_for_s = rule_for_seconds(&rules, "AntiswayFault");
+    assert!(
+        for_s < fault_for_s,
+        "the disconnect must fire before the FAULT it explains"
+    );
     let killed = Instant::now();
     sim.kill();
     let budget = Duration::from_secs(for_s + 2 * INTERVAL_S + INTERVAL_S);
     let fired = wait_until(budget + Duration::from_secs(20), || {
-        hook.first("AntiswayFault", "firing", "sim-1").is_some()
+        hook.first("AntiswayPlcDisconnected", "firing", "sim-1")
+            .is_some()
     });
     assert!(
         fired.is_some(),
-        "no AntiswayFault on the webhook\n{}",
+        "no AntiswayPlcDisconnected on the webhook\n{}",
         logs()
     );
     let took = hook
-        .first("AntiswayFault", "firing", "sim-1")
+        .first("AntiswayPlcDisconnected", "firing", "sim-1")
         .map(|t| t.duration_since(killed))
         .unwrap();
     eprintln!(
-        "AntiswayFault on the webhook {:.1} s after the kill (for {for_s} s, budget {:.0} s)",
+        "AntiswayPlcDisconnected on the webhook {:.1} s after the kill (for {for_s} s, budget {:.0} s)",
         took.as_secs_f64(),
         budget.as_secs_f64()
     );
     assert!(
         took <= budget,
-        "AntiswayFault took {took:?}, more than for ({for_s} s) + 2 evaluations + 1 scrape"
+        "AntiswayPlcDisconnected took {took:?}, more than for ({for_s} s) + 2 evaluations + 1 scrape"
+    );
+    // AntiswayFault is firing in Prometheus (so the inhibition is what keeps it off the
+    // webhook), then a few more group intervals pass.
+    let fault_firing = wait_until(Duration::from_secs(fault_for_s + 20), || {
+        query(
+            prom,
+            "ALERTS{alertname=\"AntiswayFault\",alertstate=\"firing\"}",
+        )
+        .iter()
+        .any(|(m, _)| m["crane"] == "sim-1")
+    });
+    assert!(
+        fault_firing.is_some(),
+        "AntiswayFault never fired in Prometheus\n{}",
+        logs()
+    );
+    std::thread::sleep(Duration::from_secs(3 * INTERVAL_S + 2));
+    assert!(
+        hook.first("AntiswayFault", "firing", "sim-1").is_none(),
+        "a PLC drop paged AntiswayFault too: {:?}",
+        hook.firing("sim-1")
+    );
+    assert_eq!(
+        hook.firing("sim-1"),
+        vec!["AntiswayPlcDisconnected".to_string()],
+        "one page for a PLC drop"
+    );
+
+    // The dashboard: every panel expression returns data from this Prometheus (with the
+    // crane's PLC gone, so the fault and link panels have something to show).
+    let dashboard: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo_path("deploy/compose/grafana/dashboards/antisway.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let exprs = dashboard_exprs(&dashboard);
+    assert!(exprs.len() >= 30, "{} dashboard expressions", exprs.len());
+    let mut empty = Vec::new();
+    for (title, expr) in &exprs {
+        let q = substitute(expr);
+        if query(prom, &q).is_empty() {
+            empty.push(format!("{title}: {q}"));
+        }
+    }
+    assert!(
+        empty.is_empty(),
+        "{} of {} dashboard expressions return no data:\n{}",
+        empty.len(),
+        exprs.len(),
+        empty.join("\n")
+    );
+    eprintln!(
+        "dashboard: {} expressions, every one returns data",
+        exprs.len()
     );
 
     // Restart it: the alert resolves.
     sim.restart();
     let resolved = wait_until(Duration::from_secs(60), || {
-        hook.first("AntiswayFault", "resolved", "sim-1").is_some()
+        hook.first("AntiswayPlcDisconnected", "resolved", "sim-1")
+            .is_some()
     });
     assert!(
         resolved.is_some(),
-        "AntiswayFault never resolved\n{}",
+        "AntiswayPlcDisconnected never resolved\n{}",
         logs()
     );
     drop(daemon);

@@ -190,7 +190,8 @@ fn dashboard_mode_query_gives_the_mapped_value_in_prometheus() {
     let expr = panel(&d, "Mode")["targets"][0]["expr"]
         .as_str()
         .unwrap()
-        .replace("$crane", ".*");
+        .replace("$crane", ".*")
+        .replace("$job", "antisway");
     let dir = std::env::temp_dir().join(format!("antisway-dash-mode-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
@@ -260,6 +261,11 @@ fn dashboard_units_crane_variable_and_operator_panels() {
             e.contains("crane=~\"$crane\""),
             "{e} ignores the crane variable"
         );
+        assert!(
+            e.contains("job=~\"$job\"") || e.contains("job=~\"${job}-sim\""),
+            "{e} ignores the job variable (a site's job need not be called antisway)"
+        );
+        assert!(!e.contains("job=\""), "{e} hard-codes a job");
     }
     for needed in [
         "antisway_payload_offset_meters",
@@ -268,7 +274,16 @@ fn dashboard_units_crane_variable_and_operator_panels() {
         "antisway_status_bit",
         "antisway_build_info",
         "process_start_time_seconds",
-        "up{job=\"antisway\"",
+        "up{job=~\"$job\"",
+        "antisway_sway_period_measured_seconds",
+        "antisway_sway_period_model_seconds",
+        "antisway_model_period_error_ratio",
+        "antisway_recorder_writable",
+        "antisway_recorder_write_errors_total",
+        "antisway_coasting_cycles_total",
+        "antisway_command_limited_total",
+        "authority_exceeded",
+        "antisway_inconsistent_inputs_total",
     ] {
         assert!(
             all.iter().any(|e| e.contains(needed)),
@@ -279,9 +294,76 @@ fn dashboard_units_crane_variable_and_operator_panels() {
         .as_str()
         .unwrap()
         .to_owned();
-    for b in ["command_limited", "sensorless", "sway_sensor_rejected"] {
+    for b in [
+        "command_limited",
+        "sensorless",
+        "sway_sensor_rejected",
+        "coasting",
+        "inconsistent",
+    ] {
         assert!(bits.contains(b), "{bits}");
     }
+    // One line per crane and bit: "All" cranes must not merge into one.
+    assert!(bits.starts_with("max by (crane, bit) "), "{bits}");
+}
+
+/// The dashboard imports into any Grafana: no datasource uid of the demo stack, every
+/// panel, query and variable on the `datasource` variable, an `__inputs` entry for the
+/// import dialog, and `job` and `crane` variables.
+#[test]
+fn dashboard_has_no_hard_coded_datasource() {
+    let d = dashboard();
+    let text = std::fs::read_to_string(format!(
+        "{}/deploy/compose/grafana/dashboards/antisway.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let provisioned = std::fs::read_to_string(format!(
+        "{}/deploy/compose/grafana/provisioning/datasources/prometheus.yml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let uid = provisioned
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("uid: "))
+        .unwrap();
+    assert!(
+        !text.contains(uid),
+        "the dashboard names the demo's datasource uid {uid}"
+    );
+    fn walk(v: &serde_json::Value, out: &mut Vec<serde_json::Value>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    if k == "datasource" {
+                        out.push(x.clone());
+                    }
+                    walk(x, out);
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| walk(x, out)),
+            _ => {}
+        }
+    }
+    let mut sources = Vec::new();
+    walk(&d["panels"], &mut sources);
+    walk(&d["templating"], &mut sources);
+    assert!(sources.len() > 40, "{}", sources.len());
+    for s in &sources {
+        assert_eq!(s["uid"], "${datasource}", "{s}");
+    }
+    let vars = d["templating"]["list"].as_array().unwrap();
+    let names: Vec<&str> = vars.iter().filter_map(|v| v["name"].as_str()).collect();
+    assert_eq!(names, ["datasource", "job", "crane"]);
+    assert_eq!(vars[0]["type"], "datasource");
+    assert_eq!(vars[0]["query"], "prometheus");
+    let inputs = d["__inputs"].as_array().unwrap();
+    assert!(
+        inputs
+            .iter()
+            .any(|i| i["type"] == "datasource" && i["pluginId"] == "prometheus"),
+        "{inputs:?}"
+    );
 }
 
 /// `promtool test rules` covers every alert of alerts.yml both firing and not firing.
