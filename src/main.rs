@@ -5,7 +5,7 @@ mod cli;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// Anti-sway control for quay-side container cranes.
 #[derive(Debug, Parser)]
@@ -36,6 +36,11 @@ enum Command {
     Simulate(cli::simulate::SimulateArgs),
     /// Reproduce the paper's validation (Figs. 4-6): nonlinear model, pulse, FFT, plots.
     Study(cli::study::StudyArgs),
+    /// Print the shell completion script (bash, zsh, fish, elvish, powershell) to stdout.
+    Completions(cli::generate::CompletionsArgs),
+    /// Print the antisway(1) manual page (roff) to stdout.
+    #[command(hide = true)]
+    Manpage(cli::generate::ManpageArgs),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +55,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sim(args) => cli::sim::run(args),
         Command::Study(args) => cli::study::run(args),
+        Command::Completions(args) => cli::generate::completions(args, Cli::command()),
+        Command::Manpage(args) => cli::generate::manpage(args, Cli::command()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

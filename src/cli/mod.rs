@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod check_config;
 pub mod demo;
 pub mod freq;
+pub mod generate;
 pub mod health;
 pub mod run;
 pub mod sim;
