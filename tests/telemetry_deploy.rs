@@ -112,14 +112,43 @@ fn operations_doc_lists_every_exported_family() {
     let path = format!("{}/docs/operations.md", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(path).unwrap();
     let m = daemon_metrics(Duration::from_millis(10)).unwrap();
+    // The recorder's and the model check's families are the daemon's too.
+    antisway::telemetry::commissioning::CommissioningMetrics::register(m.registry()).unwrap();
+    // The reference table's rows: "| `name` | type | ...".
+    let rows: BTreeSet<&str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    let mut exported = BTreeSet::new();
     for line in m.encode().lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {
             let name = rest.split(' ').next().unwrap();
+            exported.insert(name.to_string());
             assert!(
-                text.contains(&format!("`{name}`")),
-                "docs/operations.md does not document {name}"
+                rows.contains(name),
+                "docs/operations.md's metrics reference has no row for {name}"
             );
         }
+    }
+    // And no row for a family the daemon does not export (`process_*` included: the
+    // daemon exports those itself).
+    for row in rows
+        .iter()
+        .filter(|r| r.starts_with("antisway_") || r.starts_with("process_"))
+    {
+        assert!(
+            exported.contains(*row) || row.starts_with("antisway_sim_"),
+            "docs/operations.md documents {row}, which the daemon does not export"
+        );
+    }
+    let mut seen = BTreeSet::new();
+    for l in text.lines().filter_map(|l| l.strip_prefix("| `antisway_")) {
+        let name = l.split('`').next().unwrap();
+        assert!(
+            seen.insert(name.to_string()),
+            "antisway_{name} has two rows"
+        );
     }
 }
 
