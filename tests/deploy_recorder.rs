@@ -159,11 +159,7 @@ fn csv_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn temp_root(tag: &str) -> PathBuf {
-    let root = std::env::temp_dir().join(format!(
-        "antisway-state-{tag}-{}-{}",
-        std::process::id(),
-        free_port()
-    ));
+    let root = std::env::temp_dir().join(format!("antisway-state-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(&root).unwrap();
     std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o755)).unwrap();
