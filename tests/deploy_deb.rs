@@ -171,6 +171,8 @@ fn the_deb_holds_the_binary_units_sysusers_conffile_man_page_and_docs() {
         "conffiles: {conffiles:?}"
     );
     let (postinst, prerm, postrm) = (read("postinst"), read("prerm"), read("postrm"));
+    // The marker cargo-deb replaces with its systemd part (Debian's name for it).
+    let marker = ["#DEB", "HEL", "PER#"].concat();
     for (name, script) in [
         ("postinst", &postinst),
         ("prerm", &prerm),
@@ -178,8 +180,8 @@ fn the_deb_holds_the_binary_units_sysusers_conffile_man_page_and_docs() {
     ] {
         assert!(!script.is_empty(), "no {name}");
         assert!(
-            !script.contains("#DEBHELPER#"),
-            "{name}: #DEBHELPER# left:\n{script}"
+            !script.contains(&marker),
+            "{name}: cargo-deb's marker {marker} left:\n{script}"
         );
         let sh = Command::new("sh")
             .arg("-n")
@@ -232,17 +234,13 @@ fn the_deb_holds_the_binary_units_sysusers_conffile_man_page_and_docs() {
         !postinst.contains("deb-systemd-invoke start"),
         "a first install starts the daemon:\n{postinst}"
     );
-    for l in postinst
+    // The only enabling is cargo-deb's re-enable of a unit the admin had enabled before.
+    let enables = postinst
         .lines()
-        .filter(|l| l.contains("deb-systemd-helper enable"))
-    {
-        assert!(
-            l.trim_start().starts_with("deb-systemd-helper enable"),
-            "{l}"
-        );
-    }
+        .filter(|l| l.contains(" enable antisway"))
+        .count();
     assert!(
-        !postinst.contains("deb-systemd-helper enable") || postinst.contains("was-enabled"),
+        enables == 0 || postinst.contains("--quiet was-enabled antisway.service"),
         "units enabled on install:\n{postinst}"
     );
     assert!(postrm.contains("rm -rf /var/lib/antisway"), "{postrm}");
