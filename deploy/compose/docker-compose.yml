@@ -5,7 +5,10 @@
 #   Prometheus   http://127.0.0.1:9090
 #   Alertmanager http://127.0.0.1:9093  (notifications go to the `webhook` service: docker-compose logs -f webhook)
 #   daemon       http://127.0.0.1:9187/metrics  /healthz  /readyz
-#   sim PLC      127.0.0.1:5020 (Modbus TCP; e.g. mbpoll -m tcp -p 5020 -a 1 -r 101 -c 8 -t 4:float 127.0.0.1)
+#   sim PLC      127.0.0.1:5020 (Modbus TCP). What the daemon writes (docs/plc.md; mbpoll counts
+#                from 1: register 100 is -r 101; f32 high word first: -B):
+#                  mbpoll -m tcp -p 5020 -a 1 -r 101 -c 3 -t 4:float -B -1 127.0.0.1   command, frequency, sway
+#                  mbpoll -m tcp -p 5020 -a 1 -r 107 -c 2 -t 4 -1 127.0.0.1            heartbeat, status word
 #                http://127.0.0.1:9188/metrics (the simulator's own: scan time, connected clients)
 #
 # Every port is published on loopback only. The daemon validates plc.address as an IP
@@ -49,6 +52,11 @@ services:
       # (the image's HEALTHCHECK) asks it on loopback.
       ANTISWAY__TELEMETRY__BIND: "0.0.0.0:9187"
       ANTISWAY__TELEMETRY__LOG_FORMAT: "json"
+    # The flight recordings (FAULT and SIGUSR1 dumps) outlive the container:
+    #   docker-compose kill -s SIGUSR1 antisway
+    #   docker-compose exec antisway ls /var/lib/antisway/recordings
+    volumes:
+      - recordings:/var/lib/antisway
     healthcheck:
       test: ["CMD", "/usr/local/bin/antisway", "health"]
       interval: 10s
@@ -152,6 +160,10 @@ services:
     ports:
       - "127.0.0.1:3000:3000"
     restart: unless-stopped
+
+volumes:
+  # Created from the image's /var/lib/antisway: owned by its user (uid 10001), mode 0750.
+  recordings:
 
 networks:
   crane:
