@@ -14,6 +14,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use crate::calibrate::online::FreeSwayMonitor;
 use crate::calibrate::SegmentRules;
 use crate::plc::ControlWord;
+use crate::recorder::names::{self, FileKind, FileOrder};
 use crate::recorder::{csv, Record, Ring};
 use crate::settings::{RecorderSettings, Settings};
 use crate::telemetry::commissioning::CommissioningMetrics;
@@ -143,6 +144,9 @@ impl FlightRecorder {
         let rs = settings.recorder.clone();
         let period_s = settings.cycle.period_ms / 1000.0 * settings.cycle.time_scale;
         if rs.seconds <= 0.0 {
+            if let Some(m) = &metrics {
+                m.writable.set(1); // nothing to write, nothing fails
+            }
             return Ok(None);
         }
         let capacity = (rs.seconds / period_s).ceil().max(1.0) as usize;
@@ -150,6 +154,20 @@ impl FlightRecorder {
             ring: Mutex::new(Ring::new(capacity)),
             counters: RecorderCounters::default(),
         });
+        // The directory is created and its writability checked now, not at the first
+        // FAULT: an unwritable directory is a WARN, `antisway_recorder_writable` 0 and one
+        // write error at start (the daemon runs on; the dumps that fail are counted).
+        let writable = match check_dir(Path::new(&rs.dir)) {
+            Ok(()) => true,
+            Err(e) => {
+                tracing::warn!(dir = %rs.dir, error = %e, "recorder.dir is not writable: flight recordings will not be written until it is");
+                shared.counters.errors.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        };
+        if let Some(m) = &metrics {
+            m.writable.set(i64::from(writable));
+        }
         let (tx, rx) = mpsc::sync_channel(4);
         let comment = header_comment(settings);
         let writer = Writer {
@@ -257,6 +275,7 @@ plc.map.cable_length.offset = {offset}\ncycle.period_ms = {}, cycle.time_scale =
 struct Continuous {
     file: BufWriter<fs::File>,
     bytes: u64,
+    path: PathBuf,
 }
 
 /// Counter values already added to the prometheus counters.
@@ -394,33 +413,74 @@ impl Writer {
 
     fn dump(&mut self, reason: DumpReason) -> io::Result<PathBuf> {
         self.snapshot();
-        let dir = Path::new(&self.settings.dir);
+        let dir = PathBuf::from(&self.settings.dir);
+        let dir = dir.as_path();
+        let written = self.write_dump(dir, reason);
+        // A failed dump counts toward `max_files` like a written one: its partial file is
+        // already gone, and the kind is pruned either way.
+        let pruned = prune_kind(dir, FileKind::Dump, self.settings.max_files as usize, 0);
+        self.set_writable(written.is_ok());
+        let path = written?;
+        pruned?;
+        Ok(path)
+    }
+
+    fn write_dump(&mut self, dir: &Path, reason: DumpReason) -> io::Result<PathBuf> {
         fs::create_dir_all(dir)?;
-        let path = dir.join(format!("{:.3}-{}.csv", unix_now(), reason.tag()));
-        let mut out = BufWriter::new(fs::File::create(&path)?);
+        let tag = reason.tag();
+        let now = unix_now();
+        let (path, file) = create_own(dir, |n| names::dump_name(now, &tag, n))?;
         let span = match (self.buffer.first(), self.buffer.last()) {
             (Some(a), Some(b)) => b.time - a.time,
             _ => 0.0,
         };
         let comment = format!(
-            "{}\nreason: {}\nrecords: {}, {span:.1} s",
+            "{}\nreason: {tag}\nrecords: {}, {span:.1} s",
             self.comment,
-            reason.tag(),
             self.buffer.len()
         );
-        csv::write_records(&mut out, &comment, self.buffer.iter())?;
-        out.flush()?;
+        let mut out = BufWriter::new(file);
+        let result = csv::write_records(&mut out, &comment, self.buffer.iter())
+            .and_then(|()| out.flush())
+            .and_then(|()| out.get_ref().sync_data());
         drop(out);
+        if let Err(e) = result {
+            // Never leave a partial (or zero-byte) file behind: it is ours, remove it.
+            let _ = fs::remove_file(&path);
+            return Err(e);
+        }
         self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
-        self.prune_dumps()?;
         tracing::info!(file = %path.display(), records = self.buffer.len(), seconds = span, "flight recording written");
         Ok(path)
+    }
+
+    fn set_writable(&self, ok: bool) {
+        if let Some(m) = &self.metrics {
+            m.writable.set(i64::from(ok));
+        }
     }
 
     fn write_continuous(&mut self) -> io::Result<()> {
         if !self.settings.continuous || self.fresh.is_empty() {
             return Ok(());
         }
+        let result = self.append_continuous();
+        if result.is_err() {
+            // Start a fresh file at the next poll (a file that failed a write may end in
+            // half a line); an empty one is removed.
+            if let Some(c) = self.continuous.take() {
+                let Continuous { file, bytes, path } = c;
+                drop(file);
+                if bytes == 0 {
+                    let _ = fs::remove_file(&path);
+                }
+            }
+        }
+        self.set_writable(result.is_ok());
+        result
+    }
+
+    fn append_continuous(&mut self) -> io::Result<()> {
         let max_bytes = (self.settings.file_max_mb * 1e6) as u64;
         if self
             .continuous
@@ -432,15 +492,32 @@ impl Writer {
             }
         }
         if self.continuous.is_none() {
-            self.prune()?;
             let dir = Path::new(&self.settings.dir);
+            // Created first (a missing directory is no error), then room for one more.
             fs::create_dir_all(dir)?;
-            let path = dir.join(format!("continuous-{:.3}.csv", unix_now()));
-            let mut file = BufWriter::new(fs::File::create(&path)?);
-            csv::write_records(&mut file, &self.comment, std::iter::empty())?;
+            prune_kind(
+                dir,
+                FileKind::Continuous,
+                self.settings.max_files as usize,
+                1,
+            )?;
+            let now = unix_now();
+            let (path, file) = create_own(dir, |n| names::continuous_name(now, n))?;
+            let mut file = BufWriter::new(file);
+            if let Err(e) = csv::write_records(&mut file, &self.comment, std::iter::empty())
+                .and_then(|()| file.flush())
+            {
+                drop(file);
+                let _ = fs::remove_file(&path);
+                return Err(e);
+            }
             self.shared.counters.files.fetch_add(1, Ordering::Relaxed);
             tracing::info!(file = %path.display(), "continuous recording started");
-            self.continuous = Some(Continuous { file, bytes: 0 });
+            self.continuous = Some(Continuous {
+                file,
+                bytes: 0,
+                path,
+            });
         }
         if let Some(c) = self.continuous.as_mut() {
             let mut counting = CountingWriter {
@@ -455,38 +532,91 @@ impl Writer {
         }
         Ok(())
     }
+}
 
-    /// Deletes the oldest continuous files beyond `max_files - 1` (one is about to start).
-    fn prune(&self) -> io::Result<()> {
-        self.prune_matching(|n| n.starts_with("continuous-"), 1)
-    }
+/// Creates `recorder.dir` if missing and proves it takes a file: a hidden probe (not of the
+/// recorder's name patterns, so never pruned) created, written and removed.
+pub fn check_dir(dir: &Path) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    let probe = |n: u32| format!(".antisway-write-check-{}-{n}", std::process::id());
+    let (path, mut file) = create_own(dir, probe)?;
+    let written = file
+        .write_all(b"antisway\n")
+        .and_then(|()| file.sync_data());
+    drop(file);
+    let removed = fs::remove_file(&path);
+    written?;
+    removed
+}
 
-    /// Deletes the oldest dumps (FAULT, requested) beyond `max_files`: a flapping link must
-    /// not fill the disk with one file per episode.
-    fn prune_dumps(&self) -> io::Result<()> {
-        self.prune_matching(|n| !n.starts_with("continuous-"), 0)
-    }
+/// Most names tried for one file before giving up (`<n>` = 1.. after the plain name).
+const NAME_ATTEMPTS: u32 = 16;
 
-    fn prune_matching(&self, keep_if: impl Fn(&str) -> bool, room: usize) -> io::Result<()> {
-        let dir = Path::new(&self.settings.dir);
-        let mut files: Vec<PathBuf> = fs::read_dir(dir)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.ends_with(".csv") && keep_if(n))
-            })
-            .collect();
-        // Names start with the unix time with a fixed number of decimals (or the fixed
-        // `continuous-` prefix): lexical = time order for the next three centuries.
-        files.sort();
-        let keep = (self.settings.max_files as usize).saturating_sub(room);
-        let excess = files.len().saturating_sub(keep);
-        for p in files.iter().take(excess) {
-            fs::remove_file(p)?;
+/// Creates a new file in `dir` under the first free name of `name(0)`, `name(1)`, ...: never
+/// opens an existing file, and never follows a symlink (`create_new` is `O_CREAT | O_EXCL`,
+/// which fails on any existing entry, a symlink included; `O_NOFOLLOW` besides).
+fn create_own(dir: &Path, name: impl Fn(u32) -> String) -> io::Result<(PathBuf, fs::File)> {
+    use std::os::unix::fs::OpenOptionsExt;
+    for attempt in 0..NAME_ATTEMPTS {
+        let path = dir.join(name(attempt));
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .mode(0o644)
+            .open(&path)
+        {
+            Ok(f) => return Ok((path, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
         }
-        Ok(())
     }
+    Err(io::Error::new(
+        io::ErrorKind::AlreadyExists,
+        format!(
+            "{NAME_ATTEMPTS} names for one recording file were all taken in {}",
+            dir.display()
+        ),
+    ))
+}
+
+/// The recorder's own files of `kind` in `dir`, oldest first: names of its patterns only
+/// (`recorder::names`), regular files only (a symlink, a directory or a fifo under one of
+/// those names is not the recorder's and is left alone; `symlink_metadata` does not follow).
+pub fn own_files(dir: &Path, kind: FileKind) -> io::Result<Vec<PathBuf>> {
+    let mut files: Vec<(FileOrder, PathBuf)> = Vec::new();
+    for entry in fs::read_dir(dir)? {
+        let Ok(entry) = entry else { continue };
+        let name = entry.file_name();
+        let Some((k, order)) = name.to_str().and_then(names::parse) else {
+            continue;
+        };
+        if k != kind {
+            continue;
+        }
+        let path = entry.path();
+        if fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_file()) {
+            files.push((order, path));
+        }
+    }
+    files.sort();
+    Ok(files.into_iter().map(|(_, p)| p).collect())
+}
+
+/// Deletes the oldest own files of `kind` beyond `max_files - room` (`room` = files about to
+/// be started).
+fn prune_kind(dir: &Path, kind: FileKind, max_files: usize, room: usize) -> io::Result<()> {
+    let files = own_files(dir, kind)?;
+    let keep = max_files.saturating_sub(room);
+    let excess = files.len().saturating_sub(keep);
+    for p in files.iter().take(excess) {
+        match fs::remove_file(p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 struct CountingWriter<'a, W: Write> {
@@ -537,5 +667,51 @@ mod tests {
         assert!((records[0].time - 1.5).abs() < 1e-9 && (records[99].time - 2.49).abs() < 1e-9);
         assert_eq!(rec.counters().files.load(Ordering::Relaxed), 4);
         fs::remove_dir_all(&dir).ok();
+    }
+    /// A name that is taken (here by a symlink pointing out of the directory) is never
+    /// opened: the next free name is used, and the symlink and its target stay as they were;
+    /// pruning skips the symlink although it has one of the recorder's names.
+    #[test]
+    fn a_taken_name_is_never_opened_and_a_symlink_never_pruned() {
+        let base = std::env::temp_dir().join(format!("antisway-rec-trap-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&base);
+        let dir = base.join("recordings");
+        fs::create_dir_all(&dir).unwrap();
+        let victim = base.join("victim.txt");
+        fs::write(&victim, "precious\n").unwrap();
+        let trap = dir.join(names::dump_name(1000.0, "requested", 0));
+        std::os::unix::fs::symlink(&victim, &trap).unwrap();
+        let (path, mut f) = create_own(&dir, |n| names::dump_name(1000.0, "requested", n)).unwrap();
+        f.write_all(b"x").unwrap();
+        drop(f);
+        assert_eq!(path, dir.join(names::dump_name(1000.0, "requested", 1)));
+        assert_eq!(fs::read_to_string(&victim).unwrap(), "precious\n");
+        // The trap has the oldest name of the kind; pruning to 0 removes only the real file.
+        prune_kind(&dir, FileKind::Dump, 0, 0).unwrap();
+        assert!(!path.exists());
+        assert!(fs::symlink_metadata(&trap)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read_to_string(&victim).unwrap(), "precious\n");
+        fs::remove_dir_all(&base).ok();
+    }
+
+    #[test]
+    fn the_directory_check_creates_a_missing_one_and_refuses_a_path_under_a_file() {
+        let base = std::env::temp_dir().join(format!("antisway-rec-check-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&base);
+        let nested = base.join("a").join("b");
+        check_dir(&nested).unwrap();
+        assert!(nested.is_dir());
+        assert_eq!(
+            fs::read_dir(&nested).unwrap().count(),
+            0,
+            "the probe is removed"
+        );
+        let file = base.join("plain-file");
+        fs::write(&file, "").unwrap();
+        assert!(check_dir(&file.join("recordings")).is_err());
+        fs::remove_dir_all(&base).ok();
     }
 }

@@ -35,6 +35,72 @@ pub enum RecordingError {
         line: usize,
         message: String,
     },
+    /// A line longer than any recording line can be (a binary file, `/dev/zero`, ...).
+    #[error("{path}:{line}: a line longer than {max} bytes: not an antisway recording")]
+    LineTooLong {
+        path: PathBuf,
+        line: usize,
+        max: usize,
+    },
+    /// More lines than the reader takes (memory bound).
+    #[error("{path}: more than {max} {what}; {hint}")]
+    TooLong {
+        path: PathBuf,
+        max: usize,
+        what: &'static str,
+        hint: &'static str,
+    },
+}
+
+/// Longest line a recording may hold [bytes]: a record line is under 400.
+pub const MAX_LINE_BYTES: usize = 4096;
+/// Most comment or blank lines a recording may hold (the writer puts about ten).
+pub const MAX_OTHER_LINES: usize = 100_000;
+
+/// Bounds of one read: memory is at most `max_records` x the size of a [`Record`] (112
+/// bytes) plus one line of [`MAX_LINE_BYTES`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Records taken at most.
+    pub max_records: usize,
+}
+
+impl Default for ReadLimits {
+    /// 4 million records: 11 hours at 100 Hz, about 450 MB.
+    fn default() -> Self {
+        Self {
+            max_records: 4_000_000,
+        }
+    }
+}
+
+/// Reads the next line of `r` into `buf` (without the newline), refusing one longer than
+/// `max` bytes without ever holding more than that: `Some(true)` a line, `Some(false)` the
+/// end of the input, `None` a line longer than `max`.
+fn read_bounded_line<R: BufRead>(
+    r: &mut R,
+    buf: &mut Vec<u8>,
+    max: usize,
+) -> io::Result<Option<bool>> {
+    buf.clear();
+    loop {
+        let chunk = r.fill_buf()?;
+        if chunk.is_empty() {
+            return Ok(Some(!buf.is_empty()));
+        }
+        let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => (i, true),
+            None => (chunk.len(), false),
+        };
+        if buf.len() + take > max {
+            return Ok(None);
+        }
+        buf.extend_from_slice(chunk.get(..take).unwrap_or_default());
+        r.consume(if done { take + 1 } else { take });
+        if done {
+            return Ok(Some(true));
+        }
+    }
 }
 
 /// Writes `comment` lines (each prefixed with `# `), the header and every record.
@@ -81,19 +147,59 @@ pub fn write_record<W: Write>(out: &mut W, r: &Record) -> io::Result<()> {
     writeln!(out, ",{}", r.control_word)
 }
 
-/// Reads every record of the recording at `path`.
+/// Reads every record of the recording at `path` (within the default [`ReadLimits`]).
 pub fn read_records(path: &Path) -> Result<Vec<Record>, RecordingError> {
+    read_records_limited(path, ReadLimits::default())
+}
+
+/// Reads every record of the recording at `path`, refusing a line longer than
+/// [`MAX_LINE_BYTES`], more than [`MAX_OTHER_LINES`] comment or blank lines, and more than
+/// `limits.max_records` records: any input (a binary file, `/dev/zero`, an endless pipe)
+/// is refused within bounded memory.
+pub fn read_records_limited(
+    path: &Path,
+    limits: ReadLimits,
+) -> Result<Vec<Record>, RecordingError> {
     let io_err = |source| RecordingError::Io {
         path: path.to_path_buf(),
         source,
     };
     let file = std::fs::File::open(path).map_err(io_err)?;
+    let mut reader = io::BufReader::with_capacity(64 * 1024, file);
     let mut records = Vec::new();
     let mut header = false;
-    for (i, line) in io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(io_err)?;
+    let mut other = 0usize;
+    let mut buf = Vec::with_capacity(MAX_LINE_BYTES);
+    let mut i = 0usize;
+    loop {
+        i += 1;
+        match read_bounded_line(&mut reader, &mut buf, MAX_LINE_BYTES).map_err(io_err)? {
+            None => {
+                return Err(RecordingError::LineTooLong {
+                    path: path.to_path_buf(),
+                    line: i,
+                    max: MAX_LINE_BYTES,
+                })
+            }
+            Some(false) => break,
+            Some(true) => {}
+        }
+        let line = std::str::from_utf8(&buf).map_err(|_| RecordingError::Line {
+            path: path.to_path_buf(),
+            line: i,
+            message: "not text (invalid UTF-8)".into(),
+        })?;
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') {
+            other += 1;
+            if other > MAX_OTHER_LINES {
+                return Err(RecordingError::TooLong {
+                    path: path.to_path_buf(),
+                    max: MAX_OTHER_LINES,
+                    what: "comment or blank lines",
+                    hint: "not an antisway recording",
+                });
+            }
             continue;
         }
         if !header {
@@ -105,9 +211,17 @@ pub fn read_records(path: &Path) -> Result<Vec<Record>, RecordingError> {
             header = true;
             continue;
         }
+        if records.len() >= limits.max_records {
+            return Err(RecordingError::TooLong {
+                path: path.to_path_buf(),
+                max: limits.max_records,
+                what: "records",
+                hint: "split the recording, or raise the limit (antisway calibrate --max-records)",
+            });
+        }
         let record = parse_line(line).map_err(|message| RecordingError::Line {
             path: path.to_path_buf(),
-            line: i + 1,
+            line: i,
             message,
         })?;
         records.push(record);
@@ -217,6 +331,32 @@ mod tests {
         std::fs::write(&path, format!("{HEADER}\n1,active,0\n")).unwrap();
         let e = read_records(&path).unwrap_err().to_string();
         assert!(e.contains(":2:") && e.contains("fields"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn long_lines_and_too_many_records_are_refused_in_bounded_memory() {
+        let dir = std::env::temp_dir().join(format!("antisway-csv-long-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("zeros.csv");
+        std::fs::write(&path, vec![0u8; 3 * MAX_LINE_BYTES]).unwrap();
+        let e = read_records(&path).unwrap_err();
+        assert!(
+            matches!(e, RecordingError::LineTooLong { line: 1, .. }),
+            "{e}"
+        );
+        let mut text = format!("{HEADER}\n");
+        let line = "1.0000,shadow,0,1,0,25,30000,0.01,0.01,0,0,0.1,30000,,,3\n";
+        for _ in 0..5 {
+            text.push_str(line);
+        }
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(read_records(&path).unwrap().len(), 5);
+        let e = read_records_limited(&path, ReadLimits { max_records: 4 }).unwrap_err();
+        assert!(e.to_string().contains("more than 4 records"), "{e}");
+        // The last line without its newline still counts.
+        std::fs::write(&path, text.trim_end()).unwrap();
+        assert_eq!(read_records(&path).unwrap().len(), 5);
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -8,13 +8,17 @@
 //! is ~1 MB, so columnar compression buys nothing that matters. `antisway calibrate` reads
 //! the same files.
 //!
-//! Pure data structures only: the ring and the format. Where the records come from (the
+//! Pure data structures only: the ring, the format and the file names (`names`: the
+//! daemon touches only files of its own name patterns). Where the records come from (the
 //! daemon's cycle core) and when files are written are the daemon's business.
 
 pub mod csv;
+pub mod names;
 pub mod record;
 pub mod ring;
 
-pub use csv::{read_records, write_records, RecordingError, HEADER};
+pub use csv::{
+    read_records, read_records_limited, write_records, ReadLimits, RecordingError, HEADER,
+};
 pub use record::Record;
 pub use ring::Ring;

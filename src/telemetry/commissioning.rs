@@ -21,6 +21,9 @@ pub struct CommissioningMetrics {
     pub records_dropped: IntCounter,
     pub files: IntCounter,
     pub write_errors: IntCounter,
+    /// 0 when the last check (at start) or write of `recorder.dir` failed, else 1 (also 1
+    /// with the recorder off: nothing is written, nothing fails).
+    pub writable: IntGauge,
     pub seconds_held: Gauge,
 }
 
@@ -49,6 +52,14 @@ impl CommissioningMetrics {
             "Consecutive free-sway checks whose model period was off by more than 2 %.",
         )?;
         registry.register(Box::new(off.clone()))?;
+        let writable = IntGauge::new(
+            "antisway_recorder_writable",
+            "0 when the flight recorder's last check or write of its directory failed (checked at start, then by every file), else 1.",
+        )?;
+        // 1 until the recorder's start-up check says otherwise (milliseconds later, before
+        // the first control cycle): a 0 always means a check or a write failed.
+        writable.set(1);
+        registry.register(Box::new(writable.clone()))?;
         Ok(Self {
             period_measured: gauge(
                 "antisway_sway_period_measured_seconds",
@@ -77,8 +88,9 @@ impl CommissioningMetrics {
             )?,
             write_errors: counter(
                 "antisway_recorder_write_errors_total",
-                "Recording files that could not be written.",
+                "Recording files that could not be written (the directory check at start included).",
             )?,
+            writable,
             seconds_held: gauge(
                 "antisway_recorder_seconds_held",
                 "Crane time the flight recorder's ring holds now.",
