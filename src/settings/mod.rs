@@ -3,12 +3,15 @@
 //! Layers, later ones win: built-in defaults -> one TOML file (`--config FILE`, else
 //! `/etc/antisway/antisway.toml` if present, else `config/default.toml` if present) ->
 //! environment variables `ANTISWAY__SECTION__KEY` (double underscore between levels, e.g.
-//! `ANTISWAY__CYCLE__PERIOD_MS=5`, `ANTISWAY__PLC__MAP__MASS__ADDRESS=20`).
+//! `ANTISWAY__CYCLE__PERIOD_MS=5`, `ANTISWAY__PLC__MAP__MASS__ADDRESS=20`). Every other
+//! `ANTISWAY_*` variable (`ANTISWAY_CYCLE_PERIOD_MS`, one underscore) is an error naming the
+//! variable, with the spelling that would work: the prefix is reserved for settings.
 //!
 //! Unknown keys are rejected (a typo must not silently fall back to a default), and every
 //! validation problem names its key, so the daemon can refuse to start with a message the
 //! integrator can act on.
 
+pub mod cross;
 pub mod error;
 pub mod sections;
 mod typed;
@@ -108,6 +111,8 @@ impl Settings {
                 ),
             );
         }
+        // Output encodings against the ranges written, the crane id register against the map.
+        cross::check(self, &mut issues);
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
         self.recorder.check(&mut issues);
@@ -275,7 +280,10 @@ pub fn load_from(
         }
         builder = builder.add_source(File::from_str(text, FileFormat::Toml));
     }
-    // Only `ANTISWAY__*` variables, each parsed by the type of its key.
+    // Only `ANTISWAY__*` variables, each parsed by the type of its key; any other
+    // `ANTISWAY_*` variable names no key and is refused (a mistyped override must not
+    // leave the default in force unnoticed).
+    typed::stray_env(&reference, &env, ENV_PREFIX, &mut issues);
     let env_layer = typed::env_layer(&reference, &env, ENV_PREFIX, &mut issues);
     issues.into_result()?;
     let env_text = toml::to_string(&env_layer)

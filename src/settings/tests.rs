@@ -68,7 +68,6 @@ fn file_then_env_layering() {
             ("ANTISWAY__TELEMETRY__LOG_FORMAT", "json"),
             ("ANTISWAY__CRANE__K", "2e6"),
             ("UNRELATED", "x"),
-            ("ANTISWAY_SINGLE", "ignored"),
         ]),
     )
     .unwrap();

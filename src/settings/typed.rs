@@ -136,6 +136,75 @@ pub fn env_layer(
     out
 }
 
+/// Refuses every `ANTISWAY_*` variable that is not `ANTISWAY__*`: it names no key, and the
+/// integrator who set it believes a value is in force that is not. The message names the
+/// variable and, when its words spell a key with the wrong separators, the variable that
+/// would set it.
+pub fn stray_env(
+    defaults: &Table,
+    env: &HashMap<String, String>,
+    prefix: &str,
+    issues: &mut Issues,
+) {
+    let single = format!("{prefix}_");
+    let double = format!("{prefix}__");
+    let mut stray: Vec<&String> = env
+        .keys()
+        .filter(|k| {
+            let up = k.to_ascii_uppercase();
+            up.starts_with(&single) && !up.starts_with(&double)
+        })
+        .collect();
+    if stray.is_empty() {
+        return;
+    }
+    stray.sort();
+    let mut keys = Vec::new();
+    leaf_keys(defaults, &mut Vec::new(), &mut keys);
+    for var in stray {
+        let words = squeeze(&var[single.len()..]);
+        let key = keys.iter().find(|k| squeeze(&k.join("_")) == words);
+        let message = match key {
+            Some(k) => format!(
+                "{var} names no settings key (levels are separated by a double underscore); did you mean {double}{}?",
+                k.iter()
+                    .map(|w| w.to_ascii_uppercase())
+                    .collect::<Vec<_>>()
+                    .join("__")
+            ),
+            None => format!(
+                "{var} names no settings key: settings variables are {double}SECTION__KEY (double underscores), and the {single} prefix is reserved for them"
+            ),
+        };
+        let named = key.map_or_else(|| var.clone(), |k| k.join("."));
+        issues.push(named, message);
+    }
+}
+
+/// `s` upper-cased with every run of underscores made one.
+fn squeeze(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c == '_' && out.ends_with('_') {
+            continue;
+        }
+        out.push(c.to_ascii_uppercase());
+    }
+    out.trim_matches('_').to_string()
+}
+
+/// The dotted paths (as words) of every non-table value below `t`.
+fn leaf_keys(t: &Table, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    for (k, v) in t {
+        path.push(k.clone());
+        match v {
+            Value::Table(inner) => leaf_keys(inner, path, out),
+            _ => out.push(path.clone()),
+        }
+        path.pop();
+    }
+}
+
 fn lookup<'a>(t: &'a Table, path: &[String]) -> Option<&'a Value> {
     let (first, rest) = path.split_first()?;
     let v = t.get(first)?;
@@ -246,6 +315,41 @@ mod tests {
         let mut issues = Issues::default();
         check_layer(&d, &ok, "file", &mut issues);
         assert!(issues.list.is_empty());
+    }
+
+    #[test]
+    fn single_underscore_variables_are_refused_with_the_spelling_that_works() {
+        let d = defaults();
+        let env: HashMap<String, String> = [
+            ("ANTISWAY_CYCLE_PERIOD_MS", "5"),
+            ("ANTISWAY_CYCLE__PERIOD_MS", "5"),
+            ("ANTISWAY_NOTHING", "1"),
+            ("ANTISWAY__CYCLE__PERIOD_MS", "5"),
+            ("OTHER_CYCLE_PERIOD_MS", "5"),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v.to_owned()))
+        .collect();
+        let mut issues = Issues::default();
+        stray_env(&d, &env, "ANTISWAY", &mut issues);
+        let got: Vec<String> = issues.list.iter().map(ToString::to_string).collect();
+        assert_eq!(got.len(), 3, "{got:?}");
+        assert!(
+            got[0].starts_with("cycle.period_ms: ANTISWAY_CYCLE_PERIOD_MS names no settings key"),
+            "{got:?}"
+        );
+        assert!(
+            got[0].ends_with("did you mean ANTISWAY__CYCLE__PERIOD_MS?"),
+            "{got:?}"
+        );
+        assert!(
+            got[1].starts_with("cycle.period_ms: ANTISWAY_CYCLE__PERIOD_MS"),
+            "{got:?}"
+        );
+        assert!(
+            got[2].starts_with("ANTISWAY_NOTHING: ANTISWAY_NOTHING names no settings key"),
+            "{got:?}"
+        );
     }
 
     #[test]

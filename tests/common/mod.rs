@@ -219,7 +219,7 @@ pub fn antisway() -> Command {
     c.current_dir(std::env::temp_dir());
     c.env_remove("RUST_LOG");
     for (k, _) in std::env::vars() {
-        if k.starts_with("ANTISWAY__") {
+        if k.starts_with("ANTISWAY_") {
             c.env_remove(k);
         }
     }
