@@ -5,12 +5,14 @@
 //! Pure: recordings in, numbers out. Reading files is `recorder::csv`; printing is the CLI's.
 
 pub mod fit;
+pub mod input;
 pub mod online;
 pub mod period;
 pub mod segments;
 pub mod session;
 
 pub use fit::{fit, predicted_period, Fit, FitError, PeriodPoint};
+pub use input::{drop_implausible, DropReason, Dropped};
 pub use period::{measure, FreeSway, PeriodError, PeriodOptions};
 pub use segments::{free_sway_segments, Segment, SegmentRules};
 pub use session::{calibrate, Calibration, CalibrationError, MeasuredSegment};

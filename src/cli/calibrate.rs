@@ -8,10 +8,11 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use antisway::calibrate::{calibrate, Calibration, SegmentRules};
+use antisway::calibrate::{calibrate, drop_implausible, Calibration, Dropped, SegmentRules};
+use antisway::daemon::validate::PhysicalLimits;
 use antisway::model::CraneParams;
 use antisway::plc::{RegisterMap, Signal};
-use antisway::recorder::read_records;
+use antisway::recorder::{read_records_limited, ReadLimits};
 
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
@@ -30,6 +31,10 @@ pub struct CalibrateArgs {
     /// Shortest free-sway stretch used [s].
     #[arg(long, default_value_t = 20.0)]
     pub min_duration: f64,
+    /// Most records read from all the files together (memory: about 112 bytes each; the
+    /// default, 4 million, is 11 hours at 100 Hz, about 450 MB).
+    #[arg(long, default_value_t = ReadLimits::default().max_records)]
+    pub max_records: usize,
 }
 
 #[derive(Serialize)]
@@ -46,9 +51,23 @@ struct CalibrationFile {
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let loaded = super::check_config::load(args.config.as_deref())?;
     let settings = loaded.settings;
+    check_out(&args.out)?;
+    // Rows the daemon's input validator would have refused are dropped and counted (the
+    // same rules: `PhysicalLimits::plausible`).
+    let limits = PhysicalLimits::for_settings(&settings);
     let mut recordings = Vec::new();
+    let mut budget = args.max_records;
     for f in &args.files {
-        let records = read_records(f).map_err(|e| super::UsageError(e.to_string()))?;
+        let mut records = read_records_limited(
+            f,
+            ReadLimits {
+                max_records: budget,
+            },
+        )
+        .map_err(|e| super::UsageError(e.to_string()))?;
+        budget = budget.saturating_sub(records.len());
+        let dropped = drop_implausible(&limits, &mut records);
+        println!("{}", dropped_line(&f.display().to_string(), &dropped));
         recordings.push((f.display().to_string(), records));
     }
     let rules = SegmentRules {
@@ -92,10 +111,52 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         cal.fit.offset_std,
         cal.fit.rms_error * 100.0
     );
-    std::fs::write(&args.out, format!("{header}{body}"))
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    std::fs::write(&args.out, format!("{header}{body}")).map_err(|e| {
+        super::UsageError(format!("cannot write --out {}: {e}", args.out.display()))
+    })?;
     println!("calibrated settings written to {}", args.out.display());
     Ok(())
+}
+
+/// `--out` must be a file we can create in an existing directory: checked before the
+/// (possibly long) fit, exit 2 like every other bad argument.
+fn check_out(out: &std::path::Path) -> anyhow::Result<()> {
+    let bad =
+        |why: String| super::UsageError(format!("cannot write --out {}: {why}", out.display()));
+    if out.is_dir() {
+        return Err(bad("it is a directory".into()).into());
+    }
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(bad(format!("{} is not a directory", parent.display())).into());
+    }
+    Ok(())
+}
+
+/// The report line of one recording's rows dropped by the plausibility rules.
+fn dropped_line(file: &str, d: &Dropped) -> String {
+    if d.total() == 0 {
+        return format!(
+            "{}: {} rows, none outside the daemon's plausibility rules",
+            short(file),
+            d.kept
+        );
+    }
+    let parts: Vec<String> = d
+        .by_signal
+        .iter()
+        .map(|(reason, n)| format!("{n} {}", reason.name()))
+        .collect();
+    format!(
+        "{}: {} rows kept, {} dropped outside the daemon's plausibility rules ({})",
+        short(file),
+        d.kept,
+        d.total(),
+        parts.join(", ")
+    )
 }
 
 fn table(cal: &Calibration) -> String {

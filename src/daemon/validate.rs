@@ -83,7 +83,39 @@ impl PhysicalLimits {
 
     /// Whether `demand` may be copied to the command register in bypass.
     pub fn demand_usable(&self, demand: f64) -> bool {
-        demand.is_finite() && demand.abs() <= self.max_abs_demand
+        self.plausible(Signal::OperatorAcceleration, demand)
+    }
+
+    /// Whether `v` is a physically possible value of `signal`: the value rules of
+    /// [`InputValidator::check`], one value at a time (no time to live, heartbeat or
+    /// window: those need the stream). `antisway calibrate` drops the recorded rows that
+    /// fail them. Signals without a physical bound (words, positioning signals, outputs)
+    /// need a finite value.
+    pub fn plausible(&self, signal: Signal, v: f64) -> bool {
+        let within = |lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
+        match signal {
+            Signal::TrolleyPosition => within(-self.max_abs_position, self.max_abs_position),
+            Signal::TrolleyVelocity | Signal::OperatorSpeedReference => {
+                within(-self.max_abs_velocity, self.max_abs_velocity)
+            }
+            // Strictly above the reeving limit: at it the model is singular.
+            Signal::CableLength => {
+                within(self.min_cable_length, self.max_cable_length) && v > self.min_cable_length
+            }
+            Signal::Mass => within(f64::MIN_POSITIVE, self.max_mass),
+            Signal::OperatorAcceleration => within(-self.max_abs_demand, self.max_abs_demand),
+            Signal::SwayAngle => within(-self.max_abs_sway, self.max_abs_sway),
+            _ => v.is_finite(),
+        }
+    }
+
+    /// `v` if it is [`plausible`](Self::plausible), else the signal's fault.
+    fn usable(&self, signal: Signal, v: f64) -> Result<f64, DaemonFault> {
+        if self.plausible(signal, v) {
+            Ok(v)
+        } else {
+            Err(DaemonFault::InvalidInput(signal))
+        }
     }
 }
 
@@ -164,29 +196,22 @@ impl InputValidator {
             return Err(DaemonFault::HeartbeatFrozen);
         }
         let l = &self.limits;
-        let value = |s: Signal, min: f64, max: f64| bounded(s, raw.number(s), min, max);
-        let p = l.max_abs_position;
-        let trolley_position = value(Signal::TrolleyPosition, -p, p)?;
-        let v = l.max_abs_velocity;
-        let trolley_velocity = value(Signal::TrolleyVelocity, -v, v)?;
-        let cable_length = value(Signal::CableLength, l.min_cable_length, l.max_cable_length)?;
-        if cable_length <= l.min_cable_length {
-            return Err(DaemonFault::InvalidInput(Signal::CableLength));
-        }
+        let value = |s: Signal| l.usable(s, raw.number(s));
+        let trolley_position = value(Signal::TrolleyPosition)?;
+        let trolley_velocity = value(Signal::TrolleyVelocity)?;
+        let cable_length = value(Signal::CableLength)?;
         // The operator's intent: the joystick speed reference when the PLC gives one (NaN =
         // not provided), else the acceleration demand, which is then required.
-        let vmax = l.max_abs_velocity;
         let operator_speed_reference = match raw.optional(Signal::OperatorSpeedReference) {
             Some(r) if r.is_nan() => None,
-            Some(r) => Some(bounded(Signal::OperatorSpeedReference, r, -vmax, vmax)?),
+            Some(r) => Some(l.usable(Signal::OperatorSpeedReference, r)?),
             None => None,
         };
-        let d = l.max_abs_demand;
         let operator_acceleration = match (
             operator_speed_reference,
             raw.get(Signal::OperatorAcceleration),
         ) {
-            (None, Some(Value::Number(_))) => value(Signal::OperatorAcceleration, -d, d)?,
+            (None, Some(Value::Number(_))) => value(Signal::OperatorAcceleration)?,
             // Mapped reference without a value, and no acceleration demand: no intent.
             (None, _) => return Err(DaemonFault::InvalidInput(Signal::OperatorSpeedReference)),
             // Unused while the reference is given: a usable value is passed on, else 0.
@@ -203,13 +228,13 @@ impl InputValidator {
         if mass_held {
             rejected.insert(Signal::Mass);
         } else {
-            bounded(Signal::Mass, mass, f64::MIN_POSITIVE, l.max_mass)?;
+            l.usable(Signal::Mass, mass)?;
             if mass > l.mass_max {
                 return Err(DaemonFault::Controller(FaultReason::MassOutOfRange));
             }
         }
         let sway_angle = match raw.optional(Signal::SwayAngle) {
-            Some(a) if a.is_finite() && a.abs() <= l.max_abs_sway => Some(a),
+            Some(a) if l.plausible(Signal::SwayAngle, a) => Some(a),
             Some(_) => {
                 rejected.insert(Signal::SwayAngle);
                 None
@@ -273,15 +298,6 @@ impl InputValidator {
             target_refused,
             raw_target: target,
         })
-    }
-}
-
-/// `v` if it is finite and within `min..=max`, else the signal's fault.
-fn bounded(signal: Signal, v: f64, min: f64, max: f64) -> Result<f64, DaemonFault> {
-    if v.is_finite() && v >= min && v <= max {
-        Ok(v)
-    } else {
-        Err(DaemonFault::InvalidInput(signal))
     }
 }
 
