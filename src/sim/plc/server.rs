@@ -7,12 +7,20 @@
 //!
 //! Frames tokio-modbus cannot decode close that client's connection (its codec's
 //! behaviour); the server and the other clients carry on.
+//!
+//! Neighbours cannot lock a real client out: a connection that sends no complete request
+//! for `sim.idle_timeout_ms` is closed, one IP address holds at most
+//! `sim.max_clients_per_peer` connections, and a new client is always admitted: at a cap
+//! the least useful connection (one that never sent a request, oldest first; else the one
+//! idle longest) is closed to make room (the peer's own at the per-peer cap). A client that
+//! keeps requesting, like the daemon every cycle, is the last to go.
 
 use std::future::Future;
 use std::io;
-use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::net::{IpAddr, SocketAddr};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::task::Waker;
 use std::time::{Duration, Instant};
 
 use tokio::net::{TcpListener, TcpStream};
@@ -29,29 +37,170 @@ use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
 use crate::sim::plant::scenario::Scenario;
 
-/// Most client connections served at once; more are closed at once (descriptors stay free
-/// for the clients already connected).
+/// Most client connections served at once. When all are taken, a new client closes the
+/// least useful one (see [`Clients::admit`]), so a real client always gets in.
 pub const MAX_CLIENTS: u64 = 64;
 
 /// First pause after a failed `accept()` (grows linearly to 20x).
 const ACCEPT_BACKOFF: Duration = Duration::from_millis(50);
 
-/// A client connection that counts itself in the open-connection count while it lives.
-struct CountedStream {
-    inner: TcpStream,
-    open: Arc<AtomicU64>,
+/// One client connection's bookkeeping: when it last sent a complete request, and a way
+/// for the server to close it from outside (idle timeout, eviction).
+#[derive(Debug)]
+struct Conn {
+    id: u64,
+    peer: IpAddr,
+    /// Nanoseconds since [`Clients::epoch`] of the connect.
+    opened_ns: u64,
+    /// Nanoseconds since [`Clients::epoch`] of the last request answered (0 = none yet).
+    last_request_ns: AtomicU64,
+    requests: AtomicU64,
+    closed: AtomicBool,
+    /// The connection task's read waker: woken so that a closed connection ends now.
+    waker: Mutex<Option<Waker>>,
 }
 
-impl CountedStream {
-    fn new(inner: TcpStream, open: Arc<AtomicU64>) -> Self {
-        open.fetch_add(1, Ordering::Relaxed);
-        Self { inner, open }
+impl Conn {
+    fn last_activity_ns(&self) -> u64 {
+        self.last_request_ns
+            .load(Ordering::Relaxed)
+            .max(self.opened_ns)
     }
+
+    /// Which connection goes first when room is needed: one that never sent a request
+    /// (oldest first), then the one whose last request is oldest.
+    fn eviction_key(&self) -> (bool, u64) {
+        (
+            self.requests.load(Ordering::Relaxed) > 0,
+            self.last_activity_ns(),
+        )
+    }
+
+    fn close(&self) {
+        self.closed.store(true, Ordering::Relaxed);
+        let waker = self.waker.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(w) = waker {
+            w.wake();
+        }
+    }
+
+    fn is_closed(&self) -> bool {
+        self.closed.load(Ordering::Relaxed)
+    }
+}
+
+/// The open client connections: admission with the per-peer and total caps, and the idle
+/// timeout.
+#[derive(Debug)]
+struct Clients {
+    list: Mutex<Vec<Arc<Conn>>>,
+    epoch: Instant,
+    next_id: AtomicU64,
+    max_per_peer: usize,
+    idle_timeout: Duration,
+    /// Connections closed by the server (idle timeout or eviction).
+    closed_by_server: AtomicU64,
+}
+
+impl Clients {
+    fn new(settings: &SimSettings) -> Self {
+        Self {
+            list: Mutex::new(Vec::new()),
+            epoch: Instant::now(),
+            next_id: AtomicU64::new(0),
+            max_per_peer: (settings.max_clients_per_peer.max(1) as usize).min(MAX_CLIENTS as usize),
+            idle_timeout: Duration::from_secs_f64(settings.idle_timeout_ms.max(1.0) / 1000.0),
+            closed_by_server: AtomicU64::new(0),
+        }
+    }
+
+    fn now_ns(&self) -> u64 {
+        u64::try_from(self.epoch.elapsed().as_nanos()).unwrap_or(u64::MAX)
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Vec<Arc<Conn>>> {
+        self.list.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Registers a new connection from `peer`. A peer at its cap first loses its own least
+    /// useful connection; at the total cap, the least useful of all goes. The newcomer is
+    /// always admitted.
+    fn admit(&self, peer: IpAddr) -> Arc<Conn> {
+        let conn = Arc::new(Conn {
+            id: self.next_id.fetch_add(1, Ordering::Relaxed),
+            peer,
+            opened_ns: self.now_ns(),
+            last_request_ns: AtomicU64::new(0),
+            requests: AtomicU64::new(0),
+            closed: AtomicBool::new(false),
+            waker: Mutex::new(None),
+        });
+        let mut list = self.lock();
+        list.retain(|c| !c.is_closed());
+        let same_peer = list.iter().filter(|c| c.peer == peer).count();
+        let victim = if same_peer >= self.max_per_peer {
+            list.iter()
+                .enumerate()
+                .filter(|(_, c)| c.peer == peer)
+                .min_by_key(|(_, c)| c.eviction_key())
+                .map(|(i, _)| i)
+        } else if list.len() as u64 >= MAX_CLIENTS {
+            list.iter()
+                .enumerate()
+                .min_by_key(|(_, c)| c.eviction_key())
+                .map(|(i, _)| i)
+        } else {
+            None
+        };
+        if let Some(i) = victim {
+            let old = list.swap_remove(i);
+            old.close();
+            self.closed_by_server.fetch_add(1, Ordering::Relaxed);
+            tracing::debug!(peer = %old.peer, requests = old.requests.load(Ordering::Relaxed), "Modbus client closed to make room for a new one");
+        }
+        list.push(Arc::clone(&conn));
+        conn
+    }
+
+    fn remove(&self, id: u64) {
+        self.lock().retain(|c| c.id != id);
+    }
+
+    /// Closes every connection idle (no complete request) for longer than the timeout.
+    fn reap_idle(&self) {
+        let now = self.now_ns();
+        let limit = u64::try_from(self.idle_timeout.as_nanos()).unwrap_or(u64::MAX);
+        let mut list = self.lock();
+        list.retain(|c| {
+            if c.is_closed() {
+                return false;
+            }
+            if now.saturating_sub(c.last_activity_ns()) > limit {
+                c.close();
+                self.closed_by_server.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(peer = %c.peer, "Modbus client closed: idle past sim.idle_timeout_ms");
+                return false;
+            }
+            true
+        });
+    }
+
+    fn open(&self) -> usize {
+        self.lock().iter().filter(|c| !c.is_closed()).count()
+    }
+}
+
+/// A client connection: ends (reads as end of stream) once the server closes it, and
+/// leaves the client list when dropped.
+struct CountedStream {
+    inner: TcpStream,
+    conn: Arc<Conn>,
+    clients: Arc<Clients>,
 }
 
 impl Drop for CountedStream {
     fn drop(&mut self) {
-        self.open.fetch_sub(1, Ordering::Relaxed);
+        self.clients.remove(self.conn.id);
     }
 }
 
@@ -61,6 +210,19 @@ impl tokio::io::AsyncRead for CountedStream {
         cx: &mut std::task::Context<'_>,
         buf: &mut tokio::io::ReadBuf<'_>,
     ) -> std::task::Poll<io::Result<()>> {
+        if self.conn.is_closed() {
+            return std::task::Poll::Ready(Ok(())); // end of stream: the task ends
+        }
+        {
+            let mut w = self.conn.waker.lock().unwrap_or_else(|e| e.into_inner());
+            if !w.as_ref().is_some_and(|w| w.will_wake(cx.waker())) {
+                *w = Some(cx.waker().clone());
+            }
+        }
+        // Closed between the check and the waker's registration: end now.
+        if self.conn.is_closed() {
+            return std::task::Poll::Ready(Ok(()));
+        }
         std::pin::Pin::new(&mut self.inner).poll_read(cx, buf)
     }
 }
@@ -102,6 +264,9 @@ pub struct ServerStats {
     pub connected: u64,
     /// Wall time of the last PLC scan (register refresh under the image lock) [ns].
     pub last_scan_ns: u64,
+    /// Connections the server closed: idle past `sim.idle_timeout_ms`, or to make room
+    /// for a new client (`sim.max_clients_per_peer`, [`MAX_CLIENTS`]).
+    pub closed_by_server: u64,
 }
 
 #[derive(Debug)]
@@ -122,6 +287,7 @@ struct Shared {
     connected: AtomicU64,
     /// Wall nanoseconds of the last scan.
     last_scan_ns: AtomicU64,
+    clients: Arc<Clients>,
 }
 
 impl Shared {
@@ -169,12 +335,13 @@ impl Shared {
 /// `connected` from creation to drop, i.e. for the life of its connection.
 struct PlcService {
     shared: Arc<Shared>,
+    conn: Arc<Conn>,
 }
 
 impl PlcService {
-    fn new(shared: Arc<Shared>) -> Self {
+    fn new(shared: Arc<Shared>, conn: Arc<Conn>) -> Self {
         shared.connected.fetch_add(1, Ordering::Relaxed);
-        Self { shared }
+        Self { shared, conn }
     }
 }
 
@@ -191,6 +358,11 @@ impl tokio_modbus::server::Service for PlcService {
     type Future = std::future::Ready<Result<Response, ExceptionCode>>;
 
     fn call(&self, req: Self::Request) -> Self::Future {
+        // A complete request: the connection is in use (idle timeout, eviction order).
+        self.conn.requests.fetch_add(1, Ordering::Relaxed);
+        self.conn
+            .last_request_ns
+            .store(self.shared.clients.now_ns(), Ordering::Relaxed);
         std::future::ready(self.shared.handle(req))
     }
 }
@@ -221,6 +393,7 @@ impl SimHandle {
             exceptions: self.shared.exceptions.load(Ordering::Relaxed),
             connected: self.shared.connected.load(Ordering::Relaxed),
             last_scan_ns: self.shared.last_scan_ns.load(Ordering::Relaxed),
+            closed_by_server: self.shared.clients.closed_by_server.load(Ordering::Relaxed),
         }
     }
 
@@ -293,6 +466,7 @@ impl SimServer {
             exceptions: AtomicU64::new(0),
             connected: AtomicU64::new(0),
             last_scan_ns: AtomicU64::new(0),
+            clients: Arc::new(Clients::new(settings)),
         });
         Ok(Self {
             listener,
@@ -331,24 +505,23 @@ impl SimServer {
         } = self;
         let server = Server::new(listener);
         let svc_shared = Arc::clone(&shared);
-        let open = Arc::new(AtomicU64::new(0));
         let on_connected = move |stream: TcpStream, peer: SocketAddr| {
             let shared = Arc::clone(&svc_shared);
-            let open = Arc::clone(&open);
             async move {
-                if open.load(Ordering::Relaxed) >= MAX_CLIENTS {
-                    // Over the cap: close at once, keep descriptors for the others.
-                    tracing::debug!(%peer, "Modbus client refused: {MAX_CLIENTS} connections open");
-                    return Ok(None);
-                }
                 // A PLC answers small requests: do not let Nagle hold responses back.
                 if let Err(e) = stream.set_nodelay(true) {
                     tracing::debug!(%peer, "TCP_NODELAY not set: {e}");
                 }
+                // Always admitted: at a cap the least useful connection makes room.
+                let conn = shared.clients.admit(peer.ip());
                 shared.connections.fetch_add(1, Ordering::Relaxed);
-                tracing::debug!(%peer, "Modbus client connected");
-                let stream = CountedStream::new(stream, open);
-                Ok(Some((PlcService::new(shared), stream)))
+                tracing::debug!(%peer, open = shared.clients.open(), "Modbus client connected");
+                let stream = CountedStream {
+                    inner: stream,
+                    conn: Arc::clone(&conn),
+                    clients: Arc::clone(&shared.clients),
+                };
+                Ok(Some((PlcService::new(shared, conn), stream)))
             }
         };
         let on_process_error = |e: io::Error| {
@@ -356,6 +529,7 @@ impl SimServer {
         };
         let plant = tokio::spawn(run_plant(plc, Arc::clone(&shared), settings));
         let abort = plant.abort_handle();
+        let reaper = tokio::spawn(reap_idle(Arc::clone(&shared.clients)));
         // An accept() failure (e.g. "too many open files") ends tokio-modbus's loop; the
         // simulator logs it (rate-limited), backs off and serves again instead of exiting.
         let serve_forever = async {
@@ -378,6 +552,7 @@ impl SimServer {
             () = shutdown => Ok(()),
         };
         abort.abort();
+        reaper.abort();
         // The plant task has no await point that holds the lock; it stops at its next tick.
         let _ = plant.await;
         result.map(|()| shared.lock().snapshot)
@@ -425,6 +600,18 @@ impl RunningSim {
             Ok(r) => r,
             Err(e) => Err(SimError::Serve(io::Error::other(e.to_string()))),
         }
+    }
+}
+
+/// Closes idle connections: checks four times per idle timeout (at most every 25 ms), so
+/// a connection is closed between 1 and 1.25 timeouts after its last request.
+async fn reap_idle(clients: Arc<Clients>) {
+    let every = (clients.idle_timeout / 4).max(Duration::from_millis(25));
+    let mut tick = tokio::time::interval(every);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tick.tick().await;
+        clients.reap_idle();
     }
 }
 

@@ -14,6 +14,8 @@
 //! max_lag_ms = 100.0        # catch-up bound [ms of wall time] before crane time slips
 //! panel_address = 200       # sim-only holding registers (control word, fault injection)
 //! truth_address = 300       # sim-only input registers (true sway, drive source, ...)
+//! idle_timeout_ms = 10000.0 # a client with no request for this long is closed [ms wall]
+//! max_clients_per_peer = 16 # connections one IP address may hold at once
 //! ```
 //!
 //! The key names `bind`, `speed`, `scenario_file` and `watchdog_ms` match the daemon's
@@ -75,6 +77,14 @@ pub struct SimSettings {
     /// Gain of the PLC's trolley speed loop in bypass [1/s], in (0, 50]: the drive gets the
     /// ramp's acceleration plus this times (ramp speed - trolley speed).
     pub speed_loop_gain: f64,
+    /// A client connection that has sent no complete request for this long is closed [ms
+    /// of wall time], 100 ..= 3600000. Idle and byte-dripping clients cannot hold the
+    /// server's connection slots for ever.
+    pub idle_timeout_ms: f64,
+    /// Connections one IP address may hold at once, 1 ..= 64 (the server's total). A peer
+    /// at its cap that connects again closes its own least useful connection (one that
+    /// never sent a request first, else the one idle longest), never another peer's.
+    pub max_clients_per_peer: u32,
 }
 
 impl Default for SimSettings {
@@ -94,6 +104,8 @@ impl Default for SimSettings {
             truth_address: 300,
             operator_interface: None,
             speed_loop_gain: 2.0,
+            idle_timeout_ms: 10_000.0,
+            max_clients_per_peer: 16,
         }
     }
 }
@@ -136,6 +148,17 @@ impl SimSettings {
             range("command_limit", l, 0.0, 10.0)?;
         }
         range("max_lag_ms", self.max_lag_ms, 1.0, 10_000.0)?;
+        range("idle_timeout_ms", self.idle_timeout_ms, 100.0, 3_600_000.0)?;
+        if !(1..=super::server::MAX_CLIENTS).contains(&u64::from(self.max_clients_per_peer)) {
+            return Err(bad(
+                "max_clients_per_peer",
+                format!(
+                    "{} is out of range: use 1 ..= {} (the server's connection total)",
+                    self.max_clients_per_peer,
+                    super::server::MAX_CLIENTS
+                ),
+            ));
+        }
         if !(self.speed_loop_gain.is_finite()
             && self.speed_loop_gain > 0.0
             && self.speed_loop_gain <= 50.0)
@@ -277,6 +300,9 @@ mod tests {
             ("operator_demand = nan", "sim.operator_demand"),
             ("command_limit = -1.0", "sim.command_limit"),
             ("max_lag_ms = 0.0", "sim.max_lag_ms"),
+            ("idle_timeout_ms = 10.0", "sim.idle_timeout_ms"),
+            ("max_clients_per_peer = 0", "sim.max_clients_per_peer"),
+            ("max_clients_per_peer = 65", "sim.max_clients_per_peer"),
         ];
         for (text, key) in cases {
             let s: SimSettings = toml::from_str(text).unwrap();
