@@ -440,9 +440,8 @@ impl Writer {
             self.buffer.len()
         );
         let mut out = BufWriter::new(file);
-        let result = csv::write_records(&mut out, &comment, self.buffer.iter())
-            .and_then(|()| out.flush())
-            .and_then(|()| out.get_ref().sync_data());
+        let result =
+            csv::write_records(&mut out, &comment, self.buffer.iter()).and_then(|()| out.flush());
         drop(out);
         if let Err(e) = result {
             // Never leave a partial (or zero-byte) file behind: it is ours, remove it.
