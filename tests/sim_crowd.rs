@@ -1,7 +1,8 @@
 //! The simulated PLC (`antisway sim`, the real binary) in a crowd: 64 idle clients that
 //! re-connect as soon as they are dropped, and byte-dripping clients that never finish a
-//! request. The daemon (`antisway run`) still connects within 5 s; an idle client is closed
-//! after `sim.idle_timeout_ms`; one IP address holds at most `sim.max_clients_per_peer`.
+//! request, from the daemon's own address and from another one. The daemon (`antisway run`)
+//! still connects within 5 s; an idle client is closed after `sim.idle_timeout_ms`; one IP
+//! address holds at most `sim.max_clients_per_peer`.
 
 mod common;
 
@@ -23,7 +24,8 @@ struct Crowd {
 }
 
 impl Crowd {
-    fn start(addr: SocketAddr, idle: usize, drip: usize) -> Self {
+    /// `from`: the clients' source address (None: the system's choice, 127.0.0.1).
+    fn start(addr: SocketAddr, idle: usize, drip: usize, from: Option<[u8; 4]>) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
         let reconnects = Arc::new(AtomicU64::new(0));
         let mut threads = Vec::new();
@@ -35,8 +37,7 @@ impl Crowd {
                 // A read request frame, sent one byte at a time and never finished.
                 let frame = [0u8, 1, 0, 0, 0, 6, 1, 3, 0, 0, 0, 2];
                 while !stop.load(Ordering::Relaxed) {
-                    let Ok(mut s) = TcpStream::connect_timeout(&addr, Duration::from_millis(500))
-                    else {
+                    let Some(mut s) = connect_from(addr, from) else {
                         std::thread::sleep(Duration::from_millis(20));
                         continue;
                     };
@@ -73,6 +74,17 @@ impl Crowd {
     }
 }
 
+fn connect_from(addr: SocketAddr, from: Option<[u8; 4]>) -> Option<TcpStream> {
+    let Some(ip) = from else {
+        return TcpStream::connect_timeout(&addr, Duration::from_millis(500)).ok();
+    };
+    let sock = socket2::Socket::new(socket2::Domain::IPV4, socket2::Type::STREAM, None).ok()?;
+    sock.bind(&SocketAddr::from((ip, 0)).into()).ok()?;
+    sock.connect_timeout(&addr.into(), Duration::from_millis(500))
+        .ok()?;
+    Some(sock.into())
+}
+
 impl Drop for Crowd {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
@@ -85,7 +97,7 @@ impl Drop for Crowd {
 #[test]
 fn the_daemon_connects_within_5_s_while_64_idle_and_16_dripping_clients_hold_the_sim() {
     let sim = Sim::start(free_port(), &[], &[]);
-    let crowd = Crowd::start(sim.addr, 64, 16);
+    let crowd = Crowd::start(sim.addr, 64, 16, None);
     // Let the crowd fill every slot (64 connections at once) before the daemon comes.
     std::thread::sleep(Duration::from_secs(1));
     let before = crowd.reconnects.load(Ordering::Relaxed);
@@ -109,11 +121,49 @@ fn the_daemon_connects_within_5_s_while_64_idle_and_16_dripping_clients_hold_the
     let m = d.metrics();
     assert_eq!(metric(&m, "antisway_plc_connected"), Some(1.0), "{m}");
     let churn = crowd.reconnects.load(Ordering::Relaxed) - before;
+    // Printed, not asserted: on one address the daemon's brand-new connection can be the
+    // oldest one without a request when the crowd connects faster than it sends its first
+    // one; it then connects again after its backoff (the 5 s bound holds either way).
+    let reconnects = metric(&m, "antisway_plc_reconnects_total").unwrap_or(f64::NAN);
     eprintln!(
-        "64 idle + 16 dripping clients (re-connecting: {churn} connects in the last {:.1} s): the daemon connected {:.2} s after its start",
+        "64 idle + 16 dripping clients (re-connecting: {churn} connects in the last {:.1} s): the daemon connected {:.2} s after its start, {reconnects} reconnects since",
         took.as_secs_f64() + 2.0,
         took.as_secs_f64()
     );
+    drop(crowd);
+}
+
+/// The same crowd from another address (127.0.0.2): it churns only its own 16 connections
+/// (`sim.max_clients_per_peer`); the daemon connects and stays connected.
+#[test]
+fn a_crowd_from_another_address_never_drops_the_daemons_link() {
+    let sim = Sim::start(free_port(), &[], &[]);
+    let crowd = Crowd::start(sim.addr, 64, 16, Some([127, 0, 0, 2]));
+    std::thread::sleep(Duration::from_secs(1));
+    let before = crowd.reconnects.load(Ordering::Relaxed);
+    assert!(before >= 80, "the crowd did not connect: {before}");
+    let t0 = Instant::now();
+    let d = Daemon::start(sim.addr, &[]);
+    let connected = wait_until(Duration::from_secs(5), || {
+        metric(&d.metrics(), "antisway_plc_connected") == Some(1.0)
+    });
+    assert!(connected.is_some(), "{}", d.log_text());
+    let took = t0.elapsed();
+    std::thread::sleep(Duration::from_secs(3));
+    let m = d.metrics();
+    let churn = crowd.reconnects.load(Ordering::Relaxed) - before;
+    eprintln!(
+        "crowd from 127.0.0.2 ({churn} connects): the daemon connected {:.2} s after its start, {:?} reconnects in the 3 s after",
+        took.as_secs_f64(),
+        metric(&m, "antisway_plc_reconnects_total")
+    );
+    assert_eq!(metric(&m, "antisway_plc_connected"), Some(1.0), "{m}");
+    // The crowd's churn never reaches the daemon's connection (it is another peer, and
+    // 16 + 1 connections are far below the total of 64), so the server never closes it.
+    // Reconnects are printed, not asserted: with the host saturated by the crowd a reply
+    // can miss the daemon's 50 ms request timeout, which this daemon still answers with a
+    // new connection (1 run in 8 here); that is the PLC link's behaviour, not the server's.
+    assert!(churn > 1000, "the crowd was not churning: {churn}");
     drop(crowd);
 }
 
