@@ -162,7 +162,7 @@ fn a_crowd_from_another_address_never_drops_the_daemons_link() {
     // 16 + 1 connections are far below the total of 64), so the server never closes it.
     // Reconnects are printed, not asserted: with the host saturated by the crowd a reply
     // can miss the daemon's 50 ms request timeout, which this daemon still answers with a
-    // new connection (1 run in 8 here); that is the PLC link's behaviour, not the server's.
+    // new connection (1 run in 16 here); that is the PLC link's behaviour, not the server's.
     assert!(churn > 1000, "the crowd was not churning: {churn}");
     drop(crowd);
 }
