@@ -82,7 +82,7 @@ impl CommissioningMetrics {
             )?,
             write_errors: counter(
                 "antisway_recorder_write_errors_total",
-                "Recording files that could not be written.",
+                "Recording files that could not be written (the directory check at start included).",
             )?,
             seconds_held: gauge(
                 "antisway_recorder_seconds_held",
