@@ -19,11 +19,12 @@ fn csv_rows(o: &Output) -> Vec<Vec<f64>> {
     let text = stdout(o);
     let mut lines = text.lines();
     // The original eight columns keep their names and positions; the stretched Eq. 47
-    // columns are appended.
+    // columns are appended, then the daemon's frequency and period.
     assert_eq!(
         lines.next().unwrap(),
         "length_m,mass_kg,eq1_hz,eq1_period_s,eq47_hz,eq47_period_s,eq46_stretch_hz,period_diff_pct,\
-         eq47_stretched_hz,eq47_stretched_period_s,stretched_length_m,stretched_vs_eq47_pct"
+         eq47_stretched_hz,eq47_stretched_period_s,stretched_length_m,stretched_vs_eq47_pct,\
+         daemon_hz,daemon_period_s"
     );
     lines
         .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
@@ -110,28 +111,135 @@ fn lists_of_masses_and_json_agree() {
     assert!(close(rows[0][10], 30.09811, 1e-6), "{:?}", rows[0]);
 }
 
+/// The table's header line and its first data row, split into cells.
+fn table_head(o: &Output) -> (String, Vec<String>, Vec<String>) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = stdout(o);
+    let mut lines = text.lines();
+    let legend = lines.next().unwrap_or_default().to_string();
+    // Titles are separated by two spaces or more; a title has single spaces inside.
+    let titles: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split("  ")
+        .map(str::trim)
+        .filter(|c| !c.is_empty())
+        .map(String::from)
+        .collect();
+    let first: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split_whitespace()
+        .map(String::from)
+        .collect();
+    (legend, titles, first)
+}
+
 #[test]
-fn table_has_titles_and_five_significant_digits() {
+fn table_leads_with_the_daemons_frequency_and_names_its_formula() {
     let o = freq(&["--length", "25", "--mass", "30000"]);
-    assert!(o.status.success());
     let text = stdout(&o);
+    let (legend, titles, first) = table_head(&o);
     assert!(
-        text.contains("Eq.47 T [s]") && text.contains("Eq.1 [Hz]"),
+        legend.starts_with(
+            "DAEMON = the sway frequency the daemon uses: Eq. 47 on the statically stretched ropes"
+        ) && legend.contains("frequency_model = \"elastic\""),
         "{text}"
     );
-    assert!(
-        text.contains("9.70036") && text.contains("0.103089"),
+    assert_eq!(
+        &titles[..6],
+        [
+            "length [m]",
+            "mass [kg]",
+            "DAEMON [Hz]",
+            "DAEMON T [s]",
+            "Eq.47s [Hz]",
+            "Eq.47s T [s]"
+        ],
         "{text}"
     );
-    // The stretched Eq. 47 columns: 9.73068 s on a 25.14718 m rope.
-    assert!(
-        text.contains("Eq.47s T [s]") && text.contains("l_s [m]"),
-        "{text}"
-    );
-    assert!(
-        text.contains("9.73068") && text.contains("25.14718"),
-        "{text}"
-    );
+    assert_eq!(titles.len(), first.len(), "{text}");
+    // 25 m / 30 t: the daemon's 9.73068 s (0.102768 Hz) on a 25.14718 m rope, the published
+    // Eq. 47 9.70036 s (0.103089 Hz), Eq. 1 9.05286 s.
+    let col = |t: &str| -> &str {
+        let i = titles
+            .iter()
+            .position(|x| x == t)
+            .unwrap_or_else(|| panic!("no {t} in {text}"));
+        &first[i]
+    };
+    assert_eq!(col("DAEMON T [s]"), "9.73068", "{text}");
+    assert_eq!(col("DAEMON [Hz]"), "0.102768", "{text}");
+    assert_eq!(col("Eq.47s T [s]"), "9.73068", "{text}");
+    assert_eq!(col("Eq.47 T [s]"), "9.70036", "{text}");
+    assert_eq!(col("Eq.47 [Hz]"), "0.103089", "{text}");
+    assert_eq!(col("Eq.1 T [s]"), "9.05286", "{text}");
+    assert_eq!(col("l_s [m]"), "25.14718", "{text}");
+}
+
+#[test]
+fn the_commissioning_check_25_m_50_t_reads_0_100_hz_in_the_lead_column() {
+    // README / docs/commissioning.md: the dashboard's frequency at 25 m / 50 t is ~0.100 Hz.
+    let o = freq(&["--length", "25", "--mass", "50000"]);
+    let (_, titles, first) = table_head(&o);
+    assert_eq!(titles[2], "DAEMON [Hz]");
+    let hz: f64 = first[2].parse().unwrap();
+    assert!((0.1004..=0.1005).contains(&hz), "{hz}");
+}
+
+#[test]
+fn the_daemon_column_follows_the_configured_frequency_model() {
+    let dir = std::env::temp_dir().join(format!("antisway-freq-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (model, title, legend) in [
+        ("rigid", "Eq.1 T [s]", "Eq. 1, rigid ropes"),
+        (
+            "elastic_unstretched",
+            "Eq.47 T [s]",
+            "Eq. 47 as published, at the unstretched length",
+        ),
+        (
+            "elastic",
+            "Eq.47s T [s]",
+            "Eq. 47 on the statically stretched ropes",
+        ),
+    ] {
+        let cfg = dir.join(format!("{model}.toml"));
+        std::fs::write(
+            &cfg,
+            format!("[controller]\nfrequency_model = \"{model}\"\n"),
+        )
+        .unwrap();
+        let args = [
+            "--config",
+            cfg.to_str().unwrap(),
+            "--length",
+            "25",
+            "--mass",
+            "50000",
+        ];
+        let o = freq(&args);
+        let (l, titles, first) = table_head(&o);
+        assert!(
+            l.contains(legend) && l.contains(&format!("\"{model}\"")),
+            "{l}"
+        );
+        let i = titles.iter().position(|t| t == title).unwrap();
+        assert_eq!(first[3], first[i], "{model}: {titles:?} {first:?}");
+        let mut csv_args = args.to_vec();
+        csv_args.extend(["--format", "csv"]);
+        let rows = csv_rows(&freq(&csv_args));
+        let expected = match model {
+            "rigid" => rows[0][3],
+            "elastic_unstretched" => rows[0][5],
+            _ => rows[0][9],
+        };
+        assert!(close(rows[0][13], expected, 1e-9) && close(rows[0][12] * rows[0][13], 1.0, 1e-5));
+        let o = freq(&[csv_args[..2].to_vec(), vec!["--format", "json"]].concat());
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        assert_eq!(v[0]["daemon_model"], model);
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -171,6 +279,8 @@ fn bad_arguments_exit_2_with_a_message_naming_them() {
     std::fs::create_dir_all(&dir).unwrap();
     let typo = dir.join("typo.toml");
     std::fs::write(&typo, "[crane]\nstiffness = 1e6\n").unwrap();
+    let bad_model = dir.join("model.toml");
+    std::fs::write(&bad_model, "[controller]\nfrequency_model = \"eq47\"\n").unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["--length", "abc"], "--length"),
         (vec!["--length", "35:15:5"], "below start"),
@@ -184,6 +294,10 @@ fn bad_arguments_exit_2_with_a_message_naming_them() {
             "cannot read",
         ),
         (vec!["--config", typo.to_str().unwrap()], "stiffness"),
+        (
+            vec!["--config", bad_model.to_str().unwrap()],
+            "controller.frequency_model",
+        ),
         (vec!["--format", "xml"], "xml"),
     ];
     for (args, needle) in cases {

@@ -1,9 +1,11 @@
-//! `antisway freq`: Eq. 1 (rigid) vs Eq. 47 (elastic, as published at the unstretched length)
-//! vs Eq. 47 on the statically stretched ropes (the controller's default) sway frequency and
-//! period, and the Eq. 46 stretch frequency, over a grid of cable lengths and masses.
+//! `antisway freq`: the sway frequency the daemon uses (the formula `controller.frequency_model`
+//! selects: Eq. 47 on the statically stretched ropes by default), then for comparison Eq. 1
+//! (rigid) vs Eq. 47 (elastic, as published at the unstretched length) vs Eq. 47 on the
+//! stretched ropes, and the Eq. 46 stretch frequency, over a grid of cable lengths and masses.
 //!
-//! The stretched columns come after the original eight, which keep their names, meaning and
-//! positions, so scripts that read the CSV by position or by name keep working.
+//! The table a person reads leads with the daemon's frequency and names its formula. The CSV
+//! keeps the original twelve columns in their positions (scripts read it by position or by
+//! name) and appends the daemon's frequency and period; the JSON also names the formula.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -14,7 +16,7 @@ use serde::Serialize;
 
 use antisway::model::{
     elastic_omega_sq, rigid_omega_sq, stretch_omega_sq, stretched_elastic_omega_sq,
-    stretched_length, CraneParams, Frequencies,
+    stretched_length, CraneParams, Frequencies, FrequencyModel,
 };
 
 use super::UsageError;
@@ -39,7 +41,8 @@ pub struct FreqArgs {
     #[arg(long, default_value = "30000", allow_hyphen_values = true)]
     pub mass: String,
     /// TOML file whose [crane] table sets crane parameters (d, w, r, k, gyration_radius, g);
-    /// keys not given keep the paper's values; flags below override the file.
+    /// keys not given keep the paper's values; flags below override the file. Its
+    /// `[controller] frequency_model` picks the daemon's formula (default "elastic").
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Trolley sheave spacing [m].
@@ -85,15 +88,25 @@ pub struct Row {
     pub stretched_length_m: f64,
     /// (T_eq47_stretched - T_eq47) / T_eq47 * 100: what the static stretch adds.
     pub stretched_vs_eq47_pct: f64,
+    /// The formula the daemon uses (`controller.frequency_model`).
+    pub daemon_model: &'static str,
+    /// The sway frequency the daemon uses at this cable length and mass [Hz].
+    pub daemon_hz: f64,
+    /// Its period [s].
+    pub daemon_period_s: f64,
 }
 
 pub fn run(args: FreqArgs) -> anyhow::Result<()> {
     let params = crane_params(&args)?;
+    let model = match &args.config {
+        Some(path) => frequency_model_from_file(path)?,
+        None => FrequencyModel::default(),
+    };
     let lengths = parse_values("--length", &args.length)?;
     let masses = parse_values("--mass", &args.mass)?;
-    let rows = rows(&params, &lengths, &masses)?;
+    let rows = rows(&params, model, &lengths, &masses)?;
     let text = match args.format {
-        Format::Table => table(&rows),
+        Format::Table => table(model, &rows),
         Format::Csv => csv(&rows),
         Format::Json => serde_json::to_string_pretty(&rows).context("encoding JSON")? + "\n",
     };
@@ -124,13 +137,48 @@ pub fn crane_params(args: &FreqArgs) -> anyhow::Result<CraneParams> {
         .map_err(|e| UsageError(format!("crane parameters: {e}")).into())
 }
 
+/// The TOML document of `--config`.
+fn read_toml(path: &Path) -> Result<toml::Table, UsageError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("--config {}: cannot read: {e}", path.display())))?;
+    toml::from_str(&text)
+        .map_err(|e| UsageError(format!("--config {}: not valid TOML: {e}", path.display())))
+}
+
+/// The `[controller] frequency_model` of a TOML file: the formula the daemon run with that
+/// file uses (the default when the key is not given).
+pub fn frequency_model_from_file(path: &Path) -> anyhow::Result<FrequencyModel> {
+    let doc = read_toml(path)?;
+    let Some(value) = doc
+        .get("controller")
+        .and_then(|c| c.as_table())
+        .and_then(|c| c.get("frequency_model"))
+    else {
+        return Ok(FrequencyModel::default());
+    };
+    value.clone().try_into::<FrequencyModel>().map_err(|_| {
+        UsageError(format!(
+            "--config {}: controller.frequency_model: expected \"elastic\", \
+             \"elastic_unstretched\" or \"rigid\", got {value}",
+            path.display()
+        ))
+        .into()
+    })
+}
+
+/// What the daemon's formula is, in words.
+fn model_description(model: FrequencyModel) -> &'static str {
+    match model {
+        FrequencyModel::Elastic => "Eq. 47 on the statically stretched ropes (column l_s)",
+        FrequencyModel::ElasticUnstretched => "Eq. 47 as published, at the unstretched length",
+        FrequencyModel::Rigid => "Eq. 1, rigid ropes",
+    }
+}
+
 /// Reads the `[crane]` table of a TOML file (other tables are ignored: the same file can be
 /// the daemon's configuration).
 pub fn crane_from_file(path: &Path) -> anyhow::Result<CraneParams> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UsageError(format!("--config {}: cannot read: {e}", path.display())))?;
-    let doc: toml::Table = toml::from_str(&text)
-        .map_err(|e| UsageError(format!("--config {}: not valid TOML: {e}", path.display())))?;
+    let doc = read_toml(path)?;
     let mut merged = match toml::Value::try_from(CraneParams::default())
         .context("encoding the default crane parameters")?
     {
@@ -218,9 +266,14 @@ pub fn parse_values(flag: &str, text: &str) -> Result<Vec<f64>, UsageError> {
     Ok(out)
 }
 
-/// One row per (length, mass), lengths outermost. Rejects an operating point the formulas
-/// cannot take, naming it.
-pub fn rows(p: &CraneParams, lengths: &[f64], masses: &[f64]) -> Result<Vec<Row>, UsageError> {
+/// One row per (length, mass), lengths outermost, with the daemon's frequency from `model`.
+/// Rejects an operating point the formulas cannot take, naming it.
+pub fn rows(
+    p: &CraneParams,
+    model: FrequencyModel,
+    lengths: &[f64],
+    masses: &[f64],
+) -> Result<Vec<Row>, UsageError> {
     let mut out = Vec::with_capacity(lengths.len() * masses.len());
     for &lo in lengths {
         for &m in masses {
@@ -230,6 +283,7 @@ pub fn rows(p: &CraneParams, lengths: &[f64], masses: &[f64]) -> Result<Vec<Row>
             let elastic = Frequencies::from_omega_sq(elastic_omega_sq(p, lo, m));
             let stretch = Frequencies::from_omega_sq(stretch_omega_sq(p, m));
             let stretched = Frequencies::from_omega_sq(stretched_elastic_omega_sq(p, lo, m));
+            let daemon = Frequencies::from_omega_sq(model.omega_sq(p, lo, m));
             out.push(Row {
                 length_m: lo,
                 mass_kg: m,
@@ -243,6 +297,9 @@ pub fn rows(p: &CraneParams, lengths: &[f64], masses: &[f64]) -> Result<Vec<Row>
                 eq47_stretched_period_s: stretched.period,
                 stretched_length_m: stretched_length(p, lo, m),
                 stretched_vs_eq47_pct: (stretched.period / elastic.period - 1.0) * 100.0,
+                daemon_model: model.name(),
+                daemon_hz: daemon.hz,
+                daemon_period_s: daemon.period,
             });
         }
     }
@@ -258,8 +315,8 @@ fn sig(x: f64, digits: i32) -> String {
     format!("{x:.decimals$}")
 }
 
-/// Number of output columns.
-const COLUMNS: usize = 12;
+/// Number of CSV columns.
+const COLUMNS: usize = 14;
 
 const HEADERS: [&str; COLUMNS] = [
     "length_m",
@@ -274,7 +331,31 @@ const HEADERS: [&str; COLUMNS] = [
     "eq47_stretched_period_s",
     "stretched_length_m",
     "stretched_vs_eq47_pct",
+    "daemon_hz",
+    "daemon_period_s",
 ];
+
+/// Table titles, in the order of [`HEADERS`].
+const TITLES: [&str; COLUMNS] = [
+    "length [m]",
+    "mass [kg]",
+    "Eq.1 [Hz]",
+    "Eq.1 T [s]",
+    "Eq.47 [Hz]",
+    "Eq.47 T [s]",
+    "Eq.46 stretch [Hz]",
+    "T47 vs T1 [%]",
+    "Eq.47s [Hz]",
+    "Eq.47s T [s]",
+    "l_s [m]",
+    "T47s vs T47 [%]",
+    "DAEMON [Hz]",
+    "DAEMON T [s]",
+];
+
+/// The table's column order (indices into [`HEADERS`]): the operating point, the daemon's
+/// frequency and period, then the formulas compared.
+const TABLE_ORDER: [usize; COLUMNS] = [0, 1, 12, 13, 8, 9, 4, 5, 2, 3, 6, 10, 11, 7];
 
 fn cells(r: &Row) -> [String; COLUMNS] {
     [
@@ -290,6 +371,8 @@ fn cells(r: &Row) -> [String; COLUMNS] {
         sig(r.eq47_stretched_period_s, 6),
         sig(r.stretched_length_m, 7),
         format!("{:.4}", r.stretched_vs_eq47_pct),
+        sig(r.daemon_hz, 6),
+        sig(r.daemon_period_s, 6),
     ]
 }
 
@@ -301,22 +384,15 @@ fn csv(rows: &[Row]) -> String {
     s
 }
 
-fn table(rows: &[Row]) -> String {
-    let titles = [
-        "length [m]",
-        "mass [kg]",
-        "Eq.1 [Hz]",
-        "Eq.1 T [s]",
-        "Eq.47 [Hz]",
-        "Eq.47 T [s]",
-        "Eq.46 stretch [Hz]",
-        "T47 vs T1 [%]",
-        "Eq.47s [Hz]",
-        "Eq.47s T [s]",
-        "l_s [m]",
-        "T47s vs T47 [%]",
-    ];
-    let body: Vec<[String; COLUMNS]> = rows.iter().map(cells).collect();
+fn table(model: FrequencyModel, rows: &[Row]) -> String {
+    let titles: Vec<&str> = TABLE_ORDER.iter().map(|&i| TITLES[i]).collect();
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let c = cells(r);
+            TABLE_ORDER.iter().map(|&i| c[i].clone()).collect()
+        })
+        .collect();
     let width: Vec<usize> = (0..COLUMNS)
         .map(|i| {
             body.iter()
@@ -327,6 +403,13 @@ fn table(rows: &[Row]) -> String {
         })
         .collect();
     let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "DAEMON = the sway frequency the daemon uses: {} \
+         (controller.frequency_model = \"{}\"). The other columns compare the formulas.",
+        model_description(model),
+        model.name()
+    );
     let line = |s: &mut String, c: &[&str]| {
         let parts: Vec<String> = c
             .iter()
