@@ -5,7 +5,9 @@
 #   Prometheus   http://127.0.0.1:9090
 #   Alertmanager http://127.0.0.1:9093  (notifications go to the `webhook` service: docker-compose logs -f webhook)
 #   daemon       http://127.0.0.1:9187/metrics  /healthz  /readyz
-#   sim PLC      127.0.0.1:5020 (Modbus TCP; e.g. mbpoll -m tcp -p 5020 -a 1 -r 101 -c 8 -t 4:float 127.0.0.1)
+#   sim PLC      127.0.0.1:5020 (Modbus TCP; the daemon's command, frequency and sway angle:
+#                mbpoll -m tcp -p 5020 -a 1 -0 -r 100 -c 3 -t 4:float -B -1 127.0.0.1
+#                its heartbeat and status word: mbpoll -m tcp -p 5020 -a 1 -0 -r 106 -c 2 -t 4 -1 127.0.0.1)
 #                http://127.0.0.1:9188/metrics (the simulator's own: scan time, connected clients)
 #
 # Every port is published on loopback only. The daemon validates plc.address as an IP
