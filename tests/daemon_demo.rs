@@ -83,7 +83,13 @@ fn demo_runs_both_moves_and_writes_the_plot() {
         text.contains("mode active"),
         "live progress shows the mode:\n{text}"
     );
-    for f in ["sway.svg", "trolley.svg", "runs.csv"] {
+    for f in [
+        "sway.svg",
+        "sway_residual.svg",
+        "trolley.svg",
+        "command.svg",
+        "runs.csv",
+    ] {
         let p = out_dir.join(f);
         assert!(
             std::fs::metadata(&p)
@@ -93,5 +99,27 @@ fn demo_runs_both_moves_and_writes_the_plot() {
             p.display()
         );
     }
+    // Every column of runs.csv carries its unit.
+    let csv = std::fs::read_to_string(out_dir.join("runs.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap_or_default(),
+        "run,t_s,trolley_position_m,trolley_velocity_m_per_s,lateral_offset_m,sway_angle_rad,\
+         drive_command_m_per_s2,operator_acceleration_m_per_s2,frequency_hz"
+    );
+    // The plots mark the stops, the band and the residual windows, and the command plot
+    // holds the operator's demand.
+    let sway = std::fs::read_to_string(out_dir.join("sway.svg")).unwrap();
+    for label in [
+        "trolley stop, bypass",
+        "trolley stop, anti-sway",
+        "trolley stop, target mode",
+        "±50 mm band",
+        "residual window, anti-sway",
+        "residual window, target mode",
+    ] {
+        assert!(sway.contains(label), "sway.svg has no {label:?}");
+    }
+    let command = std::fs::read_to_string(out_dir.join("command.svg")).unwrap();
+    assert!(command.contains("operator&apos;s demand") || command.contains("operator's demand"));
     let _ = std::fs::remove_dir_all(&out_dir);
 }

@@ -1,8 +1,9 @@
 //! `antisway demo`: the simulated crane PLC and the daemon on loopback, in one process, zero
 //! setup. Runs the standard container move (50 t at 25 m, 40 m at up to 3 m/s and
 //! 0.5 m/s^2) twice from rest: first in bypass (the PLC drives from the operator demand),
-//! then with the daemon ACTIVE; shows live progress; ends with a side-by-side summary and
-//! an SVG plot in `out/demo/`. `--forever` then keeps the daemon running against the
+//! then with the daemon ACTIVE; shows live progress; ends with a side-by-side summary,
+//! SVG plots (sway, sway after the stop zoomed on the +-50 mm band, trolley position,
+//! command vs demand) and `runs.csv` in `out/demo/`. `--forever` then keeps the daemon running against the
 //! repeating container cycle, metrics served, for the dashboards.
 //!
 //! The sim runs `--speed` times faster than the wall clock (default 2, so the demo takes
@@ -19,7 +20,7 @@ use tokio::sync::{oneshot, watch};
 use antisway::daemon::publish::Snapshot;
 use antisway::daemon::service::{self, ServiceOptions};
 use antisway::daemon::shutdown;
-use antisway::plot::{self, Chart, Series};
+use antisway::plot::{self, Chart, Extras, Mark, Series};
 use antisway::settings::Settings;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::score::{compute, Sample, Score, ScoreSpec};
@@ -356,64 +357,205 @@ fn summary(runs: &[Run; 3]) {
     );
 }
 
+/// Crane time of `t` since the move started [s].
+fn since_start(t: f64) -> f64 {
+    t - MOVE_START
+}
+
+/// The trolley-stop marks of `runs` (series `first + i` has run i's colour).
+fn stop_marks(runs: &[&Run], first: usize) -> Vec<Mark> {
+    runs.iter()
+        .enumerate()
+        .map(|(i, r)| Mark::VLine {
+            x: since_start(r.score.stop_time),
+            series: Some(first + i),
+            label: format!(
+                "trolley stop, {} ({:.1} s)",
+                r.label,
+                since_start(r.score.stop_time)
+            ),
+        })
+        .collect()
+}
+
+/// The residual windows (5..30 s after each run's stop) of `runs`.
+fn window_marks(runs: &[&Run], first: usize) -> Vec<Mark> {
+    runs.iter()
+        .enumerate()
+        .map(|(i, r)| Mark::XSpan {
+            x0: since_start(r.score.reference_time + 5.0),
+            x1: since_start(r.score.reference_time + 30.0),
+            series: Some(first + i),
+            label: format!("residual window, {} (5..30 s after its stop)", r.label),
+        })
+        .collect()
+}
+
+/// The tender's band, ±50 mm.
+fn band_mark() -> Mark {
+    Mark::HBand {
+        y0: -0.05,
+        y1: 0.05,
+        label: "±50 mm band (the goal, from 5 s after the stop)".into(),
+    }
+}
+
+/// The file names `write_outputs` writes into the output directory.
+pub const OUTPUT_FILES: [&str; 5] = [
+    "sway.svg",
+    "sway_residual.svg",
+    "trolley.svg",
+    "command.svg",
+    "runs.csv",
+];
+
+/// The header of `runs.csv`: every column with its unit.
+pub const CSV_HEADER: &str =
+    "run,t_s,trolley_position_m,trolley_velocity_m_per_s,lateral_offset_m,\
+sway_angle_rad,drive_command_m_per_s2,operator_acceleration_m_per_s2,frequency_hz";
+
 fn write_outputs(dir: &Path, runs: &[Run; 3]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let since = |r: &Run, f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
-        r.samples.iter().map(|s| (s.t - MOVE_START, f(s))).collect()
+        r.samples.iter().map(|s| (since_start(s.t), f(s))).collect()
     };
+    let plot_err = |e: plot::PlotError| anyhow::anyhow!("{}: {}", e.path, e.reason);
+    let [bypass, joystick, target] = [&runs[0], &runs[1], &runs[2]];
+    let x_label = "crane time since the move started [s]";
+
     let sway = dir.join("sway.svg");
-    plot::write_svg(
+    let mut marks = vec![band_mark()];
+    marks.extend(stop_marks(&[bypass, joystick, target], 0));
+    marks.extend(window_marks(&[joystick, target], 1));
+    plot::write_svg_with(
         &sway,
         Chart {
             title: "Standard move: payload sway x - u, bypass vs anti-sway (antisway demo)",
-            x_label: "time since the move started [s]",
+            x_label,
             y_label: "payload - trolley [m]",
         },
         &[
             Series::line(
-                "bypass (operator demand)",
-                since(&runs[0], |s| s.lateral_offset),
+                "bypass (the PLC drives from the operator's demand)",
+                since(bypass, |s| s.lateral_offset),
             ),
             Series::line(
-                "anti-sway daemon ACTIVE, joystick",
-                since(&runs[1], |s| s.lateral_offset),
+                "anti-sway ACTIVE, joystick",
+                since(joystick, |s| s.lateral_offset),
             ),
             Series::line(
-                "anti-sway daemon ACTIVE, target mode",
-                since(&runs[2], |s| s.lateral_offset),
+                "anti-sway ACTIVE, target mode",
+                since(target, |s| s.lateral_offset),
             ),
         ],
+        &Extras {
+            marks,
+            y_range: None,
+        },
     )
-    .map_err(|e| anyhow::anyhow!("{}: {}", e.path, e.reason))?;
+    .map_err(plot_err)?;
+
+    // The same, zoomed on the band: what is left after the stops.
+    let residual = dir.join("sway_residual.svg");
+    let mut marks = vec![band_mark()];
+    marks.extend(stop_marks(&[joystick, target], 0));
+    marks.extend(window_marks(&[joystick, target], 0));
+    plot::write_svg_with(
+        &residual,
+        Chart {
+            title: "Standard move: sway left after the stop, anti-sway runs (zoom, +-0.2 m)",
+            x_label,
+            y_label: "payload - trolley [m]",
+        },
+        &[
+            Series::line(
+                "anti-sway ACTIVE, joystick",
+                since(joystick, |s| s.lateral_offset),
+            )
+            .color(plot::palette(1)),
+            Series::line(
+                "anti-sway ACTIVE, target mode",
+                since(target, |s| s.lateral_offset),
+            )
+            .color(plot::palette(2)),
+        ],
+        &Extras {
+            marks,
+            y_range: Some((-0.2, 0.2)),
+        },
+    )
+    .map_err(plot_err)?;
+
+    // Bypass follows the operator's own motion almost exactly: it is drawn wide underneath,
+    // the operator's own motion dashed in black on top, so both stay visible.
     let trolley = dir.join("trolley.svg");
-    plot::write_svg(
+    plot::write_svg_with(
         &trolley,
         Chart {
             title: "Standard move: trolley position (antisway demo)",
-            x_label: "time since the move started [s]",
+            x_label,
             y_label: "trolley position [m]",
         },
         &[
-            Series::line("bypass", since(&runs[0], |s| s.trolley_position)),
+            Series::line("bypass", since(bypass, |s| s.trolley_position)).width(6),
             Series::line(
                 "anti-sway, joystick",
-                since(&runs[1], |s| s.trolley_position),
+                since(joystick, |s| s.trolley_position),
             ),
             Series::line(
                 "anti-sway, target mode",
-                since(&runs[2], |s| s.trolley_position),
+                since(target, |s| s.trolley_position),
+            ),
+            Series::dashed(
+                "operator's own motion (its demand through an ideal drive)",
+                since(joystick, |s| s.operator_position),
+            )
+            .color((0, 0, 0)),
+        ],
+        &Extras {
+            marks: stop_marks(&[bypass, joystick, target], 0),
+            y_range: None,
+        },
+    )
+    .map_err(plot_err)?;
+
+    let command = dir.join("command.svg");
+    plot::write_svg_with(
+        &command,
+        Chart {
+            title: "Standard move: acceleration command to the drive vs the operator's demand",
+            x_label,
+            y_label: "trolley acceleration [m/s^2]",
+        },
+        &[
+            Series::line(
+                "command in bypass (the PLC's ramp and speed loop)",
+                since(bypass, |s| s.command),
+            )
+            .width(4),
+            Series::line(
+                "command, anti-sway ACTIVE, joystick",
+                since(joystick, |s| s.command),
             ),
             Series::line(
-                "operator's own motion",
-                since(&runs[1], |s| s.operator_position),
+                "command, anti-sway ACTIVE, target mode",
+                since(target, |s| s.command),
             ),
+            Series::dashed(
+                "operator's demand (joystick run)",
+                since(joystick, |s| s.operator_acceleration),
+            )
+            .color((0, 0, 0)),
         ],
+        &Extras {
+            marks: stop_marks(&[bypass, joystick, target], 0),
+            y_range: None,
+        },
     )
-    .map_err(|e| anyhow::anyhow!("{}: {}", e.path, e.reason))?;
+    .map_err(plot_err)?;
+
     let csv = dir.join("runs.csv");
-    let mut text = String::from(
-        "run,t,trolley_position,trolley_velocity,lateral_offset,sway_angle,drive_command,operator_acceleration,frequency_hz\n",
-    );
+    let mut text = format!("{CSV_HEADER}\n");
     for r in runs {
         for s in &r.samples {
             text.push_str(&format!(
@@ -431,12 +573,7 @@ fn write_outputs(dir: &Path, runs: &[Run; 3]) -> anyhow::Result<()> {
         }
     }
     std::fs::write(&csv, text).with_context(|| format!("cannot write {}", csv.display()))?;
-    println!(
-        "\nwrote {}, {} and {}",
-        sway.display(),
-        trolley.display(),
-        csv.display()
-    );
+    println!("\nwrote {} in {}", OUTPUT_FILES.join(", "), dir.display());
     Ok(())
 }
 

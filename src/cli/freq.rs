@@ -169,7 +169,7 @@ pub fn frequency_model_from_file(path: &Path) -> anyhow::Result<FrequencyModel> 
 /// What the daemon's formula is, in words.
 fn model_description(model: FrequencyModel) -> &'static str {
     match model {
-        FrequencyModel::Elastic => "Eq. 47 on the statically stretched ropes (column l_s)",
+        FrequencyModel::Elastic => "Eq. 47 on the statically stretched ropes, length l_s",
         FrequencyModel::ElasticUnstretched => "Eq. 47 as published, at the unstretched length",
         FrequencyModel::Rigid => "Eq. 1, rigid ropes",
     }
