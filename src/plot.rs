@@ -123,11 +123,22 @@ const PLOT_HEIGHT: u32 = 500;
 const LEGEND_ROW: u32 = 22;
 const GREY: RGBColor = RGBColor(110, 110, 110);
 
+/// The series colours, in order: the Okabe-Ito set (told apart also with the common colour
+/// vision deficiencies), darkest first; then they repeat.
+const PALETTE: [(u8, u8, u8); 7] = [
+    (213, 94, 0),    // vermillion
+    (0, 114, 178),   // blue
+    (0, 158, 115),   // bluish green
+    (230, 159, 0),   // orange
+    (204, 121, 167), // reddish purple
+    (86, 180, 233),  // sky blue
+    (120, 120, 40),  // olive (the set's yellow is too light on white)
+];
+
 /// The palette colour series `i` gets when it has none of its own (so a chart that leaves a
 /// series out can keep the others' colours).
 pub fn palette(i: usize) -> (u8, u8, u8) {
-    let c = Palette99::pick(i).to_rgba();
-    (c.0, c.1, c.2)
+    PALETTE[i % PALETTE.len()]
 }
 
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -228,7 +239,10 @@ pub fn write_svg_with(
     let color_of = |i: usize| -> RGBAColor {
         match series.get(i).and_then(|s| s.color) {
             Some((r, g, b)) => RGBColor(r, g, b).to_rgba(),
-            None => Palette99::pick(i).to_rgba(),
+            None => {
+                let (r, g, b) = palette(i);
+                RGBColor(r, g, b).to_rgba()
+            }
         }
     };
     let mark_color = |s: &Option<usize>| s.map_or(GREY.to_rgba(), color_of);

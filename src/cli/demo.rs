@@ -2,7 +2,7 @@
 //! setup. Runs the standard container move (50 t at 25 m, 40 m at up to 3 m/s and
 //! 0.5 m/s^2) twice from rest: first in bypass (the PLC drives from the operator demand),
 //! then with the daemon ACTIVE; shows live progress; ends with a side-by-side summary,
-//! SVG plots (sway, sway after the stop zoomed on the +-50 mm band, trolley position,
+//! SVG plots (sway, sway after the stop zoomed on the ±50 mm band, trolley position,
 //! command vs demand) and `runs.csv` in `out/demo/`. `--forever` then keeps the daemon running against the
 //! repeating container cycle, metrics served, for the dashboards.
 //!
@@ -463,7 +463,7 @@ fn write_outputs(dir: &Path, runs: &[Run; 3]) -> anyhow::Result<()> {
     plot::write_svg_with(
         &residual,
         Chart {
-            title: "Standard move: sway left after the stop, anti-sway runs (zoom, +-0.2 m)",
+            title: "Standard move: sway left after the stop, anti-sway runs (zoom, ±0.2 m)",
             x_label,
             y_label: "payload - trolley [m]",
         },
