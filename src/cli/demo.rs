@@ -7,7 +7,7 @@
 //! repeating container cycle, metrics served, for the dashboards.
 //!
 //! The sim runs `--speed` times faster than the wall clock (default 2, so the demo takes
-//! about 75 s); the daemon's controller is told the same time scale (`cycle.time_scale`).
+//! about 85 s); the daemon's controller is told the same time scale (`cycle.time_scale`).
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -46,7 +46,7 @@ const SAMPLE_EVERY: f64 = 0.02;
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Crane time per wall-clock time (0.5 to 10). 2 finishes in about 75 s.
+    /// Crane time per wall-clock time (0.5 to 10). 2 finishes in about 85 s.
     #[arg(long, default_value_t = 2.0)]
     pub speed: f64,
     /// After the two runs keep the sim (repeating container cycle) and the daemon running,
