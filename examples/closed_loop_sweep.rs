@@ -175,7 +175,7 @@ fn env(name: &str, d: f64) -> f64 {
         .unwrap_or(d)
 }
 
-/// The plant helper's gust case: 50 t at 25 m, trolley at rest, half-sine 8 kN horizontal
+/// The simulator's gust case: 50 t at 25 m, trolley at rest, half-sine 8 kN horizontal
 /// force on the payload for 3 s from 2 s; residual = max |x - u| 5 s .. 30 s after it ends.
 fn gust(control: bool) -> f64 {
     let params = CraneParams::default();

@@ -410,7 +410,7 @@ fn shaped_moves_end_in_place_while_hoisting() {
     println!("{report}");
 }
 
-/// The plant helper's gust case, reproduced on this harness: 50 t at 25 m, trolley at rest,
+/// The simulator's gust case, reproduced on this harness: 50 t at 25 m, trolley at rest,
 /// half-sine 8 kN horizontal force on the payload for 3 s from 2 s (added to the payload's
 /// velocity after each 1 ms step). Residual: max |x - u| 5 s .. 30 s after the gust ends.
 #[test]

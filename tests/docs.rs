@@ -272,8 +272,8 @@ fn no_file_names_a_markdown_file_the_repository_does_not_have() {
     );
     assert!(named >= 100, "only {named} references found");
     assert_eq!(
-        md_names("see docs/model.md. And crane-model.md,"),
-        ["docs/model.md", "crane-model.md"]
+        md_names("see docs/model.md. And no-such-file.md,"),
+        ["docs/model.md", "no-such-file.md"]
     );
 }
 
