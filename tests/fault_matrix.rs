@@ -33,8 +33,12 @@ const WATCHDOG_MS: u64 = 100;
 const SCAN_MS: u64 = 10;
 /// The daemon's settings for the run (short timeouts keep the matrix under a minute).
 const HEARTBEAT_TIMEOUT_MS: u64 = 200;
-const DAEMON_ENV: [(&str, &str); 9] = [
+const DAEMON_ENV: [(&str, &str); 10] = [
     ("ANTISWAY__CYCLE__MAX_INPUT_AGE_MS", "100"),
+    // The matrix injects dozens of network faults a minute, each one reconnect: the
+    // reconnect budget (12 a minute by default) would hold the link down between cases.
+    // The budget itself is measured in tests/plc_link_storm.rs.
+    ("ANTISWAY__PLC__MAX_RECONNECTS_PER_MINUTE", "600"),
     ("ANTISWAY__PLC__REQUEST_TIMEOUT_MS", "40"),
     ("ANTISWAY__PLC__CONNECT_TIMEOUT_MS", "100"),
     ("ANTISWAY__PLC__BACKOFF_MIN_MS", "20"),

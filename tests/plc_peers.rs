@@ -328,11 +328,13 @@ async fn a_silent_server_times_out_and_the_session_reconnects() {
 }
 
 #[tokio::test]
-async fn a_request_cancelled_by_the_caller_replaces_the_connection() {
-    let port = mute_server();
+async fn a_late_answer_is_dropped_by_transaction_id_and_the_connection_kept() {
+    use Answer::*;
+    // Answers correctly, the first two 80 ms late.
+    let port = scripted_server(vec![Late(80), Late(80), Good, Good]);
     let mut session = Session::new(
         SessionSettings {
-            request_timeout: Duration::from_secs(5),
+            request_timeout: Duration::from_millis(500),
             backoff_min: Duration::from_secs(10),
             backoff_max: Duration::from_secs(10),
             ..settings(port)
@@ -340,23 +342,62 @@ async fn a_request_cancelled_by_the_caller_replaces_the_connection() {
         &RegisterMap::default(),
     )
     .unwrap();
-    // The caller gives up after 30 ms (e.g. a shutdown select!): the request stays
-    // unanswered on that connection.
+    // The caller gives up after 30 ms (the cycle's read budget): the request stays
+    // pending on the connection.
     let cancelled = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
     assert!(cancelled.is_err());
     assert!(session.is_connected());
-    assert_eq!(session.counters().connects, 1);
-    // The next call must not reuse it (a late answer would be taken for the new request's):
-    // it reconnects at once, without the (10 s) backoff.
-    let again = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
+    // The next call takes the late answer first (by its transaction id), drops it, then
+    // sends its own request: late again, cancelled again, the same connection.
+    let again = tokio::time::timeout(Duration::from_millis(60), session.read_inputs()).await;
     assert!(again.is_err());
+    // Now the answers come in time: the pending late one is dropped and this call's own
+    // answer is the one decoded (register n holds n).
+    let inputs = session.read_inputs().await.unwrap();
+    assert_eq!(inputs.word(Signal::PlcHeartbeat), 12);
+    session.read_inputs().await.unwrap();
     let c = session.counters();
     assert_eq!(
-        (c.connects, c.reconnects, c.disconnects),
-        (2, 1, 1),
+        (c.connects, c.reconnects, c.disconnects, c.late_replies),
+        (1, 0, 0, 2),
         "{c:?}"
     );
-    assert_eq!(c.errors.total(), 0);
+    assert_eq!(c.errors.total(), 0, "{c:?}");
+}
+
+#[tokio::test]
+async fn a_cancelled_request_never_answered_times_out_on_its_own_deadline() {
+    let port = mute_server();
+    let mut session = Session::new(
+        SessionSettings {
+            request_timeout: Duration::from_millis(100),
+            backoff_min: Duration::from_secs(10),
+            backoff_max: Duration::from_secs(10),
+            ..settings(port)
+        },
+        &RegisterMap::default(),
+    )
+    .unwrap();
+    let t0 = Instant::now();
+    let cancelled = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
+    assert!(cancelled.is_err());
+    assert!(session.is_connected());
+    // The next call waits for the pending answer until 100 ms after it was sent, then
+    // drops the connection (a timeout) with the backoff: no new connection.
+    let e = session.read_inputs().await.unwrap_err();
+    let took = t0.elapsed();
+    assert_eq!(e.kind(), ErrorKind::Timeout, "{e}");
+    assert!(took >= Duration::from_millis(100), "{took:?}");
+    assert!(took < Duration::from_millis(1000), "{took:?}");
+    assert!(!session.is_connected());
+    let e = session.read_inputs().await.unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotConnected, "{e}");
+    let c = session.counters();
+    assert_eq!(
+        (c.connects, c.disconnects, c.late_replies),
+        (1, 1, 0),
+        "{c:?}"
+    );
 }
 
 /// How the scripted server answers one request.
@@ -375,6 +416,8 @@ enum Answer {
     EchoOneLess,
     /// The correct answer twice, in one send.
     Twice,
+    /// The correct answer, this many milliseconds after the request came.
+    Late(u64),
 }
 
 /// A TCP server answering the requests (of any connection, in order) as `script` says;
@@ -442,6 +485,9 @@ fn scripted_server(script: Vec<Answer>) -> u16 {
                 frame.extend(body);
                 if matches!(answer, Answer::Twice) {
                     frame.extend_from_within(..);
+                }
+                if let Answer::Late(ms) = answer {
+                    std::thread::sleep(Duration::from_millis(ms));
                 }
                 if stream.write_all(&frame).is_err() {
                     break;

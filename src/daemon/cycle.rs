@@ -8,8 +8,10 @@
 //!
 //! A read (and the write) gets at most `read_budget` (`min(plc.request_timeout_ms,
 //! cycle.max_coast_ms / 2)`): a reply that has not come by then is a missing read and the
-//! cycle coasts on, instead of waiting for it (the session replaces the connection of a
-//! cancelled request at once, without the reconnect backoff of a timed-out one).
+//! cycle coasts on, instead of waiting for it. A late reply is not a broken link: the
+//! session keeps the connection, takes the late answer (matched by transaction id) at the
+//! start of its next call and drops it; only a request unanswered for
+//! `plc.request_timeout_ms` drops the connection (then the reconnect backoff and budget).
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -142,8 +144,8 @@ impl<L: PlcLink> CycleRunner<L> {
                 r.cycle(now, &report);
             }
             // write (also in FAULT: the status word tells the PLC to bypass), with the same
-            // budget: a write not acknowledged by then is cancelled and the next cycle
-            // reconnects at once, instead of a timed-out request's reconnect backoff.
+            // budget: a write not acknowledged by then is left pending on the connection (its
+            // echo is taken and dropped by the next call).
             let write = match tokio::time::timeout(budget, link.write(&report.outputs)).await {
                 Ok(w) => w,
                 Err(_) => Err(LinkError::new(

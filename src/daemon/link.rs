@@ -136,6 +136,7 @@ pub fn session_settings(plc: &crate::settings::PlcSettings) -> SessionSettings {
         backoff_max: ms(plc.backoff_max_ms),
         // A link is stable again after one backoff cap of service, at least 1 s.
         stable_after: ms(plc.backoff_max_ms.max(1000.0)),
+        max_connects_per_minute: plc.max_reconnects_per_minute,
         identity: (plc.expected_crane_id != 0).then(|| {
             (
                 plc.map.unit_id,

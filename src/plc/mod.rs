@@ -6,7 +6,8 @@
 //! - [`map`]: the configurable register map and its validation;
 //! - [`plan`]: the per-cycle read and write plans built from a map;
 //! - [`image`]: the register image a server holds;
-//! - [`error`]: typed errors; [`session`] (with [`backoff`]): the Modbus TCP client, over
+//! - [`error`]: typed errors; [`session`]: the Modbus TCP client (its reconnect and log
+//!   policy apart, pure, in [`link_policy`] over [`backoff`]), over
 //!   [`frame`]: the allocation-free MBAP/PDU codec it sends and checks frames with.
 //!
 //! Everything except the session is pure: the same plan encodes what the daemon writes and
@@ -17,6 +18,7 @@ pub mod contract;
 pub mod error;
 pub mod frame;
 pub mod image;
+pub mod link_policy;
 pub mod log_limit;
 pub mod map;
 pub mod modbus;

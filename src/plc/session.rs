@@ -5,24 +5,31 @@
 //!   runs under `request_timeout`. The frames are this crate's own ([`super::frame`]):
 //!   encoded into and received in two buffers of the session, and read into response
 //!   blocks made once from the plan, so a cycle's reads and writes do not allocate.
-//! - A timeout, a transport error or a protocol error (mismatched transaction id, unit id or
-//!   function code, a length or byte count that does not fit the request, a write not
-//!   echoed as sent) DROPS the connection: a late answer could otherwise be taken for the
-//!   next request's, and a frame that does not fit cannot be trusted to end where it says.
-//!   The next call reconnects once the backoff delay has passed (capped exponential,
-//!   jittered); until then calls fail fast with `NotConnected` so the cycle never blocks on
-//!   a dead PLC longer than one connect timeout.
+//! - At most one request is on the wire at a time. A call whose future is dropped while
+//!   its request is out (the cycle's read budget ran out: a LATE reply, not a broken link)
+//!   leaves that request pending, with its own deadline (sent + `request_timeout`). The
+//!   next call first finishes a send that was cut mid-frame, then takes the late answer,
+//!   matched by its transaction id, checked against its request and dropped (counted in
+//!   [`SessionCounters::late_replies`]), and only then sends its own request. The
+//!   connection is kept as long as the stream is intact; every byte is cancel-safe state
+//!   of the connection (a frame half received is finished by the next call).
+//! - A timeout (of the pending request or of the call's own), a transport error or a
+//!   protocol error (a transaction id that answers no request in flight, another unit id
+//!   or function code, a length or byte count that does not fit the request, a write not
+//!   echoed as sent, bytes beyond the one frame owed) DROPS the connection: a frame that
+//!   does not fit cannot be trusted to end where it says.
 //! - A Modbus exception is counted and returned but keeps the connection: the PLC is alive
 //!   and answering; the map is wrong or the PLC is refusing for its own reasons.
-//! - A call whose future is dropped mid-request (cancelled by the caller) leaves an answer
-//!   in flight; the next call replaces that connection at once (no backoff).
-//! - Every outcome is counted in [`SessionCounters`] (a plain struct the daemon exports) and
-//!   each state change is logged once; on a flapping link (drops, reconnects and failed
-//!   connects again and again) one line per kind is logged per [`LOG_WINDOW`], the next
-//!   one saying how many were suppressed.
-//! - The reconnect backoff is reset only after the connection has served for
-//!   [`SessionSettings::stable_after`] without an error: a PLC that answers once and then
-//!   resets is retried ever more slowly (up to `backoff_max`), not every `backoff_min`.
+//! - When to reconnect and what to log is the [`LinkPolicy`]'s (pure, tested in virtual
+//!   time): capped exponential backoff with jitter, at most
+//!   [`SessionSettings::max_connects_per_minute`] connect attempts in any minute, the
+//!   backoff reset only after [`SessionSettings::stable_after`] of service. Until the next
+//!   attempt is due, calls fail fast with `NotConnected`, so the cycle never blocks on a
+//!   dead PLC longer than one connect timeout.
+//! - Every outcome is counted in [`SessionCounters`] (a plain struct the daemon exports).
+//!   Logs: "PLC connected" once, then one line when a failure episode starts, at most one
+//!   summary a minute while it lasts, and one line with the episode's counts when the link
+//!   is stable again.
 
 use std::io;
 use std::net::SocketAddr;
@@ -32,17 +39,13 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpSocket, TcpStream};
 use tokio::time::{timeout, Instant};
 
-use super::backoff::Backoff;
 use super::contract::{PlcInputs, PlcOutputs};
 use super::error::{ErrorKind, MapError, Operation, PlcError};
-use super::frame::{self, Buffer, FrameError, Header, Reply, Request};
-use super::log_limit::LogLimit;
+use super::frame::{self, Buffer, Expected, FrameError, Header, Reply, Request};
+use super::link_policy::{LinkPolicy, PolicySettings, Say};
 use super::map::RegisterMap;
 use super::modbus::{Block, RegisterKind, WriteBlock};
 use super::plan::Plan;
-
-/// At most one line per kind (drop, reconnect, failed connect) per window on a flapping link.
-pub const LOG_WINDOW: Duration = Duration::from_secs(10);
 
 /// How to reach the PLC and how patient to be.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,6 +65,8 @@ pub struct SessionSettings {
     /// A connection counts as stable (the backoff starts again from `backoff_min`) once it
     /// has served this long without an error.
     pub stable_after: Duration,
+    /// Connect attempts allowed in any 60 s window (`plc.max_reconnects_per_minute`).
+    pub max_connects_per_minute: u32,
     /// Optional identity check on every connect: (unit id, holding register, expected
     /// value). A PLC whose register holds another value is disconnected and never written.
     pub identity: Option<(u8, u16, u16)>,
@@ -77,6 +82,7 @@ impl Default for SessionSettings {
             backoff_max: Duration::from_secs(5),
             keepalive_idle: Duration::from_secs(5),
             stable_after: Duration::from_secs(5),
+            max_connects_per_minute: 12,
             identity: None,
         }
     }
@@ -144,16 +150,48 @@ pub struct SessionCounters {
     pub disconnects: u64,
     /// The last Modbus exception code received, if any.
     pub last_exception: Option<u8>,
+    /// Answers that arrived after their call had stopped waiting (cancelled by the caller),
+    /// matched by transaction id and dropped; the connection was kept.
+    pub late_replies: u64,
+    /// Connect attempts deferred because the minute's reconnect budget was spent.
+    pub budget_waits: u64,
 }
 
-/// An open connection.
+/// The request on the wire whose answer has not been taken yet.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    expected: Expected,
+    /// Sent + `request_timeout`: no answer by then, and the link is dead.
+    deadline: Instant,
+}
+
+/// An open connection and the state of the one exchange on it, kept across calls so a
+/// call cancelled at any await leaves the stream whole for the next one.
 struct Connection {
     stream: TcpStream,
     /// The next request's transaction id (wraps).
     next_tid: u16,
+    /// Bytes of the request frame in the session's `tx` buffer, and how many were sent.
+    tx_len: usize,
+    tx_sent: usize,
+    /// Bytes of the answer frame received so far into the session's `rx` buffer.
+    rx_filled: usize,
+    /// The request out on the wire, if its answer has not been taken.
+    pending: Option<Pending>,
 }
 
 impl Connection {
+    fn new(stream: TcpStream) -> Self {
+        Self {
+            stream,
+            next_tid: 0,
+            tx_len: 0,
+            tx_sent: 0,
+            rx_filled: 0,
+            pending: None,
+        }
+    }
+
     fn header(&mut self, unit_id: u8) -> Header {
         let transaction_id = self.next_tid;
         self.next_tid = self.next_tid.wrapping_add(1);
@@ -206,22 +244,12 @@ pub struct Session {
     read_blocks: Vec<Block>,
     /// One per write of the plan (filled every cycle).
     write_blocks: Vec<WriteBlock>,
-    backoff: Backoff,
-    /// When the next connect attempt may be made; `None`: now.
-    next_attempt: Option<Instant>,
+    /// When to reconnect and what to log (pure; this shell feeds it events and the time).
+    policy: LinkPolicy,
     counters: SessionCounters,
     last_error: String,
-    /// A request is on the wire. Still set when a call starts means the previous call's
-    /// future was dropped mid-request (cancelled by the caller): its answer may still
-    /// arrive, so that connection cannot be trusted and is replaced.
-    in_flight: bool,
-    /// When the current connection was opened.
-    connected_at: Option<Instant>,
     /// The last connect found the wrong PLC (identity check): what its register read.
     wrong_plc: Option<String>,
-    drop_log: LogLimit,
-    reconnect_log: LogLimit,
-    connect_fail_log: LogLimit,
 }
 
 impl std::fmt::Debug for Session {
@@ -234,6 +262,11 @@ impl std::fmt::Debug for Session {
     }
 }
 
+/// A uniform draw in `[0, 1)` for the backoff's jitter.
+fn jitter() -> f64 {
+    rand::random_range(0.0..1.0)
+}
+
 impl Session {
     /// Validate the map and prepare (not open) the connection.
     pub fn new(settings: SessionSettings, map: &RegisterMap) -> Result<Self, MapError> {
@@ -242,7 +275,12 @@ impl Session {
 
     /// A session over an already built plan.
     pub fn with_plan(settings: SessionSettings, plan: Plan) -> Self {
-        let backoff = Backoff::new(settings.backoff_min, settings.backoff_max);
+        let policy = LinkPolicy::new(PolicySettings {
+            backoff_min: settings.backoff_min,
+            backoff_max: settings.backoff_max,
+            stable_after: settings.stable_after,
+            max_connects_per_minute: settings.max_connects_per_minute,
+        });
         Self {
             settings,
             conn: None,
@@ -253,16 +291,10 @@ impl Session {
             read_blocks: plan.new_read_blocks(),
             write_blocks: plan.new_write_blocks(),
             plan,
-            backoff,
-            next_attempt: None,
+            policy,
             counters: SessionCounters::default(),
             last_error: "never connected".to_owned(),
-            in_flight: false,
-            connected_at: None,
             wrong_plc: None,
-            drop_log: LogLimit::new(LOG_WINDOW),
-            reconnect_log: LogLimit::new(LOG_WINDOW),
-            connect_fail_log: LogLimit::new(LOG_WINDOW),
         }
     }
 
@@ -278,7 +310,10 @@ impl Session {
 
     /// A copy of the counters.
     pub fn counters(&self) -> SessionCounters {
-        self.counters
+        SessionCounters {
+            budget_waits: self.policy.budget_waits(),
+            ..self.counters
+        }
     }
 
     /// Whether a connection is open (it may still turn out dead on the next request).
@@ -286,37 +321,24 @@ impl Session {
         self.conn.is_some()
     }
 
-    /// Open the connection now if it is not open, unless the backoff delay has not passed
-    /// (then `NotConnected`). `read_inputs`/`write_outputs` call this themselves.
+    /// Open the connection now if it is not open, unless the policy says not yet (backoff
+    /// or the minute's budget; then `NotConnected`). `read_inputs`/`write_outputs` call
+    /// this themselves.
     pub async fn connect(&mut self) -> Result<(), PlcError> {
-        if self.in_flight {
-            self.in_flight = false;
-            if self.conn.take().is_some() {
-                // Not the PLC's fault: reconnect at once, no backoff.
-                self.counters.disconnects += 1;
-                tracing::warn!(address = %self.settings.address, "previous PLC request was cancelled mid-flight; replacing the connection");
-            }
-        }
         if self.conn.is_some() {
             return Ok(());
         }
         let now = Instant::now();
-        if let Some(at) = self.next_attempt {
-            if now < at {
-                let e = PlcError::NotConnected {
-                    retry_in: at - now,
-                    last_error: self.last_error.clone(),
-                };
-                self.counters.errors.bump(ErrorKind::NotConnected);
-                return Err(e);
-            }
+        if let Err(retry_in) = self.policy.begin_attempt(now.into_std(), jitter()) {
+            self.counters.errors.bump(ErrorKind::NotConnected);
+            return Err(PlcError::NotConnected {
+                retry_in,
+                last_error: self.last_error.clone(),
+            });
         }
         let opened = match open(&self.settings).await {
             Ok((stream, peer)) => {
-                let mut conn = Connection {
-                    stream,
-                    next_tid: 0,
-                };
+                let mut conn = Connection::new(stream);
                 match self.check_identity(&mut conn).await {
                     Ok(()) => Ok((conn, peer)),
                     Err(e) => Err(e),
@@ -324,18 +346,16 @@ impl Session {
             }
             Err(e) => Err(e),
         };
+        let at = Instant::now().into_std();
         match opened {
             Ok((conn, peer)) => {
                 self.wrong_plc = None;
                 self.conn = Some(conn);
-                self.next_attempt = None;
-                self.connected_at = Some(now);
+                self.policy.connected(at);
                 self.counters.connects += 1;
                 if self.counters.connects > 1 {
                     self.counters.reconnects += 1;
-                    if let Some(suppressed) = self.reconnect_log.event(now.into_std()) {
-                        tracing::info!(%peer, failed_attempts = self.backoff.failures(), reconnects = self.counters.reconnects, suppressed, "PLC connection re-established");
-                    }
+                    tracing::debug!(%peer, reconnects = self.counters.reconnects, "PLC connection re-opened");
                 } else {
                     tracing::info!(%peer, "PLC connected");
                 }
@@ -344,19 +364,53 @@ impl Session {
             Err(e) => {
                 self.counters.connect_failures += 1;
                 self.counters.errors.bump(e.kind());
-                let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
-                self.next_attempt = Some(now + delay);
-                match self.connect_fail_log.event(now.into_std()) {
-                    Some(suppressed) => {
-                        tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, failures = self.counters.connect_failures, suppressed, "PLC connect failed; retrying with backoff")
-                    }
-                    None => {
-                        tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connect failed again")
-                    }
-                }
+                let say = self.policy.connect_failed(at);
+                tracing::debug!(address = %self.settings.address, error = %e, "PLC connect failed");
+                self.say(say, "PLC connect failed", &e);
                 self.last_error = e.to_string();
                 Err(e)
             }
+        }
+    }
+
+    /// Writes the policy's line, if it has one (`what` happened: the episode's first line
+    /// starts with it).
+    fn say(&self, say: Option<Say>, what: &str, e: &PlcError) {
+        let address = &self.settings.address;
+        let c = &self.counters;
+        match say {
+            None => {}
+            Some(Say::Lost { retry_in }) => tracing::warn!(
+                %address,
+                error = %e,
+                retry_in = ?retry_in,
+                connects = c.connects,
+                "{what}: {e}; reconnecting with backoff (at most {} connects a minute; one summary a minute until the link is stable again)",
+                self.settings.max_connects_per_minute
+            ),
+            Some(Say::StillFailing {
+                for_how_long,
+                counts,
+                retry_in,
+            }) => tracing::warn!(
+                %address,
+                error = %e,
+                seconds = for_how_long.as_secs(),
+                attempts = counts.attempts,
+                connects = counts.connects,
+                failed_connects = counts.failed_connects,
+                drops = counts.drops,
+                budget_waits = counts.budget_waits,
+                late_replies = c.late_replies,
+                retry_in = ?retry_in,
+                "PLC link still failing after {} s: {} connect attempts ({} opened, {} failed), {} connections dropped; last error: {e}",
+                for_how_long.as_secs(),
+                counts.attempts,
+                counts.connects,
+                counts.failed_connects,
+                counts.drops
+            ),
+            Some(Say::Stable { .. }) => {}
         }
     }
 
@@ -371,14 +425,13 @@ impl Session {
             start: address,
             count: 1,
         };
-        let mut in_flight = false;
         let got = match transact(
             conn,
             &mut self.frames,
             unit,
             &request,
             self.settings.request_timeout,
-            &mut in_flight,
+            &mut self.counters.late_replies,
         )
         .await
         {
@@ -443,7 +496,7 @@ impl Session {
                 req.unit_id,
                 &request,
                 after,
-                &mut self.in_flight,
+                &mut self.counters.late_replies,
             )
             .await;
             let failed = match outcome {
@@ -509,7 +562,7 @@ impl Session {
                 block.unit_id,
                 &request,
                 self.settings.request_timeout,
-                &mut self.in_flight,
+                &mut self.counters.late_replies,
             )
             .await;
             let failed = match outcome {
@@ -527,18 +580,32 @@ impl Session {
         Ok(())
     }
 
-    /// A transaction succeeded: once the connection has been up for `stable_after`, the
-    /// link is stable again (backoff from `backoff_min`, the next drop logged at once).
+    /// A transaction succeeded: once the connection has served for `stable_after`, the
+    /// link is stable again (the policy ends the episode with one line).
     fn served(&mut self) {
-        let stable = self
-            .connected_at
-            .is_some_and(|t| t.elapsed() >= self.settings.stable_after);
-        if stable && self.backoff.failures() > 0 {
-            self.backoff.reset();
-            self.drop_log.reset();
-            self.reconnect_log.reset();
-            self.connect_fail_log.reset();
-        }
+        let Some(Say::Stable {
+            for_how_long,
+            counts,
+        }) = self.policy.served(Instant::now().into_std())
+        else {
+            return;
+        };
+        tracing::info!(
+            address = %self.settings.address,
+            seconds = for_how_long.as_secs_f64(),
+            attempts = counts.attempts,
+            connects = counts.connects,
+            failed_connects = counts.failed_connects,
+            drops = counts.drops,
+            budget_waits = counts.budget_waits,
+            late_replies = self.counters.late_replies,
+            "PLC link stable again after {:.1} s: {} connect attempts ({} opened, {} failed), {} connections dropped",
+            for_how_long.as_secs_f64(),
+            counts.attempts,
+            counts.connects,
+            counts.failed_connects,
+            counts.drops
+        );
     }
 
     /// The error for a call that found no connection.
@@ -559,18 +626,9 @@ impl Session {
         }
         if kind.drops_connection() && self.conn.take().is_some() {
             self.counters.disconnects += 1;
-            self.connected_at = None;
-            let delay = self.backoff.next_delay(rand::random_range(0.0..1.0));
-            let now = Instant::now();
-            self.next_attempt = Some(now + delay);
-            match self.drop_log.event(now.into_std()) {
-                Some(suppressed) => {
-                    tracing::warn!(address = %self.settings.address, error = %e, retry_in = ?delay, disconnects = self.counters.disconnects, suppressed, "PLC connection dropped; reconnecting")
-                }
-                None => {
-                    tracing::debug!(address = %self.settings.address, error = %e, retry_in = ?delay, "PLC connection dropped again")
-                }
-            }
+            let say = self.policy.dropped(Instant::now().into_std(), jitter());
+            tracing::debug!(address = %self.settings.address, error = %e, "PLC connection dropped");
+            self.say(say, "PLC connection dropped", &e);
         } else {
             tracing::debug!(error = %e, "PLC request failed");
         }
@@ -599,67 +657,106 @@ fn store(reply: Reply<'_>, block: Option<&mut Block>) -> Result<(), Failed> {
     }
 }
 
-/// One request and its response on `conn`, under `after`: frame the request into `tx`,
-/// send it, receive into `rx` until the MBAP header and the PDU it announces (at most 253
-/// bytes) are in, and check the frame against the request. `in_flight` is set while the
-/// request is on the wire, and stays set if this future is dropped before the answer is in
-/// (the caller's cancel).
+/// One request and its response on `conn`. First the exchange a cancelled call left
+/// behind: the rest of its request frame is sent and its late answer taken (by that
+/// request's own deadline), checked against that request and dropped (`late` counts it).
+/// Then this request: framed into `tx`, sent, and its answer received into `rx` by
+/// `after` from now and checked against it. Every step keeps its progress in `conn`, so
+/// this future may be dropped at any await and the next call carries on.
 async fn transact<'f>(
     conn: &mut Connection,
     frames: &'f mut Frames,
     unit_id: u8,
     request: &Request<'_>,
     after: Duration,
-    in_flight: &mut bool,
+    late: &mut u64,
 ) -> Result<Reply<'f>, Failed> {
-    let header = conn.header(unit_id);
     let Frames { tx, rx } = frames;
+    if let Some(p) = conn.pending {
+        let n = exchange(conn, tx, rx, p.deadline).await?;
+        let frame = rx.get(..n).unwrap_or(&[]);
+        frame::decode_response(frame, &p.expected).map_err(Failed::Frame)?;
+        *late = late.saturating_add(1);
+    }
+    let header = conn.header(unit_id);
     let (len, expected) = frame::encode_request(header, request, tx).map_err(Failed::Frame)?;
-    let out = tx.get(..len).unwrap_or(&[]);
-    let stream = &mut conn.stream;
-    *in_flight = true;
-    let exchange = async {
-        stream.write_all(out).await.map_err(Failed::Io)?;
-        receive(stream, rx).await
-    };
-    let received = match timeout(after, exchange).await {
-        Ok(r) => r,
-        Err(_) => Err(Failed::Timeout),
-    };
-    *in_flight = false;
-    let received = received?;
+    conn.tx_len = len;
+    conn.tx_sent = 0;
+    conn.rx_filled = 0;
+    conn.pending = Some(Pending {
+        expected,
+        deadline: Instant::now() + after,
+    });
+    let n = exchange(conn, tx, rx, Instant::now() + after).await?;
     let rx: &'f Buffer = rx;
-    frame::decode_response(rx.get(..received).unwrap_or(&[]), &expected).map_err(Failed::Frame)
+    frame::decode_response(rx.get(..n).unwrap_or(&[]), &expected).map_err(Failed::Frame)
 }
 
-/// Receives one frame into `rx` and returns its length. Reads what the socket has (usually
-/// the whole answer in one call) until the header and the PDU it announces are in. With one
-/// request in flight the server owes exactly one frame: bytes beyond it answer nothing and
-/// are a protocol error (the connection is dropped, so they are never taken for the next
-/// answer).
-async fn receive(stream: &mut TcpStream, rx: &mut Buffer) -> Result<usize, Failed> {
-    let mut filled = 0;
-    let mut want = frame::HEADER_LEN;
+/// Sends the rest of the pending request and receives its whole answer frame by
+/// `deadline`; on success nothing is pending any more. Returns the frame's length in `rx`.
+async fn exchange(
+    conn: &mut Connection,
+    tx: &Buffer,
+    rx: &mut Buffer,
+    deadline: Instant,
+) -> Result<usize, Failed> {
+    let work = async {
+        while conn.tx_sent < conn.tx_len {
+            let rest = tx.get(conn.tx_sent..conn.tx_len).unwrap_or(&[]);
+            let n = conn.stream.write(rest).await.map_err(Failed::Io)?;
+            if n == 0 {
+                return Err(Failed::Io(io::ErrorKind::WriteZero.into()));
+            }
+            conn.tx_sent += n;
+        }
+        receive(&mut conn.stream, rx, &mut conn.rx_filled).await
+    };
+    let n = match tokio::time::timeout_at(deadline, work).await {
+        Ok(r) => r?,
+        Err(_) => return Err(Failed::Timeout),
+    };
+    conn.pending = None;
+    conn.rx_filled = 0;
+    conn.tx_len = 0;
+    conn.tx_sent = 0;
+    Ok(n)
+}
+
+/// Receives one frame into `rx` (`filled` bytes of it are already in, from a call that was
+/// cancelled) and returns its length. Reads what the socket has (usually the whole answer
+/// in one call) until the header and the PDU it announces are in. With one request in
+/// flight the server owes exactly one frame: bytes beyond it answer nothing and are a
+/// protocol error (the connection is dropped, so they are never taken for the next
+/// answer). Each `read` either completes (its bytes counted in `filled`) or takes nothing,
+/// so the future is cancel-safe.
+async fn receive(
+    stream: &mut TcpStream,
+    rx: &mut Buffer,
+    filled: &mut usize,
+) -> Result<usize, Failed> {
     loop {
-        let free = rx.get_mut(filled..).unwrap_or(&mut []);
+        if *filled >= frame::HEADER_LEN {
+            let head = rx.get(..frame::HEADER_LEN).unwrap_or(&[]);
+            let want = frame::HEADER_LEN + frame::pdu_len(head).map_err(Failed::Frame)?;
+            if *filled > want {
+                return Err(Failed::Frame(FrameError::Trailing {
+                    frame: want,
+                    received: *filled,
+                }));
+            }
+            if *filled == want {
+                return Ok(want);
+            }
+        }
+        let free = rx.get_mut(*filled..).unwrap_or(&mut []);
+        if free.is_empty() {
+            return Err(Failed::Frame(FrameError::TooLong { len: *filled }));
+        }
         let n = stream.read(free).await.map_err(Failed::Io)?;
         if n == 0 {
             return Err(Failed::Io(io::ErrorKind::UnexpectedEof.into()));
         }
-        filled += n;
-        if want == frame::HEADER_LEN && filled >= frame::HEADER_LEN {
-            let head = rx.get(..frame::HEADER_LEN).unwrap_or(&[]);
-            want = frame::HEADER_LEN + frame::pdu_len(head).map_err(Failed::Frame)?;
-        }
-        if filled >= want && want > frame::HEADER_LEN {
-            if filled > want {
-                return Err(Failed::Frame(FrameError::Trailing {
-                    frame: want,
-                    received: filled,
-                }));
-            }
-            return Ok(want);
-        }
+        *filled += n;
     }
 }
 

@@ -23,6 +23,9 @@ pub struct PlcSettings {
     pub backoff_min_ms: f64,
     /// Longest reconnect delay [ms].
     pub backoff_max_ms: f64,
+    /// Connect attempts allowed in any 60 s window, 1..=600 (a PLC has few connection
+    /// slots and may hold a dropped connection's slot for a while).
+    pub max_reconnects_per_minute: u32,
     /// Identity check: the value the PLC's crane id register must hold, 1..=65535; 0 = no
     /// check. A PLC answering with another value is never written (FAULT `wrong_plc`).
     pub expected_crane_id: u32,
@@ -45,6 +48,7 @@ impl Default for PlcSettings {
             request_timeout_ms: 50.0,
             backoff_min_ms: 50.0,
             backoff_max_ms: 1000.0,
+            max_reconnects_per_minute: 12,
             expected_crane_id: 0,
             crane_id_address: 22,
             drive: DriveRamp::default(),
@@ -70,6 +74,15 @@ impl PlcSettings {
         );
         issues.range("plc.backoff_min_ms", self.backoff_min_ms, 1.0, 600_000.0);
         issues.range("plc.backoff_max_ms", self.backoff_max_ms, 1.0, 600_000.0);
+        if !(1..=600).contains(&self.max_reconnects_per_minute) {
+            issues.push(
+                "plc.max_reconnects_per_minute",
+                format!(
+                    "must be between 1 and 600, got {}",
+                    self.max_reconnects_per_minute
+                ),
+            );
+        }
         if self.expected_crane_id > u32::from(u16::MAX) {
             issues.push(
                 "plc.expected_crane_id",
