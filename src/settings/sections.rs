@@ -336,10 +336,14 @@ pub struct TelemetrySettings {
     pub log_level: String,
     /// Shortest interval between two systemd `STATUS=` updates [ms].
     pub status_interval_ms: f64,
-    /// Most HTTP connections open at once; more are refused (closed at once). Capped
-    /// further at start so that at least half of the file-descriptor limit stays free for
-    /// the PLC link.
+    /// Most HTTP connections open at once; at the cap the oldest idle one (no complete
+    /// request yet) is closed for a new one, and a new one is refused only when all are
+    /// busy. Capped further at start so that at least half of the file-descriptor limit
+    /// stays free for the PLC link.
     pub max_connections: u32,
+    /// Most HTTP connections open at once from one peer address, 1..=4096 (at most
+    /// `max_connections`); at it, that peer's oldest idle connection makes room.
+    pub max_connections_per_peer: u32,
     /// A client must send its whole request header within this time [ms], else the
     /// connection is closed (slowloris); also the longest a connection may sit idle.
     pub header_timeout_ms: f64,
@@ -352,7 +356,8 @@ impl Default for TelemetrySettings {
             log_format: LogFormat::Text,
             log_level: "info".into(),
             status_interval_ms: 1000.0,
-            max_connections: 32,
+            max_connections: 256,
+            max_connections_per_peer: 128,
             header_timeout_ms: 2000.0,
         }
     }
@@ -379,6 +384,15 @@ impl TelemetrySettings {
                 format!("must be between 1 and 4096, got {}", self.max_connections),
             );
         }
+        if self.max_connections_per_peer == 0 || self.max_connections_per_peer > 4096 {
+            issues.push(
+                "telemetry.max_connections_per_peer",
+                format!(
+                    "must be between 1 and 4096, got {}",
+                    self.max_connections_per_peer
+                ),
+            );
+        }
         issues.range(
             "telemetry.header_timeout_ms",
             self.header_timeout_ms,
@@ -391,6 +405,7 @@ impl TelemetrySettings {
     pub fn http_limits(&self) -> crate::telemetry::HttpLimits {
         crate::telemetry::HttpLimits {
             max_connections: self.max_connections as usize,
+            max_connections_per_peer: self.max_connections_per_peer as usize,
             header_timeout: std::time::Duration::from_secs_f64(
                 self.header_timeout_ms.max(10.0) / 1000.0,
             ),

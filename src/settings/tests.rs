@@ -427,3 +427,29 @@ fn input_trust_window_keys_are_checked_by_name() {
     assert_eq!(l.settings.cycle.max_mode_changes_per_s, 8);
     assert_eq!(Settings::default().cycle.invalid_window_reads(), 100);
 }
+
+#[test]
+fn link_and_telemetry_crowd_limits_are_checked_and_named() {
+    let f =
+        file("[plc]\nmax_reconnects_per_minute = 0\n[telemetry]\nmax_connections_per_peer = 0\n");
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("plc.max_reconnects_per_minute: must be between 1 and 600, got 0"),
+        "{e}"
+    );
+    assert!(
+        e.contains("telemetry.max_connections_per_peer: must be between 1 and 4096, got 0"),
+        "{e}"
+    );
+    let f = file("[plc]\nmax_reconnects_per_minute = 601\n");
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plc.max_reconnects_per_minute:"), "{e}");
+    let ok = load_from(None, &[], env(&[])).unwrap();
+    assert_eq!(ok.plc.max_reconnects_per_minute, 12);
+    assert_eq!(ok.telemetry.max_connections, 256);
+    assert_eq!(ok.telemetry.max_connections_per_peer, 128);
+}

@@ -3,9 +3,24 @@
 //! (slowloris), one request per connection (no idle keep-alive), a lifetime bound per
 //! connection, accept errors survived with a back-off, and a shutdown that does not wait
 //! for clients: open connections get a short grace, then they are dropped.
+//!
+//! The monitoring endpoints answer whatever other clients do. A connection is IDLE until
+//! its first byte arrives (seen with a peek, at accept or as soon as its task runs),
+//! SPEAKING until its request header is complete, BUSY once its request is handled. At
+//! the cap (or at the per-peer cap, for that peer's connections) the oldest IDLE connection
+//! is closed to make room for the new one, else the oldest SPEAKING one; a BUSY one is
+//! never closed for another. So idle sockets, however many and however fast they come
+//! back, cannot keep a `/healthz` or `/metrics` request out: its request arrives with the
+//! connection, which is therefore never the one closed, and it is answered in well under
+//! a millisecond. Only when every slot is busy (a flood of complete requests) is a new
+//! connection refused.
 
+use std::collections::VecDeque;
 use std::future::Future;
+use std::net::IpAddr;
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::Arc;
+use std::task::{Context, Poll};
 use std::time::Duration;
 
 use axum::Router;
@@ -13,8 +28,7 @@ use hyper::server::conn::http1;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
-use tokio::sync::Semaphore;
-use tokio::task::JoinSet;
+use tokio::task::{AbortHandle, JoinSet};
 
 /// How many file descriptors are kept free for the PLC link, logs and the process itself.
 pub const FD_RESERVE: usize = 64;
@@ -32,13 +46,16 @@ pub struct HttpLimits {
     pub max_connections: usize,
     /// Whole request header within this time, else the connection is closed.
     pub header_timeout: Duration,
+    /// Most connections open at once from one peer address (before the overall cap).
+    pub max_connections_per_peer: usize,
 }
 
 impl Default for HttpLimits {
     fn default() -> Self {
         Self {
-            max_connections: 32,
+            max_connections: 256,
             header_timeout: Duration::from_secs(2),
+            max_connections_per_peer: 128,
         }
     }
 }
@@ -73,6 +90,123 @@ fn parse_open_file_limit(text: &str) -> Option<usize> {
         .ok()
 }
 
+/// A connection's state, shared by the accept loop and the connection's task.
+const IDLE: u8 = 0;
+const BUSY: u8 = 1;
+const DONE: u8 = 2;
+const SPEAKING: u8 = 3;
+
+/// Whether bytes are waiting on the socket (a non-blocking peek; nothing is consumed).
+fn has_data(stream: &tokio::net::TcpStream) -> bool {
+    let mut byte = [std::mem::MaybeUninit::<u8>::uninit(); 1];
+    matches!(socket2::SockRef::from(stream).peek(&mut byte), Ok(n) if n > 0)
+}
+
+/// The connection task's mark: `DONE` when it ends, however it ends (also when aborted).
+struct DoneOnDrop(Arc<AtomicU8>);
+
+impl Drop for DoneOnDrop {
+    fn drop(&mut self) {
+        self.0.store(DONE, Ordering::Relaxed);
+    }
+}
+
+/// The app as the connection's service: the first request marks the connection busy.
+#[derive(Clone)]
+struct Marked<S> {
+    inner: S,
+    state: Arc<AtomicU8>,
+}
+
+impl<S, R> tower_service::Service<R> for Marked<S>
+where
+    S: tower_service::Service<R>,
+{
+    type Response = S::Response;
+    type Error = S::Error;
+    type Future = S::Future;
+
+    fn poll_ready(&mut self, cx: &mut Context<'_>) -> Poll<Result<(), Self::Error>> {
+        self.inner.poll_ready(cx)
+    }
+
+    fn call(&mut self, req: R) -> Self::Future {
+        self.state.store(BUSY, Ordering::Relaxed);
+        self.inner.call(req)
+    }
+}
+
+/// One open connection, as the accept loop sees it.
+struct Slot {
+    peer: IpAddr,
+    state: Arc<AtomicU8>,
+    abort: AbortHandle,
+}
+
+/// The open connections, oldest first.
+#[derive(Default)]
+struct Slots(VecDeque<Slot>);
+
+impl Slots {
+    fn prune(&mut self) {
+        self.0.retain(|s| s.state.load(Ordering::Relaxed) != DONE);
+    }
+
+    fn open_from(&self, peer: IpAddr) -> usize {
+        self.0.iter().filter(|s| s.peer == peer).count()
+    }
+
+    /// Closes the oldest idle connection (of `peer`, if given), else the oldest one still
+    /// sending its header; false: every one is busy.
+    fn evict_oldest_idle(&mut self, peer: Option<IpAddr>) -> bool {
+        let oldest_in = |state: u8| {
+            self.0.iter().position(|s| {
+                peer.is_none_or(|p| p == s.peer) && s.state.load(Ordering::Relaxed) == state
+            })
+        };
+        let found = oldest_in(IDLE).or_else(|| oldest_in(SPEAKING));
+        match found.and_then(|i| self.0.remove(i)) {
+            Some(slot) => {
+                slot.abort.abort();
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+/// What the accept loop did with connections over a cap (logged at most every 10 s).
+#[derive(Debug, Default)]
+struct Overflow {
+    evicted: u64,
+    refused: u64,
+    logged_at: Option<tokio::time::Instant>,
+}
+
+impl Overflow {
+    fn note(&mut self, evicted: bool, cap: usize, per_peer: usize) {
+        if evicted {
+            self.evicted += 1;
+        } else {
+            self.refused += 1;
+        }
+        let now = tokio::time::Instant::now();
+        if self
+            .logged_at
+            .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(10))
+        {
+            tracing::warn!(
+                max_connections = cap,
+                max_connections_per_peer = per_peer,
+                evicted_idle = self.evicted,
+                refused_busy = self.refused,
+                "telemetry HTTP connection cap reached: the oldest idle connections are closed for new ones (counts since start)"
+            );
+            self.logged_at = Some(now);
+        }
+    }
+}
+
 /// Serves `app` on `listener` until `shutdown` resolves. Never returns an error: accept
 /// failures are logged (rate-limited) and retried after [`ACCEPT_BACKOFF`].
 pub async fn run<F>(listener: TcpListener, app: Router, limits: HttpLimits, shutdown: F)
@@ -80,16 +214,16 @@ where
     F: Future<Output = ()> + Send + 'static,
 {
     let cap = limits.effective_connections(open_file_limit());
-    let permits = Arc::new(Semaphore::new(cap));
+    let per_peer = limits.max_connections_per_peer.clamp(1, cap);
     let lifetime = limits.connection_lifetime();
-    let service = TowerToHyperService::new(app);
     let mut conns = JoinSet::new();
-    let mut refused: u64 = 0;
-    let mut refused_logged_at: Option<tokio::time::Instant> = None;
+    let mut slots = Slots::default();
+    let mut overflow = Overflow::default();
     let mut accept_errors: u64 = 0;
     tokio::pin!(shutdown);
     tracing::debug!(
         max_connections = cap,
+        max_connections_per_peer = per_peer,
         header_timeout_ms = limits.header_timeout.as_millis() as u64,
         "telemetry HTTP limits"
     );
@@ -101,8 +235,8 @@ where
             () = &mut shutdown => break,
             a = listener.accept() => a,
         };
-        let stream = match accepted {
-            Ok((stream, _peer)) => stream,
+        let (stream, peer) = match accepted {
+            Ok(a) => a,
             Err(e) => {
                 accept_errors += 1;
                 if accept_errors.is_power_of_two() {
@@ -112,33 +246,61 @@ where
                 continue;
             }
         };
-        let Ok(permit) = permits.clone().try_acquire_owned() else {
-            // Over the cap: close at once (the client sees a reset or EOF).
-            refused += 1;
-            let now = tokio::time::Instant::now();
-            if refused_logged_at.is_none_or(|t| now.duration_since(t) >= Duration::from_secs(10)) {
-                tracing::warn!(
-                    max_connections = cap,
-                    refused,
-                    "telemetry HTTP connection cap reached; refusing connections"
-                );
-                refused_logged_at = Some(now);
-            }
-            drop(stream);
-            continue;
+        let peer = peer.ip();
+        slots.prune();
+        let full = if slots.open_from(peer) >= per_peer {
+            Some(Some(peer))
+        } else if slots.0.len() >= cap {
+            Some(None)
+        } else {
+            None
         };
+        if let Some(scope) = full {
+            let evicted = slots.evict_oldest_idle(scope);
+            overflow.note(evicted, cap, per_peer);
+            if !evicted {
+                // Every slot is busy with a request: close the new one (reset or EOF).
+                drop(stream);
+                continue;
+            }
+        }
         let _ = stream.set_nodelay(true);
-        let service = service.clone();
+        let state = Arc::new(AtomicU8::new(if has_data(&stream) {
+            SPEAKING
+        } else {
+            IDLE
+        }));
+        let service = TowerToHyperService::new(Marked {
+            inner: app.clone(),
+            state: state.clone(),
+        });
         let header_timeout = limits.header_timeout;
-        conns.spawn(async move {
+        let done = DoneOnDrop(state.clone());
+        let marks = state.clone();
+        let abort = conns.spawn(async move {
+            let _done = done;
+            // The first byte makes the connection SPEAKING (no longer the first to go); a
+            // connection that sends nothing within the header timeout is closed.
+            let mut byte = [0u8; 1];
+            match tokio::time::timeout(header_timeout, stream.peek(&mut byte)).await {
+                Ok(Ok(n)) if n > 0 => {
+                    let _ = marks.compare_exchange(
+                        IDLE,
+                        SPEAKING,
+                        Ordering::Relaxed,
+                        Ordering::Relaxed,
+                    );
+                }
+                _ => return,
+            }
             let conn = http1::Builder::new()
                 .timer(TokioTimer::new())
                 .header_read_timeout(header_timeout)
                 .keep_alive(false)
                 .serve_connection(TokioIo::new(stream), service);
             let _ = tokio::time::timeout(lifetime, conn).await;
-            drop(permit);
         });
+        slots.0.push_back(Slot { peer, state, abort });
     }
     drop(listener);
     // Open requests get a short grace; then they are dropped (the daemon must exit within
@@ -163,12 +325,13 @@ mod tests {
         let l = HttpLimits {
             max_connections: 4096,
             header_timeout: Duration::from_secs(1),
+            max_connections_per_peer: 4096,
         };
         assert_eq!(l.effective_connections(Some(1024)), 480);
         assert_eq!(l.effective_connections(Some(64)), 1);
         assert_eq!(l.effective_connections(None), 4096);
         let l = HttpLimits::default();
-        assert_eq!(l.effective_connections(Some(1024)), 32);
+        assert_eq!(l.effective_connections(Some(1024)), 256);
     }
 
     #[test]
