@@ -422,6 +422,8 @@ impl CycleSink {
             operator_demand: inputs.map_or(f64::NAN, |i| i.operator_acceleration),
             frequency_hz: out.map_or(f64::NAN, |o| o.frequency_hz),
             trolley_position: inputs.map_or(f64::NAN, |i| i.trolley_position),
+            trolley_velocity: inputs.map_or(f64::NAN, |i| i.trolley_velocity),
+            mass: inputs.map_or(f64::NAN, |i| i.mass),
             cable_length: lo,
         });
     }

@@ -337,6 +337,7 @@ where
     let local_addr = listener
         .local_addr()
         .map_err(|source| HttpError::Bind { addr: bind, source })?;
+    let live_state = Arc::new(super::live::LiveState::new(live));
     let app = Router::new()
         .route("/metrics", get(metrics_handler))
         .route("/healthz", get(healthz_handler))
@@ -346,14 +347,19 @@ where
             readiness,
             rendered: Arc::new(tokio::sync::Mutex::new(None)),
         })
-        .merge(
+        .merge({
+            let state = live_state.clone();
             Router::new()
                 .route("/live", get(super::live::page))
                 .route("/live.json", get(super::live::json))
-                .with_state(live),
-        );
+                .route("/live/history.json", get(super::live::history))
+                .with_state(state)
+        });
     let task = tokio::spawn(async move {
+        // The /live history, sampled for as long as the server runs.
+        let history = tokio::spawn(super::live::keep_history(live_state));
         super::listener::run(listener, app, limits, shutdown).await;
+        history.abort();
         Ok(())
     });
     tracing::info!(%local_addr, "telemetry HTTP listening (/metrics /healthz /readyz /live)");

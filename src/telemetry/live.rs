@@ -3,9 +3,17 @@
 //!
 //! The control side writes a [`LiveBoard`] each cycle (relaxed atomic stores: no lock, no
 //! allocation); the handler reads it. Read-only: nothing here changes the daemon.
+//!
+//! The daemon also keeps the last [`HISTORY_S`] seconds ([`LiveHistory`], sampled from the
+//! board every [`HISTORY_EVERY`] by a task of the HTTP runtime, never by the cycle) and
+//! serves them at `GET /live/history.json`, so the page starts full. Every answer carries
+//! the process's `boot_id` (random at start) and its `uptime_s`: when either says the
+//! daemon restarted, the page drops what it holds and loads the new daemon's history.
 
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicU16, AtomicU64, AtomicU8, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
 
 use axum::extract::State;
 use axum::http::header;
@@ -61,6 +69,10 @@ pub struct LiveSample {
     pub operator_demand: f64,
     pub frequency_hz: f64,
     pub trolley_position: f64,
+    /// Trolley speed [m/s].
+    pub trolley_velocity: f64,
+    /// Payload mass [kg] as the controller uses it.
+    pub mass: f64,
     pub cable_length: f64,
 }
 
@@ -77,6 +89,8 @@ pub struct LiveBoard {
     operator_demand: F64,
     frequency_hz: F64,
     trolley_position: F64,
+    trolley_velocity: F64,
+    mass: F64,
     cable_length: F64,
     measured_period: F64,
     model_period: F64,
@@ -105,6 +119,8 @@ impl LiveBoard {
         self.operator_demand.set(s.operator_demand);
         self.frequency_hz.set(s.frequency_hz);
         self.trolley_position.set(s.trolley_position);
+        self.trolley_velocity.set(s.trolley_velocity);
+        self.mass.set(s.mass);
         self.cable_length.set(s.cable_length);
         self.cycles.fetch_add(1, Ordering::Relaxed);
     }
@@ -125,6 +141,8 @@ impl LiveBoard {
         let finite = |v: f64| v.is_finite().then_some(v);
         let word = self.status_word.load(Ordering::Relaxed);
         LiveView {
+            boot_id: boot_id(),
+            uptime_s: uptime().as_secs_f64(),
             cycles: self.cycles.load(Ordering::Relaxed),
             time: finite(self.time.get()),
             mode: Mode::ALL
@@ -148,6 +166,8 @@ impl LiveBoard {
             model_period_s: finite(self.model_period.get()).filter(|p| *p > 0.0),
             measured_period_s: finite(self.measured_period.get()).filter(|p| *p > 0.0),
             trolley_position: finite(self.trolley_position.get()),
+            trolley_speed: finite(self.trolley_velocity.get()),
+            mass_t: finite(self.mass.get() / 1000.0),
             cable_length: finite(self.cable_length.get()),
             recorder_seconds: finite(self.recorder_seconds.get()),
             recorder_files: self.recorder_files.load(Ordering::Relaxed),
@@ -155,8 +175,12 @@ impl LiveBoard {
     }
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 struct LiveView {
+    /// This daemon process (random at start; another value = the daemon restarted).
+    boot_id: &'static str,
+    /// Seconds since this process started (wall clock).
+    uptime_s: f64,
     cycles: u64,
     time: Option<f64>,
     mode: &'static str,
@@ -171,9 +195,155 @@ struct LiveView {
     model_period_s: Option<f64>,
     measured_period_s: Option<f64>,
     trolley_position: Option<f64>,
+    trolley_speed: Option<f64>,
+    mass_t: Option<f64>,
     cable_length: Option<f64>,
     recorder_seconds: Option<f64>,
     recorder_files: u64,
+}
+
+/// This process's boot id: 16 hex digits drawn once at start.
+pub fn boot_id() -> &'static str {
+    static ID: OnceLock<String> = OnceLock::new();
+    ID.get_or_init(|| format!("{:016x}", rand::random::<u64>()))
+}
+
+fn started() -> Instant {
+    static AT: OnceLock<Instant> = OnceLock::new();
+    *AT.get_or_init(Instant::now)
+}
+
+/// Time since the process started (since the first call of anything here; the server
+/// calls it at start).
+pub fn uptime() -> Duration {
+    started().elapsed()
+}
+
+/// How much history the daemon keeps for the page [s].
+pub const HISTORY_S: f64 = 60.0;
+
+/// How often the history samples the board.
+pub const HISTORY_EVERY: Duration = Duration::from_millis(100);
+
+/// One point of the history (the page's plots).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HistoryPoint {
+    /// Crane time [s].
+    pub t: f64,
+    pub mode: &'static str,
+    pub sway_mm: Option<f64>,
+    pub command: Option<f64>,
+    pub operator_demand: Option<f64>,
+    pub frequency_hz: Option<f64>,
+    pub measured_frequency_hz: Option<f64>,
+    pub trolley_position: Option<f64>,
+    pub trolley_speed: Option<f64>,
+    pub mass_t: Option<f64>,
+}
+
+/// The last [`HISTORY_S`] seconds of the board, for `GET /live/history.json`.
+#[derive(Debug, Default)]
+pub struct LiveHistory {
+    points: Mutex<VecDeque<HistoryPoint>>,
+    /// The board's cycle count at the last sample (no new cycle, no new point).
+    last_cycles: AtomicU64,
+}
+
+impl LiveHistory {
+    /// Takes one point from the board if a cycle ran since the last one; drops points
+    /// older than [`HISTORY_S`] before the newest (and all of them if time went back).
+    pub fn sample(&self, board: &LiveBoard) {
+        let v = board.view();
+        if v.cycles == self.last_cycles.swap(v.cycles, Ordering::Relaxed) {
+            return;
+        }
+        let Some(t) = v.time else { return };
+        let point = HistoryPoint {
+            t,
+            mode: v.mode,
+            sway_mm: v.sway_mm,
+            command: v.command,
+            operator_demand: v.operator_demand,
+            frequency_hz: v.frequency_hz,
+            measured_frequency_hz: v.measured_frequency_hz,
+            trolley_position: v.trolley_position,
+            trolley_speed: v.trolley_speed,
+            mass_t: v.mass_t,
+        };
+        let Ok(mut points) = self.points.lock() else {
+            return;
+        };
+        if points.back().is_some_and(|p| p.t > t) {
+            points.clear();
+        }
+        points.push_back(point);
+        while points.front().is_some_and(|p| p.t < t - HISTORY_S) {
+            points.pop_front();
+        }
+    }
+
+    /// The points held, oldest first.
+    pub fn points(&self) -> Vec<HistoryPoint> {
+        self.points
+            .lock()
+            .map(|p| p.iter().copied().collect())
+            .unwrap_or_default()
+    }
+}
+
+/// The board and its history, as the `/live` routes see them.
+#[derive(Debug, Default)]
+pub struct LiveState {
+    pub board: Arc<LiveBoard>,
+    pub history: LiveHistory,
+}
+
+impl LiveState {
+    pub fn new(board: Arc<LiveBoard>) -> Self {
+        Self {
+            board,
+            history: LiveHistory::default(),
+        }
+    }
+}
+
+/// Samples `state`'s board into its history every [`HISTORY_EVERY`], for ever (spawn it
+/// on the HTTP runtime; it ends with the runtime).
+pub async fn keep_history(state: Arc<LiveState>) {
+    let _ = started();
+    let mut tick = tokio::time::interval(HISTORY_EVERY);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        tick.tick().await;
+        state.history.sample(&state.board);
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct HistoryView {
+    boot_id: &'static str,
+    uptime_s: f64,
+    window_s: f64,
+    points: Vec<HistoryPoint>,
+}
+
+/// `GET /live/history.json`: the last 60 s, oldest first.
+pub async fn history(State(state): State<Arc<LiveState>>) -> Response {
+    let view = HistoryView {
+        boot_id: boot_id(),
+        uptime_s: uptime().as_secs_f64(),
+        window_s: HISTORY_S,
+        points: state.history.points(),
+    };
+    let body = serde_json::to_string(&view).unwrap_or_else(|_| "{}".into());
+    (
+        [
+            (header::CONTENT_TYPE, "application/json"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        body,
+    )
+        .into_response()
 }
 
 /// `GET /live`.
@@ -189,8 +359,8 @@ pub async fn page() -> Response {
 }
 
 /// `GET /live.json`.
-pub async fn json(State(board): State<Arc<LiveBoard>>) -> Response {
-    let body = serde_json::to_string(&board.view()).unwrap_or_else(|_| "{}".into());
+pub async fn json(State(state): State<Arc<LiveState>>) -> Response {
+    let body = serde_json::to_string(&state.board.view()).unwrap_or_else(|_| "{}".into());
     (
         [
             (header::CONTENT_TYPE, "application/json"),
@@ -224,5 +394,37 @@ mod tests {
         assert_eq!(v.measured_period_s, None);
         let json = serde_json::to_string(&v).unwrap();
         assert!(json.contains("\"sway_mm\":12.0"), "{json}");
+        assert!(
+            json.contains(&format!("\"boot_id\":\"{}\"", boot_id())),
+            "{json}"
+        );
+    }
+
+    #[test]
+    fn history_keeps_60_s_one_point_per_new_cycle_and_restarts_when_time_goes_back() {
+        let b = LiveBoard::default();
+        let h = LiveHistory::default();
+        for i in 0..900 {
+            b.publish(&LiveSample {
+                time: f64::from(i) * 0.1,
+                mass: 30_000.0,
+                trolley_velocity: 1.5,
+                ..LiveSample::default()
+            });
+            h.sample(&b);
+            h.sample(&b); // no new cycle: no new point
+        }
+        let p = h.points();
+        assert_eq!(p.len(), 601, "{}", p.len());
+        let (first, last) = (p[0].t, p[600].t);
+        assert!((last - first - 60.0).abs() <= 1e-9, "{first} {last}");
+        assert_eq!(p[0].mass_t, Some(30.0));
+        assert_eq!(p[0].trolley_speed, Some(1.5));
+        b.publish(&LiveSample {
+            time: 1.0,
+            ..LiveSample::default()
+        });
+        h.sample(&b);
+        assert_eq!(h.points().len(), 1);
     }
 }
