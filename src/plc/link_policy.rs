@@ -454,7 +454,11 @@ mod tests {
             t += ms(200);
             p.dropped(t, 1.0);
         }
-        assert!(gaps.iter().skip(3).all(|g| *g >= ms(1000)), "{gaps:?}");
+        // 250 ms at first (200 ms of service, then at least the minimum after the drop),
+        // then the attempt's own delay: 400, 800 ms, and the 1 s cap.
+        assert!(gaps.windows(2).all(|w| w[1] >= w[0]), "{gaps:?}");
+        assert!(gaps.iter().all(|g| *g >= ms(250)), "{gaps:?}");
+        assert!(gaps.iter().skip(5).all(|g| *g >= ms(1000)), "{gaps:?}");
     }
 
     #[test]

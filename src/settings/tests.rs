@@ -449,7 +449,7 @@ fn link_and_telemetry_crowd_limits_are_checked_and_named() {
         .to_string();
     assert!(e.contains("plc.max_reconnects_per_minute:"), "{e}");
     let ok = load_from(None, &[], env(&[])).unwrap();
-    assert_eq!(ok.plc.max_reconnects_per_minute, 12);
-    assert_eq!(ok.telemetry.max_connections, 256);
-    assert_eq!(ok.telemetry.max_connections_per_peer, 128);
+    assert_eq!(ok.settings.plc.max_reconnects_per_minute, 12);
+    assert_eq!(ok.settings.telemetry.max_connections, 256);
+    assert_eq!(ok.settings.telemetry.max_connections_per_peer, 128);
 }

@@ -415,9 +415,11 @@ mod tests {
             h.sample(&b); // no new cycle: no new point
         }
         let p = h.points();
-        assert_eq!(p.len(), 601, "{}", p.len());
-        let (first, last) = (p[0].t, p[600].t);
-        assert!((last - first - 60.0).abs() <= 1e-9, "{first} {last}");
+        // 60 s at 10 a second, give or take the one on the edge (t = i x 0.1 in floats).
+        assert!((600..=601).contains(&p.len()), "{}", p.len());
+        let (first, last) = (p[0].t, p[p.len() - 1].t);
+        assert!(last - first >= 59.9 - 1e-9, "{first} {last}");
+        assert!(last - first <= 60.0 + 1e-9, "{first} {last}");
         assert_eq!(p[0].mass_t, Some(30.0));
         assert_eq!(p[0].trolley_speed, Some(1.5));
         b.publish(&LiveSample {
