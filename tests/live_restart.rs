@@ -1,7 +1,7 @@
 //! `/live` after a daemon restart, in a real browser (Debian's chromium, headless): the page
 //! loads the daemon's history, the daemon is stopped and a new one started on the same
 //! port, and the page must plot the NEW daemon's data within 2 s of the new daemon
-//! answering (the bound; the page polls every 250 ms, so 2 s is eight polls).
+//! answering (the page polls every 250 ms: 2 s is eight polls).
 //!
 //! The page names the boot id of the data it plots, how many points it plotted and how
 //! many restarts it saw in its title; the test reads the title from chromium's own
