@@ -222,16 +222,19 @@ fn a_non_root_daemon_writes_its_sigusr1_dump_into_the_units_state_directory() {
         run.log_text()
     );
     assert!(
-        !run.log_text().contains("cannot be written"),
+        !run.log_text().contains("recorder.dir is not writable"),
         "{}",
         run.log_text()
     );
     // Let the ring fill a little, then ask for the dump.
     std::thread::sleep(Duration::from_millis(500));
     run.signal("USR1");
+    // The dump's file exists from its first byte: wait until the recorder counts it
+    // written (after its last byte was flushed), then look at it.
     assert!(
-        wait_until(Duration::from_secs(5), || !csv_files(&recordings)
-            .is_empty())
+        wait_until(Duration::from_secs(5), || run
+            .metric("antisway_recorder_files_total")
+            == Some(1.0))
         .is_some(),
         "no dump in {}; log:\n{}",
         recordings.display(),
@@ -280,7 +283,7 @@ fn an_unwritable_recorder_dir_is_warned_at_start_and_exported() {
     );
     let log = run.log_text();
     assert!(
-        log.contains("flight recordings cannot be written") && log.contains("Permission denied"),
+        log.contains("recorder.dir is not writable") && log.contains("Permission denied"),
         "{log}"
     );
     run.signal("USR1");

@@ -109,7 +109,7 @@ _antisway() {
             return 0
             ;;
         antisway__subcmd__calibrate)
-            opts="-h --config --out --min-amplitude-mrad --min-duration --help"
+            opts="-h --config --out --min-amplitude-mrad --min-duration --max-records --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -128,6 +128,10 @@ _antisway() {
                     return 0
                     ;;
                 --min-duration)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --max-records)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -40,7 +40,7 @@ complete -c antisway -n "__fish_antisway_needs_command" -f -a "manpage" -d 'Prin
 complete -c antisway -n "__fish_antisway_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c antisway -n "__fish_antisway_using_subcommand freq" -l length -d 'Unstretched cable length(s) [m]: a value, a comma list, or start:stop:step (stop included), e.g. `25`, `15,25,35`, `15:35:5`' -r
 complete -c antisway -n "__fish_antisway_using_subcommand freq" -l mass -d 'Suspended mass(es) [kg] (what the load cell reads), same syntax as --length' -r
-complete -c antisway -n "__fish_antisway_using_subcommand freq" -l config -d 'TOML file whose [crane] table sets crane parameters (d, w, r, k, gyration_radius, g); keys not given keep the paper\'s values; flags below override the file' -r -F
+complete -c antisway -n "__fish_antisway_using_subcommand freq" -l config -d 'TOML file whose [crane] table sets crane parameters (d, w, r, k, gyration_radius, g); keys not given keep the paper\'s values; flags below override the file. Its `[controller] frequency_model` picks the daemon\'s formula (default "elastic")' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand freq" -l d -d 'Trolley sheave spacing [m]' -r
 complete -c antisway -n "__fish_antisway_using_subcommand freq" -l w -d 'Spreader sheave spacing [m]' -r
 complete -c antisway -n "__fish_antisway_using_subcommand freq" -l r -d 'Spreader sheave line to payload centre of mass [m]' -r
@@ -54,7 +54,7 @@ complete -c antisway -n "__fish_antisway_using_subcommand freq" -s h -l help -d 
 complete -c antisway -n "__fish_antisway_using_subcommand run" -l config -d 'Settings file (TOML). Default: /etc/antisway/antisway.toml if present, else config/default.toml if present, else built-in defaults. ANTISWAY__SECTION__KEY environment variables override it' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand run" -l bench-seconds -d 'Bench mode: run this many seconds, then print cycle timing, CPU and RSS and exit' -r
 complete -c antisway -n "__fish_antisway_using_subcommand run" -s h -l help -d 'Print help'
-complete -c antisway -n "__fish_antisway_using_subcommand demo" -l speed -d 'Crane time per wall-clock time (0.5 to 10). 2 finishes in about 75 s' -r
+complete -c antisway -n "__fish_antisway_using_subcommand demo" -l speed -d 'Crane time per wall-clock time (0.5 to 10). 2 finishes in about 85 s' -r
 complete -c antisway -n "__fish_antisway_using_subcommand demo" -l out -d 'Where the plot and the CSV go' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand demo" -l config -d 'Settings file (crane, controller, map, telemetry); same layering as `antisway run`' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand demo" -l forever -d 'After the two runs keep the sim (repeating container cycle) and the daemon running, metrics served on telemetry.bind, until Ctrl-C'
@@ -63,6 +63,7 @@ complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -l config -
 complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -l out -d 'Where to write the calibrated settings (a TOML with `[crane]` and `[plc.map]`)' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -l min-amplitude-mrad -d 'Smallest sway amplitude worth timing [mrad]' -r
 complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -l min-duration -d 'Shortest free-sway stretch used [s]' -r
+complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -l max-records -d 'Most records read from all the files together (memory: about 112 bytes each; the default, 4 million, is 11 hours at 100 Hz, about 450 MB)' -r
 complete -c antisway -n "__fish_antisway_using_subcommand calibrate" -s h -l help -d 'Print help'
 complete -c antisway -n "__fish_antisway_using_subcommand health" -l url -d 'URL to ask, `http://HOST:PORT/PATH` (default: telemetry.bind of the settings, path /healthz, or /readyz with --ready)' -r
 complete -c antisway -n "__fish_antisway_using_subcommand health" -l config -d 'Settings file whose telemetry.bind is asked (ignored with --url)' -r -F
