@@ -77,7 +77,7 @@ impl PhysicalLimits {
             max_mass: 200_000.0,
             mass_max: s.controller.mass_max,
             max_abs_demand: 10.0,
-            max_abs_sway: 1.0,
+            max_abs_sway: crate::plc::contract::MAX_SWAY_ANGLE,
         }
     }
 

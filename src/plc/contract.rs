@@ -7,6 +7,10 @@
 //! value here (a sentinel reads as NaN), and `None` only means that the map does not place
 //! the optional signal. Judging what is usable is the daemon's job (`daemon::validate`).
 
+/// The largest sway angle magnitude a PLC value may carry [rad]: the input validator
+/// refuses a larger sway reading, and the `sway_angle_out` encoding must carry this range.
+pub const MAX_SWAY_ANGLE: f64 = 1.0;
+
 use std::fmt;
 
 use super::signal::{Direction, Signal, SIGNALS, SIGNAL_COUNT};

@@ -47,7 +47,7 @@ pub fn output_ranges(s: &Settings) -> [OutputRange; 3] {
     let a = s.controller.limits.max_acceleration;
     let l_min = s.controller.cable_length_min;
     let f_max = 2.0 * (s.crane.g / l_min).sqrt() / (2.0 * std::f64::consts::PI);
-    let sway = crate::daemon::validate::PhysicalLimits::for_settings(s).max_abs_sway;
+    let sway = crate::plc::contract::MAX_SWAY_ANGLE;
     [
         OutputRange {
             signal: Signal::AccelerationCommand,

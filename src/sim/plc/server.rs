@@ -37,9 +37,7 @@ use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
 use crate::sim::plant::scenario::Scenario;
 
-/// Most client connections served at once. When all are taken, a new client closes the
-/// least useful one (see [`Clients::admit`]), so a real client always gets in.
-pub const MAX_CLIENTS: u64 = 64;
+pub use super::settings::MAX_CLIENTS;
 
 /// First pause after a failed `accept()` (grows linearly to 20x).
 const ACCEPT_BACKOFF: Duration = Duration::from_millis(50);

@@ -32,6 +32,10 @@ use crate::sim::plant::scenario::{
     CraneSection, OperatorInterface, OperatorSection, Scenario, Step,
 };
 
+/// Most client connections served at once. When all are taken, a new client closes the
+/// least useful one (see `server::Clients::admit`), so a real client always gets in.
+pub const MAX_CLIENTS: u64 = 64;
+
 /// `[sim]` settings. Every key has a default; unknown keys are rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -149,13 +153,12 @@ impl SimSettings {
         }
         range("max_lag_ms", self.max_lag_ms, 1.0, 10_000.0)?;
         range("idle_timeout_ms", self.idle_timeout_ms, 100.0, 3_600_000.0)?;
-        if !(1..=super::server::MAX_CLIENTS).contains(&u64::from(self.max_clients_per_peer)) {
+        if !(1..=MAX_CLIENTS).contains(&u64::from(self.max_clients_per_peer)) {
             return Err(bad(
                 "max_clients_per_peer",
                 format!(
                     "{} is out of range: use 1 ..= {} (the server's connection total)",
-                    self.max_clients_per_peer,
-                    super::server::MAX_CLIENTS
+                    self.max_clients_per_peer, MAX_CLIENTS
                 ),
             ));
         }
