@@ -48,8 +48,17 @@ fn a_fault_writes_the_minute_before_it_and_live_json_follows_the_cycle() {
             ("ANTISWAY__RECORDER__DIR", &dir_s),
         ],
     );
-    // 75 s of crane time ACTIVE (the built-in container cycle moves the trolley).
+    // 75 s of crane time ACTIVE (the built-in container cycle moves the trolley), and at
+    // least 60 s of it in the recorder's ring: a loaded host runs fewer cycles per second
+    // of wall time (571 instead of 750 in 7.5 s was seen on a debug build), so wait for the
+    // ring (up to 30 s) rather than for a fixed time.
     std::thread::sleep(Duration::from_millis(7_500));
+    let _ = wait_until(Duration::from_secs(30), || {
+        http_get(d.http, "/live.json")
+            .and_then(|(_, json)| serde_json::from_str::<serde_json::Value>(&json).ok())
+            .and_then(|v| v["recorder_seconds"].as_f64())
+            .is_some_and(|s| s > 60.0)
+    });
     let (code, page) = http_get(d.http, "/live").unwrap();
     assert_eq!(code, 200);
     assert!(
