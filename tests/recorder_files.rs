@@ -280,9 +280,15 @@ fn a_missing_directory_is_created_at_start() {
     // control cycle (so before any file is due).
     let created = wait_until(Duration::from_secs(2), || dir.is_dir());
     assert!(created.is_some(), "{} not created at start", dir.display());
-    assert_eq!(
-        metric(&d.metrics(), "antisway_recorder_writable"),
-        Some(1.0)
+    // The gauge is NaN until the start-up check has run, then 1 (the directory is created
+    // by that check, a moment before the gauge is set).
+    assert!(
+        wait_until(Duration::from_secs(2), || metric(
+            &d.metrics(),
+            "antisway_recorder_writable"
+        ) == Some(1.0))
+        .is_some(),
+        "antisway_recorder_writable never 1"
     );
     // Continuous mode writes its first file there.
     let first = wait_until(Duration::from_secs(5), || {
