@@ -441,19 +441,12 @@ fn run_case(c: &Case) -> (f64, f64, f64, f64, f64) {
     )
 }
 
-/// Known gap (found by the property test below in a clean-clone CI run, 23 Dec 2026): a
-/// 1.93 s fault 3.5 s into a two-travel move (22.5 m at 2.47 m/s, then 11.9 m at 2.61 m/s;
-/// 20 t on 23 m of rope) leaves the trolley still moving at 8.6 cm/s when the case ends.
-/// Bounded here so that it cannot get worse unnoticed; the first assertion fails once it
-/// is fixed, and the case then joins the property's bound (<= 2 cm/s).
-/// The second case of the same gap (the fixed seed below, before the property's faults
-/// were cut to <= 1.2 s): a 1.41 s fault late in one 20.7 m travel at 2.89 m/s, 75 t on
-/// 30.7 m of rope: still moving at 2.4 cm/s when the case ends.
-#[test]
-fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
-    let (length, mass) = (30.670_236_000_798_603, 74_980.324_050_488_33);
-    let travels = vec![(20.691_049_887_590_68, 2.889_426_210_661_465)];
-    let text = case_text(length, mass, &travels);
+/// Runs one known-gap program of the long-fault gap (docs/safety.md): `fault_at` is the
+/// fraction of (last travel end + 5 s) where the fault starts, `dur` its length [s]. The
+/// case must still end moving (it fails once fixed: promote it) and no worse than the
+/// bounds measured when it was found.
+fn long_fault_known_gap(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64, dur: f64) {
+    let text = case_text(length, mass, travels);
     let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
     let end = antisway::sim::Plant::new(&sc)
         .unwrap()
@@ -463,10 +456,7 @@ fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
         text,
         length,
         mass,
-        fault: (
-            0.866_169_999_090_645_6 * (end + 5.0),
-            1.407_131_043_517_310_8,
-        ),
+        fault: (fault_at * (end + 5.0), dur),
         travels: travels.len(),
     };
     let (_, v_end, gap, offset, max_cmd) = run_case(&case);
@@ -483,41 +473,35 @@ fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
     assert!(max_cmd <= 1.0, "command {max_cmd}");
 }
 
+/// Known gap (found by the property test below in a clean-clone CI run, 23 Dec 2026): a
+/// 1.93 s fault 3.5 s into a two-travel move (22.5 m at 2.47 m/s, then 11.9 m at 2.61 m/s;
+/// 20 t on 23 m of rope) leaves the trolley still moving at 8.6 cm/s when the case ends.
 #[test]
 fn known_gap_a_long_fault_early_in_a_two_travel_move_ends_still_moving() {
-    let (length, mass) = (22.958_457_611_648_99, 20_000.0);
-    let travels = vec![
-        (22.531_745_239_196_99, 2.467_693_330_710_113_7),
-        (11.942_118_589_305_386, 2.609_973_269_200_003),
-    ];
-    let text = case_text(length, mass, &travels);
-    let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
-    let end = antisway::sim::Plant::new(&sc)
-        .unwrap()
-        .operator()
-        .last_travel_end();
-    let case = Case {
-        text,
-        length,
-        mass,
-        fault: (
-            0.765_129_777_326_287_7 * (end + 5.0),
-            1.926_131_369_909_116_7,
-        ),
-        travels: travels.len(),
-    };
-    let (_, v_end, gap, offset, max_cmd) = run_case(&case);
-    eprintln!("known gap: still moving {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
-    assert!(
-        v_end > 0.02,
-        "fixed: the case now ends at rest ({v_end} m/s): promote it"
+    long_fault_known_gap(
+        22.958_457_611_648_99,
+        20_000.0,
+        &[
+            (22.531_745_239_196_99, 2.467_693_330_710_113_7),
+            (11.942_118_589_305_386, 2.609_973_269_200_003),
+        ],
+        0.765_129_777_326_287_7,
+        1.926_131_369_909_116_7,
     );
-    assert!(v_end <= 0.2, "worse: still moving at {v_end} m/s");
-    assert!(
-        gap.abs() <= 2.5,
-        "worse: ends {gap} m from the operator's end"
+}
+
+/// The second case of the same gap (the fixed seed below, before the property's faults
+/// were cut to <= 1.2 s): a 1.41 s fault late in one 20.7 m travel at 2.89 m/s, 75 t on
+/// 30.7 m of rope: still moving at 2.4 cm/s when the case ends.
+#[test]
+fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
+    long_fault_known_gap(
+        30.670_236_000_798_603,
+        74_980.324_050_488_33,
+        &[(20.691_049_887_590_68, 2.889_426_210_661_465)],
+        0.866_169_999_090_645_6,
+        1.407_131_043_517_310_8,
     );
-    assert!(max_cmd <= 1.0, "command {max_cmd}");
 }
 
 proptest::proptest! {
