@@ -80,8 +80,19 @@ fn settings() -> impl Strategy<Value = ControllerSettings> {
         })
 }
 
+/// 300 cases in CI; `PROPTEST_CASES=20000` for a long hunt.
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(300),
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(300))]
+    #![proptest_config(config())]
 
     #[test]
     fn outputs_are_finite_and_within_limits(

@@ -223,14 +223,16 @@ fn a_short_fault_mid_move_leaves_no_runaway_and_ends_where_the_operator_did() {
 /// the trolley at rest one period plus the ramp time after the joystick is released.
 ///
 /// Known gap (docs/control.md): a fault of 1-2 s, or one in the braking phase, lets the
-/// PLC's unshaped ramp swing the load (up to 2 m); the feedback then damps it and brings
-/// the trolley onto the operator's path at up to 0.14 m/s, and the trolley comes to rest
-/// up to 50 s after the release instead of within one period plus the ramp time.
+/// PLC's unshaped ramp swing the load (up to 2.7 m). The return is then planned from the
+/// trolley's state once the operator and the path are at rest (sway-free, to the path's
+/// end), so the trolley is still moving one period plus the ramp time after the release
+/// (up to 0.28 m/s) and at rest up to 44.6 s into the move instead of 22.7 s (before the
+/// planned return: up to 67 s, creeping at the saturated feedback's 9 cm/s).
 #[test]
 fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did() {
     header();
     let mut worst = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-    let mut gap_speed = 0.0_f64;
+    let (mut gap_speed, mut gap_stop) = (0.0_f64, 0.0_f64);
     for (interface, label) in [
         (
             OperatorInterface::SpeedReference,
@@ -254,12 +256,13 @@ fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did()
                     worst.1 = worst.1.max(o.speed_at_rest_time);
                 } else {
                     gap_speed = gap_speed.max(o.speed_at_rest_time);
+                    gap_stop = gap_stop.max(o.score.stop_time - MOVE_START);
                 }
             }
         }
     }
     eprintln!(
-        "worst: end {:.3} m, |v| at rest time {:.3} m/s (known gap: {gap_speed:.3}), residual {:.0} mm, |v| at the end {:.4} m/s",
+        "worst: end {:.3} m, |v| at rest time {:.3} m/s (known gap: {gap_speed:.3}, at rest {gap_stop:.2} s into the move), residual {:.0} mm, |v| at the end {:.4} m/s",
         worst.0,
         worst.1,
         worst.2 * 1e3,
@@ -270,7 +273,11 @@ fn faults_at_every_phase_of_a_joystick_move_end_at_rest_where_the_operator_did()
     assert!(worst.2 <= 0.05, "{worst:?}");
     assert!(worst.3 <= 0.02, "{worst:?}");
     // The known gap: bounded, and this fails once it is closed (then tighten the test).
-    assert!(gap_speed <= 0.15, "known gap grew: {gap_speed}");
+    assert!(
+        gap_stop <= 45.0,
+        "known gap grew: at rest {gap_stop} s into the move"
+    );
+    assert!(gap_speed <= 0.3, "known gap grew: {gap_speed} m/s");
     assert!(
         gap_speed > 0.02,
         "known gap closed ({gap_speed} m/s): update the test and docs"
@@ -441,11 +448,11 @@ fn run_case(c: &Case) -> (f64, f64, f64, f64, f64) {
     )
 }
 
-/// Runs one known-gap program of the long-fault gap (docs/safety.md): `fault_at` is the
-/// fraction of (last travel end + 5 s) where the fault starts, `dur` its length [s]. The
-/// case must still end moving (it fails once fixed: promote it) and no worse than the
-/// bounds measured when it was found.
-fn long_fault_known_gap(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64, dur: f64) {
+/// Runs one program the property once found (a long fault that left the trolley still
+/// moving when the case ended, before the return after a rejoin was planned): `fault_at`
+/// is the fraction of (last travel end + 5 s) where the fault starts, `dur` its length
+/// [s]. The crane must end at rest where the operator stopped, the load still.
+fn long_fault_case(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64, dur: f64) {
     let text = case_text(length, mass, travels);
     let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
     let end = antisway::sim::Plant::new(&sc)
@@ -460,25 +467,22 @@ fn long_fault_known_gap(length: f64, mass: f64, travels: &[(f64, f64)], fault_at
         travels: travels.len(),
     };
     let (_, v_end, gap, offset, max_cmd) = run_case(&case);
-    eprintln!("known gap: still moving {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
-    assert!(
-        v_end > 0.02,
-        "fixed: the case now ends at rest ({v_end} m/s): promote it"
-    );
-    assert!(v_end <= 0.2, "worse: still moving at {v_end} m/s");
-    assert!(
-        gap.abs() <= 2.5,
-        "worse: ends {gap} m from the operator's end"
-    );
+    eprintln!("|v| at the end {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
+    assert!(v_end <= 0.02, "still moving at {v_end} m/s");
+    assert!(gap.abs() <= 0.3, "ends {gap} m from the operator's end");
+    assert!(offset <= 0.05, "load swinging {offset} m");
     assert!(max_cmd <= 1.0, "command {max_cmd}");
 }
 
-/// Known gap (found by the property test below in a clean-clone CI run, 23 Dec 2026): a
-/// 1.93 s fault 3.5 s into a two-travel move (22.5 m at 2.47 m/s, then 11.9 m at 2.61 m/s;
-/// 20 t on 23 m of rope) leaves the trolley still moving at 8.6 cm/s when the case ends.
+/// Found by the property test below (a clean-clone CI run, 23 Dec 2026): a 1.93 s fault
+/// braking out of the second of two travels (22.5 m at 2.47 m/s, then 11.9 m at 2.61 m/s;
+/// 20 t on 23 m of rope). The PLC's unshaped stop swung the load 2.7 m; the saturated
+/// feedback damped it 6 m behind the operator's end point and crept there at 8.7 cm/s for
+/// 70 s. Now the return is planned from the trolley's state once the operator and the
+/// path are at rest: at rest within 10 mm of the operator's end.
 #[test]
-fn known_gap_a_long_fault_early_in_a_two_travel_move_ends_still_moving() {
-    long_fault_known_gap(
+fn a_long_fault_braking_out_of_the_second_travel_ends_where_the_operator_stopped() {
+    long_fault_case(
         22.958_457_611_648_99,
         20_000.0,
         &[
@@ -490,12 +494,14 @@ fn known_gap_a_long_fault_early_in_a_two_travel_move_ends_still_moving() {
     );
 }
 
-/// The second case of the same gap (the fixed seed below, before the property's faults
-/// were cut to <= 1.2 s): a 1.41 s fault late in one 20.7 m travel at 2.89 m/s, 75 t on
-/// 30.7 m of rope: still moving at 2.4 cm/s when the case ends.
+/// The second case the property found: a 1.41 s fault after one 20.7 m travel at 2.89 m/s
+/// (75 t on 30.7 m of rope) as the trolley came to rest. The path restarted with the
+/// trolley's creeping speed while the PLC's ramp said the operator's was zero, and the
+/// reference kept 2.4 cm/s for ever. Now a path whose end speed differs from the
+/// operator's at rest is shaped to rest: at rest 6 cm from the operator's end.
 #[test]
-fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
-    long_fault_known_gap(
+fn a_long_fault_as_the_trolley_comes_to_rest_ends_where_the_operator_stopped() {
+    long_fault_case(
         30.670_236_000_798_603,
         74_980.324_050_488_33,
         &[(20.691_049_887_590_68, 2.889_426_210_661_465)],
@@ -504,14 +510,51 @@ fn known_gap_a_long_fault_late_in_one_travel_ends_still_moving() {
     );
 }
 
+/// Known gap (found by the property on seed 5, 300 cases): a 0.05 s fault while a short
+/// travel (3 m at 1 m/s, 20 t on 21.6 m of rope) accelerates. The crane ends at rest where
+/// the operator stopped, but one sway period after the operator's motion has ended the
+/// trolley still moves at 4.8 cm/s (the property asks <= 2 cm/s for short faults before
+/// the release). Bounded here; fails once it is at rest in time (then promote it).
+#[test]
+fn known_gap_a_short_fault_in_a_short_travel_is_at_rest_late() {
+    let travels = [(3.0, 1.0)];
+    let (length, mass) = (21.614_709_894_837_53, 20_000.0);
+    let text = case_text(length, mass, &travels);
+    let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
+    let end = antisway::sim::Plant::new(&sc)
+        .unwrap()
+        .operator()
+        .last_travel_end();
+    let case = Case {
+        text,
+        length,
+        mass,
+        fault: (0.303_694_681_497_825_97 * (end + 5.0), 0.05),
+        travels: 1,
+    };
+    let (v_rest, v_end, gap, offset, max_cmd) = run_case(&case);
+    eprintln!("|v| a period after {v_rest:.4} m/s, at the end {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
+    assert!(
+        v_rest > 0.02,
+        "closed: at rest a period after ({v_rest} m/s): promote it"
+    );
+    assert!(v_rest <= 0.06, "grew: {v_rest} m/s a period after");
+    assert!(v_end <= 0.02, "still moving at {v_end} m/s");
+    assert!(gap.abs() <= 0.3, "ends {gap} m from the operator's end");
+    assert!(offset <= 0.05, "load swinging {offset} m");
+    assert!(max_cmd <= 1.0, "command {max_cmd}");
+}
+
 proptest::proptest! {
-    // A fixed seed: CI judges the same 16 programs every run. Faults of 1.4-1.9 s leave the
-    // trolley still moving when the case ends (the two known-gap cases above, found by this
-    // property); the faults here are cut to <= 1.2 s until that is fixed.
+    // A fixed seed: CI judges the same 16 programs every run (the two long-fault cases
+    // above were found by this property on random seeds).
+    // A long hunt: PROPTEST_CASES=400 OPERATOR_INTENT_SEED=7 (any number).
     #![proptest_config(proptest::prelude::ProptestConfig {
-        cases: 16,
+        cases: env_number("PROPTEST_CASES").unwrap_or(16),
         failure_persistence: None,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_223),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(
+            env_number("OPERATOR_INTENT_SEED").unwrap_or(20_261_223),
+        ),
         ..proptest::prelude::ProptestConfig::default()
     })]
 
@@ -528,7 +571,7 @@ proptest::proptest! {
         v1 in 1.0f64..3.0,
         second in proptest::option::of((prop_oneof_distance(), 1.0f64..3.0)),
         at in 0.0f64..1.0,
-        dur in 0.05f64..1.2,
+        dur in 0.05f64..2.0,
     ) {
         let mut travels = vec![(d1, v1)];
         if let Some(t) = second {
@@ -549,6 +592,11 @@ proptest::proptest! {
             proptest::prop_assert!(v_rest <= 0.02, "not at rest a period after: {v_rest} m/s ({:?})", case.fault);
         }
     }
+}
+
+/// A number from the environment (the property's long-hunt knobs).
+fn env_number<T: std::str::FromStr>(key: &str) -> Option<T> {
+    std::env::var(key).ok().and_then(|v| v.parse().ok())
 }
 
 fn prop_oneof_distance() -> impl proptest::strategy::Strategy<Value = f64> {

@@ -369,6 +369,18 @@ impl PhaseShaper {
         self.lead + mean_delay * self.speed
     }
 
+    /// The speed change still to come from the pending impulses [m/s].
+    pub fn pending_speed(&self) -> f64 {
+        self.queues
+            .iter()
+            .flat_map(|q| {
+                let cap = q.items.len().max(1);
+                (0..q.len).filter_map(move |k| q.items.get((q.head + k) % cap))
+            })
+            .map(|p| p.dv)
+            .sum()
+    }
+
     /// Whether impulses are still pending (the shaped move is not finished).
     pub fn pending(&self) -> bool {
         self.queues.iter().any(|q| q.len > 0)
@@ -630,6 +642,26 @@ pub(super) mod tests {
             delays: sh.delays(),
             extra_time: end - 19.33,
         }
+    }
+
+    /// What the shaper has released plus what it still holds is the operator's speed, at
+    /// every cycle of a ramp and its tail (the rest rule of the joystick path relies on it).
+    #[test]
+    fn released_plus_pending_speed_is_the_operator_speed() {
+        let dt = 0.01;
+        let mode = mode_at(10.0);
+        let forecast = SwayForecast::constant(&mode);
+        let mut s = PhaseShaper::new(ShaperKind::UmZv, 12.0, dt);
+        let (mut operator, mut released) = (0.0, 0.0);
+        for k in 0..1500 {
+            let dv = if k < 300 { 0.005 } else { 0.0 };
+            operator += dv;
+            released += s.step(dv, dt, mode.omega, &forecast, 0.5) * dt;
+            let gap = (released + s.pending_speed() - operator).abs();
+            assert!(gap <= 1e-9, "cycle {k}: {gap}");
+        }
+        assert!(!s.pending());
+        assert!(s.pending_speed().abs() <= 1e-12);
     }
 
     #[test]

@@ -127,7 +127,8 @@ impl SwayMonitor {
             && phi_dd.abs() * FROZEN_TIME * FROZEN_TIME / 2.0 > FROZEN_MIN;
         // Room for the whole window at this step (reserved once, during the first cycles; the
         // control cycle allocates nothing after warm-up). Capped: 2 s at 10 kHz.
-        let need = ((STUCK_WINDOW / dt).ceil() as usize + 4).min(MAX_WINDOW_SAMPLES);
+        // Counted in f64 first: a dt of 1e-180 s must not overflow the sample count.
+        let need = ((STUCK_WINDOW / dt).ceil() + 4.0).min(MAX_WINDOW_SAMPLES as f64) as usize;
         if self.window.capacity() < need {
             self.window.reserve(need - self.window.len().min(need));
         }
@@ -209,6 +210,19 @@ mod tests {
                     .is_none()
             })
             .count()
+    }
+
+    /// The control proptest found this: a cycle of 7e-180 s overflowed the window's
+    /// sample count (a panic in debug builds). Any positive dt is a valid call.
+    #[test]
+    fn a_vanishing_or_huge_cycle_time_is_judged_without_overflow() {
+        for dt in [7.126_533_443_376_903e-180, f64::MIN_POSITIVE, 1e-12, 1e300] {
+            let mut m = SwayMonitor::new();
+            for _ in 0..3 {
+                assert_eq!(m.check(Some(0.0), 0.0, W, B, dt), Some(0.0), "dt {dt}");
+            }
+            assert!(m.window.capacity() <= MAX_WINDOW_SAMPLES + 64, "dt {dt}");
+        }
     }
 
     #[test]

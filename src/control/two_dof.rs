@@ -197,6 +197,15 @@ const HOIST_MOVING: f64 = 0.05;
 /// Replans of one move at most, for the rope straying from the forecast.
 const MAX_REPLANS: u32 = 3;
 
+/// After the planner found no return from the trolley's state, it is tried again this much
+/// later [s] (a plan search costs far more than a cycle; the state changes slowly).
+const RETURN_RETRY: f64 = 0.5;
+
+/// A return after a rejoin is planned when the load still swings by more than this [m]
+/// relative to the reference once the operator is at rest (a clean move leaves <= 50 mm;
+/// below this the feedback damps a swing better than a plan from its estimate does).
+const RETURN_SWING: f64 = 0.3;
+
 /// The law's state.
 #[derive(Debug, Clone)]
 pub struct TwoDof {
@@ -255,6 +264,14 @@ pub struct TwoDof {
     /// The next entry into ACTIVE puts the path on the trolley (after the envelope was
     /// left: the old path is where the authority ended, not where to go back to).
     reanchor: bool,
+    /// Joystick mode re-entered mid-move (a fault, a SHADOW or OFF hand-over): once the
+    /// operator is at rest, a trolley still off the path is taken to the operator's end
+    /// point by a plan from its measured state (`plan_return`).
+    returning: bool,
+    /// The running plan is such a return (joystick mode), not a positioning move.
+    return_plan: bool,
+    /// Time until the return is tried again after the planner found no way [s].
+    return_wait: f64,
     /// Saturation of the sway error e [rad] (`controller.observer.max_sensor_angle`).
     max_sway: f64,
     /// What the operator's path needs to run on through a cycle without a read (FAULT):
@@ -327,6 +344,9 @@ impl TwoDof {
             authority: s.authority,
             was_engaged: false,
             reanchor: false,
+            returning: false,
+            return_plan: false,
+            return_wait: 0.0,
             max_sway: s.observer.max_sensor_angle,
             path_context: None,
             law: s.feedback_law,
@@ -470,6 +490,8 @@ impl TwoDof {
         self.fade = 0.0;
         self.plan = None;
         self.planned_for = None;
+        self.returning = false;
+        self.return_plan = false;
     }
 
     /// One cycle.
@@ -506,7 +528,12 @@ impl TwoDof {
             // positioning mode (the PLC drives its own move, the plan is remade from the
             // measured state on return), the reference follows the trolley.
             let at_rest = self.all_at_rest(i);
-            if i.positioning && self.plan.is_some() {
+            if self.return_plan && i.operator_moves {
+                // The operator takes the joystick while a return was under way: the return
+                // is dropped and the operator's motion starts where its reference is.
+                self.drop_return();
+            }
+            if (i.positioning || self.return_plan) && self.plan.is_some() {
                 // A planned move interrupted (a fault): the plan keeps its time, and the
                 // return replans from the measured state with it in hand (`rejoin`).
                 self.carry_plan(i.dt, &mode);
@@ -520,6 +547,9 @@ impl TwoDof {
         } else {
             if !self.was_engaged {
                 self.rejoin(i, &mode);
+            }
+            if !i.positioning {
+                self.plan_return(i);
             }
             if !self.positioning_step(i, &mode) {
                 self.feedforward_step(i, &mode);
@@ -607,7 +637,7 @@ impl TwoDof {
             delay,
             correction: corr,
             moving: self.moving(),
-            positioning: self.plan.is_some_and(|p| p.t < p.plan.duration()),
+            positioning: !self.return_plan && self.plan.is_some_and(|p| p.t < p.plan.duration()),
             target_refused: self.target_refused,
         }
     }
@@ -617,6 +647,25 @@ impl TwoDof {
     /// operator always wins, the plan is dropped at once).
     fn positioning_step(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
         let operator_moves = i.operator_moves;
+        if self.return_plan {
+            if operator_moves || i.positioning {
+                // The operator (or a positioning request) takes over from the return.
+                self.drop_return();
+            } else if self
+                .plan
+                .is_some_and(|p| p.t >= p.plan.duration() && self.reference.v.abs() <= REST_SPEED)
+            {
+                // Arrived: joystick mode from here, with the operator's path at rest on the
+                // reference (run_plan kept it there).
+                self.plan = None;
+                self.planned_for = None;
+                self.return_plan = false;
+                self.shaper.clear();
+                return false;
+            } else {
+                return self.run_plan(i, mode);
+            }
+        }
         if operator_moves || !i.positioning {
             self.target_refused = false;
             self.planned_for = None;
@@ -780,7 +829,9 @@ impl TwoDof {
     /// onto it; a gap beyond `authority.rejoin_distance` is dropped by moving the path.
     fn rejoin(&mut self, i: &LawInputs, mode: &ModeParams) {
         let reanchor = std::mem::take(&mut self.reanchor);
-        if self.plan.is_some() && i.positioning {
+        // A positioning move, or a return interrupted again, is replanned from the trolley
+        // (a return after the envelope was left is not: the path starts at the trolley).
+        if self.plan.is_some() && (i.positioning || (self.return_plan && !reanchor)) {
             self.replan_from_trolley(i, reanchor);
             return;
         }
@@ -804,6 +855,99 @@ impl TwoDof {
             self.reference.x += shift;
             self.operator.position += shift;
         }
+        self.returning = r > 0.0;
+        self.return_wait = 0.0;
+    }
+
+    /// The return after a rejoin in joystick mode: once the operator and the path are at
+    /// rest, a trolley that is still off the path (beyond the feedback's saturations, or
+    /// with the load swinging) is taken to the path's end by a plan from its measured state
+    /// and the observed sway: sway-free and at the plan's pace, where the
+    /// saturated feedback alone crept the last metres at its saturated speed for a minute
+    /// and more (a 2 s fault in the braking phase of a 2.6 m/s move: 6 m at 8.7 cm/s).
+    fn plan_return(&mut self, i: &LawInputs) {
+        if !self.returning || self.plan.is_some() || i.operator_moves {
+            return;
+        }
+        // The path's end is known once the operator and the shaped path are both at rest:
+        // that end (where the feedback would take the trolley) is where the return goes.
+        let path_at_rest = self.reference.v.abs() <= REST_SPEED
+            && !self.shaper.pending()
+            && self.speed_debt.abs() <= 1e-9;
+        if !(self.operator_at_rest(i) && path_at_rest) {
+            return;
+        }
+        if self.return_wait > 0.0 {
+            self.return_wait -= i.dt.max(0.0);
+            return;
+        }
+        let mode = i.mode.params();
+        let obs = self.observer.sway();
+        let f = self.fade;
+        let e = obs.phi - f * self.reference_sway.phi;
+        let e_rate = obs.rate - f * self.reference_sway.rate;
+        let swing = e.hypot(e_rate / mode.omega) / mode.coupling;
+        let strayed = (i.x - self.reference.x).abs() > self.authority.position_error
+            || (i.v - self.reference.v).abs() > self.authority.speed_error
+            || swing > RETURN_SWING;
+        let target = self.reference.x;
+        let inside = target >= self.travel.0 && target <= self.travel.1;
+        if !(strayed && inside && target.is_finite()) {
+            // On the path (the feedback closed the gap), or nowhere to go: done.
+            self.returning = false;
+            return;
+        }
+        let a = self.observer.trolley_acceleration();
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        let start = PlanStart {
+            trolley: LaggedTrolley { x: i.x, v: i.v, a },
+            command: a,
+            sway: obs,
+            rope_length: i.rope_length,
+            hoist,
+        };
+        self.planner.set_robust_moves(i.measurement.is_none());
+        let Ok(plan) = self.planner.plan(&start, target, i.mode_at) else {
+            // No plan from this state (a trolley still moving fast under a big swing has
+            // no sway-free way to the end point yet): the feedback goes on, and the return
+            // is tried again a moment later.
+            self.return_wait = RETURN_RETRY;
+            return;
+        };
+        self.reference = start.trolley;
+        self.reference_sway = start.sway;
+        self.feedforward = a;
+        self.speed_debt = 0.0;
+        self.fade = 1.0;
+        self.shaper.clear();
+        self.plan = Some(RunningPlan::new(plan, &start));
+        self.planned_for = Some((target, None));
+        self.return_plan = true;
+        self.returning = false;
+    }
+
+    /// The operator moves again during a return: the return is dropped and joystick mode
+    /// goes on from the operator's own motion, at rest on the end point the return was
+    /// heading for. The reference is put back there (as if no return had been planned)
+    /// and the saturated feedback takes the trolley onto the path; the operator's next
+    /// stop plans a return again if the trolley is still off it.
+    fn drop_return(&mut self) {
+        let target = self.planned_for.map_or(self.reference.x, |p| p.0);
+        self.plan = None;
+        self.planned_for = None;
+        self.return_plan = false;
+        self.reference = LaggedTrolley::at_rest(target);
+        self.reference_sway = Oscillator::REST;
+        self.feedforward = 0.0;
+        self.speed_debt = 0.0;
+        self.operator = OperatorMotion {
+            position: target,
+            velocity: 0.0,
+        };
+        self.previous_demand = 0.0;
+        self.shaper.clear();
+        self.returning = true;
+        self.return_wait = 0.0;
     }
 
     /// A running plan advanced by `dt` while the daemon does not drive: the reference stays
@@ -852,7 +996,7 @@ impl TwoDof {
         let plan = match self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
             Ok(plan) => plan,
             Err(_) => {
-                self.target_refused = true;
+                self.target_refused = !self.return_plan;
                 self.planner.shaped_stop(&start, i.mode_at)
             }
         };
@@ -909,13 +1053,25 @@ impl TwoDof {
         } else {
             wanted
         };
-        let shaped = self.shaper.step(
-            self.operator.velocity - before,
-            dt,
-            mode.omega,
-            &i.forecast,
-            self.mean_delay,
-        );
+        let mut dv = self.operator.velocity - before;
+        if self.operator.velocity == 0.0 && dv == 0.0 && i.demand.abs() <= REST_DEMAND_DEADBAND {
+            // The operator is at rest, yet the reference would not come to rest: the speed
+            // it ends with (now, plus the drive lag's share, the impulses still pending and
+            // the jerk limit's debt) is not zero. That happens when the path was restarted
+            // at a creeping trolley whose operator speed then stepped to zero without a
+            // change the shaper saw (a bypass's end). The difference is shaped to rest like
+            // any speed change: a released joystick brings the path to rest, always.
+            let coast = self.reference.v
+                + self.reference.a * self.drive_lag
+                + self.shaper.pending_speed()
+                + self.speed_debt;
+            if coast.is_finite() && coast.abs() > REST_SPEED {
+                dv = -coast;
+            }
+        }
+        let shaped = self
+            .shaper
+            .step(dv, dt, mode.omega, &i.forecast, self.mean_delay);
         // Jerk-limit the feedforward as the command limiter will, keeping the speed the limit
         // held back as a debt paid back as soon as the jerk allows: the reference still
         // reaches exactly the shaped (= the operator's) speeds.
