@@ -19,6 +19,7 @@ RUN mkdir -p src benches \
  && for b in control modbus model sim_plant telemetry; do echo 'fn main() {}' > benches/$b.rs; done \
  && cargo build --release --locked --bin antisway \
  && rm -rf src benches
+COPY build.rs build.rs
 COPY benches benches
 COPY config config
 COPY src src

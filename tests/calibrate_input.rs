@@ -35,6 +35,10 @@ fn max_rss_kb(stderr: &str) -> Option<u64> {
 }
 
 #[test]
+#[cfg_attr(
+    missing_gnu_time,
+    ignore = "/usr/bin/time (GNU time) is not installed (.ci/run installs it)"
+)]
 fn dev_zero_exits_2_within_2_s_in_bounded_memory() {
     if !tool_available("/usr/bin/time") {
         return;

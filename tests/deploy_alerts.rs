@@ -196,6 +196,10 @@ fn alert(alertname: &str, crane: &str, severity: &str) -> serde_json::Value {
 }
 
 #[test]
+#[cfg_attr(
+    missing_alertmanager,
+    ignore = "prometheus-alertmanager is not installed (.ci/run installs it)"
+)]
 fn a_plc_drop_pages_once_and_a_down_daemon_holds_back_the_rest() {
     if !tool_available("prometheus-alertmanager") {
         return;

@@ -34,6 +34,10 @@ fn deploy_files_validate() {
 /// The check is not a rubber stamp: a unit with a typo, a missing RestartPreventExitStatus=2
 /// or a RUST_LOG override fails it, naming the problem; for both shipped units.
 #[test]
+#[cfg_attr(
+    missing_systemd_analyze,
+    ignore = "systemd-analyze is not installed (.ci/run installs it)"
+)]
 fn a_broken_unit_fails_the_check() {
     if !tool_available("systemd-analyze") {
         return;

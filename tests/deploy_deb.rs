@@ -105,6 +105,10 @@ fn dpkg_deb(args: &[&str], deb: &Path) -> String {
 }
 
 #[test]
+#[cfg_attr(
+    any(missing_cargo_deb, missing_dpkg_deb),
+    ignore = "cargo-deb or dpkg-deb is not installed (.ci/run installs it)"
+)]
 fn the_deb_holds_the_binary_units_sysusers_conffile_man_page_and_docs() {
     let Some(b) = build("content") else { return };
     let list = dpkg_deb(&["-c"], &b.deb);
@@ -298,6 +302,10 @@ fn explained_tags() -> BTreeSet<String> {
 }
 
 #[test]
+#[cfg_attr(
+    any(missing_cargo_deb, missing_dpkg_deb, missing_lintian),
+    ignore = "cargo-deb, dpkg-deb or lintian is not installed (.ci/run installs it)"
+)]
 fn lintian_finds_no_error_and_every_other_tag_is_explained() {
     if !tool_available("lintian") {
         return;

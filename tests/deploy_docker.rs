@@ -26,6 +26,10 @@ fn docker_check(dockerfile: Option<&std::path::Path>) -> (bool, String) {
 }
 
 #[test]
+#[cfg_attr(
+    missing_python3,
+    ignore = "python3 is not installed (.ci/run installs it)"
+)]
 fn the_build_stage_builds_from_what_the_dockerfile_copies() {
     if !tool_available("python3") {
         return;
@@ -40,6 +44,10 @@ fn the_build_stage_builds_from_what_the_dockerfile_copies() {
 }
 
 #[test]
+#[cfg_attr(
+    missing_python3,
+    ignore = "python3 is not installed (.ci/run installs it)"
+)]
 fn a_dockerfile_that_forgets_config_fails_the_check() {
     if !tool_available("python3") {
         return;

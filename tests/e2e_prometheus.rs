@@ -225,6 +225,10 @@ fn sig5(x: f64) -> String {
 }
 
 #[test]
+#[cfg_attr(
+    any(missing_prometheus, missing_alertmanager),
+    ignore = "prometheus or prometheus-alertmanager is not installed (.ci/run installs it)"
+)]
 fn prometheus_and_alertmanager_see_the_crane_end_to_end() {
     if !tool_available("prometheus") || !tool_available("prometheus-alertmanager") {
         return;

@@ -103,6 +103,10 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 }
 
 #[tokio::test]
+#[cfg_attr(
+    missing_pymodbus,
+    ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
+)]
 async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_writes() {
     if !common::pymodbus_available() {
         return;
@@ -183,6 +187,10 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
 }
 
 #[tokio::test]
+#[cfg_attr(
+    missing_pymodbus,
+    ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
+)]
 async fn modbus_exception_is_counted_and_keeps_the_connection() {
     if !common::pymodbus_available() {
         return;
@@ -206,6 +214,10 @@ async fn modbus_exception_is_counted_and_keeps_the_connection() {
 }
 
 #[tokio::test]
+#[cfg_attr(
+    missing_pymodbus,
+    ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
+)]
 async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
     if !common::pymodbus_available() {
         return;

@@ -36,6 +36,10 @@ async fn run(cmd: &'static str, args: Vec<String>) -> (bool, String, String) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(
+    missing_pymodbus,
+    ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
+)]
 async fn pymodbus_client_reads_and_decodes_the_simulator() {
     if !common::pymodbus_available() {
         return;
@@ -116,6 +120,10 @@ fn mbpoll_args(port: u16, extra: &[&str]) -> Vec<String> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(
+    missing_mbpoll,
+    ignore = "mbpoll is not installed (.ci/run installs it)"
+)]
 async fn mbpoll_reads_the_simulator() {
     if !common::tool_available("mbpoll") {
         return;

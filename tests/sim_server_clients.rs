@@ -93,6 +93,10 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(
+    missing_pymodbus,
+    ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
+)]
 async fn pymodbus_decodes_the_registers_and_is_refused_where_a_plc_would_refuse() {
     if !common::pymodbus_available() {
         return;

@@ -211,6 +211,10 @@ fn dashboard_mode_tile_maps_each_mode_to_its_colour() {
 }
 
 #[test]
+#[cfg_attr(
+    missing_promtool,
+    ignore = "promtool is not installed (.ci/run installs it)"
+)]
 fn dashboard_mode_query_gives_the_mapped_value_in_prometheus() {
     if !common::tool_available("promtool") {
         return;
