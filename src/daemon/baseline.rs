@@ -35,7 +35,7 @@ pub fn run(settings: &Settings, duration: Duration) -> Result<Baseline, String> 
     let plan = Plan::new(&settings.plc.map).map_err(|e| e.to_string())?;
     let cycle = settings.cycle.clone();
     let address = settings.plc.address.clone();
-    let period = Duration::from_secs_f64(settings.cycle.period_ms / 1000.0);
+    let period = settings.cycle.wall_period();
     let timeout = Duration::from_secs_f64(settings.plc.request_timeout_ms / 1000.0);
     let writes = plan
         .encode_outputs(&PlcOutputs::default())

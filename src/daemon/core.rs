@@ -137,7 +137,7 @@ impl CycleCore {
     /// Builds the core from validated settings.
     pub fn new(settings: &Settings) -> Result<Self, ControlError> {
         let time_scale = settings.cycle.time_scale;
-        let period_s = settings.cycle.period_ms / 1000.0 * time_scale;
+        let period_s = settings.cycle.crane_period_s();
         let mut controller_settings = settings.controller.clone();
         controller_settings.operator_ramp = settings.plc.drive;
         let controller = Controller::new(settings.crane, controller_settings, period_s)?;

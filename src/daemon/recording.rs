@@ -142,7 +142,7 @@ impl FlightRecorder {
         live: Option<Arc<LiveBoard>>,
     ) -> io::Result<Option<(FlightRecorder, RecorderThread)>> {
         let rs = settings.recorder.clone();
-        let period_s = settings.cycle.period_ms / 1000.0 * settings.cycle.time_scale;
+        let period_s = settings.cycle.crane_period_s();
         if rs.seconds <= 0.0 {
             if let Some(m) = &metrics {
                 m.writable.set(f64::NAN); // nothing to write: nothing to say

@@ -98,7 +98,7 @@ pub async fn run<S>(
 where
     S: Future<Output = ()>,
 {
-    let period = Duration::from_secs_f64(settings.cycle.period_ms / 1000.0);
+    let period = settings.cycle.wall_period();
     let core = CycleCore::new(settings)?;
     let session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
     let metrics = Arc::new(daemon_metrics(period)?);

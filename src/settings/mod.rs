@@ -129,7 +129,7 @@ impl Settings {
         }
         if issues.list.is_empty() {
             // Cross-checks only the controller can make (reeving limit, root analysis).
-            let period = self.cycle.period_ms / 1000.0 * self.cycle.time_scale;
+            let period = self.cycle.crane_period_s();
             if let Err(e) = Controller::new(self.crane, self.controller.clone(), period) {
                 let key = match &e {
                     ControlError::Setting(s) => s.key,

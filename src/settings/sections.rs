@@ -183,6 +183,23 @@ impl Default for CycleSettings {
 }
 
 impl CycleSettings {
+    /// The cycle period in wall-clock seconds (`period_ms`): what the ticker waits.
+    pub fn wall_period_s(&self) -> f64 {
+        self.period_ms / 1000.0
+    }
+
+    /// The cycle period as a `Duration` of wall-clock time (0 if the setting is not a
+    /// positive finite number; validated settings never are).
+    pub fn wall_period(&self) -> std::time::Duration {
+        std::time::Duration::try_from_secs_f64(self.wall_period_s()).unwrap_or_default()
+    }
+
+    /// The cycle period in crane seconds: `period_ms` x `time_scale` (the controller's
+    /// dt; equal to the wall period on a real crane, where `time_scale` is 1).
+    pub fn crane_period_s(&self) -> f64 {
+        self.wall_period_s() * self.time_scale
+    }
+
     pub(crate) fn check(&self, issues: &mut Issues) {
         issues.range("cycle.period_ms", self.period_ms, 1.0, 1000.0);
         issues.range(
@@ -318,7 +335,7 @@ impl CycleSettings {
     /// periods when that key is set.
     pub fn recovery_s(&self) -> f64 {
         match self.recovery_cycles {
-            Some(n) => f64::from(n) * self.period_ms / 1000.0,
+            Some(n) => f64::from(n) * self.wall_period_s(),
             None => self.recovery_ms / 1000.0,
         }
     }

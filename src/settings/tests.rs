@@ -452,3 +452,20 @@ fn link_and_telemetry_crowd_limits_are_checked_and_named() {
     assert_eq!(ok.settings.telemetry.max_connections, 256);
     assert_eq!(ok.settings.telemetry.max_connections_per_peer, 128);
 }
+
+/// One place says which period is which: the ticker waits the wall period, the controller
+/// integrates the crane period (`time_scale` crane seconds per wall second).
+#[test]
+fn the_cycle_period_accessors_separate_wall_and_crane_time() {
+    let f = file("[cycle]\nperiod_ms = 10.0\ntime_scale = 4.0\n");
+    let s = load_from(Some(&f.0), &[], env(&[])).unwrap().settings;
+    assert!((s.cycle.wall_period_s() - 0.010).abs() <= 1e-12);
+    assert!((s.cycle.crane_period_s() - 0.040).abs() <= 1e-12);
+    assert_eq!(s.cycle.wall_period(), std::time::Duration::from_millis(10));
+    let d = Settings::default();
+    assert_eq!(d.cycle.wall_period_s(), d.cycle.crane_period_s());
+    let mut h = Settings::default();
+    h.cycle.time_scale = 4.0;
+    let e = crate::sim::offline::harness::Harness::new(&h).unwrap_err();
+    assert!(e.to_string().contains("cycle.time_scale must be 1"), "{e}");
+}

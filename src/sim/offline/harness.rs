@@ -29,6 +29,8 @@ pub enum HarnessError {
     Sim(#[from] SimError),
     #[error("controller: {0}")]
     Controller(#[from] ControlError),
+    #[error("cycle.time_scale must be 1 in the harness (its virtual time is crane time), got {0}")]
+    TimeScale(f64),
 }
 
 /// The daemon and the simulated PLC in one process, in virtual time.
@@ -78,6 +80,9 @@ impl Harness {
         scenario: &Scenario,
         plc_map: &crate::plc::RegisterMap,
     ) -> Result<Self, HarnessError> {
+        if settings.cycle.time_scale != 1.0 {
+            return Err(HarnessError::TimeScale(settings.cycle.time_scale));
+        }
         let mut plc = SimulatedPlc::new(scenario, plc_map, &settings.sim)?;
         let plc_plan = Plan::new(plc_map).map_err(SimError::from)?;
         let plan = Plan::new(&settings.plc.map).map_err(SimError::from)?;
@@ -90,7 +95,7 @@ impl Harness {
             image,
             plan,
             plc_plan,
-            period: settings.cycle.period_ms / 1000.0,
+            period: settings.cycle.crane_period_s(),
             cycles: 0,
             forced: Vec::new(),
             link_up: true,
