@@ -68,7 +68,6 @@ pub(crate) mod sim;
 #[cfg(test)]
 mod tests;
 
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::drive_model::LaggedTrolley;
@@ -130,9 +129,11 @@ pub enum PlanError {
     },
 }
 
-/// Planner settings, as under `[controller.planner]` in the configuration.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// Planner settings. There is no `[controller.planner]` section: the two-DOF law builds
+/// these from `controller.drive_lag` and `[controller.positioning]` (travel limits,
+/// frequency robustness); the pulse level and the grid step are fixed in code. Errors
+/// name the setting each value comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannerSettings {
     /// Pulse level as a fraction of the max acceleration, in (0, 1]: a_ff = 0.9 x 0.5 =
     /// 0.45 m/s^2 leaves the feedback headroom (at 1.0 the hardest case overshot).
@@ -176,33 +177,33 @@ fn setting_err(key: &'static str, requirement: &'static str, value: f64) -> Sett
 }
 
 impl PlannerSettings {
-    /// Checks every key; the error names it (`controller.planner.step`, ...).
+    /// Checks every value; the error names the setting it comes from.
     pub fn validate(&self) -> Result<(), SettingError> {
         let f = self.feedforward_fraction;
         if !(f.is_finite() && f > 0.0 && f <= 1.0) {
             return Err(setting_err(
-                "controller.planner.feedforward_fraction",
+                "planner.feedforward_fraction (fixed in code)",
                 "in (0, 1]",
                 f,
             ));
         }
         if !(self.drive_lag.is_finite() && (0.0..=2.0).contains(&self.drive_lag)) {
             return Err(setting_err(
-                "controller.planner.drive_lag",
+                "controller.drive_lag",
                 "in [0, 2] s",
                 self.drive_lag,
             ));
         }
         if !(self.step.is_finite() && (0.001..=0.1).contains(&self.step)) {
             return Err(setting_err(
-                "controller.planner.step",
+                "planner.step (fixed in code)",
                 "in [0.001, 0.1] s",
                 self.step,
             ));
         }
         for (key, v) in [
-            ("controller.planner.travel_min", self.travel_min),
-            ("controller.planner.travel_max", self.travel_max),
+            ("controller.positioning.travel_min", self.travel_min),
+            ("controller.positioning.travel_max", self.travel_max),
         ] {
             if let Some(v) = v {
                 if !v.is_finite() {
@@ -213,7 +214,7 @@ impl PlannerSettings {
         let r = self.frequency_robustness;
         if !(r.is_finite() && (0.0..=0.1).contains(&r)) {
             return Err(setting_err(
-                "controller.planner.frequency_robustness",
+                "controller.positioning.frequency_robustness",
                 "in [0, 0.1]",
                 r,
             ));
@@ -221,8 +222,8 @@ impl PlannerSettings {
         if let (Some(lo), Some(hi)) = (self.travel_min, self.travel_max) {
             if hi <= lo {
                 return Err(setting_err(
-                    "controller.planner.travel_max",
-                    "greater than controller.planner.travel_min",
+                    "controller.positioning.travel_max",
+                    "greater than controller.positioning.travel_min",
                     hi,
                 ));
             }

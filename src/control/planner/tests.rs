@@ -597,21 +597,21 @@ fn settings_are_validated_with_the_key_named() {
                 feedforward_fraction: 1.2,
                 ..PlannerSettings::default()
             },
-            "controller.planner.feedforward_fraction",
+            "planner.feedforward_fraction (fixed in code)",
         ),
         (
             PlannerSettings {
                 drive_lag: f64::NAN,
                 ..PlannerSettings::default()
             },
-            "controller.planner.drive_lag",
+            "controller.drive_lag",
         ),
         (
             PlannerSettings {
                 step: 0.5,
                 ..PlannerSettings::default()
             },
-            "controller.planner.step",
+            "planner.step (fixed in code)",
         ),
         (
             PlannerSettings {
@@ -619,7 +619,7 @@ fn settings_are_validated_with_the_key_named() {
                 travel_max: Some(5.0),
                 ..PlannerSettings::default()
             },
-            "controller.planner.travel_max",
+            "controller.positioning.travel_max",
         ),
     ];
     for (s, key) in cases {
@@ -635,12 +635,6 @@ fn settings_are_validated_with_the_key_named() {
             .key,
         "controller.limits.max_jerk"
     );
-    let text = toml::to_string(&PlannerSettings::default()).unwrap();
-    assert_eq!(
-        toml::from_str::<PlannerSettings>(&text).unwrap(),
-        PlannerSettings::default()
-    );
-    assert!(toml::from_str::<PlannerSettings>("stepp = 0.01").is_err());
 }
 
 #[test]
@@ -895,7 +889,7 @@ fn frequency_robustness_is_validated_with_the_key_named() {
     };
     assert_eq!(
         Planner::new(s, PlanLimits::default()).unwrap_err().key,
-        "controller.planner.frequency_robustness"
+        "controller.positioning.frequency_robustness"
     );
 }
 
