@@ -15,7 +15,7 @@ use std::process::Command;
 use antisway::calibrate::{
     calibrate, free_sway_segments, measure, predicted_period, PeriodOptions, SegmentRules,
 };
-use antisway::daemon::recording::record_of;
+use antisway::daemon::recorder_writer::record_of;
 use antisway::model::CraneParams;
 use antisway::plc::{RegisterMap, Signal};
 use antisway::recorder::{read_records, write_records, Record};

@@ -21,7 +21,7 @@ use super::core::CycleCore;
 use super::link::{LinkError, LinkErrorKind, PlcLink};
 use super::pacer::{wait_until, Pacer};
 use super::publish::{CycleOutcome, CycleSink, LinkState};
-use super::recording::FlightRecorder;
+use super::recorder_writer::FlightRecorder;
 use super::shutdown;
 use super::stats::CycleStats;
 

@@ -15,7 +15,7 @@ pub mod link;
 pub mod pacer;
 pub mod publish;
 pub mod realtime;
-pub mod recording;
+pub mod recorder_writer;
 pub mod refusal;
 pub mod service;
 pub mod shutdown;

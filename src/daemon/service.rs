@@ -28,7 +28,7 @@ use super::link::{session_settings, PlcLink};
 use super::publish::LiveContext;
 use super::publish::{daemon_metrics, handoff, CycleSink, PublishContext, Publisher, Snapshot};
 use super::realtime;
-use super::recording::FlightRecorder;
+use super::recorder_writer::FlightRecorder;
 use super::stats::CycleStats;
 use crate::telemetry::commissioning::CommissioningMetrics;
 use crate::telemetry::live::LiveBoard;

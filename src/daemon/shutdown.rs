@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use super::core::CycleCore;
 use super::link::{LinkError, PlcLink};
-use super::recording::{DumpReason, FlightRecorder};
+use super::recorder_writer::{DumpReason, FlightRecorder};
 
 /// What a catchable signal means to the daemon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -23,7 +23,7 @@
 //! (w, b, mu) comes from the caller's function of rope length, evaluated on the forecast
 //! lo(t): a ramp from the current length toward the hoist target at the hoist speed
 //! (constant when unknown); at every mode change `remode` keeps mu phi' continuous. See
-//! `planner/sim.rs` for the grid.
+//! `planner/prediction.rs` for the grid.
 //!
 //! # The solver
 //!
@@ -62,8 +62,8 @@
 mod closed;
 mod newton;
 pub mod plan;
+pub(crate) mod prediction;
 mod robust;
-pub(crate) mod sim;
 
 #[cfg(test)]
 mod tests;
@@ -75,7 +75,7 @@ use super::modal::{ModeParams, Oscillator};
 use super::settings::{Limits, SettingError};
 
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};
-use sim::{Grid, SimState};
+use prediction::{Grid, SimState};
 
 /// Most Newton updates of one solve (a pulse pair).
 pub const MAX_NEWTON_ITERATIONS: u32 = newton::MAX_ITERATIONS;

@@ -26,7 +26,7 @@
 use super::closed::{self, C};
 use super::newton;
 use super::plan::{Plan, PlanKind, Pulse};
-use super::sim::{Grid, SimState};
+use super::prediction::{Grid, SimState};
 use super::{Base, ModeParams, Moves, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
 
 /// Difference of the sway left at w (1 + r) and w (1 - r) accepted as zero [rad]: 1e-3
