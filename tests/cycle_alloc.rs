@@ -1,4 +1,4 @@
-//! No allocation per cycle after warm-up: the daemon's control cycle (pacer, its own
+//! No allocation per cycle after warm-up: the daemon's control cycle (deadlines, its own
 //! current-thread runtime, read budget timer, validation, supervisor, controller, status
 //! word, metrics, snapshot hand-off, log queue) runs 10,000 cycles at 1 kHz against the
 //! simulated PLC, and a counting global allocator (`allocation-counter`, per thread)

@@ -450,7 +450,7 @@ async fn speed_scales_crane_time_and_the_watchdog() {
     assert_eq!(s.source, DriveSource::Daemon);
     assert_eq!((s.handovers, s.watchdog_trips), (1, 0), "{s:#?}");
     // Crane time (plus any slipped steps) is ten times the wall time, to a scan and the
-    // pacer's 100 ms catch-up bound.
+    // crane clock's 100 ms catch-up bound.
     let crane = s.time + s.slipped_steps as f64 * 1e-3;
     assert!(
         crane <= 10.0 * wall + 0.02,

@@ -15,7 +15,7 @@ use crate::plc::plan::Plan;
 use crate::plc::PlcOutputs;
 use crate::settings::Settings;
 
-use super::pacer::{wait_until, Pacer};
+use super::deadlines::{wait_until, Deadlines};
 use super::realtime;
 
 /// What the bare loop measured.
@@ -67,10 +67,10 @@ pub fn run(settings: &Settings, duration: Duration) -> Result<Baseline, String> 
                 };
                 let stop = AtomicBool::new(false);
                 let t0 = Instant::now();
-                let mut pacer = Pacer::new(t0, period);
+                let mut deadlines = Deadlines::new(t0, period);
                 let mut last_end = t0;
                 while last_end.saturating_duration_since(t0) < duration {
-                    let d = pacer.next(last_end);
+                    let d = deadlines.next(last_end);
                     if d.skipped > 0 {
                         out.overruns += 1;
                     }

@@ -1,5 +1,5 @@
 //! The control cycle on its own OS thread: read -> [`CycleCore::cycle`] -> write ->
-//! [`CycleSink::cycle`], paced by absolute deadlines ([`Pacer`]: cycle n at
+//! [`CycleSink::cycle`], paced by absolute deadlines ([`Deadlines`]: cycle n at
 //! `start + n * period`; a cycle that ends after the next deadline is an overrun and the
 //! missed deadlines are skipped, never bunched). The I/O (the session's Modbus TCP client)
 //! runs on a current-thread tokio runtime owned by this thread, so nothing else (HTTP,
@@ -18,8 +18,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::core::CycleCore;
+use super::deadlines::{wait_until, Deadlines};
 use super::link::{LinkError, LinkErrorKind, PlcLink};
-use super::pacer::{wait_until, Pacer};
 use super::publish::{CycleOutcome, CycleSink, LinkState};
 use super::recorder_writer::FlightRecorder;
 use super::shutdown;
@@ -41,7 +41,7 @@ pub struct CycleRunner<L: PlcLink> {
     link: L,
     core: CycleCore,
     sink: CycleSink,
-    pacer: Pacer,
+    deadlines: Deadlines,
     epoch: Instant,
     read_budget: Duration,
     stop: Arc<AtomicBool>,
@@ -70,7 +70,7 @@ impl<L: PlcLink> CycleRunner<L> {
             link,
             core,
             sink,
-            pacer: Pacer::new(epoch, period),
+            deadlines: Deadlines::new(epoch, period),
             epoch,
             read_budget,
             stop,
@@ -90,7 +90,7 @@ impl<L: PlcLink> CycleRunner<L> {
     pub fn run(&mut self, limit: Option<u64>) -> u64 {
         let mut n = 0;
         while limit.is_none_or(|l| n < l) {
-            let deadline = self.pacer.next(self.last_end.unwrap_or(self.epoch));
+            let deadline = self.deadlines.next(self.last_end.unwrap_or(self.epoch));
             if deadline.skipped > 0 {
                 self.sink.overrun(deadline.skipped);
             }

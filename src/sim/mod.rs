@@ -2,7 +2,7 @@
 //! - [`plant`]: the pure plant (the nonlinear model with drives, an operator program,
 //!   sensors and disturbances) described by scenario files;
 //! - [`plc`]: the simulated PLC around it (its contract logic, registers, settings, error,
-//!   request rules, the Modbus TCP server and its pacer);
+//!   request rules, the Modbus TCP server and its crane clock);
 //! - [`offline`]: the closed-loop runner that puts a controller in the loop and scores how
 //!   well it removes the sway, the controller variants, and the deterministic harness that
 //!   runs the daemon's cycle core against the simulated PLC in virtual time.
@@ -31,7 +31,7 @@ pub mod plc;
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
 pub use offline::{closed_loop, score, variant};
 pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor};
-pub use plc::{metrics, pacer, plc_logic, server, settings, sim_registers, simulated_plc};
+pub use plc::{crane_clock, metrics, plc_logic, server, settings, sim_registers, simulated_plc};
 
 pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
 pub use plant::scenario::{Scenario, ScenarioError};

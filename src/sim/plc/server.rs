@@ -1,5 +1,5 @@
 //! The simulated crane PLC as a Modbus TCP server (tokio-modbus): the [`SimulatedPlc`]
-//! stepped at its physics step against the wall clock ([`Pacer`]), its register image
+//! stepped at its physics step against the wall clock ([`CraneClock`]), its register image
 //! served to any number of clients at once.
 //!
 //! Each request is answered by [`answer`] (pure, on the image under the lock); see
@@ -29,8 +29,8 @@ use tokio_modbus::server::tcp::Server;
 
 use crate::plc::{RegisterImage, RegisterKind, RegisterMap};
 
+use super::crane_clock::CraneClock;
 use super::error::SimError;
-use super::pacer::Pacer;
 use super::requests::answer;
 use super::settings::SimSettings;
 use super::sim_registers::{Layout, Range};
@@ -613,10 +613,10 @@ async fn reap_idle(clients: Arc<Clients>) {
     }
 }
 
-/// The plant loop: wake every wall millisecond, run the physics steps the pacer says are
+/// The plant loop: wake every wall millisecond, run the physics steps the crane clock says are
 /// due, scan the PLC (under the image lock) whenever a scan falls due.
 async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSettings) {
-    let mut pacer = Pacer::new(
+    let mut clock = CraneClock::new(
         plc.physics_step(),
         settings.speed,
         settings.max_lag_ms / 1000.0,
@@ -628,10 +628,10 @@ async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSett
     let mut last_warning = None;
     loop {
         tick.tick().await;
-        let due = pacer.due(start.elapsed().as_secs_f64());
+        let due = clock.due(start.elapsed().as_secs_f64());
         for _ in 0..due {
             if plc.scan_due() {
-                plc.note_slipped(pacer.slipped());
+                plc.note_slipped(clock.slipped());
                 let t0 = Instant::now();
                 let mut st = shared.lock();
                 plc.scan(&mut st.image);
@@ -646,15 +646,15 @@ async fn run_plant(mut plc: SimulatedPlc, shared: Arc<Shared>, settings: SimSett
             tracing::warn!("simulated PLC cannot refresh its registers: {e} (counted in encode_errors; logged once)");
         }
         // Slips are counted always, logged at most every 10 s.
-        if pacer.slipped() > reported_slip
+        if clock.slipped() > reported_slip
             && last_warning.is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10))
         {
             tracing::warn!(
-                slipped_steps = pacer.slipped(),
+                slipped_steps = clock.slipped(),
                 "the simulator fell more than {} ms behind the wall clock; crane time slipped (lower --speed, or the machine is overloaded)",
                 settings.max_lag_ms
             );
-            reported_slip = pacer.slipped();
+            reported_slip = clock.slipped();
             last_warning = Some(Instant::now());
         }
     }

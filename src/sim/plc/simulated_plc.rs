@@ -51,7 +51,7 @@ pub struct SimSnapshot {
     pub scans: u64,
     pub watchdog_trips: u64,
     pub handovers: u64,
-    /// Physics steps given up to the pacer's catch-up bound (set by the server).
+    /// Physics steps given up to the crane clock's catch-up bound (set by the server).
     pub slipped_steps: u64,
     /// Scans whose register refresh failed (a value not fitting a configured type).
     pub encode_errors: u64,
@@ -347,7 +347,7 @@ impl SimulatedPlc {
         );
     }
 
-    /// Records the pacer's slipped-step count (the pacer lives in the server) for the
+    /// Records the crane clock's slipped-step count (the clock lives in the server) for the
     /// truth block and the snapshot.
     pub fn note_slipped(&mut self, slipped: u64) {
         self.slipped = slipped;

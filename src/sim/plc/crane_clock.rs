@@ -1,9 +1,9 @@
 //! Pacing crane time against the wall clock: how many physics steps are due now.
 //!
 //! Crane time runs `speed` times faster than the wall clock (`speed` 10 = 10 ms of crane
-//! time per wall millisecond). The caller wakes up on a timer, tells the pacer how much
+//! time per wall millisecond). The caller wakes up on a timer, tells the clock how much
 //! wall time has passed since the start, and runs the steps it returns. If the caller fell
-//! behind (a stalled process, an overloaded machine), the pacer catches up at most
+//! behind (a stalled process, an overloaded machine), the clock catches up at most
 //! `max_lag` of wall time in one go and lets crane time slip by the rest instead of
 //! bunching an unbounded burst of steps; the slipped steps are counted.
 //!
@@ -11,7 +11,7 @@
 
 /// Physics-step budget against the wall clock.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Pacer {
+pub struct CraneClock {
     /// Crane time per wall second.
     speed: f64,
     /// Physics step [s of crane time].
@@ -24,10 +24,10 @@ pub struct Pacer {
     slipped: u64,
 }
 
-impl Pacer {
+impl CraneClock {
     /// `step` [s of crane time], `speed` [crane s per wall s], `max_lag` [s of wall time]:
     /// the furthest the plant may fall behind before crane time slips. Non-positive or
-    /// non-finite values are the caller's to reject; here they give a pacer that never
+    /// non-finite values are the caller's to reject; here they give a clock that never
     /// runs a step.
     pub fn new(step: f64, speed: f64, max_lag: f64) -> Self {
         let burst = (max_lag * speed / step).ceil();
@@ -74,7 +74,7 @@ impl Pacer {
         self.slipped
     }
 
-    /// Most steps one call to [`Pacer::due`] returns.
+    /// Most steps one call to [`CraneClock::due`] returns.
     pub fn max_burst(&self) -> u64 {
         self.max_burst
     }
@@ -86,7 +86,7 @@ mod tests {
 
     #[test]
     fn real_time_runs_one_step_per_millisecond() {
-        let mut p = Pacer::new(1e-3, 1.0, 0.1);
+        let mut p = CraneClock::new(1e-3, 1.0, 0.1);
         let mut total = 0;
         for ms in 1..=1000 {
             let n = p.due(f64::from(ms) * 1e-3);
@@ -98,7 +98,7 @@ mod tests {
 
     #[test]
     fn speed_ten_runs_ten_steps_per_wall_millisecond() {
-        let mut p = Pacer::new(1e-3, 10.0, 0.1);
+        let mut p = CraneClock::new(1e-3, 10.0, 0.1);
         assert_eq!(p.due(0.0), 0);
         assert_eq!(p.due(0.001), 10);
         assert_eq!(p.due(0.0015), 5);
@@ -109,7 +109,7 @@ mod tests {
 
     #[test]
     fn slow_speed_runs_a_step_every_few_ticks() {
-        let mut p = Pacer::new(1e-3, 0.25, 0.1);
+        let mut p = CraneClock::new(1e-3, 0.25, 0.1);
         let runs: Vec<u64> = (1..=8).map(|ms| p.due(f64::from(ms) * 1e-3)).collect();
         assert_eq!(runs, vec![0, 0, 0, 1, 0, 0, 0, 1]);
     }
@@ -118,7 +118,7 @@ mod tests {
     /// then back to one step per millisecond.
     #[test]
     fn catch_up_is_bounded_and_slips_the_rest() {
-        let mut p = Pacer::new(1e-3, 1.0, 0.1);
+        let mut p = CraneClock::new(1e-3, 1.0, 0.1);
         assert_eq!(p.due(0.010), 10);
         assert_eq!(p.due(2.010), 100);
         assert_eq!(p.slipped(), 1900);
@@ -129,10 +129,10 @@ mod tests {
 
     #[test]
     fn garbage_wall_times_run_nothing() {
-        let mut p = Pacer::new(1e-3, 1.0, 0.1);
+        let mut p = CraneClock::new(1e-3, 1.0, 0.1);
         assert_eq!(p.due(f64::NAN), 0);
         assert_eq!(p.due(-1.0), 0);
-        let mut bad = Pacer::new(0.0, 1.0, 0.1);
+        let mut bad = CraneClock::new(0.0, 1.0, 0.1);
         assert_eq!(bad.due(10.0), 0);
     }
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 /// The deadline schedule of one loop.
 #[derive(Debug, Clone)]
-pub struct Pacer {
+pub struct Deadlines {
     start: Instant,
     period: Duration,
     /// Index of the deadline handed out last; `None` before the first.
@@ -23,7 +23,7 @@ pub struct Deadline {
     pub skipped: u64,
 }
 
-impl Pacer {
+impl Deadlines {
     /// Deadlines at `start`, `start + period`, ...
     pub fn new(start: Instant, period: Duration) -> Self {
         Self {
@@ -95,7 +95,7 @@ mod tests {
     #[test]
     fn deadlines_are_absolute_and_late_cycles_skip_ahead() {
         let t0 = Instant::now();
-        let mut p = Pacer::new(t0, 10 * MS);
+        let mut p = Deadlines::new(t0, 10 * MS);
         assert_eq!(p.next(t0).at, t0);
         // on time: the work took 3 ms, the next deadline is still start + 10 ms (no drift)
         assert_eq!(
