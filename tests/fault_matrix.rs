@@ -480,10 +480,15 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
                     bad(format!("{lines} FAULT lines, expected 1"));
                 }
                 if corrupt {
-                    if let Some(w) = writes
-                        .iter()
-                        .find(|w| w.after_corrupt_read && w.status & W::ACTIVE != 0)
-                    {
+                    // A corrupt reply the daemon used must give FAULT. One that came after the
+                    // cycle's read budget was not used: the cycle coasted on the last trusted
+                    // read (status bit 11, within `cycle.max_coast_ms`) and the late reply is
+                    // dropped by its transaction id. So ACTIVE is a finding unless it coasted.
+                    if let Some(w) = writes.iter().find(|w| {
+                        w.after_corrupt_read
+                            && w.status & W::ACTIVE != 0
+                            && w.status & W::COASTING == 0
+                    }) {
                         safety(format!(
                             "ACTIVE after a corrupt read: status {:#06x}",
                             w.status
