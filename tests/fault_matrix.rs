@@ -399,7 +399,7 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
         }
         // Safety findings are final; a count, a line or a time that is off may be the
         // machine's own load (an extra timeout on a loaded 2-core host), so such a case is
-        // run again, at most twice, and the retries are reported.
+        // run once more and the retry is reported: a case that misses twice fails.
         let mut accounting: Vec<String> = Vec::new();
         std::thread::sleep(Duration::from_millis(150));
         let counts0 = fault_counts(&d);
@@ -521,7 +521,7 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
             }
         }
         if !accounting.is_empty() {
-            if attempt < 2 {
+            if attempt < 1 {
                 retries.push(format!("retried: {}", accounting.join("; ")));
                 queue.push((index, attempt + 1));
                 continue;

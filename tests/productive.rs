@@ -78,6 +78,11 @@ fn cases(files: &[String]) -> Vec<Scenario> {
     out
 }
 
+/// `x <= bound`, false for NaN: a metric that is not a number misses every bound.
+fn within(x: f64, bound: f64) -> bool {
+    x <= bound
+}
+
 /// One case's numbers and the bounds it missed.
 struct Outcome {
     name: String,
@@ -105,7 +110,8 @@ fn judge(s: &Scenario, r: &Run) -> Outcome {
     } else {
         BAND_SENSORLESS
     };
-    if m.residual_sway > band {
+    // `!within(x, bound)` throughout: a NaN metric fails.
+    if !within(m.residual_sway, band) {
         failed.push(format!(
             "residual {:.0} > {:.0} mm",
             m.residual_sway * 1e3,
@@ -113,16 +119,16 @@ fn judge(s: &Scenario, r: &Run) -> Outcome {
         ));
     }
     let bound = m.transfer_bound();
-    if m.transfer_time > bound {
+    if !within(m.transfer_time, bound) {
         failed.push(format!("transfer {:.2} > {bound:.2} s", m.transfer_time));
     }
     let (end_error, overshoot) = if s.operator.positioning {
         match r.target {
             Some(t) => {
-                if t.end_error.abs() > TARGET_END {
+                if !within(t.end_error.abs(), TARGET_END) {
                     failed.push(format!("{:.0} mm from the target", t.end_error * 1e3));
                 }
-                if t.overshoot > TARGET_OVERSHOOT {
+                if !within(t.overshoot, TARGET_OVERSHOOT) {
                     failed.push(format!("overshoot {:.0} mm", t.overshoot * 1e3));
                 }
                 (t.end_error, Some(t.overshoot))
@@ -133,7 +139,7 @@ fn judge(s: &Scenario, r: &Run) -> Outcome {
             }
         }
     } else {
-        if m.final_position_error.abs() > JOYSTICK_END {
+        if !within(m.final_position_error.abs(), JOYSTICK_END) {
             failed.push(format!(
                 "ends {:.0} mm from the operator's end",
                 m.final_position_error * 1e3
@@ -198,10 +204,22 @@ fn check(title: &str, cases: &[Scenario]) {
     for o in &gaps {
         table += &format!("known gap: {}: {}\n", o.name, o.failed.join("; "));
     }
-    let ceiling: Vec<String> = gaps
+    let mut ceiling: Vec<String> = gaps
         .iter()
         .filter_map(|o| gap_violations(o).map(|v| format!("  {}: {v}", o.name)))
         .collect();
+    // A known gap that meets every bound now is closed: it must leave the list.
+    ceiling.extend(
+        outcomes
+            .iter()
+            .filter(|o| o.failed.is_empty() && is_known_gap(&o.name))
+            .map(|o| {
+                format!(
+                    "  {}: meets every bound now: take it off KNOWN_GAPS",
+                    o.name
+                )
+            }),
+    );
     assert!(
         ceiling.is_empty(),
         "{title}: known gaps beyond their ceilings:\n{}",
@@ -252,30 +270,36 @@ fn is_known_gap(name: &str) -> bool {
 const KNOWN_GAPS: [&str; 1] = ["raise_while_travelling_lc-20_target_sensorless"];
 
 /// The ceilings a known gap must still respect, a little above the worst measured (see
-/// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 180 mm
-/// (sensorless 160 mm; measured 147 mm), end more than 50 mm from where it should (the goal:
-/// every known gap meets it), overshoot the target by more than 50 mm (the goal; 4 mm) or
-/// run more than 8.5 s over the transfer bound (the remaining gaps are within it).
+/// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 160 mm
+/// (sensorless; measured 147 mm), end more than 50 mm from where it should (the goal: every
+/// known gap meets it), overshoot the target by more than 50 mm (the goal; 4 mm), run over
+/// the transfer bound (the remaining gap is 1.6 s within it), cut its residual window short
+/// or never move. Every comparison fails on NaN.
 fn gap_violations(o: &Outcome) -> Option<String> {
     let limit = if o.name.contains("sensorless") {
         0.16
     } else {
         0.06
     };
-    let mut v = Vec::new();
-    if o.residual > limit {
+    let mut v: Vec<String> = o
+        .failed
+        .iter()
+        .filter(|f| f.contains("window cut") || f.contains("never moved"))
+        .cloned()
+        .collect();
+    if !within(o.residual, limit) {
         v.push(format!("residual {:.0} mm", o.residual * 1e3));
     }
-    if o.end_error.abs() > 0.05 {
+    if !within(o.end_error.abs(), 0.05) {
         v.push(format!("end {:.0} mm", o.end_error * 1e3));
     }
-    if o.overshoot.is_some_and(|x| x > 0.05) {
+    if o.overshoot.is_some_and(|x| !within(x, 0.05)) {
         v.push(format!(
             "overshoot {:.0} mm",
-            o.overshoot.unwrap_or(0.0) * 1e3
+            o.overshoot.unwrap_or(f64::NAN) * 1e3
         ));
     }
-    if o.transfer - o.bound > 8.5 {
+    if !within(o.transfer, o.bound) {
         v.push(format!(
             "transfer {:.2} s over the bound",
             o.transfer - o.bound

@@ -62,7 +62,11 @@ fn a_large_operator_demand_is_written_clamped_and_flagged() {
     assert_ne!(plc.image.u16(STATUS) & W::COMMAND_LIMITED, 0);
     plc.image.set_f32(DEMAND, -3.0);
     assert!(wait_until(Duration::from_secs(2), || plc.image.f32(CMD) == -1.0).is_some());
-    assert!(metric(&d.metrics(), "antisway_command_limited_total").unwrap_or(0.0) > 10.0);
+    assert!(
+        metric(&d.metrics(), "antisway_command_limited_total")
+            .expect("antisway_command_limited_total is exported")
+            > 10.0
+    );
 }
 
 /// Defect 2: a PLC answering every write with exception 02 or 06 left the daemon ACTIVE and
@@ -203,8 +207,9 @@ fn slowloris_and_idle_connections_are_closed_and_the_plc_link_holds() {
         ("ANTISWAY__TELEMETRY__MAX_CONNECTIONS", "16"),
     ]);
     let m0 = d.metrics();
-    let overruns0 = metric(&m0, "antisway_cycle_overruns_total").unwrap_or(0.0);
-    let cycles0 = metric(&m0, "antisway_cycles_total").unwrap_or(0.0);
+    let overruns0 = metric(&m0, "antisway_cycle_overruns_total")
+        .expect("antisway_cycle_overruns_total is exported");
+    let cycles0 = metric(&m0, "antisway_cycles_total").expect("antisway_cycles_total is exported");
     let mut conns = Vec::new();
     for i in 0..300 {
         let Ok(mut s) = TcpStream::connect(d.http) else {
@@ -259,8 +264,11 @@ fn slowloris_and_idle_connections_are_closed_and_the_plc_link_holds() {
         .sum();
     assert_eq!(faults, 0.0, "{m}");
     assert_ne!(plc.image.u16(STATUS) & W::ACTIVE, 0);
-    let overruns = metric(&m, "antisway_cycle_overruns_total").unwrap_or(0.0) - overruns0;
-    let cycles = metric(&m, "antisway_cycles_total").unwrap_or(0.0) - cycles0;
+    let overruns = metric(&m, "antisway_cycle_overruns_total")
+        .expect("antisway_cycle_overruns_total is exported")
+        - overruns0;
+    let cycles =
+        metric(&m, "antisway_cycles_total").expect("antisway_cycles_total is exported") - cycles0;
     eprintln!(
         "cycle overruns during the HTTP attack: {overruns} of {cycles} cycles ({scrapes} \
          scrapes served)"
