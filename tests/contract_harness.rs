@@ -73,7 +73,7 @@ fn counter(h: &Harness, series: &str) -> f64 {
 }
 
 #[test]
-fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
+fn modes_follow_the_control_word_and_shadow_writes_the_demand_cycle_by_cycle() {
     let mut h = harness(0);
     // OFF: no mode bits, command = the operator demand exactly, the PLC drives.
     let r = h.run(0.5).pop().unwrap();

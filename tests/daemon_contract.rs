@@ -27,7 +27,7 @@ fn start() -> (TestPlc, Daemon) {
 }
 
 #[test]
-fn modes_follow_the_control_word_and_shadow_writes_the_demand() {
+fn modes_follow_the_control_word_and_shadow_writes_the_demand_over_loopback_modbus() {
     let (plc, mut d) = start();
     let img = &plc.image;
     // OFF: heartbeat counting, no mode bits, command = operator demand
