@@ -1,0 +1,202 @@
+//! The return to ACTIVE after an interruption (a fault, a SHADOW or OFF hand-over): the
+//! rejoin onto the operator's path, the return planned from the trolley's state once the
+//! operator and the path are at rest, and a planned move carried through the interruption
+//! and replanned from the measured state. Methods of [`TwoDof`]; docs/control.md, "Through
+//! a fault".
+
+use super::*;
+
+/// After the planner found no return from the trolley's state, it is tried again this much
+/// later [s] (a plan search costs far more than a cycle; the state changes slowly).
+const RETURN_RETRY: f64 = 0.5;
+
+/// A return after a rejoin is planned when the load still swings by more than this [m]
+/// relative to the reference once the operator is at rest (a clean move leaves <= 50 mm;
+/// below this the feedback damps a swing better than a plan from its estimate does).
+const RETURN_SWING: f64 = 0.3;
+
+impl TwoDof {
+    /// Entering ACTIVE: the reference is where the operator's path put it, which after a
+    /// bypass need not be where the trolley is. The feedback (saturated) brings the trolley
+    /// onto it; a gap beyond `authority.rejoin_distance` is dropped by moving the path.
+    pub(super) fn rejoin(&mut self, i: &LawInputs, mode: &ModeParams) {
+        let reanchor = std::mem::take(&mut self.reanchor);
+        // A positioning move, or a return interrupted again, is replanned from the trolley
+        // (a return after the envelope was left is not: the path starts at the trolley).
+        if self.plan.is_some() && (i.positioning || (self.return_plan && !reanchor)) {
+            self.replan_from_trolley(i, reanchor);
+            return;
+        }
+        if reanchor {
+            // After the envelope was left the old path is where the daemon's authority
+            // ended: the path starts again at the trolley, and the operator's speed (the
+            // PLC's ramp) is shaped from there.
+            self.follow_trolley(i, mode);
+            return;
+        }
+        let gap = i.x - self.reference.x;
+        // A parked trolley with the operator at rest is never driven toward a path left
+        // elsewhere (a re-homed encoder, a move the PLC finished on its own).
+        let r = if self.all_at_rest(i) {
+            0.0
+        } else {
+            self.authority.rejoin_distance
+        };
+        let shift = gap - gap.clamp(-r, r);
+        if shift != 0.0 && shift.is_finite() {
+            self.reference.x += shift;
+            self.operator.position += shift;
+        }
+        self.returning = r > 0.0;
+        self.return_wait = 0.0;
+    }
+
+    /// The return after a rejoin in joystick mode: once the operator and the path are at
+    /// rest, a trolley that is still off the path (beyond the feedback's saturations, or
+    /// with the load swinging) is taken to the path's end by a plan from its measured state
+    /// and the observed sway: sway-free and at the plan's pace, where the
+    /// saturated feedback alone crept the last metres at its saturated speed for a minute
+    /// and more (a 2 s fault in the braking phase of a 2.6 m/s move: 6 m at 8.7 cm/s).
+    pub(super) fn plan_return(&mut self, i: &LawInputs) {
+        if !self.returning || self.plan.is_some() || i.operator_moves {
+            return;
+        }
+        // The path's end is known once the operator and the shaped path are both at rest:
+        // that end (where the feedback would take the trolley) is where the return goes.
+        let path_at_rest = self.reference.v.abs() <= REST_SPEED
+            && !self.shaper.pending()
+            && self.speed_debt.abs() <= 1e-9;
+        if !(self.operator_at_rest(i) && path_at_rest) {
+            return;
+        }
+        if self.return_wait > 0.0 {
+            self.return_wait -= i.dt.max(0.0);
+            return;
+        }
+        let mode = i.mode.params();
+        let obs = self.observer.sway();
+        let f = self.fade;
+        let e = obs.phi - f * self.reference_sway.phi;
+        let e_rate = obs.rate - f * self.reference_sway.rate;
+        let swing = e.hypot(e_rate / mode.omega) / mode.coupling;
+        let strayed = (i.x - self.reference.x).abs() > self.authority.position_error
+            || (i.v - self.reference.v).abs() > self.authority.speed_error
+            || swing > RETURN_SWING;
+        let target = self.reference.x;
+        let inside = target >= self.travel.0 && target <= self.travel.1;
+        if !(strayed && inside && target.is_finite()) {
+            // On the path (the feedback closed the gap), or nowhere to go: done.
+            self.returning = false;
+            return;
+        }
+        let a = self.observer.trolley_acceleration();
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        let start = PlanStart {
+            trolley: LaggedTrolley { x: i.x, v: i.v, a },
+            command: a,
+            sway: obs,
+            rope_length: i.rope_length,
+            hoist,
+        };
+        self.planner.set_robust_moves(i.measurement.is_none());
+        let Ok(plan) = self.planner.plan(&start, target, i.mode_at) else {
+            // No plan from this state (a trolley still moving fast under a big swing has
+            // no sway-free way to the end point yet): the feedback goes on, and the return
+            // is tried again a moment later.
+            self.return_wait = RETURN_RETRY;
+            return;
+        };
+        self.reference = start.trolley;
+        self.reference_sway = start.sway;
+        self.feedforward = a;
+        self.speed_debt = 0.0;
+        self.fade = 1.0;
+        self.shaper.clear();
+        self.plan = Some(RunningPlan::new(plan, &start));
+        self.planned_for = Some((target, None));
+        self.return_plan = true;
+        self.returning = false;
+    }
+
+    /// The operator moves again during a return: the return is dropped and joystick mode
+    /// goes on from the operator's own motion, at rest on the end point the return was
+    /// heading for. The reference is put back there (as if no return had been planned)
+    /// and the saturated feedback takes the trolley onto the path; the operator's next
+    /// stop plans a return again if the trolley is still off it.
+    pub(super) fn drop_return(&mut self) {
+        let target = self.planned_for.map_or(self.reference.x, |p| p.0);
+        self.plan = None;
+        self.planned_for = None;
+        self.return_plan = false;
+        self.reference = LaggedTrolley::at_rest(target);
+        self.reference_sway = Oscillator::REST;
+        self.feedforward = 0.0;
+        self.speed_debt = 0.0;
+        self.operator = OperatorMotion {
+            position: target,
+            velocity: 0.0,
+        };
+        self.previous_demand = 0.0;
+        self.shaper.clear();
+        self.returning = true;
+        self.return_wait = 0.0;
+    }
+
+    /// A running plan advanced by `dt` while the daemon does not drive: the reference stays
+    /// where the plan would have the trolley.
+    pub(super) fn carry_plan(&mut self, dt: f64, mode: &ModeParams) {
+        if let Some(mut p) = self.plan {
+            let u = p.plan.command_mean(p.t, dt);
+            p.t += dt;
+            self.plan = Some(p);
+            self.advance_reference(u, dt, mode);
+        }
+    }
+
+    /// The return to ACTIVE in the middle of a planned move: the PLC drove meanwhile, so the
+    /// move is replanned from the measured trolley and the observed sway, continuing the
+    /// interrupted plan where it can (its speed change's sway cancellation is under way);
+    /// a shaped stop when no plan reaches the target.
+    pub(super) fn replan_from_trolley(&mut self, i: &LawInputs, reanchor: bool) {
+        let (Some(p), Some((target, _))) =
+            (self.plan, self.planned_for.filter(|f| f.0.is_finite()))
+        else {
+            return;
+        };
+        // Still close to the plan (a short bypass): the plan goes on and the feedback, well
+        // inside its saturation, closes the gap. A plan solved again from a state a little
+        // off its own can need a speed the limits refuse, and the fresh plan from mid-pulse
+        // has to cancel the sway the interrupted pulse pair was about to cancel itself.
+        let near = (i.x - self.reference.x).abs() <= 0.5 * self.authority.position_error
+            && (i.v - self.reference.v).abs() <= 0.5 * self.authority.speed_error
+            && !reanchor;
+        if near {
+            return;
+        }
+        let a = self.observer.trolley_acceleration();
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        let start = PlanStart {
+            trolley: LaggedTrolley { x: i.x, v: i.v, a },
+            // The command the interrupted plan has now (the drive's acceleration follows
+            // it within the lag): a continued plan starts from it without a step.
+            command: p.plan.command(p.t),
+            sway: self.observer.sway(),
+            rope_length: i.rope_length,
+            hoist,
+        };
+        self.planner.set_robust_moves(i.measurement.is_none());
+        let plan = match self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
+            Ok(plan) => plan,
+            Err(_) => {
+                self.target_refused = !self.return_plan;
+                self.planner.shaped_stop(&start, i.mode_at)
+            }
+        };
+        self.reference = start.trolley;
+        self.reference_sway = start.sway;
+        self.feedforward = a;
+        self.speed_debt = 0.0;
+        self.fade = 1.0;
+        self.plan = Some(RunningPlan::new(plan, &start));
+    }
+}
