@@ -186,21 +186,23 @@ fn join(prefix: &str, tail: &str) -> String {
     }
 }
 
+/// The byte offsets where `keyword` (say `"use "`) starts a word in `code`.
+fn keyword_starts<'a>(code: &'a str, keyword: &'a str) -> impl Iterator<Item = usize> + 'a {
+    code.match_indices(keyword)
+        .map(|(at, _)| at)
+        .filter(move |&at| {
+            !code[..at]
+                .chars()
+                .last()
+                .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        })
+}
+
 /// The byte ranges of the inline `mod name { ... }` blocks of `code` (unit tests), with
 /// their names: a `super::` inside one is the file's own module.
 fn inline_mods(code: &str) -> Vec<(usize, usize, String)> {
     let mut mods = Vec::new();
-    let mut from = 0;
-    while let Some(at) = code[from..].find("mod ") {
-        let start = from + at;
-        from = start + 4;
-        if code[..start]
-            .chars()
-            .last()
-            .is_some_and(|c| c.is_alphanumeric() || c == '_')
-        {
-            continue;
-        }
+    for start in keyword_starts(code, "mod ") {
         let rest = &code[start + 4..];
         let name: String = rest
             .chars()
@@ -237,17 +239,7 @@ fn inline_mods(code: &str) -> Vec<(usize, usize, String)> {
 fn crate_paths(code: &str, module: &[String]) -> Vec<String> {
     let mods = inline_mods(code);
     let mut paths = Vec::new();
-    let mut from = 0;
-    while let Some(at) = code[from..].find("use ") {
-        let start = from + at;
-        from = start + 4;
-        if code[..start]
-            .chars()
-            .last()
-            .is_some_and(|c| c.is_alphanumeric() || c == '_')
-        {
-            continue;
-        }
+    for start in keyword_starts(code, "use ") {
         let rest = &code[start + 4..];
         let end = rest.find(';').unwrap_or(rest.len());
         let mut here = module.to_vec();

@@ -448,13 +448,17 @@ fn run_case(c: &Case) -> (f64, f64, f64, f64, f64) {
     )
 }
 
-/// Runs one program the property once found (a long fault that left the trolley still
-/// moving when the case ended, before the return after a rejoin was planned): `fault_at`
-/// is the fraction of (last travel end + 5 s) where the fault starts, `dur` its length
-/// [s]. The crane must end at rest where the operator stopped, the load still.
-fn long_fault_case(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64, dur: f64) {
+/// A program as the property draws it: the fault starts at the fraction `fault_at` of
+/// (last travel end + 5 s) and lasts `dur` [s]. Also returns that last travel end [s].
+fn found_case(
+    length: f64,
+    mass: f64,
+    travels: &[(f64, f64)],
+    fault_at: f64,
+    dur: f64,
+) -> (Case, f64) {
     let text = case_text(length, mass, travels);
-    let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
+    let sc = Scenario::from_toml_str(&text, "found").unwrap();
     let end = antisway::sim::Plant::new(&sc)
         .unwrap()
         .operator()
@@ -466,6 +470,15 @@ fn long_fault_case(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64
         fault: (fault_at * (end + 5.0), dur),
         travels: travels.len(),
     };
+    (case, end)
+}
+
+/// Runs one program the property once found (a long fault that left the trolley still
+/// moving when the case ended, before the return after a rejoin was planned): `fault_at`
+/// is the fraction of (last travel end + 5 s) where the fault starts, `dur` its length
+/// [s]. The crane must end at rest where the operator stopped, the load still.
+fn long_fault_case(length: f64, mass: f64, travels: &[(f64, f64)], fault_at: f64, dur: f64) {
+    let (case, _) = found_case(length, mass, travels, fault_at, dur);
     let (_, v_end, gap, offset, max_cmd) = run_case(&case);
     eprintln!("|v| at the end {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
     assert!(v_end <= 0.02, "still moving at {v_end} m/s");
@@ -517,21 +530,13 @@ fn a_long_fault_as_the_trolley_comes_to_rest_ends_where_the_operator_stopped() {
 /// the release). Bounded here; fails once it is at rest in time (then promote it).
 #[test]
 fn known_gap_a_short_fault_in_a_short_travel_is_at_rest_late() {
-    let travels = [(3.0, 1.0)];
-    let (length, mass) = (21.614_709_894_837_53, 20_000.0);
-    let text = case_text(length, mass, &travels);
-    let sc = Scenario::from_toml_str(&text, "known_gap").unwrap();
-    let end = antisway::sim::Plant::new(&sc)
-        .unwrap()
-        .operator()
-        .last_travel_end();
-    let case = Case {
-        text,
-        length,
-        mass,
-        fault: (0.303_694_681_497_825_97 * (end + 5.0), 0.05),
-        travels: 1,
-    };
+    let (case, _) = found_case(
+        21.614_709_894_837_53,
+        20_000.0,
+        &[(3.0, 1.0)],
+        0.303_694_681_497_825_97,
+        0.05,
+    );
     let (v_rest, v_end, gap, offset, max_cmd) = run_case(&case);
     eprintln!("|v| a period after {v_rest:.4} m/s, at the end {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
     assert!(
@@ -577,10 +582,7 @@ proptest::proptest! {
         if let Some(t) = second {
             travels.push(t);
         }
-        let text = case_text(length, mass, &travels);
-        let sc = Scenario::from_toml_str(&text, "random").unwrap();
-        let end = antisway::sim::Plant::new(&sc).unwrap().operator().last_travel_end();
-        let case = Case { text, length, mass, fault: (at * (end + 5.0), dur), travels: travels.len() };
+        let (case, end) = found_case(length, mass, &travels, at, dur);
         let (v_rest, v_end, gap, offset, max_cmd) = run_case(&case);
         proptest::prop_assert!(v_end <= 0.02, "still moving: {v_end} m/s ({:?})", case.fault);
         proptest::prop_assert!(gap.abs() <= 0.3, "end {gap} m from the operator's ({:?})", case.fault);
