@@ -136,6 +136,11 @@ fn a_fault_writes_the_minute_before_it_and_live_json_follows_the_cycle() {
         "fault recording {name}: {} records, {span:.1} s before the fault",
         records.len()
     );
+    // The writer thread logs the dump after the file is complete; the file can be read
+    // (and was, above) before that line is in the log.
+    wait_until(Duration::from_secs(5), || {
+        d.log_text().matches("flight recording written").count() > before_kill
+    });
     let log = d.log_text();
     let episodes = log
         .matches("-> fault")
