@@ -255,7 +255,36 @@ fn check(title: &str, cases: &[Scenario]) {
 /// 20 % off met the goal nowhere before the planner's frequency-robust move: 100-169 mm; it
 /// now does on the grid, the short rope and the 65 t lowering.)
 fn is_known_gap(name: &str) -> bool {
-    KNOWN_GAPS.contains(&name)
+    known_gap(name).is_some()
+}
+
+fn known_gap(name: &str) -> Option<&'static Gap> {
+    KNOWN_GAPS.iter().find(|g| g.name == name)
+}
+
+/// A case that misses the goal today, and the ceilings it must still respect: a little
+/// above what it measured, so that it cannot get worse unnoticed.
+struct Gap {
+    name: &'static str,
+    /// Largest residual sway [m].
+    residual: f64,
+    /// How far the transfer may run past the goal's bound [s] (0: within it).
+    over_bound: f64,
+    /// Largest run past the target in target mode [m] (the goal: 0.05).
+    overshoot: f64,
+    /// Whether the residual window may be cut by the run's end (a trolley that never came
+    /// to rest within the run).
+    window_cut: bool,
+}
+
+const fn gap(name: &'static str, residual: f64) -> Gap {
+    Gap {
+        name,
+        residual,
+        over_bound: 0.0,
+        overshoot: 0.05,
+        window_cut: false,
+    }
 }
 
 /// In target mode, sensorless, with the load cell 20 % light, raising 35 -> 15 m leaves
@@ -267,39 +296,91 @@ fn is_known_gap(name: &str) -> bool {
 /// goal nowhere before the excitation-weighted shaper impulses and the predicted-residual
 /// feedback: raising stopped at 31.5 s against 23.1 s, lowering left 52 mm, sensorless
 /// 115-121 mm; now 26-33 mm, sensorless 87-90 mm, within the bound.)
-const KNOWN_GAPS: [&str; 1] = ["raise_while_travelling_lc-20_target_sensorless"];
+///
+/// A crane whose sway period is 2 % off the model (docs/tuning.md, "A crane unlike the
+/// model"):
+/// - sensorless in joystick mode nothing measures the error: the period-following ZV
+///   shaper leaves about (pi/2) 2 % = 3 % of each acceleration change's swing, 101-145 mm
+///   on the grid's 25 and 35 m ropes and while hoisting (target mode's frequency-robust
+///   plan meets the goal on the grid; hoisting it leaves 155-210 mm);
+/// - with the sensor, target moves while hoisting leave 54-81 mm and overshoot by up to
+///   65 mm: the plan made for the model's period carries the error into the landing and
+///   the feedback's positioning gains take it out in more than 5 s;
+/// - lower then raise, joystick, on the undamped ropes (the period as modelled): after the
+///   stop the loop drives a 0.27 Hz oscillation of the trolley (+-5 cm/s) that never ends,
+///   while the payload-rotation mode (1.27 Hz) grows linearly: the sensor sees the
+///   difference tone of the rotation and rope-bounce (1.0 Hz) modes, the trolley follows
+///   it, and the trolley's motion at that tone with the bounce feeds the rotation
+///   (a parametric three-mode interaction; gone with 2 % rope damping);
+/// - lower then raise, target, sensorless: 0.12 s over the transfer bound.
+const KNOWN_GAPS: [Gap; 26] = [
+    gap("raise_while_travelling_lc-20_target_sensorless", 0.16),
+    gap("grid_20t_25m_joystick_sensorless_period-2", 0.15),
+    gap("grid_20t_25m_joystick_sensorless_period+2", 0.15),
+    gap("grid_20t_35m_joystick_sensorless_period-2", 0.14),
+    gap("grid_20t_35m_joystick_sensorless_period+2", 0.12),
+    gap("grid_50t_25m_joystick_sensorless_period-2", 0.16),
+    gap("grid_50t_25m_joystick_sensorless_period+2", 0.15),
+    gap("grid_50t_35m_joystick_sensorless_period-2", 0.12),
+    gap("grid_80t_25m_joystick_sensorless_period-2", 0.16),
+    gap("grid_80t_25m_joystick_sensorless_period+2", 0.16),
+    gap("grid_80t_35m_joystick_sensorless_period-2", 0.12),
+    gap("hoist_while_travelling_joystick_sensorless_period-2", 0.14),
+    gap("hoist_while_travelling_joystick_sensorless_period+2", 0.16),
+    gap("hoist_while_travelling_target_period-2", 0.09),
+    gap("hoist_while_travelling_target_period+2", 0.065),
+    gap("raise_while_travelling_joystick_sensorless_period-2", 0.12),
+    gap("raise_while_travelling_joystick_sensorless_period+2", 0.16),
+    gap("raise_while_travelling_target_sensorless_period-2", 0.17),
+    gap("raise_while_travelling_target_sensorless_period+2", 0.23),
+    Gap {
+        overshoot: 0.06,
+        ..gap("raise_while_travelling_target_period+2", 0.05)
+    },
+    gap("lower_65t_18_30m_55m_joystick_sensorless_period-2", 0.12),
+    gap("lower_65t_18_30m_55m_joystick_sensorless_period+2", 0.15),
+    gap("lower_65t_18_30m_55m_target_period-2", 0.085),
+    Gap {
+        overshoot: 0.075,
+        ..gap("lower_65t_18_30m_55m_target_period+2", 0.09)
+    },
+    Gap {
+        over_bound: 70.0,
+        window_cut: true,
+        ..gap("lower_then_raise_joystick", 0.05)
+    },
+    Gap {
+        over_bound: 0.5,
+        ..gap("lower_then_raise_target_sensorless", 0.10)
+    },
+];
 
-/// The ceilings a known gap must still respect, a little above the worst measured (see
-/// docs/tuning.md): no known gap may leave more than 60 mm of sway (sensor) or 160 mm
-/// (sensorless; measured 147 mm), end more than 50 mm from where it should (the goal: every
-/// known gap meets it), overshoot the target by more than 50 mm (the goal; 4 mm), run over
-/// the transfer bound (the remaining gap is 1.6 s within it), cut its residual window short
-/// or never move. Every comparison fails on NaN.
+/// The ceilings of a known gap ([`Gap`]); besides, every known gap must end within 50 mm
+/// of where it should (joystick: the operator's end; target: the target) and must have
+/// moved. Every comparison fails on NaN.
 fn gap_violations(o: &Outcome) -> Option<String> {
-    let limit = if o.name.contains("sensorless") {
-        0.16
-    } else {
-        0.06
+    let Some(g) = known_gap(&o.name) else {
+        return Some("not a known gap".to_string());
     };
     let mut v: Vec<String> = o
         .failed
         .iter()
-        .filter(|f| f.contains("window cut") || f.contains("never moved"))
+        .filter(|f| (f.contains("window cut") && !g.window_cut) || f.contains("never moved"))
         .cloned()
         .collect();
-    if !within(o.residual, limit) {
+    if !within(o.residual, g.residual) {
         v.push(format!("residual {:.0} mm", o.residual * 1e3));
     }
     if !within(o.end_error.abs(), 0.05) {
         v.push(format!("end {:.0} mm", o.end_error * 1e3));
     }
-    if o.overshoot.is_some_and(|x| !within(x, 0.05)) {
+    if o.overshoot.is_some_and(|x| !within(x, g.overshoot)) {
         v.push(format!(
             "overshoot {:.0} mm",
             o.overshoot.unwrap_or(f64::NAN) * 1e3
         ));
     }
-    if !within(o.transfer, o.bound) {
+    if !within(o.transfer, o.bound + g.over_bound) {
         v.push(format!(
             "transfer {:.2} s over the bound",
             o.transfer - o.bound
@@ -328,6 +409,79 @@ fn hoisting_and_short_rope_meet_the_goal() {
     ]
     .map(String::from);
     check("hoist/short rope", &cases(&files));
+}
+
+/// `files` x each of `variations` x joystick/target x with/without sensor (`sensorless` true),
+/// or with the sensor only.
+fn varied(files: &[String], variations: &[ScenarioOverrides], sensorless: bool) -> Vec<Scenario> {
+    let mut out = Vec::new();
+    for f in files {
+        let base = load(f);
+        for v in variations {
+            for mode in [TravelMode::Joystick, TravelMode::Target] {
+                for no_sensor in [false, true] {
+                    if no_sensor && !sensorless {
+                        continue;
+                    }
+                    let o = ScenarioOverrides {
+                        mode: Some(mode),
+                        sensorless: no_sensor,
+                        ..*v
+                    };
+                    out.push(o.apply(&base).unwrap());
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A crane that is not the controller's model (docs/tuning.md, "A crane unlike the
+/// model"): the plant's sway period 2 % longer and 2 % shorter than the model's on the
+/// grid, joystick and target, with and without the sensor: 72 cases.
+#[test]
+fn a_period_2_percent_off_the_model_meets_the_goal() {
+    let v = [-2.0, 2.0].map(|e| ScenarioOverrides {
+        period_error_percent: Some(e),
+        ..ScenarioOverrides::default()
+    });
+    check("period off the model", &varied(&grid(), &v, true));
+}
+
+/// The true drive lag 0.025 s and 0.2 s against the controller's nominal 0.05 s, on the
+/// grid, joystick and target, with the sensor: 36 cases.
+#[test]
+fn a_drive_lag_of_0_025_to_0_2_s_meets_the_goal() {
+    let v = [0.025, 0.2].map(|l| ScenarioOverrides {
+        drive_lag: Some(l),
+        ..ScenarioOverrides::default()
+    });
+    check("drive lag", &varied(&grid(), &v, false));
+}
+
+/// Hoisting during the move and the back-to-back lower-then-raise on the undamped plant,
+/// the period 2 % off both ways (hoisting files) and as modelled (lower then raise),
+/// joystick and target, with and without the sensor: 36 cases.
+#[test]
+fn hoisting_on_a_crane_unlike_the_model_meets_the_goal() {
+    let files = [
+        "hoist_while_travelling",
+        "raise_while_travelling",
+        "lower_65t_18_30m_55m",
+        "short_rope_80t_12m",
+    ]
+    .map(String::from);
+    let v = [-2.0, 2.0].map(|e| ScenarioOverrides {
+        period_error_percent: Some(e),
+        ..ScenarioOverrides::default()
+    });
+    let mut cases = varied(&files, &v, true);
+    cases.extend(varied(
+        &["lower_then_raise".to_string()],
+        &[ScenarioOverrides::default()],
+        true,
+    ));
+    check("hoisting, crane unlike the model", &cases);
 }
 
 /// A gust with the trolley at rest (50 t, 25 m, 8 kN half-sine for 3 s): nothing for a

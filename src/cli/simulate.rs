@@ -75,6 +75,14 @@ pub struct SimulateArgs {
     /// Sway-sensor noise, standard deviation [rad] (`sensor.noise`).
     #[arg(long, value_name = "RAD", allow_hyphen_values = true)]
     pub sensor_noise: Option<f64>,
+    /// The plant's sway period this much longer than the controller's model [%]
+    /// (`truth.period_error_percent`; negative: shorter). The controller keeps its model.
+    #[arg(long, value_name = "PCT", allow_hyphen_values = true)]
+    pub period_error: Option<f64>,
+    /// Practically rigid ropes on the plant (`truth.rope_stiffness` = 1e9 N/m); the
+    /// controller keeps its elastic model.
+    #[arg(long)]
+    pub rigid_ropes: bool,
 }
 
 /// `--mode`.
@@ -105,6 +113,8 @@ impl SimulateArgs {
             drive_lag: self.drive_lag,
             sensor_latency: self.sensor_latency,
             sensor_noise: self.sensor_noise,
+            period_error_percent: self.period_error,
+            rigid_ropes: self.rigid_ropes,
         };
         if self.load_cell_error.is_empty() {
             return vec![common];

@@ -137,7 +137,7 @@ impl Plant {
     /// Builds the plant of `scenario` at rest: payload hanging still below the trolley.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
         scenario.validate()?;
-        let params = scenario.crane.params()?;
+        let params = scenario.truth.params(scenario.crane.params()?)?;
         let model = NonlinearModel::new(params, scenario.payload.mass)?;
         let u0 = scenario.trolley.initial_position;
         let lo0 = scenario.hoist.initial_length;
@@ -181,7 +181,7 @@ impl Plant {
         Ok(plant)
     }
 
-    /// Crane parameters of this plant.
+    /// Crane parameters of this plant (the truth: `crane` with `truth` applied).
     pub fn params(&self) -> CraneParams {
         self.model.params
     }

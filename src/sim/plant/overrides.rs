@@ -8,7 +8,7 @@
 //! and the scenario's name gets a suffix so that tables and `--out` file names of the
 //! variations do not collide.
 
-use super::scenario::{Scenario, ScenarioError};
+use super::scenario::{Scenario, ScenarioError, RIGID_ROPE_STIFFNESS};
 
 /// Trolley operating mode forced on every travel of a scenario's operator program.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -88,6 +88,10 @@ pub struct ScenarioOverrides {
     pub sensor_latency: Option<f64>,
     /// `sensor.noise` [rad].
     pub sensor_noise: Option<f64>,
+    /// `truth.period_error_percent` [%]: the plant's sway period this much off the model's.
+    pub period_error_percent: Option<f64>,
+    /// `truth.rope_stiffness` = [`RIGID_ROPE_STIFFNESS`]: a practically rigid rope.
+    pub rigid_ropes: bool,
 }
 
 /// Formats a number for a scenario name: shortest form, no "-0".
@@ -129,6 +133,17 @@ impl ScenarioOverrides {
         if let Some(v) = self.sensor_noise {
             t.push(format!("noise{}", short(v)));
         }
+        if let Some(e) = self.period_error_percent {
+            let s = short(e);
+            t.push(if s.starts_with('-') {
+                format!("period{s}")
+            } else {
+                format!("period+{s}")
+            });
+        }
+        if self.rigid_ropes {
+            t.push("rigid".to_string());
+        }
         t
     }
 
@@ -152,6 +167,12 @@ impl ScenarioOverrides {
         }
         if let Some(v) = self.sensor_noise {
             d.push(format!("sensor noise {} rad", short(v)));
+        }
+        if let Some(e) = self.period_error_percent {
+            d.push(format!("plant sway period {:+} % off the model", e + 0.0));
+        }
+        if self.rigid_ropes {
+            d.push("rigid ropes".to_string());
         }
         d
     }
@@ -188,6 +209,12 @@ impl ScenarioOverrides {
         }
         if let Some(v) = self.sensor_noise {
             s.sensor.noise = v;
+        }
+        if let Some(e) = self.period_error_percent {
+            s.truth.period_error_percent = e;
+        }
+        if self.rigid_ropes {
+            s.truth.rope_stiffness = Some(RIGID_ROPE_STIFFNESS);
         }
         s.validate()?;
         for tag in self.tags() {
@@ -244,6 +271,8 @@ positioning = true
             drive_lag: Some(0.2),
             sensor_latency: Some(0.06),
             sensor_noise: Some(0.002),
+            period_error_percent: Some(-2.0),
+            rigid_ropes: true,
         };
         let s = o.apply(&base()).unwrap();
         assert_eq!(s.load_cell.gain_error_percent, -20.0);
@@ -253,9 +282,11 @@ positioning = true
         assert_eq!(s.trolley.lag, 0.2);
         assert_eq!(s.sensor.latency, 0.06);
         assert_eq!(s.sensor.noise, 0.002);
+        assert_eq!(s.truth.period_error_percent, -2.0);
+        assert_eq!(s.truth.rope_stiffness, Some(RIGID_ROPE_STIFFNESS));
         assert_eq!(
             s.name,
-            "t_lc-20_joystick_sensorless_lag0.2_latency0.06_noise0.002"
+            "t_lc-20_joystick_sensorless_lag0.2_latency0.06_noise0.002_period-2_rigid"
         );
         assert!(
             s.description.starts_with("50 t; load cell -20 %"),

@@ -54,6 +54,10 @@ pub struct Scenario {
     /// Crane geometry overrides; absent keys keep the paper's crane.
     #[serde(default)]
     pub crane: CraneSection,
+    /// How the real crane differs from `crane` (what the controller is told): the plant
+    /// runs on these, the controller keeps `crane`. Absent: the plant is the model.
+    #[serde(default)]
+    pub truth: TruthSection,
     pub payload: PayloadSection,
     pub hoist: HoistSection,
     #[serde(default)]
@@ -97,6 +101,41 @@ impl CraneSection {
             k: self.k.unwrap_or(p.k),
             gyration_radius: self.gyration_radius.unwrap_or(p.gyration_radius),
             g: self.g.unwrap_or(p.g),
+        }
+        .validated()
+    }
+}
+
+/// A crane that is not its model: robustness runs (`antisway simulate --period-error 2
+/// --rigid-ropes`) change the plant and leave the controller's model alone.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthSection {
+    /// The plant's free-sway period is this much longer than the model's [%] (negative:
+    /// shorter). Made by scaling the plant's gravity by 1 / (1 + e/100)^2: it stands for
+    /// whatever the model gets wrong about the period (rope geometry, a rope-length
+    /// encoder's gain, a load cell read as right). Default 0.
+    #[serde(default)]
+    pub period_error_percent: f64,
+    /// The plant's rope stiffness k [N/m] (`crane.k` when absent). 1e9 is a practically
+    /// rigid rope: the elastic formula's lengthening of the period is gone (0.5-0.9 %
+    /// shorter than the model's at the grid points).
+    #[serde(default)]
+    pub rope_stiffness: Option<f64>,
+}
+
+/// Plant stiffness of `--rigid-ropes` [N/m]: 0.1 mm of stretch per 10 t, the rope-bounce
+/// mode at 316 rad/s at 20 t, still well inside the 1 ms RK4 step's stability.
+pub const RIGID_ROPE_STIFFNESS: f64 = 1e9;
+
+impl TruthSection {
+    /// The plant's crane: `model` with this section applied, validated.
+    pub fn params(&self, model: CraneParams) -> Result<CraneParams, ModelError> {
+        let scale = 1.0 + self.period_error_percent / 100.0;
+        CraneParams {
+            k: self.rope_stiffness.unwrap_or(model.k),
+            g: model.g / (scale * scale),
+            ..model
         }
         .validated()
     }
@@ -425,6 +464,28 @@ impl Scenario {
     /// Checks every value; the error names the key to fix.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let p = self.crane.params()?;
+        let e = finite(
+            "truth.period_error_percent",
+            self.truth.period_error_percent,
+        )?;
+        if !(-20.0..=20.0).contains(&e) {
+            return Err(invalid(
+                "truth.period_error_percent",
+                format!("{e} % is not a model error this plant can stand for: use -20 .. 20 %"),
+            ));
+        }
+        if let Some(k) = self.truth.rope_stiffness {
+            let k = positive("truth.rope_stiffness", k)?;
+            if !(1e4..=1e10).contains(&k) {
+                return Err(invalid(
+                    "truth.rope_stiffness",
+                    format!(
+                        "{k} N/m is outside 1e4 .. 1e10 N/m (1e10: the 1 ms physics step's limit)"
+                    ),
+                ));
+            }
+        }
+        self.truth.params(p)?;
         positive("payload.mass", self.payload.mass)?;
         let min_lo = p.min_cable_length() * 1.5;
         let lo = positive("hoist.initial_length", self.hoist.initial_length)?;
