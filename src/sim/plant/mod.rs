@@ -451,6 +451,11 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
     /// deck, then a 1 m nudge of the trolley and 80 s of free sway, timed from the upward
     /// zero crossings of the payload's lateral offset.
     fn periods_after_load_changes(lo: f64, masses: &[f64]) -> Vec<(f64, f64)> {
+        periods_of_plant(lo, masses, "")
+    }
+
+    /// [`periods_after_load_changes`] with `truth` (a `[truth]` table's keys) on the plant.
+    fn periods_of_plant(lo: f64, masses: &[f64], truth: &str) -> Vec<(f64, f64)> {
         let mut steps = String::new();
         for (i, m) in masses.iter().enumerate() {
             let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
@@ -462,7 +467,7 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
             );
         }
         let text = format!(
-            "name = \"t\"\n[payload]\nmass = {:.1}\n[hoist]\ninitial_length = {lo:.1}\n{steps}",
+            "name = \"t\"\n[truth]\n{truth}\n[payload]\nmass = {:.1}\n[hoist]\ninitial_length = {lo:.1}\n{steps}",
             masses[0]
         );
         let s = Scenario::from_toml_str(&text, "inline").unwrap();
@@ -528,6 +533,35 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
                 );
             }
         }
+    }
+
+    /// `[truth]` changes the plant's period as it says: `period_error_percent` scales it
+    /// (the model's Eq. 47 stays where it was), `rope_stiffness` gives the stiffer rope's
+    /// Eq. 47.
+    #[test]
+    fn a_plant_unlike_the_model_sways_with_its_own_period() {
+        let (lo, m) = (25.0, 50e3);
+        let model = CraneParams::default();
+        let eq47 = |p: &CraneParams| {
+            2.0 * std::f64::consts::PI / crate::model::stretched_elastic_omega_sq(p, lo, m).sqrt()
+        };
+        for e in [-2.0, 2.0] {
+            let (_, period) = periods_of_plant(lo, &[m], &format!("period_error_percent = {e}"))[0];
+            let want = eq47(&model) * (1.0 + e / 100.0);
+            eprintln!("period error {e:+} %: {period:.4} s, want {want:.4} s");
+            assert!((period - want).abs() <= 0.001 * want, "{period} vs {want}");
+        }
+        let (_, period) = periods_of_plant(lo, &[m], "rope_stiffness = 1e9")[0];
+        let rigid = eq47(&CraneParams { k: 1e9, ..model });
+        eprintln!(
+            "rigid ropes: {period:.4} s, Eq. 47 at k = 1e9 {rigid:.4} s, model {:.4} s",
+            eq47(&model)
+        );
+        assert!(
+            (period - rigid).abs() <= 0.003 * rigid,
+            "{period} vs {rigid}"
+        );
+        assert!(rigid <= 0.97 * eq47(&model));
     }
 
     #[test]

@@ -112,7 +112,9 @@ impl CraneSection {
 #[serde(deny_unknown_fields)]
 pub struct TruthSection {
     /// The plant's free-sway period is this much longer than the model's [%] (negative:
-    /// shorter). Made by scaling the plant's gravity by 1 / (1 + e/100)^2: it stands for
+    /// shorter). Made by scaling the plant's gravity and rope stiffness both by
+    /// 1 / (1 + e/100)^2: the static stretch stays, and every natural frequency of the
+    /// plant (sway, rotation, rope bounce) scales by 1 / (1 + e/100). It stands for
     /// whatever the model gets wrong about the period (rope geometry, a rope-length
     /// encoder's gain, a load cell read as right). Default 0.
     #[serde(default)]
@@ -133,7 +135,7 @@ impl TruthSection {
     pub fn params(&self, model: CraneParams) -> Result<CraneParams, ModelError> {
         let scale = 1.0 + self.period_error_percent / 100.0;
         CraneParams {
-            k: self.rope_stiffness.unwrap_or(model.k),
+            k: self.rope_stiffness.unwrap_or(model.k) / (scale * scale),
             g: model.g / (scale * scale),
             ..model
         }
