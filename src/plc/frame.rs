@@ -17,7 +17,8 @@
 use thiserror::Error;
 
 use super::modbus::{
-    RegisterKind, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_WRITE_BITS, MAX_WRITE_REGISTERS,
+    quantity_within, RegisterKind, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_WRITE_BITS,
+    MAX_WRITE_REGISTERS,
 };
 
 /// MBAP header: transaction id (2), protocol id (2), length (2), unit id (1).
@@ -257,14 +258,11 @@ impl Writer<'_> {
 }
 
 fn quantity(function: u8, count: usize, max: u16) -> Result<u16, FrameError> {
-    match u16::try_from(count) {
-        Ok(q) if (1..=max).contains(&q) => Ok(q),
-        _ => Err(FrameError::Quantity {
-            function,
-            count,
-            max,
-        }),
-    }
+    quantity_within(count, max).ok_or(FrameError::Quantity {
+        function,
+        count,
+        max,
+    })
 }
 
 /// Bytes that carry `n` packed bits.

@@ -15,6 +15,16 @@ pub const MAX_READ_BITS: u16 = 2000;
 pub const MAX_WRITE_REGISTERS: u16 = 123;
 /// Largest number of coils one write-multiple request (FC 15) may carry.
 pub const MAX_WRITE_BITS: u16 = 1968;
+/// Largest number of registers the write half of one read/write-multiple request (FC 23)
+/// may carry (Modbus application protocol, 6.17).
+pub const MAX_RW_WRITE_REGISTERS: u16 = 121;
+
+/// The protocol's quantity rule, the one both ends apply: a request carries 1 ..= `max`
+/// items (the `MAX_*` above). `None` for 0 or more; the client turns that into a framing
+/// error, the simulated PLC into exception 03 (illegal data value).
+pub fn quantity_within(count: usize, max: u16) -> Option<u16> {
+    u16::try_from(count).ok().filter(|q| (1..=max).contains(q))
+}
 
 /// The four tables of the Modbus data model.
 #[derive(
@@ -192,4 +202,19 @@ pub struct WriteBlock {
     pub kind: RegisterKind,
     pub start: u16,
     pub data: Block,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quantity_rule_is_one_to_max() {
+        assert_eq!(quantity_within(0, MAX_READ_REGISTERS), None);
+        assert_eq!(quantity_within(1, MAX_READ_REGISTERS), Some(1));
+        assert_eq!(quantity_within(125, MAX_READ_REGISTERS), Some(125));
+        assert_eq!(quantity_within(126, MAX_READ_REGISTERS), None);
+        assert_eq!(quantity_within(usize::MAX, MAX_READ_BITS), None);
+        assert_eq!(quantity_within(65_536, u16::MAX), None);
+    }
 }

@@ -14,22 +14,21 @@
 
 use tokio_modbus::prelude::{ExceptionCode, Request, Response, SlaveRequest};
 
-use crate::plc::modbus::{MAX_READ_BITS, MAX_READ_REGISTERS, MAX_WRITE_BITS, MAX_WRITE_REGISTERS};
+use crate::plc::modbus::{
+    quantity_within, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_RW_WRITE_REGISTERS, MAX_WRITE_BITS,
+    MAX_WRITE_REGISTERS,
+};
 use crate::plc::{RegisterImage, RegisterKind};
 
 use super::sim_registers::Layout;
 
-/// Registers one FC 23 request may write (Modbus application protocol, 6.17).
-const MAX_RW_WRITE_REGISTERS: u16 = 121;
-
 use ExceptionCode::{IllegalDataAddress, IllegalDataValue, IllegalFunction};
 use RegisterKind::{Coil, DiscreteInput, Holding, Input};
 
+/// The protocol's quantity rule ([`quantity_within`], shared with the client's framing),
+/// refused as exception 03.
 fn quantity(q: usize, max: u16) -> Result<u16, ExceptionCode> {
-    match u16::try_from(q) {
-        Ok(q) if q >= 1 && q <= max => Ok(q),
-        _ => Err(IllegalDataValue),
-    }
+    quantity_within(q, max).ok_or(IllegalDataValue)
 }
 
 fn allowed(ok: bool) -> Result<(), ExceptionCode> {
