@@ -1,0 +1,214 @@
+//! Positioning mode of the two-degree-of-freedom law: the move planned to the PLC's target
+//! from the measured state, run cycle by cycle as the reference, replanned when the rope
+//! strays from the plan's hoist forecast, and dropped the moment the operator moves the
+//! joystick. Methods of [`TwoDof`]; docs/control.md, "Positioning mode".
+
+use super::*;
+
+/// A plan being executed.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RunningPlan {
+    pub(super) plan: Plan,
+    /// Time since the plan started [s].
+    pub(super) t: f64,
+    /// The rope length at the start and the hoist forecast the plan was made with.
+    rope_length: f64,
+    hoist: Option<HoistForecast>,
+    /// Replans made because the rope did not follow the forecast.
+    pub(super) replans: u32,
+}
+
+impl RunningPlan {
+    pub(super) fn new(plan: Plan, start: &PlanStart) -> Self {
+        Self {
+            plan,
+            t: 0.0,
+            rope_length: start.rope_length,
+            hoist: start.hoist,
+            replans: 0,
+        }
+    }
+
+    /// The rope length the plan expects now [m].
+    pub(super) fn expected_length(&self) -> f64 {
+        match self.hoist {
+            Some(h) => h.length_after(self.rope_length, self.t),
+            None => self.rope_length,
+        }
+    }
+}
+
+/// The rope may stray this far [m] from the plan's forecast (a hoist that starts late, or
+/// changes speed) before the move is replanned from where it is.
+const REPLAN_LENGTH: f64 = 0.5;
+
+/// Replans of one move at most, for the rope straying from the forecast.
+const MAX_REPLANS: u32 = 3;
+
+impl TwoDof {
+    /// Positioning mode for one engaged cycle; returns false when the cycle is joystick
+    /// mode instead (no positioning request, or the operator moved the joystick: the
+    /// operator always wins, the plan is dropped at once).
+    pub(super) fn positioning_step(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+        let operator_moves = i.operator_moves;
+        if self.return_plan {
+            if operator_moves || i.positioning {
+                // The operator (or a positioning request) takes over from the return.
+                self.drop_return();
+            } else if self
+                .plan
+                .is_some_and(|p| p.t >= p.plan.duration() && self.reference.v.abs() <= REST_SPEED)
+            {
+                // Arrived: joystick mode from here, with the operator's path at rest on the
+                // reference (run_plan kept it there).
+                self.plan = None;
+                self.planned_for = None;
+                self.return_plan = false;
+                self.shaper.clear();
+                return false;
+            } else {
+                return self.run_plan(i, mode);
+            }
+        }
+        if operator_moves || !i.positioning {
+            self.target_refused = false;
+            self.planned_for = None;
+            if let Some(p) = self.plan.take() {
+                // Hand the motion to joystick mode where the reference is; a running plan
+                // that lost its request (not the joystick) ends in a shaped stop.
+                self.operator = OperatorMotion {
+                    position: self.reference.x,
+                    velocity: self.reference.v,
+                };
+                self.previous_demand = 0.0;
+                self.shaper.clear();
+                if !operator_moves && p.t < p.plan.duration() {
+                    let start = self.plan_start(i, false);
+                    let stop = self.planner.shaped_stop(&start, i.mode_at);
+                    self.plan = Some(RunningPlan::new(stop, &start));
+                    self.planned_for = Some((f64::NAN, None));
+                    return self.run_plan(i, mode);
+                }
+            }
+            return false;
+        }
+        let hoist_target = i.hoist.map(|h| h.target);
+        let request = i.target.map(|t| (t, hoist_target));
+        let changed = match (request, self.planned_for) {
+            (None, _) => false,
+            (Some(_), None) => true,
+            (Some((t, h)), Some((t0, h0))) => {
+                (t - t0).abs() > TARGET_CHANGE
+                    || t0.is_nan()
+                    // A new hoist target is a reason to replan; one that goes away (the hoist
+                    // arrived) is not.
+                    || match (h, h0) {
+                        (Some(a), Some(b)) => (a - b).abs() > TARGET_CHANGE,
+                        (Some(_), None) => true,
+                        _ => false,
+                    }
+            }
+        };
+        if changed {
+            if let Some((target, hoist)) = request {
+                self.planned_for = Some((target, hoist.or(self.planned_for.and_then(|p| p.1))));
+                let fresh = !self.moving();
+                let start = self.plan_start(i, fresh);
+                // Robust moves where nothing measures the sway (see `set_robust_moves`).
+                self.planner.set_robust_moves(i.measurement.is_none());
+                let inside = target >= self.travel.0 && target <= self.travel.1;
+                let planned = if inside {
+                    self.planner.plan(&start, target, i.mode_at).ok()
+                } else {
+                    None
+                };
+                self.target_refused = planned.is_none();
+                let plan = match planned {
+                    Some(p) => Some(p),
+                    // Refused or unsolvable: a moving trolley gets a shaped stop; one at
+                    // rest stays where it is.
+                    None if self.moving() || self.reference.v.abs() > REST_SPEED => {
+                        Some(self.planner.shaped_stop(&start, i.mode_at))
+                    }
+                    None => None,
+                };
+                if let Some(plan) = plan {
+                    if fresh {
+                        // The plan cancels the sway already there: the reference starts
+                        // from the observed swing, so the error starts at zero.
+                        self.reference_sway = start.sway;
+                        self.fade = 1.0;
+                    }
+                    self.plan = Some(RunningPlan::new(plan, &start));
+                }
+            }
+        }
+        if self.plan.is_none() {
+            // Positioning requested but nothing to run (no target yet, or refused at rest):
+            // hold still on the reference.
+            self.advance_reference(0.0, i.dt, mode);
+            self.update_fade(false, i.dt);
+            return true;
+        }
+        self.run_plan(i, mode)
+    }
+
+    pub(super) fn plan_start(&self, i: &LawInputs, fresh: bool) -> PlanStart {
+        // The forecast holds the rope until the hoist is seen moving: the hoist may start
+        // seconds after its target is announced, and a forecast that starts it at once
+        // plans the stop for a rope that is not there (the move is replanned once the
+        // rope leaves the held length).
+        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        PlanStart {
+            trolley: self.reference,
+            command: self.feedforward,
+            sway: if fresh {
+                self.observer.sway()
+            } else {
+                self.reference_sway
+            },
+            rope_length: i.rope_length,
+            hoist,
+        }
+    }
+
+    pub(super) fn run_plan(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+        let Some(mut p) = self.plan else {
+            return false;
+        };
+        let strayed = (i.rope_length - p.expected_length()).abs() > REPLAN_LENGTH;
+        if strayed && p.replans < MAX_REPLANS && p.t + 1.0 < p.plan.duration() {
+            if let Some((target, _)) = self.planned_for.filter(|f| f.0.is_finite()) {
+                let start = self.plan_start(i, false);
+                self.planner.set_robust_moves(i.measurement.is_none());
+                p.replans += 1;
+                p.rope_length = start.rope_length;
+                p.hoist = start.hoist;
+                if let Ok(plan) = self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
+                    p.plan = plan;
+                    p.t = 0.0;
+                } else {
+                    // Keep the plan in hand; its forecast restarts from here.
+                    p.rope_length = i.rope_length;
+                }
+            }
+        }
+        let u = p.plan.command_mean(p.t, i.dt);
+        p.t += i.dt;
+        self.plan = Some(p);
+        // Keep the joystick state on the reference (bumpless operator takeover).
+        self.operator = OperatorMotion {
+            position: self.reference.x,
+            velocity: self.reference.v,
+        };
+        self.previous_demand = 0.0;
+        let running = p.t < p.plan.duration() || self.reference.v.abs() > REST_SPEED;
+        if running && self.fade <= 0.0 {
+            // A replan or stop from rest after the fade: keep the reference sway as is.
+            self.fade = 1.0;
+        }
+        self.advance_reference(u, i.dt, mode);
+        self.update_fade(running, i.dt);
+        true
+    }
+}
