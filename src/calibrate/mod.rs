@@ -8,11 +8,14 @@ pub mod fit;
 pub mod input;
 pub mod online;
 pub mod period;
+pub mod reference;
 pub mod segments;
 pub mod session;
 
-pub use fit::{fit, predicted_period, Fit, FitError, PeriodPoint};
+pub use fit::{fit, predicted_period, predicted_rotation_period, Fit, FitError, Free, PeriodPoint};
 pub use input::{drop_implausible, DropReason, Dropped};
-pub use period::{measure, FreeSway, PeriodError, PeriodOptions};
+pub use period::{measure, rotation_mode, FreeSway, PeriodError, PeriodOptions, RotationMode};
 pub use segments::{free_sway_segments, Segment, SegmentRules};
-pub use session::{calibrate, Calibration, CalibrationError, MeasuredSegment};
+pub use session::{
+    calibrate, Calibration, CalibrationError, MeasuredSegment, RejectedSegment, Verdict,
+};

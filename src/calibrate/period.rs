@@ -38,6 +38,25 @@ pub struct FreeSway {
     pub amplitude: f64,
     /// Zero crossings used.
     pub crossings: usize,
+    /// Mean square of the sway's envelope over the segment [rad^2] (the fitted sinusoid's
+    /// amplitude, decaying with the fitted damping): what lengthens a large swing's period.
+    pub mean_square_amplitude: f64,
+    /// The payload's rotation mode, when the sensor shows it clearly above its noise.
+    pub rotation: Option<RotationMode>,
+}
+
+/// The payload-rotation mode seen in a free sway (the second mode of the two-rope
+/// suspension, docs/model.md): what depends on the payload's inertia J.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationMode {
+    /// Period [s].
+    pub period: f64,
+    /// Standard error [s].
+    pub period_std: f64,
+    /// Amplitude in the sensor's angle [rad].
+    pub amplitude: f64,
+    /// Peak of the periodogram over the median of the searched band (how clearly it shows).
+    pub prominence: f64,
 }
 
 /// What a measurement needs.
@@ -49,6 +68,9 @@ pub struct PeriodOptions {
     pub min_amplitude: f64,
     /// Fewest zero crossings (5 = two full periods).
     pub min_crossings: usize,
+    /// The rotation-mode period the model expects [s]: the search spans half to twice its
+    /// frequency (NaN: not searched).
+    pub expected_rotation_period: f64,
 }
 
 impl Default for PeriodOptions {
@@ -57,6 +79,7 @@ impl Default for PeriodOptions {
             expected_period: 10.0,
             min_amplitude: 0.005,
             min_crossings: 5,
+            expected_rotation_period: f64::NAN,
         }
     }
 }
@@ -165,22 +188,131 @@ pub fn measure(t: &[f64], angle: &[f64], opts: &PeriodOptions) -> Result<FreeSwa
     } else {
         0.0
     };
-    let (period, period_std) = match refine(t, &detrended, crossing_period, decay_rate) {
+    let (period, period_std) = match refine(t, &detrended, crossing_period, decay_rate, 0.01) {
         Some((p, sd)) if (p - crossing_period).abs() < 0.02 * crossing_period => (p, sd),
         _ => (crossing_period, 2.0 * slope_std),
     };
+    let w = 2.0 * std::f64::consts::PI / period;
+    let fitted = sinusoid_fit(t, &detrended, w, decay_rate);
+    let (mean_square_amplitude, residual) = match fitted {
+        Some((_, c)) => {
+            let t0 = t[0];
+            let dur = t[n - 1] - t0;
+            let a2 = c[0] * c[0] + c[1] * c[1];
+            // Mean of a2 e^(-2 s tau) over the segment.
+            let mean_decay = if decay_rate * dur > 1e-9 {
+                (1.0 - (-2.0 * decay_rate * dur).exp()) / (2.0 * decay_rate * dur)
+            } else {
+                1.0
+            };
+            let residual: Vec<f64> = t
+                .iter()
+                .zip(&detrended)
+                .map(|(ti, yi)| {
+                    let tau = ti - t0;
+                    let e = (-decay_rate * tau).exp();
+                    yi - c[0] * e * (w * tau).cos() - c[1] * e * (w * tau).sin() - c[2]
+                })
+                .collect();
+            (a2 * mean_decay, residual)
+        }
+        None => (0.5 * amplitude * amplitude, detrended.clone()),
+    };
+    let rotation =
+        if opts.expected_rotation_period.is_finite() && opts.expected_rotation_period > 0.0 {
+            rotation_mode(t, &residual, opts.expected_rotation_period, period)
+        } else {
+            None
+        };
     Ok(FreeSway {
         period,
         period_std,
         damping,
         amplitude,
         crossings: crossings.len(),
+        mean_square_amplitude,
+        rotation,
+    })
+}
+
+/// Smallest periodogram peak over the band's median that counts as the rotation mode.
+pub const MIN_ROTATION_PROMINENCE: f64 = 30.0;
+
+/// The rotation mode in `residual` (the sway's fitted sinusoid removed): the periodogram's
+/// peak between half and twice the expected frequency (and above four times the sway's),
+/// refined by a sinusoid fit; `None` when the peak does not stand
+/// [`MIN_ROTATION_PROMINENCE`] times above the band's median.
+pub fn rotation_mode(
+    t: &[f64],
+    residual: &[f64],
+    expected_period: f64,
+    sway_period: f64,
+) -> Option<RotationMode> {
+    use std::f64::consts::TAU;
+    let n = t.len().min(residual.len());
+    if n < 100 {
+        return None;
+    }
+    let (t, y) = (&t[..n], &residual[..n]);
+    let dur = t[n - 1] - t[0];
+    let dt = dur / (n - 1) as f64;
+    if !(dur > 0.0 && dt > 0.0) {
+        return None;
+    }
+    let f0 = 1.0 / expected_period;
+    let lo = (0.5 * f0).max(4.0 / sway_period);
+    // Below the sampling's Nyquist frequency.
+    let hi = (2.0 * f0).min(0.45 / dt);
+    if !(hi > lo) {
+        return None;
+    }
+    let df = 0.25 / dur;
+    let steps = ((hi - lo) / df).ceil() as usize;
+    if steps < 8 || steps > 200_000 {
+        return None;
+    }
+    let t0 = t[0];
+    let mean = y.iter().sum::<f64>() / n as f64;
+    let power: Vec<(f64, f64)> = (0..=steps)
+        .map(|i| {
+            let f = lo + i as f64 * df;
+            let w = TAU * f;
+            let (mut c, mut s) = (0.0, 0.0);
+            for (ti, yi) in t.iter().zip(y) {
+                let (sn, cs) = (w * (ti - t0)).sin_cos();
+                c += (yi - mean) * cs;
+                s += (yi - mean) * sn;
+            }
+            (f, c * c + s * s)
+        })
+        .collect();
+    let mut sorted: Vec<f64> = power.iter().map(|p| p.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let &(f_peak, p_peak) = power.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let prominence = p_peak / median.max(f64::MIN_POSITIVE);
+    if !(prominence >= MIN_ROTATION_PROMINENCE) {
+        return None;
+    }
+    let span = 2.0 * df / f_peak;
+    let (period, period_std) = refine(t, y, 1.0 / f_peak, 0.0, span)?;
+    let (_, c) = sinusoid_fit(t, y, TAU / period, 0.0)?;
+    Some(RotationMode {
+        period,
+        period_std,
+        amplitude: (c[0] * c[0] + c[1] * c[1]).sqrt(),
+        prominence,
     })
 }
 
 /// Residual sum of squares of the best `e^(-s t) (a cos w t + b sin w t) + c` for a given `w`
 /// (linear least squares in a, b, c).
 fn ssr_at(t: &[f64], y: &[f64], w: f64, s: f64) -> f64 {
+    sinusoid_fit(t, y, w, s).map_or(f64::INFINITY, |(ssr, _)| ssr)
+}
+
+/// The best `e^(-s t) (a cos w t + b sin w t) + c` for a given `w`: (SSR, [a, b, c]).
+fn sinusoid_fit(t: &[f64], y: &[f64], w: f64, s: f64) -> Option<(f64, [f64; 3])> {
     let t0 = t.first().copied().unwrap_or(0.0);
     // Normal equations of the 3 x 3 linear problem.
     let mut m = [[0.0_f64; 3]; 3];
@@ -196,10 +328,9 @@ fn ssr_at(t: &[f64], y: &[f64], w: f64, s: f64) -> f64 {
             }
         }
     }
-    let Some(c) = solve3(m, r) else {
-        return f64::INFINITY;
-    };
-    t.iter()
+    let c = solve3(m, r)?;
+    let ssr = t
+        .iter()
         .zip(y)
         .map(|(ti, yi)| {
             let tau = ti - t0;
@@ -207,7 +338,8 @@ fn ssr_at(t: &[f64], y: &[f64], w: f64, s: f64) -> f64 {
             let model = c[0] * e * (w * tau).cos() + c[1] * e * (w * tau).sin() + c[2];
             (yi - model).powi(2)
         })
-        .sum()
+        .sum();
+    Some((ssr, c))
 }
 
 /// Cramer's rule for a 3 x 3 system (None when singular).
@@ -233,11 +365,12 @@ fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
 }
 
 /// The period of the sinusoid that fits `(t, y)` best, searched by golden section within
-/// +-1 % of `period0`, and its standard error from the curvature of the residual.
-fn refine(t: &[f64], y: &[f64], period0: f64, decay: f64) -> Option<(f64, f64)> {
+/// +-`span` (relative) of `period0`, and its standard error from the curvature of the
+/// residual.
+fn refine(t: &[f64], y: &[f64], period0: f64, decay: f64, span: f64) -> Option<(f64, f64)> {
     use std::f64::consts::PI;
     let w0 = 2.0 * PI / period0;
-    let (mut a, mut b) = (0.99 * w0, 1.01 * w0);
+    let (mut a, mut b) = ((1.0 - span) * w0, (1.0 + span) * w0);
     let g = (5.0_f64.sqrt() - 1.0) / 2.0;
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);

@@ -13,6 +13,11 @@ pub struct SegmentRules {
     pub max_command: f64,
     /// Largest change of the cable length within a segment [m].
     pub max_length_change: f64,
+    /// Largest departure of the load-cell mass from the segment's running mean [kg]
+    /// (relative part: `max_mass_change_ratio` of that mean; the larger of the two counts).
+    /// A container picked up or set down with the hoist still ends the segment there.
+    pub max_mass_change: f64,
+    pub max_mass_change_ratio: f64,
     /// Time dropped after the trolley stops (drive settling) [s].
     pub settle: f64,
     /// Shortest usable segment [s].
@@ -25,6 +30,8 @@ impl Default for SegmentRules {
             max_trolley_speed: 0.005,
             max_command: 1e-3,
             max_length_change: 0.02,
+            max_mass_change: 1000.0,
+            max_mass_change_ratio: 0.05,
             settle: 1.0,
             min_duration: 20.0,
         }
@@ -71,16 +78,23 @@ pub fn free_sway_segments(records: &[Record], rules: &SegmentRules) -> Vec<Segme
         // Extend while free, the hoist still and the samples contiguous.
         let first = i;
         let l0 = records[first].cable_length;
+        let mut mass_sum = records[first].mass;
         let mut j = first + 1;
         while j < n {
             let (prev, r) = (&records[j - 1], &records[j]);
             let gap = r.time - prev.time;
+            let mean_mass = mass_sum / (j - first) as f64;
+            let mass_band = rules
+                .max_mass_change
+                .max(rules.max_mass_change_ratio * mean_mass);
             if !is_free(r, rules)
                 || (r.cable_length - l0).abs() > rules.max_length_change
+                || (r.mass - mean_mass).abs() > mass_band
                 || !(gap > 0.0 && gap < 0.5)
             {
                 break;
             }
+            mass_sum += r.mass;
             j += 1;
         }
         let t_first = records[first].time + rules.settle;
@@ -144,5 +158,36 @@ mod tests {
         );
         assert!((segs[0].start - 1.0).abs() < 1e-9);
         assert!((segs[1].start - 41.0).abs() < 1e-9 && (segs[1].cable_length - 25.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn splits_at_a_load_change_with_the_hoist_still() {
+        // 20 t for 40 s, then a container set on (65 t) with the trolley and hoist still.
+        let rs: Vec<Record> = (0..8_000)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                let mut r = rec(t, 0.0, 25.0);
+                // Load-cell noise of +-300 kg must not cut anything.
+                r.mass = if t < 40.0 { 20_000.0 } else { 65_000.0 } + 300.0 * (t * 7.3).sin();
+                r
+            })
+            .collect();
+        let segs = free_sway_segments(&rs, &SegmentRules::default());
+        assert_eq!(
+            segs.len(),
+            2,
+            "{:?}",
+            segs.iter().map(|s| (s.start, s.end)).collect::<Vec<_>>()
+        );
+        assert!(
+            segs[0].end < 40.0 && (segs[0].mass - 20_000.0).abs() <= 100.0,
+            "{:?}",
+            (segs[0].end, segs[0].mass)
+        );
+        assert!(
+            segs[1].start >= 40.0 && (segs[1].mass - 65_000.0).abs() <= 100.0,
+            "{:?}",
+            (segs[1].start, segs[1].mass)
+        );
     }
 }

@@ -1,10 +1,15 @@
 //! One calibration: recordings -> free-sway segments -> measured periods -> fit, with the
-//! checks that refuse recordings that cannot determine the model.
+//! checks that refuse recordings that cannot determine the model, and the significance
+//! test that keeps the configured value of every parameter the recordings do not show to
+//! be different.
 
 use thiserror::Error;
 
-use super::fit::{fit, predicted_period, Fit, FitError, PeriodPoint};
+use super::fit::{
+    fit, predicted_period, predicted_rotation_period, Fit, FitError, Free, PeriodPoint,
+};
 use super::period::{measure, FreeSway, PeriodOptions};
+use super::reference::{factors, Factors};
 use super::segments::{free_sway_segments, SegmentRules};
 use crate::model::CraneParams;
 use crate::recorder::Record;
@@ -17,6 +22,12 @@ pub const LENGTH_SEPARATION: f64 = 2.0;
 /// encoder offset (both shift the effective length; only the stretch depends on the load)
 /// and is held at the configured value.
 pub const MIN_MASS_RATIO: f64 = 1.25;
+/// A change is significant when it exceeds this many of its standard errors.
+pub const SIGNIFICANCE: f64 = 2.0;
+/// A parameter whose standard error exceeds this fraction of its value (k, rg) or
+/// [`MAX_OFFSET_STD`] (offset) is not determined by the recordings.
+pub const MAX_RELATIVE_STD: f64 = 0.25;
+pub const MAX_OFFSET_STD: f64 = 0.25;
 
 /// One timed free sway.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,6 +39,10 @@ pub struct MeasuredSegment {
     pub cable_length: f64,
     pub mass: f64,
     pub sway: FreeSway,
+    /// Nonlinear / linear period factors at the segment's amplitude, for the configured
+    /// crane and for the crane the final fit was referenced to.
+    pub factors_before: Factors,
+    pub factors: Factors,
 }
 
 /// A segment that was found but could not be timed.
@@ -36,7 +51,29 @@ pub struct RejectedSegment {
     pub source: String,
     pub start: f64,
     pub end: f64,
+    pub cable_length: f64,
+    pub mass: f64,
     pub reason: String,
+}
+
+/// What the calibration concluded about one parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Verdict {
+    /// Changed by `z` standard errors (|z| >= [`SIGNIFICANCE`]): written.
+    Changed { z: f64 },
+    /// Fitted, but within [`SIGNIFICANCE`] standard errors of the configured value: the
+    /// configured value is kept.
+    NotSignificant { value: f64, std: f64, z: f64 },
+    /// The recordings do not determine it (its standard error is too large): kept.
+    NotDetermined { value: f64, std: f64 },
+    /// Not fitted at all (k with loads too alike): kept.
+    NotFitted,
+}
+
+impl Verdict {
+    pub fn changed(&self) -> bool {
+        matches!(self, Verdict::Changed { .. })
+    }
 }
 
 /// The outcome of [`calibrate`].
@@ -45,17 +82,91 @@ pub struct Calibration {
     pub before: CraneParams,
     pub segments: Vec<MeasuredSegment>,
     pub rejected: Vec<RejectedSegment>,
+    /// Every fittable parameter free.
+    pub full: Fit,
+    /// The final fit: the parameters not significantly changed held at the configured
+    /// value (what is written).
     pub fit: Fit,
+    /// k, gyration radius, encoder offset.
+    pub verdicts: [Verdict; 3],
 }
 
 impl Calibration {
     /// Relative period error of the model before (offset 0) and after the fit at `seg`.
     pub fn errors(&self, seg: &MeasuredSegment) -> (f64, f64, f64, f64) {
-        let before = predicted_period(&self.before, 0.0, seg.cable_length, seg.mass);
-        let after = predicted_period(&self.fit.crane, self.fit.offset, seg.cable_length, seg.mass);
+        let before = predicted_period(&self.before, 0.0, seg.cable_length, seg.mass)
+            * seg.factors_before.sway;
+        let after = predicted_period(&self.fit.crane, self.fit.offset, seg.cable_length, seg.mass)
+            * seg.factors.sway;
         let p = seg.sway.period;
         (before, (before - p) / p, after, (after - p) / p)
     }
+
+    /// Nothing changed significantly: nothing to write.
+    pub fn no_significant_change(&self) -> bool {
+        !self.verdicts.iter().any(Verdict::changed)
+    }
+
+    /// The table of every free-sway segment found: what it gave, or why it was dropped.
+    pub fn table(&self) -> String {
+        table(&self.segments, &self.rejected, Some(self))
+    }
+}
+
+/// The segment table: one line per free-sway segment found (used or not).
+pub fn table(
+    segments: &[MeasuredSegment],
+    rejected: &[RejectedSegment],
+    cal: Option<&Calibration>,
+) -> String {
+    let mut s = String::from(
+        "segment                              L_enc [m] mass [t]  amp [mrad]  T_sway [s]         T_rot [s]          T_before   err       T_after    err       used\n",
+    );
+    for seg in segments {
+        let name = format!("{} {:.0}-{:.0} s", short(&seg.source), seg.start, seg.end);
+        let rot = match seg.sway.rotation {
+            Some(r) => format!(
+                "{:>7.4} +- {:.4} ({:.2} mrad, x{:.0})",
+                r.period,
+                r.period_std,
+                r.amplitude * 1e3,
+                r.prominence
+            ),
+            None => format!("{:<17}", "not seen"),
+        };
+        let (before, after) = match cal {
+            Some(c) => {
+                let (b, eb, a, ea) = c.errors(seg);
+                (
+                    format!("{b:>8.4}  {:>+7.3} %", eb * 100.0),
+                    format!("{a:>8.4}  {:>+7.3} %", ea * 100.0),
+                )
+            }
+            None => (format!("{:>18}", "-"), format!("{:>18}", "-")),
+        };
+        s.push_str(&format!(
+            "{name:<36} {:>9.3} {:>8.2}  {:>10.1}  {:>7.4} +- {:.4}  {rot}  {before}  {after}  yes\n",
+            seg.cable_length,
+            seg.mass / 1000.0,
+            seg.sway.mean_square_amplitude.max(0.0).sqrt() * 1e3,
+            seg.sway.period,
+            seg.sway.period_std,
+        ));
+    }
+    for r in rejected {
+        let name = format!("{} {:.0}-{:.0} s", short(&r.source), r.start, r.end);
+        s.push_str(&format!(
+            "{name:<36} {:>9.3} {:>8.2}  dropped: {}\n",
+            r.cable_length,
+            r.mass / 1000.0,
+            r.reason
+        ));
+    }
+    s
+}
+
+fn short(path: &str) -> &str {
+    path.rsplit('/').next().unwrap_or(path)
 }
 
 /// Why the recordings cannot calibrate the crane.
@@ -63,16 +174,20 @@ impl Calibration {
 pub enum CalibrationError {
     #[error("no sway sensor reading in the recordings: calibration needs a sway sensor (a sensorless crane cannot measure its own period)")]
     NoSensor,
-    #[error("{found} free-sway segment(s) could be timed, at least {need} are needed. Record free sway (trolley stopped, no command, hoist still, >= 20 s, sway >= 5 mrad, best in SHADOW mode) at {MIN_LENGTHS} or more rope lengths and two loads.{details}")]
+    #[error("{found} free-sway segment(s) could be timed, at least {need} are needed. Record free sway (trolley stopped, no command, hoist still, load unchanged, >= 20 s, sway >= 5 mrad, best in SHADOW mode) at {MIN_LENGTHS} or more rope lengths and two loads.\n{table}")]
     TooFewSegments {
         found: usize,
         need: usize,
-        details: String,
+        table: String,
     },
-    #[error("free sway at only {found} distinct rope length(s) ({lengths}); need {MIN_LENGTHS} at least {LENGTH_SEPARATION} m apart to separate the encoder offset from the stiffness and inertia")]
-    TooFewLengths { found: usize, lengths: String },
-    #[error("fit: {0}")]
-    Fit(#[from] FitError),
+    #[error("free sway at only {found} distinct rope length(s) ({lengths}); need {MIN_LENGTHS} at least {LENGTH_SEPARATION} m apart to separate the encoder offset from the stiffness and inertia.\n{table}")]
+    TooFewLengths {
+        found: usize,
+        lengths: String,
+        table: String,
+    },
+    #[error("fit: {source}\n{table}")]
+    Fit { source: FitError, table: String },
 }
 
 /// Calibrates from `recordings` (name, records) starting from the configured crane.
@@ -93,25 +208,46 @@ pub fn calibrate(
     for (source, records) in recordings {
         for seg in free_sway_segments(records, rules) {
             let expected = predicted_period(before, 0.0, seg.cable_length, seg.mass);
+            let rotation = predicted_rotation_period(before, 0.0, seg.cable_length, seg.mass);
             let opts = PeriodOptions {
                 expected_period: if expected.is_finite() { expected } else { 10.0 },
                 min_amplitude,
+                expected_rotation_period: rotation,
                 ..PeriodOptions::default()
             };
-            match measure(&seg.times, &seg.angles, &opts) {
-                Ok(sway) => segments.push(MeasuredSegment {
+            let timed = measure(&seg.times, &seg.angles, &opts).map_err(|e| e.to_string());
+            let with_factors = timed.and_then(|sway| {
+                factors(
+                    before,
+                    0.0,
+                    seg.cable_length,
+                    seg.mass,
+                    sway.mean_square_amplitude.max(0.0).sqrt(),
+                    seg.end - seg.start,
+                )
+                .map(|f| (sway, f))
+                .ok_or_else(|| {
+                    "the nonlinear model cannot be run at this rope length and load with the configured [crane]".to_string()
+                })
+            });
+            match with_factors {
+                Ok((sway, f)) => segments.push(MeasuredSegment {
                     source: source.clone(),
                     start: seg.start,
                     end: seg.end,
                     cable_length: seg.cable_length,
                     mass: seg.mass,
                     sway,
+                    factors_before: f,
+                    factors: f,
                 }),
                 Err(e) => rejected.push(RejectedSegment {
                     source: source.clone(),
                     start: seg.start,
                     end: seg.end,
-                    reason: e.to_string(),
+                    cable_length: seg.cable_length,
+                    mass: seg.mass,
+                    reason: e,
                 }),
             }
         }
@@ -123,19 +259,10 @@ pub fn calibrate(
     let fit_k = mmax / mmin >= MIN_MASS_RATIO;
     let need = if fit_k { 4 } else { 3 };
     if segments.len() < need {
-        let details: String = rejected
-            .iter()
-            .map(|r| {
-                format!(
-                    "\n  {} {:.1}-{:.1} s: {}",
-                    r.source, r.start, r.end, r.reason
-                )
-            })
-            .collect();
         return Err(CalibrationError::TooFewSegments {
             found: segments.len(),
             need,
-            details,
+            table: table(&segments, &rejected, None),
         });
     }
     let mut lengths: Vec<f64> = segments.iter().map(|s| s.cable_length).collect();
@@ -154,22 +281,146 @@ pub fn calibrate(
                 .map(|l| format!("{l:.1} m"))
                 .collect::<Vec<_>>()
                 .join(", "),
+            table: table(&segments, &rejected, None),
         });
     }
-    let points: Vec<PeriodPoint> = segments
-        .iter()
-        .map(|s| PeriodPoint {
-            cable_length: s.cable_length,
-            mass: s.mass,
-            period: s.sway.period,
-            period_std: s.sway.period_std,
-        })
-        .collect();
-    let fit = fit(before, &points, fit_k)?;
+    let fail = |source: FitError, segments: &[MeasuredSegment]| CalibrationError::Fit {
+        source,
+        table: table(segments, &rejected, None),
+    };
+    let mut free = Free {
+        k: fit_k,
+        gyration_radius: true,
+        offset: true,
+    };
+    // First with the nonlinear factors of the configured crane, then with those of the
+    // fitted one.
+    let first = fit(before, &points_of(&segments), free).map_err(|e| fail(e, &segments))?;
+    for seg in &mut segments {
+        if let Some(f) = factors(
+            &first.crane,
+            first.offset,
+            seg.cable_length,
+            seg.mass,
+            seg.sway.mean_square_amplitude.max(0.0).sqrt(),
+            seg.end - seg.start,
+        ) {
+            seg.factors = f;
+        }
+    }
+    let points = points_of(&segments);
+    let full = fit(before, &points, free).map_err(|e| fail(e, &segments))?;
+    let mut verdicts = [
+        if fit_k {
+            Verdict::Changed { z: f64::NAN }
+        } else {
+            Verdict::NotFitted
+        },
+        Verdict::Changed { z: f64::NAN },
+        Verdict::Changed { z: f64::NAN },
+    ];
+    let mut current = full;
+    // Hold, one at a time, the weakest parameter not shown to differ from its configured
+    // value, and refit the rest: undetermined ones first (largest relative error), then
+    // the least significant.
+    loop {
+        let candidates = judge(before, &current);
+        let worst = candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| matches!(v, Some(v) if !v.changed()))
+            .max_by(|a, b| rank(a.1).total_cmp(&rank(b.1)));
+        let Some((i, Some(v))) = worst else {
+            for (i, v) in candidates.iter().enumerate() {
+                if let Some(v) = v {
+                    verdicts[i] = *v;
+                }
+            }
+            break;
+        };
+        verdicts[i] = *v;
+        match i {
+            0 => free.k = false,
+            1 => free.gyration_radius = false,
+            _ => free.offset = false,
+        }
+        current = fit(before, &points, free).map_err(|e| fail(e, &segments))?;
+    }
     Ok(Calibration {
         before: *before,
         segments,
         rejected,
-        fit,
+        full,
+        fit: current,
+        verdicts,
     })
+}
+
+/// The fit's points: each segment's sway period and, where seen and modelled, its
+/// rotation period, with the nonlinear factors of `seg.factors`.
+fn points_of(segments: &[MeasuredSegment]) -> Vec<PeriodPoint> {
+    segments
+        .iter()
+        .map(|s| {
+            let rotation = s.sway.rotation.filter(|_| s.factors.rotation.is_finite());
+            PeriodPoint {
+                cable_length: s.cable_length,
+                mass: s.mass,
+                period: s.sway.period,
+                period_std: s.sway.period_std,
+                sway_factor: s.factors.sway,
+                rotation_factor: s.factors.rotation,
+                rotation_period: rotation.map_or(f64::NAN, |r| r.period),
+                rotation_period_std: rotation.map_or(f64::NAN, |r| r.period_std),
+            }
+        })
+        .collect()
+}
+
+/// Holding order: not determined first (by relative error), then the least significant.
+fn rank(v: &Option<Verdict>) -> f64 {
+    match v {
+        Some(Verdict::NotDetermined { value, std }) => 1e6 + (std / value.abs().max(1e-9)).min(1e6),
+        Some(Verdict::NotSignificant { z, .. }) => SIGNIFICANCE - z.abs(),
+        _ => f64::NEG_INFINITY,
+    }
+}
+
+/// The verdict on each free parameter of `f` (None: held).
+fn judge(before: &CraneParams, f: &Fit) -> [Option<Verdict>; 3] {
+    let one = |free: bool, value: f64, configured: f64, std: f64, undetermined: bool| {
+        free.then(|| {
+            let z = (value - configured) / std;
+            if undetermined || !std.is_finite() {
+                Verdict::NotDetermined { value, std }
+            } else if !(z.abs() >= SIGNIFICANCE) {
+                Verdict::NotSignificant { value, std, z }
+            } else {
+                Verdict::Changed { z }
+            }
+        })
+    };
+    [
+        one(
+            f.free.k,
+            f.crane.k,
+            before.k,
+            f.k_std,
+            !(f.k_std <= MAX_RELATIVE_STD * f.crane.k),
+        ),
+        one(
+            f.free.gyration_radius,
+            f.crane.gyration_radius,
+            before.gyration_radius,
+            f.gyration_radius_std,
+            !(f.gyration_radius_std <= MAX_RELATIVE_STD * f.crane.gyration_radius),
+        ),
+        one(
+            f.free.offset,
+            f.offset,
+            0.0,
+            f.offset_std,
+            !(f.offset_std <= MAX_OFFSET_STD),
+        ),
+    ]
 }

@@ -8,7 +8,9 @@ use anyhow::Context;
 use clap::Args;
 use serde::Serialize;
 
-use antisway::calibrate::{calibrate, drop_implausible, Calibration, Dropped, SegmentRules};
+use antisway::calibrate::{
+    calibrate, drop_implausible, Calibration, Dropped, SegmentRules, Verdict,
+};
 use antisway::daemon::validate::PhysicalLimits;
 use antisway::model::CraneParams;
 use antisway::plc::{RegisterMap, Signal};
@@ -81,7 +83,14 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         args.min_amplitude_mrad / 1000.0,
     )
     .map_err(|e| super::UsageError(format!("cannot calibrate: {e}")))?;
-    print!("{}", table(&cal));
+    print!("{}", report(&cal));
+    if cal.no_significant_change() {
+        println!(
+            "no significant change: the recordings agree with the configured model within their uncertainty (2 sigma); nothing written to {}",
+            args.out.display()
+        );
+        return Ok(());
+    }
     let mut map = settings.plc.map.clone();
     for signal in [Signal::CableLength, Signal::HoistTarget] {
         if let Some(spec) = map.spec_mut(signal).as_mut() {
@@ -95,20 +104,17 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let body = toml::to_string_pretty(&file).context("cannot format the calibration")?;
     let header = format!(
         "# antisway calibration from {} free-sway segment(s) in {} file(s).\n\
-# k = {:.0} +- {:.0} N/m, gyration_radius = {:.4} +- {:.4} m, encoder offset {:+.3} +- {:.3} m\n\
-# (folded into plc.map.cable_length.offset and plc.map.hoist_target.offset).\n\
+# {}\n# {}\n# {}\n\
+# (the offset folded into plc.map.cable_length.offset and plc.map.hoist_target.offset).\n\
 # RMS period error after the fit: {:.3} %.\n\
 # Replace the [crane] and [plc.map] sections of the crane's settings file with these\n\
 # (a [plc.map] replaces the whole map, so it is written out in full), then\n\
 #     antisway check-config --config <the settings file>\n\n",
         cal.segments.len(),
         args.files.len(),
-        cal.fit.crane.k,
-        cal.fit.k_std,
-        cal.fit.crane.gyration_radius,
-        cal.fit.gyration_radius_std,
-        cal.fit.offset,
-        cal.fit.offset_std,
+        verdict_line(&cal, 0),
+        verdict_line(&cal, 1),
+        verdict_line(&cal, 2),
         cal.fit.rms_error * 100.0
     );
     std::fs::write(&args.out, format!("{header}{body}")).map_err(|e| {
@@ -159,61 +165,88 @@ fn dropped_line(file: &str, d: &Dropped) -> String {
     )
 }
 
-fn table(cal: &Calibration) -> String {
-    let mut s = String::new();
-    s.push_str(
-        "segment                                   L_enc [m]  mass [t]  T_meas [s]        zeta     T_before [s]  err       T_after [s]  err\n",
-    );
-    for seg in &cal.segments {
-        let (before, eb, after, ea) = cal.errors(seg);
-        let name = format!("{} {:.0}-{:.0} s", short(&seg.source), seg.start, seg.end);
-        s.push_str(&format!(
-            "{name:<40}  {:>9.3}  {:>8.2}  {:>7.4} +- {:.4}  {:>6.4}   {:>8.4}   {:>+7.3} %   {:>8.4}   {:>+7.3} %\n",
-            seg.cable_length,
-            seg.mass / 1000.0,
-            seg.sway.period,
-            seg.sway.period_std,
-            seg.sway.damping,
-            before,
-            eb * 100.0,
-            after,
-            ea * 100.0
-        ));
+/// One parameter's outcome, in words.
+fn verdict_line(cal: &Calibration, i: usize) -> String {
+    let (name, before, after, std, unit) = match i {
+        0 => ("k", cal.before.k, cal.fit.crane.k, cal.fit.k_std, "N/m"),
+        1 => (
+            "gyration_radius",
+            cal.before.gyration_radius,
+            cal.fit.crane.gyration_radius,
+            cal.fit.gyration_radius_std,
+            "m",
+        ),
+        _ => (
+            "encoder offset",
+            0.0,
+            cal.fit.offset,
+            cal.fit.offset_std,
+            "m",
+        ),
+    };
+    let fmt = |v: f64| {
+        if i == 0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.4}")
+        }
+    };
+    match cal.verdicts[i] {
+        Verdict::Changed { z } => format!(
+            "{name}: {} -> {} +- {} {unit} (1 sigma; {z:+.1} sigma): changed",
+            fmt(before),
+            fmt(after),
+            fmt(std)
+        ),
+        Verdict::NotSignificant { value, std, z } => format!(
+            "{name}: fitted {} +- {} {unit} ({z:+.1} sigma from {}): no significant change, {} kept",
+            fmt(value),
+            fmt(std),
+            fmt(before),
+            fmt(before)
+        ),
+        Verdict::NotDetermined { value, std } => format!(
+            "{name}: not determined by these recordings (fitted {} +- {} {unit}): {} kept",
+            fmt(value),
+            fmt(std),
+            fmt(before)
+        ),
+        Verdict::NotFitted => format!(
+            "{name}: not fitted (loads within 25 % of each other: record a second, different load): {} kept",
+            fmt(before)
+        ),
     }
-    for r in &cal.rejected {
-        s.push_str(&format!(
-            "not used: {} {:.0}-{:.0} s: {}\n",
-            short(&r.source),
-            r.start,
-            r.end,
-            r.reason
-        ));
-    }
-    let f = &cal.fit;
-    s.push_str("\nparameter              before          after           +- (1 sigma)\n");
-    if f.k_fitted {
-        s.push_str(&format!(
-            "k [N/m]                {:<15.0} {:<15.0} {:.0}\n",
-            cal.before.k, f.crane.k, f.k_std
-        ));
-    } else {
-        s.push_str(&format!(
-            "k [N/m]                {:<15.0} {:<15.0} held (loads within 25 % of each other: record a second, different load to fit k)\n",
-            cal.before.k, f.crane.k
-        ));
-    }
+}
+
+fn report(cal: &Calibration) -> String {
+    let mut s = cal.table();
+    let f = &cal.full;
+    let sv: Vec<String> = f
+        .singular_values
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|v| format!("{v:.3e}"))
+        .collect();
     s.push_str(&format!(
-        "gyration_radius [m]    {:<15.4} {:<15.4} {:.4}\n",
-        cal.before.gyration_radius, f.crane.gyration_radius, f.gyration_radius_std
+        "\nall free: k {:.0} +- {:.0} N/m, gyration_radius {:.4} +- {:.4} m, encoder offset {:+.3} +- {:.3} m; {} rotation-mode period(s); chi2/dof {:.2}; singular values {}\n",
+        f.crane.k,
+        f.k_std,
+        f.crane.gyration_radius,
+        f.gyration_radius_std,
+        f.offset,
+        f.offset_std,
+        f.rotation_points,
+        f.reduced_chi2,
+        sv.join(" : ")
     ));
-    s.push_str(&format!(
-        "encoder offset [m]     {:<15.3} {:<+15.3} {:.3}\n",
-        0.0, f.offset, f.offset_std
-    ));
+    for i in 0..3 {
+        s.push_str(&verdict_line(cal, i));
+        s.push('\n');
+    }
     s.push_str(&format!(
         "RMS period error: {:.3} % after the fit ({} iterations)\n",
-        f.rms_error * 100.0,
-        f.iterations
+        cal.fit.rms_error * 100.0,
+        cal.fit.iterations
     ));
     s
 }
