@@ -3,8 +3,12 @@
 //! in SHADOW (its cycle core against the simulated PLC in the deterministic harness, each
 //! cycle recorded by the flight recorder's `record_of`, written with the recorder's CSV
 //! writer), then `antisway calibrate` on those files. Asserts:
-//! - the free-sway period after calibration within 0.3 % at every recorded point and at 3
-//!   held-out points (timed the same way from recordings not used in the fit);
+//! - k within 20 %, J within 30 %, the encoder offset within 0.15 m of the truth, each
+//!   within twice its reported standard error;
+//! - the calibrated Eq. 47 period within 0.1 % of the true crane's at every recorded point
+//!   and at 3 held-out points, and the model with its amplitude factors within 0.1 % of
+//!   every recorded (large) swing;
+//! - on a crane equal to the configured model: "no significant change", nothing written;
 //! - the calibrated settings load as settings;
 //! - the default controller's residual sway on that crane on the 9-point grid, before and
 //!   after calibration (printed), meets the tender goal after.
@@ -12,6 +16,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use antisway::calibrate::reference::factors;
 use antisway::calibrate::{
     calibrate, free_sway_segments, measure, predicted_period, PeriodOptions, SegmentRules,
 };
@@ -37,7 +42,10 @@ fn true_crane() -> CraneParams {
 }
 
 fn crane_section() -> String {
-    let c = true_crane();
+    crane_section_of(&true_crane())
+}
+
+fn crane_section_of(c: &CraneParams) -> String {
     format!(
         "\n[crane]\nk = {:?}\ngyration_radius = {:?}\n",
         c.k, c.gyration_radius
@@ -47,13 +55,25 @@ fn crane_section() -> String {
 /// A commissioning move: 1 s still, 20 m at up to 2 m/s and 0.5 m/s^2, then 80 s of free
 /// sway, at rope length `l` (true) and mass `m`.
 fn commissioning_scenario(l: f64, m: f64) -> Scenario {
+    commissioning_scenario_on(l, m, &true_crane(), OFFSET, 7)
+}
+
+/// [`commissioning_scenario`] on crane `crane` with encoder offset `offset` and noise seed
+/// `seed`.
+fn commissioning_scenario_on(
+    l: f64,
+    m: f64,
+    crane: &CraneParams,
+    offset: f64,
+    seed: u64,
+) -> Scenario {
     let text = format!(
-        "name = \"commissioning_{l}m_{m}kg\"\nseed = 7\n[payload]\nmass = {m:?}\n\
-[hoist]\ninitial_length = {l:?}\nlength_encoder_offset = {OFFSET:?}\n\
+        "name = \"commissioning_{l}m_{m}kg\"\nseed = {seed}\n[payload]\nmass = {m:?}\n\
+[hoist]\ninitial_length = {l:?}\nlength_encoder_offset = {offset:?}\n\
 [sensor]\nnoise = 0.0005\nlatency = 0.02\nsample_period = 0.02\n[load_cell]\nnoise = 200.0\n\
 [[operator.steps]]\nwait = 1.0\n[[operator.steps]]\ntravel = {{ distance = 20.0, speed = 2.0, acceleration = 0.5 }}\n\
 [[operator.steps]]\nwait = 80.0\n{}",
-        crane_section()
+        crane_section_of(crane)
     );
     let mut s = Scenario::from_toml_str(&text, "commissioning").unwrap();
     // The PLC drives these moves itself (SHADOW). Recorded with the PLC's speed ramp and
@@ -178,16 +198,80 @@ fn calibrate_recovers_the_period_and_the_goal_on_a_different_crane() {
         .map
         .spec(Signal::CableLength)
         .map_or(f64::NAN, |s| s.offset);
-    eprintln!(
-        "fitted k {:.0} N/m (true {K}), rg {:.4} m (true {:.4}), offset {:.3} m (true {OFFSET})",
-        after.crane.k,
-        after.crane.gyration_radius,
-        true_crane().gyration_radius,
-        offset
-    );
 
-    // Every recorded point and three held out: the period of the free sway the daemon
-    // recorded against the calibrated model at the encoder reading.
+    // The library gives the same fit as the command, with its standard errors.
+    let recs: Vec<(String, Vec<Record>)> = files
+        .iter()
+        .map(|f| (f.display().to_string(), read_records(f).unwrap()))
+        .collect();
+    let cal = calibrate(
+        &CraneParams::default(),
+        &recs,
+        &SegmentRules::default(),
+        0.005,
+    )
+    .unwrap();
+    assert!((cal.fit.crane.k - after.crane.k).abs() <= 1.0);
+    assert!((cal.fit.offset - offset).abs() <= 1e-9);
+    assert!(
+        cal.verdicts.iter().all(|v| v.changed()),
+        "{:?}",
+        cal.verdicts
+    );
+    let truth = true_crane();
+    let f = &cal.fit;
+    let j_ratio = (f.crane.gyration_radius / truth.gyration_radius).powi(2);
+    // J = m rg^2: its relative standard error is twice rg's.
+    let j_std = 2.0 * f.gyration_radius_std / f.crane.gyration_radius * j_ratio;
+    eprintln!(
+        "k {:.0} +- {:.0} N/m (true {K}, {:+.1} %), J {:.3} +- {:.3} x the true J (rg {:.4} +- {:.4} m, true {:.4}), offset {:.3} +- {:.3} m (true {OFFSET})",
+        f.crane.k,
+        f.k_std,
+        (f.crane.k / K - 1.0) * 100.0,
+        j_ratio,
+        j_std,
+        f.crane.gyration_radius,
+        f.gyration_radius_std,
+        truth.gyration_radius,
+        f.offset,
+        f.offset_std
+    );
+    assert!((f.crane.k / K - 1.0).abs() <= 0.2, "k {}", f.crane.k);
+    assert!(
+        (f.crane.k - K).abs() <= 2.0 * f.k_std,
+        "k {} +- {}",
+        f.crane.k,
+        f.k_std
+    );
+    assert!((j_ratio - 1.0).abs() <= 0.3, "J ratio {j_ratio}");
+    assert!(
+        (j_ratio - 1.0).abs() <= 2.0 * j_std,
+        "J ratio {j_ratio} +- {j_std}"
+    );
+    assert!((f.offset - OFFSET).abs() <= 0.15, "offset {}", f.offset);
+    assert!(
+        (f.offset - OFFSET).abs() <= 2.0 * f.offset_std,
+        "offset {} +- {}",
+        f.offset,
+        f.offset_std
+    );
+    // The fitted model with its amplitude factors reproduces every recorded swing.
+    for seg in &cal.segments {
+        let (_, _, model, err) = cal.errors(seg);
+        eprintln!(
+            "{} {:.1} m {:.0} t, swing {:.0} mrad: measured {:.4} s, model with factors {model:.4} s ({:+.3} %)",
+            seg.source.rsplit('/').next().unwrap_or(""),
+            seg.cable_length,
+            seg.mass / 1000.0,
+            seg.sway.mean_square_amplitude.sqrt() * 1e3,
+            seg.sway.period,
+            err * 100.0
+        );
+        assert!(err.abs() <= 0.001, "{}: {:+.3} %", seg.source, err * 100.0);
+    }
+
+    // Every recorded point and three held out: the calibrated small-swing period (what the
+    // controller uses) against the true crane's (its nonlinear model released at 5 mrad).
     let mut points: Vec<(f64, f64, PathBuf)> = Vec::new();
     for &l in &[15.0, 25.0, 35.0] {
         for &m in &[20_000.0, 65_000.0] {
@@ -221,49 +305,34 @@ fn calibrate_recovers_the_period_and_the_goal_on_a_different_crane() {
         // The model after: the daemon's decoded length is reading + map offset.
         let model = predicted_period(&after.crane, 0.0, seg.cable_length - offset, seg.mass);
         let before = predicted_period(&CraneParams::default(), 0.0, seg.cable_length, seg.mass);
-        let err = (model - sway.period) / sway.period;
-        let truth = predicted_period(&true_crane(), 0.0, *l, *m);
-        let err_before = (before - sway.period) / sway.period;
+        // The true crane's Eq. 47 (what a perfect calibration gives the controller) and its
+        // nonlinear small-swing period (printed: Eq. 47's own error).
+        let eq47 = predicted_period(&truth, 0.0, *l, *m);
+        let small = factors(&truth, 0.0, *l, *m, 0.005, 80.0).unwrap().sway * eq47;
+        let err = (model - eq47) / eq47;
+        let err_before = (before - eq47) / eq47;
         let kind = match i {
             0..6 => "recorded",
             6..9 => "held-out",
             _ => "extrapolated",
         };
         eprintln!(
-            "{kind} {l} m {:.0} t: measured {:.4} +- {:.4} s, model before {:.4} s ({:+.3} %), after {:.4} s ({:+.3} %); Eq. 47 with the true k, J {:.4} s ({:+.3} %)",
+            "{kind} {l} m {:.0} t: swing {:.0} mrad timed {:.4} s; true crane: small-swing {small:.4} s, Eq. 47 {eq47:.4} s; Eq. 47 before {before:.4} s ({:+.3} %), after {model:.4} s ({:+.3} %)",
             m / 1000.0,
+            sway.mean_square_amplitude.sqrt() * 1e3,
             sway.period,
-            sway.period_std,
-            before,
             err_before * 100.0,
-            model,
             err * 100.0,
-            truth,
-            (truth - sway.period) / sway.period * 100.0
         );
         if i < 9 {
             worst = worst.max(err.abs());
         }
     }
     assert!(
-        worst <= 0.003,
-        "worst period error after calibration {:.3} %",
+        worst <= 0.001,
+        "worst Eq. 47 period error after calibration {:.3} %",
         worst * 100.0
     );
-
-    // The library gives the same fit as the command.
-    let recs: Vec<(String, Vec<Record>)> = files
-        .iter()
-        .map(|f| (f.display().to_string(), read_records(f).unwrap()))
-        .collect();
-    let cal = calibrate(
-        &CraneParams::default(),
-        &recs,
-        &SegmentRules::default(),
-        0.005,
-    )
-    .unwrap();
-    assert!((cal.fit.crane.k - after.crane.k).abs() < 1.0);
 
     // The grid: before (default model on this crane) vs after (calibrated settings).
     let before = Settings::default();
@@ -336,8 +405,10 @@ fn calibrate_refuses_recordings_that_cannot_determine_the_model() {
     let o = run(&files);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("rope length"), "{err}");
+    // The refusal carries the segment table: what each free sway gave.
     assert!(
-        err.contains("segment") || err.contains("rope length"),
+        err.contains("L_enc [m]") && err.contains("one_length_65t.csv"),
         "{err}"
     );
 
@@ -351,4 +422,53 @@ fn calibrate_refuses_recordings_that_cannot_determine_the_model() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("sway sensor"), "{err}");
     assert!(!dir.join("never.toml").exists());
+}
+
+#[test]
+fn calibrate_on_the_configured_crane_reports_no_significant_change() {
+    // The crane is the default model, the encoder reads true: 20 m moves at 15/25/35 m x
+    // 20/65 t, as in the commissioning above.
+    let dir = out_dir().join("default_crane");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut files = Vec::new();
+    for &l in &[15.0, 25.0, 35.0] {
+        for &m in &[20_000.0, 65_000.0] {
+            let path = dir.join(format!("move_{l}m_{}t.csv", m / 1000.0));
+            record(
+                &commissioning_scenario_on(l, m, &CraneParams::default(), 0.0, 11),
+                &path,
+                100.0,
+            );
+            files.push(path);
+        }
+    }
+    let out = dir.join("never.toml");
+    let _ = std::fs::remove_file(&out);
+    let cmd = Command::new(env!("CARGO_BIN_EXE_antisway"))
+        .arg("calibrate")
+        .args(&files)
+        .arg("--out")
+        .arg(&out)
+        .env_remove("ANTISWAY__CRANE__K")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&cmd.stdout);
+    eprintln!("{stdout}{}", String::from_utf8_lossy(&cmd.stderr));
+    assert!(cmd.status.success(), "calibrate failed");
+    assert!(
+        stdout.contains("no significant change: the recordings agree"),
+        "{stdout}"
+    );
+    for name in ["k:", "gyration_radius:", "encoder offset:"] {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_default();
+        assert!(
+            line.contains("no significant change") || line.contains("not determined"),
+            "{line}"
+        );
+    }
+    assert!(!out.exists(), "a calibration file was written");
 }

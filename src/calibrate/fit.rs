@@ -123,6 +123,8 @@ pub struct Fit {
     pub rms_error: f64,
     /// Rotation-mode periods used.
     pub rotation_points: usize,
+    /// Covariance of the unknowns [ln k, ln rg, delta] (zero rows and columns for held).
+    pub covariance: [[f64; 3]; 3],
     pub iterations: usize,
 }
 
@@ -311,6 +313,7 @@ pub fn fit(start: &CraneParams, points: &[PeriodPoint], free: Free) -> Result<Fi
     };
     let mut singular_values = [f64::NAN; 3];
     let mut std = [f64::NAN; 3];
+    let mut covariance = [[0.0; 3]; 3];
     if unknowns > 0 {
         let jac = jacobian(start, &x, &idx, points);
         let svd = jac.clone().svd(false, true);
@@ -363,6 +366,9 @@ pub fn fit(start: &CraneParams, points: &[PeriodPoint], free: Free) -> Result<Fi
         })?;
         for (c, &j) in idx.iter().enumerate() {
             std[j] = (scale * inv[(c, c)]).sqrt();
+            for (c2, &j2) in idx.iter().enumerate() {
+                covariance[j][j2] = scale * inv[(c, c2)];
+            }
         }
     }
     let (k, rg, offset) = unpack(&x);
@@ -386,8 +392,35 @@ pub fn fit(start: &CraneParams, points: &[PeriodPoint], free: Free) -> Result<Fi
         reduced_chi2,
         rms_error: rel.sqrt(),
         rotation_points,
+        covariance,
         iterations,
     })
+}
+
+/// The rotation period `f` predicts at `p` (times its factor) and that prediction's
+/// standard error from the fit's covariance [s].
+pub fn predicted_rotation_with_std(base: &CraneParams, f: &Fit, p: &PeriodPoint) -> (f64, f64) {
+    let x = [f.crane.k.ln(), f.crane.gyration_radius.ln(), f.offset];
+    let at = |x: &[f64; 3]| {
+        predicted_rotation_period(&crane_at(base, x), x[2], p.cable_length, p.mass)
+            * p.rotation_factor
+    };
+    let value = at(&x);
+    let mut grad = [0.0; 3];
+    for (j, g) in grad.iter_mut().enumerate() {
+        let h = 1e-6 * x[j].abs().max(1e-3);
+        let (mut xp, mut xm) = (x, x);
+        xp[j] += h;
+        xm[j] -= h;
+        *g = (at(&xp) - at(&xm)) / (2.0 * h);
+    }
+    let mut var = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            var += grad[i] * f.covariance[i][j] * grad[j];
+        }
+    }
+    (value, var.max(0.0).sqrt())
 }
 
 #[cfg(test)]

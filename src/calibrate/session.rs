@@ -6,7 +6,8 @@
 use thiserror::Error;
 
 use super::fit::{
-    fit, predicted_period, predicted_rotation_period, Fit, FitError, Free, PeriodPoint,
+    fit, predicted_period, predicted_rotation_period, predicted_rotation_with_std, Fit, FitError,
+    Free, PeriodPoint, ROTATION_MODEL_ERROR,
 };
 use super::period::{measure, FreeSway, PeriodOptions};
 use super::reference::{factors, Factors};
@@ -28,6 +29,9 @@ pub const SIGNIFICANCE: f64 = 2.0;
 /// [`MAX_OFFSET_STD`] (offset) is not determined by the recordings.
 pub const MAX_RELATIVE_STD: f64 = 0.25;
 pub const MAX_OFFSET_STD: f64 = 0.25;
+/// A rotation line further than this many standard errors from what the other
+/// measurements predict is dropped.
+pub const ROTATION_OUTLIER: f64 = 4.0;
 
 /// One timed free sway.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,6 +47,9 @@ pub struct MeasuredSegment {
     /// crane and for the crane the final fit was referenced to.
     pub factors_before: Factors,
     pub factors: Factors,
+    /// The rotation line was dropped: this many standard errors from what the other
+    /// measurements predict.
+    pub rotation_rejected: Option<f64>,
 }
 
 /// A segment that was found but could not be timed.
@@ -125,13 +132,35 @@ pub fn table(
     for seg in segments {
         let name = format!("{} {:.0}-{:.0} s", short(&seg.source), seg.start, seg.end);
         let rot = match seg.sway.rotation {
-            Some(r) => format!(
-                "{:>7.4} +- {:.4} ({:.2} mrad, x{:.0})",
+            Some(r) if seg.rotation_rejected.is_some() => format!(
+                "{:>7.4} dropped ({:+.1} sigma off the rest)",
                 r.period,
-                r.period_std,
-                r.amplitude * 1e3,
-                r.prominence
+                seg.rotation_rejected.unwrap_or(f64::NAN)
             ),
+            Some(r) => {
+                let model = cal.map_or(String::new(), |c| {
+                    let b = predicted_rotation_period(&c.before, 0.0, seg.cable_length, seg.mass)
+                        * seg.factors_before.rotation;
+                    let a = predicted_rotation_period(
+                        &c.fit.crane,
+                        c.fit.offset,
+                        seg.cable_length,
+                        seg.mass,
+                    ) * seg.factors.rotation;
+                    format!(
+                        " model {:+.2} % before, {:+.2} % after",
+                        (b / r.period - 1.0) * 100.0,
+                        (a / r.period - 1.0) * 100.0
+                    )
+                });
+                format!(
+                    "{:>7.4} +- {:.4} ({:.2} mrad, x{:.0}{model})",
+                    r.period,
+                    r.period_std,
+                    r.amplitude * 1e3,
+                    r.prominence
+                )
+            }
             None => format!("{:<17}", "not seen"),
         };
         let (before, after) = match cal {
@@ -240,6 +269,7 @@ pub fn calibrate(
                     sway,
                     factors_before: f,
                     factors: f,
+                    rotation_rejected: None,
                 }),
                 Err(e) => rejected.push(RejectedSegment {
                     source: source.clone(),
@@ -295,6 +325,7 @@ pub fn calibrate(
     };
     // First with the nonlinear factors of the configured crane, then with those of the
     // fitted one.
+    reject_rotation_outliers(before, &mut segments, free);
     let first = fit(before, &points_of(&segments), free).map_err(|e| fail(e, &segments))?;
     for seg in &mut segments {
         if let Some(f) = factors(
@@ -308,6 +339,7 @@ pub fn calibrate(
             seg.factors = f;
         }
     }
+    reject_rotation_outliers(before, &mut segments, free);
     let points = points_of(&segments);
     let full = fit(before, &points, free).map_err(|e| fail(e, &segments))?;
     let mut verdicts = [
@@ -356,13 +388,51 @@ pub fn calibrate(
     })
 }
 
+/// A rotation line that the other measurements contradict is not the rotation mode (a
+/// combination tone of the sway and the rotation, or noise): left out one at a time, the
+/// one furthest from what the rest predict is dropped while that exceeds
+/// ROTATION_OUTLIER standard errors (its own and the prediction's).
+fn reject_rotation_outliers(before: &CraneParams, segments: &mut [MeasuredSegment], free: Free) {
+    loop {
+        let points = points_of(segments);
+        let mut worst: Option<(usize, f64)> = None;
+        for (i, p) in points.iter().enumerate() {
+            if !p.rotation_period.is_finite() {
+                continue;
+            }
+            let mut rest = points.clone();
+            rest[i].rotation_period = f64::NAN;
+            let Ok(f) = fit(before, &rest, free) else {
+                continue;
+            };
+            let (pred, pred_std) = predicted_rotation_with_std(before, &f, p);
+            let own = (p.rotation_period_std.max(0.0).powi(2)
+                + (ROTATION_MODEL_ERROR * p.rotation_period).powi(2))
+            .sqrt();
+            let z = (pred - p.rotation_period) / (own * own + pred_std * pred_std).sqrt();
+            if z.is_finite() && worst.is_none_or(|(_, w)| z.abs() > w.abs()) {
+                worst = Some((i, z));
+            }
+        }
+        match worst {
+            Some((i, z)) if z.abs() > ROTATION_OUTLIER => {
+                segments[i].rotation_rejected = Some(z);
+            }
+            _ => break,
+        }
+    }
+}
+
 /// The fit's points: each segment's sway period and, where seen and modelled, its
 /// rotation period, with the nonlinear factors of `seg.factors`.
 fn points_of(segments: &[MeasuredSegment]) -> Vec<PeriodPoint> {
     segments
         .iter()
         .map(|s| {
-            let rotation = s.sway.rotation.filter(|_| s.factors.rotation.is_finite());
+            let rotation = s
+                .sway
+                .rotation
+                .filter(|_| s.factors.rotation.is_finite() && s.rotation_rejected.is_none());
             PeriodPoint {
                 cable_length: s.cable_length,
                 mass: s.mass,
