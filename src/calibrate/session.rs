@@ -29,6 +29,11 @@ pub const SIGNIFICANCE: f64 = 2.0;
 /// [`MAX_OFFSET_STD`] (offset) is not determined by the recordings.
 pub const MAX_RELATIVE_STD: f64 = 0.25;
 pub const MAX_OFFSET_STD: f64 = 0.25;
+/// Largest sway amplitude [rad] at which a segment's rotation line is used: a larger swing
+/// modulates the rope tensions, and with them the rotation mode, at twice the sway
+/// frequency, and the strongest line in the band can then be a combination tone rather
+/// than the mode (measured: up to 12 % off at 0.14 rad, docs/commissioning.md).
+pub const MAX_ROTATION_SWAY: f64 = 0.05;
 /// A rotation line further than this many standard errors from what the other
 /// measurements predict is dropped.
 pub const ROTATION_OUTLIER: f64 = 4.0;
@@ -132,6 +137,11 @@ pub fn table(
     for seg in segments {
         let name = format!("{} {:.0}-{:.0} s", short(&seg.source), seg.start, seg.end);
         let rot = match seg.sway.rotation {
+            Some(r) if !rotation_usable(seg) => format!(
+                "{:>7.4} not used (sway above {:.0} mrad)",
+                r.period,
+                MAX_ROTATION_SWAY * 1e3
+            ),
             Some(r) if seg.rotation_rejected.is_some() => format!(
                 "{:>7.4} dropped ({:+.1} sigma off the rest)",
                 r.period,
@@ -326,7 +336,18 @@ pub fn calibrate(
     // First with the nonlinear factors of the configured crane, then with those of the
     // fitted one.
     reject_rotation_outliers(before, &mut segments, free);
-    let first = fit(before, &points_of(&segments), free).map_err(|e| fail(e, &segments))?;
+    let first = match fit(before, &points_of(&segments), free) {
+        Err(FitError::Singular { .. }) if free.gyration_radius => fit(
+            before,
+            &points_of(&segments),
+            Free {
+                gyration_radius: false,
+                ..free
+            },
+        ),
+        other => other,
+    }
+    .map_err(|e| fail(e, &segments))?;
     for seg in &mut segments {
         if let Some(f) = factors(
             &first.crane,
@@ -341,7 +362,18 @@ pub fn calibrate(
     }
     reject_rotation_outliers(before, &mut segments, free);
     let points = points_of(&segments);
-    let full = fit(before, &points, free).map_err(|e| fail(e, &segments))?;
+    let mut rg_undetermined = false;
+    let full = match fit(before, &points, free) {
+        // Without a usable rotation line the sway periods may leave the inertia entirely
+        // free (the fit runs to where the period no longer depends on it): not determined,
+        // held at the configured value, the rest fitted.
+        Err(FitError::Singular { .. }) if free.gyration_radius => {
+            free.gyration_radius = false;
+            rg_undetermined = true;
+            fit(before, &points, free).map_err(|e| fail(e, &segments))?
+        }
+        other => other.map_err(|e| fail(e, &segments))?,
+    };
     let mut verdicts = [
         if fit_k {
             Verdict::Changed { z: f64::NAN }
@@ -351,6 +383,12 @@ pub fn calibrate(
         Verdict::Changed { z: f64::NAN },
         Verdict::Changed { z: f64::NAN },
     ];
+    if rg_undetermined {
+        verdicts[1] = Verdict::NotDetermined {
+            value: before.gyration_radius,
+            std: f64::INFINITY,
+        };
+    }
     let mut current = full;
     // Hold, one at a time, the weakest parameter not shown to differ from its configured
     // value, and refit the rest: undetermined ones first (largest relative error), then
@@ -423,16 +461,22 @@ fn reject_rotation_outliers(before: &CraneParams, segments: &mut [MeasuredSegmen
     }
 }
 
+/// Whether `s`'s sway is small enough for its rotation line to be the mode.
+fn rotation_usable(s: &MeasuredSegment) -> bool {
+    s.sway.mean_square_amplitude.max(0.0).sqrt() <= MAX_ROTATION_SWAY
+}
+
 /// The fit's points: each segment's sway period and, where seen and modelled, its
 /// rotation period, with the nonlinear factors of `seg.factors`.
 fn points_of(segments: &[MeasuredSegment]) -> Vec<PeriodPoint> {
     segments
         .iter()
         .map(|s| {
-            let rotation = s
-                .sway
-                .rotation
-                .filter(|_| s.factors.rotation.is_finite() && s.rotation_rejected.is_none());
+            let rotation = s.sway.rotation.filter(|_| {
+                s.factors.rotation.is_finite()
+                    && s.rotation_rejected.is_none()
+                    && rotation_usable(s)
+            });
             PeriodPoint {
                 cable_length: s.cable_length,
                 mass: s.mass,
