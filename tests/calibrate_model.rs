@@ -1,66 +1,47 @@
-//! exploration
-use antisway::calibrate::{measure, predicted_rotation_period, PeriodOptions};
-use antisway::model::{sway_modal, CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley};
+//! The nonlinear factors the calibration multiplies the linear periods by
+//! (`calibrate::reference::factors`): the two-rope suspension's free sway, released in the
+//! sway's mode shape, timed by the calibration's own estimator. Asserts, on the default
+//! crane and on a soft-rope, heavy-payload one (k = 0.6e6 N/m, J x 1.5):
+//! - small swings (5 mrad): stretched Eq. 47 is at most 0.15 % short of the nonlinear
+//!   model, and the rotation mode's closed form (the larger root of the same eigenproblem)
+//!   within 0.5 % of its timed period;
+//! - large swings (0.1 rad): the period lengthens by c A^2 with c between the pendulum's
+//!   1/16 and 1/8 (printed: 0.07..0.11).
 
-fn sim(p: &CraneParams, lo: f64, m: f64, phi0: f64, dt: f64) -> antisway::calibrate::FreeSway {
-    let model = NonlinearModel::new(*p, m).unwrap();
-    let modal = sway_modal(p, FrequencyModel::Elastic, lo, m);
-    let mut s = model.displaced(0.0, lo, phi0, modal.v_theta * phi0);
-    let mut t = 0.0;
-    let (mut ts, mut ys) = (Vec::new(), Vec::new());
-    let every = (0.01 / dt).round() as usize;
-    let mut i = 0;
-    while t < 80.0 {
-        if i % every == 0 {
-            ts.push(t);
-            ys.push(model.sway_angle(&s, 0.0));
-        }
-        model.step(&mut s, Trolley::at_rest(0.0), Hoist::fixed(lo), dt);
-        t += dt;
-        i += 1;
-    }
-    let opts = PeriodOptions {
-        expected_period: modal.period,
-        expected_rotation_period: predicted_rotation_period(p, 0.0, lo, m),
-        ..PeriodOptions::default()
-    };
-    measure(&ts, &ys, &opts).unwrap()
-}
+use antisway::calibrate::reference::factors;
+use antisway::model::CraneParams;
 
 #[test]
-fn explore() {
-    for &(k, rgf) in &[(1e6, 1.0), (0.6e6, 1.5)] {
-        let p = CraneParams {
-            k,
-            gyration_radius: CraneParams::default().gyration_radius * f64::sqrt(rgf),
-            ..CraneParams::default()
-        };
-        for &lo in &[15.0, 25.0, 35.0] {
-            for &m in &[20e3, 65e3] {
-                let s0 = sim(&p, lo, m, 0.01, 0.002);
-                let s1 = sim(&p, lo, m, 0.01, 0.001);
-                let teq = sway_modal(&p, FrequencyModel::Elastic, lo, m).period;
-                let trot = predicted_rotation_period(&p, 0.0, lo, m);
-                let mut line = format!("k {k} J x{rgf} {lo} m {m} kg: T0 {:.5} (dt1ms {:.5}) eq47 {:+.4} % rot lin {trot:.4} |", s0.period, s1.period, (teq/s0.period-1.0)*100.0);
-                for &a in &[0.05, 0.1, 0.2, 0.3] {
-                    let sa = sim(&p, lo, m, a, 0.002);
-                    let rot = sa.rotation.map_or("none".to_string(), |r| {
-                        format!(
-                            "{:.4}({:+.2}%) {:.1}mrad x{:.0}",
-                            r.period,
-                            (r.period / trot - 1.0) * 100.0,
-                            r.amplitude * 1e3,
-                            r.prominence
-                        )
-                    });
-                    line += &format!(
-                        " {a}: c={:.4} A={:.3} rot {rot};",
-                        (sa.period / s0.period - 1.0) / sa.mean_square_amplitude,
-                        sa.mean_square_amplitude.sqrt()
-                    );
-                }
-                eprintln!("{line}");
+fn nonlinear_factors_match_the_linear_model_at_small_swings_and_lengthen_large_ones() {
+    let soft = CraneParams {
+        k: 0.6e6,
+        gyration_radius: CraneParams::default().gyration_radius * 1.5_f64.sqrt(),
+        ..CraneParams::default()
+    };
+    let mut failures = Vec::new();
+    for (name, crane) in [("default", CraneParams::default()), ("soft", soft)] {
+        for &(l, m) in &[(15.0, 65_000.0), (35.0, 20_000.0)] {
+            let small = factors(&crane, 0.0, l, m, 0.005, 80.0).unwrap();
+            let large = factors(&crane, 0.0, l, m, 0.1, 80.0).unwrap();
+            let c = (large.sway / small.sway - 1.0) / 0.01;
+            eprintln!(
+                "{name} {l} m {:.0} t: T_nl / T_47 {:.5} (5 mrad), {:.5} (0.1 rad): c = {c:.4}; rotation T_nl / T_lin {:.4} (5 mrad), {:.4} (0.1 rad)",
+                m / 1000.0,
+                small.sway,
+                large.sway,
+                small.rotation,
+                large.rotation
+            );
+            if !(small.sway >= 1.0 && small.sway <= 1.0015) {
+                failures.push(format!("{name} {l} m: sway factor {}", small.sway));
+            }
+            if !((small.rotation - 1.0).abs() <= 0.005) {
+                failures.push(format!("{name} {l} m: rotation factor {}", small.rotation));
+            }
+            if !((1.0 / 16.0..=1.0 / 8.0).contains(&c)) {
+                failures.push(format!("{name} {l} m: c {c}"));
             }
         }
     }
+    assert!(failures.is_empty(), "{failures:?}");
 }
