@@ -6,9 +6,9 @@
 //! the fit with every parameter free, over the cranes where the parameter was determined
 //! (standard error within the calibration's limits; J needs a rotation line).
 //!
-//! `ANTISWAY_CALIBRATE_MC_RUNS` sets the number of cranes (default 2, sized for a debug
+//! `CALIBRATE_MC_RUNS` sets the number of cranes (default 2, sized for a debug
 //! build in CI; docs/commissioning.md quotes a 40-crane run:
-//! `ANTISWAY_CALIBRATE_MC_RUNS=40 cargo test --release --test calibrate_coverage -- --nocapture`).
+//! `CALIBRATE_MC_RUNS=40 cargo test --release --test calibrate_coverage -- --nocapture`).
 
 use antisway::calibrate::{calibrate, SegmentRules, Verdict};
 use antisway::daemon::recorder_writer::record_of;
@@ -59,7 +59,7 @@ fn unit(i: u64, j: u64) -> f64 {
 
 #[test]
 fn reported_uncertainties_cover_the_truth() {
-    let runs: u64 = std::env::var("ANTISWAY_CALIBRATE_MC_RUNS")
+    let runs: u64 = std::env::var("CALIBRATE_MC_RUNS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(2);
@@ -88,8 +88,7 @@ fn reported_uncertainties_cover_the_truth() {
             (f.crane.gyration_radius - crane.gyration_radius) / f.gyration_radius_std,
             (f.offset - offset) / f.offset_std,
         ];
-        let zi: [f64; 3] =
-            std::array::from_fn(|i| if determined(i) { raw[i] } else { f64::NAN });
+        let zi: [f64; 3] = std::array::from_fn(|i| if determined(i) { raw[i] } else { f64::NAN });
         eprintln!(
             "crane {i}: k {:.0} fitted {:.0} +- {:.0} ({:+.2} sigma); rg {:.4} fitted {:.4} +- {:.4} ({:+.2} sigma); offset {:+.3} fitted {:+.3} +- {:.3} ({:+.2} sigma); {} rotation line(s)",
             crane.k,
@@ -127,10 +126,10 @@ fn reported_uncertainties_cover_the_truth() {
         );
         // Any crane: never beyond 4 sigma (NaN fails too). Enough cranes: the 1-sigma
         // band holds the truth at least half the time, the 2-sigma band 85 %.
-        if !(worst <= 4.0) {
+        if worst.is_nan() || worst > 4.0 {
             failures.push(format!("{name}: {worst:.2} sigma"));
         }
-        if n >= 10.0 && !(within(1.0) >= 0.5 && within(2.0) >= 0.85) {
+        if n >= 10.0 && (within(1.0) < 0.5 || within(2.0) < 0.85) {
             failures.push(format!(
                 "{name}: coverage {:.2} / {:.2}",
                 within(1.0),

@@ -32,10 +32,10 @@ fn nonlinear_factors_match_the_linear_model_at_small_swings_and_lengthen_large_o
                 small.rotation,
                 large.rotation
             );
-            if !(small.sway >= 1.0 && small.sway <= 1.0015) {
+            if !(1.0..=1.0015).contains(&small.sway) {
                 failures.push(format!("{name} {l} m: sway factor {}", small.sway));
             }
-            if !((small.rotation - 1.0).abs() <= 0.005) {
+            if !(0.995..=1.005).contains(&small.rotation) {
                 failures.push(format!("{name} {l} m: rotation factor {}", small.rotation));
             }
             if !((1.0 / 16.0..=1.0 / 8.0).contains(&c)) {

@@ -330,7 +330,7 @@ pub fn fit(start: &CraneParams, points: &[PeriodPoint], free: Free) -> Result<Fi
         }
         let largest = sv.first().map_or(0.0, |s| s.0);
         let smallest = sv.last().map_or(0.0, |s| s.0);
-        if !(smallest > 1e-9 * largest) {
+        if smallest.partial_cmp(&(1e-9 * largest)) != Some(std::cmp::Ordering::Greater) {
             // The weakest direction, in words: the free unknowns that make it up.
             let direction = match (&svd.v_t, sv.last()) {
                 (Some(vt), Some(&(_, row))) => {

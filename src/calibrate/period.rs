@@ -263,12 +263,12 @@ pub fn rotation_mode(
     let lo = (0.5 * f0).max(4.0 / sway_period);
     // Below the sampling's Nyquist frequency.
     let hi = (2.0 * f0).min(0.45 / dt);
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let df = 0.25 / dur;
     let steps = ((hi - lo) / df).ceil() as usize;
-    if steps < 8 || steps > 200_000 {
+    if !(8..=200_000).contains(&steps) {
         return None;
     }
     let t0 = t[0];
@@ -291,7 +291,7 @@ pub fn rotation_mode(
     let median = sorted[sorted.len() / 2];
     let &(f_peak, p_peak) = power.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
     let prominence = p_peak / median.max(f64::MIN_POSITIVE);
-    if !(prominence >= MIN_ROTATION_PROMINENCE) {
+    if prominence.is_nan() || prominence < MIN_ROTATION_PROMINENCE {
         return None;
     }
     let span = 2.0 * df / f_peak;

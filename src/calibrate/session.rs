@@ -500,6 +500,11 @@ fn rank(v: &Option<Verdict>) -> f64 {
     }
 }
 
+/// `std` is NaN or above `limit`.
+fn not_within(std: f64, limit: f64) -> bool {
+    std.is_nan() || std > limit
+}
+
 /// The verdict on each free parameter of `f` (None: held).
 fn judge(before: &CraneParams, f: &Fit) -> [Option<Verdict>; 3] {
     let one = |free: bool, value: f64, configured: f64, std: f64, undetermined: bool| {
@@ -507,7 +512,7 @@ fn judge(before: &CraneParams, f: &Fit) -> [Option<Verdict>; 3] {
             let z = (value - configured) / std;
             if undetermined || !std.is_finite() {
                 Verdict::NotDetermined { value, std }
-            } else if !(z.abs() >= SIGNIFICANCE) {
+            } else if z.is_nan() || z.abs() < SIGNIFICANCE {
                 Verdict::NotSignificant { value, std, z }
             } else {
                 Verdict::Changed { z }
@@ -520,21 +525,24 @@ fn judge(before: &CraneParams, f: &Fit) -> [Option<Verdict>; 3] {
             f.crane.k,
             before.k,
             f.k_std,
-            !(f.k_std <= MAX_RELATIVE_STD * f.crane.k),
+            not_within(f.k_std, MAX_RELATIVE_STD * f.crane.k),
         ),
         one(
             f.free.gyration_radius,
             f.crane.gyration_radius,
             before.gyration_radius,
             f.gyration_radius_std,
-            !(f.gyration_radius_std <= MAX_RELATIVE_STD * f.crane.gyration_radius),
+            not_within(
+                f.gyration_radius_std,
+                MAX_RELATIVE_STD * f.crane.gyration_radius,
+            ),
         ),
         one(
             f.free.offset,
             f.offset,
             0.0,
             f.offset_std,
-            !(f.offset_std <= MAX_OFFSET_STD),
+            not_within(f.offset_std, MAX_OFFSET_STD),
         ),
     ]
 }
