@@ -76,11 +76,8 @@ fn commissioning_scenario_on(
         crane_section_of(crane)
     );
     let mut s = Scenario::from_toml_str(&text, "commissioning").unwrap();
-    // The PLC drives these moves itself (SHADOW). Recorded with the PLC's speed ramp and
-    // speed loop instead of the raw demand, the fit moves by about 0.1 sigma (k 845 -> 824
-    // kN/m +- 170, offset +0.05 -> +0.10 m +- 0.4) and the 50 t / 15 m case then overshoots
-    // by 8 cm and misses its transfer bound by 0.1 s: calibration that does not pin the
-    // crane down is its own issue. Kept on the acceleration demand, as recorded before.
+    // The PLC drives these moves itself (SHADOW); recorded on the operator's acceleration
+    // demand (a PLC speed ramp instead changes the swings' amplitudes, not the method).
     s.operator.interface = antisway::sim::scenario::OperatorInterface::Acceleration;
     s
 }

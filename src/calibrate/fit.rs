@@ -485,6 +485,26 @@ mod tests {
     }
 
     #[test]
+    fn names_what_the_recordings_do_not_determine() {
+        // One rope length and one load, timed four times: only one combination of k, rg and
+        // the offset is seen.
+        let pts = [PeriodPoint::sway(25.0, 50_000.0, 10.0, 0.001); 4];
+        match fit(&CraneParams::default(), &pts, Free::ALL) {
+            Err(FitError::Singular {
+                direction,
+                singular,
+                ..
+            }) => {
+                assert!(
+                    !direction.is_empty() && singular.contains(" : "),
+                    "{direction} {singular}"
+                );
+            }
+            other => panic!("not refused as singular: {other:?}"),
+        }
+    }
+
+    #[test]
     fn refuses_too_few_points() {
         let pts = [PeriodPoint::sway(20.0, 30_000.0, 9.0, 0.01); 3];
         assert!(matches!(
