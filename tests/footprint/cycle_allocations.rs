@@ -103,6 +103,8 @@ impl PlcLink for ImageLink {
 
 #[test]
 fn ten_thousand_warm_cycles_allocate_nothing_on_the_cycle_thread() {
+    // Process-wide measurement: no other test of this binary beside it (main.rs).
+    let _alone = crate::alone();
     let mut s = Settings::default();
     s.cycle.period_ms = 1.0;
     s.sim.control_word = 1; // enable: the controller runs ACTIVE
@@ -211,6 +213,8 @@ fn sim_server(
 
 #[test]
 fn ten_thousand_cycles_over_modbus_tcp_allocate_nothing_on_the_cycle_thread() {
+    // Process-wide measurement: no other test of this binary beside it (main.rs).
+    let _alone = crate::alone();
     let mut s = Settings::default();
     s.cycle.period_ms = 1.0;
     s.sim.control_word = 1; // enable: the controller runs ACTIVE

@@ -89,6 +89,8 @@ fn rss_kb() -> Option<u64> {
 
 #[test]
 fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
+    // Process-wide measurement: no other test of this binary beside it (main.rs).
+    let _alone = crate::alone();
     let hours: f64 = std::env::var("SOAK_HOURS")
         .ok()
         .and_then(|v| v.parse().ok())

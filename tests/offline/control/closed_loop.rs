@@ -10,7 +10,7 @@ use antisway::control::{
 };
 
 /// These tests study the paper's SSC law on the whole sway (the classic structure): the
-/// two-degree-of-freedom default is covered by tests/productive.rs.
+/// two-degree-of-freedom default is covered by tests/offline/control/productive_matrix.rs.
 fn classic() -> ControllerSettings {
     ControllerSettings {
         structure: Structure::Classic,

@@ -1,7 +1,7 @@
 //! The PLC contract, cycle by cycle, in the deterministic harness: the daemon's cycle core
 //! and the simulated PLC exchanging one register image in virtual time (no sockets, no
 //! clocks; `sim::offline::harness`). Every number here is exact and repeatable; the
-//! loopback tests (`daemon_contract.rs`, `daemon_sim.rs`) keep the network paths.
+//! loopback tests (`tests/realtime/daemon/contract_loopback.rs`, `tests/realtime/daemon/against_simulator.rs`) keep the network paths.
 
 use antisway::control::mass_filter::MAX_HELD_SAMPLES;
 use antisway::control::Mode;

@@ -14,10 +14,9 @@
 //!   it by more than 0.3 m; once FAULT is written the PLC drives from the operator; no
 //!   command outside the envelope is written; the crane ends at rest.
 //!
-//! `cargo test --release --test hazards -- --nocapture` prints the tables of docs/safety.md.
+//! `cargo test --release --test offline hazard_table -- --nocapture` prints the tables of docs/safety.md.
 
-mod standard_move;
-use standard_move::standard_move;
+use crate::standard_move::standard_move;
 
 use antisway::daemon::core::CycleReport;
 use antisway::daemon::DaemonFault;

@@ -1,4 +1,4 @@
-//! Input trust beyond one value (issue 20, parts 2 and 3), in the deterministic harness:
+//! Input trust beyond one value, in the deterministic harness:
 //! the daemon's cycle core against the simulated PLC's register image in virtual time, so
 //! what is measured is the TRUE trolley and payload of the simulated plant.
 //!
@@ -10,7 +10,7 @@
 //! - No false alarm on good data: realistic moves with hoisting, pick-up and set-down, 2
 //!   mrad sensor noise, 60 ms sensor latency, a true drive lag of 0.025-0.2 s.
 //!
-//! `cargo test --release --test input_consistency -- --nocapture` prints the tables.
+//! `cargo test --release --test offline input_consistency -- --nocapture` prints the tables.
 
 use antisway::control::Mode;
 use antisway::daemon::core::CycleReport;

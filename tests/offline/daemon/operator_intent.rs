@@ -9,8 +9,7 @@
 //! bit), as the field report had it: the daemon writes bypass, the PLC drives from its own
 //! ramp "from where the trolley is", and the daemon comes back by itself.
 
-mod standard_move;
-use standard_move::standard_move;
+use crate::standard_move::standard_move;
 
 use antisway::model::{elastic_omega_sq, CraneParams, Frequencies};
 use antisway::plc::StatusWord;

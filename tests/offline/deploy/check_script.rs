@@ -1,11 +1,9 @@
 //! `deploy/check.sh` (systemd-analyze verify + security, promtool config/rules/tests, dashboard
 //! PromQL, docker-compose config) as part of `cargo test`, so CI cannot forget it.
 
-mod common;
-
 use std::process::Command;
 
-use common::tool_available;
+use crate::common::tool_available;
 
 #[test]
 fn deploy_files_validate() {

@@ -11,13 +11,11 @@
 //! and the repository's `target/debian/` (where `cargo deb` puts the package a user
 //! installs) must be left as it was.
 
-mod common;
-
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{antisway, repo_path, tool_available};
+use crate::common::{antisway, repo_path, tool_available};
 
 /// Files of `dir` with their lengths and modification times (None: no such directory).
 fn snapshot(dir: &Path) -> Option<BTreeSet<(String, u64, std::time::SystemTime)>> {

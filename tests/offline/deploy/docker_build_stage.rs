@@ -1,14 +1,12 @@
-//! The Docker image's build stage builds (issue 11, defect 1): `deploy/docker_check.sh`
+//! The Docker image's build stage builds: `deploy/docker_check.sh`
 //! replays the Dockerfile's COPY and RUN lines in an empty temp dir with cargo offline, so
 //! a source file the Dockerfile forgets to copy fails CI although no container engine runs
 //! here. And the check is not a rubber stamp: the image as it was (no `COPY config`, while
 //! src/ include_str!s config/scenarios/) fails it, naming the missing file.
 
-mod common;
-
 use std::process::Command;
 
-use common::{repo_path, tool_available};
+use crate::common::{repo_path, tool_available};
 
 fn docker_check(dockerfile: Option<&std::path::Path>) -> (bool, String) {
     let mut c = Command::new("bash");

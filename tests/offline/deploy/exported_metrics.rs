@@ -2,8 +2,6 @@
 //! the Grafana dashboard, the alert rules and docs/operations.md must be a family (or a
 //! histogram's `_bucket`/`_sum`/`_count` series) of the daemon's metrics as it builds them.
 
-mod common;
-
 use std::collections::BTreeSet;
 use std::time::Duration;
 
@@ -216,7 +214,7 @@ fn dashboard_mode_tile_maps_each_mode_to_its_colour() {
     ignore = "promtool is not installed (.ci/run installs it)"
 )]
 fn dashboard_mode_query_gives_the_mapped_value_in_prometheus() {
-    if !common::tool_available("promtool") {
+    if !crate::common::tool_available("promtool") {
         return;
     }
     let d = dashboard();

@@ -1,9 +1,7 @@
 //! `antisway run` / `antisway check-config` refuse bad settings with exit code 2 and the key
 //! named, before anything is started (no socket bound, no PLC contacted).
 
-mod common;
-
-use common::{antisway, free_port};
+use crate::common::{antisway, free_port};
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!(

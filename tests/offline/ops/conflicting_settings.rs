@@ -2,11 +2,9 @@
 //! variables that name no key: refused by the real `antisway check-config` (and `run`)
 //! with exit 2 and the key named, before anything starts.
 
-mod common;
-
 use std::process::Output;
 
-use common::antisway;
+use crate::common::antisway;
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!(

@@ -3,7 +3,7 @@
 //! settings loader, the simulator's request handling and the client's Modbus TCP frame
 //! decoder, each on random input, must never panic, and what they accept must be safe to
 //! act on. 512 cases each (`PROPTEST_CASES`
-//! raises it: `PROPTEST_CASES=20000 cargo test --test fuzz_bounded`).
+//! raises it: `PROPTEST_CASES=20000 cargo test --test offline fuzzed_inputs`).
 
 use std::borrow::Cow;
 use std::collections::HashMap;

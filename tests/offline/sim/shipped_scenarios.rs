@@ -1,4 +1,4 @@
-//! Closed-loop must-shows of issue 3, measured on the nonlinear plant with the real
+//! The simulator's closed-loop must-shows (docs/simulate.md), measured on the nonlinear plant with the real
 //! controller in the loop (physics at 1 ms, controller at 10 ms), using the scenario files
 //! shipped in config/scenarios/.
 //!

@@ -8,15 +8,13 @@
 //!   to ACTIVE within 2 s of it returning; /metrics passes promtool.
 //!
 //! (The standard move's residual sway, daemon ACTIVE vs bypass, is measured in virtual time
-//! by `contract_harness.rs`, and end to end over loopback by `daemon_demo.rs`.)
-
-mod common;
+//! by `tests/offline/daemon/contract_cycles.rs`, and end to end over loopback by `tests/solo/daemon/demo_command.rs`.)
 
 use std::time::Duration;
 
 use antisway::plc::StatusWord as W;
 
-use common::{f32_at, free_port, metric, wait_until, Daemon, Probe, Sim};
+use crate::common::{f32_at, free_port, metric, wait_until, Daemon, Probe, Sim};
 
 const PANEL: u16 = 200;
 const TRUTH: u16 = 300;
@@ -135,7 +133,7 @@ fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
         metric(&m, "antisway_plc_reconnects_total").unwrap_or(0.0) >= 1.0,
         "{m}"
     );
-    common::promtool_check(&m);
+    crate::common::promtool_check(&m);
 }
 
 /// The field report's runaway, reproduced as reported: `antisway sim` with the standard
@@ -146,7 +144,7 @@ fn sim_killed_and_restarted_daemon_faults_then_reconnects_within_2_s() {
 /// motion ends.
 #[test]
 fn a_fault_mid_move_over_modbus_leaves_the_trolley_at_rest_where_the_operator_stopped() {
-    let scenario = common::repo_path("config/scenarios/grid_50t_25m.toml");
+    let scenario = crate::common::repo_path("config/scenarios/grid_50t_25m.toml");
     let sim = Sim::start(
         free_port(),
         &[

@@ -3,14 +3,12 @@
 //! demand, frozen heartbeat and invalid values -> FAULT with the right bits and bypass =
 //! the operator demand, automatic recovery, one log line per change, the counters,
 //! SIGTERM writes the bypass status and exits 0, and promtool accepts /metrics. The same
-//! contract cycle by cycle, without sockets: `contract_harness.rs`.
-
-mod common;
+//! contract cycle by cycle, without sockets: `tests/offline/daemon/contract_cycles.rs`.
 
 use std::time::Duration;
 
+use crate::common::{free_port, metric, wait_until, Daemon, TestPlc};
 use antisway::plc::StatusWord as W;
-use common::{free_port, metric, wait_until, Daemon, TestPlc};
 
 const CW: usize = 13;
 const DEMAND: usize = 10;
@@ -255,5 +253,5 @@ fn plc_gone_and_back_faults_then_reconnects_and_metrics_pass_promtool() {
         "{m}"
     );
 
-    common::promtool_check(&m);
+    crate::common::promtool_check(&m);
 }

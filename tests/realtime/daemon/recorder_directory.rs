@@ -9,15 +9,13 @@
 //! - a missing directory is created at start; one under a regular file gives the WARN and
 //!   `antisway_recorder_writable 0` at start.
 
-mod common;
-
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use common::{free_port, metric, wait_until, Daemon};
+use crate::common::{free_port, metric, wait_until, Daemon};
 
 /// A port nothing listens on: the daemon runs without a PLC (FAULT plc_unreachable), which
 /// is all the recorder needs (every cycle is recorded).

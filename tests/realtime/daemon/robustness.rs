@@ -1,9 +1,10 @@
-//! Reliability defects found by fault injection, each reproduced through the real
-//! interfaces (the daemon binary on loopback Modbus TCP against a register-image PLC, real
-//! signals, real HTTP clients, the simulator binary under a low open-file limit). Every test
-//! here failed on the code before its fix.
-
-mod common;
+//! The daemon and the simulator against what fault injection found them weak to, each
+//! through the real interfaces (the daemon binary on loopback Modbus TCP against a
+//! register-image PLC, real signals, real HTTP clients, the simulator binary under a low
+//! open-file limit): a large operator demand, a PLC refusing writes, every catchable
+//! signal, half-sent HTTP requests at SIGTERM, slowloris connections, `accept()` failures,
+//! the wrong PLC at the address. Every test here failed on the code before its fix
+//! (docs/reliability.md lists what each one was).
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -11,8 +12,8 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+use crate::common::{free_port, http_get, metric, wait_until, Daemon, Probe, TestPlc};
 use antisway::plc::StatusWord as W;
-use common::{free_port, http_get, metric, wait_until, Daemon, Probe, TestPlc};
 
 const CW: usize = 13;
 const DEMAND: usize = 10;
@@ -46,7 +47,7 @@ fn fault_count(d: &Daemon, reason: &str) -> Option<f64> {
     )
 }
 
-/// Defect 1 over the wire: a PLC demand of 5 m/s^2 in bypass was written as 5.0.
+/// Over the wire: a PLC demand of 5 m/s^2 in bypass used to be written as 5.0.
 #[test]
 fn a_large_operator_demand_is_written_clamped_and_flagged() {
     let plc = TestPlc::start(free_port());
@@ -69,7 +70,7 @@ fn a_large_operator_demand_is_written_clamped_and_flagged() {
     );
 }
 
-/// Defect 2: a PLC answering every write with exception 02 or 06 left the daemon ACTIVE and
+/// A PLC answering every write with exception 02 or 06 used to leave the daemon ACTIVE and
 /// ready, with nothing logged and no fault counted.
 #[test]
 fn a_refused_write_is_a_fault_not_ready_counted_and_logged_once() {
@@ -113,7 +114,7 @@ fn a_refused_write_is_a_fault_not_ready_counted_and_logged_once() {
     assert_eq!(d.terminate(), Some(0));
 }
 
-/// Defect 3: SIGHUP, SIGUSR1 and SIGQUIT killed the daemon without the bypass write. HUP
+/// SIGHUP, SIGUSR1 and SIGQUIT used to kill the daemon without the bypass write. HUP
 /// and USR2 are ignored with a log line, USR1 writes the flight recording; QUIT and the other terminating signals stop
 /// like SIGTERM (bypass written, exit 0).
 #[test]
@@ -152,7 +153,7 @@ fn every_catchable_signal_is_ignored_with_a_log_line_or_stops_with_the_bypass() 
     }
 }
 
-/// Defect 4: SIGTERM hung while a client held a half-sent HTTP request (the server waited
+/// SIGTERM used to hang while a client held a half-sent HTTP request (the server waited
 /// for it). The daemon exits within a second whatever HTTP clients do.
 #[test]
 fn sigterm_exits_within_a_second_while_clients_hold_half_sent_requests() {
@@ -196,7 +197,7 @@ fn closed_by_peer(s: &mut TcpStream, wait: Duration) -> bool {
     }
 }
 
-/// Defect 5: 500 slowloris connections stayed open (no header timeout, no cap). Now the
+/// 500 slowloris connections used to stay open (no header timeout, no cap). Now the
 /// connections beyond the cap are refused, the others are closed after the header timeout,
 /// /metrics answers during the attack, and the PLC link never notices (no fault, no
 /// reconnect).
@@ -289,7 +290,7 @@ fn slowloris_and_idle_connections_are_closed_and_the_plc_link_holds() {
     assert_eq!(d.terminate(), Some(0));
 }
 
-/// Defect 6: the simulator exited on an accept() error ("Too many open files"). Now it
+/// The simulator used to exit on an accept() error ("Too many open files"). Now it
 /// backs off and keeps serving; its existing clients' state is the simulator's own.
 #[test]
 fn the_simulator_keeps_serving_when_accept_fails() {
@@ -332,7 +333,7 @@ fn the_simulator_keeps_serving_when_accept_fails() {
     let _ = child.wait();
 }
 
-/// Defect 11: the daemon trusted whatever answered at `plc.address`. With
+/// The daemon used to trust whatever answered at `plc.address`. With
 /// `plc.expected_crane_id` set, a PLC whose crane id register holds another value is a FAULT
 /// `wrong_plc`: never ACTIVE, nothing written to it, counted and logged once; the right id
 /// connects.

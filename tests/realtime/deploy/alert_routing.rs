@@ -4,9 +4,7 @@
 //! `prometheus-alertmanager` on loopback: alerts are posted through its API as Prometheus
 //! would send them, and what it holds back and what reaches the webhook are read back.
 //! (Firing and quiet are promtool's: deploy/compose/prometheus/alerts_test.yml. The whole
-//! chain from a killed PLC to one page is tests/e2e_prometheus.rs.)
-
-mod common;
+//! chain from a killed PLC to one page is tests/solo/deploy/prometheus_end_to_end.rs.)
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader, Read, Write};
@@ -15,7 +13,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use common::{free_port, http_get, repo_path, tool_available, wait_until};
+use crate::common::{free_port, http_get, repo_path, tool_available, wait_until};
 
 const RUNBOOK_PREFIX: &str = "file:///usr/share/doc/antisway/runbook.md#";
 

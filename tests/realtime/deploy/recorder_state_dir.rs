@@ -10,14 +10,12 @@
 //! As root (CI) the daemon is started through `setpriv` as nobody (uid 65534); as any other
 //! user it already is non-root.
 
-mod common;
-
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use common::{free_port, http_get, metric, repo_path, tool_available, wait_until, TestPlc};
+use crate::common::{free_port, http_get, metric, repo_path, tool_available, wait_until, TestPlc};
 
 /// The unprivileged user the daemon runs as when the test runs as root.
 const NOBODY: u32 = 65534;

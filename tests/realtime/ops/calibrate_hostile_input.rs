@@ -3,19 +3,17 @@
 //! rad sway) are dropped by the daemon's plausibility rules and counted in the report,
 //! never fitted; an unwritable `--out` is exit 2.
 
-mod common;
-
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use crate::common::{antisway, tool_available};
 use antisway::recorder::{write_records, Record};
-use common::{antisway, tool_available};
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(
         "antisway-calin-{name}-{}-{}",
         std::process::id(),
-        common::free_port()
+        crate::common::free_port()
     ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();

@@ -1,14 +1,12 @@
-//! What an operator meets at the command line (issue 11): `antisway health` for container
+//! What an operator meets at the command line: `antisway health` for container
 //! health checks, one clear error and exit 3 for a busy telemetry port, a killed PLC named as
 //! such in the log, and `process_start_time_seconds` under systemd's `ProcSubset=pid`.
-
-mod common;
 
 use std::net::TcpListener;
 use std::process::{Command, Stdio};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use common::{antisway, free_port, http_get, metric, wait_until, Daemon, Sim};
+use crate::common::{antisway, free_port, http_get, metric, wait_until, Daemon, Sim};
 
 /// A PLC address nothing listens on: the daemon serves HTTP and retries in FAULT.
 fn nowhere() -> std::net::SocketAddr {
@@ -137,7 +135,7 @@ fn a_killed_plc_is_logged_as_closed_not_as_an_os_error() {
 /// `unshare` (util-linux) with a private mount and pid namespace and procfs mounted with
 /// `subset=pid`, as systemd's `ProcSubset=pid` does: /proc/stat is gone.
 fn procsubset_works() -> bool {
-    if !common::tool_available("unshare") {
+    if !crate::common::tool_available("unshare") {
         return false;
     }
     let probe = Command::new("unshare")
@@ -210,7 +208,7 @@ fn the_simulator_serves_its_own_metrics() {
         http_get(maddr, "/healthz").is_some_and(|(c, b)| c == 200 && b == "ok")
     });
     assert!(up.is_some(), "no /healthz on {maddr}");
-    let mut probe = common::Probe::connect(sim.addr).unwrap();
+    let mut probe = crate::common::Probe::connect(sim.addr).unwrap();
     assert!(probe.holding(0, 4).is_some());
     let text = http_get(maddr, "/metrics").unwrap().1;
     assert_eq!(
@@ -228,8 +226,8 @@ fn the_simulator_serves_its_own_metrics() {
         scan > 0.0
     });
     assert!(timed.is_some() && scan < 1.0, "scan time {scan}");
-    if common::tool_available("promtool") {
-        common::promtool_check(&text);
+    if crate::common::tool_available("promtool") {
+        crate::common::promtool_check(&text);
     }
     drop(probe);
     let gone = wait_until(Duration::from_secs(5), || {

@@ -5,8 +5,6 @@
 //! - a real browser (Debian's chromium, headless) loads `/live` and the plot advances
 //!   with no script error; a screenshot is written to the test's target dir.
 
-mod common;
-
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
@@ -15,7 +13,7 @@ use antisway::control::Mode;
 use antisway::plc::StatusWord;
 use antisway::recorder::read_records;
 
-use common::{free_port, http_get, tool_available, wait_until, Daemon, Sim};
+use crate::common::{free_port, http_get, tool_available, wait_until, Daemon, Sim};
 
 const SPEED: &str = "10";
 
@@ -123,7 +121,7 @@ fn a_fault_writes_the_minute_before_it_and_live_json_follows_the_cycle() {
     // Every command is finite; every reading too, except on the cycles that had none: a
     // FAULT cycle (the kill's, or a short stale-input episode on a loaded host, see above)
     // and a cycle that coasted on the model through a missing reply (status bit 11;
-    // tests/contract_harness.rs asserts the coast bound).
+    // tests/offline/daemon/contract_cycles.rs asserts the coast bound).
     assert!(before.iter().all(|r| r.command.is_finite()));
     let had_reading = |r: &&antisway::recorder::Record| {
         r.mode != Mode::Fault && r.status & StatusWord::COASTING == 0

@@ -9,8 +9,6 @@
 //!   another transaction or unit id, a short byte count, a write echo that does not match,
 //!   an answer sent twice.
 
-mod common;
-
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
@@ -22,13 +20,13 @@ use antisway::plc::Signal;
 use antisway::plc::{ErrorKind, PlcError, PlcOutputs, RegisterMap, Session, SessionSettings};
 
 /// The TOML twin of the layout documented in tests/peers/plc_server.py.
-const RETROFIT_MAP: &str = include_str!("peers/plc_server_map.toml");
+const RETROFIT_MAP: &str = include_str!("../../peers/plc_server_map.toml");
 
 fn retrofit_map() -> RegisterMap {
     toml::from_str(RETROFIT_MAP).unwrap()
 }
 
-use common::free_port;
+use crate::common::free_port;
 
 /// The pymodbus peer; killed on drop. Its JSON lines arrive on `lines`.
 struct Peer {
@@ -108,7 +106,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
 )]
 async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_writes() {
-    if !common::pymodbus_available() {
+    if !crate::common::pymodbus_available() {
         return;
     }
     let port = free_port();
@@ -192,7 +190,7 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
     ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
 )]
 async fn modbus_exception_is_counted_and_keeps_the_connection() {
-    if !common::pymodbus_available() {
+    if !crate::common::pymodbus_available() {
         return;
     }
     let port = free_port();
@@ -219,7 +217,7 @@ async fn modbus_exception_is_counted_and_keeps_the_connection() {
     ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
 )]
 async fn recovers_after_the_server_restarts_and_counts_one_reconnect() {
-    if !common::pymodbus_available() {
+    if !crate::common::pymodbus_available() {
         return;
     }
     let port = free_port();

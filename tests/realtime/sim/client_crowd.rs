@@ -4,15 +4,13 @@
 //! still connects within 5 s; an idle client is closed after `sim.idle_timeout_ms`; one IP
 //! address holds at most `sim.max_clients_per_peer`.
 
-mod common;
-
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::{free_port, metric, wait_until, Daemon, Sim};
+use crate::common::{free_port, metric, wait_until, Daemon, Sim};
 
 /// Clients that hold connections without a request: `idle` ones send nothing, `drip` ones
 /// send one byte of a Modbus frame every 200 ms. Each re-connects as soon as the server
@@ -195,7 +193,7 @@ fn an_idle_client_is_closed_after_the_timeout_and_one_peer_holds_at_most_its_cap
 
     // Ten idle connections from 127.0.0.2: at most four stay open. A polling client from
     // 127.0.0.1 is another peer: it is served throughout.
-    let mut probe = common::Probe::connect(sim.addr).unwrap();
+    let mut probe = crate::common::Probe::connect(sim.addr).unwrap();
     let from = |ip: [u8; 4]| -> TcpStream {
         let sock =
             socket2::Socket::new(socket2::Domain::IPV4, socket2::Type::STREAM, None).unwrap();

@@ -2,8 +2,6 @@
 //! (`tests/peers/sim_reader.py`) and `mbpoll`. Both must decode the same physical values
 //! the simulator's own truth says, and see the documented exceptions.
 
-mod common;
-
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
@@ -41,7 +39,7 @@ async fn run(cmd: &'static str, args: Vec<String>) -> (bool, String, String) {
     ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
 )]
 async fn pymodbus_client_reads_and_decodes_the_simulator() {
-    if !common::pymodbus_available() {
+    if !crate::common::pymodbus_available() {
         return;
     }
     let sim = start(SimSettings::default()).await;
@@ -125,7 +123,7 @@ fn mbpoll_args(port: u16, extra: &[&str]) -> Vec<String> {
     ignore = "mbpoll is not installed (.ci/run installs it)"
 )]
 async fn mbpoll_reads_the_simulator() {
-    if !common::tool_available("mbpoll") {
+    if !crate::common::tool_available("mbpoll") {
         return;
     }
     let sim = start(SimSettings {

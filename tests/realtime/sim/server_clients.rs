@@ -3,10 +3,8 @@
 //! pymodbus client probing the access rules, and by garbage on the wire.
 //!
 //! (Ported from the former `plc::server::ImageServer` tests. Its mbpoll test is covered by
-//! `tests/sim_peers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test mostly by
-//! `tests/sim_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`, the rest below.)
-
-mod common;
+//! `tests/realtime/sim/independent_readers.rs::mbpoll_reads_the_simulator`; its unit-level access-rule test mostly by
+//! `tests/realtime/sim/modbus_server.rs::exceptions_for_bad_requests_and_plc_owned_writes`, the rest below.)
 
 use std::io::{Read, Write};
 use std::process::Command;
@@ -98,7 +96,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
     ignore = "python3 with pymodbus is not installed (.ci/run installs it)"
 )]
 async fn pymodbus_decodes_the_registers_and_is_refused_where_a_plc_would_refuse() {
-    if !common::pymodbus_available() {
+    if !crate::common::pymodbus_available() {
         return;
     }
     let (server, port) = start_server().await;
@@ -183,7 +181,7 @@ async fn garbage_on_the_wire_does_not_hurt_the_server() {
     server.stop().await.unwrap();
 }
 
-/// The old image server's unit-level access rules not already in tests/sim_server.rs: a
+/// The old image server's unit-level access rules not already in tests/realtime/sim/modbus_server.rs: a
 /// write starting just below the daemon outputs (99..=100) and a read in the gap between
 /// the input and output blocks are refused with 02; an FC 16 of no registers with 03.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

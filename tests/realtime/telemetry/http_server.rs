@@ -7,8 +7,6 @@ use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
-mod common;
-
 use antisway::control::io::Mode;
 use antisway::plc::Signal;
 use antisway::telemetry::{serve, CycleSample, Metrics, ModbusErrorKind, ModbusOp, Readiness};
@@ -81,9 +79,9 @@ fn dechunk(mut s: &str) -> String {
 
 /// Run `promtool check metrics` on `text`: Ok(()) or the problems promtool printed.
 /// None when promtool is not installed (which fails the test in CI, see
-/// [`common::tool_available`]).
+/// [`crate::common::tool_available`]).
 fn promtool_check(text: &str) -> Option<Result<(), String>> {
-    if !common::tool_available("promtool") {
+    if !crate::common::tool_available("promtool") {
         return None;
     }
     let mut child = Command::new("promtool")

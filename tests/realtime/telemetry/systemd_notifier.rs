@@ -139,9 +139,15 @@ fn from_env_in_child_processes() {
     }
     let path = temp_socket("env");
     let server = UnixDatagram::bind(&path).unwrap();
+    // This test's name as libtest lists it: its module path less the binary's name.
+    let module = module_path!()
+        .split_once("::")
+        .map(|(_, m)| format!("{m}::"))
+        .unwrap_or_default();
+    let name = format!("{module}from_env_in_child_processes");
     let child = |mode: &str, envs: &[(&str, &std::ffi::OsStr)]| {
         let mut c = std::process::Command::new(std::env::current_exe().unwrap());
-        c.args(["--exact", "from_env_in_child_processes", "--test-threads=1"])
+        c.args(["--exact", &name, "--test-threads=1"])
             .env(CHILD, mode)
             .env_remove("NOTIFY_SOCKET")
             .env_remove("WATCHDOG_USEC")

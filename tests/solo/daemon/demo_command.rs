@@ -4,30 +4,30 @@
 //! sway far below bypass and the moves' end points where they belong, and writes the SVG
 //! plots and the CSV.
 
-mod common;
-
-use common::antisway;
+use crate::common::antisway;
 
 #[test]
 fn demo_runs_both_moves_and_writes_the_plot() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     let out_dir = std::env::temp_dir().join(format!("antisway-demo-{}", std::process::id()));
     // The simulated PLC listens where sim.bind says (ANTISWAY__SIM__BIND), as the README
     // tells: a Modbus client reaches it there while the demo runs.
-    let sim = std::net::SocketAddr::from(([127, 0, 0, 1], common::free_port()));
+    let sim = std::net::SocketAddr::from(([127, 0, 0, 1], crate::common::free_port()));
     let child = antisway()
         .args(["demo", "--speed", "5", "--out"])
         .arg(&out_dir)
         .env(
             "ANTISWAY__TELEMETRY__BIND",
-            format!("127.0.0.1:{}", common::free_port()),
+            format!("127.0.0.1:{}", crate::common::free_port()),
         )
         .env("ANTISWAY__SIM__BIND", sim.to_string())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let reached = common::wait_until(std::time::Duration::from_secs(20), || {
-        common::Probe::connect(sim)
+    let reached = crate::common::wait_until(std::time::Duration::from_secs(20), || {
+        crate::common::Probe::connect(sim)
             .and_then(|mut p| p.holding(0, 2))
             .is_some()
     });
@@ -69,7 +69,7 @@ fn demo_runs_both_moves_and_writes_the_plot() {
     // joystick run samples the operator's demand once a cycle over a real-time loopback
     // link, so its end point spreads with the host's timing (1..4 mm at 2x and 4x on an idle
     // host, -61 mm once at 5x in a CI run): only a gross bound here; the 50 mm goal is
-    // asserted in the deterministic harness (tests/productive.rs, contract_harness.rs).
+    // asserted in the deterministic harness (tests/offline/control/productive_matrix.rs, tests/offline/daemon/contract_cycles.rs).
     let row = text
         .lines()
         .find(|l| l.starts_with("| final position error"))

@@ -1,4 +1,4 @@
-//! The fault matrix: `antisway run` -> fault injector (a Modbus TCP proxy, tests/fault_injector)
+//! The fault matrix: `antisway run` -> fault injector (a Modbus TCP proxy, tests/solo/fault_injector.rs)
 //! -> `antisway sim`, one daemon and one simulator for the whole run, every fault class in
 //! turn on a crane running its container cycle with anti-sway ACTIVE. For every fault:
 //! - the daemon stays alive;
@@ -12,19 +12,16 @@
 //!
 //! The table of outcomes is printed; with `FAULT_TABLE=FILE` it is also written to FILE
 //! (docs/reliability.md carries it: `FAULT_TABLE=/tmp/fault_table.md cargo test --release
-//! --test fault_matrix -- --nocapture`).
-
-mod common;
-mod fault_injector;
+//! --test solo daemon::fault_matrix -- --nocapture`).
 
 use std::fmt::Write as _;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use crate::common::{free_port, wait_until, Daemon, Probe, Sim};
+use crate::fault_injector::{Corruption, Fault, On, Proxy};
 use antisway::plc::StatusWord as W;
-use common::{free_port, wait_until, Daemon, Probe, Sim};
-use fault_injector::{Corruption, Fault, On, Proxy};
 
 /// The limit the daemon runs with (`controller.limits.max_acceleration`, default).
 const MAX_ACCELERATION: f32 = 1.0;
@@ -37,7 +34,7 @@ const DAEMON_ENV: [(&str, &str); 10] = [
     ("ANTISWAY__CYCLE__MAX_INPUT_AGE_MS", "100"),
     // The matrix injects dozens of network faults a minute, each one reconnect: the
     // reconnect budget (12 a minute by default) would hold the link down between cases.
-    // The budget itself is measured in tests/plc_link_storm.rs.
+    // The budget itself is measured in tests/solo/plc/link_storm.rs.
     ("ANTISWAY__PLC__MAX_RECONNECTS_PER_MINUTE", "600"),
     ("ANTISWAY__PLC__REQUEST_TIMEOUT_MS", "40"),
     ("ANTISWAY__PLC__CONNECT_TIMEOUT_MS", "100"),
@@ -356,12 +353,11 @@ struct Row {
     max_command: f32,
 }
 
-/// The tests of this file run one at a time: each runs a daemon and a simulator on short
-/// timeouts, and two at once on a small machine would fault on their own load.
-static SERIAL: Mutex<()> = Mutex::new(());
-
+/// The tests of this file run one at a time, and alone in this binary (main.rs): each runs
+/// a daemon and a simulator on short timeouts, and two at once on a small machine would
+/// fault on their own load.
 fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+    crate::alone()
 }
 
 #[test]
@@ -586,8 +582,8 @@ fn render(rows: &[Row]) -> String {
     t
 }
 
-/// Defect 10: on a link that answers once per connection and then resets, the backoff used
-/// to restart from its minimum after every good read (a reconnect every ~50 ms, ~70 log
+/// On a link that answers once per connection and then resets, the backoff used to
+/// restart from its minimum after every good read (a reconnect every ~50 ms, ~70 log
 /// lines/s), a reason change counted the fault again, and every reconnect was logged twice.
 /// Now: one episode, one count, one FAULT line, the backoff grows to its cap, and the
 /// drop/reconnect lines are rate-limited.
@@ -605,8 +601,9 @@ fn a_flapping_link_is_one_episode_with_growing_backoff_and_few_log_lines() {
         "never ACTIVE; log:\n{}",
         d.log_text()
     );
-    let reconnects =
-        |d: &Daemon| common::metric(&d.metrics(), "antisway_plc_reconnects_total").unwrap_or(0.0);
+    let reconnects = |d: &Daemon| {
+        crate::common::metric(&d.metrics(), "antisway_plc_reconnects_total").unwrap_or(0.0)
+    };
     let (r0, lines0) = (reconnects(&d), fault_lines(&d));
     let counts0: f64 = fault_counts(&d).iter().map(|(_, v)| v).sum();
     let log0 = d.log_text().lines().count();
@@ -651,7 +648,7 @@ fn max_offset_during(sim: std::net::SocketAddr, secs: f64, mut f: impl FnMut(f64
     let mut max: f64 = 0.0;
     while t0.elapsed().as_secs_f64() < secs {
         if let Some(w) = probe.input(304, 2) {
-            max = max.max(common::f32_at(&w, 0).abs());
+            max = max.max(crate::common::f32_at(&w, 0).abs());
         }
         f(t0.elapsed().as_secs_f64());
         std::thread::sleep(Duration::from_millis(10));
@@ -659,7 +656,7 @@ fn max_offset_during(sim: std::net::SocketAddr, secs: f64, mut f: impl FnMut(f64
     max
 }
 
-/// Defect 8: a sway sensor frozen at 0.1 rad for 5 s on a parked crane made the daemon
+/// A sway sensor frozen at 0.1 rad for 5 s on a parked crane used to make the daemon
 /// swing the load to 762 mm during and 1765-3317 mm after (3-6 mm before). The reading is
 /// now checked against the pendulum model: rejected (status bit 8, sensorless, counted),
 /// and the load stays still.
@@ -700,7 +697,7 @@ fn a_stuck_sway_sensor_is_rejected_and_the_parked_load_stays_still() {
         .iter()
         .find(|w| w.status & W::SWAY_SENSOR_REJECTED != 0)
         .map(|w| w.at.duration_since(t0));
-    let rejected_cycles = common::metric(
+    let rejected_cycles = crate::common::metric(
         &d.metrics(),
         "antisway_invalid_inputs_total{signal=\"sway_angle\"}",
     )

@@ -3,12 +3,10 @@
 //! from the control loop while it cycles, STATUS= carries the mode and the sway frequency,
 //! and SIGTERM gives STOPPING=1 and exit 0.
 
-mod common;
-
 use std::os::unix::net::UnixDatagram;
 use std::time::{Duration, Instant};
 
-use common::{antisway, free_port, TestPlc};
+use crate::common::{antisway, free_port, TestPlc};
 
 fn messages(sock: &UnixDatagram, for_: Duration) -> Vec<(Duration, String)> {
     let t0 = Instant::now();
@@ -27,6 +25,8 @@ fn messages(sock: &UnixDatagram, for_: Duration) -> Vec<(Duration, String)> {
 
 #[test]
 fn ready_after_the_first_good_cycle_watchdog_from_the_loop_and_stopping() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     let path = std::env::temp_dir().join(format!("antisway-notify-{}.sock", std::process::id()));
     let _ = std::fs::remove_file(&path);
     let sock = UnixDatagram::bind(&path).unwrap();

@@ -1,4 +1,4 @@
-//! End to end with the real monitoring stack, on loopback (issue 11): `antisway sim` (with its
+//! End to end with the real monitoring stack, on loopback: `antisway sim` (with its
 //! own metrics endpoint) and `antisway run`, Debian's `prometheus` with the shipped scrape
 //! config and alert rules (targets rewritten to loopback, 1 s scrape and evaluation), and
 //! Debian's `prometheus-alertmanager` with the shipped routing, its webhook pointed at a
@@ -13,8 +13,6 @@
 //! every expression of the Grafana dashboard returns data; a restarted simulator resolves
 //! the alert.
 
-mod common;
-
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener};
 use std::path::Path;
@@ -22,7 +20,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{antisway, free_port, http_get, repo_path, tool_available, wait_until, Daemon, Sim};
+use crate::common::{
+    antisway, free_port, http_get, repo_path, tool_available, wait_until, Daemon, Sim,
+};
 
 /// Scrape and rule evaluation interval of the rewritten Prometheus config [s].
 const INTERVAL_S: u64 = 1;
@@ -230,6 +230,8 @@ fn sig5(x: f64) -> String {
     ignore = "prometheus or prometheus-alertmanager is not installed (.ci/run installs it)"
 )]
 fn prometheus_and_alertmanager_see_the_crane_end_to_end() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     if !tool_available("prometheus") || !tool_available("prometheus-alertmanager") {
         return;
     }

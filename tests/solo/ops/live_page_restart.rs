@@ -7,14 +7,12 @@
 //! many restarts it saw in its title; the test reads the title from chromium's own
 //! DevTools HTTP endpoint (`/json/list`), so nothing in the page is there for the test.
 
-mod common;
-
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{antisway, free_port, http_get, tool_available, wait_until, TestPlc};
+use crate::common::{antisway, free_port, http_get, tool_available, wait_until, TestPlc};
 
 /// A child process killed on drop.
 struct Killed(Child);
@@ -100,6 +98,8 @@ fn plotted_for(title: &str, boot: &str) -> Option<u64> {
 
 #[test]
 fn after_a_daemon_restart_the_live_page_plots_new_data_within_2_s() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     let browser = ["chromium", "chromium-browser"].into_iter().find(|b| {
         Command::new("sh")
             .args(["-c", &format!("command -v {b}")])

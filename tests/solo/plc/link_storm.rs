@@ -17,14 +17,12 @@
 //! The peers are raw TCP written here (std threads, frames built by hand), independent of
 //! the daemon's codec.
 
-mod common;
-
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{metric, Daemon};
+use crate::common::{metric, Daemon};
 
 const STATUS: usize = 107;
 const FAULT: u16 = 1 << 2;
@@ -200,6 +198,8 @@ fn check_connections(name: &str, accepts: &[Instant], t0: Instant, span: Duratio
 
 #[test]
 fn a_late_plc_and_a_mute_plc_for_60_s_each_neither_storm_nor_flood() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     let late = SlowPeer::start(Behaviour::Late(Duration::from_millis(30)));
     let mute = SlowPeer::start(Behaviour::Mute);
     let d_late = Daemon::start(late.addr, &[]);

@@ -16,15 +16,13 @@
 //! `telemetry.max_connections = 16`, where every new socket closes the oldest idle one
 //! (eviction at the cap) and the crowd churns as fast as it can reconnect.
 
-mod common;
-
 use std::io::Read;
 use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::{free_port, http_get, metric, Daemon, TestPlc};
+use crate::common::{free_port, http_get, metric, Daemon, TestPlc};
 
 /// 64 sockets that connect, send nothing, and reconnect as soon as they are closed.
 fn crowd(
@@ -165,6 +163,8 @@ fn check(name: &str, o: &Outcome, overruns_asserted: bool) {
 
 #[test]
 fn sixty_four_idle_sockets_reopened_in_a_loop_do_not_take_monitoring_offline() {
+    // Needs the machine to itself: alone in this binary (main.rs).
+    let _alone = crate::alone();
     let shipped = run(&[]);
     check("shipped limits", &shipped, true);
     // The crowd fits: its sockets are closed by the header timeout (2 s), not evicted.

@@ -1,0 +1,7 @@
+//! The daemon's cycle core against the simulated PLC in the deterministic harness (virtual
+//! time): the PLC contract, the hazard table, input trust, the operator's intent.
+
+mod contract_cycles;
+mod hazard_table;
+mod input_consistency;
+mod operator_intent;

@@ -1,0 +1,6 @@
+//! Commissioning and configuration as an operator meets them: `antisway calibrate`, settings
+//! refused before anything starts.
+
+mod calibration;
+mod check_config;
+mod conflicting_settings;

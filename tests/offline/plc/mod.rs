@@ -1,0 +1,3 @@
+//! The PLC side's decoders on random input.
+
+mod fuzzed_inputs;

@@ -1,0 +1,4 @@
+//! The repository against itself: the documentation's links and tables, the module layering.
+
+mod docs;
+mod layering;

@@ -1,0 +1,4 @@
+//! The offline simulator: the shipped scenarios through the library and `antisway simulate`.
+
+mod shipped_scenarios;
+mod simulate_command;

@@ -1,0 +1,3 @@
+//! The daemon's Modbus client against independent and hostile PLCs.
+
+mod client_peers;

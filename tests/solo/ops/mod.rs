@@ -1,0 +1,3 @@
+//! The live page across a daemon restart, in a real browser.
+
+mod live_page_restart;

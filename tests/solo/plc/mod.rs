@@ -1,0 +1,3 @@
+//! The PLC link against two hostile PLCs for a minute each.
+
+mod link_storm;

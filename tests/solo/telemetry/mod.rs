@@ -1,0 +1,3 @@
+//! The monitoring endpoints against a crowd of sockets, with the cycle's overruns counted.
+
+mod connection_crowd;
