@@ -1,4 +1,4 @@
-//! Parameter sweep twin of tests/control_closed_loop.rs. Closed-loop checks of the controller on the NONLINEAR crane model (Eq. 22-27).
+//! Parameter sweep twin of tests/offline/control/closed_loop.rs. Closed-loop checks of the controller on the NONLINEAR crane model (Eq. 22-27).
 //!
 //! Harness: ideal trolley drive (the acceleration command integrated exactly to trolley
 //! velocity and position), the nonlinear model stepped at 1 ms, the controller at 10 ms with

@@ -1,7 +1,7 @@
 //! `antisway completions SHELL` and `antisway manpage`: the shell completions and the
 //! manual page, generated from the command line's own clap definitions, so they cannot
 //! drift from it. The package ships both (deploy/debian/, kept current by
-//! tests/deploy_deb.rs, which regenerates them and compares).
+//! tests/offline/deploy/debian_package.rs, which regenerates them and compares).
 
 use std::io::Write;
 

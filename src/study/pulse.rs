@@ -23,7 +23,7 @@ pub struct PulseSpec {
 impl Default for PulseSpec {
     /// 0.5 m/s^2 for 1 s (the trolley ends at 0.5 m/s, the sway is about 0.03 rad: small
     /// enough that the pendulum's amplitude-dependent period shift, ~phi^2/16, is 6e-5),
-    /// 900 s of crane time, 5 ms RK4 steps (the 1 ms comparison is in tests/study.rs),
+    /// 900 s of crane time, 5 ms RK4 steps (the 1 ms comparison is in tests/offline/physics/paper_validation.rs),
     /// recorded at 20 Hz (Nyquist 10 Hz, above every mode of the paper's crane).
     fn default() -> Self {
         Self {

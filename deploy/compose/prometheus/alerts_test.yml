@@ -29,7 +29,7 @@ tests:
         alertname: AntiswayFault
         exp_alerts: []
       # 0 since t=60s; "for: 5s" -> firing at 65s, before AntiswayFault (10 s), which
-      # Alertmanager then holds back (inhibit_rules; tests/deploy_alerts.rs).
+      # Alertmanager then holds back (inhibit_rules; tests/realtime/deploy/alert_routing.rs).
       - eval_time: 80s
         alertname: AntiswayPlcDisconnected
         exp_alerts:
