@@ -13,7 +13,7 @@
 //! direction of travel (a trolley that overshoots and comes back still swung the load into
 //! the next lane).
 //!
-//! Each test prints its whole table on stderr (`cargo test --test productive -- --nocapture`)
+//! Each test prints its whole table on stderr (`cargo test --test offline productive_matrix -- --nocapture`)
 //! and fails listing every case that misses a bound, so one run shows all the numbers.
 
 use std::path::{Path, PathBuf};
