@@ -10,13 +10,12 @@ use std::time::{Duration, Instant};
 use tokio_modbus::client::{Client, Context};
 use tokio_modbus::prelude::{Request, Slave};
 
-use crate::plc::modbus::RegisterKind;
-use crate::plc::plan::Plan;
-use crate::plc::PlcOutputs;
-use crate::settings::Settings;
-
-use super::deadlines::{wait_until, Deadlines};
-use super::realtime;
+use antisway::daemon::deadlines::{wait_until, Deadlines};
+use antisway::daemon::realtime;
+use antisway::plc::modbus::RegisterKind;
+use antisway::plc::plan::Plan;
+use antisway::plc::PlcOutputs;
+use antisway::settings::Settings;
 
 /// What the bare loop measured.
 #[derive(Debug, Clone, Default)]
@@ -94,7 +93,7 @@ pub fn run(settings: &Settings, duration: Duration) -> Result<Baseline, String> 
         .map_err(|_| "the bare loop's thread panicked".to_owned())?
 }
 
-async fn one(ctx: &mut Context, plan: &Plan, writes: &[crate::plc::modbus::WriteBlock]) -> bool {
+async fn one(ctx: &mut Context, plan: &Plan, writes: &[antisway::plc::modbus::WriteBlock]) -> bool {
     for r in plan.reads() {
         let req = match r.kind {
             RegisterKind::Holding => Request::ReadHoldingRegisters(r.start, r.count),
@@ -108,10 +107,10 @@ async fn one(ctx: &mut Context, plan: &Plan, writes: &[crate::plc::modbus::Write
     }
     for w in writes {
         let req = match &w.data {
-            crate::plc::modbus::Block::Words(words) => {
+            antisway::plc::modbus::Block::Words(words) => {
                 Request::WriteMultipleRegisters(w.start, std::borrow::Cow::Borrowed(words))
             }
-            crate::plc::modbus::Block::Bits(bits) => {
+            antisway::plc::modbus::Block::Bits(bits) => {
                 Request::WriteMultipleCoils(w.start, std::borrow::Cow::Borrowed(bits))
             }
         };

@@ -2,6 +2,7 @@
 //! returns `anyhow::Result`; errors a user can fix by changing an argument or a setting are
 //! wrapped in [`UsageError`] and exit with code 2.
 
+pub mod bench_baseline;
 pub mod calibrate;
 pub mod check_config;
 pub mod demo;

@@ -11,11 +11,12 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Args;
 
-use antisway::daemon::baseline::{self, Baseline};
 use antisway::daemon::service::{self, ServiceOptions, ServiceSummary};
 use antisway::daemon::shutdown;
 use antisway::daemon::stats::{self, quantile};
 use antisway::telemetry::{logging, Notifier};
+
+use super::bench_baseline::{self as baseline, Baseline};
 
 #[derive(Debug, Args)]
 pub struct RunArgs {

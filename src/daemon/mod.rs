@@ -4,7 +4,6 @@
 //! the tokio loop so they run without a PLC, in the deterministic harness
 //! (`sim::offline::harness`) as in the tests.
 
-pub mod baseline;
 pub mod coast;
 pub mod consistency;
 pub mod core;
