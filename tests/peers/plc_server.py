@@ -3,7 +3,7 @@
 
 It serves a NON-default register map, encoded here with Python's own `struct` code (not
 with antisway's codec), and prints every write it receives, decoded the same independent
-way, as one JSON line on stdout. The Rust test (tests/plc_peers.rs) uses the matching
+way, as one JSON line on stdout. The Rust test (tests/realtime/plc/client_peers.rs) uses the matching
 TOML map; see RETROFIT_MAP there.
 
 Layout (unit id 7):
