@@ -545,7 +545,7 @@ _antisway() {
             return 0
             ;;
         antisway__subcmd__simulate)
-            opts="-h --scenario --variants --out --controller --markdown --json --load-cell-error --mode --sensorless --drive-lag --sensor-latency --sensor-noise --help"
+            opts="-h --scenario --variants --out --controller --markdown --json --load-cell-error --mode --sensorless --drive-lag --sensor-latency --sensor-noise --period-error --rigid-ropes --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -584,6 +584,10 @@ _antisway() {
                     return 0
                     ;;
                 --sensor-noise)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --period-error)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -92,9 +92,11 @@ target\t'Positioning moves: the PLC gives the target, the anti-sway plans the mo
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l drive-lag -d 'True trolley drive lag [s] (`trolley.lag`); the controller keeps its nominal value' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l sensor-latency -d 'Sway-sensor latency [s] (`sensor.latency`)' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l sensor-noise -d 'Sway-sensor noise, standard deviation [rad] (`sensor.noise`)' -r
+complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l period-error -d 'The plant\'s sway period this much longer than the controller\'s model [%] (`truth.period_error_percent`; negative: shorter). The controller keeps its model' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l markdown -d 'Print the tables as Markdown (for docs/simulate.md)'
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l json -d 'Print every scenario x variant with all metrics and the goal verdict as JSON on stdout instead of the tables'
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l sensorless -d 'Run without a sway sensor (`sensor.present = false`): the controller must estimate'
+complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l rigid-ropes -d 'Practically rigid ropes on the plant (`truth.rope_stiffness` = 1e9 N/m); the controller keeps its elastic model'
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c antisway -n "__fish_antisway_using_subcommand study" -l out -d 'Directory for the CSV files and SVG plots (created if missing)' -r -F
 complete -c antisway -n "__fish_antisway_using_subcommand study" -l step -d 'RK4 integration step [s]' -r
