@@ -100,6 +100,16 @@ fn short(v: f64) -> String {
     format!("{}", v + 0.0)
 }
 
+/// `prefix` and a signed value, e.g. `lc+20`, `period-2`.
+fn signed(prefix: &str, v: f64) -> String {
+    let s = short(v);
+    if s.starts_with('-') {
+        format!("{prefix}{s}")
+    } else {
+        format!("{prefix}+{s}")
+    }
+}
+
 impl ScenarioOverrides {
     /// True when nothing is overridden.
     pub fn is_empty(&self) -> bool {
@@ -111,12 +121,7 @@ impl ScenarioOverrides {
     pub fn tags(&self) -> Vec<String> {
         let mut t = Vec::new();
         if let Some(e) = self.load_cell_error_percent {
-            let s = short(e);
-            t.push(if s.starts_with('-') {
-                format!("lc{s}")
-            } else {
-                format!("lc+{s}")
-            });
+            t.push(signed("lc", e));
         }
         if let Some(m) = self.mode {
             t.push(m.name().to_string());
@@ -134,12 +139,7 @@ impl ScenarioOverrides {
             t.push(format!("noise{}", short(v)));
         }
         if let Some(e) = self.period_error_percent {
-            let s = short(e);
-            t.push(if s.starts_with('-') {
-                format!("period{s}")
-            } else {
-                format!("period+{s}")
-            });
+            t.push(signed("period", e));
         }
         if self.rigid_ropes {
             t.push("rigid".to_string());

@@ -58,24 +58,11 @@ fn grid() -> Vec<String> {
 
 /// Every file x load-cell error x mode x sensor/sensorless, named by its overrides.
 fn cases(files: &[String]) -> Vec<Scenario> {
-    let mut out = Vec::new();
-    for f in files {
-        let base = load(f);
-        for lc in LOAD_CELL {
-            for mode in [TravelMode::Joystick, TravelMode::Target] {
-                for sensorless in [false, true] {
-                    let o = ScenarioOverrides {
-                        load_cell_error_percent: Some(lc),
-                        mode: Some(mode),
-                        sensorless,
-                        ..ScenarioOverrides::default()
-                    };
-                    out.push(o.apply(&base).unwrap());
-                }
-            }
-        }
-    }
-    out
+    let lc = LOAD_CELL.map(|e| ScenarioOverrides {
+        load_cell_error_percent: Some(e),
+        ..ScenarioOverrides::default()
+    });
+    varied(files, &lc, true)
 }
 
 /// `x <= bound`, false for NaN: a metric that is not a number misses every bound.
