@@ -21,6 +21,7 @@ pub mod modal_observer;
 pub mod modes;
 pub mod notch;
 pub mod operator_ramp;
+pub mod path;
 pub mod phase_shaper;
 pub mod planner;
 pub mod settings;

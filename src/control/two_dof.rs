@@ -244,6 +244,27 @@ struct PathStep {
     forecast: SwayForecast,
 }
 
+/// The positioning planner of `settings` (the target-mode moves; path mode plans its
+/// trolley with the same one, so its predictions are the moves the controller runs).
+pub fn positioning_planner(settings: &ControllerSettings) -> Result<Planner, SettingError> {
+    let s = settings;
+    Planner::new(
+        PlannerSettings {
+            feedforward_fraction: 1.0,
+            drive_lag: s.drive_lag,
+            step: PLAN_STEP,
+            travel_min: Some(s.positioning.travel_min),
+            travel_max: Some(s.positioning.travel_max),
+            frequency_robustness: s.positioning.frequency_robustness,
+        },
+        PlanLimits {
+            max_acceleration: s.positioning.acceleration,
+            max_jerk: s.limits.max_jerk,
+            max_speed: s.positioning.speed,
+        },
+    )
+}
+
 impl TwoDof {
     /// Builds the law; `longest_period` [s] sizes the shaper and delay histories.
     pub fn new(
@@ -264,22 +285,7 @@ impl TwoDof {
         } else {
             (None, None)
         };
-        let planner = Planner::new(
-            PlannerSettings {
-                feedforward_fraction: 1.0,
-                drive_lag: s.drive_lag,
-                step: PLAN_STEP,
-                travel_min: Some(s.positioning.travel_min),
-                travel_max: Some(s.positioning.travel_max),
-                frequency_robustness: s.positioning.frequency_robustness,
-            },
-            PlanLimits {
-                max_acceleration: s.positioning.acceleration,
-                max_jerk: s.limits.max_jerk,
-                max_speed: s.positioning.speed,
-            },
-        )
-        .map_err(LawError::Planner)?;
+        let planner = positioning_planner(s).map_err(LawError::Planner)?;
         Ok(Self {
             lqr,
             lqr_positioning,

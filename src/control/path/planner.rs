@@ -1,0 +1,585 @@
+//! The path planner: when to raise, how high, when the trolley may leave, when to lower.
+//!
+//! # The method
+//!
+//! A parametrised move on the model the positioning planner already has, not a general
+//! trajectory optimiser. The hoist raises at once, at its load-dependent speed limit, to
+//! the **clear length**: the longest rope with which the load passes over the highest bin
+//! of the corridor between the start and the target (the columns included) with the
+//! clearance. The trolley runs the positioning planner's sway-free move
+//! ([`crate::control::planner`]: two jerk-limited pulse pairs solved on the sway mode
+//! along the rope-length forecast). The hoist then lowers to the target, the last
+//! `path.landing_height` at the landing speed. Two times are free:
+//!
+//! - the trolley's **release**: the earliest time at which the trolley can start with the
+//!   predicted load (its sway included) clear of every bin all the way;
+//! - the **lowering**: the earliest time after the raise at which the hoist can start
+//!   down, the trolley's stop replanned for the lowering rope, with the load clear.
+//!
+//! Both are found by bisection on a prediction: the trolley plan through the nominal drive
+//! lag, the sway mode's oscillator on the forecast rope length, the hoist's motion, and
+//! [`clearance::margin`] every 0.05 s. The earliest feasible time is what bisection finds
+//! when feasibility is monotone in the time, which it is here: a later release only keeps
+//! the load higher when it reaches an obstacle, a later lowering only keeps it higher over
+//! the obstacles it still passes. The result is checked once more as a whole.
+//!
+//! Why not collocation with a convex solver: the sway-free condition is already solved
+//! exactly (to 1e-4 mrad) by the positioning planner, whose moves the controller tracks
+//! and has been measured on; a new optimiser would need its own tracking and its own
+//! verification on the nonlinear plant. Two scalar searches on top keep the plan within
+//! what the controller is known to do, and keep the cost to a few dozen trolley plans
+//! (measured in the bench).
+//!
+//! The same search with a rigid load (no sway, the trolley's bang-bang move at its limits)
+//! gives the physical limit of a path ([`PathPlanner::rigid_limit`]); with the release at
+//! the end of the raise and the lowering at the end of the travel it gives the sequential
+//! move ([`Schedule::Sequential`]).
+
+use thiserror::Error;
+
+use super::clearance::{self, Columns, LoadGeometry};
+use super::hoist_motion::HoistMotion;
+use super::profile::{Profile, ProfileError};
+use super::settings::PathSettings;
+use crate::control::drive_model::LaggedTrolley;
+use crate::control::frequency::sway_mode;
+use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::planner::{HoistForecast, Plan, PlanError, PlanStart, Planner};
+use crate::control::settings::{ControllerSettings, SettingError};
+use crate::control::two_dof::positioning_planner;
+use crate::model::CraneParams;
+
+/// Prediction step [s].
+const STEP: f64 = 0.05;
+/// Bisection steps of each search (the time found is within (range) / 2^10).
+const BISECTIONS: u32 = 10;
+/// Sway angle the clear length leaves room for in the corner's dip [rad].
+const CLEAR_SWAY: f64 = 0.05;
+/// A target this much deeper than its column's floor [m] is below the profile.
+const FLOOR_TOLERANCE: f64 = 0.05;
+/// Longest path [s]: a prediction that has not ended by then is refused.
+const MAX_DURATION: f64 = 600.0;
+
+/// A path move to plan: from where the trolley and the hoist are (at rest) to the target
+/// pair of registers 14 and 16.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathRequest {
+    /// Trolley position now [m].
+    pub start: f64,
+    /// Rope (unstretched) length now [m].
+    pub start_length: f64,
+    /// Trolley target [m].
+    pub target: f64,
+    /// Hoist target rope length [m].
+    pub target_length: f64,
+    /// Suspended mass [kg].
+    pub mass: f64,
+}
+
+/// Why a path move was refused (status bit "path refused").
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PathRefusal {
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    #[error("path request: {name} is {value}")]
+    InvalidInput { name: &'static str, value: f64 },
+    #[error("the hoist target {target_length:.2} m is below the profile under the target (deepest allowed {floor:.2} m with the rope stretch)")]
+    TargetBelowProfile { target_length: f64, floor: f64 },
+    #[error("the profile is not clearable: the load must be raised to {needed:.2} m of rope, shorter than the shortest allowed {shortest:.2} m")]
+    NotClearable { needed: f64, shortest: f64 },
+    #[error("no clear path: {0}")]
+    NoClearPath(&'static str),
+    #[error("the trolley move: {0}")]
+    Trolley(#[from] PlanError),
+}
+
+/// How the two axes share the move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Schedule {
+    /// The trolley leaves as soon as the load will clear, the hoist lowers as soon as it
+    /// can (path mode).
+    Overlapped,
+    /// Raise, then travel, then lower: each axis alone (the baseline).
+    Sequential,
+}
+
+/// A planned path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathPlan {
+    pub request: PathRequest,
+    /// The hoist's motion from t = 0.
+    pub hoist: HoistMotion,
+    /// The rope length the load is raised to [m].
+    pub clear_length: f64,
+    /// The hoist speed limit for this load [m/s].
+    pub hoist_speed: f64,
+    /// When the raise ends [s].
+    pub raised: f64,
+    /// When the trolley starts [s].
+    pub release: f64,
+    /// When the hoist starts down [s].
+    pub lowering: f64,
+    /// When the trolley's move ends (at rest on the target) [s].
+    pub trolley_end: f64,
+    /// When both axes are at rest on the target [s].
+    pub duration: f64,
+    /// The least predicted margin beyond the clearance [m].
+    pub least_margin: f64,
+}
+
+impl PathPlan {
+    /// The lowering's forecast for the trolley's stop: toward the start of the landing at
+    /// the hoist speed (the landing's last metre hardly changes the sway mode).
+    pub fn lowering_forecast(&self, landing_height: f64) -> HoistForecast {
+        lowering_forecast(
+            self.clear_length,
+            self.request.target_length,
+            landing_height,
+            self.hoist_speed,
+        )
+    }
+}
+
+fn lowering_forecast(clear: f64, target: f64, landing_height: f64, speed: f64) -> HoistForecast {
+    let toward = if target >= clear {
+        (target - landing_height).max(clear)
+    } else {
+        target
+    };
+    HoistForecast {
+        target: toward,
+        speed,
+    }
+}
+
+/// What one prediction found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Outcome {
+    /// Least margin over the run [m] (NaN: a bin without data was met).
+    least: f64,
+    /// When the trolley's move ended [s].
+    trolley_end: f64,
+    /// When everything ended [s].
+    end: f64,
+}
+
+impl Outcome {
+    fn clear(&self) -> bool {
+        self.least >= 0.0
+    }
+}
+
+/// The path planner: the positioning planner of the controller's settings, the crane and
+/// the path settings.
+#[derive(Debug, Clone)]
+pub struct PathPlanner {
+    settings: PathSettings,
+    params: CraneParams,
+    controller: ControllerSettings,
+    trolley: Planner,
+}
+
+impl PathPlanner {
+    /// A planner for the crane `params` driven by a controller with `controller` settings.
+    pub fn new(
+        settings: PathSettings,
+        controller: &ControllerSettings,
+        params: CraneParams,
+    ) -> Result<Self, SettingError> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            params,
+            controller: controller.clone(),
+            trolley: positioning_planner(controller)?,
+        })
+    }
+
+    pub fn settings(&self) -> &PathSettings {
+        &self.settings
+    }
+
+    /// The sway mode the controller uses at rope length `lo` with `mass`.
+    fn mode_fn(&self, mass: f64) -> impl Fn(f64) -> ModeParams {
+        let s = &self.controller;
+        let (params, model, eff, lo_min, lo_max) = (
+            self.params,
+            s.frequency_model,
+            s.effective_length,
+            s.cable_length_min,
+            s.cable_length_max,
+        );
+        let m = mass.clamp(s.mass_min, s.mass_max);
+        move |l: f64| sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), m).params()
+    }
+
+    fn check(&self, req: &PathRequest, profile: &Profile) -> Result<(), PathRefusal> {
+        profile.check()?;
+        let s = &self.controller;
+        for (name, v, lo, hi) in [
+            ("the trolley position", req.start, s.positioning.travel_min, s.positioning.travel_max),
+            ("the trolley target", req.target, s.positioning.travel_min, s.positioning.travel_max),
+            ("the rope length", req.start_length, s.cable_length_min, s.cable_length_max),
+            ("the hoist target", req.target_length, s.cable_length_min, s.cable_length_max),
+            ("the mass", req.mass, s.mass_min, s.mass_max),
+        ] {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(PathRefusal::InvalidInput { name, value: v });
+            }
+        }
+        Ok(())
+    }
+
+    /// The hoist motion: raise to `clear` at once, then (when `lowering` is given) lower
+    /// from then to the target with the landing. Returns the motion and the raise's end.
+    fn hoist(&self, req: &PathRequest, clear: f64, speed: f64, lowering: Option<f64>) -> (HoistMotion, f64) {
+        let s = &self.settings;
+        let a = s.hoist_acceleration;
+        let mut m = HoistMotion::hold(req.start_length);
+        let raised = m.push_move(0.0, clear, speed, a, 0.0);
+        if let Some(t) = lowering {
+            let to = req.target_length;
+            if to > clear {
+                let landing_from = (to - s.landing_height).max(clear);
+                if landing_from > clear {
+                    m.push_move(t, landing_from, speed, a, s.landing_speed);
+                    m.push_landing(to, s.landing_speed, a);
+                } else {
+                    m.push_move(t, to, s.landing_speed, a, 0.0);
+                }
+            } else {
+                m.push_move(t, to, speed, a, 0.0);
+            }
+        }
+        (m, raised)
+    }
+
+    /// Plans the path of `req` over `profile`.
+    pub fn plan(
+        &mut self,
+        req: &PathRequest,
+        profile: &Profile,
+        schedule: Schedule,
+    ) -> Result<PathPlan, PathRefusal> {
+        self.check(req, profile)?;
+        let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
+        let columns = Columns::new(profile, &geometry, req.start, req.target);
+        let clear = self.clear_length(req, profile, &geometry, &columns, self.settings.sway_allowance)?;
+        let speed = self.settings.hoist_speed(req.mass);
+        let (_, raised) = self.hoist(req, clear, speed, None);
+        let ctx = Context {
+            req: *req,
+            profile,
+            geometry,
+            columns,
+            clear,
+            speed,
+        };
+        let (release, lowering) = match schedule {
+            Schedule::Overlapped => {
+                let release = earliest(0.0, raised, |t| {
+                    Ok(self.predict(&ctx, t, None)?.clear())
+                })?
+                .ok_or(PathRefusal::NoClearPath(
+                    "the trolley cannot leave clear of the profile even with the load raised first",
+                ))?;
+                let travelled = self.predict(&ctx, release, None)?;
+                let lowering = earliest(raised.max(release), travelled.trolley_end, |t| {
+                    Ok(self.predict(&ctx, release, Some(t))?.clear())
+                })?
+                .ok_or(PathRefusal::NoClearPath(
+                    "the load cannot be lowered at the target clear of the bins beside it",
+                ))?;
+                (release, lowering)
+            }
+            Schedule::Sequential => {
+                let travelled = self.predict(&ctx, raised, None)?;
+                (raised, travelled.trolley_end.max(raised))
+            }
+        };
+        let out = self.predict(&ctx, release, Some(lowering))?;
+        if !out.clear() {
+            return Err(PathRefusal::NoClearPath(
+                "the predicted load comes within the clearance of the profile",
+            ));
+        }
+        let (hoist, _) = self.hoist(req, clear, speed, Some(lowering));
+        Ok(PathPlan {
+            request: *req,
+            clear_length: clear,
+            hoist_speed: speed,
+            raised,
+            release,
+            lowering,
+            trolley_end: out.trolley_end,
+            duration: out.end.max(hoist.end_time()),
+            least_margin: out.least,
+            hoist,
+        })
+    }
+
+    /// The clear length: the longest rope that passes over the corridor's highest bin with
+    /// the clearance (and no longer than the rope now).
+    fn clear_length(
+        &self,
+        req: &PathRequest,
+        profile: &Profile,
+        g: &LoadGeometry,
+        columns: &Columns,
+        allowance: f64,
+    ) -> Result<f64, PathRefusal> {
+        let s = &self.settings;
+        let floor = columns.target_floor(profile);
+        if g.drop(req.target_length) + g.stretch > g.drop(floor) + FLOOR_TOLERANCE {
+            return Err(PathRefusal::TargetBelowProfile {
+                target_length: req.target_length,
+                floor,
+            });
+        }
+        let half = g.half_width + allowance;
+        let lo = req.start.min(req.target) - half;
+        let hi = req.start.max(req.target) + half;
+        let deepest = profile.deepest_over(lo, hi);
+        let vertical = s.clearance + s.height_allowance + g.half_width * CLEAR_SWAY;
+        let drop = g.drop(deepest) - g.stretch - vertical;
+        let needed = (drop.max(0.0).powi(2) + g.c * g.c).sqrt();
+        let shortest = self.controller.cable_length_min;
+        if !(drop > 0.0 && needed >= shortest) {
+            return Err(PathRefusal::NotClearable { needed, shortest });
+        }
+        Ok(needed.min(req.start_length))
+    }
+
+    /// Predicts the path with the trolley released at `release` and the hoist lowering
+    /// from `lowering` (held at the clear length when `None`); stops at the first bin
+    /// the load comes too close to.
+    fn predict(
+        &mut self,
+        ctx: &Context,
+        release: f64,
+        lowering: Option<f64>,
+    ) -> Result<Outcome, PathRefusal> {
+        let s = self.settings;
+        let req = &ctx.req;
+        let (hoist, _) = self.hoist(req, ctx.clear, ctx.speed, lowering);
+        let mode_at = self.mode_fn(req.mass);
+        let lag = self.controller.drive_lag;
+        let vertical = s.clearance + s.height_allowance;
+        let mut trolley = LaggedTrolley::at_rest(req.start);
+        let mut sway = Oscillator::REST;
+        let mut mode = mode_at(hoist.length(0.0));
+        let mut plan: Option<(Plan, f64)> = None;
+        let mut replanned = lowering.is_none();
+        let mut trolley_end = f64::NAN;
+        let mut least = f64::INFINITY;
+        let mut t = 0.0;
+        let up = HoistForecast {
+            target: ctx.clear,
+            speed: ctx.speed,
+        };
+        let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
+        loop {
+            let (lo, rate) = hoist.at(t);
+            if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
+                let start = PlanStart {
+                    trolley,
+                    command: 0.0,
+                    sway,
+                    rope_length: lo,
+                    hoist: (rate.abs() > 1e-3).then_some(up),
+                };
+                let p = self.trolley.plan(&start, req.target, &mode_at)?;
+                plan = Some((p, t));
+            }
+            if !replanned && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
+                replanned = true;
+                if let Some((p, t0)) = plan.take() {
+                    let start = PlanStart {
+                        trolley,
+                        command: p.command(t - t0),
+                        sway,
+                        rope_length: lo,
+                        hoist: Some(down),
+                    };
+                    // As the controller does: a stop that cannot be solved again for the
+                    // lowering rope keeps the running plan (the feedback takes the rest).
+                    plan = Some(
+                        match self.trolley.replan(&p, t - t0, &start, req.target, &mode_at) {
+                            Ok(next) => (next, t),
+                            Err(_) => (p, t0),
+                        },
+                    );
+                }
+            }
+            let m = clearance::margin(
+                ctx.profile,
+                &ctx.geometry,
+                &ctx.columns,
+                trolley.x,
+                sway.phi,
+                lo,
+                s.sway_allowance,
+                vertical,
+            );
+            if !(m >= 0.0) {
+                return Ok(Outcome {
+                    least: m,
+                    trolley_end: f64::NAN,
+                    end: t,
+                });
+            }
+            least = least.min(m);
+            let u = match &plan {
+                Some((p, t0)) => {
+                    if t - t0 >= p.duration() {
+                        trolley_end = t;
+                        plan = None;
+                        0.0
+                    } else {
+                        p.command_mean(t - t0, STEP)
+                    }
+                }
+                None => 0.0,
+            };
+            let done = !trolley_end.is_nan() && t >= hoist.end_time();
+            if done && (replanned || lowering.is_none()) {
+                return Ok(Outcome {
+                    least,
+                    trolley_end,
+                    end: t,
+                });
+            }
+            if t > MAX_DURATION {
+                return Err(PathRefusal::NoClearPath("the predicted move does not end"));
+            }
+            let a = trolley.step(u, lag, STEP);
+            let next = mode_at(hoist.length(t + 0.5 * STEP));
+            if next != mode {
+                sway.remode(&mode, &next);
+                mode = next;
+            }
+            sway.step(&mode, a, STEP);
+            t += STEP;
+        }
+    }
+
+    /// The physical limit of this path: a rigid load (no sway, no allowance), the trolley
+    /// at its acceleration and speed limits without jerk limit or shaping, the hoist as in
+    /// path mode; the earliest release and lowering by the same search [s].
+    pub fn rigid_limit(&mut self, req: &PathRequest, profile: &Profile) -> Result<f64, PathRefusal> {
+        self.check(req, profile)?;
+        let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
+        let columns = Columns::new(profile, &geometry, req.start, req.target);
+        let clear = self.clear_length(req, profile, &geometry, &columns, 0.0)?;
+        let speed = self.settings.hoist_speed(req.mass);
+        let (_, raised) = self.hoist(req, clear, speed, None);
+        let lim = self.controller.limits;
+        let travel = Bang::new(req.target - req.start, lim.max_acceleration, lim.max_speed);
+        let vertical = self.settings.clearance;
+        let run = |release: f64, lowering: Option<f64>| -> Outcome {
+            let (hoist, _) = self.hoist(req, clear, speed, lowering);
+            let end = (release + travel.duration).max(hoist.end_time());
+            let mut least = f64::INFINITY;
+            let mut t = 0.0;
+            while t <= end + STEP {
+                let x = req.start + travel.distance(t - release);
+                let m = clearance::margin(profile, &geometry, &columns, x, 0.0, hoist.length(t), 0.0, vertical);
+                if !(m >= 0.0) {
+                    return Outcome { least: m, trolley_end: f64::NAN, end: t };
+                }
+                least = least.min(m);
+                t += STEP;
+            }
+            Outcome { least, trolley_end: release + travel.duration, end }
+        };
+        let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?
+            .ok_or(PathRefusal::NoClearPath("no rigid path leaves clear"))?;
+        let lowering = earliest(raised.max(release), release + travel.duration, |t| {
+            Ok(run(release, Some(t)).clear())
+        })?
+        .ok_or(PathRefusal::NoClearPath("no rigid path lands clear"))?;
+        Ok(run(release, Some(lowering)).end)
+    }
+}
+
+/// What one plan's predictions share.
+struct Context<'a> {
+    req: PathRequest,
+    profile: &'a Profile,
+    geometry: LoadGeometry,
+    columns: Columns,
+    clear: f64,
+    speed: f64,
+}
+
+/// The earliest time in [lo, hi] at which `feasible` holds, by bisection (assuming it
+/// holds from some time on); `None` when it does not hold at `hi`.
+fn earliest(
+    lo: f64,
+    hi: f64,
+    mut feasible: impl FnMut(f64) -> Result<bool, PathRefusal>,
+) -> Result<Option<f64>, PathRefusal> {
+    let hi = hi.max(lo);
+    if !feasible(hi)? {
+        return Ok(None);
+    }
+    if feasible(lo)? {
+        return Ok(Some(lo));
+    }
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..BISECTIONS {
+        let m = 0.5 * (a + b);
+        if feasible(m)? {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    Ok(Some(b))
+}
+
+/// A time-optimal rest-to-rest move at an acceleration and a speed limit (no jerk limit).
+#[derive(Debug, Clone, Copy)]
+struct Bang {
+    d: f64,
+    a: f64,
+    v: f64,
+    ramp: f64,
+    duration: f64,
+}
+
+impl Bang {
+    fn new(d: f64, a: f64, vmax: f64) -> Self {
+        let dist = d.abs();
+        let v = (a * dist).sqrt().min(vmax);
+        let ramp = v / a;
+        let cruise = if v > 0.0 { (dist - v * ramp) / v } else { 0.0 };
+        Self {
+            d,
+            a,
+            v,
+            ramp,
+            duration: 2.0 * ramp + cruise.max(0.0),
+        }
+    }
+
+    /// Distance covered `t` [s] after the start (signed).
+    fn distance(&self, t: f64) -> f64 {
+        let t = t.clamp(0.0, self.duration);
+        let s = self.d.signum();
+        let up = self.ramp.min(t);
+        let mut x = 0.5 * self.a * up * up;
+        let cruise_end = self.duration - self.ramp;
+        if t > self.ramp {
+            x += self.v * (t.min(cruise_end) - self.ramp);
+        }
+        if t > cruise_end {
+            let r = t - cruise_end;
+            x += self.v * r - 0.5 * self.a * r * r;
+        }
+        s * x
+    }
+}
+
+#[cfg(test)]
+mod tests;

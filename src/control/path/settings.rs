@@ -1,0 +1,148 @@
+//! `[path]`: what path mode keeps from the profile, how it lands, and what the hoist can do.
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::settings::SettingError;
+
+/// `[path]` settings. Every length in metres, every speed in m/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PathSettings {
+    /// Least distance kept between the load and the profile [m], in [0.1, 5].
+    pub clearance: f64,
+    /// Hoist speed limit over the last `landing_height` of a lowering [m/s], in (0, 1].
+    pub landing_speed: f64,
+    /// Rope length run at the landing speed before the target [m], in [0, 5].
+    pub landing_height: f64,
+    /// Width of the load in the sway plane: spreader or container, the wider [m], in
+    /// (0, 20].
+    pub load_width: f64,
+    /// Horizontal margin on each side, beyond the load's width and its predicted sway,
+    /// for what the model does not predict (feedback, gusts, model error) [m], in [0, 5].
+    pub sway_allowance: f64,
+    /// Vertical margin beyond the clearance for the hoist's tracking of its plan [m], in
+    /// [0, 2].
+    pub height_allowance: f64,
+    /// Hoist speed with no load on the spreader [m/s], in (0, 10].
+    pub hoist_speed_empty: f64,
+    /// Hoist speed with the rated load [m/s], in (0, hoist_speed_empty].
+    pub hoist_speed_rated: f64,
+    /// The rated load [kg], > 0: between empty and rated the hoist keeps its power, the
+    /// speed falls as 1 / mass (the constant-power range of a hoist drive).
+    pub rated_mass: f64,
+    /// Hoist acceleration and deceleration [m/s^2], in (0, 5].
+    pub hoist_acceleration: f64,
+    /// Trolley coordinate of the left edge of the profile's first bin [m].
+    pub profile_start: f64,
+    /// Width of one profile bin [m], in [0.25, 10].
+    pub bin_width: f64,
+    /// Number of profile bins, in [1, 256].
+    pub bins: usize,
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        Self {
+            clearance: 0.5,
+            landing_speed: 0.3,
+            landing_height: 1.0,
+            load_width: 2.44,
+            sway_allowance: 0.2,
+            height_allowance: 0.1,
+            hoist_speed_empty: 3.0,
+            hoist_speed_rated: 1.5,
+            rated_mass: 65_000.0,
+            hoist_acceleration: 0.5,
+            profile_start: -20.0,
+            bin_width: 1.5,
+            bins: 64,
+        }
+    }
+}
+
+impl PathSettings {
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let within = |key: &'static str, v: f64, lo: f64, hi: f64, open_lo: bool| {
+            let ok = v.is_finite() && v <= hi && if open_lo { v > lo } else { v >= lo };
+            if ok {
+                Ok(())
+            } else {
+                Err(SettingError {
+                    key,
+                    requirement: "a finite number within the range its comment gives",
+                    value: v.to_string(),
+                })
+            }
+        };
+        within("path.clearance", self.clearance, 0.1, 5.0, false)?;
+        within("path.landing_speed", self.landing_speed, 0.0, 1.0, true)?;
+        within("path.landing_height", self.landing_height, 0.0, 5.0, false)?;
+        within("path.load_width", self.load_width, 0.0, 20.0, true)?;
+        within("path.sway_allowance", self.sway_allowance, 0.0, 5.0, false)?;
+        within("path.height_allowance", self.height_allowance, 0.0, 2.0, false)?;
+        within("path.hoist_speed_empty", self.hoist_speed_empty, 0.0, 10.0, true)?;
+        within(
+            "path.hoist_speed_rated",
+            self.hoist_speed_rated,
+            0.0,
+            self.hoist_speed_empty,
+            true,
+        )?;
+        within("path.rated_mass", self.rated_mass, 0.0, 1e6, true)?;
+        within("path.hoist_acceleration", self.hoist_acceleration, 0.0, 5.0, true)?;
+        within("path.profile_start", self.profile_start, -1e4, 1e4, false)?;
+        within("path.bin_width", self.bin_width, 0.25, 10.0, false)?;
+        if !(1..=256).contains(&self.bins) {
+            return Err(SettingError {
+                key: "path.bins",
+                requirement: "an integer in [1, 256]",
+                value: self.bins.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The hoist speed limit with `mass` [kg] on the ropes [m/s]: the empty speed up to the
+    /// mass at which the drive reaches its power, then falling as 1 / mass (the rated
+    /// speed at the rated load).
+    pub fn hoist_speed(&self, mass: f64) -> f64 {
+        let m = if mass.is_finite() { mass.max(1.0) } else { self.rated_mass };
+        (self.hoist_speed_rated * self.rated_mass / m).min(self.hoist_speed_empty)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hoist_keeps_its_power_between_empty_and_rated() {
+        let s = PathSettings::default();
+        assert_eq!(s.hoist_speed(0.0), 3.0);
+        assert_eq!(s.hoist_speed(20_000.0), 3.0);
+        assert!((s.hoist_speed(65_000.0) - 1.5).abs() < 1e-12);
+        assert!((s.hoist_speed(80_000.0) - 1.21875).abs() < 1e-12);
+        assert_eq!(s.hoist_speed(f64::NAN), 1.5);
+    }
+
+    #[test]
+    fn a_bad_value_names_its_key() {
+        assert!(PathSettings::default().validate().is_ok());
+        let bad = PathSettings {
+            clearance: 0.05,
+            ..PathSettings::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "path.clearance");
+        let bad = PathSettings {
+            hoist_speed_rated: 4.0,
+            ..PathSettings::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "path.hoist_speed_rated");
+        let bad = PathSettings {
+            bins: 0,
+            ..PathSettings::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "path.bins");
+    }
+}
