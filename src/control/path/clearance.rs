@@ -10,16 +10,18 @@
 //! must leave `path.clearance` + `path.height_allowance` below that.
 //!
 //! The bins under the load at the start and at the target (its **columns**) are where it is
-//! picked up and landed: they are not obstacles while the trolley stands at that column
-//! (within [`COLUMN_TOLERANCE`]). Everything else, the neighbours of the columns included,
-//! always is.
+//! picked up and landed: they are not obstacles while the load hangs over that column
+//! (its centre, the sway included, within [`COLUMN_TOLERANCE`] of the column's position):
+//! there the load is above the surface it stands on, not beside it. Everything else, the
+//! bins beside the columns included, always is, so a load off its column by up to the
+//! tolerance is still kept clear of whatever is next to it.
 
 use super::profile::Profile;
 use super::settings::PathSettings;
 use crate::model::CraneParams;
 
-/// How far the trolley may be from a column's position and still be at it [m].
-pub const COLUMN_TOLERANCE: f64 = 0.05;
+/// How far the load may be from a column's position and still be over it [m].
+pub const COLUMN_TOLERANCE: f64 = 0.3;
 
 /// The load's geometry as the check needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,6 +94,7 @@ impl Columns {
 /// `allowance`: the horizontal margin each side [m] (`path.sway_allowance`, or 0 for a
 /// rigid load). `vertical`: the clearance plus the height allowance [m]. Bins without data
 /// give NaN, which no caller takes for clear.
+#[allow(clippy::too_many_arguments)]
 pub fn margin(
     profile: &Profile,
     geometry: &LoadGeometry,
@@ -105,8 +108,8 @@ pub fn margin(
     let centre = x + geometry.offset(lo, phi);
     let half = geometry.half_width + allowance;
     let bottom = geometry.drop(lo) + geometry.stretch + geometry.half_width * phi.abs();
-    let at_start = (x - columns.start).abs() <= COLUMN_TOLERANCE;
-    let at_target = (x - columns.target).abs() <= COLUMN_TOLERANCE;
+    let at_start = (centre - columns.start).abs() <= COLUMN_TOLERANCE;
+    let at_target = (centre - columns.target).abs() <= COLUMN_TOLERANCE;
     let mut least = f64::INFINITY;
     for i in profile.bins_over(centre - half, centre + half) {
         if (at_start && columns.start_bins.contains(&i))
@@ -163,8 +166,8 @@ mod tests {
         // Landing on the stack at 10.5 m, rope at its floor.
         let cols = Columns::new(&p, &g, 2.0, 10.5);
         assert!(margin(&p, &g, &cols, 10.5, 0.0, 17.8, 0.0, 0.6) > 0.0);
-        // 0.1 m beside the column the stack is an obstacle again.
-        assert!(margin(&p, &g, &cols, 10.6, 0.0, 17.8, 0.0, 0.6) < 0.0);
+        // 0.4 m beside the column the stack is an obstacle again.
+        assert!(margin(&p, &g, &cols, 10.9, 0.0, 17.8, 0.0, 0.6) < 0.0);
         assert_eq!(cols.target_floor(&p), 18.0);
     }
 }

@@ -48,9 +48,7 @@ impl HoistMotion {
 
     /// The length at the end of the motion [m].
     pub fn end_length(&self) -> f64 {
-        self.pieces
-            .last()
-            .map_or(self.start, |p| p.at(p.end()).0)
+        self.pieces.last().map_or(self.start, |p| p.at(p.end()).0)
     }
 
     /// When the motion ends [s].

@@ -6,16 +6,18 @@
 //! - [`hoist_motion`]: the hoist's planned rope length against time;
 //! - [`planner`]: the search for the clear length, the trolley's release and the
 //!   lowering, and the two baselines (sequential, and the rigid load's physical limit);
-//! - [`settings`]: `[path]`.
+//! - [`settings`]: the `path` section of the settings.
 //!
 //! docs/path.md derives it and gives the measured table.
 
 pub mod clearance;
+pub mod execute;
 pub mod hoist_motion;
 pub mod planner;
 pub mod profile;
 pub mod settings;
 
+pub use execute::{PathCycle, PathExecutor, PathPhase};
 pub use planner::{PathPlan, PathPlanner, PathRefusal, PathRequest, Schedule};
 pub use profile::{Profile, ProfileError};
 pub use settings::PathSettings;

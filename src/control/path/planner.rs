@@ -57,6 +57,11 @@ const BISECTIONS: u32 = 10;
 const CLEAR_SWAY: f64 = 0.05;
 /// A target this much deeper than its column's floor [m] is below the profile.
 const FLOOR_TOLERANCE: f64 = 0.05;
+/// How long after a hoist motion starts the controller is told its forecast [s]: the
+/// positioning controller forecasts a hoist only once it sees the rope move (its filtered
+/// rate past 0.05 m/s), so the forecast is announced when the hoist has reached 0.3 m/s
+/// at the default acceleration, and the trolley is released no earlier.
+pub const ANNOUNCE_DELAY: f64 = 0.6;
 /// Longest path [s]: a prediction that has not ended by then is refused.
 const MAX_DURATION: f64 = 600.0;
 
@@ -153,7 +158,7 @@ fn lowering_forecast(clear: f64, target: f64, landing_height: f64, speed: f64) -
 }
 
 /// What one prediction found.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Outcome {
     /// Least margin over the run [m] (NaN: a bin without data was met).
     least: f64,
@@ -161,6 +166,8 @@ struct Outcome {
     trolley_end: f64,
     /// When everything ended [s].
     end: f64,
+    /// The hoist's motion as run (the landing started when the trolley was at rest).
+    hoist: HoistMotion,
 }
 
 impl Outcome {
@@ -217,10 +224,30 @@ impl PathPlanner {
         profile.check()?;
         let s = &self.controller;
         for (name, v, lo, hi) in [
-            ("the trolley position", req.start, s.positioning.travel_min, s.positioning.travel_max),
-            ("the trolley target", req.target, s.positioning.travel_min, s.positioning.travel_max),
-            ("the rope length", req.start_length, s.cable_length_min, s.cable_length_max),
-            ("the hoist target", req.target_length, s.cable_length_min, s.cable_length_max),
+            (
+                "the trolley position",
+                req.start,
+                s.positioning.travel_min,
+                s.positioning.travel_max,
+            ),
+            (
+                "the trolley target",
+                req.target,
+                s.positioning.travel_min,
+                s.positioning.travel_max,
+            ),
+            (
+                "the rope length",
+                req.start_length,
+                s.cable_length_min,
+                s.cable_length_max,
+            ),
+            (
+                "the hoist target",
+                req.target_length,
+                s.cable_length_min,
+                s.cable_length_max,
+            ),
             ("the mass", req.mass, s.mass_min, s.mass_max),
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
@@ -232,7 +259,13 @@ impl PathPlanner {
 
     /// The hoist motion: raise to `clear` at once, then (when `lowering` is given) lower
     /// from then to the target with the landing. Returns the motion and the raise's end.
-    fn hoist(&self, req: &PathRequest, clear: f64, speed: f64, lowering: Option<f64>) -> (HoistMotion, f64) {
+    fn hoist(
+        &self,
+        req: &PathRequest,
+        clear: f64,
+        speed: f64,
+        lowering: Option<f64>,
+    ) -> (HoistMotion, f64) {
         let s = &self.settings;
         let a = s.hoist_acceleration;
         let mut m = HoistMotion::hold(req.start_length);
@@ -264,7 +297,13 @@ impl PathPlanner {
         self.check(req, profile)?;
         let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
         let columns = Columns::new(profile, &geometry, req.start, req.target);
-        let clear = self.clear_length(req, profile, &geometry, &columns, self.settings.sway_allowance)?;
+        let clear = self.clear_length(
+            req,
+            profile,
+            &geometry,
+            &columns,
+            self.settings.sway_allowance,
+        )?;
         let speed = self.settings.hoist_speed(req.mass);
         let (_, raised) = self.hoist(req, clear, speed, None);
         let ctx = Context {
@@ -277,7 +316,7 @@ impl PathPlanner {
         };
         let (release, lowering) = match schedule {
             Schedule::Overlapped => {
-                let release = earliest(0.0, raised, |t| {
+                let release = earliest(ANNOUNCE_DELAY.min(raised), raised, |t| {
                     Ok(self.predict(&ctx, t, None)?.clear())
                 })?
                 .ok_or(PathRefusal::NoClearPath(
@@ -303,7 +342,8 @@ impl PathPlanner {
                 "the predicted load comes within the clearance of the profile",
             ));
         }
-        let (hoist, _) = self.hoist(req, clear, speed, Some(lowering));
+        let duration = out.end.max(out.hoist.end_time());
+        let hoist = out.hoist;
         Ok(PathPlan {
             request: *req,
             clear_length: clear,
@@ -312,7 +352,7 @@ impl PathPlanner {
             release,
             lowering,
             trolley_end: out.trolley_end,
-            duration: out.end.max(hoist.end_time()),
+            duration,
             least_margin: out.least,
             hoist,
         })
@@ -361,7 +401,10 @@ impl PathPlanner {
     ) -> Result<Outcome, PathRefusal> {
         let s = self.settings;
         let req = &ctx.req;
-        let (hoist, _) = self.hoist(req, ctx.clear, ctx.speed, lowering);
+        // Raise now; the lowering is added when it starts.
+        let (mut hoist, _) = self.hoist(req, ctx.clear, ctx.speed, None);
+        let mut lowered = lowering.is_none();
+        let a_h = s.hoist_acceleration;
         let mode_at = self.mode_fn(req.mass);
         let lag = self.controller.drive_lag;
         let vertical = s.clearance + s.height_allowance;
@@ -372,13 +415,29 @@ impl PathPlanner {
         let mut replanned = lowering.is_none();
         let mut trolley_end = f64::NAN;
         let mut least = f64::INFINITY;
-        let mut t = 0.0;
         let up = HoistForecast {
             target: ctx.clear,
             speed: ctx.speed,
         };
         let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
+        let landing_from = (req.target_length - s.landing_height).max(ctx.clear);
+        let mut t = 0.0;
         loop {
+            if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
+                lowered = true;
+                let to = req.target_length;
+                if to > landing_from && landing_from > ctx.clear {
+                    hoist.push_move(t, landing_from, ctx.speed, a_h, s.landing_speed);
+                    hoist.push_landing(to, s.landing_speed, a_h);
+                } else {
+                    let v = if to > ctx.clear {
+                        s.landing_speed
+                    } else {
+                        ctx.speed
+                    };
+                    hoist.push_move(t, to, v, a_h, 0.0);
+                }
+            }
             let (lo, rate) = hoist.at(t);
             if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
                 let start = PlanStart {
@@ -386,12 +445,12 @@ impl PathPlanner {
                     command: 0.0,
                     sway,
                     rope_length: lo,
-                    hoist: (rate.abs() > 1e-3).then_some(up),
+                    hoist: (rate.abs() > 1e-3 && t >= ANNOUNCE_DELAY - 1e-9).then_some(up),
                 };
                 let p = self.trolley.plan(&start, req.target, &mode_at)?;
                 plan = Some((p, t));
             }
-            if !replanned && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
+            if !replanned && t >= lowering.unwrap_or(f64::INFINITY) + ANNOUNCE_DELAY - 1e-9 {
                 replanned = true;
                 if let Some((p, t0)) = plan.take() {
                     let start = PlanStart {
@@ -404,7 +463,10 @@ impl PathPlanner {
                     // As the controller does: a stop that cannot be solved again for the
                     // lowering rope keeps the running plan (the feedback takes the rest).
                     plan = Some(
-                        match self.trolley.replan(&p, t - t0, &start, req.target, &mode_at) {
+                        match self
+                            .trolley
+                            .replan(&p, t - t0, &start, req.target, &mode_at)
+                        {
                             Ok(next) => (next, t),
                             Err(_) => (p, t0),
                         },
@@ -421,11 +483,12 @@ impl PathPlanner {
                 s.sway_allowance,
                 vertical,
             );
-            if !(m >= 0.0) {
+            if m.is_nan() || m < 0.0 {
                 return Ok(Outcome {
                     least: m,
                     trolley_end: f64::NAN,
                     end: t,
+                    hoist,
                 });
             }
             least = least.min(m);
@@ -441,12 +504,28 @@ impl PathPlanner {
                 }
                 None => 0.0,
             };
-            let done = !trolley_end.is_nan() && t >= hoist.end_time();
-            if done && (replanned || lowering.is_none()) {
+            // The landing waits for the trolley: a load set down while the trolley still
+            // arrives lands swinging, so a lowering that reaches the landing before the
+            // trolley is at rest is not feasible.
+            if lowering.is_some_and(|l| t >= l)
+                && trolley_end.is_nan()
+                && lo >= landing_from - 1e-9
+                && req.target_length > landing_from
+            {
+                return Ok(Outcome {
+                    least: f64::NEG_INFINITY,
+                    trolley_end: f64::NAN,
+                    end: t,
+                    hoist,
+                });
+            }
+            let done = !trolley_end.is_nan() && t >= hoist.end_time() && lowered;
+            if done && replanned {
                 return Ok(Outcome {
                     least,
                     trolley_end,
                     end: t,
+                    hoist,
                 });
             }
             if t > MAX_DURATION {
@@ -466,7 +545,11 @@ impl PathPlanner {
     /// The physical limit of this path: a rigid load (no sway, no allowance), the trolley
     /// at its acceleration and speed limits without jerk limit or shaping, the hoist as in
     /// path mode; the earliest release and lowering by the same search [s].
-    pub fn rigid_limit(&mut self, req: &PathRequest, profile: &Profile) -> Result<f64, PathRefusal> {
+    pub fn rigid_limit(
+        &mut self,
+        req: &PathRequest,
+        profile: &Profile,
+    ) -> Result<f64, PathRefusal> {
         self.check(req, profile)?;
         let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
         let columns = Columns::new(profile, &geometry, req.start, req.target);
@@ -483,14 +566,33 @@ impl PathPlanner {
             let mut t = 0.0;
             while t <= end + STEP {
                 let x = req.start + travel.distance(t - release);
-                let m = clearance::margin(profile, &geometry, &columns, x, 0.0, hoist.length(t), 0.0, vertical);
-                if !(m >= 0.0) {
-                    return Outcome { least: m, trolley_end: f64::NAN, end: t };
+                let m = clearance::margin(
+                    profile,
+                    &geometry,
+                    &columns,
+                    x,
+                    0.0,
+                    hoist.length(t),
+                    0.0,
+                    vertical,
+                );
+                if m.is_nan() || m < 0.0 {
+                    return Outcome {
+                        least: m,
+                        trolley_end: f64::NAN,
+                        end: t,
+                        hoist,
+                    };
                 }
                 least = least.min(m);
                 t += STEP;
             }
-            Outcome { least, trolley_end: release + travel.duration, end }
+            Outcome {
+                least,
+                trolley_end: release + travel.duration,
+                end,
+                hoist,
+            }
         };
         let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?
             .ok_or(PathRefusal::NoClearPath("no rigid path leaves clear"))?;

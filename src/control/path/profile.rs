@@ -34,10 +34,14 @@ impl Profile {
     /// A profile of `deepest.len()` bins of `width` [m], the first starting at `start` [m].
     pub fn new(start: f64, width: f64, deepest: Vec<f64>) -> Result<Self, ProfileError> {
         if !start.is_finite() {
-            return Err(ProfileError::Geometry("the first bin's start must be finite"));
+            return Err(ProfileError::Geometry(
+                "the first bin's start must be finite",
+            ));
         }
         if !(width.is_finite() && width > 0.0) {
-            return Err(ProfileError::Geometry("the bin width must be a finite number > 0"));
+            return Err(ProfileError::Geometry(
+                "the bin width must be a finite number > 0",
+            ));
         }
         if deepest.is_empty() {
             return Err(ProfileError::Geometry("a profile needs at least one bin"));

@@ -80,8 +80,20 @@ impl PathSettings {
         within("path.landing_height", self.landing_height, 0.0, 5.0, false)?;
         within("path.load_width", self.load_width, 0.0, 20.0, true)?;
         within("path.sway_allowance", self.sway_allowance, 0.0, 5.0, false)?;
-        within("path.height_allowance", self.height_allowance, 0.0, 2.0, false)?;
-        within("path.hoist_speed_empty", self.hoist_speed_empty, 0.0, 10.0, true)?;
+        within(
+            "path.height_allowance",
+            self.height_allowance,
+            0.0,
+            2.0,
+            false,
+        )?;
+        within(
+            "path.hoist_speed_empty",
+            self.hoist_speed_empty,
+            0.0,
+            10.0,
+            true,
+        )?;
         within(
             "path.hoist_speed_rated",
             self.hoist_speed_rated,
@@ -90,7 +102,13 @@ impl PathSettings {
             true,
         )?;
         within("path.rated_mass", self.rated_mass, 0.0, 1e6, true)?;
-        within("path.hoist_acceleration", self.hoist_acceleration, 0.0, 5.0, true)?;
+        within(
+            "path.hoist_acceleration",
+            self.hoist_acceleration,
+            0.0,
+            5.0,
+            true,
+        )?;
         within("path.profile_start", self.profile_start, -1e4, 1e4, false)?;
         within("path.bin_width", self.bin_width, 0.25, 10.0, false)?;
         if !(1..=256).contains(&self.bins) {
@@ -107,7 +125,11 @@ impl PathSettings {
     /// mass at which the drive reaches its power, then falling as 1 / mass (the rated
     /// speed at the rated load).
     pub fn hoist_speed(&self, mass: f64) -> f64 {
-        let m = if mass.is_finite() { mass.max(1.0) } else { self.rated_mass };
+        let m = if mass.is_finite() {
+            mass.max(1.0)
+        } else {
+            self.rated_mass
+        };
         (self.hoist_speed_rated * self.rated_mass / m).min(self.hoist_speed_empty)
     }
 }

@@ -5,5 +5,6 @@
 
 pub mod closed_loop;
 pub mod harness;
+pub mod path_run;
 pub mod score;
 pub mod variant;

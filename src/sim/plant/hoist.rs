@@ -47,6 +47,28 @@ impl HoistDrive {
     }
 }
 
+impl HoistDrive {
+    /// Runs the hoist for `h` seconds following the speed command `command` [m/s, + =
+    /// lowering] (path mode: the daemon's hoist speed output), within the speed and
+    /// acceleration limits; returns the motion over the interval.
+    pub fn step_speed(&mut self, command: f64, h: f64) -> Hoist {
+        let wanted = if command.is_finite() {
+            command.clamp(-self.max_speed, self.max_speed)
+        } else {
+            0.0
+        };
+        let dv = self.max_acceleration * h;
+        let rate = wanted.clamp(self.rate - dv, self.rate + dv);
+        let segment = Hoist {
+            length: self.length,
+            rate,
+        };
+        self.length += rate * h;
+        self.rate = rate;
+        segment
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

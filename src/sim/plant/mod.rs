@@ -15,6 +15,7 @@ pub mod operator;
 pub mod overrides;
 pub mod scenario;
 pub mod sensor;
+pub mod ship_profile;
 
 use self::drive::TrolleyDrive;
 use self::gust::{step_with_force, Gust};
@@ -131,6 +132,8 @@ pub struct Plant {
     gust: Option<Gust>,
     /// `hoist.length_encoder_offset` [m].
     encoder_offset: f64,
+    /// The hoist speed command of the step under way (path mode), if any.
+    hoist_command: Option<f64>,
 }
 
 impl Plant {
@@ -175,6 +178,7 @@ impl Plant {
             ),
             gust: scenario.gust.as_ref().map(Gust::from),
             encoder_offset: scenario.hoist.length_encoder_offset,
+            hoist_command: None,
         };
         plant.apply_operator_events();
         plant.load_cell.settle(plant.model.mass);
@@ -316,6 +320,31 @@ impl Plant {
         }
     }
 
+    /// [`Plant::step`] with the hoist following `hoist_speed` [m/s, + = lowering] instead of
+    /// the operator program (path mode, the PLC forwarding the daemon's hoist command).
+    pub fn step_with_hoist(
+        &mut self,
+        trolley_acceleration_command: f64,
+        hoist_speed: f64,
+        dt: f64,
+    ) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        let n = ((dt / self.physics_step) - 1e-9).ceil().max(1.0) as u64;
+        let h = dt / n as f64;
+        self.hoist_command = Some(hoist_speed);
+        for _ in 0..n {
+            self.physics_tick(trolley_acceleration_command, h);
+        }
+        self.hoist_command = None;
+    }
+
+    /// The nonlinear model the plant runs (path mode measures the load's corners with it).
+    pub fn model(&self) -> &NonlinearModel {
+        &self.model
+    }
+
     fn physics_tick(&mut self, command: f64, h: f64) {
         self.apply_operator_events();
         let mid = self.time + 0.5 * h;
@@ -336,8 +365,13 @@ impl Plant {
             }
         }
 
-        let hd = self.operator.hoist(mid);
-        let hoist = self.hoist.step(hd.target, hd.speed, h);
+        let hoist = match self.hoist_command {
+            Some(v) => self.hoist.step_speed(v, h),
+            None => {
+                let hd = self.operator.hoist(mid);
+                self.hoist.step(hd.target, hd.speed, h)
+            }
+        };
         let trolley = self.trolley.step(command, h);
         let force = self.gust.map_or(0.0, |g| g.force_at(mid));
         if force == 0.0 {

@@ -72,6 +72,9 @@ pub struct Scenario {
     pub operator: OperatorSection,
     #[serde(default)]
     pub simulation: SimulationSection,
+    /// The ship and quay profile and a path move (path mode); absent: none.
+    #[serde(default)]
+    pub path: Option<super::ship_profile::PathSection>,
 }
 
 fn default_seed() -> u64 {
@@ -465,6 +468,9 @@ impl Scenario {
 
     /// Checks every value; the error names the key to fix.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        if let Some(path) = &self.path {
+            path.validate()?;
+        }
         let p = self.crane.params()?;
         let e = finite(
             "truth.period_error_percent",

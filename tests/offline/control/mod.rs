@@ -3,5 +3,6 @@
 
 mod closed_loop;
 mod controller_properties;
+mod path_mode;
 mod planner_properties;
 mod productive_matrix;

@@ -44,7 +44,12 @@ fn an_overlapped_path_beats_the_sequential_one_and_stays_clear() {
         over.duration, over.release, over.lowering, over.clear_length, over.least_margin, seq.duration, rigid
     );
     assert!(over.least_margin >= 0.0);
-    assert!(over.duration <= 0.8 * seq.duration, "{} vs {}", over.duration, seq.duration);
+    assert!(
+        over.duration <= 0.8 * seq.duration,
+        "{} vs {}",
+        over.duration,
+        seq.duration
+    );
     assert!(rigid <= over.duration);
     assert!(over.clear_length < 16.0);
     assert!((over.hoist.end_length() - 34.0).abs() < 1e-9);
@@ -69,7 +74,10 @@ fn a_profile_the_rope_cannot_clear_is_refused() {
     let missing = Profile::new(-20.0, 1.5, bins).unwrap();
     assert!(matches!(
         p.plan(&req, &missing, Schedule::Overlapped),
-        Err(PathRefusal::Profile(ProfileError::MissingBin { bin: 30, .. }))
+        Err(PathRefusal::Profile(ProfileError::MissingBin {
+            bin: 30,
+            ..
+        }))
     ));
     let deep = PathRequest {
         target_length: 37.0,

@@ -1,0 +1,182 @@
+//! Running a path plan, one cycle at a time: the hoist's speed command, the trolley's
+//! target and forecast for the positioning controller, and the clearance monitor.
+//!
+//! Pure: the caller passes the time since the move was requested and the cycle's
+//! measurements; the same code runs in the offline simulator and the daemon.
+//!
+//! - **Hoist:** the plan's speed plus a correction of the length error (time constant
+//!   [`LENGTH_TIME_CONSTANT`]), within the load's hoist speed and, over the last
+//!   `path.landing_height`, the landing speed.
+//! - **Trolley:** positioning mode on the start position until the release, then on the
+//!   target, with the hoist's forecast of the phase (raise, or lowering) so the
+//!   controller's own planner solves the same moves the path planner predicted.
+//! - **Monitor:** every cycle the load is checked [`LOOK_AHEAD`] ahead at its measured
+//!   speeds against the profile, without the allowances the plan kept (they are the
+//!   monitor's margin). A predicted violation stops both axes: the hoist at its
+//!   deceleration, the trolley as a released joystick (brought to rest sway-free); the
+//!   move does not resume.
+
+use super::clearance::{self, Columns, LoadGeometry};
+use super::planner::{PathPlan, ANNOUNCE_DELAY};
+use super::profile::Profile;
+use super::settings::PathSettings;
+use crate::control::ControllerInputs;
+use crate::model::CraneParams;
+
+/// Time constant of the hoist's length correction [s].
+pub const LENGTH_TIME_CONSTANT: f64 = 1.0;
+/// Rope length before the landing from which the hoist is held to the landing speed [m].
+pub const LANDING_LEAD: f64 = 0.05;
+/// How far ahead the monitor checks the load [s].
+pub const LOOK_AHEAD: f64 = 0.5;
+/// Share of `path.clearance` the monitor allows the load to come into before it stops
+/// the move (the plan keeps the whole clearance plus its allowances).
+pub const MONITOR_SHARE: f64 = 0.5;
+
+/// Where a path move is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathPhase {
+    /// Raising, the trolley waiting for its release.
+    Raising,
+    /// The trolley moving (the hoist raising, holding or lowering).
+    Travelling,
+    /// The trolley at rest on the target, the hoist lowering or landing.
+    Landing,
+    /// Both axes at rest on the target.
+    Done,
+    /// Stopped by the monitor: both axes brought to rest where they were.
+    Stopped,
+}
+
+/// One cycle's path commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathCycle {
+    /// The controller's inputs with the path's requests (positioning, target, forecast).
+    pub inputs: ControllerInputs,
+    /// Hoist speed command [m/s, + = lowering].
+    pub hoist_speed: f64,
+    pub phase: PathPhase,
+    /// The monitor's margin this cycle [m] (negative: it stopped the move).
+    pub margin: f64,
+}
+
+/// A path plan being run.
+#[derive(Debug, Clone)]
+pub struct PathExecutor {
+    plan: PathPlan,
+    profile: Profile,
+    settings: PathSettings,
+    geometry: LoadGeometry,
+    columns: Columns,
+    stopped: bool,
+}
+
+impl PathExecutor {
+    pub fn new(
+        plan: PathPlan,
+        profile: Profile,
+        settings: PathSettings,
+        params: &CraneParams,
+    ) -> Self {
+        let r = &plan.request;
+        let geometry = LoadGeometry::new(params, &settings, r.mass);
+        let columns = Columns::new(&profile, &geometry, r.start, r.target);
+        Self {
+            plan,
+            profile,
+            settings,
+            geometry,
+            columns,
+            stopped: false,
+        }
+    }
+
+    pub fn plan(&self) -> &PathPlan {
+        &self.plan
+    }
+
+    /// One cycle `t` [s] after the request, with the PLC's `inputs` and the controller's
+    /// sway estimate `sway` [rad] (the sensor's reading, or the observer's).
+    pub fn cycle(&mut self, t: f64, inputs: &ControllerInputs, sway: f64) -> PathCycle {
+        let p = &self.plan;
+        let s = &self.settings;
+        let r = &p.request;
+        let lo = inputs.cable_length;
+        let (lo_plan, v_plan) = p.hoist.at(t);
+        // The landing's speed limit from a little before the rope reaches the landing
+        // (the length correction must not carry the lowering speed into it).
+        let landing_from = r.target_length - s.landing_height;
+        let landing = r.target_length > p.clear_length
+            && t >= p.lowering
+            && (lo_plan >= landing_from - 1e-6 || lo >= landing_from - LANDING_LEAD);
+        let limit = if landing {
+            s.landing_speed
+        } else {
+            p.hoist_speed
+        };
+        let mut hoist_speed = (v_plan + (lo_plan - lo) / LENGTH_TIME_CONSTANT).clamp(-limit, limit);
+        // Monitor: the load LOOK_AHEAD ahead at its measured speeds, the plan's allowances
+        // taken away.
+        let x_ahead = inputs.trolley_position + inputs.trolley_velocity * LOOK_AHEAD;
+        let lo_ahead = lo + hoist_speed * LOOK_AHEAD;
+        let margin = clearance::margin(
+            &self.profile,
+            &self.geometry,
+            &self.columns,
+            x_ahead,
+            if sway.is_finite() { sway } else { 0.0 },
+            lo_ahead,
+            0.0,
+            MONITOR_SHARE * s.clearance,
+        );
+        if margin.is_nan() || margin < 0.0 {
+            self.stopped = true;
+        }
+        let mut out = *inputs;
+        out.operator_acceleration = 0.0;
+        if self.stopped {
+            out.positioning = false;
+            out.target_position = None;
+            out.operator_speed_reference = Some(0.0);
+            out.hoist_target = None;
+            out.hoist_speed = None;
+            return PathCycle {
+                inputs: out,
+                hoist_speed: 0.0,
+                phase: PathPhase::Stopped,
+                margin,
+            };
+        }
+        out.positioning = true;
+        out.operator_speed_reference = Some(0.0);
+        out.target_position = Some(if t >= p.release { r.target } else { r.start });
+        let forecast = if t < p.raised {
+            Some((p.clear_length, p.hoist_speed))
+        } else if t >= p.lowering + ANNOUNCE_DELAY {
+            let f = p.lowering_forecast(s.landing_height);
+            Some((f.target, f.speed))
+        } else {
+            None
+        };
+        out.hoist_target = forecast.map(|f| f.0);
+        out.hoist_speed = forecast.map(|f| f.1);
+        let phase = if t < p.release {
+            PathPhase::Raising
+        } else if t < p.trolley_end {
+            PathPhase::Travelling
+        } else if t < p.duration {
+            PathPhase::Landing
+        } else {
+            PathPhase::Done
+        };
+        if phase == PathPhase::Done && (lo - r.target_length).abs() < 0.005 {
+            hoist_speed = 0.0;
+        }
+        PathCycle {
+            inputs: out,
+            hoist_speed,
+            phase,
+            margin,
+        }
+    }
+}

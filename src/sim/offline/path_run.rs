@@ -1,0 +1,261 @@
+//! Offline path-mode runs: the path planner and executor, the positioning controller and
+//! the plant following both commands, scored on the plant's truth.
+//!
+//! What is measured (docs/path.md):
+//! - **true clearance**: the least distance from the load's corners to any obstacle or
+//!   the ground, every cycle. The stack the load is picked up from and the one it lands
+//!   on are not counted while the load is above them (its whole width within theirs);
+//! - **cycle time**: from the request until both axes are at rest on the target (trolley
+//!   within 20 mm and 10 mm/s, rope within 10 mm and 10 mm/s);
+//! - **residual**: the largest payload offset from the trolley over the landing (the
+//!   rope within `path.landing_height` of the target) and until the cycle time;
+//! - **end error**: the payload's distance from the target at the cycle time;
+//! - **landing speed**: the fastest lowering over the last `path.landing_height`.
+
+use thiserror::Error;
+
+use crate::control::path::{
+    PathExecutor, PathPhase, PathPlanner, PathRefusal, PathRequest, PathSettings, Profile,
+    ProfileError, Schedule,
+};
+use crate::control::{ControlError, Controller, ControllerSettings, SettingError};
+use crate::sim::plant::scenario::{Scenario, ScenarioError};
+use crate::sim::plant::ship_profile::PathSection;
+use crate::sim::plant::Plant;
+
+/// Time run after the planned end [s].
+const AFTER: f64 = 30.0;
+
+#[derive(Debug, Error)]
+pub enum PathRunError {
+    #[error("scenario {0} has no [path] section")]
+    NoPath(String),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Settings(#[from] SettingError),
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    #[error("controller: {0}")]
+    Controller(#[from] ControlError),
+    #[error("path refused: {0}")]
+    Refused(#[from] PathRefusal),
+}
+
+/// One cycle of a path run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathSample {
+    pub t: f64,
+    pub trolley: f64,
+    /// Payload centre of mass x [m].
+    pub load_x: f64,
+    /// Lowest point of the load above the quay [m].
+    pub load_bottom: f64,
+    pub rope: f64,
+    pub hoist_rate: f64,
+    /// True clearance [m].
+    pub clearance: f64,
+    pub lateral_offset: f64,
+}
+
+/// The score of one path run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathScore {
+    /// Planned duration [s].
+    pub planned: f64,
+    /// Measured cycle time [s] (NaN: never at rest on the target).
+    pub cycle_time: f64,
+    pub least_clearance: f64,
+    pub residual: f64,
+    pub end_error: f64,
+    pub landing_speed: f64,
+    /// The monitor stopped the move.
+    pub stopped: bool,
+    pub clear_length: f64,
+    pub release: f64,
+    pub lowering: f64,
+}
+
+/// A path run: its score and its samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathRun {
+    pub score: PathScore,
+    pub samples: Vec<PathSample>,
+}
+
+/// The scenario's path section.
+pub fn section(scenario: &Scenario) -> Result<&PathSection, PathRunError> {
+    scenario
+        .path
+        .as_ref()
+        .ok_or_else(|| PathRunError::NoPath(scenario.name.clone()))
+}
+
+/// The profile the simulated PLC publishes for `scenario` with `path`'s bin geometry.
+pub fn published_profile(
+    scenario: &Scenario,
+    path: &PathSettings,
+) -> Result<Profile, PathRunError> {
+    let sec = section(scenario)?;
+    let params = scenario.crane.params().map_err(ScenarioError::from)?;
+    Ok(Profile::new(
+        path.profile_start,
+        path.bin_width,
+        sec.bins(&params, path.profile_start, path.bin_width, path.bins),
+    )?)
+}
+
+/// `scenario` with the load resting on its support at the start, and the hoist target
+/// that lands it on the support under the target.
+pub fn resting(scenario: &Scenario, path: &PathSettings) -> Result<(Scenario, f64), PathRunError> {
+    let sec = section(scenario)?;
+    let plant = Plant::new(scenario)?;
+    let hw = 0.5 * path.load_width;
+    let model = plant.model();
+    let start = sec.resting_length(model, scenario.trolley.initial_position, hw);
+    let target = sec.resting_length(model, sec.target, hw);
+    let mut s = scenario.clone();
+    s.hoist.initial_length = start;
+    Ok((s, target))
+}
+
+/// The path planner for `scenario`'s crane.
+pub fn planner(
+    scenario: &Scenario,
+    controller: &ControllerSettings,
+    path: &PathSettings,
+) -> Result<PathPlanner, PathRunError> {
+    let params = scenario.crane.params().map_err(ScenarioError::from)?;
+    Ok(PathPlanner::new(*path, controller, params)?)
+}
+
+/// Runs the path move of `scenario` on `schedule`.
+pub fn run(
+    scenario: &Scenario,
+    controller: &ControllerSettings,
+    path: &PathSettings,
+    schedule: Schedule,
+) -> Result<PathRun, PathRunError> {
+    let (scenario, target_length) = resting(scenario, path)?;
+    let sec = section(&scenario)?.clone();
+    let profile = published_profile(&scenario, path)?;
+    let params = scenario.crane.params().map_err(ScenarioError::from)?;
+    let cycle = scenario.simulation.cycle_period;
+    let mut plant = Plant::new(&scenario)?;
+    let mut settings = controller.clone();
+    settings.operator_ramp = scenario.operator.ramp;
+    let mut ctl = Controller::new(params, settings.clone(), cycle)?;
+    let hw = 0.5 * path.load_width;
+    let x0 = scenario.trolley.initial_position;
+    let skip_start = sec.supports(x0, hw);
+    let skip_target = sec.supports(sec.target, hw);
+    let mut executor: Option<PathExecutor> = None;
+    let mut planner = planner(&scenario, &settings, path)?;
+    let mut samples = Vec::new();
+    let mut sway = 0.0;
+    let mut score = PathScore {
+        planned: f64::NAN,
+        cycle_time: f64::NAN,
+        least_clearance: f64::INFINITY,
+        residual: 0.0,
+        end_error: f64::NAN,
+        landing_speed: 0.0,
+        stopped: false,
+        clear_length: f64::NAN,
+        release: f64::NAN,
+        lowering: f64::NAN,
+    };
+    let mut horizon = sec.request_at + 600.0;
+    loop {
+        let m = plant.measurements();
+        let truth = plant.truth();
+        let t = truth.time;
+        if t > horizon {
+            break;
+        }
+        let base = m.controller_inputs(true, false);
+        if executor.is_none() && t >= sec.request_at - 1e-9 {
+            let req = PathRequest {
+                start: m.trolley_position,
+                start_length: m.cable_length,
+                target: sec.target,
+                target_length,
+                mass: m.mass,
+            };
+            let plan = planner.plan(&req, &profile, schedule)?;
+            score.planned = plan.duration;
+            score.clear_length = plan.clear_length;
+            score.release = plan.release;
+            score.lowering = plan.lowering;
+            horizon = sec.request_at + plan.duration + AFTER;
+            executor = Some(PathExecutor::new(plan, profile.clone(), *path, &params));
+        }
+        let (inputs, hoist_speed, phase) = match executor.as_mut() {
+            Some(e) => {
+                let c = e.cycle(t - sec.request_at, &base, sway);
+                (c.inputs, c.hoist_speed, Some(c.phase))
+            }
+            None => {
+                let mut i = base;
+                i.positioning = true;
+                i.target_position = Some(x0);
+                (i, 0.0, None)
+            }
+        };
+        score.stopped |= phase == Some(PathPhase::Stopped);
+        let out = ctl.step(&inputs, cycle);
+        sway = m.sway_angle.unwrap_or(out.sway_angle);
+        // The truth.
+        let corners = sec.corners(plant.model(), &truth.payload, hw);
+        let (xl, xr) = corners
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                (a.min(c.0), b.max(c.0))
+            });
+        // A support is not an obstacle while the load is wholly above it.
+        let above = |i: &usize| {
+            sec.obstacles
+                .get(*i)
+                .is_none_or(|o| xl >= o.from && xr <= o.to)
+        };
+        let skip: Vec<usize> = skip_start
+            .iter()
+            .chain(skip_target.iter())
+            .copied()
+            .filter(above)
+            .collect();
+        let clearance = sec.clearance(&corners, &skip);
+        let bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+        score.least_clearance = score.least_clearance.min(clearance);
+        let landing = truth.cable_length >= target_length - path.landing_height
+            && executor.is_some()
+            && t > sec.request_at + score.lowering;
+        if landing && score.cycle_time.is_nan() {
+            score.residual = score.residual.max(truth.lateral_offset.abs());
+            score.landing_speed = score.landing_speed.max(truth.hoist_rate);
+        }
+        if score.cycle_time.is_nan()
+            && executor.is_some()
+            && t > sec.request_at + score.lowering
+            && (truth.trolley.position - sec.target).abs() <= 0.02
+            && truth.trolley.velocity.abs() <= 0.01
+            && (truth.cable_length - target_length).abs() <= 0.01
+            && truth.hoist_rate.abs() <= 0.01
+        {
+            score.cycle_time = t - sec.request_at;
+            score.end_error = (truth.payload.x - sec.target).abs();
+        }
+        samples.push(PathSample {
+            t,
+            trolley: truth.trolley.position,
+            load_x: truth.payload.x,
+            load_bottom: bottom,
+            rope: truth.cable_length,
+            hoist_rate: truth.hoist_rate,
+            clearance,
+            lateral_offset: truth.lateral_offset,
+        });
+        plant.step_with_hoist(out.acceleration, hoist_speed, cycle);
+    }
+    Ok(PathRun { score, samples })
+}
