@@ -17,16 +17,21 @@
 //!   move does not resume.
 
 use super::clearance::{self, Columns, LoadGeometry};
-use super::planner::{PathPlan, ANNOUNCE_DELAY};
+use super::planner::{PathPlan, ANNOUNCE_DELAY, LANDING_LEAD};
 use super::profile::Profile;
 use super::settings::PathSettings;
 use crate::control::ControllerInputs;
 use crate::model::CraneParams;
 
+/// The landing starts only with the trolley measured at rest on the target: within this
+/// distance [m] and speed [m/s], and the load's estimated offset from the trolley within
+/// this [m]. Until then the hoist holds at the landing's start (the plan's timing was a
+/// prediction; the landing waits for the crane).
+pub const SETTLED_DISTANCE: f64 = 0.02;
+pub const SETTLED_SPEED: f64 = 0.02;
+pub const SETTLED_OFFSET: f64 = 0.02;
 /// Time constant of the hoist's length correction [s].
 pub const LENGTH_TIME_CONSTANT: f64 = 1.0;
-/// Rope length before the landing from which the hoist is held to the landing speed [m].
-pub const LANDING_LEAD: f64 = 0.05;
 /// How far ahead the monitor checks the load [s].
 pub const LOOK_AHEAD: f64 = 0.5;
 /// Share of `path.clearance` the monitor allows the load to come into before it stops
@@ -69,6 +74,12 @@ pub struct PathExecutor {
     geometry: LoadGeometry,
     columns: Columns,
     stopped: bool,
+    /// The hoist's own clock along the plan [s]: it stops at the landing's start until the
+    /// trolley has settled.
+    hoist_clock: f64,
+    last: Option<f64>,
+    landing_start: f64,
+    landing_released: bool,
 }
 
 impl PathExecutor {
@@ -81,6 +92,14 @@ impl PathExecutor {
         let r = &plan.request;
         let geometry = LoadGeometry::new(params, &settings, r.mass);
         let columns = Columns::new(&profile, &geometry, r.start, r.target);
+        let landing_from = r.target_length - settings.landing_height - LANDING_LEAD;
+        let landing_start = if r.target_length > plan.clear_length {
+            plan.hoist
+                .time_at_length(plan.lowering, landing_from.max(plan.clear_length))
+                .unwrap_or(plan.lowering)
+        } else {
+            f64::INFINITY
+        };
         Self {
             plan,
             profile,
@@ -88,6 +107,10 @@ impl PathExecutor {
             geometry,
             columns,
             stopped: false,
+            hoist_clock: 0.0,
+            last: None,
+            landing_start,
+            landing_released: false,
         }
     }
 
@@ -102,13 +125,37 @@ impl PathExecutor {
         let s = &self.settings;
         let r = &p.request;
         let lo = inputs.cable_length;
-        let (lo_plan, v_plan) = p.hoist.at(t);
-        // The landing's speed limit from a little before the rope reaches the landing
-        // (the length correction must not carry the lowering speed into it).
-        let landing_from = r.target_length - s.landing_height;
+        let dt = self.last.map_or(0.0, |l| (t - l).max(0.0));
+        self.last = Some(t);
+        let settled = (inputs.trolley_position - r.target).abs() <= SETTLED_DISTANCE
+            && inputs.trolley_velocity.abs() <= SETTLED_SPEED
+            && (self
+                .geometry
+                .offset(lo, if sway.is_finite() { sway } else { 1.0 }))
+            .abs()
+                <= SETTLED_OFFSET;
+        let mut clock = self.hoist_clock + dt;
+        let holding = clock >= self.landing_start && !self.landing_released;
+        if holding {
+            if settled {
+                self.landing_released = true;
+            } else {
+                clock = self.landing_start;
+            }
+        }
+        self.hoist_clock = clock;
+        let (lo_plan, v_plan) = p.hoist.at(clock);
+        let v_plan = if holding && !self.landing_released {
+            0.0
+        } else {
+            v_plan
+        };
+        // The landing's speed limit from LANDING_LEAD before the landing (the length
+        // correction must not carry the lowering speed into it).
+        let landing_from = r.target_length - s.landing_height - LANDING_LEAD;
         let landing = r.target_length > p.clear_length
             && t >= p.lowering
-            && (lo_plan >= landing_from - 1e-6 || lo >= landing_from - LANDING_LEAD);
+            && (lo_plan >= landing_from - 1e-6 || lo >= landing_from);
         let limit = if landing {
             s.landing_speed
         } else {
@@ -150,11 +197,17 @@ impl PathExecutor {
         out.positioning = true;
         out.operator_speed_reference = Some(0.0);
         out.target_position = Some(if t >= p.release { r.target } else { r.start });
+        // The forecast's speed is the plan's mean speed to where the phase goes, so the
+        // controller's ramp forecast arrives when the hoist does.
+        let toward = |target: f64| {
+            p.hoist
+                .mean_speed_to(t, target)
+                .map(|v| (target, v.clamp(0.0, p.hoist_speed)))
+        };
         let forecast = if t < p.raised {
-            Some((p.clear_length, p.hoist_speed))
+            toward(p.clear_length)
         } else if t >= p.lowering + ANNOUNCE_DELAY {
-            let f = p.lowering_forecast(s.landing_height);
-            Some((f.target, f.speed))
+            toward(p.lowering_forecast(s.landing_height).target)
         } else {
             None
         };

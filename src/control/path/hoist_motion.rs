@@ -67,6 +67,33 @@ impl HoistMotion {
         }
     }
 
+    /// The first time at or after `from` [s] at which the length reaches `length` [m]
+    /// (`None`: it never does).
+    pub fn time_at_length(&self, from: f64, length: f64) -> Option<f64> {
+        let (x0, _) = self.at(from);
+        let rising = length >= x0;
+        let mut t = from;
+        let end = self.end_time();
+        while t <= end + 1e-9 {
+            let x = self.length(t);
+            if (rising && x >= length - 1e-9) || (!rising && x <= length + 1e-9) {
+                return Some(t);
+            }
+            t += 0.01;
+        }
+        let x = self.end_length();
+        ((rising && x >= length - 1e-9) || (!rising && x <= length + 1e-9)).then_some(end)
+    }
+
+    /// The mean speed [m/s] from `t` [s] until the length reaches `length` [m]: the speed
+    /// of the ramp forecast that arrives when the hoist does (the hoist's own ramps make
+    /// its top speed a poor forecast).
+    pub fn mean_speed_to(&self, t: f64, length: f64) -> Option<f64> {
+        let at = self.time_at_length(t, length)?;
+        let d = (length - self.length(t)).abs();
+        (at > t + 1e-6).then(|| d / (at - t))
+    }
+
     /// The length at `t` [m].
     pub fn length(&self, t: f64) -> f64 {
         self.at(t).0

@@ -62,6 +62,13 @@ const FLOOR_TOLERANCE: f64 = 0.05;
 /// rate past 0.05 m/s), so the forecast is announced when the hoist has reached 0.3 m/s
 /// at the default acceleration, and the trolley is released no earlier.
 pub const ANNOUNCE_DELAY: f64 = 0.6;
+/// The predicted trolley counts as at rest on the target within these [m/s], [m].
+const ARRIVED_SPEED: f64 = 0.002;
+const ARRIVED_DISTANCE: f64 = 0.002;
+/// The hoist is at the landing speed this much rope [m] before the last
+/// `path.landing_height`: its drive follows the plan with a lag, so a plan that reaches the
+/// landing speed exactly there lands faster.
+pub const LANDING_LEAD: f64 = 0.3;
 /// Longest path [s]: a prediction that has not ended by then is refused.
 const MAX_DURATION: f64 = 600.0;
 
@@ -79,6 +86,9 @@ pub struct PathRequest {
     pub target_length: f64,
     /// Suspended mass [kg].
     pub mass: f64,
+    /// Whether a sway sensor measures the sway: without one the controller runs
+    /// frequency-robust moves, and the prediction runs the same.
+    pub sway_sensor: bool,
 }
 
 /// Why a path move was refused (status bit "path refused").
@@ -166,8 +176,10 @@ struct Outcome {
     trolley_end: f64,
     /// When everything ended [s].
     end: f64,
-    /// The hoist's motion as run (the landing started when the trolley was at rest).
+    /// The hoist's motion as run.
     hoist: HoistMotion,
+    /// When the trolley's first plan starts its stop (its last pulse pair) [s].
+    stop_start: f64,
 }
 
 impl Outcome {
@@ -273,7 +285,7 @@ impl PathPlanner {
         if let Some(t) = lowering {
             let to = req.target_length;
             if to > clear {
-                let landing_from = (to - s.landing_height).max(clear);
+                let landing_from = (to - s.landing_height - LANDING_LEAD).max(clear);
                 if landing_from > clear {
                     m.push_move(t, landing_from, speed, a, s.landing_speed);
                     m.push_landing(to, s.landing_speed, a);
@@ -323,12 +335,31 @@ impl PathPlanner {
                     "the trolley cannot leave clear of the profile even with the load raised first",
                 ))?;
                 let travelled = self.predict(&ctx, release, None)?;
-                let lowering = earliest(raised.max(release), travelled.trolley_end, |t| {
-                    Ok(self.predict(&ctx, release, Some(t))?.clear())
-                })?
-                .ok_or(PathRefusal::NoClearPath(
-                    "the load cannot be lowered at the target clear of the bins beside it",
-                ))?;
+                // The trolley's stop is never replanned once it has begun: a stop solved
+                // again part-way for a lengthening rope overshoots and creeps back. So the
+                // lowering is announced before the stop starts (its replan then shapes the
+                // whole stop for the lowering rope), or after the trolley is at rest.
+                let from = raised.max(release);
+                let before_stop = travelled.stop_start - ANNOUNCE_DELAY - STEP;
+                let early = if before_stop > from {
+                    earliest(from, before_stop, |t| {
+                        Ok(self.predict(&ctx, release, Some(t))?.clear())
+                    })?
+                } else {
+                    None
+                };
+                let lowering = match early {
+                    Some(t) => t,
+                    None => {
+                        let after = (travelled.trolley_end - ANNOUNCE_DELAY).max(from);
+                        earliest(after, travelled.trolley_end.max(after), |t| {
+                            Ok(self.predict(&ctx, release, Some(t))?.clear())
+                        })?
+                        .ok_or(PathRefusal::NoClearPath(
+                            "the load cannot be lowered at the target clear of the bins beside it",
+                        ))?
+                    }
+                };
                 (release, lowering)
             }
             Schedule::Sequential => {
@@ -414,13 +445,14 @@ impl PathPlanner {
         let mut plan: Option<(Plan, f64)> = None;
         let mut replanned = lowering.is_none();
         let mut trolley_end = f64::NAN;
+        let mut stop_start = f64::NAN;
         let mut least = f64::INFINITY;
         let up = HoistForecast {
             target: ctx.clear,
             speed: ctx.speed,
         };
         let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
-        let landing_from = (req.target_length - s.landing_height).max(ctx.clear);
+        let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
         let mut t = 0.0;
         loop {
             if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
@@ -445,9 +477,19 @@ impl PathPlanner {
                     command: 0.0,
                     sway,
                     rope_length: lo,
-                    hoist: (rate.abs() > 1e-3 && t >= ANNOUNCE_DELAY - 1e-9).then_some(up),
+                    hoist: if rate.abs() > 1e-3 && t >= ANNOUNCE_DELAY - 1e-9 {
+                        hoist
+                            .mean_speed_to(t, ctx.clear)
+                            .map(|speed| HoistForecast { speed, ..up })
+                    } else {
+                        None
+                    },
                 };
                 let p = self.trolley.plan(&start, req.target, &mode_at)?;
+                let pulses = p.pulses();
+                stop_start = t + pulses
+                    .get(pulses.len().saturating_sub(2))
+                    .map_or(0.0, |q| q.start);
                 plan = Some((p, t));
             }
             if !replanned && t >= lowering.unwrap_or(f64::INFINITY) + ANNOUNCE_DELAY - 1e-9 {
@@ -458,7 +500,9 @@ impl PathPlanner {
                         command: p.command(t - t0),
                         sway,
                         rope_length: lo,
-                        hoist: Some(down),
+                        hoist: hoist
+                            .mean_speed_to(t, down.target)
+                            .map(|speed| HoistForecast { speed, ..down }),
                     };
                     // As the controller does: a stop that cannot be solved again for the
                     // lowering rope keeps the running plan (the feedback takes the rest).
@@ -489,12 +533,19 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
+                    stop_start,
                 });
             }
             least = least.min(m);
             let u = match &plan {
                 Some((p, t0)) => {
-                    if t - t0 >= p.duration() {
+                    // At rest on the target: the command over and the lagging drive settled
+                    // (the plan's own duration adds ten lags of margin).
+                    let commanded = p.pulses().iter().map(|q| q.end()).fold(0.0, f64::max);
+                    let arrived = t - t0 >= commanded
+                        && trolley.v.abs() <= ARRIVED_SPEED
+                        && (trolley.x - req.target).abs() <= ARRIVED_DISTANCE;
+                    if arrived || t - t0 >= p.duration() {
                         trolley_end = t;
                         plan = None;
                         0.0
@@ -517,6 +568,7 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
+                    stop_start,
                 });
             }
             let done = !trolley_end.is_nan() && t >= hoist.end_time() && lowered;
@@ -526,6 +578,7 @@ impl PathPlanner {
                     trolley_end,
                     end: t,
                     hoist,
+                    stop_start,
                 });
             }
             if t > MAX_DURATION {
@@ -582,6 +635,7 @@ impl PathPlanner {
                         trolley_end: f64::NAN,
                         end: t,
                         hoist,
+                        stop_start: f64::NAN,
                     };
                 }
                 least = least.min(m);
@@ -592,6 +646,7 @@ impl PathPlanner {
                 trolley_end: release + travel.duration,
                 end,
                 hoist,
+                stop_start: f64::NAN,
             }
         };
         let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?

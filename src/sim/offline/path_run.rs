@@ -181,6 +181,7 @@ pub fn run(
                 target: sec.target,
                 target_length,
                 mass: m.mass,
+                sway_sensor: m.sway_angle.is_some(),
             };
             let plan = planner.plan(&req, &profile, schedule)?;
             score.planned = plan.duration;

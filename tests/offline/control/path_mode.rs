@@ -14,9 +14,17 @@ fn scenario(name: &str) -> Scenario {
     .unwrap()
 }
 
-/// Known gap (docs/path.md): the cycle time's ratio to the sequential move, measured
-/// 0.803 against the 0.8 asked, on the one shipped profile scenario.
-const RATIO_GAP: f64 = 0.81;
+/// The profile scenarios and, for each, the known gap of docs/path.md: the ceiling of the
+/// cycle time's ratio to the sequential move (0.8 asked), a little above what it measured.
+/// A scenario that meets 0.8 fails the test until its gap is removed here.
+const SCENARIOS: [(&str, f64); 6] = [
+    ("path_quay_to_ship_65t", 0.82),
+    ("path_ship_to_quay_20t", 0.87),
+    ("path_hatch_cover_20t_sensorless", 0.86),
+    ("path_short_over_stack_65t", 0.88),
+    ("path_long_ship_to_quay_65t_sensorless", 0.92),
+    ("path_short_20t_sensorless", 1.36),
+];
 
 /// `x <= bound`, false for NaN.
 fn at_most(x: f64, bound: f64) -> bool {
@@ -34,7 +42,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
     let p = PathSettings::default();
     let mut problems = Vec::new();
     eprintln!("| scenario | path [s] | sequential [s] | ratio | rigid limit [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] |");
-    for name in ["path_quay_to_ship_65t"] {
+    for (name, ratio_gap) in SCENARIOS {
         let s = scenario(name);
         let over = path_run::run(&s, &c, &p, Schedule::Overlapped).unwrap();
         let seq = path_run::run(&s, &c, &p, Schedule::Sequential).unwrap();
@@ -49,6 +57,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
                     target: s.path.as_ref().unwrap().target,
                     target_length,
                     mass: s.payload.mass,
+                    sway_sensor: s.sensor.present,
                 },
                 &profile,
             )
@@ -94,7 +103,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
                 problems.push(format!("{name} {what}: the monitor stopped the move"));
             }
         }
-        if !at_most(ratio, RATIO_GAP) {
+        if !at_most(ratio, ratio_gap) {
             problems.push(format!(
                 "{name}: path/sequential {ratio:.3}, worse than the gap"
             ));

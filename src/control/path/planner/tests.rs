@@ -35,6 +35,7 @@ fn an_overlapped_path_beats_the_sequential_one_and_stays_clear() {
         target: 40.0,
         target_length: 34.0,
         mass: 40_000.0,
+        sway_sensor: true,
     };
     let over = p.plan(&req, &prof, Schedule::Overlapped).unwrap();
     let seq = p.plan(&req, &prof, Schedule::Sequential).unwrap();
@@ -64,6 +65,7 @@ fn a_profile_the_rope_cannot_clear_is_refused() {
         target: 40.0,
         target_length: 34.0,
         mass: 40_000.0,
+        sway_sensor: true,
     };
     match p.plan(&req, &profile(2.0), Schedule::Overlapped) {
         Err(PathRefusal::NotClearable { .. }) => {}
