@@ -87,6 +87,7 @@ fn bench(c: &mut Criterion) {
     }
     plans(&mut g, &p);
     g.finish();
+    bench_path(c);
 }
 
 /// One plan: from rest 40 m at 25 m / 50 t (the typical move); the same while hoisting
@@ -163,6 +164,60 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
     g.bench_function("shaped_stop_from_cruise", |b| {
         b.iter(|| black_box(planner.shaped_stop(black_box(&cruise), &mode)))
     });
+}
+
+/// Path mode's cost per plan: the search over release and lowering (a few dozen trolley
+/// plans and predictions), against one trolley plan of the same move in the same group.
+fn bench_path(c: &mut Criterion) {
+    use antisway::control::path::{PathPlanner, PathRequest, PathSettings, Profile, Schedule};
+    let settings = ControllerSettings::default();
+    let params = CraneParams::default();
+    // A hold 36 m of rope deep with a stack allowing 16 m in the way, 40 m move, 40 t.
+    let bins: Vec<f64> = (0..64)
+        .map(|i| {
+            let x = -20.0 + 1.5 * (f64::from(i) + 0.5);
+            if (18.0..24.0).contains(&x) {
+                16.0
+            } else {
+                36.0
+            }
+        })
+        .collect();
+    let Ok(profile) = Profile::new(-20.0, 1.5, bins) else {
+        return;
+    };
+    let Ok(mut path) = PathPlanner::new(PathSettings::default(), &settings, params) else {
+        return;
+    };
+    let Ok(mut trolley) = antisway::control::two_dof::positioning_planner(&settings) else {
+        return;
+    };
+    let req = PathRequest {
+        start: 0.0,
+        start_length: 34.0,
+        target: 40.0,
+        target_length: 34.0,
+        mass: 40_000.0,
+        sway_sensor: true,
+    };
+    let mode = move |l: f64| {
+        sway_mode(
+            &params,
+            FrequencyModel::Elastic,
+            EffectiveLength::Modal,
+            l,
+            40e3,
+        )
+        .params()
+    };
+    let mut g = c.benchmark_group("path");
+    g.bench_function("trolley_plan_baseline", |b| {
+        b.iter(|| black_box(trolley.plan(black_box(&PlanStart::at_rest(0.0, 15.0)), 40.0, &mode)))
+    });
+    g.bench_function("path_plan_40m_over_a_stack", |b| {
+        b.iter(|| black_box(path.plan(black_box(&req), &profile, Schedule::Overlapped)))
+    });
+    g.finish();
 }
 
 criterion_group!(benches, bench);

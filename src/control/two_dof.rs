@@ -149,6 +149,7 @@ pub struct LawOutputs {
 const HOIST_MOVING: f64 = 0.05;
 
 mod positioning;
+pub(crate) use positioning::{MAX_REPLANS, REPLAN_LENGTH};
 mod residual;
 use positioning::RunningPlan;
 mod rejoin;

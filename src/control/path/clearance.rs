@@ -67,25 +67,34 @@ pub struct Columns {
     pub target: f64,
     start_bins: std::ops::RangeInclusive<usize>,
     target_bins: std::ops::RangeInclusive<usize>,
+    /// The least deepest-allowed value under each column [m]: its surface.
+    start_floor: f64,
+    target_floor: f64,
 }
 
 impl Columns {
     pub fn new(profile: &Profile, geometry: &LoadGeometry, start: f64, target: f64) -> Self {
         let hw = geometry.half_width;
+        let start_bins = profile.bins_over(start - hw, start + hw);
+        let target_bins = profile.bins_over(target - hw, target + hw);
+        let floor = |r: &std::ops::RangeInclusive<usize>| {
+            r.clone()
+                .map(|i| profile.bins()[i])
+                .fold(f64::INFINITY, f64::min)
+        };
         Self {
             start,
             target,
-            start_bins: profile.bins_over(start - hw, start + hw),
-            target_bins: profile.bins_over(target - hw, target + hw),
+            start_floor: floor(&start_bins),
+            target_floor: floor(&target_bins),
+            start_bins,
+            target_bins,
         }
     }
 
     /// The least deepest-allowed value under the target column [m].
-    pub fn target_floor(&self, profile: &Profile) -> f64 {
-        self.target_bins
-            .clone()
-            .map(|i| profile.bins()[i])
-            .fold(f64::INFINITY, f64::min)
+    pub fn target_floor(&self, _profile: &Profile) -> f64 {
+        self.target_floor
     }
 }
 
@@ -112,12 +121,14 @@ pub fn margin(
     let at_target = (centre - columns.target).abs() <= COLUMN_TOLERANCE;
     let mut least = f64::INFINITY;
     for i in profile.bins_over(centre - half, centre + half) {
-        if (at_start && columns.start_bins.contains(&i))
-            || (at_target && columns.target_bins.contains(&i))
+        let d = profile.bins()[i];
+        // Over a column: its own bins, and bins beside it no higher than its surface (the
+        // support's edge in the next bin), are what the load stands on, not obstacles.
+        if (at_start && (columns.start_bins.contains(&i) || d >= columns.start_floor))
+            || (at_target && (columns.target_bins.contains(&i) || d >= columns.target_floor))
         {
             continue;
         }
-        let d = profile.bins()[i];
         if !(d.is_finite() && d > 0.0) {
             return f64::NAN;
         }

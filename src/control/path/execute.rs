@@ -23,11 +23,11 @@ use super::settings::PathSettings;
 use crate::control::ControllerInputs;
 use crate::model::CraneParams;
 
-/// The landing starts only with the trolley measured at rest on the target: within this
-/// distance [m] and speed [m/s], and the load's estimated offset from the trolley within
-/// this [m]. Until then the hoist holds at the landing's start (the plan's timing was a
+/// The landing starts only with the trolley measured at rest on the target: the trolley
+/// and the load's estimate (trolley plus the sway's offset) within this distance [m], the
+/// trolley within this speed [m/s], and the offset within this [m]. Until then the hoist holds at the landing's start (the plan's timing was a
 /// prediction; the landing waits for the crane).
-pub const SETTLED_DISTANCE: f64 = 0.02;
+pub const SETTLED_DISTANCE: f64 = 0.015;
 pub const SETTLED_SPEED: f64 = 0.02;
 pub const SETTLED_OFFSET: f64 = 0.02;
 /// Time constant of the hoist's length correction [s].
@@ -127,13 +127,13 @@ impl PathExecutor {
         let lo = inputs.cable_length;
         let dt = self.last.map_or(0.0, |l| (t - l).max(0.0));
         self.last = Some(t);
+        let offset = self
+            .geometry
+            .offset(lo, if sway.is_finite() { sway } else { 1.0 });
         let settled = (inputs.trolley_position - r.target).abs() <= SETTLED_DISTANCE
+            && (inputs.trolley_position + offset - r.target).abs() <= SETTLED_DISTANCE
             && inputs.trolley_velocity.abs() <= SETTLED_SPEED
-            && (self
-                .geometry
-                .offset(lo, if sway.is_finite() { sway } else { 1.0 }))
-            .abs()
-                <= SETTLED_OFFSET;
+            && offset.abs() <= SETTLED_OFFSET;
         let mut clock = self.hoist_clock + dt;
         let holding = clock >= self.landing_start && !self.landing_released;
         if holding {

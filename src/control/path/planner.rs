@@ -46,15 +46,18 @@ use crate::control::frequency::sway_mode;
 use crate::control::modal::{ModeParams, Oscillator};
 use crate::control::planner::{HoistForecast, Plan, PlanError, PlanStart, Planner};
 use crate::control::settings::{ControllerSettings, SettingError};
-use crate::control::two_dof::positioning_planner;
+use crate::control::two_dof::{positioning_planner, MAX_REPLANS, REPLAN_LENGTH};
 use crate::model::CraneParams;
 
 /// Prediction step [s].
 const STEP: f64 = 0.05;
 /// Bisection steps of each search (the time found is within (range) / 2^10).
 const BISECTIONS: u32 = 10;
-/// Sway angle the clear length leaves room for in the corner's dip [rad].
-const CLEAR_SWAY: f64 = 0.05;
+/// The sway the clear length and the corridor leave room for, as a multiple of the
+/// quasi-static angle of the positioning acceleration (a / g): the predicted sway of a
+/// shaped speed change while hoisting peaked at 1.5-1.6 times it in the randomised
+/// profiles of the path-mode property test.
+const CLEAR_SWAY_FACTOR: f64 = 1.8;
 /// A target this much deeper than its column's floor [m] is below the profile.
 const FLOOR_TOLERANCE: f64 = 0.05;
 /// How long after a hoist motion starts the controller is told its forecast [s]: the
@@ -69,6 +72,9 @@ const ARRIVED_DISTANCE: f64 = 0.002;
 /// `path.landing_height`: its drive follows the plan with a lag, so a plan that reaches the
 /// landing speed exactly there lands faster.
 pub const LANDING_LEAD: f64 = 0.3;
+/// The hoist rate above which the controller sees the rope move and takes a forecast
+/// [m/s] (its filtered rate past 0.05 m/s; the plan's rate is unfiltered).
+const HOIST_SEEN_MOVING: f64 = 0.1;
 /// Longest path [s]: a prediction that has not ended by then is refused.
 const MAX_DURATION: f64 = 600.0;
 
@@ -102,6 +108,13 @@ pub enum PathRefusal {
     TargetBelowProfile { target_length: f64, floor: f64 },
     #[error("the profile is not clearable: the load must be raised to {needed:.2} m of rope, shorter than the shortest allowed {shortest:.2} m")]
     NotClearable { needed: f64, shortest: f64 },
+    #[error("the path from {from:.2} m to {to:.2} m leaves the profile ({start:.2} .. {end:.2} m): nothing is known of what stands there")]
+    OutsideProfile {
+        from: f64,
+        to: f64,
+        start: f64,
+        end: f64,
+    },
     #[error("no clear path: {0}")]
     NoClearPath(&'static str),
     #[error("the trolley move: {0}")]
@@ -407,11 +420,23 @@ impl PathPlanner {
                 floor,
             });
         }
-        let half = g.half_width + allowance;
+        // The corridor: the load's width, the allowance and the swing of a speed change
+        // (the load hangs back or ahead by the pendulum length times the angle).
+        let sway = CLEAR_SWAY_FACTOR * self.controller.positioning.acceleration / self.params.g;
+        let swing = g.offset(req.start_length.max(req.target_length), sway);
+        let half = g.half_width + allowance + if allowance > 0.0 { swing } else { 0.0 };
         let lo = req.start.min(req.target) - half;
         let hi = req.start.max(req.target) + half;
+        if lo < profile.start() || hi > profile.end() {
+            return Err(PathRefusal::OutsideProfile {
+                from: lo,
+                to: hi,
+                start: profile.start(),
+                end: profile.end(),
+            });
+        }
         let deepest = profile.deepest_over(lo, hi);
-        let vertical = s.clearance + s.height_allowance + g.half_width * CLEAR_SWAY;
+        let vertical = s.clearance + s.height_allowance + g.half_width * sway;
         let drop = g.drop(deepest) - g.stretch - vertical;
         let needed = (drop.max(0.0).powi(2) + g.c * g.c).sqrt();
         let shortest = self.controller.cable_length_min;
@@ -433,7 +458,7 @@ impl PathPlanner {
         let s = self.settings;
         let req = &ctx.req;
         // Raise now; the lowering is added when it starts.
-        let (mut hoist, _) = self.hoist(req, ctx.clear, ctx.speed, None);
+        let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);
         let mut lowered = lowering.is_none();
         let a_h = s.hoist_acceleration;
         let mode_at = self.mode_fn(req.mass);
@@ -442,7 +467,7 @@ impl PathPlanner {
         let mut trolley = LaggedTrolley::at_rest(req.start);
         let mut sway = Oscillator::REST;
         let mut mode = mode_at(hoist.length(0.0));
-        let mut plan: Option<(Plan, f64)> = None;
+        let mut plan: Option<Running> = None;
         let mut replanned = lowering.is_none();
         let mut trolley_end = f64::NAN;
         let mut stop_start = f64::NAN;
@@ -471,52 +496,82 @@ impl PathPlanner {
                 }
             }
             let (lo, rate) = hoist.at(t);
+            // The forecast the executor gives the controller now (the controller takes it
+            // only while it sees the rope move).
+            let announced = lowering.is_some_and(|l| t >= l + ANNOUNCE_DELAY - 1e-9);
+            let forecast = if rate.abs() <= HOIST_SEEN_MOVING {
+                None
+            } else if t < raised {
+                hoist
+                    .mean_speed_to(t, ctx.clear)
+                    .map(|speed| HoistForecast { speed, ..up })
+            } else if announced {
+                hoist
+                    .mean_speed_to(t, down.target)
+                    .map(|speed| HoistForecast { speed, ..down })
+            } else {
+                None
+            };
+            // The controller's positioning mode, mirrored: a plan when the trolley is
+            // released, a new plan from the moving state when the lowering is announced
+            // (a new hoist target), and a replan whenever the rope strays from the plan's
+            // forecast by more than its threshold.
             if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
                 let start = PlanStart {
                     trolley,
                     command: 0.0,
                     sway,
                     rope_length: lo,
-                    hoist: if rate.abs() > 1e-3 && t >= ANNOUNCE_DELAY - 1e-9 {
-                        hoist
-                            .mean_speed_to(t, ctx.clear)
-                            .map(|speed| HoistForecast { speed, ..up })
-                    } else {
-                        None
-                    },
+                    hoist: forecast,
                 };
                 let p = self.trolley.plan(&start, req.target, &mode_at)?;
                 let pulses = p.pulses();
                 stop_start = t + pulses
                     .get(pulses.len().saturating_sub(2))
                     .map_or(0.0, |q| q.start);
-                plan = Some((p, t));
+                plan = Some(Running::new(p, t, lo, forecast));
             }
-            if !replanned && t >= lowering.unwrap_or(f64::INFINITY) + ANNOUNCE_DELAY - 1e-9 {
+            if !replanned && announced {
                 replanned = true;
-                if let Some((p, t0)) = plan.take() {
+                if let Some(r) = plan.take() {
                     let start = PlanStart {
                         trolley,
-                        command: p.command(t - t0),
+                        command: r.plan.command(t - r.t0),
                         sway,
                         rope_length: lo,
-                        hoist: hoist
-                            .mean_speed_to(t, down.target)
-                            .map(|speed| HoistForecast { speed, ..down }),
+                        hoist: forecast,
                     };
-                    // As the controller does: a stop that cannot be solved again for the
-                    // lowering rope keeps the running plan (the feedback takes the rest).
-                    plan = Some(
-                        match self
-                            .trolley
-                            .replan(&p, t - t0, &start, req.target, &mode_at)
-                        {
-                            Ok(next) => (next, t),
-                            Err(_) => (p, t0),
-                        },
-                    );
+                    match self.trolley.plan(&start, req.target, &mode_at) {
+                        Ok(next) => plan = Some(Running::new(next, t, lo, forecast)),
+                        // The controller would stop the trolley short of the target.
+                        Err(_) => return Ok(Outcome::infeasible(t, hoist)),
+                    }
                 }
             }
+            if let Some(r) = plan.as_mut() {
+                let strayed = (lo - r.expected_length(t)).abs() > REPLAN_LENGTH;
+                if strayed && r.replans < MAX_REPLANS && t - r.t0 + 1.0 < r.plan.duration() {
+                    let start = PlanStart {
+                        trolley,
+                        command: r.plan.command(t - r.t0),
+                        sway,
+                        rope_length: lo,
+                        hoist: forecast,
+                    };
+                    r.replans += 1;
+                    r.rope = lo;
+                    r.forecast = forecast;
+                    if let Ok(next) =
+                        self.trolley
+                            .replan(&r.plan, t - r.t0, &start, req.target, &mode_at)
+                    {
+                        r.plan = next;
+                        r.t0 = t;
+                    }
+                }
+            }
+            // The tube around the prediction: what the axes cover in the timing allowance
+            // (the controller runs its own plans, the hoist its own drive).
             let m = clearance::margin(
                 ctx.profile,
                 &ctx.geometry,
@@ -524,8 +579,8 @@ impl PathPlanner {
                 trolley.x,
                 sway.phi,
                 lo,
-                s.sway_allowance,
-                vertical,
+                s.sway_allowance + trolley.v.abs() * s.timing_allowance,
+                vertical + rate.abs() * s.timing_allowance,
             );
             if m.is_nan() || m < 0.0 {
                 return Ok(Outcome {
@@ -538,7 +593,8 @@ impl PathPlanner {
             }
             least = least.min(m);
             let u = match &plan {
-                Some((p, t0)) => {
+                Some(r) => {
+                    let (p, t0) = (&r.plan, &r.t0);
                     // At rest on the target: the command over and the lagging drive settled
                     // (the plan's own duration adds ten lags of margin).
                     let commanded = p.pulses().iter().map(|q| q.end()).fold(0.0, f64::max);
@@ -656,6 +712,47 @@ impl PathPlanner {
         })?
         .ok_or(PathRefusal::NoClearPath("no rigid path lands clear"))?;
         Ok(run(release, Some(lowering)).end)
+    }
+}
+
+/// A trolley plan being run in the prediction, as the controller keeps it.
+struct Running {
+    plan: Plan,
+    /// When it started [s].
+    t0: f64,
+    /// The rope length it was made at [m], and its hoist forecast.
+    rope: f64,
+    forecast: Option<HoistForecast>,
+    replans: u32,
+}
+
+impl Running {
+    fn new(plan: Plan, t0: f64, rope: f64, forecast: Option<HoistForecast>) -> Self {
+        Self {
+            plan,
+            t0,
+            rope,
+            forecast,
+            replans: 0,
+        }
+    }
+
+    /// Where the plan's forecast puts the rope at `t` [m].
+    fn expected_length(&self, t: f64) -> f64 {
+        self.forecast
+            .map_or(self.rope, |f| f.length_after(self.rope, t - self.t0))
+    }
+}
+
+impl Outcome {
+    fn infeasible(end: f64, hoist: HoistMotion) -> Self {
+        Self {
+            least: f64::NEG_INFINITY,
+            trolley_end: f64::NAN,
+            end,
+            hoist,
+            stop_start: f64::NAN,
+        }
     }
 }
 

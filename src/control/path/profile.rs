@@ -99,9 +99,9 @@ impl Profile {
         }
     }
 
-    /// Indices of the bins that overlap `[lo, hi]` (clamped to the profile; a span outside
-    /// the profile overlaps the nearest end bin: beyond its ends the profile is taken to
-    /// continue as its end bins, the conservative reading of a finite scan).
+    /// Indices of the bins that overlap `[lo, hi]`, clamped to the profile (a span beyond
+    /// an end gives the end bin; the planner refuses paths that leave the profile, since
+    /// nothing is known of what stands there).
     pub fn bins_over(&self, lo: f64, hi: f64) -> std::ops::RangeInclusive<usize> {
         let n = self.deepest.len();
         let index = |x: f64| -> usize {

@@ -23,6 +23,11 @@ pub struct PathSettings {
     /// Vertical margin beyond the clearance for the hoist's tracking of its plan [m], in
     /// [0, 2].
     pub height_allowance: f64,
+    /// How far in time the crane may run ahead of or behind the plan [s], in [0, 2]: the
+    /// check widens the load by the trolley's speed and deepens it by the hoist's speed
+    /// times this. The controller solves its own moves and the hoist drive follows its
+    /// own ramps, so the plan's timing is a prediction.
+    pub timing_allowance: f64,
     /// Hoist speed with no load on the spreader [m/s], in (0, 10].
     pub hoist_speed_empty: f64,
     /// Hoist speed with the rated load [m/s], in (0, hoist_speed_empty].
@@ -49,6 +54,7 @@ impl Default for PathSettings {
             load_width: 2.44,
             sway_allowance: 0.2,
             height_allowance: 0.25,
+            timing_allowance: 0.3,
             hoist_speed_empty: 3.0,
             hoist_speed_rated: 1.5,
             rated_mass: 65_000.0,

@@ -40,10 +40,10 @@ impl RunningPlan {
 
 /// The rope may stray this far [m] from the plan's forecast (a hoist that starts late, or
 /// changes speed) before the move is replanned from where it is.
-const REPLAN_LENGTH: f64 = 0.5;
+pub(crate) const REPLAN_LENGTH: f64 = 0.5;
 
 /// Replans of one move at most, for the rope straying from the forecast.
-const MAX_REPLANS: u32 = 3;
+pub(crate) const MAX_REPLANS: u32 = 3;
 
 impl TwoDof {
     /// Positioning mode for one engaged cycle; returns false when the cycle is joystick

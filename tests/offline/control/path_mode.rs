@@ -18,12 +18,12 @@ fn scenario(name: &str) -> Scenario {
 /// cycle time's ratio to the sequential move (0.8 asked), a little above what it measured.
 /// A scenario that meets 0.8 fails the test until its gap is removed here.
 const SCENARIOS: [(&str, f64); 6] = [
-    ("path_quay_to_ship_65t", 0.82),
-    ("path_ship_to_quay_20t", 0.87),
-    ("path_hatch_cover_20t_sensorless", 0.86),
-    ("path_short_over_stack_65t", 0.88),
-    ("path_long_ship_to_quay_65t_sensorless", 0.92),
-    ("path_short_20t_sensorless", 1.36),
+    ("path_quay_to_ship_65t", 0.83),
+    ("path_ship_to_quay_20t", 0.89),
+    ("path_hatch_cover_20t_sensorless", 0.83),
+    ("path_short_over_stack_65t", 0.87),
+    ("path_long_ship_to_quay_65t_sensorless", 0.93),
+    ("path_short_20t_sensorless", 0.95),
 ];
 
 /// `x <= bound`, false for NaN.
@@ -108,7 +108,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
                 "{name}: path/sequential {ratio:.3}, worse than the gap"
             ));
         }
-        if ratio <= 0.8 {
+        if ratio_gap > 0.8 && ratio <= 0.8 {
             problems.push(format!(
                 "{name}: ratio {ratio:.3} meets 0.8: the known gap is closed, promote it"
             ));
@@ -120,4 +120,109 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
         }
     }
     assert!(problems.is_empty(), "{problems:#?}");
+}
+
+fn env_number<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok()?.parse().ok()
+}
+
+/// A random profile scenario: the load on a stack at `x0`, a target stack, up to three
+/// stacks between, 20-65 t, with or without a sway sensor.
+fn random_scenario(
+    x0: f64,
+    distance: f64,
+    tops: (f64, f64),
+    between: &[(f64, f64, f64)],
+    mass: f64,
+    sensor: bool,
+) -> Scenario {
+    let xt = x0 + distance;
+    let mut obstacles = vec![
+        format!(
+            r#"{{ from = {:.3}, to = {:.3}, top = {:.3} }}"#,
+            x0 - 2.5,
+            x0 + 2.5,
+            tops.0
+        ),
+        format!(
+            r#"{{ from = {:.3}, to = {:.3}, top = {:.3} }}"#,
+            xt - 2.5,
+            xt + 2.5,
+            tops.1
+        ),
+    ];
+    let (lo, hi) = (x0.min(xt) + 3.0, x0.max(xt) - 3.0);
+    for &(at, width, top) in between {
+        let from = lo + at * (hi - lo).max(0.0);
+        let to = (from + width).min(hi);
+        if to > from + 0.5 {
+            obstacles.push(format!(
+                r#"{{ from = {from:.3}, to = {to:.3}, top = {top:.3} }}"#
+            ));
+        }
+    }
+    let text = format!(
+        r#"
+name = "random_path"
+[payload]
+mass = {mass}
+[hoist]
+initial_length = 30.0
+max_speed = 3.0
+[trolley]
+initial_position = {x0}
+[sensor]
+present = {sensor}
+noise = 0.0005
+latency = 0.02
+sample_period = 0.02
+[[operator.steps]]
+wait = 1.0
+[path]
+rail_height = 45.0
+target = {xt}
+obstacles = [{}]
+"#,
+        obstacles.join(", ")
+    );
+    Scenario::from_toml_str(&text, "random").unwrap()
+}
+
+proptest::proptest! {
+    // A fixed seed, so CI judges the same profiles every run; a longer hunt:
+    // PROPTEST_CASES=200 PATH_SEED=7.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: env_number("PROPTEST_CASES").unwrap_or(24),
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(
+            env_number("PATH_SEED").unwrap_or(20_261_224),
+        ),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Whatever the profile, the target and the load: the move is refused, or the load
+    /// keeps the clearance from everything at every instant (the plant's truth).
+    #[test]
+    fn a_path_move_is_refused_or_collision_free(
+        x0 in -5.0..10.0f64,
+        distance in proptest::prop_oneof![-50.0..-10.0f64, 10.0..50.0f64],
+        tops in (1.0..20.0f64, 1.0..20.0f64),
+        between in proptest::collection::vec((0.0..1.0f64, 2.0..10.0f64, 3.0..30.0f64), 0..4),
+        mass in 20e3..65e3f64,
+        sensor in proptest::bool::ANY,
+    ) {
+        let s = random_scenario(x0, distance, tops, &between, mass, sensor);
+        match path_run::run(&s, &ControllerSettings::default(), &PathSettings::default(), Schedule::Overlapped) {
+            Ok(run) => {
+                proptest::prop_assert!(
+                    run.score.least_clearance >= PathSettings::default().clearance,
+                    "true clearance {:.3} m ({:?})",
+                    run.score.least_clearance,
+                    run.score
+                );
+            }
+            Err(path_run::PathRunError::Refused(_)) => {}
+            Err(e) => proptest::prop_assert!(false, "{e}"),
+        }
+    }
 }
