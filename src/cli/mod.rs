@@ -12,6 +12,7 @@ pub mod health;
 pub mod run;
 pub mod sim;
 pub mod simulate;
+pub mod simulate_path;
 pub mod study;
 
 use thiserror::Error;

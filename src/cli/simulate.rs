@@ -92,13 +92,19 @@ pub enum ModeArg {
     Joystick,
     /// Positioning moves: the PLC gives the target, the anti-sway plans the move.
     Target,
+    /// Path mode: trolley and hoist together over the scenario's profile (its `[path]`
+    /// section), against the sequential move and the rigid limit (docs/path.md).
+    Path,
 }
 
-impl From<ModeArg> for TravelMode {
-    fn from(m: ModeArg) -> Self {
-        match m {
-            ModeArg::Joystick => TravelMode::Joystick,
-            ModeArg::Target => TravelMode::Target,
+impl ModeArg {
+    /// The travel mode of the operator program (`None` for path mode, which runs the
+    /// scenario's path move instead).
+    fn travel(self) -> Option<TravelMode> {
+        match self {
+            ModeArg::Joystick => Some(TravelMode::Joystick),
+            ModeArg::Target => Some(TravelMode::Target),
+            ModeArg::Path => None,
         }
     }
 }
@@ -108,7 +114,7 @@ impl SimulateArgs {
     pub fn overrides(&self) -> Vec<ScenarioOverrides> {
         let common = ScenarioOverrides {
             load_cell_error_percent: None,
-            mode: self.mode.map(TravelMode::from),
+            mode: self.mode.and_then(ModeArg::travel),
             sensorless: self.sensorless,
             drive_lag: self.drive_lag,
             sensor_latency: self.sensor_latency,
@@ -502,6 +508,16 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         for o in &overrides {
             cases.push((i, case_scenario(file, o)?));
         }
+    }
+    if args.mode == Some(ModeArg::Path) {
+        let cases: Vec<Scenario> = cases.into_iter().map(|(_, c)| c).collect();
+        return super::simulate_path::run(
+            &cases,
+            &base,
+            args.json,
+            args.markdown,
+            args.out.as_deref(),
+        );
     }
     if let Some(out) = &args.out {
         std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;

@@ -572,7 +572,7 @@ _antisway() {
                     return 0
                     ;;
                 --mode)
-                    COMPREPLY=($(compgen -W "joystick target" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "joystick target path" -- "${cur}"))
                     return 0
                     ;;
                 --drive-lag)

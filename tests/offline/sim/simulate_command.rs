@@ -161,3 +161,49 @@ fn bad_values_exit_2_naming_the_flag() {
         assert!(err.contains(want), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn path_mode_reports_the_move_and_its_baselines_and_refuses_a_scenario_without_a_profile() {
+    let dir = std::env::temp_dir().join(format!("antisway-path-{}", std::process::id()));
+    let path = |args: &[&str]| {
+        Command::new(BIN)
+            .arg("simulate")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let o = path(&[
+        "--mode",
+        "path",
+        "--json",
+        "--scenario",
+        scenario("path_short_over_stack_65t").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let r = &v[0];
+    assert_eq!(r["scenario"], "path_short_over_stack_65t");
+    let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    // The measured path against its own baselines (docs/path.md).
+    assert!(
+        f("rigid_limit_s") <= f("path_s") && f("path_s") <= f("sequential_s"),
+        "{r}"
+    );
+    assert!(f("least_clearance_m") >= 0.5, "{r}");
+    assert_eq!(r["meets_bounds"], true);
+    let svg = std::fs::read_to_string(dir.join("path_short_over_stack_65t_path_xz.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("load bottom, path mode"));
+    let csv = std::fs::read_to_string(dir.join("path_short_over_stack_65t_path.csv")).unwrap();
+    assert!(csv.starts_with("t,trolley_position,load_x,load_bottom,rope_length"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = path(&[
+        "--mode",
+        "path",
+        "--scenario",
+        scenario("grid_20t_25m").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("has no [path] section"));
+}

@@ -1,0 +1,244 @@
+//! `antisway simulate --mode path`: the path move of each profile scenario (its `[path]`
+//! section), on the plant, against the sequential move and the rigid load's physical limit
+//! in the same run; a table, `--markdown`, or `--json`; with `--out`, the time series as CSV
+//! and an x-z plot of the load's path over the profile with the clearance drawn.
+
+use std::path::Path;
+
+use anyhow::Context;
+use serde::Serialize;
+
+use antisway::control::path::{PathRequest, PathSettings, Schedule};
+use antisway::control::ControllerSettings;
+use antisway::plot::{self, Chart, Series};
+use antisway::sim::path_run::{self, PathRun, PathRunError};
+use antisway::sim::Scenario;
+
+use super::UsageError;
+
+/// One scenario's path move, its baselines and its verdict.
+#[derive(Debug, Serialize)]
+struct PathReport<'a> {
+    scenario: &'a str,
+    /// Cycle time of the path move, measured on the plant [s].
+    path_s: f64,
+    /// Cycle time of the sequential move (raise, travel, lower) [s].
+    sequential_s: f64,
+    /// path_s / sequential_s (0.8 asked).
+    ratio: f64,
+    /// The rigid load's physical limit [s].
+    rigid_limit_s: f64,
+    /// Least true distance from the load to the profile [m].
+    least_clearance_m: f64,
+    residual_mm: f64,
+    end_error_mm: f64,
+    landing_speed_m_s: f64,
+    /// The clearance monitor stopped the move.
+    stopped: bool,
+    /// Every bound met: clearance, residual 50 mm, end 20 mm, landing speed.
+    meets_bounds: bool,
+}
+
+fn error(e: PathRunError) -> anyhow::Error {
+    match e {
+        PathRunError::NoPath(name) => UsageError(format!(
+            "scenario {name} has no [path] section: --mode path runs the profile scenarios \
+             (config/scenarios/path_*.toml)"
+        ))
+        .into(),
+        other => anyhow::Error::new(other),
+    }
+}
+
+/// Runs every case's path move.
+pub fn run(
+    cases: &[Scenario],
+    base: &ControllerSettings,
+    json: bool,
+    markdown: bool,
+    out: Option<&Path>,
+) -> anyhow::Result<()> {
+    let p = PathSettings::default();
+    let mut reports = Vec::new();
+    let mut runs = Vec::new();
+    for s in cases {
+        let over = path_run::run(s, base, &p, Schedule::Overlapped).map_err(error)?;
+        let seq = path_run::run(s, base, &p, Schedule::Sequential).map_err(error)?;
+        let (resting, target_length) = path_run::resting(s, &p).map_err(error)?;
+        let profile = path_run::published_profile(s, &p).map_err(error)?;
+        let section = path_run::section(s).map_err(error)?;
+        let mut planner = path_run::planner(s, base, &p).map_err(error)?;
+        let rigid = planner
+            .rigid_limit(
+                &PathRequest {
+                    start: s.trolley.initial_position,
+                    start_length: resting.hoist.initial_length,
+                    target: section.target,
+                    target_length,
+                    mass: s.payload.mass,
+                    sway_sensor: s.sensor.present,
+                },
+                &profile,
+            )
+            .map_err(|e| error(e.into()))?;
+        let o = &over.score;
+        let meets = o.least_clearance >= p.clearance
+            && o.residual <= 0.05
+            && o.end_error <= 0.02
+            && o.landing_speed <= p.landing_speed + 1e-6
+            && !o.stopped;
+        reports.push(PathReport {
+            scenario: &s.name,
+            path_s: o.cycle_time,
+            sequential_s: seq.score.cycle_time,
+            ratio: o.cycle_time / seq.score.cycle_time,
+            rigid_limit_s: rigid,
+            least_clearance_m: o.least_clearance,
+            residual_mm: 1e3 * o.residual,
+            end_error_mm: 1e3 * o.end_error,
+            landing_speed_m_s: o.landing_speed,
+            stopped: o.stopped,
+            meets_bounds: meets,
+        });
+        if let Some(dir) = out {
+            std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+            write_csv(&dir.join(format!("{}_path.csv", s.name)), &over)?;
+            write_plot(&dir.join(format!("{}_path_xz.svg", s.name)), s, &over, &seq)?;
+        }
+        runs.push(over);
+    }
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&reports).context("encode the JSON output")?
+        );
+    } else {
+        let head = [
+            "scenario",
+            "path [s]",
+            "sequential [s]",
+            "ratio",
+            "rigid limit [s]",
+            "clearance [m]",
+            "residual [mm]",
+            "end [mm]",
+            "landing [m/s]",
+            "bounds",
+        ];
+        let rows: Vec<[String; 10]> = reports
+            .iter()
+            .map(|r| {
+                [
+                    r.scenario.to_string(),
+                    format!("{:.2}", r.path_s),
+                    format!("{:.2}", r.sequential_s),
+                    format!("{:.3}", r.ratio),
+                    format!("{:.2}", r.rigid_limit_s),
+                    format!("{:.3}", r.least_clearance_m),
+                    format!("{:.1}", r.residual_mm),
+                    format!("{:.1}", r.end_error_mm),
+                    format!("{:.3}", r.landing_speed_m_s),
+                    (if r.meets_bounds { "met" } else { "MISSED" }).to_string(),
+                ]
+            })
+            .collect();
+        if markdown {
+            println!("| {} |", head.join(" | "));
+            println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|");
+            for r in &rows {
+                println!("| {} |", r.join(" | "));
+            }
+        } else {
+            let width = rows
+                .iter()
+                .map(|r| r[0].len())
+                .chain(std::iter::once(head[0].len()))
+                .max()
+                .unwrap_or(8);
+            let line = |cells: Vec<&str>| {
+                let mut l = format!("{:<width$}", cells[0]);
+                for (i, c) in cells.iter().enumerate().skip(1) {
+                    l.push_str(&format!("  {:>w$}", c, w = head[i].len()));
+                }
+                l
+            };
+            println!("{}", line(head.to_vec()));
+            for r in &rows {
+                println!("{}", line(r.iter().map(String::as_str).collect()));
+            }
+        }
+    }
+    if let Some(dir) = out {
+        let note = format!("wrote CSV and SVG files to {}", dir.display());
+        if json {
+            eprintln!("{note}");
+        } else {
+            println!("{note}");
+        }
+    }
+    Ok(())
+}
+
+fn write_csv(path: &Path, run: &PathRun) -> anyhow::Result<()> {
+    let mut text = String::from(
+        "t,trolley_position,load_x,load_bottom,rope_length,hoist_rate,true_clearance,lateral_offset\n",
+    );
+    for s in &run.samples {
+        text.push_str(&format!(
+            "{:.3},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}\n",
+            s.t,
+            s.trolley,
+            s.load_x,
+            s.load_bottom,
+            s.rope,
+            s.hoist_rate,
+            s.clearance,
+            s.lateral_offset
+        ));
+    }
+    std::fs::write(path, text).with_context(|| format!("write {}", path.display()))
+}
+
+/// The x-z plot: the profile's outline, the clearance above it, and the load's bottom
+/// along its path (path mode and the sequential move).
+fn write_plot(path: &Path, s: &Scenario, over: &PathRun, seq: &PathRun) -> anyhow::Result<()> {
+    let sec = path_run::section(s).map_err(error)?;
+    let clearance = PathSettings::default().clearance;
+    let (x_min, x_max) = over
+        .samples
+        .iter()
+        .map(|p| p.load_x)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    let (x_min, x_max) = (x_min - 5.0, x_max + 5.0);
+    let mut outline = Vec::new();
+    let n = 400;
+    for i in 0..=n {
+        let x = x_min + (x_max - x_min) * f64::from(i) / f64::from(n);
+        outline.push((x, sec.top_over(x, x)));
+    }
+    let margin: Vec<(f64, f64)> = outline.iter().map(|&(x, h)| (x, h + clearance)).collect();
+    let track = |r: &PathRun| {
+        r.samples
+            .iter()
+            .map(|p| (p.load_x, p.load_bottom))
+            .collect()
+    };
+    let series = [
+        Series::line("profile (stacks, hatch covers, quay)", outline).color((90, 90, 90)),
+        Series::dashed(format!("profile + {clearance} m clearance"), margin).color((150, 150, 150)),
+        Series::line("load bottom, path mode", track(over)),
+        Series::line("load bottom, sequential", track(seq)),
+    ];
+    plot::write_svg(
+        path,
+        Chart {
+            title: &format!("{}: the load's path over the profile", s.name),
+            x_label: "trolley direction [m]",
+            y_label: "height above the quay [m]",
+        },
+        &series,
+    )?;
+    Ok(())
+}
