@@ -469,7 +469,7 @@ impl Scenario {
     /// Checks every value; the error names the key to fix.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         if let Some(path) = &self.path {
-            path.validate()?;
+            path.validate().map_err(|e| invalid(e.key, e.message))?;
         }
         let p = self.crane.params()?;
         let e = finite(

@@ -8,9 +8,17 @@
 //! the payload.
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
-use super::scenario::ScenarioError;
 use crate::model::{CraneParams, NonlinearModel, State};
+
+/// A bad value in a scenario's `[path]` section (the scenario reports it as its own).
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("scenario setting `{key}`: {message}")]
+pub struct PathSectionError {
+    pub key: String,
+    pub message: String,
+}
 
 /// One obstacle: everything from `from` to `to` along the trolley travel up to `top`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -54,15 +62,15 @@ fn default_request() -> f64 {
     1.0
 }
 
-fn bad(key: &str, message: String) -> ScenarioError {
-    ScenarioError::Invalid {
+fn bad(key: &str, message: String) -> PathSectionError {
+    PathSectionError {
         key: key.into(),
         message,
     }
 }
 
 impl PathSection {
-    pub fn validate(&self) -> Result<(), ScenarioError> {
+    pub fn validate(&self) -> Result<(), PathSectionError> {
         for (key, v) in [
             ("path.rail_height", self.rail_height),
             ("path.ground", self.ground),
@@ -306,5 +314,31 @@ mod tests {
         st.x = 9.5;
         let c = s.corners(&model, &st, 1.22);
         assert!(s.clearance(&c, &[1]) < 0.0);
+    }
+
+    #[test]
+    fn a_bad_path_section_names_its_key() {
+        let text = |obstacles: &str| {
+            format!(
+                "name = \"t\"\n[payload]\nmass = 20000.0\n[hoist]\ninitial_length = 20.0\n\
+                 [[operator.steps]]\nwait = 1.0\n[path]\nrail_height = 45.0\ntarget = 10.0\n\
+                 obstacles = [{obstacles}]\n"
+            )
+        };
+        let ok = text("{ from = 1.0, to = 2.0, top = 5.0 }");
+        assert!(crate::sim::Scenario::from_toml_str(&ok, "t").is_ok());
+        let e =
+            crate::sim::Scenario::from_toml_str(&text("{ from = 2.0, to = 1.0, top = 5.0 }"), "t")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("path.obstacles") && e.contains("from < to"),
+            "{e}"
+        );
+        let e =
+            crate::sim::Scenario::from_toml_str(&text("{ from = 1.0, to = 2.0, top = 50.0 }"), "t")
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("reaches the trolley rail"), "{e}");
     }
 }
