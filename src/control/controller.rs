@@ -244,6 +244,11 @@ impl Controller {
         self.cycle_period
     }
 
+    /// The sway mode of the last step (`None` before the first one and after a reset).
+    pub fn sway_mode(&self) -> Option<SwayMode> {
+        self.last_mode
+    }
+
     /// Back to the power-on state: OFF, no history (the daemon calls this after an I/O fault;
     /// the next valid cycle restarts from the measurements).
     pub fn reset(&mut self) {

@@ -350,11 +350,16 @@ fn parked_rows() -> Vec<(Signal, Corruption, Expect)> {
         (S::Mass, C::Scale(1000.0), E::AnyFault(fast)),
         (S::Mass, C::Scale(0.001), E::AnyFault(0.5)),
         (S::Mass, C::WordSwap, E::AnyFault(fast)),
-        // sway angle (rejected against the model: sensorless, no FAULT)
+        // sway angle (stuck, step, garbage: rejected against the model, sensorless, no
+        // FAULT; a drift whose rate jumps faster than wind could push: FAULT)
         (S::SwayAngle, C::Stuck, E::Harmless),
         (S::SwayAngle, C::Step(0.1), E::Harmless),
         (S::SwayAngle, C::Drift(0.002), E::KnownGap(0.3, 0.2)),
-        (S::SwayAngle, C::Drift(0.02), E::KnownGap(3.0, 1.5)),
+        (
+            S::SwayAngle,
+            C::Drift(0.02),
+            E::Fault(inconsistent(S::SwayAngle), 0.3),
+        ),
         (S::SwayAngle, C::Noise(0.002), E::Harmless),
         (S::SwayAngle, C::Nan, E::Harmless),
         (S::SwayAngle, C::Infinite, E::Harmless),
