@@ -719,6 +719,7 @@ mod tests {
             omega: 0.57,
             coupling: 1.0 / 30.0,
             length: 30.0,
+            rotation_omega: 8.0,
         });
         let sway = |y: f64| Reading {
             sway_angle: Some(y),

@@ -299,6 +299,7 @@ impl CycleCore {
                 omega: m.omega,
                 coupling: m.coupling,
                 length: m.length,
+                rotation_omega: self.controller.payload_rotation_omega(i.cable_length),
             }),
             sway_estimate: self.sway_estimate,
         };

@@ -49,6 +49,7 @@
 
 use std::collections::VecDeque;
 
+use crate::control::notch::Notch;
 use crate::control::sway_monitor::{MAX_BIAS, MAX_RATE};
 
 /// Half-windows `H` of the kink test [s]: the slope over the last `H` against the slope
@@ -57,6 +58,8 @@ pub const HALF_WINDOWS: [f64; 3] = [0.25, 0.5, 1.0];
 /// Samples closer than this [s] are not stored (a faster cycle adds nothing the sensor
 /// resolves).
 pub const SAMPLE_SPACING: f64 = 0.01;
+/// A gap between two reads longer than this [s] restarts the window.
+pub const MAX_SAMPLE_GAP: f64 = 0.05;
 /// A sway sensor's readings count as independent at most this often [s] (50 Hz; a sensor
 /// sampled faster is counted at 50 Hz, a PLC that holds a reading for two cycles is).
 pub const SENSOR_SAMPLE: f64 = 0.02;
@@ -82,6 +85,14 @@ pub const RELEASE_RATIO: f64 = 0.5;
 pub const AGREE_TOLERANCE: f64 = MAX_BIAS;
 /// ... for this long [s] in a row.
 pub const AGREE_TIME: f64 = 2.0;
+/// Quality of the notch at the payload-rotation frequency (its width w_r / Q covers the
+/// model's rotation frequency 25 % off either way): a sway sensor on the headblock sees the
+/// payload's rotation mode (1.2-1.6 Hz) as well as the sway, which the single-mode model
+/// has not; within a window a fraction of its cycle long it reads as a slope. The reading
+/// and the velocity pass the same notch, so the model's equation holds for what is fitted
+/// (a linear filter commutes with it); a drift passes it delayed by 1 / (Q w_r), about
+/// 0.06 s.
+pub const ROTATION_NOTCH_Q: f64 = 2.0;
 /// Room for the longest window at [`SAMPLE_SPACING`], with margin.
 const CAPACITY: usize = 256;
 const _: () = assert!(2.0 * HALF_WINDOWS[2] / (0.9 * SAMPLE_SPACING) < CAPACITY as f64);
@@ -95,6 +106,9 @@ pub struct SwayModel {
     pub coupling: f64,
     /// Pendulum length L [m] (the hoist's rate over it is the `2 L'/L` term).
     pub length: f64,
+    /// The payload-rotation mode's angular frequency [rad/s] (`model::rotation_omega_sq`),
+    /// notched out of the reading and the velocity alike; NaN: no notch.
+    pub rotation_omega: f64,
 }
 
 impl SwayModel {
@@ -132,6 +146,10 @@ pub struct Kink {
 #[derive(Debug, Clone)]
 pub struct SwayDrift {
     samples: VecDeque<Sample>,
+    /// The last raw reading stored and its time (the jump test), and the notches.
+    raw: Option<(f64, f64)>,
+    notch_y: Notch,
+    notch_v: Notch,
     /// Scratch for `P` over the window (reserved once).
     p: Vec<f64>,
     last: Kink,
@@ -147,6 +165,9 @@ impl SwayDrift {
     pub fn new() -> Self {
         Self {
             samples: VecDeque::with_capacity(CAPACITY),
+            raw: None,
+            notch_y: Notch::default(),
+            notch_v: Notch::default(),
             p: Vec::with_capacity(CAPACITY),
             last: Kink::default(),
         }
@@ -155,6 +176,9 @@ impl SwayDrift {
     /// Forgets the history (keeps the allocation).
     pub fn reset(&mut self) {
         self.samples.clear();
+        self.raw = None;
+        self.notch_y.reset();
+        self.notch_v.reset();
         self.last = Kink::default();
     }
 
@@ -183,13 +207,14 @@ impl SwayDrift {
             self.reset();
             return 0.0;
         }
-        if let Some(last) = self.samples.back() {
-            let gap = t - last.t;
+        if let Some((last_t, last_y)) = self.raw {
+            let gap = t - last_t;
             // (both times are finite here)
-            if !(0.0..=super::consistency::MAX_GAP).contains(&gap)
-                || (y - last.y).abs() > MAX_RATE * gap.max(SAMPLE_SPACING)
+            if !(0.0..=MAX_SAMPLE_GAP).contains(&gap)
+                || (y - last_y).abs() > MAX_RATE * gap.max(SAMPLE_SPACING)
             {
-                // time going backwards, a gap the window cannot bridge, or a jump no
+                // time going backwards, a gap in the reads (a fault's, a late cycle's: the
+                // trapezoids and the notch need the sensor's own rate), or a jump no
                 // swinging load makes (the sway monitor's rate check rejects the reading
                 // for it; the window starts afresh after it)
                 self.reset();
@@ -197,6 +222,13 @@ impl SwayDrift {
                 return self.ratio();
             }
         }
+        let dt = self.raw.map_or(SAMPLE_SPACING, |(last_t, _)| t - last_t);
+        self.raw = Some((t, y));
+        let wr = model.rotation_omega;
+        let (y, v) = (
+            self.notch_y.filter(y, wr, ROTATION_NOTCH_Q, dt),
+            self.notch_v.filter(v, wr, ROTATION_NOTCH_Q, dt),
+        );
         let longest = 2.0 * HALF_WINDOWS[HALF_WINDOWS.len() - 1];
         while self.samples.len() >= CAPACITY
             || self
@@ -385,6 +417,7 @@ mod tests {
         omega: 0.57,
         coupling: 1.0 / 30.0,
         length: 30.0,
+        rotation_omega: 8.0,
     };
 
     /// A deterministic noise in [-1, 1).

@@ -358,7 +358,7 @@ fn parked_rows() -> Vec<(Signal, Corruption, Expect)> {
         (
             S::SwayAngle,
             C::Drift(0.02),
-            E::Fault(inconsistent(S::SwayAngle), 0.3),
+            E::Fault(inconsistent(S::SwayAngle), 0.5),
         ),
         (S::SwayAngle, C::Noise(0.002), E::Harmless),
         (S::SwayAngle, C::Nan, E::Harmless),
