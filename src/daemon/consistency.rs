@@ -415,7 +415,7 @@ impl ConsistencyMonitor {
             self.sway_over = 0;
             false
         } else {
-            self.sway_residual(r, t, dt)
+            self.sway_residual(r, t, dt, skew)
         };
         // A step judged by a fast residual (its episode over): the slow sums restart.
         let (was_position, was_velocity) = self.fast_flagged;
@@ -464,10 +464,15 @@ impl ConsistencyMonitor {
 impl ConsistencyMonitor {
     /// The sway reading against the pendulum ([`super::sway_drift`]); whether it is named.
     /// Keeps the withholding after an episode.
-    fn sway_residual(&mut self, r: &Reading, t: f64, dt: f64) -> bool {
-        let ratio = self
-            .sway
-            .feed(t, r.sway_angle, r.velocity, r.cable_length, r.sway_model);
+    fn sway_residual(&mut self, r: &Reading, t: f64, dt: f64, skew: f64) -> bool {
+        let ratio = self.sway.feed(
+            t,
+            r.sway_angle,
+            r.velocity,
+            r.cable_length,
+            skew,
+            r.sway_model,
+        );
         self.sway_ratio = ratio;
         let was_named = self.sway_over >= CONFIRM_CYCLES;
         if ratio > 1.0 || ratio.is_nan() {

@@ -21,11 +21,15 @@
 //!
 //! - **`K x` its standard error** ([`CONFIDENCE`]): the noise the window itself shows (the
 //!   scatter of `P` about the two lines, at least [`NOISE_FLOOR`]), the samples counted as
-//!   independent at most every [`SENSOR_SAMPLE`] s;
+//!   independent at most every [`SENSOR_SAMPLE`] s and only where the reading changed (a
+//!   value held for several reads is one reading);
 //! - plus **the wind**: `|d| <= w^2 x control::sway_monitor::MAX_BIAS` (a force that would
 //!   hold the payload 0.03 rad off the vertical, the largest plausible mean offset the
 //!   sway monitor allows), which bends the slope by at most `|d| H` between the windows'
 //!   centres;
+//! - plus **the timing**: a read sampled up to its skew off its stamp (a late cycle, a
+//!   time-scaled simulator) moves `P` by its slope times that: `2 x skew x` the two
+//!   slopes over `H`;
 //! - plus **the model error**: [`MODEL_ERROR`] of the model's own curvature `w^2 |y|` over
 //!   `H` (a sway period 2 % off is 4 % on w^2), and the sensor's latency
 //!   ([`SENSOR_LATENCY`]): a reading that lags the velocity by it moves the kink by `b`
@@ -129,6 +133,11 @@ struct Sample {
     /// Cable length [m] (its rate is the `L'` of the model).
     cable: f64,
     model: SwayModel,
+    /// The raw reading changed since the previous one (a PLC or a sensor that holds a value
+    /// for several reads gives one independent reading, not several).
+    fresh: bool,
+    /// How far the read's sampling may lie from its time stamp [s].
+    skew: f64,
 }
 
 /// The kink and its bound over the last judged window (for tests and the docs' tables).
@@ -196,6 +205,7 @@ impl SwayDrift {
         y: Option<f64>,
         v: f64,
         cable: f64,
+        skew: f64,
         model: Option<SwayModel>,
     ) -> f64 {
         let (Some(y), Some(model)) = (y, model) else {
@@ -223,6 +233,9 @@ impl SwayDrift {
             }
         }
         let dt = self.raw.map_or(SAMPLE_SPACING, |(last_t, _)| t - last_t);
+        let fresh = self
+            .raw
+            .is_none_or(|(_, last_y)| last_y.to_bits() != y.to_bits());
         self.raw = Some((t, y));
         let wr = model.rotation_omega;
         let (y, v) = (
@@ -242,6 +255,8 @@ impl SwayDrift {
             t,
             y,
             v,
+            fresh,
+            skew: if skew.is_finite() { skew.abs() } else { 0.0 },
             cable,
             model,
         });
@@ -309,7 +324,10 @@ impl SwayDrift {
         let dof = (pre.n + post.n).saturating_sub(4).max(1) as f64;
         let sigma = ((pre.sse + post.sse) / dof).sqrt().max(NOISE_FLOOR);
         let se = |f: &Fit| {
-            let independent = (f.span / SENSOR_SAMPLE).max(1.0).min(f.n as f64);
+            let independent = (f.span / SENSOR_SAMPLE)
+                .min(f.distinct as f64)
+                .min(f.n as f64)
+                .max(1.0);
             // the slope's standard error with `independent` samples over the span
             sigma * (12.0 / (independent * f.span.max(SAMPLE_SPACING).powi(2))).sqrt()
         };
@@ -322,11 +340,17 @@ impl SwayDrift {
             .range(first..)
             .fold(0.0f64, |a, s| a.max(s.y.abs()));
         let model = MODEL_ERROR * w2 * peak * h;
+        // a sample taken up to `skew` off its stamp moves P by its slope times that
+        let skew = self
+            .samples
+            .range(first..)
+            .fold(0.0f64, |a, s| a.max(s.skew));
+        let timing = 2.0 * skew * (pre.slope.abs() + post.slope.abs()) / h;
         let latency =
             m.coupling.abs() * SENSOR_LATENCY * (post.acceleration - pre.acceleration).abs();
         Some(Kink {
             kink,
-            bound: CONFIDENCE * noise + wind + model + latency,
+            bound: CONFIDENCE * noise + wind + model + latency + timing,
             half_window: h,
         })
     }
@@ -341,6 +365,8 @@ struct Fit {
     n: usize,
     /// Time spanned [s].
     span: f64,
+    /// Samples whose raw reading changed.
+    distinct: usize,
     /// Mean trolley acceleration over the span [m/s^2].
     acceleration: f64,
 }
@@ -356,12 +382,13 @@ impl Fit {
                 .clone()
                 .zip(p.iter())
                 .filter(|(s, _)| keep(s))
-                .map(|(s, &p)| (s.t, p, s.v))
+                .map(|(s, &p)| (s.t, p, s.v, s.fresh))
         };
-        let (mut n, mut st, mut sp) = (0usize, 0.0, 0.0);
+        let (mut n, mut distinct, mut st, mut sp) = (0usize, 0usize, 0.0, 0.0);
         let (mut t_lo, mut t_hi, mut v_lo, mut v_hi) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0);
-        for (t, p, v) in pts() {
+        for (t, p, v, fresh) in pts() {
             n += 1;
+            distinct += usize::from(fresh);
             st += t;
             sp += p;
             if t < t_lo {
@@ -378,7 +405,7 @@ impl Fit {
         }
         let (tm, pm) = (st / n as f64, sp / n as f64);
         let (mut stt, mut stp) = (0.0, 0.0);
-        for (t, p, _) in pts() {
+        for (t, p, _, _) in pts() {
             stt += (t - tm) * (t - tm);
             stp += (t - tm) * (p - pm);
         }
@@ -388,7 +415,7 @@ impl Fit {
         }
         let slope = stp / stt;
         let sse = pts()
-            .map(|(t, p, _)| {
+            .map(|(t, p, _, _)| {
                 let e = p - pm - slope * (t - tm);
                 e * e
             })
@@ -399,6 +426,7 @@ impl Fit {
             sse,
             n,
             span,
+            distinct,
             acceleration: if span > 0.0 {
                 (v_hi - v_lo) / span
             } else {
@@ -437,7 +465,7 @@ mod tests {
             let t = t0 + k as f64 * DT;
             let held = k - k % 2;
             let y = f(t0 + held as f64 * DT, held);
-            if m.feed(t, Some(y), 0.0, 30.0, Some(MODEL)) > 1.0 && first.is_none() {
+            if m.feed(t, Some(y), 0.0, 30.0, 0.001, Some(MODEL)) > 1.0 && first.is_none() {
                 first = Some(t - t0);
             }
         }
@@ -492,7 +520,7 @@ mod tests {
             rate += (-w2 * phi + d) * DT;
             phi += rate * DT;
             let y = phi + 0.0005 * 1.7 * noise(k);
-            if m.feed(t, Some(y), 0.0, 30.0, Some(MODEL)) > 1.0 && first.is_none() {
+            if m.feed(t, Some(y), 0.0, 30.0, 0.001, Some(MODEL)) > 1.0 && first.is_none() {
                 first = Some(t);
             }
         }
@@ -502,19 +530,22 @@ mod tests {
     #[test]
     fn no_reading_or_no_model_restarts_and_never_panics() {
         let mut m = SwayDrift::new();
-        assert_eq!(m.feed(0.0, None, 0.0, 30.0, Some(MODEL)), 0.0);
-        assert_eq!(m.feed(0.01, Some(f64::NAN), 0.0, 30.0, Some(MODEL)), 0.0);
+        assert_eq!(m.feed(0.0, None, 0.0, 30.0, 0.001, Some(MODEL)), 0.0);
         assert_eq!(
-            m.feed(0.02, Some(0.0), f64::INFINITY, 30.0, Some(MODEL)),
+            m.feed(0.01, Some(f64::NAN), 0.0, 30.0, 0.001, Some(MODEL)),
+            0.0
+        );
+        assert_eq!(
+            m.feed(0.02, Some(0.0), f64::INFINITY, 30.0, 0.001, Some(MODEL)),
             0.0
         );
         let bad = SwayModel {
             omega: 0.0,
             ..MODEL
         };
-        assert_eq!(m.feed(0.03, Some(0.0), 0.0, 30.0, Some(bad)), 0.0);
+        assert_eq!(m.feed(0.03, Some(0.0), 0.0, 30.0, 0.001, Some(bad)), 0.0);
         for k in 0..500 {
-            let r = m.feed(k as f64 * DT, Some(0.0), 0.0, 30.0, Some(MODEL));
+            let r = m.feed(k as f64 * DT, Some(0.0), 0.0, 30.0, 0.001, Some(MODEL));
             assert!(r.is_finite() && r <= 1.0, "{k}: {r}");
         }
         assert!(m.samples.capacity() <= CAPACITY + 64);
