@@ -24,10 +24,11 @@
 //! the result breaks a limit, the plain plan stands.
 
 use super::closed::{self, C};
+use super::layout::{Base, Moves};
 use super::newton;
 use super::plan::{Plan, PlanKind, Pulse};
 use super::prediction::{Grid, SimState};
-use super::{Base, ModeParams, Moves, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
+use super::{ModeParams, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
 
 /// Difference of the sway left at w (1 + r) and w (1 - r) accepted as zero [rad]: 1e-3
 /// of what a plain move leaves there (a few mrad at r = 1 %).
@@ -92,14 +93,14 @@ impl Planner {
             p3: x[4],
             ..*m
         };
-        let plan = |x: &[f64; 5]| self.plan_full(b, &with(x));
-        let end = |x: &[f64; 5]| x[2] + x[3] + self.dur(pd - x[4]);
+        let plan = |x: &[f64; 5]| self.move_plan(b, &with(x));
+        let end = |x: &[f64; 5]| x[2] + x[3] + self.pulse_duration(pd - x[4]);
         let project = |x: &mut [f64; 5]| {
             x[0] = x[0].clamp(0.0, pa);
-            x[1] = x[1].max(self.dur(x[0]));
-            x[2] = x[2].max(m.s1 + x[1] + self.dur(pa - x[0]));
+            x[1] = x[1].max(self.pulse_duration(x[0]));
+            x[2] = x[2].max(m.s1 + x[1] + self.pulse_duration(pa - x[0]));
             x[4] = x[4].clamp(0.0, pd);
-            x[3] = x[3].max(self.dur(x[4]));
+            x[3] = x[3].max(self.pulse_duration(x[4]));
         };
         let half_t = self.half_period(m.s1);
         // From the plain solution, then with a third of the width moved between the
@@ -126,7 +127,7 @@ impl Planner {
                 0.25 * pd.max(newton::FD_STEP),
             ],
             starts: [starts[1], starts[0], starts[2]],
-            plain_end: self.end_d(b, m),
+            plain_end: self.stop_end(b, m),
             stop_from: b.release.pulses().len() + 2,
             cruise: m.v,
         };
@@ -160,13 +161,13 @@ impl Planner {
         };
         let plan = |x: &[f64; 5]| self.with_pulses(&b.release, &pulses(x));
         let end = |x: &[f64; 5]| pulses(x)[2].end();
-        let end_a = self.end_a(b, m);
+        let end_a = self.speed_change_end(b, m);
         let project = |x: &mut [f64; 5]| {
             x[0] = x[0].max(end_a);
             x[1] = x[1].clamp(0.0, pd);
             x[2] = x[2].clamp(0.0, pd - x[1]);
-            x[3] = x[3].max(self.dur(x[1]));
-            x[4] = x[4].max(self.dur(x[2]));
+            x[3] = x[3].max(self.pulse_duration(x[1]));
+            x[4] = x[4].max(self.pulse_duration(x[2]));
         };
         let half_t = self.half_period(m.t2);
         let layout = Layout {
@@ -186,7 +187,7 @@ impl Planner {
                 [m.t2 - 0.5 * half_t, 0.25 * pd, 0.5 * pd, half_t, half_t],
                 [m.t2, 0.5 * m.p3, 0.5 * pd, m.d2, m.d2],
             ],
-            plain_end: self.end_d(b, m),
+            plain_end: self.stop_end(b, m),
             stop_from: b.release.pulses().len(),
             cruise: m.v,
         };
@@ -207,7 +208,7 @@ impl Planner {
         layout: &Layout<'_>,
         iterations: u32,
     ) -> Option<Plan> {
-        let window = 10.0 * self.lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
+        let window = 10.0 * self.drive_lag() + EVAL_MARGIN + 2.0 * newton::FD_STEP;
         // One evaluation time for both phases, late enough for any move worth its price.
         let k_end = self
             .grid
@@ -218,7 +219,7 @@ impl Planner {
             .each_ref()
             .map(|g| g.start_state(start.trolley, start.sway));
         let k0 = self.grid.ceil_k(b.t_r);
-        let lag = self.lag();
+        let lag = self.drive_lag();
         let tones = [
             Tone::new(&self.grid, b.release, b.state, k0, lag),
             Tone::new(&self.detuned[0], b.release, detuned_start[0], k0, lag),
@@ -304,7 +305,7 @@ impl Planner {
         }
         let mut plan = (layout.plan)(&polished.x);
         plan.stop_from = layout.stop_from;
-        let mut plan = self.finish(
+        let mut plan = self.finish_with_prediction(
             b,
             plan,
             PlanKind::Target,
@@ -312,7 +313,7 @@ impl Planner {
             iterations + out.iterations + polished.iterations,
         );
         plan.robust = true;
-        self.accept(plan, target).ok()
+        self.accept_target(plan, target).ok()
     }
 
     /// Whether `robust` (a robust move) is worth its time against `plain` (a plain one):
@@ -474,14 +475,14 @@ mod tests {
             m
         };
         let hoist = start.hoist.map(|h| (h.target, h.speed));
-        let mut grid = Grid::new(planner.grid.h, planner.lag());
+        let mut grid = Grid::new(planner.grid.h, planner.drive_lag());
         grid.build(start.rope_length, hoist, &detuned).unwrap();
         let from = grid.start_state(start.trolley, start.sway);
         let k_end = grid.ceil_k(plan.duration() + 3.0);
         let t_end = k_end as f64 * grid.h;
         let (s, _) = grid.run(&plan, from, k_end, None);
         let w = grid.mode_at(t_end).omega;
-        let tone = Tone::new(&grid, Plan::default(), from, 0, planner.lag());
+        let tone = Tone::new(&grid, Plan::default(), from, 0, planner.drive_lag());
         (
             tone.end_sway(plan.pulses(), t_end),
             (s.osc.phi, s.osc.rate / w),
