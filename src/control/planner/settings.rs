@@ -146,6 +146,7 @@ impl From<&Limits> for PlanLimits {
 }
 
 impl PlanLimits {
+    /// Checks every limit is finite and > 0; the error names the key it comes from.
     pub(super) fn validate(&self) -> Result<(), SettingError> {
         for (key, v) in [
             ("controller.positioning.acceleration", self.max_acceleration),
