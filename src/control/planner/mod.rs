@@ -18,8 +18,9 @@
 //!
 //! # The model (the controller's reference runs the same)
 //!
-//! The command drives [`LaggedTrolley`] (the nominal first-order drive lag), whose step
-//! mean acceleration drives the [`Oscillator`] phi'' + w^2 phi = -b a. The mode
+//! The command drives [`LaggedTrolley`](super::drive_model::LaggedTrolley) (the nominal
+//! first-order drive lag), whose step mean acceleration drives the
+//! [`Oscillator`](super::modal::Oscillator) phi'' + w^2 phi = -b a. The mode
 //! (w, b, mu) comes from the caller's function of rope length, evaluated on the forecast
 //! lo(t): a ramp from the current length toward the hoist target at the hoist speed
 //! (constant when unknown); at every mode change `remode` keeps mu phi' continuous. See
