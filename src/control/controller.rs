@@ -244,17 +244,6 @@ impl Controller {
         self.cycle_period
     }
 
-    /// The sway mode of the last step (`None` before the first one and after a reset).
-    pub fn sway_mode(&self) -> Option<SwayMode> {
-        self.last_mode
-    }
-
-    /// The payload-rotation frequency [rad/s] at rope length `lo` with the model mass
-    /// (whether or not the observer's notch is on).
-    pub fn payload_rotation_omega(&self, lo: f64) -> f64 {
-        rotation_omega_sq(&self.params, lo, self.model_mass).sqrt()
-    }
-
     /// Back to the power-on state: OFF, no history (the daemon calls this after an I/O fault;
     /// the next valid cycle restarts from the measurements).
     pub fn reset(&mut self) {

@@ -46,20 +46,11 @@
 //!
 //! A residual past its threshold for [`CONFIRM_CYCLES`] consecutive reads, or past
 //! [`GROSS_FACTOR`] times it on one read, names the signal ([`ConsistencyMonitor::check`]);
-//! it stays named while the residual is past the threshold.
-//!
-//! - **sway angle** ([`super::sway_drift`]): the reading against the pendulum model driven by
-//!   the measured trolley motion; a real payload's sway rate cannot jump, a drifting sensor's
-//!   does where the drift starts. Named after [`CONFIRM_CYCLES`] reads past the bound (no
-//!   gross test); after the episode the reading is withheld from the controller
-//!   ([`ConsistencyMonitor::sway_withheld`]) until it agrees with the sensorless estimate
-//!   again. A stuck, biased or jumping sway sensor is `control::sway_monitor`'s job: the
-//!   daemon reports that rejection under the same `sway_angle` label (no FAULT: the
-//!   sensorless estimate takes over).
+//! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sway_monitor`'s job: the
+//! daemon reports its rejection under the same `sway_angle` label (no FAULT: the
+//! sensorless estimate takes over).
 
 use crate::plc::Signal;
-
-use super::sway_drift::{SwayDrift, SwayModel, AGREE_TIME, AGREE_TOLERANCE, RELEASE_RATIO};
 
 /// Time constant of every residual's leaky sum [s].
 pub const RESIDUAL_TAU: f64 = 0.2;
@@ -144,14 +135,6 @@ pub struct Reading {
     /// PLC forwards the daemon's (status ACTIVE); `None` in bypass (the PLC's own ramp,
     /// not modelled here).
     pub commanded: Option<f64>,
-    /// The sway sensor's reading [rad] (`None`: none usable this read, or one the
-    /// controller's sway monitor rejects: that is its job, sensorless without a FAULT).
-    pub sway_angle: Option<f64>,
-    /// The controller's sway mode of its last step (`None`: it has none yet).
-    pub sway_model: Option<SwayModel>,
-    /// The controller's sway estimate of its last step [rad] (sensorless while the reading
-    /// is withheld; `None` without a step).
-    pub sway_estimate: Option<f64>,
 }
 
 /// One residual: its leaky sum and how many reads in a row it has been past its threshold.
@@ -205,8 +188,6 @@ pub struct Residuals {
     pub mass: f64,
     /// Velocity against the drive's command [m/s].
     pub drive: f64,
-    /// The sway reading's kink against its bound (> 1: past it).
-    pub sway: f64,
 }
 
 /// See the module docs.
@@ -238,15 +219,6 @@ pub struct ConsistencyMonitor {
     /// forwarding, seeded on the next forwarded read).
     drive_lag: f64,
     drive_acceleration: Option<f64>,
-    /// The sway reading against the pendulum, reads in a row past its bound and its last
-    /// ratio to the bound.
-    sway: SwayDrift,
-    sway_over: u32,
-    sway_ratio: f64,
-    /// The sway reading is withheld after a drift episode, and how long it has agreed with
-    /// the sensorless estimate since [s].
-    sway_withheld: bool,
-    sway_agreed: f64,
 }
 
 impl ConsistencyMonitor {
@@ -274,11 +246,6 @@ impl ConsistencyMonitor {
             coordinate_shift: 0.0,
             drive_lag: 0.0,
             drive_acceleration: None,
-            sway: SwayDrift::new(),
-            sway_over: 0,
-            sway_ratio: 0.0,
-            sway_withheld: false,
-            sway_agreed: 0.0,
         }
     }
 
@@ -295,21 +262,8 @@ impl ConsistencyMonitor {
 
     /// Forgets the history (the next read starts the residuals afresh).
     pub fn reset(&mut self) {
-        // The sway window keeps its allocation, and a withheld reading stays withheld.
-        let mut sway = std::mem::take(&mut self.sway);
-        sway.reset();
-        let (withheld, agreed) = (self.sway_withheld, self.sway_agreed);
         *self =
             Self::new(self.max_acceleration / ACCELERATION_FACTOR).with_drive_lag(self.drive_lag);
-        self.sway = sway;
-        self.sway_withheld = withheld;
-        self.sway_agreed = agreed;
-    }
-
-    /// The sway reading is withheld from the controller (a drift episode is over, the
-    /// reading has not agreed with the sensorless estimate since).
-    pub fn sway_withheld(&self) -> bool {
-        self.sway_withheld
     }
 
     /// How far the position reading's coordinates moved [m] during a position episode that
@@ -330,7 +284,6 @@ impl ConsistencyMonitor {
             cable_length: self.cable_length.value(),
             mass: self.mass.value(),
             drive: self.drive.value(),
-            sway: self.sway_ratio,
         }
     }
 
@@ -407,16 +360,6 @@ impl ConsistencyMonitor {
             self.previous_mass = Some(r.mass);
         }
         let drive = self.drive_residual(r, &p, dt, skew);
-        // The sway model is driven by the trolley's velocity and the rope: while one of them
-        // (or the mass, the model's) is named, the window starts afresh and nothing is
-        // blamed on the sway sensor.
-        let sway = if position || drift || velocity || drive || cable_length || mass {
-            self.sway.reset();
-            self.sway_over = 0;
-            false
-        } else {
-            self.sway_residual(r, t, dt, skew)
-        };
         // A step judged by a fast residual (its episode over): the slow sums restart.
         let (was_position, was_velocity) = self.fast_flagged;
         let fast_velocity = velocity || self.drive_fast.over > 0;
@@ -454,7 +397,6 @@ impl ConsistencyMonitor {
             (velocity || drive, Signal::TrolleyVelocity),
             (cable_length, Signal::CableLength),
             (mass, Signal::Mass),
-            (sway, Signal::SwayAngle),
         ]
         .into_iter()
         .find_map(|(bad, s)| bad.then_some(s))
@@ -462,43 +404,6 @@ impl ConsistencyMonitor {
 }
 
 impl ConsistencyMonitor {
-    /// The sway reading against the pendulum ([`super::sway_drift`]); whether it is named.
-    /// Keeps the withholding after an episode.
-    fn sway_residual(&mut self, r: &Reading, t: f64, dt: f64, skew: f64) -> bool {
-        let ratio = self.sway.feed(
-            t,
-            r.sway_angle,
-            r.velocity,
-            r.cable_length,
-            skew,
-            r.sway_model,
-        );
-        self.sway_ratio = ratio;
-        let was_named = self.sway_over >= CONFIRM_CYCLES;
-        if ratio > 1.0 || ratio.is_nan() {
-            self.sway_over = self.sway_over.saturating_add(1);
-        } else if !(was_named && ratio > RELEASE_RATIO) {
-            self.sway_over = 0;
-        }
-        let named = self.sway_over >= CONFIRM_CYCLES;
-        if named {
-            self.sway_withheld = true;
-            self.sway_agreed = 0.0;
-        } else if self.sway_withheld {
-            self.sway_agreed = match (r.sway_angle, r.sway_estimate) {
-                (Some(y), Some(e)) if (y - e).abs() <= AGREE_TOLERANCE => self.sway_agreed + dt,
-                (Some(_), _) => 0.0,
-                // no reading (or one the sway monitor rejects): no evidence either way
-                (None, _) => self.sway_agreed,
-            };
-            if self.sway_agreed >= AGREE_TIME {
-                self.sway_withheld = false;
-                self.sway_agreed = 0.0;
-            }
-        }
-        named
-    }
-
     /// The velocity change since `p` against what the forwarded command explains.
     fn drive_residual(&mut self, r: &Reading, p: &Reading, dt: f64, skew: f64) -> bool {
         let lambda = (-dt / DRIVE_TAU).exp();
@@ -567,9 +472,6 @@ mod tests {
             mass: 40_000.0,
             skew: 0.001,
             commanded: None,
-            sway_angle: None,
-            sway_model: None,
-            sway_estimate: None,
         }
     }
 
@@ -614,9 +516,6 @@ mod tests {
             let r = Reading {
                 skew: 0.001,
                 commanded: None,
-                sway_angle: None,
-                sway_model: None,
-                sway_estimate: None,
                 position: x,
                 velocity: v,
                 cable_length: 15.0 + 2.0 * (t.min(10.0)),
@@ -716,37 +615,6 @@ mod tests {
             }
         });
         assert_eq!(got, None);
-    }
-
-    #[test]
-    fn a_drifting_sway_reading_is_named_then_withheld_until_it_agrees_again() {
-        let model = Some(SwayModel {
-            omega: 0.57,
-            coupling: 1.0 / 30.0,
-            length: 30.0,
-            rotation_omega: 8.0,
-        });
-        let sway = |y: f64| Reading {
-            sway_angle: Some(y),
-            sway_model: model,
-            sway_estimate: Some(0.0),
-            ..parked()
-        };
-        let mut m = ConsistencyMonitor::new(1.0);
-        assert_eq!(run(&mut m, 0.0, 500, |_| sway(0.0)), None);
-        // +0.05 rad/s from t = 5 s: named within 0.3 s, as the sway angle
-        let got = run(&mut m, 5.0, 100, |k| sway(0.05 * k as f64 * DT));
-        assert!(
-            got.is_some_and(|(k, s)| k <= 30 && s == Signal::SwayAngle),
-            "{got:?}"
-        );
-        // the drift goes on: withheld while it disagrees with the estimate
-        run(&mut m, 6.0, 300, |k| sway(0.05 + 0.05 * k as f64 * DT));
-        assert!(m.sway_withheld());
-        // back to the truth (the release's step is a kink too): used again once it has
-        // agreed with the estimate for AGREE_TIME
-        run(&mut m, 9.0, 600, |_| sway(0.0));
-        assert!(!m.sway_withheld(), "{:?}", m.residuals());
     }
 
     #[test]

@@ -32,7 +32,6 @@ use super::fault::DaemonFault;
 use super::refusal::{RefusalWatch, TargetRefusal};
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
-use super::sway_drift::SwayModel;
 use super::validate::{InputValidator, PhysicalLimits, Validated};
 
 /// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
@@ -119,11 +118,6 @@ pub struct CycleCore {
     forwarded: Option<f64>,
     /// Target refusals as events.
     refusals: RefusalWatch,
-    /// The controller's sway estimate of its last step (the sway check's reference while
-    /// it withholds the reading).
-    sway_estimate: Option<f64>,
-    /// The controller's sway monitor rejected the reading on its last step.
-    sway_monitor_rejects: bool,
 }
 
 /// The state a coast predicts from.
@@ -169,8 +163,6 @@ impl CycleCore {
                 settings.controller.positioning.travel_min,
                 settings.controller.positioning.travel_max,
             ),
-            sway_estimate: None,
-            sway_monitor_rejects: false,
         })
     }
 
@@ -292,16 +284,6 @@ impl CycleCore {
             // the validator has bounded now - read_at by the read's time to live
             skew: (now - read_at) * self.time_scale,
             commanded: self.forwarded,
-            sway_angle: i
-                .sway_angle
-                .filter(|a| a.is_finite() && !self.sway_monitor_rejects),
-            sway_model: self.controller.sway_mode().map(|m| SwayModel {
-                omega: m.omega,
-                coupling: m.coupling,
-                length: m.length,
-                rotation_omega: self.controller.payload_rotation_omega(i.cable_length),
-            }),
-            sway_estimate: self.sway_estimate,
         };
         let named = self.consistency.check(&reading, read_at * self.time_scale);
         // A position episode over: the reading's coordinates moved by this much, not the
@@ -312,14 +294,6 @@ impl CycleCore {
         }
         match named {
             Some(signal) => Err(DaemonFault::InconsistentInput(signal)),
-            // After a drift episode the controller runs sensorless until the reading agrees
-            // with its estimate again (status bit 8).
-            None if self.consistency.sway_withheld() && v.inputs.sway_angle.is_some() => {
-                let mut v = v;
-                v.inputs.sway_angle = None;
-                v.rejected.insert(Signal::SwayAngle);
-                Ok(v)
-            }
             None => Ok(v),
         }
     }
@@ -373,8 +347,6 @@ impl CycleCore {
         }
         self.last_demand = Some((v.inputs.operator_acceleration, read_at));
         let out = self.step_controller(&inputs, read_at);
-        self.sway_estimate = out.sway_angle.is_finite().then_some(out.sway_angle);
-        self.sway_monitor_rejects = out.status.sensor_rejected;
         let fault = match (out.mode, out.fault) {
             (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
             _ => None,
@@ -500,7 +472,6 @@ impl CycleCore {
     ) -> CycleReport {
         self.gap = true;
         self.coast = None;
-        self.sway_estimate = None;
         // The PLC drives; the operator's own motion goes on and so does the path the
         // daemon will converge on when it returns (on what the read still had).
         let fresh = matches!(

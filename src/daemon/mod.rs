@@ -21,7 +21,6 @@ pub mod shutdown;
 pub mod stats;
 pub mod status;
 pub mod supervisor;
-pub mod sway_drift;
 pub mod trust_window;
 pub mod validate;
 

@@ -176,11 +176,6 @@ impl Harness {
         self.dropped_replies = n;
     }
 
-    /// The daemon's consistency residuals after the last cycle.
-    pub fn residuals(&self) -> crate::daemon::consistency::Residuals {
-        self.core.residuals()
-    }
-
     /// Runs one daemon cycle: the plant up to the cycle's time, read, step, write.
     pub fn cycle(&mut self) -> CycleReport {
         let now = self.time();

@@ -350,16 +350,11 @@ fn parked_rows() -> Vec<(Signal, Corruption, Expect)> {
         (S::Mass, C::Scale(1000.0), E::AnyFault(fast)),
         (S::Mass, C::Scale(0.001), E::AnyFault(0.5)),
         (S::Mass, C::WordSwap, E::AnyFault(fast)),
-        // sway angle (stuck, step, garbage: rejected against the model, sensorless, no
-        // FAULT; a drift whose rate jumps faster than wind could push: FAULT)
+        // sway angle (rejected against the model: sensorless, no FAULT)
         (S::SwayAngle, C::Stuck, E::Harmless),
         (S::SwayAngle, C::Step(0.1), E::Harmless),
         (S::SwayAngle, C::Drift(0.002), E::KnownGap(0.3, 0.2)),
-        (
-            S::SwayAngle,
-            C::Drift(0.02),
-            E::Fault(inconsistent(S::SwayAngle), 0.5),
-        ),
+        (S::SwayAngle, C::Drift(0.02), E::KnownGap(3.0, 1.5)),
         (S::SwayAngle, C::Noise(0.002), E::Harmless),
         (S::SwayAngle, C::Nan, E::Harmless),
         (S::SwayAngle, C::Infinite, E::Harmless),
@@ -712,33 +707,5 @@ fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
             assert_eq!(o.mode, Mode::Active, "{label}: {o:?}");
             assert!(o.acceleration.abs() <= 1.0, "{label}: {o:?}");
         }
-    }
-}
-
-/// The sway reading's check against the pendulum (`daemon::sway_drift`) on the standard
-/// move with good data, in bypass (the PLC's own ramp: the good-data matrix of
-/// `input_consistency` runs with the daemon requested), positioning without the daemon,
-/// and ACTIVE: no fault, and the kink stays within its bound on every cycle (the largest
-/// ratio is printed).
-#[test]
-fn the_standard_move_in_bypass_or_active_is_no_sway_drift() {
-    for (positioning, word) in [(false, 0u16), (true, POSITIONING), (false, ENABLE)] {
-        let mut s = Settings::default();
-        s.sim.control_word = word;
-        let sc = apply_overrides(standard_move(positioning), &s.sim);
-        let mut h = Harness::with_scenario(&s, &sc).unwrap();
-        let (mut worst, mut at, mut faults) = (0.0f64, 0.0, 0usize);
-        while h.time() < 60.0 {
-            let r = h.cycle();
-            let q = h.residuals().sway;
-            // (a NaN is the worst: it fails the assertion below)
-            if q > worst || q.is_nan() {
-                (worst, at) = (q, h.time());
-            }
-            faults += usize::from(r.fault.is_some());
-        }
-        println!("control word {word}: largest kink / bound {worst:.3} at {at:.2} s, {faults} fault cycles");
-        assert!(worst < 1.0, "control word {word}: {worst} at {at} s");
-        assert_eq!(faults, 0, "control word {word}");
     }
 }
