@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Context;
 use serde::Serialize;
 
-use antisway::control::path::{PathRequest, PathSettings, Schedule};
+use antisway::control::path::{PathSettings, Schedule};
 use antisway::control::ControllerSettings;
 use antisway::plot::{self, Chart, Series};
 use antisway::sim::path_run::{self, PathRun, PathRunError};
@@ -64,23 +64,7 @@ pub fn run(
     for s in cases {
         let over = path_run::run(s, base, &p, Schedule::Overlapped).map_err(error)?;
         let seq = path_run::run(s, base, &p, Schedule::Sequential).map_err(error)?;
-        let (resting, target_length) = path_run::resting(s, &p).map_err(error)?;
-        let profile = path_run::published_profile(s, &p).map_err(error)?;
-        let section = path_run::section(s).map_err(error)?;
-        let mut planner = path_run::planner(s, base, &p).map_err(error)?;
-        let rigid = planner
-            .rigid_limit(
-                &PathRequest {
-                    start: s.trolley.initial_position,
-                    start_length: resting.hoist.initial_length,
-                    target: section.target,
-                    target_length,
-                    mass: s.payload.mass,
-                    sway_sensor: s.sensor.present,
-                },
-                &profile,
-            )
-            .map_err(|e| error(e.into()))?;
+        let rigid = path_run::rigid_limit(s, base, &p).map_err(error)?;
         let o = &over.score;
         let meets = o.least_clearance >= p.clearance
             && o.residual <= 0.05

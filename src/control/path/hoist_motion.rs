@@ -72,17 +72,46 @@ impl HoistMotion {
     pub fn time_at_length(&self, from: f64, length: f64) -> Option<f64> {
         let (x0, _) = self.at(from);
         let rising = length >= x0;
-        let mut t = from;
-        let end = self.end_time();
-        while t <= end + 1e-9 {
-            let x = self.length(t);
-            if (rising && x >= length - 1e-9) || (!rising && x <= length + 1e-9) {
-                return Some(t);
+        let reached = |x: f64| {
+            if rising {
+                x >= length - 1e-9
+            } else {
+                x <= length + 1e-9
             }
-            t += 0.01;
+        };
+        if reached(x0) {
+            return Some(from);
         }
-        let x = self.end_length();
-        ((rising && x >= length - 1e-9) || (!rising && x <= length + 1e-9)).then_some(end)
+        // The first piece after `from` that ends past the length, solved in closed form
+        // (x0 + v0 s + a s^2 / 2 = length); holds between pieces do not move the rope.
+        for p in self.pieces.iter().filter(|p| p.end() > from) {
+            let (xe, _) = p.at(p.end());
+            if !reached(xe) {
+                continue;
+            }
+            let s0 = (from - p.t0).max(0.0);
+            let (xs, vs) = p.at(p.t0 + s0);
+            let d = length - xs;
+            let s = if p.a == 0.0 {
+                if vs == 0.0 {
+                    0.0
+                } else {
+                    d / vs
+                }
+            } else {
+                // The root of a s^2 / 2 + vs s - d = 0 within the piece.
+                let disc = (vs * vs + 2.0 * p.a * d).max(0.0).sqrt();
+                let r1 = (-vs + disc) / p.a;
+                let r2 = (-vs - disc) / p.a;
+                let span = p.duration - s0;
+                [r1, r2]
+                    .into_iter()
+                    .filter(|r| *r >= -1e-12 && *r <= span + 1e-9)
+                    .fold(span, f64::min)
+            };
+            return Some(p.t0 + s0 + s.clamp(0.0, p.duration - s0));
+        }
+        None
     }
 
     /// The mean speed [m/s] from `t` [s] until the length reaches `length` [m]: the speed
@@ -216,5 +245,23 @@ mod tests {
             t += 0.01;
         }
         assert_eq!(m.at(end + 5.0), (28.0, 0.0));
+        // When a length is reached, in closed form, against the motion itself.
+        for (from, length) in [
+            (0.0, 20.0),
+            (0.0, 15.0),
+            (15.0, 26.0),
+            (20.0, 27.9),
+            (3.0, 31.0),
+        ] {
+            match m.time_at_length(from, length) {
+                Some(t) => {
+                    assert!((m.length(t) - length).abs() < 1e-6, "{from} {length}: {t}");
+                    assert!(m.length(t - 0.01) - length != 0.0 || t == from);
+                }
+                None => assert!(!(15.0..=30.0).contains(&length), "{length}"),
+            }
+        }
+        assert_eq!(m.time_at_length(0.0, 30.0), Some(0.0));
+        assert_eq!(m.time_at_length(0.0, 40.0), None);
     }
 }

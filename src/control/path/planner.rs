@@ -296,20 +296,27 @@ impl PathPlanner {
         let mut m = HoistMotion::hold(req.start_length);
         let raised = m.push_move(0.0, clear, speed, a, 0.0);
         if let Some(t) = lowering {
-            let to = req.target_length;
-            if to > clear {
-                let landing_from = (to - s.landing_height - LANDING_LEAD).max(clear);
-                if landing_from > clear {
-                    m.push_move(t, landing_from, speed, a, s.landing_speed);
-                    m.push_landing(to, s.landing_speed, a);
-                } else {
-                    m.push_move(t, to, s.landing_speed, a, 0.0);
-                }
-            } else {
-                m.push_move(t, to, speed, a, 0.0);
-            }
+            self.push_lowering(&mut m, t, req.target_length, clear, speed);
         }
         (m, raised)
+    }
+
+    /// Appends the lowering from `t` [s] to the target rope `to` [m]: at the hoist speed to
+    /// the landing's start, then the last `landing_height` at the landing speed.
+    fn push_lowering(&self, m: &mut HoistMotion, t: f64, to: f64, clear: f64, speed: f64) {
+        let s = &self.settings;
+        let a = s.hoist_acceleration;
+        if to > clear {
+            let landing_from = (to - s.landing_height - LANDING_LEAD).max(clear);
+            if landing_from > clear {
+                m.push_move(t, landing_from, speed, a, s.landing_speed);
+                m.push_landing(to, s.landing_speed, a);
+            } else {
+                m.push_move(t, to, s.landing_speed, a, 0.0);
+            }
+        } else {
+            m.push_move(t, to, speed, a, 0.0);
+        }
     }
 
     /// Plans the path of `req` over `profile`.
@@ -460,7 +467,6 @@ impl PathPlanner {
         // Raise now; the lowering is added when it starts.
         let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);
         let mut lowered = lowering.is_none();
-        let a_h = s.hoist_acceleration;
         let mode_at = self.mode_fn(req.mass);
         let lag = self.controller.drive_lag;
         let vertical = s.clearance + s.height_allowance;
@@ -482,18 +488,7 @@ impl PathPlanner {
         loop {
             if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
                 lowered = true;
-                let to = req.target_length;
-                if to > landing_from && landing_from > ctx.clear {
-                    hoist.push_move(t, landing_from, ctx.speed, a_h, s.landing_speed);
-                    hoist.push_landing(to, s.landing_speed, a_h);
-                } else {
-                    let v = if to > ctx.clear {
-                        s.landing_speed
-                    } else {
-                        ctx.speed
-                    };
-                    hoist.push_move(t, to, v, a_h, 0.0);
-                }
+                self.push_lowering(&mut hoist, t, req.target_length, ctx.clear, ctx.speed);
             }
             let (lo, rate) = hoist.at(t);
             // The forecast the executor gives the controller now (the controller takes it

@@ -129,6 +129,27 @@ pub fn planner(
     Ok(PathPlanner::new(*path, controller, params)?)
 }
 
+/// The physical limit of `scenario`'s path move: a rigid load at the trolley's limits
+/// ([`PathPlanner::rigid_limit`]) from the load resting on its support [s].
+pub fn rigid_limit(
+    scenario: &Scenario,
+    controller: &ControllerSettings,
+    path: &PathSettings,
+) -> Result<f64, PathRunError> {
+    let (resting, target_length) = resting(scenario, path)?;
+    let profile = published_profile(scenario, path)?;
+    let target = section(scenario)?.target;
+    let request = PathRequest {
+        start: scenario.trolley.initial_position,
+        start_length: resting.hoist.initial_length,
+        target,
+        target_length,
+        mass: scenario.payload.mass,
+        sway_sensor: scenario.sensor.present,
+    };
+    Ok(planner(scenario, controller, path)?.rigid_limit(&request, &profile)?)
+}
+
 /// Runs the path move of `scenario` on `schedule`.
 pub fn run(
     scenario: &Scenario,

@@ -46,22 +46,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
         let s = scenario(name);
         let over = path_run::run(&s, &c, &p, Schedule::Overlapped).unwrap();
         let seq = path_run::run(&s, &c, &p, Schedule::Sequential).unwrap();
-        let (scenario_resting, target_length) = path_run::resting(&s, &p).unwrap();
-        let profile = path_run::published_profile(&s, &p).unwrap();
-        let mut planner = path_run::planner(&s, &c, &p).unwrap();
-        let rigid = planner
-            .rigid_limit(
-                &antisway::control::path::PathRequest {
-                    start: s.trolley.initial_position,
-                    start_length: scenario_resting.hoist.initial_length,
-                    target: s.path.as_ref().unwrap().target,
-                    target_length,
-                    mass: s.payload.mass,
-                    sway_sensor: s.sensor.present,
-                },
-                &profile,
-            )
-            .unwrap();
+        let rigid = path_run::rigid_limit(&s, &c, &p).unwrap();
         let o = &over.score;
         let ratio = o.cycle_time / seq.score.cycle_time;
         eprintln!(
