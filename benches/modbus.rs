@@ -46,6 +46,7 @@ fn outputs(i: u16) -> PlcOutputs {
         daemon_heartbeat: i,
         // Not ACTIVE: the operator keeps the drive, the plant is not pushed around.
         status_word: StatusWord(0),
+        hoist_speed_command: 0.0,
     }
 }
 

@@ -150,9 +150,15 @@ async fn start_sim(
         control_word,
         ..settings.sim.clone()
     };
-    let server = SimServer::bind(&sim, scenario, &settings.plc.map)
-        .await
-        .map_err(|e| anyhow::Error::new(e).context("simulated PLC"))?;
+    let server = SimServer::bind_with_path(
+        &sim,
+        scenario,
+        &settings.plc.map,
+        &settings.path,
+        &settings.plc.profile,
+    )
+    .await
+    .map_err(|e| anyhow::Error::new(e).context("simulated PLC"))?;
     Ok(server.spawn())
 }
 

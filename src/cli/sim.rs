@@ -112,7 +112,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         .build()
         .context("cannot start the tokio runtime")?;
     runtime.block_on(async move {
-        let server = SimServer::bind(&cfg.settings, &scenario, &cfg.map)
+        let server = SimServer::bind_with_path(&cfg.settings, &scenario, &cfg.map, &cfg.path, &cfg.profile)
             .await
             .map_err(usage)?;
         let metrics = match metrics_bind {

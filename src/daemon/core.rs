@@ -29,6 +29,7 @@ use crate::settings::Settings;
 use super::coast;
 use super::consistency::{ConsistencyMonitor, Reading};
 use super::fault::DaemonFault;
+use super::path_mode::{PathJob, PathMode, PathReason, PathState, PathStep};
 use super::refusal::{RefusalWatch, TargetRefusal};
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
@@ -43,7 +44,7 @@ pub const SUBSTEP_PERIODS: f64 = 2.0;
 pub const MAX_STALL_PERIODS: f64 = 100.0;
 
 /// What one cycle decided (the loop logs, publishes metrics and writes `outputs`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CycleReport {
     /// The registers to write this cycle.
     pub outputs: PlcOutputs,
@@ -73,6 +74,24 @@ pub struct CycleReport {
     pub inconsistent: SignalSet,
     /// A target refusal that started this cycle (counted and logged once).
     pub target_refusal: Option<TargetRefusal>,
+    /// Path mode this cycle.
+    pub path: PathReport,
+}
+
+/// What path mode did in one cycle (metrics, `/live`, logs).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PathReport {
+    pub state: PathState,
+    /// Status bit 14 was written.
+    pub active: bool,
+    /// Status bit 15 and its reason.
+    pub reason: Option<PathReason>,
+    /// A refusal or stop that started this cycle, with its message (count and log once).
+    pub event: Option<(PathReason, String)>,
+    /// The hoist speed command written [m/s].
+    pub hoist_speed: f64,
+    /// The clearance monitor's margin [m] (NaN without a running move).
+    pub margin: f64,
 }
 
 /// L_e phi with L_e = g / (2 pi f)^2 [m]; NaN unless every factor is usable.
@@ -118,6 +137,8 @@ pub struct CycleCore {
     forwarded: Option<f64>,
     /// Target refusals as events.
     refusals: RefusalWatch,
+    /// Path mode (control word bit 3).
+    path: PathMode,
 }
 
 /// The state a coast predicts from.
@@ -163,6 +184,7 @@ impl CycleCore {
                 settings.controller.positioning.travel_min,
                 settings.controller.positioning.travel_max,
             ),
+            path: PathMode::new(settings.path.clone(), settings.crane),
         })
     }
 
@@ -186,6 +208,7 @@ impl CycleCore {
             sway_angle: finite_or_zero(out.sway_angle),
             daemon_heartbeat: self.heartbeat,
             status_word,
+            hoist_speed_command: 0.0,
         }
     }
 
@@ -202,6 +225,32 @@ impl CycleCore {
         }
         let c = command.clamp(-self.max_command, self.max_command);
         (c, c != command)
+    }
+
+    /// A path plan to compute off the cycle thread (hand the answer to
+    /// [`CycleCore::path_planned`]).
+    pub fn take_path_job(&mut self) -> Option<PathJob> {
+        self.path.take_job()
+    }
+
+    /// The planner's answer to a [`PathJob`], at wall time `now` [s].
+    pub fn path_planned(
+        &mut self,
+        id: u64,
+        result: Result<crate::control::path::PathPlan, crate::control::path::PathRefusal>,
+        now: f64,
+    ) {
+        self.path.planned(id, result, now * self.time_scale);
+    }
+
+    /// Whether the PLC's obstacle profile should be read now (wall time [s]).
+    pub fn profile_due(&self, now: f64) -> bool {
+        self.path.profile_due(now)
+    }
+
+    /// The result of a profile read tried at wall time `at` (`None`: it failed).
+    pub fn profile_read(&mut self, bins: Option<Vec<f64>>, at: f64) {
+        self.path.profile_read(bins, at);
     }
 
     /// The supervisor's state.
@@ -346,7 +395,14 @@ impl CycleCore {
             inputs.shadow = false;
         }
         self.last_demand = Some((v.inputs.operator_acceleration, read_at));
-        let out = self.step_controller(&inputs, read_at);
+        // Path mode acts only while the daemon drives: trusted, asked to, and its last
+        // write forwarded (ACTIVE without FAULT).
+        let drives = trusted && inputs.enable && !inputs.shadow && self.forwarded.is_some();
+        let path = self
+            .path
+            .cycle(&inputs, v.path, drives, read_at * self.time_scale, read_at);
+        let out = self.step_controller(&path.inputs, read_at);
+        self.path.note_sway(out.sway_angle);
         let fault = match (out.mode, out.fault) {
             (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
             _ => None,
@@ -379,7 +435,16 @@ impl CycleCore {
         } else {
             Mode::Fault
         };
-        let status_word = status_word.with(StatusWord::TARGET_REFUSED, v.target_refused);
+        // While path mode moves the crane, the positioning target is the path's own (a
+        // hold where the trolley is, then the target): not the PLC's to be refused.
+        let path_drives = matches!(
+            path.state,
+            PathState::Planning | PathState::Running | PathState::Stopping | PathState::Done
+        );
+        let status_word = status_word
+            .with(StatusWord::TARGET_REFUSED, v.target_refused)
+            .without(StatusWord::TARGET_REFUSED, path_drives && !v.target_refused);
+        let (status_word, hoist_speed) = path_bits(status_word, &path);
         let mut rejected = v.rejected;
         let mut inconsistent = SignalSet::EMPTY;
         if out.status.sensor_rejected {
@@ -392,12 +457,14 @@ impl CycleCore {
             v.inputs.target_position
         };
         let target_refusal = self.refusals.observe(
-            target.filter(|_| v.target_refused || v.inputs.positioning),
+            target.filter(|_| v.target_refused || (v.inputs.positioning && !path_drives)),
             v.target_refused,
-            out.status.target_refused,
+            out.status.target_refused && !path_drives,
         );
+        let mut outputs = self.stepped_outputs(command, &out, status_word);
+        outputs.hoist_speed_command = hoist_speed;
         CycleReport {
-            outputs: self.stepped_outputs(command, &out, status_word),
+            outputs,
             fault,
             transition,
             inputs: Some(v.inputs),
@@ -408,6 +475,7 @@ impl CycleCore {
             payload_offset: self.payload_offset(&out),
             inconsistent,
             target_refusal,
+            path: PathReport::of(path, hoist_speed),
         }
     }
 
@@ -429,7 +497,12 @@ impl CycleCore {
             return None;
         }
         let inputs = coast::predict(&c.inputs, c.command, (read_at - c.at) * self.time_scale);
-        let out = self.step_controller(&inputs, read_at);
+        let requested = self.path.requested();
+        let path = self
+            .path
+            .cycle(&inputs, requested, true, read_at * self.time_scale, read_at);
+        let out = self.step_controller(&path.inputs, read_at);
+        self.path.note_sway(out.sway_angle);
         if out.mode == Mode::Fault || !out.acceleration.is_finite() {
             return None;
         }
@@ -449,8 +522,11 @@ impl CycleCore {
         })
         .with(StatusWord::COASTING, true)
         .with(StatusWord::COMMAND_LIMITED, limited || out.status.limited);
+        let (status_word, hoist_speed) = path_bits(status_word, &path);
+        let mut outputs = self.stepped_outputs(command, &out, status_word);
+        outputs.hoist_speed_command = hoist_speed;
         Some(CycleReport {
-            outputs: self.stepped_outputs(command, &out, status_word),
+            outputs,
             fault: None,
             transition: None,
             inputs: Some(inputs),
@@ -461,6 +537,7 @@ impl CycleCore {
             payload_offset: self.payload_offset(&out),
             inconsistent: SignalSet::EMPTY,
             target_refusal: None,
+            path: PathReport::of(path, hoist_speed),
         })
     }
 
@@ -472,6 +549,8 @@ impl CycleCore {
     ) -> CycleReport {
         self.gap = true;
         self.coast = None;
+        // The PLC has both axes now; a running path move is over.
+        self.path.interrupt();
         // The PLC drives; the operator's own motion goes on and so does the path the
         // daemon will converge on when it returns (on what the read still had).
         let fresh = matches!(
@@ -546,6 +625,7 @@ impl CycleCore {
                 sway_angle: 0.0,
                 daemon_heartbeat: self.heartbeat,
                 status_word,
+                hoist_speed_command: 0.0,
             },
             fault: Some(fault),
             transition,
@@ -560,6 +640,11 @@ impl CycleCore {
                 _ => SignalSet::EMPTY,
             },
             target_refusal: None,
+            path: PathReport {
+                state: self.path.state(),
+                margin: f64::NAN,
+                ..PathReport::default()
+            },
         }
     }
 
@@ -578,6 +663,37 @@ impl CycleCore {
             sway_angle: 0.0,
             daemon_heartbeat: self.heartbeat,
             status_word: StatusWord::default(),
+            hoist_speed_command: 0.0,
+        }
+    }
+}
+
+/// Status bits 14 and 15 and the hoist speed command of a stepped cycle: bit 14 and a
+/// non-zero command only on a write the PLC forwards (ACTIVE, FAULT clear).
+fn path_bits(status_word: StatusWord, path: &PathStep) -> (StatusWord, f64) {
+    let active = path.active && status_word.forwardable();
+    let w = status_word
+        .with(StatusWord::PATH_ACTIVE, active)
+        .with(StatusWord::PATH_REFUSED, path.reason.is_some());
+    (
+        w,
+        if active {
+            finite_or_zero(path.hoist_speed)
+        } else {
+            0.0
+        },
+    )
+}
+
+impl PathReport {
+    fn of(step: PathStep, hoist_speed: f64) -> Self {
+        Self {
+            state: step.state,
+            active: hoist_speed != 0.0 || step.active,
+            reason: step.reason,
+            event: step.event,
+            hoist_speed,
+            margin: step.margin,
         }
     }
 }

@@ -20,10 +20,12 @@ use std::time::{Duration, Instant};
 use super::core::CycleCore;
 use super::deadlines::{wait_until, Deadlines};
 use super::link::{LinkError, LinkErrorKind, PlcLink};
+use super::path_planner::PlannerThread;
 use super::publish::{CycleOutcome, CycleSink, LinkState};
 use super::recorder_writer::FlightRecorder;
 use super::shutdown;
 use super::stats::CycleStats;
+use crate::plc::ProfileBlock;
 
 /// What the loop hands back when it stops.
 #[derive(Debug, Default)]
@@ -49,6 +51,26 @@ pub struct CycleRunner<L: PlcLink> {
     last_end: Option<Instant>,
     /// The flight recorder (one record per cycle, never waits).
     recorder: Option<FlightRecorder>,
+    /// Path mode's planner thread and the PLC's profile block (`None`: no path mode).
+    path: Option<PathIo>,
+}
+
+/// What the runner needs for path mode.
+pub struct PathIo {
+    pub planner: PlannerThread,
+    /// The profile block (`None`: the profile is fixed in the settings).
+    pub block: Option<ProfileBlock>,
+    bins: Vec<f64>,
+}
+
+impl PathIo {
+    pub fn new(planner: PlannerThread, block: Option<ProfileBlock>) -> Self {
+        Self {
+            planner,
+            block,
+            bins: Vec::new(),
+        }
+    }
 }
 
 impl<L: PlcLink> CycleRunner<L> {
@@ -76,7 +98,15 @@ impl<L: PlcLink> CycleRunner<L> {
             stop,
             last_end: None,
             recorder: None,
+            path: None,
         })
+    }
+
+    /// Runs path mode: plans on `path`'s thread, reads its profile block.
+    #[must_use]
+    pub fn with_path(mut self, path: Option<PathIo>) -> Self {
+        self.path = path;
+        self
     }
 
     /// Records every cycle into `recorder` (a FAULT episode's start asks it for a file).
@@ -113,6 +143,7 @@ impl<L: PlcLink> CycleRunner<L> {
             read_budget,
             last_end,
             recorder,
+            path,
             ..
         } = self;
         let epoch = *epoch;
@@ -158,6 +189,30 @@ impl<L: PlcLink> CycleRunner<L> {
             };
             // A write the PLC refused faults the next cycle (write_rejected).
             core.write_done(write.as_ref().err().map(|e| e.write_fault()));
+            // Path mode: the plan off this thread, the profile after the write (a failed
+            // profile read never fails the cycle; the profile only ages).
+            if let Some(p) = path.as_mut() {
+                if let Some(job) = core.take_path_job() {
+                    p.planner.send(job);
+                }
+                while let Some((id, result)) = p.planner.poll() {
+                    core.path_planned(id, result, secs(Instant::now()));
+                }
+                let now = secs(Instant::now());
+                if let Some(block) = p.block.as_ref().filter(|_| core.profile_due(now)) {
+                    let read =
+                        tokio::time::timeout(budget, link.read_profile(block, &mut p.bins)).await;
+                    let bins = match read {
+                        Ok(Ok(())) => Some(std::mem::take(&mut p.bins)),
+                        Ok(Err(e)) => {
+                            tracing::debug!(error = %e, "obstacle profile read failed");
+                            None
+                        }
+                        Err(_) => None,
+                    };
+                    core.profile_read(bins, now);
+                }
+            }
             (report, write)
         });
         let end = Instant::now();

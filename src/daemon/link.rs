@@ -9,7 +9,7 @@ use std::time::Duration;
 use super::fault::DaemonFault;
 use crate::plc::error::{ErrorKind, PlcError};
 use crate::plc::session::{Session, SessionSettings};
-use crate::plc::{PlcInputs, PlcOutputs};
+use crate::plc::{PlcInputs, PlcOutputs, ProfileBlock};
 use crate::telemetry::ModbusErrorKind;
 
 /// Why one read or write failed.
@@ -102,6 +102,20 @@ pub trait PlcLink {
     fn is_connected(&self) -> bool;
     /// Successful reconnections since start (the first connect is not counted).
     fn reconnects(&self) -> u64;
+    /// Reads the obstacle profile block into `out` (path mode). A link without one says so.
+    fn read_profile(
+        &mut self,
+        block: &ProfileBlock,
+        out: &mut Vec<f64>,
+    ) -> impl Future<Output = Result<(), LinkError>> + Send {
+        let _ = (block, out);
+        async {
+            Err(LinkError::new(
+                LinkErrorKind::Decode,
+                "this link carries no obstacle profile",
+            ))
+        }
+    }
     /// Closes the connection cleanly (at shutdown, after the bypass write).
     fn close(&mut self) -> impl Future<Output = ()> + Send {
         async {}
@@ -167,6 +181,17 @@ impl PlcLink for Session {
 
     async fn write(&mut self, out: &PlcOutputs) -> Result<(), LinkError> {
         match self.write_outputs(out).await {
+            Ok(()) => Ok(()),
+            Err(e) => Err(keep_wrong_plc(self, e)),
+        }
+    }
+
+    async fn read_profile(
+        &mut self,
+        block: &ProfileBlock,
+        out: &mut Vec<f64>,
+    ) -> Result<(), LinkError> {
+        match Session::read_profile(self, block, out).await {
             Ok(()) => Ok(()),
             Err(e) => Err(keep_wrong_plc(self, e)),
         }

@@ -12,6 +12,8 @@ pub mod cycle_log;
 pub mod deadlines;
 pub mod fault;
 pub mod link;
+pub mod path_mode;
+pub mod path_planner;
 pub mod publish;
 pub mod realtime;
 pub mod recorder_writer;

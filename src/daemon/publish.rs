@@ -93,6 +93,11 @@ pub enum CycleEvent {
         refusal: TargetRefusal,
         suppressed: u64,
     },
+    /// Path mode refused or stopped (once per episode).
+    PathRefused {
+        reason: super::path_mode::PathReason,
+        message: String,
+    },
     /// A line formatted on the cycle thread by its own log subscriber (PLC session,
     /// real-time setup), written as is.
     Line(Vec<u8>),
@@ -151,6 +156,7 @@ pub fn daemon_metrics(period: Duration) -> Result<Metrics, MetricsError> {
     let metrics = Metrics::new(period)?;
     metrics.declare_fault_reasons(DaemonFault::labels());
     metrics.declare_refusal_reasons(RefusalReason::ALL.map(RefusalReason::label));
+    metrics.declare_path_reasons(super::path_mode::PathReason::ALL.map(|r| r.name()));
     Ok(metrics)
 }
 
@@ -172,6 +178,10 @@ pub fn count_cycle(metrics: &Metrics, report: &CycleReport) {
     if let Some(r) = report.target_refusal {
         metrics.target_refused(r.reason.label());
     }
+    if let Some((reason, _)) = &report.path.event {
+        metrics.path_refused(reason.name());
+    }
+    metrics.path(report.path.state.code(), report.outputs.hoist_speed_command);
     if report.outputs.status_word.has(StatusWord::COMMAND_LIMITED) {
         metrics.command_limited();
     }
@@ -342,6 +352,12 @@ impl CycleSink {
                 });
             }
         }
+        if let Some((reason, message)) = &report.path.event {
+            self.out.events.send(CycleEvent::PathRefused {
+                reason: *reason,
+                message: message.clone(),
+            });
+        }
         self.mode_change(report);
         self.observe(report, latency);
         self.live(report, c.end);
@@ -425,6 +441,10 @@ impl CycleSink {
             trolley_velocity: inputs.map_or(f64::NAN, |i| i.trolley_velocity),
             mass: inputs.map_or(f64::NAN, |i| i.mass),
             cable_length: lo,
+            path_state: report.path.state.name(),
+            path_reason: report.path.reason.map(|r| r.name()),
+            hoist_speed_command: report.outputs.hoist_speed_command,
+            path_margin: report.path.margin,
         });
     }
 
@@ -652,6 +672,11 @@ fn log_event(e: CycleEvent) {
             "target {} m refused ({}): shaped stop instead ({suppressed} more refusals since the last line, counted in antisway_target_refusals_total)",
             refusal.target,
             refusal.reason.label()
+        ),
+        CycleEvent::PathRefused { reason, message } => tracing::warn!(
+            reason = reason.name(),
+            "path mode refused ({}): {message} (status bit 15)",
+            reason.name()
         ),
         CycleEvent::Reconnected { reconnects } => {
             // The session logs the reconnect itself (once, rate-limited on a flapping link).

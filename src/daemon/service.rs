@@ -22,14 +22,17 @@ use crate::settings::Settings;
 use crate::telemetry::{HttpServer, Notifier, Readiness};
 
 use super::core::CycleCore;
-use super::cycle::{CycleRunner, LoopSummary};
+use super::cycle::{CycleRunner, LoopSummary, PathIo};
 use super::cycle_log;
 use super::link::{session_settings, PlcLink};
+use super::path_planner::PlannerThread;
 use super::publish::LiveContext;
 use super::publish::{daemon_metrics, handoff, CycleSink, PublishContext, Publisher, Snapshot};
 use super::realtime;
 use super::recorder_writer::FlightRecorder;
 use super::stats::CycleStats;
+use crate::control::path::{PathPlanner, ProfileSource};
+use crate::plc::ProfileBlock;
 use crate::telemetry::commissioning::CommissioningMetrics;
 use crate::telemetry::live::LiveBoard;
 
@@ -50,6 +53,24 @@ pub enum ServiceError {
     Thread(#[from] std::io::Error),
     #[error("the control cycle thread ended without a summary (panicked)")]
     CycleLost,
+    #[error("path mode: {0}")]
+    Path(String),
+}
+
+/// Path mode's planner thread and the profile block of the settings.
+fn path_io(settings: &Settings) -> Result<Option<PathIo>, ServiceError> {
+    let mut controller = settings.controller.clone();
+    controller.operator_ramp = settings.plc.drive;
+    let planner = PathPlanner::new(settings.path.clone(), &controller, settings.crane)
+        .map_err(|e| ServiceError::Path(e.to_string()))?;
+    let block = match settings.path.profile_source {
+        ProfileSource::Plc => Some(
+            ProfileBlock::new(&settings.plc.profile, &settings.plc.map, settings.path.bins)
+                .map_err(|e| ServiceError::Path(e.to_string()))?,
+        ),
+        ProfileSource::Fixed => None,
+    };
+    Ok(Some(PathIo::new(PlannerThread::spawn(planner)?, block)))
 }
 
 /// Optional hooks for callers other than systemd.
@@ -101,6 +122,7 @@ where
     let period = settings.cycle.wall_period();
     let core = CycleCore::new(settings)?;
     let session = Session::new(session_settings(&settings.plc), &settings.plc.map)?;
+    let path_io = path_io(settings)?;
     let metrics = Arc::new(daemon_metrics(period)?);
     // /readyz says "stalled" when no cycle completed for 5 periods (at least 100 ms).
     let readiness = Arc::new(Readiness::new((period * 5).max(Duration::from_millis(100))));
@@ -203,7 +225,7 @@ where
             );
             match CycleRunner::new(session, core, sink, period, budget, epoch, flag) {
                 Ok(runner) => {
-                    let mut runner = runner.with_recorder(cycle_recorder);
+                    let mut runner = runner.with_recorder(cycle_recorder).with_path(path_io);
                     runner.run(None);
                     let _ = done_tx.send(runner.shutdown(limit));
                 }

@@ -132,6 +132,8 @@ pub struct Validated {
     pub target_refused: bool,
     /// The target as read (`None`: absent or NaN), infinite ones included.
     pub raw_target: Option<f64>,
+    /// Path mode requested (control word bit 3).
+    pub path: bool,
 }
 
 impl Validated {
@@ -297,6 +299,7 @@ impl InputValidator {
             mass_held,
             target_refused,
             raw_target: target,
+            path: cw.path(),
         })
     }
 }

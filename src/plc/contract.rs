@@ -27,8 +27,12 @@ impl ControlWord {
     /// bit 2: positioning (target) mode request: the daemon plans the move to
     /// `target_position` itself.
     pub const POSITIONING: u16 = 1 << 2;
+    /// bit 3: path mode request: the daemon plans trolley and hoist together to
+    /// `target_position` and `hoist_target` over the obstacle profile and writes the hoist
+    /// speed command (`hoist_speed_command`).
+    pub const PATH: u16 = 1 << 3;
     /// Every bit with a meaning; the others are reserved and should be 0.
-    pub const DEFINED: u16 = Self::ENABLE | Self::SHADOW | Self::POSITIONING;
+    pub const DEFINED: u16 = Self::ENABLE | Self::SHADOW | Self::POSITIONING | Self::PATH;
 
     pub const fn bits(self) -> u16 {
         self.0
@@ -44,6 +48,10 @@ impl ControlWord {
 
     pub const fn positioning(self) -> bool {
         self.0 & Self::POSITIONING != 0
+    }
+
+    pub const fn path(self) -> bool {
+        self.0 & Self::PATH != 0
     }
 
     /// The PLC asks for anti-sway on its drive: enable set, shadow clear.
@@ -95,6 +103,12 @@ impl StatusWord {
     /// (`inconsistent_input`: a signal disagrees with the others, `daemon::consistency`;
     /// `authority_exceeded`: a command would have left the envelope, `control::authority`).
     pub const INCONSISTENT: u16 = 1 << 13;
+    /// bit 14: path mode, a planned move of trolley and hoist is running: the PLC forwards
+    /// the hoist speed command (with ACTIVE set and FAULT clear).
+    pub const PATH_ACTIVE: u16 = 1 << 14;
+    /// bit 15: path mode refused (target unreachable, profile not clearable, profile
+    /// missing or stale) or stopped by the clearance monitor; the reason in logs and metrics.
+    pub const PATH_REFUSED: u16 = 1 << 15;
 
     pub const fn bits(self) -> u16 {
         self.0
@@ -110,6 +124,16 @@ impl StatusWord {
     pub const fn with(self, mask: u16, on: bool) -> Self {
         if on {
             Self(self.0 | mask)
+        } else {
+            self
+        }
+    }
+
+    /// The word with the bits of `mask` cleared when `off`.
+    #[must_use]
+    pub const fn without(self, mask: u16, off: bool) -> Self {
+        if off {
+            Self(self.0 & !mask)
         } else {
             self
         }
@@ -173,6 +197,9 @@ pub struct PlcOutputs {
     pub daemon_heartbeat: u16,
     /// Status bits.
     pub status_word: StatusWord,
+    /// Hoist speed command [m/s, + = paying rope out] (written only if the map has
+    /// `hoist_speed_command`; 0 unless path mode is active).
+    pub hoist_speed_command: f64,
 }
 
 /// One signal's value in a record: a number in engineering units, or a word.
@@ -275,6 +302,7 @@ impl PlcOutputs {
             Signal::SwayAngleOut => Value::Number(self.sway_angle),
             Signal::DaemonHeartbeat => Value::Word(self.daemon_heartbeat),
             Signal::StatusWord => Value::Word(self.status_word.bits()),
+            Signal::HoistSpeedCommand => Value::Number(self.hoist_speed_command),
             _ => return None,
         })
     }
@@ -287,6 +315,7 @@ impl PlcOutputs {
             (Signal::SwayAngleOut, Value::Number(v)) => self.sway_angle = v,
             (Signal::DaemonHeartbeat, Value::Word(w)) => self.daemon_heartbeat = w,
             (Signal::StatusWord, Value::Word(w)) => self.status_word = StatusWord(w),
+            (Signal::HoistSpeedCommand, Value::Number(v)) => self.hoist_speed_command = v,
             _ => {}
         }
     }
@@ -302,7 +331,8 @@ mod tests {
         assert!(cw.enable() && !cw.shadow() && cw.positioning() && cw.requests_drive());
         assert!(!ControlWord(0b11).requests_drive());
         assert_eq!(ControlWord(0xff07).reserved(), 0xff00);
-        assert_eq!(ControlWord(0b111).reserved(), 0);
+        assert_eq!(ControlWord(0b1111).reserved(), 0);
+        assert!(ControlWord(0b1001).path() && !ControlWord(0b111).path());
     }
 
     #[test]
@@ -322,6 +352,8 @@ mod tests {
             StatusWord::COASTING,
             StatusWord::MASS_HELD,
             StatusWord::INCONSISTENT,
+            StatusWord::PATH_ACTIVE,
+            StatusWord::PATH_REFUSED,
         ];
         for (i, b) in bits.iter().enumerate() {
             assert_eq!(*b, 1 << i);

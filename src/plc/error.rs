@@ -129,6 +129,9 @@ pub enum DecodeError {
     /// The number of responses does not match the read plan.
     #[error("expected {expected} read responses, got {got}")]
     ResponseCount { expected: usize, got: usize },
+    /// The obstacle profile's replies do not hold `bins` values.
+    #[error("the obstacle profile's replies do not hold its {bins} bins")]
+    ProfileShape { bins: usize },
     /// A register image lookup outside the table (server side).
     #[error("{signal}: {kind} address {address} (unit {unit_id}) is not in the register image")]
     NotInImage {

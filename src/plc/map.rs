@@ -480,6 +480,7 @@ mod tests {
                 (SwayAngleOut, 104, F32),
                 (DaemonHeartbeat, 106, U16),
                 (StatusWord, 107, U16),
+                (HoistSpeedCommand, 108, F32),
             ]
         );
         assert!(placed.iter().all(|p| p.unit_id == 1

@@ -5,6 +5,7 @@
 //! - [`value`]: a signal's raw registers <-> its engineering value;
 //! - [`map`]: the configurable register map and its validation;
 //! - [`plan`]: the per-cycle read and write plans built from a map;
+//! - [`profile_block`]: the obstacle profile of path mode (many values, read apart);
 //! - [`image`]: the register image a server holds;
 //! - [`error`]: typed errors; [`session`]: the Modbus TCP client (its reconnect and log
 //!   policy apart, pure, in [`link_policy`] over [`backoff`]), over
@@ -23,6 +24,7 @@ pub mod log_limit;
 pub mod map;
 pub mod modbus;
 pub mod plan;
+pub mod profile_block;
 pub mod session;
 pub mod signal;
 pub mod value;
@@ -33,5 +35,6 @@ pub use image::RegisterImage;
 pub use map::{RegisterMap, SignalSpec};
 pub use modbus::{Block, RegisterKind, Span, ValueType, WordOrder, WriteBlock};
 pub use plan::Plan;
+pub use profile_block::{ProfileBlock, ProfileBlockError, ProfileBlockSpec};
 pub use session::{ErrorCounts, Session, SessionCounters, SessionSettings};
 pub use signal::{Direction, Signal, SignalSet};

@@ -40,12 +40,13 @@ use tokio::net::{TcpSocket, TcpStream};
 use tokio::time::{timeout, Instant};
 
 use super::contract::{PlcInputs, PlcOutputs};
-use super::error::{ErrorKind, MapError, Operation, PlcError};
+use super::error::{DecodeError, ErrorKind, MapError, Operation, PlcError};
 use super::frame::{self, Buffer, Expected, FrameError, Header, Reply, Request};
 use super::link_policy::{LinkPolicy, PolicySettings, Say};
 use super::map::RegisterMap;
-use super::modbus::{Block, RegisterKind, WriteBlock};
+use super::modbus::{Block, RegisterKind, Span, WriteBlock};
 use super::plan::Plan;
+use super::profile_block::ProfileBlock;
 
 mod counters;
 pub use counters::{ErrorCounts, SessionCounters};
@@ -176,6 +177,8 @@ pub struct Session {
     frames: Box<Frames>,
     /// One per read of the plan, with room for its response (filled every cycle).
     read_blocks: Vec<Block>,
+    /// The obstacle profile's replies (path mode), kept like `read_blocks`.
+    profile_blocks: Vec<Block>,
     /// One per write of the plan (filled every cycle).
     write_blocks: Vec<WriteBlock>,
     /// When to reconnect and what to log (pure; this shell feeds it events and the time).
@@ -223,6 +226,7 @@ impl Session {
                 rx: frame::EMPTY,
             }),
             read_blocks: plan.new_read_blocks(),
+            profile_blocks: Vec::new(),
             write_blocks: plan.new_write_blocks(),
             plan,
             policy,
@@ -408,40 +412,7 @@ impl Session {
             let Some(&req) = self.plan.reads().get(i) else {
                 break;
             };
-            let op = Operation::Read {
-                kind: req.kind,
-                unit_id: req.unit_id,
-                start: req.start,
-                count: req.count,
-            };
-            let request = Request::Read {
-                kind: req.kind,
-                start: req.start,
-                count: req.count,
-            };
-            let Some(conn) = self.conn.as_mut() else {
-                return Err(self.not_connected());
-            };
-            self.counters.requests += 1;
-            let after = self.settings.request_timeout;
-            let outcome = transact(
-                conn,
-                &mut self.frames,
-                req.unit_id,
-                &request,
-                after,
-                &mut self.counters.late_replies,
-            )
-            .await;
-            let failed = match outcome {
-                Ok(Reply::Exception(code)) => PlcError::Exception { op, code },
-                Ok(reply) => match store(reply, self.read_blocks.get_mut(i)) {
-                    Ok(()) => continue,
-                    Err(e) => e.into_error(op, after),
-                },
-                Err(e) => e.into_error(op, after),
-            };
-            return Err(self.fail(failed));
+            self.read_span(req, Slot::Inputs(i)).await?;
         }
         match self.plan.decode_inputs(&self.read_blocks) {
             Ok(inputs) => {
@@ -449,6 +420,75 @@ impl Session {
                 Ok(inputs)
             }
             Err(e) => Err(self.fail(PlcError::Decode(e))),
+        }
+    }
+
+    /// Reads one span into its block. Replies land in the session's own buffers, so a
+    /// call cancelled at any await leaves them whole for the next one. A failure is
+    /// counted (and drops the connection where its kind says so).
+    async fn read_span(&mut self, req: Span, slot: Slot) -> Result<(), PlcError> {
+        let op = Operation::Read {
+            kind: req.kind,
+            unit_id: req.unit_id,
+            start: req.start,
+            count: req.count,
+        };
+        let request = Request::Read {
+            kind: req.kind,
+            start: req.start,
+            count: req.count,
+        };
+        let Some(conn) = self.conn.as_mut() else {
+            return Err(self.not_connected());
+        };
+        self.counters.requests += 1;
+        let after = self.settings.request_timeout;
+        let outcome = transact(
+            conn,
+            &mut self.frames,
+            req.unit_id,
+            &request,
+            after,
+            &mut self.counters.late_replies,
+        )
+        .await;
+        let block = match slot {
+            Slot::Inputs(i) => self.read_blocks.get_mut(i),
+            Slot::Profile(i) => self.profile_blocks.get_mut(i),
+        };
+        let failed = match outcome {
+            Ok(Reply::Exception(code)) => PlcError::Exception { op, code },
+            Ok(reply) => match store(reply, block) {
+                Ok(()) => return Ok(()),
+                Err(e) => e.into_error(op, after),
+            },
+            Err(e) => e.into_error(op, after),
+        };
+        Err(self.fail(failed))
+    }
+
+    /// Reads the obstacle profile block (path mode) into `out`, one value [m] per bin.
+    pub async fn read_profile(
+        &mut self,
+        block: &ProfileBlock,
+        out: &mut Vec<f64>,
+    ) -> Result<(), PlcError> {
+        self.connect().await?;
+        if self.profile_blocks.len() != block.reads().len() {
+            self.profile_blocks = block
+                .reads()
+                .iter()
+                .map(|s| Block::Words(Vec::with_capacity(usize::from(s.count))))
+                .collect();
+        }
+        for (i, &req) in block.reads().iter().enumerate() {
+            self.read_span(req, Slot::Profile(i)).await?;
+        }
+        match block.decode(&self.profile_blocks, out) {
+            Some(()) => Ok(()),
+            None => Err(self.fail(PlcError::Decode(DecodeError::ProfileShape {
+                bins: block.bins(),
+            }))),
         }
     }
 
@@ -569,6 +609,15 @@ impl Session {
         self.last_error = e.to_string();
         e
     }
+}
+
+/// Which of the session's buffers a read fills.
+#[derive(Debug, Clone, Copy)]
+enum Slot {
+    /// The cycle's input read, span `i` of the plan.
+    Inputs(usize),
+    /// The obstacle profile, span `i` of the block.
+    Profile(usize),
 }
 
 /// Copies a read's reply into its block (whose capacity holds the whole response, so no

@@ -37,6 +37,7 @@ pub enum Signal {
     SwayAngleOut,
     DaemonHeartbeat,
     StatusWord,
+    HoistSpeedCommand,
 }
 
 /// The facts about one signal.
@@ -74,7 +75,7 @@ const fn row(
 }
 
 /// Number of signals.
-pub const SIGNAL_COUNT: usize = 17;
+pub const SIGNAL_COUNT: usize = 18;
 
 /// The signal table, inputs first, in the order maps are checked and listed.
 pub const SIGNALS: [SignalInfo; SIGNAL_COUNT] = {
@@ -126,6 +127,17 @@ pub const SIGNALS: [SignalInfo; SIGNAL_COUNT] = {
         row(S::SwayAngleOut, "sway_angle_out", Out, false, false, 104),
         row(S::DaemonHeartbeat, "daemon_heartbeat", Out, true, true, 106),
         row(S::StatusWord, "status_word", Out, true, true, 107),
+        // Path mode (control word bit 3): the hoist speed command [m/s, + = lowering],
+        // forwarded by the PLC only while status bits 0 and 14 are set and 2 is clear;
+        // 0 in every other cycle.
+        row(
+            S::HoistSpeedCommand,
+            "hoist_speed_command",
+            Out,
+            false,
+            false,
+            108,
+        ),
     ]
 };
 

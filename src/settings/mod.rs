@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use config::{Config, File, FileFormat};
 use serde::{Deserialize, Serialize};
 
+use crate::control::path::{PathSettings, ProfileSource};
 use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
@@ -63,6 +64,9 @@ pub struct Settings {
     pub sim: SimSettings,
     /// `[recorder]`: the flight recorder.
     pub recorder: RecorderSettings,
+    /// `[path]`: path mode (control word bit 3): clearance, landing, the hoist, and the
+    /// obstacle profile's bins and source (docs/path.md).
+    pub path: PathSettings,
 }
 
 impl Settings {
@@ -100,6 +104,15 @@ impl Settings {
             }
         }
         self.plc.check(&mut issues);
+        if let Err(e) = self.path.validate() {
+            issues.push(e.key, format!("must be {}, got {}", e.requirement, e.value));
+        } else if self.path.profile_source == ProfileSource::Plc {
+            if let Err(e) =
+                crate::plc::ProfileBlock::new(&self.plc.profile, &self.plc.map, self.path.bins)
+            {
+                issues.push(format!("plc.profile.{}", e.key), e.message);
+            }
+        }
         let ramp = self.plc.drive.acceleration;
         if ramp.is_finite() && ramp > l.max_acceleration {
             issues.push(
@@ -160,6 +173,8 @@ impl Settings {
             settings: self.sim.clone(),
             map: self.plc.map.clone(),
             drive: self.plc.drive,
+            path: self.path.clone(),
+            profile: self.plc.profile.clone(),
             crane: crate::sim::scenario::CraneSection {
                 d: pick(c.d, d.d),
                 w: pick(c.w, d.w),

@@ -7,7 +7,7 @@ pub use crate::telemetry::LogFormat;
 
 use super::error::Issues;
 use crate::control::operator_ramp::DriveRamp;
-use crate::plc::RegisterMap;
+use crate::plc::{ProfileBlockSpec, RegisterMap};
 
 /// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,6 +38,9 @@ pub struct PlcSettings {
     /// order, scale, offset). A `[plc.map]` in a settings file replaces the default map as a
     /// whole (so a signal can be left out, e.g. no sway sensor).
     pub map: RegisterMap,
+    /// `[plc.profile]`: where path mode's obstacle profile block lives (`path.bins`
+    /// values; read only while path mode is requested).
+    pub profile: ProfileBlockSpec,
 }
 
 impl Default for PlcSettings {
@@ -53,6 +56,7 @@ impl Default for PlcSettings {
             crane_id_address: 22,
             drive: DriveRamp::default(),
             map: RegisterMap::default(),
+            profile: ProfileBlockSpec::default(),
         }
     }
 }

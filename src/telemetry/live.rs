@@ -26,7 +26,7 @@ use crate::control::io::Mode;
 pub const PAGE: &str = include_str!("live.html");
 
 /// Names of the status-word bits, for the page (README "PLC contract").
-pub const STATUS_BITS: [&str; 14] = [
+pub const STATUS_BITS: [&str; 16] = [
     "active",
     "shadow",
     "fault",
@@ -41,6 +41,8 @@ pub const STATUS_BITS: [&str; 14] = [
     "coasting",
     "mass held",
     "inconsistent",
+    "path active",
+    "path refused",
 ];
 
 #[derive(Debug, Default)]
@@ -74,6 +76,14 @@ pub struct LiveSample {
     /// Payload mass [kg] as the controller uses it.
     pub mass: f64,
     pub cable_length: f64,
+    /// Path mode's state (`daemon::path_mode::PathState::name`).
+    pub path_state: &'static str,
+    /// Path mode's refusal reason, if any.
+    pub path_reason: Option<&'static str>,
+    /// The hoist speed command written [m/s].
+    pub hoist_speed_command: f64,
+    /// The clearance monitor's margin [m] (NaN without a running move).
+    pub path_margin: f64,
 }
 
 /// Shared between the cycle (writer) and the HTTP handler (reader).
@@ -96,6 +106,9 @@ pub struct LiveBoard {
     model_period: F64,
     recorder_seconds: F64,
     recorder_files: AtomicU64,
+    path: Mutex<(&'static str, Option<&'static str>)>,
+    hoist_speed_command: F64,
+    path_margin: F64,
 }
 
 fn mode_index(m: Mode) -> u8 {
@@ -122,6 +135,11 @@ impl LiveBoard {
         self.trolley_velocity.set(s.trolley_velocity);
         self.mass.set(s.mass);
         self.cable_length.set(s.cable_length);
+        self.hoist_speed_command.set(s.hoist_speed_command);
+        self.path_margin.set(s.path_margin);
+        if let Ok(mut p) = self.path.lock() {
+            *p = (s.path_state, s.path_reason);
+        }
         self.cycles.fetch_add(1, Ordering::Relaxed);
     }
 
@@ -140,6 +158,7 @@ impl LiveBoard {
     fn view(&self) -> LiveView {
         let finite = |v: f64| v.is_finite().then_some(v);
         let word = self.status_word.load(Ordering::Relaxed);
+        let (path_state, path_reason) = self.path.lock().map_or(("off", None), |p| *p);
         LiveView {
             boot_id: boot_id(),
             uptime_s: uptime().as_secs_f64(),
@@ -171,6 +190,14 @@ impl LiveBoard {
             cable_length: finite(self.cable_length.get()),
             recorder_seconds: finite(self.recorder_seconds.get()),
             recorder_files: self.recorder_files.load(Ordering::Relaxed),
+            path_state: if path_state.is_empty() {
+                "off"
+            } else {
+                path_state
+            },
+            path_reason,
+            hoist_speed_command: finite(self.hoist_speed_command.get()),
+            path_margin: finite(self.path_margin.get()),
         }
     }
 }
@@ -200,6 +227,13 @@ struct LiveView {
     cable_length: Option<f64>,
     recorder_seconds: Option<f64>,
     recorder_files: u64,
+    /// Path mode: off, waiting, planning, running, stopping, done, held.
+    path_state: &'static str,
+    /// Why path mode is refused (status bit 15), if it is.
+    path_reason: Option<&'static str>,
+    hoist_speed_command: Option<f64>,
+    /// The clearance monitor's margin [m] during a path move.
+    path_margin: Option<f64>,
 }
 
 /// This process's boot id: 16 hex digits drawn once at start.

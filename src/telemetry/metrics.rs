@@ -20,7 +20,7 @@ use crate::plc::StatusWord;
 
 /// The status word's bits as `antisway_status_bit{bit}` labels, in bit order (the table of
 /// the README; `src/plc/contract.rs` defines them).
-pub const STATUS_BITS: [(u16, &str); 14] = [
+pub const STATUS_BITS: [(u16, &str); 16] = [
     (StatusWord::ACTIVE, "active"),
     (StatusWord::SHADOW, "shadow"),
     (StatusWord::FAULT, "fault"),
@@ -35,6 +35,8 @@ pub const STATUS_BITS: [(u16, &str); 14] = [
     (StatusWord::COASTING, "coasting"),
     (StatusWord::MASS_HELD, "mass_held"),
     (StatusWord::INCONSISTENT, "inconsistent"),
+    (StatusWord::PATH_ACTIVE, "path_active"),
+    (StatusWord::PATH_REFUSED, "path_refused"),
 ];
 
 /// Content type of [`Metrics::encode`]'s output (Prometheus text exposition 0.0.4).
@@ -237,6 +239,9 @@ pub struct Metrics {
     invalid_inputs: SignalCounters,
     inconsistent_inputs: SignalCounters,
     target_refusals: IntCounterVec,
+    path_refusals: IntCounterVec,
+    path_state: IntGauge,
+    hoist_speed_command: Gauge,
     process: ProcessMetrics,
 }
 
@@ -389,6 +394,28 @@ impl Metrics {
                 &["reason"],
             )?,
         )?;
+        let path_refusals = reg(
+            &registry,
+            IntCounterVec::new(
+                Opts::new(
+                    "antisway_path_refusals_total",
+                    "Path-mode refusals and stops (status bit 15), by reason; one per episode, not per cycle.",
+                ),
+                &["reason"],
+            )?,
+        )?;
+        let path_state = reg(
+            &registry,
+            IntGauge::new(
+                "antisway_path_state",
+                "Path mode: 0 off, 1 waiting, 2 planning, 3 running, 4 stopping, 5 done, 6 held (refused).",
+            )?,
+        )?;
+        let hoist_speed_command = gauge(
+            &registry,
+            "antisway_hoist_speed_command_meters_per_second",
+            "Hoist speed command written (path mode; + = lowering; 0 outside path mode).",
+        )?;
 
         let mode_vec = reg(
             &registry,
@@ -538,6 +565,9 @@ impl Metrics {
             invalid_inputs,
             inconsistent_inputs,
             target_refusals,
+            path_refusals,
+            path_state,
+            hoist_speed_command,
             registry,
         })
     }
@@ -655,6 +685,24 @@ impl Metrics {
         for reason in reasons {
             self.target_refusals.with_label_values(&[reason]);
         }
+    }
+
+    /// Creates `antisway_path_refusals_total{reason}` at 0 for each reason.
+    pub fn declare_path_reasons<'a>(&self, reasons: impl IntoIterator<Item = &'a str>) {
+        for reason in reasons {
+            self.path_refusals.with_label_values(&[reason]);
+        }
+    }
+
+    /// Count one path-mode refusal or stop (an episode, not a cycle).
+    pub fn path_refused(&self, reason: &str) {
+        self.path_refusals.with_label_values(&[reason]).inc();
+    }
+
+    /// Path mode's state code and the hoist speed command of a cycle.
+    pub fn path(&self, state: u8, hoist_speed_command: f64) {
+        self.path_state.set(i64::from(state));
+        self.hoist_speed_command.set(hoist_speed_command);
     }
 
     /// Count one target refusal (a refusal event, not a cycle).

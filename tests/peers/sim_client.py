@@ -43,7 +43,7 @@ def main(port):
         "read_beyond_map": exception_code(client.read_holding_registers(0, count=23, device_id=1)),
         "read_input_table": exception_code(client.read_input_registers(0, count=1, device_id=1)),
         "write_plc_owned": exception_code(client.write_register(12, 99, device_id=1)),
-        "write_past_outputs": exception_code(client.write_registers(100, [0] * 9, device_id=1)),
+        "write_past_outputs": exception_code(client.write_registers(100, [0] * 11, device_id=1)),
     }
     hi, lo = struct.unpack(">HH", struct.pack(">f", -0.5))
     w = client.write_registers(100, [hi, lo], device_id=1)

@@ -118,6 +118,17 @@ impl PathExecutor {
         &self.plan
     }
 
+    /// Stops the move from the next cycle on, as the monitor does: the hoist at rest, the
+    /// trolley brought to rest sway-free where it is; the move does not resume.
+    pub fn stop(&mut self) {
+        self.stopped = true;
+    }
+
+    /// Whether the move was stopped (by the monitor or [`PathExecutor::stop`]).
+    pub fn is_stopped(&self) -> bool {
+        self.stopped
+    }
+
     /// One cycle `t` [s] after the request, with the PLC's `inputs` and the controller's
     /// sway estimate `sway` [rad] (the sensor's reading, or the observer's).
     pub fn cycle(&mut self, t: f64, inputs: &ControllerInputs, sway: f64) -> PathCycle {

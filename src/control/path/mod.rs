@@ -20,4 +20,4 @@ pub mod settings;
 pub use execute::{PathCycle, PathExecutor, PathPhase};
 pub use planner::{PathPlan, PathPlanner, PathRefusal, PathRequest, Schedule};
 pub use profile::{Profile, ProfileError};
-pub use settings::PathSettings;
+pub use settings::{PathSettings, ProfileSource};

@@ -462,7 +462,7 @@ impl PathPlanner {
         release: f64,
         lowering: Option<f64>,
     ) -> Result<Outcome, PathRefusal> {
-        let s = self.settings;
+        let s = &self.settings;
         let req = &ctx.req;
         // Raise now; the lowering is added when it starts.
         let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);

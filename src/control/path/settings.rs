@@ -5,7 +5,19 @@ use serde::{Deserialize, Serialize};
 use crate::control::settings::SettingError;
 
 /// `[path]` settings. Every length in metres, every speed in m/s.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Where the daemon takes the obstacle profile from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileSource {
+    /// The PLC's block at `[plc.profile]` (a ship-profiling system), read every
+    /// `profile_period_ms` while path mode is requested.
+    #[default]
+    Plc,
+    /// `fixed_profile` below (a quay with a fixed layout); never stale.
+    Fixed,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PathSettings {
     /// Least distance kept between the load and the profile [m], in [0.1, 5].
@@ -43,6 +55,17 @@ pub struct PathSettings {
     pub bin_width: f64,
     /// Number of profile bins, in [1, 256].
     pub bins: usize,
+    /// `plc` or `fixed`.
+    pub profile_source: ProfileSource,
+    /// With `profile_source = "fixed"`: `bins` values, the deepest rope length allowed
+    /// over each bin [m], each finite and > 0.
+    pub fixed_profile: Vec<f64>,
+    /// How often the daemon reads the PLC's profile while path mode is requested [ms], in
+    /// [10, 10000].
+    pub profile_period_ms: f64,
+    /// A PLC profile older than this refuses path mode (and stops a running move) [ms], in
+    /// [profile_period_ms, 60000].
+    pub profile_ttl_ms: f64,
 }
 
 impl Default for PathSettings {
@@ -59,9 +82,13 @@ impl Default for PathSettings {
             hoist_speed_rated: 1.5,
             rated_mass: 65_000.0,
             hoist_acceleration: 1.0,
-            profile_start: -20.0,
+            profile_start: -5.0,
             bin_width: 1.5,
-            bins: 64,
+            bins: 40,
+            profile_source: ProfileSource::Plc,
+            fixed_profile: Vec::new(),
+            profile_period_ms: 200.0,
+            profile_ttl_ms: 1000.0,
         }
     }
 }
@@ -123,6 +150,36 @@ impl PathSettings {
                 requirement: "an integer in [1, 256]",
                 value: self.bins.to_string(),
             });
+        }
+        within(
+            "path.profile_period_ms",
+            self.profile_period_ms,
+            10.0,
+            10_000.0,
+            false,
+        )?;
+        within(
+            "path.profile_ttl_ms",
+            self.profile_ttl_ms,
+            self.profile_period_ms,
+            60_000.0,
+            false,
+        )?;
+        if self.profile_source == ProfileSource::Fixed {
+            let bad = self
+                .fixed_profile
+                .iter()
+                .find(|v| !(v.is_finite() && **v > 0.0));
+            if self.fixed_profile.len() != self.bins || bad.is_some() {
+                return Err(SettingError {
+                    key: "path.fixed_profile",
+                    requirement: "path.bins finite values > 0 with profile_source = \"fixed\"",
+                    value: match bad {
+                        Some(v) => v.to_string(),
+                        None => format!("{} values", self.fixed_profile.len()),
+                    },
+                });
+            }
         }
         Ok(())
     }

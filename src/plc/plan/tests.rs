@@ -152,7 +152,7 @@ fn default_map_reads_one_block_and_writes_one_block() {
             unit_id: 1,
             kind: RegisterKind::Holding,
             start: 100,
-            count: 8
+            count: 10
         }]
     );
 }
@@ -175,6 +175,7 @@ fn server_image_and_client_decode_agree() {
         sway_angle: 0.0125,
         daemon_heartbeat: 65535,
         status_word: StatusWord(0b1000_0001),
+        hoist_speed_command: -1.25,
     };
     for block in c.encode_outputs(&outputs).unwrap() {
         assert!(image.apply(&block));
@@ -337,6 +338,7 @@ fn retrofit_map_scaled_values_and_sentinel() {
         sway_angle: 0.0,
         daemon_heartbeat: 1,
         status_word: StatusWord(1),
+        hoist_speed_command: 0.0,
     };
     let e = c.encode_outputs(&out).unwrap_err();
     assert!(e.to_string().contains("plc.map.frequency_hz"), "{e}");
@@ -425,7 +427,11 @@ fn coil_heartbeat_toggles_and_status_bit() {
         .collect();
     assert_eq!(
         w,
-        vec![(RegisterKind::Holding, 100, 6), (RegisterKind::Coil, 0, 2)]
+        vec![
+            (RegisterKind::Holding, 100, 6),
+            (RegisterKind::Holding, 108, 2),
+            (RegisterKind::Coil, 0, 2)
+        ]
     );
     let out = PlcOutputs {
         daemon_heartbeat: 3,
@@ -433,14 +439,14 @@ fn coil_heartbeat_toggles_and_status_bit() {
         ..PlcOutputs::default()
     };
     let blocks = c.encode_outputs(&out).unwrap();
-    assert_eq!(blocks[1].data, Block::Bits(vec![true, false]));
+    assert_eq!(blocks[2].data, Block::Bits(vec![true, false]));
 }
 
 #[test]
 fn server_ownership_checks() {
     let c = default_plan();
-    assert!(c.is_daemon_writable(1, RegisterKind::Holding, 100, 8));
-    assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 100, 9));
+    assert!(c.is_daemon_writable(1, RegisterKind::Holding, 100, 10));
+    assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 100, 11));
     assert!(!c.is_daemon_writable(1, RegisterKind::Holding, 0, 1));
     assert!(!c.is_daemon_writable(2, RegisterKind::Holding, 100, 1));
     assert!(c.is_readable(1, RegisterKind::Holding, 0, 22));

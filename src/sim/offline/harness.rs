@@ -11,11 +11,14 @@
 
 use thiserror::Error;
 
+use crate::control::path::{PathPlan, PathPlanner, PathRefusal, ProfileSource, Schedule};
 use crate::control::ControlError;
 use crate::daemon::core::{CycleCore, CycleReport};
 use crate::daemon::publish::count_cycle;
 use crate::daemon::DaemonFault;
-use crate::plc::{Block, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal, Value};
+use crate::plc::{
+    Block, Plan, PlcInputs, PlcOutputs, ProfileBlock, RegisterImage, RegisterKind, Signal, Value,
+};
 use crate::settings::Settings;
 use crate::sim::plant::scenario::Scenario;
 use crate::sim::plc::error::SimError;
@@ -31,6 +34,8 @@ pub enum HarnessError {
     Controller(#[from] ControlError),
     #[error("cycle.time_scale must be 1 in the harness (its virtual time is crane time), got {0}")]
     TimeScale(f64),
+    #[error("path mode: {0}")]
+    Path(String),
 }
 
 /// The daemon and the simulated PLC in one process, in virtual time.
@@ -54,6 +59,43 @@ pub struct Harness {
     /// How long after its read the daemon writes [s] (the request round trip).
     latency: f64,
     metrics: Option<Metrics>,
+    path: PathHarness,
+}
+
+/// The harness's path planner: it plans on the cycle's own thread, and the answer reaches
+/// the core [`PLAN_LATENCY`] later in virtual time (as the planner thread's would).
+#[derive(Debug)]
+struct PathHarness {
+    planner: PathPlanner,
+    block: Option<ProfileBlock>,
+    pending: Option<(f64, u64, Result<PathPlan, PathRefusal>)>,
+    /// Crane time of every plan handed out [s].
+    plans: Vec<f64>,
+}
+
+/// Virtual time a path plan takes in the harness [s] (the planner thread's order).
+pub const PLAN_LATENCY: f64 = 0.2;
+
+impl PathHarness {
+    fn new(settings: &Settings) -> Result<Self, HarnessError> {
+        let mut controller = settings.controller.clone();
+        controller.operator_ramp = settings.plc.drive;
+        let planner = PathPlanner::new(settings.path.clone(), &controller, settings.crane)
+            .map_err(|e| HarnessError::Path(e.to_string()))?;
+        let block = match settings.path.profile_source {
+            ProfileSource::Plc => Some(
+                ProfileBlock::new(&settings.plc.profile, &settings.plc.map, settings.path.bins)
+                    .map_err(|e| HarnessError::Path(e.to_string()))?,
+            ),
+            ProfileSource::Fixed => None,
+        };
+        Ok(Self {
+            planner,
+            block,
+            pending: None,
+            plans: Vec::new(),
+        })
+    }
 }
 
 impl Harness {
@@ -83,7 +125,13 @@ impl Harness {
         if settings.cycle.time_scale != 1.0 {
             return Err(HarnessError::TimeScale(settings.cycle.time_scale));
         }
-        let mut plc = SimulatedPlc::new(scenario, plc_map, &settings.sim)?;
+        let mut plc = SimulatedPlc::new(scenario, plc_map, &settings.sim)?.with_path(
+            scenario,
+            &settings.path,
+            &settings.plc.profile,
+            plc_map,
+        )?;
+        let path = PathHarness::new(settings)?;
         let plc_plan = Plan::new(plc_map).map_err(SimError::from)?;
         let plan = Plan::new(&settings.plc.map).map_err(SimError::from)?;
         let mut image = plc.new_image();
@@ -102,6 +150,7 @@ impl Harness {
             dropped_replies: 0,
             latency: 0.001,
             metrics: None,
+            path,
         })
     }
 
@@ -194,8 +243,59 @@ impl Harness {
         if let Some(m) = &self.metrics {
             count_cycle(m, &report);
         }
+        self.path_io(now);
         self.cycles += 1;
         report
+    }
+
+    /// What the runner does for path mode after a cycle: a new job planned (its answer
+    /// due [`PLAN_LATENCY`] later), a due answer handed in, the profile read when due.
+    fn path_io(&mut self, now: f64) {
+        if let Some(job) = self.core.take_path_job() {
+            let r = self
+                .path
+                .planner
+                .plan(&job.request, &job.profile, Schedule::Overlapped);
+            self.path.plans.push(now);
+            self.path.pending = Some((now + PLAN_LATENCY, job.id, r));
+        }
+        if self
+            .path
+            .pending
+            .as_ref()
+            .is_some_and(|p| p.0 <= now + 1e-9)
+        {
+            if let Some((_, id, r)) = self.path.pending.take() {
+                self.core.path_planned(id, r, now);
+            }
+        }
+        if let Some(block) = self
+            .path
+            .block
+            .as_ref()
+            .filter(|_| self.core.profile_due(now))
+        {
+            let replies: Option<Vec<Block>> = if self.link_up {
+                block.reads().iter().map(|s| self.image.read(s)).collect()
+            } else {
+                None
+            };
+            let mut bins = Vec::new();
+            let got = replies
+                .and_then(|r| block.decode(&r, &mut bins))
+                .map(|()| bins);
+            self.core.profile_read(got, now);
+        }
+    }
+
+    /// Crane times at which path plans were handed out [s].
+    pub fn path_plans(&self) -> &[f64] {
+        &self.path.plans
+    }
+
+    /// The simulated PLC (its path state, its plant).
+    pub fn plc(&self) -> &SimulatedPlc {
+        &self.plc
     }
 
     /// Runs `seconds` of daemon cycles; returns every report.

@@ -126,7 +126,7 @@ pub fn planner(
     path: &PathSettings,
 ) -> Result<PathPlanner, PathRunError> {
     let params = scenario.crane.params().map_err(ScenarioError::from)?;
-    Ok(PathPlanner::new(*path, controller, params)?)
+    Ok(PathPlanner::new(path.clone(), controller, params)?)
 }
 
 /// The physical limit of `scenario`'s path move: a rigid load at the trolley's limits
@@ -210,7 +210,12 @@ pub fn run(
             score.release = plan.release;
             score.lowering = plan.lowering;
             horizon = sec.request_at + plan.duration + AFTER;
-            executor = Some(PathExecutor::new(plan, profile.clone(), *path, &params));
+            executor = Some(PathExecutor::new(
+                plan,
+                profile.clone(),
+                path.clone(),
+                &params,
+            ));
         }
         let (inputs, hoist_speed, phase) = match executor.as_mut() {
             Some(e) => {

@@ -1,12 +1,14 @@
 //! The simulated PLC: the plant behind the PLC's side of the register contract
 //! ([`simulated_plc`]), its forwarding logic ([`plc_logic`]), the sim-only registers and
-//! layout it serves ([`sim_registers`]), its settings and error, how it answers one Modbus
+//! layout it serves ([`sim_registers`]), path mode's profile, request and hoist
+//! ([`path_plc`]), its settings and error, how it answers one Modbus
 //! request ([`requests`], pure), and the Modbus TCP server with the crane clock that advances it
 //! in (scaled) real time.
 
 pub mod crane_clock;
 pub mod error;
 pub mod metrics;
+pub mod path_plc;
 pub mod plc_logic;
 pub mod requests;
 pub mod server;

@@ -446,7 +446,22 @@ impl SimServer {
         scenario: &Scenario,
         map: &RegisterMap,
     ) -> Result<Self, SimError> {
-        let mut plc = SimulatedPlc::new(scenario, map, settings)?;
+        let path = crate::control::path::PathSettings::default();
+        let profile = crate::plc::ProfileBlockSpec::default();
+        Self::bind_with_path(settings, scenario, map, &path, &profile).await
+    }
+
+    /// As [`SimServer::bind`], with path mode's bin geometry and profile block for a
+    /// scenario with a `[path]` section (see [`SimulatedPlc::with_path`]).
+    pub async fn bind_with_path(
+        settings: &SimSettings,
+        scenario: &Scenario,
+        map: &RegisterMap,
+        path: &crate::control::path::PathSettings,
+        profile: &crate::plc::ProfileBlockSpec,
+    ) -> Result<Self, SimError> {
+        let mut plc =
+            SimulatedPlc::new(scenario, map, settings)?.with_path(scenario, path, profile, map)?;
         let addr = settings.bind_addr()?;
         let listener = listen(addr).map_err(|source| SimError::Bind { addr, source })?;
         let addr = listener

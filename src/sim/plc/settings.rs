@@ -204,6 +204,10 @@ pub struct SimConfig {
     /// `[plc.drive]`: the PLC's ramp on the speed reference (replaces the scenario's
     /// `operator.ramp`, so the simulated PLC ramps as the daemon assumes).
     pub drive: DriveRamp,
+    /// `[path]`: the profile's bin geometry and the load's width (path scenarios).
+    pub path: crate::control::path::PathSettings,
+    /// `[plc.profile]`: where the profile block is served.
+    pub profile: crate::plc::ProfileBlockSpec,
 }
 
 impl SimConfig {

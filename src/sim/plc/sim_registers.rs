@@ -24,6 +24,7 @@
 //! | +16 | u16 | watchdog trips (saturating) | |
 //! | +17 | u16 | operator -> daemon handovers (saturating) | |
 //! | +18 | u16 | physics steps slipped against the wall clock (saturating) | |
+//! | +19 | f32 | true clearance of the load to the ship profile (path scenarios; NaN otherwise) | m |
 //!
 //! f32 values are ABCD (high word first), like the default map.
 
@@ -36,7 +37,7 @@ use super::error::SimError;
 /// Registers of the operator panel.
 pub const PANEL_LEN: u16 = 2;
 /// Registers of the truth block.
-pub const TRUTH_LEN: u16 = 19;
+pub const TRUTH_LEN: u16 = 21;
 
 /// Fault-injection bits (panel +1).
 pub mod faults {
@@ -65,6 +66,8 @@ pub struct TruthRegisters {
     pub watchdog_trips: u64,
     pub handovers: u64,
     pub slipped_steps: u64,
+    /// True clearance to the profile [m] (NaN without a `[path]` scenario).
+    pub clearance: f64,
 }
 
 fn f32_words(v: f64) -> [u16; 2] {
@@ -98,8 +101,11 @@ impl TruthRegisters {
             sat(self.handovers),
             sat(self.slipped_steps),
         ];
-        if let Some(tail) = w.get_mut(14..) {
+        if let Some(tail) = w.get_mut(14..19) {
             tail.copy_from_slice(&words);
+        }
+        if let Some(pair) = w.get_mut(19..21) {
+            pair.copy_from_slice(&f32_words(self.clearance));
         }
         w
     }
@@ -223,6 +229,15 @@ impl Layout {
         })
     }
 
+    /// Also answers reads of `range` (the path scenario's profile block).
+    pub fn add_readable(&mut self, range: Range) {
+        if !self.units.contains(&range.unit_id) {
+            self.units.push(range.unit_id);
+            self.units.sort_unstable();
+        }
+        self.readable.push(range);
+    }
+
     /// Whether the simulated PLC has tables for this unit id.
     pub fn serves_unit(&self, unit_id: u8) -> bool {
         self.units.contains(&unit_id)
@@ -320,6 +335,6 @@ mod tests {
             f32::from_bits(u32_from_wire([w[2], w[3]], WordOrder::Abcd)),
             -0.02
         );
-        assert_eq!(&w[14..], &[1, 0, u16::MAX, 3, 0]);
+        assert_eq!(&w[14..19], &[1, 0, u16::MAX, 3, 0]);
     }
 }

@@ -10,10 +10,13 @@ use crate::plc::RegisterMap;
 use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
 
 use super::error::SimError;
+use super::path_plc::PathPlc;
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
 use crate::control::operator_ramp::{DriveRamp, RampState};
+use crate::control::path::PathSettings;
+use crate::plc::ProfileBlockSpec;
 use crate::sim::plant::scenario::Scenario;
 use crate::sim::plant::{Measurements, Plant, Truth};
 
@@ -90,6 +93,8 @@ pub struct SimulatedPlc {
     last_error: Option<String>,
     initial_control_word: u16,
     slipped: u64,
+    /// Path mode, for a scenario with a `[path]` section.
+    path: Option<PathPlc>,
 }
 
 impl SimulatedPlc {
@@ -164,7 +169,48 @@ impl SimulatedPlc {
             last_error: None,
             initial_control_word: settings.control_word,
             slipped: 0,
+            path: None,
         })
+    }
+
+    /// Adds path mode when `scenario` has a `[path]` section: the load resting on its
+    /// support, the profile block served, the request at `path.request_at`, the hoist on
+    /// the daemon's hoist speed command while the PLC forwards it. Without a section the
+    /// PLC is unchanged.
+    pub fn with_path(
+        mut self,
+        scenario: &Scenario,
+        path: &PathSettings,
+        profile: &ProfileBlockSpec,
+        map: &RegisterMap,
+    ) -> Result<Self, SimError> {
+        let Some((p, resting)) = PathPlc::new(scenario, path, profile, map)? else {
+            return Ok(self);
+        };
+        let r = p.range();
+        let panel = self.layout.panel;
+        if r.unit_id == panel.unit_id
+            && r.kind == panel.kind
+            && r.start < panel.end
+            && panel.start < r.end
+        {
+            return Err(SimError::Setting {
+                key: "plc.profile.address".into(),
+                message: format!(
+                    "the profile's {} registers {}..{} overlap the simulator's panel at {} (sim.panel_address); move one, or use fewer path.bins",
+                    r.kind, r.start, r.end, panel.start
+                ),
+            });
+        }
+        self.plant = Plant::new(&resting)?;
+        self.layout.add_readable(r);
+        self.path = Some(p);
+        Ok(self)
+    }
+
+    /// Path mode's state (`None`: not a path scenario).
+    pub fn path(&self) -> Option<&PathPlc> {
+        self.path.as_ref()
     }
 
     /// The map's read and write plan.
@@ -210,6 +256,9 @@ impl SimulatedPlc {
             p.start as u16,
             &[self.initial_control_word, 0],
         );
+        if let Some(path) = &self.path {
+            path.publish_profile(&mut image);
+        }
         image
     }
 
@@ -220,7 +269,12 @@ impl SimulatedPlc {
 
     /// One physics step with the command decided at the last scan.
     pub fn physics_step_once(&mut self) {
-        self.plant.step(self.decision.command, self.step);
+        match &self.path {
+            Some(p) => self
+                .plant
+                .step_with_hoist(self.decision.command, p.hoist_speed, self.step),
+            None => self.plant.step(self.decision.command, self.step),
+        }
         self.steps += 1;
     }
 
@@ -290,15 +344,26 @@ impl SimulatedPlc {
         let operator = self.operator_demand(&m);
         // The PLC's control word: the panel's bits, with positioning (bit 2) requested
         // while the operator program is in positioning mode.
-        let control_word = ControlWord(if m.positioning {
+        let mut control_word = ControlWord(if m.positioning {
             self.control_word | ControlWord::POSITIONING
         } else {
             self.control_word
         });
+        if self.path.as_ref().is_some_and(|p| p.requested(now)) {
+            control_word = ControlWord(control_word.bits() | ControlWord::PATH);
+        }
         self.fallback = self.fallback_demand(&m);
         self.decision = self
             .logic
             .scan(now, &self.daemon, control_word, self.fallback);
+        if let Some(p) = self.path.as_mut() {
+            p.scan(
+                self.decision.source == DriveSource::Daemon,
+                &self.daemon,
+                control_word,
+            );
+            p.observe(&self.plant, now);
+        }
 
         if self.faults & faults::FREEZE_INPUTS == 0 {
             if self.faults & faults::FREEZE_HEARTBEAT == 0 {
@@ -310,6 +375,10 @@ impl SimulatedPlc {
             let sway = match m.sway_angle {
                 Some(a) => injected(faults::SENSOR_ABSENT, a),
                 None => f64::NAN,
+            };
+            let (target, hoist_target) = match &self.path {
+                Some(p) if p.requested(now) => (Some(p.target()), Some(p.target_length)),
+                _ => (m.target_position, m.hoist_target),
             };
             let inputs = PlcInputs::default()
                 .with(Signal::TrolleyPosition, m.trolley_position)
@@ -327,8 +396,8 @@ impl SimulatedPlc {
                 )
                 .with(Signal::PlcHeartbeat, self.plc_heartbeat)
                 .with(Signal::ControlWord, control_word)
-                .with(Signal::TargetPosition, nan_if_none(m.target_position))
-                .with(Signal::HoistTarget, nan_if_none(m.hoist_target))
+                .with(Signal::TargetPosition, nan_if_none(target))
+                .with(Signal::HoistTarget, nan_if_none(hoist_target))
                 .with(Signal::HoistSpeed, nan_if_none(m.hoist_speed));
             if let Err(e) = self.plan.encode_inputs_into(&inputs, image) {
                 self.encode_errors += 1;
@@ -368,6 +437,7 @@ impl SimulatedPlc {
             watchdog_trips: self.logic.watchdog_trips(),
             handovers: self.logic.handovers(),
             slipped_steps: self.slipped,
+            clearance: self.path.as_ref().map_or(f64::NAN, |p| p.clearance),
         }
     }
 

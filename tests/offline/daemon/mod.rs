@@ -5,3 +5,4 @@ mod contract_cycles;
 mod hazard_table;
 mod input_consistency;
 mod operator_intent;
+mod path_daemon;

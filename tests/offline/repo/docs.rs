@@ -333,6 +333,8 @@ fn status_constants() -> BTreeMap<&'static str, u16> {
         ("COASTING", StatusWord::COASTING),
         ("MASS_HELD", StatusWord::MASS_HELD),
         ("INCONSISTENT", StatusWord::INCONSISTENT),
+        ("PATH_ACTIVE", StatusWord::PATH_ACTIVE),
+        ("PATH_REFUSED", StatusWord::PATH_REFUSED),
     ])
 }
 
@@ -353,6 +355,8 @@ fn status_phrase(name: &str) -> &'static str {
         "COASTING" => "coast",
         "MASS_HELD" => "load cell",
         "INCONSISTENT" => "inconsistent",
+        "PATH_ACTIVE" => "path active",
+        "PATH_REFUSED" => "path refused",
         other => {
             panic!("no phrase for the new status bit {other}: add one here and a row to the README")
         }
@@ -490,6 +494,7 @@ fn the_readme_register_table_is_the_default_map() {
         (ControlWord::ENABLE, "anti-sway enable"),
         (ControlWord::SHADOW, "shadow"),
         (ControlWord::POSITIONING, "positioning"),
+        (ControlWord::PATH, "path mode"),
     ] {
         let said = format!("bit {} {words}", bit.trailing_zeros());
         assert!(
@@ -500,7 +505,7 @@ fn the_readme_register_table_is_the_default_map() {
     let defined: Vec<u32> = contract_bits("ControlWord").iter().map(|b| b.1).collect();
     assert_eq!(
         defined,
-        [0, 1, 2],
+        [0, 1, 2, 3],
         "a new control-word bit needs its README words"
     );
 }

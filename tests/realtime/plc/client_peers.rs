@@ -146,6 +146,7 @@ async fn decodes_a_non_default_map_from_pymodbus_and_pymodbus_verifies_our_write
         sway_angle: 0.012,
         daemon_heartbeat: 4321,
         status_word: antisway::plc::StatusWord(0b1000_0001),
+        hoist_speed_command: 0.0,
     };
     session.write_outputs(&outputs).await.unwrap();
     // Coil block first, the heartbeat's block last.

@@ -193,9 +193,9 @@ async fn exceptions_for_bad_requests_and_plc_owned_writes() {
         ill_addr,
         "heartbeat"
     );
-    // A block reaching past the daemon outputs (108 is not served).
+    // A block reaching past the daemon outputs (110 is not served).
     assert_eq!(
-        ctx.write_multiple_registers(106, &[1, 2, 3])
+        ctx.write_multiple_registers(108, &[1, 2, 3])
             .await
             .unwrap()
             .err(),
@@ -632,6 +632,7 @@ async fn plc_session_against_the_simulator() {
             sway_angle: 0.0,
             daemon_heartbeat: *hb,
             status_word: StatusWord(W::ACTIVE),
+            hoist_speed_command: 0.0,
         }
     };
     for _ in 0..50 {
@@ -821,6 +822,7 @@ async fn non_default_map_served_and_driven() {
                 sway_angle: f64::NAN,
                 daemon_heartbeat: hb,
                 status_word: StatusWord(W::ACTIVE),
+                hoist_speed_command: 0.0,
             })
             .await
             .unwrap();

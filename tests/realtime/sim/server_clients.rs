@@ -66,6 +66,7 @@ async fn our_client_against_our_server_with_several_clients_at_once() {
                     sway_angle: 0.01,
                     daemon_heartbeat: i,
                     status_word: antisway::plc::StatusWord(1),
+                    hoist_speed_command: 0.0,
                 })
                 .await
                 .unwrap();

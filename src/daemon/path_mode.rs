@@ -1,0 +1,685 @@
+//! Path mode in the daemon (control word bit 3): when to plan, running the plan cycle by
+//! cycle, and every way out of it. Sans-IO like [`super::core`]: the planner runs off the
+//! cycle thread, so this state machine hands out a [`PathJob`] and takes its answer back
+//! ([`PathMode::planned`]) whenever it comes; the cycle never waits for it.
+//!
+//! The life of a request (the pair of registers 14 and 16 with bit 3 set):
+//! 1. **Waiting** until the crane is at rest (trolley within [`REST_SPEED`], rope within
+//!    [`REST_HOIST_RATE`]), the daemon drives it (trusted, ACTIVE on the last write) and a
+//!    fresh profile is at hand (status bit 15 while it is missing or stale). Meanwhile the
+//!    operator's inputs pass through as read.
+//! 2. **Planning:** the job is out; the trolley is held where it is.
+//! 3. **Running:** [`PathExecutor`] gives the controller its inputs and the hoist its speed;
+//!    status bit 14 tells the PLC to forward the hoist speed command.
+//! 4. **Done:** both axes at rest on the target; the trolley held there, bit 14 clear.
+//!
+//! Ways out, each with a controlled stop of both axes, never a continued move:
+//! - the clearance monitor predicts a violation: stopped, then refused (bit 15, reason
+//!   `monitor_stop`) until the request changes;
+//! - the profile goes stale mid-move: stopped, then refused (`profile_stale`);
+//! - the target changes mid-move: stopped, then planned anew from rest;
+//! - the operator moves the joystick: the path is dropped at once and the joystick drives
+//!   (`operator_override`), the hoist back on the PLC's own control (bit 14 clear);
+//! - a fault, or anything that makes the daemon stop driving: the PLC has both axes
+//!   (ACTIVE clear); once trusted again at rest, the move is planned anew from there.
+
+use std::fmt;
+
+use crate::control::path::{
+    PathExecutor, PathPhase, PathPlan, PathRefusal, PathRequest, PathSettings, Profile,
+    ProfileSource,
+};
+use crate::control::ControllerInputs;
+use crate::model::CraneParams;
+
+/// Trolley speed below which a path move may start [m/s].
+pub const REST_SPEED: f64 = 0.02;
+/// Rope speed below which a path move may start [m/s].
+pub const REST_HOIST_RATE: f64 = 0.02;
+/// An operator speed reference beyond this drops a running path [m/s].
+pub const OVERRIDE_SPEED: f64 = 0.05;
+/// An operator acceleration demand beyond this drops a running path [m/s^2].
+pub const OVERRIDE_ACCELERATION: f64 = 0.05;
+/// A target pair that moved by more than this is a new request [m].
+pub const TARGET_CHANGE: f64 = 0.01;
+
+/// Why path mode is not running (status bit 15, the `reason` label).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PathReason {
+    /// Bit 3 without a finite trolley target and hoist target length.
+    NoTarget,
+    /// No profile has been read (or the fixed one is missing).
+    ProfileMissing,
+    /// The last profile is older than `path.profile_ttl_ms`.
+    ProfileStale,
+    /// The planner refused: the profile has a bin without data or is malformed.
+    ProfileInvalid,
+    /// The planner refused: the target lies outside the profile, below it, or a request
+    /// value is unusable.
+    Unreachable,
+    /// The planner refused: the load cannot be raised clear of the profile.
+    NotClearable,
+    /// The planner found no clear, sway-free schedule (or no trolley move).
+    NoClearPath,
+    /// The clearance monitor stopped a running move.
+    MonitorStop,
+    /// The operator moved the joystick during the move.
+    OperatorOverride,
+}
+
+impl PathReason {
+    /// Every reason, for the metric's labels.
+    pub const ALL: [PathReason; 9] = [
+        PathReason::NoTarget,
+        PathReason::ProfileMissing,
+        PathReason::ProfileStale,
+        PathReason::ProfileInvalid,
+        PathReason::Unreachable,
+        PathReason::NotClearable,
+        PathReason::NoClearPath,
+        PathReason::MonitorStop,
+        PathReason::OperatorOverride,
+    ];
+
+    /// The log and metric label.
+    pub fn name(self) -> &'static str {
+        match self {
+            PathReason::NoTarget => "no_target",
+            PathReason::ProfileMissing => "profile_missing",
+            PathReason::ProfileStale => "profile_stale",
+            PathReason::ProfileInvalid => "profile_invalid",
+            PathReason::Unreachable => "unreachable_target",
+            PathReason::NotClearable => "not_clearable",
+            PathReason::NoClearPath => "no_clear_path",
+            PathReason::MonitorStop => "monitor_stop",
+            PathReason::OperatorOverride => "operator_override",
+        }
+    }
+
+    fn of(refusal: &PathRefusal) -> Self {
+        match refusal {
+            PathRefusal::Profile(_) => PathReason::ProfileInvalid,
+            PathRefusal::InvalidInput { .. }
+            | PathRefusal::TargetBelowProfile { .. }
+            | PathRefusal::OutsideProfile { .. } => PathReason::Unreachable,
+            PathRefusal::NotClearable { .. } => PathReason::NotClearable,
+            PathRefusal::NoClearPath(_) | PathRefusal::Trolley(_) => PathReason::NoClearPath,
+        }
+    }
+}
+
+impl fmt::Display for PathReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Where path mode is (the `antisway_path_state` gauge).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PathState {
+    /// Bit 3 clear.
+    #[default]
+    Off,
+    /// Waiting for rest, a fresh profile or the daemon's drive.
+    Waiting,
+    /// The plan is being computed.
+    Planning,
+    /// The move is running (bit 14).
+    Running,
+    /// A controlled stop of both axes.
+    Stopping,
+    /// At rest on the target.
+    Done,
+    /// Refused or dropped until the request changes (bit 15 with a reason).
+    Held,
+}
+
+impl PathState {
+    /// The gauge's value.
+    pub fn code(self) -> u8 {
+        match self {
+            PathState::Off => 0,
+            PathState::Waiting => 1,
+            PathState::Planning => 2,
+            PathState::Running => 3,
+            PathState::Stopping => 4,
+            PathState::Done => 5,
+            PathState::Held => 6,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            PathState::Off => "off",
+            PathState::Waiting => "waiting",
+            PathState::Planning => "planning",
+            PathState::Running => "running",
+            PathState::Stopping => "stopping",
+            PathState::Done => "done",
+            PathState::Held => "held",
+        }
+    }
+}
+
+/// A plan to compute off the cycle thread.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathJob {
+    pub id: u64,
+    pub request: PathRequest,
+    pub profile: Profile,
+}
+
+/// What path mode did this cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathStep {
+    /// The controller's inputs (the read's, or the plan's requests).
+    pub inputs: ControllerInputs,
+    /// The hoist speed command [m/s, + = lowering]; 0 unless `active`.
+    pub hoist_speed: f64,
+    /// Status bit 14: the PLC forwards the hoist speed command.
+    pub active: bool,
+    pub state: PathState,
+    /// Status bit 15 and its reason.
+    pub reason: Option<PathReason>,
+    /// A refusal or stop that started this cycle, with its message (log and count once).
+    pub event: Option<(PathReason, String)>,
+    /// The clearance monitor's margin [m] (NaN when no move runs).
+    pub margin: f64,
+}
+
+/// What a controlled stop leads to once the crane is at rest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum After {
+    Replan,
+    Hold(PathReason),
+}
+
+#[derive(Debug, Clone)]
+enum Inner {
+    Off,
+    Waiting,
+    Planning {
+        id: u64,
+        hold: f64,
+    },
+    Running {
+        exec: Box<PathExecutor>,
+        t0: f64,
+    },
+    Stopping {
+        exec: Box<PathExecutor>,
+        t0: f64,
+        then: After,
+    },
+    Done {
+        exec: Box<PathExecutor>,
+        t0: f64,
+    },
+    Held(Option<PathReason>),
+}
+
+/// Path mode's state between cycles.
+#[derive(Debug, Clone)]
+pub struct PathMode {
+    settings: PathSettings,
+    params: CraneParams,
+    inner: Inner,
+    /// The request being served: (trolley target, hoist target length).
+    key: Option<(f64, f64)>,
+    profile: Option<Profile>,
+    /// Wall time of the last good profile read [s] (fixed profile: never stale).
+    profile_at: f64,
+    last_profile_try: Option<f64>,
+    next_id: u64,
+    outbox: Option<PathJob>,
+    /// (crane time, rope length) of the last cycle, for the hoist rate.
+    last_length: Option<(f64, f64)>,
+    hoist_rate: f64,
+    /// The sway in use at the last controller step [rad].
+    sway: f64,
+    /// Bit 3 in the last read.
+    requested: bool,
+    /// Wall time bit 3 was last set [s]: the first profile read gets one TTL to arrive.
+    requested_since: Option<f64>,
+    event: Option<(PathReason, String)>,
+    last_reason: Option<PathReason>,
+}
+
+fn finite_pair(i: &ControllerInputs) -> Option<(f64, f64)> {
+    match (i.target_position, i.hoist_target) {
+        (Some(x), Some(l)) if x.is_finite() && l.is_finite() => Some((x, l)),
+        _ => None,
+    }
+}
+
+impl PathMode {
+    pub fn new(settings: PathSettings, params: CraneParams) -> Self {
+        let fixed = settings.profile_source == ProfileSource::Fixed;
+        let profile = fixed
+            .then(|| {
+                Profile::new(
+                    settings.profile_start,
+                    settings.bin_width,
+                    settings.fixed_profile.clone(),
+                )
+                .ok()
+            })
+            .flatten();
+        Self {
+            settings,
+            params,
+            inner: Inner::Off,
+            key: None,
+            profile,
+            profile_at: f64::INFINITY,
+            last_profile_try: None,
+            next_id: 0,
+            outbox: None,
+            last_length: None,
+            hoist_rate: 0.0,
+            sway: 0.0,
+            requested: false,
+            requested_since: None,
+            event: None,
+            last_reason: None,
+        }
+    }
+
+    pub fn settings(&self) -> &PathSettings {
+        &self.settings
+    }
+
+    /// Bit 3 in the last read.
+    pub fn requested(&self) -> bool {
+        self.requested
+    }
+
+    /// Where path mode is.
+    pub fn state(&self) -> PathState {
+        match &self.inner {
+            Inner::Off => PathState::Off,
+            Inner::Waiting => PathState::Waiting,
+            Inner::Planning { .. } => PathState::Planning,
+            Inner::Running { .. } => PathState::Running,
+            Inner::Stopping { .. } => PathState::Stopping,
+            Inner::Done { .. } => PathState::Done,
+            Inner::Held(_) => PathState::Held,
+        }
+    }
+
+    /// Whether a PLC profile read is due at wall time `now` [s]: path mode requested, the
+    /// profile from the PLC, and `path.profile_period_ms` since the last try.
+    pub fn profile_due(&self, now: f64) -> bool {
+        self.requested
+            && self.settings.profile_source == ProfileSource::Plc
+            && self
+                .last_profile_try
+                .is_none_or(|t| now - t >= self.settings.profile_period_ms / 1000.0 - 1e-9)
+    }
+
+    /// The result of a profile read tried at wall time `at` [s]: the bins, or `None` when
+    /// the read failed (the profile then ages).
+    pub fn profile_read(&mut self, bins: Option<Vec<f64>>, at: f64) {
+        self.last_profile_try = Some(at);
+        let Some(bins) = bins else {
+            return;
+        };
+        // A malformed profile (wrong length, negative widths) is as good as none; the
+        // planner refuses bins without data itself.
+        if let Ok(p) = Profile::new(self.settings.profile_start, self.settings.bin_width, bins) {
+            self.profile = Some(p);
+            self.profile_at = at;
+        }
+    }
+
+    fn profile_fresh(&self, now: f64) -> Option<PathReason> {
+        let ttl = self.settings.profile_ttl_ms / 1000.0;
+        let waited = self.requested_since.is_none_or(|t| now - t > ttl);
+        match &self.profile {
+            // The first read is still on its way.
+            None if !waited => None,
+            None => Some(PathReason::ProfileMissing),
+            Some(_) if self.settings.profile_source == ProfileSource::Fixed => None,
+            Some(_) if now - self.profile_at > self.settings.profile_ttl_ms / 1000.0 => {
+                Some(PathReason::ProfileStale)
+            }
+            Some(_) => None,
+        }
+    }
+
+    /// The job to hand to the planner, once.
+    pub fn take_job(&mut self) -> Option<PathJob> {
+        self.outbox.take()
+    }
+
+    /// The planner's answer to job `id`, arriving at crane time `t` [s]. An answer to a
+    /// job no longer waited for is dropped.
+    pub fn planned(&mut self, id: u64, result: Result<PathPlan, PathRefusal>, t: f64) {
+        let Inner::Planning { id: waiting, .. } = self.inner else {
+            return;
+        };
+        if waiting != id {
+            return;
+        }
+        match result {
+            Ok(plan) => {
+                let Some(profile) = self.profile.clone() else {
+                    self.inner = Inner::Waiting;
+                    return;
+                };
+                let exec = PathExecutor::new(plan, profile, self.settings.clone(), &self.params);
+                self.inner = Inner::Running {
+                    exec: Box::new(exec),
+                    t0: t,
+                };
+            }
+            Err(refusal) => {
+                let reason = PathReason::of(&refusal);
+                self.event = Some((reason, refusal.to_string()));
+                self.inner = Inner::Held(Some(reason));
+            }
+        }
+    }
+
+    /// The sway in use at the last controller step [rad] (the executor's monitor uses it).
+    pub fn note_sway(&mut self, sway: f64) {
+        if sway.is_finite() {
+            self.sway = sway;
+        }
+    }
+
+    /// The crane is out of the daemon's hands (a fault, a missing read): a running move is
+    /// over; it is planned anew from rest once the daemon drives again.
+    pub fn interrupt(&mut self) {
+        if matches!(
+            self.inner,
+            Inner::Planning { .. } | Inner::Running { .. } | Inner::Stopping { .. }
+        ) {
+            self.inner = Inner::Waiting;
+        }
+        self.last_length = None;
+    }
+
+    /// One cycle on the validated `inputs` at crane time `t` and wall time `now` [s].
+    /// `requested`: bit 3; `drives`: the daemon is trusted, asked to drive (enable, not
+    /// shadow) and its last write was ACTIVE.
+    pub fn cycle(
+        &mut self,
+        inputs: &ControllerInputs,
+        requested: bool,
+        drives: bool,
+        t: f64,
+        now: f64,
+    ) -> PathStep {
+        self.requested = requested;
+        if !requested {
+            self.requested_since = None;
+        } else if self.requested_since.is_none() {
+            self.requested_since = Some(now);
+        }
+        if let Some((t_last, l_last)) = self.last_length {
+            let dt = t - t_last;
+            if dt > 0.0 {
+                self.hoist_rate = (inputs.cable_length - l_last) / dt;
+            }
+        }
+        self.last_length = Some((t, inputs.cable_length));
+        let mut step = PathStep {
+            inputs: *inputs,
+            hoist_speed: 0.0,
+            active: false,
+            state: PathState::Off,
+            reason: None,
+            event: None,
+            margin: f64::NAN,
+        };
+        if !requested {
+            self.inner = Inner::Off;
+            self.key = None;
+            self.last_reason = None;
+            return step;
+        }
+        let key = finite_pair(inputs);
+        let changed = match (key, self.key) {
+            (Some(a), Some(b)) => {
+                (a.0 - b.0).abs() > TARGET_CHANGE || (a.1 - b.1).abs() > TARGET_CHANGE
+            }
+            (a, b) => a.is_some() != b.is_some(),
+        };
+        self.key = key;
+        let overriding = inputs
+            .operator_speed_reference
+            .is_some_and(|r| r.abs() > OVERRIDE_SPEED)
+            || inputs.operator_acceleration.abs() > OVERRIDE_ACCELERATION;
+        let stale = self.profile_fresh(now);
+        let at_rest = inputs.trolley_velocity.abs() <= REST_SPEED
+            && self.hoist_rate.abs() <= REST_HOIST_RATE
+            && inputs.mass.is_finite();
+        let Some((target, target_length)) = key else {
+            self.inner = Inner::Waiting;
+            step.state = PathState::Waiting;
+            return self.finish(step, Some(PathReason::NoTarget));
+        };
+        let inner = std::mem::replace(&mut self.inner, Inner::Off);
+        let (inner, reason) = match inner {
+            Inner::Off | Inner::Waiting => {
+                if let Some(r) = stale {
+                    (Inner::Waiting, Some(r))
+                } else if drives && at_rest && !overriding {
+                    match &self.profile {
+                        Some(profile) => {
+                            let id = self.next_id;
+                            self.next_id += 1;
+                            self.outbox = Some(PathJob {
+                                id,
+                                request: PathRequest {
+                                    start: inputs.trolley_position,
+                                    start_length: inputs.cable_length,
+                                    target,
+                                    target_length,
+                                    mass: inputs.mass,
+                                    sway_sensor: inputs.sway_angle.is_some(),
+                                },
+                                profile: profile.clone(),
+                            });
+                            hold(&mut step, inputs.trolley_position);
+                            (
+                                Inner::Planning {
+                                    id,
+                                    hold: inputs.trolley_position,
+                                },
+                                None,
+                            )
+                        }
+                        // The first profile read is still on its way.
+                        None => (Inner::Waiting, None),
+                    }
+                } else {
+                    (Inner::Waiting, None)
+                }
+            }
+            Inner::Planning { id, hold: x } => {
+                if overriding {
+                    self.dropped(
+                        PathReason::OperatorOverride,
+                        "the joystick moved while planning",
+                    )
+                } else if changed || !drives {
+                    (Inner::Waiting, None)
+                } else {
+                    hold(&mut step, x);
+                    (Inner::Planning { id, hold: x }, stale)
+                }
+            }
+            Inner::Running { mut exec, t0 } => {
+                if overriding {
+                    self.dropped(
+                        PathReason::OperatorOverride,
+                        "the joystick moved during the path move; the operator drives",
+                    )
+                } else if !drives {
+                    (Inner::Waiting, None)
+                } else {
+                    let then = if changed {
+                        Some(After::Replan)
+                    } else {
+                        stale.map(After::Hold)
+                    };
+                    if let Some(then) = then {
+                        if let After::Hold(r) = then {
+                            self.event = Some((
+                                r,
+                                "the obstacle profile went stale during the move: controlled stop"
+                                    .to_owned(),
+                            ));
+                        }
+                        exec.stop();
+                        self.run(&mut step, &mut exec, t - t0, false);
+                        (Inner::Stopping { exec, t0, then }, stale)
+                    } else {
+                        let phase = self.run(&mut step, &mut exec, t - t0, true);
+                        match phase {
+                            PathPhase::Stopped => {
+                                self.event = Some((
+                                    PathReason::MonitorStop,
+                                    format!(
+                                        "the clearance monitor predicts the load {:.2} m into the clearance: controlled stop",
+                                        -step.margin
+                                    ),
+                                ));
+                                step.active = false;
+                                step.hoist_speed = 0.0;
+                                (
+                                    Inner::Stopping {
+                                        exec,
+                                        t0,
+                                        then: After::Hold(PathReason::MonitorStop),
+                                    },
+                                    Some(PathReason::MonitorStop),
+                                )
+                            }
+                            PathPhase::Done if !step.active => (Inner::Done { exec, t0 }, None),
+                            _ => (Inner::Running { exec, t0 }, None),
+                        }
+                    }
+                }
+            }
+            Inner::Stopping { mut exec, t0, then } => {
+                if overriding {
+                    self.dropped(
+                        PathReason::OperatorOverride,
+                        "the joystick moved during a stop",
+                    )
+                } else {
+                    self.run(&mut step, &mut exec, t - t0, false);
+                    let reason = match then {
+                        After::Hold(r) => Some(r),
+                        After::Replan => None,
+                    };
+                    if at_rest || !drives {
+                        let next = match then {
+                            After::Replan => Inner::Waiting,
+                            After::Hold(r) => Inner::Held(Some(r)),
+                        };
+                        (next, reason)
+                    } else {
+                        (Inner::Stopping { exec, t0, then }, reason)
+                    }
+                }
+            }
+            Inner::Done { mut exec, t0 } => {
+                if changed {
+                    (Inner::Waiting, None)
+                } else if overriding || !drives {
+                    (Inner::Held(None), None)
+                } else {
+                    self.run(&mut step, &mut exec, t - t0, false);
+                    (Inner::Done { exec, t0 }, None)
+                }
+            }
+            Inner::Held(r) => {
+                if changed {
+                    (Inner::Waiting, None)
+                } else {
+                    (Inner::Held(r), r)
+                }
+            }
+        };
+        self.inner = inner;
+        step.state = self.state();
+        self.finish(step, reason)
+    }
+
+    /// Steps the executor: its inputs for the controller, and (when `drive_hoist`) its
+    /// hoist speed with bit 14.
+    fn run(
+        &self,
+        step: &mut PathStep,
+        exec: &mut PathExecutor,
+        t: f64,
+        drive_hoist: bool,
+    ) -> PathPhase {
+        let c = exec.cycle(t, &step.inputs, self.sway);
+        step.inputs = c.inputs;
+        step.margin = c.margin;
+        // The plan's end is a time; the move ends when the hoist is on its target too
+        // (the executor stops the hoist within 5 mm of it).
+        let moving = match c.phase {
+            PathPhase::Raising | PathPhase::Travelling | PathPhase::Landing => true,
+            PathPhase::Done => c.hoist_speed != 0.0,
+            PathPhase::Stopped => false,
+        };
+        step.active = drive_hoist && moving;
+        let limit = self.settings.hoist_speed_empty;
+        step.hoist_speed = if step.active && c.hoist_speed.is_finite() {
+            c.hoist_speed.clamp(-limit, limit)
+        } else {
+            0.0
+        };
+        c.phase
+    }
+
+    fn dropped(&mut self, reason: PathReason, why: &str) -> (Inner, Option<PathReason>) {
+        self.event = Some((reason, why.to_owned()));
+        (Inner::Held(Some(reason)), Some(reason))
+    }
+
+    fn finish(&mut self, mut step: PathStep, reason: Option<PathReason>) -> PathStep {
+        step.reason = reason;
+        // A refusal is an event once per episode: the planner's or a stop's own message,
+        // else the first cycle a waiting reason shows.
+        step.event = self.event.take().or_else(|| match reason {
+            Some(r) if self.last_reason != Some(r) => Some((r, waiting_message(r))),
+            _ => None,
+        });
+        self.last_reason = reason;
+        step
+    }
+}
+
+fn waiting_message(r: PathReason) -> String {
+    match r {
+        PathReason::NoTarget => {
+            "path mode requested without a finite trolley target (14) and hoist target (16)"
+                .to_owned()
+        }
+        PathReason::ProfileMissing => {
+            "path mode requested but no obstacle profile has been read".to_owned()
+        }
+        PathReason::ProfileStale => {
+            "the obstacle profile is older than path.profile_ttl_ms".to_owned()
+        }
+        other => other.name().to_owned(),
+    }
+}
+
+/// Holds the trolley at `x` (positioning on its own position), the hoist still.
+fn hold(step: &mut PathStep, x: f64) {
+    let i = &mut step.inputs;
+    i.positioning = true;
+    i.target_position = Some(x);
+    i.operator_acceleration = 0.0;
+    i.operator_speed_reference = Some(0.0);
+    i.hoist_target = None;
+    i.hoist_speed = None;
+}
