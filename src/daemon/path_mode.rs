@@ -5,7 +5,7 @@
 //!
 //! The life of a request (the pair of registers 14 and 16 with bit 3 set):
 //! 1. **Waiting** until the crane is at rest (trolley within [`REST_SPEED`], rope within
-//!    [`REST_HOIST_RATE`]), the daemon drives it (trusted, ACTIVE on the last write) and a
+//!    [`REST_HOIST_RATE`], the load within [`REST_SWAY`] of below the trolley), the daemon drives it (trusted, ACTIVE on the last write) and a
 //!    fresh profile is at hand (status bit 15 while it is missing or stale). Meanwhile the
 //!    operator's inputs pass through as read.
 //! 2. **Planning:** the job is out; the trolley is held where it is.
@@ -36,6 +36,8 @@ use crate::model::CraneParams;
 pub const REST_SPEED: f64 = 0.02;
 /// Rope speed below which a path move may start [m/s].
 pub const REST_HOIST_RATE: f64 = 0.02;
+/// Payload offset (rope length x sway in use) below which a path move may start [m].
+pub const REST_SWAY: f64 = 0.1;
 /// An operator speed reference beyond this drops a running path [m/s].
 pub const OVERRIDE_SPEED: f64 = 0.05;
 /// An operator acceleration demand beyond this drops a running path [m/s^2].
@@ -215,6 +217,13 @@ enum Inner {
         exec: Box<PathExecutor>,
         t0: f64,
     },
+    /// A stopped move at rest: the trolley held where its stop ended, until the request
+    /// changes or the operator takes the joystick.
+    Stopped {
+        exec: Box<PathExecutor>,
+        t0: f64,
+        reason: PathReason,
+    },
     Held(Option<PathReason>),
 }
 
@@ -303,7 +312,7 @@ impl PathMode {
             Inner::Running { .. } => PathState::Running,
             Inner::Stopping { .. } => PathState::Stopping,
             Inner::Done { .. } => PathState::Done,
-            Inner::Held(_) => PathState::Held,
+            Inner::Stopped { .. } | Inner::Held(_) => PathState::Held,
         }
     }
 
@@ -327,6 +336,14 @@ impl PathMode {
         // A malformed profile (wrong length, negative widths) is as good as none; the
         // planner refuses bins without data itself.
         if let Ok(p) = Profile::new(self.settings.profile_start, self.settings.bin_width, bins) {
+            // A running move's monitor checks against what the PLC sees now.
+            match &mut self.inner {
+                Inner::Running { exec, .. }
+                | Inner::Stopping { exec, .. }
+                | Inner::Stopped { exec, .. }
+                | Inner::Done { exec, .. } => exec.set_profile(p.clone()),
+                _ => {}
+            }
             self.profile = Some(p);
             self.profile_at = at;
         }
@@ -454,6 +471,7 @@ impl PathMode {
         let stale = self.profile_fresh(now);
         let at_rest = inputs.trolley_velocity.abs() <= REST_SPEED
             && self.hoist_rate.abs() <= REST_HOIST_RATE
+            && (self.sway * inputs.cable_length).abs() <= REST_SWAY
             && inputs.mass.is_finite();
         let Some((target, target_length)) = key else {
             self.inner = Inner::Waiting;
@@ -534,7 +552,7 @@ impl PathMode {
                             ));
                         }
                         exec.stop();
-                        self.run(&mut step, &mut exec, t - t0, false);
+                        self.run(&mut step, &mut exec, t - t0, true);
                         (Inner::Stopping { exec, t0, then }, stale)
                     } else {
                         let phase = self.run(&mut step, &mut exec, t - t0, true);
@@ -547,8 +565,6 @@ impl PathMode {
                                         -step.margin
                                     ),
                                 ));
-                                step.active = false;
-                                step.hoist_speed = 0.0;
                                 (
                                     Inner::Stopping {
                                         exec,
@@ -571,15 +587,17 @@ impl PathMode {
                         "the joystick moved during a stop",
                     )
                 } else {
-                    self.run(&mut step, &mut exec, t - t0, false);
+                    self.run(&mut step, &mut exec, t - t0, true);
                     let reason = match then {
                         After::Hold(r) => Some(r),
                         After::Replan => None,
                     };
-                    if at_rest || !drives {
+                    if !drives {
+                        (Inner::Held(reason), reason)
+                    } else if at_rest && !step.active {
                         let next = match then {
                             After::Replan => Inner::Waiting,
-                            After::Hold(r) => Inner::Held(Some(r)),
+                            After::Hold(reason) => Inner::Stopped { exec, t0, reason },
                         };
                         (next, reason)
                     } else {
@@ -595,6 +613,20 @@ impl PathMode {
                 } else {
                     self.run(&mut step, &mut exec, t - t0, false);
                     (Inner::Done { exec, t0 }, None)
+                }
+            }
+            Inner::Stopped {
+                mut exec,
+                t0,
+                reason,
+            } => {
+                if changed {
+                    (Inner::Waiting, None)
+                } else if overriding || !drives {
+                    (Inner::Held(Some(reason)), Some(reason))
+                } else {
+                    self.run(&mut step, &mut exec, t - t0, true);
+                    (Inner::Stopped { exec, t0, reason }, Some(reason))
                 }
             }
             Inner::Held(r) => {
@@ -626,8 +658,9 @@ impl PathMode {
         // (the executor stops the hoist within 5 mm of it).
         let moving = match c.phase {
             PathPhase::Raising | PathPhase::Travelling | PathPhase::Landing => true,
-            PathPhase::Done => c.hoist_speed != 0.0,
-            PathPhase::Stopped => false,
+            // The end of the plan is a time; the hoist may still be on its way (5 mm), and
+            // a stop may still be finishing a raise to the clear length.
+            PathPhase::Done | PathPhase::Stopped => c.hoist_speed != 0.0,
         };
         step.active = drive_hoist && moving;
         let limit = self.settings.hoist_speed_empty;

@@ -12,9 +12,13 @@
 //!   controller's own planner solves the same moves the path planner predicted.
 //! - **Monitor:** every cycle the load is checked [`LOOK_AHEAD`] ahead at its measured
 //!   speeds against the profile, without the allowances the plan kept (they are the
-//!   monitor's margin). A predicted violation stops both axes: the hoist at its
-//!   deceleration, the trolley as a released joystick (brought to rest sway-free); the
-//!   move does not resume.
+//!   monitor's margin). A predicted violation stops both axes. The trolley's positioning
+//!   request is withdrawn, and the controller stops it at once in its shaped stop (two
+//!   pulses solved for zero sway from the plan's state, a ZV stop where none fits; about
+//!   [`stop_reach`] long). The hoist stops at its deceleration,
+//!   except that a raise under way goes on to the clear length (away from everything
+//!   below: stopping it would leave the load low while the trolley's stop still carries
+//!   it on). The move does not resume.
 
 use super::clearance::{self, Columns, LoadGeometry};
 use super::planner::{PathPlan, ANNOUNCE_DELAY, LANDING_LEAD};
@@ -80,6 +84,17 @@ pub struct PathExecutor {
     last: Option<f64>,
     landing_start: f64,
     landing_released: bool,
+    /// Whether the hoist was raising when the move stopped (it then goes on to the clear
+    /// length).
+    raising_at_stop: Option<bool>,
+}
+
+/// How far a sway-free stop from `v` [m/s] reaches at rope length `lo` [m]: the
+/// deceleration's `v^2 / 2a`, plus the speed held over half a sway period (a shaped stop
+/// is spread over about that much).
+pub fn stop_reach(v: f64, lo: f64, a: f64, g: f64) -> f64 {
+    let half_period = std::f64::consts::PI * (lo.max(1.0) / g).sqrt();
+    v * v / (2.0 * a.max(0.05)) + v.abs() * half_period
 }
 
 impl PathExecutor {
@@ -111,6 +126,7 @@ impl PathExecutor {
             last: None,
             landing_start,
             landing_released: false,
+            raising_at_stop: None,
         }
     }
 
@@ -118,8 +134,16 @@ impl PathExecutor {
         &self.plan
     }
 
-    /// Stops the move from the next cycle on, as the monitor does: the hoist at rest, the
-    /// trolley brought to rest sway-free where it is; the move does not resume.
+    /// A new profile from the PLC during the move: the monitor checks against it from
+    /// the next cycle on (the plan is not changed; a profile that blocks it stops it).
+    pub fn set_profile(&mut self, profile: Profile) {
+        let r = &self.plan.request;
+        self.columns = Columns::new(&profile, &self.geometry, r.start, r.target);
+        self.profile = profile;
+    }
+
+    /// Stops the move from the next cycle on, as the monitor does (see the module
+    /// header); the move does not resume.
     pub fn stop(&mut self) {
         self.stopped = true;
     }
@@ -193,14 +217,32 @@ impl PathExecutor {
         let mut out = *inputs;
         out.operator_acceleration = 0.0;
         if self.stopped {
+            // The controller's stop of a withdrawn positioning request: two pulses solved
+            // for zero sway from the plan's state, held where they end.
             out.positioning = false;
             out.target_position = None;
             out.operator_speed_reference = Some(0.0);
             out.hoist_target = None;
             out.hoist_speed = None;
+            // A raise goes on to the clear length (never a lowering in a stop).
+            let raise = if lo > p.clear_length + 0.005 {
+                (-(lo - p.clear_length) / LENGTH_TIME_CONSTANT)
+                    .clamp(-p.hoist_speed, 0.0)
+                    .min(0.0)
+            } else {
+                0.0
+            };
+            let raising = *self
+                .raising_at_stop
+                .get_or_insert(v_plan < 0.0 || hoist_speed < 0.0);
+            if raising && raise < 0.0 {
+                // The stop is planned for the rope the raise leaves.
+                out.hoist_target = Some(p.clear_length);
+                out.hoist_speed = Some(p.hoist_speed);
+            }
             return PathCycle {
                 inputs: out,
-                hoist_speed: 0.0,
+                hoist_speed: if raising { raise } else { 0.0 },
                 phase: PathPhase::Stopped,
                 margin,
             };

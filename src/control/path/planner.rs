@@ -153,6 +153,8 @@ pub struct PathPlan {
     pub duration: f64,
     /// The least predicted margin beyond the clearance [m].
     pub least_margin: f64,
+    /// The controller's positioning acceleration [m/s^2]: how far a stop reaches.
+    pub stop_acceleration: f64,
 }
 
 impl PathPlan {
@@ -405,6 +407,7 @@ impl PathPlanner {
             trolley_end: out.trolley_end,
             duration,
             least_margin: out.least,
+            stop_acceleration: self.controller.positioning.acceleration,
             hoist,
         })
     }

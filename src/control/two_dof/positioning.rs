@@ -71,6 +71,15 @@ impl TwoDof {
             }
         }
         if operator_moves || !i.positioning {
+            // The shaped stop of a withdrawn request (below) runs to its end: planning it
+            // again every cycle would restart its jerk ramp each time, and the trolley
+            // would coast on instead of stopping.
+            let stopping = !operator_moves
+                && self.planned_for.is_some_and(|(t, _)| t.is_nan())
+                && self.plan.is_some_and(|p| p.t < p.plan.duration());
+            if stopping {
+                return self.run_plan(i, mode);
+            }
             self.target_refused = false;
             self.planned_for = None;
             if let Some(p) = self.plan.take() {

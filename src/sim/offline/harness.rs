@@ -71,6 +71,8 @@ struct PathHarness {
     pending: Option<(f64, u64, Result<PathPlan, PathRefusal>)>,
     /// Crane time of every plan handed out [s].
     plans: Vec<f64>,
+    /// The PLC answers profile reads.
+    served: bool,
 }
 
 /// Virtual time a path plan takes in the harness [s] (the planner thread's order).
@@ -94,6 +96,7 @@ impl PathHarness {
             block,
             pending: None,
             plans: Vec::new(),
+            served: true,
         })
     }
 }
@@ -275,7 +278,7 @@ impl Harness {
             .as_ref()
             .filter(|_| self.core.profile_due(now))
         {
-            let replies: Option<Vec<Block>> = if self.link_up {
+            let replies: Option<Vec<Block>> = if self.link_up && self.path.served {
                 block.reads().iter().map(|s| self.image.read(s)).collect()
             } else {
                 None
@@ -285,6 +288,18 @@ impl Harness {
                 .and_then(|r| block.decode(&r, &mut bins))
                 .map(|()| bins);
             self.core.profile_read(got, now);
+        }
+    }
+
+    /// Whether the PLC answers the profile reads (a ship-profile system that fails).
+    pub fn set_profile_served(&mut self, served: bool) {
+        self.path.served = served;
+    }
+
+    /// The PLC's profile block holds `bins` from now on (what its scanner sees).
+    pub fn publish_profile(&mut self, bins: &[f64]) {
+        if let Some(p) = self.plc.path() {
+            p.publish_bins(&mut self.image, bins);
         }
     }
 

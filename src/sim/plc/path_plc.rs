@@ -107,6 +107,16 @@ impl PathPlc {
         self.block.encode_into(image, &self.bins);
     }
 
+    /// Publishes `bins` instead (a test's ship-profile system that sees something else).
+    pub fn publish_bins(&self, image: &mut RegisterImage, bins: &[f64]) {
+        self.block.encode_into(image, bins);
+    }
+
+    /// The profile the ship-profile system publishes [m per bin].
+    pub fn bins(&self) -> &[f64] {
+        &self.bins
+    }
+
     /// The section's trolley target [m].
     pub fn target(&self) -> f64 {
         self.section.target

@@ -4,9 +4,12 @@
 //! writes the hoist speed command with status bit 14, and the PLC forwards it to the hoist.
 //! Scored on the plant's truth: the true clearance from the load's corners, the landing.
 
-use antisway::plc::StatusWord;
+use antisway::control::path::execute::stop_reach;
+use antisway::daemon::path_mode::{PathReason, PathState};
+use antisway::plc::{Signal, StatusWord, Value};
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
+use antisway::sim::sim_registers::faults;
 use antisway::sim::simulated_plc::apply_overrides;
 use antisway::sim::Scenario;
 
@@ -156,4 +159,352 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// One cycle of a path move through the daemon, as the plant and the wire saw it.
+#[derive(Debug, Clone)]
+struct Cycle {
+    t: f64,
+    status: StatusWord,
+    hoist_command: f64,
+    state: PathState,
+    reason: Option<PathReason>,
+    event: Option<PathReason>,
+    /// The PLC forwarded the hoist command this scan.
+    forwarded: bool,
+    trolley: f64,
+    trolley_speed: f64,
+    hoist_rate: f64,
+    clearance: f64,
+    offset: f64,
+}
+
+/// `path_quay_to_ship_65t` through the daemon; `act(h, t)` runs before every cycle.
+fn trace(seconds: f64, mut act: impl FnMut(&mut Harness, f64)) -> (Vec<Cycle>, Harness) {
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE;
+    let sc = apply_overrides(scenario("path_quay_to_ship_65t"), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    let mut out = Vec::new();
+    for _ in 0..(seconds / 0.01) as usize {
+        let t = h.time();
+        act(&mut h, t);
+        let r = h.cycle();
+        let snap = h.snapshot();
+        let p = h.plc().path().unwrap();
+        out.push(Cycle {
+            t,
+            status: r.outputs.status_word,
+            hoist_command: r.outputs.hoist_speed_command,
+            state: r.path.state,
+            reason: r.path.reason,
+            event: r.path.event.as_ref().map(|e| e.0),
+            forwarded: p.forwarded,
+            trolley: snap.truth.trolley.position,
+            trolley_speed: snap.truth.trolley.velocity,
+            hoist_rate: snap.truth.hoist_rate,
+            clearance: p.clearance,
+            offset: snap.truth.lateral_offset,
+        });
+    }
+    (out, h)
+}
+
+/// Every cycle: bit 14 and a non-zero hoist command only on a forwardable write.
+fn contract_kept(cycles: &[Cycle]) -> bool {
+    cycles.iter().all(|c| {
+        let active = c.status.has(StatusWord::PATH_ACTIVE);
+        (!active || c.status.forwardable()) && (active || c.hoist_command == 0.0)
+    })
+}
+
+/// The PLC's profile stops answering 11 s into the move (the trolley at full speed over the
+/// deck): after `path.profile_ttl_ms` the move stops, both axes, and stays refused.
+#[test]
+fn a_profile_that_goes_stale_mid_move_stops_both_axes() {
+    const CUT: f64 = 11.0;
+    let (cycles, _) = trace(40.0, |h, t| {
+        if (t - CUT).abs() < 0.005 {
+            h.set_profile_served(false);
+        }
+    });
+    if std::env::var("PATH_TRACE").is_ok() {
+        for c in cycles
+            .iter()
+            .filter(|c| c.t >= CUT && ((c.t * 100.0).round() as u64) % 100 == 0)
+        {
+            println!(
+                "{:.2} {:?} {:?} x {:.2} v {:.2} hoist {:.2} status {:#06x} sway {:.3}",
+                c.t,
+                c.state,
+                c.reason,
+                c.trolley,
+                c.trolley_speed,
+                c.hoist_rate,
+                c.status.bits(),
+                c.offset
+            );
+        }
+    }
+    assert!(contract_kept(&cycles));
+    let at_cut = cycles.iter().find(|c| c.t >= CUT).unwrap();
+    assert!(
+        at_cut.status.has(StatusWord::PATH_ACTIVE) && at_cut.trolley_speed.abs() >= 1.0,
+        "the move was running at the cut: {at_cut:?}"
+    );
+    let stop = cycles
+        .iter()
+        .find(|c| c.t > CUT && c.reason == Some(PathReason::ProfileStale))
+        .expect("no profile_stale");
+    let after = stop.t - CUT;
+    println!("stale after {after:.2} s, at {:.2} m", stop.trolley);
+    // One TTL (1 s) plus one read period (0.2 s) and a cycle.
+    assert!(after <= 1.0 + 0.2 + 0.02, "{after}");
+    assert_eq!(
+        cycles
+            .iter()
+            .filter(|c| c.event == Some(PathReason::ProfileStale))
+            .count(),
+        1,
+        "logged and counted once"
+    );
+    // From the stop on: refused, never a lowering; bit 14 only while a raise under way
+    // goes on to the clear length (and the PLC forwards nothing else, from the scan after).
+    let later: Vec<&Cycle> = cycles.iter().filter(|c| c.t >= stop.t).collect();
+    let bad = later.iter().find(|c| {
+        !(c.status.has(StatusWord::PATH_REFUSED)
+            && c.hoist_command <= 0.0
+            && (c.status.has(StatusWord::PATH_ACTIVE) == (c.hoist_command < 0.0)))
+    });
+    assert!(bad.is_none(), "after the stop: {bad:?}");
+    // The PLC forwards the hoist only after a write with bit 14 (it scans the last write).
+    assert!(cycles
+        .windows(2)
+        .all(|w| !w[1].forwarded || w[0].status.has(StatusWord::PATH_ACTIVE)));
+    // The stop: both axes at rest within a shaped stop's reach of where it began.
+    let rest = cycles
+        .iter()
+        .find(|c| c.t > stop.t + 0.5 && c.trolley_speed.abs() <= 0.02 && c.hoist_rate.abs() <= 0.02)
+        .expect("never at rest");
+    let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
+    let end = cycles.last().unwrap();
+    let drift = cycles
+        .iter()
+        .filter(|c| c.t >= rest.t)
+        .map(|c| (c.trolley - rest.trolley).abs())
+        .fold(0.0, f64::max);
+    let least = cycles
+        .iter()
+        .map(|c| c.clearance)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "stop at {:.2} m, {:.2} m/s; at rest at {:.2} s, {:.2} m ({:.2} m on, reach {reach:.2} m); then the swing left ({:.2} m at rest) moved it up to {drift:.2} m; end {:.2} m, {:.3} m/s, sway {:.3} m; least clearance {least:.3} m",
+        stop.trolley, stop.trolley_speed, rest.t, rest.trolley, rest.trolley - stop.trolley,
+        rest.offset, end.trolley, end.trolley_speed, end.offset
+    );
+    assert!(rest.trolley - stop.trolley <= reach, "{rest:?}");
+    assert!(
+        end.trolley < 40.5 - 1.0,
+        "it went on to the target: {end:?}"
+    );
+    assert!(least >= 0.5);
+    assert!(end.offset.abs() <= 0.05, "{end:?}");
+    // Known gap: the stop began in the move's own swing (1.7 m at 13-27 m of rope while
+    // raising) and its two pulses could not cancel all of it; damping the rest moved the
+    // trolley 3.3 m after it was at rest, and then it creeps back to where it stopped.
+    // Pinned a little above what it measured; fails once it is under 0.3 m (tighten it).
+    assert!(drift <= 3.6, "drift {drift}");
+    assert!(
+        drift > 0.3,
+        "the stop's swing is gone: pin drift <= 0.3 m and update docs/path.md"
+    );
+}
+
+/// The operator pushes the joystick 11 s into the move: the path is dropped in that same
+/// cycle, the hoist goes back to the PLC, and the trolley follows the joystick.
+#[test]
+fn the_joystick_takes_a_path_move_over_at_once() {
+    const PUSH: f64 = 11.0;
+    let (cycles, _) = trace(30.0, |h, t| {
+        if (t - PUSH).abs() < 0.005 {
+            h.force(Signal::OperatorSpeedReference, Value::Number(0.5));
+        }
+        if (t - (PUSH + 10.0)).abs() < 0.005 {
+            h.force(Signal::OperatorSpeedReference, Value::Number(0.0));
+        }
+    });
+    assert!(contract_kept(&cycles));
+    let first = cycles.iter().find(|c| c.t >= PUSH).unwrap();
+    assert_eq!(first.event, Some(PathReason::OperatorOverride), "{first:?}");
+    assert!(!first.status.has(StatusWord::PATH_ACTIVE) && first.hoist_command == 0.0);
+    assert!(
+        first.status.has(StatusWord::ACTIVE),
+        "the daemon still drives the trolley"
+    );
+    let before = cycles.iter().rev().find(|c| c.t < PUSH).unwrap();
+    assert!(before.status.has(StatusWord::PATH_ACTIVE), "{before:?}");
+    // The joystick's 0.5 m/s, 8 s after the push (the PLC ramp takes 2.5 s from 3 m/s...).
+    let held = cycles.iter().find(|c| c.t >= PUSH + 9.0).unwrap();
+    println!("8 s after the push: {:.3} m/s", held.trolley_speed);
+    assert!((held.trolley_speed - 0.5).abs() <= 0.05, "{held:?}");
+    let end = cycles.last().unwrap();
+    assert!(
+        end.trolley_speed.abs() <= 0.02,
+        "released: at rest, {end:?}"
+    );
+    // The PLC stops forwarding the hoist from its next scan.
+    let bad = cycles
+        .iter()
+        .filter(|c| c.t >= PUSH + 0.015)
+        .find(|c| c.forwarded || c.reason != Some(PathReason::OperatorOverride));
+    assert!(bad.is_none(), "after the push: {bad:?}");
+}
+
+/// A cable-length fault 11 s into the move: the PLC has both axes at once (ACTIVE clear,
+/// the hoist on its own control). Once the daemon is trusted again and the crane at rest,
+/// the move is planned anew from where it is, and lands.
+#[test]
+fn a_fault_mid_move_hands_over_and_the_move_is_planned_again_from_rest() {
+    const FAULT: f64 = 11.0;
+    let (cycles, h) = trace(90.0, |h, t| {
+        if (t - FAULT).abs() < 0.005 {
+            h.set_faults(faults::CABLE_NAN);
+        }
+        if (t - (FAULT + 0.5)).abs() < 0.005 {
+            h.set_faults(0);
+        }
+    });
+    assert!(contract_kept(&cycles));
+    let during: Vec<&Cycle> = cycles
+        .iter()
+        .filter(|c| c.t > FAULT + 0.03 && c.t < FAULT + 0.5)
+        .collect();
+    assert!(during
+        .iter()
+        .all(|c| !c.status.has(StatusWord::ACTIVE) && !c.forwarded && c.hoist_command == 0.0));
+    let plans = h.path_plans().to_vec();
+    println!("plans at {plans:?}");
+    assert_eq!(plans.len(), 2, "{plans:?}");
+    let end = cycles.last().unwrap();
+    let least = cycles
+        .iter()
+        .map(|c| c.clearance)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "end at {:.3} m, sway {:.3} m, least clearance {least:.3} m, state {:?}",
+        end.trolley, end.offset, end.state
+    );
+    assert_eq!(end.state, PathState::Done, "{end:?}");
+    assert!((end.trolley - 40.5).abs() <= 0.02 && end.offset.abs() <= 0.05);
+    // The replanned move keeps the clearance (the PLC's own stop is the PLC's).
+    let second = cycles.iter().filter(|c| c.t >= plans[1]);
+    assert!(second.clone().all(|c| c.clearance >= 0.5), "{least}");
+}
+
+/// The ship-profile system sees something new in the load's way 1.5 m ahead (a bin raised
+/// to the load's height): the monitor stops both axes, and the move is refused.
+#[test]
+fn an_obstacle_that_appears_ahead_stops_the_move() {
+    let mut raised_at = None;
+    let (cycles, h) = trace(40.0, |h, t| {
+        if raised_at.is_none() && t >= 14.0 {
+            let x = h.snapshot().truth.trolley.position;
+            let rope = h.snapshot().truth.cable_length;
+            let s = Settings::default();
+            let mut bins = h.plc().path().unwrap().bins().to_vec();
+            // The bin 3 m ahead: its deepest allowed rope 1 m shorter than the rope now.
+            let i = ((x + 3.0 - s.path.profile_start) / s.path.bin_width) as usize;
+            bins[i] = rope - 1.0;
+            h.publish_profile(&bins);
+            raised_at = Some((t, x, i));
+        }
+    });
+    let _ = h;
+    for c in cycles
+        .iter()
+        .filter(|c| c.t >= 14.0 && ((c.t * 100.0).round() as u64) % 100 == 0)
+    {
+        println!(
+            "{:.2} {:?} {:?} x {:.2} v {:.2} hoist {:.2} status {:#06x}",
+            c.t,
+            c.state,
+            c.reason,
+            c.trolley,
+            c.trolley_speed,
+            c.hoist_rate,
+            c.status.bits()
+        );
+    }
+    assert!(contract_kept(&cycles));
+    let (t0, x0, bin) = raised_at.unwrap();
+    let stop = cycles
+        .iter()
+        .find(|c| c.t > t0 && c.event == Some(PathReason::MonitorStop))
+        .expect("no monitor stop");
+    let end = cycles.last().unwrap();
+    let s = Settings::default();
+    let bin_from = s.path.profile_start + bin as f64 * s.path.bin_width;
+    println!(
+        "raised bin {bin} ({bin_from:.2} m) at {t0:.2} s with the trolley at {x0:.2} m; stop at {:.2} s, {:.2} m; at rest at {:.2} m",
+        stop.t, stop.trolley, end.trolley
+    );
+    assert!(stop.t - t0 <= 0.5, "{}", stop.t - t0);
+    assert!(
+        end.trolley_speed.abs() <= 0.01 && end.hoist_rate.abs() <= 0.01,
+        "{end:?}"
+    );
+    let rest = cycles
+        .iter()
+        .find(|c| c.t > stop.t + 0.5 && c.trolley_speed.abs() <= 0.02 && c.hoist_rate.abs() <= 0.02)
+        .unwrap();
+    let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
+    println!(
+        "at rest {:.2} m on (reach {reach:.2} m)",
+        rest.trolley - stop.trolley
+    );
+    assert!(rest.trolley - stop.trolley <= reach);
+    let drift = cycles
+        .iter()
+        .filter(|c| c.t >= rest.t)
+        .map(|c| (c.trolley - rest.trolley).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "after rest: drift {drift:.3} m, end sway {:.3} m",
+        end.offset
+    );
+    assert!(drift <= 0.1 && end.offset.abs() <= 0.05, "{drift} {end:?}");
+    // Refused from the stop on; bit 14 only while the raise goes on to the clear length,
+    // and never a lowering.
+    assert!(cycles.iter().filter(|c| c.t >= stop.t).all(|c| {
+        c.status.has(StatusWord::PATH_REFUSED)
+            && c.hoist_command <= 0.0
+            && c.status.has(StatusWord::PATH_ACTIVE) == (c.hoist_command < 0.0)
+    }));
+}
+
+/// No profile at all (the PLC does not answer the block): path mode is refused after one
+/// TTL, nothing moves, and the status says why.
+#[test]
+fn without_a_profile_path_mode_is_refused_and_nothing_moves() {
+    let (cycles, h) = trace(8.0, |h, t| {
+        if t < 0.005 {
+            h.set_profile_served(false);
+        }
+    });
+    assert!(h.path_plans().is_empty());
+    assert!(cycles
+        .iter()
+        .all(|c| !c.status.has(StatusWord::PATH_ACTIVE) && c.hoist_command == 0.0));
+    let refused = cycles
+        .iter()
+        .find(|c| c.reason == Some(PathReason::ProfileMissing))
+        .expect("never refused");
+    println!("refused at {:.2} s", refused.t);
+    // Requested at 1 s; one TTL later.
+    assert!(refused.t <= 1.0 + 1.0 + 0.05, "{}", refused.t);
+    let end = cycles.last().unwrap();
+    assert!(end.status.has(StatusWord::PATH_REFUSED));
+    assert!(cycles
+        .iter()
+        .all(|c| c.trolley.abs() <= 0.01 && c.hoist_rate.abs() <= 0.01));
 }
