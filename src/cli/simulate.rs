@@ -93,7 +93,8 @@ pub enum ModeArg {
     /// Positioning moves: the PLC gives the target, the anti-sway plans the move.
     Target,
     /// Path mode: trolley and hoist together over the scenario's profile (its `[path]`
-    /// section), against the sequential move and the rigid limit (docs/path.md).
+    /// section), against the sequential move, a skilled driver's overlapped move and the
+    /// rigid limit (docs/path.md).
     Path,
 }
 

@@ -89,7 +89,7 @@ complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l controlle
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l load-cell-error -d 'Load-cell gain error [%] (the reading is the true mass x (1 + PCT / 100)), replacing the scenario\'s `load_cell.gain_error_percent`. Repeat the option or give a list (`0,20,-20`): every scenario runs once per value' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l mode -d 'Drive every travel with the joystick or as a positioning (target) move, replacing the scenario\'s `operator.positioning`' -r -f -a "joystick\t'The operator drives; the anti-sway shapes the demand'
 target\t'Positioning moves: the PLC gives the target, the anti-sway plans the move'
-path\t'Path mode: trolley and hoist together over the scenario\'s profile (its `[path]` section), against the sequential move and the rigid limit (docs/path.md)'"
+path\t'Path mode: trolley and hoist together over the scenario\'s profile (its `[path]` section), against the sequential move, a skilled driver\'s overlapped move and the rigid limit (docs/path.md)'"
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l drive-lag -d 'True trolley drive lag [s] (`trolley.lag`); the controller keeps its nominal value' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l sensor-latency -d 'Sway-sensor latency [s] (`sensor.latency`)' -r
 complete -c antisway -n "__fish_antisway_using_subcommand simulate" -l sensor-noise -d 'Sway-sensor noise, standard deviation [rad] (`sensor.noise`)' -r

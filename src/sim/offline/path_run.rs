@@ -76,6 +76,107 @@ pub struct PathScore {
     pub lowering: f64,
 }
 
+impl PathScore {
+    /// Nothing measured yet.
+    pub fn unscored() -> Self {
+        Self {
+            planned: f64::NAN,
+            cycle_time: f64::NAN,
+            least_clearance: f64::INFINITY,
+            residual: 0.0,
+            end_error: f64::NAN,
+            landing_speed: 0.0,
+            stopped: false,
+            clear_length: f64::NAN,
+            release: f64::NAN,
+            lowering: f64::NAN,
+        }
+    }
+}
+
+/// The plant's truth of a path move, cycle by cycle: the same measure for the path move
+/// and for every baseline run on the plant (see the module's header).
+#[derive(Debug, Clone)]
+pub struct Meter {
+    sec: PathSection,
+    half_width: f64,
+    skip_start: Vec<usize>,
+    skip_target: Vec<usize>,
+    target_length: f64,
+    landing_height: f64,
+}
+
+impl Meter {
+    /// The meter of the move of `sec` from trolley position `x0` to its target, landed at
+    /// rope length `target_length`.
+    pub fn new(sec: &PathSection, path: &PathSettings, x0: f64, target_length: f64) -> Self {
+        let hw = 0.5 * path.load_width;
+        Self {
+            sec: sec.clone(),
+            half_width: hw,
+            skip_start: sec.supports(x0, hw),
+            skip_target: sec.supports(sec.target, hw),
+            target_length,
+            landing_height: path.landing_height,
+        }
+    }
+
+    /// Measures the plant now into `score` and returns the cycle's sample. `lowered`: the
+    /// move has begun its lowering (the landing and the cycle's end are judged from then).
+    pub fn observe(&self, plant: &Plant, lowered: bool, score: &mut PathScore) -> PathSample {
+        let sec = &self.sec;
+        let truth = plant.truth();
+        let t = truth.time;
+        let corners = sec.corners(plant.model(), &truth.payload, self.half_width);
+        let (xl, xr) = corners
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                (a.min(c.0), b.max(c.0))
+            });
+        // A support is not an obstacle while the load is wholly above it.
+        let above = |i: &usize| {
+            sec.obstacles
+                .get(*i)
+                .is_none_or(|o| xl >= o.from && xr <= o.to)
+        };
+        let skip: Vec<usize> = self
+            .skip_start
+            .iter()
+            .chain(self.skip_target.iter())
+            .copied()
+            .filter(above)
+            .collect();
+        let clearance = sec.clearance(&corners, &skip);
+        let bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+        score.least_clearance = score.least_clearance.min(clearance);
+        let landing = truth.cable_length >= self.target_length - self.landing_height && lowered;
+        if landing && score.cycle_time.is_nan() {
+            score.residual = score.residual.max(truth.lateral_offset.abs());
+            score.landing_speed = score.landing_speed.max(truth.hoist_rate);
+        }
+        if score.cycle_time.is_nan()
+            && lowered
+            && (truth.trolley.position - sec.target).abs() <= 0.02
+            && truth.trolley.velocity.abs() <= 0.01
+            && (truth.cable_length - self.target_length).abs() <= 0.01
+            && truth.hoist_rate.abs() <= 0.01
+        {
+            score.cycle_time = t - sec.request_at;
+            score.end_error = (truth.payload.x - sec.target).abs();
+        }
+        PathSample {
+            t,
+            trolley: truth.trolley.position,
+            load_x: truth.payload.x,
+            load_bottom: bottom,
+            rope: truth.cable_length,
+            hoist_rate: truth.hoist_rate,
+            clearance,
+            lateral_offset: truth.lateral_offset,
+        }
+    }
+}
+
 /// A path run: its score and its samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathRun {
@@ -166,26 +267,13 @@ pub fn run(
     let mut settings = controller.clone();
     settings.operator_ramp = scenario.operator.ramp;
     let mut ctl = Controller::new(params, settings.clone(), cycle)?;
-    let hw = 0.5 * path.load_width;
     let x0 = scenario.trolley.initial_position;
-    let skip_start = sec.supports(x0, hw);
-    let skip_target = sec.supports(sec.target, hw);
+    let meter = Meter::new(&sec, path, x0, target_length);
     let mut executor: Option<PathExecutor> = None;
     let mut planner = planner(&scenario, &settings, path)?;
     let mut samples = Vec::new();
     let mut sway = 0.0;
-    let mut score = PathScore {
-        planned: f64::NAN,
-        cycle_time: f64::NAN,
-        least_clearance: f64::INFINITY,
-        residual: 0.0,
-        end_error: f64::NAN,
-        landing_speed: 0.0,
-        stopped: false,
-        clear_length: f64::NAN,
-        release: f64::NAN,
-        lowering: f64::NAN,
-    };
+    let mut score = PathScore::unscored();
     let mut horizon = sec.request_at + 600.0;
     loop {
         let m = plant.measurements();
@@ -227,56 +315,8 @@ pub fn run(
         score.stopped |= phase == Some(PathPhase::Stopped);
         let out = ctl.step(&inputs, cycle);
         sway = m.sway_angle.unwrap_or(out.sway_angle);
-        // The truth.
-        let corners = sec.corners(plant.model(), &truth.payload, hw);
-        let (xl, xr) = corners
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
-                (a.min(c.0), b.max(c.0))
-            });
-        // A support is not an obstacle while the load is wholly above it.
-        let above = |i: &usize| {
-            sec.obstacles
-                .get(*i)
-                .is_none_or(|o| xl >= o.from && xr <= o.to)
-        };
-        let skip: Vec<usize> = skip_start
-            .iter()
-            .chain(skip_target.iter())
-            .copied()
-            .filter(above)
-            .collect();
-        let clearance = sec.clearance(&corners, &skip);
-        let bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
-        score.least_clearance = score.least_clearance.min(clearance);
-        let landing = truth.cable_length >= target_length - path.landing_height
-            && executor.is_some()
-            && t > sec.request_at + score.lowering;
-        if landing && score.cycle_time.is_nan() {
-            score.residual = score.residual.max(truth.lateral_offset.abs());
-            score.landing_speed = score.landing_speed.max(truth.hoist_rate);
-        }
-        if score.cycle_time.is_nan()
-            && executor.is_some()
-            && t > sec.request_at + score.lowering
-            && (truth.trolley.position - sec.target).abs() <= 0.02
-            && truth.trolley.velocity.abs() <= 0.01
-            && (truth.cable_length - target_length).abs() <= 0.01
-            && truth.hoist_rate.abs() <= 0.01
-        {
-            score.cycle_time = t - sec.request_at;
-            score.end_error = (truth.payload.x - sec.target).abs();
-        }
-        samples.push(PathSample {
-            t,
-            trolley: truth.trolley.position,
-            load_x: truth.payload.x,
-            load_bottom: bottom,
-            rope: truth.cable_length,
-            hoist_rate: truth.hoist_rate,
-            clearance,
-            lateral_offset: truth.lateral_offset,
-        });
+        let lowered = executor.is_some() && t > sec.request_at + score.lowering;
+        samples.push(meter.observe(&plant, lowered, &mut score));
         plant.step_with_hoist(out.acceleration, hoist_speed, cycle);
     }
     Ok(PathRun { score, samples })

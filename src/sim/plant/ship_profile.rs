@@ -135,11 +135,17 @@ impl PathSection {
     /// The rope length [m] at which the load (the model's mass) hangs at rest with its
     /// bottom on the highest top under it at trolley position `x` (its support).
     pub fn resting_length(&self, model: &NonlinearModel, x: f64, half_width: f64) -> f64 {
-        let top = self.top_over(x - half_width, x + half_width);
+        self.length_for_bottom(model, self.top_over(x - half_width, x + half_width))
+    }
+
+    /// The rope length [m] at which the load (the model's mass) hangs at rest with its
+    /// bottom `bottom` [m] above the quay (what a driver reads off his rope-length display
+    /// for a height he wants).
+    pub fn length_for_bottom(&self, model: &NonlinearModel, bottom: f64) -> f64 {
         let (mut a, mut b) = (0.5, 2.0 * self.rail_height);
         for _ in 0..80 {
             let m = 0.5 * (a + b);
-            if self.resting_bottom(model, m) > top {
+            if self.resting_bottom(model, m) > bottom {
                 a = m;
             } else {
                 b = m;

@@ -1,10 +1,11 @@
 //! Path mode on the shipped profile scenarios: every move clear of the profile by the
-//! plant's truth, landed sway-free on target, against the sequential move and the rigid
-//! load's physical limit run in the same test (docs/path.md).
+//! plant's truth, landed sway-free on target, against the baselines run in the same test
+//! (docs/path.md): (a) the sequential move, (b) a skilled driver's overlapped move with
+//! today's joystick anti-sway, (c) the rigid load's physical limit.
 
 use antisway::control::path::{PathSettings, Schedule};
 use antisway::control::ControllerSettings;
-use antisway::sim::offline::path_run;
+use antisway::sim::offline::{path_run, skilled_driver};
 use antisway::sim::plant::scenario::Scenario;
 
 fn scenario(name: &str) -> Scenario {
@@ -14,17 +15,27 @@ fn scenario(name: &str) -> Scenario {
     .unwrap()
 }
 
-/// The profile scenarios and, for each, the known gap of docs/path.md: the ceiling of the
-/// cycle time's ratio to the sequential move (0.8 asked), a little above what it measured.
-/// A scenario that meets 0.8 fails the test until its gap is removed here.
-const SCENARIOS: [(&str, f64); 6] = [
-    ("path_quay_to_ship_65t", 0.83),
-    ("path_ship_to_quay_20t", 0.89),
-    ("path_hatch_cover_20t_sensorless", 0.83),
-    ("path_short_over_stack_65t", 0.87),
-    ("path_long_ship_to_quay_65t_sensorless", 0.93),
-    ("path_short_20t_sensorless", 0.95),
+/// The profile scenarios and, for each, the known gaps of docs/path.md, a little above what
+/// they measured:
+/// - the ceiling of the cycle time's ratio to the sequential move (a) (0.8 asked);
+/// - the ceiling of its ratio to the skilled driver's move (b) (1 asked; 1.0: no gap).
+///
+/// A scenario that meets what is asked fails the test until its gap is removed here.
+const SCENARIOS: [(&str, f64, f64); 6] = [
+    ("path_quay_to_ship_65t", 0.83, 1.0),
+    ("path_ship_to_quay_20t", 0.89, 1.0),
+    ("path_hatch_cover_20t_sensorless", 0.83, 1.0),
+    ("path_short_over_stack_65t", 0.87, 1.0),
+    ("path_long_ship_to_quay_65t_sensorless", 0.93, 1.16),
+    ("path_short_20t_sensorless", 0.95, 1.14),
 ];
+
+/// What the skilled driver (b) must do besides keeping the clearance and the landing
+/// speed: land within these of the path move's bounds (50 mm residual, 20 mm end), as a
+/// driver sees them; and be done within this long [s].
+const DRIVER_RESIDUAL: f64 = 0.1;
+const DRIVER_END: f64 = 0.05;
+const DRIVER_TIME: f64 = 120.0;
 
 /// `x <= bound`, false for NaN.
 fn at_most(x: f64, bound: f64) -> bool {
@@ -41,23 +52,67 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
     let c = ControllerSettings::default();
     let p = PathSettings::default();
     let mut problems = Vec::new();
-    eprintln!("| scenario | path [s] | sequential [s] | ratio | rigid limit [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] |");
-    for (name, ratio_gap) in SCENARIOS {
+    let mut drivers = Vec::new();
+    eprintln!("| scenario | path [s] | (a) sequential [s] | path/(a) | (b) driver [s] | path/(b) | (c) rigid limit [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] |");
+    for (name, ratio_gap, driver_gap) in SCENARIOS {
         let s = scenario(name);
         let over = path_run::run(&s, &c, &p, Schedule::Overlapped).unwrap();
         let seq = path_run::run(&s, &c, &p, Schedule::Sequential).unwrap();
+        let driver = skilled_driver::run(&s, &c, &p).unwrap();
         let rigid = path_run::rigid_limit(&s, &c, &p).unwrap();
         let o = &over.score;
+        let b = &driver.run.score;
         let ratio = o.cycle_time / seq.score.cycle_time;
+        let vs_driver = o.cycle_time / b.cycle_time;
         eprintln!(
-            "| {name} | {:.2} | {:.2} | {ratio:.3} | {rigid:.2} | {:.3} | {:.1} | {:.1} | {:.3} |",
+            "| {name} | {:.2} | {:.2} | {ratio:.3} | {:.2} | {vs_driver:.3} | {rigid:.2} | {:.3} | {:.1} | {:.1} | {:.3} |",
             o.cycle_time,
             seq.score.cycle_time,
+            b.cycle_time,
             o.least_clearance,
             1e3 * o.residual,
             1e3 * o.end_error,
             o.landing_speed
         );
+        drivers.push(format!(
+            "| {name} | {:.2} | {:.3} | {:.1} | {:.1} | {:.3} | {} | {:.1} | {:.2} |",
+            b.cycle_time,
+            b.least_clearance,
+            1e3 * b.residual,
+            1e3 * b.end_error,
+            b.landing_speed,
+            driver.corrections,
+            driver.height_margin,
+            driver.release_lead
+        ));
+        if !at_least(b.least_clearance, p.clearance) {
+            problems.push(format!(
+                "{name} driver: true clearance {:.3} m",
+                b.least_clearance
+            ));
+        }
+        if !at_most(b.landing_speed, p.landing_speed + 1e-6) {
+            problems.push(format!(
+                "{name} driver: landing at {:.3} m/s",
+                b.landing_speed
+            ));
+        }
+        if !(at_most(b.residual, DRIVER_RESIDUAL)
+            && at_most(b.end_error, DRIVER_END)
+            && at_most(b.cycle_time, DRIVER_TIME))
+        {
+            problems.push(format!("{name} driver: not a skilled landing: {b:?}"));
+        }
+        if !at_most(vs_driver, driver_gap) {
+            problems.push(format!(
+                "{name}: path/driver {vs_driver:.3}, worse than the gap"
+            ));
+        }
+        if driver_gap > 1.0 && vs_driver <= 1.0 {
+            problems.push(format!(
+                "{name}: path/driver {vs_driver:.3} meets 1: the known gap is closed, promote it"
+            ));
+        }
         for (what, run) in [("path", &over), ("sequential", &seq)] {
             let r = &run.score;
             if !at_least(r.least_clearance, p.clearance) {
@@ -103,6 +158,10 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
                 "{name}: the rigid limit {rigid:.2} s is above the path"
             ));
         }
+    }
+    eprintln!("| (b) skilled driver | time [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] | corrections | margin [m] | release lead [m] |");
+    for d in &drivers {
+        eprintln!("{d}");
     }
     assert!(problems.is_empty(), "{problems:#?}");
 }
