@@ -24,7 +24,8 @@
 //!   over the target's support;
 //! - releases the trolley lever on the cycle whose stop lands nearest the target: the
 //!   controller's shaped stop ends where his lever's ramp ends;
-//! - once the trolley has stopped off the target, nudges it there (counted: corrections);
+//! - once the trolley has stopped off the target with the load still, nudges it there
+//!   (counted: corrections);
 //! - lands at the landing speed over the last `path.landing_height` once the trolley is
 //!   on the target and the load hangs still.
 //!
@@ -62,7 +63,7 @@ const STILL_SPEED: f64 = 0.01;
 const STILL_SHARE: f64 = 1.0 / 6.0;
 const STILL_EXTRA: f64 = 0.5;
 /// At most this many nudges; then he lands where the trolley is.
-const MAX_NUDGES: u32 = 3;
+const MAX_NUDGES: u32 = 5;
 /// Margins tried, in steps of this [m], before the driver gives up.
 const MARGIN_STEP: f64 = 0.5;
 const MARGIN_TRIES: usize = 6;
@@ -91,7 +92,9 @@ pub struct DriverSettings {
     /// triangle at the ramp's acceleration).
     pub nudge_speed: f64,
     /// The trolley on the target within this [m], slower than `settle_speed` [m/s], and
-    /// the load within `settle_sway` [m] of the trolley: he lands.
+    /// the load's swing (its amplitude, from its offset and speed) within `settle_sway`
+    /// [m]: he lands. He judges the trolley's position for a nudge only with the swing
+    /// that small too (the feedback moves the trolley while it damps a swing).
     pub settle_distance: f64,
     pub settle_speed: f64,
     pub settle_sway: f64,
@@ -107,9 +110,9 @@ impl DriverSettings {
             trolley_speed: controller.positioning.speed,
             release_lead: 0.0,
             nudge_speed: 0.05,
-            settle_distance: 0.02,
+            settle_distance: 0.01,
             settle_speed: 0.02,
-            settle_sway: 0.03,
+            settle_sway: 0.05,
         }
     }
 }
@@ -140,6 +143,10 @@ struct View {
     load: (f64, f64),
     /// The load's offset from the trolley [m].
     sway: f64,
+    /// Its rate [m/s].
+    sway_rate: f64,
+    /// The sway's period now [s].
+    period: f64,
 }
 
 /// The driver's state.
@@ -182,9 +189,6 @@ struct Driver {
     still_for: f64,
     over_target: bool,
     landing: bool,
-    /// The crane's spreader-to-load length [m] and gravity [m/s^2] (the sway period).
-    r: f64,
-    g: f64,
     /// (height, rope length) of the last conversion.
     cache: Option<(f64, f64)>,
 }
@@ -258,9 +262,11 @@ impl Driver {
         let band = self.target_length - self.landing_height;
         let on_target =
             (v.trolley - target).abs() <= self.s.settle_distance || self.corrections >= MAX_NUDGES;
+        // The swing he sees: its amplitude, from the load's offset and its speed.
+        let swing = v.sway.hypot(v.sway_rate * v.period / std::f64::consts::TAU);
         let settled = on_target
             && v.speed.abs() <= self.s.settle_speed
-            && v.sway.abs() <= self.s.settle_sway
+            && swing <= self.s.settle_sway
             && self.released
             && !self.holding;
         if self.over_target && settled && self.lowering.is_some() {
@@ -311,9 +317,8 @@ impl Driver {
             && !self.holding
             && !self.landing
             && self.corrections < MAX_NUDGES
-            && self.still_for
-                >= STILL_SHARE * 2.0 * std::f64::consts::PI * ((v.rope + self.r) / self.g).sqrt()
-                    + STILL_EXTRA
+            && swing <= self.s.settle_sway
+            && self.still_for >= STILL_SHARE * v.period + STILL_EXTRA
             && (v.trolley - target).abs() > self.s.settle_distance
         {
             if self.stop_error.is_nan() {
@@ -422,8 +427,6 @@ pub fn drive(
         over_target: false,
         landing: false,
         cache: None,
-        r: params.r,
-        g: params.g,
         sec,
     };
     let request_at = d.sec.request_at;
@@ -450,6 +453,8 @@ pub fn drive(
             rope: m.cable_length,
             load,
             sway: truth.lateral_offset,
+            sway_rate: truth.payload.vx - truth.trolley.velocity,
+            period: 2.0 * std::f64::consts::PI * ((m.cable_length + params.r) / params.g).sqrt(),
         };
         let (lever, hoist) = if t >= request_at - 1e-9 {
             d.cycle(&plant, &view, cycle)
@@ -505,7 +510,7 @@ pub fn run(
         };
         let mut r = drive(scenario, controller, path, &driver)?;
         for _ in 0..PRACTICE_RUNS {
-            if !(r.stop_error.abs() > LEARNT) {
+            if r.stop_error.is_nan() || r.stop_error.abs() <= LEARNT {
                 break;
             }
             driver.release_lead += r.stop_error;

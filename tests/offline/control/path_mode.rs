@@ -27,7 +27,7 @@ const SCENARIOS: [(&str, f64, f64); 6] = [
     ("path_hatch_cover_20t_sensorless", 0.83, 1.0),
     ("path_short_over_stack_65t", 0.87, 1.0),
     ("path_long_ship_to_quay_65t_sensorless", 0.93, 1.16),
-    ("path_short_20t_sensorless", 0.95, 1.14),
+    ("path_short_20t_sensorless", 0.95, 1.0),
 ];
 
 /// What the skilled driver (b) must do besides keeping the clearance and the landing
