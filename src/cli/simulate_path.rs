@@ -65,6 +65,11 @@ struct DriverReport {
     /// When he pushed the trolley lever and began to lower, after the request [s].
     trolley_start_s: f64,
     lowering_start_s: f64,
+    /// When the trolley first came to rest after his stop [s], the load's swing then
+    /// [mm], and when he began the landing [s].
+    trolley_at_rest_s: f64,
+    swing_at_rest_mm: f64,
+    landing_start_s: f64,
 }
 
 impl DriverReport {
@@ -80,6 +85,9 @@ impl DriverReport {
             release_lead_m: d.release_lead,
             trolley_start_s: r.release,
             lowering_start_s: r.lowering,
+            trolley_at_rest_s: d.arrived,
+            swing_at_rest_mm: 1e3 * d.arrival_swing,
+            landing_start_s: d.landing_at,
         }
     }
 }

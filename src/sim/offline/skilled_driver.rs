@@ -69,6 +69,8 @@ const MARGIN_STEP: f64 = 0.5;
 const MARGIN_TRIES: usize = 6;
 /// The moves a driver has driven before the measured one, learning his release lead.
 pub const PRACTICE_RUNS: usize = 3;
+/// The trolley's distance from the target [m] within which he lands: each is tried.
+const LANDING_TOLERANCES: [f64; 2] = [0.02, 0.01];
 /// A stop this close to the target [m] teaches him nothing more.
 const LEARNT: f64 = 0.01;
 
@@ -130,6 +132,12 @@ pub struct DriverRun {
     pub stop_error: f64,
     /// The release lead he drove with [m].
     pub release_lead: f64,
+    /// When the trolley first came to rest after his lever's stop, after the request [s],
+    /// and the load's swing (amplitude) then [m].
+    pub arrived: f64,
+    pub arrival_swing: f64,
+    /// When he began the landing (the load still over the target), after the request [s].
+    pub landing_at: f64,
 }
 
 /// What the driver sees in one cycle.
@@ -186,6 +194,9 @@ struct Driver {
     last_nudge: Option<(f64, f64)>,
     nudge_gain: f64,
     stop_error: f64,
+    arrived: f64,
+    arrival_swing: f64,
+    landing_at: f64,
     still_for: f64,
     over_target: bool,
     landing: bool,
@@ -260,17 +271,18 @@ impl Driver {
             None => f64::INFINITY,
         };
         let band = self.target_length - self.landing_height;
-        let on_target =
-            (v.trolley - target).abs() <= self.s.settle_distance || self.corrections >= MAX_NUDGES;
         // The swing he sees: its amplitude, from the load's offset and its speed.
         let swing = v.sway.hypot(v.sway_rate * v.period / std::f64::consts::TAU);
+        let on_target =
+            (v.trolley - target).abs() <= self.s.settle_distance || self.corrections >= MAX_NUDGES;
         let settled = on_target
             && v.speed.abs() <= self.s.settle_speed
             && swing <= self.s.settle_sway
             && self.released
             && !self.holding;
-        if self.over_target && settled && self.lowering.is_some() {
+        if self.over_target && settled && self.lowering.is_some() && !self.landing {
             self.landing = true;
+            self.landing_at = v.t;
         }
         deepest = deepest.min(if self.landing {
             self.target_length
@@ -313,13 +325,17 @@ impl Driver {
         } else {
             0.0
         };
+        if self.released && self.arrived.is_nan() && self.still_for > 0.0 {
+            self.arrived = v.t;
+            self.arrival_swing = swing;
+        }
         if self.released
             && !self.holding
             && !self.landing
             && self.corrections < MAX_NUDGES
             && swing <= self.s.settle_sway
             && self.still_for >= STILL_SHARE * v.period + STILL_EXTRA
-            && (v.trolley - target).abs() > self.s.settle_distance
+            && !on_target
         {
             if self.stop_error.is_nan() {
                 self.stop_error = self.direction * (v.trolley - target);
@@ -423,6 +439,9 @@ pub fn drive(
         last_nudge: None,
         nudge_gain: 1.0,
         stop_error: f64::NAN,
+        arrived: f64::NAN,
+        arrival_swing: f64::NAN,
+        landing_at: f64::NAN,
         still_for: 0.0,
         over_target: false,
         landing: false,
@@ -486,16 +505,22 @@ pub fn drive(
             d.stop_error
         },
         release_lead: driver.release_lead,
+        arrived: d.arrived,
+        arrival_swing: d.arrival_swing,
+        landing_at: d.landing_at,
     })
 }
 
 /// Baseline (b): the skilled driver's move of `scenario`.
 ///
-/// He knows the move: before the move that is measured he has driven it
+/// He knows the move: before the move that is measured he has driven it up to
 /// [`PRACTICE_RUNS`] times, each time aiming his lever's stop short of the target by the
-/// lead that the last one's stop overran by. He drives with the least height margin
-/// ([`DriverSettings::new`]'s, then in steps of 0.5 m) that keeps `path.clearance` on the
-/// plant's truth (the last one tried when none does).
+/// lead that the last one's stop overran by. He lands with the trolley within 20 mm of
+/// the target, or within 10 mm where the anti-sway's feedback moves the trolley by more
+/// than the rest during the landing (the faster of the two that ends on the target). He
+/// drives with the least height margin ([`DriverSettings::new`]'s, then in steps of
+/// 0.5 m) that keeps `path.clearance` on the plant's truth (the last one tried when none
+/// does).
 pub fn run(
     scenario: &Scenario,
     controller: &ControllerSettings,
@@ -504,18 +529,30 @@ pub fn run(
     let base = DriverSettings::new(controller);
     let mut last = None;
     for i in 0..MARGIN_TRIES {
-        let mut driver = DriverSettings {
-            height_margin: base.height_margin + MARGIN_STEP * i as f64,
-            ..base
-        };
-        let mut r = drive(scenario, controller, path, &driver)?;
-        for _ in 0..PRACTICE_RUNS {
-            if r.stop_error.is_nan() || r.stop_error.abs() <= LEARNT {
-                break;
+        let mut best: Option<DriverRun> = None;
+        for settle_distance in LANDING_TOLERANCES {
+            let mut driver = DriverSettings {
+                height_margin: base.height_margin + MARGIN_STEP * i as f64,
+                settle_distance,
+                ..base
+            };
+            let mut r = drive(scenario, controller, path, &driver)?;
+            for _ in 0..PRACTICE_RUNS {
+                if r.stop_error.is_nan() || r.stop_error.abs() <= LEARNT {
+                    break;
+                }
+                driver.release_lead += r.stop_error;
+                r = drive(scenario, controller, path, &driver)?;
             }
-            driver.release_lead += r.stop_error;
-            r = drive(scenario, controller, path, &driver)?;
+            let time = r.run.score.cycle_time;
+            if best
+                .as_ref()
+                .is_none_or(|b| time < b.run.score.cycle_time || b.run.score.cycle_time.is_nan())
+            {
+                best = Some(r);
+            }
         }
+        let Some(r) = best else { break };
         if r.run.score.least_clearance >= path.clearance {
             return Ok(r);
         }

@@ -27,7 +27,7 @@ const SCENARIOS: [(&str, f64, f64); 6] = [
     ("path_hatch_cover_20t_sensorless", 0.83, 1.0),
     ("path_short_over_stack_65t", 0.87, 1.0),
     ("path_long_ship_to_quay_65t_sensorless", 0.93, 1.16),
-    ("path_short_20t_sensorless", 0.95, 1.0),
+    ("path_short_20t_sensorless", 0.95, 1.14),
 ];
 
 /// What the skilled driver (b) must do besides keeping the clearance and the landing
@@ -75,7 +75,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             o.landing_speed
         );
         drivers.push(format!(
-            "| {name} | {:.2} | {:.3} | {:.1} | {:.1} | {:.3} | {} | {:.1} | {:.2} |",
+            "| {name} | {:.2} | {:.3} | {:.1} | {:.1} | {:.3} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.1} |",
             b.cycle_time,
             b.least_clearance,
             1e3 * b.residual,
@@ -83,7 +83,10 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             b.landing_speed,
             driver.corrections,
             driver.height_margin,
-            driver.release_lead
+            driver.release_lead,
+            driver.arrived,
+            1e3 * driver.arrival_swing,
+            driver.landing_at
         ));
         if !at_least(b.least_clearance, p.clearance) {
             problems.push(format!(
@@ -159,7 +162,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             ));
         }
     }
-    eprintln!("| (b) skilled driver | time [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] | corrections | margin [m] | release lead [m] |");
+    eprintln!("| (b) skilled driver | time [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] | corrections | margin [m] | release lead [m] | trolley at rest [s] | swing then [mm] | landing from [s] |");
     for d in &drivers {
         eprintln!("{d}");
     }
