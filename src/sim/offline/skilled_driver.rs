@@ -560,3 +560,72 @@ pub fn run(
     }
     last.ok_or_else(|| PathRunError::NoPath(scenario.name.clone()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 25 m from a chassis over a 12 m stack onto the deck, 30 t with a sensor.
+    fn scenario() -> Scenario {
+        Scenario::from_toml_str(
+            r#"
+name = "driver"
+[payload]
+mass = 30000.0
+[hoist]
+initial_length = 30.0
+max_speed = 3.0
+[[operator.steps]]
+wait = 1.0
+[path]
+rail_height = 45.0
+target = 25.0
+obstacles = [
+  { from = -1.5, to = 1.5, top = 1.6 },
+  { from = 8.0, to = 14.0, top = 12.0 },
+  { from = 20.0, to = 40.0, top = 5.0 },
+]
+"#,
+            "driver",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_driver_overlaps_clears_the_stack_and_lands_on_the_target() {
+        let c = ControllerSettings::default();
+        let p = PathSettings::default();
+        let d = run(&scenario(), &c, &p).unwrap();
+        let r = &d.run.score;
+        assert!(r.least_clearance >= p.clearance, "{r:?}");
+        assert!(r.cycle_time <= 60.0, "{r:?}");
+        assert!(r.end_error <= 0.03, "{r:?}");
+        assert!(r.landing_speed <= p.landing_speed + 1e-6, "{r:?}");
+        // He travels once the load is clear, before it is raised all the way (the hoist
+        // is still braking) and long before the sequential move's end of the raise.
+        assert!(r.release > 0.0 && r.release < 15.0, "{r:?}");
+        // He lowers while the trolley still travels.
+        assert!(r.lowering < d.arrived, "{} {}", r.lowering, d.arrived);
+        // Over the stack the load's bottom is at least his margin above it.
+        let over: Vec<_> = d
+            .run
+            .samples
+            .iter()
+            .filter(|s| (8.0..=14.0).contains(&s.load_x))
+            .collect();
+        assert!(!over.is_empty());
+        assert!(
+            over.iter().all(|s| s.load_bottom >= 12.0 + 1.0),
+            "{:?}",
+            over[0]
+        );
+    }
+
+    #[test]
+    fn a_run_without_a_profile_is_refused() {
+        let mut s = scenario();
+        s.path = None;
+        let e = run(&s, &ControllerSettings::default(), &PathSettings::default()).unwrap_err();
+        assert!(matches!(e, PathRunError::NoPath(_)), "{e}");
+    }
+}
