@@ -22,15 +22,18 @@
 //! - lowers as soon as (and as far as) what is left allows, while the trolley is still
 //!   travelling or decelerating; down to just above the landing once the load is wholly
 //!   over the target's support;
-//! - releases the trolley lever on the cycle whose stop lands nearest the target: the
-//!   controller's shaped stop ends where his lever's ramp ends;
+//! - releases the trolley lever on the cycle whose stop lands nearest his aim: the target
+//!   less the release lead he has learnt. The controller's shaped stop ends where his
+//!   lever's ramp ends, unless he lowers during it: then it runs long;
 //! - once the trolley has stopped off the target with the load still, nudges it there
-//!   (counted: corrections);
+//!   (counted: corrections; at most [`MAX_NUDGES`], each scaled by how far the last one
+//!   moved the trolley);
 //! - lands at the landing speed over the last `path.landing_height` once the trolley is
 //!   on the target and the load hangs still.
 //!
-//! A driver whose margin collides is not a skilled driver: [`run`] takes the next bigger
-//! margin until the plant's truth keeps `path.clearance`.
+//! What he has learnt is in [`run`]: the release lead, the landing tolerance and the
+//! margin (a driver whose margin collides is not a skilled driver: he takes the next
+//! bigger one until the plant's truth keeps `path.clearance`).
 
 use crate::control::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
@@ -63,7 +66,7 @@ const STILL_SPEED: f64 = 0.01;
 const STILL_SHARE: f64 = 1.0 / 6.0;
 const STILL_EXTRA: f64 = 0.5;
 /// At most this many nudges; then he lands where the trolley is.
-const MAX_NUDGES: u32 = 5;
+pub const MAX_NUDGES: u32 = 5;
 /// Margins tried, in steps of this [m], before the driver gives up.
 const MARGIN_STEP: f64 = 0.5;
 const MARGIN_TRIES: usize = 6;
@@ -96,7 +99,8 @@ pub struct DriverSettings {
     /// The trolley on the target within this [m], slower than `settle_speed` [m/s], and
     /// the load's swing (its amplitude, from its offset and speed) within `settle_sway`
     /// [m]: he lands. He judges the trolley's position for a nudge only with the swing
-    /// that small too (the feedback moves the trolley while it damps a swing).
+    /// that small too (the feedback moves the trolley while it damps a swing). [`run`]
+    /// tries 20 mm and 10 mm.
     pub settle_distance: f64,
     pub settle_speed: f64,
     pub settle_sway: f64,
