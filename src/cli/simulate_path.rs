@@ -70,6 +70,8 @@ struct DriverReport {
     trolley_at_rest_s: f64,
     swing_at_rest_mm: f64,
     landing_start_s: f64,
+    /// He lowered during the trolley's stop (else only once his lever's ramp had stopped).
+    lowers_in_stop: bool,
 }
 
 impl DriverReport {
@@ -88,6 +90,7 @@ impl DriverReport {
             trolley_at_rest_s: d.arrived,
             swing_at_rest_mm: 1e3 * d.arrival_swing,
             landing_start_s: d.landing_at,
+            lowers_in_stop: d.lower_in_stop,
         }
     }
 }
@@ -246,8 +249,9 @@ fn print_driver_table(reports: &[PathReport], markdown: bool) {
         "corrections",
         "margin [m]",
         "lead [m]",
+        "lowers in stop",
     ];
-    let rows: Vec<[String; 9]> = reports
+    let rows: Vec<[String; 10]> = reports
         .iter()
         .map(|r| {
             let d = &r.driver;
@@ -261,12 +265,13 @@ fn print_driver_table(reports: &[PathReport], markdown: bool) {
                 d.corrections.to_string(),
                 format!("{:.1}", d.height_margin_m),
                 format!("{:.2}", d.release_lead_m),
+                (if d.lowers_in_stop { "yes" } else { "no" }).to_string(),
             ]
         })
         .collect();
     if markdown {
         println!("| {} |", head.join(" | "));
-        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|");
         for r in &rows {
             println!("| {} |", r.join(" | "));
         }

@@ -20,8 +20,9 @@
 //! - raises at the load's full hoist speed and, as soon as the load is that high over the
 //!   highest obstacle on the way, pushes the trolley lever to full;
 //! - lowers as soon as (and as far as) what is left allows, while the trolley is still
-//!   travelling or decelerating; down to just above the landing once the load is wholly
-//!   over the target's support;
+//!   travelling or decelerating (or, where that leaves the load swinging, once his lever's
+//!   ramp has stopped); down to just above the landing once the load is wholly over the
+//!   target's support;
 //! - releases the trolley lever on the cycle whose stop lands nearest his aim: the target
 //!   less the release lead he has learnt. The controller's shaped stop ends where his
 //!   lever's ramp ends, unless he lowers during it: then it runs long;
@@ -31,8 +32,8 @@
 //! - lands at the landing speed over the last `path.landing_height` once the trolley is
 //!   on the target and the load hangs still.
 //!
-//! What he has learnt is in [`run`]: the release lead, the landing tolerance and the
-//! margin (a driver whose margin collides is not a skilled driver: he takes the next
+//! What he has learnt is in [`run`]: the release lead, the landing tolerance, whether to
+//! lower during the stop, and the margin (a driver whose margin collides is not a skilled driver: he takes the next
 //! bigger one until the plant's truth keeps `path.clearance`).
 
 use crate::control::operator_ramp::{DriveRamp, RampState};
@@ -93,6 +94,10 @@ pub struct DriverSettings {
     /// stop: what he has learnt from earlier moves of the same kind (the anti-sway stop
     /// runs long when he lowers during it, see [`run`]).
     pub release_lead: f64,
+    /// He lowers as soon as what is left allows, during the trolley's stop too (true), or
+    /// only once his lever's ramp has stopped (false: the stop's shaping then sees no
+    /// hoist; the trolley still runs out its shaped stop).
+    pub lower_in_stop: bool,
     /// Least lever speed of a correction nudge [m/s] (a longer one at the speed of a
     /// triangle at the ramp's acceleration).
     pub nudge_speed: f64,
@@ -115,6 +120,7 @@ impl DriverSettings {
             side_margin: 0.5,
             trolley_speed: controller.positioning.speed,
             release_lead: 0.0,
+            lower_in_stop: true,
             nudge_speed: 0.05,
             settle_distance: 0.01,
             settle_speed: 0.02,
@@ -142,6 +148,8 @@ pub struct DriverRun {
     pub arrival_swing: f64,
     /// When he began the landing (the load still over the target), after the request [s].
     pub landing_at: f64,
+    /// He lowered during the trolley's stop ([`DriverSettings::lower_in_stop`]).
+    pub lower_in_stop: bool,
 }
 
 /// What the driver sees in one cycle.
@@ -312,6 +320,10 @@ impl Driver {
                 (self.landing_speed.powi(2) + 2.0 * self.hoist_braking * before).sqrt()
             };
             hoist = hoist.min(cap);
+        }
+        let may_lower = self.s.lower_in_stop || (self.released && self.own.at_rest());
+        if !may_lower {
+            hoist = hoist.min(0.0);
         }
         if self.pushed.is_some() && self.lowering.is_none() && hoist > 0.0 {
             self.lowering = Some(v.t);
@@ -512,6 +524,7 @@ pub fn drive(
         arrived: d.arrived,
         arrival_swing: d.arrival_swing,
         landing_at: d.landing_at,
+        lower_in_stop: driver.lower_in_stop,
     })
 }
 
@@ -521,7 +534,8 @@ pub fn drive(
 /// [`PRACTICE_RUNS`] times, each time aiming his lever's stop short of the target by the
 /// lead that the last one's stop overran by. He lands with the trolley within 20 mm of
 /// the target, or within 10 mm where the anti-sway's feedback moves the trolley by more
-/// than the rest during the landing (the faster of the two that ends on the target). He
+/// than the rest during the landing; he lowers during the trolley's stop, or only once
+/// his lever's ramp has stopped (the fastest of the four that ends on the target). He
 /// drives with the least height margin ([`DriverSettings::new`]'s, then in steps of
 /// 0.5 m) that keeps `path.clearance` on the plant's truth (the last one tried when none
 /// does).
@@ -534,10 +548,14 @@ pub fn run(
     let mut last = None;
     for i in 0..MARGIN_TRIES {
         let mut best: Option<DriverRun> = None;
-        for settle_distance in LANDING_TOLERANCES {
+        for (settle_distance, lower_in_stop) in LANDING_TOLERANCES
+            .iter()
+            .flat_map(|d| [(*d, true), (*d, false)])
+        {
             let mut driver = DriverSettings {
                 height_margin: base.height_margin + MARGIN_STEP * i as f64,
                 settle_distance,
+                lower_in_stop,
                 ..base
             };
             let mut r = drive(scenario, controller, path, &driver)?;

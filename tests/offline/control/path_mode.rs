@@ -75,7 +75,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             o.landing_speed
         );
         drivers.push(format!(
-            "| {name} | {:.2} | {:.3} | {:.1} | {:.1} | {:.3} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.1} |",
+            "| {name} | {:.2} | {:.3} | {:.1} | {:.1} | {:.3} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.1} | {} |",
             b.cycle_time,
             b.least_clearance,
             1e3 * b.residual,
@@ -86,7 +86,8 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             driver.release_lead,
             driver.arrived,
             1e3 * driver.arrival_swing,
-            driver.landing_at
+            driver.landing_at,
+            driver.lower_in_stop
         ));
         if !at_least(b.least_clearance, p.clearance) {
             problems.push(format!(
@@ -162,7 +163,7 @@ fn path_moves_are_clear_sway_free_and_faster_than_sequential() {
             ));
         }
     }
-    eprintln!("| (b) skilled driver | time [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] | corrections | margin [m] | release lead [m] | trolley at rest [s] | swing then [mm] | landing from [s] |");
+    eprintln!("| (b) skilled driver | time [s] | clearance [m] | residual [mm] | end [mm] | landing [m/s] | corrections | margin [m] | release lead [m] | trolley at rest [s] | swing then [mm] | landing from [s] | lowers in the stop |");
     for d in &drivers {
         eprintln!("{d}");
     }
