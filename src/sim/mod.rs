@@ -31,7 +31,9 @@ pub mod plc;
 // The flat paths (`sim::scenario`, `sim::server`, ...) predate the three folders.
 pub use offline::{closed_loop, path_run, score, skilled_driver, variant};
 pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor, ship_profile};
-pub use plc::{crane_clock, metrics, plc_logic, server, settings, sim_registers, simulated_plc};
+pub use plc::{
+    crane_clock, metrics, path_plc, plc_logic, server, settings, sim_registers, simulated_plc,
+};
 
 pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
 pub use plant::scenario::{Scenario, ScenarioError};

@@ -40,6 +40,23 @@ pub struct PathPlc {
     pub clearance: f64,
     /// The least true clearance since the request [m].
     pub least_clearance: f64,
+    /// The load's centre [m] and its lowest point above the quay [m] at the last scan.
+    pub load_x: f64,
+    pub load_bottom: f64,
+}
+
+/// Path mode on the simulated PLC, as the snapshot carries it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathView {
+    pub target: f64,
+    pub target_length: f64,
+    pub clearance: f64,
+    pub least_clearance: f64,
+    pub load_x: f64,
+    pub load_bottom: f64,
+    /// The hoist speed the drive follows [m/s] and whether it is the daemon's.
+    pub hoist_speed: f64,
+    pub forwarded: bool,
 }
 
 impl PathPlc {
@@ -86,6 +103,8 @@ impl PathPlc {
                 forwarded: false,
                 clearance: f64::NAN,
                 least_clearance: f64::INFINITY,
+                load_x: f64::NAN,
+                load_bottom: f64::NAN,
             },
             resting,
         )))
@@ -139,9 +158,33 @@ impl PathPlc {
         self.hoist_speed = if self.forwarded { v } else { 0.0 };
     }
 
+    /// The snapshot's view.
+    pub fn view(&self) -> PathView {
+        PathView {
+            target: self.section.target,
+            target_length: self.target_length,
+            clearance: self.clearance,
+            least_clearance: self.least_clearance,
+            load_x: self.load_x,
+            load_bottom: self.load_bottom,
+            hoist_speed: self.hoist_speed,
+            forwarded: self.forwarded,
+        }
+    }
+
+    /// The profile's outline under the load's way: the top of what stands at `x` [m].
+    pub fn top_at(&self, x: f64) -> f64 {
+        self.section.top_over(x, x)
+    }
+
     /// Updates the true clearance from `plant`'s state.
     pub fn observe(&mut self, plant: &Plant, t: f64) {
         let truth = plant.truth();
+        let corners = self
+            .section
+            .corners(plant.model(), &truth.payload, self.half_width);
+        self.load_x = truth.payload.x;
+        self.load_bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
         self.clearance =
             self.section
                 .true_clearance(plant.model(), &truth.payload, self.half_width, &self.skip);

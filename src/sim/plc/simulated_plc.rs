@@ -10,7 +10,7 @@ use crate::plc::RegisterMap;
 use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
 
 use super::error::SimError;
-use super::path_plc::PathPlc;
+use super::path_plc::{PathPlc, PathView};
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
@@ -58,6 +58,8 @@ pub struct SimSnapshot {
     pub slipped_steps: u64,
     /// Scans whose register refresh failed (a value not fitting a configured type).
     pub encode_errors: u64,
+    /// Path mode, in a scenario with a `[path]` section.
+    pub path: Option<PathView>,
 }
 
 pub use super::settings::{apply_overrides, scenario_for, DEFAULT_SCENARIO};
@@ -464,6 +466,7 @@ impl SimulatedPlc {
             handovers: self.logic.handovers(),
             slipped_steps: self.slipped,
             encode_errors: self.encode_errors,
+            path: self.path.as_ref().map(PathPlc::view),
         }
     }
 }

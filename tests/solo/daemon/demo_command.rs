@@ -83,7 +83,34 @@ fn demo_runs_both_moves_and_writes_the_plot() {
         text.contains("mode active"),
         "live progress shows the mode:\n{text}"
     );
+    // The path-mode move over Modbus: landed, clear of the profile on the plant's truth.
+    let path_cell = |prefix: &str, unit: &str| -> f64 {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no {prefix:?} row in\n{text}"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        cells[2]
+            .trim_end_matches(unit)
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("{row}"))
+    };
+    let cycle = path_cell("| path: cycle time", " s");
+    let clearance = path_cell("| path: least true clearance", " m");
+    let end = path_cell("| path: end error", " mm");
+    let sway = path_cell("| path: sway over the landing", " mm");
+    let landing = path_cell("| path: fastest lowering", " m/s");
+    // Measured in the harness: 41.7 s, 0.76 m, 3 mm, 3 mm, 0.30 m/s.
+    assert!(cycle <= 45.0, "path cycle time {cycle}");
+    assert!(clearance >= 0.5, "path clearance {clearance}");
+    assert!(
+        end <= 20.0 && sway <= 50.0,
+        "path end {end} mm, sway {sway} mm"
+    );
+    assert!(landing <= 0.31, "path landing {landing}");
     for f in [
+        "path_xz.svg",
         "sway.svg",
         "sway_residual.svg",
         "trolley.svg",
