@@ -36,6 +36,8 @@ use crate::model::CraneParams;
 pub const REST_SPEED: f64 = 0.02;
 /// Rope speed below which a path move may start [m/s].
 pub const REST_HOIST_RATE: f64 = 0.02;
+/// Time over which the rope speed is measured [s] (one rate every this long).
+pub const RATE_BASELINE: f64 = 0.25;
 /// Payload offset (rope length x sway in use) below which a path move may start [m].
 pub const REST_SWAY: f64 = 0.1;
 /// An operator speed reference beyond this drops a running path [m/s].
@@ -241,7 +243,9 @@ pub struct PathMode {
     last_profile_try: Option<f64>,
     next_id: u64,
     outbox: Option<PathJob>,
-    /// (crane time, rope length) of the last cycle, for the hoist rate.
+    /// (crane time, rope length) the hoist rate is measured from: at least
+    /// [`RATE_BASELINE`] old, so a rope encoder's resolution (1 mm in 10 ms reads as
+    /// 0.1 m/s) does not keep the crane from ever being at rest.
     last_length: Option<(f64, f64)>,
     hoist_rate: f64,
     /// The sway in use at the last controller step [rad].
@@ -434,13 +438,18 @@ impl PathMode {
         } else if self.requested_since.is_none() {
             self.requested_since = Some(now);
         }
-        if let Some((t_last, l_last)) = self.last_length {
-            let dt = t - t_last;
-            if dt > 0.0 {
-                self.hoist_rate = (inputs.cable_length - l_last) / dt;
+        match self.last_length {
+            Some((t_last, l_last)) if t - t_last >= RATE_BASELINE => {
+                self.hoist_rate = (inputs.cable_length - l_last) / (t - t_last);
+                self.last_length = Some((t, inputs.cable_length));
+            }
+            Some((t_last, _)) if t >= t_last => {}
+            // The first read, or time went back: start again (a rate unknown is a moving rope).
+            _ => {
+                self.hoist_rate = f64::INFINITY;
+                self.last_length = Some((t, inputs.cable_length));
             }
         }
-        self.last_length = Some((t, inputs.cable_length));
         let mut step = PathStep {
             inputs: *inputs,
             hoist_speed: 0.0,
@@ -715,4 +724,70 @@ fn hold(step: &mut PathStep, x: f64) {
     i.operator_speed_reference = Some(0.0);
     i.hoist_target = None;
     i.hoist_speed = None;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mode() -> PathMode {
+        let settings = PathSettings {
+            profile_source: ProfileSource::Fixed,
+            fixed_profile: vec![30.0; 40],
+            ..PathSettings::default()
+        };
+        PathMode::new(settings, CraneParams::default())
+    }
+
+    fn read(rope: f64) -> ControllerInputs {
+        ControllerInputs {
+            trolley_position: 0.0,
+            trolley_velocity: 0.0,
+            cable_length: rope,
+            mass: 30_000.0,
+            sway_angle: Some(0.0),
+            operator_acceleration: 0.0,
+            operator_speed_reference: Some(0.0),
+            enable: true,
+            shadow: false,
+            positioning: false,
+            target_position: Some(20.0),
+            hoist_target: Some(20.0),
+            hoist_speed: None,
+        }
+    }
+
+    /// Cycles at 10 ms with the rope reading `rope(k)`; when the first job was handed out.
+    fn first_job(rope: impl Fn(u32) -> f64) -> Option<f64> {
+        let mut m = mode();
+        for k in 0..200 {
+            let t = f64::from(k) * 0.01;
+            m.cycle(&read(rope(k)), true, true, t, t);
+            if m.take_job().is_some() {
+                return Some(t);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_rope_encoders_resolution_is_rest_and_a_moving_rope_is_not() {
+        // A still rope on a 1 mm encoder flickering between two counts: at rest.
+        let t = first_job(|k| 20.0 + 0.001 * f64::from(k % 2)).expect("never at rest");
+        assert!(t <= 0.3, "{t}");
+        // A rope paying out at 0.05 m/s: never at rest.
+        assert_eq!(first_job(|k| 20.0 + 0.0005 * f64::from(k)), None);
+    }
+
+    #[test]
+    fn without_bit_3_nothing_is_planned_and_nothing_is_refused() {
+        let mut m = mode();
+        for k in 0..100 {
+            let t = f64::from(k) * 0.01;
+            let s = m.cycle(&read(20.0), false, true, t, t);
+            assert!(s.reason.is_none() && !s.active && s.hoist_speed == 0.0);
+            assert_eq!(s.inputs, read(20.0));
+        }
+        assert!(m.take_job().is_none());
+    }
 }
