@@ -6,9 +6,28 @@
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::thread::JoinHandle;
 
-use crate::control::path::{PathPlan, PathPlanner, PathRefusal, Schedule};
+use crate::control::path::{PathPlan, PathPlanner, PathRefusal, ProfileSource, Schedule};
+use crate::plc::ProfileBlock;
+use crate::settings::Settings;
 
 use super::path_mode::PathJob;
+
+/// The path planner of `settings` (its controller as the cycle core builds it) and the
+/// PLC's profile block (`None` with a fixed profile); the error says what is wrong.
+pub fn for_settings(settings: &Settings) -> Result<(PathPlanner, Option<ProfileBlock>), String> {
+    let mut controller = settings.controller.clone();
+    controller.operator_ramp = settings.plc.drive;
+    let planner = PathPlanner::new(settings.path.clone(), &controller, settings.crane)
+        .map_err(|e| e.to_string())?;
+    let block = match settings.path.profile_source {
+        ProfileSource::Plc => Some(
+            ProfileBlock::new(&settings.plc.profile, &settings.plc.map, settings.path.bins)
+                .map_err(|e| e.to_string())?,
+        ),
+        ProfileSource::Fixed => None,
+    };
+    Ok((planner, block))
+}
 
 /// A job's answer.
 pub type PathAnswer = (u64, Result<PathPlan, PathRefusal>);

@@ -25,14 +25,12 @@ use super::core::CycleCore;
 use super::cycle::{CycleRunner, LoopSummary, PathIo};
 use super::cycle_log;
 use super::link::{session_settings, PlcLink};
-use super::path_planner::PlannerThread;
+use super::path_planner::{self, PlannerThread};
 use super::publish::LiveContext;
 use super::publish::{daemon_metrics, handoff, CycleSink, PublishContext, Publisher, Snapshot};
 use super::realtime;
 use super::recorder_writer::FlightRecorder;
 use super::stats::CycleStats;
-use crate::control::path::{PathPlanner, ProfileSource};
-use crate::plc::ProfileBlock;
 use crate::telemetry::commissioning::CommissioningMetrics;
 use crate::telemetry::live::LiveBoard;
 
@@ -59,17 +57,7 @@ pub enum ServiceError {
 
 /// Path mode's planner thread and the profile block of the settings.
 fn path_io(settings: &Settings) -> Result<Option<PathIo>, ServiceError> {
-    let mut controller = settings.controller.clone();
-    controller.operator_ramp = settings.plc.drive;
-    let planner = PathPlanner::new(settings.path.clone(), &controller, settings.crane)
-        .map_err(|e| ServiceError::Path(e.to_string()))?;
-    let block = match settings.path.profile_source {
-        ProfileSource::Plc => Some(
-            ProfileBlock::new(&settings.plc.profile, &settings.plc.map, settings.path.bins)
-                .map_err(|e| ServiceError::Path(e.to_string()))?,
-        ),
-        ProfileSource::Fixed => None,
-    };
+    let (planner, block) = path_planner::for_settings(settings).map_err(ServiceError::Path)?;
     Ok(Some(PathIo::new(PlannerThread::spawn(planner)?, block)))
 }
 

@@ -11,7 +11,7 @@
 
 use thiserror::Error;
 
-use crate::control::path::{PathPlan, PathPlanner, PathRefusal, ProfileSource, Schedule};
+use crate::control::path::{PathPlan, PathPlanner, PathRefusal, Schedule};
 use crate::control::ControlError;
 use crate::daemon::core::{CycleCore, CycleReport};
 use crate::daemon::publish::count_cycle;
@@ -80,17 +80,8 @@ pub const PLAN_LATENCY: f64 = 0.2;
 
 impl PathHarness {
     fn new(settings: &Settings) -> Result<Self, HarnessError> {
-        let mut controller = settings.controller.clone();
-        controller.operator_ramp = settings.plc.drive;
-        let planner = PathPlanner::new(settings.path.clone(), &controller, settings.crane)
-            .map_err(|e| HarnessError::Path(e.to_string()))?;
-        let block = match settings.path.profile_source {
-            ProfileSource::Plc => Some(
-                ProfileBlock::new(&settings.plc.profile, &settings.plc.map, settings.path.bins)
-                    .map_err(|e| HarnessError::Path(e.to_string()))?,
-            ),
-            ProfileSource::Fixed => None,
-        };
+        let (planner, block) =
+            crate::daemon::path_planner::for_settings(settings).map_err(HarnessError::Path)?;
         Ok(Self {
             planner,
             block,

@@ -100,8 +100,8 @@ impl PathScore {
 pub struct Meter {
     sec: PathSection,
     half_width: f64,
-    skip_start: Vec<usize>,
-    skip_target: Vec<usize>,
+    /// The supports under the start and the target.
+    skip: Vec<usize>,
     target_length: f64,
     landing_height: f64,
 }
@@ -114,8 +114,7 @@ impl Meter {
         Self {
             sec: sec.clone(),
             half_width: hw,
-            skip_start: sec.supports(x0, hw),
-            skip_target: sec.supports(sec.target, hw),
+            skip: [sec.supports(x0, hw), sec.supports(sec.target, hw)].concat(),
             target_length,
             landing_height: path.landing_height,
         }
@@ -128,25 +127,8 @@ impl Meter {
         let truth = plant.truth();
         let t = truth.time;
         let corners = sec.corners(plant.model(), &truth.payload, self.half_width);
-        let (xl, xr) = corners
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
-                (a.min(c.0), b.max(c.0))
-            });
         // A support is not an obstacle while the load is wholly above it.
-        let above = |i: &usize| {
-            sec.obstacles
-                .get(*i)
-                .is_none_or(|o| xl >= o.from && xr <= o.to)
-        };
-        let skip: Vec<usize> = self
-            .skip_start
-            .iter()
-            .chain(self.skip_target.iter())
-            .copied()
-            .filter(above)
-            .collect();
-        let clearance = sec.clearance(&corners, &skip);
+        let clearance = sec.true_clearance(&corners, &self.skip);
         let bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
         score.least_clearance = score.least_clearance.min(clearance);
         let landing = truth.cable_length >= self.target_length - self.landing_height && lowered;

@@ -193,18 +193,10 @@ impl PathSection {
         least
     }
 
-    /// The true clearance [m] of the load (payload state `s`, half width `half_width`):
-    /// the least distance from its corners to any obstacle or the ground, the supports in
-    /// `skip` left out while the load is wholly above them (the stack it is picked up from,
-    /// the one it lands on).
-    pub fn true_clearance(
-        &self,
-        model: &NonlinearModel,
-        s: &State,
-        half_width: f64,
-        skip: &[usize],
-    ) -> f64 {
-        let corners = self.corners(model, s, half_width);
+    /// The true clearance [m] of the load at `corners` ([`PathSection::corners`]): the
+    /// least distance to any obstacle or the ground, the supports in `skip` left out while
+    /// the load is wholly above them (the stack it is picked up from, the one it lands on).
+    pub fn true_clearance(&self, corners: &[(f64, f64); 4], skip: &[usize]) -> f64 {
         let (xl, xr) = corners
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
@@ -219,7 +211,7 @@ impl PathSection {
                     .is_none_or(|o| xl >= o.from && xr <= o.to)
             })
             .collect();
-        self.clearance(&corners, &above)
+        self.clearance(corners, &above)
     }
 
     /// The obstacles that carry the load at trolley position `x`: those whose top is the

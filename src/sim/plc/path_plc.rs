@@ -185,9 +185,7 @@ impl PathPlc {
             .corners(plant.model(), &truth.payload, self.half_width);
         self.load_x = truth.payload.x;
         self.load_bottom = corners.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
-        self.clearance =
-            self.section
-                .true_clearance(plant.model(), &truth.payload, self.half_width, &self.skip);
+        self.clearance = self.section.true_clearance(&corners, &self.skip);
         if self.requested(t) {
             self.least_clearance = self.least_clearance.min(self.clearance);
         }

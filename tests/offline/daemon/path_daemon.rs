@@ -210,6 +210,14 @@ fn trace(seconds: f64, mut act: impl FnMut(&mut Harness, f64)) -> (Vec<Cycle>, H
     (out, h)
 }
 
+/// The first cycle with both axes at rest, half a second or more after a stop at `t`.
+fn first_rest(cycles: &[Cycle], t: f64) -> &Cycle {
+    cycles
+        .iter()
+        .find(|c| c.t > t + 0.5 && c.trolley_speed.abs() <= 0.02 && c.hoist_rate.abs() <= 0.02)
+        .expect("never at rest")
+}
+
 /// Every cycle: bit 14 and a non-zero hoist command only on a forwardable write.
 fn contract_kept(cycles: &[Cycle]) -> bool {
     cycles.iter().all(|c| {
@@ -282,10 +290,7 @@ fn a_profile_that_goes_stale_mid_move_stops_both_axes() {
         .windows(2)
         .all(|w| !w[1].forwarded || w[0].status.has(StatusWord::PATH_ACTIVE)));
     // The stop: both axes at rest within a shaped stop's reach of where it began.
-    let rest = cycles
-        .iter()
-        .find(|c| c.t > stop.t + 0.5 && c.trolley_speed.abs() <= 0.02 && c.hoist_rate.abs() <= 0.02)
-        .expect("never at rest");
+    let rest = first_rest(&cycles, stop.t);
     let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
     let end = cycles.last().unwrap();
     let drift = cycles
@@ -453,10 +458,7 @@ fn an_obstacle_that_appears_ahead_stops_the_move() {
         end.trolley_speed.abs() <= 0.01 && end.hoist_rate.abs() <= 0.01,
         "{end:?}"
     );
-    let rest = cycles
-        .iter()
-        .find(|c| c.t > stop.t + 0.5 && c.trolley_speed.abs() <= 0.02 && c.hoist_rate.abs() <= 0.02)
-        .unwrap();
+    let rest = first_rest(&cycles, stop.t);
     let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
     println!(
         "at rest {:.2} m on (reach {reach:.2} m)",
