@@ -21,7 +21,7 @@
 //!   signal that disagrees is FAULT `inconsistent_input` (status bit 13), bypass like an
 //!   invalid value, and the controller restarts from the crane's state once it agrees again.
 
-use crate::control::controller::HeldReading;
+use crate::control::controller::{HeldReading, MAX_HOLD};
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
@@ -116,7 +116,8 @@ pub struct CycleCore {
     /// Crane seconds per wall second (`cycle.time_scale`; 1 on a real crane).
     time_scale: f64,
     heartbeat: u16,
-    /// Time of the last read the controller stepped on (for its `dt`).
+    /// Time of the last cycle the controller was advanced on, stepped on a read or its
+    /// operator path carried through a faulted cycle (for its `dt`).
     last_step_at: Option<f64>,
     /// The controller's history is broken (no usable read since its last step).
     gap: bool,
@@ -261,7 +262,7 @@ impl CycleCore {
     /// Runs one cycle. `read` is the decoded read and the time its request was sent, or the
     /// fault that prevented it; `now` is the clock when the command is about to be written
     /// (seconds, monotonic). A failed read is taken as attempted at `now`; the loop, which
-    /// knows the cycle's scheduled time, calls [`CycleCore::cycle`].
+    /// knows when its request went out, calls [`CycleCore::cycle`].
     pub fn step(&mut self, read: Result<(PlcInputs, f64), DaemonFault>, now: f64) -> CycleReport {
         match read {
             Ok((raw, read_at)) => self.cycle(Ok(&raw), read_at, now),
@@ -270,7 +271,7 @@ impl CycleCore {
     }
 
     /// Runs one cycle: `read` is the decoded read (or why there is none) of the request sent
-    /// at `read_at` (the cycle's scheduled time); `now` is the clock when the command is
+    /// at `read_at` (when the cycle sent its request); `now` is the clock when the command is
     /// about to be written (seconds, monotonic).
     pub fn cycle(
         &mut self,
@@ -363,12 +364,13 @@ impl CycleCore {
         // is kept for real gaps (no usable read, or longer than MAX_STALL_PERIODS).
         let elapsed = self.last_step_at.map(|t| (read_at - t) * self.time_scale);
         if self.gap {
-            // The faulted cycles carried the operator's path (`hold_path`); the observer
-            // and the modes restart from this read.
+            // The faulted cycles carried the operator's path (`hold_path`) up to the last
+            // of them; the observer and the modes restart from this read, which steps on
+            // the time since that cycle.
             self.controller.interrupt();
             self.gap = false;
-            self.last_step_at = None;
-        } else if elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s) {
+        }
+        if elapsed.is_some_and(|e| e.is_nan() || e > MAX_STALL_PERIODS * self.period_s) {
             self.controller.reset();
             self.last_step_at = None;
         }
@@ -572,7 +574,21 @@ impl CycleCore {
                 speed_reference,
             })
         });
-        self.controller.hold_path(self.period_s, reading);
+        // The operator's path keeps the time that passed, not one period per faulted
+        // cycle: a read that waited for its timeout, or a stalled host, skips ticks, and
+        // the PLC's ramp ran on meanwhile (a path short of that time would end short of
+        // where the operator stops). Beyond `MAX_HOLD` the path is not carried anyway.
+        let elapsed = match self.last_step_at.map(|t| (read_at - t) * self.time_scale) {
+            Some(e) if e.is_finite() => e.clamp(0.25 * self.period_s, MAX_HOLD + self.period_s),
+            _ => self.period_s,
+        };
+        let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
+            .ceil()
+            .max(1.0);
+        for _ in 0..(substeps as u32) {
+            self.controller.hold_path(elapsed / substeps, reading);
+        }
+        self.last_step_at = Some(read_at);
         let transition = self.supervisor.observe(Some(fault), read_at);
         let health = self.supervisor.health();
         // Copy the operator demand whenever this very read delivered a usable one

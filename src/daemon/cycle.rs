@@ -163,13 +163,20 @@ impl<L: PlcLink> CycleRunner<L> {
                 )),
             };
             sink.read_done(&read);
-            // The read is stamped with the cycle's deadline: never later than the request
-            // (so its age is not underestimated), and the controller's dt between two reads
-            // is a multiple of the period, free of wake-up jitter.
+            // The read is stamped with the time its request went out: never later than
+            // the PLC sampled it (so its age is not underestimated), and not earlier
+            // either. A cycle that woke late reads the PLC as it is then; stamped with its
+            // deadline, that read would date a joystick edge up to the lateness too early,
+            // and the operator's path the daemon integrates would gain or lose the
+            // difference (the simulator at 4x on a host loaded with six busy loops, a 0.2 s
+            // fault mid-move, 8 runs each: the trolley stopped up to 0.29 m from the
+            // operator's end point, and one run was still moving, with deadline stamps;
+            // 0.12 m at most with request stamps).
             let now = secs(Instant::now());
+            let read_at = secs(start);
             let report = match &read {
-                Ok(inputs) => core.cycle(Ok(inputs), secs(due), now),
-                Err(e) => core.cycle(Err(e.fault()), secs(due), now),
+                Ok(inputs) => core.cycle(Ok(inputs), read_at, now),
+                Err(e) => core.cycle(Err(e.fault()), read_at, now),
             };
             if let Some(r) = recorder.as_ref() {
                 r.cycle(now, &report);

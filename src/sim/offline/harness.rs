@@ -219,6 +219,13 @@ impl Harness {
         self.dropped_replies = n;
     }
 
+    /// The next cycle runs `n` periods late: the ticks a slow cycle skipped (a read that
+    /// waited for its timeout, a host that stalled the cycle thread). The plant runs on
+    /// meanwhile, with the last write.
+    pub fn skip_ticks(&mut self, n: u64) {
+        self.cycles += n;
+    }
+
     /// Runs one daemon cycle: the plant up to the cycle's time, read, step, write.
     pub fn cycle(&mut self) -> CycleReport {
         let now = self.time();

@@ -79,9 +79,33 @@ impl Outcome {
 fn run(
     interface: OperatorInterface,
     positioning: bool,
+    fault: (f64, f64),
+    word: u16,
+    switch: Option<(f64, u16)>,
+) -> Outcome {
+    run_late(interface, positioning, fault, word, switch, Late::OnTime)
+}
+
+/// How the cycles during the fault run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Late {
+    /// Every cycle on its tick.
+    OnTime,
+    /// The cable length NaN, and every faulted cycle this many ticks late (a stalled host).
+    Stalled(u64),
+    /// No cable fault: the PLC drops its replies for the fault's time, and every read
+    /// waits this many ticks for its timeout.
+    Timeouts(u64),
+}
+
+/// As [`run`], with the fault's cycles late as `late` says.
+fn run_late(
+    interface: OperatorInterface,
+    positioning: bool,
     (fault_at, fault_for): (f64, f64),
     word: u16,
     switch: Option<(f64, u16)>,
+    late: Late,
 ) -> Outcome {
     let mut s = Settings::default();
     s.sim.control_word = word;
@@ -101,8 +125,16 @@ fn run(
             }
         }
         let injecting = fault_for > 0.0 && t >= t0 && t < t1;
-        h.set_faults(if injecting { faults::CABLE_NAN } else { 0 });
+        let cable = injecting && !matches!(late, Late::Timeouts(_));
+        h.set_faults(if cable { faults::CABLE_NAN } else { 0 });
+        if injecting && matches!(late, Late::Timeouts(_)) {
+            h.drop_replies(1);
+        }
         let r = h.cycle();
+        match late {
+            Late::Stalled(n) | Late::Timeouts(n) if injecting => h.skip_ticks(n),
+            _ => {}
+        }
         if r.outputs.status_word.has(StatusWord::FAULT) {
             fault_cycles += 1;
         }
@@ -213,6 +245,45 @@ fn a_short_fault_mid_move_leaves_no_runaway_and_ends_where_the_operator_did() {
         assert!(o.score.residual_sway <= 0.05, "{at}: {o:?}");
         assert!((o.operator_end - TARGET).abs() <= 0.01, "{o:?}");
     }
+}
+
+/// A fault whose cycles run late: the host stalls the cycle thread while the cable length
+/// is NaN, or every read waits for its timeout while the PLC drops its replies (the
+/// runner skips the ticks a slow cycle missed). The operator's path is carried through
+/// the fault on the time that passed, not on one period per faulted cycle, so the crane
+/// ends where the operator's own motion does, as with on-time cycles. (Before: a 1 s
+/// episode of 40 ms timeouts lost 0.75 s of the operator's motion, and the trolley
+/// stopped 2 m short of where the operator had stopped it.)
+#[test]
+fn a_fault_whose_cycles_run_late_still_ends_where_the_operator_did() {
+    header();
+    let mut worst = 0.0_f64;
+    for (late, label) in [
+        (Late::Stalled(3), "cable NaN, each cycle 3 ticks late"),
+        (Late::Timeouts(3), "replies dropped, 30 ms timeouts"),
+        (Late::Timeouts(9), "replies dropped, 90 ms timeouts"),
+    ] {
+        for at in [3.0, 7.5] {
+            for dur in [0.2, 1.0] {
+                let o = run_late(
+                    OperatorInterface::SpeedReference,
+                    false,
+                    (at, dur),
+                    ENABLE,
+                    None,
+                    late,
+                );
+                print_row(label, at, dur, &o);
+                assert!(o.fault_cycles > 0, "{label} {at} {dur}: not seen");
+                assert!(o.daemon_after > 0, "{label} {at} {dur}: never drove again");
+                assert!(o.end_speed <= 0.02, "{label} {at} {dur}: {o:?}");
+                assert!(o.score.residual_sway <= 0.05, "{label} {at} {dur}: {o:?}");
+                worst = worst.max(o.end_gap().abs());
+                assert!(o.end_gap().abs() <= 0.3, "{label} {at} {dur}: {o:?}");
+            }
+        }
+    }
+    eprintln!("worst end - operator's end: {worst:.3} m");
 }
 
 /// Every phase of a joystick move (accelerating, cruising, braking, stopped) x faults of

@@ -197,7 +197,8 @@ fn a_fault_mid_move_over_modbus_leaves_the_trolley_at_rest_where_the_operator_st
     assert!(v.abs() <= 0.02, "still moving at {v} m/s: {}", d.log_text());
     assert!(
         (x - operator_end).abs() <= 0.3,
-        "{x} m vs the operator's {operator_end} m"
+        "{x} m vs the operator's {operator_end} m: {}",
+        d.log_text()
     );
     let ready = d.readyz();
     assert_eq!(ready.0, 200, "{ready:?}");
