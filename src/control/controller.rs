@@ -116,6 +116,9 @@ pub struct Controller {
     last_speed: f64,
     /// The daemon drove the trolley fully last cycle (ACTIVE, blend complete).
     driving: bool,
+    /// The last step was in positioning mode (the PLC then runs its own move in bypass,
+    /// which the PLC's ramp here does not model).
+    positioning: bool,
 }
 
 /// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
@@ -223,6 +226,7 @@ impl Controller {
             held_for: 0.0,
             plc_ramp: RampState::REST,
             last_speed: 0.0,
+            positioning: false,
             driving: false,
             settings,
             cycle_period,
@@ -287,6 +291,17 @@ impl Controller {
         self.two_dof.interrupt();
     }
 
+    /// The sway angle the controller's observer estimates now [rad] (NaN before it started).
+    fn sway_estimate(&self) -> f64 {
+        if self.settings.structure == Structure::TwoDof {
+            self.two_dof.sway_estimate()
+        } else if self.observer.is_started() {
+            self.observer.angle()
+        } else {
+            f64::NAN
+        }
+    }
+
     /// The trolley-position reading stepped by `offset` [m] more than the velocity explains
     /// (the daemon's consistency check named it): the operator's path follows the reading's
     /// coordinates (see `TwoDof::shift_coordinates`), so that a lie and its release, or a
@@ -343,6 +358,7 @@ impl Controller {
     /// One control cycle, `dt` [s] after the previous one. Never panics; the returned
     /// acceleration is finite and within the limits for any input.
     pub fn step(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
+        self.positioning = inputs.positioning;
         let intent = self.intent(inputs, dt);
         // In positioning mode with the joystick released the PLC has no operator motion to
         // give: its demand is 0 (it moves on its own, or the plan does).
@@ -434,6 +450,8 @@ impl Controller {
             .sway_angle
             .filter(|y| y.is_finite() && y.abs() <= s.observer.max_sensor_angle);
         // A reading the pendulum model says cannot be true is dropped (sensorless).
+        let estimate = self.sway_estimate();
+        self.sway_monitor.set_estimate(estimate);
         let reading = match s.sway_source {
             SwaySource::Estimate => reading,
             _ => self.sway_monitor.check(

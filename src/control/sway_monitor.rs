@@ -22,7 +22,13 @@
 //!   without readings included) is not a swinging load.
 //!
 //! A rejected sensor stays rejected until its readings pass every check again for one
-//! window ([`STUCK_WINDOW`]).
+//! window ([`STUCK_WINDOW`]) **and agree with the sensorless estimate** (the controller's
+//! observer, which runs on the model alone while the sensor is rejected;
+//! [`SwayMonitor::set_estimate`]) within [`MAX_BIAS`] all that window: a reading that
+//! jumped to an offset and stays there passes every check once the jump is past, so
+//! without the agreement it was taken back 2 s later with its offset, and the law drove
+//! the trolley after it (a +0.1 rad step held 10 s in the standard joystick move: 13 m
+//! from where the operator stopped, until the authority envelope cut it off).
 
 use std::collections::VecDeque;
 
@@ -72,6 +78,8 @@ pub struct SwayMonitor {
     rejected: Option<Rejection>,
     /// Time the readings have passed every check since the rejection.
     clean_for: f64,
+    /// The sensorless estimate of the angle for the next check [rad] (NaN: none).
+    estimate: Option<f64>,
 }
 
 impl SwayMonitor {
@@ -91,6 +99,13 @@ impl SwayMonitor {
     /// Why the sensor is rejected now, if it is.
     pub fn rejected(&self) -> Option<Rejection> {
         self.rejected
+    }
+
+    /// The controller's sensorless estimate of the angle [rad] for the next
+    /// [`SwayMonitor::check`] (non-finite: none): while the sensor is rejected, its
+    /// readings count as clean only where they agree with it within [`MAX_BIAS`].
+    pub fn set_estimate(&mut self, phi: f64) {
+        self.estimate = phi.is_finite().then_some(phi);
     }
 
     /// Judges one cycle's reading `y` [rad] (already finite and within the sensor's range;
@@ -177,7 +192,12 @@ impl SwayMonitor {
                 self.clean_for = 0.0;
             }
             (Some(_), None) => {
-                self.clean_for += dt;
+                let agrees = self.estimate.is_none_or(|e| (y - e).abs() <= MAX_BIAS);
+                if agrees {
+                    self.clean_for += dt;
+                } else {
+                    self.clean_for = 0.0;
+                }
                 if self.clean_for >= STUCK_WINDOW {
                     self.rejected = None;
                 }

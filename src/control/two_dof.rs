@@ -414,6 +414,16 @@ impl TwoDof {
         self.was_engaged = false;
     }
 
+    /// The observer's sway angle [rad] (NaN before it started): with the sensor rejected,
+    /// the sensorless estimate.
+    pub fn sway_estimate(&self) -> f64 {
+        if self.observer.is_started() {
+            self.observer.sway().phi
+        } else {
+            f64::NAN
+        }
+    }
+
     /// Whether a feedforward move is under way.
     pub fn moving(&self) -> bool {
         self.fade > 0.0

@@ -212,8 +212,9 @@ pub struct ConsistencyMonitor {
     /// (when such an episode ends, the slow sums restart).
     fast_flagged: (bool, bool),
     /// The trolley's position dead-reckoned on the velocity through a position episode
-    /// (`None` outside one) [m], and the coordinate shift found when one ended.
-    reckoned: Option<f64>,
+    /// (`None` outside one) [m] with the step that opened it (NaN: it opened without one),
+    /// and the coordinate shift found when one ended.
+    reckoned: Option<(f64, f64)>,
     coordinate_shift: f64,
     /// The nominal drive lag [s] and the modelled drive acceleration (`None`: not
     /// forwarding, seeded on the next forwarded read).
@@ -268,9 +269,15 @@ impl ConsistencyMonitor {
 
     /// How far the position reading's coordinates moved [m] during a position episode that
     /// just ended (0 otherwise; taken once): the reading at the end of the episode less
-    /// the trolley dead-reckoned on the velocity from the last consistent reading. A lie
-    /// and its release, or a stuck reading that catches up, give 0; a re-homed encoder
-    /// its offset.
+    /// the trolley dead-reckoned on the velocity from the last consistent reading, when
+    /// the episode opened with a step of the reading that this offset repeats (a re-homed
+    /// encoder: its offset; a lie and its release: the lie, then its negative). An episode
+    /// that opened without a step (a reading that drifted or stuck, or a velocity that
+    /// lied, named once the residual had built up) has no such start: the reading was
+    /// already off when the reckoning began, so its offset at the end is the corruption
+    /// at detection, not a move of the coordinates, and it is 0. (Taken as a shift, a
+    /// drifting reading released mid-move moved the operator's path by 0.44 m, a stuck one
+    /// by 0.31 m, and the trolley ended that far from where the operator stopped.)
     pub fn take_coordinate_shift(&mut self) -> f64 {
         std::mem::take(&mut self.coordinate_shift)
     }
@@ -376,16 +383,29 @@ impl ConsistencyMonitor {
             (was_position && !position, was_velocity && !fast_velocity);
         let drift = drift && !position_ended;
         let drive = drive && !velocity_ended;
-        // The coordinates through a position episode: dead-reckoned from the last
-        // consistent reading; when it ends, the offset is the reading's coordinate change.
         let named = position || drift;
         let moved = 0.5 * (r.velocity + p.velocity) * dt;
-        self.reckoned = match (self.reckoned, named) {
-            (None, true) => Some(p.position + moved),
-            (Some(x), true) => Some(x + moved),
-            (Some(x), false) => {
+        // The coordinates through a position episode: dead-reckoned from the read before
+        // the fast residual went past its threshold (the last consistent reading); when it
+        // ends, the offset is the reading's coordinate change if the episode opened with a
+        // step that the offset repeats (`take_coordinate_shift`).
+        let step_tolerance = POSITION_TOLERANCE + (POSITION_SKEW + 2.0 * skew) * speed;
+        let tracking = named || self.position.over > 0;
+        self.reckoned = match (self.reckoned, tracking) {
+            (None, true) => {
+                // the opening read: a step if its own increment is past the threshold
+                let step = if self.position.over == 1 && increment.abs() > step_tolerance {
+                    increment
+                } else {
+                    f64::NAN
+                };
+                Some((p.position + moved, step))
+            }
+            (Some((x, step)), true) => Some((x + moved, step)),
+            (Some((x, step)), false) => {
                 let shift = r.position - (x + moved);
-                if shift.is_finite() {
+                // (a NaN step compares false: no step, no shift)
+                if shift.is_finite() && (shift - step).abs() <= step_tolerance {
                     self.coordinate_shift += shift;
                 }
                 None
@@ -584,6 +604,70 @@ mod tests {
             let got = run(&mut m, 1.0, 50, f);
             assert_eq!(got.map(|g| g.1), Some(signal));
             assert!(got.is_some_and(|g| g.0 <= 3), "{signal}: {got:?}");
+        }
+    }
+
+    /// The coordinate shift after a position episode: a step kept (a re-homed encoder, a
+    /// lie held long enough to be accepted) is its offset, also a small one named only
+    /// after the confirmation; a reading that drifted or stuck before it was named, and
+    /// then came back, moved no coordinates. A moving trolley at 2 m/s throughout.
+    #[test]
+    fn only_a_step_of_the_reading_moves_the_coordinates() {
+        let moving = |k: usize, off: f64| Reading {
+            position: 10.0 + 2.0 * k as f64 * DT + off,
+            velocity: 2.0,
+            ..parked()
+        };
+        type Offset = fn(usize) -> f64;
+        let cases: [(&str, Offset, f64); 4] = [
+            (
+                "re-homed +50 m",
+                |k| if k >= 100 { 50.0 } else { 0.0 },
+                50.0,
+            ),
+            (
+                "re-homed +0.25 m",
+                |k| if k >= 100 { 0.25 } else { 0.0 },
+                0.25,
+            ),
+            // 0.3 m/s for 2 s, then back to the truth
+            (
+                "drift and release",
+                |k| {
+                    if (100..300).contains(&k) {
+                        0.3 * (k - 100) as f64 * DT
+                    } else {
+                        0.0
+                    }
+                },
+                0.0,
+            ),
+            // stuck at its value for 1 s, then the truth again
+            (
+                "stuck and release",
+                |k| {
+                    if (100..200).contains(&k) {
+                        -2.0 * (k - 100) as f64 * DT
+                    } else {
+                        0.0
+                    }
+                },
+                0.0,
+            ),
+        ];
+        for (name, offset, want) in cases {
+            let mut m = ConsistencyMonitor::new(1.0);
+            let mut shift = 0.0;
+            let mut named = false;
+            for k in 0..800 {
+                named |= m.check(&moving(k, offset(k)), k as f64 * DT).is_some();
+                shift += m.take_coordinate_shift();
+            }
+            assert!(named, "{name}: never named");
+            assert!(
+                (shift - want).abs() <= 0.01,
+                "{name}: shift {shift}, want {want}"
+            );
         }
     }
 

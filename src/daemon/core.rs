@@ -554,22 +554,39 @@ impl CycleCore {
         // The PLC has both axes now; a running path move is over.
         self.path.interrupt();
         // The PLC drives; the operator's own motion goes on and so does the path the
-        // daemon will converge on when it returns (on what the read still had).
-        let fresh = matches!(
-            fault,
-            DaemonFault::InvalidInput(_) | DaemonFault::WriteRejected
-        );
+        // daemon will converge on when it returns (on what the read still had). A fresh
+        // read that failed on one value, or whose signals disagree, still has the
+        // joystick's speed reference, which no residual judges: the operator's path runs
+        // on it for as long as the fault lasts (not only `MAX_HOLD` on the last one).
+        // The trolley's own speed and the sway reading only when the fault is not theirs
+        // (a NaN or disagreeing trolley signal: the PLC's ramp stands in for the speed).
+        let (fresh, trolley_trusted) = match fault {
+            DaemonFault::InvalidInput(_)
+            | DaemonFault::WriteRejected
+            | DaemonFault::ModeFlapping => (true, true),
+            DaemonFault::InconsistentInput(sig) => (
+                true,
+                !matches!(sig, Signal::TrolleyPosition | Signal::TrolleyVelocity),
+            ),
+            _ => (false, false),
+        };
         let reading = read.ok().filter(|_| fresh).and_then(|raw| {
             let l = self.validator.limits();
             let v = raw.number(Signal::TrolleyVelocity);
+            let trolley_speed = if trolley_trusted && v.is_finite() && v.abs() <= l.max_abs_velocity
+            {
+                v
+            } else {
+                f64::NAN
+            };
             let sway = raw
                 .optional(Signal::SwayAngle)
-                .filter(|a| a.is_finite() && a.abs() <= l.max_abs_sway);
+                .filter(|a| trolley_trusted && a.is_finite() && a.abs() <= l.max_abs_sway);
             let speed_reference = raw
                 .optional(Signal::OperatorSpeedReference)
                 .filter(|r| r.is_finite() && r.abs() <= l.max_abs_velocity);
-            (v.is_finite() && v.abs() <= l.max_abs_velocity).then_some(HeldReading {
-                trolley_speed: v,
+            (trolley_speed.is_finite() || speed_reference.is_some()).then_some(HeldReading {
+                trolley_speed,
                 sway_angle: sway,
                 speed_reference,
             })

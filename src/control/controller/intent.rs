@@ -13,7 +13,8 @@ pub const MAX_HOLD: f64 = 2.5;
 /// What a faulted read still had (one value was bad, the rest of it usable).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeldReading {
-    /// Trolley velocity [m/s].
+    /// Trolley velocity [m/s]; NaN when the read's own is not usable (the PLC's ramp
+    /// stands in for it).
     pub trolley_speed: f64,
     /// The sway sensor's reading [rad], if usable.
     pub sway_angle: Option<f64>,
@@ -44,8 +45,18 @@ impl Controller {
         if !(dt.is_finite() && dt > 0.0) {
             return;
         }
-        // A read with one bad value still tells what the joystick says.
-        if let Some(r) = reading.and_then(|r| r.speed_reference) {
+        // A read with one bad value still tells what the joystick says, and the path runs
+        // on it for as long as that lasts. Not in positioning mode without the trolley's
+        // own speed: the PLC then runs its own move, which nothing here models, so the
+        // observer carried on the PLC's ramp would drift from the crane (a velocity
+        // reading that lied for 9 s in a positioning move: replanned from that, the
+        // trolley ended 27 m off with the load swinging); after `MAX_HOLD` the controller
+        // restarts from the measurements instead.
+        let measured = reading.is_some_and(|r| r.trolley_speed.is_finite());
+        let reference = reading
+            .and_then(|r| r.speed_reference)
+            .filter(|_| measured || !self.positioning);
+        if let Some(r) = reference {
             if self.held_reference.is_some() {
                 self.held_reference = Some(r);
             }
@@ -85,6 +96,8 @@ impl Controller {
         // The sway monitor keeps its clock (and judges what the read still had), so the
         // first reading after the gap is not taken for a jump.
         let max_angle = self.settings.observer.max_sensor_angle;
+        let estimate = self.sway_estimate();
+        self.sway_monitor.set_estimate(estimate);
         let sway = match self.last_mode {
             Some(mode) => self.sway_monitor.check(
                 sway.filter(|y| y.is_finite() && y.abs() <= max_angle),

@@ -465,11 +465,21 @@ struct MoveRun {
 }
 
 fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
+    run_move_for(positioning, word, glitch, GLITCH_FOR)
+}
+
+/// As [`run_move`], with the glitch held `glitch_for` seconds.
+fn run_move_for(
+    positioning: bool,
+    word: u16,
+    glitch: Option<(Signal, Corruption)>,
+    glitch_for: f64,
+) -> MoveRun {
     let mut s = Settings::default();
     s.sim.control_word = word;
     let sc = apply_overrides(standard_move(positioning), &s.sim);
     let mut h = Harness::with_scenario(&s, &sc).unwrap();
-    let (t0, t1) = (MOVE_START + GLITCH_AT, MOVE_START + GLITCH_AT + GLITCH_FOR);
+    let (t0, t1) = (MOVE_START + GLITCH_AT, MOVE_START + GLITCH_AT + glitch_for);
     let mut o = MoveRun::default();
     let mut x0 = f64::NAN;
     let mut k = 0usize;
@@ -552,9 +562,9 @@ fn mid_move_glitches() -> Vec<(Signal, Corruption)> {
     ]
 }
 
-/// `band_bound`, `end_bound`: the known gap's documented bounds [m] (docs/safety.md): how
-/// far outside the band the trolley may go, and how far from the clean move's end it may
-/// stop (joystick: the operator's end point; positioning: the target, 20 mm).
+/// `band_bound`: the known gap's documented bound [m] (docs/safety.md), how far outside
+/// the band the trolley may go; `end_bound`: how far from the clean move's end it may stop
+/// (joystick: the operator's end point, the 0.3 m; positioning: the target, 20 mm).
 fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
     let mode = if positioning {
         "positioning"
@@ -632,12 +642,65 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
 
 #[test]
 fn mid_move_glitches_in_joystick_mode_stay_in_the_band() {
-    mid_move(false, 3.5, 3.5);
+    mid_move(false, 3.5, 0.3);
 }
 
 #[test]
 fn mid_move_glitches_in_positioning_mode_stay_in_the_band() {
     mid_move(true, 20.0, 0.02);
+}
+
+/// A sway reading that jumps to an offset and stays there (a sensor knocked on its mount,
+/// a camera that locked onto another target) passes every plausibility check once the jump
+/// is past. It is taken back only once it agrees with the sensorless estimate, so the law
+/// never acts on the offset. Before, it was taken back 2 s after the jump, and a +0.1 rad
+/// offset held 10 s in the joystick move drove the trolley 13.3 m beyond where the operator
+/// stopped (until the envelope cut it off, FAULT `authority_exceeded` 14 s in).
+#[test]
+fn a_sway_reading_that_jumps_to_an_offset_and_stays_is_not_taken_back() {
+    for positioning in [false, true] {
+        let word = if positioning {
+            ENABLE | POSITIONING
+        } else {
+            ENABLE
+        };
+        let clean = run_move(positioning, word, None);
+        for offset in [0.1, -0.05] {
+            let o = run_move_for(
+                positioning,
+                word,
+                Some((Signal::SwayAngle, Corruption::Step(offset))),
+                30.0,
+            );
+            let m = clean.x.len().min(o.x.len());
+            let apart = o.x[..m]
+                .iter()
+                .zip(&clean.x[..m])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "positioning {positioning}, sway {offset:+} rad for 30 s: {} FAULT cycles, at most {apart:.3} m from the clean move, residual {:.1} mm, |v| at the end {:.4} m/s",
+                o.faults,
+                o.residual * 1e3,
+                o.end_speed
+            );
+            assert!(
+                apart <= 0.1,
+                "{positioning} {offset}: {apart} m from the clean move"
+            );
+            assert_eq!(o.faults, 0, "{positioning} {offset}: a FAULT");
+            assert!(
+                o.residual <= 0.05,
+                "{positioning} {offset}: residual {}",
+                o.residual
+            );
+            assert!(
+                o.end_speed <= 0.01,
+                "{positioning} {offset}: moving {}",
+                o.end_speed
+            );
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------
