@@ -116,6 +116,9 @@ pub struct Controller {
     last_speed: f64,
     /// The daemon drove the trolley fully last cycle (ACTIVE, blend complete).
     driving: bool,
+    /// How long the path has been carried with neither the trolley's own speed nor a sway
+    /// reading [s]: the observer then runs on a model of the PLC's ramp alone.
+    blind_for: f64,
     /// The last step was in positioning mode (the PLC then runs its own move in bypass,
     /// which the PLC's ramp here does not model).
     positioning: bool,
@@ -227,6 +230,7 @@ impl Controller {
             plc_ramp: RampState::REST,
             last_speed: 0.0,
             positioning: false,
+            blind_for: 0.0,
             driving: false,
             settings,
             cycle_period,
@@ -266,6 +270,7 @@ impl Controller {
         self.held_reference = None;
         self.held_demand = 0.0;
         self.held_for = 0.0;
+        self.blind_for = 0.0;
         // The sway monitor keeps its history: a stuck sensor stays rejected across a
         // restart (a link gap), and a jump across the gap is still judged.
     }
@@ -282,6 +287,14 @@ impl Controller {
             return;
         }
         self.held_for = 0.0;
+        // The path went on (the joystick's reference was read all along), but the observer
+        // ran on the PLC's ramp alone for longer than `MAX_HOLD`: an undamped model, whose
+        // error after that long is a phantom swing the law would act on (a velocity lie
+        // whose fault lasted 39 s: the parked trolley driven 4 m at up to 1.3 m/s on its
+        // return). It restarts from the measurements; the path does not.
+        if std::mem::take(&mut self.blind_for) > MAX_HOLD {
+            self.two_dof.restart_observer();
+        }
         self.observer.reset();
         self.modes.reset();
         self.limiter.reset(0.0);

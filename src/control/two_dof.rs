@@ -194,6 +194,8 @@ pub struct TwoDof {
     mean_delay: f64,
     /// [e, e', e''] for the SSC law.
     errors: DelayLine<3>,
+    /// The next step restarts the observer from the measurements ([`TwoDof::restart_observer`]).
+    observer_restart: bool,
     started: bool,
     /// The LQR gain table (`lqr` law only), and the one with the positioning weight on
     /// the position error (while a plan runs).
@@ -338,6 +340,7 @@ impl TwoDof {
                 [0.0; 3],
             ),
             started: false,
+            observer_restart: false,
         })
     }
 
@@ -365,6 +368,12 @@ impl TwoDof {
             self.reference.x += offset;
             self.operator.position += offset;
         }
+    }
+
+    /// The observer restarts from the next cycle's measurements (its carried state is not
+    /// to be trusted), while the path goes on.
+    pub fn restart_observer(&mut self) {
+        self.observer_restart = true;
     }
 
     /// The envelope was left: the next entry into ACTIVE starts the path at the trolley
@@ -463,7 +472,10 @@ impl TwoDof {
         let mode = i.mode.params();
         let dt = i.dt;
         let carried = self.started && self.observer.is_started() && self.path_context.is_some();
-        if !carried {
+        if carried && std::mem::take(&mut self.observer_restart) {
+            self.observer.start(i.measurement.unwrap_or(0.0), i.v, mode);
+            self.errors.fill([0.0; 3]);
+        } else if !carried {
             self.observer.start(i.measurement.unwrap_or(0.0), i.v, mode);
             self.errors.fill([0.0; 3]);
             // The first start (or one after a reset): the path starts at the trolley. A

@@ -66,6 +66,11 @@ impl Controller {
         if self.held_for > MAX_HOLD {
             return;
         }
+        if measured || reading.is_some_and(|r| r.sway_angle.is_some()) {
+            self.blind_for = 0.0;
+        } else {
+            self.blind_for += dt;
+        }
         let reading = reading.map(|r| (r.trolley_speed, r.sway_angle));
         let ramp_settings = self.settings.operator_ramp;
         let intent = match (self.held_reference, self.ramp.as_mut()) {

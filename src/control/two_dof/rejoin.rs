@@ -47,8 +47,24 @@ impl TwoDof {
             self.reference.x += shift;
             self.operator.position += shift;
         }
-        self.returning = r > 0.0;
+        // A return is planned (once the operator and the path are at rest) when the trolley
+        // may be off the path, and also when the load swings: a bypass stop can leave a
+        // parked trolley with a metre of swing, which the saturated feedback then damps
+        // wherever that takes the trolley and leaves it to creep back at its saturated
+        // speed (a velocity lie whose fault lasted 39 s: 1.1 m of swing, 3 m off the
+        // re-anchored path, 8.5 cm/s for more than 30 s).
+        self.returning = r > 0.0 || self.swing(mode) > RETURN_SWING;
         self.return_wait = 0.0;
+    }
+
+    /// The load's swing relative to the reference [m]: the observed sway less the
+    /// reference's (faded), as an amplitude at the payload.
+    fn swing(&self, mode: &ModeParams) -> f64 {
+        let obs = self.observer.sway();
+        let f = self.fade;
+        let e = obs.phi - f * self.reference_sway.phi;
+        let e_rate = obs.rate - f * self.reference_sway.rate;
+        e.hypot(e_rate / mode.omega) / mode.coupling
     }
 
     /// The return after a rejoin in joystick mode: once the operator and the path are at
@@ -57,8 +73,23 @@ impl TwoDof {
     /// and the observed sway: sway-free and at the plan's pace, where the
     /// saturated feedback alone crept the last metres at its saturated speed for a minute
     /// and more (a 2 s fault in the braking phase of a 2.6 m/s move: 6 m at 8.7 cm/s).
+    ///
+    /// The same when the trolley is found off the path beyond the feedback's position
+    /// saturation (and within the rejoin distance) with the operator and the path at rest,
+    /// rejoin or not: damping a swing the rejoin found small (0.26 m after a 60 s fault)
+    /// can take the trolley that far, and the saturated feedback would creep it back
+    /// (8.5 cm/s for 20 s and more).
     pub(super) fn plan_return(&mut self, i: &LawInputs) {
-        if !self.returning || self.plan.is_some() || i.operator_moves {
+        if self.plan.is_some() || i.operator_moves {
+            return;
+        }
+        // (within the rejoin distance and the speed saturation only: a reading far from the
+        // path is the envelope's to refuse, never a return's to follow)
+        let dx = (i.x - self.reference.x).abs();
+        let off = dx > self.authority.position_error
+            && dx <= self.authority.rejoin_distance
+            && (i.v - self.reference.v).abs() <= self.authority.speed_error;
+        if !(self.returning || off) {
             return;
         }
         // The path's end is known once the operator and the shaped path are both at rest:
@@ -75,10 +106,7 @@ impl TwoDof {
         }
         let mode = i.mode.params();
         let obs = self.observer.sway();
-        let f = self.fade;
-        let e = obs.phi - f * self.reference_sway.phi;
-        let e_rate = obs.rate - f * self.reference_sway.rate;
-        let swing = e.hypot(e_rate / mode.omega) / mode.coupling;
+        let swing = self.swing(&mode);
         let strayed = (i.x - self.reference.x).abs() > self.authority.position_error
             || (i.v - self.reference.v).abs() > self.authority.speed_error
             || swing > RETURN_SWING;

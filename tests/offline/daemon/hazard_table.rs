@@ -465,15 +465,16 @@ struct MoveRun {
 }
 
 fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
-    run_move_for(positioning, word, glitch, GLITCH_FOR)
+    run_move_for(positioning, word, glitch, GLITCH_FOR, RUN)
 }
 
-/// As [`run_move`], with the glitch held `glitch_for` seconds.
+/// As [`run_move`], with the glitch held `glitch_for` seconds, for `run` seconds.
 fn run_move_for(
     positioning: bool,
     word: u16,
     glitch: Option<(Signal, Corruption)>,
     glitch_for: f64,
+    run: f64,
 ) -> MoveRun {
     let mut s = Settings::default();
     s.sim.control_word = word;
@@ -484,7 +485,7 @@ fn run_move_for(
     let mut x0 = f64::NAN;
     let mut k = 0usize;
     let mut fault_written = false;
-    while h.time() < RUN {
+    while h.time() < run {
         let t = h.time();
         if let Some((signal, c)) = glitch {
             if t >= t0 && t < t1 {
@@ -515,7 +516,7 @@ fn run_move_for(
         }
         let tr = snap.truth;
         o.x.push(tr.trolley.position);
-        if t >= RUN - 20.0 {
+        if t >= run - 20.0 {
             o.residual = o.residual.max(tr.lateral_offset.abs());
         }
         o.end_speed = tr.trolley.velocity.abs();
@@ -671,6 +672,7 @@ fn a_sway_reading_that_jumps_to_an_offset_and_stays_is_not_taken_back() {
                 word,
                 Some((Signal::SwayAngle, Corruption::Step(offset))),
                 30.0,
+                RUN,
             );
             let m = clean.x.len().min(o.x.len());
             let apart = o.x[..m]
@@ -770,5 +772,67 @@ fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
             assert_eq!(o.mode, Mode::Active, "{label}: {o:?}");
             assert!(o.acceleration.abs() <= 1.0, "{label}: {o:?}");
         }
+    }
+}
+
+/// A velocity lie held 10 s mid-move in joystick mode: the fault (held by the drive
+/// residual) outlasts the move by 40-60 s, the PLC's bypass stop leaves the load swinging
+/// by up to 1.1 m, and the daemon comes back on a parked trolley. It damps the swing and
+/// takes the trolley back to where the PLC had parked it, by a planned return. Before, the
+/// rejoin judged the crane at rest (trolley, operator and path; the swing was not looked
+/// at), planned no return, and the saturated feedback crept the trolley back at 8.5 cm/s,
+/// still moving at 8.5 cm/s 90 s in, 2.5 m off (at rest from 100 s is asserted).
+#[test]
+fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
+    let clean = run_move_for(false, ENABLE, None, GLITCH_FOR, 120.0);
+    for c in [
+        Corruption::Step(0.5),
+        Corruption::Stuck,
+        Corruption::Scale(1.5),
+    ] {
+        let o = run_move_for(
+            false,
+            ENABLE,
+            Some((Signal::TrolleyVelocity, c)),
+            10.0,
+            120.0,
+        );
+        let m = clean.x.len().min(o.x.len());
+        let end = o.x[m - 1] - clean.x[m - 1];
+        // the largest mean speed over 0.5 s windows from 100 s to the end (one position a
+        // cycle)
+        let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
+        let v_late = (0..39)
+            .map(|k| {
+                let t = 100.0 + 0.5 * k as f64;
+                ((at(t + 0.5) - at(t)) / 0.5).abs()
+            })
+            .fold(0.0, f64::max);
+        eprintln!(
+            "velocity {} for 10 s: {} FAULT cycles, |v| after 100 s {:.4} m/s, end {end:+.3} m from the clean end, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
+            c.label(),
+            o.faults,
+            v_late,
+            o.residual * 1e3,
+            o.end_speed,
+            o.outside
+        );
+        assert!(
+            v_late <= 0.01,
+            "{}: moving {v_late} m/s after 100 s",
+            c.label()
+        );
+        assert!(
+            o.end_speed <= 0.01,
+            "{}: moving {} m/s",
+            c.label(),
+            o.end_speed
+        );
+        assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
+        assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
+        assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
+        // Known gap (docs/safety.md): it ends where the PLC's bypass stop left it, up to
+        // 7 m short of the operator's end point; fails once every case is within 0.3 m.
+        assert!(end.abs() <= 7.5, "{}: ends {end} m off", c.label());
     }
 }
