@@ -191,7 +191,8 @@ impl Controller {
         };
         let delay_span = settings.delay_fraction * t_max * 1.02;
         Ok(Self {
-            sway_monitor: super::sway_monitor::SwayMonitor::new(),
+            // (the cycle core never steps the controller by less than a quarter period)
+            sway_monitor: super::sway_monitor::SwayMonitor::for_min_step(0.25 * cycle_period),
             params,
             gains: ObserverGains {
                 bandwidth_ratio: settings.observer.bandwidth_ratio,

@@ -97,6 +97,19 @@ impl SwayMonitor {
     }
 
     /// Why the sensor is rejected now, if it is.
+    /// A monitor whose window has room, from the start, for steps down to `min_dt` [s]:
+    /// the window holds one sample per step over [`STUCK_WINDOW`], so a step shorter than
+    /// any before (a read stamped when its request went out, right after a late one) would
+    /// otherwise grow it on the cycle thread.
+    pub fn for_min_step(min_dt: f64) -> Self {
+        let mut m = Self::default();
+        if min_dt.is_finite() && min_dt > 0.0 {
+            let need = ((STUCK_WINDOW / min_dt).ceil() + 4.0).min(MAX_WINDOW_SAMPLES as f64);
+            m.window.reserve(need as usize);
+        }
+        m
+    }
+
     pub fn rejected(&self) -> Option<Rejection> {
         self.rejected
     }
@@ -219,6 +232,19 @@ mod tests {
     const DT: f64 = 0.01;
     const W: f64 = 0.63; // 10 s period
     const B: f64 = 0.04; // ~1/L
+
+    /// Steps as short as the monitor was built for never grow its window (the controller
+    /// runs on the cycle thread, which must not allocate after warm-up).
+    #[test]
+    fn a_monitor_built_for_short_steps_never_grows_its_window() {
+        let mut m = SwayMonitor::for_min_step(0.25 * DT);
+        let cap = m.window.capacity();
+        for k in 0..2_000 {
+            let dt = if k % 3 == 0 { DT } else { 0.25 * DT };
+            let _ = m.check(Some(0.01 * (k as f64 * 0.01).sin()), 0.0, W, B, dt);
+        }
+        assert_eq!(m.window.capacity(), cap);
+    }
 
     /// A free pendulum swinging with amplitude `a` around `offset` for `secs`.
     fn swing(m: &mut SwayMonitor, t0: f64, secs: f64, a: f64, offset: f64) -> usize {
