@@ -4,9 +4,11 @@
 
 use std::hint::black_box;
 
+use antisway::control::feedforward::planner::{
+    HoistForecast, PlanLimits, PlanStart, Planner, PlannerSettings,
+};
 use antisway::control::frequency::sway_mode;
 use antisway::control::modal::{ModeParams, Oscillator};
-use antisway::control::planner::{HoistForecast, PlanLimits, PlanStart, Planner, PlannerSettings};
 use antisway::control::Structure;
 use antisway::control::{
     Controller, ControllerInputs, ControllerSettings, EffectiveLength, ShaperKind, SwaySource,
@@ -137,7 +139,7 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
     });
     // 4 s into the 40 m move: between the two acceleration pulses, 1.5 m/s, 74 mrad of sway.
     let mid = PlanStart {
-        trolley: antisway::control::drive_model::LaggedTrolley {
+        trolley: antisway::control::feedforward::drive_model::LaggedTrolley {
             x: 3.2656,
             v: 1.5,
             a: 0.0,
@@ -154,7 +156,7 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
         b.iter(|| black_box(planner.plan(black_box(&mid), black_box(30.0), &mode)))
     });
     let cruise = PlanStart {
-        trolley: antisway::control::drive_model::LaggedTrolley {
+        trolley: antisway::control::feedforward::drive_model::LaggedTrolley {
             x: 17.0,
             v: 3.0,
             a: 0.0,
@@ -189,7 +191,7 @@ fn bench_path(c: &mut Criterion) {
     let Ok(mut path) = PathPlanner::new(PathSettings::default(), &settings, params) else {
         return;
     };
-    let Ok(mut trolley) = antisway::control::two_dof::positioning_planner(&settings) else {
+    let Ok(mut trolley) = antisway::control::law::two_dof::positioning_planner(&settings) else {
         return;
     };
     let req = PathRequest {

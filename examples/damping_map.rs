@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use antisway::control::tuning::analyse;
+use antisway::control::feedback::tuning::analyse;
 use antisway::plot::{write_svg, Chart, Series};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -1,7 +1,7 @@
 //! Free decay of an initial sway under SSC on the nonlinear model: measured damping ratio
 //! (log decrement of |x - u| peaks) against the root analysis.
+use antisway::control::feedback::tuning::analyse;
 use antisway::control::frequency::sway_mode;
-use antisway::control::tuning::analyse;
 use antisway::control::EffectiveLength;
 use antisway::control::{Controller, ControllerInputs, ControllerSettings};
 use antisway::model::FrequencyModel;

@@ -8,27 +8,27 @@ use thiserror::Error;
 
 use crate::model::{rotation_omega_sq, CraneParams, ModelError};
 
-use super::authority::{AuthorityMonitor, Deviation, Envelope};
-use super::delay_line::DelayLine;
-use super::estimator::{ObserverGains, SwayObserver};
-use super::filter::FirstOrder;
+use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
+use super::feedback::delay_line::DelayLine;
+use super::feedback::ssc::{correction, Correction, OperatorMotion, Tracking};
+use super::feedback::tuning::dominant_root;
+use super::feedforward::operator_ramp::RampState;
+use super::feedforward::phase_shaper::SwayForecast;
+use super::feedforward::planner::HoistForecast;
+use super::feedforward::shaper::Shaper;
 use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
+use super::law::two_dof::{LawInputs, TwoDof};
 use super::limits::Limiter;
-use super::mass_filter::MassFilter;
 use super::modes::{requested_mode, validate, ModeMachine};
-use super::operator_ramp::RampState;
-use super::phase_shaper::SwayForecast;
-use super::planner::HoistForecast;
+use super::sense::estimator::{ObserverGains, SwayObserver};
+use super::sense::filter::FirstOrder;
+use super::sense::mass_filter::MassFilter;
 use super::settings::{
     ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
 };
-use super::shaper::Shaper;
-use super::ssc::{correction, Correction, OperatorMotion, Tracking};
-use super::tuning::dominant_root;
-use super::two_dof::{LawInputs, TwoDof};
 
-pub use super::ssc::AT_REST_SPEED;
+pub use super::feedback::ssc::AT_REST_SPEED;
 
 /// A joystick speed reference this small [m/s] is "released" (analogue zero noise).
 pub const JOYSTICK_DEADBAND: f64 = 1e-3;
@@ -39,7 +39,7 @@ pub enum ControlError {
     #[error(transparent)]
     Setting(#[from] SettingError),
     #[error(transparent)]
-    Law(#[from] super::two_dof::LawError),
+    Law(#[from] super::law::two_dof::LawError),
     #[error("crane parameters: {0}")]
     Crane(#[from] ModelError),
     #[error(
@@ -62,7 +62,7 @@ pub enum ControlError {
 #[derive(Debug, Clone)]
 pub struct Controller {
     /// Plausibility of the sway sensor against the model (stuck, biased, jumping).
-    sway_monitor: super::sway_monitor::SwayMonitor,
+    sway_monitor: super::sense::sway_monitor::SwayMonitor,
     params: CraneParams,
     settings: ControllerSettings,
     cycle_period: f64,
@@ -191,7 +191,7 @@ impl Controller {
         };
         let delay_span = settings.delay_fraction * t_max * 1.02;
         Ok(Self {
-            sway_monitor: super::sway_monitor::SwayMonitor::new(),
+            sway_monitor: super::sense::sway_monitor::SwayMonitor::new(),
             params,
             gains: ObserverGains {
                 bandwidth_ratio: settings.observer.bandwidth_ratio,

@@ -139,5 +139,5 @@ pub struct ControllerOutputs {
     pub filtered_mass: f64,
     /// The trolley's deviation from the reference path (two-degree-of-freedom structure;
     /// 0 otherwise): what the authority envelope bounds.
-    pub deviation: super::authority::Deviation,
+    pub deviation: super::feedback::authority::Deviation,
 }

@@ -470,7 +470,7 @@ pub struct ControllerSettings {
     /// The PLC's ramp on the joystick speed reference: `[plc.drive]`, copied here by the
     /// daemon and the simulator (not a `[controller]` key).
     #[serde(skip)]
-    pub operator_ramp: crate::control::operator_ramp::DriveRamp,
+    pub operator_ramp: crate::control::feedforward::operator_ramp::DriveRamp,
     /// Shortest valid cable length [m]; shorter is a fault. Must exceed a * R of the crane.
     pub cable_length_min: f64,
     /// Longest valid cable length [m]; longer is a fault. Sizes the delay lines.

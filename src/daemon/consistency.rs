@@ -46,7 +46,7 @@
 //!
 //! A residual past its threshold for [`CONFIRM_CYCLES`] consecutive reads, or past
 //! [`GROSS_FACTOR`] times it on one read, names the signal ([`ConsistencyMonitor::check`]);
-//! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sway_monitor`'s job: the
+//! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sense::sway_monitor`'s job: the
 //! daemon reports its rejection under the same `sway_angle` label (no FAULT: the
 //! sensorless estimate takes over).
 

@@ -3,7 +3,7 @@
 //! allocated per cycle.
 //!
 //! - [`ShareWindow`]: the share of the last N reads in which a signal was unusable. A
-//!   load cell NaN 90 % of the time never makes `control::mass_filter::MAX_HELD_SAMPLES`
+//!   load cell NaN 90 % of the time never makes `control::sense::mass_filter::MAX_HELD_SAMPLES`
 //!   consecutive NaNs, yet the controller would be running on a held mass most of the time.
 //! - [`HeartbeatWatch`]: the PLC heartbeat must ADVANCE (modulo 2^16), not merely change:
 //!   a register alternating between two values, or running backwards, is a frozen PLC.

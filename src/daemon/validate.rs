@@ -17,7 +17,7 @@
 //! - the mass must be physically possible when finite (else FAULT), and a raw reading
 //!   above `controller.mass_max` faults at once (mass out of range); a NaN/infinite mass
 //!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
-//!   last good value for at most `control::mass_filter::MAX_HELD_SAMPLES` steps (status
+//!   last good value for at most `control::sense::mass_filter::MAX_HELD_SAMPLES` steps (status
 //!   bit 12), then faults, which the daemon reports as invalid input: mass; more than
 //!   `cycle.max_invalid_share` of the readings of the last `cycle.invalid_window_ms`
 //!   non-finite is FAULT invalid input: mass even when no two are consecutive;

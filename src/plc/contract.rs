@@ -97,11 +97,11 @@ impl StatusWord {
     /// bit 11: coasting on the model through a late or missing read (`cycle.max_coast_ms`).
     pub const COASTING: u16 = 1 << 11;
     /// bit 12: the load cell sent no usable value; the last good mass is held (for at most
-    /// `control::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).
+    /// `control::sense::mass_filter::MAX_HELD_SAMPLES` controller steps, then FAULT).
     pub const MASS_HELD: u16 = 1 << 12;
     /// bit 13: inconsistent input or authority exceeded; the reason in logs and metrics
     /// (`inconsistent_input`: a signal disagrees with the others, `daemon::consistency`;
-    /// `authority_exceeded`: a command would have left the envelope, `control::authority`).
+    /// `authority_exceeded`: a command would have left the envelope, `control::feedback::authority`).
     pub const INCONSISTENT: u16 = 1 << 13;
     /// bit 14: path mode, a planned move of trolley and hoist is running: the PLC forwards
     /// the hoist speed command (with ACTIVE set and FAULT clear).

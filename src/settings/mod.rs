@@ -150,10 +150,10 @@ impl Settings {
                     ControlError::CableRangeBelowReeving { .. } => "controller.cable_length_min",
                     ControlError::CyclePeriod(_) => "cycle.period_ms",
                     ControlError::NoRoot { .. } => "controller.gain",
-                    ControlError::Law(crate::control::two_dof::LawError::Lqr(_)) => {
+                    ControlError::Law(crate::control::law::two_dof::LawError::Lqr(_)) => {
                         "controller.lqr"
                     }
-                    ControlError::Law(crate::control::two_dof::LawError::Planner(s)) => s.key,
+                    ControlError::Law(crate::control::law::two_dof::LawError::Planner(s)) => s.key,
                 };
                 issues.push(key, e.to_string());
             }

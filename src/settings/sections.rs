@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::telemetry::LogFormat;
 
 use super::error::Issues;
-use crate::control::operator_ramp::DriveRamp;
+use crate::control::feedforward::operator_ramp::DriveRamp;
 use crate::plc::{ProfileBlockSpec, RegisterMap};
 
 /// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.

@@ -88,7 +88,8 @@ impl Controller {
             (None, _) => Intent {
                 demand: self.held_demand,
                 speed: None,
-                deflected: self.held_demand.abs() > crate::control::ssc::REST_DEMAND_DEADBAND,
+                deflected: self.held_demand.abs()
+                    > crate::control::feedback::ssc::REST_DEMAND_DEADBAND,
                 bypass: self.held_demand,
             },
         };
@@ -166,7 +167,7 @@ impl Controller {
                 Intent {
                     demand: a,
                     speed: None,
-                    deflected: a.abs() > crate::control::ssc::REST_DEMAND_DEADBAND,
+                    deflected: a.abs() > crate::control::feedback::ssc::REST_DEMAND_DEADBAND,
                     bypass: a,
                 }
             }

@@ -7,7 +7,7 @@
 //! the **clear length**: the longest rope with which the load passes over the highest bin
 //! of the corridor between the start and the target (the columns included) with the
 //! clearance. The trolley runs the positioning planner's sway-free move
-//! ([`crate::control::planner`]: two jerk-limited pulse pairs solved on the sway mode
+//! ([`crate::control::feedforward::planner`]: two jerk-limited pulse pairs solved on the sway mode
 //! along the rope-length forecast). The hoist then lowers to the target, the last
 //! `path.landing_height` at the landing speed. Two times are free:
 //!
@@ -41,12 +41,12 @@ use super::clearance::{self, Columns, LoadGeometry};
 use super::hoist_motion::HoistMotion;
 use super::profile::{Profile, ProfileError};
 use super::settings::PathSettings;
-use crate::control::drive_model::LaggedTrolley;
+use crate::control::feedforward::drive_model::LaggedTrolley;
+use crate::control::feedforward::planner::{HoistForecast, Plan, PlanError, PlanStart, Planner};
 use crate::control::frequency::sway_mode;
+use crate::control::law::two_dof::{positioning_planner, MAX_REPLANS, REPLAN_LENGTH};
 use crate::control::modal::{ModeParams, Oscillator};
-use crate::control::planner::{HoistForecast, Plan, PlanError, PlanStart, Planner};
 use crate::control::settings::{ControllerSettings, SettingError};
-use crate::control::two_dof::{positioning_planner, MAX_REPLANS, REPLAN_LENGTH};
 use crate::model::CraneParams;
 
 /// Prediction step [s].

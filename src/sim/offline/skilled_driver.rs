@@ -36,7 +36,7 @@
 //! lower during the stop, and the margin (a driver whose margin collides is not a skilled driver: he takes the next
 //! bigger one until the plant's truth keeps `path.clearance`).
 
-use crate::control::operator_ramp::{DriveRamp, RampState};
+use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
 use crate::control::{Controller, ControllerSettings};
 use crate::sim::plant::scenario::{Scenario, ScenarioError};

@@ -23,7 +23,7 @@ use self::hoist::HoistDrive;
 use self::operator::OperatorProgram;
 use self::scenario::{OperatorInterface, Scenario, ScenarioError};
 use self::sensor::{LoadCell, SwaySensor};
-use crate::control::operator_ramp::{DriveRamp, RampState};
+use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 
 /// What the PLC (and so the controller) can measure.
 #[derive(Debug, Clone, Copy, PartialEq)]

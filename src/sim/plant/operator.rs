@@ -459,7 +459,7 @@ mod tests {
     /// acceleration, is the acceleration program: same distance, same rest.
     #[test]
     fn the_speed_reference_through_the_ramp_is_the_trapezoid() {
-        use crate::control::operator_ramp::{DriveRamp, RampState};
+        use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
         for d in [40.0, -2.0, 55.0] {
             let p = program(vec![travel(d)], false);
             let ramp = DriveRamp::default();

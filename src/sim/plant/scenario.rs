@@ -11,7 +11,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::control::operator_ramp::DriveRamp;
+use crate::control::feedforward::operator_ramp::DriveRamp;
 
 use crate::model::{CraneParams, ModelError};
 

@@ -26,7 +26,7 @@ use std::net::SocketAddr;
 use serde::{Deserialize, Serialize};
 
 use super::error::SimError;
-use crate::control::operator_ramp::DriveRamp;
+use crate::control::feedforward::operator_ramp::DriveRamp;
 use crate::plc::RegisterMap;
 use crate::sim::plant::scenario::{
     CraneSection, OperatorInterface, OperatorSection, Scenario, Step,

@@ -14,7 +14,7 @@ use super::path_plc::{PathPlc, PathView};
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
 use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
-use crate::control::operator_ramp::{DriveRamp, RampState};
+use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
 use crate::plc::ProfileBlockSpec;
 use crate::sim::plant::scenario::Scenario;

@@ -5,13 +5,13 @@
 //! where it says with the sway cancelled. `shaped_stop` always returns such a plan, even
 //! for garbage.
 
-use antisway::control::drive_model::LaggedTrolley;
-use antisway::control::frequency::sway_mode;
-use antisway::control::modal::{ModeParams, Oscillator};
-use antisway::control::planner::{
+use antisway::control::feedforward::drive_model::LaggedTrolley;
+use antisway::control::feedforward::planner::{
     HoistForecast, Plan, PlanKind, PlanLimits, PlanStart, Planner, PlannerSettings,
     MAX_PLAN_ITERATIONS,
 };
+use antisway::control::frequency::sway_mode;
+use antisway::control::modal::{ModeParams, Oscillator};
 use antisway::control::EffectiveLength;
 use antisway::model::{CraneParams, FrequencyModel};
 use proptest::prelude::*;

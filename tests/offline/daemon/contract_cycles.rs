@@ -3,7 +3,7 @@
 //! clocks; `sim::offline::harness`). Every number here is exact and repeatable; the
 //! loopback tests (`tests/realtime/daemon/contract_loopback.rs`, `tests/realtime/daemon/against_simulator.rs`) keep the network paths.
 
-use antisway::control::mass_filter::MAX_HELD_SAMPLES;
+use antisway::control::sense::mass_filter::MAX_HELD_SAMPLES;
 use antisway::control::Mode;
 use antisway::daemon::core::CycleReport;
 use antisway::daemon::publish::daemon_metrics;

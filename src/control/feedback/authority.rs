@@ -18,7 +18,7 @@
 
 use serde::Serialize;
 
-use super::drive_model::LaggedTrolley;
+use crate::control::feedforward::drive_model::LaggedTrolley;
 
 /// The trolley's deviation from the reference path.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]

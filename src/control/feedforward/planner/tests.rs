@@ -2,7 +2,7 @@
 //! run them) and against the nonlinear two-cable model.
 
 use super::*;
-use crate::control::drive_model::LaggedTrolley;
+use crate::control::feedforward::drive_model::LaggedTrolley;
 use crate::control::frequency::sway_mode;
 use crate::control::modal::Oscillator;
 use crate::control::settings::EffectiveLength;

@@ -20,7 +20,7 @@
 //!
 //! The command drives [`LaggedTrolley`](super::drive_model::LaggedTrolley) (the nominal
 //! first-order drive lag), whose step mean acceleration drives the
-//! [`Oscillator`](super::modal::Oscillator) phi'' + w^2 phi = -b a. The mode
+//! [`Oscillator`](crate::control::modal::Oscillator) phi'' + w^2 phi = -b a. The mode
 //! (w, b, mu) comes from the caller's function of rope length, evaluated on the forecast
 //! lo(t): a ramp from the current length toward the hoist target at the hoist speed
 //! (constant when unknown); at every mode change `remode` keeps mu phi' continuous. See
@@ -100,8 +100,8 @@ mod stop;
 #[cfg(test)]
 mod tests;
 
-use super::modal::ModeParams;
-use super::settings::SettingError;
+use crate::control::modal::ModeParams;
+use crate::control::settings::SettingError;
 
 pub use error::PlanError;
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};

@@ -38,8 +38,8 @@
 use nalgebra::{SMatrix, SVector};
 use thiserror::Error;
 
-pub use super::settings::LqrWeights;
-use super::settings::SettingError;
+pub use crate::control::settings::LqrWeights;
+use crate::control::settings::SettingError;
 
 /// State dimension of the error model.
 const N: usize = 4;

@@ -15,7 +15,7 @@
 //! held step against the decaying input goes as e^(-age/lag) length^3: so it stays as at
 //! the corner).
 
-use crate::control::drive_model::LaggedTrolley;
+use crate::control::feedforward::drive_model::LaggedTrolley;
 use crate::control::modal::{ModeParams, Oscillator};
 
 use super::plan::Plan;

@@ -1,5 +1,5 @@
 //! The sway observer of the two-degree-of-freedom controller: the single-mode model of
-//! [`super::modal`] driven by the measured trolley motion, corrected by the sway sensor when
+//! [`crate::control::modal`] driven by the measured trolley motion, corrected by the sway sensor when
 //! one is used.
 //!
 //! Per cycle: the mode of this cycle (w, b, mu at the current rope length and the model
@@ -22,8 +22,8 @@
 //! single-mode model does not (see [`super::notch`]).
 
 use super::estimator::ObserverGains;
-use super::modal::{ModeParams, Oscillator};
 use super::notch::Notch;
+use crate::control::modal::{ModeParams, Oscillator};
 
 /// Where the observer's innovation notch sits: the payload-rotation frequency [rad/s] and
 /// the notch's quality.

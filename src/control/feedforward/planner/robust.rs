@@ -440,10 +440,10 @@ impl<'a> Tone<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::drive_model::LaggedTrolley;
+    use crate::control::feedforward::drive_model::LaggedTrolley;
+    use crate::control::feedforward::planner::{HoistForecast, PlanLimits, PlannerSettings};
     use crate::control::frequency::sway_mode;
     use crate::control::modal::Oscillator;
-    use crate::control::planner::{HoistForecast, PlanLimits, PlannerSettings};
     use crate::control::settings::EffectiveLength;
     use crate::model::{CraneParams, FrequencyModel};
 

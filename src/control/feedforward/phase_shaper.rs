@@ -34,9 +34,9 @@
 //!
 use std::f64::consts::PI;
 
-use super::modal::ModeParams;
-use super::settings::ShaperKind;
 use super::shaper::EI_TOLERANCE;
+use crate::control::modal::ModeParams;
+use crate::control::settings::ShaperKind;
 
 /// Amplitudes and phases [rad] of one shaper (at most three impulses).
 #[derive(Debug, Clone, Copy, PartialEq)]

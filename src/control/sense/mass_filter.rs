@@ -11,9 +11,9 @@
 //! about Delta m / max_rate + time_constant.
 
 use super::filter::FirstOrder;
-use super::settings::MassFilterSettings;
+use crate::control::settings::MassFilterSettings;
 
-pub use super::settings::MAX_MEDIAN_WINDOW;
+pub use crate::control::settings::MAX_MEDIAN_WINDOW;
 
 /// Consecutive non-finite samples tolerated (the last good value is held) before the
 /// filter reports that it has no valid mass.

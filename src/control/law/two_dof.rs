@@ -22,20 +22,24 @@
 //! - `ssc`: the trolley tracks x_r + kc L_e e(t - tau), tau = delay_fraction T every cycle;
 //! - `none`: the trolley tracks x_r (feedforward only).
 
-use super::authority::Deviation;
-use super::delay_line::DelayLine;
-use super::drive_model::LaggedTrolley;
-use super::estimator::ObserverGains;
-use super::frequency::SwayMode;
-use super::lqr::{GainTable, LqrError};
-use super::modal::{ModeParams, Oscillator};
-use super::modal_observer::{ModalObserver, RotationNotch};
-use super::phase_shaper::{PhaseShaper, SwayForecast};
-use super::planner::{HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings};
-use super::settings::{
+use crate::control::feedback::authority::Deviation;
+use crate::control::feedback::delay_line::DelayLine;
+use crate::control::feedback::lqr::{GainTable, LqrError};
+use crate::control::feedback::ssc::{
+    correction, OperatorMotion, Tracking, AT_REST_SPEED, REST_DEMAND_DEADBAND,
+};
+use crate::control::feedforward::drive_model::LaggedTrolley;
+use crate::control::feedforward::phase_shaper::{PhaseShaper, SwayForecast};
+use crate::control::feedforward::planner::{
+    HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings,
+};
+use crate::control::frequency::SwayMode;
+use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::sense::estimator::ObserverGains;
+use crate::control::sense::modal_observer::{ModalObserver, RotationNotch};
+use crate::control::settings::{
     AuthoritySettings, ControllerSettings, FeedbackLaw, LqrWeights, SettingError,
 };
-use super::ssc::{correction, OperatorMotion, Tracking, AT_REST_SPEED, REST_DEMAND_DEADBAND};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
 /// finished (the fade to whole-sway feedback may start).
@@ -73,7 +77,7 @@ pub struct LawInputs<'a> {
     /// reference, the acceleration of the PLC's ramp on it.
     pub demand: f64,
     /// The operator's own speed [m/s] when the PLC gives a speed reference: the PLC's ramp
-    /// on it ([`super::operator_ramp`]), exact whatever happened before. `None`: the
+    /// on it ([`crate::control::feedforward::operator_ramp`]), exact whatever happened before. `None`: the
     /// acceleration demand is integrated instead.
     pub operator_speed: Option<f64>,
     /// The joystick is deflected: the operator asks for motion (positioning mode hands

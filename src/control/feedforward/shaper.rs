@@ -13,8 +13,8 @@
 //! with K = exp(-zeta pi / sqrt(1 - zeta^2)), Td = 2 pi / (w sqrt(1 - zeta^2)).
 //! The demand history lives in a [`DelayLine`]: the impulse times move with the period.
 
-use super::delay_line::DelayLine;
-use super::settings::ShaperKind;
+use crate::control::feedback::delay_line::DelayLine;
+use crate::control::settings::ShaperKind;
 
 /// EI residual vibration tolerance.
 pub const EI_TOLERANCE: f64 = 0.05;

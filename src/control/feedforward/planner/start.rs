@@ -2,7 +2,7 @@
 //! ([`HoistForecast`]) the rope length follows during the move.
 
 use super::PlanError;
-use crate::control::drive_model::LaggedTrolley;
+use crate::control::feedforward::drive_model::LaggedTrolley;
 use crate::control::modal::Oscillator;
 
 /// Where the hoist is going: the forecast of the rope length.

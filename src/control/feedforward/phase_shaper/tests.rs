@@ -78,7 +78,7 @@ pub(crate) fn shaped_move_forecast(
     } else {
         0.0
     };
-    let mut cl = crate::control::shaper::Shaper::new(kind, 14.0, dt);
+    let mut cl = crate::control::feedforward::shaper::Shaper::new(kind, 14.0, dt);
     let (mut a1, mut a2, mut raw) = (Oscillator::REST, Oscillator::REST, Oscillator::REST);
     let (mut x, mut v) = (0.0f64, 0.0f64);
     let (mut xs, mut vs) = (0.0f64, 0.0f64);
