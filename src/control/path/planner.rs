@@ -18,10 +18,11 @@
 //!
 //! Both are found by bisection on a prediction: the trolley plan through the nominal drive
 //! lag, the sway mode's oscillator on the forecast rope length, the hoist's motion, and
-//! [`clearance::margin`] every 0.05 s. The earliest feasible time is what bisection finds
-//! when feasibility is monotone in the time, which it is here: a later release only keeps
-//! the load higher when it reaches an obstacle, a later lowering only keeps it higher over
-//! the obstacles it still passes. The result is checked once more as a whole.
+//! [`clearance::margin`](super::clearance::margin) every 0.05 s. The earliest feasible
+//! time is what bisection finds when feasibility is monotone in the time, which it is here:
+//! a later release only keeps the load higher when it reaches an obstacle, a later lowering
+//! only keeps it higher over the obstacles it still passes. The result is checked once more
+//! as a whole.
 //!
 //! Why not collocation with a convex solver: the sway-free condition is already solved
 //! exactly (to 1e-4 mrad) by the positioning planner, whose moves the controller tracks
@@ -34,18 +35,20 @@
 //! gives the physical limit of a path ([`PathPlanner::rigid_limit`]); with the release at
 //! the end of the raise and the lowering at the end of the travel it gives the sequential
 //! move ([`Schedule::Sequential`]).
+//!
+//! Here: the request, the plan and the two searches; `planner/predict.rs` is one
+//! prediction, `planner/rigid.rs` the rigid load's limit.
 
 use thiserror::Error;
 
-use super::clearance::{self, Columns, LoadGeometry};
+use super::clearance::{Columns, LoadGeometry};
 use super::hoist_motion::HoistMotion;
 use super::profile::{Profile, ProfileError};
 use super::settings::PathSettings;
-use crate::control::feedforward::drive_model::LaggedTrolley;
-use crate::control::feedforward::planner::{HoistForecast, Plan, PlanError, PlanStart, Planner};
+use crate::control::feedforward::planner::{HoistForecast, PlanError, Planner};
 use crate::control::frequency::sway_mode;
-use crate::control::law::two_dof::{positioning_planner, MAX_REPLANS, REPLAN_LENGTH};
-use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::law::two_dof::positioning_planner;
+use crate::control::modal::ModeParams;
 use crate::control::settings::{ControllerSettings, SettingError};
 use crate::model::CraneParams;
 
@@ -455,303 +458,6 @@ impl PathPlanner {
         }
         Ok(needed.min(req.start_length))
     }
-
-    /// Predicts the path with the trolley released at `release` and the hoist lowering
-    /// from `lowering` (held at the clear length when `None`); stops at the first bin
-    /// the load comes too close to.
-    fn predict(
-        &mut self,
-        ctx: &Context,
-        release: f64,
-        lowering: Option<f64>,
-    ) -> Result<Outcome, PathRefusal> {
-        let s = &self.settings;
-        let req = &ctx.req;
-        // Raise now; the lowering is added when it starts.
-        let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);
-        let mut lowered = lowering.is_none();
-        let mode_at = self.mode_fn(req.mass);
-        let lag = self.controller.drive_lag;
-        let vertical = s.clearance + s.height_allowance;
-        let mut trolley = LaggedTrolley::at_rest(req.start);
-        let mut sway = Oscillator::REST;
-        let mut mode = mode_at(hoist.length(0.0));
-        let mut plan: Option<Running> = None;
-        let mut replanned = lowering.is_none();
-        let mut trolley_end = f64::NAN;
-        let mut stop_start = f64::NAN;
-        let mut least = f64::INFINITY;
-        let up = HoistForecast {
-            target: ctx.clear,
-            speed: ctx.speed,
-        };
-        let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
-        let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
-        let mut t = 0.0;
-        loop {
-            if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
-                lowered = true;
-                self.push_lowering(&mut hoist, t, req.target_length, ctx.clear, ctx.speed);
-            }
-            let (lo, rate) = hoist.at(t);
-            // The forecast the executor gives the controller now (the controller takes it
-            // only while it sees the rope move).
-            let announced = lowering.is_some_and(|l| t >= l + ANNOUNCE_DELAY - 1e-9);
-            let forecast = if rate.abs() <= HOIST_SEEN_MOVING {
-                None
-            } else if t < raised {
-                hoist
-                    .mean_speed_to(t, ctx.clear)
-                    .map(|speed| HoistForecast { speed, ..up })
-            } else if announced {
-                hoist
-                    .mean_speed_to(t, down.target)
-                    .map(|speed| HoistForecast { speed, ..down })
-            } else {
-                None
-            };
-            // The controller's positioning mode, mirrored: a plan when the trolley is
-            // released, a new plan from the moving state when the lowering is announced
-            // (a new hoist target), and a replan whenever the rope strays from the plan's
-            // forecast by more than its threshold.
-            if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
-                let start = PlanStart {
-                    trolley,
-                    command: 0.0,
-                    sway,
-                    rope_length: lo,
-                    hoist: forecast,
-                };
-                let p = self.trolley.plan(&start, req.target, &mode_at)?;
-                let pulses = p.pulses();
-                stop_start = t + pulses
-                    .get(pulses.len().saturating_sub(2))
-                    .map_or(0.0, |q| q.start);
-                plan = Some(Running::new(p, t, lo, forecast));
-            }
-            if !replanned && announced {
-                replanned = true;
-                if let Some(r) = plan.take() {
-                    let start = PlanStart {
-                        trolley,
-                        command: r.plan.command(t - r.t0),
-                        sway,
-                        rope_length: lo,
-                        hoist: forecast,
-                    };
-                    match self.trolley.plan(&start, req.target, &mode_at) {
-                        Ok(next) => plan = Some(Running::new(next, t, lo, forecast)),
-                        // The controller would stop the trolley short of the target.
-                        Err(_) => return Ok(Outcome::infeasible(t, hoist)),
-                    }
-                }
-            }
-            if let Some(r) = plan.as_mut() {
-                let strayed = (lo - r.expected_length(t)).abs() > REPLAN_LENGTH;
-                if strayed && r.replans < MAX_REPLANS && t - r.t0 + 1.0 < r.plan.duration() {
-                    let start = PlanStart {
-                        trolley,
-                        command: r.plan.command(t - r.t0),
-                        sway,
-                        rope_length: lo,
-                        hoist: forecast,
-                    };
-                    r.replans += 1;
-                    r.rope = lo;
-                    r.forecast = forecast;
-                    if let Ok(next) =
-                        self.trolley
-                            .replan(&r.plan, t - r.t0, &start, req.target, &mode_at)
-                    {
-                        r.plan = next;
-                        r.t0 = t;
-                    }
-                }
-            }
-            // The tube around the prediction: what the axes cover in the timing allowance
-            // (the controller runs its own plans, the hoist its own drive).
-            let m = clearance::margin(
-                ctx.profile,
-                &ctx.geometry,
-                &ctx.columns,
-                trolley.x,
-                sway.phi,
-                lo,
-                s.sway_allowance + trolley.v.abs() * s.timing_allowance,
-                vertical + rate.abs() * s.timing_allowance,
-            );
-            if m.is_nan() || m < 0.0 {
-                return Ok(Outcome {
-                    least: m,
-                    trolley_end: f64::NAN,
-                    end: t,
-                    hoist,
-                    stop_start,
-                });
-            }
-            least = least.min(m);
-            let u = match &plan {
-                Some(r) => {
-                    let (p, t0) = (&r.plan, &r.t0);
-                    // At rest on the target: the command over and the lagging drive settled
-                    // (the plan's own duration adds ten lags of margin).
-                    let commanded = p.pulses().iter().map(|q| q.end()).fold(0.0, f64::max);
-                    let arrived = t - t0 >= commanded
-                        && trolley.v.abs() <= ARRIVED_SPEED
-                        && (trolley.x - req.target).abs() <= ARRIVED_DISTANCE;
-                    if arrived || t - t0 >= p.duration() {
-                        trolley_end = t;
-                        plan = None;
-                        0.0
-                    } else {
-                        p.command_mean(t - t0, STEP)
-                    }
-                }
-                None => 0.0,
-            };
-            // The landing waits for the trolley: a load set down while the trolley still
-            // arrives lands swinging, so a lowering that reaches the landing before the
-            // trolley is at rest is not feasible.
-            if lowering.is_some_and(|l| t >= l)
-                && trolley_end.is_nan()
-                && lo >= landing_from - 1e-9
-                && req.target_length > landing_from
-            {
-                return Ok(Outcome {
-                    least: f64::NEG_INFINITY,
-                    trolley_end: f64::NAN,
-                    end: t,
-                    hoist,
-                    stop_start,
-                });
-            }
-            let done = !trolley_end.is_nan() && t >= hoist.end_time() && lowered;
-            if done && replanned {
-                return Ok(Outcome {
-                    least,
-                    trolley_end,
-                    end: t,
-                    hoist,
-                    stop_start,
-                });
-            }
-            if t > MAX_DURATION {
-                return Err(PathRefusal::NoClearPath("the predicted move does not end"));
-            }
-            let a = trolley.step(u, lag, STEP);
-            let next = mode_at(hoist.length(t + 0.5 * STEP));
-            if next != mode {
-                sway.remode(&mode, &next);
-                mode = next;
-            }
-            sway.step(&mode, a, STEP);
-            t += STEP;
-        }
-    }
-
-    /// The physical limit of this path: a rigid load (no sway, no allowance), the trolley
-    /// at its acceleration and speed limits without jerk limit or shaping, the hoist as in
-    /// path mode; the earliest release and lowering by the same search [s].
-    pub fn rigid_limit(
-        &mut self,
-        req: &PathRequest,
-        profile: &Profile,
-    ) -> Result<f64, PathRefusal> {
-        self.check(req, profile)?;
-        let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
-        let columns = Columns::new(profile, &geometry, req.start, req.target);
-        let clear = self.clear_length(req, profile, &geometry, &columns, 0.0)?;
-        let speed = self.settings.hoist_speed(req.mass);
-        let (_, raised) = self.hoist(req, clear, speed, None);
-        let lim = self.controller.limits;
-        let travel = Bang::new(req.target - req.start, lim.max_acceleration, lim.max_speed);
-        let vertical = self.settings.clearance;
-        let run = |release: f64, lowering: Option<f64>| -> Outcome {
-            let (hoist, _) = self.hoist(req, clear, speed, lowering);
-            let end = (release + travel.duration).max(hoist.end_time());
-            let mut least = f64::INFINITY;
-            let mut t = 0.0;
-            while t <= end + STEP {
-                let x = req.start + travel.distance(t - release);
-                let m = clearance::margin(
-                    profile,
-                    &geometry,
-                    &columns,
-                    x,
-                    0.0,
-                    hoist.length(t),
-                    0.0,
-                    vertical,
-                );
-                if m.is_nan() || m < 0.0 {
-                    return Outcome {
-                        least: m,
-                        trolley_end: f64::NAN,
-                        end: t,
-                        hoist,
-                        stop_start: f64::NAN,
-                    };
-                }
-                least = least.min(m);
-                t += STEP;
-            }
-            Outcome {
-                least,
-                trolley_end: release + travel.duration,
-                end,
-                hoist,
-                stop_start: f64::NAN,
-            }
-        };
-        let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?
-            .ok_or(PathRefusal::NoClearPath("no rigid path leaves clear"))?;
-        let lowering = earliest(raised.max(release), release + travel.duration, |t| {
-            Ok(run(release, Some(t)).clear())
-        })?
-        .ok_or(PathRefusal::NoClearPath("no rigid path lands clear"))?;
-        Ok(run(release, Some(lowering)).end)
-    }
-}
-
-/// A trolley plan being run in the prediction, as the controller keeps it.
-struct Running {
-    plan: Plan,
-    /// When it started [s].
-    t0: f64,
-    /// The rope length it was made at [m], and its hoist forecast.
-    rope: f64,
-    forecast: Option<HoistForecast>,
-    replans: u32,
-}
-
-impl Running {
-    fn new(plan: Plan, t0: f64, rope: f64, forecast: Option<HoistForecast>) -> Self {
-        Self {
-            plan,
-            t0,
-            rope,
-            forecast,
-            replans: 0,
-        }
-    }
-
-    /// Where the plan's forecast puts the rope at `t` [m].
-    fn expected_length(&self, t: f64) -> f64 {
-        self.forecast
-            .map_or(self.rope, |f| f.length_after(self.rope, t - self.t0))
-    }
-}
-
-impl Outcome {
-    fn infeasible(end: f64, hoist: HoistMotion) -> Self {
-        Self {
-            least: f64::NEG_INFINITY,
-            trolley_end: f64::NAN,
-            end,
-            hoist,
-            stop_start: f64::NAN,
-        }
-    }
 }
 
 /// What one plan's predictions share.
@@ -790,48 +496,8 @@ fn earliest(
     Ok(Some(b))
 }
 
-/// A time-optimal rest-to-rest move at an acceleration and a speed limit (no jerk limit).
-#[derive(Debug, Clone, Copy)]
-struct Bang {
-    d: f64,
-    a: f64,
-    v: f64,
-    ramp: f64,
-    duration: f64,
-}
-
-impl Bang {
-    fn new(d: f64, a: f64, vmax: f64) -> Self {
-        let dist = d.abs();
-        let v = (a * dist).sqrt().min(vmax);
-        let ramp = v / a;
-        let cruise = if v > 0.0 { (dist - v * ramp) / v } else { 0.0 };
-        Self {
-            d,
-            a,
-            v,
-            ramp,
-            duration: 2.0 * ramp + cruise.max(0.0),
-        }
-    }
-
-    /// Distance covered `t` [s] after the start (signed).
-    fn distance(&self, t: f64) -> f64 {
-        let t = t.clamp(0.0, self.duration);
-        let s = self.d.signum();
-        let up = self.ramp.min(t);
-        let mut x = 0.5 * self.a * up * up;
-        let cruise_end = self.duration - self.ramp;
-        if t > self.ramp {
-            x += self.v * (t.min(cruise_end) - self.ramp);
-        }
-        if t > cruise_end {
-            let r = t - cruise_end;
-            x += self.v * r - 0.5 * self.a * r * r;
-        }
-        s * x
-    }
-}
+mod predict;
+mod rigid;
 
 #[cfg(test)]
 mod tests;

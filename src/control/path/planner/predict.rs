@@ -1,0 +1,253 @@
+//! One prediction of a path: the hoist's motion, the trolley's plan run through the
+//! nominal drive lag as the controller's positioning mode would run it (its plan at the
+//! release, its new plan when the lowering is announced, its replans when the rope strays),
+//! the sway mode's oscillator on the rope length, and the clearance margin every step.
+//! Both searches of [`PathPlanner::plan`] ask it whether a release or a lowering time is
+//! clear.
+
+use super::{
+    lowering_forecast, Context, Outcome, PathPlanner, PathRefusal, ANNOUNCE_DELAY,
+    ARRIVED_DISTANCE, ARRIVED_SPEED, HOIST_SEEN_MOVING, LANDING_LEAD, MAX_DURATION, STEP,
+};
+use crate::control::feedforward::drive_model::LaggedTrolley;
+use crate::control::feedforward::planner::{HoistForecast, Plan, PlanStart};
+use crate::control::law::two_dof::{MAX_REPLANS, REPLAN_LENGTH};
+use crate::control::modal::Oscillator;
+use crate::control::path::clearance;
+use crate::control::path::hoist_motion::HoistMotion;
+
+impl PathPlanner {
+    /// Predicts the path with the trolley released at `release` and the hoist lowering
+    /// from `lowering` (held at the clear length when `None`); stops at the first bin
+    /// the load comes too close to.
+    pub(super) fn predict(
+        &mut self,
+        ctx: &Context,
+        release: f64,
+        lowering: Option<f64>,
+    ) -> Result<Outcome, PathRefusal> {
+        let s = &self.settings;
+        let req = &ctx.req;
+        // Raise now; the lowering is added when it starts.
+        let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);
+        let mut lowered = lowering.is_none();
+        let mode_at = self.mode_fn(req.mass);
+        let lag = self.controller.drive_lag;
+        let vertical = s.clearance + s.height_allowance;
+        let mut trolley = LaggedTrolley::at_rest(req.start);
+        let mut sway = Oscillator::REST;
+        let mut mode = mode_at(hoist.length(0.0));
+        let mut plan: Option<Running> = None;
+        let mut replanned = lowering.is_none();
+        let mut trolley_end = f64::NAN;
+        let mut stop_start = f64::NAN;
+        let mut least = f64::INFINITY;
+        let up = HoistForecast {
+            target: ctx.clear,
+            speed: ctx.speed,
+        };
+        let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
+        let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
+        let mut t = 0.0;
+        loop {
+            if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
+                lowered = true;
+                self.push_lowering(&mut hoist, t, req.target_length, ctx.clear, ctx.speed);
+            }
+            let (lo, rate) = hoist.at(t);
+            // The forecast the executor gives the controller now (the controller takes it
+            // only while it sees the rope move).
+            let announced = lowering.is_some_and(|l| t >= l + ANNOUNCE_DELAY - 1e-9);
+            let forecast = if rate.abs() <= HOIST_SEEN_MOVING {
+                None
+            } else if t < raised {
+                hoist
+                    .mean_speed_to(t, ctx.clear)
+                    .map(|speed| HoistForecast { speed, ..up })
+            } else if announced {
+                hoist
+                    .mean_speed_to(t, down.target)
+                    .map(|speed| HoistForecast { speed, ..down })
+            } else {
+                None
+            };
+            // The controller's positioning mode, mirrored: a plan when the trolley is
+            // released, a new plan from the moving state when the lowering is announced
+            // (a new hoist target), and a replan whenever the rope strays from the plan's
+            // forecast by more than its threshold.
+            if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
+                let start = PlanStart {
+                    trolley,
+                    command: 0.0,
+                    sway,
+                    rope_length: lo,
+                    hoist: forecast,
+                };
+                let p = self.trolley.plan(&start, req.target, &mode_at)?;
+                let pulses = p.pulses();
+                stop_start = t + pulses
+                    .get(pulses.len().saturating_sub(2))
+                    .map_or(0.0, |q| q.start);
+                plan = Some(Running::new(p, t, lo, forecast));
+            }
+            if !replanned && announced {
+                replanned = true;
+                if let Some(r) = plan.take() {
+                    let start = PlanStart {
+                        trolley,
+                        command: r.plan.command(t - r.t0),
+                        sway,
+                        rope_length: lo,
+                        hoist: forecast,
+                    };
+                    match self.trolley.plan(&start, req.target, &mode_at) {
+                        Ok(next) => plan = Some(Running::new(next, t, lo, forecast)),
+                        // The controller would stop the trolley short of the target.
+                        Err(_) => return Ok(Outcome::infeasible(t, hoist)),
+                    }
+                }
+            }
+            if let Some(r) = plan.as_mut() {
+                let strayed = (lo - r.expected_length(t)).abs() > REPLAN_LENGTH;
+                if strayed && r.replans < MAX_REPLANS && t - r.t0 + 1.0 < r.plan.duration() {
+                    let start = PlanStart {
+                        trolley,
+                        command: r.plan.command(t - r.t0),
+                        sway,
+                        rope_length: lo,
+                        hoist: forecast,
+                    };
+                    r.replans += 1;
+                    r.rope = lo;
+                    r.forecast = forecast;
+                    if let Ok(next) =
+                        self.trolley
+                            .replan(&r.plan, t - r.t0, &start, req.target, &mode_at)
+                    {
+                        r.plan = next;
+                        r.t0 = t;
+                    }
+                }
+            }
+            // The tube around the prediction: what the axes cover in the timing allowance
+            // (the controller runs its own plans, the hoist its own drive).
+            let m = clearance::margin(
+                ctx.profile,
+                &ctx.geometry,
+                &ctx.columns,
+                trolley.x,
+                sway.phi,
+                lo,
+                s.sway_allowance + trolley.v.abs() * s.timing_allowance,
+                vertical + rate.abs() * s.timing_allowance,
+            );
+            if m.is_nan() || m < 0.0 {
+                return Ok(Outcome {
+                    least: m,
+                    trolley_end: f64::NAN,
+                    end: t,
+                    hoist,
+                    stop_start,
+                });
+            }
+            least = least.min(m);
+            let u = match &plan {
+                Some(r) => {
+                    let (p, t0) = (&r.plan, &r.t0);
+                    // At rest on the target: the command over and the lagging drive settled
+                    // (the plan's own duration adds ten lags of margin).
+                    let commanded = p.pulses().iter().map(|q| q.end()).fold(0.0, f64::max);
+                    let arrived = t - t0 >= commanded
+                        && trolley.v.abs() <= ARRIVED_SPEED
+                        && (trolley.x - req.target).abs() <= ARRIVED_DISTANCE;
+                    if arrived || t - t0 >= p.duration() {
+                        trolley_end = t;
+                        plan = None;
+                        0.0
+                    } else {
+                        p.command_mean(t - t0, STEP)
+                    }
+                }
+                None => 0.0,
+            };
+            // The landing waits for the trolley: a load set down while the trolley still
+            // arrives lands swinging, so a lowering that reaches the landing before the
+            // trolley is at rest is not feasible.
+            if lowering.is_some_and(|l| t >= l)
+                && trolley_end.is_nan()
+                && lo >= landing_from - 1e-9
+                && req.target_length > landing_from
+            {
+                return Ok(Outcome {
+                    least: f64::NEG_INFINITY,
+                    trolley_end: f64::NAN,
+                    end: t,
+                    hoist,
+                    stop_start,
+                });
+            }
+            let done = !trolley_end.is_nan() && t >= hoist.end_time() && lowered;
+            if done && replanned {
+                return Ok(Outcome {
+                    least,
+                    trolley_end,
+                    end: t,
+                    hoist,
+                    stop_start,
+                });
+            }
+            if t > MAX_DURATION {
+                return Err(PathRefusal::NoClearPath("the predicted move does not end"));
+            }
+            let a = trolley.step(u, lag, STEP);
+            let next = mode_at(hoist.length(t + 0.5 * STEP));
+            if next != mode {
+                sway.remode(&mode, &next);
+                mode = next;
+            }
+            sway.step(&mode, a, STEP);
+            t += STEP;
+        }
+    }
+}
+
+/// A trolley plan being run in the prediction, as the controller keeps it.
+struct Running {
+    plan: Plan,
+    /// When it started [s].
+    t0: f64,
+    /// The rope length it was made at [m], and its hoist forecast.
+    rope: f64,
+    forecast: Option<HoistForecast>,
+    replans: u32,
+}
+
+impl Running {
+    fn new(plan: Plan, t0: f64, rope: f64, forecast: Option<HoistForecast>) -> Self {
+        Self {
+            plan,
+            t0,
+            rope,
+            forecast,
+            replans: 0,
+        }
+    }
+
+    /// Where the plan's forecast puts the rope at `t` [m].
+    fn expected_length(&self, t: f64) -> f64 {
+        self.forecast
+            .map_or(self.rope, |f| f.length_after(self.rope, t - self.t0))
+    }
+}
+
+impl Outcome {
+    fn infeasible(end: f64, hoist: HoistMotion) -> Self {
+        Self {
+            least: f64::NEG_INFINITY,
+            trolley_end: f64::NAN,
+            end,
+            hoist,
+            stop_start: f64::NAN,
+        }
+    }
+}
