@@ -80,6 +80,8 @@
 //! - `planner/robust.rs`: the frequency-robust variants of a move;
 //! - `planner/closed.rs`, `planner/newton.rs`, `planner/prediction.rs`: the closed form, the
 //!   Newton solver and the forecast grid; `planner/plan.rs`: [`Plan`] and [`Pulse`].
+//! - `planner/tests.rs`: the replay helpers and the check on the nonlinear model;
+//!   `planner/tests/`: the unit tests against the planner's own models, by subject.
 
 mod closed;
 mod error;

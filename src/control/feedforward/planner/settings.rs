@@ -5,7 +5,7 @@
 use crate::control::settings::{Limits, SettingError};
 
 /// Planner settings, built in code and not read from the settings file (there is no
-/// `[controller.planner]` section): `positioning_planner` in `control/two_dof.rs` fills
+/// `[controller.planner]` section): `positioning_planner` in `control/law/two_dof.rs` fills
 /// them from `controller.drive_lag`, `controller.positioning.travel_min` / `travel_max`
 /// and `controller.positioning.frequency_robustness`; the pulse level and the grid step
 /// are fixed there. Errors name the key each value comes from, or say "(fixed in code)".
