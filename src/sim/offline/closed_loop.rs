@@ -7,6 +7,7 @@
 use crate::control::{ControllerInputs, ControllerOutputs};
 use crate::model::{elastic_omega_sq, Frequencies};
 
+use super::inputs::controller_inputs;
 use super::score::{self, Sample, Score, ScoreSpec, TargetScore};
 use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::Plant;
@@ -70,7 +71,7 @@ pub fn run(
         let truth = plant.truth();
         let (command, out) = match controller.as_mut() {
             Some(c) => {
-                let out = c.cycle(&m.controller_inputs(true, false), cycle);
+                let out = c.cycle(&controller_inputs(&m, true, false), cycle);
                 (out.acceleration, Some(out))
             }
             // No anti-sway: the PLC drives from its own demand (the operator's joystick, or

@@ -23,6 +23,8 @@ use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::ship_profile::PathSection;
 use crate::sim::plant::Plant;
 
+use super::inputs::controller_inputs;
+
 /// Time run after the planned end [s].
 const AFTER: f64 = 30.0;
 
@@ -264,7 +266,7 @@ pub fn run(
         if t > horizon {
             break;
         }
-        let base = m.controller_inputs(true, false);
+        let base = controller_inputs(&m, true, false);
         if executor.is_none() && t >= sec.request_at - 1e-9 {
             let req = PathRequest {
                 start: m.trolley_position,

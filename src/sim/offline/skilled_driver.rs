@@ -43,6 +43,7 @@ use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::ship_profile::PathSection;
 use crate::sim::plant::Plant;
 
+use super::inputs::controller_inputs;
 use super::path_run::{self, Meter, PathRun, PathRunError, PathScore};
 
 /// Time run after the cycle's end [s] (for the plots).
@@ -496,7 +497,7 @@ pub fn drive(
         } else {
             (0.0, 0.0)
         };
-        let mut inputs = m.controller_inputs(true, false);
+        let mut inputs = controller_inputs(&m, true, false);
         inputs.operator_acceleration = 0.0;
         inputs.operator_speed_reference = Some(lever);
         inputs.positioning = false;

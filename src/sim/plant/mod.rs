@@ -5,7 +5,6 @@
 //! the same plant runs inside the offline closed-loop simulator and, wrapped by a Modbus
 //! server, as the simulated PLC.
 
-use crate::control::ControllerInputs;
 use crate::model::{nonlinear::lateral_offset, CraneParams, NonlinearModel, State, Trolley};
 
 pub mod drive;
@@ -59,27 +58,6 @@ pub struct Measurements {
     pub hoist_target: Option<f64>,
     /// Hoist speed [m/s] toward `hoist_target`, when known.
     pub hoist_speed: Option<f64>,
-}
-
-impl Measurements {
-    /// The controller's view of these measurements.
-    pub fn controller_inputs(&self, enable: bool, shadow: bool) -> ControllerInputs {
-        ControllerInputs {
-            trolley_position: self.trolley_position,
-            trolley_velocity: self.trolley_velocity,
-            cable_length: self.cable_length,
-            mass: self.mass,
-            sway_angle: self.sway_angle,
-            operator_acceleration: self.operator_acceleration,
-            operator_speed_reference: self.operator_speed_reference,
-            enable,
-            shadow,
-            positioning: self.positioning,
-            target_position: self.target_position,
-            hoist_target: self.hoist_target,
-            hoist_speed: self.hoist_speed,
-        }
-    }
 }
 
 /// What really happens (for metrics and plots; a controller never sees it).
@@ -444,8 +422,7 @@ hoist = {{ to = 35.0, speed = 1.5, delay = 2.0 }}
         let m = p.measurements();
         assert_eq!(m.sway_angle, None);
         assert!((m.mass - 60e3).abs() < 1e-6);
-        let i = m.controller_inputs(true, false);
-        assert!(i.enable && i.sway_angle.is_none() && i.cable_length == 15.0);
+        assert_eq!(m.cable_length, 15.0);
     }
 
     #[test]
