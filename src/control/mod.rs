@@ -4,6 +4,14 @@
 //! Pure Rust: no tokio, no sockets, no clocks. `Controller::step(inputs, dt)` is the whole
 //! per-cycle computation, the same in the offline simulator, the tests and the daemon.
 //! See `docs/control.md` (derivation) and `docs/tuning.md` (the defaults).
+//!
+//! The modules by job, so that a change to one job is read in one place: [`sense`] (what the
+//! sensors say, filtered and checked), [`feedforward`] (the command that does the move, from
+//! the demand and the model), [`feedback`] (the correction from what was measured, and its
+//! bounds), [`law`] (how the two make one command). What every job uses stays here: the
+//! [`controller`] that runs them in order, its [`io`] and [`settings`], the [`modes`], the
+//! [`limits`] applied last, the sway mode ([`frequency`], [`modal`]), and path mode
+//! ([`path`]), which drives the controller from outside.
 
 pub mod controller;
 pub mod feedback;
