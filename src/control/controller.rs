@@ -8,27 +8,27 @@ use thiserror::Error;
 
 use crate::model::{rotation_omega_sq, CraneParams, ModelError};
 
-use super::authority::{AuthorityMonitor, Deviation, Envelope};
-use super::delay_line::DelayLine;
-use super::estimator::{ObserverGains, SwayObserver};
-use super::filter::FirstOrder;
+use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
+use super::feedback::delay_line::DelayLine;
+use super::feedback::ssc::{correction, Correction, OperatorMotion, Tracking};
+use super::feedback::tuning::dominant_root;
+use super::feedforward::operator_ramp::RampState;
+use super::feedforward::phase_shaper::SwayForecast;
+use super::feedforward::planner::HoistForecast;
+use super::feedforward::shaper::Shaper;
 use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
+use super::law::two_dof::{LawInputs, TwoDof};
 use super::limits::Limiter;
-use super::mass_filter::MassFilter;
 use super::modes::{requested_mode, validate, ModeMachine};
-use super::operator_ramp::RampState;
-use super::phase_shaper::SwayForecast;
-use super::planner::HoistForecast;
+use super::sense::estimator::{ObserverGains, SwayObserver};
+use super::sense::filter::FirstOrder;
+use super::sense::mass_filter::MassFilter;
 use super::settings::{
     ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
 };
-use super::shaper::Shaper;
-use super::ssc::{correction, Correction, OperatorMotion, Tracking};
-use super::tuning::dominant_root;
-use super::two_dof::{LawInputs, TwoDof};
 
-pub use super::ssc::AT_REST_SPEED;
+pub use super::feedback::ssc::AT_REST_SPEED;
 
 /// A joystick speed reference this small [m/s] is "released" (analogue zero noise).
 pub const JOYSTICK_DEADBAND: f64 = 1e-3;
@@ -39,7 +39,7 @@ pub enum ControlError {
     #[error(transparent)]
     Setting(#[from] SettingError),
     #[error(transparent)]
-    Law(#[from] super::two_dof::LawError),
+    Law(#[from] super::law::two_dof::LawError),
     #[error("crane parameters: {0}")]
     Crane(#[from] ModelError),
     #[error(
@@ -62,7 +62,7 @@ pub enum ControlError {
 #[derive(Debug, Clone)]
 pub struct Controller {
     /// Plausibility of the sway sensor against the model (stuck, biased, jumping).
-    sway_monitor: super::sway_monitor::SwayMonitor,
+    sway_monitor: super::sense::sway_monitor::SwayMonitor,
     params: CraneParams,
     settings: ControllerSettings,
     cycle_period: f64,
@@ -192,7 +192,9 @@ impl Controller {
         let delay_span = settings.delay_fraction * t_max * 1.02;
         Ok(Self {
             // (the cycle core never steps the controller by less than a quarter period)
-            sway_monitor: super::sway_monitor::SwayMonitor::for_min_step(0.25 * cycle_period),
+            sway_monitor: super::sense::sway_monitor::SwayMonitor::for_min_step(
+                0.25 * cycle_period,
+            ),
             params,
             gains: ObserverGains {
                 bandwidth_ratio: settings.observer.bandwidth_ratio,
@@ -274,46 +276,6 @@ impl Controller {
         self.blind_for = 0.0;
         // The sway monitor keeps its history: a stuck sensor stays rejected across a
         // restart (a link gap), and a jump across the gap is still judged.
-    }
-
-    /// After an I/O gap that [`Controller::hold_path`] carried the operator's path
-    /// through: like [`Controller::reset`] (the next valid cycle restarts the observer and
-    /// the modes from the measurements), but the operator's own motion, the PLC's ramp
-    /// and the reference path go on, so the return to ACTIVE converges on where the
-    /// operator's motion goes instead of on whatever speed the trolley has after the
-    /// bypass (which, integrated on, was a runaway).
-    pub fn interrupt(&mut self) {
-        if self.held_for > MAX_HOLD {
-            self.reset();
-            return;
-        }
-        self.held_for = 0.0;
-        // The path went on (the joystick's reference was read all along), but the observer
-        // ran on the PLC's ramp alone for longer than `MAX_HOLD`: an undamped model, whose
-        // error after that long is a phantom swing the law would act on (a velocity lie
-        // whose fault lasted 39 s: the parked trolley driven 4 m at up to 1.3 m/s on its
-        // return). It restarts from the measurements; the path does not.
-        if std::mem::take(&mut self.blind_for) > MAX_HOLD {
-            self.two_dof.restart_observer();
-        }
-        self.observer.reset();
-        self.modes.reset();
-        self.limiter.reset(0.0);
-        self.shaping_armed = false;
-        self.trolley_acceleration = 0.0;
-        self.feedback_weight = 0.0;
-        self.two_dof.interrupt();
-    }
-
-    /// The sway angle the controller's observer estimates now [rad] (NaN before it started).
-    fn sway_estimate(&self) -> f64 {
-        if self.settings.structure == Structure::TwoDof {
-            self.two_dof.sway_estimate()
-        } else if self.observer.is_started() {
-            self.observer.angle()
-        } else {
-            f64::NAN
-        }
     }
 
     /// The trolley-position reading stepped by `offset` [m] more than the velocity explains

@@ -1,7 +1,8 @@
 //! The operator's intent, cycle by cycle: the PLC's ramp run on the joystick's speed
 //! reference (or the acceleration demand taken as it is), and the same carried through
 //! the cycles without a usable read, so that the operator's path keeps its time through
-//! a fault (docs/control.md, "Through a fault").
+//! a fault, and what of the controller restarts after one (`interrupt`) (docs/control.md,
+//! "Through a fault").
 
 use super::*;
 
@@ -88,7 +89,8 @@ impl Controller {
             (None, _) => Intent {
                 demand: self.held_demand,
                 speed: None,
-                deflected: self.held_demand.abs() > crate::control::ssc::REST_DEMAND_DEADBAND,
+                deflected: self.held_demand.abs()
+                    > crate::control::feedback::ssc::REST_DEMAND_DEADBAND,
                 bypass: self.held_demand,
             },
         };
@@ -116,6 +118,46 @@ impl Controller {
         if self.settings.structure == Structure::TwoDof {
             self.two_dof
                 .advance_path(intent.demand, intent.speed, (v, sway), dt);
+        }
+    }
+
+    /// After an I/O gap that [`Controller::hold_path`] carried the operator's path
+    /// through: like [`Controller::reset`] (the next valid cycle restarts the observer and
+    /// the modes from the measurements), but the operator's own motion, the PLC's ramp
+    /// and the reference path go on, so the return to ACTIVE converges on where the
+    /// operator's motion goes instead of on whatever speed the trolley has after the
+    /// bypass (which, integrated on, was a runaway).
+    pub fn interrupt(&mut self) {
+        if self.held_for > MAX_HOLD {
+            self.reset();
+            return;
+        }
+        self.held_for = 0.0;
+        // The path went on (the joystick's reference was read all along), but the observer
+        // ran on the PLC's ramp alone for longer than `MAX_HOLD`: an undamped model, whose
+        // error after that long is a phantom swing the law would act on (a velocity lie
+        // whose fault lasted 39 s: the parked trolley driven 4 m at up to 1.3 m/s on its
+        // return). It restarts from the measurements; the path does not.
+        if std::mem::take(&mut self.blind_for) > MAX_HOLD {
+            self.two_dof.restart_observer();
+        }
+        self.observer.reset();
+        self.modes.reset();
+        self.limiter.reset(0.0);
+        self.shaping_armed = false;
+        self.trolley_acceleration = 0.0;
+        self.feedback_weight = 0.0;
+        self.two_dof.interrupt();
+    }
+
+    /// The sway angle the controller's observer estimates now [rad] (NaN before it started).
+    pub(super) fn sway_estimate(&self) -> f64 {
+        if self.settings.structure == Structure::TwoDof {
+            self.two_dof.sway_estimate()
+        } else if self.observer.is_started() {
+            self.observer.angle()
+        } else {
+            f64::NAN
         }
     }
 
@@ -166,7 +208,7 @@ impl Controller {
                 Intent {
                     demand: a,
                     speed: None,
-                    deflected: a.abs() > crate::control::ssc::REST_DEMAND_DEADBAND,
+                    deflected: a.abs() > crate::control::feedback::ssc::REST_DEMAND_DEADBAND,
                     bypass: a,
                 }
             }

@@ -36,13 +36,14 @@
 //! lower during the stop, and the margin (a driver whose margin collides is not a skilled driver: he takes the next
 //! bigger one until the plant's truth keeps `path.clearance`).
 
-use crate::control::operator_ramp::{DriveRamp, RampState};
+use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
 use crate::control::{Controller, ControllerSettings};
 use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::ship_profile::PathSection;
 use crate::sim::plant::Plant;
 
+use super::inputs::controller_inputs;
 use super::path_run::{self, Meter, PathRun, PathRunError, PathScore};
 
 /// Time run after the cycle's end [s] (for the plots).
@@ -496,7 +497,7 @@ pub fn drive(
         } else {
             (0.0, 0.0)
         };
-        let mut inputs = m.controller_inputs(true, false);
+        let mut inputs = controller_inputs(&m, true, false);
         inputs.operator_acceleration = 0.0;
         inputs.operator_speed_reference = Some(lever);
         inputs.positioning = false;
