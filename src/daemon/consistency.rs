@@ -321,11 +321,8 @@ impl ConsistencyMonitor {
         let skew = finite_or_zero(r.skew).max(finite_or_zero(p.skew));
         let increment = (r.position - p.position) - 0.5 * (r.velocity + p.velocity) * dt;
         let speed = r.velocity.abs().max(p.velocity.abs());
-        let position = self.position.feed(
-            increment,
-            lambda,
-            POSITION_TOLERANCE + (POSITION_SKEW + 2.0 * skew) * speed,
-        );
+        let step_tolerance = POSITION_TOLERANCE + (POSITION_SKEW + 2.0 * skew) * speed;
+        let position = self.position.feed(increment, lambda, step_tolerance);
         let slow = (-dt / DRIFT_TAU).exp();
         let step = 0.5 * (r.velocity.abs() + p.velocity.abs()) * dt;
         self.travelled = slow * self.travelled + if step.is_finite() { step } else { 0.0 };
@@ -389,7 +386,6 @@ impl ConsistencyMonitor {
         // the fast residual went past its threshold (the last consistent reading); when it
         // ends, the offset is the reading's coordinate change if the episode opened with a
         // step that the offset repeats (`take_coordinate_shift`).
-        let step_tolerance = POSITION_TOLERANCE + (POSITION_SKEW + 2.0 * skew) * speed;
         let tracking = named || self.position.over > 0;
         self.reckoned = match (self.reckoned, tracking) {
             (None, true) => {

@@ -378,15 +378,21 @@ impl CycleCore {
             (Some(_), Some(e)) => e.max(0.25 * self.period_s),
             _ => self.period_s,
         };
-        let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
-            .ceil()
-            .max(1.0);
-        let dt = elapsed / substeps;
+        let (substeps, dt) = self.substeps(elapsed);
         self.last_step_at = Some(read_at);
-        for _ in 1..(substeps as u32) {
+        for _ in 1..substeps {
             let _ = self.controller.step(inputs, dt);
         }
         self.controller.step(inputs, dt)
+    }
+
+    /// `elapsed` [s] in equal sub-steps of at most [`SUBSTEP_PERIODS`] periods: how many,
+    /// and each one's length.
+    fn substeps(&self, elapsed: f64) -> (u32, f64) {
+        let n = (elapsed / (SUBSTEP_PERIODS * self.period_s))
+            .ceil()
+            .max(1.0);
+        (n as u32, elapsed / n)
     }
 
     fn good_cycle(&mut self, v: &Validated, read_at: f64) -> CycleReport {
@@ -599,11 +605,9 @@ impl CycleCore {
             Some(e) if e.is_finite() => e.clamp(0.25 * self.period_s, MAX_HOLD + self.period_s),
             _ => self.period_s,
         };
-        let substeps = (elapsed / (SUBSTEP_PERIODS * self.period_s))
-            .ceil()
-            .max(1.0);
-        for _ in 0..(substeps as u32) {
-            self.controller.hold_path(elapsed / substeps, reading);
+        let (substeps, dt) = self.substeps(elapsed);
+        for _ in 0..substeps {
+            self.controller.hold_path(dt, reading);
         }
         self.last_step_at = Some(read_at);
         let transition = self.supervisor.observe(Some(fault), read_at);
