@@ -341,11 +341,14 @@ async fn a_silent_server_times_out_and_the_session_reconnects() {
 #[tokio::test]
 async fn a_late_answer_is_dropped_by_transaction_id_and_the_connection_kept() {
     use Answer::*;
-    // Answers correctly, the first two 80 ms late.
-    let port = scripted_server(vec![Late(80), Late(80), Good, Good]);
+    // The first answer in time (it opens the connection, so no connect time sits inside the
+    // cancel windows below), then one 80 ms late and one 400 ms late. Every window leaves at
+    // least 100 ms to the server thread's wake-up on a loaded host: the order of events,
+    // not the scheduler, decides what each call sees.
+    let port = scripted_server(vec![Good, Late(80), Late(400), Good, Good]);
     let mut session = Session::new(
         SessionSettings {
-            request_timeout: Duration::from_millis(500),
+            request_timeout: Duration::from_millis(1500),
             backoff_min: Duration::from_secs(10),
             backoff_max: Duration::from_secs(10),
             ..settings(port)
@@ -353,15 +356,20 @@ async fn a_late_answer_is_dropped_by_transaction_id_and_the_connection_kept() {
         &RegisterMap::default(),
     )
     .unwrap();
+    session.read_inputs().await.unwrap();
     // The caller gives up after 30 ms (the cycle's read budget): the request stays
-    // pending on the connection.
+    // pending on the connection (its answer comes 80 ms after it was sent).
     let cancelled = tokio::time::timeout(Duration::from_millis(30), session.read_inputs()).await;
     assert!(cancelled.is_err());
     assert!(session.is_connected());
-    // The next call takes the late answer first (by its transaction id), drops it, then
-    // sends its own request: late again, cancelled again, the same connection.
-    let again = tokio::time::timeout(Duration::from_millis(60), session.read_inputs()).await;
+    assert_eq!(session.counters().late_replies, 0);
+    // The next call takes the late answer first (by its transaction id, about 50 ms in),
+    // drops it, then sends its own request: 400 ms late, cancelled at 200 ms, the same
+    // connection.
+    let again = tokio::time::timeout(Duration::from_millis(200), session.read_inputs()).await;
     assert!(again.is_err());
+    assert!(session.is_connected());
+    assert_eq!(session.counters().late_replies, 1, "{:?}", session.counters());
     // Now the answers come in time: the pending late one is dropped and this call's own
     // answer is the one decoded (register n holds n).
     let inputs = session.read_inputs().await.unwrap();
