@@ -7,12 +7,11 @@ use std::hint::black_box;
 use antisway::control::feedforward::planner::{
     HoistForecast, PlanLimits, PlanStart, Planner, PlannerSettings,
 };
-use antisway::control::frequency::sway_mode;
-use antisway::control::modal::{ModeParams, Oscillator};
+use antisway::control::modal::Oscillator;
 use antisway::control::Structure;
-use antisway::control::{
-    Controller, ControllerInputs, ControllerSettings, EffectiveLength, ShaperKind, SwaySource,
-};
+use antisway::control::{Controller, ControllerInputs, ControllerSettings, ShaperKind, SwaySource};
+use antisway::model::sway_mode;
+use antisway::model::SwayMode;
 use antisway::model::{elastic_omega_sq, CraneParams, FrequencyModel};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -97,16 +96,7 @@ fn bench(c: &mut Criterion) {
 /// of the first pulse to cancel); a shaped stop from cruise.
 fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, p: &CraneParams) {
     let p = *p;
-    let mode = move |lo: f64| -> ModeParams {
-        sway_mode(
-            &p,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            lo,
-            50e3,
-        )
-        .params()
-    };
+    let mode = move |lo: f64| -> SwayMode { sway_mode(&p, FrequencyModel::Elastic, lo, 50e3) };
     let mut planner = Planner::new(PlannerSettings::default(), PlanLimits::default()).unwrap();
     let rest = PlanStart::at_rest(0.0, 25.0);
     g.bench_function("plan_40m_25m", |b| {
@@ -202,16 +192,7 @@ fn bench_path(c: &mut Criterion) {
         mass: 40_000.0,
         sway_sensor: true,
     };
-    let mode = move |l: f64| {
-        sway_mode(
-            &params,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            l,
-            40e3,
-        )
-        .params()
-    };
+    let mode = move |l: f64| sway_mode(&params, FrequencyModel::Elastic, l, 40e3);
     let mut g = c.benchmark_group("path");
     g.bench_function("trolley_plan_baseline", |b| {
         b.iter(|| black_box(trolley.plan(black_box(&PlanStart::at_rest(0.0, 15.0)), 40.0, &mode)))

@@ -11,7 +11,7 @@ use std::hint::black_box;
 
 use antisway::model::linear::{eigenvalues, paper_eq47_omega_sq};
 use antisway::model::{
-    elastic_omega_sq, rigid_omega_sq, stretched_elastic_omega_sq, stretched_length, sway_modal,
+    elastic_omega_sq, rigid_omega_sq, stretched_elastic_omega_sq, stretched_length, sway_mode,
     CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley,
 };
 use antisway::study::{paper_cases, run_case, StudySettings};
@@ -30,9 +30,9 @@ fn frequency(c: &mut Criterion) {
     g.bench_function("stretched_length_newton", |b| {
         b.iter(|| stretched_length(black_box(&p), black_box(25.0), black_box(30e3)))
     });
-    g.bench_function("sway_modal_elastic", |b| {
+    g.bench_function("sway_mode_elastic", |b| {
         b.iter(|| {
-            sway_modal(
+            sway_mode(
                 black_box(&p),
                 black_box(FrequencyModel::Elastic),
                 black_box(25.0),

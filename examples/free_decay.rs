@@ -1,9 +1,8 @@
 //! Free decay of an initial sway under SSC on the nonlinear model: measured damping ratio
 //! (log decrement of |x - u| peaks) against the root analysis.
 use antisway::control::feedback::tuning::analyse;
-use antisway::control::frequency::sway_mode;
-use antisway::control::EffectiveLength;
 use antisway::control::{Controller, ControllerInputs, ControllerSettings};
+use antisway::model::sway_mode;
 use antisway::model::FrequencyModel;
 use antisway::model::{CraneParams, Hoist, NonlinearModel, Trolley};
 fn env(name: &str, d: f64) -> f64 {
@@ -58,7 +57,7 @@ fn main() {
             prev = y;
         }
         // Envelope decay rate: largest |x - u| over periods 1 and 3 after the release.
-        let mode = sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, m);
+        let mode = sway_mode(&p, FrequencyModel::Elastic, lo, m);
         let t = mode.period;
         let env_in = |a: f64, b: f64| {
             peaks

@@ -14,7 +14,7 @@
 
 use super::fit::{predicted_period, predicted_rotation_period};
 use super::period::{measure, PeriodOptions};
-use crate::model::{sway_modal, CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley};
+use crate::model::{sway_mode, CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley};
 
 /// Integration step of the reference run [s] (RK4; 1 ms gives the same periods to 1e-6).
 pub const STEP: f64 = 2e-3;
@@ -54,7 +54,7 @@ pub fn factors(
 ) -> Option<Factors> {
     let lo = cable_length - offset;
     let model = NonlinearModel::new(*crane, mass).ok()?;
-    let modal = sway_modal(crane, FrequencyModel::Elastic, lo, mass);
+    let modal = sway_mode(crane, FrequencyModel::Elastic, lo, mass);
     let sway_linear = predicted_period(crane, offset, cable_length, mass);
     let rotation_linear = predicted_rotation_period(crane, offset, cable_length, mass);
     if !(sway_linear.is_finite() && rotation_linear.is_finite() && modal.v_theta.is_finite()) {

@@ -6,7 +6,9 @@
 
 use thiserror::Error;
 
-use crate::model::{rotation_omega_sq, CraneParams, ModelError};
+use crate::model::{
+    rigid_omega_sq, rotation_omega_sq, sway_mode, CraneParams, ModelError, SwayMode,
+};
 
 use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
 use super::feedback::delay_line::DelayLine;
@@ -16,7 +18,7 @@ use super::feedforward::operator_ramp::RampState;
 use super::feedforward::phase_shaper::SwayForecast;
 use super::feedforward::planner::HoistForecast;
 use super::feedforward::shaper::Shaper;
-use super::frequency::{longest_period, sway_mode, SwayMode};
+use super::frequency::{effective_length, longest_period};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::law::two_dof::{LawInputs, TwoDof};
 use super::limits::Limiter;
@@ -84,7 +86,10 @@ pub struct Controller {
     trolley_acceleration: f64,
     previous_velocity: f64,
     feedback_weight: f64,
+    /// The sway mode of the last running cycle, and the Eq. 1 frequency [rad/s] at its
+    /// cable length (an output, for comparison).
     last_mode: Option<SwayMode>,
+    rigid_omega: f64,
     /// tau at the last (re)start, used when `retune_every_cycle` is off.
     frozen_delay: f64,
     accel_alpha: FirstOrder,
@@ -215,6 +220,7 @@ impl Controller {
             previous_velocity: 0.0,
             feedback_weight: 0.0,
             last_mode: None,
+            rigid_omega: 0.0,
             frozen_delay: 0.0,
             accel_alpha: FirstOrder::new(),
             two_dof: TwoDof::new(&settings, t_max, cycle_period)?,
@@ -325,7 +331,7 @@ impl Controller {
         match self.last_mode {
             Some(m) => (
                 m.omega / std::f64::consts::TAU,
-                m.rigid_omega / std::f64::consts::TAU,
+                self.rigid_omega / std::f64::consts::TAU,
             ),
             None => (0.0, 0.0),
         }
@@ -412,14 +418,10 @@ impl Controller {
         } else {
             self.model_mass
         };
-        let mode = sway_mode(
-            &self.params,
-            s.frequency_model,
-            s.effective_length,
-            lo,
-            m_model,
-        );
+        let mode = sway_mode(&self.params, s.frequency_model, lo, m_model);
+        let effective_length = effective_length(&self.params, s.effective_length, lo, &mode);
         self.last_mode = Some(mode);
+        self.rigid_omega = rigid_omega_sq(&self.params, lo).sqrt();
 
         // Sway source.
         let reading = inputs
@@ -450,7 +452,7 @@ impl Controller {
                 inputs,
                 dt,
                 &decision,
-                mode,
+                (mode, effective_length),
                 measurement,
                 m,
                 (sensorless, no_source),
@@ -493,12 +495,7 @@ impl Controller {
         let fb_target = if s.feedback && !no_source { 1.0 } else { 0.0 };
         let fb_rate = dt / s.transfer_time.max(self.cycle_period);
         self.feedback_weight += (fb_target - self.feedback_weight).clamp(-fb_rate, fb_rate);
-        let raw_corr = correction(
-            s.gain,
-            mode.effective_length,
-            delayed,
-            s.limits.max_correction,
-        );
+        let raw_corr = correction(s.gain, effective_length, delayed, s.limits.max_correction);
         let w = self.feedback_weight;
         let corr = Correction {
             position: w * raw_corr.position,
@@ -592,7 +589,7 @@ impl Controller {
         inputs: &ControllerInputs,
         dt: f64,
         decision: &super::modes::ModeDecision,
-        mode: SwayMode,
+        (mode, effective_length): (SwayMode, f64),
         measurement: Option<f64>,
         filtered_mass: f64,
         (sensorless, no_source): (bool, bool),
@@ -605,15 +602,9 @@ impl Controller {
         // The sway mode at any rope length with the model mass: the forecast, the mean
         // delay and the planner all take it from here.
         let (params, model_mass) = (self.params, self.model_mass);
-        let (model, eff, lo_min, lo_max) = (
-            s.frequency_model,
-            s.effective_length,
-            s.cable_length_min,
-            s.cable_length_max,
-        );
+        let (model, lo_min, lo_max) = (s.frequency_model, s.cable_length_min, s.cable_length_max);
         let forecast_mode =
-            move |l: f64| sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), model_mass);
-        let mode_at = move |l: f64| forecast_mode(l).params();
+            move |l: f64| sway_mode(&params, model, l.clamp(lo_min, lo_max), model_mass);
         // Where the rope is going: the PLC's hoist target at its speed when given, else the
         // measured hoist rate over one period. The mode at the hoist target is evaluated
         // once per cycle.
@@ -640,8 +631,8 @@ impl Controller {
             _ => (None, 0.0),
         };
         let forecast = match far {
-            Some(f) => SwayForecast::ramp(&mode.params(), &f.params(), duration),
-            None => SwayForecast::constant(&mode.params()),
+            Some(f) => SwayForecast::ramp(&mode, &f, duration),
+            None => SwayForecast::constant(&mode),
         };
         let slowest_omega = match (target_mode, far) {
             (Some(tm), _) => tm.omega.min(mode.omega),
@@ -665,7 +656,7 @@ impl Controller {
             rope_length: lo,
             hoist,
             hoist_rate: rate,
-            mode_at: &mode_at,
+            mode_at: &forecast_mode,
             x: inputs.trolley_position,
             v: inputs.trolley_velocity,
             demand,
@@ -673,6 +664,7 @@ impl Controller {
             operator_moves: intent.deflected,
             dt,
             mode,
+            effective_length,
             measurement,
             rotation_omega: self.rotation_omega(lo),
             engaged,

@@ -1,69 +1,26 @@
-//! The sway frequency in use this cycle: Eq. 47 on the stretched ropes (or the paper's
-//! literal Eq. 47, or Eq. 1) from the current cable length and the FILTERED mass, plus what
-//! the law and the observer derive from it (period, the trolley-acceleration coupling b, the
-//! modal mass, the effective length L_e). The physics is `model::sway_modal`.
+//! What the controller derives from the sway mode beyond the mode itself: the effective
+//! length L_e of the SSC law (a controller setting chooses it), and the longest period the
+//! settings' ranges allow (it sizes the delay lines). The mode is `model::SwayMode` (Eq. 47
+//! on the stretched ropes, the paper's literal Eq. 47, or Eq. 1, from `model::sway_mode`);
+//! the controller evaluates it each cycle from the current cable length and the FILTERED
+//! mass.
 
-use crate::model::{rigid_omega_sq, sway_modal, CraneParams, FrequencyModel};
+use crate::model::{rigid_omega_sq, CraneParams, FrequencyModel, SwayMode};
 
 use super::settings::EffectiveLength;
 
-/// Everything the cycle needs to know about the sway mode at one operating point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SwayMode {
-    /// Angular frequency w [rad/s] of the model in use.
-    pub omega: f64,
-    /// Period T = 2 pi / w [s].
-    pub period: f64,
-    /// Coupling b of the single-mode model phi'' + w^2 phi = -b a_trolley [1/m].
-    pub coupling: f64,
-    /// Modal mass mu of that single-mode model [kg m^2] (`model::SwayModal::modal_mass`):
-    /// while hoisting, mu phi' is the quantity to keep continuous.
-    pub modal_mass: f64,
-    /// Rope length the frequency model evaluated [m]: stretched l_s for `Elastic`, lo
-    /// otherwise.
-    pub length: f64,
-    /// Effective length L_e [m] of the law x_ref = x_op + kc L_e phi(t - tau).
-    pub effective_length: f64,
-    /// Eq. 1 frequency at the same cable length [rad/s], for comparison outputs.
-    pub rigid_omega: f64,
-}
-
-impl SwayMode {
-    /// The single-mode model's parameters.
-    pub fn params(&self) -> super::modal::ModeParams {
-        super::modal::ModeParams {
-            omega: self.omega,
-            coupling: self.coupling,
-            modal_mass: self.modal_mass,
-        }
-    }
-}
-
-/// The sway mode at cable length `lo` [m] and mass `m` [kg]. Callers pass an operating
-/// point already checked against the settings' ranges; the result is then finite.
-pub fn sway_mode(
+/// The effective length L_e [m] of the law x_ref = x_op + kc L_e phi(t - tau), for `mode`
+/// evaluated at cable length `lo` [m]: 1 / b, g / w^2 or the cable length itself.
+pub fn effective_length(
     p: &CraneParams,
-    model: FrequencyModel,
     length_choice: EffectiveLength,
     lo: f64,
-    m: f64,
-) -> SwayMode {
-    let rigid_sq = rigid_omega_sq(p, lo);
-    let modal = sway_modal(p, model, lo, m);
-    let (omega_sq, coupling) = (modal.omega_sq, modal.coupling);
-    let effective_length = match length_choice {
-        EffectiveLength::Modal => 1.0 / coupling,
-        EffectiveLength::Gravity => p.g / omega_sq,
+    mode: &SwayMode,
+) -> f64 {
+    match length_choice {
+        EffectiveLength::Modal => 1.0 / mode.coupling,
+        EffectiveLength::Gravity => p.g / mode.omega_sq,
         EffectiveLength::Cable => lo,
-    };
-    SwayMode {
-        omega: modal.omega,
-        period: modal.period,
-        coupling,
-        modal_mass: modal.modal_mass,
-        length: modal.length,
-        effective_length,
-        rigid_omega: rigid_sq.sqrt(),
     }
 }
 
@@ -91,12 +48,13 @@ pub fn longest_period(p: &CraneParams, lo_min: f64, lo_max: f64, m_min: f64, m_m
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::sway_mode;
 
     #[test]
     fn coupling_is_close_to_the_pendulum_value_and_matches_a_stiff_limit() {
         let p = CraneParams::default();
         for (lo, m) in [(15.0, 20e3), (25.0, 50e3), (35.0, 80e3)] {
-            let s = sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, m);
+            let s = sway_mode(&p, FrequencyModel::Elastic, lo, m);
             let pend = s.omega * s.omega / p.g;
             let ratio = s.coupling / pend;
             assert!(
@@ -114,19 +72,24 @@ mod tests {
             k: 1e12,
             ..CraneParams::default()
         };
-        let s = sway_mode(
-            &q,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            20.0,
-            30e3,
-        );
+        let s = sway_mode(&q, FrequencyModel::Elastic, 20.0, 30e3);
         assert!(
             (s.coupling * 20.0 - 1.0).abs() < 1e-3,
             "{}",
             s.coupling * 20.0
         );
-        assert!((s.effective_length - 20.0).abs() < 0.02);
+        let l_e = effective_length(&q, EffectiveLength::Modal, 20.0, &s);
+        assert!((l_e - 20.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn effective_length_is_the_chosen_one() {
+        let p = CraneParams::default();
+        let s = sway_mode(&p, FrequencyModel::Elastic, 25.0, 50e3);
+        let l_e = |choice| effective_length(&p, choice, 25.0, &s);
+        assert_eq!(l_e(EffectiveLength::Modal), 1.0 / s.coupling);
+        assert_eq!(l_e(EffectiveLength::Gravity), p.g / s.omega_sq);
+        assert_eq!(l_e(EffectiveLength::Cable), 25.0);
     }
 
     #[test]
@@ -137,16 +100,10 @@ mod tests {
         assert!(t > 11.8 && t < 13.5, "{t}");
         // The stretched ropes give the longest period of the three models: 35 m, 80 t.
         for model in FrequencyModel::ALL {
-            let s = sway_mode(&p, model, EffectiveLength::Modal, 35.0, 80e3);
+            let s = sway_mode(&p, model, 35.0, 80e3);
             assert!(s.period <= t, "{model:?}: {} > {t}", s.period);
         }
-        let s = sway_mode(
-            &p,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            35.0,
-            80e3,
-        );
+        let s = sway_mode(&p, FrequencyModel::Elastic, 35.0, 80e3);
         assert_eq!(s.period, t);
         assert!(s.length > 35.0 && s.modal_mass > 0.0);
     }

@@ -10,8 +10,9 @@
 //! the demand and the model), [`feedback`] (the correction from what was measured, and its
 //! bounds), [`law`] (how the two make one command). What every job uses stays here: the
 //! [`controller`] that runs them in order, its [`io`] and [`settings`], the [`modes`], the
-//! [`limits`] applied last, the sway mode ([`frequency`], [`modal`]), and path mode
-//! ([`path`]), which drives the controller from outside.
+//! [`limits`] applied last, what the cycle derives from the sway mode ([`frequency`]) and the
+//! oscillator that steps it ([`modal`]; the mode itself is one record, `model::SwayMode`),
+//! and path mode ([`path`]), which drives the controller from outside.
 
 pub mod controller;
 pub mod feedback;

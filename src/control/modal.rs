@@ -6,9 +6,11 @@
 //! ```
 //!
 //! with w, the coupling b and the modal mass mu of Eq. 44's sway mode at the current
-//! (stretched) rope length and the model mass (see `model::sway_modal`). Stepping is exact
-//! for an acceleration held constant over the step (a rotation about the particular
-//! solution -b a / w^2), so the step size never changes the answer for a held command.
+//! (stretched) rope length and the model mass: the mode is the record `model::SwayMode`
+//! (from `model::sway_mode`); what is here is the oscillator's state and its step, which
+//! only the controller runs. Stepping is exact for an acceleration held constant over the
+//! step (a rotation about the particular solution -b a / w^2), so the step size never
+//! changes the answer for a held command.
 //!
 //! While hoisting, w, b and mu change. The oscillator keeps the *modal momentum* mu phi'
 //! continuous across such a change (phi' <- phi' mu_old / mu_new): lowering a payload slows
@@ -16,37 +18,7 @@
 //! angular momentum of a pendulum whose length changes. Keeping phi' itself continuous
 //! instead (the older observer form) was 25-40 % off in amplitude after hoisting 15 -> 35 m.
 
-/// The sway mode at one operating point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ModeParams {
-    /// Angular frequency w [rad/s].
-    pub omega: f64,
-    /// Coupling b [1/m]: phi'' + w^2 phi = -b a.
-    pub coupling: f64,
-    /// Modal mass mu (mode vector normalised to v_phi = 1) [kg m^2].
-    pub modal_mass: f64,
-}
-
-impl ModeParams {
-    /// Period 2 pi / w [s].
-    pub fn period(&self) -> f64 {
-        std::f64::consts::TAU / self.omega
-    }
-
-    /// sqrt(mu / w): while the mode changes slowly against its period, a free sway keeps
-    /// its action (energy / w, the energy mu (phi'^2 + w^2 phi^2) / 2), so its complex
-    /// amplitude phi' + i w phi goes as 1 / this.
-    pub fn action_scale(&self) -> f64 {
-        (self.modal_mass / self.omega).sqrt()
-    }
-
-    /// Whether every field is finite and positive (a usable mode).
-    pub fn is_valid(&self) -> bool {
-        [self.omega, self.coupling, self.modal_mass]
-            .iter()
-            .all(|v| v.is_finite() && *v > 0.0)
-    }
-}
+use crate::model::SwayMode;
 
 /// Sway angle and rate of the single mode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -66,7 +38,7 @@ impl Oscillator {
 
     /// Advances by `dt` [s] with the trolley acceleration `a` [m/s^2] held over the step
     /// (pass the step's mean acceleration when it varies). Exact.
-    pub fn step(&mut self, mode: &ModeParams, a: f64, dt: f64) {
+    pub fn step(&mut self, mode: &SwayMode, a: f64, dt: f64) {
         let w = mode.omega;
         let particular = -mode.coupling * a / (w * w);
         let (s, c) = (w * dt).sin_cos();
@@ -80,7 +52,7 @@ impl Oscillator {
     /// `cos_wdt`), for loops that step many times with the same mode and step: the same
     /// arithmetic, so the same result as `step` bit for bit.
     #[inline]
-    pub fn step_rotated(&mut self, mode: &ModeParams, a: f64, sin_wdt: f64, cos_wdt: f64) {
+    pub fn step_rotated(&mut self, mode: &SwayMode, a: f64, sin_wdt: f64, cos_wdt: f64) {
         let w = mode.omega;
         let particular = -mode.coupling * a / (w * w);
         let (s, c) = (sin_wdt, cos_wdt);
@@ -92,7 +64,7 @@ impl Oscillator {
 
     /// The mode changed from `from` to `to` (hoisting, or a new model mass): keep the modal
     /// momentum mu phi' continuous. The angle is continuous anyway.
-    pub fn remode(&mut self, from: &ModeParams, to: &ModeParams) {
+    pub fn remode(&mut self, from: &SwayMode, to: &SwayMode) {
         if from.modal_mass > 0.0 && to.modal_mass > 0.0 {
             self.rate *= from.modal_mass / to.modal_mass;
         }
@@ -109,11 +81,7 @@ impl Oscillator {
 mod tests {
     use super::*;
 
-    const MODE: ModeParams = ModeParams {
-        omega: 0.63,
-        coupling: 0.04,
-        modal_mass: 3.1e7,
-    };
+    const MODE: SwayMode = SwayMode::from_oscillator(0.63, 0.04, 3.1e7);
 
     #[test]
     fn step_is_exact_whatever_the_step_size() {
@@ -137,9 +105,9 @@ mod tests {
         let mut o = Oscillator::REST;
         let a = 0.5;
         let peak = -2.0 * MODE.coupling * a / (MODE.omega * MODE.omega);
-        o.step(&MODE, a, 0.5 * MODE.period());
+        o.step(&MODE, a, 0.5 * MODE.period);
         assert!((o.phi - peak).abs() < 1e-12, "{} vs {peak}", o.phi);
-        o.step(&MODE, a, 0.5 * MODE.period());
+        o.step(&MODE, a, 0.5 * MODE.period);
         assert!(o.phi.abs() < 1e-12 && o.rate.abs() < 1e-12);
     }
 
@@ -170,11 +138,7 @@ mod tests {
             o.step(&MODE, 0.0, 0.01);
         }
         assert!((o.amplitude(MODE.omega) - e0).abs() < 1e-12);
-        let longer = ModeParams {
-            omega: 0.5,
-            coupling: 0.03,
-            modal_mass: 4.0e7,
-        };
+        let longer = SwayMode::from_oscillator(0.5, 0.03, 4.0e7);
         let before = o.rate * MODE.modal_mass;
         o.remode(&MODE, &longer);
         assert!((o.rate * longer.modal_mass - before).abs() < 1e-9 * before.abs().max(1.0));

@@ -18,6 +18,6 @@ pub use frequency::{
     elastic_omega_sq, rigid_omega_sq, rotation_omega_sq, stretch_omega_sq,
     stretched_elastic_omega_sq, stretched_length, Frequencies, FrequencyModel,
 };
-pub use modal::{sway_modal, SwayModal};
+pub use modal::{sway_mode, SwayMode};
 pub use nonlinear::{Hoist, NonlinearModel, State, Trolley};
 pub use params::CraneParams;

@@ -6,7 +6,10 @@
 //!
 //! with its modal mass mu, so that a user can keep the modal momentum mu phi' continuous while
 //! hoisting changes w, b and mu (docs/control.md, "The default: two degrees of freedom"). The observer, the feedforward
-//! reference and the planner all use this one model.
+//! reference and the planner all use this one model, and [`SwayMode`] is its one record:
+//! the controller's cycle, its observers, the planner's forecast and the calibration's
+//! reference all take the mode as [`sway_mode`] gives it, so that a change to what the mode
+//! is (a new field, another frequency model) is made here once.
 //!
 //! Derivation (elastic models), on the (phi, theta) block of Eq. 44 at the length used L:
 //! the mode shape v = [1, v_theta] solves (K - w^2 M) v = 0; a trolley acceleration a acts on
@@ -21,9 +24,10 @@ use serde::Serialize;
 use super::frequency::{elastic_omega_sq, rigid_omega_sq, sway_blocks, FrequencyModel};
 use super::params::CraneParams;
 
-/// Modal data of the sway mode at one operating point.
+/// The sway mode at one operating point: its frequency, the oscillator's coupling and modal
+/// mass, and where it was evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct SwayModal {
+pub struct SwayMode {
     /// w^2 [rad^2/s^2] of the model in use.
     pub omega_sq: f64,
     /// w [rad/s].
@@ -32,13 +36,45 @@ pub struct SwayModal {
     pub period: f64,
     /// b [1/m] of phi'' + w^2 phi = -b a.
     pub coupling: f64,
-    /// mu = v' M v [kg m^2] with v_phi = 1 (see [`sway_modal`] for the rigid model).
+    /// mu = v' M v [kg m^2] with v_phi = 1 (see [`sway_mode`] for the rigid model): while
+    /// hoisting, mu phi' is the quantity to keep continuous.
     pub modal_mass: f64,
     /// The rope length the model evaluates [m]: the stretched l_s for
     /// [`FrequencyModel::Elastic`], the unstretched lo otherwise.
     pub length: f64,
     /// Payload rotation per unit centre-line angle in the mode shape [rad/rad].
     pub v_theta: f64,
+}
+
+impl SwayMode {
+    /// A mode given by its oscillator alone, w [rad/s], b [1/m] and mu [kg m^2], not
+    /// evaluated at an operating point (a test's mode, a placeholder): w^2 = w w,
+    /// T = 2 pi / w, and `length` and `v_theta` NaN (unknown).
+    pub const fn from_oscillator(omega: f64, coupling: f64, modal_mass: f64) -> Self {
+        Self {
+            omega_sq: omega * omega,
+            omega,
+            period: std::f64::consts::TAU / omega,
+            coupling,
+            modal_mass,
+            length: f64::NAN,
+            v_theta: f64::NAN,
+        }
+    }
+
+    /// sqrt(mu / w): while the mode changes slowly against its period, a free sway keeps
+    /// its action (energy / w, the energy mu (phi'^2 + w^2 phi^2) / 2), so its complex
+    /// amplitude phi' + i w phi goes as 1 / this.
+    pub fn action_scale(&self) -> f64 {
+        (self.modal_mass / self.omega).sqrt()
+    }
+
+    /// Whether the oscillator's w, b and mu are finite and positive (a usable mode).
+    pub fn is_valid(&self) -> bool {
+        [self.omega, self.coupling, self.modal_mass]
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0)
+    }
 }
 
 /// The sway mode of `model` at unstretched cable length `lo` [m] and mass `m` [kg].
@@ -59,7 +95,7 @@ pub struct SwayModal {
 /// [`CraneParams::check_operating_point`] gives finite values, an invalid one non-finite
 /// values, never a panic.
 #[inline]
-pub fn sway_modal(p: &CraneParams, model: FrequencyModel, lo: f64, m: f64) -> SwayModal {
+pub fn sway_mode(p: &CraneParams, model: FrequencyModel, lo: f64, m: f64) -> SwayMode {
     let length = model.length(p, lo, m);
     let (omega_sq, coupling, modal_mass, v_theta) = match model {
         FrequencyModel::Elastic | FrequencyModel::ElasticUnstretched => {
@@ -75,7 +111,7 @@ pub fn sway_modal(p: &CraneParams, model: FrequencyModel, lo: f64, m: f64) -> Sw
         }
     };
     let omega = omega_sq.sqrt();
-    SwayModal {
+    SwayMode {
         omega_sq,
         omega,
         period: std::f64::consts::TAU / omega,
@@ -134,7 +170,7 @@ mod tests {
         };
         for model in FrequencyModel::ALL {
             for (lo, m) in [(15.0, 20e3), (20.0, 30e3), (35.0, 80e3)] {
-                let s = sway_modal(&q, model, lo, m);
+                let s = sway_mode(&q, model, lo, m);
                 let rel = |x: f64, want: f64| (x - want).abs() / want;
                 assert!(rel(s.omega_sq, q.g / lo) < 1e-4, "{model:?} {lo}: {s:?}");
                 assert!(rel(s.coupling, 1.0 / lo) < 1e-4, "{model:?} {lo}: {s:?}");
@@ -154,7 +190,7 @@ mod tests {
         let p = CraneParams::default();
         for model in FrequencyModel::ALL {
             for (lo, m) in paper_range() {
-                let s = sway_modal(&p, model, lo, m);
+                let s = sway_mode(&p, model, lo, m);
                 let force = m * (s.length + p.r * s.v_theta);
                 assert!(
                     (s.coupling * s.modal_mass - force).abs() <= 1e-12 * force,
@@ -178,7 +214,7 @@ mod tests {
     fn stretched_mode_agrees_with_the_eigen_solve_at_the_stretched_length() {
         let p = CraneParams::default();
         for (lo, m) in paper_range() {
-            let s = sway_modal(&p, FrequencyModel::Elastic, lo, m);
+            let s = sway_mode(&p, FrequencyModel::Elastic, lo, m);
             assert_eq!(s.length, stretched_length(&p, lo, m));
             let eig = eigenvalues(&p, s.length, m).unwrap();
             assert!(
@@ -218,7 +254,7 @@ mod tests {
     fn paper_crane_values_are_near_the_pendulum_and_the_two_elastic_forms_close() {
         let p = CraneParams::default();
         for (lo, m) in paper_range() {
-            let [st, un] = ELASTIC.map(|model| sway_modal(&p, model, lo, m));
+            let [st, un] = ELASTIC.map(|model| sway_mode(&p, model, lo, m));
             for s in [st, un] {
                 let ratio = s.coupling / (s.omega_sq / p.g);
                 assert!((0.86..0.97).contains(&ratio), "{lo} {m}: b ratio {ratio}");
@@ -236,15 +272,30 @@ mod tests {
     #[test]
     fn rigid_mode_is_eq1_with_the_linkage_shape() {
         let p = CraneParams::default();
-        let s = sway_modal(&p, FrequencyModel::Rigid, 25.0, 50e3);
+        let s = sway_mode(&p, FrequencyModel::Rigid, 25.0, 50e3);
         assert_eq!(s.omega_sq, rigid_omega_sq(&p, 25.0));
         assert_eq!(s.length, 25.0);
         assert_eq!(s.v_theta, -p.a());
         assert!((s.coupling - s.omega_sq / p.g).abs() < 1e-15);
         // Independent of the mass apart from mu's factor m.
-        let h = sway_modal(&p, FrequencyModel::Rigid, 25.0, 80e3);
+        let h = sway_mode(&p, FrequencyModel::Rigid, 25.0, 80e3);
         assert_eq!(h.period, s.period);
         assert!((h.modal_mass / s.modal_mass - 1.6).abs() < 1e-12);
+    }
+
+    /// A mode given by its oscillator has the period and w^2 the evaluated one would
+    /// have for the same w, and is valid exactly when w, b and mu are positive.
+    #[test]
+    fn a_mode_given_by_its_oscillator_is_the_same_oscillator() {
+        let p = CraneParams::default();
+        let s = sway_mode(&p, FrequencyModel::Elastic, 25.0, 50e3);
+        let given = SwayMode::from_oscillator(s.omega, s.coupling, s.modal_mass);
+        assert_eq!(given.period, s.period);
+        assert_eq!(given.action_scale(), s.action_scale());
+        assert!(given.is_valid() && s.is_valid());
+        assert!(given.length.is_nan() && given.v_theta.is_nan());
+        assert!(!SwayMode::from_oscillator(-0.6, 0.04, 3e7).is_valid());
+        assert!(!SwayMode::from_oscillator(f64::NAN, 1.0, 1.0).is_valid());
     }
 
     #[test]
@@ -252,7 +303,7 @@ mod tests {
         let p = CraneParams::default();
         for model in FrequencyModel::ALL {
             for (lo, m) in [(f64::NAN, 3e4), (25.0, f64::NAN), (f64::INFINITY, 3e4)] {
-                let s = sway_modal(&p, model, lo, m);
+                let s = sway_mode(&p, model, lo, m);
                 let all_finite =
                     s.period.is_finite() && s.coupling.is_finite() && s.modal_mass.is_finite();
                 assert!(!all_finite, "{model:?} {lo} {m}: {s:?}");
@@ -262,7 +313,7 @@ mod tests {
             k: 0.0,
             ..CraneParams::default()
         };
-        let s = sway_modal(&broken, FrequencyModel::Elastic, 25.0, 3e4);
+        let s = sway_mode(&broken, FrequencyModel::Elastic, 25.0, 3e4);
         assert!(!s.length.is_finite(), "{s:?}");
     }
 }

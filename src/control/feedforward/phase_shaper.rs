@@ -35,8 +35,8 @@
 use std::f64::consts::PI;
 
 use super::shaper::EI_TOLERANCE;
-use crate::control::modal::ModeParams;
 use crate::control::settings::ShaperKind;
+use crate::model::SwayMode;
 
 /// Amplitudes and phases [rad] of one shaper (at most three impulses).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,15 +90,15 @@ pub struct SwayForecast {
 /// of a later instant is dv c / sqrt(mu w) there: two impulses cancel later when their
 /// dv c cancel, not their dv. (A pendulum: c ~ L^(1/4); lowering 15 -> 19.5 m during a
 /// UM-ZV train changes it by 7 %.)
-pub fn excitation_gain(mode: &ModeParams) -> f64 {
+pub fn excitation_gain(mode: &SwayMode) -> f64 {
     mode.coupling * mode.action_scale()
 }
 
 impl SwayForecast {
     /// The mode stays as it is.
-    pub fn constant(mode: &ModeParams) -> Self {
+    pub fn constant(mode: &SwayMode) -> Self {
         Self {
-            period0: mode.period(),
+            period0: mode.period,
             period_rate: 0.0,
             ramp_end: 0.0,
             gain_rate: 0.0,
@@ -106,14 +106,14 @@ impl SwayForecast {
     }
 
     /// The mode moves from `now` to `then` over `duration` [s] and stays there.
-    pub fn ramp(now: &ModeParams, then: &ModeParams, duration: f64) -> Self {
+    pub fn ramp(now: &SwayMode, then: &SwayMode, duration: f64) -> Self {
         if !(duration.is_finite() && duration > 1e-3 && then.is_valid() && now.is_valid()) {
             return Self::constant(now);
         }
         let gain_rate = (excitation_gain(then) / excitation_gain(now) - 1.0) / duration;
         Self {
-            period0: now.period(),
-            period_rate: (then.period() - now.period()) / duration,
+            period0: now.period,
+            period_rate: (then.period - now.period) / duration,
             ramp_end: duration,
             gain_rate: if gain_rate.is_finite() {
                 gain_rate

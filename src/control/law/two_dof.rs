@@ -33,13 +33,13 @@ use crate::control::feedforward::phase_shaper::{PhaseShaper, SwayForecast};
 use crate::control::feedforward::planner::{
     HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings,
 };
-use crate::control::frequency::SwayMode;
-use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::modal::Oscillator;
 use crate::control::sense::estimator::ObserverGains;
 use crate::control::sense::modal_observer::{ModalObserver, RotationNotch};
 use crate::control::settings::{
     AuthoritySettings, ControllerSettings, FeedbackLaw, LqrWeights, SettingError,
 };
+use crate::model::SwayMode;
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
 /// finished (the fade to whole-sway feedback may start).
@@ -85,6 +85,9 @@ pub struct LawInputs<'a> {
     pub operator_moves: bool,
     pub dt: f64,
     pub mode: SwayMode,
+    /// The effective length L_e [m] of the SSC law on the error, for this cycle's mode
+    /// (`control::frequency::effective_length`).
+    pub effective_length: f64,
     /// The sway sensor reading this cycle, if usable.
     pub measurement: Option<f64>,
     /// The payload-rotation mode's angular frequency [rad/s] at this operating point (the
@@ -110,7 +113,7 @@ pub struct LawInputs<'a> {
     /// yet is not in the plan's forecast (the PLC may announce it before the hoist starts).
     pub hoist_rate: f64,
     /// The sway mode at a rope length, with the model mass (for the planner).
-    pub mode_at: &'a dyn Fn(f64) -> ModeParams,
+    pub mode_at: &'a dyn Fn(f64) -> SwayMode,
 }
 
 /// Why the law could not be built.
@@ -177,7 +180,7 @@ pub struct TwoDof {
     observer: ModalObserver,
     reference: LaggedTrolley,
     reference_sway: Oscillator,
-    reference_mode: Option<ModeParams>,
+    reference_mode: Option<SwayMode>,
     /// The jerk-limited feedforward command of the last cycle.
     feedforward: f64,
     /// Speed the jerk limit has held back from the shaped feedforward so far [m/s].
@@ -236,7 +239,7 @@ pub struct TwoDof {
 /// The sway model the operator's path was last advanced with.
 #[derive(Debug, Clone, Copy)]
 struct PathContext {
-    mode: ModeParams,
+    mode: SwayMode,
     forecast: SwayForecast,
     slowest_omega: f64,
 }
@@ -447,7 +450,7 @@ impl TwoDof {
         (self.reference, self.reference_sway)
     }
 
-    fn follow_trolley(&mut self, i: &LawInputs, mode: &ModeParams) {
+    fn follow_trolley(&mut self, i: &LawInputs, mode: &SwayMode) {
         self.reference = LaggedTrolley {
             x: i.x,
             v: i.v,
@@ -473,7 +476,7 @@ impl TwoDof {
 
     /// One cycle.
     pub fn step(&mut self, i: &LawInputs) -> LawOutputs {
-        let mode = i.mode.params();
+        let mode = i.mode;
         let dt = i.dt;
         let carried = self.started && self.observer.is_started() && self.path_context.is_some();
         if carried && std::mem::take(&mut self.observer_restart) {
@@ -549,7 +552,7 @@ impl TwoDof {
                 let tau = self.delay_fraction * i.mode.period;
                 let c = correction(
                     self.gain,
-                    i.mode.effective_length,
+                    i.effective_length,
                     self.errors.read(tau),
                     self.max_correction,
                 );
@@ -639,7 +642,7 @@ impl TwoDof {
     }
 
     /// The feedforward and the reference for one cycle of joystick mode.
-    fn feedforward_step(&mut self, i: &LawInputs, mode: &ModeParams) {
+    fn feedforward_step(&mut self, i: &LawInputs, mode: &SwayMode) {
         let step = PathStep {
             demand: i.demand,
             operator_speed: i.operator_speed,
@@ -652,7 +655,7 @@ impl TwoDof {
     }
 
     /// The operator's own motion, the shaper on it and the reference, one cycle.
-    fn path_step(&mut self, i: &PathStep, mode: &ModeParams) {
+    fn path_step(&mut self, i: &PathStep, mode: &SwayMode) {
         let dt = i.dt;
         let before = self.operator.velocity;
         match i.operator_speed {
@@ -717,7 +720,7 @@ impl TwoDof {
         self.update_fade(running, dt);
     }
 
-    fn advance_reference(&mut self, u: f64, dt: f64, mode: &ModeParams) {
+    fn advance_reference(&mut self, u: f64, dt: f64, mode: &SwayMode) {
         if let Some(old) = self.reference_mode {
             if old != *mode {
                 self.reference_sway.remode(&old, mode);

@@ -46,11 +46,9 @@ use super::hoist_motion::HoistMotion;
 use super::profile::{Profile, ProfileError};
 use super::settings::PathSettings;
 use crate::control::feedforward::planner::{HoistForecast, PlanError, Planner};
-use crate::control::frequency::sway_mode;
 use crate::control::law::two_dof::positioning_planner;
-use crate::control::modal::ModeParams;
 use crate::control::settings::{ControllerSettings, SettingError};
-use crate::model::CraneParams;
+use crate::model::{sway_mode, CraneParams, SwayMode};
 
 /// Prediction step [s].
 const STEP: f64 = 0.05;
@@ -237,17 +235,16 @@ impl PathPlanner {
     }
 
     /// The sway mode the controller uses at rope length `lo` with `mass`.
-    fn mode_fn(&self, mass: f64) -> impl Fn(f64) -> ModeParams {
+    fn mode_fn(&self, mass: f64) -> impl Fn(f64) -> SwayMode {
         let s = &self.controller;
-        let (params, model, eff, lo_min, lo_max) = (
+        let (params, model, lo_min, lo_max) = (
             self.params,
             s.frequency_model,
-            s.effective_length,
             s.cable_length_min,
             s.cable_length_max,
         );
         let m = mass.clamp(s.mass_min, s.mass_max);
-        move |l: f64| sway_mode(&params, model, eff, l.clamp(lo_min, lo_max), m).params()
+        move |l: f64| sway_mode(&params, model, l.clamp(lo_min, lo_max), m)
     }
 
     fn check(&self, req: &PathRequest, profile: &Profile) -> Result<(), PathRefusal> {

@@ -1,7 +1,7 @@
 //! The sway observer: a model-based estimate of the centre-line sway angle phi and its rate,
 //! corrected by the sway sensor when one is used.
 //!
-//! Model (single sway mode, see `model::sway_modal`):
+//! Model (single sway mode, see `model::sway_mode`):
 //!
 //! ```text
 //! phi'' + w^2 phi = -b a_trolley
@@ -117,8 +117,7 @@ impl SwayObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::frequency::sway_mode;
-    use crate::control::settings::EffectiveLength;
+    use crate::model::sway_mode;
     use crate::model::{CraneParams, FrequencyModel, Hoist, NonlinearModel, Trolley};
 
     const GAINS: ObserverGains = ObserverGains {
@@ -134,13 +133,7 @@ mod tests {
         let plant = NonlinearModel::new(p, m).unwrap();
         let mut s = plant.equilibrium(0.0, lo);
         // The published Eq. 47 (at lo): the drift bounds below are about its frequency error.
-        let mode = sway_mode(
-            &p,
-            FrequencyModel::ElasticUnstretched,
-            EffectiveLength::Modal,
-            lo,
-            m,
-        );
+        let mode = sway_mode(&p, FrequencyModel::ElasticUnstretched, lo, m);
         let mut obs = SwayObserver::default();
         obs.start(0.0, 0.0, mode.coupling);
         let mut tr = Trolley::at_rest(0.0);

@@ -23,7 +23,8 @@
 
 use super::estimator::ObserverGains;
 use super::notch::Notch;
-use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::modal::Oscillator;
+use crate::model::SwayMode;
 
 /// Where the observer's innovation notch sits: the payload-rotation frequency [rad/s] and
 /// the notch's quality.
@@ -37,7 +38,7 @@ pub struct RotationNotch {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModalObserver {
     sway: Oscillator,
-    mode: Option<ModeParams>,
+    mode: Option<SwayMode>,
     velocity: f64,
     acceleration: f64,
     notch: Notch,
@@ -45,7 +46,7 @@ pub struct ModalObserver {
 
 impl ModalObserver {
     /// Starts at angle `phi0` at rest relative to a trolley moving at `v`.
-    pub fn start(&mut self, phi0: f64, v: f64, mode: ModeParams) {
+    pub fn start(&mut self, phi0: f64, v: f64, mode: SwayMode) {
         self.sway = Oscillator {
             phi: if phi0.is_finite() { phi0 } else { 0.0 },
             rate: 0.0,
@@ -81,7 +82,7 @@ impl ModalObserver {
     pub fn update(
         &mut self,
         v: f64,
-        mode: ModeParams,
+        mode: SwayMode,
         dt: f64,
         measurement: Option<f64>,
         gains: ObserverGains,
@@ -128,11 +129,7 @@ impl ModalObserver {
 mod tests {
     use super::*;
 
-    const MODE: ModeParams = ModeParams {
-        omega: 0.63,
-        coupling: 0.04,
-        modal_mass: 3.1e7,
-    };
+    const MODE: SwayMode = SwayMode::from_oscillator(0.63, 0.04, 3.1e7);
 
     #[test]
     fn sensorless_matches_the_model_driven_by_the_same_motion() {

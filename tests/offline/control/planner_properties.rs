@@ -10,9 +10,9 @@ use antisway::control::feedforward::planner::{
     HoistForecast, Plan, PlanKind, PlanLimits, PlanStart, Planner, PlannerSettings,
     MAX_PLAN_ITERATIONS,
 };
-use antisway::control::frequency::sway_mode;
-use antisway::control::modal::{ModeParams, Oscillator};
-use antisway::control::EffectiveLength;
+use antisway::control::modal::Oscillator;
+use antisway::model::sway_mode;
+use antisway::model::SwayMode;
 use antisway::model::{CraneParams, FrequencyModel};
 use proptest::prelude::*;
 
@@ -90,24 +90,13 @@ fn config() -> impl Strategy<Value = (PlannerSettings, PlanLimits)> {
 
 /// The paper crane's Eq. 47 mode for a mass [kg], or (`wild`) one that is unusable at
 /// some lengths.
-fn mode_for(mass: f64, wild: bool) -> impl Fn(f64) -> ModeParams {
+fn mode_for(mass: f64, wild: bool) -> impl Fn(f64) -> SwayMode {
     let p = CraneParams::default();
     move |lo: f64| {
         if wild && lo > 40.0 {
-            return ModeParams {
-                omega: f64::NAN,
-                coupling: 1.0,
-                modal_mass: 1.0,
-            };
+            return SwayMode::from_oscillator(f64::NAN, 1.0, 1.0);
         }
-        sway_mode(
-            &p,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            lo,
-            mass,
-        )
-        .params()
+        sway_mode(&p, FrequencyModel::Elastic, lo, mass)
     }
 }
 

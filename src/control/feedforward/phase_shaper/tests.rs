@@ -3,13 +3,9 @@
 use super::*;
 use crate::control::modal::Oscillator;
 
-pub(crate) fn mode_at(period: f64) -> ModeParams {
+pub(crate) fn mode_at(period: f64) -> SwayMode {
     let w = std::f64::consts::TAU / period;
-    ModeParams {
-        omega: w,
-        coupling: w * w / 9.81,
-        modal_mass: 50e3 * (9.81 / (w * w)).powi(2),
-    }
+    SwayMode::from_oscillator(w, w * w / 9.81, 50e3 * (9.81 / (w * w)).powi(2))
 }
 
 fn residual(kind: ShaperKind, ratio: f64) -> f64 {
@@ -68,7 +64,7 @@ pub(crate) fn shaped_move_forecast(
     kind: ShaperKind,
     period: &dyn Fn(f64) -> f64,
     hold_mean: bool,
-    forecast: &dyn Fn(f64, &ModeParams) -> SwayForecast,
+    forecast: &dyn Fn(f64, &SwayMode) -> SwayForecast,
 ) -> MoveResult {
     let dt = 0.01;
     let mut sh = PhaseShaper::new(kind, 20.0, dt);
@@ -82,7 +78,7 @@ pub(crate) fn shaped_move_forecast(
     let (mut a1, mut a2, mut raw) = (Oscillator::REST, Oscillator::REST, Oscillator::REST);
     let (mut x, mut v) = (0.0f64, 0.0f64);
     let (mut xs, mut vs) = (0.0f64, 0.0f64);
-    let mut last: Option<ModeParams> = None;
+    let mut last: Option<SwayMode> = None;
     let mut end = 0.0;
     for k in 0..8000 {
         let t = k as f64 * dt;
@@ -180,7 +176,7 @@ fn weighted_impulses_cancel_while_the_mode_changes() {
         let run = |weighted: bool| {
             let mut sh = PhaseShaper::new(ShaperKind::UmZv, 20.0, dt);
             let (mut shaped, mut single) = (Oscillator::REST, Oscillator::REST);
-            let mut last: Option<ModeParams> = None;
+            let mut last: Option<SwayMode> = None;
             for k in 0..1500 {
                 let t = k as f64 * dt;
                 let mode = mode_at(period(t));

@@ -164,7 +164,7 @@ impl Planner {
 
     /// Half the forecast sway period at plan time `t` [s]: the nominal gap between two pulses.
     pub(super) fn half_period(&self, t: f64) -> f64 {
-        0.5 * self.grid.mode_at(t).period()
+        0.5 * self.grid.mode_at(t).period
     }
 
     /// Half the period expected while a pulse pair of total width `p` starting at `t0` runs.

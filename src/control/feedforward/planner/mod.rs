@@ -102,8 +102,8 @@ mod stop;
 #[cfg(test)]
 mod tests;
 
-use crate::control::modal::ModeParams;
 use crate::control::settings::SettingError;
+use crate::model::SwayMode;
 
 pub use error::PlanError;
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};
@@ -196,7 +196,7 @@ impl Planner {
         &mut self,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         match self.plan_single_move(start, target, mode) {
             Ok(plan) => Ok(plan),

@@ -16,7 +16,8 @@
 //! the corner).
 
 use crate::control::feedforward::drive_model::LaggedTrolley;
-use crate::control::modal::{ModeParams, Oscillator};
+use crate::control::modal::Oscillator;
+use crate::model::SwayMode;
 
 use super::plan::Plan;
 use super::PlanError;
@@ -31,7 +32,7 @@ const SETTLE_LAGS: f64 = 10.0;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Cell {
-    pub mode: ModeParams,
+    pub mode: SwayMode,
     sin_h: f64,
     cos_h: f64,
     sin_2h: f64,
@@ -44,7 +45,7 @@ pub(crate) struct Cell {
 }
 
 impl Cell {
-    fn new(mode: ModeParams, h: f64, hc: f64) -> Self {
+    fn new(mode: SwayMode, h: f64, hc: f64) -> Self {
         let (sin_h, cos_h) = (mode.omega * h).sin_cos();
         let (sin_2h, cos_2h) = (mode.omega * 2.0 * h).sin_cos();
         let (sin_c, cos_c) = (mode.omega * hc).sin_cos();
@@ -93,16 +94,12 @@ pub(crate) struct Grid {
     /// Shortest period over the forecast [s].
     pub min_period: f64,
     /// The mode at the start length: the start sway is given in it.
-    start_mode: ModeParams,
+    start_mode: SwayMode,
 }
 
 impl Grid {
     pub fn new(h: f64, lag: f64) -> Self {
-        let placeholder = ModeParams {
-            omega: 1.0,
-            coupling: 1.0,
-            modal_mass: 1.0,
-        };
+        let placeholder = SwayMode::from_oscillator(1.0, 1.0, 1.0);
         Self {
             h,
             lag,
@@ -139,7 +136,7 @@ impl Grid {
         &mut self,
         lo0: f64,
         hoist: Option<(f64, f64)>,
-        mode_of: &dyn Fn(f64) -> ModeParams,
+        mode_of: &dyn Fn(f64) -> SwayMode,
     ) -> Result<(), PlanError> {
         let get = |lo: f64| {
             let m = mode_of(lo);
@@ -192,8 +189,8 @@ impl Grid {
         self.min_period = self
             .cells
             .iter()
-            .map(|c| c.mode.period())
-            .fold(self.tail.mode.period().min(start.period()), f64::min);
+            .map(|c| c.mode.period)
+            .fold(self.tail.mode.period.min(start.period), f64::min);
         Ok(())
     }
 
@@ -212,7 +209,7 @@ impl Grid {
     }
 
     /// The mode the prediction uses at time `t`.
-    pub fn mode_at(&self, t: f64) -> ModeParams {
+    pub fn mode_at(&self, t: f64) -> SwayMode {
         self.cell_of_k((t.max(0.0) / self.h) as u64).mode
     }
 

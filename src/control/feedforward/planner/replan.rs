@@ -3,7 +3,7 @@
 
 use super::layout::Base;
 use super::plan::{Plan, PlanKind};
-use super::{ModeParams, PlanError, PlanStart, Planner};
+use super::{PlanError, PlanStart, Planner, SwayMode};
 
 impl Planner {
     /// Replans a running plan: `previous` started `elapsed` seconds ago and `start` is the
@@ -23,7 +23,7 @@ impl Planner {
         elapsed: f64,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         let continued = self.continue_speed_change(previous, elapsed, start, target, mode);
         let fresh = self.plan(start, target, mode);
@@ -57,7 +57,7 @@ impl Planner {
         elapsed: f64,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         if previous.kind() != PlanKind::Target || !(elapsed.is_finite() && elapsed >= 0.0) {
             return Err(PlanError::Infeasible {
@@ -76,7 +76,7 @@ impl Planner {
         elapsed: f64,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         start.validate()?;
         let not_now = PlanError::Infeasible {

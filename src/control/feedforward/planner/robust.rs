@@ -28,7 +28,7 @@ use super::layout::{Base, Moves};
 use super::newton;
 use super::plan::{Plan, PlanKind, Pulse};
 use super::prediction::{Grid, SimState};
-use super::{ModeParams, PlanStart, Planner, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
+use super::{PlanStart, Planner, SwayMode, EMPTY, EVAL_MARGIN, SWAY_TOLERANCE};
 
 /// Difference of the sway left at w (1 + r) and w (1 - r) accepted as zero [rad]: 1e-3
 /// of what a plain move leaves there (a few mrad at r = 1 %).
@@ -50,7 +50,7 @@ pub(super) const MAX_ITERATIONS: u32 = CLOSED_ITERATIONS + POLISH_ITERATIONS;
 
 impl Planner {
     /// Builds the detuned forecast for a fresh plan when the robustness is on.
-    pub(super) fn build_detuned(&mut self, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams) {
+    pub(super) fn build_detuned(&mut self, start: &PlanStart, mode: &dyn Fn(f64) -> SwayMode) {
         let r = self.settings.frequency_robustness;
         self.robust_ready = false;
         if r <= 0.0 {
@@ -328,7 +328,7 @@ impl Planner {
     /// (nothing when robust moves are not wanted at a price).
     fn robust_price(&self, plain_end: f64) -> f64 {
         if self.robust_moves {
-            ROBUST_PRICE * self.grid.mode_at(plain_end).period()
+            ROBUST_PRICE * self.grid.mode_at(plain_end).period
         } else {
             0.0
         }
@@ -361,7 +361,7 @@ struct Layout<'a> {
 /// phase corrects it).
 ///
 /// While the mode changes, q = phi' + g phi + i w phi (g = d/dt ln(mu w) / 2) rotates with
-/// the phase (the integral of w) and scales as 1 / [`ModeParams::action_scale`]; phi and
+/// the phase (the integral of w) and scales as 1 / [`SwayMode::action_scale`]; phi and
 /// phi' are continuous, so where g jumps (the hoist's end) q jumps by the change of g phi.
 struct Tone<'a> {
     grid: &'a Grid,
@@ -415,7 +415,7 @@ impl<'a> Tone<'a> {
                 after -= z;
             }
         }
-        let q_at = |z: C, t: f64, mode: &ModeParams| {
+        let q_at = |z: C, t: f64, mode: &SwayMode| {
             z * C::from_polar(1.0 / mode.action_scale(), g.phase_at(t))
         };
         let z = if hoist_end > 0.0 && hoist_end < t_end {
@@ -442,21 +442,13 @@ mod tests {
     use super::*;
     use crate::control::feedforward::drive_model::LaggedTrolley;
     use crate::control::feedforward::planner::{HoistForecast, PlanLimits, PlannerSettings};
-    use crate::control::frequency::sway_mode;
     use crate::control::modal::Oscillator;
-    use crate::control::settings::EffectiveLength;
+    use crate::model::sway_mode;
     use crate::model::{CraneParams, FrequencyModel};
 
-    fn mode(lo: f64) -> ModeParams {
+    fn mode(lo: f64) -> SwayMode {
         let p = CraneParams::default();
-        sway_mode(
-            &p,
-            FrequencyModel::Elastic,
-            EffectiveLength::Modal,
-            lo,
-            50e3,
-        )
-        .params()
+        sway_mode(&p, FrequencyModel::Elastic, lo, 50e3)
     }
 
     /// The sway a plain 40 m move (its first `pulses` pulses) leaves 1 % off its

@@ -5,7 +5,7 @@
 use super::layout::{Base, Moves, Residue};
 use super::plan::{Plan, PlanKind};
 use super::{
-    ModeParams, PlanError, PlanStart, Planner, EMPTY, HOLD_SWAY, MAX_DURATION, POSITION_TOLERANCE,
+    PlanError, PlanStart, Planner, SwayMode, EMPTY, HOLD_SWAY, MAX_DURATION, POSITION_TOLERANCE,
 };
 
 /// Nominal time between the end of the speed change and the start of the stop [s].
@@ -23,7 +23,7 @@ impl Planner {
         &mut self,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         start.validate()?;
         if !target.is_finite() {

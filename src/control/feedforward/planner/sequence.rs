@@ -3,7 +3,7 @@
 
 use super::layout::Base;
 use super::plan::{Plan, PlanKind, Pulse, MAX_PULSES};
-use super::{ModeParams, PlanError, PlanStart, Planner, EVAL_MARGIN, HOLD_SWAY, SWAY_TOLERANCE};
+use super::{PlanError, PlanStart, Planner, SwayMode, EVAL_MARGIN, HOLD_SWAY, SWAY_TOLERANCE};
 
 impl Planner {
     /// The fallback of [`Planner::plan`] for a moving trolley: a solved shaped stop, then a
@@ -12,7 +12,7 @@ impl Planner {
         &mut self,
         start: &PlanStart,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         let moving = (start.trolley.v + self.drive_lag() * start.trolley.a).abs() > 1e-3;
         let stop = self.shaped_stop(start, mode);
@@ -34,7 +34,7 @@ impl Planner {
         first: Plan,
         first_iterations: u32,
         target: f64,
-        mode: &dyn Fn(f64) -> ModeParams,
+        mode: &dyn Fn(f64) -> SwayMode,
     ) -> Result<Plan, PlanError> {
         let not_now = PlanError::Infeasible {
             reason: "too many pulses to finish the previous motion first",

@@ -5,7 +5,7 @@
 use super::layout::{Base, Moves};
 use super::plan::{Plan, PlanKind, Pulse};
 use super::prediction::SimState;
-use super::{ModeParams, PlanStart, Planner, EMPTY, MAX_DURATION, POSITION_TOLERANCE};
+use super::{PlanStart, Planner, SwayMode, EMPTY, MAX_DURATION, POSITION_TOLERANCE};
 
 /// A stop pair narrower than this [s] may fall back to the symmetric start values.
 const SMALL_STOP: f64 = 1.0;
@@ -100,7 +100,7 @@ impl Planner {
     /// when that is possible, otherwise a ZV stop in closed form (two half-amplitude pulses
     /// half a period apart; the start sway is left as it is), or, without a usable mode, a
     /// plain jerk-limited stop. Always a finite plan within the limits, whatever the inputs.
-    pub fn shaped_stop(&mut self, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams) -> Plan {
+    pub fn shaped_stop(&mut self, start: &PlanStart, mode: &dyn Fn(f64) -> SwayMode) -> Plan {
         let mut s = *start;
         let clean = |v: f64| if v.is_finite() { v } else { 0.0 };
         s.trolley.x = clean(s.trolley.x);

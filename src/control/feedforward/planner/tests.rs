@@ -7,15 +7,14 @@
 
 use super::*;
 use crate::control::feedforward::drive_model::LaggedTrolley;
-use crate::control::frequency::sway_mode;
 use crate::control::modal::Oscillator;
-use crate::control::settings::EffectiveLength;
+use crate::model::sway_mode;
 use crate::model::{CraneParams, FrequencyModel};
 
 /// The paper crane's sway mode at mass `m` [kg] (Eq. 47: frequency, coupling, modal mass).
-fn crane_mode(m: f64) -> impl Fn(f64) -> ModeParams {
+fn crane_mode(m: f64) -> impl Fn(f64) -> SwayMode {
     let p = CraneParams::default();
-    move |lo: f64| sway_mode(&p, FrequencyModel::Elastic, EffectiveLength::Modal, lo, m).params()
+    move |lo: f64| sway_mode(&p, FrequencyModel::Elastic, lo, m)
 }
 
 fn planner() -> Planner {
@@ -44,7 +43,7 @@ fn length_at(start: &PlanStart, t: f64) -> f64 {
 struct Replay {
     trolley: LaggedTrolley,
     osc: Oscillator,
-    mode: ModeParams,
+    mode: SwayMode,
     max_speed: f64,
     max_u: f64,
     max_jerk: f64,
@@ -65,7 +64,7 @@ impl Replay {
 fn replay_at(
     plan: &Plan,
     start: &PlanStart,
-    mode: &dyn Fn(f64) -> ModeParams,
+    mode: &dyn Fn(f64) -> SwayMode,
     dt: f64,
     t_end: f64,
 ) -> Replay {
@@ -107,12 +106,12 @@ fn replay_at(
     }
 }
 
-fn replay(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t_end: f64) -> Replay {
+fn replay(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> SwayMode, t_end: f64) -> Replay {
     replay_at(plan, start, mode, 1e-3, t_end)
 }
 
 /// The state `t` into `plan` (replayed at 1 ms), as a new start.
-fn state_at(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t: f64) -> PlanStart {
+fn state_at(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> SwayMode, t: f64) -> PlanStart {
     let r = replay(plan, start, mode, t);
     PlanStart {
         trolley: r.trolley,
@@ -125,7 +124,7 @@ fn state_at(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, t:
 
 /// Checks a plan through the fine replay: at rest on `target` with no sway, within the
 /// limits. Returns the replay.
-fn check(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> ModeParams, target: f64) -> Replay {
+fn check(plan: &Plan, start: &PlanStart, mode: &dyn Fn(f64) -> SwayMode, target: f64) -> Replay {
     let r = replay(plan, start, mode, plan.duration() + 3.0);
     let l = PlanLimits::default();
     // The brief's bound is 1e-4 rad-equivalent; measured at most 1.1e-5 (a hoisting
@@ -224,8 +223,7 @@ fn print_nonlinear_table() {
     let mut pl = planner();
     for model in [FrequencyModel::Elastic, FrequencyModel::ElasticUnstretched] {
         println!("{model:?}: residual sway 5..30 s after the stop [mm] (15 / 25 / 35 m)");
-        let mode_of =
-            |m: f64| move |lo: f64| sway_mode(&p, model, EffectiveLength::Modal, lo, m).params();
+        let mode_of = |m: f64| move |lo: f64| sway_mode(&p, model, lo, m);
         for m in [20e3, 50e3, 80e3] {
             let mut row = format!("{:>3} t:", m / 1e3);
             for lo in [15.0, 25.0, 35.0] {

@@ -49,7 +49,7 @@ impl TwoDof {
     /// Positioning mode for one engaged cycle; returns false when the cycle is joystick
     /// mode instead (no positioning request, or the operator moved the joystick: the
     /// operator always wins, the plan is dropped at once).
-    pub(super) fn positioning_step(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+    pub(super) fn positioning_step(&mut self, i: &LawInputs, mode: &SwayMode) -> bool {
         let operator_moves = i.operator_moves;
         if self.return_plan {
             if operator_moves || i.positioning {
@@ -181,7 +181,7 @@ impl TwoDof {
         }
     }
 
-    pub(super) fn run_plan(&mut self, i: &LawInputs, mode: &ModeParams) -> bool {
+    pub(super) fn run_plan(&mut self, i: &LawInputs, mode: &SwayMode) -> bool {
         let Some(mut p) = self.plan else {
             return false;
         };

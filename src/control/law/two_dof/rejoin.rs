@@ -19,7 +19,7 @@ impl TwoDof {
     /// Entering ACTIVE: the reference is where the operator's path put it, which after a
     /// bypass need not be where the trolley is. The feedback (saturated) brings the trolley
     /// onto it; a gap beyond `authority.rejoin_distance` is dropped by moving the path.
-    pub(super) fn rejoin(&mut self, i: &LawInputs, mode: &ModeParams) {
+    pub(super) fn rejoin(&mut self, i: &LawInputs, mode: &SwayMode) {
         let reanchor = std::mem::take(&mut self.reanchor);
         // A positioning move, or a return interrupted again, is replanned from the trolley
         // (a return after the envelope was left is not: the path starts at the trolley).
@@ -59,7 +59,7 @@ impl TwoDof {
 
     /// The load's swing relative to the reference [m]: the observed sway less the
     /// reference's (faded), as an amplitude at the payload.
-    fn swing(&self, mode: &ModeParams) -> f64 {
+    fn swing(&self, mode: &SwayMode) -> f64 {
         let obs = self.observer.sway();
         let f = self.fade;
         let e = obs.phi - f * self.reference_sway.phi;
@@ -104,7 +104,7 @@ impl TwoDof {
             self.return_wait -= i.dt.max(0.0);
             return;
         }
-        let mode = i.mode.params();
+        let mode = i.mode;
         let obs = self.observer.sway();
         let swing = self.swing(&mode);
         let strayed = (i.x - self.reference.x).abs() > self.authority.position_error
@@ -172,7 +172,7 @@ impl TwoDof {
 
     /// A running plan advanced by `dt` while the daemon does not drive: the reference stays
     /// where the plan would have the trolley.
-    pub(super) fn carry_plan(&mut self, dt: f64, mode: &ModeParams) {
+    pub(super) fn carry_plan(&mut self, dt: f64, mode: &SwayMode) {
         if let Some(mut p) = self.plan {
             let u = p.plan.command_mean(p.t, dt);
             p.t += dt;

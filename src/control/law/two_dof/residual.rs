@@ -18,7 +18,7 @@ const RESIDUAL_CELL: f64 = 0.1;
 impl TwoDof {
     /// The residual the reference will carry after a speed change while hoisting, taken
     /// out when the operator's demand comes to rest (see below).
-    pub(super) fn residual_step(&mut self, i: &LawInputs, mode: &ModeParams) {
+    pub(super) fn residual_step(&mut self, i: &LawInputs, mode: &SwayMode) {
         // While the rope moves the shaper's impulses do not cancel exactly (changes made
         // before the hoist was seen moving keep equal amplitudes; the forecast is linear):
         // when the operator's demand comes to rest, the residual the reference will carry
@@ -52,7 +52,7 @@ impl TwoDof {
     /// `RESIDUAL_CELL`), the free response to the start state run alongside; the residual
     /// is the start state whose free response ends where the run ends. At most
     /// `RESIDUAL_HORIZON` periods are run.
-    pub(super) fn predict_residual(&mut self, i: &LawInputs, mode: &ModeParams) -> Oscillator {
+    pub(super) fn predict_residual(&mut self, i: &LawInputs, mode: &SwayMode) -> Oscillator {
         let dt = i.dt.max(RESIDUAL_STEP);
         if !(dt.is_finite() && dt > 0.0 && mode.is_valid()) {
             return Oscillator::REST;
@@ -62,7 +62,7 @@ impl TwoDof {
         let moving = rate.abs() > HOIST_MOVING;
         let length_at = |t: f64| match i.hoist {
             Some(h) if moving => h.length_after(lo, t),
-            _ if moving => lo + rate * t.min(mode.period()),
+            _ if moving => lo + rate * t.min(mode.period),
             _ => lo,
         };
         self.scratch.copy_from(&self.shaper);
@@ -81,7 +81,7 @@ impl TwoDof {
         ];
         let mut feedforward = self.feedforward;
         let mut debt = self.speed_debt;
-        let limit = (RESIDUAL_HORIZON * mode.period() / dt).ceil().min(1e6) as usize;
+        let limit = (RESIDUAL_HORIZON * mode.period / dt).ceil().min(1e6) as usize;
         let cell = (RESIDUAL_CELL / dt).round().max(1.0) as usize;
         let mut m = *mode;
         let mut n = 0usize;

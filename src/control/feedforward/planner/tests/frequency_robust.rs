@@ -7,7 +7,7 @@ use super::*;
 fn sway_left_off(
     plan: &Plan,
     start: &PlanStart,
-    mode: &dyn Fn(f64) -> ModeParams,
+    mode: &dyn Fn(f64) -> SwayMode,
     error: f64,
 ) -> f64 {
     let off = |l: f64| {
@@ -36,7 +36,7 @@ fn a_robust_move_keeps_a_frequency_error_second_order() {
         assert!(!plain.is_robust());
         assert!(robust.is_robust(), "lo {lo}: no robust move");
         check(&robust, &start, &mode, 40.0);
-        let period = mode(lo).period();
+        let period = mode(lo).period;
         assert!(
             robust.duration() <= plain.duration() + robust::ROBUST_PRICE * period,
             "lo {lo}: {} s against {} s",
@@ -108,7 +108,7 @@ fn a_replan_while_lowering_gets_a_robust_stop() {
         check(&robust, &now, &mode, 40.0);
         // The price: at most 0.3 of the period at the stop (35 m).
         assert!(
-            robust.duration() <= plain.duration() + 0.3 * mode(35.0).period(),
+            robust.duration() <= plain.duration() + 0.3 * mode(35.0).period,
             "t {t}: {} s against {} s",
             robust.duration(),
             plain.duration()

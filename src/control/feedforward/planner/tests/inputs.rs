@@ -32,11 +32,8 @@ fn bad_inputs_are_errors_not_panics() {
             ..
         })
     ));
-    let bad_mode = |lo: f64| ModeParams {
-        omega: if lo > 30.0 { -1.0 } else { 0.6 },
-        coupling: 0.04,
-        modal_mass: 3e7,
-    };
+    let bad_mode =
+        |lo: f64| SwayMode::from_oscillator(if lo > 30.0 { -1.0 } else { 0.6 }, 0.04, 3e7);
     let mut s = ok;
     s.hoist = Some(HoistForecast {
         target: 35.0,

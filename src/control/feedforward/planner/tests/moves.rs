@@ -18,7 +18,7 @@ fn from_rest_40m_at_3ms_within_the_transfer_time_goal() {
     let cycle = replay_at(&plan, &start, &mode, 0.01, plan.duration() + 3.0);
     assert!(cycle.sway() < 1e-6, "{:e}", cycle.sway());
     // Rigid-body minimum 40/3 + 3/0.5 = 19.33 s; the goal allows half a period more.
-    let goal = 40.0 / 3.0 + 3.0 / 0.5 + 0.5 * mode(25.0).period();
+    let goal = 40.0 / 3.0 + 3.0 / 0.5 + 0.5 * mode(25.0).period;
     assert!(
         r.stop_time <= goal,
         "stopped at {} s, goal {goal} s",
@@ -58,7 +58,7 @@ fn short_ropes_lower_the_cruise_speed_so_two_pulses_fit() {
     let mode = crane_mode(50e3);
     let start = PlanStart::at_rest(0.0, 8.0);
     let plan = pl.plan(&start, 60.0, &mode).unwrap();
-    let t = mode(8.0).period();
+    let t = mode(8.0).period;
     let fit = 0.45 * (t - 2.0 * 0.45 / 4.0 - 0.1);
     assert!(
         (plan.cruise_speed() - fit).abs() < 1e-9,

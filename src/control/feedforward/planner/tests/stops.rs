@@ -112,11 +112,7 @@ fn shaped_stop_cancels_the_sway_where_it_can() {
 fn shaped_stop_is_always_a_finite_plan_within_the_limits() {
     let mut pl = planner();
     let mode = crane_mode(50e3);
-    let bad_mode = |_: f64| ModeParams {
-        omega: f64::NAN,
-        coupling: 1.0,
-        modal_mass: 1.0,
-    };
+    let bad_mode = |_: f64| SwayMode::from_oscillator(f64::NAN, 1.0, 1.0);
     let garbage = PlanStart {
         trolley: LaggedTrolley {
             x: f64::NAN,
@@ -142,7 +138,7 @@ fn shaped_stop_is_always_a_finite_plan_within_the_limits() {
         },
         ..PlanStart::at_rest(0.0, 25.0)
     };
-    let cases: [(&PlanStart, &dyn Fn(f64) -> ModeParams); 3] = [
+    let cases: [(&PlanStart, &dyn Fn(f64) -> SwayMode); 3] = [
         (&garbage, &mode),
         (&moving, &bad_mode),
         (&garbage, &bad_mode),
