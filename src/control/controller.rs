@@ -1,34 +1,31 @@
-//! The controller: one pure state-machine step per cycle.
+//! The controller: one pure state-machine step per cycle, the front both laws run behind.
 //!
-//! Per cycle: validate -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> observer (sensor or
-//! sensorless) -> delay line -> SSC correction -> shaper on the operator demand -> operator
-//! motion -> tracking command -> blend (bumpless transfer) -> limits. See `docs/control.md`.
+//! Per cycle: validate -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> sway sensor check
+//! -> the law in force (`control::law`: the classic SSC behind the shaped demand, or the
+//! two-degree-of-freedom law) -> blend (bumpless transfer) -> limits -> the authority
+//! envelope (a law with a reference path). What both laws share is here: the inputs' check
+//! and the mode machine, the mass filter and the model mass, the sway mode, the sway
+//! monitor, the operator's intent (`controller/intent.rs`), the blend and the limits; what
+//! only one law keeps is in its type, and [`Law`] is where the front asks which one runs.
+//! See `docs/control.md`.
 
 use thiserror::Error;
 
-use crate::model::{
-    rigid_omega_sq, rotation_omega_sq, sway_mode, CraneParams, ModelError, SwayMode,
-};
+use crate::model::{rigid_omega_sq, sway_mode, CraneParams, ModelError, SwayMode};
 
 use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
-use super::feedback::delay_line::DelayLine;
-use super::feedback::ssc::{correction, Correction, OperatorMotion, Tracking};
 use super::feedback::tuning::dominant_root;
 use super::feedforward::operator_ramp::RampState;
-use super::feedforward::phase_shaper::SwayForecast;
-use super::feedforward::planner::HoistForecast;
-use super::feedforward::shaper::Shaper;
 use super::frequency::{effective_length, longest_period};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
-use super::law::two_dof::{LawInputs, TwoDof};
+use super::law::classic::Classic;
+use super::law::two_dof::TwoDof;
+use super::law::{Law, LawCycle};
 use super::limits::Limiter;
 use super::modes::{requested_mode, validate, ModeMachine};
-use super::sense::estimator::{ObserverGains, SwayObserver};
 use super::sense::filter::FirstOrder;
 use super::sense::mass_filter::MassFilter;
-use super::settings::{
-    ControllerSettings, SettingError, ShaperKind, ShaperTuning, Structure, SwaySource,
-};
+use super::settings::{ControllerSettings, SettingError, Structure, SwaySource};
 
 pub use super::feedback::ssc::AT_REST_SPEED;
 
@@ -68,34 +65,17 @@ pub struct Controller {
     params: CraneParams,
     settings: ControllerSettings,
     cycle_period: f64,
-    gains: ObserverGains,
-    tracking: Tracking,
-    /// Closed-loop pendulum root in units of w: (natural frequency ratio, damping ratio).
-    closed_loop: (f64, f64),
     mass: MassFilter,
-    observer: SwayObserver,
-    sway_history: DelayLine<3>,
-    shaper: Shaper,
     limiter: Limiter,
     modes: ModeMachine,
-    /// The operator's own (unshaped) motion.
-    operator: OperatorMotion,
-    previous_demand: f64,
-    /// The shaper's history is valid (armed at rest); otherwise the reference is unshaped.
-    shaping_armed: bool,
-    trolley_acceleration: f64,
-    previous_velocity: f64,
-    feedback_weight: f64,
     /// The sway mode of the last running cycle, and the Eq. 1 frequency [rad/s] at its
     /// cable length (an output, for comparison).
     last_mode: Option<SwayMode>,
     rigid_omega: f64,
-    /// tau at the last (re)start, used when `retune_every_cycle` is off.
-    frozen_delay: f64,
-    accel_alpha: FirstOrder,
-    /// The two-degree-of-freedom law (`structure = "two_dof"`).
-    two_dof: TwoDof,
-    /// The authority envelope over the ACTIVE cycles (two-degree-of-freedom structure).
+    /// The law in force (`structure`): what only it keeps from cycle to cycle.
+    law: Law,
+    /// The authority envelope over the ACTIVE cycles of a law with a reference path (the
+    /// two-degree-of-freedom law).
     authority: AuthorityMonitor,
     /// The mass the sway model uses: the filtered load cell, frozen while a move runs.
     model_mass: f64,
@@ -129,12 +109,7 @@ pub struct Controller {
     positioning: bool,
 }
 
-/// A measured hoist rate below this [m/s] is encoder noise, not a hoist move.
-pub const HOIST_RATE_DEADBAND: f64 = 0.05;
-
-fn s_structure_two_dof(s: &ControllerSettings) -> bool {
-    s.structure == Structure::TwoDof
-}
+pub use super::law::two_dof::HOIST_RATE_DEADBAND;
 
 /// The status of a cycle that is not a fault.
 fn running_status(mode: Mode, no_sway_source: bool, limited: bool, sensorless: bool) -> Status {
@@ -174,7 +149,6 @@ impl Controller {
                 gain: settings.gain,
                 delay_fraction: settings.delay_fraction,
             })?;
-        let closed_loop = (root.norm(), (-root.re / root.norm()).clamp(0.0, 0.9));
         let t_max = longest_period(
             &params,
             settings.cable_length_min,
@@ -182,48 +156,27 @@ impl Controller {
             settings.mass_min,
             settings.mass_max,
         );
-        // The shaper's longest span is one damped period of whichever tuning is in use.
-        let slowest_ratio =
-            if settings.feedback && settings.shaper_tuning == ShaperTuning::ClosedLoop {
-                root.im.max(1e-3)
-            } else {
-                (1.0 - settings.shaper_damping * settings.shaper_damping).sqrt()
-            };
-        let shaper_span = if settings.shaper == ShaperKind::None {
-            cycle_period
-        } else {
-            t_max / slowest_ratio * 1.02
+        // The two-degree-of-freedom law is built for either structure: a classic controller
+        // refuses the settings it always refused (the LQR table, the positioning planner).
+        let two_dof = TwoDof::new(&settings, t_max, cycle_period)?;
+        let law = match settings.structure {
+            Structure::Classic => {
+                Law::Classic(Box::new(Classic::new(&settings, root, t_max, cycle_period)))
+            }
+            Structure::TwoDof => Law::TwoDof(Box::new(two_dof)),
         };
-        let delay_span = settings.delay_fraction * t_max * 1.02;
         Ok(Self {
             // (the cycle core never steps the controller by less than a quarter period)
             sway_monitor: super::sense::sway_monitor::SwayMonitor::for_min_step(
                 0.25 * cycle_period,
             ),
             params,
-            gains: ObserverGains {
-                bandwidth_ratio: settings.observer.bandwidth_ratio,
-                damping: settings.observer.damping,
-            },
-            tracking: Tracking::new(settings.tracking.bandwidth, settings.tracking.damping),
-            closed_loop,
             mass: MassFilter::new(settings.mass_filter),
-            observer: SwayObserver::default(),
-            sway_history: DelayLine::new(delay_span, cycle_period, [0.0; 3]),
-            shaper: Shaper::new(settings.shaper, shaper_span, cycle_period),
             limiter: Limiter::new(settings.limits),
             modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
-            operator: OperatorMotion::default(),
-            previous_demand: 0.0,
-            shaping_armed: false,
-            trolley_acceleration: 0.0,
-            previous_velocity: 0.0,
-            feedback_weight: 0.0,
             last_mode: None,
             rigid_omega: 0.0,
-            frozen_delay: 0.0,
-            accel_alpha: FirstOrder::new(),
-            two_dof: TwoDof::new(&settings, t_max, cycle_period)?,
+            law,
             authority: AuthorityMonitor::new(Envelope {
                 position: settings.authority.envelope_position,
                 speed: settings.authority.envelope_speed,
@@ -265,16 +218,10 @@ impl Controller {
     /// the next valid cycle restarts from the measurements).
     pub fn reset(&mut self) {
         self.mass.reset();
-        self.observer.reset();
         self.modes.reset();
         self.limiter.reset(0.0);
-        self.operator = OperatorMotion::default();
-        self.previous_demand = 0.0;
-        self.shaping_armed = false;
-        self.trolley_acceleration = 0.0;
-        self.feedback_weight = 0.0;
         self.last_mode = None;
-        self.two_dof.reset();
+        self.law.reset();
         self.ramp = None;
         self.held_reference = None;
         self.held_demand = 0.0;
@@ -289,7 +236,7 @@ impl Controller {
     /// coordinates (see `TwoDof::shift_coordinates`), so that a lie and its release, or a
     /// re-homed encoder, leave the path where it is on the crane.
     pub fn shift_coordinates(&mut self, offset: f64) {
-        self.two_dof.shift_coordinates(offset);
+        self.law.shift_coordinates(offset);
     }
 
     fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
@@ -314,16 +261,6 @@ impl Controller {
                 .apply(desired, inputs.trolley_velocity, dt, true)
         } else {
             self.bypass(inputs, dt)
-        }
-    }
-
-    /// The payload-rotation frequency [rad/s] at rope length `lo` with the model mass, where
-    /// the observer's innovation notch sits; NaN with the notch off (not computed then).
-    fn rotation_omega(&self, lo: f64) -> f64 {
-        if self.settings.observer.rotation_notch_q > 0.0 {
-            rotation_omega_sq(&self.params, lo, self.model_mass).sqrt()
-        } else {
-            f64::NAN
         }
     }
 
@@ -382,9 +319,9 @@ impl Controller {
             (Mode::Fault, _) | (_, Err(_)) => {
                 // The PLC drives; the operator's path keeps its time.
                 self.driving = false;
-                if s_structure_two_dof(&self.settings) && dt.is_finite() && dt > 0.0 {
+                if dt.is_finite() && dt > 0.0 {
                     let sway = inputs.sway_angle.filter(|a| a.is_finite());
-                    self.two_dof.advance_path(
+                    self.law.advance_path(
                         intent.demand,
                         intent.speed,
                         (self.last_speed, sway),
@@ -406,19 +343,13 @@ impl Controller {
         }
         self.previous_length = lo;
         let s = &self.settings;
-        let v = inputs.trolley_velocity;
-        let x = inputs.trolley_position;
-        // The model mass: frozen while a two-degree-of-freedom move runs (the load cell is
-        // noisy and its error would otherwise move the model under the feedforward).
-        if s.structure == Structure::Classic || !self.two_dof.moving() || decision.restart {
+        // The model mass: frozen while a move of the law runs (the load cell is noisy and
+        // its error would otherwise move the model under the feedforward); the classic law
+        // has no such move and takes the filtered mass every cycle.
+        if !self.law.moving() || decision.restart {
             self.model_mass = m;
         }
-        let m_model = if s.structure == Structure::Classic {
-            m
-        } else {
-            self.model_mass
-        };
-        let mode = sway_mode(&self.params, s.frequency_model, lo, m_model);
+        let mode = sway_mode(&self.params, s.frequency_model, lo, self.model_mass);
         let effective_length = effective_length(&self.params, s.effective_length, lo, &mode);
         self.last_mode = Some(mode);
         self.rigid_omega = rigid_omega_sq(&self.params, lo).sqrt();
@@ -447,275 +378,80 @@ impl Controller {
             SwaySource::Estimate => (None, true, false),
         };
 
-        if s.structure == Structure::TwoDof {
-            let mut out = self.two_dof_outputs(
-                inputs,
-                dt,
-                &decision,
-                (mode, effective_length),
-                measurement,
-                m,
-                (sensorless, no_source),
-                intent,
-            );
-            out.status.sensor_rejected = sensor_rejected;
-            return out;
-        }
-
-        // Trolley acceleration from the measured velocity (for phi'' of the model).
-        if decision.restart || !self.observer.is_started() {
-            self.observer
-                .start(measurement.unwrap_or(0.0), v, mode.coupling);
-            self.trolley_acceleration = 0.0;
-            self.sway_history.fill([self.observer.angle(), 0.0, 0.0]);
-            self.previous_demand = 0.0;
-            self.shaping_armed = false;
-            self.feedback_weight = 0.0;
-            self.frozen_delay = s.delay_fraction * mode.period;
-        } else {
-            let raw = (v - self.previous_velocity) / dt;
-            let alpha = self.accel_alpha.get(dt, s.acceleration_filter);
-            self.trolley_acceleration += alpha * (raw - self.trolley_acceleration);
-            self.observer
-                .update(v, mode.omega, mode.coupling, dt, measurement, self.gains);
-            let phi = self.observer.angle();
-            let phi_dd = -mode.omega * mode.omega * phi - mode.coupling * self.trolley_acceleration;
-            self.sway_history
-                .push([phi, self.observer.rate(), phi_dd], dt);
-        }
-        self.previous_velocity = v;
-
-        // SSC correction, delay retuned from this cycle's period.
-        let tau = if s.retune_every_cycle {
-            s.delay_fraction * mode.period
-        } else {
-            self.frozen_delay
-        };
-        let delayed = self.sway_history.read(tau);
-        let fb_target = if s.feedback && !no_source { 1.0 } else { 0.0 };
-        let fb_rate = dt / s.transfer_time.max(self.cycle_period);
-        self.feedback_weight += (fb_target - self.feedback_weight).clamp(-fb_rate, fb_rate);
-        let raw_corr = correction(s.gain, effective_length, delayed, s.limits.max_correction);
-        let w = self.feedback_weight;
-        let corr = Correction {
-            position: w * raw_corr.position,
-            velocity: w * raw_corr.velocity,
-            acceleration: w * raw_corr.acceleration,
-            clamped: raw_corr.clamped,
-        };
-
-        // Shaper on the operator demand, tuned from the same frequency.
-        let (wn, zeta) = if s.feedback && s.shaper_tuning == ShaperTuning::ClosedLoop {
-            (mode.omega * self.closed_loop.0, self.closed_loop.1)
-        } else {
-            (mode.omega, s.shaper_damping)
-        };
-        // The classic law integrates the operator's own motion from its acceleration (the
-        // PLC's ramp on a speed reference, else the demand).
-        let demand = intent
-            .demand
-            .clamp(-s.limits.max_acceleration, s.limits.max_acceleration);
-
-        // The operator's own (raw) motion: follows the trolley while disengaged (bumpless
-        // entry), integrated from the demand once engaged.
-        let engaged = decision.blend > 0.0 && !decision.restart;
-        if engaged {
-            self.operator
-                .advance(self.previous_demand, dt, s.limits.max_speed);
-            self.operator
-                .bleed_residue(self.previous_demand, dt, s.operator_rest_speed);
-        } else {
-            self.operator.position = x - corr.position;
-            self.operator.velocity = v - corr.velocity;
-            self.shaping_armed = false;
-        }
-        self.previous_demand = demand;
-        let raw = [self.operator.position, self.operator.velocity, demand];
-        // The shaper acts on the operator's POSITION, velocity and acceleration together, so
-        // a shaped move ends exactly where the raw one does even while the impulse times move
-        // with the period (hoisting). It is armed with the trolley at rest (history = at rest
-        // here); a move already under way when the controller engages is passed unshaped.
-        if engaged && !self.shaping_armed && s.shaper != ShaperKind::None {
-            let at_rest = v.abs() < AT_REST_SPEED && self.operator.velocity.abs() < AT_REST_SPEED;
-            if at_rest {
-                self.shaper.fill([self.operator.position, 0.0, 0.0]);
-                self.shaping_armed = true;
-            }
-        }
-        let reference = if self.shaping_armed {
-            self.shaper.step(raw, dt, wn, zeta)
-        } else {
-            raw
-        };
-
-        let anti_sway = self.tracking.command(
-            reference[0] + corr.position,
-            reference[1] + corr.velocity,
-            reference[2] + corr.acceleration,
-            x,
-            v,
-        );
-        let anti_sway = if anti_sway.is_finite() {
-            anti_sway
-        } else {
-            0.0
-        };
         let amax = s.limits.max_acceleration;
-        let (acceleration, limited) = self.blend_and_limit(inputs, &decision, anti_sway, dt);
-        let limited = limited || (decision.mode == Mode::Active && corr.clamped);
-        let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
-        ControllerOutputs {
-            acceleration,
-            frequency_hz,
-            rigid_frequency_hz,
-            sway_angle: self.observer.angle(),
-            mode: decision.mode,
-            status: Status {
-                sensor_rejected,
-                ..running_status(decision.mode, no_source, limited, sensorless)
-            },
-            fault: None,
-            anti_sway_acceleration: anti_sway.clamp(-amax, amax),
-            delay: tau,
-            correction: corr.position,
-            filtered_mass: m,
-            deviation: Deviation::default(),
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn two_dof_outputs(
-        &mut self,
-        inputs: &ControllerInputs,
-        dt: f64,
-        decision: &super::modes::ModeDecision,
-        (mode, effective_length): (SwayMode, f64),
-        measurement: Option<f64>,
-        filtered_mass: f64,
-        (sensorless, no_source): (bool, bool),
-        intent: Intent,
-    ) -> ControllerOutputs {
-        let s = &self.settings;
-        let amax = s.limits.max_acceleration;
-        let demand = intent.demand.clamp(-amax, amax);
+        let lag = s.drive_lag;
         let engaged = decision.blend > 0.0 && !decision.restart;
-        // The sway mode at any rope length with the model mass: the forecast, the mean
-        // delay and the planner all take it from here.
-        let (params, model_mass) = (self.params, self.model_mass);
-        let (model, lo_min, lo_max) = (s.frequency_model, s.cable_length_min, s.cable_length_max);
-        let forecast_mode =
-            move |l: f64| sway_mode(&params, model, l.clamp(lo_min, lo_max), model_mass);
-        // Where the rope is going: the PLC's hoist target at its speed when given, else the
-        // measured hoist rate over one period. The mode at the hoist target is evaluated
-        // once per cycle.
-        let lo = inputs.cable_length;
-        let rate = self.hoist_rate;
-        let target_mode = inputs
-            .hoist_target
-            .filter(|t| (lo_min..=lo_max).contains(t))
-            .map(forecast_mode);
-        let (far, duration) = match (inputs.hoist_target, inputs.hoist_speed, target_mode) {
-            // An announced hoist the rope does not follow yet is not forecast (the PLC may
-            // give the target seconds before the hoist starts).
-            (Some(t), Some(v), Some(tm))
-                if v.is_finite()
-                    && v > 1e-3
-                    && (t - lo).abs() > 0.01
-                    && rate.abs() > HOIST_RATE_DEADBAND =>
-            {
-                (Some(tm), (t - lo).abs() / v)
-            }
-            _ if rate.abs() > HOIST_RATE_DEADBAND => {
-                (Some(forecast_mode(lo + rate * mode.period)), mode.period)
-            }
-            _ => (None, 0.0),
-        };
-        let forecast = match far {
-            Some(f) => SwayForecast::ramp(&mode, &f, duration),
-            None => SwayForecast::constant(&mode),
-        };
-        let slowest_omega = match (target_mode, far) {
-            (Some(tm), _) => tm.omega.min(mode.omega),
-            (None, Some(f)) => f.omega.min(mode.omega),
-            (None, None) => mode.omega,
-        };
-        let hoist = match (inputs.hoist_target, inputs.hoist_speed) {
-            (Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
-                Some(HoistForecast {
-                    target: t.clamp(lo_min, lo_max),
-                    speed: v,
-                })
-            }
-            _ => None,
-        };
-        let law = self.two_dof.step(&LawInputs {
-            slowest_omega,
-            forecast,
-            positioning: inputs.positioning,
-            target: inputs.target_position.filter(|t| t.is_finite()),
-            rope_length: lo,
-            hoist,
-            hoist_rate: rate,
-            mode_at: &forecast_mode,
-            x: inputs.trolley_position,
-            v: inputs.trolley_velocity,
-            demand,
-            operator_speed: intent.speed,
-            operator_moves: intent.deflected,
+        let command = self.law.step(&LawCycle {
+            inputs,
             dt,
+            restart: decision.restart,
+            engaged,
             mode,
             effective_length,
             measurement,
-            rotation_omega: self.rotation_omega(lo),
-            engaged,
-            restart: decision.restart,
+            no_source,
+            demand: intent.demand.clamp(-amax, amax),
+            operator_speed: intent.speed,
+            operator_moves: intent.deflected,
+            params: &self.params,
+            model_mass: self.model_mass,
+            hoist_rate: self.hoist_rate,
         });
         // While positioning mode has the joystick released the PLC's ramp is wherever the
         // trolley's motion is (the plan's, or the PLC's own move): an operator who takes
         // the joystick ramps from there.
-        if inputs.positioning && !intent.deflected && self.ramp.is_some() {
-            self.ramp = Some(RampState::from_speed(self.two_dof.reference().0.v));
+        if let Some(speed) = command.reference_speed {
+            if inputs.positioning && !intent.deflected && self.ramp.is_some() {
+                self.ramp = Some(RampState::from_speed(speed));
+            }
         }
-        let anti_sway = law.acceleration;
-        let lag = self.settings.drive_lag;
-        let (acceleration, limited) = self.blend_and_limit(inputs, decision, anti_sway, dt);
+        let (acceleration, limited) =
+            self.blend_and_limit(inputs, &decision, command.acceleration, dt);
+        let limited = limited || (decision.mode == Mode::Active && command.correction_clamped);
         // The authority envelope: a command that reaches the drive with the trolley outside
         // it, or that would take it out within a drive lag, is not written.
-        let relative = acceleration - (law.acceleration - law.feedback);
-        // Checked once the anti-sway command is written whole: during the bumpless blend
-        // the command is a mix of the operator's (the PLC's own) and a saturated anti-sway
-        // one, and the gap the blend leaves is the entry the allowance starts from.
-        let written = decision.mode == Mode::Active && engaged && decision.blend >= 1.0;
-        if !written {
-            self.authority.disengage();
-        } else if !self.authority.admits(&law.deviation, relative, lag + dt) {
-            self.authority.disengage();
-            let reason = FaultReason::AuthorityExceeded;
-            self.modes.fault(reason);
-            self.two_dof.reanchor();
-            self.driving = false;
-            let mut out = self.fault_outputs(inputs, dt, Some(reason));
-            out.deviation = law.deviation;
-            return out;
+        if let Some(feedforward) = command.envelope {
+            let relative = acceleration - feedforward;
+            // Checked once the anti-sway command is written whole: during the bumpless blend
+            // the command is a mix of the operator's (the PLC's own) and a saturated anti-sway
+            // one, and the gap the blend leaves is the entry the allowance starts from.
+            let written = decision.mode == Mode::Active && engaged && decision.blend >= 1.0;
+            if !written {
+                self.authority.disengage();
+            } else if !self
+                .authority
+                .admits(&command.deviation, relative, lag + dt)
+            {
+                self.authority.disengage();
+                let reason = FaultReason::AuthorityExceeded;
+                self.modes.fault(reason);
+                self.law.reanchor();
+                self.driving = false;
+                let mut out = self.fault_outputs(inputs, dt, Some(reason));
+                out.deviation = command.deviation;
+                out.status.sensor_rejected = sensor_rejected;
+                return out;
+            }
         }
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
         ControllerOutputs {
             acceleration,
             frequency_hz,
             rigid_frequency_hz,
-            sway_angle: law.sway_angle,
+            sway_angle: command.sway_angle,
             mode: decision.mode,
             status: Status {
-                positioning: law.positioning,
-                target_refused: law.target_refused,
+                positioning: command.positioning,
+                target_refused: command.target_refused,
+                sensor_rejected,
                 ..running_status(decision.mode, no_source, limited, sensorless)
             },
             fault: None,
-            anti_sway_acceleration: anti_sway.clamp(-amax, amax),
-            delay: law.delay,
-            correction: law.correction,
-            filtered_mass,
-            deviation: law.deviation,
+            anti_sway_acceleration: command.acceleration.clamp(-amax, amax),
+            delay: command.delay,
+            correction: command.correction,
+            filtered_mass: m,
+            deviation: command.deviation,
         }
     }
 
@@ -727,7 +463,7 @@ impl Controller {
     ) -> ControllerOutputs {
         let (acceleration, limited) = self.bypass(inputs, dt);
         let (frequency_hz, rigid_frequency_hz) = self.frequency_outputs();
-        let angle = self.observer.angle();
+        let angle = self.law.fault_sway_angle();
         ControllerOutputs {
             acceleration,
             frequency_hz,

@@ -115,10 +115,8 @@ impl Controller {
             ),
             None => None,
         };
-        if self.settings.structure == Structure::TwoDof {
-            self.two_dof
-                .advance_path(intent.demand, intent.speed, (v, sway), dt);
-        }
+        self.law
+            .advance_path(intent.demand, intent.speed, (v, sway), dt);
     }
 
     /// After an I/O gap that [`Controller::hold_path`] carried the operator's path
@@ -138,27 +136,15 @@ impl Controller {
         // error after that long is a phantom swing the law would act on (a velocity lie
         // whose fault lasted 39 s: the parked trolley driven 4 m at up to 1.3 m/s on its
         // return). It restarts from the measurements; the path does not.
-        if std::mem::take(&mut self.blind_for) > MAX_HOLD {
-            self.two_dof.restart_observer();
-        }
-        self.observer.reset();
+        let blind = std::mem::take(&mut self.blind_for) > MAX_HOLD;
         self.modes.reset();
         self.limiter.reset(0.0);
-        self.shaping_armed = false;
-        self.trolley_acceleration = 0.0;
-        self.feedback_weight = 0.0;
-        self.two_dof.interrupt();
+        self.law.interrupt(blind);
     }
 
     /// The sway angle the controller's observer estimates now [rad] (NaN before it started).
     pub(super) fn sway_estimate(&self) -> f64 {
-        if self.settings.structure == Structure::TwoDof {
-            self.two_dof.sway_estimate()
-        } else if self.observer.is_started() {
-            self.observer.angle()
-        } else {
-            f64::NAN
-        }
+        self.law.sway_estimate()
     }
 
     /// The operator's intent this cycle: the PLC's ramp advanced on the speed reference

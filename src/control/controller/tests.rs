@@ -1,6 +1,7 @@
 //! Unit tests of `controller` (the module's private items through `super::*`).
 
 use super::*;
+use crate::control::settings::ShaperKind;
 
 fn inputs() -> ControllerInputs {
     ControllerInputs {

@@ -39,7 +39,7 @@ use crate::control::sense::modal_observer::{ModalObserver, RotationNotch};
 use crate::control::settings::{
     AuthoritySettings, ControllerSettings, FeedbackLaw, LqrWeights, SettingError,
 };
-use crate::model::SwayMode;
+use crate::model::{FrequencyModel, SwayMode};
 
 /// Reference speed [m/s] and acceleration [m/s^2] below which the feedforward counts as
 /// finished (the fade to whole-sway feedback may start).
@@ -155,6 +155,8 @@ pub struct LawOutputs {
 /// target is not in the forecast yet).
 const HOIST_MOVING: f64 = 0.05;
 
+mod cycle;
+pub use cycle::HOIST_RATE_DEADBAND;
 mod positioning;
 pub(crate) use positioning::{MAX_REPLANS, REPLAN_LENGTH};
 mod residual;
@@ -165,6 +167,9 @@ mod rejoin;
 #[derive(Debug, Clone)]
 pub struct TwoDof {
     law: FeedbackLaw,
+    /// The sway model and the rope-length range the forecast evaluates the mode in.
+    frequency_model: FrequencyModel,
+    rope_range: (f64, f64),
     drive_lag: f64,
     fade_time: f64,
     gain: f64,
@@ -313,6 +318,8 @@ impl TwoDof {
             max_sway: s.observer.max_sensor_angle,
             path_context: None,
             law: s.feedback_law,
+            frequency_model: s.frequency_model,
+            rope_range: (s.cable_length_min, s.cable_length_max),
             drive_lag: s.drive_lag,
             fade_time: s.error_fade_time,
             gain: s.gain,
