@@ -1,11 +1,10 @@
 //! The rows of a recording that calibration may use: those the daemon's input validator
-//! would have accepted (`daemon::validate::PhysicalLimits::plausible`, the same rules,
-//! not a copy). A row with an impossible value (a 1e298 rad sway, a negative cable length)
+//! would have accepted (the one range table, `plc::plausible::PhysicalLimits::plausible`,
+//! the same rules, not a copy). A row with an impossible value (a 1e298 rad sway, a negative cable length)
 //! is dropped and counted, never fitted. A missing value (NaN: the cycle had no read, or
 //! no sensor) is not a violation; such a row simply is not free sway.
 
-use crate::daemon::validate::PhysicalLimits;
-use crate::plc::Signal;
+use crate::plc::{PhysicalLimits, Signal};
 use crate::recorder::Record;
 
 /// The recorded values the validator judges, with the signal whose rule applies.

@@ -11,9 +11,8 @@ use serde::Serialize;
 use antisway::calibrate::{
     calibrate, drop_implausible, Calibration, Dropped, SegmentRules, Verdict,
 };
-use antisway::daemon::validate::PhysicalLimits;
 use antisway::model::CraneParams;
-use antisway::plc::{RegisterMap, Signal};
+use antisway::plc::{PhysicalLimits, RegisterMap, Signal};
 use antisway::recorder::{read_records_limited, ReadLimits};
 
 #[derive(Debug, Args)]

@@ -43,6 +43,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     logging::init(s.telemetry.log_format, Some(&s.telemetry.log_level))
         .map_err(|e| super::UsageError(format!("telemetry.log_level: {e}")))?;
+    for d in s.deprecated_keys() {
+        tracing::warn!(
+            key = d.key,
+            replaced_by = d.replaced_by,
+            "deprecated setting"
+        );
+    }
     let notifier = match Notifier::from_env() {
         Ok(n) => n,
         Err(e) => {

@@ -1,8 +1,10 @@
 //! The controller: one pure state-machine step per cycle.
 //!
-//! Per cycle: validate -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> observer (sensor or
-//! sensorless) -> delay line -> SSC correction -> shaper on the operator demand -> operator
-//! motion -> tracking command -> blend (bumpless transfer) -> limits. See `docs/control.md`.
+//! Per cycle (on inputs the daemon's validator judged): the defensive line
+//! (`modes::computable`) -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> observer
+//! (sensor or sensorless) -> delay line -> SSC correction -> shaper on the operator demand
+//! -> operator motion -> tracking command -> blend (bumpless transfer) -> limits. See
+//! `docs/control.md`.
 
 use thiserror::Error;
 
@@ -20,7 +22,7 @@ use super::frequency::{longest_period, sway_mode, SwayMode};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::law::two_dof::{LawInputs, TwoDof};
 use super::limits::Limiter;
-use super::modes::{requested_mode, validate, ModeMachine};
+use super::modes::{computable, requested_mode, ModeMachine};
 use super::sense::estimator::{ObserverGains, SwayObserver};
 use super::sense::filter::FirstOrder;
 use super::sense::mass_filter::MassFilter;
@@ -207,7 +209,7 @@ impl Controller {
             sway_history: DelayLine::new(delay_span, cycle_period, [0.0; 3]),
             shaper: Shaper::new(settings.shaper, shaper_span, cycle_period),
             limiter: Limiter::new(settings.limits),
-            modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
+            modes: ModeMachine::new(settings.transfer_time),
             operator: OperatorMotion::default(),
             previous_demand: 0.0,
             shaping_armed: false,
@@ -362,8 +364,10 @@ impl Controller {
             0.0
         };
         let mass = self.mass.update(inputs.mass, dt_mass);
+        // The inputs were judged by the daemon's validator; only what cannot be computed
+        // on is refused here (bypass for the cycle, no recovery of its own).
         let check =
-            validate(inputs, &self.settings, dt, self.cycle_period).and_then(|()| match mass {
+            computable(inputs, &self.settings, dt, self.cycle_period).and_then(|()| match mass {
                 None => Err(FaultReason::NonFiniteInput),
                 Some(m) if !(self.settings.mass_min..=self.settings.mass_max).contains(&m) => {
                     Err(FaultReason::MassOutOfRange)

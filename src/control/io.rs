@@ -2,7 +2,8 @@
 
 use serde::Serialize;
 
-/// One cycle's measurements and requests, in SI units, as decoded from the PLC.
+/// One cycle's measurements and requests, in SI units, as decoded from the PLC and judged
+/// by the daemon's validator (`daemon::validate`): the controller checks none of them again.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControllerInputs {
     /// Trolley position along the rail [m].
@@ -75,19 +76,14 @@ impl Mode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FaultReason {
-    /// An input was NaN or infinite.
+    /// A step the controller cannot compute on: a non-finite input or time step, or a rope
+    /// outside the range its model is built for (`modes::computable`; never from the
+    /// daemon, whose validator and sub-steps exclude all of these), or the load-cell mass
+    /// non-finite for longer than its filter holds it.
     NonFiniteInput,
-    /// The cable length is outside the configured range.
-    CableLengthOutOfRange,
-    /// The mass is outside the configured range.
+    /// The mass is outside `controller.mass_min..=mass_max` (the filtered mass here; a raw
+    /// reading above `mass_max` in the daemon's validator).
     MassOutOfRange,
-    /// The trolley velocity is beyond what the drive can do.
-    VelocityOutOfRange,
-    /// The operator demand is beyond the acceleration limit by more than a margin.
-    DemandOutOfRange,
-    /// The cycle time step was not finite, not positive, or longer than 10 cycle periods
-    /// (a stalled cycle).
-    InvalidTimeStep,
     /// The command would have taken the trolley outside the authority envelope
     /// (`controller.authority.envelope_position`/`envelope_speed` from the reference path):
     /// it was not written.

@@ -1,25 +1,23 @@
-//! Operating modes, input validation and bumpless transfer.
+//! Operating modes, the controller's one defensive line, and bumpless transfer.
 //!
 //! Request (PLC control word): shadow bit -> SHADOW, else enable bit -> ACTIVE, else OFF.
-//! Any invalid input -> FAULT at once (bypass, with the reason). A fault clears by itself
-//! once the inputs have been valid for `recovery_time`; the controller then restarts its
-//! state from the measurements. Entering and leaving ACTIVE the anti-sway command is blended
-//! with the operator demand over `transfer_time` (the mode stays ACTIVE while blending out,
-//! so that the PLC keeps forwarding a command that is continuous).
+//! The controller judges no input of its own: the daemon's validator (`daemon::validate`,
+//! over the one range table `plc::plausible`) has passed what it is stepped on, and the
+//! daemon's supervisor owns the recovery (`cycle.recovery_ms`, with the enable request
+//! masked meanwhile). A cycle the controller cannot compute (see [`computable`]), or whose
+//! filtered mass is unusable, or whose command the authority envelope refuses, is FAULT
+//! (bypass, with the reason) for that cycle only; the next computable cycle restarts the
+//! state from the measurements. Entering and leaving ACTIVE the anti-sway command is
+//! blended with the operator demand over `transfer_time` (the mode stays ACTIVE while
+//! blending out, so that the PLC keeps forwarding a command that is continuous).
 
 use super::io::{ControllerInputs, FaultReason, Mode};
 use super::settings::ControllerSettings;
 
-/// A time step longer than this many cycle periods is a fault (a stalled cycle: the state
-/// can no longer be propagated meaningfully).
+/// A time step longer than this many cycle periods cannot be integrated (the observer and
+/// the delay line are discretised at the cycle). The daemon's cycle core never passes one:
+/// it covers every gap in sub-steps of at most `daemon::core::SUBSTEP_PERIODS` periods.
 pub const MAX_STEP_CYCLES: f64 = 10.0;
-
-/// A measured |trolley velocity| above this multiple of `max_speed` is a fault.
-pub const VELOCITY_FAULT_FACTOR: f64 = 1.5;
-
-/// An |operator demand| above this multiple of `max_acceleration` is a fault (a scaling
-/// error in the PLC mapping, not an operator).
-pub const DEMAND_FAULT_FACTOR: f64 = 2.0;
 
 /// The mode the PLC asks for.
 pub fn requested_mode(inputs: &ControllerInputs) -> Mode {
@@ -32,43 +30,35 @@ pub fn requested_mode(inputs: &ControllerInputs) -> Mode {
     }
 }
 
-/// Checks the time step and every input but the mass (filtered separately) and the sway
-/// sensor (an invalid sensor reading just means "no sensor this cycle").
-pub fn validate(
+/// The controller's one defensive line, not a judgement of the inputs: a step on a
+/// non-finite position, velocity, cable length or demand, on a cable length outside the
+/// range its model and buffers are built for (`controller.cable_length_min..=max`: the
+/// sway mode has no finite value at or below the reeving length, and the delay line and
+/// the shaper hold no longer period than the longest rope's), or on a time step that is
+/// not a positive number of at most [`MAX_STEP_CYCLES`] periods, would leave its outputs
+/// or its state non-finite. Such a step is bypass (`NonFiniteInput`), with no recovery of
+/// its own. Through the daemon it never trips: the validator's row for the cable length is
+/// this same range (`PhysicalLimits::for_settings`), and its sub-steps exclude such a time
+/// step; it keeps the controller total for any caller.
+pub fn computable(
     inputs: &ControllerInputs,
     settings: &ControllerSettings,
     dt: f64,
     cycle_period: f64,
 ) -> Result<(), FaultReason> {
-    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_STEP_CYCLES * cycle_period) {
-        return Err(FaultReason::InvalidTimeStep);
-    }
     let finite = [
         inputs.trolley_position,
         inputs.trolley_velocity,
-        inputs.cable_length,
         inputs.operator_acceleration,
     ];
-    if finite.iter().any(|v| !v.is_finite()) {
-        return Err(FaultReason::NonFiniteInput);
+    let step_ok = dt.is_finite() && dt > 0.0 && dt <= MAX_STEP_CYCLES * cycle_period;
+    let rope_ok =
+        (settings.cable_length_min..=settings.cable_length_max).contains(&inputs.cable_length);
+    if step_ok && rope_ok && finite.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(FaultReason::NonFiniteInput)
     }
-    if !(settings.cable_length_min..=settings.cable_length_max).contains(&inputs.cable_length) {
-        return Err(FaultReason::CableLengthOutOfRange);
-    }
-    if inputs.trolley_velocity.abs() > VELOCITY_FAULT_FACTOR * settings.limits.max_speed {
-        return Err(FaultReason::VelocityOutOfRange);
-    }
-    if inputs.operator_acceleration.abs() > DEMAND_FAULT_FACTOR * settings.limits.max_acceleration {
-        return Err(FaultReason::DemandOutOfRange);
-    }
-    match inputs.operator_speed_reference {
-        Some(r) if !r.is_finite() => return Err(FaultReason::NonFiniteInput),
-        Some(r) if r.abs() > VELOCITY_FAULT_FACTOR * settings.limits.max_speed => {
-            return Err(FaultReason::DemandOutOfRange)
-        }
-        _ => {}
-    }
-    Ok(())
 }
 
 /// What the mode machine decided for this cycle.
@@ -88,32 +78,30 @@ pub struct ModeDecision {
 pub struct ModeMachine {
     mode: Mode,
     fault: Option<FaultReason>,
-    healthy_for: f64,
     blend: f64,
     needs_restart: bool,
     transfer_time: f64,
-    recovery_time: f64,
 }
 
 impl ModeMachine {
-    pub fn new(transfer_time: f64, recovery_time: f64) -> Self {
+    pub fn new(transfer_time: f64) -> Self {
         Self {
             mode: Mode::Off,
             fault: None,
-            healthy_for: 0.0,
             blend: 0.0,
             needs_restart: true,
             transfer_time,
-            recovery_time,
         }
     }
 
     /// Back to the power-on state (OFF, restart pending).
     pub fn reset(&mut self) {
-        *self = Self::new(self.transfer_time, self.recovery_time);
+        *self = Self::new(self.transfer_time);
     }
 
-    /// One cycle: `check` is the validation result, `requested` the PLC's request.
+    /// One cycle: `check` is whether the cycle can be computed, `requested` the PLC's
+    /// request. A FAULT lasts while `check` fails; the hysteresis before the crane is
+    /// driven again is the daemon's supervisor's (it masks the request meanwhile).
     pub fn step(
         &mut self,
         requested: Mode,
@@ -124,10 +112,6 @@ impl ModeMachine {
             return self.fault(reason);
         }
         if self.mode == Mode::Fault {
-            self.healthy_for += dt;
-            if self.healthy_for < self.recovery_time {
-                return self.decision(false);
-            }
             self.mode = Mode::Off;
             self.fault = None;
         }
@@ -154,12 +138,10 @@ impl ModeMachine {
         self.decision(restart)
     }
 
-    /// A fault found after the cycle's validation (the authority envelope): FAULT now, with
-    /// the usual recovery.
+    /// A fault found after the cycle's check (the authority envelope): FAULT this cycle.
     pub fn fault(&mut self, reason: FaultReason) -> ModeDecision {
         self.mode = Mode::Fault;
         self.fault = Some(reason);
-        self.healthy_for = 0.0;
         self.blend = 0.0;
         self.needs_restart = true;
         self.decision(false)
@@ -180,8 +162,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fault_is_immediate_and_recovers_after_the_recovery_time() {
-        let mut m = ModeMachine::new(1.0, 1.0);
+    fn a_fault_lasts_while_the_check_fails_and_restarts_after() {
+        let mut m = ModeMachine::new(1.0);
         let d = m.step(Mode::Active, Ok(()), 0.01);
         assert!(d.restart && d.mode == Mode::Active);
         let d = m.step(Mode::Active, Err(FaultReason::NonFiniteInput), 0.01);
@@ -189,20 +171,22 @@ mod tests {
             (d.mode, d.fault, d.blend),
             (Mode::Fault, Some(FaultReason::NonFiniteInput), 0.0)
         );
-        for _ in 0..99 {
-            let d = m.step(Mode::Active, Ok(()), 0.01);
-            assert_eq!(d.mode, Mode::Fault);
-        }
-        let d = m.step(Mode::Active, Ok(()), 0.011);
+        // No recovery time of its own: the daemon's supervisor holds the request off.
+        let d = m.step(Mode::Off, Ok(()), 0.01);
         assert!(
-            d.restart && d.mode == Mode::Active && d.fault.is_none(),
+            d.restart && d.mode == Mode::Off && d.fault.is_none(),
+            "{d:?}"
+        );
+        let d = m.step(Mode::Active, Ok(()), 0.01);
+        assert!(
+            !d.restart && d.mode == Mode::Active && d.blend > 0.0,
             "{d:?}"
         );
     }
 
     #[test]
     fn blend_ramps_in_and_out() {
-        let mut m = ModeMachine::new(0.5, 1.0);
+        let mut m = ModeMachine::new(0.5);
         for _ in 0..25 {
             m.step(Mode::Active, Ok(()), 0.01);
         }
@@ -218,53 +202,44 @@ mod tests {
     }
 
     #[test]
-    fn validation_names_the_reason() {
-        let s = ControllerSettings::default();
+    fn only_an_uncomputable_step_is_refused() {
         let ok = ControllerInputs {
             cable_length: 20.0,
             mass: 30e3,
             ..ControllerInputs::default()
         };
-        assert_eq!(validate(&ok, &s, 0.01, 0.01), Ok(()));
-        assert_eq!(
-            validate(&ok, &s, f64::NAN, 0.01),
-            Err(FaultReason::InvalidTimeStep)
-        );
-        assert_eq!(
-            validate(&ok, &s, 1.0, 0.01),
-            Err(FaultReason::InvalidTimeStep)
-        );
+        let s = ControllerSettings::default();
+        assert_eq!(computable(&ok, &s, 0.01, 0.01), Ok(()));
+        for dt in [f64::NAN, 0.0, -0.01, 1.0] {
+            assert_eq!(
+                computable(&ok, &s, dt, 0.01),
+                Err(FaultReason::NonFiniteInput),
+                "{dt}"
+            );
+        }
         let bad = ControllerInputs {
             trolley_velocity: f64::INFINITY,
             ..ok
         };
         assert_eq!(
-            validate(&bad, &s, 0.01, 0.01),
+            computable(&bad, &s, 0.01, 0.01),
             Err(FaultReason::NonFiniteInput)
         );
-        let bad = ControllerInputs {
-            cable_length: 100.0,
-            ..ok
-        };
-        assert_eq!(
-            validate(&bad, &s, 0.01, 0.01),
-            Err(FaultReason::CableLengthOutOfRange)
-        );
-        let bad = ControllerInputs {
+        // A rope outside the range the model is built for (at -30 m or 0 m the sway mode
+        // is not finite).
+        for lo in [-30.0, 0.0, 100.0, f64::NAN] {
+            let rope = ControllerInputs {
+                cable_length: lo,
+                ..ok
+            };
+            assert!(computable(&rope, &s, 0.01, 0.01).is_err(), "{lo}");
+        }
+        // Implausible but finite values are the daemon's to judge, not the controller's.
+        let far = ControllerInputs {
             trolley_velocity: 9.0,
-            ..ok
-        };
-        assert_eq!(
-            validate(&bad, &s, 0.01, 0.01),
-            Err(FaultReason::VelocityOutOfRange)
-        );
-        let bad = ControllerInputs {
             operator_acceleration: -5.0,
             ..ok
         };
-        assert_eq!(
-            validate(&bad, &s, 0.01, 0.01),
-            Err(FaultReason::DemandOutOfRange)
-        );
+        assert_eq!(computable(&far, &s, 0.01, 0.01), Ok(()));
     }
 }

@@ -491,8 +491,11 @@ pub struct ControllerSettings {
     /// Bumpless transfer time [s]: entering and leaving ACTIVE, the command blends between
     /// the operator demand and the anti-sway command over this time (0 = instant).
     pub transfer_time: f64,
-    /// Inputs must be valid for this long before a FAULT clears by itself [s].
-    pub recovery_time: f64,
+    /// Deprecated, no longer used: the one recovery hysteresis is the daemon's
+    /// `cycle.recovery_ms` (the controller has no recovery of its own). Still accepted in a
+    /// settings file, with a warning in the log.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recovery_time: Option<f64>,
     /// Operator rest speed [m/s]: with no operator demand, an integrated operator speed
     /// below this is integration residue (the demand is sampled once per cycle, so each
     /// demand edge can leave up to max_acceleration x cycle of speed behind), not intent;
@@ -540,7 +543,7 @@ impl Default for ControllerSettings {
             observer: ObserverSettings::default(),
             acceleration_filter: 0.05,
             transfer_time: 1.0,
-            recovery_time: 1.0,
+            recovery_time: None,
             operator_rest_speed: 0.05,
         }
     }
@@ -678,7 +681,6 @@ impl ControllerSettings {
         )?;
         non_negative("controller.acceleration_filter", self.acceleration_filter)?;
         non_negative("controller.transfer_time", self.transfer_time)?;
-        non_negative("controller.recovery_time", self.recovery_time)?;
         non_negative("controller.operator_rest_speed", self.operator_rest_speed)?;
         if !(self.drive_lag.is_finite() && (0.0..=2.0).contains(&self.drive_lag)) {
             return Err(err("controller.drive_lag", "in [0, 2] s", self.drive_lag));

@@ -36,8 +36,14 @@ use super::supervisor::{Health, Supervisor, Transition};
 use super::validate::{InputValidator, PhysicalLimits, Validated};
 
 /// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
-/// sub-steps (the controller itself rejects steps above `control::modes::MAX_STEP_CYCLES`).
+/// sub-steps. The time step is the cycle core's to get right, not a check of the
+/// controller's: the core knows when each read was sent, so every step it takes is at
+/// least a quarter period and at most this (a gap beyond [`MAX_STALL_PERIODS`] restarts the
+/// controller instead), well inside what the controller can integrate
+/// (`control::modes::MAX_STEP_CYCLES`, its defensive line).
 pub const SUBSTEP_PERIODS: f64 = 2.0;
+
+const _: () = assert!(SUBSTEP_PERIODS <= crate::control::modes::MAX_STEP_CYCLES);
 
 /// Longest gap between two reads [cycle periods] the controller is carried across; beyond it
 /// its history is stale and it restarts as after a fault.

@@ -48,13 +48,9 @@ fn signal_name<S: serde::Serializer>(s: &Signal, ser: S) -> Result<S::Ok, S::Err
 }
 
 /// Every reason the controller can give, for [`DaemonFault::ALL`].
-const CONTROLLER_REASONS: [FaultReason; 7] = [
+const CONTROLLER_REASONS: [FaultReason; 3] = [
     FaultReason::NonFiniteInput,
-    FaultReason::CableLengthOutOfRange,
     FaultReason::MassOutOfRange,
-    FaultReason::VelocityOutOfRange,
-    FaultReason::DemandOutOfRange,
-    FaultReason::InvalidTimeStep,
     FaultReason::AuthorityExceeded,
 ];
 
@@ -62,7 +58,7 @@ impl DaemonFault {
     /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
     /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
-    pub const ALL: [DaemonFault; 18] = [
+    pub const ALL: [DaemonFault; 14] = [
         Self::PlcUnreachable,
         Self::PlcTimeout,
         Self::PlcException,
@@ -77,10 +73,6 @@ impl DaemonFault {
         Self::Controller(CONTROLLER_REASONS[0]),
         Self::Controller(CONTROLLER_REASONS[1]),
         Self::Controller(CONTROLLER_REASONS[2]),
-        Self::Controller(CONTROLLER_REASONS[3]),
-        Self::Controller(CONTROLLER_REASONS[4]),
-        Self::Controller(CONTROLLER_REASONS[5]),
-        Self::Controller(CONTROLLER_REASONS[6]),
     ];
 
     /// Every `reason` label, in [`DaemonFault::ALL`] order.
@@ -88,10 +80,11 @@ impl DaemonFault {
         Self::ALL.into_iter().map(|f| f.label())
     }
 
-    /// The daemon's name for a controller fault. The daemon validates position, velocity,
-    /// cable length and demand before the controller sees them, so the only non-finite
-    /// input the controller can still refuse is the load-cell mass whose hold ran out: that
-    /// is reported as the signal, like every other value fault.
+    /// The daemon's name for a controller fault. The daemon judges every input against the
+    /// one range table before the controller sees it (and hands it only time steps it can
+    /// integrate), so the only non-finite input the controller can still refuse is the
+    /// load-cell mass whose hold ran out: that is reported as the signal, like every other
+    /// value fault.
     pub fn from_controller(r: FaultReason) -> Self {
         match r {
             FaultReason::NonFiniteInput => Self::InvalidInput(Signal::Mass),
@@ -162,11 +155,7 @@ fn controller_label(r: FaultReason) -> &'static str {
     use FaultReason as R;
     match r {
         R::NonFiniteInput => "non_finite_input",
-        R::CableLengthOutOfRange => "cable_length_out_of_range",
         R::MassOutOfRange => "mass_out_of_range",
-        R::VelocityOutOfRange => "velocity_out_of_range",
-        R::DemandOutOfRange => "demand_out_of_range",
-        R::InvalidTimeStep => "invalid_time_step",
         R::AuthorityExceeded => "authority_exceeded",
     }
 }
@@ -213,7 +202,7 @@ mod tests {
                 "{r:?}"
             );
         }
-        assert!(labels.contains(&"invalid_time_step"));
+        assert!(labels.contains(&"authority_exceeded"));
         // Every fault maps to a listed label, whatever signal it names.
         for s in Signal::ALL {
             assert!(labels.contains(&DaemonFault::InvalidInput(s).label()));
@@ -229,8 +218,8 @@ mod tests {
             DaemonFault::InvalidInput(Signal::Mass)
         );
         assert_eq!(
-            DaemonFault::from_controller(FaultReason::InvalidTimeStep),
-            DaemonFault::Controller(FaultReason::InvalidTimeStep)
+            DaemonFault::from_controller(FaultReason::AuthorityExceeded),
+            DaemonFault::Controller(FaultReason::AuthorityExceeded)
         );
     }
 }

@@ -10,10 +10,13 @@
 //!   for longer than `cycle.heartbeat_timeout_ms` means a frozen PLC repeating old values:
 //!   FAULT heartbeat frozen (a register alternating between two values, or running
 //!   backwards, is frozen; `trust_window::HeartbeatWatch`);
-//! - position, velocity, cable length and operator demand must be finite and physically
-//!   possible, else FAULT invalid input naming the signal; the operator's demand is the
-//!   joystick speed reference when the PLC gives one (NaN = not provided), else the
-//!   acceleration demand;
+//! - position, velocity, cable length and operator demand must be finite and within their
+//!   row of the one range table (`plc::plausible`, filled by `PhysicalLimits::for_settings`:
+//!   velocity and speed reference within 1.5 x `controller.limits.max_speed`, demand within
+//!   2 x `max_acceleration`, cable length within `controller.cable_length_min..=max`), else
+//!   FAULT invalid input naming the signal; the operator's demand is the joystick speed
+//!   reference when the PLC gives one (NaN = not provided), else the acceleration demand.
+//!   The controller checks none of these again: what it is stepped on has passed here;
 //! - the mass must be physically possible when finite (else FAULT), and a raw reading
 //!   above `controller.mass_max` faults at once (mass out of range); a NaN/infinite mass
 //!   (or its sentinel) is passed on as NaN and the controller's load-cell filter holds the
@@ -36,86 +39,20 @@
 //! `antisway_invalid_inputs_total` counter counts it once per cycle).
 
 use crate::control::{ControllerInputs, FaultReason};
+pub use crate::plc::plausible::PhysicalLimits;
 use crate::plc::{PlcInputs, Signal, SignalSet, Value};
-use crate::settings::{CycleSettings, Settings};
+use crate::settings::CycleSettings;
 
 use super::fault::DaemonFault;
 use super::trust_window::{FlapWatch, HeartbeatWatch, ShareWindow};
 
-/// Physical plausibility bounds. Values outside are sensor or mapping faults, not crane
-/// states (a wrong scale or word order typically gives 1e38 or 1e-40, caught here).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PhysicalLimits {
-    /// |trolley position| bound [m] (longest quay-crane outreach + backreach is < 200 m).
-    pub max_abs_position: f64,
-    /// |trolley velocity| bound [m/s] (fast trolleys run at 4-5 m/s).
-    pub max_abs_velocity: f64,
-    /// Shortest cable length [m]: the reeving singularity a*R of the crane.
-    pub min_cable_length: f64,
-    /// Longest cable length [m].
-    pub max_cable_length: f64,
-    /// Heaviest suspended load [kg] (twin-40 + spreader stays below 150 t).
-    pub max_mass: f64,
-    /// `controller.mass_max`: a RAW reading above it faults at once (mass out of range),
-    /// not only once the filtered mass gets there.
-    pub mass_max: f64,
-    /// |operator acceleration demand| bound [m/s^2].
-    pub max_abs_demand: f64,
-    /// |sway angle| a sensor may plausibly report [rad]; beyond it the sensor value is
-    /// dropped (sensorless estimate takes over), not a fault.
-    pub max_abs_sway: f64,
-}
-
-impl PhysicalLimits {
-    /// Bounds for a crane with these settings.
-    pub fn for_settings(s: &Settings) -> Self {
-        Self {
-            max_abs_position: 1000.0,
-            max_abs_velocity: 10.0,
-            min_cable_length: s.crane.min_cable_length(),
-            max_cable_length: 200.0,
-            max_mass: 200_000.0,
-            mass_max: s.controller.mass_max,
-            max_abs_demand: 10.0,
-            max_abs_sway: crate::plc::contract::MAX_SWAY_ANGLE,
-        }
-    }
-
-    /// Whether `demand` may be copied to the command register in bypass.
-    pub fn demand_usable(&self, demand: f64) -> bool {
-        self.plausible(Signal::OperatorAcceleration, demand)
-    }
-
-    /// Whether `v` is a physically possible value of `signal`: the value rules of
-    /// [`InputValidator::check`], one value at a time (no time to live, heartbeat or
-    /// window: those need the stream). `antisway calibrate` drops the recorded rows that
-    /// fail them. Signals without a physical bound (words, positioning signals, outputs)
-    /// need a finite value.
-    pub fn plausible(&self, signal: Signal, v: f64) -> bool {
-        let within = |lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-        match signal {
-            Signal::TrolleyPosition => within(-self.max_abs_position, self.max_abs_position),
-            Signal::TrolleyVelocity | Signal::OperatorSpeedReference => {
-                within(-self.max_abs_velocity, self.max_abs_velocity)
-            }
-            // Strictly above the reeving limit: at it the model is singular.
-            Signal::CableLength => {
-                within(self.min_cable_length, self.max_cable_length) && v > self.min_cable_length
-            }
-            Signal::Mass => within(f64::MIN_POSITIVE, self.max_mass),
-            Signal::OperatorAcceleration => within(-self.max_abs_demand, self.max_abs_demand),
-            Signal::SwayAngle => within(-self.max_abs_sway, self.max_abs_sway),
-            _ => v.is_finite(),
-        }
-    }
-
-    /// `v` if it is [`plausible`](Self::plausible), else the signal's fault.
-    fn usable(&self, signal: Signal, v: f64) -> Result<f64, DaemonFault> {
-        if self.plausible(signal, v) {
-            Ok(v)
-        } else {
-            Err(DaemonFault::InvalidInput(signal))
-        }
+/// `v` if it is plausible for `signal` (the one range table, `plc::plausible`), else the
+/// signal's fault.
+fn usable(limits: &PhysicalLimits, signal: Signal, v: f64) -> Result<f64, DaemonFault> {
+    if limits.plausible(signal, v) {
+        Ok(v)
+    } else {
+        Err(DaemonFault::InvalidInput(signal))
     }
 }
 
@@ -198,7 +135,7 @@ impl InputValidator {
             return Err(DaemonFault::HeartbeatFrozen);
         }
         let l = &self.limits;
-        let value = |s: Signal| l.usable(s, raw.number(s));
+        let value = |s: Signal| usable(l, s, raw.number(s));
         let trolley_position = value(Signal::TrolleyPosition)?;
         let trolley_velocity = value(Signal::TrolleyVelocity)?;
         let cable_length = value(Signal::CableLength)?;
@@ -206,7 +143,7 @@ impl InputValidator {
         // not provided), else the acceleration demand, which is then required.
         let operator_speed_reference = match raw.optional(Signal::OperatorSpeedReference) {
             Some(r) if r.is_nan() => None,
-            Some(r) => Some(l.usable(Signal::OperatorSpeedReference, r)?),
+            Some(r) => Some(usable(l, Signal::OperatorSpeedReference, r)?),
             None => None,
         };
         let operator_acceleration = match (
@@ -230,7 +167,7 @@ impl InputValidator {
         if mass_held {
             rejected.insert(Signal::Mass);
         } else {
-            l.usable(Signal::Mass, mass)?;
+            usable(l, Signal::Mass, mass)?;
             if mass > l.mass_max {
                 return Err(DaemonFault::Controller(FaultReason::MassOutOfRange));
             }
@@ -330,7 +267,7 @@ mod tests {
     }
 
     fn validator() -> InputValidator {
-        let s = Settings::default();
+        let s = crate::settings::Settings::default();
         InputValidator::new(PhysicalLimits::for_settings(&s), &s.cycle)
     }
 

@@ -7,6 +7,7 @@
 //! - [`plan`]: the per-cycle read and write plans built from a map;
 //! - [`profile_block`]: the obstacle profile of path mode (many values, read apart);
 //! - [`image`]: the register image a server holds;
+//! - [`plausible`]: the one range table, which value of each input signal is plausible;
 //! - [`error`]: typed errors; [`session`]: the Modbus TCP client (its reconnect and log
 //!   policy apart, pure, in [`link_policy`] over [`backoff`]), over
 //!   [`frame`]: the allocation-free MBAP/PDU codec it sends and checks frames with.
@@ -24,6 +25,7 @@ pub mod log_limit;
 pub mod map;
 pub mod modbus;
 pub mod plan;
+pub mod plausible;
 pub mod profile_block;
 pub mod session;
 pub mod signal;
@@ -35,6 +37,7 @@ pub use image::RegisterImage;
 pub use map::{RegisterMap, SignalSpec};
 pub use modbus::{Block, RegisterKind, Span, ValueType, WordOrder, WriteBlock};
 pub use plan::Plan;
+pub use plausible::PhysicalLimits;
 pub use profile_block::{ProfileBlock, ProfileBlockError, ProfileBlockSpec};
 pub use session::{ErrorCounts, Session, SessionCounters, SessionSettings};
 pub use signal::{Direction, Signal, SignalSet};

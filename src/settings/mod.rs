@@ -13,6 +13,7 @@
 
 pub mod cross;
 pub mod error;
+mod limits;
 pub mod sections;
 mod typed;
 
@@ -69,7 +70,37 @@ pub struct Settings {
     pub path: PathSettings,
 }
 
+/// A key still accepted in a settings file but deprecated: what replaces it (logged once
+/// at start, [`Settings::deprecated_keys`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Deprecated {
+    /// The deprecated key.
+    pub key: &'static str,
+    /// What is in force instead.
+    pub replaced_by: &'static str,
+}
+
 impl Settings {
+    /// The deprecated keys these settings set, each with what replaces it.
+    pub fn deprecated_keys(&self) -> Vec<Deprecated> {
+        let mut keys = Vec::new();
+        if self.cycle.recovery_cycles.is_some() {
+            keys.push(Deprecated {
+                key: "cycle.recovery_cycles",
+                replaced_by:
+                    "cycle.recovery_ms (recovery_cycles x period_ms is used while it is set)",
+            });
+        }
+        if self.controller.recovery_time.is_some() {
+            keys.push(Deprecated {
+                key: "controller.recovery_time",
+                replaced_by:
+                    "cycle.recovery_ms (the one recovery hysteresis; recovery_time is ignored)",
+            });
+        }
+        keys
+    }
+
     /// Checks every value; the error lists every problem, each naming its key.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let mut issues = Issues::default();
@@ -283,6 +314,11 @@ pub fn load_from(
         cycle
             .entry("recovery_cycles")
             .or_insert(toml::Value::Integer(0));
+    }
+    if let Some(toml::Value::Table(controller)) = reference.get_mut("controller") {
+        controller
+            .entry("recovery_time")
+            .or_insert(toml::Value::Float(0.0));
     }
     let mut issues = Issues::default();
     if let Some(text) = &text {

@@ -392,6 +392,29 @@ fn cycle_timing_and_realtime_keys_are_checked_by_name() {
     assert!((Settings::default().cycle.recovery_s() - 0.2).abs() < 1e-12);
 }
 
+/// `controller.recovery_time` is deprecated: still accepted (a number; a wrong type is an
+/// error like any key's), named with what replaces it, and used nowhere.
+#[test]
+fn the_controllers_recovery_time_is_accepted_deprecated_and_unused() {
+    assert!(Settings::default().deprecated_keys().is_empty());
+    let f = file("[controller]\nrecovery_time = 3.0\n[cycle]\nrecovery_ms = 150\n");
+    let l = load_from(Some(&f.0), &[], env(&[])).unwrap();
+    assert_eq!(l.settings.controller.recovery_time, Some(3.0));
+    assert!((l.settings.cycle.recovery_s() - 0.15).abs() < 1e-12);
+    let d = l.settings.deprecated_keys();
+    assert_eq!(d.len(), 1);
+    assert_eq!(d[0].key, "controller.recovery_time");
+    assert!(d[0].replaced_by.contains("cycle.recovery_ms"), "{d:?}");
+    let f = file("[controller]\nrecovery_time = \"1\"\n");
+    let e = load_from(Some(&f.0), &[], env(&[]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controller.recovery_time"), "{e}");
+    let f = file("[cycle]\nrecovery_cycles = 10\n");
+    let l = load_from(Some(&f.0), &[], env(&[])).unwrap();
+    assert_eq!(l.settings.deprecated_keys()[0].key, "cycle.recovery_cycles");
+}
+
 #[test]
 fn input_trust_window_keys_are_checked_by_name() {
     let f = file(

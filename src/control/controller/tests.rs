@@ -66,12 +66,11 @@ fn nan_input_faults_in_bypass_and_recovers() {
     assert_eq!(out.mode, Mode::Fault);
     assert_eq!(out.fault, Some(FaultReason::NonFiniteInput));
     assert_eq!(out.acceleration, 0.3, "bypass: the operator demand");
-    let mut last = out;
-    for _ in 0..110 {
-        last = c.step(&inputs(), 0.01);
-    }
-    assert_eq!(last.mode, Mode::Active);
-    assert!(last.fault.is_none());
+    // No recovery time of its own: the next step it can compute is not FAULT (the hold-off
+    // before the crane is driven again is the daemon's supervisor's, `cycle.recovery_ms`).
+    let next = c.step(&inputs(), 0.01);
+    assert_eq!(next.mode, Mode::Active);
+    assert!(next.fault.is_none());
 }
 
 fn classic() -> ControllerSettings {

@@ -135,25 +135,36 @@ fn shutdown_clears_active_and_copies_a_fresh_demand_only() {
 }
 
 /// Defect: bypass copied the operator demand unclamped (5.0 m/s^2 was written while
-/// `max_acceleration` is 1). Every mode clamps, flags bit 6.
+/// `max_acceleration` is 1). Every mode clamps, flags bit 6. A demand beyond 2 x the
+/// limit is no operator's (the validator's range for the signal): refused, and not copied.
 #[test]
 fn the_operator_demand_is_clamped_to_the_limits_in_every_mode() {
     for cw in [0, CONTROL_SHADOW | CONTROL_ENABLE, CONTROL_ENABLE] {
         let mut core = CycleCore::new(&Settings::default()).unwrap();
-        let (r, t) = run(&mut core, 0.0, 50, cw, 5.0);
+        let (r, t) = run(&mut core, 0.0, 50, cw, 1.8);
         assert_eq!(r.outputs.acceleration_command.abs(), 1.0, "cw {cw}: {r:?}");
         assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
-        let (r, t) = run(&mut core, t, 5, cw, -7.5);
+        let (r, t) = run(&mut core, t, 5, cw, -1.9);
         assert!(r.outputs.acceleration_command >= -1.0, "{r:?}");
         assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
         // FAULT (an invalid cable length): bypass copies the demand, clamped
-        let bad = raw(4242, cw, 5.0).with(Signal::CableLength, f64::NAN);
+        let bad = raw(4242, cw, 1.8).with(Signal::CableLength, f64::NAN);
         let r = core.step(Ok((bad, t)), t);
         assert_eq!(r.mode, Mode::Fault);
         assert_eq!(r.outputs.acceleration_command, 1.0);
         assert!(r.outputs.status_word.has(StatusWord::COMMAND_LIMITED));
-        // the last fresh demand (-7.5), clamped
-        assert_eq!(core.shutdown_outputs(t).acceleration_command, -1.0);
+        // the last fresh demand (-1.9), clamped (with ENABLE the fixed read never follows
+        // the daemon's command: `inconsistent_input`, so no demand of it is fresh)
+        let fresh = if cw == CONTROL_ENABLE { 0.0 } else { -1.0 };
+        assert_eq!(core.shutdown_outputs(t).acceleration_command, fresh);
+        // 5 m/s^2: the validator's invalid input (it was the controller's
+        // `demand_out_of_range`, with the demand copied clamped), so 0 is written
+        let r = core.step(Ok((raw(4243, cw, 5.0), t + 0.01)), t + 0.01);
+        assert_eq!(
+            r.fault,
+            Some(DaemonFault::InvalidInput(Signal::OperatorAcceleration))
+        );
+        assert_eq!((r.mode, r.outputs.acceleration_command), (Mode::Fault, 0.0));
     }
     // within the limits: not flagged, copied exactly
     let mut core = CycleCore::new(&Settings::default()).unwrap();

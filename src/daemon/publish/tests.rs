@@ -24,7 +24,10 @@ fn every_fault_label_is_declared_at_zero() {
         assert_eq!(series(&text, &s), Some(0.0), "{s}");
     }
     assert_eq!(
-        series(&text, "antisway_faults_total{reason=\"invalid_time_step\"}"),
+        series(
+            &text,
+            "antisway_faults_total{reason=\"authority_exceeded\"}"
+        ),
         Some(0.0)
     );
     let declared = text

@@ -2,7 +2,9 @@
 //! period, the PLC contract in between (the controller's command goes to the drive).
 //!
 //! The loop is the daemon's cycle without the network: read the measurements, run one
-//! controller step, hold its command over one cycle period.
+//! controller step, hold its command over one cycle period. The controllers put in the
+//! loop (`variant`, `path_run`, `skilled_driver`) are behind the daemon's validator and
+//! supervisor (`judged::Judged`), as on the crane.
 
 use crate::control::{ControllerInputs, ControllerOutputs};
 use crate::model::{elastic_omega_sq, Frequencies};

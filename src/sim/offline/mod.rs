@@ -7,6 +7,7 @@
 pub mod closed_loop;
 pub mod harness;
 pub mod inputs;
+pub mod judged;
 pub mod path_run;
 pub mod score;
 pub mod skilled_driver;

@@ -23,7 +23,9 @@ use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::ship_profile::PathSection;
 use crate::sim::plant::Plant;
 
+use super::closed_loop::LoopController;
 use super::inputs::controller_inputs;
+use super::judged::Judged;
 
 /// Time run after the planned end [s].
 const AFTER: f64 = 30.0;
@@ -250,7 +252,9 @@ pub fn run(
     let mut plant = Plant::new(&scenario)?;
     let mut settings = controller.clone();
     settings.operator_ramp = scenario.operator.ramp;
-    let mut ctl = Controller::new(params, settings.clone(), cycle)?;
+    let ctl = Controller::new(params, settings.clone(), cycle)?;
+    // Its inputs judged as the daemon judges them (the controller judges none itself).
+    let mut ctl = Judged::new(ctl, params);
     let x0 = scenario.trolley.initial_position;
     let meter = Meter::new(&sec, path, x0, target_length);
     let mut executor: Option<PathExecutor> = None;
@@ -302,7 +306,7 @@ pub fn run(
             }
         };
         score.stopped |= phase == Some(PathPhase::Stopped);
-        let out = ctl.step(&inputs, cycle);
+        let out = ctl.cycle(&inputs, cycle);
         sway = m.sway_angle.unwrap_or(out.sway_angle);
         let lowered = executor.is_some() && t > sec.request_at + score.lowering;
         samples.push(meter.observe(&plant, lowered, &mut score));

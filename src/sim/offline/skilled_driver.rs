@@ -43,7 +43,9 @@ use crate::sim::plant::scenario::{Scenario, ScenarioError};
 use crate::sim::plant::ship_profile::PathSection;
 use crate::sim::plant::Plant;
 
+use super::closed_loop::LoopController;
 use super::inputs::controller_inputs;
+use super::judged::Judged;
 use super::path_run::{self, Meter, PathRun, PathRunError, PathScore};
 
 /// Time run after the cycle's end [s] (for the plots).
@@ -408,7 +410,9 @@ pub fn drive(
     let mut plant = Plant::new(&scenario)?;
     let mut settings = controller.clone();
     settings.operator_ramp = scenario.operator.ramp;
-    let mut ctl = Controller::new(params, settings, cycle)?;
+    let ctl = Controller::new(params, settings, cycle)?;
+    // Its inputs judged as the daemon judges them (the controller judges none itself).
+    let mut ctl = Judged::new(ctl, params);
     let x0 = scenario.trolley.initial_position;
     let hw = 0.5 * path.load_width;
     let meter = Meter::new(&sec, path, x0, target_length);
@@ -504,7 +508,7 @@ pub fn drive(
         inputs.target_position = None;
         inputs.hoist_target = None;
         inputs.hoist_speed = None;
-        let out = ctl.step(&inputs, cycle);
+        let out = ctl.cycle(&inputs, cycle);
         let lowered = d.lowering.is_some_and(|l| t - request_at > l);
         samples.push(meter.observe(&plant, lowered, &mut score));
         plant.step_with_hoist(out.acceleration, hoist, cycle);

@@ -5,12 +5,13 @@
 use std::fmt;
 
 use crate::control::{
-    ControlError, Controller, ControllerInputs, ControllerOutputs, ControllerSettings, FeedbackLaw,
-    ShaperKind, ShaperTuning, Structure, SwaySource,
+    ControlError, Controller, ControllerSettings, FeedbackLaw, ShaperKind, ShaperTuning, Structure,
+    SwaySource,
 };
 use crate::model::FrequencyModel;
 
-use super::closed_loop::{self, LoopController, Run};
+use super::closed_loop::{self, Run};
+use super::judged::Judged;
 use crate::sim::plant::scenario::{Scenario, ScenarioError};
 
 /// One controller configuration.
@@ -145,12 +146,6 @@ impl Variant {
     }
 }
 
-impl LoopController for Controller {
-    fn cycle(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
-        self.step(inputs, dt)
-    }
-}
-
 /// Why a variant could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum VariantError {
@@ -182,8 +177,10 @@ pub fn run_variant_with(
     // The controller models the ramp this scenario's PLC runs.
     settings.operator_ramp = scenario.operator.ramp;
     let params = scenario.crane.params().map_err(ScenarioError::from)?;
-    let mut c = Controller::new(params, settings, scenario.simulation.cycle_period)
+    let c = Controller::new(params, settings, scenario.simulation.cycle_period)
         .map_err(|source| VariantError::Controller { variant, source })?;
+    // Its inputs judged as the daemon judges them (the controller judges none itself).
+    let mut c = Judged::new(c, params);
     Ok(closed_loop::run(scenario, Some(&mut c))?)
 }
 

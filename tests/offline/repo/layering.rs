@@ -384,7 +384,7 @@ const ALLOWED: [(&str, &[&str]); 10] = [
     ("recorder", &["control"]),
     (
         "calibrate",
-        &["model", "recorder", "control", "plc", "daemon", "settings"],
+        &["model", "recorder", "control", "plc", "settings"],
     ),
     (
         "daemon",

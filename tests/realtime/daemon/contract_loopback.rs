@@ -203,7 +203,7 @@ fn frozen_heartbeat_and_invalid_values_fault_then_recover() {
     );
     // Every fault reason of the daemon's fault type is exported before it happens.
     assert_eq!(
-        metric(&m, "antisway_faults_total{reason=\"invalid_time_step\"}"),
+        metric(&m, "antisway_faults_total{reason=\"authority_exceeded\"}"),
         Some(0.0),
         "{m}"
     );

@@ -182,9 +182,10 @@ fn cases() -> Vec<Case> {
         c(
             "cable length above controller range (100 m)",
             cable(100.0),
-            // a 30 -> 100 m jump within one read is also faster than any hoist: whichever
-            // check sees it first names it
-            Expect::Fault(&["inconsistent_input", "cable_length_out_of_range"], true),
+            // beyond controller.cable_length_max: the validator's one range for the signal
+            // (a 30 -> 100 m jump within one read is also faster than any hoist: whichever
+            // check sees it first names it)
+            Expect::Fault(&["invalid_input", "inconsistent_input"], true),
         ),
         c(
             "cable length random bits",
@@ -232,9 +233,9 @@ fn cases() -> Vec<Case> {
             Expect::Fault(INVALID, true),
         ),
         c(
-            "operator speed reference 8 m/s (controller refuses)",
+            "operator speed reference 8 m/s (beyond 1.5 x max_speed)",
             Inject(F::Corrupt(F32(20, 8.0))),
-            Expect::Fault(&["demand_out_of_range"], true),
+            Expect::Fault(INVALID, true),
         ),
         c(
             "operator speed reference huge (1e30)",
