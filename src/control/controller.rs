@@ -1,10 +1,11 @@
 //! The controller: one pure state-machine step per cycle, the front both laws run behind.
 //!
-//! Per cycle: validate -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> sway sensor check
-//! -> the law in force (`control::law`: the classic SSC behind the shaped demand, or the
-//! two-degree-of-freedom law) -> blend (bumpless transfer) -> limits -> the authority
-//! envelope (a law with a reference path). What both laws share is here: the inputs' check
-//! and the mode machine, the mass filter and the model mass, the sway mode, the sway
+//! Per cycle (on inputs the daemon's validator judged): the defensive line
+//! (`modes::computable`) -> filter the mass -> sway mode (Eq. 47 / Eq. 1) -> sway sensor
+//! check -> the law in force (`control::law`: the classic SSC behind the shaped demand, or
+//! the two-degree-of-freedom law) -> blend (bumpless transfer) -> limits -> the authority
+//! envelope (a law with a reference path). What both laws share is here: the defensive
+//! line and the mode machine, the mass filter and the model mass, the sway mode, the sway
 //! monitor, the operator's intent (`controller/intent.rs`), the blend and the limits; what
 //! only one law keeps is in its type, and [`Law`] is where the front asks which one runs.
 //! See `docs/control.md`.
@@ -22,7 +23,7 @@ use super::law::classic::Classic;
 use super::law::two_dof::TwoDof;
 use super::law::{Law, LawCycle};
 use super::limits::Limiter;
-use super::modes::{requested_mode, validate, ModeMachine};
+use super::modes::{computable, requested_mode, ModeMachine};
 use super::sense::filter::FirstOrder;
 use super::sense::mass_filter::MassFilter;
 use super::settings::{ControllerSettings, SettingError, Structure, SwaySource};
@@ -173,7 +174,7 @@ impl Controller {
             params,
             mass: MassFilter::new(settings.mass_filter),
             limiter: Limiter::new(settings.limits),
-            modes: ModeMachine::new(settings.transfer_time, settings.recovery_time),
+            modes: ModeMachine::new(settings.transfer_time),
             last_mode: None,
             rigid_omega: 0.0,
             law,
@@ -305,8 +306,10 @@ impl Controller {
             0.0
         };
         let mass = self.mass.update(inputs.mass, dt_mass);
+        // The inputs were judged by the daemon's validator; only what cannot be computed
+        // on is refused here (bypass for the cycle, no recovery of its own).
         let check =
-            validate(inputs, &self.settings, dt, self.cycle_period).and_then(|()| match mass {
+            computable(inputs, &self.settings, dt, self.cycle_period).and_then(|()| match mass {
                 None => Err(FaultReason::NonFiniteInput),
                 Some(m) if !(self.settings.mass_min..=self.settings.mass_max).contains(&m) => {
                     Err(FaultReason::MassOutOfRange)
