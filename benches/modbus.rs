@@ -17,7 +17,8 @@ use std::time::{Duration, Instant};
 use antisway::plc::{
     PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings, Signal, StatusWord,
 };
-use antisway::sim::{RunningSim, SimServer, SimSettings};
+use antisway::settings::SimSettings;
+use antisway::sim::{RunningSim, SimServer};
 use criterion::Criterion;
 
 struct Stats {

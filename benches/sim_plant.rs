@@ -5,8 +5,9 @@
 //! Baseline in the same run: the same 1000 physics steps without the PLC scans.
 
 use antisway::plc::RegisterMap;
+use antisway::settings::SimSettings;
 use antisway::sim::simulated_plc::scenario_for;
-use antisway::sim::{Plant, SimSettings, SimulatedPlc};
+use antisway::sim::{Plant, SimulatedPlc};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn bench(c: &mut Criterion) {

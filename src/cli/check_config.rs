@@ -17,9 +17,11 @@ pub struct CheckConfigArgs {
     pub config: Option<PathBuf>,
 }
 
-/// Loads the settings, mapping every settings error to exit code 2.
+/// Loads the settings, mapping every settings error to exit code 2. Every command loads
+/// them here, with the simulator's check of `sim.scenario_file` (the settings tree sits
+/// below the simulator and cannot read a scenario itself).
 pub fn load(config: Option<&std::path::Path>) -> anyhow::Result<settings::Loaded> {
-    settings::load(config)
+    settings::load_with(config, &antisway::sim::plc::settings::check_scenario_file)
         .map_err(|e| super::UsageError(format!("invalid settings (nothing started):\n{e}")).into())
 }
 

@@ -25,9 +25,10 @@ use antisway::daemon::service::{self, ServiceOptions};
 use antisway::daemon::shutdown;
 use antisway::plot::{self, Chart, Extras, Mark, Series};
 use antisway::settings::Settings;
+use antisway::settings::SimSettings;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::score::{compute, Sample, Score, ScoreSpec};
-use antisway::sim::{RunningSim, Scenario, SimHandle, SimServer, SimSettings};
+use antisway::sim::{RunningSim, Scenario, SimHandle, SimServer};
 use antisway::telemetry::logging;
 
 use super::UsageError;

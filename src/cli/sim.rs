@@ -68,7 +68,7 @@ fn usage(e: SimError) -> anyhow::Error {
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
     // The same layers and validation as `antisway run` (file, then ANTISWAY__* variables).
     let loaded = super::check_config::load(args.config.as_deref())?;
-    let mut cfg = loaded.settings.sim_config();
+    let mut cfg = antisway::sim::SimConfig::from_settings(&loaded.settings);
     let s = &mut cfg.settings;
     if let Some(b) = args.bind {
         s.bind = b;
@@ -91,7 +91,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     if args.no_sensor {
         s.sensor_present = Some(false);
     }
-    s.validate().map_err(usage)?;
+    s.validate().map_err(|e| usage(e.into()))?;
     let metrics_bind = match &args.metrics {
         Some(a) => Some(a.parse::<std::net::SocketAddr>().map_err(|e| {
             UsageError(format!("--metrics: {a:?} is not an ip:port address ({e})"))

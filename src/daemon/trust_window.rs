@@ -10,9 +10,8 @@
 //! - [`FlapWatch`]: control-word changes per second; more than the bound is mode
 //!   flapping, latched until the word has been steady for a while.
 
-/// Most reads a [`ShareWindow`] spans (1 s at 1 kHz; the settings keep
-/// `cycle.invalid_window_ms / cycle.period_ms` within it).
-pub const MAX_WINDOW_READS: usize = 1024;
+// The sizes of the fixed windows are bounds on settings, so the settings tree holds them.
+use crate::settings::sections::{MAX_CHANGES_PER_S, MAX_WINDOW_READS};
 
 /// The last `len` reads of one signal, one bit each (set = unusable).
 #[derive(Debug, Clone)]
@@ -114,9 +113,6 @@ impl HeartbeatWatch {
         t - self.advanced_at
     }
 }
-
-/// Most control-word changes per second the settings allow (`cycle.max_mode_changes_per_s`).
-pub const MAX_CHANGES_PER_S: usize = 50;
 
 /// Control-word changes per second and the mode-flapping latch.
 #[derive(Debug, Clone)]

@@ -10,10 +10,16 @@
 //! Unknown keys are rejected (a typo must not silently fall back to a default), and every
 //! validation problem names its key, so the daemon can refuse to start with a message the
 //! integrator can act on.
+//!
+//! The tree sits below the daemon and the simulator: it holds their section records and
+//! the bounds on them, and imports only the owners of the other sections (`model`,
+//! `control`, `plc`, `telemetry`). The one check only the simulator can make, that
+//! `sim.scenario_file` is a scenario, is handed in ([`load_with`], [`Check`]).
 
 pub mod cross;
 pub mod error;
 pub mod sections;
+pub mod sim_section;
 mod typed;
 
 use std::collections::HashMap;
@@ -26,9 +32,9 @@ use crate::control::path::{PathSettings, ProfileSource};
 use crate::control::{ControlError, Controller, ControllerSettings};
 use crate::model::CraneParams;
 
-pub use crate::sim::{SimConfig, SimSettings};
 pub use error::{Issues, SettingIssue, SettingsError};
 pub use sections::{CycleSettings, LogFormat, PlcSettings, RecorderSettings, TelemetrySettings};
+pub use sim_section::SimSettings;
 
 /// Prefix of the environment overrides.
 pub const ENV_PREFIX: &str = "ANTISWAY";
@@ -70,8 +76,16 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Checks every value; the error lists every problem, each naming its key.
+    /// Checks every value; the error lists every problem, each naming its key. What only a
+    /// layer above can check is not checked here: see [`Settings::validate_with`].
     pub fn validate(&self) -> Result<(), SettingsError> {
+        self.validate_with(&no_check)
+    }
+
+    /// [`Settings::validate`] with `above`, a check only a layer above the settings can
+    /// make (the simulator reads `sim.scenario_file`), run after the sections' own checks
+    /// and before the controller's cross-checks, its problems in the same list.
+    pub fn validate_with(&self, above: &Check) -> Result<(), SettingsError> {
         let mut issues = Issues::default();
         if let Err(e) = self.crane.validated() {
             issues.push(crane_key(&e), e.to_string());
@@ -129,17 +143,10 @@ impl Settings {
         self.cycle.check(&mut issues);
         self.telemetry.check(&mut issues);
         self.recorder.check(&mut issues);
-        match self.sim.validate() {
-            Err(crate::sim::SimError::Setting { key, message }) => issues.push(key, message),
-            Err(e) => issues.push("sim", e.to_string()),
-            Ok(()) => {
-                if !self.sim.scenario_file.is_empty() {
-                    if let Err(e) = crate::sim::simulated_plc::scenario_for(&self.sim) {
-                        issues.push("sim.scenario_file", e.to_string());
-                    }
-                }
-            }
+        if let Err(issue) = self.sim.validate() {
+            issues.list.push(issue);
         }
+        above(self, &mut issues);
         if issues.list.is_empty() {
             // Cross-checks only the controller can make (reeving limit, root analysis).
             let period = self.cycle.crane_period_s();
@@ -161,31 +168,6 @@ impl Settings {
         issues.into_result()
     }
 
-    /// The simulator's part of the tree (`antisway sim --config` loads it with [`load`],
-    /// the same layers as `antisway run`). `[crane]` values that differ from the built-in
-    /// crane override the scenario's crane; the others leave the scenario's own `[crane]`
-    /// (if any) in force.
-    pub fn sim_config(&self) -> SimConfig {
-        let d = CraneParams::default();
-        let c = &self.crane;
-        let pick = |v: f64, default: f64| (v != default).then_some(v);
-        SimConfig {
-            settings: self.sim.clone(),
-            map: self.plc.map.clone(),
-            drive: self.plc.drive,
-            path: self.path.clone(),
-            profile: self.plc.profile.clone(),
-            crane: crate::sim::scenario::CraneSection {
-                d: pick(c.d, d.d),
-                w: pick(c.w, d.w),
-                r: pick(c.r, d.r),
-                k: pick(c.k, d.k),
-                gyration_radius: pick(c.gyration_radius, d.gyration_radius),
-                g: pick(c.g, d.g),
-            },
-        }
-    }
-
     /// The effective settings as TOML (what `check-config` prints).
     pub fn to_toml(&self) -> Result<String, SettingsError> {
         toml::to_string_pretty(self).map_err(|e| SettingsError::Parse(e.to_string()))
@@ -202,6 +184,13 @@ fn crane_key(e: &crate::model::ModelError) -> String {
         ModelError::CableTooShort { .. } => "crane".into(),
     }
 }
+
+/// A check of the whole tree that only a layer above the settings can make: it adds its
+/// problems, each naming its key, to the list (`sim::plc::settings::check_scenario_file`).
+pub type Check = dyn Fn(&Settings, &mut Issues);
+
+/// The check that checks nothing: what [`load`] and [`load_from`] run above the tree's own.
+pub fn no_check(_: &Settings, _: &mut Issues) {}
 
 /// Where the file layer came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -223,11 +212,18 @@ pub struct Loaded {
 
 /// Loads the settings from the real process environment. See [`load_from`].
 pub fn load(explicit: Option<&Path>) -> Result<Loaded, SettingsError> {
+    load_with(explicit, &no_check)
+}
+
+/// [`load`], validated with `above` too ([`Settings::validate_with`]): what the commands
+/// of the `antisway` binary load, with the simulator's check of its scenario file.
+pub fn load_with(explicit: Option<&Path>, above: &Check) -> Result<Loaded, SettingsError> {
     let env: HashMap<String, String> = std::env::vars().collect();
-    load_from(
+    load_from_with(
         explicit,
         &[PathBuf::from(SYSTEM_FILE), PathBuf::from(REPO_FILE)],
         env,
+        above,
     )
 }
 
@@ -239,6 +235,16 @@ pub fn load_from(
     explicit: Option<&Path>,
     search: &[PathBuf],
     env: HashMap<String, String>,
+) -> Result<Loaded, SettingsError> {
+    load_from_with(explicit, search, env, &no_check)
+}
+
+/// [`load_from`], validated with `above` too ([`Settings::validate_with`]).
+pub fn load_from_with(
+    explicit: Option<&Path>,
+    search: &[PathBuf],
+    env: HashMap<String, String>,
+    above: &Check,
 ) -> Result<Loaded, SettingsError> {
     let file = match explicit {
         Some(p) => {
@@ -308,7 +314,7 @@ pub fn load_from(
     let settings: Settings = merged
         .try_deserialize()
         .map_err(|e| parse_error(&file, e))?;
-    settings.validate()?;
+    settings.validate_with(above)?;
     Ok(Loaded { settings, file })
 }
 

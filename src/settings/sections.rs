@@ -1,5 +1,7 @@
-//! The daemon's own settings sections: PLC connection, control cycle, telemetry, simulator.
-//! (The crane, controller and register-map sections belong to `model`, `control` and `plc`.)
+//! The daemon's own settings sections: PLC connection, control cycle, telemetry, recorder,
+//! with the bounds the daemon's fixed-size state is built to (the simulator's `[sim]` is in
+//! `sim_section.rs`; the crane, controller and register-map sections belong to `model`,
+//! `control` and `plc`).
 
 use serde::{Deserialize, Serialize};
 
@@ -8,6 +10,15 @@ pub use crate::telemetry::LogFormat;
 use super::error::Issues;
 use crate::control::feedforward::operator_ramp::DriveRamp;
 use crate::plc::{ProfileBlockSpec, RegisterMap};
+
+/// Most reads the input-trust share window spans (1 s at 1 kHz):
+/// `cycle.invalid_window_ms / cycle.period_ms` is kept within it, and
+/// `daemon::trust_window::ShareWindow` is sized by it.
+pub const MAX_WINDOW_READS: usize = 1024;
+
+/// Most control-word changes per second `cycle.max_mode_changes_per_s` allows;
+/// `daemon::trust_window::FlapWatch` keeps a ring of this many changes (plus one).
+pub const MAX_CHANGES_PER_S: usize = 50;
 
 /// `[plc]`: how to reach the PLC over Modbus TCP. The register layout is `[plc.map]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -287,9 +298,9 @@ impl CycleSettings {
         self.check_trust_window(issues);
     }
 
-    /// The keys of the input-trust windows (`daemon::trust_window`).
+    /// The keys of the input-trust windows (`daemon::trust_window`, sized by the bounds above).
     fn check_trust_window(&self, issues: &mut Issues) {
-        let max_changes = crate::daemon::trust_window::MAX_CHANGES_PER_S;
+        let max_changes = MAX_CHANGES_PER_S;
         if self.max_mode_changes_per_s == 0
             || usize::try_from(self.max_mode_changes_per_s).map_or(true, |n| n > max_changes)
         {
@@ -309,7 +320,7 @@ impl CycleSettings {
             10.0,
             60_000.0,
         );
-        let reads = crate::daemon::trust_window::MAX_WINDOW_READS as f64;
+        let reads = MAX_WINDOW_READS as f64;
         if self.invalid_window_ms.is_finite()
             && self.period_ms.is_finite()
             && self.period_ms > 0.0

@@ -464,8 +464,4 @@ fn the_cycle_period_accessors_separate_wall_and_crane_time() {
     assert_eq!(s.cycle.wall_period(), std::time::Duration::from_millis(10));
     let d = Settings::default();
     assert_eq!(d.cycle.wall_period_s(), d.cycle.crane_period_s());
-    let mut h = Settings::default();
-    h.cycle.time_scale = 4.0;
-    let e = crate::sim::offline::harness::Harness::new(&h).unwrap_err();
-    assert!(e.to_string().contains("cycle.time_scale must be 1"), "{e}");
 }

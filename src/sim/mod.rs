@@ -40,5 +40,5 @@ pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
 pub use plc::error::SimError;
 pub use plc::server::{run_sim, RunningSim, ServerStats, SimHandle, SimServer};
-pub use plc::settings::{SimConfig, SimSettings};
+pub use plc::settings::SimConfig;
 pub use plc::simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -20,7 +20,8 @@ use antisway::daemon::link::{session_settings, LinkError, LinkErrorKind, PlcLink
 use antisway::daemon::publish::{daemon_metrics, handoff, CycleSink, HandoffOut};
 use antisway::plc::{Block, Plan, PlcInputs, PlcOutputs, RegisterImage, Session};
 use antisway::settings::Settings;
-use antisway::sim::{ServerStats, SimServer, SimSettings, SimulatedPlc};
+use antisway::settings::SimSettings;
+use antisway::sim::{ServerStats, SimServer, SimulatedPlc};
 use antisway::telemetry::{Metrics, Readiness};
 
 /// The PLC's register image, shared with the simulated PLC's thread.
@@ -108,7 +109,9 @@ fn ten_thousand_warm_cycles_allocate_nothing_on_the_cycle_thread() {
     let mut s = Settings::default();
     s.cycle.period_ms = 1.0;
     s.sim.control_word = 1; // enable: the controller runs ACTIVE
-    let scenario = s.sim_config().scenario().unwrap();
+    let scenario = antisway::sim::SimConfig::from_settings(&s)
+        .scenario()
+        .unwrap();
     let mut plc = SimulatedPlc::new(&scenario, &s.plc.map, &s.sim).unwrap();
     let mut image = plc.new_image();
     plc.scan(&mut image);
@@ -185,7 +188,9 @@ fn sim_server(
         bind: "127.0.0.1:0".into(),
         ..s.sim.clone()
     };
-    let scenario = s.sim_config().scenario().unwrap();
+    let scenario = antisway::sim::SimConfig::from_settings(s)
+        .scenario()
+        .unwrap();
     let map = s.plc.map.clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();

@@ -54,6 +54,19 @@ impl DriveRamp {
     }
 }
 
+/// How a PLC's joystick talks to the drive and to the daemon: through this ramp (a speed
+/// reference) or as a bare acceleration demand. The simulated PLC is built either way
+/// (a scenario's `operator.interface`, overridden by `sim.operator_interface`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorInterface {
+    /// A speed reference (m/s) through the PLC's ramp; "released" = ramp to rest.
+    #[default]
+    SpeedReference,
+    /// An acceleration demand (m/s^2) only.
+    Acceleration,
+}
+
 /// The ramp's state: the speed setpoint and its rate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RampState {

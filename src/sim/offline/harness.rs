@@ -97,7 +97,7 @@ impl Harness {
     /// section (scenario and `[crane]` overrides included), on the settings' register map.
     /// `cycle.time_scale` must be 1 (virtual time is crane time).
     pub fn new(settings: &Settings) -> Result<Self, HarnessError> {
-        let sim = settings.sim_config();
+        let sim = crate::sim::SimConfig::from_settings(settings);
         let scenario = sim.scenario()?;
         Self::with_scenario(settings, &scenario)
     }

@@ -12,6 +12,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::control::feedforward::operator_ramp::DriveRamp;
+// Beside the PLC's ramp, below the settings tree: `sim.operator_interface` overrides it.
+pub use crate::control::feedforward::operator_ramp::OperatorInterface;
 
 use crate::model::{CraneParams, ModelError};
 
@@ -318,17 +320,6 @@ pub struct OperatorSection {
     #[serde(default)]
     pub ramp: DriveRamp,
     pub steps: Vec<Step>,
-}
-
-/// How the simulated PLC's joystick talks to the drive and to the daemon.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum OperatorInterface {
-    /// A speed reference (m/s) through the PLC's ramp; "released" = ramp to rest.
-    #[default]
-    SpeedReference,
-    /// An acceleration demand (m/s^2) only.
-    Acceleration,
 }
 
 fn default_quantum() -> f64 {

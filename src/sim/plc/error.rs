@@ -7,6 +7,7 @@ use std::net::SocketAddr;
 use thiserror::Error;
 
 use crate::plc::MapError;
+use crate::settings::SettingIssue;
 use crate::sim::plant::scenario::ScenarioError;
 
 /// Why the simulator could not start or stopped.
@@ -34,4 +35,14 @@ pub enum SimError {
     /// The accept loop failed.
     #[error("Modbus TCP server stopped: {0}")]
     Serve(#[source] io::Error),
+}
+
+/// A `[sim]` value the settings tree refused (`SimSettings::validate`, `bind_addr`).
+impl From<SettingIssue> for SimError {
+    fn from(issue: SettingIssue) -> Self {
+        SimError::Setting {
+            key: issue.key,
+            message: issue.message,
+        }
+    }
 }

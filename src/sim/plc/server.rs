@@ -32,12 +32,12 @@ use crate::plc::{RegisterImage, RegisterKind, RegisterMap};
 use super::crane_clock::CraneClock;
 use super::error::SimError;
 use super::requests::answer;
-use super::settings::SimSettings;
 use super::sim_registers::{Layout, Range};
 use super::simulated_plc::{scenario_for, SimSnapshot, SimulatedPlc};
+use crate::settings::SimSettings;
 use crate::sim::plant::scenario::Scenario;
 
-pub use super::settings::MAX_CLIENTS;
+pub use crate::settings::sim_section::MAX_CLIENTS;
 
 /// First pause after a failed `accept()` (grows linearly to 20x).
 const ACCEPT_BACKOFF: Duration = Duration::from_millis(50);

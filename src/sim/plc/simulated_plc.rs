@@ -12,11 +12,11 @@ use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, Regist
 use super::error::SimError;
 use super::path_plc::{PathPlc, PathView};
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
-use super::settings::SimSettings;
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
 use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
 use crate::plc::ProfileBlockSpec;
+use crate::settings::SimSettings;
 use crate::sim::plant::scenario::Scenario;
 use crate::sim::plant::{Measurements, Plant, Truth};
 

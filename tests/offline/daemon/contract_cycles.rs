@@ -612,3 +612,15 @@ fn residual_sway_after_the_standard_move_is_80_percent_below_bypass() {
     );
     assert!(c.meets_goal(0.05));
 }
+
+/// Virtual time is crane time: the harness refuses a cycle whose wall period is not its
+/// crane period (`cycle.time_scale` other than 1), naming the key.
+#[test]
+fn the_harness_refuses_a_scaled_cycle_period() {
+    let mut s = Settings::default();
+    s.cycle.time_scale = 4.0;
+    let Err(e) = Harness::new(&s) else {
+        panic!("a time scale of 4 was accepted");
+    };
+    assert!(e.to_string().contains("cycle.time_scale must be 1"), "{e}");
+}

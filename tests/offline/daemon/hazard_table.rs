@@ -178,7 +178,9 @@ fn parked_harness(s: &Settings) -> Harness {
     // the speed-reference interface at zero
     let mut parked = s.clone();
     parked.sim.operator_demand = Some(0.0);
-    let mut sc = parked.sim_config().scenario().unwrap();
+    let mut sc = antisway::sim::SimConfig::from_settings(&parked)
+        .scenario()
+        .unwrap();
     sc.operator.interface = OperatorInterface::SpeedReference;
     Harness::with_scenario(s, &sc).unwrap()
 }

@@ -14,7 +14,7 @@ fn sim_exposition() -> String {
         .build()
         .unwrap();
     rt.block_on(async {
-        let settings = antisway::sim::SimSettings {
+        let settings = antisway::settings::SimSettings {
             bind: "127.0.0.1:0".into(),
             ..Default::default()
         };

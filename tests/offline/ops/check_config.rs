@@ -85,3 +85,45 @@ fn check_config_prints_the_effective_settings() {
         Some(107)
     );
 }
+
+/// The `[sim]` section is checked the same way by every command that loads the settings:
+/// its ranges by the settings tree, its scenario file by the simulator's own check, both
+/// in the one list of problems (exit 2, nothing started).
+#[test]
+fn a_bad_sim_section_is_refused_alike_by_check_config_run_and_sim() {
+    let cases = [
+        (
+            "sim-speed",
+            "[sim]\nspeed = 0.0\n",
+            vec!["sim.speed: 0 is out of range: use 0.01 ..= 100"],
+        ),
+        (
+            "sim-scenario",
+            "[sim]\nscenario_file = \"/nonexistent/antisway-scenario.toml\"\n",
+            vec!["sim.scenario_file: cannot read scenario file /nonexistent/antisway-scenario.toml"],
+        ),
+        (
+            "sim-both",
+            "[cycle]\nperiod_ms = 0\n[sim]\nscenario_file = \"/nonexistent/antisway-scenario.toml\"\n",
+            vec![
+                "cycle.period_ms: must be between 1 and 1000, got 0\nsim.scenario_file: cannot read scenario file",
+            ],
+        ),
+    ];
+    for (name, text, expected) in cases {
+        let p = write(name, text);
+        let mut first: Option<String> = None;
+        for cmd in ["check-config", "run", "sim"] {
+            let out = antisway().args([cmd, "--config"]).arg(&p).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr).to_string();
+            assert_eq!(out.status.code(), Some(2), "{name} {cmd}: {err}");
+            for e in &expected {
+                assert!(err.contains(e), "{name} {cmd}: {err}");
+            }
+            match &first {
+                None => first = Some(err),
+                Some(f) => assert_eq!(&err, f, "{name}: {cmd} differs from check-config"),
+            }
+        }
+    }
+}

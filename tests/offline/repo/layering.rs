@@ -361,12 +361,12 @@ fn layer_of(path: &str) -> Option<&'static str> {
 
 /// What each checked layer may import besides itself (docs/architecture.md, "may import").
 /// `sim` is the simulator's root, which re-exports its parts.
-const ALLOWED: [(&str, &[&str]); 10] = [
+const ALLOWED: [(&str, &[&str]); 11] = [
     ("model", &[]),
     ("control", &["model"]),
     ("plc", &[]),
     ("sim/plant", &["model", "control"]),
-    ("sim/plc", &["plc", "sim/plant", "model", "control"]),
+    ("sim/plc", &["plc", "sim/plant", "model", "control", "settings"]),
     (
         "sim/offline",
         &[
@@ -399,6 +399,7 @@ const ALLOWED: [(&str, &[&str]); 10] = [
         ],
     ),
     ("telemetry", &["control", "plc", "model"]),
+    ("settings", &["model", "control", "plc", "telemetry"]),
 ];
 
 /// Arrows only a layer's unit-test file (`tests.rs`) may draw: the planner's tests drive

@@ -369,7 +369,12 @@ async fn a_late_answer_is_dropped_by_transaction_id_and_the_connection_kept() {
     let again = tokio::time::timeout(Duration::from_millis(200), session.read_inputs()).await;
     assert!(again.is_err());
     assert!(session.is_connected());
-    assert_eq!(session.counters().late_replies, 1, "{:?}", session.counters());
+    assert_eq!(
+        session.counters().late_replies,
+        1,
+        "{:?}",
+        session.counters()
+    );
     // Now the answers come in time: the pending late one is dropped and this call's own
     // answer is the one decoded (register n holds n).
     let inputs = session.read_inputs().await.unwrap();

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
 
+use antisway::settings::SimSettings;
 use antisway::sim::plc_logic::DriveSource;
-use antisway::sim::{RunningSim, SimServer, SimSettings};
+use antisway::sim::{RunningSim, SimServer};
 
 async fn start(settings: SimSettings) -> RunningSim {
     let s = SimSettings {

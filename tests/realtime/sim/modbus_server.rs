@@ -9,9 +9,10 @@ use std::time::{Duration, Instant};
 
 use antisway::plc::value::{u32_from_wire, u32_to_wire};
 use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::settings::SimSettings;
 use antisway::sim::plc_logic::{fallback, DriveSource};
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
-use antisway::sim::{RunningSim, SimServer, SimSettings, SimSnapshot};
+use antisway::sim::{RunningSim, SimServer, SimSnapshot};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_modbus::client::Context;
 use tokio_modbus::prelude::*;

@@ -12,7 +12,8 @@ use std::time::Duration;
 
 use antisway::plc::Signal;
 use antisway::plc::{PlcInputs, PlcOutputs, RegisterMap, Session, SessionSettings};
-use antisway::sim::{RunningSim, SimServer, SimSettings};
+use antisway::settings::SimSettings;
+use antisway::sim::{RunningSim, SimServer};
 
 /// A simulator (built-in container cycle, default map) on a free loopback port.
 async fn start_server() -> (RunningSim, u16) {
