@@ -12,8 +12,8 @@ use tokio_modbus::prelude::{Request, Slave};
 
 use antisway::daemon::deadlines::{wait_until, Deadlines};
 use antisway::daemon::realtime;
+use antisway::plc::io_plan::IoPlan;
 use antisway::plc::modbus::RegisterKind;
-use antisway::plc::plan::Plan;
 use antisway::plc::PlcOutputs;
 use antisway::settings::Settings;
 
@@ -31,7 +31,7 @@ pub struct Baseline {
 /// Runs the bare loop against `settings.plc.address` for `duration` at the cycle period,
 /// on a thread of its own. Writes the bypass outputs (status 0, command 0).
 pub fn run(settings: &Settings, duration: Duration) -> Result<Baseline, String> {
-    let plan = Plan::new(&settings.plc.map).map_err(|e| e.to_string())?;
+    let plan = IoPlan::new(&settings.plc.map).map_err(|e| e.to_string())?;
     let cycle = settings.cycle.clone();
     let address = settings.plc.address.clone();
     let period = settings.cycle.wall_period();
@@ -93,7 +93,11 @@ pub fn run(settings: &Settings, duration: Duration) -> Result<Baseline, String> 
         .map_err(|_| "the bare loop's thread panicked".to_owned())?
 }
 
-async fn one(ctx: &mut Context, plan: &Plan, writes: &[antisway::plc::modbus::WriteBlock]) -> bool {
+async fn one(
+    ctx: &mut Context,
+    plan: &IoPlan,
+    writes: &[antisway::plc::modbus::WriteBlock],
+) -> bool {
     for r in plan.reads() {
         let req = match r.kind {
             RegisterKind::Holding => Request::ReadHoldingRegisters(r.start, r.count),

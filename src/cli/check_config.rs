@@ -21,7 +21,7 @@ pub struct CheckConfigArgs {
 /// them here, with the simulator's check of `sim.scenario_file` (the settings tree sits
 /// below the simulator and cannot read a scenario itself).
 pub fn load(config: Option<&std::path::Path>) -> anyhow::Result<settings::Loaded> {
-    settings::load_with(config, &antisway::sim::plc::settings::check_scenario_file)
+    settings::load_with(config, &antisway::sim::plc::sim_config::check_scenario_file)
         .map_err(|e| super::UsageError(format!("invalid settings (nothing started):\n{e}")).into())
 }
 

@@ -176,7 +176,7 @@ impl FlightRecorder {
         }
         let (tx, rx) = mpsc::sync_channel(4);
         let comment = header_comment(settings);
-        let writer = Writer {
+        let worker = RecordingWorker {
             shared: shared.clone(),
             settings: rs,
             comment,
@@ -192,7 +192,7 @@ impl FlightRecorder {
         };
         let handle = std::thread::Builder::new()
             .name("antisway-recorder".into())
-            .spawn(move || writer.run(rx))?;
+            .spawn(move || worker.run(rx))?;
         Ok(Some((
             FlightRecorder {
                 shared,
@@ -292,7 +292,10 @@ struct RecorderTotals {
     errors: u64,
 }
 
-struct Writer {
+/// What the writer thread ([`RecorderThread`]) runs: it takes the ring's records, writes
+/// the dump and continuous CSV files, runs the online model check and publishes the
+/// counters, never on the cycle's thread.
+struct RecordingWorker {
     shared: Arc<Shared>,
     settings: RecorderSettings,
     comment: String,
@@ -315,7 +318,7 @@ fn unix_now() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-impl Writer {
+impl RecordingWorker {
     fn run(mut self, rx: mpsc::Receiver<Command>) {
         loop {
             match rx.recv_timeout(Duration::from_millis(500)) {

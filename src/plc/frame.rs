@@ -236,13 +236,14 @@ impl<'a> Bits<'a> {
     }
 }
 
-/// Appends to a buffer without ever indexing past its end.
-struct Writer<'b> {
+/// Appends big-endian bytes to a frame buffer without ever indexing past its end (the
+/// position still counts what did not fit, so an overlong frame is seen by its length).
+struct FrameAppender<'b> {
     buf: &'b mut [u8],
     pos: usize,
 }
 
-impl Writer<'_> {
+impl FrameAppender<'_> {
     fn u8(&mut self, v: u8) {
         if let Some(b) = self.buf.get_mut(self.pos) {
             *b = v;
@@ -278,7 +279,7 @@ pub fn encode_request(
     buf: &mut Buffer,
 ) -> Result<(usize, Expected), FrameError> {
     let function = request.function_code();
-    let mut w = Writer {
+    let mut w = FrameAppender {
         buf: &mut buf[..],
         pos: HEADER_LEN,
     };
@@ -343,7 +344,7 @@ pub fn encode_request(
     }
     // unit id + PDU; at most 1 + 253.
     let length_field = (len - HEADER_LEN + 1) as u16;
-    let mut h = Writer {
+    let mut h = FrameAppender {
         buf: &mut buf[..],
         pos: 0,
     };

@@ -20,7 +20,7 @@
 //! ```
 //!
 //! A map is checked by [`RegisterMap::validate`] before anything uses it; the read and
-//! write plans in [`super::plan`] only accept a map that passes. Which signals exist, and
+//! write plans in [`super::io_plan`] only accept a map that passes. Which signals exist, and
 //! where the default map puts them, is the signal table ([`super::signal::SIGNALS`]).
 
 use std::fmt;

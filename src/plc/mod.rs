@@ -4,7 +4,8 @@
 //! - [`modbus`]: register kinds, value types, word orders, request limits, spans;
 //! - [`value`]: a signal's raw registers <-> its engineering value;
 //! - [`map`]: the configurable register map and its validation;
-//! - [`plan`]: the per-cycle read and write plans built from a map;
+//! - [`io_plan`]: the per-cycle read and write plan built from a map ([`IoPlan`], named
+//!   apart from the controller's motion plan);
 //! - [`profile_block`]: the obstacle profile of path mode (many values, read apart);
 //! - [`image`]: the register image a server holds;
 //! - [`error`]: typed errors; [`session`]: the Modbus TCP client (its reconnect and log
@@ -19,11 +20,11 @@ pub mod contract;
 pub mod error;
 pub mod frame;
 pub mod image;
+pub mod io_plan;
 pub mod link_policy;
 pub mod log_limit;
 pub mod map;
 pub mod modbus;
-pub mod plan;
 pub mod profile_block;
 pub mod session;
 pub mod signal;
@@ -32,9 +33,9 @@ pub mod value;
 pub use contract::{ControlWord, PlcInputs, PlcOutputs, StatusWord, Value};
 pub use error::{DecodeError, EncodeError, ErrorKind, MapError, Operation, PlcError};
 pub use image::RegisterImage;
+pub use io_plan::IoPlan;
 pub use map::{RegisterMap, SignalSpec};
 pub use modbus::{Block, RegisterKind, Span, ValueType, WordOrder, WriteBlock};
-pub use plan::Plan;
 pub use profile_block::{ProfileBlock, ProfileBlockError, ProfileBlockSpec};
 pub use session::{ErrorCounts, Session, SessionCounters, SessionSettings};
 pub use signal::{Direction, Signal, SignalSet};

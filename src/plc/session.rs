@@ -42,10 +42,10 @@ use tokio::time::{timeout, Instant};
 use super::contract::{PlcInputs, PlcOutputs};
 use super::error::{DecodeError, ErrorKind, MapError, Operation, PlcError};
 use super::frame::{self, Buffer, Expected, FrameError, Header, Reply, Request};
+use super::io_plan::IoPlan;
 use super::link_policy::{LinkPolicy, PolicySettings, Say};
 use super::map::RegisterMap;
 use super::modbus::{Block, RegisterKind, Span, WriteBlock};
-use super::plan::Plan;
 use super::profile_block::ProfileBlock;
 
 mod counters;
@@ -172,7 +172,7 @@ impl Failed {
 /// One Modbus TCP connection to the PLC with the read and write plan of its register map.
 pub struct Session {
     settings: SessionSettings,
-    plan: Plan,
+    plan: IoPlan,
     conn: Option<Connection>,
     frames: Box<Frames>,
     /// One per read of the plan, with room for its response (filled every cycle).
@@ -207,11 +207,11 @@ fn jitter() -> f64 {
 impl Session {
     /// Validate the map and prepare (not open) the connection.
     pub fn new(settings: SessionSettings, map: &RegisterMap) -> Result<Self, MapError> {
-        Ok(Self::with_plan(settings, Plan::new(map)?))
+        Ok(Self::with_plan(settings, IoPlan::new(map)?))
     }
 
     /// A session over an already built plan.
-    pub fn with_plan(settings: SessionSettings, plan: Plan) -> Self {
+    pub fn with_plan(settings: SessionSettings, plan: IoPlan) -> Self {
         let policy = LinkPolicy::new(PolicySettings {
             backoff_min: settings.backoff_min,
             backoff_max: settings.backoff_max,
@@ -237,7 +237,7 @@ impl Session {
     }
 
     /// The map's read/write plan.
-    pub fn plan(&self) -> &Plan {
+    pub fn plan(&self) -> &IoPlan {
         &self.plan
     }
 

@@ -1,7 +1,7 @@
 //! Value coding: a signal's raw register contents <-> its engineering value. Raw types in
 //! the four word orders (libmodbus's names), `engineering = raw * scale + offset` with
 //! range checks on the way out, and the sensor-absent sentinel. Pure functions of a value;
-//! the plans ([`super::plan`]) apply them to whole maps.
+//! the plans ([`super::io_plan`]) apply them to whole maps.
 
 use super::error::EncodeError;
 use super::modbus::{ValueType, WordOrder};

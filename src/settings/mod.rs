@@ -186,7 +186,7 @@ fn crane_key(e: &crate::model::ModelError) -> String {
 }
 
 /// A check of the whole tree that only a layer above the settings can make: it adds its
-/// problems, each naming its key, to the list (`sim::plc::settings::check_scenario_file`).
+/// problems, each naming its key, to the list (`sim::plc::sim_config::check_scenario_file`).
 pub type Check = dyn Fn(&Settings, &mut Issues);
 
 /// The check that checks nothing: what [`load`] and [`load_from`] run above the tree's own.

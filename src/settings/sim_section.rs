@@ -21,7 +21,7 @@
 //! The plain record and its range checks live in the settings tree, below the simulator:
 //! the tree is loaded and checked without it, and the simulator (`sim::plc`) imports the
 //! record. What only the simulator can check, the scenario file, it checks itself
-//! (`sim::plc::settings::check_scenario_file`, handed to `settings::load_with` by the CLI).
+//! (`sim::plc::sim_config::check_scenario_file`, handed to `settings::load_with` by the CLI).
 
 use std::net::SocketAddr;
 

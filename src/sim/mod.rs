@@ -1,8 +1,9 @@
 //! The simulated crane, in three parts:
 //! - [`plant`]: the pure plant (the nonlinear model with drives, an operator program,
 //!   sensors and disturbances) described by scenario files;
-//! - [`plc`]: the simulated PLC around it (its contract logic, registers, settings, error,
-//!   request rules, the Modbus TCP server and its crane clock);
+//! - [`plc`]: the simulated PLC around it (its contract logic, registers, what it takes
+//!   from the settings tree, error, request rules, the Modbus TCP server and its crane
+//!   clock);
 //! - [`offline`]: the closed-loop runner that puts a controller in the loop and scores how
 //!   well it removes the sway, the controller variants, and the deterministic harness that
 //!   runs the daemon's cycle core against the simulated PLC in virtual time.
@@ -32,7 +33,7 @@ pub mod plc;
 pub use offline::{closed_loop, path_run, score, skilled_driver, variant};
 pub use plant::{drive, gust, hoist, operator, overrides, scenario, sensor, ship_profile};
 pub use plc::{
-    crane_clock, metrics, path_plc, plc_logic, server, settings, sim_registers, simulated_plc,
+    crane_clock, metrics, path_plc, plc_logic, server, sim_config, sim_registers, simulated_plc,
 };
 
 pub use plant::overrides::{ProgramMode, ScenarioOverrides, TravelMode};
@@ -40,5 +41,5 @@ pub use plant::scenario::{Scenario, ScenarioError};
 pub use plant::{Measurements, Plant, Truth};
 pub use plc::error::SimError;
 pub use plc::server::{run_sim, RunningSim, ServerStats, SimHandle, SimServer};
-pub use plc::settings::SimConfig;
+pub use plc::sim_config::SimConfig;
 pub use plc::simulated_plc::{SimSnapshot, SimulatedPlc};

@@ -18,7 +18,7 @@ use antisway::daemon::core::CycleCore;
 use antisway::daemon::cycle::CycleRunner;
 use antisway::daemon::link::{session_settings, LinkError, LinkErrorKind, PlcLink};
 use antisway::daemon::publish::{daemon_metrics, handoff, CycleSink, HandoffOut};
-use antisway::plc::{Block, Plan, PlcInputs, PlcOutputs, RegisterImage, Session};
+use antisway::plc::{Block, IoPlan, PlcInputs, PlcOutputs, RegisterImage, Session};
 use antisway::settings::Settings;
 use antisway::settings::SimSettings;
 use antisway::sim::{ServerStats, SimServer, SimulatedPlc};
@@ -27,7 +27,7 @@ use antisway::telemetry::{Metrics, Readiness};
 /// The PLC's register image, shared with the simulated PLC's thread.
 struct ImageLink {
     image: Arc<Mutex<RegisterImage>>,
-    plan: Plan,
+    plan: IoPlan,
     blocks: Vec<Block>,
 }
 
@@ -41,7 +41,7 @@ fn cycle_sink(period: Duration) -> (CycleSink, Arc<Metrics>, HandoffOut) {
 }
 
 impl ImageLink {
-    fn new(image: Arc<Mutex<RegisterImage>>, plan: Plan) -> Self {
+    fn new(image: Arc<Mutex<RegisterImage>>, plan: IoPlan) -> Self {
         let blocks = plan.new_read_blocks();
         Self {
             image,
@@ -141,7 +141,7 @@ fn ten_thousand_warm_cycles_allocate_nothing_on_the_cycle_thread() {
     };
 
     let period = Duration::from_millis(1);
-    let plan = Plan::new(&s.plc.map).unwrap();
+    let plan = IoPlan::new(&s.plc.map).unwrap();
     let core = CycleCore::new(&s).unwrap();
     let cycle = std::thread::spawn(move || {
         let (sink, metrics, out) = cycle_sink(period);

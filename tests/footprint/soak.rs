@@ -98,7 +98,7 @@ fn twenty_four_hours_of_crane_time_with_faults_write_nothing_unsafe() {
     let mut s = Settings::default();
     s.sim.control_word = 1;
     let scenario = Scenario::from_toml_str(PROGRAM, "soak").unwrap();
-    let scenario = antisway::sim::settings::apply_overrides(scenario, &s.sim);
+    let scenario = antisway::sim::sim_config::apply_overrides(scenario, &s.sim);
     let mut h = Harness::with_scenario(&s, &scenario).unwrap();
     let limit = s.controller.limits.max_acceleration;
     let end = hours * 3600.0;

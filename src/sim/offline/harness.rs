@@ -17,7 +17,7 @@ use crate::daemon::core::{CycleCore, CycleReport};
 use crate::daemon::publish::count_cycle;
 use crate::daemon::DaemonFault;
 use crate::plc::{
-    Block, Plan, PlcInputs, PlcOutputs, ProfileBlock, RegisterImage, RegisterKind, Signal, Value,
+    Block, IoPlan, PlcInputs, PlcOutputs, ProfileBlock, RegisterImage, RegisterKind, Signal, Value,
 };
 use crate::settings::Settings;
 use crate::sim::plant::scenario::Scenario;
@@ -45,9 +45,9 @@ pub struct Harness {
     plc: SimulatedPlc,
     image: RegisterImage,
     /// The daemon's read/write plan.
-    plan: Plan,
+    plan: IoPlan,
     /// The PLC's own plan (the same unless built by [`Harness::with_plc_map`]).
-    plc_plan: Plan,
+    plc_plan: IoPlan,
     /// Daemon cycle period [s of crane time].
     period: f64,
     /// Cycles run so far.
@@ -126,8 +126,8 @@ impl Harness {
             plc_map,
         )?;
         let path = PathHarness::new(settings)?;
-        let plc_plan = Plan::new(plc_map).map_err(SimError::from)?;
-        let plan = Plan::new(&settings.plc.map).map_err(SimError::from)?;
+        let plc_plan = IoPlan::new(plc_map).map_err(SimError::from)?;
+        let plan = IoPlan::new(&settings.plc.map).map_err(SimError::from)?;
         let mut image = plc.new_image();
         // The PLC scans once at power-on, before any client can read (as the server does).
         plc.scan(&mut image);
@@ -365,7 +365,7 @@ impl Harness {
         self.decode_with(&self.plan)
     }
 
-    fn decode_with(&self, plan: &Plan) -> Result<PlcInputs, DaemonFault> {
+    fn decode_with(&self, plan: &IoPlan) -> Result<PlcInputs, DaemonFault> {
         let blocks: Option<Vec<Block>> = plan.reads().iter().map(|r| self.image.read(r)).collect();
         let blocks = blocks.ok_or(DaemonFault::PlcException)?;
         plan.decode_inputs(&blocks)

@@ -271,11 +271,11 @@ impl Layout {
 mod tests {
     use super::*;
     use crate::plc::value::u32_from_wire;
-    use crate::plc::{Plan, RegisterMap};
+    use crate::plc::{IoPlan, RegisterMap};
 
     fn layout(panel: u16, truth: u16) -> Result<Layout, SimError> {
         let map = RegisterMap::default();
-        let plan = Plan::new(&map).unwrap();
+        let plan = IoPlan::new(&map).unwrap();
         Layout::new(1, plan.placed(), &[], panel, truth)
     }
 

@@ -7,7 +7,7 @@
 //! lock around the image, and calls [`SimulatedPlc::scan`] / [`SimulatedPlc::physics_step`].
 
 use crate::plc::RegisterMap;
-use crate::plc::{ControlWord, Plan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
+use crate::plc::{ControlWord, IoPlan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
 
 use super::error::SimError;
 use super::path_plc::{PathPlc, PathView};
@@ -62,14 +62,14 @@ pub struct SimSnapshot {
     pub path: Option<PathView>,
 }
 
-pub use super::settings::{apply_overrides, scenario_for, DEFAULT_SCENARIO};
+pub use super::sim_config::{apply_overrides, scenario_for, DEFAULT_SCENARIO};
 
 /// The plant, the PLC logic and the register plan.
 #[derive(Debug, Clone)]
 pub struct SimulatedPlc {
     plant: Plant,
     logic: PlcLogic,
-    plan: Plan,
+    plan: IoPlan,
     layout: Layout,
     /// Physics step [s].
     step: f64,
@@ -108,7 +108,7 @@ impl SimulatedPlc {
         settings: &SimSettings,
     ) -> Result<Self, SimError> {
         settings.validate()?;
-        let plan = Plan::new(map)?;
+        let plan = IoPlan::new(map)?;
         let read_blocks: Vec<Range> = plan
             .reads()
             .iter()
@@ -216,7 +216,7 @@ impl SimulatedPlc {
     }
 
     /// The map's read and write plan.
-    pub fn plan(&self) -> &Plan {
+    pub fn plan(&self) -> &IoPlan {
         &self.plan
     }
 

@@ -27,7 +27,7 @@ use antisway::recorder::{read_records, write_records, Record};
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::score::{compute, Sample, ScoreSpec};
-use antisway::sim::settings::apply_overrides;
+use antisway::sim::sim_config::apply_overrides;
 use antisway::sim::Scenario;
 
 const K: f64 = 0.6e6;

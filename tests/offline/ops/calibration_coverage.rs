@@ -16,7 +16,7 @@ use antisway::model::CraneParams;
 use antisway::recorder::Record;
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
-use antisway::sim::settings::apply_overrides;
+use antisway::sim::sim_config::apply_overrides;
 use antisway::sim::Scenario;
 
 /// A commissioning move (as in `tests/offline/ops/calibration.rs`) on `crane`, in memory.

@@ -11,7 +11,7 @@ use std::io::Write;
 
 use antisway::daemon::core::CycleCore;
 use antisway::plc::frame::{self, Header, Reply};
-use antisway::plc::{Block, Plan, RegisterImage, RegisterKind, RegisterMap};
+use antisway::plc::{Block, IoPlan, RegisterImage, RegisterKind, RegisterMap};
 use antisway::settings::{load_from, Settings};
 use antisway::sim::plc::requests::answer;
 use antisway::sim::plc::sim_registers::Layout;
@@ -35,7 +35,7 @@ proptest! {
     /// cycle core acts on gives a finite command within the limits, and no ACTIVE with FAULT.
     #[test]
     fn register_decode_and_the_cycle_never_panic(words in prop::collection::vec(any::<u16>(), 0..40), steps in 1usize..20) {
-        let plan = Plan::new(&RegisterMap::default()).unwrap();
+        let plan = IoPlan::new(&RegisterMap::default()).unwrap();
         let mut core = CycleCore::new(&Settings::default()).unwrap();
         let mut w = words.clone();
         for k in 0..steps {
@@ -87,7 +87,7 @@ proptest! {
         quantity in any::<u16>(),
         words in prop::collection::vec(any::<u16>(), 0..130),
     ) {
-        let plan = Plan::new(&RegisterMap::default()).unwrap();
+        let plan = IoPlan::new(&RegisterMap::default()).unwrap();
         let layout = Layout::new(1, plan.placed(), &[], 200, 300).unwrap();
         let mut image = RegisterImage::default();
         image.ensure_unit(1);

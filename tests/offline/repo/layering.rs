@@ -366,7 +366,10 @@ const ALLOWED: [(&str, &[&str]); 11] = [
     ("control", &["model"]),
     ("plc", &[]),
     ("sim/plant", &["model", "control"]),
-    ("sim/plc", &["plc", "sim/plant", "model", "control", "settings"]),
+    (
+        "sim/plc",
+        &["plc", "sim/plant", "model", "control", "settings"],
+    ),
     (
         "sim/offline",
         &[
@@ -492,4 +495,41 @@ fn the_import_check_sees_grouped_nested_and_inline_paths() {
         ["model", "daemon", "daemon", "control", "settings"],
         "{bad:?}"
     );
+}
+
+/// Only the settings tree is called `settings` where the tree can be imported: a section's
+/// record in such a layer is named for what it holds (`sim/plc/sim_config.rs`), so that
+/// `settings::` there always means the tree. The controller's records (`control/settings.rs`,
+/// `control/path/settings.rs`, the planner's private `settings.rs`) keep the name: `control`
+/// cannot import the tree, and outside it they are named by their types
+/// (`control::ControllerSettings`, `control::path::PathSettings`), never by those modules'
+/// paths, which this also checks.
+#[test]
+fn settings_means_the_tree_wherever_the_tree_is_seen() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let files = all_sources();
+    let sees_tree = |layer: &str| {
+        ALLOWED
+            .iter()
+            .any(|(l, allowed)| *l == layer && allowed.contains(&"settings"))
+    };
+    let mut bad = Vec::new();
+    for (file, text) in &files {
+        let module = module_of(file);
+        let layer = layer_of(&module.join("::")).unwrap_or("cli");
+        let rel = file.strip_prefix(&root).unwrap_or(file);
+        if layer != "settings" && module.iter().any(|m| m == "settings") && sees_tree(layer) {
+            bad.push(format!("{}: a `settings` module in {layer}", rel.display()));
+        }
+        if layer != "control" {
+            for path in crate_paths(&code_only(text), &module) {
+                if path.starts_with("control::settings")
+                    || path.starts_with("control::path::settings")
+                {
+                    bad.push(format!("{}: {path}", rel.display()));
+                }
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

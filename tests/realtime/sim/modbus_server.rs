@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use antisway::plc::value::{u32_from_wire, u32_to_wire};
-use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::plc::{Block, ControlWord, IoPlan, RegisterMap, Signal, StatusWord, WordOrder};
 use antisway::settings::SimSettings;
 use antisway::sim::plc_logic::{fallback, DriveSource};
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
@@ -35,7 +35,7 @@ fn f32_of(w: &[u16]) -> f32 {
 }
 
 async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
-    let plan = Plan::new(&RegisterMap::default()).unwrap();
+    let plan = IoPlan::new(&RegisterMap::default()).unwrap();
     let mut blocks = Vec::new();
     for r in plan.reads() {
         let w = ctx

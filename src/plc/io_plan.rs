@@ -2,11 +2,11 @@
 //! write-multiple requests carry its outputs, and where every signal sits in them.
 //!
 //! Two mirror-image users:
-//! - the CLIENT (daemon) issues [`Plan::reads`], hands the responses to
-//!   [`Plan::decode_inputs`], and writes what [`Plan::encode_outputs`] returns;
+//! - the CLIENT (daemon) issues [`IoPlan::reads`], hands the responses to
+//!   [`IoPlan::decode_inputs`], and writes what [`IoPlan::encode_outputs`] returns;
 //! - the SERVER (simulated PLC, harness) puts the crane state into a [`RegisterImage`]
-//!   with [`Plan::encode_inputs_into`] and reads the daemon's outputs back with
-//!   [`Plan::decode_outputs_from`].
+//!   with [`IoPlan::encode_inputs_into`] and reads the daemon's outputs back with
+//!   [`IoPlan::decode_outputs_from`].
 //!
 //! Decoding is total: whatever numbers the registers hold (NaN, infinity, the sentinel)
 //! come back as values; only a response of the wrong shape is an error. Judging the values
@@ -77,9 +77,11 @@ fn coalesce(mut signals: Vec<Placed>, max_gap: u32, limits: (u16, u16)) -> (Vec<
     (runs, slots)
 }
 
-/// The per-cycle plan for a validated map. Built once at start; cheap to use every cycle.
+/// The per-cycle read and write plan of a validated map (the register traffic, not a
+/// motion: that is `control::feedforward::planner::Plan`). Built once at start; cheap to
+/// use every cycle.
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct IoPlan {
     placed: Vec<Placed>,
     reads: Vec<Span>,
     read_slots: Vec<Slot>,
@@ -87,7 +89,7 @@ pub struct Plan {
     write_slots: Vec<Slot>,
 }
 
-impl Plan {
+impl IoPlan {
     /// Validate the map and plan the cycle's traffic.
     pub fn new(map: &RegisterMap) -> Result<Self, MapError> {
         let placed = map.placed()?;
@@ -131,7 +133,7 @@ impl Plan {
     }
 
     /// The reads to issue each cycle, in order; pass the responses in the same order to
-    /// [`Plan::decode_inputs`].
+    /// [`IoPlan::decode_inputs`].
     pub fn reads(&self) -> &[Span] {
         &self.reads
     }
@@ -142,7 +144,7 @@ impl Plan {
         &self.writes
     }
 
-    /// CLIENT: decode one cycle's responses (one [`Block`] per [`Plan::reads`]). Total on
+    /// CLIENT: decode one cycle's responses (one [`Block`] per [`IoPlan::reads`]). Total on
     /// values; an error only for responses that do not fit the plan.
     pub fn decode_inputs(&self, responses: &[Block]) -> Result<PlcInputs, DecodeError> {
         if responses.len() != self.reads.len() {
@@ -202,8 +204,8 @@ impl Plan {
         Ok(blocks)
     }
 
-    /// CLIENT: one zeroed [`WriteBlock`] per span of [`Plan::writes`], for
-    /// [`Plan::encode_outputs_to`] to fill every cycle (allocated once, by the session).
+    /// CLIENT: one zeroed [`WriteBlock`] per span of [`IoPlan::writes`], for
+    /// [`IoPlan::encode_outputs_to`] to fill every cycle (allocated once, by the session).
     pub fn new_write_blocks(&self) -> Vec<WriteBlock> {
         self.writes
             .iter()
@@ -220,7 +222,7 @@ impl Plan {
             .collect()
     }
 
-    /// CLIENT: one empty [`Block`] per read of [`Plan::reads`] with room for its whole
+    /// CLIENT: one empty [`Block`] per read of [`IoPlan::reads`] with room for its whole
     /// response, for the session to fill every cycle without allocating.
     pub fn new_read_blocks(&self) -> Vec<Block> {
         self.reads
@@ -235,7 +237,7 @@ impl Plan {
             .collect()
     }
 
-    /// CLIENT: [`Plan::encode_outputs`] into blocks made by [`Plan::new_write_blocks`]
+    /// CLIENT: [`IoPlan::encode_outputs`] into blocks made by [`IoPlan::new_write_blocks`]
     /// (the same checks, no allocation). A block that is not the plan's is an error, never
     /// a partial write: the blocks are only sent after this returned `Ok`.
     pub fn encode_outputs_to(
@@ -269,7 +271,7 @@ impl Plan {
     }
 
     /// The outputs written straight into `image` (an in-process PLC: the deterministic
-    /// harness, the allocation test), with [`Plan::encode_outputs`]'s checks and without
+    /// harness, the allocation test), with [`IoPlan::encode_outputs`]'s checks and without
     /// building request blocks.
     pub fn encode_outputs_into(
         &self,

@@ -62,7 +62,7 @@ proptest! {
             }
             (g, w) => g == Some(w),
         };
-        let c = Plan::new(&map).unwrap();
+        let c = IoPlan::new(&map).unwrap();
         let mut image = c.new_image();
         let mut inputs = PlcInputs::default();
         let mut outputs = PlcOutputs::default();
@@ -104,15 +104,15 @@ fn regs(image: &RegisterImage, unit: u8, kind: RegisterKind, a: u16, n: u16) -> 
 }
 
 /// What a client's reads of the plan get from the image.
-fn read_all(plan: &Plan, image: &RegisterImage) -> Vec<Block> {
+fn read_all(plan: &IoPlan, image: &RegisterImage) -> Vec<Block> {
     plan.reads()
         .iter()
         .map(|r| image.read(r).unwrap())
         .collect()
 }
 
-fn default_plan() -> Plan {
-    Plan::new(&RegisterMap::default()).unwrap()
+fn default_plan() -> IoPlan {
+    IoPlan::new(&RegisterMap::default()).unwrap()
 }
 
 fn sample_inputs() -> PlcInputs {
@@ -221,7 +221,7 @@ fn nan_infinity_and_missing_values_decode_as_values() {
     assert!(got.number(Signal::CableLength).is_nan());
     assert_eq!(got.number(Signal::TrolleyPosition), 12.5);
     // A sensor the map does not place is absent.
-    let c = Plan::new(&RegisterMap::default().with(Signal::SwayAngle, None)).unwrap();
+    let c = IoPlan::new(&RegisterMap::default().with(Signal::SwayAngle, None)).unwrap();
     let blocks = read_all(&c, &image);
     assert_eq!(
         c.decode_inputs(&blocks)
@@ -239,7 +239,7 @@ fn retrofit_map() -> RegisterMap {
 
 #[test]
 fn retrofit_map_plans_merge_across_small_gaps_only() {
-    let c = Plan::new(&retrofit_map()).unwrap();
+    let c = IoPlan::new(&retrofit_map()).unwrap();
     let reqs: Vec<(RegisterKind, u16, u16)> = c
         .reads()
         .iter()
@@ -256,7 +256,7 @@ fn retrofit_map_plans_merge_across_small_gaps_only() {
     );
     let mut map = retrofit_map();
     map.max_gap = 5;
-    let c5 = Plan::new(&map).unwrap();
+    let c5 = IoPlan::new(&map).unwrap();
     assert_eq!(c5.reads().len(), 2);
     assert_eq!(c5.reads()[0].count, 14);
     // Writes: 500..=503 contiguous, 510 separate (never written across the gap).
@@ -268,7 +268,7 @@ fn retrofit_map_plans_merge_across_small_gaps_only() {
 
 #[test]
 fn retrofit_map_scaled_values_and_sentinel() {
-    let c = Plan::new(&retrofit_map()).unwrap();
+    let c = IoPlan::new(&retrofit_map()).unwrap();
     let mut image = c.new_image();
     let inputs = PlcInputs::default()
         .with(Signal::TrolleyPosition, 41.25)
@@ -366,7 +366,7 @@ fn a_sentinel_on_a_required_signal_reads_as_nan() {
     if let Some(m) = map.spec_mut(Signal::Mass).as_mut() {
         m.sentinel = Some(0xFFFF);
     }
-    let c = Plan::new(&map).unwrap();
+    let c = IoPlan::new(&map).unwrap();
     let mut image = c.new_image();
     c.encode_inputs_into(&PlcInputs::default().with(Signal::Mass, 1000.0), &mut image)
         .unwrap();
@@ -419,7 +419,7 @@ fn coil_heartbeat_toggles_and_status_bit() {
     let map = RegisterMap::default()
         .with(Signal::DaemonHeartbeat, Some(coil(0)))
         .with(Signal::StatusWord, Some(coil(1)));
-    let c = Plan::new(&map).unwrap();
+    let c = IoPlan::new(&map).unwrap();
     let w: Vec<(RegisterKind, u16, u16)> = c
         .writes()
         .iter()
