@@ -16,10 +16,7 @@
 
 use thiserror::Error;
 
-use super::modbus::{
-    quantity_within, RegisterKind, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_WRITE_BITS,
-    MAX_WRITE_REGISTERS,
-};
+use super::modbus::{Quantity, RegisterKind};
 
 /// MBAP header: transaction id (2), protocol id (2), length (2), unit id (1).
 pub const HEADER_LEN: usize = 7;
@@ -258,11 +255,13 @@ impl FrameAppender<'_> {
     }
 }
 
-fn quantity(function: u8, count: usize, max: u16) -> Result<u16, FrameError> {
-    quantity_within(count, max).ok_or(FrameError::Quantity {
+/// The protocol's quantity rule ([`Quantity`], the simulated PLC applies the same),
+/// refused as a framing error.
+fn quantity(function: u8, count: usize, rule: Quantity) -> Result<u16, FrameError> {
+    rule.check(count).ok_or(FrameError::Quantity {
         function,
         count,
-        max,
+        max: rule.max(),
     })
 }
 
@@ -286,12 +285,7 @@ pub fn encode_request(
     w.u8(function);
     let answer = match *request {
         Request::Read { kind, start, count } => {
-            let max = if kind.is_bit() {
-                MAX_READ_BITS
-            } else {
-                MAX_READ_REGISTERS
-            };
-            let count = quantity(function, usize::from(count), max)?;
+            let count = quantity(function, usize::from(count), Quantity::read(kind))?;
             w.u16(start);
             w.u16(count);
             if kind.is_bit() {
@@ -312,7 +306,7 @@ pub fn encode_request(
             Answer::Echo(address, value)
         }
         Request::WriteMultipleCoils { start, bits } => {
-            let count = quantity(function, bits.len(), MAX_WRITE_BITS)?;
+            let count = quantity(function, bits.len(), Quantity::WriteBits)?;
             w.u16(start);
             w.u16(count);
             // At most 1968 bits: 246 bytes.
@@ -327,7 +321,7 @@ pub fn encode_request(
             Answer::Echo(start, count)
         }
         Request::WriteMultipleRegisters { start, words } => {
-            let count = quantity(function, words.len(), MAX_WRITE_REGISTERS)?;
+            let count = quantity(function, words.len(), Quantity::WriteRegisters)?;
             w.u16(start);
             w.u16(count);
             // At most 123 registers: 246 bytes.

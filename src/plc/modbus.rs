@@ -19,11 +19,52 @@ pub const MAX_WRITE_BITS: u16 = 1968;
 /// may carry (Modbus application protocol, 6.17).
 pub const MAX_RW_WRITE_REGISTERS: u16 = 121;
 
-/// The protocol's quantity rule, the one both ends apply: a request carries 1 ..= `max`
-/// items (the `MAX_*` above). `None` for 0 or more; the client turns that into a framing
-/// error, the simulated PLC into exception 03 (illegal data value).
-pub fn quantity_within(count: usize, max: u16) -> Option<u16> {
-    u16::try_from(count).ok().filter(|q| (1..=max).contains(q))
+/// What a request's quantity field counts, each with its limit (the `MAX_*` above): the
+/// one table of the protocol's quantity rule, applied by both ends, the client's framing
+/// (`frame.rs`: a framing error) and the simulated PLC's answers (`sim::plc::requests`:
+/// exception 03, illegal data value).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Bits one read asks for (FC 01/02).
+    ReadBits,
+    /// Registers one read asks for (FC 03/04, and the read half of FC 23).
+    ReadRegisters,
+    /// Coils one write-multiple carries (FC 15).
+    WriteBits,
+    /// Registers one write-multiple carries (FC 16).
+    WriteRegisters,
+    /// Registers the write half of one read/write-multiple carries (FC 23).
+    ReadWriteRegisters,
+}
+
+impl Quantity {
+    /// The quantity of a read of `kind`: bits for coils and discrete inputs, else registers.
+    pub fn read(kind: RegisterKind) -> Self {
+        if kind.is_bit() {
+            Quantity::ReadBits
+        } else {
+            Quantity::ReadRegisters
+        }
+    }
+
+    /// The most items one request may carry.
+    pub const fn max(self) -> u16 {
+        match self {
+            Quantity::ReadBits => MAX_READ_BITS,
+            Quantity::ReadRegisters => MAX_READ_REGISTERS,
+            Quantity::WriteBits => MAX_WRITE_BITS,
+            Quantity::WriteRegisters => MAX_WRITE_REGISTERS,
+            Quantity::ReadWriteRegisters => MAX_RW_WRITE_REGISTERS,
+        }
+    }
+
+    /// The protocol's rule: a request carries 1 ..= [`Quantity::max`] items; `count` as
+    /// the request's u16 field, or `None` for 0 or more.
+    pub fn check(self, count: usize) -> Option<u16> {
+        u16::try_from(count)
+            .ok()
+            .filter(|q| (1..=self.max()).contains(q))
+    }
 }
 
 /// The four tables of the Modbus data model.
@@ -210,11 +251,39 @@ mod tests {
 
     #[test]
     fn the_quantity_rule_is_one_to_max() {
-        assert_eq!(quantity_within(0, MAX_READ_REGISTERS), None);
-        assert_eq!(quantity_within(1, MAX_READ_REGISTERS), Some(1));
-        assert_eq!(quantity_within(125, MAX_READ_REGISTERS), Some(125));
-        assert_eq!(quantity_within(126, MAX_READ_REGISTERS), None);
-        assert_eq!(quantity_within(usize::MAX, MAX_READ_BITS), None);
-        assert_eq!(quantity_within(65_536, u16::MAX), None);
+        let r = Quantity::ReadRegisters;
+        assert_eq!(r.check(0), None);
+        assert_eq!(r.check(1), Some(1));
+        assert_eq!(r.check(125), Some(125));
+        assert_eq!(r.check(126), None);
+        assert_eq!(Quantity::ReadBits.check(usize::MAX), None);
+        assert_eq!(Quantity::ReadBits.check(65_536), None);
+    }
+
+    /// The limits of the Modbus application protocol (V1.1b3, 6.1-6.17), by what is counted.
+    #[test]
+    fn the_limits_are_the_protocols() {
+        let limits = [
+            (Quantity::ReadBits, 2000),
+            (Quantity::ReadRegisters, 125),
+            (Quantity::WriteBits, 1968),
+            (Quantity::WriteRegisters, 123),
+            (Quantity::ReadWriteRegisters, 121),
+        ];
+        for (q, max) in limits {
+            assert_eq!(q.max(), max, "{q:?}");
+            assert_eq!(q.check(usize::from(max)), Some(max), "{q:?}");
+            assert_eq!(q.check(usize::from(max) + 1), None, "{q:?}");
+        }
+        assert_eq!(Quantity::read(RegisterKind::Coil), Quantity::ReadBits);
+        assert_eq!(
+            Quantity::read(RegisterKind::DiscreteInput),
+            Quantity::ReadBits
+        );
+        assert_eq!(
+            Quantity::read(RegisterKind::Holding),
+            Quantity::ReadRegisters
+        );
+        assert_eq!(Quantity::read(RegisterKind::Input), Quantity::ReadRegisters);
     }
 }

@@ -4,8 +4,8 @@
 //! Rules (any unit id the map uses; 0 and 255 mean the map's default unit):
 //! - FC 01/02/03/04 reads, FC 05/06/15/16 writes, FC 22 mask write, FC 23 read/write.
 //!   Other function codes: exception 01 (IllegalFunction).
-//! - Quantity 0, or above the Modbus limits (125 registers read, 123 written, 121 in
-//!   FC 23, 2000 bits read, 1968 written): exception 03 (IllegalDataValue).
+//! - Quantity 0, or above the protocol's limit for what it counts (`plc::modbus::Quantity`,
+//!   the one table the client's framing applies too): exception 03 (IllegalDataValue).
 //! - An address the PLC does not serve (outside the map's blocks and the sim-only
 //!   panel/truth blocks, or running past 65535): exception 02 (IllegalDataAddress).
 //! - A write touching a PLC-owned register (anything but the daemon outputs and the
@@ -14,10 +14,7 @@
 
 use tokio_modbus::prelude::{ExceptionCode, Request, Response, SlaveRequest};
 
-use crate::plc::modbus::{
-    quantity_within, MAX_READ_BITS, MAX_READ_REGISTERS, MAX_RW_WRITE_REGISTERS, MAX_WRITE_BITS,
-    MAX_WRITE_REGISTERS,
-};
+use crate::plc::modbus::Quantity;
 use crate::plc::{RegisterImage, RegisterKind};
 
 use super::sim_registers::Layout;
@@ -25,10 +22,10 @@ use super::sim_registers::Layout;
 use ExceptionCode::{IllegalDataAddress, IllegalDataValue, IllegalFunction};
 use RegisterKind::{Coil, DiscreteInput, Holding, Input};
 
-/// The protocol's quantity rule ([`quantity_within`], shared with the client's framing),
-/// refused as exception 03.
-fn quantity(q: usize, max: u16) -> Result<u16, ExceptionCode> {
-    quantity_within(q, max).ok_or(IllegalDataValue)
+/// The protocol's quantity rule ([`Quantity`], shared with the client's framing), refused
+/// as exception 03.
+fn quantity(q: usize, rule: Quantity) -> Result<u16, ExceptionCode> {
+    rule.check(q).ok_or(IllegalDataValue)
 }
 
 fn allowed(ok: bool) -> Result<(), ExceptionCode> {
@@ -86,12 +83,12 @@ pub fn answer(
         |image: &mut RegisterImage, a, w: &[u16]| allowed(image.write_words(unit, Holding, a, w));
     match &req.request {
         Request::ReadCoils(a, q) => {
-            let q = quantity(usize::from(*q), MAX_READ_BITS)?;
+            let q = quantity(usize::from(*q), Quantity::read(Coil))?;
             readable(Coil, *a, q)?;
             Ok(Response::ReadCoils(bits(image, Coil, *a, q)?))
         }
         Request::ReadDiscreteInputs(a, q) => {
-            let q = quantity(usize::from(*q), MAX_READ_BITS)?;
+            let q = quantity(usize::from(*q), Quantity::read(DiscreteInput))?;
             readable(DiscreteInput, *a, q)?;
             Ok(Response::ReadDiscreteInputs(bits(
                 image,
@@ -101,14 +98,14 @@ pub fn answer(
             )?))
         }
         Request::ReadHoldingRegisters(a, q) => {
-            let q = quantity(usize::from(*q), MAX_READ_REGISTERS)?;
+            let q = quantity(usize::from(*q), Quantity::read(Holding))?;
             readable(Holding, *a, q)?;
             Ok(Response::ReadHoldingRegisters(words(
                 image, Holding, *a, q,
             )?))
         }
         Request::ReadInputRegisters(a, q) => {
-            let q = quantity(usize::from(*q), MAX_READ_REGISTERS)?;
+            let q = quantity(usize::from(*q), Quantity::read(Input))?;
             readable(Input, *a, q)?;
             Ok(Response::ReadInputRegisters(words(image, Input, *a, q)?))
         }
@@ -118,7 +115,7 @@ pub fn answer(
             Ok(Response::WriteSingleCoil(*a, *v))
         }
         Request::WriteMultipleCoils(a, b) => {
-            let q = quantity(b.len(), MAX_WRITE_BITS)?;
+            let q = quantity(b.len(), Quantity::WriteBits)?;
             writable(Coil, *a, q)?;
             allowed(image.write_bits(unit, Coil, *a, b))?;
             Ok(Response::WriteMultipleCoils(*a, q))
@@ -129,7 +126,7 @@ pub fn answer(
             Ok(Response::WriteSingleRegister(*a, *v))
         }
         Request::WriteMultipleRegisters(a, w) => {
-            let q = quantity(w.len(), MAX_WRITE_REGISTERS)?;
+            let q = quantity(w.len(), Quantity::WriteRegisters)?;
             writable(Holding, *a, q)?;
             store(image, *a, w)?;
             Ok(Response::WriteMultipleRegisters(*a, q))
@@ -144,8 +141,8 @@ pub fn answer(
             Ok(Response::MaskWriteRegister(*a, *and, *or))
         }
         Request::ReadWriteMultipleRegisters(ra, rq, wa, w) => {
-            let rq = quantity(usize::from(*rq), MAX_READ_REGISTERS)?;
-            let wq = quantity(w.len(), MAX_RW_WRITE_REGISTERS)?;
+            let rq = quantity(usize::from(*rq), Quantity::ReadRegisters)?;
+            let wq = quantity(w.len(), Quantity::ReadWriteRegisters)?;
             writable(Holding, *wa, wq)?;
             readable(Holding, *ra, rq)?;
             // The write happens before the read (Modbus application protocol, 6.17).
