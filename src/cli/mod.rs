@@ -3,6 +3,7 @@
 //! wrapped in [`UsageError`] and exit with code 2.
 
 pub mod bench_baseline;
+pub mod bench_report;
 pub mod calibrate;
 pub mod check_config;
 pub mod demo;

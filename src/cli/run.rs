@@ -11,12 +11,12 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Args;
 
-use antisway::daemon::service::{self, ServiceOptions, ServiceSummary};
+use antisway::daemon::service::{self, ServiceOptions};
 use antisway::daemon::shutdown;
-use antisway::daemon::stats::{self, quantile};
 use antisway::telemetry::{logging, Notifier};
 
-use super::bench_baseline::{self as baseline, Baseline};
+use super::bench_baseline as baseline;
+use super::bench_report::{print_bench, process_cpu_time};
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -58,7 +58,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .context("cannot start the tokio runtime")?;
     let bench = args.bench_seconds;
     let record = bench.map(|b| (b * 1000.0 / s.cycle.period_ms).ceil() as usize + 16);
-    let cpu0 = stats::process_cpu_time();
+    let cpu0 = process_cpu_time();
     let summary = rt.block_on(async {
         let slot = shutdown::RecorderSlot::default();
         let set = slot.clone();
@@ -83,7 +83,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             None => service::run(&s, opts, shutdown::signal_with(slot)).await,
         }
     })?;
-    let cpu1 = stats::process_cpu_time();
+    let cpu1 = process_cpu_time();
     if let Some(secs) = bench {
         // The yardstick in the same run: a bare tokio-modbus loop, same PLC, same period,
         // same thread settings, right after the daemon (at most 60 s).
@@ -91,86 +91,4 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print_bench(&s, &summary, cpu0, cpu1, bare);
     }
     Ok(())
-}
-
-fn print_bench(
-    s: &antisway::settings::Settings,
-    r: &ServiceSummary,
-    cpu0: Option<Duration>,
-    cpu1: Option<Duration>,
-    bare: Result<Baseline, String>,
-) {
-    let us = |v: f64| v * 1e6;
-    let st = &r.stats;
-    let cpu = match (cpu0, cpu1) {
-        (Some(a), Some(b)) => 100.0 * b.saturating_sub(a).as_secs_f64() / r.wall.as_secs_f64(),
-        _ => f64::NAN,
-    };
-    let (rss, peak) = stats::process_rss().unwrap_or((0, 0));
-    let pct = |n: u64| 100.0 * n as f64 / (st.cycles.max(1)) as f64;
-    println!(
-        "antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}, realtime_priority {}",
-        r.wall.as_secs_f64(),
-        s.cycle.period_ms,
-        1000.0 / s.cycle.period_ms,
-        s.plc.address,
-        s.cycle.realtime_priority
-    );
-    println!("| metric | daemon cycle | bare tokio-modbus loop | ratio |");
-    println!("|---|---|---|---|");
-    let (bare_lat, bare_line) = match &bare {
-        Ok(b) => (
-            b.latency.clone(),
-            format!(
-                "{} ({} failed, {} overruns)",
-                b.latency.len(),
-                b.failed,
-                b.overruns
-            ),
-        ),
-        Err(e) => (Vec::new(), format!("not run: {e}")),
-    };
-    println!(
-        "| cycles | {} ({} with a fault) | {bare_line} | |",
-        st.cycles, st.faulted
-    );
-    for (name, q) in [("p50", 0.5), ("p99", 0.99), ("p99.9", 0.999), ("max", 1.0)] {
-        let d = quantile(&st.latency, q);
-        let b = quantile(&bare_lat, q);
-        println!(
-            "| latency read->write {name} | {:.1} us | {:.1} us | {:.2} |",
-            us(d),
-            us(b),
-            d / b
-        );
-    }
-    println!(
-        "| wake-up after the deadline p50 / p99 / p99.9 | {:.1} / {:.1} / {:.1} us | | |",
-        us(quantile(&st.wake, 0.5)),
-        us(quantile(&st.wake, 0.99)),
-        us(quantile(&st.wake, 0.999))
-    );
-    println!(
-        "| period jitter p50 / p99 | {:.1} / {:.1} us | | |",
-        us(quantile(&st.jitter, 0.5)),
-        us(quantile(&st.jitter, 0.99))
-    );
-    println!(
-        "| overruns (ended after the next deadline) | {} ({:.3} %) | | |",
-        st.overruns,
-        pct(st.overruns)
-    );
-    println!("| skipped deadlines | {} | | |", st.skipped);
-    println!("| coasted cycles | {} | | |", st.coasted);
-    println!(
-        "| stale-input FAULTs (link / time to live) | {} | | |",
-        st.stale_faults
-    );
-    println!("| CPU (daemon process) | {cpu:.2} % of one core | | |");
-    println!(
-        "| RSS now / peak | {:.1} MB / {:.1} MB | | |",
-        rss as f64 / 1e6,
-        peak as f64 / 1e6
-    );
-    println!("| bypass written at stop | {} | | |", r.bypass_written);
 }
