@@ -1,7 +1,8 @@
 //! The layering of docs/architecture.md, checked on the source text: the pure layers
-//! (`model`, `control`, `sim/plant`) use no runtime, no sockets and no clocks, and `plc`
-//! knows nothing above it (no controller, no daemon, no simulator, no settings tree).
-//! A line that only talks about a word (a comment) does not count.
+//! (`model`, `control`, `sim/plant`, `calibrate`, `recorder`) use no runtime, no sockets
+//! and no clocks, `plc` knows nothing above it, and every layer imports only what its row
+//! of the layer table lists, the table read from the document itself. A line that only
+//! talks about a word (a comment, a string) does not count.
 
 use std::path::{Path, PathBuf};
 
@@ -125,8 +126,11 @@ fn code_only(text: &str) -> String {
                     i += 1;
                 }
             }
+        } else if let Some(end) = raw_string_end(&b, i) {
+            // r"..", r#".."#, br#".."#: ends at the quote followed by as many hashes
+            out.push_str("\"\"");
+            i = end;
         } else if c == '"' {
-            // a string (raw strings of this crate hold no quotes that matter here)
             out.push('"');
             i += 1;
             while i < b.len() && b[i] != '"' {
@@ -137,6 +141,11 @@ fn code_only(text: &str) -> String {
             }
             out.push('"');
             i += 1;
+        } else if c == '\'' && b.get(i + 1) == Some(&'\\') {
+            // an escaped char literal ('\'', '\"', '\n', '\u{..}'): up to its closing quote
+            let close = (i + 3..b.len()).find(|&k| b[k] == '\'').unwrap_or(b.len());
+            out.push_str("' '");
+            i = close + 1;
         } else if c == '\'' && b.get(i + 2) == Some(&'\'') {
             out.push_str("' '");
             i += 3;
@@ -148,7 +157,31 @@ fn code_only(text: &str) -> String {
     out
 }
 
-/// Expands one `use` tree (`a::{b, c::{d, e}}`, `a::b as c`, `a::*`) into its full paths.
+/// Where the raw string literal starting at `i` (`r"`, `r#"`, `br#"`, ...) ends (the index
+/// after its closing quote and hashes), or None if none starts there.
+fn raw_string_end(b: &[char], i: usize) -> Option<usize> {
+    let ident = |k: usize| b.get(k).is_some_and(|c| c.is_alphanumeric() || *c == '_');
+    let starts = b.get(i) == Some(&'r')
+        && (i == 0 || !ident(i - 1) || (b[i - 1] == 'b' && (i == 1 || !ident(i - 2))));
+    if !starts {
+        return None;
+    }
+    let hashes = b[i + 1..].iter().take_while(|c| **c == '#').count();
+    if b.get(i + 1 + hashes) != Some(&'"') {
+        return None;
+    }
+    let mut k = i + 2 + hashes;
+    while k < b.len() {
+        if b[k] == '"' && (1..=hashes).all(|h| b.get(k + h) == Some(&'#')) {
+            return Some(k + 1 + hashes);
+        }
+        k += 1;
+    }
+    Some(b.len())
+}
+
+/// Expands one `use` tree (`a::{b, c::{d, e}}`, `a::{self, b}`, `a::b as c`, `a::*`) into
+/// its full paths.
 fn expand_tree(prefix: &str, tree: &str, out: &mut Vec<String>) {
     let tree = tree.trim();
     if tree.is_empty() {
@@ -174,7 +207,12 @@ fn expand_tree(prefix: &str, tree: &str, out: &mut Vec<String>) {
         expand_tree(&base, &inner[start..], out);
     } else {
         let path = tree.split(" as ").next().unwrap_or(tree).trim();
-        out.push(join(prefix, path));
+        // `a::{self, b}`: the `self` is `a` itself
+        out.push(if path == "self" && !prefix.is_empty() {
+            prefix.to_string()
+        } else {
+            join(prefix, path)
+        });
     }
 }
 
@@ -233,15 +271,35 @@ fn inline_mods(code: &str) -> Vec<(usize, usize, String)> {
     mods
 }
 
+/// The modules `code` declares (`mod name;` and inline `mod name { .. }`): a `use name::..`
+/// there is a path into that child.
+fn child_mods(code: &str) -> Vec<String> {
+    keyword_starts(code, "mod ")
+        .filter_map(|start| {
+            let rest = &code[start + 4..];
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            let after = rest[name.len()..].trim_start();
+            (!name.is_empty() && (after.starts_with(';') || after.starts_with('{'))).then_some(name)
+        })
+        .collect()
+}
+
 /// Every path a file's code names from the crate root: `use` items (expanded, `super::`
-/// resolved against the file's module `module`, inline modules included) and inline
-/// `crate::a::b` paths.
+/// and paths into the file's own child modules resolved against the file's module
+/// `module`, inline modules included), and inline `crate::a::b` and `super::a::b` paths
+/// outside `use` items.
 fn crate_paths(code: &str, module: &[String]) -> Vec<String> {
     let mods = inline_mods(code);
+    let children = child_mods(code);
     let mut paths = Vec::new();
+    let mut use_items = Vec::new();
     for start in keyword_starts(code, "use ") {
         let rest = &code[start + 4..];
         let end = rest.find(';').unwrap_or(rest.len());
+        use_items.push((start, start + 4 + end));
         let mut here = module.to_vec();
         here.extend(
             mods.iter()
@@ -251,20 +309,38 @@ fn crate_paths(code: &str, module: &[String]) -> Vec<String> {
         let mut trees = Vec::new();
         expand_tree("", &rest[..end], &mut trees);
         for t in trees {
-            if let Some(p) = resolve(&t, &here) {
+            let child = t
+                .split("::")
+                .next()
+                .is_some_and(|first| children.iter().any(|c| c == first.trim()));
+            if child {
+                paths.push(format!("{}::{}", here.join("::"), t.trim()));
+            } else if let Some(p) = resolve(&t, &here) {
                 paths.push(p);
             }
         }
     }
-    let mut rest = code;
-    while let Some(at) = rest.find("crate::") {
-        let tail = &rest[at + 7..];
-        let path: String = tail
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
-            .collect();
-        paths.push(path.trim_end_matches(':').to_string());
-        rest = tail;
+    let in_use = |at: usize| use_items.iter().any(|(a, b)| *a <= at && at < *b);
+    for root in ["crate::", "super::"] {
+        for (at, _) in code.match_indices(root) {
+            let before = code[..at].chars().last();
+            if in_use(at) || before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+                continue;
+            }
+            let path: String = code[at..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
+                .collect();
+            let mut here = module.to_vec();
+            here.extend(
+                mods.iter()
+                    .filter(|(a, b, _)| *a < at && at < *b)
+                    .map(|(_, _, n)| n.clone()),
+            );
+            if let Some(p) = resolve(path.trim_end_matches(':'), &here) {
+                paths.push(p);
+            }
+        }
     }
     paths
 }
@@ -297,8 +373,9 @@ fn resolve(path: &str, module: &[String]) -> Option<String> {
     Some(base.join("::"))
 }
 
-/// The layers of docs/architecture.md, longest prefix first, by module path.
-const LAYERS: [(&str, &str); 14] = [
+/// The layers of docs/architecture.md, longest prefix first, by module path (the binary's
+/// `main.rs` and `cli/` are the `cli` layer).
+const LAYERS: [(&str, &str); 16] = [
     ("sim::plant", "sim/plant"),
     ("sim::plc", "sim/plc"),
     ("sim::offline", "sim/offline"),
@@ -313,6 +390,8 @@ const LAYERS: [(&str, &str); 14] = [
     ("settings", "settings"),
     ("study", "study"),
     ("plot", "plot"),
+    ("cli", "cli"),
+    ("main", "cli"),
 ];
 
 /// What the simulator's root re-exports (`pub use plant::{...}` in src/sim/mod.rs): a
@@ -359,9 +438,28 @@ fn layer_of(path: &str) -> Option<&'static str> {
         .map(|(_, layer)| *layer)
 }
 
-/// What each checked layer may import besides itself (docs/architecture.md, "may import").
-/// `sim` is the simulator's root, which re-exports its parts.
-const ALLOWED: [(&str, &[&str]); 11] = [
+/// Every layer but the binary's, for the `cli` row ("everything").
+const EVERYTHING: &[&str] = &[
+    "model",
+    "control",
+    "plc",
+    "sim/plant",
+    "sim/plc",
+    "sim",
+    "sim/offline",
+    "recorder",
+    "calibrate",
+    "daemon",
+    "telemetry",
+    "settings",
+    "study",
+    "plot",
+];
+
+/// What each layer may import besides itself: the "may import" column of
+/// docs/architecture.md, row by row (`every_row_of_the_layer_table_is_checked_as_written`
+/// holds the two together). `sim` is the simulator's root, which re-exports its parts.
+const ALLOWED: [(&str, &[&str]); 15] = [
     ("model", &[]),
     ("control", &["model"]),
     ("plc", &[]),
@@ -370,6 +468,7 @@ const ALLOWED: [(&str, &[&str]); 11] = [
         "sim/plc",
         &["plc", "sim/plant", "model", "control", "settings"],
     ),
+    ("sim", &["sim/plant", "sim/plc", "sim/offline"]),
     (
         "sim/offline",
         &[
@@ -403,6 +502,9 @@ const ALLOWED: [(&str, &[&str]); 11] = [
     ),
     ("telemetry", &["control", "plc", "model"]),
     ("settings", &["model", "control", "plc", "telemetry"]),
+    ("study", &["model"]),
+    ("plot", &[]),
+    ("cli", EVERYTHING),
 ];
 
 /// Arrows only a layer's unit-test file (`tests.rs`) may draw: the planner's tests drive
@@ -495,6 +597,133 @@ fn the_import_check_sees_grouped_nested_and_inline_paths() {
         ["model", "daemon", "daemon", "control", "settings"],
         "{bad:?}"
     );
+}
+
+/// The same on the settings row, the one whose upward arrows were cut: a grouped import
+/// of the simulator through its root's re-exports, a nested one, an inline `super::` path
+/// into the daemon and a path into a child module that is itself fine; a raw string with
+/// a lone quote and escaped char literals (`'\\''`, `'\\"'`) neither hide the imports
+/// after them nor count as code.
+#[test]
+fn the_import_check_sees_a_grouped_import_up_from_the_settings() {
+    let fake = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/settings/fake.rs");
+    let text = r##"
+const KEY: &str = r#"scenario_file = "x.toml"#;
+const Q: char = '\'';
+const D: char = '\"';
+mod part;
+use part::Record;
+use crate::{
+    control::ControllerSettings,
+    sim::{
+        SimConfig,
+        plc::sim_config::{self, check_scenario_file},
+    },
+};
+fn f() -> usize {
+    let _ = "use crate::daemon::core::CycleCore;";
+    super::super::daemon::trust_window::ShareWindow::new(4).len()
+}
+"##;
+    let bad = forbidden_imports("settings", &["control"], &[(fake, text.to_string())]);
+    let found: Vec<&str> = bad.iter().filter_map(|b| b.split(": ").nth(1)).collect();
+    assert_eq!(
+        found,
+        [
+            "sim::plc::sim_config::SimConfig -> sim/plc",
+            "sim::plc::sim_config -> sim/plc",
+            "sim::plc::sim_config::check_scenario_file -> sim/plc",
+            "daemon::trust_window::ShareWindow::new -> daemon",
+        ],
+        "{bad:?}"
+    );
+}
+
+/// The layer table of docs/architecture.md: each row's layer (the first name in code
+/// quotes of its first cell) and the layers its "may import" cell names in code quotes
+/// (`everything`: every layer; `nothing of ours`: none).
+fn doc_table() -> Vec<(String, Vec<String>)> {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/architecture.md"))
+            .unwrap();
+    let known: Vec<&str> = EVERYTHING.iter().copied().chain(["cli"]).collect();
+    let quoted = |cell: &str| -> Vec<String> {
+        cell.split('`')
+            .skip(1)
+            .step_by(2)
+            .map(str::to_string)
+            .collect()
+    };
+    let mut rows = Vec::new();
+    let table = text
+        .lines()
+        .skip_while(|l| !l.starts_with("| layer | holds | may import |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'));
+    for line in table {
+        let cells: Vec<&str> = line.trim().trim_matches('|').split(" | ").collect();
+        assert_eq!(cells.len(), 3, "a row of three cells: {line}");
+        let layer = quoted(cells[0]).into_iter().next().unwrap_or_default();
+        let mut names: Vec<String> = if cells[2].trim() == "everything" {
+            EVERYTHING.iter().map(|s| s.to_string()).collect()
+        } else {
+            quoted(cells[2])
+                .into_iter()
+                .filter(|n| known.contains(&n.as_str()) && *n != layer)
+                .collect()
+        };
+        names.sort();
+        names.dedup();
+        rows.push((layer, names));
+    }
+    rows
+}
+
+/// Every row of the layer table is a rule of this check, with the same arrows (an arrow only
+/// a unit-test file may draw counts as listed), and every rule is a row: the table and the
+/// check cannot drift apart.
+#[test]
+fn every_row_of_the_layer_table_is_checked_as_written() {
+    let rows = doc_table();
+    assert!(rows.len() >= 10, "the layer table was not found: {rows:?}");
+    let mut in_doc: Vec<&str> = rows.iter().map(|(l, _)| l.as_str()).collect();
+    let mut in_check: Vec<&str> = ALLOWED.iter().map(|(l, _)| *l).collect();
+    in_doc.sort();
+    in_check.sort();
+    assert_eq!(in_doc, in_check, "the table's rows and the check's rules");
+    for (layer, names) in &rows {
+        let (_, allowed) = ALLOWED.iter().find(|(l, _)| l == layer).unwrap();
+        let mut expected: Vec<String> = allowed
+            .iter()
+            .map(|s| s.to_string())
+            .chain(
+                TEST_ALLOWED
+                    .iter()
+                    .filter(|(l, _)| l == layer)
+                    .map(|(_, t)| t.to_string()),
+            )
+            .collect();
+        expected.sort();
+        expected.dedup();
+        assert_eq!(names, &expected, "the {layer} row's \"may import\"");
+    }
+}
+
+/// Every source file below src/ lies in a layer of the table, so none goes unchecked.
+#[test]
+fn every_source_file_is_in_a_row() {
+    let unplaced: Vec<String> = all_sources()
+        .iter()
+        .map(|(f, _)| module_of(f))
+        // the crate root only declares the layers
+        .filter(|m| m != &["lib"])
+        .filter(|m| {
+            let layer = layer_of(&m.join("::"));
+            !layer.is_some_and(|l| ALLOWED.iter().any(|(a, _)| *a == l))
+        })
+        .map(|m| m.join("::"))
+        .collect();
+    assert!(unplaced.is_empty(), "in no row: {unplaced:?}");
 }
 
 /// Only the settings tree is called `settings` where the tree can be imported: a section's
