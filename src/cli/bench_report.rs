@@ -68,7 +68,7 @@ pub fn print_bench(
         "antisway run --bench-seconds {:.0}: period {} ms ({:.0} Hz), PLC {}, realtime_priority {}",
         r.wall.as_secs_f64(),
         s.cycle.period_ms,
-        1000.0 / s.cycle.period_ms,
+        1.0 / s.cycle.wall_period_s(),
         s.plc.address,
         s.cycle.realtime_priority
     );

@@ -57,7 +57,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .build()
         .context("cannot start the tokio runtime")?;
     let bench = args.bench_seconds;
-    let record = bench.map(|b| (b * 1000.0 / s.cycle.period_ms).ceil() as usize + 16);
+    let record = bench.map(|b| (b / s.cycle.wall_period_s()).ceil() as usize + 16);
     let cpu0 = process_cpu_time();
     let summary = rt.block_on(async {
         let slot = shutdown::RecorderSlot::default();
