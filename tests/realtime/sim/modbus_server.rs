@@ -8,10 +8,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use antisway::plc::value::{u32_from_wire, u32_to_wire};
-use antisway::plc::{Block, ControlWord, Plan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::plc::{Block, ControlWord, IoPlan, RegisterMap, Signal, StatusWord, WordOrder};
+use antisway::settings::SimSettings;
 use antisway::sim::plc_logic::{fallback, DriveSource};
 use antisway::sim::sim_registers::{faults, TRUTH_LEN};
-use antisway::sim::{RunningSim, SimServer, SimSettings, SimSnapshot};
+use antisway::sim::{RunningSim, SimServer, SimSnapshot};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_modbus::client::Context;
 use tokio_modbus::prelude::*;
@@ -34,7 +35,7 @@ fn f32_of(w: &[u16]) -> f32 {
 }
 
 async fn read_inputs(ctx: &mut Context) -> antisway::plc::PlcInputs {
-    let plan = Plan::new(&RegisterMap::default()).unwrap();
+    let plan = IoPlan::new(&RegisterMap::default()).unwrap();
     let mut blocks = Vec::new();
     for r in plan.reads() {
         let w = ctx

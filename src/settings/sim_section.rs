@@ -18,22 +18,20 @@
 //! max_clients_per_peer = 16 # connections one IP address may hold at once
 //! ```
 //!
-//! The key names `bind`, `speed`, `scenario_file` and `watchdog_ms` match the daemon's
-//! settings tree, so this struct can be embedded as its `[sim]` section.
+//! The plain record and its range checks live in the settings tree, below the simulator:
+//! the tree is loaded and checked without it, and the simulator (`sim::plc`) imports the
+//! record. What only the simulator can check, the scenario file, it checks itself
+//! (`sim::plc::sim_config::check_scenario_file`, handed to `settings::load_with` by the CLI).
 
 use std::net::SocketAddr;
 
 use serde::{Deserialize, Serialize};
 
-use super::error::SimError;
-use crate::control::feedforward::operator_ramp::DriveRamp;
-use crate::plc::RegisterMap;
-use crate::sim::plant::scenario::{
-    CraneSection, OperatorInterface, OperatorSection, Scenario, Step,
-};
+use super::error::SettingIssue;
+use crate::control::feedforward::operator_ramp::OperatorInterface;
 
 /// Most client connections served at once. When all are taken, a new client closes the
-/// least useful one (see `server::Clients::admit`), so a real client always gets in.
+/// least useful one (see `sim::plc::server`'s `Clients::admit`), so a real client always gets in.
 pub const MAX_CLIENTS: u64 = 64;
 
 /// `[sim]` settings. Every key has a default; unknown keys are rejected.
@@ -114,14 +112,11 @@ impl Default for SimSettings {
     }
 }
 
-fn bad(key: &str, message: impl Into<String>) -> SimError {
-    SimError::Setting {
-        key: format!("sim.{key}"),
-        message: message.into(),
-    }
+fn bad(key: &str, message: impl Into<String>) -> SettingIssue {
+    SettingIssue::new(format!("sim.{key}"), message)
 }
 
-fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SimError> {
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SettingIssue> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
@@ -130,8 +125,9 @@ fn range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), SimError> {
 }
 
 impl SimSettings {
-    /// Checks every value; the error names the key (`sim.speed`, ...).
-    pub fn validate(&self) -> Result<(), SimError> {
+    /// Checks every value; the error names the key (`sim.speed`, ...). The first problem
+    /// only (the simulator turns it into its `SimError::Setting`).
+    pub fn validate(&self) -> Result<(), SettingIssue> {
         self.bind_addr()?;
         range("speed", self.speed, 0.01, 100.0)?;
         range("watchdog_ms", self.watchdog_ms, 1.0, 60_000.0)?;
@@ -175,7 +171,7 @@ impl SimSettings {
     }
 
     /// The parsed bind address.
-    pub fn bind_addr(&self) -> Result<SocketAddr, SimError> {
+    pub fn bind_addr(&self) -> Result<SocketAddr, SettingIssue> {
         self.bind.parse().map_err(|e| {
             bad(
                 "bind",
@@ -188,89 +184,6 @@ impl SimSettings {
     pub fn watchdog_crane_seconds(&self) -> f64 {
         self.watchdog_ms * self.speed / 1000.0
     }
-}
-
-/// Everything the simulator takes from the settings: `[sim]`, `[plc.map]` and `[crane]`,
-/// taken from the one settings tree (`crate::settings::Settings::sim_config`) so that
-/// `antisway sim` loads its file the same way `antisway run` does.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct SimConfig {
-    pub settings: SimSettings,
-    /// The register map to serve (`[plc.map]`, a file map replaces the default as a whole).
-    pub map: RegisterMap,
-    /// Crane geometry overrides (`[crane]`), applied over the scenario's own `[crane]` so
-    /// that the simulated crane is the one the daemon is configured for.
-    pub crane: CraneSection,
-    /// `[plc.drive]`: the PLC's ramp on the speed reference (replaces the scenario's
-    /// `operator.ramp`, so the simulated PLC ramps as the daemon assumes).
-    pub drive: DriveRamp,
-    /// `[path]`: the profile's bin geometry and the load's width (path scenarios).
-    pub path: crate::control::path::PathSettings,
-    /// `[plc.profile]`: where the profile block is served.
-    pub profile: crate::plc::ProfileBlockSpec,
-}
-
-impl SimConfig {
-    /// The scenario to run: [`scenario_for`] with the `[crane]` overrides on top.
-    pub fn scenario(&self) -> Result<Scenario, SimError> {
-        let mut s = scenario_for(&self.settings)?;
-        let c = &self.crane;
-        let sc = &mut s.crane;
-        for (dst, src) in [
-            (&mut sc.d, c.d),
-            (&mut sc.w, c.w),
-            (&mut sc.r, c.r),
-            (&mut sc.k, c.k),
-            (&mut sc.gyration_radius, c.gyration_radius),
-            (&mut sc.g, c.g),
-        ] {
-            if src.is_some() {
-                *dst = src;
-            }
-        }
-        s.operator.ramp = self.drive;
-        s.validate()?;
-        Ok(s)
-    }
-}
-
-/// The built-in operator program: the repeating container cycle.
-pub const DEFAULT_SCENARIO: &str = include_str!("../../../config/scenarios/container_cycle.toml");
-
-/// The scenario the sim runs for these settings: the file (or the built-in container
-/// cycle), with the settings' sensor and fixed-demand overrides applied.
-pub fn scenario_for(settings: &SimSettings) -> Result<Scenario, SimError> {
-    let base = if settings.scenario_file.is_empty() {
-        Scenario::from_toml_str(DEFAULT_SCENARIO, "built-in container_cycle.toml")?
-    } else {
-        Scenario::from_file(std::path::Path::new(&settings.scenario_file))?
-    };
-    Ok(apply_overrides(base, settings))
-}
-
-/// Applies `sensor_present` and `operator_demand` to a scenario.
-pub fn apply_overrides(mut scenario: Scenario, settings: &SimSettings) -> Scenario {
-    if let Some(present) = settings.sensor_present {
-        scenario.sensor.present = present;
-    }
-    if let Some(interface) = settings.operator_interface {
-        scenario.operator.interface = interface;
-    }
-    if settings.operator_demand.is_some() {
-        // A parked crane: no travel, hoist or load change; the demand is the fixed value.
-        scenario.operator = OperatorSection {
-            repeat: true,
-            time_quantum: scenario.operator.time_quantum,
-            positioning: false,
-            interface: OperatorInterface::Acceleration,
-            ramp: scenario.operator.ramp,
-            steps: vec![Step {
-                wait: 1.0,
-                ..Step::default()
-            }],
-        };
-    }
-    scenario
 }
 
 #[cfg(test)]
