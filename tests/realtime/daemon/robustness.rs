@@ -47,11 +47,15 @@ fn fault_count(d: &Daemon, reason: &str) -> Option<f64> {
     )
 }
 
-/// Over the wire: a PLC demand of 5 m/s^2 in bypass used to be written as 5.0.
+/// Over the wire: a PLC demand of 5 m/s^2 in bypass used to be written as 5.0. A demand
+/// the validator accepts (within 2 x `controller.limits.max_acceleration`) is written
+/// clamped to the limit and flagged; one beyond that is an invalid input (the one range
+/// table, `plc/plausible.rs`): FAULT `invalid_input`, and the bypass writes 0, never the
+/// rejected value.
 #[test]
 fn a_large_operator_demand_is_written_clamped_and_flagged() {
     let plc = TestPlc::start(free_port());
-    plc.image.set_f32(DEMAND, 5.0);
+    plc.image.set_f32(DEMAND, 1.8);
     let d = Daemon::start(plc.addr, &[]);
     assert!(
         wait_until(Duration::from_secs(5), || plc.image.f32(CMD) != 0.0).is_some(),
@@ -61,13 +65,34 @@ fn a_large_operator_demand_is_written_clamped_and_flagged() {
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(plc.image.f32(CMD), 1.0, "max_acceleration is 1 m/s^2");
     assert_ne!(plc.image.u16(STATUS) & W::COMMAND_LIMITED, 0);
-    plc.image.set_f32(DEMAND, -3.0);
+    plc.image.set_f32(DEMAND, -1.9);
     assert!(wait_until(Duration::from_secs(2), || plc.image.f32(CMD) == -1.0).is_some());
     assert!(
         metric(&d.metrics(), "antisway_command_limited_total")
             .expect("antisway_command_limited_total is exported")
             > 10.0
     );
+    assert_eq!(
+        fault_count(&d, "invalid_input"),
+        Some(0.0),
+        "{}",
+        d.metrics()
+    );
+    // 5 m/s^2 is beyond the range: rejected, counted once, and 0 written.
+    plc.image.set_f32(DEMAND, 5.0);
+    assert!(
+        wait_until(Duration::from_secs(2), || {
+            plc.image.f32(CMD) == 0.0 && fault_count(&d, "invalid_input") == Some(1.0)
+        })
+        .is_some(),
+        "command {}, metrics:\n{}",
+        plc.image.f32(CMD),
+        d.metrics()
+    );
+    assert_ne!(plc.image.u16(STATUS) & W::FAULT, 0);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(plc.image.f32(CMD), 0.0);
+    assert_eq!(fault_count(&d, "invalid_input"), Some(1.0));
 }
 
 /// A PLC answering every write with exception 02 or 06 used to leave the daemon ACTIVE and

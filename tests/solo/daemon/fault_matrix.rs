@@ -394,9 +394,11 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
             problems.push(format!("{}: not ACTIVE before the fault", case.name));
             continue;
         }
-        // Safety findings are final; a count, a line or a time that is off may be the
-        // machine's own load (an extra timeout on a loaded 2-core host), so such a case is
-        // run once more and the retry is reported: a case that misses twice fails.
+        // Safety and timing findings are final (a bad command, ACTIVE with FAULT, the PLC
+        // late on the operator, no recovery): never retried. A count or a log line that is
+        // off may be the machine's own load (an extra timeout on a loaded 2-core host gives
+        // a second episode), so such a case is run once more and the retry is reported: a
+        // case that misses twice fails.
         let mut accounting: Vec<String> = Vec::new();
         std::thread::sleep(Duration::from_millis(150));
         let counts0 = fault_counts(&d);
@@ -464,7 +466,7 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
         }
         let mut bad = |m: String| accounting.push(format!("{}: {m}", case.name));
         if recovered.is_none() {
-            bad("not ACTIVE again after the fault cleared".into());
+            safety("not ACTIVE again within 8 s after the fault cleared".into());
         }
         match case.expect {
             Expect::Fault(labels, corrupt) => {
@@ -499,7 +501,7 @@ fn every_fault_is_survived_with_nothing_unsafe_on_the_wire() {
                 match (bypass_ms, case.action) {
                     (_, Action::StopSim) => {} // the PLC itself is gone
                     (Some(ms), _) if ms <= u128::from(bound) => {}
-                    (other, _) => bad(format!(
+                    (other, _) => safety(format!(
                         "PLC on the operator after {other:?} ms, bound {bound} ms"
                     )),
                 }
