@@ -3,6 +3,7 @@
 //! clocks; `sim::offline::harness`). Every number here is exact and repeatable; the
 //! loopback tests (`tests/realtime/daemon/contract_loopback.rs`, `tests/realtime/daemon/against_simulator.rs`) keep the network paths.
 
+use super::counter;
 use antisway::control::sense::mass_filter::MAX_HELD_SAMPLES;
 use antisway::control::Mode;
 use antisway::daemon::core::CycleReport;
@@ -14,7 +15,6 @@ use antisway::sim::offline::harness::Harness;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::score::{compute, Sample, ScoreSpec};
 use antisway::sim::sim_registers::faults;
-use antisway::telemetry::Metrics;
 
 const DEMAND: f64 = 0.3;
 const ENABLE: u16 = 0b01;
@@ -58,18 +58,6 @@ fn invalid(h: &Harness, signal: Signal) -> f64 {
         h,
         &format!("antisway_invalid_inputs_total{{signal=\"{signal}\"}}"),
     )
-}
-
-fn counter(h: &Harness, series: &str) -> f64 {
-    let m: &Metrics = h.metrics().expect("the harness counts");
-    m.encode()
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .find_map(|l| {
-            let (name, v) = l.rsplit_once(' ')?;
-            (name == series).then(|| v.parse().ok()).flatten()
-        })
-        .unwrap_or_else(|| panic!("no series {series}"))
 }
 
 #[test]

@@ -12,42 +12,19 @@
 //!
 //! `cargo test --release --test offline input_consistency -- --nocapture` prints the tables.
 
+use super::{counter, parked};
 use antisway::control::Mode;
 use antisway::daemon::core::CycleReport;
-use antisway::daemon::publish::daemon_metrics;
 use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord, Value};
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::Scenario;
-use antisway::telemetry::Metrics;
 
 const ENABLE: u16 = 0b001;
 const SHADOW: u16 = 0b010;
 const POSITIONING: u16 = 0b100;
-
-/// The daemon with its defaults against the parked simulated crane (container-cycle crane:
-/// 10 t spreader on 30 m of rope), operator demand 0, anti-sway requested.
-fn parked() -> Harness {
-    let mut s = Settings::default();
-    s.sim.operator_demand = Some(0.0);
-    s.sim.control_word = ENABLE;
-    let metrics = daemon_metrics(std::time::Duration::from_millis(10)).unwrap();
-    Harness::new(&s).unwrap().with_metrics(metrics)
-}
-
-fn counter(h: &Harness, series: &str) -> f64 {
-    let m: &Metrics = h.metrics().expect("the harness counts");
-    m.encode()
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .find_map(|l| {
-            let (name, v) = l.rsplit_once(' ')?;
-            (name == series).then(|| v.parse().ok()).flatten()
-        })
-        .unwrap_or_else(|| panic!("no series {series}"))
-}
 
 fn faults(h: &Harness, reason: &str) -> f64 {
     counter(h, &format!("antisway_faults_total{{reason=\"{reason}\"}}"))

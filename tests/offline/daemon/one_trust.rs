@@ -6,34 +6,12 @@
 //! after the one recovery setting (`cycle.recovery_ms`), not after a recovery of the
 //! controller's own on top of it.
 
+use super::{counter, parked};
 use antisway::control::Mode;
 use antisway::daemon::core::CycleReport;
-use antisway::daemon::publish::daemon_metrics;
 use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord, Value};
 use antisway::settings::Settings;
-use antisway::sim::offline::harness::Harness;
-use antisway::telemetry::Metrics;
-
-fn parked() -> Harness {
-    let mut s = Settings::default();
-    s.sim.operator_demand = Some(0.0);
-    s.sim.control_word = 0b001;
-    let metrics = daemon_metrics(std::time::Duration::from_millis(10)).unwrap();
-    Harness::new(&s).unwrap().with_metrics(metrics)
-}
-
-fn counter(h: &Harness, series: &str) -> f64 {
-    let m: &Metrics = h.metrics().expect("the harness counts");
-    m.encode()
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .find_map(|l| {
-            let (name, v) = l.rsplit_once(' ')?;
-            (name == series).then(|| v.parse().ok()).flatten()
-        })
-        .unwrap_or(0.0)
-}
 
 fn active(r: &CycleReport) -> bool {
     r.outputs.status_word.has(StatusWord::ACTIVE)

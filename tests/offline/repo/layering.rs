@@ -241,16 +241,13 @@ fn keyword_starts<'a>(code: &'a str, keyword: &'a str) -> impl Iterator<Item = u
 fn inline_mods(code: &str) -> Vec<(usize, usize, String)> {
     let mut mods = Vec::new();
     for start in keyword_starts(code, "mod ") {
-        let rest = &code[start + 4..];
-        let name: String = rest
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_')
-            .collect();
-        let after = rest[name.len()..].trim_start();
-        if name.is_empty() || !after.starts_with('{') {
+        let Some((name, after)) = mod_declared_at(code, start) else {
+            continue;
+        };
+        if !after.starts_with('{') {
             continue;
         }
-        let open = start + 4 + rest.find('{').unwrap_or(0);
+        let open = start + 4 + code[start + 4..].find('{').unwrap_or(0);
         let mut depth = 0;
         let mut close = code.len();
         for (k, ch) in code[open..].char_indices() {
@@ -276,15 +273,22 @@ fn inline_mods(code: &str) -> Vec<(usize, usize, String)> {
 fn child_mods(code: &str) -> Vec<String> {
     keyword_starts(code, "mod ")
         .filter_map(|start| {
-            let rest = &code[start + 4..];
-            let name: String = rest
-                .chars()
-                .take_while(|c| c.is_alphanumeric() || *c == '_')
-                .collect();
-            let after = rest[name.len()..].trim_start();
-            (!name.is_empty() && (after.starts_with(';') || after.starts_with('{'))).then_some(name)
+            let (name, after) = mod_declared_at(code, start)?;
+            (after.starts_with(';') || after.starts_with('{')).then_some(name)
         })
         .collect()
+}
+
+/// The module name after the `mod ` keyword at `start`, and the code after it (leading
+/// blanks trimmed); `None` if no name follows.
+fn mod_declared_at(code: &str, start: usize) -> Option<(String, &str)> {
+    let rest = &code[start + 4..];
+    let name: String = rest
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    let after = rest[name.len()..].trim_start();
+    (!name.is_empty()).then_some((name, after))
 }
 
 /// Every path a file's code names from the crate root: `use` items (expanded, `super::`
