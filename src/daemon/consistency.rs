@@ -20,6 +20,15 @@
 //!   step is the fast residual's: when a fast episode ends (the step has been judged, a
 //!   re-homed encoder accepted), the slow sum starts afresh, so it never holds a fault
 //!   for a step longer than the fast one does; noise telescopes in both sums.
+//!   A slow episode also ends once the readings **agree again**: the position change
+//!   over the last `AGREE_WINDOW` (2 s) less the velocity integral over it stays within
+//!   `AGREE_FLOOR` plus the scale share of that distance and the read's skew, for
+//!   [`AGREE_CONFIRM`] (module `agreement`). Left to decay, the slow sum of a 10 s velocity lie (a few metres)
+//!   held the fault 43-60 s after the signals agreed again. The return to ACTIVE then
+//!   rejoins the operator's path as after any fault (within the rejoin distance, never
+//!   toward a path left elsewhere with the operator at rest): right when the velocity
+//!   lied; a position that drifted and then stopped at an offset is taken in its new
+//!   coordinates (docs/safety.md, "Known gaps").
 //! - **velocity**: `r = max(0, |v_k - v_{k-1}| - a_max dt)` with `a_max` =
 //!   [`ACCELERATION_FACTOR`] x `controller.limits.max_acceleration` (the drive cannot
 //!   accelerate faster; the factor covers an emergency stop and the drive lag, whose true
@@ -50,7 +59,10 @@
 //! daemon reports its rejection under the same `sway_angle` label (no FAULT: the
 //! sensorless estimate takes over).
 
+mod agreement;
+
 use crate::plc::Signal;
+use agreement::{AgreementWindow, AGREE_FLOOR};
 
 /// Time constant of every residual's leaky sum [s].
 pub const RESIDUAL_TAU: f64 = 0.2;
@@ -78,6 +90,9 @@ pub const DRIFT_TAU: f64 = 10.0;
 /// Slow position residual threshold at rest [m]: a drift of 5 mm/s is named after about
 /// 12 s, one of 5 cm/s after 1 s (the trolley driven after it moves as far, 50 mm).
 pub const DRIFT_TOLERANCE: f64 = 0.05;
+/// How long the window's residual must stay within its threshold before a slow position
+/// episode ends [s] (the release's hysteresis, on top of the window itself).
+pub const AGREE_CONFIRM: f64 = 1.0;
 /// Scale difference allowed between the velocity signal and the position encoder (wheel
 /// wear, slip, a speed feedback from the motor side): 3 %.
 pub const SCALE_TOLERANCE: f64 = 0.03;
@@ -202,6 +217,10 @@ pub struct ConsistencyMonitor {
     drift: Residual,
     /// Distance travelled, summed like `drift` [m] (its threshold's scale share).
     travelled: f64,
+    /// The readings over the last window, and how long they have agreed during a slow
+    /// episode [s].
+    agree: AgreementWindow,
+    agreed_for: f64,
     velocity: Residual,
     cable_length: Residual,
     mass: Residual,
@@ -237,6 +256,8 @@ impl ConsistencyMonitor {
             position: Residual::default(),
             drift: Residual::default(),
             travelled: 0.0,
+            agree: AgreementWindow::default(),
+            agreed_for: 0.0,
             velocity: Residual::default(),
             cable_length: Residual::default(),
             mass: Residual::default(),
@@ -333,6 +354,8 @@ impl ConsistencyMonitor {
                 + SCALE_TOLERANCE * self.travelled
                 + (POSITION_SKEW + 2.0 * skew) * speed,
         );
+        let moved = 0.5 * (r.velocity + p.velocity) * dt;
+        let drift = drift && !self.agreed((t, r.position, moved), dt, (skew, speed));
         let velocity = self.velocity.feed(
             excess(r.velocity - p.velocity, self.max_acceleration * dt),
             lambda,
@@ -381,7 +404,6 @@ impl ConsistencyMonitor {
         let drift = drift && !position_ended;
         let drive = drive && !velocity_ended;
         let named = position || drift;
-        let moved = 0.5 * (r.velocity + p.velocity) * dt;
         // The coordinates through a position episode: dead-reckoned from the read before
         // the fast residual went past its threshold (the last consistent reading); when it
         // ends, the offset is the reading's coordinate change if the episode opened with a
@@ -420,6 +442,43 @@ impl ConsistencyMonitor {
 }
 
 impl ConsistencyMonitor {
+    /// Feeds the agreement window with this read (`t`, the position reading, the velocity
+    /// integral since the previous read); during a slow episode (the slow sum past its
+    /// threshold, no step being judged by the fast sum), whether the readings have agreed
+    /// over the window for [`AGREE_CONFIRM`]: then the episode is over and the slow sums
+    /// restart.
+    fn agreed(
+        &mut self,
+        (t, x, moved): (f64, f64, f64),
+        dt: f64,
+        (skew, speed): (f64, f64),
+    ) -> bool {
+        let window = self.agree.feed(t, x, moved);
+        let episode = self.drift.over > 0 && self.position.over == 0;
+        if !episode {
+            self.agreed_for = 0.0;
+            return false;
+        }
+        // The read's own skew at both ends of the window; the scan's share
+        // (`POSITION_SKEW`) is not allowed here: at speed it would let a lie of 0.1 m/s
+        // pass for agreement, and a release waits for the trolley to slow rather.
+        let agrees = window.is_some_and(|(residual, distance)| {
+            residual.abs() <= AGREE_FLOOR + SCALE_TOLERANCE * distance.abs() + 4.0 * skew * speed
+        });
+        if agrees {
+            self.agreed_for += dt;
+        } else {
+            self.agreed_for = 0.0;
+        }
+        if self.agreed_for < AGREE_CONFIRM {
+            return false;
+        }
+        self.drift = Residual::default();
+        self.travelled = 0.0;
+        self.agreed_for = 0.0;
+        true
+    }
+
     /// The velocity change since `p` against what the forwarded command explains.
     fn drive_residual(&mut self, r: &Reading, p: &Reading, dt: f64, skew: f64) -> bool {
         let lambda = (-dt / DRIVE_TAU).exp();
@@ -547,6 +606,61 @@ mod tests {
         }
         assert!(worst.position <= 0.01, "{worst:?}");
         assert!(worst.velocity <= 1e-9 && worst.mass <= 1e-9, "{worst:?}");
+    }
+
+    /// The last read index (of `n`) at which a signal is named.
+    fn last_named(
+        m: &mut ConsistencyMonitor,
+        t0: f64,
+        n: usize,
+        f: impl Fn(usize) -> Reading,
+    ) -> Option<usize> {
+        (0..n)
+            .filter(|&k| m.check(&f(k), t0 + k as f64 * DT).is_some())
+            .last()
+    }
+
+    /// A velocity that lied for 10 s on a parked crane (0.5 m/s while the position stood):
+    /// the slow sum holds metres, yet the episode ends a window and the confirmation after
+    /// the lie, not when that sum has decayed (about 45 s).
+    #[test]
+    fn a_slow_episode_ends_once_the_readings_agree_again() {
+        let mut m = ConsistencyMonitor::new(1.0);
+        run(&mut m, 0.0, 100, |_| parked());
+        let lie = |_| Reading {
+            velocity: 0.5,
+            ..parked()
+        };
+        assert!(run(&mut m, 1.0, 1000, lie).is_some());
+        assert!(m.residuals().drift.abs() >= 3.0, "{:?}", m.residuals());
+        let last = last_named(&mut m, 11.0, 6000, |_| parked()).unwrap_or(0);
+        let after = last as f64 * DT;
+        assert!(
+            after >= 2.0 && after <= 3.3,
+            "named until {after} s after the lie"
+        );
+        assert!(m.residuals().drift.abs() <= DRIFT_TOLERANCE);
+    }
+
+    /// A position that goes on drifting (2 cm/s, named by the slow sum) never agrees: the
+    /// episode lasts as long as the drift.
+    #[test]
+    fn a_drift_that_goes_on_is_not_released() {
+        let mut m = ConsistencyMonitor::new(1.0);
+        run(&mut m, 0.0, 100, |_| parked());
+        let drifting = |k: usize| Reading {
+            position: 10.0 + 0.02 * k as f64 * DT,
+            ..parked()
+        };
+        let mut named = 0usize;
+        for k in 0..6000 {
+            if m.check(&drifting(k), 1.0 + k as f64 * DT).is_some() {
+                named += 1;
+            } else {
+                assert!(named == 0, "released at {} s while drifting", k as f64 * DT);
+            }
+        }
+        assert!(named > 5000, "{named}");
     }
 
     #[test]

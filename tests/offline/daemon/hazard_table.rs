@@ -50,6 +50,9 @@ enum Corruption {
     Step(f64),
     /// The true value plus `rate` x time.
     Drift(f64),
+    /// The true value plus `rate` x time for `secs`, then the offset it reached (an
+    /// encoder that slipped and then counts true again).
+    Slip(f64, f64),
     /// The true value plus uniform noise of this amplitude (deterministic).
     Noise(f64),
     /// Alternating between +a and -a about the true value.
@@ -68,6 +71,7 @@ impl Corruption {
             Self::Stuck => "stuck".into(),
             Self::Step(a) => format!("step {a:+}"),
             Self::Drift(r) => format!("drift {r:+}/s"),
+            Self::Slip(r, secs) => format!("drift {r:+}/s for {secs} s, then that offset"),
             Self::Noise(a) => format!("noise +-{a}"),
             Self::Alternating(a) => format!("alternating +-{a}"),
             Self::Nan => "NaN".into(),
@@ -84,6 +88,7 @@ impl Corruption {
             Self::Stuck => x0,
             Self::Step(a) => x + a,
             Self::Drift(r) => x + r * t,
+            Self::Slip(r, secs) => x + r * t.min(secs),
             Self::Noise(a) => {
                 // a fixed LCG: the same noise on every run
                 let n = (k as u64)
@@ -221,9 +226,15 @@ fn parked_row(signal: Signal, c: Corruption) -> Parked {
     o
 }
 
-/// How long the parked crane runs after the release [s], and by when it must be ACTIVE
-/// again: the slow residuals (`DRIFT_TAU` 10 s) forget a lie they have summed within it.
+/// How long the parked crane runs after the release [s].
 const AFTER: f64 = 30.0;
+
+/// By when the parked crane must be ACTIVE again after the release [s]: a slow position
+/// episode ends once the readings agree over the consistency check's 2 s window for 1 s,
+/// then the recovery's hysteresis. Before that release, the slow residual (`DRIFT_TAU`
+/// 10 s) was left to forget the lie by itself: 27.3 s after a velocity step of 0.3 m/s,
+/// 27.8 s after a velocity drift.
+const ACTIVE_AGAIN: f64 = 5.0;
 
 fn inconsistent(s: Signal) -> DaemonFault {
     DaemonFault::InconsistentInput(s)
@@ -433,9 +444,10 @@ fn parked_crane_every_signal_every_failure_mode() {
         if o.outside > 0 {
             problems.push(format!("{name}: {} writes outside the envelope", o.outside));
         }
-        if o.active_again.is_none() {
+        if !o.active_again.is_some_and(|t| t <= ACTIVE_AGAIN) {
             problems.push(format!(
-                "{name}: not ACTIVE within {AFTER} s of the release"
+                "{name}: not ACTIVE within {ACTIVE_AGAIN} s of the release ({:?})",
+                o.active_again
             ));
         }
     }
@@ -462,6 +474,8 @@ struct MoveRun {
     daemon_after_fault: usize,
     outside: usize,
     first_fault: Option<(f64, DaemonFault)>,
+    /// The last FAULT write, in seconds after the glitch ended.
+    last_fault: Option<f64>,
     end_speed: f64,
     residual: f64,
 }
@@ -512,6 +526,7 @@ fn run_move_for(
             if o.first_fault.is_none() {
                 o.first_fault = r.fault.map(|f| (t - t0, f));
             }
+            o.last_fault = Some(t - t1);
         }
         if active(&r) && !inside(&r, &s) {
             o.outside += 1;
@@ -777,16 +792,19 @@ fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
     }
 }
 
-/// A velocity lie held 10 s mid-move in joystick mode: the fault (held by the drive
-/// residual) outlasts the move by 40-60 s, the PLC's bypass stop leaves the load swinging
-/// by up to 1.1 m, and the daemon comes back on a parked trolley. It damps the swing and
-/// takes the trolley back to where the PLC had parked it, by a planned return. Before, the
-/// rejoin judged the crane at rest (trolley, operator and path; the swing was not looked
-/// at), planned no return, and the saturated feedback crept the trolley back at 8.5 cm/s,
-/// still moving at 8.5 cm/s 90 s in, 2.5 m off (at rest from 100 s is asserted).
+/// A velocity lie held 10 s mid-move in joystick mode. Until it is named (a stuck velocity:
+/// 1.76 s) the law acts on it; the PLC drives meanwhile, and the fault ends once the
+/// position increments and the velocity agree again over the consistency check's window
+/// (3.0-3.1 s after the lie ended). The daemon then rejoins the operator's path, damps the
+/// swing the bypass left and comes to rest 0.24-1.14 m short of the clean end. Before the
+/// agreement release, the slow residual held the fault 43-60 s, the daemon came back on a
+/// parked trolley and re-anchored the path on it: 4.1-5.1 m short. (And before the planned
+/// return, the saturated feedback crept the trolley back at 8.5 cm/s, still moving 90 s
+/// in: at rest from 100 s is asserted.)
 #[test]
 fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
     let clean = run_move_for(false, ENABLE, None, GLITCH_FOR, 120.0);
+    let mut worst: f64 = 0.0;
     for c in [
         Corruption::Step(0.5),
         Corruption::Stuck,
@@ -810,14 +828,23 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
                 ((at(t + 0.5) - at(t)) / 0.5).abs()
             })
             .fold(0.0, f64::max);
+        let released = o.last_fault.unwrap_or(f64::NAN);
         eprintln!(
-            "velocity {} for 10 s: {} FAULT cycles, |v| after 100 s {:.4} m/s, end {end:+.3} m from the clean end, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
+            "velocity {} for 10 s: {} FAULT cycles, the last {released:.2} s after the lie ended, |v| after 100 s {:.4} m/s, end {end:+.3} m from the clean end, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
             c.label(),
             o.faults,
             v_late,
             o.residual * 1e3,
             o.end_speed,
             o.outside
+        );
+        // The fault ends once the signals agree again (the consistency check's 2 s window,
+        // 1 s of agreement, the recovery's hysteresis): before, the slow residual held it
+        // 43-60 s after the lie ended.
+        assert!(
+            released <= 4.0,
+            "{}: FAULT until {released} s after the lie ended",
+            c.label()
         );
         assert!(
             v_late <= 0.01,
@@ -833,8 +860,62 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
         assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
         assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
         assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
-        // Known gap (docs/safety.md): it ends where the PLC's bypass stop left it, up to
-        // 7 m short of the operator's end point; fails once every case is within 0.3 m.
-        assert!(end.abs() <= 7.5, "{}: ends {end} m off", c.label());
+        // Known gap (docs/safety.md): up to 1.14 m short of the operator's end point (what
+        // the law did on the lie before it was named, and the bypass); bounded here, and
+        // the test fails once every case is within 0.3 m.
+        assert!(end.abs() <= 1.2, "{}: ends {end} m off", c.label());
+        worst = worst.max(end.abs());
+    }
+    assert!(
+        worst > 0.3,
+        "every case ends within 0.3 m ({worst} m): the known gap is closed, promote it"
+    );
+}
+
+/// An encoder that slips mid-move (its reading drifts 0.3 m/s away from what the velocity
+/// says for 2 s) and then counts true again from the offset it reached: the drift is named
+/// (1.46-1.48 s), and once the readings agree again the daemon takes the reading's new
+/// coordinates. Neither the position nor the velocity can be told to be the one that lied
+/// (a velocity lie leaves the same residual), so the operator's path is kept in the
+/// reading's coordinates and the true trolley ends off by the slip: a known gap
+/// (docs/safety.md), held to its measured size; the test fails once it is closed.
+#[test]
+fn known_gap_an_encoder_that_slipped_moves_the_end_by_its_slip() {
+    let clean = run_move_for(false, ENABLE, None, GLITCH_FOR, 120.0);
+    for rate in [0.3, -0.3] {
+        let c = Corruption::Slip(rate, 2.0);
+        let o = run_move_for(
+            false,
+            ENABLE,
+            Some((Signal::TrolleyPosition, c)),
+            1000.0,
+            120.0,
+        );
+        let m = clean.x.len().min(o.x.len());
+        let end = o.x[m - 1] - clean.x[m - 1];
+        eprintln!(
+            "position {}: first FAULT {:?}, {} FAULT cycles, end {end:+.3} m from the clean end, residual {:.1} mm",
+            c.label(),
+            o.first_fault,
+            o.faults,
+            o.residual * 1e3
+        );
+        assert!(
+            o.first_fault
+                .is_some_and(|(t, f)| t <= 1.6 && f == inconsistent(Signal::TrolleyPosition)),
+            "{}: {:?}",
+            c.label(),
+            o.first_fault
+        );
+        assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
+        assert!(o.end_speed <= 0.01, "{}: moving {}", c.label(), o.end_speed);
+        assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
+        // the slip is 0.6 m: the true trolley ends by it
+        assert!(end.abs() <= 0.65, "{}: ends {end} m off", c.label());
+        assert!(
+            end.abs() > 0.3,
+            "{}: ends within 0.3 m ({end} m): the known gap is closed, promote it",
+            c.label()
+        );
     }
 }
