@@ -636,7 +636,7 @@ mod tests {
         let last = last_named(&mut m, 11.0, 6000, |_| parked()).unwrap_or(0);
         let after = last as f64 * DT;
         assert!(
-            after >= 2.0 && after <= 3.3,
+            (2.0..=3.3).contains(&after),
             "named until {after} s after the lie"
         );
         assert!(m.residuals().drift.abs() <= DRIFT_TOLERANCE);
