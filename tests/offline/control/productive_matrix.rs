@@ -297,10 +297,12 @@ const fn gap(name: &'static str, residual: f64) -> Gap {
 ///   than 5 s;
 /// - lower then raise, joystick, on the undamped ropes (the period as modelled): after the
 ///   stop the loop drives a 0.27 Hz oscillation of the trolley (+-5 cm/s) that never ends,
-///   while the payload-rotation mode (1.27 Hz) grows linearly: the sensor sees the
-///   difference tone of the rotation and rope-bounce (1.0 Hz) modes, the trolley follows
-///   it, and the trolley's motion at that tone with the bounce feeds the rotation
-///   (a parametric three-mode interaction; gone with 2 % rope damping);
+///   while the payload-rotation mode (1.27 Hz) grows: the rope bounce (1.0 Hz) modulates
+///   the rope tension, so the rotating payload moves the spreader at the difference tone
+///   (in the plant: the same with a sensor that has no bounce in its ratio), the observer
+///   and the LQR follow it (0.85 of the spreader's motion at 0.27 Hz), and the trolley's
+///   motion at that tone with the bounce feeds the rotation (gone with 2 % rope damping;
+///   measured with `examples/rotation_pumping.rs`);
 /// - lower then raise, target, sensorless: 0.12 s over the transfer bound.
 const KNOWN_GAPS: [Gap; 26] = [
     gap("raise_while_travelling_lc-20_target_sensorless", 0.16),
