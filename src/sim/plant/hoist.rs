@@ -12,6 +12,8 @@ pub struct HoistDrive {
     pub rate: f64,
     max_speed: f64,
     max_acceleration: f64,
+    /// Share of the asked speed the drive delivers (`truth.hoist_gain`; 1: it follows).
+    gain: f64,
 }
 
 impl HoistDrive {
@@ -21,7 +23,13 @@ impl HoistDrive {
             rate: 0.0,
             max_speed,
             max_acceleration,
+            gain: 1.0,
         }
+    }
+
+    /// From now on the drive delivers `gain` x the speed it is asked for (`truth.hoist_gain`).
+    pub fn set_gain(&mut self, gain: f64) {
+        self.gain = if gain.is_finite() { gain.max(0.0) } else { 1.0 };
     }
 
     /// Runs the hoist for `h` seconds toward `target` at up to `speed`; returns the hoist
@@ -30,7 +38,10 @@ impl HoistDrive {
         let remaining = target - self.length;
         // Fastest speed from which a stop at the target is still possible.
         let braking = (2.0 * self.max_acceleration * remaining.abs()).sqrt();
-        let wanted = remaining.signum() * speed.min(self.max_speed).min(braking).max(0.0);
+        let wanted = remaining.signum()
+            * (self.gain * speed.min(self.max_speed).min(braking))
+                .min(self.max_speed)
+                .max(0.0);
         let dv = self.max_acceleration * h;
         let mut rate = wanted.clamp(self.rate - dv, self.rate + dv);
         // Do not overshoot within the step.
@@ -53,7 +64,7 @@ impl HoistDrive {
     /// acceleration limits; returns the motion over the interval.
     pub fn step_speed(&mut self, command: f64, h: f64) -> Hoist {
         let wanted = if command.is_finite() {
-            command.clamp(-self.max_speed, self.max_speed)
+            (self.gain * command).clamp(-self.max_speed, self.max_speed)
         } else {
             0.0
         };
@@ -95,6 +106,24 @@ mod tests {
         }
         let time = n as f64 * 1e-3;
         assert!((time - 14.83).abs() < 0.1, "{time}");
+    }
+
+    #[test]
+    fn a_slow_or_stuck_drive_delivers_its_share_of_the_command() {
+        for (gain, rate) in [(0.5, -0.75), (0.0, 0.0), (1.5, -2.0)] {
+            let mut d = HoistDrive::new(30.0, 2.0, 1.0);
+            d.set_gain(gain);
+            for _ in 0..5000 {
+                d.step_speed(-1.5, 1e-3);
+            }
+            assert!((d.rate - rate).abs() < 1e-9, "{gain}: {}", d.rate);
+        }
+        let mut d = HoistDrive::new(30.0, 2.0, 1.0);
+        d.set_gain(0.0);
+        for _ in 0..5000 {
+            d.step(15.0, 1.5, 1e-3);
+        }
+        assert_eq!(d.length, 30.0);
     }
 
     #[test]

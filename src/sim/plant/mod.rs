@@ -112,6 +112,8 @@ pub struct Plant {
     encoder_offset: f64,
     /// The hoist speed command of the step under way (path mode), if any.
     hoist_command: Option<f64>,
+    /// `truth.hoist_gain` and when it starts [s].
+    hoist_gain: (f64, f64),
 }
 
 impl Plant {
@@ -157,6 +159,7 @@ impl Plant {
             gust: scenario.gust.as_ref().map(Gust::from),
             encoder_offset: scenario.hoist.length_encoder_offset,
             hoist_command: None,
+            hoist_gain: (scenario.truth.hoist_gain, scenario.truth.hoist_gain_from),
         };
         plant.apply_operator_events();
         plant.load_cell.settle(plant.model.mass);
@@ -343,6 +346,10 @@ impl Plant {
             }
         }
 
+        let (gain, from) = self.hoist_gain;
+        if gain != 1.0 && self.time >= from - 1e-9 {
+            self.hoist.set_gain(gain);
+        }
         let hoist = match self.hoist_command {
             Some(v) => self.hoist.step_speed(v, h),
             None => {

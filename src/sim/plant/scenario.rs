@@ -113,7 +113,7 @@ impl CraneSection {
 
 /// A crane that is not its model: robustness runs (`antisway simulate --period-error 2
 /// --rigid-ropes`) change the plant and leave the controller's model alone.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TruthSection {
     /// The plant's free-sway period is this much longer than the model's [%] (negative:
@@ -129,6 +129,32 @@ pub struct TruthSection {
     /// shorter than the model's at the grid points).
     #[serde(default)]
     pub rope_stiffness: Option<f64>,
+    /// A hoist drive that does not do what it is asked: it delivers this share of the speed
+    /// it is asked for (the PLC's own hoist control's, and path mode's hoist speed command
+    /// alike), within its speed and acceleration limits. 0: stuck (it stops at its
+    /// deceleration and stays), 0.5: half speed (a drive in its current limit, a slipping
+    /// brake), above 1: running ahead of its command. In [0, 2]; default 1 (the drive
+    /// follows).
+    #[serde(default = "default_hoist_gain")]
+    pub hoist_gain: f64,
+    /// When `hoist_gain` starts [s of crane time]; default 0 (from the start).
+    #[serde(default)]
+    pub hoist_gain_from: f64,
+}
+
+fn default_hoist_gain() -> f64 {
+    1.0
+}
+
+impl Default for TruthSection {
+    fn default() -> Self {
+        Self {
+            period_error_percent: 0.0,
+            rope_stiffness: None,
+            hoist_gain: default_hoist_gain(),
+            hoist_gain_from: 0.0,
+        }
+    }
 }
 
 /// Plant stiffness of `--rigid-ropes` [N/m]: 0.1 mm of stretch per 10 t, the rope-bounce
@@ -485,6 +511,14 @@ impl Scenario {
             }
         }
         self.truth.params(p)?;
+        let g = finite("truth.hoist_gain", self.truth.hoist_gain)?;
+        if !(0.0..=2.0).contains(&g) {
+            return Err(invalid(
+                "truth.hoist_gain",
+                format!("{g} is not a hoist drive's share of its command: use 0 .. 2"),
+            ));
+        }
+        non_negative("truth.hoist_gain_from", self.truth.hoist_gain_from)?;
         positive("payload.mass", self.payload.mass)?;
         let min_lo = p.min_cable_length() * 1.5;
         let lo = positive("hoist.initial_length", self.hoist.initial_length)?;
