@@ -98,6 +98,8 @@ pub struct PathReport {
     pub hoist_speed: f64,
     /// The clearance monitor's margin [m] (NaN without a running move).
     pub margin: f64,
+    /// The rope's deviation from the running plan, when the hoist's envelope checked it.
+    pub hoist_deviation: Option<crate::control::path::hoist_authority::HoistDeviation>,
 }
 
 /// L_e phi with L_e = g / (2 pi f)^2 [m]; NaN unless every factor is usable.
@@ -412,14 +414,21 @@ impl CycleCore {
         // Path mode acts only while the daemon drives: trusted, asked to, and its last
         // write forwarded (ACTIVE without FAULT).
         let drives = trusted && inputs.enable && !inputs.shadow && self.forwarded.is_some();
-        let path = self
-            .path
-            .cycle(&inputs, v.path, drives, read_at * self.time_scale, read_at);
+        let path = self.path.cycle(
+            &inputs,
+            v.path,
+            drives,
+            true,
+            read_at * self.time_scale,
+            read_at,
+        );
         let out = self.step_controller(&path.inputs, read_at);
         self.path.note_sway(out.sway_angle);
+        // The hoist's envelope refused the path's hoist command (bit 14 is then clear): the
+        // trolley's command is not written either, bypass as at the trolley's envelope.
         let fault = match (out.mode, out.fault) {
             (Mode::Fault, Some(r)) => Some(DaemonFault::from_controller(r)),
-            _ => None,
+            _ => path.hoist_refused.then_some(DaemonFault::HoistAuthority),
         };
         let transition = self.supervisor.observe(fault, read_at);
         let health = self.supervisor.health();
@@ -512,9 +521,14 @@ impl CycleCore {
         }
         let inputs = coast::predict(&c.inputs, c.command, (read_at - c.at) * self.time_scale);
         let requested = self.path.requested();
-        let path = self
-            .path
-            .cycle(&inputs, requested, true, read_at * self.time_scale, read_at);
+        let path = self.path.cycle(
+            &inputs,
+            requested,
+            true,
+            false,
+            read_at * self.time_scale,
+            read_at,
+        );
         let out = self.step_controller(&path.inputs, read_at);
         self.path.note_sway(out.sway_angle);
         if out.mode == Mode::Fault || !out.acceleration.is_finite() {
@@ -737,6 +751,7 @@ impl PathReport {
             event: step.event,
             hoist_speed,
             margin: step.margin,
+            hoist_deviation: step.hoist_deviation,
         }
     }
 }

@@ -41,6 +41,11 @@ pub enum DaemonFault {
     ModeFlapping,
     /// The controller refused the operating point (see `control::FaultReason`).
     Controller(FaultReason),
+    /// Path mode: the rope left the hoist's authority envelope (`path.hoist_envelope_length`,
+    /// `hoist_envelope_speed`; `control::path::hoist_authority`). The same `reason` label as
+    /// the trolley's envelope, `authority_exceeded` (one alert, one runbook entry, status
+    /// bit 13); the log line names the hoist.
+    HoistAuthority,
 }
 
 fn signal_name<S: serde::Serializer>(s: &Signal, ser: S) -> Result<S::Ok, S::Error> {
@@ -55,8 +60,9 @@ const CONTROLLER_REASONS: [FaultReason; 3] = [
 ];
 
 impl DaemonFault {
-    /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label).
-    /// A new variant must be listed here: [`DaemonFault::label`] is the exhaustive match to
+    /// One fault per `reason` label (the signal of `InvalidInput` is not part of the label;
+    /// `HoistAuthority` shares the controller's `authority_exceeded`, listed once).
+    /// A new variant with a label of its own must be listed here: [`DaemonFault::label`] is the exhaustive match to
     /// extend, and the metric pre-declares exactly these labels.
     pub const ALL: [DaemonFault; 14] = [
         Self::PlcUnreachable,
@@ -107,6 +113,7 @@ impl DaemonFault {
             Self::InconsistentInput(_) => "inconsistent_input",
             Self::ModeFlapping => "mode_flapping",
             Self::Controller(r) => controller_label(*r),
+            Self::HoistAuthority => controller_label(FaultReason::AuthorityExceeded),
         }
     }
 
@@ -133,7 +140,9 @@ impl DaemonFault {
     pub fn is_inconsistent(&self) -> bool {
         matches!(
             self,
-            Self::InconsistentInput(_) | Self::Controller(FaultReason::AuthorityExceeded)
+            Self::InconsistentInput(_)
+                | Self::Controller(FaultReason::AuthorityExceeded)
+                | Self::HoistAuthority
         )
     }
 
@@ -181,6 +190,10 @@ impl fmt::Display for DaemonFault {
             ),
             Self::ModeFlapping => write!(f, "mode flapping: the PLC control word keeps changing"),
             Self::Controller(r) => write!(f, "controller fault: {r:?}"),
+            Self::HoistAuthority => write!(
+                f,
+                "hoist authority exceeded: the rope left the path plan's envelope"
+            ),
         }
     }
 }
@@ -209,6 +222,8 @@ mod tests {
             assert!(labels.contains(&DaemonFault::InconsistentInput(s).label()));
         }
         assert!(labels.contains(&"inconsistent_input") && labels.contains(&"mode_flapping"));
+        assert!(labels.contains(&DaemonFault::HoistAuthority.label()));
+        assert!(DaemonFault::HoistAuthority.is_inconsistent());
     }
 
     #[test]

@@ -17,6 +17,13 @@
 //! - the clearance monitor predicts a violation: stopped, then refused (bit 15, reason
 //!   `monitor_stop`) until the request changes;
 //! - the profile goes stale mid-move: stopped, then refused (`profile_stale`);
+//! - the rope leaves the hoist's authority envelope (`path.hoist_envelope_length`,
+//!   `hoist_envelope_speed`: a slow, stuck or runaway hoist, a rope reading that stops
+//!   following the rope): that command is not written, bit 14 clear on that very write, the
+//!   daemon FAULT `authority_exceeded` (the PLC has both axes), then refused
+//!   (`hoist_authority`) until the request changes: the trolley stopped as in a controlled
+//!   stop once the daemon drives again, the hoist left on the PLC, never planned again on
+//!   that hoist;
 //! - the target changes mid-move: stopped, then planned anew from rest;
 //! - the operator moves the joystick: the path is dropped at once and the joystick drives
 //!   (`operator_override`), the hoist back on the PLC's own control (bit 14 clear);
@@ -25,6 +32,7 @@
 
 use std::fmt;
 
+use crate::control::path::hoist_authority::{HoistAuthority, HoistDeviation};
 use crate::control::path::{
     PathExecutor, PathPhase, PathPlan, PathRefusal, PathRequest, PathSettings, Profile,
     ProfileSource,
@@ -69,11 +77,13 @@ pub enum PathReason {
     MonitorStop,
     /// The operator moved the joystick during the move.
     OperatorOverride,
+    /// The rope left the hoist's authority envelope (FAULT `authority_exceeded`).
+    HoistAuthority,
 }
 
 impl PathReason {
     /// Every reason, for the metric's labels.
-    pub const ALL: [PathReason; 9] = [
+    pub const ALL: [PathReason; 10] = [
         PathReason::NoTarget,
         PathReason::ProfileMissing,
         PathReason::ProfileStale,
@@ -83,6 +93,7 @@ impl PathReason {
         PathReason::NoClearPath,
         PathReason::MonitorStop,
         PathReason::OperatorOverride,
+        PathReason::HoistAuthority,
     ];
 
     /// The log and metric label.
@@ -97,6 +108,7 @@ impl PathReason {
             PathReason::NoClearPath => "no_clear_path",
             PathReason::MonitorStop => "monitor_stop",
             PathReason::OperatorOverride => "operator_override",
+            PathReason::HoistAuthority => "hoist_authority",
         }
     }
 
@@ -189,6 +201,11 @@ pub struct PathStep {
     pub event: Option<(PathReason, String)>,
     /// The clearance monitor's margin [m] (NaN when no move runs).
     pub margin: f64,
+    /// The rope's deviation from the plan, on a cycle the hoist's envelope checked.
+    pub hoist_deviation: Option<HoistDeviation>,
+    /// The hoist's envelope refused this cycle's command (the core's FAULT
+    /// `authority_exceeded`); bit 14 is clear and the hoist command 0.
+    pub hoist_refused: bool,
 }
 
 /// What a controlled stop leads to once the crane is at rest.
@@ -227,6 +244,14 @@ enum Inner {
         reason: PathReason,
     },
     Held(Option<PathReason>),
+    /// The hoist's envelope refused the move: the hoist is the PLC's for good (bit 14 never
+    /// again), the trolley stopped as in a controlled stop (the executor's withdrawn
+    /// positioning request) once the daemon drives again after the FAULT, until the
+    /// request changes or the operator takes the joystick.
+    Cut {
+        exec: Box<PathExecutor>,
+        t0: f64,
+    },
 }
 
 /// Path mode's state between cycles.
@@ -256,6 +281,8 @@ pub struct PathMode {
     requested_since: Option<f64>,
     event: Option<(PathReason, String)>,
     last_reason: Option<PathReason>,
+    /// The hoist's authority envelope over the running move.
+    hoist: HoistAuthority,
 }
 
 fn finite_pair(i: &ControllerInputs) -> Option<(f64, f64)> {
@@ -268,6 +295,7 @@ fn finite_pair(i: &ControllerInputs) -> Option<(f64, f64)> {
 impl PathMode {
     pub fn new(settings: PathSettings, params: CraneParams) -> Self {
         let fixed = settings.profile_source == ProfileSource::Fixed;
+        let settings_envelope = settings.hoist_envelope();
         let profile = fixed
             .then(|| {
                 Profile::new(
@@ -295,6 +323,7 @@ impl PathMode {
             requested_since: None,
             event: None,
             last_reason: None,
+            hoist: HoistAuthority::new(settings_envelope),
         }
     }
 
@@ -316,7 +345,7 @@ impl PathMode {
             Inner::Running { .. } => PathState::Running,
             Inner::Stopping { .. } => PathState::Stopping,
             Inner::Done { .. } => PathState::Done,
-            Inner::Stopped { .. } | Inner::Held(_) => PathState::Held,
+            Inner::Stopped { .. } | Inner::Held(_) | Inner::Cut { .. } => PathState::Held,
         }
     }
 
@@ -345,6 +374,7 @@ impl PathMode {
                 Inner::Running { exec, .. }
                 | Inner::Stopping { exec, .. }
                 | Inner::Stopped { exec, .. }
+                | Inner::Cut { exec, .. }
                 | Inner::Done { exec, .. } => exec.set_profile(p.clone()),
                 _ => {}
             }
@@ -389,6 +419,7 @@ impl PathMode {
                     return;
                 };
                 let exec = PathExecutor::new(plan, profile, self.settings.clone(), &self.params);
+                self.hoist = HoistAuthority::new(self.settings.hoist_envelope());
                 self.inner = Inner::Running {
                     exec: Box::new(exec),
                     t0: t,
@@ -423,12 +454,14 @@ impl PathMode {
 
     /// One cycle on the validated `inputs` at crane time `t` and wall time `now` [s].
     /// `requested`: bit 3; `drives`: the daemon is trusted, asked to drive (enable, not
-    /// shadow) and its last write was ACTIVE.
+    /// shadow) and its last write was ACTIVE; `measured`: the inputs were read, not
+    /// predicted (a coast's rope is the last read's: the hoist's envelope judges only reads).
     pub fn cycle(
         &mut self,
         inputs: &ControllerInputs,
         requested: bool,
         drives: bool,
+        measured: bool,
         t: f64,
         now: f64,
     ) -> PathStep {
@@ -458,6 +491,8 @@ impl PathMode {
             reason: None,
             event: None,
             margin: f64::NAN,
+            hoist_deviation: None,
+            hoist_refused: false,
         };
         if !requested {
             self.inner = Inner::Off;
@@ -564,8 +599,17 @@ impl PathMode {
                         self.run(&mut step, &mut exec, t - t0, true);
                         (Inner::Stopping { exec, t0, then }, stale)
                     } else {
-                        let phase = self.run(&mut step, &mut exec, t - t0, true);
+                        let (phase, plan_length) = self.run(&mut step, &mut exec, t - t0, true);
+                        let refused = if measured && step.active {
+                            self.judge_hoist(&mut step, t, inputs.cable_length, plan_length)
+                        } else {
+                            false
+                        };
                         match phase {
+                            _ if refused => {
+                                exec.stop();
+                                (Inner::Cut { exec, t0 }, Some(PathReason::HoistAuthority))
+                            }
                             PathPhase::Stopped => {
                                 self.event = Some((
                                     PathReason::MonitorStop,
@@ -638,6 +682,20 @@ impl PathMode {
                     (Inner::Stopped { exec, t0, reason }, Some(reason))
                 }
             }
+            Inner::Cut { mut exec, t0 } => {
+                if changed {
+                    (Inner::Waiting, None)
+                } else if overriding {
+                    self.dropped(
+                        PathReason::OperatorOverride,
+                        "the joystick moved after the hoist's envelope refused the move",
+                    )
+                } else {
+                    // The trolley's stop; the hoist stays on the PLC (bit 14 never set).
+                    self.run(&mut step, &mut exec, t - t0, false);
+                    (Inner::Cut { exec, t0 }, Some(PathReason::HoistAuthority))
+                }
+            }
             Inner::Held(r) => {
                 if changed {
                     (Inner::Waiting, None)
@@ -651,15 +709,42 @@ impl PathMode {
         self.finish(step, reason)
     }
 
+    /// The hoist's envelope on this cycle's rope `lo` against the plan's `plan_length`
+    /// [m] at crane time `t` [s]; `true`: refused (the command is withdrawn from `step`, the
+    /// event set).
+    fn judge_hoist(&mut self, step: &mut PathStep, t: f64, lo: f64, plan_length: f64) -> bool {
+        match self.hoist.check(t, lo, plan_length) {
+            Ok(d) => {
+                step.hoist_deviation = Some(d);
+                false
+            }
+            Err(d) => {
+                step.hoist_deviation = Some(d);
+                step.hoist_refused = true;
+                step.active = false;
+                step.hoist_speed = 0.0;
+                let e = self.settings.hoist_envelope();
+                self.event = Some((
+                    PathReason::HoistAuthority,
+                    format!(
+                        "the rope is {:+.3} m from the plan's {plan_length:.2} m, its deviation changing at {:+.3} m/s (envelope {} m, {} m/s): FAULT authority_exceeded, the hoist back on the PLC",
+                        d.length, d.speed, e.length, e.speed
+                    ),
+                ));
+                true
+            }
+        }
+    }
+
     /// Steps the executor: its inputs for the controller, and (when `drive_hoist`) its
-    /// hoist speed with bit 14.
+    /// hoist speed with bit 14. Returns the phase and the plan's rope length [m].
     fn run(
         &self,
         step: &mut PathStep,
         exec: &mut PathExecutor,
         t: f64,
         drive_hoist: bool,
-    ) -> PathPhase {
+    ) -> (PathPhase, f64) {
         let c = exec.cycle(t, &step.inputs, self.sway);
         step.inputs = c.inputs;
         step.margin = c.margin;
@@ -678,7 +763,7 @@ impl PathMode {
         } else {
             0.0
         };
-        c.phase
+        (c.phase, c.plan_length)
     }
 
     fn dropped(&mut self, reason: PathReason, why: &str) -> (Inner, Option<PathReason>) {
@@ -762,7 +847,7 @@ mod tests {
         let mut m = mode();
         for k in 0..200 {
             let t = f64::from(k) * 0.01;
-            m.cycle(&read(rope(k)), true, true, t, t);
+            m.cycle(&read(rope(k)), true, true, true, t, t);
             if m.take_job().is_some() {
                 return Some(t);
             }
@@ -784,7 +869,7 @@ mod tests {
         let mut m = mode();
         for k in 0..100 {
             let t = f64::from(k) * 0.01;
-            let s = m.cycle(&read(20.0), false, true, t, t);
+            let s = m.cycle(&read(20.0), false, true, true, t, t);
             assert!(s.reason.is_none() && !s.active && s.hoist_speed == 0.0);
             assert_eq!(s.inputs, read(20.0));
         }

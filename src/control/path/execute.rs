@@ -67,6 +67,9 @@ pub struct PathCycle {
     pub phase: PathPhase,
     /// The monitor's margin this cycle [m] (negative: it stopped the move).
     pub margin: f64,
+    /// The plan's rope length at the hoist's clock [m] (what the hoist's authority
+    /// envelope measures the rope against, `hoist_authority`).
+    pub plan_length: f64,
 }
 
 /// A path plan being run.
@@ -245,6 +248,7 @@ impl PathExecutor {
                 hoist_speed: if raising { raise } else { 0.0 },
                 phase: PathPhase::Stopped,
                 margin,
+                plan_length: lo_plan,
             };
         }
         out.positioning = true;
@@ -283,6 +287,7 @@ impl PathExecutor {
             hoist_speed,
             phase,
             margin,
+            plan_length: lo_plan,
         }
     }
 }

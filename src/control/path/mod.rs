@@ -3,6 +3,7 @@
 //!
 //! - [`profile`]: the PLC's bins of "deepest rope length allowed";
 //! - [`clearance`]: is a predicted load clear of them;
+//! - [`hoist_authority`]: how far the rope may be from the running plan's;
 //! - [`hoist_motion`]: the hoist's planned rope length against time;
 //! - [`planner`]: the search for the clear length, the trolley's release and the
 //!   lowering, and the two baselines (sequential, and the rigid load's physical limit);
@@ -12,6 +13,7 @@
 
 pub mod clearance;
 pub mod execute;
+pub mod hoist_authority;
 pub mod hoist_motion;
 pub mod planner;
 pub mod profile;

@@ -66,7 +66,21 @@ pub struct PathSettings {
     /// A PLC profile older than this refuses path mode (and stops a running move) [ms], in
     /// [profile_period_ms, 60000].
     pub profile_ttl_ms: f64,
+    /// The hoist's authority envelope, length: a path move whose measured rope is further
+    /// than this from the plan's (now, or 0.1 s ahead at its speed deviation) is not
+    /// written, FAULT `authority_exceeded` [m], in (0, 1] and at most `clearance` (a rope
+    /// that far off the plan may already be in the clearance).
+    pub hoist_envelope_length: f64,
+    /// The hoist's authority envelope, speed: the same for the rate of that deviation
+    /// [m/s], in (0, 1].
+    pub hoist_envelope_speed: f64,
 }
+
+/// `path.hoist_envelope_length` [m]: see docs/safety.md ("The hoist's envelope") for how
+/// it is sized on good data.
+pub const DEFAULT_HOIST_ENVELOPE_LENGTH: f64 = 0.4;
+/// `path.hoist_envelope_speed` [m/s].
+pub const DEFAULT_HOIST_ENVELOPE_SPEED: f64 = 0.5;
 
 impl Default for PathSettings {
     fn default() -> Self {
@@ -89,6 +103,8 @@ impl Default for PathSettings {
             fixed_profile: Vec::new(),
             profile_period_ms: 200.0,
             profile_ttl_ms: 1000.0,
+            hoist_envelope_length: DEFAULT_HOIST_ENVELOPE_LENGTH,
+            hoist_envelope_speed: DEFAULT_HOIST_ENVELOPE_SPEED,
         }
     }
 }
@@ -165,6 +181,20 @@ impl PathSettings {
             60_000.0,
             false,
         )?;
+        within(
+            "path.hoist_envelope_length",
+            self.hoist_envelope_length,
+            0.0,
+            1.0_f64.min(self.clearance),
+            true,
+        )?;
+        within(
+            "path.hoist_envelope_speed",
+            self.hoist_envelope_speed,
+            0.0,
+            1.0,
+            true,
+        )?;
         if self.profile_source == ProfileSource::Fixed {
             let bad = self
                 .fixed_profile
@@ -182,6 +212,14 @@ impl PathSettings {
             }
         }
         Ok(())
+    }
+
+    /// The hoist's authority envelope.
+    pub fn hoist_envelope(&self) -> super::hoist_authority::HoistEnvelope {
+        super::hoist_authority::HoistEnvelope {
+            length: self.hoist_envelope_length,
+            speed: self.hoist_envelope_speed,
+        }
     }
 
     /// The hoist speed limit with `mass` [kg] on the ropes [m/s]: the empty speed up to the
@@ -229,5 +267,19 @@ mod tests {
             ..PathSettings::default()
         };
         assert_eq!(bad.validate().unwrap_err().key, "path.bins");
+        for (length, speed, key) in [
+            (0.0, 0.3, "path.hoist_envelope_length"),
+            (0.6, 0.3, "path.hoist_envelope_length"),
+            (f64::NAN, 0.3, "path.hoist_envelope_length"),
+            (0.25, 0.0, "path.hoist_envelope_speed"),
+            (0.25, 1.5, "path.hoist_envelope_speed"),
+        ] {
+            let bad = PathSettings {
+                hoist_envelope_length: length,
+                hoist_envelope_speed: speed,
+                ..PathSettings::default()
+            };
+            assert_eq!(bad.validate().unwrap_err().key, key, "{length} {speed}");
+        }
     }
 }

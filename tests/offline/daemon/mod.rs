@@ -4,6 +4,7 @@
 
 mod contract_cycles;
 mod hazard_table;
+mod hoist_envelope;
 mod input_consistency;
 mod one_trust;
 mod operator_intent;
