@@ -161,7 +161,10 @@ mod positioning;
 pub(crate) use positioning::{MAX_REPLANS, REPLAN_LENGTH};
 mod residual;
 use positioning::RunningPlan;
+mod gap_pulse;
 mod rejoin;
+use gap_pulse::GapPulse;
+use rejoin::{HOLD_Q_POSITION, HOLD_SWING};
 
 /// The law's state.
 #[derive(Debug, Clone)]
@@ -191,6 +194,12 @@ pub struct TwoDof {
     /// Speed the jerk limit has held back from the shaped feedforward so far [m/s].
     speed_debt: f64,
     shaper: PhaseShaper,
+    /// The sway-free speed pulse, fed through `shaper` with the operator's speed changes,
+    /// that gives back the gap a mid-move interruption left (`rejoin`).
+    gap_pulse: GapPulse,
+    /// The trolley is held on the path with the positioning weight (`lqr_positioning`)
+    /// while the gap pulse runs and the swing a bypass left is damped (`rejoin`).
+    hold_on_path: bool,
     /// Scratch copy of `shaper` for [`TwoDof::predict_residual`] (allocated once).
     scratch: PhaseShaper,
     /// The operator's demand was at rest last cycle (the residual is predicted on the
@@ -213,6 +222,9 @@ pub struct TwoDof {
     /// the position error (while a plan runs).
     lqr: Option<GainTable>,
     lqr_positioning: Option<GainTable>,
+    /// The one with the hold's position weight, while the trolley is held on the path after
+    /// a rejoin mid-move (`hold_on_path`).
+    lqr_hold: Option<GainTable>,
     planner: Planner,
     plan: Option<RunningPlan>,
     /// The target and hoist target the running (or refused) plan was made for.
@@ -288,22 +300,28 @@ impl TwoDof {
         cycle_period: f64,
     ) -> Result<Self, LawError> {
         let s = settings;
-        let (lqr, lqr_positioning) = if s.feedback_law == FeedbackLaw::Lqr {
+        let (lqr, lqr_positioning, lqr_hold) = if s.feedback_law == FeedbackLaw::Lqr {
             let positioning = LqrWeights {
                 q_position: s.lqr.q_position_positioning,
+                ..s.lqr
+            };
+            let hold = LqrWeights {
+                q_position: HOLD_Q_POSITION,
                 ..s.lqr
             };
             (
                 Some(GainTable::new(s.lqr)?),
                 Some(GainTable::new(positioning)?),
+                Some(GainTable::new(hold)?),
             )
         } else {
-            (None, None)
+            (None, None, None)
         };
         let planner = positioning_planner(s).map_err(LawError::Planner)?;
         Ok(Self {
             lqr,
             lqr_positioning,
+            lqr_hold,
             planner,
             plan: None,
             planned_for: None,
@@ -341,6 +359,8 @@ impl TwoDof {
             feedforward: 0.0,
             speed_debt: 0.0,
             shaper: PhaseShaper::new(s.shaper, longest_period * 1.05, cycle_period),
+            gap_pulse: GapPulse::default(),
+            hold_on_path: false,
             scratch: PhaseShaper::new(s.shaper, longest_period * 1.05, cycle_period),
             demand_was_at_rest: true,
             hoisted: false,
@@ -472,7 +492,7 @@ impl TwoDof {
             velocity: i.v,
         };
         self.previous_demand = i.demand;
-        self.shaper.clear();
+        self.clear_shaper();
         self.hoisted = false;
         self.fade = 0.0;
         self.plan = None;
@@ -583,8 +603,18 @@ impl TwoDof {
                     e.clamp(-se, se) / b,
                     e_rate.clamp(-re, re) / b,
                 ];
+                // (the hold ends with the swing damped, or with the move: at rest the
+                // return after the stop is what takes a trolley still off the path back)
+                if self.hold_on_path
+                    && !self.gap_pulse.active()
+                    && (self.swing(&mode) <= HOLD_SWING || !self.moving())
+                {
+                    self.hold_on_path = false;
+                }
                 let table = if self.plan.is_some() {
                     self.lqr_positioning.as_ref()
+                } else if self.hold_on_path {
+                    self.lqr_hold.as_ref()
                 } else {
                     self.lqr.as_ref()
                 };
@@ -701,14 +731,17 @@ impl TwoDof {
             // at a creeping trolley whose operator speed then stepped to zero without a
             // change the shaper saw (a bypass's end). The difference is shaped to rest like
             // any speed change: a released joystick brings the path to rest, always.
+            // (the gap pulse's speed is its own, brought to rest by the pulse)
             let coast = self.reference.v
                 + self.reference.a * self.drive_lag
                 + self.shaper.pending_speed()
-                + self.speed_debt;
+                + self.speed_debt
+                - self.gap_pulse.speed();
             if coast.is_finite() && coast.abs() > REST_SPEED {
                 dv = -coast;
             }
         }
+        dv += self.gap_pulse.step(dt);
         let shaped = self
             .shaper
             .step(dv, dt, mode.omega, &i.forecast, self.mean_delay);
@@ -723,8 +756,16 @@ impl TwoDof {
             || self.reference.v.abs() > REST_SPEED
             || i.demand.abs() > REST_DEMAND_DEADBAND
             || self.shaper.pending()
+            || self.gap_pulse.active()
             || self.speed_debt.abs() > 1e-9;
         self.update_fade(running, dt);
+    }
+
+    /// Forgets every speed change not yet shaped out: the operator's and the gap pulse's.
+    fn clear_shaper(&mut self) {
+        self.shaper.clear();
+        self.gap_pulse.clear();
+        self.hold_on_path = false;
     }
 
     fn advance_reference(&mut self, u: f64, dt: f64, mode: &SwayMode) {

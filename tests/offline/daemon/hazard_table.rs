@@ -10,8 +10,10 @@
 //!   within the row's time.
 //! - **Mid-move** (joystick and positioning mode): the same glitches 6.5 s into the 40 m
 //!   move. The true trolley never leaves the band between where the daemon's clean move
-//!   and the PLC's own move (the operator's own motion, or the PLC's positioning move) put
-//!   it by more than 0.3 m; once FAULT is written the PLC drives from the operator; no
+//!   and the PLC's own move (the operator's own motion, or the PLC's positioning move from
+//!   the first FAULT on, see [`mid_move`]) put it by more than 0.3 m (positioning mode: a
+//!   known gap, one row), and never passes the end point by more than 0.3 m once the
+//!   daemon drives again; once FAULT is written the PLC drives from the operator; no
 //!   command outside the envelope is written; the crane ends at rest.
 //!
 //! `cargo test --release --test offline hazard_table -- --nocapture` prints the tables of docs/safety.md.
@@ -462,12 +464,21 @@ struct MoveRun {
     daemon_after_fault: usize,
     outside: usize,
     first_fault: Option<(f64, DaemonFault)>,
+    /// The cycle of the last FAULT write (the daemon drives from the one after).
+    last_fault: Option<usize>,
     end_speed: f64,
     residual: f64,
 }
 
 fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
     run_move_for(positioning, word, glitch, GLITCH_FOR, RUN)
+}
+
+/// As [`run_move`], with the daemon's request withdrawn (the PLC's control word without
+/// anti-sway) from the first FAULT write on: the PLC drives from the state the fault left
+/// for the rest of the run, the counterfactual of a daemon that never came back.
+fn run_move_handed_over(positioning: bool, word: u16, glitch: (Signal, Corruption)) -> MoveRun {
+    run_move_with(positioning, word, Some(glitch), GLITCH_FOR, RUN, true)
 }
 
 /// As [`run_move`], with the glitch held `glitch_for` seconds, for `run` seconds.
@@ -477,6 +488,18 @@ fn run_move_for(
     glitch: Option<(Signal, Corruption)>,
     glitch_for: f64,
     run: f64,
+) -> MoveRun {
+    run_move_with(positioning, word, glitch, glitch_for, run, false)
+}
+
+/// As [`run_move_for`]; `hand_over`: the PLC alone from the first FAULT write on.
+fn run_move_with(
+    positioning: bool,
+    word: u16,
+    glitch: Option<(Signal, Corruption)>,
+    glitch_for: f64,
+    run: f64,
+    hand_over: bool,
 ) -> MoveRun {
     let mut s = Settings::default();
     s.sim.control_word = word;
@@ -508,6 +531,10 @@ fn run_move_for(
         }
         fault_written = r.outputs.status_word.has(StatusWord::FAULT);
         if fault_written {
+            o.last_fault = Some(o.x.len());
+            if hand_over && o.faults == 0 {
+                h.set_control_word(word & !ENABLE);
+            }
             o.faults += 1;
             if o.first_fault.is_none() {
                 o.first_fault = r.fault.map(|f| (t - t0, f));
@@ -565,9 +592,38 @@ fn mid_move_glitches() -> Vec<(Signal, Corruption)> {
     ]
 }
 
-/// `band_bound`: the known gap's documented bound [m] (docs/safety.md), how far outside
-/// the band the trolley may go; `end_bound`: how far from the clean move's end it may stop
-/// (joystick: the operator's end point, the 0.3 m; positioning: the target, 20 mm).
+/// How far the trolley may go outside the band [m], and past the clean move's end point
+/// once the daemon drives again (the 0.3 m).
+const BAND: f64 = 0.3;
+
+/// The largest distance [m] `x` goes past `end` in the direction of travel from `start`,
+/// from sample `from` on (0 when it never does).
+fn past_the_end(x: &[f64], from: usize, start: f64, end: f64) -> f64 {
+    let dir = (end - start).signum();
+    x.iter()
+        .skip(from)
+        .map(|&x| (x - end) * dir)
+        .fold(0.0, f64::max)
+}
+
+/// `band_bound`: how far outside the band the trolley may go [m]: [`BAND`], or a known
+/// gap's documented bound (docs/safety.md; the test then fails once every row is within
+/// [`BAND`], so that it is promoted); `end_bound`: how far from the clean move's end it may
+/// stop (joystick: the operator's end point, the 0.3 m; positioning: the target,
+/// 20 mm).
+///
+/// The band's other edge is the PLC's own move. In joystick mode that is the operator's
+/// own motion from the start: the PLC's bypass follows the operator's speed reference
+/// whatever the trolley did, so it is the path the PLC would follow after a fault too. In
+/// positioning mode the PLC's own move is an acceleration schedule timed from the start
+/// (its trapezoid): handed a trolley mid-move that is not on that trapezoid (the daemon's
+/// shaped move is 3 m behind it in the cruise), the PLC runs the rest of the schedule from
+/// there and ends the trapezoid with the difference as speed (a 2 s velocity lie whose
+/// fault lasted 18 s: 2.2 m/s through the PLC's cruise, -0.8 m/s after its braking, 6 m
+/// back before the daemon came back). The band is measured against what the PLC really
+/// does from the fault: the same run with the daemon's request withdrawn at the first
+/// FAULT write (the PLC alone from then on). What the daemon itself does after the
+/// recovery is bounded on its own: never more than 0.3 m past the target.
 fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
     let mode = if positioning {
         "positioning"
@@ -580,22 +636,36 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
         ENABLE
     };
     let clean = run_move(positioning, word, None);
-    let plc_alone = run_move(positioning, if positioning { POSITIONING } else { 0 }, None);
-    let n = clean.x.len().min(plc_alone.x.len());
+    let n = clean.x.len();
     let mut table = format!(
-        "| {mode}: glitch 6.5 s into the move, 2 s | first FAULT after [ms] | reason | FAULT cycles | PLC on the daemon after a FAULT write | ACTIVE writes outside the envelope | outside the band of the clean and the PLC's own move [m] | end - clean end [mm] | residual, last 20 s [mm] | \\|v\\| at the end [m/s] |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|\n"
+        "| {mode}: glitch 6.5 s into the move, 2 s | first FAULT after [ms] | reason | FAULT cycles | PLC on the daemon after a FAULT write | ACTIVE writes outside the envelope | outside the band of the clean and the PLC's own move [m] | past the end point, the daemon driving [m] | end - clean end [mm] | residual, last 20 s [mm] | \\|v\\| at the end [m/s] |\n|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     );
     let mut problems = Vec::new();
+    let (start, clean_end) = (clean.x[0], clean.x[n - 1]);
     let mut worst_band: f64 = 0.0;
     for (signal, c) in mid_move_glitches() {
         let o = run_move(positioning, word, Some((signal, c)));
-        let m = n.min(o.x.len());
-        let band = outside_band(&o.x[..m], &clean.x[..m], &plc_alone.x[..m]);
+        // the PLC's own move: from the start (joystick), or from the first FAULT on
+        // (positioning; the same as from the start when nothing faulted)
+        let plc = if positioning && o.faults > 0 {
+            run_move_handed_over(positioning, word, (signal, c))
+        } else {
+            run_move(positioning, if positioning { POSITIONING } else { 0 }, None)
+        };
+        let m = n.min(o.x.len()).min(plc.x.len());
+        let band = outside_band(&o.x[..m], &clean.x[..m], &plc.x[..m]);
+        // joystick: the whole run (the operator's end point is the PLC's too);
+        // positioning: once the daemon drives again
+        let from = if positioning {
+            o.last_fault.map_or(0, |k| k + 1)
+        } else {
+            0
+        };
+        let past = past_the_end(&o.x[..m], from, start, clean_end);
         let end = o.x[m - 1] - clean.x[m - 1];
-        worst_band = worst_band.max(band);
         let name = format!("{mode} {signal} {}", c.label());
         table.push_str(&format!(
-            "| {signal} {} | {} | {} | {} | {} | {} | {:.3} | {:+.1} | {:.1} | {:.4} |\n",
+            "| {signal} {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:+.1} | {:.1} | {:.4} |\n",
             c.label(),
             o.first_fault
                 .map_or("-".into(), |(t, _)| format!("{:.0}", t * 1e3)),
@@ -605,19 +675,19 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
             o.daemon_after_fault,
             o.outside,
             band,
+            past,
             end * 1e3,
             o.residual * 1e3,
             o.end_speed,
         ));
-        // Known gap (docs/safety.md): a glitch that faults mid-move hands the trolley to
-        // the PLC's bypass ramp, which ramps the SPEED from the trolley's (shaped) state to
-        // the operator's; the position it leaves is outside both clean moves, and the
-        // return to ACTIVE converges on the daemon's path (at most the rejoin distance
-        // away). Bounded here, promoted once every row is within 0.3 m.
+        worst_band = worst_band.max(band);
         if !within(band, band_bound) {
             problems.push(format!(
-                "{name}: {band} m outside the band (documented {band_bound})"
+                "{name}: {band} m outside the band (bound {band_bound})"
             ));
+        }
+        if !within(past, BAND) {
+            problems.push(format!("{name}: {past} m past the end point"));
         }
         if !within(end.abs(), end_bound) {
             problems.push(format!("{name}: ends {end} m from the clean move's end"));
@@ -635,9 +705,10 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
             problems.push(format!("{name}: still moving at {} m/s", o.end_speed));
         }
     }
-    if worst_band <= 0.3 {
-        problems
-            .push("every row within 0.3 m of the band: the known gap is closed, promote it".into());
+    if band_bound > BAND && within(worst_band, BAND) {
+        problems.push(format!(
+            "every {mode} row within {BAND} m of the band: the known gap is closed, promote it"
+        ));
     }
     println!("{table}");
     assert!(problems.is_empty(), "{}\n{table}", problems.join("\n"));
@@ -645,12 +716,18 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
 
 #[test]
 fn mid_move_glitches_in_joystick_mode_stay_in_the_band() {
-    mid_move(false, 3.5, 0.3);
+    mid_move(false, BAND, 0.3);
 }
 
 #[test]
 fn mid_move_glitches_in_positioning_mode_stay_in_the_band() {
-    mid_move(true, 20.0, 0.02);
+    // Known gap (docs/safety.md): a position lie of +50 m faults at once and again on the
+    // way back; the daemon's replan from the trolley's state after the last recovery
+    // cruises at 2.0 m/s where the PLC, handed the trolley at 2.16 m/s, would have run on
+    // at that speed until its own braking: 0.81 m behind the PLC's path (and 3 m behind
+    // the clean move), between the start and the target, never past it. Bound at the
+    // measured value; fails once every row is within 0.3 m.
+    mid_move(true, 0.9, 0.02);
 }
 
 /// A sway reading that jumps to an offset and stays there (a sensor knocked on its mount,

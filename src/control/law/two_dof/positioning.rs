@@ -64,7 +64,7 @@ impl TwoDof {
                 self.plan = None;
                 self.planned_for = None;
                 self.return_plan = false;
-                self.shaper.clear();
+                self.clear_shaper();
                 return false;
             } else {
                 return self.run_plan(i, mode);
@@ -90,7 +90,7 @@ impl TwoDof {
                     velocity: self.reference.v,
                 };
                 self.previous_demand = 0.0;
-                self.shaper.clear();
+                self.clear_shaper();
                 if !operator_moves && p.t < p.plan.duration() {
                     let start = self.plan_start(i, false);
                     let stop = self.planner.shaped_stop(&start, i.mode_at);

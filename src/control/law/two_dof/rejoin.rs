@@ -4,7 +4,31 @@
 //! and replanned from the measured state. Methods of [`TwoDof`]; docs/control.md, "Through
 //! a fault".
 
+use super::gap_pulse::PULSE_SPEED;
 use super::*;
+
+/// A gap below this share of `authority.position_error` at the rejoin is the feedback's
+/// to close (its position term is linear there, and so short a bypass leaves little
+/// swing), not a pulse's. Pulses on gaps of 0.06-0.17 m did worse than the feedback: with
+/// a rope-length lie still on at the rejoin, the held trolley followed the sway error the
+/// wrong model made (0.38 m outside the band instead of 0.09 m).
+const MIN_GAP_SHARE: f64 = 0.5;
+
+/// The hold on the path after a gap pulse ends once the swing relative to the reference is
+/// below this [m] (what a clean move leaves).
+pub(super) const HOLD_SWING: f64 = 0.05;
+
+/// The LQR's position weight [1/m^2] while the trolley is held on the path after a rejoin
+/// mid-move (`controller.lqr.q_position` is 0.3 by default). Damping the swing a bypass
+/// ramp left costs the trolley displacement; with the joystick weight the trolley drifted
+/// 1 m ahead of the path while it did (and, beyond the feedback's position saturation,
+/// crept back at 8 cm/s after the stop). Measured on the mid-move hazard rows (worst row
+/// outside the band, with pulses on every gap above 5 cm): 1 -> 0.83 m (the velocity
+/// scale x1.5), 2 -> 0.32 m, 3 -> 0.38 m, 10 -> 0.55 m (both a rope-length lie still on
+/// at the rejoin), 40 (the positioning weight) limit-cycled against the acceleration limit
+/// on that row (5.4 m). With the gaps below [`MIN_GAP_SHARE`] left to the feedback, 3
+/// leaves every row within 0.15 m.
+pub(super) const HOLD_Q_POSITION: f64 = 3.0;
 
 /// After the planner found no return from the trolley's state, it is tried again this much
 /// later [s] (a plan search costs far more than a cycle; the state changes slowly).
@@ -47,6 +71,13 @@ impl TwoDof {
             self.reference.x += shift;
             self.operator.position += shift;
         }
+        // (not when the path had to be moved: a SHADOW or OFF hand-over leaves the whole
+        // shaper lag, and a pulse over the rejoin distance in the operator's braking took
+        // the trolley outside the envelope: FAULT `authority_exceeded`, 8.1 m beyond the
+        // operator's end point instead of 3.1 m)
+        if r > 0.0 && shift == 0.0 && !self.operator_at_rest(i) {
+            self.close_gap(i.x - self.reference.x, i.v);
+        }
         // A return is planned (once the operator and the path are at rest) when the trolley
         // may be off the path, and also when the load swings: a bypass stop can leave a
         // parked trolley with a metre of swing, which the saturated feedback then damps
@@ -57,9 +88,36 @@ impl TwoDof {
         self.return_wait = 0.0;
     }
 
+    /// The operator still moves and the trolley is `gap` [m] off the shaped path (within
+    /// the rejoin distance): the path is put on the trolley and the gap given back by a
+    /// speed pulse through the shaper ([`GapPulse`]), during the move rather than after
+    /// the stop. A pulse against the operator's direction (the trolley ahead: the bypass
+    /// ramp ran it at the operator's unshaped speed) slows the path; one with it only when
+    /// the operator's speed leaves room for the whole pulse below `limits.max_speed`
+    /// (else the return after the operator's stop takes the trolley there). Only for a
+    /// trolley that moves with the operator (`speed` [m/s], as the bypass ramp leaves it):
+    /// one that does not follow the drive is the consistency check's, not a pulse's.
+    fn close_gap(&mut self, gap: f64, speed: f64) {
+        if !(gap.is_finite() && gap.abs() > MIN_GAP_SHARE * self.authority.position_error) {
+            return;
+        }
+        let moving = self.operator.velocity;
+        if !(speed * moving > 0.0 && speed.abs() >= AT_REST_SPEED) {
+            return;
+        }
+        let slowing = gap * moving > 0.0;
+        let room = self.max_speed - moving.abs().max(self.reference.v.abs());
+        if !(slowing || room >= PULSE_SPEED) {
+            return;
+        }
+        self.reference.x += gap;
+        self.gap_pulse.add(-gap, PULSE_SPEED);
+        self.hold_on_path = self.lqr_hold.is_some();
+    }
+
     /// The load's swing relative to the reference [m]: the observed sway less the
     /// reference's (faded), as an amplitude at the payload.
-    fn swing(&self, mode: &SwayMode) -> f64 {
+    pub(super) fn swing(&self, mode: &SwayMode) -> f64 {
         let obs = self.observer.sway();
         let f = self.fade;
         let e = obs.phi - f * self.reference_sway.phi;
@@ -96,6 +154,7 @@ impl TwoDof {
         // that end (where the feedback would take the trolley) is where the return goes.
         let path_at_rest = self.reference.v.abs() <= REST_SPEED
             && !self.shaper.pending()
+            && !self.gap_pulse.active()
             && self.speed_debt.abs() <= 1e-9;
         if !(self.operator_at_rest(i) && path_at_rest) {
             return;
@@ -139,7 +198,7 @@ impl TwoDof {
         self.feedforward = a;
         self.speed_debt = 0.0;
         self.fade = 1.0;
-        self.shaper.clear();
+        self.clear_shaper();
         self.plan = Some(RunningPlan::new(plan, &start));
         self.planned_for = Some((target, None));
         self.return_plan = true;
@@ -165,7 +224,7 @@ impl TwoDof {
             velocity: 0.0,
         };
         self.previous_demand = 0.0;
-        self.shaper.clear();
+        self.clear_shaper();
         self.returning = true;
         self.return_wait = 0.0;
     }
