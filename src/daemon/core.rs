@@ -33,6 +33,7 @@ use super::path_mode::{PathJob, PathMode, PathReason, PathState, PathStep};
 use super::refusal::{RefusalWatch, TargetRefusal};
 use super::status::{self, StatusParts};
 use super::supervisor::{Health, Supervisor, Transition};
+use super::target_frame::TargetFrame;
 use super::validate::{InputValidator, PhysicalLimits, Validated};
 
 /// Largest controller step [cycle periods]; a longer gap between two reads is integrated in
@@ -142,6 +143,8 @@ pub struct CycleCore {
     write_fault: Option<DaemonFault>,
     /// The signals checked against each other.
     consistency: ConsistencyMonitor,
+    /// Whose coordinates the positioning target is in (`target_frame`).
+    target_frame: TargetFrame,
     /// The command the PLC forwards since the last write (`None`: bypass).
     forwarded: Option<f64>,
     /// Target refusals as events.
@@ -188,6 +191,7 @@ impl CycleCore {
             write_fault: None,
             consistency: ConsistencyMonitor::new(settings.controller.limits.max_acceleration)
                 .with_drive_lag(settings.controller.drive_lag),
+            target_frame: TargetFrame::default(),
             forwarded: None,
             refusals: RefusalWatch::new(
                 settings.controller.positioning.travel_min,
@@ -350,8 +354,13 @@ impl CycleCore {
         if shift != 0.0 {
             self.controller.shift_coordinates(shift);
         }
+        // A positioning target given before the coordinates moved is not driven toward
+        // in the new ones (`target_frame`): the fault is held, the PLC drives.
+        let target = i.target_position.filter(|_| i.positioning);
+        let frame_moved = self.target_frame.observe(target, shift);
         match named {
             Some(signal) => Err(DaemonFault::InconsistentInput(signal)),
+            None if frame_moved => Err(DaemonFault::InconsistentInput(Signal::TrolleyPosition)),
             None => Ok(v),
         }
     }

@@ -23,6 +23,7 @@ pub mod shutdown;
 pub mod stats;
 pub mod status;
 pub mod supervisor;
+pub mod target_frame;
 pub mod trust_window;
 pub mod validate;
 

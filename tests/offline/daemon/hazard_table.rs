@@ -480,6 +480,8 @@ struct MoveRun {
     last_fault: Option<usize>,
     /// The last FAULT write, in seconds after the glitch ended.
     last_fault_after: Option<f64>,
+    /// The first ACTIVE write after the glitch ended, in seconds after it.
+    first_active_after: Option<f64>,
     end_speed: f64,
     residual: f64,
 }
@@ -557,6 +559,9 @@ fn run_move_with(
         }
         if active(&r) && !inside(&r, &s) {
             o.outside += 1;
+        }
+        if active(&r) && t >= t1 && o.first_active_after.is_none() {
+            o.first_active_after = Some(t - t1);
         }
         let tr = snap.truth;
         o.x.push(tr.trolley.position);
@@ -736,13 +741,49 @@ fn mid_move_glitches_in_joystick_mode_stay_in_the_band() {
 
 #[test]
 fn mid_move_glitches_in_positioning_mode_stay_in_the_band() {
-    // Known gap (docs/safety.md): a position lie of +50 m faults at once and again on the
-    // way back; the daemon's replan from the trolley's state after the last recovery
-    // cruises at 2.0 m/s where the PLC, handed the trolley at 2.16 m/s, would have run on
-    // at that speed until its own braking: 0.81 m behind the PLC's path (and 3 m behind
-    // the clean move), between the start and the target, never past it. Bound at the
-    // measured value; fails once every row is within 0.3 m.
-    mid_move(true, 0.9, 0.02);
+    // A position lie of +50 m used to be 0.81 m outside: the daemon came back ACTIVE
+    // while the lie was on, took it for a move of the coordinates and replanned toward
+    // the PLC's target in them, then again after the release. Now the fault is held while
+    // the coordinates have moved under the target (`daemon::target_frame`): 0.02 m.
+    mid_move(true, BAND, 0.02);
+}
+
+/// A position lie held 15 s mid-move in positioning mode (+50 m, then released). The
+/// reading's coordinates moved under the PLC's target, and which coordinates the target is
+/// in cannot be told: the daemon holds the fault (the PLC drives its own move) until the
+/// reading is back in the target's coordinates. Before, it came back ACTIVE on the lying
+/// reading, replanned from 60 m toward the 40 m target and drove the true trolley from
+/// 16 m back to -3.8 m, past where the move began, at up to 2 m/s.
+#[test]
+fn a_long_position_lie_in_positioning_mode_is_never_driven_toward_the_target() {
+    let word = ENABLE | POSITIONING;
+    let g = (Signal::TrolleyPosition, Corruption::Step(50.0));
+    let o = run_move_for(true, word, Some(g), 15.0, 60.0);
+    let (t0, t1) = (MOVE_START + GLITCH_AT, MOVE_START + GLITCH_AT + 15.0);
+    let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
+    let x0 = at(t0);
+    // while the lie lasts: the daemon never drives (the PLC has the trolley) and the
+    // trolley is never taken back toward the start by the daemon
+    let lowest = (0..((t1 - t0) / DT) as usize)
+        .map(|k| at(t0 + k as f64 * DT))
+        .fold(f64::INFINITY, f64::min);
+    let released = o.first_active_after.unwrap_or(f64::NAN);
+    eprintln!(
+        "position +50 m for 15 s, positioning: {} FAULT cycles, ACTIVE again {released:.2} s after the lie ended, lowest {lowest:.3} m (at the lie {x0:.3} m), {} writes outside the envelope, PLC on the daemon after a FAULT write {}",
+        o.faults, o.outside, o.daemon_after_fault
+    );
+    assert!(
+        o.first_fault
+            .is_some_and(|(t, f)| t <= 0.01 && f == inconsistent(Signal::TrolleyPosition)),
+        "{:?}",
+        o.first_fault
+    );
+    // the release is a step of the reading back (a fast episode) and the recovery: as
+    // parked (docs/safety.md: 1.4 s after a +50 m lie)
+    assert!(released <= 2.0, "ACTIVE again {released} s after the lie");
+    assert!(lowest >= x0 - 0.3, "driven back to {lowest} m from {x0} m");
+    assert_eq!(o.daemon_after_fault, 0);
+    assert_eq!(o.outside, 0);
 }
 
 /// A sway reading that jumps to an offset and stays there (a sensor knocked on its mount,
