@@ -1037,3 +1037,48 @@ fn known_gap_an_encoder_that_slipped_moves_the_end_by_its_slip() {
         );
     }
 }
+
+/// Known gap (docs/safety.md, "A long fault mid-move in positioning mode"): a NaN rope
+/// length held 15 s mid-move in positioning mode. The simulated PLC's own positioning move
+/// is its acceleration schedule timed from the start (open loop): handed the trolley mid-way
+/// it ends the schedule with the difference as speed and drives back toward the start.
+/// Back ACTIVE, the daemon finds no sway-free plan to the target from there and stops; the
+/// feedback damps the swing the PLC's moves left until the envelope ends it, and the PLC's
+/// schedule drives again: the trolley hunts for the rest of the run. Held here: it never
+/// leaves the move's own span (start to target), the PLC drives after every FAULT write,
+/// and no write is outside the envelope; the test fails once the crane comes to rest.
+#[test]
+fn known_gap_a_long_positioning_fault_against_the_simulated_plc_hunts() {
+    let word = ENABLE | POSITIONING;
+    let o = run_move_for(
+        true,
+        word,
+        Some((Signal::CableLength, Corruption::Nan)),
+        15.0,
+        70.0,
+    );
+    let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
+    let (lo, hi) =
+        o.x.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+    // the largest mean speed over 1 s windows from 40 s to the end
+    let late = (40..69)
+        .map(|k| (at(k as f64 + 1.0) - at(k as f64)).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "rope length NaN for 15 s, positioning: {} FAULT cycles, trolley within {lo:.2}..{hi:.2} m, fastest 1 s after 40 s {late:.2} m/s, {} writes outside the envelope",
+        o.faults, o.outside
+    );
+    assert!(
+        lo >= -0.05 && hi <= 40.3,
+        "left the move's span: {lo}..{hi}"
+    );
+    assert_eq!(o.daemon_after_fault, 0);
+    assert_eq!(o.outside, 0);
+    assert!(
+        late > 0.05,
+        "at rest from 40 s ({late} m/s): the known gap is closed, promote it"
+    );
+}

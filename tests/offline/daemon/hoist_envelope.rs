@@ -11,20 +11,10 @@ use antisway::plc::StatusWord;
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::simulated_plc::apply_overrides;
-use antisway::sim::Scenario;
 
-use super::counter;
+use super::{counter, scenario};
 
 const ENABLE: u16 = 0b001;
-
-fn scenario(name: &str) -> Scenario {
-    let path = format!(
-        "{}/config/scenarios/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap();
-    Scenario::from_toml_str(&text, name).unwrap()
-}
 
 /// One cycle as the wire and the plant saw it.
 #[derive(Debug, Clone)]

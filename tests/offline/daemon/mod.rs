@@ -12,6 +12,7 @@ mod path_daemon;
 
 use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
+use antisway::sim::Scenario;
 use antisway::telemetry::Metrics;
 
 /// The daemon with its defaults against the parked simulated crane (container-cycle crane:
@@ -38,4 +39,14 @@ pub(crate) fn counter(h: &Harness, series: &str) -> f64 {
             (name == series).then(|| v.parse().ok()).flatten()
         })
         .unwrap_or_else(|| panic!("no series {series}"))
+}
+
+/// A shipped scenario file (`config/scenarios/NAME.toml`).
+pub(crate) fn scenario(name: &str) -> Scenario {
+    let path = format!(
+        "{}/config/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).expect("the scenario file");
+    Scenario::from_toml_str(&text, name).expect("the scenario parses")
 }

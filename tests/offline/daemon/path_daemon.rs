@@ -11,18 +11,10 @@ use antisway::settings::Settings;
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::sim_registers::faults;
 use antisway::sim::simulated_plc::apply_overrides;
-use antisway::sim::Scenario;
+
+use super::scenario;
 
 const ENABLE: u16 = 0b001;
-
-fn scenario(name: &str) -> Scenario {
-    let path = format!(
-        "{}/config/scenarios/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap();
-    Scenario::from_toml_str(&text, name).unwrap()
-}
 
 /// What one daemon path move measured.
 #[derive(Debug)]
