@@ -240,6 +240,12 @@ impl Controller {
         self.law.shift_coordinates(offset);
     }
 
+    /// Whether a planned move (positioning, or a return after a fault) is under way, not
+    /// yet at rest at its end.
+    pub fn planned_move_running(&self) -> bool {
+        self.law.planned_move_running()
+    }
+
     fn bypass(&mut self, inputs: &ControllerInputs, dt: f64) -> (f64, bool) {
         let demand = inputs.operator_acceleration;
         self.limiter

@@ -351,13 +351,22 @@ impl CycleCore {
         // A position episode over: the reading's coordinates moved by this much, not the
         // trolley (a re-homed encoder); the operator's path follows them.
         let shift = self.consistency.take_coordinate_shift();
+        // A positioning target given before the coordinates moved under a running move is
+        // not driven toward in the new ones (`target_frame`): the fault is held, the PLC
+        // drives. Otherwise the path follows the new coordinates.
+        self.target_frame
+            .observe(i.target_position.filter(|_| i.positioning));
         if shift != 0.0 {
-            self.controller.shift_coordinates(shift);
+            if self
+                .target_frame
+                .takes(self.controller.planned_move_running())
+            {
+                self.target_frame.add(shift);
+            } else {
+                self.controller.shift_coordinates(shift);
+            }
         }
-        // A positioning target given before the coordinates moved is not driven toward
-        // in the new ones (`target_frame`): the fault is held, the PLC drives.
-        let target = i.target_position.filter(|_| i.positioning);
-        let frame_moved = self.target_frame.observe(target, shift);
+        let frame_moved = self.target_frame.holding();
         match named {
             Some(signal) => Err(DaemonFault::InconsistentInput(signal)),
             None if frame_moved => Err(DaemonFault::InconsistentInput(Signal::TrolleyPosition)),

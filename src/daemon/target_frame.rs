@@ -10,7 +10,7 @@
 //! the reading's coordinates, a +50 m lie held 15 s mid-move drove the true trolley 20 m
 //! backwards, past where the move began.
 //!
-//! So while the coordinates have moved since the target was given, the daemon does not
+//! So while the coordinates have moved under a running move toward the target, the daemon does not
 //! drive: the fault is held (FAULT `inconsistent_input` on the trolley position, the PLC
 //! drives its own positioning move) until the reading is back in the target's
 //! coordinates (a lie released), or the PLC gives another target or withdraws the request
@@ -32,28 +32,36 @@ pub struct TargetFrame {
 }
 
 impl TargetFrame {
-    /// One read: the positioning target (`None`: no positioning request, or no target)
-    /// and the coordinate shift the consistency check found on this read. Returns whether
-    /// the daemon must not drive toward the target (the coordinates moved under it).
-    pub fn observe(&mut self, target: Option<f64>, shift: f64) -> bool {
-        let Some(t) = target.filter(|t| t.is_finite()) else {
-            *self = Self::default();
-            return false;
-        };
-        match self.target {
-            Some(t0) if (t - t0).abs() <= TARGET_CHANGE => {
-                if shift.is_finite() {
-                    self.moved += shift;
-                }
-            }
-            // A new target is given in the coordinates of the moment.
-            _ => {
+    /// One read's positioning target (`None`: no positioning request, or no target): a
+    /// new target, or none, starts afresh in the coordinates of the moment.
+    pub fn observe(&mut self, target: Option<f64>) {
+        match (target.filter(|t| t.is_finite()), self.target) {
+            (Some(t), Some(t0)) if (t - t0).abs() <= TARGET_CHANGE => {}
+            (t, _) => {
                 *self = Self {
-                    target: Some(t),
+                    target: t,
                     moved: 0.0,
                 }
             }
         }
+    }
+
+    /// Whether a coordinate shift found now is the frame's to hold: a target is in force
+    /// and a planned move toward it runs (`running`), or the frame already holds one.
+    pub fn takes(&self, running: bool) -> bool {
+        self.target.is_some() && (running || self.holding())
+    }
+
+    /// A coordinate shift [m] under the target in force.
+    pub fn add(&mut self, shift: f64) {
+        if self.target.is_some() && shift.is_finite() {
+            self.moved += shift;
+        }
+    }
+
+    /// Whether the coordinates have moved under the target in force: the daemon must not
+    /// drive toward it.
+    pub fn holding(&self) -> bool {
         self.moved.abs() > SAME_FRAME
     }
 
@@ -67,34 +75,50 @@ impl TargetFrame {
 mod tests {
     use super::*;
 
+    /// `observe`, then a shift taken while a move runs.
+    fn read(f: &mut TargetFrame, target: Option<f64>, shift: f64, running: bool) -> bool {
+        f.observe(target);
+        if shift != 0.0 && f.takes(running) {
+            f.add(shift);
+        }
+        f.holding()
+    }
+
     #[test]
-    fn a_lie_and_its_release_hold_the_target_only_while_the_lie_lasts() {
+    fn a_lie_and_its_release_under_a_move_hold_only_while_the_lie_lasts() {
         let mut f = TargetFrame::default();
-        assert!(!f.observe(Some(40.0), 0.0));
-        assert!(f.observe(Some(40.0), 50.0));
-        assert!(f.observe(Some(40.0), 0.0));
-        // released: the reading is back in the target's coordinates
-        assert!(!f.observe(Some(40.0), -50.0));
+        assert!(!read(&mut f, Some(40.0), 0.0, true));
+        assert!(read(&mut f, Some(40.0), 50.0, true));
+        assert!(read(&mut f, Some(40.0), 0.0, false));
+        // released after the move's time was over: still the frame's to take back
+        assert!(!read(&mut f, Some(40.0), -50.0, false));
         assert!(f.moved().abs() <= 1e-9);
+    }
+
+    #[test]
+    fn a_shift_at_rest_is_not_held() {
+        let mut f = TargetFrame::default();
+        assert!(!read(&mut f, Some(40.0), 50.0, false));
+        assert!(!read(&mut f, None, 50.0, true), "no target");
     }
 
     #[test]
     fn a_new_target_or_a_withdrawn_request_is_in_the_new_coordinates() {
         let mut f = TargetFrame::default();
-        f.observe(Some(40.0), 0.0);
-        assert!(f.observe(Some(40.0), 50.0));
-        assert!(!f.observe(Some(90.0), 0.0), "a new target");
-        assert!(f.observe(Some(90.0), -2.0));
-        assert!(!f.observe(None, 0.0), "withdrawn");
-        assert!(!f.observe(Some(90.0), 0.0), "requested again");
+        read(&mut f, Some(40.0), 0.0, true);
+        assert!(read(&mut f, Some(40.0), 50.0, true));
+        assert!(!read(&mut f, Some(90.0), 0.0, true), "a new target");
+        assert!(read(&mut f, Some(90.0), -2.0, true));
+        assert!(!read(&mut f, None, 0.0, true), "withdrawn");
+        assert!(!read(&mut f, Some(90.0), 0.0, true), "requested again");
     }
 
     #[test]
     fn a_small_or_non_finite_shift_is_not_a_move_of_the_coordinates() {
         let mut f = TargetFrame::default();
-        f.observe(Some(40.0), 0.0);
-        assert!(!f.observe(Some(40.0), 0.5 * SAME_FRAME));
-        assert!(!f.observe(Some(40.0), f64::NAN));
-        assert!(!f.observe(Some(f64::INFINITY), 5.0));
+        read(&mut f, Some(40.0), 0.0, true);
+        assert!(!read(&mut f, Some(40.0), 0.5 * SAME_FRAME, true));
+        assert!(!read(&mut f, Some(40.0), f64::NAN, true));
+        assert!(!read(&mut f, Some(f64::INFINITY), 5.0, true));
     }
 }

@@ -181,6 +181,15 @@ impl Law {
         }
     }
 
+    /// Whether a planned move is under way (not yet at rest at its end): a shift of the
+    /// position's coordinates is then not the law's to follow (`TwoDof::shift_coordinates`).
+    pub fn planned_move_running(&self) -> bool {
+        match self {
+            Law::Classic(_) => false,
+            Law::TwoDof(t) => t.planned_move_running(),
+        }
+    }
+
     /// The authority envelope was left: the next entry into ACTIVE starts the path at the
     /// trolley (`TwoDof::reanchor`).
     pub fn reanchor(&mut self) {

@@ -395,13 +395,24 @@ impl TwoDof {
     /// The position reading's coordinates moved by `offset` [m] without the trolley moving
     /// (a step the velocity does not explain: a re-homed encoder, or a lie and its
     /// release): the operator's path and the reference move with them, so that the path
-    /// stays where it was on the crane. Joystick mode only (a plan is remade from the
-    /// measured state on return).
+    /// stays where it was on the crane. Not while a planned move runs (its target is the
+    /// PLC's or the return's, in the old coordinates; the daemon holds the fault while a
+    /// positioning target's coordinates have moved, `daemon::target_frame`); a move that
+    /// has ended at rest is the path at rest: it moves, and the finished plan with it, so
+    /// that the same target is not planned again in the new coordinates (a re-homed
+    /// encoder at rest on the target drove the true trolley 42 m, before).
     pub fn shift_coordinates(&mut self, offset: f64) {
-        if self.plan.is_none() && offset.is_finite() && self.started {
+        if !self.planned_move_running() && offset.is_finite() && self.started {
             self.reference.x += offset;
             self.operator.position += offset;
         }
+    }
+
+    /// Whether a planned move is under way: a plan that has not reached its end, or whose
+    /// reference still moves.
+    pub fn planned_move_running(&self) -> bool {
+        self.plan
+            .is_some_and(|p| p.t < p.plan.duration() || self.reference.v.abs() > REST_SPEED)
     }
 
     /// The observer restarts from the next cycle's measurements (its carried state is not

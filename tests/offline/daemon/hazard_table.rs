@@ -1082,3 +1082,34 @@ fn known_gap_a_long_positioning_fault_against_the_simulated_plc_hunts() {
         "at rest from 40 s ({late} m/s): the known gap is closed, promote it"
     );
 }
+
+/// A PLC that re-homes the trolley encoder (+50 m, for good) with the crane at rest on a
+/// positioning target it still requests: a fault episode and a clean recovery, never
+/// motion.
+#[test]
+fn a_re_homed_encoder_at_rest_on_a_positioning_target_is_never_motion() {
+    let mut s = Settings::default();
+    s.sim.control_word = ENABLE | POSITIONING;
+    let sc = apply_overrides(standard_move(true), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    h.run(45.0);
+    let x0 = h.snapshot().truth.trolley.position;
+    let t0 = h.time();
+    let mut moved: f64 = 0.0;
+    let mut faulted = false;
+    let mut active_again = None;
+    while h.time() < t0 + 20.0 {
+        let x = true_value(&h, Signal::TrolleyPosition);
+        h.force(Signal::TrolleyPosition, Value::Number(x + 50.0));
+        let r = h.cycle();
+        faulted |= r.fault.is_some();
+        if faulted && active(&r) && active_again.is_none() {
+            active_again = Some(h.time() - t0);
+        }
+        moved = moved.max((h.snapshot().truth.trolley.position - x0).abs());
+    }
+    eprintln!("re-homed at rest on the target (positioning): faulted {faulted}, ACTIVE again after {active_again:?} s, true motion {:.1} mm", moved * 1e3);
+    assert!(faulted, "the step was not seen");
+    assert!(active_again.is_some_and(|t| t <= 2.0), "{active_again:?}");
+    assert!(moved <= 0.10, "moved {moved} m");
+}
