@@ -107,7 +107,8 @@ impl StatusWord {
     /// the hoist speed command (with ACTIVE set and FAULT clear).
     pub const PATH_ACTIVE: u16 = 1 << 14;
     /// bit 15: path mode refused (target unreachable, profile not clearable, profile
-    /// missing or stale) or stopped by the clearance monitor; the reason in logs and metrics.
+    /// missing or stale) or stopped (the clearance monitor, the hoist off its plan beyond
+    /// its authority envelope, the joystick); the reason in logs and metrics.
     pub const PATH_REFUSED: u16 = 1 << 15;
 
     pub const fn bits(self) -> u16 {

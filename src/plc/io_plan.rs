@@ -285,13 +285,7 @@ impl IoPlan {
                 Some(Value::Word(w)) => word_raw(p.value_type, w),
                 Some(Value::Absent) | None => return Err(not_in_image_enc(p)),
             };
-            let dst = match image.tables_mut(p.unit_id) {
-                Some(t) => t.dst(p.kind, p.address),
-                None => return Err(not_in_image_enc(p)),
-            };
-            if !write_raw(raw, p.word_order, dst) {
-                return Err(not_in_image_enc(p));
-            }
+            put(image, p, raw)?;
         }
         Ok(())
     }
@@ -325,13 +319,7 @@ impl IoPlan {
                 Some(Value::Word(w)) => word_raw(p.value_type, w),
                 None => return Err(not_in_image_enc(p)),
             };
-            let dst = match image.tables_mut(p.unit_id) {
-                Some(t) => t.dst(p.kind, p.address),
-                None => return Err(not_in_image_enc(p)),
-            };
-            if !write_raw(raw, p.word_order, dst) {
-                return Err(not_in_image_enc(p));
-            }
+            put(image, p, raw)?;
         }
         Ok(())
     }
@@ -438,6 +426,19 @@ fn write_raw(raw: Raw, order: super::modbus::WordOrder, dst: Dst<'_>) -> bool {
                 _ => false,
             }
         }
+    }
+}
+
+/// `raw` into `p`'s registers (or bit) of `image` (the server's two encoders).
+fn put(image: &mut RegisterImage, p: &Placed, raw: Raw) -> Result<(), EncodeError> {
+    let dst = image
+        .tables_mut(p.unit_id)
+        .map(|t| t.dst(p.kind, p.address))
+        .ok_or_else(|| not_in_image_enc(p))?;
+    if write_raw(raw, p.word_order, dst) {
+        Ok(())
+    } else {
+        Err(not_in_image_enc(p))
     }
 }
 
