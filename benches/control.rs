@@ -115,10 +115,7 @@ fn plans(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>
         b.iter(|| black_box(robust.plan(black_box(&rest), black_box(40.0), &mode)))
     });
     let hoisting = PlanStart {
-        hoist: Some(HoistForecast {
-            target: 35.0,
-            speed: 1.0,
-        }),
+        hoist: Some(HoistForecast::ramp(35.0, 1.0)),
         ..PlanStart::at_rest(0.0, 15.0)
     };
     g.bench_function("plan_40m_hoist_15_35", |b| {

@@ -17,6 +17,7 @@ use crate::model::{rigid_omega_sq, sway_mode, CraneParams, ModelError, SwayMode}
 use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
 use super::feedback::tuning::dominant_root;
 use super::feedforward::operator_ramp::RampState;
+use super::feedforward::planner::HoistForecast;
 use super::frequency::{effective_length, longest_period};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::law::classic::Classic;
@@ -108,6 +109,8 @@ pub struct Controller {
     /// The last step was in positioning mode (the PLC then runs its own move in bypass,
     /// which the PLC's ramp here does not model).
     positioning: bool,
+    /// The hoist's whole motion for the next step's plans ([`Controller::schedule_hoist`]).
+    scheduled_hoist: Option<HoistForecast>,
 }
 
 pub use super::law::two_dof::HOIST_RATE_DEADBAND;
@@ -193,6 +196,7 @@ impl Controller {
             plc_ramp: RampState::REST,
             last_speed: 0.0,
             positioning: false,
+            scheduled_hoist: None,
             blind_for: 0.0,
             driving: false,
             settings,
@@ -240,6 +244,17 @@ impl Controller {
         self.law.shift_coordinates(offset);
     }
 
+    /// The hoist's whole motion, for the next [`Controller::step`] only: a positioning
+    /// plan made in that step forecasts the rope along it instead of the PLC's hoist
+    /// target and speed, and takes it before the rope is seen moving. Path mode gives it
+    /// every cycle (it commands the hoist, so it knows the raise, the hold and the
+    /// lowering), so the trolley's stop is solved for the lowering from the release on and
+    /// never again part-way. A rope that strays from it by `REPLAN_LENGTH` is replanned
+    /// as any forecast is.
+    pub fn schedule_hoist(&mut self, forecast: HoistForecast) {
+        self.scheduled_hoist = Some(forecast);
+    }
+
     /// Whether a planned move (positioning, or a return after a fault) is under way, not
     /// yet at rest at its end.
     pub fn planned_move_running(&self) -> bool {
@@ -285,6 +300,7 @@ impl Controller {
     /// acceleration is finite and within the limits for any input.
     pub fn step(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
         self.positioning = inputs.positioning;
+        let scheduled_hoist = self.scheduled_hoist.take();
         let intent = self.intent(inputs, dt);
         // In positioning mode with the joystick released the PLC has no operator motion to
         // give: its demand is 0 (it moves on its own, or the plan does).
@@ -405,6 +421,7 @@ impl Controller {
             params: &self.params,
             model_mass: self.model_mass,
             hoist_rate: self.hoist_rate,
+            scheduled_hoist,
         });
         // While positioning mode has the joystick released the PLC's ramp is wherever the
         // trolley's motion is (the plan's, or the PLC's own move): an operator who takes

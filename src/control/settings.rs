@@ -387,6 +387,14 @@ impl Default for TrackingSettings {
     }
 }
 
+/// `controller.observer.sensor_delay` by default [s]: off (docs/tuning.md, "The sensor's
+/// delay", says what 0.03 s, the simulated sensor's, changed and why it is not the
+/// default yet).
+pub const SENSOR_DELAY_DEFAULT: f64 = 0.0;
+/// `controller.observer.sensor_delay` at most [s]: beyond a tenth of the shortest sway
+/// period here the first-order comparison no longer holds.
+pub const SENSOR_DELAY_MAX: f64 = 0.2;
+
 /// The sway observer (the model estimate, corrected by the sensor when one is used).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -406,6 +414,10 @@ pub struct ObserverSettings {
     /// observer's innovation (width = frequency / Q); 0 switches it off. The sensor sees the
     /// rotation mode (about 1.3 Hz at 50 t) that the single-mode model lacks.
     pub rotation_notch_q: f64,
+    /// How old a sway reading is when the controller gets it [s]: the sensor's latency
+    /// plus half its sample period. The two-degree-of-freedom observer compares the
+    /// reading with the model's angle that long ago.
+    pub sensor_delay: f64,
 }
 
 impl Default for ObserverSettings {
@@ -416,6 +428,7 @@ impl Default for ObserverSettings {
             max_sensor_angle: 0.35,
             two_dof_bandwidth_ratio: 2.0,
             rotation_notch_q: 1.0,
+            sensor_delay: SENSOR_DELAY_DEFAULT,
         }
     }
 }
@@ -672,6 +685,14 @@ impl ControllerSettings {
                 q,
             ));
         }
+        let d = self.observer.sensor_delay;
+        if !(d.is_finite() && (0.0..=SENSOR_DELAY_MAX).contains(&d)) {
+            return Err(err(
+                "controller.observer.sensor_delay",
+                "from 0 to 0.2 s (the sensor's latency plus half its sample period)",
+                d,
+            ));
+        }
         open(
             "controller.observer.max_sensor_angle",
             "in (0, 1.5) rad",
@@ -763,6 +784,15 @@ mod tests {
             ..ControllerSettings::default()
         };
         assert_eq!(s.validate().unwrap_err().key, "controller.mass_max");
+        for bad in [-0.01, 0.25, f64::NAN, f64::INFINITY] {
+            let mut s = ControllerSettings::default();
+            s.observer.sensor_delay = bad;
+            assert_eq!(
+                s.validate().unwrap_err().key,
+                "controller.observer.sensor_delay",
+                "{bad}"
+            );
+        }
     }
 
     #[test]

@@ -22,6 +22,7 @@
 //!   invalid value, and the controller restarts from the crane's state once it agrees again.
 
 use crate::control::controller::{HeldReading, MAX_HOLD};
+use crate::control::feedforward::planner::HoistForecast;
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
@@ -381,7 +382,12 @@ impl CycleCore {
 
     /// Steps the controller on `inputs` read at `read_at`, with the true elapsed time since
     /// its last step.
-    fn step_controller(&mut self, inputs: &ControllerInputs, read_at: f64) -> ControllerOutputs {
+    fn step_controller(
+        &mut self,
+        inputs: &ControllerInputs,
+        schedule: Option<HoistForecast>,
+        read_at: f64,
+    ) -> ControllerOutputs {
         // The controller integrates with dt (operator motion, delay line), so it gets
         // the true elapsed time, skipped ticks included: a late cycle is covered by
         // sub-steps of at most SUBSTEP_PERIODS periods with these (latest) inputs, as
@@ -406,9 +412,18 @@ impl CycleCore {
         };
         let (substeps, dt) = self.substeps(elapsed);
         self.last_step_at = Some(read_at);
+        // Path mode's hoist schedule holds for every sub-step of this cycle (each step
+        // consumes it).
+        let schedule = |c: &mut Controller| {
+            if let Some(f) = schedule {
+                c.schedule_hoist(f);
+            }
+        };
         for _ in 1..substeps {
+            schedule(&mut self.controller);
             let _ = self.controller.step(inputs, dt);
         }
+        schedule(&mut self.controller);
         self.controller.step(inputs, dt)
     }
 
@@ -440,7 +455,7 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(&path.inputs, read_at);
+        let out = self.step_controller(&path.inputs, path.hoist_schedule, read_at);
         self.path.note_sway(out.sway_angle);
         // The hoist's envelope refused the path's hoist command (bit 14 is then clear): the
         // trolley's command is not written either, bypass as at the trolley's envelope.
@@ -547,7 +562,7 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(&path.inputs, read_at);
+        let out = self.step_controller(&path.inputs, path.hoist_schedule, read_at);
         self.path.note_sway(out.sway_angle);
         if out.mode == Mode::Fault || !out.acceleration.is_finite() {
             return None;

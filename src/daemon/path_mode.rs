@@ -32,6 +32,7 @@
 
 use std::fmt;
 
+use crate::control::feedforward::planner::HoistForecast;
 use crate::control::path::hoist_authority::{HoistAuthority, HoistDeviation};
 use crate::control::path::{
     PathExecutor, PathPhase, PathPlan, PathRefusal, PathRequest, PathSettings, Profile,
@@ -190,6 +191,9 @@ pub struct PathJob {
 pub struct PathStep {
     /// The controller's inputs (the read's, or the plan's requests).
     pub inputs: ControllerInputs,
+    /// The running move's hoist motion for the controller's plans
+    /// (`Controller::schedule_hoist`).
+    pub hoist_schedule: Option<HoistForecast>,
     /// The hoist speed command [m/s, + = lowering]; 0 unless `active`.
     pub hoist_speed: f64,
     /// Status bit 14: the PLC forwards the hoist speed command.
@@ -485,6 +489,7 @@ impl PathMode {
         }
         let mut step = PathStep {
             inputs: *inputs,
+            hoist_schedule: None,
             hoist_speed: 0.0,
             active: false,
             state: PathState::Off,
@@ -747,6 +752,7 @@ impl PathMode {
     ) -> (PathPhase, f64) {
         let c = exec.cycle(t, &step.inputs, self.sway);
         step.inputs = c.inputs;
+        step.hoist_schedule = c.hoist_schedule;
         step.margin = c.margin;
         // The plan's end is a time; the move ends when the hoist is on its target too
         // (the executor stops the hoist within 5 mm of it).

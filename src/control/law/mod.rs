@@ -20,6 +20,7 @@ pub mod classic;
 pub mod two_dof;
 
 use crate::control::feedback::authority::Deviation;
+use crate::control::feedforward::planner::HoistForecast;
 use crate::control::io::ControllerInputs;
 use crate::model::{CraneParams, SwayMode};
 
@@ -67,6 +68,9 @@ pub struct LawCycle<'a> {
     pub model_mass: f64,
     /// Measured hoist rate [m/s] (filtered).
     pub hoist_rate: f64,
+    /// The hoist's whole motion when the caller commands it (`Controller::schedule_hoist`):
+    /// the planner's forecast instead of the PLC's hoist target and speed.
+    pub scheduled_hoist: Option<HoistForecast>,
 }
 
 /// What a law returns for one cycle: the command and what the outputs report of it.

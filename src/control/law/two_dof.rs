@@ -109,6 +109,9 @@ pub struct LawInputs<'a> {
     /// Rope length now and where the hoist is going (for the planner).
     pub rope_length: f64,
     pub hoist: Option<HoistForecast>,
+    /// `hoist` is the caller's schedule of the whole hoist motion (path mode), not the
+    /// PLC's announcement: it is planned with before the rope is seen moving.
+    pub hoist_scheduled: bool,
     /// Measured hoist rate [m/s] (filtered): a hoist target the rope does not move toward
     /// yet is not in the plan's forecast (the PLC may announce it before the hoist starts).
     pub hoist_rate: f64,
@@ -184,6 +187,8 @@ pub struct TwoDof {
     gains: ObserverGains,
     /// `controller.observer.rotation_notch_q` (0: no notch).
     notch_q: f64,
+    /// `controller.observer.sensor_delay` [s]: how old a sway reading is.
+    sensor_delay: f64,
     tracking: Tracking,
     observer: ModalObserver,
     reference: LaggedTrolley,
@@ -351,6 +356,7 @@ impl TwoDof {
                 damping: s.observer.damping,
             },
             notch_q: s.observer.rotation_notch_q,
+            sensor_delay: s.observer.sensor_delay,
             tracking: Tracking::new(s.tracking.bandwidth, s.tracking.damping),
             observer: ModalObserver::default(),
             reference: LaggedTrolley::default(),
@@ -450,8 +456,15 @@ impl TwoDof {
         }
         if self.observer.is_started() && trolley_speed.is_finite() {
             let measurement = measurement.filter(|m| m.is_finite());
-            self.observer
-                .update(trolley_speed, c.mode, dt, measurement, self.gains, None);
+            self.observer.update(
+                trolley_speed,
+                c.mode,
+                dt,
+                measurement,
+                self.sensor_delay,
+                self.gains,
+                None,
+            );
         }
         if self.plan.is_some() {
             self.carry_plan(dt, &c.mode);
@@ -535,8 +548,15 @@ impl TwoDof {
                     omega: i.rotation_omega,
                     q: self.notch_q,
                 });
-            self.observer
-                .update(i.v, mode, dt, i.measurement, self.gains, notch);
+            self.observer.update(
+                i.v,
+                mode,
+                dt,
+                i.measurement,
+                self.sensor_delay,
+                self.gains,
+                notch,
+            );
         }
         self.path_context = Some(PathContext {
             mode,

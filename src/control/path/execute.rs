@@ -21,9 +21,10 @@
 //!   it on). The move does not resume.
 
 use super::clearance::{self, Columns, LoadGeometry};
-use super::planner::{PathPlan, ANNOUNCE_DELAY, LANDING_LEAD};
+use super::planner::{scheduled_forecast, PathPlan, ANNOUNCE_DELAY, LANDING_LEAD};
 use super::profile::Profile;
 use super::settings::PathSettings;
+use crate::control::feedforward::planner::HoistForecast;
 use crate::control::ControllerInputs;
 use crate::model::CraneParams;
 
@@ -70,6 +71,9 @@ pub struct PathCycle {
     /// The plan's rope length at the hoist's clock [m] (what the hoist's authority
     /// envelope measures the rope against, `hoist_authority`).
     pub plan_length: f64,
+    /// The hoist's whole motion for the controller's plans this cycle
+    /// (`Controller::schedule_hoist`); `None` once the move has stopped.
+    pub hoist_schedule: Option<HoistForecast>,
 }
 
 /// A path plan being run.
@@ -249,6 +253,7 @@ impl PathExecutor {
                 phase: PathPhase::Stopped,
                 margin,
                 plan_length: lo_plan,
+                hoist_schedule: None,
             };
         }
         out.positioning = true;
@@ -270,6 +275,9 @@ impl PathExecutor {
         };
         out.hoist_target = forecast.map(|f| f.0);
         out.hoist_speed = forecast.map(|f| f.1);
+        // The controller plans on the whole hoist motion (the path planner predicted the
+        // same): from the hoist's clock, which holds at the landing's start.
+        let hoist_schedule = Some(scheduled_forecast(&p.hoist, clock, p.hoist_speed));
         let phase = if t < p.release {
             PathPhase::Raising
         } else if t < p.trolley_end {
@@ -288,6 +296,7 @@ impl PathExecutor {
             phase,
             margin,
             plan_length: lo_plan,
+            hoist_schedule,
         }
     }
 }

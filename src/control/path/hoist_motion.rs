@@ -5,6 +5,8 @@
 //! A path's hoist does three things: it raises from the start length to the clear length,
 //! holds, and lowers to the target, the last `landing_height` at the landing speed.
 
+use crate::control::feedforward::planner::{HoistPiece, HoistProfile};
+
 /// One piece: from `t0` for `duration` [s], starting at length `x0` [m] and speed `v0`
 /// [m/s] (+ = paying out, lowering), at constant acceleration `a` [m/s^2].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,6 +128,26 @@ impl HoistMotion {
     /// The length at `t` [m].
     pub fn length(&self, t: f64) -> f64 {
         self.at(t).0
+    }
+
+    /// The motion from `t` [s] on, as the positioning planner's forecast profile (t = 0
+    /// there is `t` here).
+    pub fn profile_from(&self, t: f64) -> HoistProfile {
+        HoistProfile::new(
+            self.length(t),
+            self.pieces.iter().filter(|p| p.end() > t).map(|p| {
+                // A piece under way at t starts there.
+                let s = (t - p.t0).max(0.0);
+                let (x0, v0) = p.at(p.t0 + s);
+                HoistPiece {
+                    t0: p.t0 + s - t,
+                    duration: p.duration - s,
+                    x0,
+                    v0,
+                    a: p.a,
+                }
+            }),
+        )
     }
 
     /// Appends a move from rest at the current end, starting at `t0` [s] (not before the

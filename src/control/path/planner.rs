@@ -14,7 +14,13 @@
 //! - the trolley's **release**: the earliest time at which the trolley can start with the
 //!   predicted load (its sway included) clear of every bin all the way;
 //! - the **lowering**: the earliest time after the raise at which the hoist can start
-//!   down, the trolley's stop replanned for the lowering rope, with the load clear.
+//!   down with the load clear: during the travel, during the trolley's stop, or once the
+//!   trolley is at rest (the landing itself waits for it).
+//!
+//! The trolley's move is planned once, at the release, on the hoist's whole planned motion
+//! ([`scheduled_forecast`]), and the controller is given the same motion every cycle
+//! (`Controller::schedule_hoist`): its stop is solved for the lowering from the start, and
+//! never again part-way when the hoist starts down.
 //!
 //! Both are found by bisection on a prediction: the trolley plan through the nominal drive
 //! lag, the sway mode's oscillator on the forecast rope length, the hoist's motion, and
@@ -73,9 +79,6 @@ const ARRIVED_DISTANCE: f64 = 0.002;
 /// `path.landing_height`: its drive follows the plan with a lag, so a plan that reaches the
 /// landing speed exactly there lands faster.
 pub const LANDING_LEAD: f64 = 0.3;
-/// The hoist rate above which the controller sees the rope move and takes a forecast
-/// [m/s] (its filtered rate past 0.05 m/s; the plan's rate is unfiltered).
-const HOIST_SEEN_MOVING: f64 = 0.1;
 /// Longest path [s]: a prediction that has not ended by then is refused.
 const MAX_DURATION: f64 = 600.0;
 
@@ -180,7 +183,16 @@ fn lowering_forecast(clear: f64, target: f64, landing_height: f64, speed: f64) -
     HoistForecast {
         target: toward,
         speed,
+        profile: None,
     }
+}
+
+/// The hoist forecast the executor schedules for the controller `t` [s] into the path
+/// (`Controller::schedule_hoist`), and the path planner's prediction plans with: the
+/// hoist's whole planned motion from `t` on (the raise, the hold, the lowering and the
+/// landing), at the load's hoist speed.
+pub(crate) fn scheduled_forecast(hoist: &HoistMotion, t: f64, speed: f64) -> HoistForecast {
+    HoistForecast::planned(hoist.profile_from(t), speed)
 }
 
 /// What one prediction found.
@@ -194,8 +206,6 @@ struct Outcome {
     end: f64,
     /// The hoist's motion as run.
     hoist: HoistMotion,
-    /// When the trolley's first plan starts its stop (its last pulse pair) [s].
-    stop_start: f64,
 }
 
 impl Outcome {
@@ -356,33 +366,20 @@ impl PathPlanner {
                 .ok_or(PathRefusal::NoClearPath(
                     "the trolley cannot leave clear of the profile even with the load raised first",
                 ))?;
+                // The trolley's plan is made at the release on the whole hoist motion
+                // (the executor schedules it for the controller), so the lowering may
+                // start anywhere: during the travel, during the stop, or once the trolley
+                // is at rest (the landing itself waits for the trolley).
                 let travelled = self.predict(&ctx, release, None)?;
-                // The trolley's stop is never replanned once it has begun: a stop solved
-                // again part-way for a lengthening rope overshoots and creeps back. So the
-                // lowering is announced before the stop starts (its replan then shapes the
-                // whole stop for the lowering rope), or after the trolley is at rest.
                 let from = raised.max(release);
-                let before_stop = travelled.stop_start - ANNOUNCE_DELAY - STEP;
-                let early = if before_stop > from {
-                    earliest(from, before_stop, |t| {
-                        Ok(self.predict(&ctx, release, Some(t))?.clear())
-                    })?
-                } else {
-                    None
-                };
-                let lowering = match early {
-                    Some(t) => t,
-                    None => {
-                        let after = (travelled.trolley_end - ANNOUNCE_DELAY).max(from);
-                        earliest(after, travelled.trolley_end.max(after), |t| {
-                            Ok(self.predict(&ctx, release, Some(t))?.clear())
-                        })?
-                        .ok_or(PathRefusal::NoClearPath(
-                            "the load cannot be lowered at the target clear of the bins beside it",
-                        ))?
-                    }
-                };
-                (release, lowering)
+                let last = travelled.trolley_end.max(from);
+                earliest(from, last, |t| {
+                    Ok(self.predict(&ctx, release, Some(t))?.clear())
+                })?
+                .map(|lowering| (release, lowering))
+                .ok_or(PathRefusal::NoClearPath(
+                    "the load cannot be lowered at the target clear of the bins beside it",
+                ))?
             }
             Schedule::Sequential => {
                 let travelled = self.predict(&ctx, raised, None)?;

@@ -14,7 +14,10 @@
 //! ```
 //!
 //! (error dynamics s^2 + L1 s + w^2 + L2 = s^2 + 2 zeta_o w_o s + w_o^2; defaults w_o = 3 w,
-//! zeta_o = 0.7). Sensorless it is an open-loop simulation of the sway the trolley motion
+//! zeta_o = 0.7). A reading that is tau old (`controller.observer.sensor_delay`: the
+//! sensor's latency and half its sample period) is compared with the model's angle then,
+//! phi - tau phi', not with the angle now: a fast swing otherwise shows the lag as a sway
+//! error that the feedback acts on. Sensorless it is an open-loop simulation of the sway the trolley motion
 //! caused: exact for a payload that started at rest, blind to wind.
 //!
 //! With a rotation notch (`controller.observer.rotation_notch_q` > 0) the innovation y - phi
@@ -78,13 +81,16 @@ impl ModalObserver {
     }
 
     /// Advances by `dt` [s] to the measured trolley velocity `v` with this cycle's mode and an
-    /// optional sensor reading [rad]; `notch` filters the reading's innovation.
+    /// optional sensor reading [rad], taken `sensor_delay` [s] before it arrives; `notch`
+    /// filters the reading's innovation.
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         v: f64,
         mode: SwayMode,
         dt: f64,
         measurement: Option<f64>,
+        sensor_delay: f64,
         gains: ObserverGains,
         notch: Option<RotationNotch>,
     ) {
@@ -106,7 +112,9 @@ impl ModalObserver {
             let wo = gains.bandwidth_ratio * w;
             let l1 = (2.0 * gains.damping * wo * dt).min(0.5);
             let l2 = ((wo * wo - w * w) * dt).max(0.0);
-            let e = y - self.sway.phi;
+            // The reading is `sensor_delay` old: it is compared with the model's angle
+            // then (to first order in the delay).
+            let e = y - (self.sway.phi - sensor_delay * self.sway.rate);
             let e = match notch {
                 Some(n) => self.notch.filter(e, n.omega, n.q, dt),
                 None => e,
@@ -145,7 +153,7 @@ mod tests {
             let a = if k < 600 { 0.5 } else { 0.0 };
             truth.step(&MODE, a, 0.01);
             v += a * 0.01;
-            obs.update(v, MODE, 0.01, None, gains, None);
+            obs.update(v, MODE, 0.01, None, 0.0, gains, None);
         }
         assert!((obs.sway().phi - truth.phi).abs() < 1e-9);
     }
@@ -164,7 +172,7 @@ mod tests {
         };
         for _ in 0..1500 {
             truth.step(&MODE, 0.0, 0.01);
-            obs.update(0.0, MODE, 0.01, Some(truth.phi), gains, None);
+            obs.update(0.0, MODE, 0.01, Some(truth.phi), 0.0, gains, None);
         }
         assert!(
             (obs.sway().phi - truth.phi).abs() < 1e-4,
@@ -172,6 +180,42 @@ mod tests {
             obs.sway()
         );
         assert!((obs.sway().rate - truth.rate).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_delayed_reading_is_compared_with_the_model_then() {
+        // The reading is the swing 30 ms ago (a sensor's latency). Compared with the angle
+        // now, the observer drags its estimate back by the lag, which the feedback would
+        // take for sway; compared with phi - tau phi', it tracks the swing now.
+        let gains = ObserverGains {
+            bandwidth_ratio: 2.0,
+            damping: 0.7,
+        };
+        let (dt, lag_steps) = (0.01, 3);
+        let run = |delay: f64| {
+            let mut obs = ModalObserver::default();
+            let mut truth = Oscillator {
+                phi: 0.05,
+                rate: 0.0,
+            };
+            obs.start(truth.phi, 0.0, MODE);
+            let mut past = std::collections::VecDeque::from(vec![truth.phi; lag_steps]);
+            let mut worst: f64 = 0.0;
+            for k in 0..3000 {
+                truth.step(&MODE, 0.0, dt);
+                past.push_back(truth.phi);
+                let y = past.pop_front().unwrap();
+                obs.update(0.0, MODE, dt, Some(y), delay, gains, None);
+                if k >= 2000 {
+                    worst = worst.max((obs.sway().phi - truth.phi).abs());
+                }
+            }
+            worst
+        };
+        let (plain, compensated) = (run(0.0), run(0.03));
+        // 0.05 rad at 0.63 rad/s, 30 ms old: about 1 mrad behind at the fastest.
+        assert!(plain >= 5e-4, "{plain}");
+        assert!(compensated <= 0.1 * plain, "{compensated} vs {plain}");
     }
 
     #[test]
@@ -198,7 +242,7 @@ mod tests {
             for k in 0..6000 {
                 truth.step(&MODE, 0.0, 0.01);
                 let y = truth.phi + 0.003 * (8.03 * k as f64 * 0.01).sin();
-                obs.update(0.0, MODE, 0.01, Some(y), gains, notch);
+                obs.update(0.0, MODE, 0.01, Some(y), 0.0, gains, notch);
                 if k >= 3000 {
                     worst_rate = worst_rate.max((obs.sway().rate - truth.rate).abs());
                     worst_phi = worst_phi.max((obs.sway().phi - truth.phi).abs());

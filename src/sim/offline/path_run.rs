@@ -296,6 +296,9 @@ pub fn run(
         let (inputs, hoist_speed, phase) = match executor.as_mut() {
             Some(e) => {
                 let c = e.cycle(t - sec.request_at, &base, sway);
+                if let Some(f) = c.hoist_schedule {
+                    ctl.schedule_hoist(f);
+                }
                 (c.inputs, c.hoist_speed, Some(c.phase))
             }
             None => {

@@ -76,8 +76,16 @@ const MARGIN_STEP: f64 = 0.5;
 const MARGIN_TRIES: usize = 6;
 /// The moves a driver has driven before the measured one, learning his release lead.
 pub const PRACTICE_RUNS: usize = 3;
+/// He stops a landing when the trolley drifts out of this distance [m] from the target
+/// (the 20 mm the move must end within) with the load still more than `ABORT_ABOVE` [m]
+/// above its support.
+const ABORT_DISTANCE: f64 = 0.02;
+const ABORT_ABOVE: f64 = 0.1;
 /// The trolley's distance from the target [m] within which he lands: each is tried.
 const LANDING_TOLERANCES: [f64; 2] = [0.02, 0.01];
+/// The load's swing [m] within which he lands: each is tried (where the anti-sway's
+/// feedback moves the trolley while it damps a larger one, he waits for less).
+const SWING_TOLERANCES: [f64; 2] = [0.05, 0.02];
 /// A stop this close to the target [m] teaches him nothing more.
 const LEARNT: f64 = 0.01;
 
@@ -298,6 +306,17 @@ impl Driver {
         if self.over_target && settled && self.lowering.is_some() && !self.landing {
             self.landing = true;
             self.landing_at = v.t;
+        }
+        // The trolley drifting off the target during the landing (the feedback moves it
+        // while it damps a swing), the load still above its support: he stops the
+        // landing, hovers, puts the trolley back and lands again.
+        let drifted = (v.trolley - target).abs() > ABORT_DISTANCE;
+        if self.landing
+            && drifted
+            && self.corrections < MAX_NUDGES
+            && v.rope < self.target_length - ABORT_ABOVE
+        {
+            self.landing = false;
         }
         deepest = deepest.min(if self.landing {
             self.target_length
@@ -539,8 +558,10 @@ pub fn drive(
 /// [`PRACTICE_RUNS`] times, each time aiming his lever's stop short of the target by the
 /// lead that the last one's stop overran by. He lands with the trolley within 20 mm of
 /// the target, or within 10 mm where the anti-sway's feedback moves the trolley by more
-/// than the rest during the landing; he lowers during the trolley's stop, or only once
-/// his lever's ramp has stopped (the fastest of the four that ends on the target). He
+/// than the rest during the landing, and with the load's swing within 50 mm, or within
+/// 20 mm where the feedback moves the trolley while it damps a larger one; he lowers
+/// during the trolley's stop, or only once his lever's ramp has stopped (the fastest of
+/// the eight that ends on the target). He
 /// drives with the least height margin ([`DriverSettings::new`]'s, then in steps of
 /// 0.5 m) that keeps `path.clearance` on the plant's truth (the last one tried when none
 /// does).
@@ -553,13 +574,16 @@ pub fn run(
     let mut last = None;
     for i in 0..MARGIN_TRIES {
         let mut best: Option<DriverRun> = None;
-        for (settle_distance, lower_in_stop) in LANDING_TOLERANCES
-            .iter()
-            .flat_map(|d| [(*d, true), (*d, false)])
-        {
+        let choices = LANDING_TOLERANCES.iter().flat_map(|d| {
+            SWING_TOLERANCES
+                .iter()
+                .flat_map(move |w| [(*d, *w, true), (*d, *w, false)])
+        });
+        for (settle_distance, settle_sway, lower_in_stop) in choices {
             let mut driver = DriverSettings {
                 height_margin: base.height_margin + MARGIN_STEP * i as f64,
                 settle_distance,
+                settle_sway,
                 lower_in_stop,
                 ..base
             };

@@ -15,19 +15,19 @@ fn scenario(name: &str) -> Scenario {
     .unwrap()
 }
 
-/// The profile scenarios and, for each, the known gaps of docs/path.md, a little above what
-/// they measured:
-/// - the ceiling of the cycle time's ratio to the sequential move (a) (0.8 asked);
-/// - the ceiling of its ratio to the skilled driver's move (b) (1 asked; 1.0: no gap).
+/// The profile scenarios and, for each, the ceilings asked (docs/path.md):
+/// - of the cycle time's ratio to the sequential move (a): 0.8;
+/// - of its ratio to the skilled driver's move (b): 1.
 ///
-/// A scenario that meets what is asked fails the test until its gap is removed here.
+/// A ceiling above what is asked is a known gap, and fails the test once the scenario
+/// meets what is asked.
 const SCENARIOS: [(&str, f64, f64); 6] = [
-    ("path_quay_to_ship_65t", 0.83, 1.0),
-    ("path_ship_to_quay_20t", 0.89, 1.0),
-    ("path_hatch_cover_20t_sensorless", 0.83, 1.0),
-    ("path_short_over_stack_65t", 0.87, 1.0),
-    ("path_long_ship_to_quay_65t_sensorless", 0.93, 1.16),
-    ("path_short_20t_sensorless", 0.95, 1.14),
+    ("path_quay_to_ship_65t", 0.8, 1.0),
+    ("path_ship_to_quay_20t", 0.8, 1.0),
+    ("path_hatch_cover_20t_sensorless", 0.8, 1.0),
+    ("path_short_over_stack_65t", 0.8, 1.0),
+    ("path_long_ship_to_quay_65t_sensorless", 0.8, 1.0),
+    ("path_short_20t_sensorless", 0.8, 1.0),
 ];
 
 /// What the skilled driver (b) must do besides keeping the clearance and the landing

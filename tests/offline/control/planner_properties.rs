@@ -41,7 +41,7 @@ fn start() -> impl Strategy<Value = PlanStart> {
             command: u,
             sway: Oscillator { phi, rate },
             rope_length: lo,
-            hoist: hoist.map(|(target, speed)| HoistForecast { target, speed }),
+            hoist: hoist.map(|(target, speed)| HoistForecast::ramp(target, speed)),
         })
 }
 
@@ -58,7 +58,7 @@ fn garbage_start() -> impl Strategy<Value = PlanStart> {
             command: u,
             sway: Oscillator { phi, rate },
             rope_length: lo,
-            hoist: hoist.map(|(target, speed)| HoistForecast { target, speed }),
+            hoist: hoist.map(|(target, speed)| HoistForecast::ramp(target, speed)),
         })
 }
 

@@ -109,7 +109,7 @@ pub use error::PlanError;
 pub use plan::{Plan, PlanKind, Pulse, MAX_PULSES};
 use prediction::Grid;
 pub use settings::{PlanLimits, PlannerSettings};
-pub use start::{HoistForecast, PlanStart};
+pub use start::{HoistForecast, HoistPiece, HoistProfile, PlanStart, MAX_HOIST_PIECES};
 
 /// Most Newton updates of one solve (a pulse pair).
 pub const MAX_NEWTON_ITERATIONS: u32 = newton::MAX_ITERATIONS;

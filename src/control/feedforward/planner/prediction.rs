@@ -20,7 +20,7 @@ use crate::control::modal::Oscillator;
 use crate::model::SwayMode;
 
 use super::plan::Plan;
-use super::PlanError;
+use super::{HoistForecast, PlanError};
 
 /// Grid steps per mode cell.
 pub(crate) const CELL_STEPS: u64 = 4;
@@ -87,9 +87,9 @@ pub(crate) struct Grid {
     /// from t = 0 (the closed-form forecast of a hoisting move, see `robust.rs`).
     phase: Vec<f64>,
     tail: Cell,
-    /// Start length, signed hoist rate, and when the hoist reaches its target [s].
+    /// Start length, the hoist forecast, and when the hoist's motion ends [s].
     lo0: f64,
-    rate: f64,
+    hoist: Option<HoistForecast>,
     hoist_end: f64,
     /// Shortest period over the forecast [s].
     pub min_period: f64,
@@ -120,7 +120,7 @@ impl Grid {
             phase: Vec::with_capacity(MAX_CELLS + 1),
             tail: Cell::new(placeholder, h, h * CELL_STEPS as f64),
             lo0: 0.0,
-            rate: 0.0,
+            hoist: None,
             hoist_end: 0.0,
             min_period: f64::INFINITY,
             start_mode: placeholder,
@@ -131,11 +131,11 @@ impl Grid {
         self.h * CELL_STEPS as f64
     }
 
-    /// Forecast: from `lo0`, toward `target` at `speed` (constant length when `None`).
+    /// Forecast: from `lo0` along the hoist forecast (constant length when `None`).
     pub fn build(
         &mut self,
         lo0: f64,
-        hoist: Option<(f64, f64)>,
+        hoist: Option<HoistForecast>,
         mode_of: &dyn Fn(f64) -> SwayMode,
     ) -> Result<(), PlanError> {
         let get = |lo: f64| {
@@ -148,16 +148,16 @@ impl Grid {
         };
         self.cells.clear();
         self.lo0 = lo0;
-        self.rate = 0.0;
+        self.hoist = None;
         self.hoist_end = 0.0;
         let (h, hc) = (self.h, self.cell_len());
         let mut lo_end = lo0;
-        if let Some((target, speed)) = hoist {
-            let dist = target - lo0;
-            if speed > 0.0 && dist != 0.0 {
-                let duration = dist.abs() / speed;
+        if let Some(f) = hoist {
+            let duration = f.duration_from(lo0);
+            let moves = (f.final_target() - lo0).abs() > 0.0 || f.profile.is_some();
+            if duration > 0.0 && duration.is_finite() && moves {
                 let n = ((duration / hc).ceil() as usize).clamp(1, MAX_CELLS);
-                self.rate = speed * dist.signum();
+                self.hoist = Some(f);
                 self.hoist_end = duration.min(n as f64 * hc);
                 lo_end = self.length_at(self.hoist_end);
                 for c in 0..n {
@@ -205,7 +205,10 @@ impl Grid {
 
     /// The forecast rope length at `t` [m].
     pub fn length_at(&self, t: f64) -> f64 {
-        self.lo0 + self.rate * t.clamp(0.0, self.hoist_end)
+        match self.hoist {
+            Some(f) => f.length_after(self.lo0, t.clamp(0.0, self.hoist_end)),
+            None => self.lo0,
+        }
     }
 
     /// The mode the prediction uses at time `t`.

@@ -100,11 +100,7 @@ impl Planner {
         let keep = speed_change.stop_from;
         let pulses = speed_change.pulses;
         speed_change.set_pulses(&pulses[..keep]);
-        self.grid.build(
-            start.rope_length,
-            start.hoist.map(|h| (h.target, h.speed)),
-            mode,
-        )?;
+        self.grid.build(start.rope_length, start.hoist, mode)?;
         self.build_detuned(start, mode);
         let lag = self.drive_lag();
         let b = Base {

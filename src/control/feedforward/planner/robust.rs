@@ -56,7 +56,7 @@ impl Planner {
         if r <= 0.0 {
             return;
         }
-        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        let hoist = start.hoist;
         let mut ok = true;
         for (grid, factor) in self.detuned.iter_mut().zip([1.0 + r, 1.0 - r]) {
             let detuned = |lo: f64| {
@@ -466,7 +466,7 @@ mod tests {
             m.omega *= 1.01;
             m
         };
-        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        let hoist = start.hoist;
         let mut grid = Grid::new(planner.grid.h, planner.drive_lag());
         grid.build(start.rope_length, hoist, &detuned).unwrap();
         let from = grid.start_state(start.trolley, start.sway);
@@ -498,6 +498,7 @@ mod tests {
             hoist: Some(HoistForecast {
                 target: 35.0,
                 speed: 1.0,
+                profile: None,
             }),
             ..PlanStart::at_rest(0.0, 15.0)
         };
@@ -517,7 +518,8 @@ mod tests {
     fn a_free_sway_follows_the_hoist_and_its_end() {
         for (speed, t_end) in [(1.0, 15.0), (1.0, 25.0), (0.5, 45.0)] {
             let mut grid = Grid::new(0.025, 0.1);
-            grid.build(15.0, Some((35.0, speed)), &mode).unwrap();
+            grid.build(15.0, Some(HoistForecast::ramp(35.0, speed)), &mode)
+                .unwrap();
             let sway = Oscillator {
                 phi: 0.05,
                 rate: 0.0,
@@ -541,7 +543,8 @@ mod tests {
     #[test]
     fn the_phase_is_the_integral_of_the_frequency() {
         let mut grid = Grid::new(0.025, 0.1);
-        grid.build(15.0, Some((35.0, 1.0)), &mode).unwrap();
+        grid.build(15.0, Some(HoistForecast::ramp(35.0, 1.0)), &mode)
+            .unwrap();
         let n = 40_000;
         let t_end = 30.0;
         let dt = t_end / n as f64;

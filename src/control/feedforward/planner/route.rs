@@ -39,11 +39,7 @@ impl Planner {
         if target < min || target > max {
             return Err(PlanError::TargetOutOfRange { target, min, max });
         }
-        self.grid.build(
-            start.rope_length,
-            start.hoist.map(|h| (h.target, h.speed)),
-            mode,
-        )?;
+        self.grid.build(start.rope_length, start.hoist, mode)?;
         self.build_detuned(start, mode);
         let b = self.release_base(start);
         // At rest on the target: nothing to plan (a little sway left is the feedback's).

@@ -42,7 +42,7 @@ impl Planner {
         if first.pulses().len() + 4 > MAX_PULSES {
             return Err(not_now);
         }
-        let hoist = start.hoist.map(|h| (h.target, h.speed));
+        let hoist = start.hoist;
         self.grid.build(start.rope_length, hoist, mode)?;
         let state = self.grid.start_state(start.trolley, start.sway);
         let k_end = self
@@ -55,7 +55,7 @@ impl Planner {
             command: 0.0,
             sway: at_end.osc,
             rope_length: self.grid.length_at(t_end),
-            hoist: start.hoist,
+            hoist: start.hoist.map(|h| h.advanced(t_end)),
         };
         let next = self.plan_single_move(&then, target, mode)?;
         let mut pulses = [Pulse::default(); MAX_PULSES];

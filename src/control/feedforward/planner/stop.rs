@@ -120,11 +120,7 @@ impl Planner {
         if s.validate().is_err() {
             s.hoist = None;
         }
-        let built = s.validate().is_ok()
-            && self
-                .grid
-                .build(s.rope_length, s.hoist.map(|h| (h.target, h.speed)), mode)
-                .is_ok();
+        let built = s.validate().is_ok() && self.grid.build(s.rope_length, s.hoist, mode).is_ok();
         let b = self.release_base(&s);
         let a_ff = self.pulse_level();
         let pa = b.v_eff.abs() / a_ff;

@@ -23,7 +23,7 @@ fn planner() -> Planner {
 
 fn hoisting(from: f64, to: f64, speed: f64) -> PlanStart {
     PlanStart {
-        hoist: Some(HoistForecast { target: to, speed }),
+        hoist: Some(HoistForecast::ramp(to, speed)),
         ..PlanStart::at_rest(0.0, from)
     }
 }

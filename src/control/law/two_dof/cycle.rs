@@ -58,12 +58,17 @@ impl TwoDof {
             (None, Some(f)) => f.omega.min(mode.omega),
             (None, None) => mode.omega,
         };
-        let hoist = match (inputs.hoist_target, inputs.hoist_speed) {
-            (Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
-                Some(HoistForecast {
-                    target: t.clamp(lo_min, lo_max),
-                    speed: v,
-                })
+        // The planner's forecast: the hoist's whole motion when the caller commands it,
+        // else the PLC's hoist target at its speed.
+        let scheduled = c
+            .scheduled_hoist
+            .filter(|f| f.target.is_finite() && f.speed.is_finite() && f.speed >= 0.0);
+        let clamp = |l: f64| l.clamp(lo_min, lo_max);
+        let hoist = match (scheduled, inputs.hoist_target, inputs.hoist_speed) {
+            // The mode function clamps the profile's lengths to the rope range.
+            (Some(f), _, _) => Some(f),
+            (None, Some(t), Some(v)) if t.is_finite() && v.is_finite() && v >= 0.0 => {
+                Some(HoistForecast::ramp(clamp(t), v))
             }
             _ => None,
         };
@@ -81,6 +86,7 @@ impl TwoDof {
             target: inputs.target_position.filter(|t| t.is_finite()),
             rope_length: lo,
             hoist,
+            hoist_scheduled: scheduled.is_some(),
             hoist_rate: rate,
             mode_at: &forecast_mode,
             x: inputs.trolley_position,

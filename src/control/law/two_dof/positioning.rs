@@ -101,7 +101,9 @@ impl TwoDof {
             }
             return false;
         }
-        let hoist_target = i.hoist.map(|h| h.target);
+        // Where the rope ends: a scheduled hoist that moves on to its next leg is the
+        // same request, not a new target.
+        let hoist_target = i.hoist.map(|h| h.final_target());
         let request = i.target.map(|t| (t, hoist_target));
         let changed = match (request, self.planned_for) {
             (None, _) => false,
@@ -167,7 +169,10 @@ impl TwoDof {
         // seconds after its target is announced, and a forecast that starts it at once
         // plans the stop for a rope that is not there (the move is replanned once the
         // rope leaves the held length).
-        let hoist = i.hoist.filter(|_| i.hoist_rate.abs() > HOIST_MOVING);
+        // A scheduled hoist (path mode's own) is planned with from the start.
+        let hoist = i
+            .hoist
+            .filter(|_| i.hoist_scheduled || i.hoist_rate.abs() > HOIST_MOVING);
         PlanStart {
             trolley: self.reference,
             command: self.feedforward,

@@ -1,20 +1,19 @@
 //! One prediction of a path: the hoist's motion, the trolley's plan run through the
 //! nominal drive lag as the controller's positioning mode would run it (its plan at the
-//! release, its new plan when the lowering is announced, its replans when the rope strays),
+//! release on the scheduled hoist motion, its replans when the rope strays),
 //! the sway mode's oscillator on the rope length, and the clearance margin every step.
 //! Both searches of [`PathPlanner::plan`] ask it whether a release or a lowering time is
 //! clear.
 
 use super::{
-    lowering_forecast, Context, Outcome, PathPlanner, PathRefusal, ANNOUNCE_DELAY,
-    ARRIVED_DISTANCE, ARRIVED_SPEED, HOIST_SEEN_MOVING, LANDING_LEAD, MAX_DURATION, STEP,
+    scheduled_forecast, Context, Outcome, PathPlanner, PathRefusal, ARRIVED_DISTANCE,
+    ARRIVED_SPEED, LANDING_LEAD, MAX_DURATION, STEP,
 };
 use crate::control::feedforward::drive_model::LaggedTrolley;
 use crate::control::feedforward::planner::{HoistForecast, Plan, PlanStart};
 use crate::control::law::two_dof::{MAX_REPLANS, REPLAN_LENGTH};
 use crate::control::modal::Oscillator;
 use crate::control::path::clearance;
-use crate::control::path::hoist_motion::HoistMotion;
 
 impl PathPlanner {
     /// Predicts the path with the trolley released at `release` and the hoist lowering
@@ -28,9 +27,8 @@ impl PathPlanner {
     ) -> Result<Outcome, PathRefusal> {
         let s = &self.settings;
         let req = &ctx.req;
-        // Raise now; the lowering is added when it starts.
-        let (mut hoist, raised) = self.hoist(req, ctx.clear, ctx.speed, None);
-        let mut lowered = lowering.is_none();
+        // The whole hoist motion: raise now, lower from `lowering`.
+        let (hoist, _) = self.hoist(req, ctx.clear, ctx.speed, lowering);
         let mode_at = self.mode_fn(req.mass);
         let lag = self.controller.drive_lag;
         let vertical = s.clearance + s.height_allowance;
@@ -38,43 +36,19 @@ impl PathPlanner {
         let mut sway = Oscillator::REST;
         let mut mode = mode_at(hoist.length(0.0));
         let mut plan: Option<Running> = None;
-        let mut replanned = lowering.is_none();
         let mut trolley_end = f64::NAN;
-        let mut stop_start = f64::NAN;
         let mut least = f64::INFINITY;
-        let up = HoistForecast {
-            target: ctx.clear,
-            speed: ctx.speed,
-        };
-        let down = lowering_forecast(ctx.clear, req.target_length, s.landing_height, ctx.speed);
         let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
         let mut t = 0.0;
         loop {
-            if !lowered && t >= lowering.unwrap_or(f64::INFINITY) - 1e-9 {
-                lowered = true;
-                self.push_lowering(&mut hoist, t, req.target_length, ctx.clear, ctx.speed);
-            }
             let (lo, rate) = hoist.at(t);
-            // The forecast the executor gives the controller now (the controller takes it
-            // only while it sees the rope move).
-            let announced = lowering.is_some_and(|l| t >= l + ANNOUNCE_DELAY - 1e-9);
-            let forecast = if rate.abs() <= HOIST_SEEN_MOVING {
-                None
-            } else if t < raised {
-                hoist
-                    .mean_speed_to(t, ctx.clear)
-                    .map(|speed| HoistForecast { speed, ..up })
-            } else if announced {
-                hoist
-                    .mean_speed_to(t, down.target)
-                    .map(|speed| HoistForecast { speed, ..down })
-            } else {
-                None
-            };
+            // The forecast the executor schedules for the controller now: the whole hoist
+            // motion, the lowering included, so the plan made at the release is solved
+            // for it and is not made again when the hoist starts down.
+            let forecast = Some(scheduled_forecast(&hoist, t, ctx.speed));
             // The controller's positioning mode, mirrored: a plan when the trolley is
-            // released, a new plan from the moving state when the lowering is announced
-            // (a new hoist target), and a replan whenever the rope strays from the plan's
-            // forecast by more than its threshold.
+            // released, and a replan whenever the rope strays from the plan's forecast by
+            // more than its threshold.
             if plan.is_none() && trolley_end.is_nan() && t >= release - 1e-9 {
                 let start = PlanStart {
                     trolley,
@@ -84,28 +58,7 @@ impl PathPlanner {
                     hoist: forecast,
                 };
                 let p = self.trolley.plan(&start, req.target, &mode_at)?;
-                let pulses = p.pulses();
-                stop_start = t + pulses
-                    .get(pulses.len().saturating_sub(2))
-                    .map_or(0.0, |q| q.start);
                 plan = Some(Running::new(p, t, lo, forecast));
-            }
-            if !replanned && announced {
-                replanned = true;
-                if let Some(r) = plan.take() {
-                    let start = PlanStart {
-                        trolley,
-                        command: r.plan.command(t - r.t0),
-                        sway,
-                        rope_length: lo,
-                        hoist: forecast,
-                    };
-                    match self.trolley.plan(&start, req.target, &mode_at) {
-                        Ok(next) => plan = Some(Running::new(next, t, lo, forecast)),
-                        // The controller would stop the trolley short of the target.
-                        Err(_) => return Ok(Outcome::infeasible(t, hoist)),
-                    }
-                }
             }
             if let Some(r) = plan.as_mut() {
                 let strayed = (lo - r.expected_length(t)).abs() > REPLAN_LENGTH;
@@ -147,7 +100,6 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
-                    stop_start,
                 });
             }
             least = least.min(m);
@@ -183,17 +135,15 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
-                    stop_start,
                 });
             }
-            let done = !trolley_end.is_nan() && t >= hoist.end_time() && lowered;
-            if done && replanned {
+            let done = !trolley_end.is_nan() && t >= hoist.end_time();
+            if done {
                 return Ok(Outcome {
                     least,
                     trolley_end,
                     end: t,
                     hoist,
-                    stop_start,
                 });
             }
             if t > MAX_DURATION {
@@ -237,17 +187,5 @@ impl Running {
     fn expected_length(&self, t: f64) -> f64 {
         self.forecast
             .map_or(self.rope, |f| f.length_after(self.rope, t - self.t0))
-    }
-}
-
-impl Outcome {
-    fn infeasible(end: f64, hoist: HoistMotion) -> Self {
-        Self {
-            least: f64::NEG_INFINITY,
-            trolley_end: f64::NAN,
-            end,
-            hoist,
-            stop_start: f64::NAN,
-        }
     }
 }

@@ -47,7 +47,6 @@ impl PathPlanner {
                         trolley_end: f64::NAN,
                         end: t,
                         hoist,
-                        stop_start: f64::NAN,
                     };
                 }
                 least = least.min(m);
@@ -58,7 +57,6 @@ impl PathPlanner {
                 trolley_end: release + travel.duration,
                 end,
                 hoist,
-                stop_start: f64::NAN,
             }
         };
         let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?

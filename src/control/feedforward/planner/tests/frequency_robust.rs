@@ -100,6 +100,7 @@ fn a_replan_while_lowering_gets_a_robust_stop() {
         now.hoist = Some(HoistForecast {
             target: 35.0,
             speed: 1.5,
+            profile: None,
         });
         let robust = pl.replan(&first, t, &now, 40.0, &mode).unwrap();
         let plain = planner().replan(&first, t, &now, 40.0, &mode).unwrap();

@@ -24,6 +24,7 @@ fn bad_inputs_are_errors_not_panics() {
     s.hoist = Some(HoistForecast {
         target: 30.0,
         speed: f64::NAN,
+        profile: None,
     });
     assert!(matches!(
         pl.plan(&s, 10.0, &mode),
@@ -38,6 +39,7 @@ fn bad_inputs_are_errors_not_panics() {
     s.hoist = Some(HoistForecast {
         target: 35.0,
         speed: 1.0,
+        profile: None,
     });
     assert!(matches!(
         pl.plan(&s, 10.0, &bad_mode),

@@ -128,6 +128,7 @@ fn shaped_stop_is_always_a_finite_plan_within_the_limits() {
         hoist: Some(HoistForecast {
             target: f64::NAN,
             speed: -1.0,
+            profile: None,
         }),
     };
     let moving = PlanStart {
