@@ -17,7 +17,7 @@ use crate::model::{rigid_omega_sq, sway_mode, CraneParams, ModelError, SwayMode}
 use super::feedback::authority::{AuthorityMonitor, Deviation, Envelope};
 use super::feedback::tuning::dominant_root;
 use super::feedforward::operator_ramp::RampState;
-use super::feedforward::planner::HoistForecast;
+use super::feedforward::planner::{HoistForecast, Plan};
 use super::frequency::{effective_length, longest_period};
 use super::io::{ControllerInputs, ControllerOutputs, FaultReason, Mode, Status};
 use super::law::classic::Classic;
@@ -111,6 +111,9 @@ pub struct Controller {
     positioning: bool,
     /// The hoist's whole motion for the next step's plans ([`Controller::schedule_hoist`]).
     scheduled_hoist: Option<HoistForecast>,
+    /// The move to run for a new positioning target in the next step
+    /// ([`Controller::schedule_plan`]).
+    scheduled_plan: Option<Plan>,
 }
 
 pub use super::law::two_dof::HOIST_RATE_DEADBAND;
@@ -197,6 +200,7 @@ impl Controller {
             last_speed: 0.0,
             positioning: false,
             scheduled_hoist: None,
+            scheduled_plan: None,
             blind_for: 0.0,
             driving: false,
             settings,
@@ -255,6 +259,15 @@ impl Controller {
         self.scheduled_hoist = Some(forecast);
     }
 
+    /// The move to run, for the next [`Controller::step`] only, when that step takes a new
+    /// positioning target with the trolley at rest: instead of solving its own. Path mode
+    /// gives the trolley's plan its planner predicted and checked against the profile, so
+    /// the trolley runs what was checked. Replans (a rope straying from the forecast) and
+    /// stops are the controller's own as ever.
+    pub fn schedule_plan(&mut self, plan: Plan) {
+        self.scheduled_plan = Some(plan);
+    }
+
     /// Whether a planned move (positioning, or a return after a fault) is under way, not
     /// yet at rest at its end.
     pub fn planned_move_running(&self) -> bool {
@@ -301,6 +314,7 @@ impl Controller {
     pub fn step(&mut self, inputs: &ControllerInputs, dt: f64) -> ControllerOutputs {
         self.positioning = inputs.positioning;
         let scheduled_hoist = self.scheduled_hoist.take();
+        let scheduled_plan = self.scheduled_plan.take();
         let intent = self.intent(inputs, dt);
         // In positioning mode with the joystick released the PLC has no operator motion to
         // give: its demand is 0 (it moves on its own, or the plan does).
@@ -422,6 +436,7 @@ impl Controller {
             model_mass: self.model_mass,
             hoist_rate: self.hoist_rate,
             scheduled_hoist,
+            scheduled_plan,
         });
         // While positioning mode has the joystick released the PLC's ramp is wherever the
         // trolley's motion is (the plan's, or the PLC's own move): an operator who takes

@@ -22,7 +22,7 @@
 //!   invalid value, and the controller restarts from the crane's state once it agrees again.
 
 use crate::control::controller::{HeldReading, MAX_HOLD};
-use crate::control::feedforward::planner::HoistForecast;
+use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::{ControlError, Controller, ControllerInputs, ControllerOutputs, Mode};
 use crate::plc::{PlcInputs, PlcOutputs, Signal, SignalSet, StatusWord};
 use crate::settings::Settings;
@@ -386,6 +386,7 @@ impl CycleCore {
         &mut self,
         inputs: &ControllerInputs,
         schedule: Option<HoistForecast>,
+        plan: Option<Plan>,
         read_at: f64,
     ) -> ControllerOutputs {
         // The controller integrates with dt (operator motion, delay line), so it gets
@@ -417,6 +418,9 @@ impl CycleCore {
         let schedule = |c: &mut Controller| {
             if let Some(f) = schedule {
                 c.schedule_hoist(f);
+            }
+            if let Some(p) = plan {
+                c.schedule_plan(p);
             }
         };
         for _ in 1..substeps {
@@ -455,7 +459,12 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(&path.inputs, path.hoist_schedule, read_at);
+        let out = self.step_controller(
+            &path.inputs,
+            path.hoist_schedule,
+            path.trolley_plan,
+            read_at,
+        );
         self.path.note_sway(out.sway_angle);
         // The hoist's envelope refused the path's hoist command (bit 14 is then clear): the
         // trolley's command is not written either, bypass as at the trolley's envelope.
@@ -562,7 +571,12 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(&path.inputs, path.hoist_schedule, read_at);
+        let out = self.step_controller(
+            &path.inputs,
+            path.hoist_schedule,
+            path.trolley_plan,
+            read_at,
+        );
         self.path.note_sway(out.sway_angle);
         if out.mode == Mode::Fault || !out.acceleration.is_finite() {
             return None;

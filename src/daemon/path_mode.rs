@@ -32,7 +32,7 @@
 
 use std::fmt;
 
-use crate::control::feedforward::planner::HoistForecast;
+use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::path::hoist_authority::{HoistAuthority, HoistDeviation};
 use crate::control::path::{
     PathExecutor, PathPhase, PathPlan, PathRefusal, PathRequest, PathSettings, Profile,
@@ -194,6 +194,8 @@ pub struct PathStep {
     /// The running move's hoist motion for the controller's plans
     /// (`Controller::schedule_hoist`).
     pub hoist_schedule: Option<HoistForecast>,
+    /// The running move's checked trolley plan (`Controller::schedule_plan`).
+    pub trolley_plan: Option<Plan>,
     /// The hoist speed command [m/s, + = lowering]; 0 unless `active`.
     pub hoist_speed: f64,
     /// Status bit 14: the PLC forwards the hoist speed command.
@@ -490,6 +492,7 @@ impl PathMode {
         let mut step = PathStep {
             inputs: *inputs,
             hoist_schedule: None,
+            trolley_plan: None,
             hoist_speed: 0.0,
             active: false,
             state: PathState::Off,
@@ -753,6 +756,7 @@ impl PathMode {
         let c = exec.cycle(t, &step.inputs, self.sway);
         step.inputs = c.inputs;
         step.hoist_schedule = c.hoist_schedule;
+        step.trolley_plan = c.trolley_plan;
         step.margin = c.margin;
         // The plan's end is a time; the move ends when the hoist is on its target too
         // (the executor stops the hoist within 5 mm of it).

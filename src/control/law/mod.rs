@@ -20,7 +20,7 @@ pub mod classic;
 pub mod two_dof;
 
 use crate::control::feedback::authority::Deviation;
-use crate::control::feedforward::planner::HoistForecast;
+use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::io::ControllerInputs;
 use crate::model::{CraneParams, SwayMode};
 
@@ -71,6 +71,8 @@ pub struct LawCycle<'a> {
     /// The hoist's whole motion when the caller commands it (`Controller::schedule_hoist`):
     /// the planner's forecast instead of the PLC's hoist target and speed.
     pub scheduled_hoist: Option<HoistForecast>,
+    /// The move to run for a new positioning target (`Controller::schedule_plan`).
+    pub scheduled_plan: Option<Plan>,
 }
 
 /// What a law returns for one cycle: the command and what the outputs report of it.

@@ -112,6 +112,8 @@ pub struct LawInputs<'a> {
     /// `hoist` is the caller's schedule of the whole hoist motion (path mode), not the
     /// PLC's announcement: it is planned with before the rope is seen moving.
     pub hoist_scheduled: bool,
+    /// The caller's move for a new target taken at rest (path mode's checked plan).
+    pub scheduled_plan: Option<Plan>,
     /// Measured hoist rate [m/s] (filtered): a hoist target the rope does not move toward
     /// yet is not in the plan's forecast (the PLC may announce it before the hoist starts).
     pub hoist_rate: f64,

@@ -24,7 +24,7 @@ use super::clearance::{self, Columns, LoadGeometry};
 use super::planner::{scheduled_forecast, PathPlan, ANNOUNCE_DELAY, LANDING_LEAD};
 use super::profile::Profile;
 use super::settings::PathSettings;
-use crate::control::feedforward::planner::HoistForecast;
+use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::ControllerInputs;
 use crate::model::CraneParams;
 
@@ -74,6 +74,8 @@ pub struct PathCycle {
     /// The hoist's whole motion for the controller's plans this cycle
     /// (`Controller::schedule_hoist`); `None` once the move has stopped.
     pub hoist_schedule: Option<HoistForecast>,
+    /// The trolley's checked move from the release on (`Controller::schedule_plan`).
+    pub trolley_plan: Option<Plan>,
 }
 
 /// A path plan being run.
@@ -254,6 +256,7 @@ impl PathExecutor {
                 margin,
                 plan_length: lo_plan,
                 hoist_schedule: None,
+                trolley_plan: None,
             };
         }
         out.positioning = true;
@@ -297,6 +300,7 @@ impl PathExecutor {
             margin,
             plan_length: lo_plan,
             hoist_schedule,
+            trolley_plan: if t >= p.release { p.trolley_plan } else { None },
         }
     }
 }

@@ -51,7 +51,7 @@ use super::clearance::{Columns, LoadGeometry};
 use super::hoist_motion::HoistMotion;
 use super::profile::{Profile, ProfileError};
 use super::settings::PathSettings;
-use crate::control::feedforward::planner::{HoistForecast, PlanError, Planner};
+use crate::control::feedforward::planner::{HoistForecast, Plan, PlanError, Planner};
 use crate::control::law::two_dof::positioning_planner;
 use crate::control::settings::{ControllerSettings, SettingError};
 use crate::model::{sway_mode, CraneParams, SwayMode};
@@ -159,6 +159,11 @@ pub struct PathPlan {
     pub least_margin: f64,
     /// The controller's positioning acceleration [m/s^2]: how far a stop reaches.
     pub stop_acceleration: f64,
+    /// The trolley's move from the release, as the prediction planned and checked it: the
+    /// controller runs this plan (`Controller::schedule_plan`) rather than solving its own,
+    /// whose solve from a state a hair off (the rope measured, not planned) may land on
+    /// another of the frequency-robust move's solutions.
+    pub trolley_plan: Option<Plan>,
 }
 
 impl PathPlan {
@@ -206,6 +211,8 @@ struct Outcome {
     end: f64,
     /// The hoist's motion as run.
     hoist: HoistMotion,
+    /// The trolley's plan made at the release.
+    first_plan: Option<Plan>,
 }
 
 impl Outcome {
@@ -339,6 +346,9 @@ impl PathPlanner {
         schedule: Schedule,
     ) -> Result<PathPlan, PathRefusal> {
         self.check(req, profile)?;
+        // The controller runs frequency-robust moves where nothing measures the sway, plain
+        // ones where a sensor does (`Planner::set_robust_moves`): the prediction the same.
+        self.trolley.set_robust_moves(!req.sway_sensor);
         let geometry = LoadGeometry::new(&self.params, &self.settings, req.mass);
         let columns = Columns::new(profile, &geometry, req.start, req.target);
         let clear = self.clear_length(
@@ -405,6 +415,7 @@ impl PathPlanner {
             duration,
             least_margin: out.least,
             stop_acceleration: self.controller.positioning.acceleration,
+            trolley_plan: out.first_plan,
             hoist,
         })
     }

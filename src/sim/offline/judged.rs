@@ -12,7 +12,7 @@
 //! controller steps (the cycle core: after, and so one cycle later), so that a run without
 //! faults is the run it always was.
 
-use crate::control::feedforward::planner::HoistForecast;
+use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::{Controller, ControllerInputs, ControllerOutputs, Mode, Status};
 use crate::daemon::supervisor::Supervisor;
 use crate::daemon::validate::{InputValidator, PhysicalLimits};
@@ -66,6 +66,11 @@ impl Judged {
     /// The hoist's whole motion for the next cycle's plans (`Controller::schedule_hoist`).
     pub fn schedule_hoist(&mut self, forecast: HoistForecast) {
         self.controller.schedule_hoist(forecast);
+    }
+
+    /// The move for a new target in the next cycle (`Controller::schedule_plan`).
+    pub fn schedule_plan(&mut self, plan: Plan) {
+        self.controller.schedule_plan(plan);
     }
 
     /// Bypass on a refused read: the read's operator demand when it is usable (within the

@@ -299,6 +299,9 @@ pub fn run(
                 if let Some(f) = c.hoist_schedule {
                     ctl.schedule_hoist(f);
                 }
+                if let Some(p) = c.trolley_plan {
+                    ctl.schedule_plan(p);
+                }
                 (c.inputs, c.hoist_speed, Some(c.phase))
             }
             None => {

@@ -227,17 +227,17 @@ fn never_released(r: &Run) {
     assert!(end.trolley.abs() <= 0.05, "{end:?}");
 }
 
-/// The hoist drive stuck mid-raise (11.3 s and 14 s in, the trolley travelling at 1.3 and
-/// 1.9 m/s): refused within 0.75 s. What is guaranteed from there on is the hand-over, not
+/// The hoist drive stuck mid-raise (11.85 s and 14.55 s in, the trolley travelling at 1.3
+/// and 2.0 m/s): refused within 0.75 s. What is guaranteed from there on is the hand-over, not
 /// the clearance: the PLC has the hoist (it stays where it stuck) and, for the recovery
 /// hysteresis, the trolley; then the controller's sway-free stop of the withdrawn request
 /// ends within a stop's reach. The clearance on that stop is what the geometry gives,
-/// measured here (0.66 m least 14 s in, 0.13 m 14.3 s in); before the envelope the move went on and the
+/// measured here (0.64 m least 14.55 s in); before the envelope the move went on and the
 /// load went 2.4 m into the stack (true clearance -2.44 m).
 #[test]
 fn a_hoist_stuck_mid_raise_is_refused_and_the_trolley_stops_within_its_reach() {
     let name = "path_quay_to_ship_65t";
-    for at in [11.3, 14.0] {
+    for at in [11.85, 14.55] {
         let r = run(name, None, 0.0, at, 60.0, false);
         let label = format!("{name}, stuck {at} s in");
         // The stop's swing left is damped at 2 cm/s (the stale profile's stop's known gap).
@@ -256,9 +256,9 @@ fn a_hoist_stuck_mid_raise_is_refused_and_the_trolley_stops_within_its_reach() {
         );
         assert!(end.trolley - first.trolley <= reach, "{label}: {end:?}");
         // Known gap: the rope stuck lower than the plan meant it to be over the stack
-        // ahead, the stop's 9.4 m carry the load toward it: 0.66 m of clearance 14 s in,
-        // 0.13 m when it sticks 14.3 s in (into the clearance, not onto the stack). Pinned
-        // at what the earlier plan measured 14 s in.
+        // ahead, the stop's 9.5 m carry the load toward it: 0.64 m of clearance 14.55 s
+        // in; with the earlier plan 0.21 m 14 s in (into the clearance, not onto the
+        // stack). Pinned there.
         assert!(least >= 0.2, "{label}: least true clearance {least}");
     }
 }

@@ -117,18 +117,19 @@ fn run(name: &str) -> DaemonPath {
 /// the offline run of the same plan by more than the plan's latency and a few scans.
 ///
 /// Known gap (docs/path.md): the 20 t ship-to-quay move lowers 23 m at 3 m/s during the
-/// trolley's stop and arrives with a 40 mm swing through the PLC's sensor path (the
-/// reading older than offline); the landing waits for it and still ends 34 mm off. Its
-/// ceilings are pinned a little above what it measured, and fail once it meets the ask.
+/// trolley's stop and arrives with 30-40 mm of swing through the PLC's sensor path (the
+/// reading older than offline); the landing waits for it, 6.6 s after the offline run, and
+/// ends 17-35 mm off. Its ceilings are pinned a little above what it measured, and fail
+/// once it meets the ask.
 #[test]
 fn the_daemon_runs_path_moves_through_the_plc_contract() {
     // (scenario, the offline run's cycle time [s], docs/path.md "Measured"; the end error
     // [m] and the time over the offline run [s] asked, or a known gap's ceilings)
     let names = [
-        ("path_quay_to_ship_65t", 40.45, None),
-        ("path_ship_to_quay_20t", 27.75, Some((0.04, 7.5))),
+        ("path_quay_to_ship_65t", 34.35, None),
+        ("path_ship_to_quay_20t", 27.73, Some((0.04, 7.5))),
         ("path_hatch_cover_20t_sensorless", 30.60, None),
-        ("path_short_over_stack_65t", 25.20, None),
+        ("path_short_over_stack_65t", 23.33, None),
         ("path_long_ship_to_quay_65t_sensorless", 34.48, None),
         ("path_short_20t_sensorless", 23.01, None),
     ];
@@ -234,11 +235,11 @@ fn contract_kept(cycles: &[Cycle]) -> bool {
     })
 }
 
-/// The PLC's profile stops answering 11 s into the move (the trolley at full speed over the
+/// The PLC's profile stops answering 11.85 s into the move (the trolley at full speed over the
 /// deck): after `path.profile_ttl_ms` the move stops, both axes, and stays refused.
 #[test]
 fn a_profile_that_goes_stale_mid_move_stops_both_axes() {
-    const CUT: f64 = 11.3;
+    const CUT: f64 = 11.85;
     let (cycles, _) = trace(40.0, |h, t| {
         if (t - CUT).abs() < 0.005 {
             h.set_profile_served(false);
@@ -333,12 +334,12 @@ fn a_profile_that_goes_stale_mid_move_stops_both_axes() {
     );
 }
 
-/// The operator pushes the joystick 11 s into the move: the path is dropped in that same
+/// The operator pushes the joystick 11.85 s into the move: the path is dropped in that same
 /// cycle, the hoist goes back to the PLC, and the trolley follows the joystick.
 #[test]
 fn the_joystick_takes_a_path_move_over_at_once() {
-    const PUSH: f64 = 11.3;
-    let (cycles, _) = trace(30.0, |h, t| {
+    const PUSH: f64 = 11.85;
+    let (cycles, _) = trace(40.0, |h, t| {
         if (t - PUSH).abs() < 0.005 {
             h.force(Signal::OperatorSpeedReference, Value::Number(0.5));
         }
@@ -373,12 +374,12 @@ fn the_joystick_takes_a_path_move_over_at_once() {
     assert!(bad.is_none(), "after the push: {bad:?}");
 }
 
-/// A cable-length fault 11 s into the move: the PLC has both axes at once (ACTIVE clear,
+/// A cable-length fault 11.85 s into the move: the PLC has both axes at once (ACTIVE clear,
 /// the hoist on its own control). Once the daemon is trusted again and the crane at rest,
 /// the move is planned anew from where it is, and lands.
 #[test]
 fn a_fault_mid_move_hands_over_and_the_move_is_planned_again_from_rest() {
-    const FAULT: f64 = 11.3;
+    const FAULT: f64 = 11.85;
     let (cycles, h) = trace(90.0, |h, t| {
         if (t - FAULT).abs() < 0.005 {
             h.set_faults(faults::CABLE_NAN);
@@ -420,7 +421,7 @@ fn a_fault_mid_move_hands_over_and_the_move_is_planned_again_from_rest() {
 fn an_obstacle_that_appears_ahead_stops_the_move() {
     let mut raised_at = None;
     let (cycles, h) = trace(40.0, |h, t| {
-        if raised_at.is_none() && t >= 14.3 {
+        if raised_at.is_none() && t >= 14.85 {
             let x = h.snapshot().truth.trolley.position;
             let rope = h.snapshot().truth.cable_length;
             let s = Settings::default();
@@ -435,7 +436,7 @@ fn an_obstacle_that_appears_ahead_stops_the_move() {
     let _ = h;
     for c in cycles
         .iter()
-        .filter(|c| c.t >= 14.3 && ((c.t * 100.0).round() as u64) % 100 == 0)
+        .filter(|c| c.t >= 14.85 && ((c.t * 100.0).round() as u64) % 100 == 0)
     {
         println!(
             "{:.2} {:?} {:?} x {:.2} v {:.2} hoist {:.2} status {:#06x}",

@@ -87,6 +87,7 @@ impl TwoDof {
             rope_length: lo,
             hoist,
             hoist_scheduled: scheduled.is_some(),
+            scheduled_plan: c.scheduled_plan,
             hoist_rate: rate,
             mode_at: &forecast_mode,
             x: inputs.trolley_position,

@@ -128,10 +128,11 @@ impl TwoDof {
                 // Robust moves where nothing measures the sway (see `set_robust_moves`).
                 self.planner.set_robust_moves(i.measurement.is_none());
                 let inside = target >= self.travel.0 && target <= self.travel.1;
-                let planned = if inside {
-                    self.planner.plan(&start, target, i.mode_at).ok()
-                } else {
-                    None
+                let planned = match (inside, i.scheduled_plan) {
+                    // The caller's checked move (path mode), for a trolley at rest.
+                    (true, Some(p)) if fresh => Some(p),
+                    (true, _) => self.planner.plan(&start, target, i.mode_at).ok(),
+                    (false, _) => None,
                 };
                 self.target_refused = planned.is_none();
                 let plan = match planned {

@@ -38,6 +38,7 @@ impl PathPlanner {
         let mut plan: Option<Running> = None;
         let mut trolley_end = f64::NAN;
         let mut least = f64::INFINITY;
+        let mut first_plan = None;
         let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
         let mut t = 0.0;
         loop {
@@ -58,6 +59,7 @@ impl PathPlanner {
                     hoist: forecast,
                 };
                 let p = self.trolley.plan(&start, req.target, &mode_at)?;
+                first_plan = Some(p);
                 plan = Some(Running::new(p, t, lo, forecast));
             }
             if let Some(r) = plan.as_mut() {
@@ -100,6 +102,7 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
+                    first_plan,
                 });
             }
             least = least.min(m);
@@ -135,6 +138,7 @@ impl PathPlanner {
                     trolley_end: f64::NAN,
                     end: t,
                     hoist,
+                    first_plan,
                 });
             }
             let done = !trolley_end.is_nan() && t >= hoist.end_time();
@@ -144,6 +148,7 @@ impl PathPlanner {
                     trolley_end,
                     end: t,
                     hoist,
+                    first_plan,
                 });
             }
             if t > MAX_DURATION {

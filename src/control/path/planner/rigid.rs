@@ -47,6 +47,7 @@ impl PathPlanner {
                         trolley_end: f64::NAN,
                         end: t,
                         hoist,
+                        first_plan: None,
                     };
                 }
                 least = least.min(m);
@@ -57,6 +58,7 @@ impl PathPlanner {
                 trolley_end: release + travel.duration,
                 end,
                 hoist,
+                first_plan: None,
             }
         };
         let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?
