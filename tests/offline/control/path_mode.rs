@@ -236,6 +236,36 @@ obstacles = [{}]
     Scenario::from_toml_str(&text, "random").unwrap()
 }
 
+/// A case the randomised hunt found (seed 3): 20 t without a sensor over a 24 m stack.
+/// The controller's own solve of the frequency-robust move from the measured rope (0.3 mm
+/// off the plan's) landed on another of its solutions, left 0.65 m of swing in the cruise
+/// that nothing measured, and the lowering the prediction had found clear took the load
+/// 0.24 m into a stack. The controller now runs the plan that was checked.
+#[test]
+fn a_sensorless_move_runs_the_plan_its_clearance_was_checked_on() {
+    let s = random_scenario(
+        7.124803459514638,
+        33.589232275207955,
+        (12.647825597246314, 8.953720325023578),
+        &[
+            (0.580556685868187, 9.203551835845591, 20.78534501505191),
+            (0.2829629674599265, 2.0, 24.298831004280437),
+        ],
+        20000.0,
+        false,
+    );
+    let c = ControllerSettings::default();
+    let p = PathSettings::default();
+    let run = path_run::run(&s, &c, &p, Schedule::Overlapped).unwrap();
+    let r = &run.score;
+    println!("{r:?}");
+    assert!(at_least(r.least_clearance, p.clearance), "{r:?}");
+    assert!(!r.stopped, "{r:?}");
+    assert!(at_most(r.residual, 0.05) && at_most(r.end_error, 0.02), "{r:?}");
+    // The lowering starts in the travel, over the stack's side: the case that needs it.
+    assert!(at_most(r.lowering, 13.0), "{r:?}");
+}
+
 proptest::proptest! {
     // A fixed seed, so CI judges the same profiles every run; a longer hunt:
     // PROPTEST_CASES=200 PATH_SEED=7.
