@@ -618,23 +618,44 @@ impl PathMode {
                                 exec.stop();
                                 (Inner::Cut { exec, t0 }, Some(PathReason::HoistAuthority))
                             }
-                            PathPhase::Stopped => {
-                                self.event = Some((
-                                    PathReason::MonitorStop,
-                                    format!(
-                                        "the clearance monitor predicts the load {:.2} m into the clearance: controlled stop",
-                                        -step.margin
-                                    ),
-                                ));
-                                (
-                                    Inner::Stopping {
-                                        exec,
-                                        t0,
-                                        then: After::Hold(PathReason::MonitorStop),
-                                    },
-                                    Some(PathReason::MonitorStop),
-                                )
-                            }
+                            PathPhase::Stopped => match exec.blocked_ahead() {
+                                // A new profile blocks the rest of the move: stop now and
+                                // plan again from rest on it.
+                                Some(at) => {
+                                    self.event = Some((
+                                        PathReason::MonitorStop,
+                                        format!(
+                                            "the new obstacle profile blocks the move {:.1} s ahead: controlled stop, planned again from rest",
+                                            at - (t - t0)
+                                        ),
+                                    ));
+                                    (
+                                        Inner::Stopping {
+                                            exec,
+                                            t0,
+                                            then: After::Replan,
+                                        },
+                                        None,
+                                    )
+                                }
+                                None => {
+                                    self.event = Some((
+                                        PathReason::MonitorStop,
+                                        format!(
+                                            "the clearance monitor predicts the load {:.2} m into the clearance: controlled stop",
+                                            -step.margin
+                                        ),
+                                    ));
+                                    (
+                                        Inner::Stopping {
+                                            exec,
+                                            t0,
+                                            then: After::Hold(PathReason::MonitorStop),
+                                        },
+                                        Some(PathReason::MonitorStop),
+                                    )
+                                }
+                            },
                             PathPhase::Done if !step.active => (Inner::Done { exec, t0 }, None),
                             _ => (Inner::Running { exec, t0 }, None),
                         }

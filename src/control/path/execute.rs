@@ -96,6 +96,8 @@ pub struct PathExecutor {
     /// Whether the hoist was raising when the move stopped (it then goes on to the clear
     /// length).
     raising_at_stop: Option<bool>,
+    /// A new profile blocked the rest of the move (the plan's time it would have met it).
+    blocked_ahead: Option<f64>,
 }
 
 /// How far a sway-free stop from `v` [m/s] reaches at rope length `lo` [m]: the
@@ -136,6 +138,7 @@ impl PathExecutor {
             landing_start,
             landing_released: false,
             raising_at_stop: None,
+            blocked_ahead: None,
         }
     }
 
@@ -143,12 +146,37 @@ impl PathExecutor {
         &self.plan
     }
 
-    /// A new profile from the PLC during the move: the monitor checks against it from
-    /// the next cycle on (the plan is not changed; a profile that blocks it stops it).
+    /// A new profile from the PLC during the move: the rest of the plan's predicted load
+    /// is checked against it at once (the whole clearance and the sway allowance), and the
+    /// monitor checks against it from the next cycle on. A profile that blocks the rest of
+    /// the move stops it now, however far ahead ([`PathExecutor::blocked_ahead`]); the
+    /// caller plans again from rest.
     pub fn set_profile(&mut self, profile: Profile) {
         let r = &self.plan.request;
         self.columns = Columns::new(&profile, &self.geometry, r.start, r.target);
+        if !self.stopped {
+            let from = self.last.unwrap_or(0.0);
+            let s = &self.settings;
+            let blocked = self.plan.blocked_by(
+                &profile,
+                &self.geometry,
+                &self.columns,
+                from,
+                s.sway_allowance,
+                s.clearance,
+            );
+            if let Some(at) = blocked {
+                self.stopped = true;
+                self.blocked_ahead = Some(at);
+            }
+        }
         self.profile = profile;
+    }
+
+    /// When a new profile stopped the move: the time along the plan [s] at which the
+    /// predicted load would have come within the clearance of it.
+    pub fn blocked_ahead(&self) -> Option<f64> {
+        self.blocked_ahead
     }
 
     /// Stops the move from the next cycle on, as the monitor does (see the module

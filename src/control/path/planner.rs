@@ -164,9 +164,51 @@ pub struct PathPlan {
     /// whose solve from a state a hair off (the rope measured, not planned) may land on
     /// another of the frequency-robust move's solutions.
     pub trolley_plan: Option<Plan>,
+    /// The predicted load along the move, every 0.05 s: what a new profile is checked
+    /// against for the rest of the move ([`PathPlan::blocked_by`]).
+    pub track: Vec<TrackPoint>,
+}
+
+/// The predicted load at one step of a plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    /// Time since the request [s].
+    pub t: f64,
+    /// Trolley position [m], sway angle [rad], rope length [m].
+    pub x: f64,
+    pub phi: f64,
+    pub lo: f64,
 }
 
 impl PathPlan {
+    /// The first time from `from` [s] on at which the predicted load comes within
+    /// `clearance` [m] (the sway allowance kept, the height and timing allowances not) of
+    /// `profile`, or meets a bin without data: the rest of the move checked against a
+    /// profile the PLC gave during it. `None`: the rest is clear.
+    pub fn blocked_by(
+        &self,
+        profile: &Profile,
+        geometry: &LoadGeometry,
+        columns: &Columns,
+        from: f64,
+        sway_allowance: f64,
+        clearance: f64,
+    ) -> Option<f64> {
+        self.track.iter().filter(|p| p.t >= from).find_map(|p| {
+            let m = super::clearance::margin(
+                profile,
+                geometry,
+                columns,
+                p.x,
+                p.phi,
+                p.lo,
+                sway_allowance,
+                clearance,
+            );
+            (m.is_nan() || m < 0.0).then_some(p.t)
+        })
+    }
+
     /// The lowering's forecast for the trolley's stop: toward the start of the landing at
     /// the hoist speed (the landing's last metre hardly changes the sway mode).
     pub fn lowering_forecast(&self, landing_height: f64) -> HoistForecast {
@@ -213,6 +255,8 @@ struct Outcome {
     hoist: HoistMotion,
     /// The trolley's plan made at the release.
     first_plan: Option<Plan>,
+    /// The predicted load, every step.
+    track: Vec<TrackPoint>,
 }
 
 impl Outcome {
@@ -416,6 +460,7 @@ impl PathPlanner {
             least_margin: out.least,
             stop_acceleration: self.controller.positioning.acceleration,
             trolley_plan: out.first_plan,
+            track: out.track,
             hoist,
         })
     }

@@ -261,7 +261,10 @@ fn a_sensorless_move_runs_the_plan_its_clearance_was_checked_on() {
     println!("{r:?}");
     assert!(at_least(r.least_clearance, p.clearance), "{r:?}");
     assert!(!r.stopped, "{r:?}");
-    assert!(at_most(r.residual, 0.05) && at_most(r.end_error, 0.02), "{r:?}");
+    assert!(
+        at_most(r.residual, 0.05) && at_most(r.end_error, 0.02),
+        "{r:?}"
+    );
     // The lowering starts in the travel, over the stack's side: the case that needs it.
     assert!(at_most(r.lowering, 13.0), "{r:?}");
 }

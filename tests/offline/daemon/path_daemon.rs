@@ -186,6 +186,7 @@ struct Cycle {
     hoist_rate: f64,
     clearance: f64,
     offset: f64,
+    rope: f64,
 }
 
 /// `path_quay_to_ship_65t` through the daemon; `act(h, t)` runs before every cycle.
@@ -214,6 +215,7 @@ fn trace(seconds: f64, mut act: impl FnMut(&mut Harness, f64)) -> (Vec<Cycle>, H
             hoist_rate: snap.truth.hoist_rate,
             clearance: p.clearance,
             offset: snap.truth.lateral_offset,
+            rope: snap.truth.cable_length,
         });
     }
     (out, h)
@@ -415,82 +417,83 @@ fn a_fault_mid_move_hands_over_and_the_move_is_planned_again_from_rest() {
     assert!(second.clone().all(|c| c.clearance >= 0.5), "{least}");
 }
 
-/// The ship-profile system sees something new in the load's way 1.5 m ahead (a bin raised
-/// to the load's height): the monitor stops both axes, and the move is refused.
+/// The ship-profile system sees something new in the load's way (a bin 2 m higher than it
+/// was, or than the load, whichever is higher), 3 m or 15 m ahead of the trolley: the rest of the plan is checked
+/// against the new profile at once, both axes stop in a controlled stop at that read (not
+/// 0.5 s before the load reaches it, as the cycle's monitor alone would), and the move is
+/// planned again from rest on the new profile: it ends on the target, with the load kept
+/// 0.5 m above the raised bin where the bin is beyond the stop's reach.
 #[test]
-fn an_obstacle_that_appears_ahead_stops_the_move() {
-    let mut raised_at = None;
-    let (cycles, h) = trace(40.0, |h, t| {
-        if raised_at.is_none() && t >= 14.85 {
-            let x = h.snapshot().truth.trolley.position;
-            let rope = h.snapshot().truth.cable_length;
-            let s = Settings::default();
-            let mut bins = h.plc().path().unwrap().bins().to_vec();
-            // The bin 3 m ahead: its deepest allowed rope 1 m shorter than the rope now.
-            let i = ((x + 3.0 - s.path.profile_start) / s.path.bin_width) as usize;
-            bins[i] = rope - 1.0;
-            h.publish_profile(&bins);
-            raised_at = Some((t, x, i));
-        }
-    });
-    let _ = h;
-    for c in cycles
-        .iter()
-        .filter(|c| c.t >= 14.85 && ((c.t * 100.0).round() as u64) % 100 == 0)
-    {
+fn an_obstacle_that_appears_ahead_stops_the_move_and_it_is_planned_again() {
+    for ahead in [3.0, 15.0] {
+        let mut raised_at = None;
+        let (cycles, h) = trace(80.0, |h, t| {
+            if raised_at.is_none() && t >= 14.85 {
+                let x = h.snapshot().truth.trolley.position;
+                let rope = h.snapshot().truth.cable_length;
+                let s = Settings::default();
+                let mut bins = h.plc().path().unwrap().bins().to_vec();
+                // The bin ahead 2 m higher than it was, or than the load now (the raise to
+                // the clear length is still under way), whichever is higher.
+                let i = ((x + ahead - s.path.profile_start) / s.path.bin_width) as usize;
+                bins[i] = bins[i].min(rope) - 2.0;
+                h.publish_profile(&bins);
+                raised_at = Some((t, x, i, bins[i]));
+            }
+        });
+        let plans = h.path_plans().len();
+        assert!(contract_kept(&cycles));
+        let (t0, x0, bin, deepest) = raised_at.unwrap();
+        let stop = cycles
+            .iter()
+            .find(|c| c.t > t0 && c.event == Some(PathReason::MonitorStop))
+            .expect("no stop");
+        let s = Settings::default();
+        let bin_from = s.path.profile_start + bin as f64 * s.path.bin_width;
+        let bin_to = bin_from + s.path.bin_width;
+        let rest = first_rest(&cycles, stop.t);
+        let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
+        // The load over the raised bin (its corners, the width and the swing): how far its
+        // rope stays above the bin's deepest allowed.
+        let half = 0.5 * s.path.load_width;
+        let over = cycles.iter().filter(|c| {
+            let load = c.trolley + c.offset;
+            c.t >= t0 && load + half > bin_from && load - half < bin_to
+        });
+        let least = over.map(|c| deepest - c.rope).fold(f64::INFINITY, f64::min);
+        let end = cycles.last().unwrap();
         println!(
-            "{:.2} {:?} {:?} x {:.2} v {:.2} hoist {:.2} status {:#06x}",
-            c.t,
-            c.state,
-            c.reason,
-            c.trolley,
-            c.trolley_speed,
-            c.hoist_rate,
-            c.status.bits()
+            "{ahead} m ahead: raised bin {bin} ({bin_from:.2} m) at {t0:.2} s with the trolley at {x0:.2} m; stop at {:.2} s, {:.2} m ({:.2} m/s); at rest {:.2} m on (reach {reach:.2} m); {plans} plans; over the bin the rope {least:.2} m above its deepest allowed; end at {:.3} m, sway {:.3} m, state {:?}",
+            stop.t,
+            stop.trolley,
+            stop.trolley_speed,
+            rest.trolley - stop.trolley,
+            end.trolley,
+            end.offset,
+            end.state
         );
+        assert!(stop.t - t0 <= 0.5, "{ahead}: {}", stop.t - t0);
+        assert!(rest.trolley - stop.trolley <= reach, "{ahead}");
+        assert!(
+            cycles
+                .iter()
+                .filter(|c| c.t >= stop.t)
+                .all(|c| c.hoist_command <= 0.0 || c.t >= rest.t),
+            "{ahead}: a lowering in the stop"
+        );
+        assert_eq!(plans, 2, "{ahead}: planned again from rest");
+        assert_eq!(end.state, PathState::Done, "{ahead}: {end:?}");
+        assert!(
+            (end.trolley - 40.5).abs() <= 0.02 && end.offset.abs() <= 0.05,
+            "{ahead}: {end:?}"
+        );
+        // 3 m ahead is inside the stop's reach (9.4 m at 1.9 m/s): no stop keeps the load
+        // off a thing shown there at its height (docs/path.md, "Known gaps"). 15 m ahead
+        // the stop ends short of it and the new plan passes over it.
+        if ahead > reach {
+            assert!(least >= 0.5, "{ahead}: {least}");
+        }
     }
-    assert!(contract_kept(&cycles));
-    let (t0, x0, bin) = raised_at.unwrap();
-    let stop = cycles
-        .iter()
-        .find(|c| c.t > t0 && c.event == Some(PathReason::MonitorStop))
-        .expect("no monitor stop");
-    let end = cycles.last().unwrap();
-    let s = Settings::default();
-    let bin_from = s.path.profile_start + bin as f64 * s.path.bin_width;
-    println!(
-        "raised bin {bin} ({bin_from:.2} m) at {t0:.2} s with the trolley at {x0:.2} m; stop at {:.2} s, {:.2} m; at rest at {:.2} m",
-        stop.t, stop.trolley, end.trolley
-    );
-    assert!(stop.t - t0 <= 0.5, "{}", stop.t - t0);
-    assert!(
-        end.trolley_speed.abs() <= 0.01 && end.hoist_rate.abs() <= 0.01,
-        "{end:?}"
-    );
-    let rest = first_rest(&cycles, stop.t);
-    let reach = stop_reach(stop.trolley_speed, 25.0, 0.45, 9.81);
-    println!(
-        "at rest {:.2} m on (reach {reach:.2} m)",
-        rest.trolley - stop.trolley
-    );
-    assert!(rest.trolley - stop.trolley <= reach);
-    let drift = cycles
-        .iter()
-        .filter(|c| c.t >= rest.t)
-        .map(|c| (c.trolley - rest.trolley).abs())
-        .fold(0.0, f64::max);
-    println!(
-        "after rest: drift {drift:.3} m, end sway {:.3} m",
-        end.offset
-    );
-    assert!(drift <= 0.1 && end.offset.abs() <= 0.05, "{drift} {end:?}");
-    // Refused from the stop on; bit 14 only while the raise goes on to the clear length,
-    // and never a lowering.
-    assert!(cycles.iter().filter(|c| c.t >= stop.t).all(|c| {
-        c.status.has(StatusWord::PATH_REFUSED)
-            && c.hoist_command <= 0.0
-            && c.status.has(StatusWord::PATH_ACTIVE) == (c.hoist_command < 0.0)
-    }));
 }
 
 /// No profile at all (the PLC does not answer the block): path mode is refused after one

@@ -6,7 +6,7 @@
 //! clear.
 
 use super::{
-    scheduled_forecast, Context, Outcome, PathPlanner, PathRefusal, ARRIVED_DISTANCE,
+    scheduled_forecast, Context, Outcome, PathPlanner, PathRefusal, TrackPoint, ARRIVED_DISTANCE,
     ARRIVED_SPEED, LANDING_LEAD, MAX_DURATION, STEP,
 };
 use crate::control::feedforward::drive_model::LaggedTrolley;
@@ -39,6 +39,7 @@ impl PathPlanner {
         let mut trolley_end = f64::NAN;
         let mut least = f64::INFINITY;
         let mut first_plan = None;
+        let mut track = Vec::with_capacity(1024);
         let landing_from = (req.target_length - s.landing_height - LANDING_LEAD).max(ctx.clear);
         let mut t = 0.0;
         loop {
@@ -103,9 +104,16 @@ impl PathPlanner {
                     end: t,
                     hoist,
                     first_plan,
+                    track,
                 });
             }
             least = least.min(m);
+            track.push(TrackPoint {
+                t,
+                x: trolley.x,
+                phi: sway.phi,
+                lo,
+            });
             let u = match &plan {
                 Some(r) => {
                     let (p, t0) = (&r.plan, &r.t0);
@@ -139,6 +147,7 @@ impl PathPlanner {
                     end: t,
                     hoist,
                     first_plan,
+                    track,
                 });
             }
             let done = !trolley_end.is_nan() && t >= hoist.end_time();
@@ -149,6 +158,7 @@ impl PathPlanner {
                     end: t,
                     hoist,
                     first_plan,
+                    track,
                 });
             }
             if t > MAX_DURATION {

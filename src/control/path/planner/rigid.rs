@@ -48,6 +48,7 @@ impl PathPlanner {
                         end: t,
                         hoist,
                         first_plan: None,
+                        track: Vec::new(),
                     };
                 }
                 least = least.min(m);
@@ -59,6 +60,7 @@ impl PathPlanner {
                 end,
                 hoist,
                 first_plan: None,
+                track: Vec::new(),
             }
         };
         let release = earliest(0.0, raised, |t| Ok(run(t, None).clear()))?
