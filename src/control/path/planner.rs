@@ -67,10 +67,11 @@ const BISECTIONS: u32 = 10;
 const CLEAR_SWAY_FACTOR: f64 = 1.8;
 /// A target this much deeper than its column's floor [m] is below the profile.
 const FLOOR_TOLERANCE: f64 = 0.05;
-/// How long after a hoist motion starts the controller is told its forecast [s]: the
-/// positioning controller forecasts a hoist only once it sees the rope move (its filtered
-/// rate past 0.05 m/s), so the forecast is announced when the hoist has reached 0.3 m/s
-/// at the default acceleration, and the trolley is released no earlier.
+/// The trolley is released no earlier than this after the raise starts [s], and a phase's
+/// hoist target reaches the controller's inputs this long after its motion starts (the
+/// hoist at 0.3 m/s at the default acceleration): the one-period sway forecast of the
+/// controller's cycle takes a target only once it sees the rope move, its filtered rate
+/// past 0.05 m/s. The trolley's plan itself is made on the scheduled motion.
 pub const ANNOUNCE_DELAY: f64 = 0.6;
 /// The predicted trolley counts as at rest on the target within these [m/s], [m].
 const ARRIVED_SPEED: f64 = 0.002;
