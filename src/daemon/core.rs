@@ -380,9 +380,21 @@ impl CycleCore {
         self.consistency.residuals()
     }
 
-    /// Steps the controller on `inputs` read at `read_at`, with the true elapsed time since
-    /// its last step.
-    fn step_controller(
+    /// Steps the controller on path mode's step of the read at `read_at` (its inputs, and a
+    /// running move's hoist schedule and trolley plan), with the true elapsed time since its
+    /// last step; path mode is told the sway the step used.
+    fn step_controller(&mut self, path: &PathStep, read_at: f64) -> ControllerOutputs {
+        let out = self.step_controller_on(
+            &path.inputs,
+            path.hoist_schedule,
+            path.trolley_plan,
+            read_at,
+        );
+        self.path.note_sway(out.sway_angle);
+        out
+    }
+
+    fn step_controller_on(
         &mut self,
         inputs: &ControllerInputs,
         schedule: Option<HoistForecast>,
@@ -459,13 +471,7 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(
-            &path.inputs,
-            path.hoist_schedule,
-            path.trolley_plan,
-            read_at,
-        );
-        self.path.note_sway(out.sway_angle);
+        let out = self.step_controller(&path, read_at);
         // The hoist's envelope refused the path's hoist command (bit 14 is then clear): the
         // trolley's command is not written either, bypass as at the trolley's envelope.
         let fault = match (out.mode, out.fault) {
@@ -571,13 +577,7 @@ impl CycleCore {
             read_at * self.time_scale,
             read_at,
         );
-        let out = self.step_controller(
-            &path.inputs,
-            path.hoist_schedule,
-            path.trolley_plan,
-            read_at,
-        );
-        self.path.note_sway(out.sway_angle);
+        let out = self.step_controller(&path, read_at);
         if out.mode == Mode::Fault || !out.acceleration.is_finite() {
             return None;
         }

@@ -133,21 +133,14 @@ impl HoistMotion {
     /// The motion from `t` [s] on, as the positioning planner's forecast profile (t = 0
     /// there is `t` here).
     pub fn profile_from(&self, t: f64) -> HoistProfile {
-        HoistProfile::new(
-            self.length(t),
-            self.pieces.iter().filter(|p| p.end() > t).map(|p| {
-                // A piece under way at t starts there.
-                let s = (t - p.t0).max(0.0);
-                let (x0, v0) = p.at(p.t0 + s);
-                HoistPiece {
-                    t0: p.t0 + s - t,
-                    duration: p.duration - s,
-                    x0,
-                    v0,
-                    a: p.a,
-                }
-            }),
-        )
+        let pieces = self.pieces.iter().map(|p| HoistPiece {
+            t0: p.t0,
+            duration: p.duration,
+            x0: p.x0,
+            v0: p.v0,
+            a: p.a,
+        });
+        HoistProfile::new(self.start, pieces).from_time(t)
     }
 
     /// Appends a move from rest at the current end, starting at `t0` [s] (not before the

@@ -105,6 +105,22 @@ impl HoistProfile {
     fn finite(&self) -> bool {
         self.start.is_finite() && self.pieces().iter().all(HoistPiece::finite)
     }
+
+    /// The motion from `dt` [s] on, with `dt` as its t = 0: the pieces that end later, a
+    /// piece under way at `dt` starting there.
+    pub fn from_time(&self, dt: f64) -> Self {
+        let pieces = self.pieces().iter().filter(|q| q.end() > dt).map(|q| {
+            let s = (dt - q.t0).max(0.0);
+            HoistPiece {
+                t0: q.t0 + s - dt,
+                duration: q.duration - s,
+                x0: q.at(q.t0 + s),
+                v0: q.v0 + q.a * s,
+                a: q.a,
+            }
+        });
+        Self::new(self.length(dt), pieces)
+    }
 }
 
 impl HoistForecast {
@@ -155,25 +171,9 @@ impl HoistForecast {
 
     /// The same forecast `dt` [s] later, for a plan that starts then.
     pub fn advanced(&self, dt: f64) -> Self {
-        match self.profile {
-            Some(p) => Self {
-                profile: Some(HoistProfile::new(
-                    p.length(dt),
-                    p.pieces().iter().filter(|q| q.end() > dt).map(|q| {
-                        // A piece under way at dt starts there.
-                        let s = (dt - q.t0).max(0.0);
-                        HoistPiece {
-                            t0: q.t0 + s - dt,
-                            duration: q.duration - s,
-                            x0: q.at(q.t0 + s),
-                            v0: q.v0 + q.a * s,
-                            a: q.a,
-                        }
-                    }),
-                )),
-                ..*self
-            },
-            None => *self,
+        Self {
+            profile: self.profile.map(|p| p.from_time(dt)),
+            ..*self
         }
     }
 }
