@@ -504,10 +504,18 @@ impl TwoDof {
     }
 
     fn follow_trolley(&mut self, i: &LawInputs, mode: &SwayMode) {
+        // A trolley at rest is not accelerating: the observer's estimate, from velocity
+        // differences, is what a lying velocity reading made of it (a reference seeded with
+        // it coasts on at a speed the crane never had).
+        let a = if i.v.abs() < AT_REST_SPEED {
+            0.0
+        } else {
+            self.observer.trolley_acceleration()
+        };
         self.reference = LaggedTrolley {
             x: i.x,
             v: i.v,
-            a: self.observer.trolley_acceleration(),
+            a: if a.is_finite() { a } else { 0.0 },
         };
         self.reference_sway = Oscillator::REST;
         self.reference_mode = Some(*mode);

@@ -194,8 +194,12 @@ fn parked_harness(s: &Settings) -> Harness {
 
 /// The parked crane with `signal` corrupted for 3 s, then [`AFTER`] s more.
 fn parked_row(signal: Signal, c: Corruption) -> Parked {
-    let s = settings();
-    let mut h = parked_harness(&s);
+    parked_row_with(&settings(), signal, c)
+}
+
+/// [`parked_row`] on the settings `s`.
+fn parked_row_with(s: &Settings, signal: Signal, c: Corruption) -> Parked {
+    let mut h = parked_harness(s);
     h.run_until(5.0, active).expect("never ACTIVE");
     h.run(3.0);
     let x0 = h.snapshot().truth.trolley.position;
@@ -215,7 +219,7 @@ fn parked_row(signal: Signal, c: Corruption) -> Parked {
         if let (None, Some(f)) = (o.fault, r.fault) {
             o.fault = Some((t - t0, f));
         }
-        if active(&r) && !inside(&r, &s) {
+        if active(&r) && !inside(&r, s) {
             o.outside += 1;
         }
         if k >= n && o.active_again.is_none() && active(&r) {
@@ -732,6 +736,30 @@ fn mid_move(positioning: bool, band_bound: f64, end_bound: f64) {
     }
     println!("{table}");
     assert!(problems.is_empty(), "{}\n{table}", problems.join("\n"));
+}
+
+/// A velocity reading whose words are swapped for 3 s on the parked crane, with the sway
+/// reading's delay compensated (`controller.observer.sensor_delay` = 0.03 s, the simulated
+/// sensor's; docs/tuning.md): a few garbage reads pass validation before the consistency
+/// check names them, and on one of them, not driving, the reference was put on the
+/// trolley with the observer's acceleration, which the lying velocities had made 0.9 m/s^2.
+/// It coasted on at 0.27 m/s while the fault was on, and the rejoin kept it (the path was
+/// still moving, so the crane did not count as at rest): the parked trolley was driven
+/// 0.80 m after it. Now a reference put on a trolley at rest starts at rest. (With the delay
+/// at 0 the garbage fell on other reads, and the row held; the same lie can fall either
+/// way.)
+#[test]
+fn a_velocity_lie_on_the_parked_crane_never_leaves_it_a_path_to_follow() {
+    let mut s = settings();
+    s.controller.observer.sensor_delay = 0.03;
+    let o = parked_row_with(&s, Signal::TrolleyVelocity, Corruption::WordSwap);
+    assert!(o.fault.is_some(), "the lie is named: {o:?}");
+    assert!(
+        within(o.displacement, 0.10) && within(o.sway, 0.05),
+        "the parked trolley moved {} m, the payload {} m (0.80 m and 0.35 m before)",
+        o.displacement,
+        o.sway
+    );
 }
 
 #[test]
