@@ -27,8 +27,8 @@
 //!   held the fault 43-60 s after the signals agreed again. The return to ACTIVE then
 //!   rejoins the operator's path as after any fault (within the rejoin distance, never
 //!   toward a path left elsewhere with the operator at rest): right when the velocity
-//!   lied; a position that drifted and then stopped at an offset is taken in its new
-//!   coordinates (docs/safety.md, "Known gaps").
+//!   lied. When the position lied (an encoder that slipped and counts true again from
+//!   an offset), the drive says so: see "Which signal lied" below.
 //! - **velocity**: `r = max(0, |v_k - v_{k-1}| - a_max dt)` with `a_max` =
 //!   [`ACCELERATION_FACTOR`] x `controller.limits.max_acceleration` (the drive cannot
 //!   accelerate faster; the factor covers an emergency stop and the drive lag, whose true
@@ -53,6 +53,15 @@
 //! validator bounds the skew by the read's time to live), so a loaded host or a
 //! time-scaled simulator (`cycle.time_scale`) is no false alarm.
 //!
+//! **Which signal lied.** A position episode that opens without a step has the same
+//! residual whether the position drifted or the velocity lied. The drive is the third
+//! signal ([`ConsistencyMonitor::blames_position`]): while the PLC forwards the daemon's
+//! command, the velocity's change less what the command explains through the drive lag,
+//! summed since the forwarding began, is a lying velocity's error, and a slipping
+//! encoder's lag mismatch. Blamed, the position is dead-reckoned from where the velocity
+//! put the trolley (the reading less the agreement window's residual), and the reading's
+//! offset from that at the episode's end is a coordinate change (`take_coordinate_shift`).
+//!
 //! A residual past its threshold for [`CONFIRM_CYCLES`] consecutive reads, or past
 //! [`GROSS_FACTOR`] times it on one read, names the signal ([`ConsistencyMonitor::check`]);
 //! it stays named while the residual is past the threshold. The sway sensor against the model is `control::sense::sway_monitor`'s job: the
@@ -62,7 +71,7 @@
 mod agreement;
 
 use crate::plc::Signal;
-use agreement::{AgreementWindow, AGREE_FLOOR};
+use agreement::{AgreementWindow, AGREE_FLOOR, AGREE_WINDOW};
 
 /// Time constant of every residual's leaky sum [s].
 pub const RESIDUAL_TAU: f64 = 0.2;
@@ -101,6 +110,10 @@ pub const ACCELERATION_FACTOR: f64 = 3.0;
 /// Velocity residual threshold [m/s]: sum of the excess over `a_max dt` (velocity
 /// resolution 1 mm/s; a read skewed by 50 ms at 1 m/s^2 is 0.05 m/s, twice).
 pub const VELOCITY_TOLERANCE: f64 = 0.3;
+/// The share of the position residual's mean velocity error over the window that the
+/// velocity's own residual against the drive may have when the position reading is blamed
+/// for an episode ([`ConsistencyMonitor::check`]).
+pub const BLAME_SHARE: f64 = 0.25;
 /// Time constant of the velocity-against-the-drive residual [s]: long enough that a drift
 /// of 0.15 m/s^2 unexplained by the command reaches [`DRIVE_TOLERANCE`].
 pub const DRIVE_TAU: f64 = 2.0;
@@ -231,10 +244,23 @@ pub struct ConsistencyMonitor {
     /// (when such an episode ends, the slow sums restart).
     fast_flagged: (bool, bool),
     /// The trolley's position dead-reckoned on the velocity through a position episode
-    /// (`None` outside one) [m] with the step that opened it (NaN: it opened without one),
+    /// (`None` outside one) [m] with the step that opened it (NaN: it opened without one)
+    /// and whether the drive blamed the position reading ([`ConsistencyMonitor::blames_position`]),
     /// and the coordinate shift found when one ended.
-    reckoned: Option<(f64, f64)>,
+    reckoned: Option<(f64, f64, bool)>,
+    /// The distance dead-reckoned through the episode [m] (the reckoning's scale share).
+    reckoned_distance: f64,
     coordinate_shift: f64,
+    /// The agreement window's last (residual, distance) [m].
+    window: Option<(f64, f64)>,
+    /// How long the PLC has forwarded the daemon's command without a break [s], and the
+    /// velocity change unexplained by it over that time (the drive residual, not leaky)
+    /// [m/s].
+    forwarded_for: f64,
+    drive_total: f64,
+    /// When the velocity was last named [s] (a velocity lie also moves the position
+    /// residual: it is never blamed on the position within a window of it).
+    velocity_named_at: f64,
     /// The nominal drive lag [s] and the modelled drive acceleration (`None`: not
     /// forwarding, seeded on the next forwarded read).
     drive_lag: f64,
@@ -265,7 +291,12 @@ impl ConsistencyMonitor {
             drive_fast: Residual::default(),
             fast_flagged: (false, false),
             reckoned: None,
+            reckoned_distance: 0.0,
             coordinate_shift: 0.0,
+            window: None,
+            forwarded_for: 0.0,
+            drive_total: 0.0,
+            velocity_named_at: f64::NEG_INFINITY,
             drive_lag: 0.0,
             drive_acceleration: None,
         }
@@ -298,7 +329,10 @@ impl ConsistencyMonitor {
     /// already off when the reckoning began, so its offset at the end is the corruption
     /// at detection, not a move of the coordinates, and it is 0. (Taken as a shift, a
     /// drifting reading released mid-move moved the operator's path by 0.44 m, a stuck one
-    /// by 0.31 m, and the trolley ended that far from where the operator stopped.)
+    /// by 0.31 m, and the trolley ended that far from where the operator stopped.) Unless
+    /// the drive blamed the position ([`ConsistencyMonitor::blames_position`]): then the
+    /// reckoning starts from where the velocity says the trolley was, and an offset at the
+    /// end beyond the reckoning's uncertainty is the reading's slip.
     pub fn take_coordinate_shift(&mut self) -> f64 {
         std::mem::take(&mut self.coordinate_shift)
     }
@@ -355,7 +389,8 @@ impl ConsistencyMonitor {
                 + (POSITION_SKEW + 2.0 * skew) * speed,
         );
         let moved = 0.5 * (r.velocity + p.velocity) * dt;
-        let drift = drift && !self.agreed((t, r.position, moved), dt, (skew, speed));
+        self.window = self.agree.feed(t, r.position, moved);
+        let drift = drift && !self.agreed(dt, (skew, speed));
         let velocity = self.velocity.feed(
             excess(r.velocity - p.velocity, self.max_acceleration * dt),
             lambda,
@@ -409,6 +444,10 @@ impl ConsistencyMonitor {
         // ends, the offset is the reading's coordinate change if the episode opened with a
         // step that the offset repeats (`take_coordinate_shift`).
         let tracking = named || self.position.over > 0;
+        let velocity_named = velocity || drive;
+        if velocity_named {
+            self.velocity_named_at = t;
+        }
         self.reckoned = match (self.reckoned, tracking) {
             (None, true) => {
                 // the opening read: a step if its own increment is past the threshold
@@ -417,13 +456,29 @@ impl ConsistencyMonitor {
                 } else {
                     f64::NAN
                 };
-                Some((p.position + moved, step))
+                self.reckoned_distance = moved.abs();
+                match self.blames_position(step, t) {
+                    // the reading had drifted by the window's residual before it was named
+                    Some(residual) => Some((r.position - residual, step, true)),
+                    None => Some((p.position + moved, step, false)),
+                }
             }
-            (Some((x, step)), true) => Some((x + moved, step)),
-            (Some((x, step)), false) => {
+            (Some((x, step, blamed)), true) => {
+                self.reckoned_distance += moved.abs();
+                Some((x + moved, step, blamed && !velocity_named))
+            }
+            (Some((x, step, blamed)), false) => {
                 let shift = r.position - (x + moved);
-                // (a NaN step compares false: no step, no shift)
-                if shift.is_finite() && (shift - step).abs() <= step_tolerance {
+                let distance = self.reckoned_distance + moved.abs();
+                let moved_by = if blamed {
+                    // the reading's coordinates moved by what it slipped, when that is
+                    // more than the reckoning's own uncertainty
+                    shift.abs() > POSITION_TOLERANCE + SCALE_TOLERANCE * distance
+                } else {
+                    // (a NaN step compares false: no step, no shift)
+                    (shift - step).abs() <= step_tolerance
+                };
+                if shift.is_finite() && moved_by {
                     self.coordinate_shift += shift;
                 }
                 None
@@ -442,18 +497,11 @@ impl ConsistencyMonitor {
 }
 
 impl ConsistencyMonitor {
-    /// Feeds the agreement window with this read (`t`, the position reading, the velocity
-    /// integral since the previous read); during a slow episode (the slow sum past its
-    /// threshold, no step being judged by the fast sum), whether the readings have agreed
-    /// over the window for [`AGREE_CONFIRM`]: then the episode is over and the slow sums
-    /// restart.
-    fn agreed(
-        &mut self,
-        (t, x, moved): (f64, f64, f64),
-        dt: f64,
-        (skew, speed): (f64, f64),
-    ) -> bool {
-        let window = self.agree.feed(t, x, moved);
+    /// During a slow episode (the slow sum past its threshold, no step being judged by the
+    /// fast sum), whether the readings have agreed over the window (fed with this read)
+    /// for [`AGREE_CONFIRM`]: then the episode is over and the slow sums restart.
+    fn agreed(&mut self, dt: f64, (skew, speed): (f64, f64)) -> bool {
+        let window = self.window;
         let episode = self.drift.over > 0 && self.position.over == 0;
         if !episode {
             self.agreed_for = 0.0;
@@ -479,6 +527,25 @@ impl ConsistencyMonitor {
         true
     }
 
+    /// Whether a position episode opening now without a step (`step` NaN) is the position
+    /// reading's (an encoder that slipped or drifted) rather than the velocity's: the PLC
+    /// has forwarded the daemon's command for a whole window, the velocity has not been
+    /// named within it, and it followed the command through the drive model
+    /// (`drive_total`) to within [`BLAME_SHARE`] of the mean velocity error that the
+    /// position residual implies over the window. A lying velocity leaves both the same
+    /// (its error is that mean), a slipping encoder leaves the drive residual at the lag
+    /// mismatch. Returns the window's residual (how far the reading has gone from the
+    /// velocity integral) when it blames the position.
+    fn blames_position(&self, step: f64, t: f64) -> Option<f64> {
+        let (residual, _) = self.window?;
+        let blamed = step.is_nan()
+            && self.forwarded_for >= AGREE_WINDOW
+            && t - self.velocity_named_at > AGREE_WINDOW
+            && residual.is_finite()
+            && self.drive_total.abs() <= BLAME_SHARE * residual.abs() / AGREE_WINDOW;
+        blamed.then_some(residual)
+    }
+
     /// The velocity change since `p` against what the forwarded command explains.
     fn drive_residual(&mut self, r: &Reading, p: &Reading, dt: f64, skew: f64) -> bool {
         let lambda = (-dt / DRIVE_TAU).exp();
@@ -487,6 +554,8 @@ impl ConsistencyMonitor {
         let fast = (-dt / RESIDUAL_TAU).exp();
         let Some(u) = r.commanded.filter(|u| u.is_finite()) else {
             self.drive_acceleration = None;
+            self.forwarded_for = 0.0;
+            self.drive_total = 0.0;
             self.drive_fast.feed(0.0, fast, DRIVE_FAST_TOLERANCE);
             return self.drive.feed(0.0, lambda, DRIVE_TOLERANCE);
         };
@@ -495,6 +564,8 @@ impl ConsistencyMonitor {
             // ramp left, seen in this increment.
             let seen = if dv.is_finite() { dv / dt } else { 0.0 };
             self.drive_acceleration = Some(seen.clamp(-amax, amax));
+            self.forwarded_for = 0.0;
+            self.drive_total = 0.0;
             self.drive_fast.feed(0.0, fast, DRIVE_FAST_TOLERANCE);
             return self.drive.feed(0.0, lambda, DRIVE_TOLERANCE);
         };
@@ -505,6 +576,12 @@ impl ConsistencyMonitor {
         };
         self.drive_acceleration = Some(a1);
         let r = dv - 0.5 * (a0 + a1) * dt;
+        self.forwarded_for += dt;
+        self.drive_total = if r.is_finite() {
+            self.drive_total + r
+        } else {
+            f64::INFINITY
+        };
         let stepped = self
             .drive_fast
             .feed(r, fast, DRIVE_FAST_TOLERANCE + 2.0 * skew * amax);
@@ -776,6 +853,70 @@ mod tests {
             assert!(named, "{name}: never named");
             assert!(
                 (shift - want).abs() <= 0.01,
+                "{name}: shift {shift}, want {want}"
+            );
+        }
+    }
+
+    /// 0.3 m/s from read 300 to read 500, then held [m].
+    fn slip(k: usize) -> f64 {
+        0.3 * (k.clamp(300, 500) - 300) as f64 * DT
+    }
+
+    /// While the PLC forwards the daemon's command and the velocity follows it, an episode
+    /// that opened without a step is the position reading's: an encoder that slipped
+    /// (0.3 m/s for 2 s, then counting true from there) moved the coordinates by its slip;
+    /// one that drifted and came back, or stuck and came back, moved none; a velocity that
+    /// lied the same way (the same position residual) is named and moves none either.
+    #[test]
+    fn with_the_drive_forwarded_a_slip_of_the_encoder_moves_the_coordinates_by_it() {
+        type Case = (&'static str, fn(usize) -> (f64, f64), f64, Signal);
+        let cases: [Case; 4] = [
+            ("slipped", |k| (slip(k), 0.0), 0.6, Signal::TrolleyPosition),
+            (
+                "drifted and came back",
+                |k| (if k < 500 { slip(k) } else { 0.0 }, 0.0),
+                0.0,
+                Signal::TrolleyPosition,
+            ),
+            (
+                "stuck and came back",
+                |k| {
+                    let off = if (300..400).contains(&k) {
+                        -2.0 * (k - 300) as f64 * DT
+                    } else {
+                        0.0
+                    };
+                    (off, 0.0)
+                },
+                0.0,
+                Signal::TrolleyPosition,
+            ),
+            (
+                "velocity lied",
+                |k| (0.0, if (300..500).contains(&k) { -0.3 } else { 0.0 }),
+                0.0,
+                Signal::TrolleyVelocity,
+            ),
+        ];
+        for (name, corrupt, want, first) in cases {
+            let mut m = ConsistencyMonitor::new(1.0).with_drive_lag(0.05);
+            let (mut shift, mut named) = (0.0, None);
+            for k in 0..1200 {
+                let (dx, dv) = corrupt(k);
+                let r = Reading {
+                    position: 10.0 + 2.0 * k as f64 * DT + dx,
+                    velocity: 2.0 + dv,
+                    commanded: Some(0.0),
+                    ..parked()
+                };
+                let got = m.check(&r, k as f64 * DT);
+                named = named.or(got);
+                shift += m.take_coordinate_shift();
+            }
+            assert_eq!(named, Some(first), "{name}");
+            assert!(
+                (shift - want).abs() <= 0.02,
                 "{name}: shift {shift}, want {want}"
             );
         }

@@ -1020,13 +1020,14 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
 
 /// An encoder that slips mid-move (its reading drifts 0.3 m/s away from what the velocity
 /// says for 2 s) and then counts true again from the offset it reached: the drift is named
-/// (1.46-1.48 s), and once the readings agree again the daemon takes the reading's new
-/// coordinates. Neither the position nor the velocity can be told to be the one that lied
-/// (a velocity lie leaves the same residual), so the operator's path is kept in the
-/// reading's coordinates and the true trolley ends off by the slip: a known gap
-/// (docs/safety.md), held to its measured size; the test fails once it is closed.
+/// (1.46-1.48 s), and the position reading is blamed for it, not the velocity: the PLC had
+/// forwarded the daemon's command for a window and the velocity followed it through the
+/// drive model (a velocity that lied leaves the same position residual, and contradicts
+/// the drive as much). Once the readings agree again the operator's path moves into the
+/// reading's new coordinates by the slip, and the true trolley ends where the clean run
+/// does. Before that vote, it ended 0.60 m off, by the slip.
 #[test]
-fn known_gap_an_encoder_that_slipped_moves_the_end_by_its_slip() {
+fn an_encoder_that_slipped_mid_move_ends_where_the_operator_stopped() {
     let clean = run_move_for(false, ENABLE, None, GLITCH_FOR, 120.0);
     for rate in [0.3, -0.3] {
         let c = Corruption::Slip(rate, 2.0);
@@ -1056,13 +1057,10 @@ fn known_gap_an_encoder_that_slipped_moves_the_end_by_its_slip() {
         assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
         assert!(o.end_speed <= 0.01, "{}: moving {}", c.label(), o.end_speed);
         assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
-        // the slip is 0.6 m: the true trolley ends by it
-        assert!(end.abs() <= 0.65, "{}: ends {end} m off", c.label());
-        assert!(
-            end.abs() > 0.3,
-            "{}: ends within 0.3 m ({end} m): the known gap is closed, promote it",
-            c.label()
-        );
+        assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
+        // the slip is 0.6 m; the reckoning on the velocity through the episode is exact
+        // here (the simulated velocity has the encoder's scale)
+        assert!(end.abs() <= 0.05, "{}: ends {end} m off", c.label());
     }
 }
 
