@@ -597,7 +597,13 @@ fn a_long_fault_as_the_trolley_comes_to_rest_ends_where_the_operator_stopped() {
 /// travel (3 m at 1 m/s, 20 t on 21.6 m of rope) accelerates. The crane ends at rest where
 /// the operator stopped, but one sway period after the operator's motion has ended the
 /// trolley still moves at 4.8 cm/s (the property asks <= 2 cm/s for short faults before
-/// the release). Bounded here; fails once it is at rest in time (then promote it).
+/// the release). Why, traced: the bypass drove the operator's +0.5 m/s^2 for 0.25 s where
+/// the shaped path braked at -0.17, which left the load 0.25 m of swing; the feedback
+/// damped it on the way and the trolley came to rest 0.36 m past the path's end, inside
+/// the feedback's linear range (`authority.position_error` 0.5 m), which closes it at
+/// about 0.13 m/s per metre: 4.8 cm/s for 10 s. A planned return for gaps over 0.1 m after
+/// a rejoin was tried: the sway-free return of 0.36 m takes 8.5 s, at rest at 22 s, later.
+/// Bounded here; fails once it is at rest in time (then promote it).
 #[test]
 fn known_gap_a_short_fault_in_a_short_travel_is_at_rest_late() {
     let (case, _) = found_case(
