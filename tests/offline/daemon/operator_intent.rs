@@ -602,7 +602,9 @@ fn a_long_fault_as_the_trolley_comes_to_rest_ends_where_the_operator_stopped() {
 /// damped it on the way and the trolley came to rest 0.36 m past the path's end, inside
 /// the feedback's linear range (`authority.position_error` 0.5 m), which closes it at
 /// about 0.13 m/s per metre: 4.8 cm/s for 10 s. A planned return for gaps over 0.1 m after
-/// a rejoin was tried: the sway-free return of 0.36 m takes 8.5 s, at rest at 22 s, later.
+/// a rejoin was tried: the sway-free return of 0.36 m takes 8.5 s, at rest at 22 s, later;
+/// so was closing such a gap with the hold's position weight (3 for 0.3): still 4.5 cm/s a
+/// period after (the LQR follows the load as it damps), 27 mm past the end on the way.
 /// Bounded here; fails once it is at rest in time (then promote it).
 #[test]
 fn known_gap_a_short_fault_in_a_short_travel_is_at_rest_late() {
