@@ -31,7 +31,7 @@ use crate::control::feedback::ssc::{
 use crate::control::feedforward::drive_model::LaggedTrolley;
 use crate::control::feedforward::phase_shaper::{PhaseShaper, SwayForecast};
 use crate::control::feedforward::planner::{
-    HoistForecast, Plan, PlanLimits, PlanStart, Planner, PlannerSettings,
+    HoistForecast, Plan, PlanKind, PlanLimits, PlanStart, Planner, PlannerSettings,
 };
 use crate::control::modal::Oscillator;
 use crate::control::sense::estimator::ObserverGains;

@@ -325,15 +325,23 @@ fn a_profile_that_goes_stale_mid_move_stops_both_axes() {
     );
     assert!(least >= 0.5);
     assert!(end.offset.abs() <= 0.05, "{end:?}");
-    // Known gap: the stop began in the move's own swing (1.7 m at 13-27 m of rope while
-    // raising) and its two pulses could not cancel all of it; damping the rest moved the
-    // trolley 3.3 m after it was at rest, and then it creeps back to where it stopped.
-    // Pinned a little above what it measured; fails once it is under 0.3 m (tighten it).
-    assert!(drift <= 3.6, "drift {drift}");
-    assert!(
-        drift > 0.3,
-        "the stop's swing is gone: pin drift <= 0.3 m and update docs/path.md"
+    // The stop began in the move's own swing (1.7 m at 13-27 m of rope while raising): no
+    // two stop pulses cancel it, and the ZV stop left 1.55 m at rest, which the feedback
+    // damped by moving the trolley 3.3 m, then crept back at 0.1 m/s. The stop is now a
+    // move that cancels the swing, never further along than the ZV stop's end: at rest
+    // with the load still, and it stays there.
+    let furthest = later
+        .iter()
+        .map(|c| c.trolley)
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "furthest {furthest:.2} m; at rest {:.2} s after the stop",
+        rest.t - stop.t
     );
+    assert!(furthest - stop.trolley <= reach, "furthest {furthest}");
+    assert!(rest.offset.abs() <= 0.05, "{rest:?}");
+    assert!(drift <= 0.1, "drift {drift}");
+    assert!(end.trolley_speed.abs() <= 0.01, "{end:?}");
 }
 
 /// The operator pushes the joystick 11.85 s into the move: the path is dropped in that same

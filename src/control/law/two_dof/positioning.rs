@@ -45,6 +45,30 @@ pub(crate) const REPLAN_LENGTH: f64 = 0.5;
 /// Replans of one move at most, for the rope straying from the forecast.
 pub(crate) const MAX_REPLANS: u32 = 3;
 
+/// How far past a ZV stop's end point the move that replaces it may take the trolley on
+/// the way [m] (`TwoDof::withdrawn_stop`).
+const STOP_OVERSHOOT: f64 = 0.3;
+/// Plans tried for that move.
+const STOP_TRIES: usize = 6;
+
+/// The lowest and highest trolley position along `plan` from `start` [m]: the command
+/// integrated every 10 ms (the drive's lag left out: it delays the path by the lag, a
+/// few centimetres at the stop's speed).
+fn excursion(plan: &Plan, start: &PlanStart) -> (f64, f64) {
+    const DT: f64 = 0.01;
+    let (mut x, mut v) = (start.trolley.x, start.trolley.v);
+    let (mut lo, mut hi) = (x, x);
+    let steps = (plan.duration() / DT).ceil().min(1e5) as usize;
+    for k in 0..steps {
+        let a = plan.command_mean(k as f64 * DT, DT);
+        x += v * DT + 0.5 * a * DT * DT;
+        v += a * DT;
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    (lo, hi)
+}
+
 impl TwoDof {
     /// Positioning mode for one engaged cycle; returns false when the cycle is joystick
     /// mode instead (no positioning request, or the operator moved the joystick: the
@@ -93,7 +117,7 @@ impl TwoDof {
                 self.clear_shaper();
                 if !operator_moves && p.t < p.plan.duration() {
                     let start = self.plan_start(i, false);
-                    let stop = self.planner.shaped_stop(&start, i.mode_at);
+                    let stop = self.withdrawn_stop(&start, i.mode_at);
                     self.plan = Some(RunningPlan::new(stop, &start));
                     self.planned_for = Some((f64::NAN, None));
                     return self.run_plan(i, mode);
@@ -163,6 +187,47 @@ impl TwoDof {
             return true;
         }
         self.run_plan(i, mode)
+    }
+
+    /// The stop of a running move whose request was withdrawn (path mode's monitor, a
+    /// stale profile): the planner's shaped stop, whose two pulses cancel the sway there is;
+    /// where none fits it is a ZV stop, which leaves that sway as it is. Then a move from
+    /// the same state to the ZV stop's end point, which cancels it, when the planner finds
+    /// one that goes no further along the way than [`STOP_OVERSHOOT`] past that end point.
+    /// (The stale-profile stop began in the move's own swing, 1.7 m while raising: the ZV
+    /// stop left 1.55 m at rest, and damping it moved the trolley 3.3 m.)
+    fn withdrawn_stop(&mut self, start: &PlanStart, mode_at: &dyn Fn(f64) -> SwayMode) -> Plan {
+        let stop = self.planner.shaped_stop(start, mode_at);
+        if stop.kind() != PlanKind::ZvStop {
+            return stop;
+        }
+        let end = stop.end_position();
+        let dir = if start.trolley.v >= 0.0 { 1.0 } else { -1.0 };
+        // The cancelling move swings the trolley past its end point: its target is drawn
+        // back by that much (the swing barely depends on the target), twice at most.
+        let mut target = end;
+        let mut last: Option<(f64, f64)> = None;
+        for _ in 0..STOP_TRIES {
+            let Ok(plan) = self.planner.plan(start, target, mode_at) else {
+                return stop;
+            };
+            let (lo, hi) = excursion(&plan, start);
+            let past = if dir > 0.0 { hi - end } else { end - lo };
+            if !(past.is_finite() && plan.kind() == PlanKind::Target) {
+                return stop;
+            }
+            if past <= STOP_OVERSHOOT {
+                return plan;
+            }
+            // secant on how far past the end the move goes, against its target
+            let slope = last
+                .map(|(t0, p0)| (past - p0) / (dir * (target - t0)))
+                .filter(|k| k.is_finite() && *k > 0.1)
+                .unwrap_or(1.0);
+            last = Some((target, past));
+            target -= dir * (past - 0.5 * STOP_OVERSHOOT) / slope;
+        }
+        stop
     }
 
     pub(super) fn plan_start(&self, i: &LawInputs, fresh: bool) -> PlanStart {
