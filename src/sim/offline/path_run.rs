@@ -313,7 +313,7 @@ pub fn run(
         };
         score.stopped |= phase == Some(PathPhase::Stopped);
         let out = ctl.cycle(&inputs, cycle);
-        sway = m.sway_angle.unwrap_or(out.sway_angle);
+        sway = out.sway_angle;
         let lowered = executor.is_some() && t > sec.request_at + score.lowering;
         samples.push(meter.observe(&plant, lowered, &mut score));
         plant.step_with_hoist(out.acceleration, hoist_speed, cycle);

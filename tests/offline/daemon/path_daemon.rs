@@ -115,19 +115,16 @@ fn run(name: &str) -> DaemonPath {
 /// plant's truth, landed within 50 mm of sway and 20 mm of the target, at the landing
 /// speed, with bit 14 and the hoist command only on forwardable writes, and no slower than
 /// the offline run of the same plan by more than the plan's latency and a few scans.
-///
-/// Known gap (docs/path.md): the 20 t ship-to-quay move lowers 23 m at 3 m/s during the
-/// trolley's stop and arrives with 30-40 mm of swing through the PLC's sensor path (the
-/// reading older than offline); the landing waits for it, 6.6 s after the offline run, and
-/// ends 17-35 mm off. Its ceilings are pinned a little above what it measured, and fail
-/// once it meets the ask.
+/// (The 20 t ship-to-quay move was 6.6 s after the offline run while the offline run's
+/// landing check had the sensor's raw reading and passed at a zero of its rotation
+/// ripple; given the controller's estimate as the daemon is, the two are 0.78 s apart.)
 #[test]
 fn the_daemon_runs_path_moves_through_the_plc_contract() {
     // (scenario, the offline run's cycle time [s], docs/path.md "Measured"; the end error
     // [m] and the time over the offline run [s] asked, or a known gap's ceilings)
     let names = [
         ("path_quay_to_ship_65t", 34.35, None),
-        ("path_ship_to_quay_20t", 27.73, Some((0.04, 7.5))),
+        ("path_ship_to_quay_20t", 33.51, None),
         ("path_hatch_cover_20t_sensorless", 30.60, None),
         ("path_short_over_stack_65t", 23.33, None),
         ("path_long_ship_to_quay_65t_sensorless", 34.48, None),
