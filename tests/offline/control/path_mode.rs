@@ -295,6 +295,13 @@ proptest::proptest! {
         let s = random_scenario(x0, distance, tops, &between, mass, sensor);
         match path_run::run(&s, &ControllerSettings::default(), &PathSettings::default(), Schedule::Overlapped) {
             Ok(run) => {
+                // The landings, for docs/path.md: PATH_LANDINGS=1 ... -- --nocapture.
+                if std::env::var("PATH_LANDINGS").is_ok() {
+                    eprintln!(
+                        "landing sensor {sensor} end {:.4} m residual {:.4} m clearance {:.3} m",
+                        run.score.end_error, run.score.residual, run.score.least_clearance
+                    );
+                }
                 proptest::prop_assert!(
                     run.score.least_clearance >= PathSettings::default().clearance,
                     "true clearance {:.3} m ({:?})",
