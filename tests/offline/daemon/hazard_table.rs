@@ -942,7 +942,7 @@ fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
 /// 1.76 s) the law acts on it; the PLC drives meanwhile, and the fault ends once the
 /// position increments and the velocity agree again over the consistency check's window
 /// (3.0-3.1 s after the lie ended). The daemon then rejoins the operator's path, damps the
-/// swing the bypass left and comes to rest 0.24-1.14 m short of the clean end. Before the
+/// swing the bypass left and comes to rest 0.22-1.18 m short of the clean end. Before the
 /// agreement release, the slow residual held the fault 43-60 s, the daemon came back on a
 /// parked trolley and re-anchored the path on it: 4.1-5.1 m short. (And before the planned
 /// return, the saturated feedback crept the trolley back at 8.5 cm/s, still moving 90 s
@@ -1006,7 +1006,7 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
         assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
         assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
         assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
-        // Known gap (docs/safety.md): up to 1.14 m short of the operator's end point (what
+        // Known gap (docs/safety.md): up to 1.18 m short of the operator's end point (what
         // the law did on the lie before it was named, and the bypass); bounded here, and
         // the test fails once every case is within 0.3 m.
         assert!(end.abs() <= 1.2, "{}: ends {end} m off", c.label());
