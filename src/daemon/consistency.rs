@@ -487,7 +487,7 @@ impl ConsistencyMonitor {
         };
         [
             (position || drift, Signal::TrolleyPosition),
-            (velocity || drive, Signal::TrolleyVelocity),
+            (velocity_named, Signal::TrolleyVelocity),
             (cable_length, Signal::CableLength),
             (mass, Signal::Mass),
         ]

@@ -52,19 +52,17 @@ const STOP_OVERSHOOT: f64 = 0.3;
 const STOP_TRIES: usize = 6;
 
 /// The lowest and highest trolley position along `plan` from `start` [m]: the command
-/// integrated every 10 ms (the drive's lag left out: it delays the path by the lag, a
-/// few centimetres at the stop's speed).
+/// stepped every 10 ms on an ideal drive (the drive's lag left out: it delays the path by
+/// the lag, a few centimetres at the stop's speed).
 fn excursion(plan: &Plan, start: &PlanStart) -> (f64, f64) {
     const DT: f64 = 0.01;
-    let (mut x, mut v) = (start.trolley.x, start.trolley.v);
-    let (mut lo, mut hi) = (x, x);
+    let mut trolley = start.trolley;
+    let (mut lo, mut hi) = (trolley.x, trolley.x);
     let steps = (plan.duration() / DT).ceil().min(1e5) as usize;
     for k in 0..steps {
-        let a = plan.command_mean(k as f64 * DT, DT);
-        x += v * DT + 0.5 * a * DT * DT;
-        v += a * DT;
-        lo = lo.min(x);
-        hi = hi.max(x);
+        trolley.step(plan.command_mean(k as f64 * DT, DT), 0.0, DT);
+        lo = lo.min(trolley.x);
+        hi = hi.max(trolley.x);
     }
     (lo, hi)
 }
@@ -204,7 +202,7 @@ impl TwoDof {
         let end = stop.end_position();
         let dir = if start.trolley.v >= 0.0 { 1.0 } else { -1.0 };
         // The cancelling move swings the trolley past its end point: its target is drawn
-        // back by that much (the swing barely depends on the target), twice at most.
+        // back (a secant on how far past, against the target), [`STOP_TRIES`] plans at most.
         let mut target = end;
         let mut last: Option<(f64, f64)> = None;
         for _ in 0..STOP_TRIES {
@@ -219,7 +217,6 @@ impl TwoDof {
             if past <= STOP_OVERSHOOT {
                 return plan;
             }
-            // secant on how far past the end the move goes, against its target
             let slope = last
                 .map(|(t0, p0)| (past - p0) / (dir * (target - t0)))
                 .filter(|k| k.is_finite() && *k > 0.1)
