@@ -35,7 +35,7 @@ use crate::model::CraneParams;
 
 pub use error::{Issues, SettingIssue, SettingsError};
 pub use sections::{CycleSettings, LogFormat, PlcSettings, RecorderSettings, TelemetrySettings};
-pub use sim_section::SimSettings;
+pub use sim_section::{PlcPositioning, SimSettings};
 
 /// Prefix of the environment overrides.
 pub const ENV_PREFIX: &str = "ANTISWAY";

@@ -79,6 +79,11 @@ pub struct SimSettings {
     /// Gain of the PLC's trolley speed loop in bypass [1/s], in (0, 50]: the drive gets the
     /// ramp's acceleration plus this times (ramp speed - trolley speed).
     pub speed_loop_gain: f64,
+    /// How the PLC's own positioning move drives when it takes a move back from the
+    /// daemon mid-way: `schedule` (the operator program's acceleration schedule, timed
+    /// from the travel's start, open loop) or `from_state` (a move to the target from the
+    /// state it is handed, on the braking curve, as a real PLC's positioning does).
+    pub plc_positioning: PlcPositioning,
     /// A client connection that has sent no complete request for this long is closed [ms
     /// of wall time], 100 ..= 3600000. Idle and byte-dripping clients cannot hold the
     /// server's connection slots for ever.
@@ -87,6 +92,17 @@ pub struct SimSettings {
     /// at its cap that connects again closes its own least useful connection (one that
     /// never sent a request first, else the one idle longest), never another peer's.
     pub max_clients_per_peer: u32,
+}
+
+/// `sim.plc_positioning`: the simulated PLC's positioning when a move is handed back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlcPositioning {
+    /// The operator program's schedule, timed from the travel's start (open loop).
+    #[default]
+    Schedule,
+    /// A move to the target from the state the PLC is handed (closed loop).
+    FromState,
 }
 
 impl Default for SimSettings {
@@ -106,6 +122,7 @@ impl Default for SimSettings {
             truth_address: 300,
             operator_interface: None,
             speed_loop_gain: 2.0,
+            plc_positioning: PlcPositioning::Schedule,
             idle_timeout_ms: 10_000.0,
             max_clients_per_peer: 16,
         }

@@ -213,6 +213,19 @@ impl OperatorProgram {
         Some(last.travel_offset)
     }
 
+    /// In positioning mode at `t`, the cruise speed and acceleration [m/s, m/s^2] of the
+    /// travel whose end point [`OperatorProgram::positioning_target`] gives: the limits a
+    /// PLC's own positioning runs at.
+    pub fn positioning_limits(&self, t: f64) -> Option<(f64, f64)> {
+        self.positioning_target(t)?;
+        let i = match self.locate(t) {
+            Some((i, _)) => i,
+            None => self.steps.len().checked_sub(1)?,
+        };
+        let travel = self.steps.iter().take(i + 1).rev().find_map(|s| s.travel)?;
+        Some((travel.acceleration * travel.t_acc, travel.acceleration))
+    }
+
     /// The hoist target and speed of the step running at `t`, announced from the start of
     /// the step (what a PLC that commands the hoist knows before the hoist moves; the
     /// hoist may start later, by the step's hoist delay).

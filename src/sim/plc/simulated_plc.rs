@@ -10,13 +10,14 @@ use crate::plc::RegisterMap;
 use crate::plc::{ControlWord, IoPlan, PlcInputs, PlcOutputs, RegisterImage, RegisterKind, Signal};
 
 use super::error::SimError;
+use super::handed_move::HandedMove;
 use super::path_plc::{PathPlc, PathView};
 use super::plc_logic::{Decision, DriveSource, PlcLogic};
 use super::sim_registers::{faults, Layout, Range, TruthRegisters};
 use crate::control::feedforward::operator_ramp::{DriveRamp, RampState};
 use crate::control::path::PathSettings;
 use crate::plc::ProfileBlockSpec;
-use crate::settings::SimSettings;
+use crate::settings::{PlcPositioning, SimSettings};
 use crate::sim::plant::scenario::Scenario;
 use crate::sim::plant::{Measurements, Plant, Truth};
 
@@ -85,6 +86,11 @@ pub struct SimulatedPlc {
     speed_loop_gain: f64,
     /// The fallback demand decided at the last scan [m/s^2].
     fallback: f64,
+    /// In positioning mode while the daemon drives: the move to the target the PLC runs
+    /// from the state it is handed if it takes the drive back.
+    handed: Option<HandedMove>,
+    /// `sim.plc_positioning` is `from_state`: a move handed back is driven from its state.
+    from_state: bool,
     decision: Decision,
     plc_heartbeat: u16,
     scans: u64,
@@ -157,6 +163,8 @@ impl SimulatedPlc {
             drive_ramp: scenario.operator.ramp,
             speed_loop_gain: settings.speed_loop_gain,
             fallback: 0.0,
+            handed: None,
+            from_state: settings.plc_positioning == PlcPositioning::FromState,
             decision: Decision {
                 source: DriveSource::Operator,
                 command: 0.0,
@@ -317,8 +325,37 @@ impl SimulatedPlc {
             }
             _ => {
                 self.ramp = RampState::from_speed(m.trolley_velocity);
-                m.fallback_acceleration
+                self.positioning_demand(m, dt)
             }
+        }
+    }
+
+    /// The PLC's own positioning: its schedule, unless the daemon drove this move and
+    /// handed it back and `sim.plc_positioning` is `from_state`, in which case a move to
+    /// the target from the state it is handed ([`HandedMove`]).
+    fn positioning_demand(&mut self, m: &Measurements, dt: f64) -> f64 {
+        let target = m.target_position.filter(|_| m.positioning);
+        if self.from_state && target.is_some() && self.decision.source == DriveSource::Daemon {
+            let limits = self
+                .plant
+                .operator()
+                .positioning_limits(m.time + 0.5 * self.step);
+            self.handed = target.zip(limits).and_then(|(x, (speed, acceleration))| {
+                HandedMove::new(x, speed, acceleration, m.trolley_velocity)
+            });
+        }
+        if self.handed.is_some_and(|h| Some(h.target) != target) {
+            self.handed = None;
+        }
+        match self.handed.as_mut() {
+            Some(h) => h.demand(
+                &self.drive_ramp,
+                self.speed_loop_gain,
+                m.trolley_position,
+                m.trolley_velocity,
+                dt,
+            ),
+            None => m.fallback_acceleration,
         }
     }
 

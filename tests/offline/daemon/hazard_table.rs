@@ -23,7 +23,7 @@ use crate::standard_move::standard_move;
 use antisway::daemon::core::CycleReport;
 use antisway::daemon::DaemonFault;
 use antisway::plc::{Signal, StatusWord, Value};
-use antisway::settings::Settings;
+use antisway::settings::{PlcPositioning, Settings};
 use antisway::sim::offline::harness::Harness;
 use antisway::sim::plc_logic::DriveSource;
 use antisway::sim::scenario::OperatorInterface;
@@ -488,6 +488,8 @@ struct MoveRun {
     first_active_after: Option<f64>,
     end_speed: f64,
     residual: f64,
+    /// The payload's offset from below the trolley, every cycle [m].
+    swing: Vec<f64>,
 }
 
 fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) -> MoveRun {
@@ -498,7 +500,15 @@ fn run_move(positioning: bool, word: u16, glitch: Option<(Signal, Corruption)>) 
 /// anti-sway) from the first FAULT write on: the PLC drives from the state the fault left
 /// for the rest of the run, the counterfactual of a daemon that never came back.
 fn run_move_handed_over(positioning: bool, word: u16, glitch: (Signal, Corruption)) -> MoveRun {
-    run_move_with(positioning, word, Some(glitch), GLITCH_FOR, RUN, true)
+    run_move_with(
+        Settings::default(),
+        positioning,
+        word,
+        Some(glitch),
+        GLITCH_FOR,
+        RUN,
+        true,
+    )
 }
 
 /// As [`run_move`], with the glitch held `glitch_for` seconds, for `run` seconds.
@@ -509,11 +519,20 @@ fn run_move_for(
     glitch_for: f64,
     run: f64,
 ) -> MoveRun {
-    run_move_with(positioning, word, glitch, glitch_for, run, false)
+    run_move_with(
+        Settings::default(),
+        positioning,
+        word,
+        glitch,
+        glitch_for,
+        run,
+        false,
+    )
 }
 
 /// As [`run_move_for`]; `hand_over`: the PLC alone from the first FAULT write on.
 fn run_move_with(
+    mut s: Settings,
     positioning: bool,
     word: u16,
     glitch: Option<(Signal, Corruption)>,
@@ -521,7 +540,6 @@ fn run_move_with(
     run: f64,
     hand_over: bool,
 ) -> MoveRun {
-    let mut s = Settings::default();
     s.sim.control_word = word;
     let sc = apply_overrides(standard_move(positioning), &s.sim);
     let mut h = Harness::with_scenario(&s, &sc).unwrap();
@@ -569,6 +587,7 @@ fn run_move_with(
         }
         let tr = snap.truth;
         o.x.push(tr.trolley.position);
+        o.swing.push(tr.lateral_offset);
         if t >= run - 20.0 {
             o.residual = o.residual.max(tr.lateral_offset.abs());
         }
@@ -1064,49 +1083,167 @@ fn an_encoder_that_slipped_mid_move_ends_where_the_operator_stopped() {
     }
 }
 
-/// Known gap (docs/safety.md, "A long fault mid-move in positioning mode"): a NaN rope
-/// length held 15 s mid-move in positioning mode. The simulated PLC's own positioning move
-/// is its acceleration schedule timed from the start (open loop): handed the trolley mid-way
-/// it ends the schedule with the difference as speed and drives back toward the start.
-/// Back ACTIVE, the daemon finds no sway-free plan to the target from there and stops; the
-/// feedback damps the swing the PLC's moves left until the envelope ends it, and the PLC's
-/// schedule drives again: the trolley hunts for the rest of the run. Held here: it never
-/// leaves the move's own span (start to target), the PLC drives after every FAULT write,
-/// and no write is outside the envelope; the test fails once the crane comes to rest.
-#[test]
-fn known_gap_a_long_positioning_fault_against_the_simulated_plc_hunts() {
+/// What a long positioning fault leaves: the trolley's span, the fastest mean speed over
+/// 1 s windows from 40 s on, and the largest swing (payload offset) from 40 s on.
+struct LongFault {
+    lo: f64,
+    hi: f64,
+    late: f64,
+    late_swing: f64,
+    run: MoveRun,
+}
+
+/// A NaN rope length held 15 s from 6.5 s into the standard positioning move, 70 s run,
+/// against the simulated PLC whose positioning is `plc`.
+fn long_positioning_fault(plc: PlcPositioning) -> LongFault {
+    let mut s = Settings::default();
+    s.sim.plc_positioning = plc;
     let word = ENABLE | POSITIONING;
-    let o = run_move_for(
+    let o = run_move_with(
+        s,
         true,
         word,
         Some((Signal::CableLength, Corruption::Nan)),
         15.0,
         70.0,
+        false,
     );
+    let swing = &o.swing;
     let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
     let (lo, hi) =
         o.x.iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
                 (a.min(x), b.max(x))
             });
-    // the largest mean speed over 1 s windows from 40 s to the end
     let late = (40..69)
         .map(|k| (at(k as f64 + 1.0) - at(k as f64)).abs())
         .fold(0.0, f64::max);
+    let from = ((40.0 / DT).round() as usize).min(swing.len());
+    let late_swing = swing[from..].iter().fold(0.0, |m: f64, &y| m.max(y.abs()));
     eprintln!(
-        "rope length NaN for 15 s, positioning: {} FAULT cycles, trolley within {lo:.2}..{hi:.2} m, fastest 1 s after 40 s {late:.2} m/s, {} writes outside the envelope",
+        "rope length NaN for 15 s, positioning, PLC {plc:?}: {} FAULT cycles, trolley within {lo:.2}..{hi:.2} m, fastest 1 s after 40 s {late:.2} m/s, swing after 40 s up to {late_swing:.2} m, {} writes outside the envelope",
         o.faults, o.outside
     );
+    LongFault {
+        lo,
+        hi,
+        late,
+        late_swing,
+        run: o,
+    }
+}
+
+/// Known gap (docs/safety.md, "A long fault mid-move in positioning mode"): a NaN rope
+/// length held 15 s mid-move in positioning mode. The simulated PLC's own positioning move
+/// is, by default, its acceleration schedule timed from the start (open loop): handed the
+/// trolley mid-way it ends the schedule with the difference as speed and drives back toward
+/// the start. Back ACTIVE, the daemon finds no sway-free plan to the target from there and
+/// stops; the feedback damps the swing the PLC's moves left until the envelope ends it, and
+/// the PLC's schedule drives again: the trolley hunts for the rest of the run. Held here:
+/// it never leaves the move's own span (start to target), the PLC drives after every FAULT
+/// write, and no write is outside the envelope; the test fails once the crane comes to
+/// rest.
+#[test]
+fn known_gap_a_long_positioning_fault_against_the_simulated_plc_hunts() {
+    let f = long_positioning_fault(PlcPositioning::Schedule);
     assert!(
-        lo >= -0.05 && hi <= 40.3,
-        "left the move's span: {lo}..{hi}"
+        f.lo >= -0.05 && f.hi <= 40.3,
+        "left the move's span: {}..{}",
+        f.lo,
+        f.hi
     );
-    assert_eq!(o.daemon_after_fault, 0);
-    assert_eq!(o.outside, 0);
+    assert_eq!(f.run.daemon_after_fault, 0);
+    assert_eq!(f.run.outside, 0);
     assert!(
-        late > 0.05,
-        "at rest from 40 s ({late} m/s): the known gap is closed, promote it"
+        f.late > 0.05,
+        "at rest from 40 s ({} m/s): the known gap is closed, promote it",
+        f.late
     );
+}
+
+/// Known gap (docs/safety.md, "A swinging load at rest"): the same fault against a PLC
+/// whose positioning drives to the target from the state it is handed
+/// (`sim.plc_positioning = "from_state"`, what a real PLC does). The PLC brings the
+/// trolley to rest on the target (40 m) at 23 s, the load swinging 2.2 m (a plain
+/// positioning move at 3 m/s); back ACTIVE, the daemon's saturated feedback and the
+/// stops it plans pump that swing instead of cancelling it (up to 9.7 m by 66 s) and
+/// take the trolley to 48 m, past the target. Held: the PLC drives after every FAULT
+/// write and no write is outside the envelope; fails once the crane stays within the
+/// move's span, at rest from 40 s on with the load within 0.5 m.
+#[test]
+fn known_gap_a_swing_handed_back_on_the_target_is_pumped() {
+    let f = long_positioning_fault(PlcPositioning::FromState);
+    assert_eq!(f.run.daemon_after_fault, 0);
+    assert_eq!(f.run.outside, 0);
+    let closed = f.lo >= -0.05 && f.hi <= 40.3 && f.late <= 0.05 && f.late_swing <= 0.5;
+    assert!(
+        !closed,
+        "within {}..{} m, at rest from 40 s ({} m/s), swing {} m: the known gap is closed, promote it",
+        f.lo, f.hi, f.late, f.late_swing
+    );
+}
+
+/// The standard move driven by the PLC alone (anti-sway off, control word 0) leaves the
+/// load swinging about the parked trolley; anti-sway is then enabled at 35 s. Returns the
+/// largest swing before, the largest trolley travel from where it was parked, and the
+/// fastest mean speed over 1 s windows in the last 20 s of a 100 s run.
+fn enable_on_a_swinging_load(positioning: bool) -> (f64, f64, f64) {
+    let mut s = Settings::default();
+    s.sim.control_word = 0;
+    let sc = apply_overrides(standard_move(positioning), &s.sim);
+    let mut h = Harness::with_scenario(&s, &sc).unwrap();
+    h.run(25.0);
+    let mut swing: f64 = 0.0;
+    while h.time() < 35.0 {
+        h.cycle();
+        swing = swing.max(h.snapshot().truth.lateral_offset.abs());
+    }
+    let x0 = h.snapshot().truth.trolley.position;
+    h.set_control_word(if positioning {
+        ENABLE | POSITIONING
+    } else {
+        ENABLE
+    });
+    let mut travel: f64 = 0.0;
+    let mut xs = Vec::new();
+    while h.time() < 100.0 {
+        h.cycle();
+        let x = h.snapshot().truth.trolley.position;
+        travel = travel.max((x - x0).abs());
+        xs.push(x);
+    }
+    let per_s = (1.0 / DT).round() as usize;
+    let late = xs[xs.len().saturating_sub(20 * per_s)..]
+        .windows(per_s + 1)
+        .map(|w| (w[per_s] - w[0]).abs())
+        .fold(0.0, f64::max);
+    let mode = if positioning {
+        "positioning"
+    } else {
+        "joystick"
+    };
+    eprintln!(
+        "{mode}: enabled on a parked load swinging {swing:.2} m: the trolley travels up to {travel:.2} m, fastest 1 s in the last 20 s {late:.3} m/s"
+    );
+    (swing, travel, late)
+}
+
+/// Known gap (docs/safety.md, "A swinging load at rest"): anti-sway enabled on a parked
+/// trolley whose load swings 4.2 m (what the standard move leaves without anti-sway). In
+/// joystick mode the saturated feedback damps it by driving the trolley 6.6 m and then
+/// creeps 4 m further at 8 cm/s for 35 s; in positioning mode the plan from that state
+/// takes the trolley 20 m back and returns. Fails once the trolley stays within 1.5 times
+/// the swing of where it was parked and is at rest in the last 20 s, in both modes.
+#[test]
+fn known_gap_enabled_on_a_swinging_load_the_trolley_travels_far() {
+    let rows = [false, true].map(enable_on_a_swinging_load);
+    for (swing, _, _) in rows {
+        assert!(swing >= 2.0, "the bypass move left only {swing} m of swing");
+    }
+    let closed = rows
+        .iter()
+        .all(|&(swing, travel, late)| travel <= 1.5 * swing && late <= 0.01);
+    assert!(!closed, "{rows:?}: the known gap is closed, promote it");
 }
 
 /// A PLC that re-homes the trolley encoder (+50 m, for good) with the crane at rest on a
