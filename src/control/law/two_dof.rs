@@ -168,6 +168,7 @@ mod residual;
 use positioning::RunningPlan;
 mod gap_pulse;
 mod rejoin;
+mod swing_authority;
 use gap_pulse::GapPulse;
 use rejoin::{HOLD_Q_POSITION, HOLD_SWING};
 
@@ -184,6 +185,8 @@ pub struct TwoDof {
     delay_fraction: f64,
     max_correction: f64,
     max_speed: f64,
+    /// `controller.limits.max_acceleration` [m/s^2].
+    max_acceleration: f64,
     rest_speed: f64,
     max_jerk: f64,
     gains: ObserverGains,
@@ -351,6 +354,7 @@ impl TwoDof {
             delay_fraction: s.delay_fraction,
             max_correction: s.limits.max_correction,
             max_speed: s.limits.max_speed,
+            max_acceleration: s.limits.max_acceleration,
             rest_speed: s.operator_rest_speed,
             max_jerk: s.limits.max_jerk,
             gains: ObserverGains {
@@ -638,7 +642,7 @@ impl TwoDof {
                 // (a lie, a re-homed encoder, a long bypass) asks for a bounded correction.
                 let (pe, ve) = (self.authority.position_error, self.authority.speed_error);
                 let (se, re) = (self.max_sway, self.max_sway * mode.omega);
-                let xi = [
+                let mut xi = [
                     (i.x - self.reference.x).clamp(-pe, pe),
                     (i.v - self.reference.v).clamp(-ve, ve),
                     e.clamp(-se, se) / b,
@@ -659,6 +663,16 @@ impl TwoDof {
                 } else {
                     self.lqr.as_ref()
                 };
+                // (with the operator at rest: while the joystick drives, the trolley
+                // follows its speed and the full gain damps the swing that costs)
+                if let Some(t) = table.filter(|_| self.operator_at_rest(i)) {
+                    xi = swing_authority::swing_within_authority(
+                        t,
+                        mode.omega,
+                        xi,
+                        self.max_acceleration,
+                    );
+                }
                 let a = table.map_or(0.0, |t| t.feedback(mode.omega, &xi));
                 // the lead the feedback acts on (saturated), within the correction limit
                 let m = self.max_correction;

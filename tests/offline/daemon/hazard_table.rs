@@ -1185,9 +1185,10 @@ fn known_gap_a_swing_handed_back_on_the_target_is_pumped() {
 
 /// The standard move driven by the PLC alone (anti-sway off, control word 0) leaves the
 /// load swinging about the parked trolley; anti-sway is then enabled at 35 s. Returns the
-/// largest swing before, the largest trolley travel from where it was parked, and the
-/// fastest mean speed over 1 s windows in the last 20 s of a 100 s run.
-fn enable_on_a_swinging_load(positioning: bool) -> (f64, f64, f64) {
+/// largest swing before, the largest trolley travel from where it was parked, the fastest
+/// mean speed over 1 s windows in the last 20 s of a 100 s run, and the time after the
+/// enable from which the load stays within 50 mm.
+fn enable_on_a_swinging_load(positioning: bool) -> (f64, f64, f64, Option<f64>) {
     let mut s = Settings::default();
     s.sim.control_word = 0;
     let sc = apply_overrides(standard_move(positioning), &s.sim);
@@ -1206,11 +1207,22 @@ fn enable_on_a_swinging_load(positioning: bool) -> (f64, f64, f64) {
     });
     let mut travel: f64 = 0.0;
     let mut xs = Vec::new();
+    let mut left: f64 = 0.0;
+    let mut below = None;
     while h.time() < 100.0 {
         h.cycle();
-        let x = h.snapshot().truth.trolley.position;
+        let tr = h.snapshot().truth;
+        let x = tr.trolley.position;
         travel = travel.max((x - x0).abs());
         xs.push(x);
+        if h.time() >= 80.0 {
+            left = left.max(tr.lateral_offset.abs());
+        }
+        if tr.lateral_offset.abs() > 0.05 {
+            below = None;
+        } else if below.is_none() {
+            below = Some(h.time() - 35.0);
+        }
     }
     let per_s = (1.0 / DT).round() as usize;
     let late = xs[xs.len().saturating_sub(20 * per_s)..]
@@ -1223,27 +1235,30 @@ fn enable_on_a_swinging_load(positioning: bool) -> (f64, f64, f64) {
         "joystick"
     };
     eprintln!(
-        "{mode}: enabled on a parked load swinging {swing:.2} m: the trolley travels up to {travel:.2} m, fastest 1 s in the last 20 s {late:.3} m/s"
+        "{mode}: enabled on a parked load swinging {swing:.2} m: the trolley travels up to {travel:.2} m, fastest 1 s in the last 20 s {late:.3} m/s, the load within 50 mm from {below:?} s after the enable, {:.0} mm in the last 20 s", left * 1e3
     );
-    (swing, travel, late)
+    (swing, travel, late, below)
 }
 
-/// Known gap (docs/safety.md, "A swinging load at rest"): anti-sway enabled on a parked
-/// trolley whose load swings 4.2 m (what the standard move leaves without anti-sway). In
-/// joystick mode the saturated feedback damps it by driving the trolley 6.6 m and then
-/// creeps 4 m further at 8 cm/s for 35 s; in positioning mode the plan from that state
-/// takes the trolley 20 m back and returns. Fails once the trolley stays within 1.5 times
-/// the swing of where it was parked and is at rest in the last 20 s, in both modes.
+/// Anti-sway enabled on a parked trolley whose load swings 4.2 m (what the standard move
+/// leaves without anti-sway). The LQR damps the swing through its speed loop; saturated at
+/// the acceleration limit it lagged the sway and, in joystick mode, damped it by driving
+/// the trolley 6.6 m and then crept 4 m further at 8 cm/s for 35 s; in positioning mode
+/// the plan from that state took the trolley 20 m back. With the swing terms scaled to the
+/// acceleration limit while the operator is at rest, the trolley travels 0.8 m and the load
+/// is within 50 mm 26 s after the enable, in both modes.
 #[test]
-fn known_gap_enabled_on_a_swinging_load_the_trolley_travels_far() {
-    let rows = [false, true].map(enable_on_a_swinging_load);
-    for (swing, _, _) in rows {
+fn enabled_on_a_swinging_load_the_trolley_stays_put_and_damps_it() {
+    for positioning in [false, true] {
+        let (swing, travel, late, below) = enable_on_a_swinging_load(positioning);
         assert!(swing >= 2.0, "the bypass move left only {swing} m of swing");
+        assert!(travel <= 1.5, "{positioning}: travelled {travel} m");
+        assert!(late <= 0.01, "{positioning}: still moving at {late} m/s");
+        assert!(
+            below.is_some_and(|t| t <= 40.0),
+            "{positioning}: the load within 50 mm only from {below:?} s"
+        );
     }
-    let closed = rows
-        .iter()
-        .all(|&(swing, travel, late)| travel <= 1.5 * swing && late <= 0.01);
-    assert!(!closed, "{rows:?}: the known gap is closed, promote it");
 }
 
 /// A PLC that re-homes the trolley encoder (+50 m, for good) with the crane at rest on a
