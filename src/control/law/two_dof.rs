@@ -256,6 +256,8 @@ pub struct TwoDof {
     return_plan: bool,
     /// Time until the return is tried again after the planner found no way [s].
     return_wait: f64,
+    /// Time left before a target refused at rest is planned again [s].
+    refused_wait: f64,
     /// Saturation of the sway error e [rad] (`controller.observer.max_sensor_angle`).
     max_sway: f64,
     /// What the operator's path needs to run on through a cycle without a read (FAULT):
@@ -343,6 +345,7 @@ impl TwoDof {
             returning: false,
             return_plan: false,
             return_wait: 0.0,
+            refused_wait: 0.0,
             max_sway: s.observer.max_sensor_angle,
             path_context: None,
             law: s.feedback_law,

@@ -1083,18 +1083,22 @@ fn an_encoder_that_slipped_mid_move_ends_where_the_operator_stopped() {
     }
 }
 
-/// What a long positioning fault leaves: the trolley's span, the fastest mean speed over
-/// 1 s windows from 40 s on, and the largest swing (payload offset) from 40 s on.
+/// How long the long positioning fault's run lasts [s].
+const LONG_RUN: f64 = 150.0;
+
+/// What a long positioning fault leaves: the trolley's span, where it ends, and the
+/// largest swing (payload offset) from 40 s on (the fastest 1 s mean speed from 40 to
+/// 70 s is printed).
 struct LongFault {
     lo: f64,
     hi: f64,
-    late: f64,
+    end: f64,
     late_swing: f64,
     run: MoveRun,
 }
 
-/// A NaN rope length held 15 s from 6.5 s into the standard positioning move, 70 s run,
-/// against the simulated PLC whose positioning is `plc`.
+/// A NaN rope length held 15 s from 6.5 s into the standard positioning move (target
+/// 40 m), a [`LONG_RUN`] run, against the simulated PLC whose positioning is `plc`.
 fn long_positioning_fault(plc: PlcPositioning) -> LongFault {
     let mut s = Settings::default();
     s.sim.plc_positioning = plc;
@@ -1105,7 +1109,7 @@ fn long_positioning_fault(plc: PlcPositioning) -> LongFault {
         word,
         Some((Signal::CableLength, Corruption::Nan)),
         15.0,
-        70.0,
+        LONG_RUN,
         false,
     );
     let swing = &o.swing;
@@ -1120,67 +1124,50 @@ fn long_positioning_fault(plc: PlcPositioning) -> LongFault {
         .fold(0.0, f64::max);
     let from = ((40.0 / DT).round() as usize).min(swing.len());
     let late_swing = swing[from..].iter().fold(0.0, |m: f64, &y| m.max(y.abs()));
+    let end = o.x.last().copied().unwrap_or(f64::NAN);
     eprintln!(
-        "rope length NaN for 15 s, positioning, PLC {plc:?}: {} FAULT cycles, trolley within {lo:.2}..{hi:.2} m, fastest 1 s after 40 s {late:.2} m/s, swing after 40 s up to {late_swing:.2} m, {} writes outside the envelope",
-        o.faults, o.outside
+        "rope length NaN for 15 s, positioning, PLC {plc:?}: {} FAULT cycles, trolley within {lo:.2}..{hi:.2} m, ends at {end:.3} m ({:.4} m/s, load {:.0} mm in the last 20 s), fastest 1 s from 40 to 70 s {late:.2} m/s, swing after 40 s up to {late_swing:.2} m, {} writes outside the envelope",
+        o.faults, o.end_speed, o.residual * 1e3, o.outside
     );
     LongFault {
         lo,
         hi,
-        late,
+        end,
         late_swing,
         run: o,
     }
 }
 
-/// Known gap (docs/safety.md, "A long fault mid-move in positioning mode"): a NaN rope
-/// length held 15 s mid-move in positioning mode. The simulated PLC's own positioning move
-/// is, by default, its acceleration schedule timed from the start (open loop): handed the
-/// trolley mid-way it ends the schedule with the difference as speed and drives back toward
-/// the start. Back ACTIVE, the daemon finds no sway-free plan to the target from there and
-/// stops; the feedback damps the swing the PLC's moves left until the envelope ends it, and
-/// the PLC's schedule drives again: the trolley hunts for the rest of the run. Held here:
-/// it never leaves the move's own span (start to target), the PLC drives after every FAULT
-/// write, and no write is outside the envelope; the test fails once the crane comes to
-/// rest.
+/// A NaN rope length held 15 s mid-move in positioning mode, against both simulated
+/// PLCs. By default the PLC's own positioning move is its acceleration schedule timed from
+/// the start (open loop): handed the trolley mid-way it ends the schedule with the
+/// difference as speed and drives back toward the start. Back ACTIVE, the daemon found no
+/// sway-free plan to the target from there and stopped; its saturated feedback pumped the
+/// swing (11.9 m by 70 s) until the envelope ended it, and the PLC's schedule drove again:
+/// the trolley hunted for the rest of the run. Against a PLC that drives to the target
+/// from the state it is handed (`sim.plc_positioning = "from_state"`), the trolley came to
+/// rest on the target with a 2.2 m swing, which the daemon pumped to 9.8 m, taking the
+/// trolley 8 m past the target. Now the swing terms stay within the acceleration limit
+/// at rest and a target refused is planned again once the load is still: the trolley
+/// never leaves the move's span and ends at rest on the target, the load still.
 #[test]
-fn known_gap_a_long_positioning_fault_against_the_simulated_plc_hunts() {
-    let f = long_positioning_fault(PlcPositioning::Schedule);
-    assert!(
-        f.lo >= -0.05 && f.hi <= 40.3,
-        "left the move's span: {}..{}",
-        f.lo,
-        f.hi
-    );
-    assert_eq!(f.run.daemon_after_fault, 0);
-    assert_eq!(f.run.outside, 0);
-    assert!(
-        f.late > 0.05,
-        "at rest from 40 s ({} m/s): the known gap is closed, promote it",
-        f.late
-    );
-}
-
-/// Known gap (docs/safety.md, "A swinging load at rest"): the same fault against a PLC
-/// whose positioning drives to the target from the state it is handed
-/// (`sim.plc_positioning = "from_state"`, what a real PLC does). The PLC brings the
-/// trolley to rest on the target (40 m) at 23 s, the load swinging 2.2 m (a plain
-/// positioning move at 3 m/s); back ACTIVE, the daemon's saturated feedback and the
-/// stops it plans pump that swing instead of cancelling it (up to 9.7 m by 66 s) and
-/// take the trolley to 48 m, past the target. Held: the PLC drives after every FAULT
-/// write and no write is outside the envelope; fails once the crane stays within the
-/// move's span, at rest from 40 s on with the load within 0.5 m.
-#[test]
-fn known_gap_a_swing_handed_back_on_the_target_is_pumped() {
-    let f = long_positioning_fault(PlcPositioning::FromState);
-    assert_eq!(f.run.daemon_after_fault, 0);
-    assert_eq!(f.run.outside, 0);
-    let closed = f.lo >= -0.05 && f.hi <= 40.3 && f.late <= 0.05 && f.late_swing <= 0.5;
-    assert!(
-        !closed,
-        "within {}..{} m, at rest from 40 s ({} m/s), swing {} m: the known gap is closed, promote it",
-        f.lo, f.hi, f.late, f.late_swing
-    );
+fn a_long_positioning_fault_ends_at_rest_on_the_target() {
+    for plc in [PlcPositioning::Schedule, PlcPositioning::FromState] {
+        let f = long_positioning_fault(plc);
+        assert!(
+            f.lo >= -0.05 && f.hi <= 40.3,
+            "{plc:?}: left the move's span: {}..{}",
+            f.lo,
+            f.hi
+        );
+        assert_eq!(f.run.daemon_after_fault, 0, "{plc:?}");
+        assert_eq!(f.run.outside, 0, "{plc:?}");
+        assert!((f.end - 40.0).abs() <= 0.02, "{plc:?}: ends at {}", f.end);
+        assert!(f.run.end_speed <= 0.01, "{plc:?}: {}", f.run.end_speed);
+        assert!(f.run.residual <= 0.05, "{plc:?}: {}", f.run.residual);
+        // never pumped: at most what the PLC's own moves left (3.4 m, the schedule PLC)
+        assert!(f.late_swing <= 3.5, "{plc:?}: swing {}", f.late_swing);
+    }
 }
 
 /// The standard move driven by the PLC alone (anti-sway off, control word 0) leaves the

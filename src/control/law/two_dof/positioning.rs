@@ -51,6 +51,10 @@ const STOP_OVERSHOOT: f64 = 0.3;
 /// Plans tried for that move.
 const STOP_TRIES: usize = 6;
 
+/// A target refused is planned again this often [s] once the crane is at rest with the
+/// load still (`TwoDof::refused_target_due`).
+const REFUSED_RETRY: f64 = 1.0;
+
 /// The lowest and highest trolley position along `plan` from `start` [m]: the command
 /// stepped every 10 ms on an ideal drive (the drive's lag left out: it delays the path by
 /// the lag, a few centimetres at the stop's speed).
@@ -142,7 +146,8 @@ impl TwoDof {
                     }
             }
         };
-        if changed {
+        let retry = !changed && request.is_some() && self.refused_target_due(i, mode);
+        if changed || retry {
             if let Some((target, hoist)) = request {
                 self.planned_for = Some((target, hoist.or(self.planned_for.and_then(|p| p.1))));
                 let fresh = !self.moving();
@@ -157,6 +162,7 @@ impl TwoDof {
                     (false, _) => None,
                 };
                 self.target_refused = planned.is_none();
+                self.refused_wait = REFUSED_RETRY;
                 let plan = match planned {
                     Some(p) => Some(p),
                     // Refused or unsolvable: a moving trolley gets a shaped stop; one at
@@ -185,6 +191,23 @@ impl TwoDof {
             return true;
         }
         self.run_plan(i, mode)
+    }
+
+    /// A refused target is due to be planned again: the trolley and the reference at rest,
+    /// nothing running, the load within [`HOLD_SWING`] of still, and [`REFUSED_RETRY`] since
+    /// the last try. A target refused because no sway-free plan reached it from a moving,
+    /// swinging state (a PLC's own move handed back mid-way) was never tried again: the
+    /// crane stopped 18.7 m short of a target the PLC still requested, for good.
+    fn refused_target_due(&mut self, i: &LawInputs, mode: &SwayMode) -> bool {
+        if !self.target_refused {
+            return false;
+        }
+        self.refused_wait -= i.dt.max(0.0);
+        let idle = self.plan.is_none_or(|p| p.t >= p.plan.duration());
+        idle && self.refused_wait <= 0.0
+            && i.v.abs() < AT_REST_SPEED
+            && self.reference.v.abs() <= REST_SPEED
+            && self.swing(mode) <= HOLD_SWING
     }
 
     /// The stop of a running move whose request was withdrawn (path mode's monitor, a
