@@ -328,9 +328,13 @@ impl GainTable {
 
     /// The feedback acceleration a_fb = -K(w) xi.
     pub fn feedback(&self, omega: f64, xi: &[f64; 4]) -> f64 {
-        let k = self.gain(omega);
-        -(k[0] * xi[0] + k[1] * xi[1] + k[2] * xi[2] + k[3] * xi[3])
+        feedback_with(&self.gain(omega), xi)
     }
+}
+
+/// The feedback acceleration a_fb = -k xi for a gain already taken from the table.
+pub fn feedback_with(k: &[f64; 4], xi: &[f64; 4]) -> f64 {
+    -(k[0] * xi[0] + k[1] * xi[1] + k[2] * xi[2] + k[3] * xi[3])
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@
 
 use crate::control::feedback::authority::Deviation;
 use crate::control::feedback::delay_line::DelayLine;
-use crate::control::feedback::lqr::{GainTable, LqrError};
+use crate::control::feedback::lqr::{feedback_with, GainTable, LqrError};
 use crate::control::feedback::ssc::{
     correction, OperatorMotion, Tracking, AT_REST_SPEED, REST_DEMAND_DEADBAND,
 };
@@ -645,7 +645,7 @@ impl TwoDof {
                 // (a lie, a re-homed encoder, a long bypass) asks for a bounded correction.
                 let (pe, ve) = (self.authority.position_error, self.authority.speed_error);
                 let (se, re) = (self.max_sway, self.max_sway * mode.omega);
-                let mut xi = [
+                let xi = [
                     (i.x - self.reference.x).clamp(-pe, pe),
                     (i.v - self.reference.v).clamp(-ve, ve),
                     e.clamp(-se, se) / b,
@@ -668,15 +668,21 @@ impl TwoDof {
                 };
                 // (with the operator at rest: while the joystick drives, the trolley
                 // follows its speed and the full gain damps the swing that costs)
-                if let Some(t) = table.filter(|_| self.operator_at_rest(i)) {
-                    xi = swing_authority::swing_within_authority(
-                        t,
-                        mode.omega,
-                        xi,
-                        self.max_acceleration,
-                    );
-                }
-                let a = table.map_or(0.0, |t| t.feedback(mode.omega, &xi));
+                let at_rest = self.operator_at_rest(i);
+                let a = table.map_or(0.0, |t| {
+                    let k = t.gain(mode.omega);
+                    let xi = if at_rest {
+                        swing_authority::swing_within_authority(
+                            &k,
+                            mode.omega,
+                            xi,
+                            self.max_acceleration,
+                        )
+                    } else {
+                        xi
+                    };
+                    feedback_with(&k, &xi)
+                });
                 // the lead the feedback acts on (saturated), within the correction limit
                 let m = self.max_correction;
                 (a, 0.0, (-xi[0]).clamp(-m, m))

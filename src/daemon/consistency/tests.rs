@@ -354,23 +354,13 @@ fn a_non_finite_value_or_a_gap_never_panics() {
             0.2
         )
         .is_none());
-    // a 1 s gap restarts: a moved trolley is not compared across it
-    assert!(m
-        .check(
-            &Reading {
-                position: 30.0,
-                ..parked()
-            },
-            1.2
-        )
-        .is_none());
-    assert!(m
-        .check(
-            &Reading {
-                position: 30.0,
-                ..parked()
-            },
-            1.2
-        )
-        .is_none());
+    // a 1 s gap restarts: a moved trolley is not compared across it, nor with itself at
+    // the same instant (no time between the reads)
+    let moved = Reading {
+        position: 30.0,
+        ..parked()
+    };
+    for _ in 0..2 {
+        assert!(m.check(&moved, 1.2).is_none());
+    }
 }

@@ -190,39 +190,36 @@ impl OperatorProgram {
         }
     }
 
-    /// In positioning mode at `t`, the target as an offset from the trolley's initial
-    /// position [m]: the end point of the latest travel that has started, while it is a
-    /// positioning move (latched after its own trapezoid ends, so that a controller whose
-    /// planned move takes a little longer keeps its target).
-    pub fn positioning_target(&self, t: f64) -> Option<f64> {
+    /// In positioning mode at `t`, the latest travel that has started, while it is a
+    /// positioning move (latched after its own trapezoid ends).
+    fn positioning_step(&self, t: f64) -> Option<&PlannedStep> {
         let i = match self.locate(t) {
             Some((i, _)) => i,
             None if t >= 0.0 && !self.repeat => self.steps.len().checked_sub(1)?,
             None => return None,
         };
-        let last = self
-            .steps
+        self.steps
             .iter()
             .take(i + 1)
             .rev()
-            .find(|s| s.travel.is_some())?;
-        if !last.positioning {
-            return None;
-        }
+            .find(|s| s.travel.is_some())
+            .filter(|s| s.positioning)
+    }
+
+    /// In positioning mode at `t`, the target as an offset from the trolley's initial
+    /// position [m]: the end point of the latest travel that has started, while it is a
+    /// positioning move (latched after its own trapezoid ends, so that a controller whose
+    /// planned move takes a little longer keeps its target).
+    pub fn positioning_target(&self, t: f64) -> Option<f64> {
         // A repeating program returns to where it started each pass.
-        Some(last.travel_offset)
+        self.positioning_step(t).map(|s| s.travel_offset)
     }
 
     /// In positioning mode at `t`, the cruise speed and acceleration [m/s, m/s^2] of the
     /// travel whose end point [`OperatorProgram::positioning_target`] gives: the limits a
     /// PLC's own positioning runs at.
     pub fn positioning_limits(&self, t: f64) -> Option<(f64, f64)> {
-        self.positioning_target(t)?;
-        let i = match self.locate(t) {
-            Some((i, _)) => i,
-            None => self.steps.len().checked_sub(1)?,
-        };
-        let travel = self.steps.iter().take(i + 1).rev().find_map(|s| s.travel)?;
+        let travel = self.positioning_step(t)?.travel?;
         Some((travel.acceleration * travel.t_acc, travel.acceleration))
     }
 

@@ -1,8 +1,6 @@
 //! The LQR's swing terms held within the acceleration limit while the operator is at rest
 //! (docs/control.md, "A large swing with the operator at rest").
 
-use crate::control::feedback::lqr::GainTable;
-
 /// Share of the acceleration limit the swing terms of the LQR may ask for at the swing's
 /// peak (the rest is the trolley terms' and the margin's).
 const SWING_SHARE: f64 = 1.0;
@@ -14,8 +12,7 @@ const SWING_SHARE: f64 = 1.0;
 /// the loop pumps the swing instead of damping it (a 2.2 m swing handed back on a
 /// positioning target grew to 9.8 m). Scaled, the loop stays linear and dissipative, and
 /// damps a large swing more slowly.
-pub(super) fn swing_within_authority(t: &GainTable, w: f64, xi: [f64; 4], amax: f64) -> [f64; 4] {
-    let k = t.gain(w);
+pub(super) fn swing_within_authority(k: &[f64; 4], w: f64, xi: [f64; 4], amax: f64) -> [f64; 4] {
     // the swing's amplitude in the LQR's units, and the peak its terms ask for
     let amplitude = xi[2].hypot(xi[3] / w);
     let peak = k[2].hypot(k[3] * w) * amplitude;
@@ -30,19 +27,19 @@ pub(super) fn swing_within_authority(t: &GainTable, w: f64, xi: [f64; 4], amax: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::feedback::lqr::LqrWeights;
+    use crate::control::feedback::lqr::{GainTable, LqrWeights};
 
     #[test]
     fn a_small_swing_is_left_alone_and_a_large_one_asks_for_the_limit_at_its_peak() {
         let t = GainTable::new(LqrWeights::default()).unwrap();
         let m = 0.53;
+        let k = t.gain(m);
         let small = [0.3, -0.1, 0.2, 0.05];
-        assert_eq!(swing_within_authority(&t, m, small, 1.0), small);
+        assert_eq!(swing_within_authority(&k, m, small, 1.0), small);
         // 4 m of swing, at its zero crossing: the rate term carries it
         let large = [0.4, 0.2, 0.0, -4.0 * 0.53];
-        let out = swing_within_authority(&t, m, large, 1.0);
+        let out = swing_within_authority(&k, m, large, 1.0);
         assert_eq!((out[0], out[1]), (0.4, 0.2), "the trolley terms are kept");
-        let k = t.gain(0.53);
         let peak = k[2].hypot(k[3] * 0.53) * out[2].hypot(out[3] / 0.53);
         assert!((peak - 1.0).abs() <= 1e-9, "{peak}");
         assert!(
@@ -56,7 +53,7 @@ mod tests {
     fn a_swing_that_is_not_finite_is_passed_on_unscaled() {
         let t = GainTable::new(LqrWeights::default()).unwrap();
         let xi = [0.0, 0.0, f64::NAN, 1.0];
-        let out = swing_within_authority(&t, 0.53, xi, 1.0);
+        let out = swing_within_authority(&t.gain(0.53), 0.53, xi, 1.0);
         assert!(out[2].is_nan() && out[3] == 1.0);
     }
 }
