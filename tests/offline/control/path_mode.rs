@@ -314,3 +314,74 @@ proptest::proptest! {
         }
     }
 }
+
+/// Known gap: after the 20 t ship-to-quay move, the load left hanging on the target's
+/// rope (the simulated plant has no contact: the load does not set down) keeps swinging
+/// and the trolley moves with it, for as long as the run lasts: 7 mm -> 30 mm -> 47 mm from
+/// 36 to 56 s, the trolley +-19 mm. The move lowers 23 m at 3 m/s in the trolley's stop and
+/// leaves the plant's rope bounce and payload rotation ringing (undamped on this plant's
+/// ropes; about +-2.5 mrad of rotation in the sensor's reading at 38.5 m), and the
+/// nonlinear plant trades their energy with the pendulum's: without any trolley motion the
+/// sensorless 20 t hatch-cover move's load goes from 5 mm at 33 s to 33 mm at 46 s and
+/// back to 11 mm at 61 s (the trolley still within 0.5 mm; sensorless, nothing sees it).
+/// With the sensor the feedback acts on it, but does not win. A 40 m grid move at 35 m of
+/// rope (no long lowering) stays within 3 mm at rest for 130 s. The landing of the same
+/// move waits 4.8 s at the landing's start for the swing to pass the target
+/// (docs/path.md "Known gaps"). Every row is bounded as measured; the gap's row fails
+/// once it is closed.
+#[test]
+fn known_gap_after_the_20t_ship_to_quay_move_the_load_keeps_swinging_at_rest() {
+    let c = ControllerSettings::default();
+    let p = PathSettings::default();
+    let mut problems = Vec::new();
+    // (scenario, the most swing at rest [m] allowed, as measured with a margin; the gap's
+    // least)
+    let rows = [
+        ("path_quay_to_ship_65t", 0.01, None),
+        ("path_ship_to_quay_20t", 0.08, Some(0.03)),
+        ("path_hatch_cover_20t_sensorless", 0.05, None),
+        ("path_short_over_stack_65t", 0.01, None),
+        ("path_long_ship_to_quay_65t_sensorless", 0.01, None),
+        ("path_short_20t_sensorless", 0.02, None),
+    ];
+    for (name, most, gap) in rows {
+        let s = scenario(name);
+        let request_at = path_run::section(&s).unwrap().request_at;
+        let run = path_run::run(&s, &c, &p, Schedule::Overlapped).unwrap();
+        let landed = request_at + run.score.cycle_time;
+        let from = landed + 10.0;
+        let at_rest: Vec<_> = run.samples.iter().filter(|x| x.t >= from).collect();
+        let swing = at_rest
+            .iter()
+            .map(|x| x.lateral_offset.abs())
+            .fold(0.0, f64::max);
+        let creep = at_rest
+            .iter()
+            .map(|x| x.trolley)
+            .fold(f64::NEG_INFINITY, f64::max)
+            - at_rest
+                .iter()
+                .map(|x| x.trolley)
+                .fold(f64::INFINITY, f64::min);
+        let end = at_rest.last().map_or(f64::NAN, |x| x.t);
+        eprintln!(
+            "{name}: landed {landed:.2} s; from {from:.1} s to {end:.1} s the load swings up to {:.1} mm, the trolley within {:.1} mm",
+            swing * 1e3,
+            creep * 1e3
+        );
+        if at_rest.len() < 500 {
+            problems.push(format!("{name}: only {} samples at rest", at_rest.len()));
+        }
+        if !at_most(swing, most) {
+            problems.push(format!("{name}: {swing} m of swing at rest > {most}"));
+        }
+        if let Some(least) = gap {
+            if !at_least(swing, least) {
+                problems.push(format!(
+                    "{name}: {swing} m of swing at rest: the known gap is closed, promote it"
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{problems:#?}");
+}
