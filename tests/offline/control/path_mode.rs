@@ -320,12 +320,13 @@ proptest::proptest! {
 /// and the trolley moves with it, for as long as the run lasts: 7 mm -> 30 mm -> 47 mm from
 /// 36 to 56 s, the trolley +-19 mm. The move lowers 23 m at 3 m/s in the trolley's stop and
 /// leaves the plant's rope bounce and payload rotation ringing (undamped on this plant's
-/// ropes; about +-2.5 mrad of rotation in the sensor's reading at 38.5 m), and the
+/// ropes: at 45-47 s the payload turns +-35 mrad at about 1.6 Hz, +-4 mrad in the
+/// sensor's reading over a pendulum angle of -1 mrad, which the observer follows), and the
 /// nonlinear plant trades their energy with the pendulum's: without any trolley motion the
 /// sensorless 20 t hatch-cover move's load goes from 5 mm at 33 s to 33 mm at 46 s and
 /// back to 11 mm at 61 s (the trolley still within 0.5 mm; sensorless, nothing sees it).
 /// With the sensor the feedback acts on it, but does not win. A 40 m grid move at 35 m of
-/// rope (no long lowering) stays within 3 mm at rest for 130 s. The landing of the same
+/// rope (no long lowering) stays within 3 mm at rest for 125 s. The landing of the same
 /// move waits 4.8 s at the landing's start for the swing to pass the target
 /// (docs/path.md "Known gaps"). Every row is bounded as measured; the gap's row fails
 /// once it is closed.
