@@ -118,26 +118,43 @@ fn run(name: &str) -> DaemonPath {
 /// (The 20 t ship-to-quay move was 6.6 s after the offline run while the offline run's
 /// landing check had the sensor's raw reading and passed at a zero of its rotation
 /// ripple; given the controller's estimate as the daemon is, the two are 0.78 s apart.)
+/// The cycle time is also held to 0.8 of the sequential move (a), run offline in the same
+/// test: the 20 t ship-to-quay move is a known gap there (0.817; docs/path.md "Known
+/// gaps"), bounded at 0.83, and fails once it is within 0.8.
 #[test]
 fn the_daemon_runs_path_moves_through_the_plc_contract() {
     // (scenario, the offline run's cycle time [s], docs/path.md "Measured"; the end error
-    // [m] and the time over the offline run [s] asked, or a known gap's ceilings)
+    // [m] and the time over the offline run [s] asked, or a known gap's ceilings; the
+    // ceiling of the ratio to (a))
     let names = [
-        ("path_quay_to_ship_65t", 34.35, None),
-        ("path_ship_to_quay_20t", 33.51, None),
-        ("path_hatch_cover_20t_sensorless", 30.60, None),
-        ("path_short_over_stack_65t", 23.33, None),
-        ("path_long_ship_to_quay_65t_sensorless", 34.48, None),
-        ("path_short_20t_sensorless", 23.01, None),
+        ("path_quay_to_ship_65t", 34.35, None, 0.8),
+        ("path_ship_to_quay_20t", 33.51, None, 0.83),
+        ("path_hatch_cover_20t_sensorless", 30.60, None, 0.8),
+        ("path_short_over_stack_65t", 23.33, None, 0.8),
+        ("path_long_ship_to_quay_65t_sensorless", 34.48, None, 0.8),
+        ("path_short_20t_sensorless", 23.01, None, 0.8),
     ];
     let only = std::env::var("PATH_ONLY").ok();
     let mut failures = Vec::new();
-    for (name, offline, gap) in names {
+    for (name, offline, gap, ratio_ceiling) in names {
         if only.as_deref().is_some_and(|o| !name.contains(o)) {
             continue;
         }
         let r = run(name);
-        println!("{name}: {r:?}");
+        let sequential = sequential_time(name);
+        let ratio = r.cycle_time / sequential;
+        println!("{name}: {ratio:.3} of (a) ({sequential:.2} s): {r:?}");
+        // Written so that a NaN ratio (a move that never landed) fails too.
+        if ratio.is_nan() || ratio > ratio_ceiling {
+            failures.push(format!(
+                "{name}: {ratio} of the sequential move (a) > {ratio_ceiling}"
+            ));
+        }
+        if ratio_ceiling > 0.8 && ratio <= 0.8 {
+            failures.push(format!(
+                "{name}: {ratio} of (a): the known gap is closed, promote it"
+            ));
+        }
         let (end, late) = gap.unwrap_or((0.020, 1.0));
         let checks = [
             ("one plan", r.plans == 1),
@@ -165,6 +182,22 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The sequential move (a) of `name`, offline: raise, travel, lower, each with today's
+/// positioning anti-sway (docs/path.md, "Baselines") [s].
+fn sequential_time(name: &str) -> f64 {
+    use antisway::control::path::{PathSettings, Schedule};
+    use antisway::control::ControllerSettings;
+    use antisway::sim::offline::path_run;
+    let run = path_run::run(
+        &scenario(name),
+        &ControllerSettings::default(),
+        &PathSettings::default(),
+        Schedule::Sequential,
+    )
+    .unwrap();
+    run.score.cycle_time
 }
 
 /// One cycle of a path move through the daemon, as the plant and the wire saw it.
