@@ -370,6 +370,12 @@ fn known_gap_after_the_20t_ship_to_quay_move_the_load_keeps_swinging_at_rest() {
             swing * 1e3,
             creep * 1e3
         );
+        if !at_rest
+            .iter()
+            .all(|x| x.lateral_offset.is_finite() && x.trolley.is_finite())
+        {
+            problems.push(format!("{name}: a sample at rest is not finite"));
+        }
         if at_rest.len() < 500 {
             problems.push(format!("{name}: only {} samples at rest", at_rest.len()));
         }

@@ -120,23 +120,25 @@ fn run(name: &str) -> DaemonPath {
 /// ripple; given the controller's estimate as the daemon is, the two are 0.78 s apart.)
 /// The cycle time is also held to 0.8 of the sequential move (a), run offline in the same
 /// test: the 20 t ship-to-quay move is a known gap there (0.817; docs/path.md "Known
-/// gaps"), bounded at 0.83, and fails once it is within 0.8.
+/// gaps"), bounded at 0.83 by its known-gap ceilings, which fail once it meets all that is
+/// asked.
 #[test]
 fn the_daemon_runs_path_moves_through_the_plc_contract() {
     // (scenario, the offline run's cycle time [s], docs/path.md "Measured"; the end error
-    // [m] and the time over the offline run [s] asked, or a known gap's ceilings; the
-    // ceiling of the ratio to (a))
+    // [m], the time over the offline run [s] and the ratio to (a) asked, or a known gap's
+    // ceilings)
+    let asked = (0.020, 1.0, 0.8);
     let names = [
-        ("path_quay_to_ship_65t", 34.35, None, 0.8),
-        ("path_ship_to_quay_20t", 33.51, None, 0.83),
-        ("path_hatch_cover_20t_sensorless", 30.60, None, 0.8),
-        ("path_short_over_stack_65t", 23.33, None, 0.8),
-        ("path_long_ship_to_quay_65t_sensorless", 34.48, None, 0.8),
-        ("path_short_20t_sensorless", 23.01, None, 0.8),
+        ("path_quay_to_ship_65t", 34.35, None),
+        ("path_ship_to_quay_20t", 33.51, Some((0.020, 1.0, 0.83))),
+        ("path_hatch_cover_20t_sensorless", 30.60, None),
+        ("path_short_over_stack_65t", 23.33, None),
+        ("path_long_ship_to_quay_65t_sensorless", 34.48, None),
+        ("path_short_20t_sensorless", 23.01, None),
     ];
     let only = std::env::var("PATH_ONLY").ok();
     let mut failures = Vec::new();
-    for (name, offline, gap, ratio_ceiling) in names {
+    for (name, offline, gap) in names {
         if only.as_deref().is_some_and(|o| !name.contains(o)) {
             continue;
         }
@@ -144,18 +146,7 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
         let sequential = sequential_time(name);
         let ratio = r.cycle_time / sequential;
         println!("{name}: {ratio:.3} of (a) ({sequential:.2} s): {r:?}");
-        // Written so that a NaN ratio (a move that never landed) fails too.
-        if ratio.is_nan() || ratio > ratio_ceiling {
-            failures.push(format!(
-                "{name}: {ratio} of the sequential move (a) > {ratio_ceiling}"
-            ));
-        }
-        if ratio_ceiling > 0.8 && ratio <= 0.8 {
-            failures.push(format!(
-                "{name}: {ratio} of (a): the known gap is closed, promote it"
-            ));
-        }
-        let (end, late) = gap.unwrap_or((0.020, 1.0));
+        let (end, late, of_a) = gap.unwrap_or(asked);
         let checks = [
             ("one plan", r.plans == 1),
             ("bit 14 seen", r.active_cycles > 100),
@@ -169,15 +160,20 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
                 "cycle time within its bound of the offline run",
                 r.cycle_time <= offline + late,
             ),
+            ("cycle time within its share of (a)", ratio <= of_a),
         ];
         for (what, ok) in checks {
             if !ok {
                 failures.push(format!("{name}: {what}: {r:?}"));
             }
         }
-        if gap.is_some() && r.end_error <= 0.020 && r.cycle_time <= offline + 1.0 {
+        if gap.is_some()
+            && r.end_error <= asked.0
+            && r.cycle_time <= offline + asked.1
+            && ratio <= asked.2
+        {
             failures.push(format!(
-                "{name}: meets 20 mm and 1 s: the known gap is closed, promote it: {r:?}"
+                "{name}: meets 20 mm, 1 s and 0.8 of (a) ({ratio}): the known gap is closed, promote it: {r:?}"
             ));
         }
     }
