@@ -480,6 +480,11 @@ impl Controller {
             frequency_hz,
             rigid_frequency_hz,
             sway_angle: command.sway_angle,
+            sway_rate: if command.sway_rate.is_finite() {
+                command.sway_rate
+            } else {
+                0.0
+            },
             mode: decision.mode,
             status: Status {
                 positioning: command.positioning,
@@ -510,6 +515,7 @@ impl Controller {
             frequency_hz,
             rigid_frequency_hz,
             sway_angle: if angle.is_finite() { angle } else { 0.0 },
+            sway_rate: 0.0,
             mode: Mode::Fault,
             status: Status {
                 fault: true,

@@ -120,6 +120,8 @@ pub struct ControllerOutputs {
     pub rigid_frequency_hz: f64,
     /// Sway angle in use [rad] (measured or estimated).
     pub sway_angle: f64,
+    /// The observer's sway rate [rad/s] (0 in FAULT).
+    pub sway_rate: f64,
     pub mode: Mode,
     pub status: Status,
     pub fault: Option<FaultReason>,

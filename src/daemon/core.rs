@@ -390,7 +390,7 @@ impl CycleCore {
             path.trolley_plan,
             read_at,
         );
-        self.path.note_sway(out.sway_angle);
+        self.path.note_sway(out.sway_angle, out.sway_rate);
         out
     }
 

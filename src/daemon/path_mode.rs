@@ -281,6 +281,8 @@ pub struct PathMode {
     hoist_rate: f64,
     /// The sway in use at the last controller step [rad].
     sway: f64,
+    /// And its rate [rad/s].
+    sway_rate: f64,
     /// Bit 3 in the last read.
     requested: bool,
     /// Wall time bit 3 was last set [s]: the first profile read gets one TTL to arrive.
@@ -325,6 +327,7 @@ impl PathMode {
             last_length: None,
             hoist_rate: 0.0,
             sway: 0.0,
+            sway_rate: 0.0,
             requested: false,
             requested_since: None,
             event: None,
@@ -440,10 +443,12 @@ impl PathMode {
     }
 
     /// The sway in use at the last controller step [rad] (the executor's monitor uses it).
-    pub fn note_sway(&mut self, sway: f64) {
+    /// With it, the observer's sway rate [rad/s] (the landing's forecast of the swing).
+    pub fn note_sway(&mut self, sway: f64, rate: f64) {
         if sway.is_finite() {
             self.sway = sway;
         }
+        self.sway_rate = if rate.is_finite() { rate } else { 0.0 };
     }
 
     /// The crane is out of the daemon's hands (a fault, a missing read): a running move is
@@ -774,7 +779,7 @@ impl PathMode {
         t: f64,
         drive_hoist: bool,
     ) -> (PathPhase, f64) {
-        let c = exec.cycle(t, &step.inputs, self.sway);
+        let c = exec.cycle(t, &step.inputs, self.sway, self.sway_rate);
         step.inputs = c.inputs;
         step.hoist_schedule = c.hoist_schedule;
         step.trolley_plan = c.trolley_plan;

@@ -91,6 +91,7 @@ mod tests {
             frequency_hz: 0.1,
             rigid_frequency_hz: 0.1,
             sway_angle: 0.0,
+            sway_rate: 0.0,
             mode,
             status: Status {
                 active: mode == Mode::Active,

@@ -267,6 +267,7 @@ impl Classic {
                 0.0
             },
             sway_angle: self.observer.angle(),
+            sway_rate: self.observer.rate(),
             delay: tau,
             correction: corr.position,
             correction_clamped: corr.clamped,

@@ -82,6 +82,8 @@ pub struct LawCommand {
     pub acceleration: f64,
     /// Observed sway angle [rad].
     pub sway_angle: f64,
+    /// Observed sway rate [rad/s].
+    pub sway_rate: f64,
     /// SSC delay in use [s] (0 for the laws without one).
     pub delay: f64,
     /// The correction the feedback makes [m], within `controller.limits.max_correction`.

@@ -137,6 +137,8 @@ pub struct LawOutputs {
     pub acceleration: f64,
     /// Observed sway angle [rad].
     pub sway_angle: f64,
+    /// Observed sway rate [rad/s].
+    pub sway_rate: f64,
     /// The sway error e the feedback acts on [rad].
     pub error: f64,
     /// SSC delay in use [s] (0 for the other laws).
@@ -717,6 +719,7 @@ impl TwoDof {
                 0.0
             },
             sway_angle: obs.phi,
+            sway_rate: obs.rate,
             error: e,
             delay,
             correction: corr,

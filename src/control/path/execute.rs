@@ -6,7 +6,8 @@
 //!
 //! - **Hoist:** the plan's speed plus a correction of the length error (time constant
 //!   [`LENGTH_TIME_CONSTANT`]), within the load's hoist speed and, over the last
-//!   `path.landing_height`, the landing speed.
+//!   `path.landing_height`, the landing speed. The landing holds twice (see
+//!   [`LANDING_SWING`]): the hoist's clock along the plan stops until the crane is ready.
 //! - **Trolley:** positioning mode on the start position until the release, then on the
 //!   target, with the hoist's forecast of the phase (raise, or lowering) so the
 //!   controller's own planner solves the same moves the path planner predicted.
@@ -28,13 +29,32 @@ use crate::control::feedforward::planner::{HoistForecast, Plan};
 use crate::control::ControllerInputs;
 use crate::model::CraneParams;
 
-/// The landing starts only with the trolley measured at rest on the target: the trolley
-/// and the load's estimate (trolley plus the sway's offset) within this distance [m], the
-/// trolley within this speed [m/s], and the offset within this [m]. Until then the hoist holds at the landing's start (the plan's timing was a
-/// prediction; the landing waits for the crane).
+/// The landing holds twice, as a crane driver sets a box down: at its start (the top of
+/// the landing zone) until the trolley is at rest on the target and the swing is small
+/// enough for the residual, and again just above the touchdown
+/// ([`TOUCHDOWN_HEIGHT`]) until the load itself is over the target. The plan's timing was
+/// a prediction; the landing waits for the crane. The second check is made with only
+/// [`TOUCHDOWN_HEIGHT`] left, so the swing's phase cannot change much before the load
+/// touches down (a check at the landing's start left the end to the swing's phase over
+/// the whole landing: 1.0-37 mm with the sensor's delay setting, docs/path.md).
+///
+/// The trolley settled: within this distance of the target [m] and this speed [m/s]. At
+/// the second hold the load (the trolley plus the sway's offset) must be within the same
+/// distance of the target, now and at the touchdown (its speed carried on over the
+/// touchdown height at the landing speed and [`TOUCHDOWN_SETTLE`]).
 pub const SETTLED_DISTANCE: f64 = 0.015;
 pub const SETTLED_SPEED: f64 = 0.02;
-pub const SETTLED_OFFSET: f64 = 0.02;
+/// The swing's amplitude (the load's offset and its rate over the pendulum's frequency,
+/// from the sway in use) the landing may start with [m]: the residual goal is 50 mm.
+pub const LANDING_SWING: f64 = 0.03;
+/// Height above the landing's end length of the second hold [m].
+pub const TOUCHDOWN_HEIGHT: f64 = 0.15;
+/// What the hoist takes to settle on the landing's end length after the touchdown
+/// height, at the landing speed [s] (the load's forecast at the second hold runs over
+/// the touchdown height at the landing speed plus this).
+pub const TOUCHDOWN_SETTLE: f64 = 0.3;
+/// How long the hoist's clock takes to stop at a hold, or to run again after it [s].
+pub const HOLD_RAMP: f64 = 0.3;
 /// Time constant of the hoist's length correction [s].
 pub const LENGTH_TIME_CONSTANT: f64 = 1.0;
 /// How far ahead the monitor checks the load [s].
@@ -93,6 +113,12 @@ pub struct PathExecutor {
     last: Option<f64>,
     landing_start: f64,
     landing_released: bool,
+    /// The hoist clock at the touchdown height, and whether that hold was released.
+    touchdown_start: f64,
+    touchdown_released: bool,
+    /// How fast the hoist's clock runs (1: the plan's pace, 0: held).
+    clock_rate: f64,
+    gravity: f64,
     /// Whether the hoist was raising when the move stopped (it then goes on to the clear
     /// length).
     raising_at_stop: Option<bool>,
@@ -126,6 +152,13 @@ impl PathExecutor {
         } else {
             f64::INFINITY
         };
+        let touchdown_start = if landing_start.is_finite() {
+            plan.hoist
+                .time_at_length(landing_start, r.target_length - TOUCHDOWN_HEIGHT)
+                .unwrap_or(landing_start)
+        } else {
+            f64::INFINITY
+        };
         Self {
             plan,
             profile,
@@ -137,6 +170,10 @@ impl PathExecutor {
             last: None,
             landing_start,
             landing_released: false,
+            touchdown_start,
+            touchdown_released: false,
+            clock_rate: 1.0,
+            gravity: params.g,
             raising_at_stop: None,
             blocked_ahead: None,
         }
@@ -190,9 +227,16 @@ impl PathExecutor {
         self.stopped
     }
 
-    /// One cycle `t` [s] after the request, with the PLC's `inputs` and the controller's
-    /// sway estimate `sway` [rad] (the sensor's reading, or the observer's).
-    pub fn cycle(&mut self, t: f64, inputs: &ControllerInputs, sway: f64) -> PathCycle {
+    /// One cycle `t` [s] after the request, with the PLC's `inputs`, the controller's
+    /// sway estimate `sway` [rad] (the sensor's reading, or the observer's) and the
+    /// observer's sway rate `sway_rate` [rad/s].
+    pub fn cycle(
+        &mut self,
+        t: f64,
+        inputs: &ControllerInputs,
+        sway: f64,
+        sway_rate: f64,
+    ) -> PathCycle {
         let p = &self.plan;
         let s = &self.settings;
         let r = &p.request;
@@ -202,26 +246,60 @@ impl PathExecutor {
         let offset = self
             .geometry
             .offset(lo, if sway.is_finite() { sway } else { 1.0 });
-        let settled = (inputs.trolley_position - r.target).abs() <= SETTLED_DISTANCE
-            && (inputs.trolley_position + offset - r.target).abs() <= SETTLED_DISTANCE
-            && inputs.trolley_velocity.abs() <= SETTLED_SPEED
-            && offset.abs() <= SETTLED_OFFSET;
-        let mut clock = self.hoist_clock + dt;
-        let holding = clock >= self.landing_start && !self.landing_released;
-        if holding {
-            if settled {
-                self.landing_released = true;
+        // The offset's rate: the pendulum's length times the sway's rate (the rope's own
+        // rate adds its speed times the angle, under 1 mm/s in a landing).
+        let g = &self.geometry;
+        let pendulum = g.drop(lo) + g.stretch + g.r;
+        let offset_rate = if sway_rate.is_finite() && sway.is_finite() {
+            pendulum * sway.cos() * sway_rate
+        } else {
+            0.0
+        };
+        let omega = (self.gravity / pendulum.max(1.0)).sqrt();
+        let swing = offset.hypot(offset_rate / omega);
+        let trolley_settled = (inputs.trolley_position - r.target).abs() <= SETTLED_DISTANCE
+            && inputs.trolley_velocity.abs() <= SETTLED_SPEED;
+        // The load over the target now and where it will be when it touches down.
+        let load = inputs.trolley_position + offset - r.target;
+        let to_touchdown = TOUCHDOWN_HEIGHT / s.landing_speed + TOUCHDOWN_SETTLE;
+        let load_then = load + (inputs.trolley_velocity + offset_rate) * to_touchdown;
+        // The next hold and whether the crane is ready to go on past it. The hoist's
+        // clock slows to a stop at a hold and speeds up again when it is released, over
+        // HOLD_RAMP: the planned speed ramps as the drive can follow, so the rope does not
+        // run past its plan at the landing speed when the hold begins or ends.
+        let (hold_at, ready) = if !self.landing_released {
+            (
+                self.landing_start,
+                trolley_settled && swing <= LANDING_SWING,
+            )
+        } else if !self.touchdown_released {
+            (
+                self.touchdown_start,
+                trolley_settled
+                    && load.abs() <= SETTLED_DISTANCE
+                    && load_then.abs() <= SETTLED_DISTANCE,
+            )
+        } else {
+            (f64::INFINITY, true)
+        };
+        let braking = self.hoist_clock >= hold_at - 0.5 * HOLD_RAMP;
+        if braking && ready {
+            if self.landing_released {
+                self.touchdown_released = true;
             } else {
-                clock = self.landing_start;
+                self.landing_released = true;
             }
+        }
+        let want = if braking && !ready { 0.0 } else { 1.0 };
+        let step = dt / HOLD_RAMP;
+        self.clock_rate += (want - self.clock_rate).clamp(-step, step);
+        let mut clock = self.hoist_clock + dt * self.clock_rate;
+        if braking && !ready {
+            clock = clock.min(hold_at);
         }
         self.hoist_clock = clock;
         let (lo_plan, v_plan) = p.hoist.at(clock);
-        let v_plan = if holding && !self.landing_released {
-            0.0
-        } else {
-            v_plan
-        };
+        let v_plan = v_plan * self.clock_rate;
         // The landing's speed limit from LANDING_LEAD before the landing (the length
         // correction must not carry the lowering speed into it).
         let landing_from = r.target_length - s.landing_height - LANDING_LEAD;

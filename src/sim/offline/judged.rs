@@ -88,6 +88,7 @@ impl Judged {
             frequency_hz: 0.0,
             rigid_frequency_hz: 0.0,
             sway_angle: 0.0,
+            sway_rate: 0.0,
             mode: Mode::Fault,
             status: Status {
                 fault: true,

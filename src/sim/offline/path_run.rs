@@ -261,6 +261,7 @@ pub fn run(
     let mut planner = planner(&scenario, &settings, path)?;
     let mut samples = Vec::new();
     let mut sway = 0.0;
+    let mut sway_rate = 0.0;
     let mut score = PathScore::unscored();
     let mut horizon = sec.request_at + 600.0;
     loop {
@@ -295,7 +296,7 @@ pub fn run(
         }
         let (inputs, hoist_speed, phase) = match executor.as_mut() {
             Some(e) => {
-                let c = e.cycle(t - sec.request_at, &base, sway);
+                let c = e.cycle(t - sec.request_at, &base, sway, sway_rate);
                 if let Some(f) = c.hoist_schedule {
                     ctl.schedule_hoist(f);
                 }
@@ -314,6 +315,7 @@ pub fn run(
         score.stopped |= phase == Some(PathPhase::Stopped);
         let out = ctl.cycle(&inputs, cycle);
         sway = out.sway_angle;
+        sway_rate = out.sway_rate;
         let lowered = executor.is_some() && t > sec.request_at + score.lowering;
         samples.push(meter.observe(&plant, lowered, &mut score));
         plant.step_with_hoist(out.acceleration, hoist_speed, cycle);

@@ -317,19 +317,20 @@ proptest::proptest! {
 
 /// Known gap: after the 20 t ship-to-quay move, the load left hanging on the target's
 /// rope (the simulated plant has no contact: the load does not set down) keeps swinging
-/// and the trolley moves with it, for as long as the run lasts: 7 mm -> 30 mm -> 47 mm from
-/// 36 to 56 s, the trolley +-19 mm. The move lowers 23 m at 3 m/s in the trolley's stop and
-/// leaves the plant's rope bounce and payload rotation ringing (undamped on this plant's
-/// ropes: at 45-47 s the payload turns +-35 mrad at about 1.6 Hz, +-4 mrad in the
-/// sensor's reading over a pendulum angle of -1 mrad, which the observer follows), and the
-/// nonlinear plant trades their energy with the pendulum's: without any trolley motion the
-/// sensorless 20 t hatch-cover move's load goes from 5 mm at 33 s to 33 mm at 46 s and
-/// back to 11 mm at 61 s (the trolley still within 0.5 mm; sensorless, nothing sees it).
-/// With the sensor the feedback acts on it, but does not win. A 40 m grid move at 35 m of
-/// rope (no long lowering) stays within 3 mm at rest for 125 s. The landing of the same
-/// move waits 4.8 s at the landing's start for the swing to pass the target
-/// (docs/path.md "Known gaps"). Every row is bounded as measured; the gap's row fails
-/// once it is closed.
+/// and the trolley moves with it, for as long as the run lasts: up to 84 mm from 10 s
+/// after the landing on, the trolley +-60 mm (47 mm and +-19 mm while the landing waited
+/// 4.8 s at its start for the swing to pass the target: the load now lands about 5 s
+/// earlier, with the swing that wait used to let the feedback work on). The move lowers
+/// 23 m at 3 m/s in the trolley's stop and leaves the plant's rope bounce and payload
+/// rotation ringing (undamped on this plant's ropes: at 45-47 s the payload turns
+/// +-35 mrad at about 1.6 Hz, +-4 mrad in the sensor's reading over a pendulum angle of
+/// -1 mrad, which the observer follows), and the nonlinear plant trades their energy with
+/// the pendulum's: without any trolley motion the sensorless 20 t hatch-cover move's load
+/// goes from 5 mm at 33 s to 33 mm at 46 s and back to 11 mm at 61 s (the trolley still
+/// within 0.5 mm; sensorless, nothing sees it). With the sensor the feedback acts on it,
+/// but does not win. A 40 m grid move at 35 m of rope (no long lowering) stays within 3 mm
+/// at rest for 125 s (docs/path.md "Known gaps"). Every row is bounded as measured; the
+/// gap's row fails once it is closed.
 #[test]
 fn known_gap_after_the_20t_ship_to_quay_move_the_load_keeps_swinging_at_rest() {
     let c = ControllerSettings::default();
@@ -339,7 +340,7 @@ fn known_gap_after_the_20t_ship_to_quay_move_the_load_keeps_swinging_at_rest() {
     // least)
     let rows = [
         ("path_quay_to_ship_65t", 0.01, None),
-        ("path_ship_to_quay_20t", 0.08, Some(0.03)),
+        ("path_ship_to_quay_20t", 0.10, Some(0.03)),
         ("path_hatch_cover_20t_sensorless", 0.05, None),
         ("path_short_over_stack_65t", 0.01, None),
         ("path_long_ship_to_quay_65t_sensorless", 0.01, None),

@@ -113,32 +113,26 @@ fn run(name: &str) -> DaemonPath {
 
 /// The six profile scenarios through the daemon: every move clear by the clearance on the
 /// plant's truth, landed within 50 mm of sway and 20 mm of the target, at the landing
-/// speed, with bit 14 and the hoist command only on forwardable writes, and no slower than
-/// the offline run of the same plan by more than the plan's latency and a few scans.
-/// (The 20 t ship-to-quay move was 6.6 s after the offline run while the offline run's
-/// landing check had the sensor's raw reading and passed at a zero of its rotation
-/// ripple; given the controller's estimate as the daemon is, the two are 0.78 s apart.)
-/// The cycle time is also held to 0.8 of the sequential move (a), run offline in the same
-/// test: the 20 t ship-to-quay move is a known gap there (0.817; docs/path.md "Known
-/// gaps"), bounded at 0.83 by its known-gap ceilings, which fail once it meets all that is
-/// asked.
+/// speed, with bit 14 and the hoist command only on forwardable writes, no slower than the
+/// offline run of the same plan by more than the plan's latency and a few scans, and
+/// within 0.8 of the sequential move (a), run offline in the same test. (The 20 t
+/// ship-to-quay move took 0.817 of (a) while the landing was released on the load's
+/// offset at its start alone; with the second hold just above the touchdown, 0.68,
+/// docs/path.md "The landing".)
 #[test]
 fn the_daemon_runs_path_moves_through_the_plc_contract() {
-    // (scenario, the offline run's cycle time [s], docs/path.md "Measured"; the end error
-    // [m], the time over the offline run [s] and the ratio to (a) asked, or a known gap's
-    // ceilings)
-    let asked = (0.020, 1.0, 0.8);
+    // (scenario, the offline run's cycle time [s], docs/path.md "Measured")
     let names = [
-        ("path_quay_to_ship_65t", 34.35, None),
-        ("path_ship_to_quay_20t", 33.51, Some((0.020, 1.0, 0.83))),
-        ("path_hatch_cover_20t_sensorless", 30.60, None),
-        ("path_short_over_stack_65t", 23.33, None),
-        ("path_long_ship_to_quay_65t_sensorless", 34.48, None),
-        ("path_short_20t_sensorless", 23.01, None),
+        ("path_quay_to_ship_65t", 34.39),
+        ("path_ship_to_quay_20t", 28.39),
+        ("path_hatch_cover_20t_sensorless", 30.64),
+        ("path_short_over_stack_65t", 23.33),
+        ("path_long_ship_to_quay_65t_sensorless", 34.48),
+        ("path_short_20t_sensorless", 23.01),
     ];
     let only = std::env::var("PATH_ONLY").ok();
     let mut failures = Vec::new();
-    for (name, offline, gap) in names {
+    for (name, offline) in names {
         if only.as_deref().is_some_and(|o| !name.contains(o)) {
             continue;
         }
@@ -146,7 +140,6 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
         let sequential = sequential_time(name);
         let ratio = r.cycle_time / sequential;
         println!("{name}: {ratio:.3} of (a) ({sequential:.2} s): {r:?}");
-        let (end, late, of_a) = gap.unwrap_or(asked);
         let checks = [
             ("one plan", r.plans == 1),
             ("bit 14 seen", r.active_cycles > 100),
@@ -154,27 +147,18 @@ fn the_daemon_runs_path_moves_through_the_plc_contract() {
             ("hoist command within 3 m/s", r.largest_command <= 3.0),
             ("true clearance >= 0.5 m", r.least_clearance >= 0.5),
             ("residual <= 50 mm", r.residual <= 0.050),
-            ("end error within its bound", r.end_error <= end),
+            ("end error <= 20 mm", r.end_error <= 0.020),
             ("landing <= 0.3 m/s (+1 mm/s)", r.landing_speed <= 0.301),
             (
-                "cycle time within its bound of the offline run",
-                r.cycle_time <= offline + late,
+                "cycle time within 1 s of the offline run",
+                r.cycle_time <= offline + 1.0,
             ),
-            ("cycle time within its share of (a)", ratio <= of_a),
+            ("cycle time <= 0.8 of (a)", ratio <= 0.8),
         ];
         for (what, ok) in checks {
             if !ok {
                 failures.push(format!("{name}: {what}: {r:?}"));
             }
-        }
-        if gap.is_some()
-            && r.end_error <= asked.0
-            && r.cycle_time <= offline + asked.1
-            && ratio <= asked.2
-        {
-            failures.push(format!(
-                "{name}: meets 20 mm, 1 s and 0.8 of (a) ({ratio}): the known gap is closed, promote it: {r:?}"
-            ));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");

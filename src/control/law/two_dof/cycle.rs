@@ -106,6 +106,7 @@ impl TwoDof {
         LawCommand {
             acceleration: law.acceleration,
             sway_angle: law.sway_angle,
+            sway_rate: law.sway_rate,
             delay: law.delay,
             correction: law.correction,
             correction_clamped: false,
