@@ -410,3 +410,6 @@ impl PathExecutor {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;
