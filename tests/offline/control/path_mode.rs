@@ -282,7 +282,8 @@ proptest::proptest! {
     })]
 
     /// Whatever the profile, the target and the load: the move is refused, or the load
-    /// keeps the clearance from everything at every instant (the plant's truth).
+    /// keeps the clearance from everything at every instant (the plant's truth), and with
+    /// a sway sensor lands within 25 mm of the target with at most 50 mm of sway.
     #[test]
     fn a_path_move_is_refused_or_collision_free(
         x0 in -5.0..10.0f64,
@@ -308,6 +309,19 @@ proptest::proptest! {
                     run.score.least_clearance,
                     run.score
                 );
+                // With a sensor the landing's holds see the swing: over seeds 1-12 x 300
+                // (551 moves with a sensor) the worst ended 20.6 mm off, none with more
+                // than 50 mm of sway (docs/path.md "Measured"). Without one they see the
+                // model's estimate only, and the landing is not asserted.
+                if sensor {
+                    proptest::prop_assert!(
+                        run.score.end_error <= 0.025 && run.score.residual <= 0.05,
+                        "landed {:.4} m off with {:.4} m of sway ({:?})",
+                        run.score.end_error,
+                        run.score.residual,
+                        run.score
+                    );
+                }
             }
             Err(path_run::PathRunError::Refused(_)) => {}
             Err(e) => proptest::prop_assert!(false, "{e}"),
