@@ -35,9 +35,15 @@ fn the_build_stage_builds_from_what_the_dockerfile_copies() {
     let (ok, log) = docker_check(None);
     assert!(ok, "deploy/docker_check.sh failed:\n{log}");
     // The real sources were compiled after they were copied (the stub layer may be cached
-    // in target/docker-check from an earlier run, as Docker's layer cache would be).
+    // in target/docker-check from an earlier run, as Docker's layer cache would be). Cargo
+    // prints one line for the package: "Checking" when only the crate is checked,
+    // "Compiling" when its build script (copied after the stub layer) is built too, which
+    // is what the first of the two tests sharing that cache does.
     let after_copy = log.split("== COPY src src").nth(1).unwrap_or_default();
-    assert!(after_copy.contains("Checking antisway"), "{log}");
+    assert!(
+        after_copy.contains("Checking antisway v") || after_copy.contains("Compiling antisway v"),
+        "{log}"
+    );
     assert!(log.contains("== COPY config config"), "{log}");
 }
 
