@@ -55,7 +55,13 @@ impl LoadGeometry {
     /// Horizontal offset of the load from the trolley at sway angle `phi` [rad] and rope
     /// length `lo` [m].
     pub fn offset(&self, lo: f64, phi: f64) -> f64 {
-        (self.drop(lo) + self.stretch + self.r) * phi.sin()
+        self.pendulum(lo) * phi.sin()
+    }
+
+    /// The pendulum's length at rope length `lo` [m]: trolley sheaves to the payload's
+    /// centre of mass, the rope's drop, its stretch and the spreader's part.
+    pub fn pendulum(&self, lo: f64) -> f64 {
+        self.drop(lo) + self.stretch + self.r
     }
 }
 

@@ -111,11 +111,10 @@ pub struct PathExecutor {
     /// trolley has settled.
     hoist_clock: f64,
     last: Option<f64>,
-    landing_start: f64,
-    landing_released: bool,
-    /// The hoist clock at the touchdown height, and whether that hold was released.
-    touchdown_start: f64,
-    touchdown_released: bool,
+    /// The hoist clock at the landing's two holds: its start and the touchdown height.
+    holds: [f64; 2],
+    /// How many of them the crane has been released from.
+    holds_passed: usize,
     /// How fast the hoist's clock runs (1: the plan's pace, 0: held).
     clock_rate: f64,
     gravity: f64,
@@ -168,10 +167,8 @@ impl PathExecutor {
             stopped: false,
             hoist_clock: 0.0,
             last: None,
-            landing_start,
-            landing_released: false,
-            touchdown_start,
-            touchdown_released: false,
+            holds: [landing_start, touchdown_start],
+            holds_passed: 0,
             clock_rate: 1.0,
             gravity: params.g,
             raising_at_stop: None,
@@ -248,8 +245,7 @@ impl PathExecutor {
             .offset(lo, if sway.is_finite() { sway } else { 1.0 });
         // The offset's rate: the pendulum's length times the sway's rate (the rope's own
         // rate adds its speed times the angle, under 1 mm/s in a landing).
-        let g = &self.geometry;
-        let pendulum = g.drop(lo) + g.stretch + g.r;
+        let pendulum = self.geometry.pendulum(lo);
         let offset_rate = if sway_rate.is_finite() && sway.is_finite() {
             pendulum * sway.cos() * sway_rate
         } else {
@@ -267,28 +263,22 @@ impl PathExecutor {
         // clock slows to a stop at a hold and speeds up again when it is released, over
         // HOLD_RAMP: the planned speed ramps as the drive can follow, so the rope does not
         // run past its plan at the landing speed when the hold begins or ends.
-        let (hold_at, ready) = if !self.landing_released {
-            (
-                self.landing_start,
-                trolley_settled && swing <= LANDING_SWING,
-            )
-        } else if !self.touchdown_released {
-            (
-                self.touchdown_start,
+        let ready = match self.holds_passed {
+            0 => trolley_settled && swing <= LANDING_SWING,
+            _ => {
                 trolley_settled
                     && load.abs() <= SETTLED_DISTANCE
-                    && load_then.abs() <= SETTLED_DISTANCE,
-            )
-        } else {
-            (f64::INFINITY, true)
+                    && load_then.abs() <= SETTLED_DISTANCE
+            }
         };
+        let hold_at = self
+            .holds
+            .get(self.holds_passed)
+            .copied()
+            .unwrap_or(f64::INFINITY);
         let braking = self.hoist_clock >= hold_at - 0.5 * HOLD_RAMP;
         if braking && ready {
-            if self.landing_released {
-                self.touchdown_released = true;
-            } else {
-                self.landing_released = true;
-            }
+            self.holds_passed += 1;
         }
         let want = if braking && !ready { 0.0 } else { 1.0 };
         let step = dt / HOLD_RAMP;

@@ -67,7 +67,7 @@ fn land(amplitude: f64, seconds: f64) -> Landing {
     let steps = (seconds / DT) as usize;
     for k in 0..steps {
         let t = k as f64 * DT;
-        let pendulum = geometry.drop(lo) + geometry.stretch + geometry.r;
+        let pendulum = geometry.pendulum(lo);
         let omega = (params.g / pendulum).sqrt();
         let offset = amplitude * (omega * t).sin();
         let rate = amplitude * omega * (omega * t).cos();
