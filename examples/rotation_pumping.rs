@@ -7,8 +7,9 @@
 //! static rope length: no bounce in the ratio), `pipe` (the plant's angle through the same
 //! 20 ms pipeline as `offset`), `com` (the payload's centre of mass over the static length).
 //! Environment: `PRE_Q` a notch of that Q at |w_r - w_b| on the reading before the
-//! controller, `INJ_A` / `INJ_F` a sine [rad] / [Hz] added to the reading (the loop's
-//! response to a sensor tone), `NOTCH_Q`, `BW` the observer settings, `BYPASS` the
+//! controller (`PRE_FROM` from that time [s] on), `INJ_A` / `INJ_F` a sine [rad] / [Hz] added
+//! to the reading (the loop's response to a sensor tone), `NOTCH_Q`, `TONE_Q`, `BW` the
+//! observer settings (`TONE_Q=0`: the controller's own tone notch off), `BYPASS` the
 //! controller not enabled, `FROM` the spectrum's start [s], `ALL` every spectrum line,
 //! `DUMP` the time series.
 use std::collections::VecDeque;
@@ -47,6 +48,9 @@ fn main() {
     if let Some(q) = envf("NOTCH_Q") {
         settings.observer.rotation_notch_q = q;
     }
+    if let Some(q) = envf("TONE_Q") {
+        settings.observer.tone_notch_q = q;
+    }
     if let Some(q) = envf("BW") {
         settings.observer.two_dof_bandwidth_ratio = q;
     }
@@ -63,6 +67,7 @@ fn main() {
     let mut held = 0.0;
     let mut pre = antisway::control::sense::notch::Notch::default();
     let pre_q = envf("PRE_Q");
+    let pre_from = envf("PRE_FROM").unwrap_or(0.0);
     let inj_a = envf("INJ_A").unwrap_or(0.0);
     let inj_f = envf("INJ_F").unwrap_or(0.27);
     let mm = s.payload.mass;
@@ -102,7 +107,10 @@ fn main() {
             m.sway_angle = Some(held);
         }
         if let (Some(q), Some(y)) = (pre_q, m.sway_angle) {
-            m.sway_angle = Some(pre.filter(y, (wr - wb).abs(), q, cycle));
+            let f = pre.filter(y, (wr - wb).abs(), q, cycle);
+            if t.time >= pre_from {
+                m.sway_angle = Some(f);
+            }
         }
         if let Some(y) = m.sway_angle {
             m.sway_angle = Some(y + inj_a * (std::f64::consts::TAU * inj_f * t.time).sin());

@@ -414,6 +414,11 @@ pub struct ObserverSettings {
     /// observer's innovation (width = frequency / Q); 0 switches it off. The sensor sees the
     /// rotation mode (about 1.3 Hz at 50 t) that the single-mode model lacks.
     pub rotation_notch_q: f64,
+    /// Quality Q of the notch on the two-degree-of-freedom observer's reading at the
+    /// difference of the payload-rotation and rope-bounce frequencies, blended in while the
+    /// crane is at rest; 0 switches it off. A rotating payload moves the spreader at that
+    /// tone, and on undamped ropes the loop pumped it (docs/tuning.md, "Lower then raise").
+    pub tone_notch_q: f64,
     /// How old a sway reading is when the controller gets it [s]: the sensor's latency
     /// plus half its sample period. The two-degree-of-freedom observer compares the
     /// reading with the model's angle that long ago.
@@ -428,6 +433,7 @@ impl Default for ObserverSettings {
             max_sensor_angle: 0.35,
             two_dof_bandwidth_ratio: 2.0,
             rotation_notch_q: 1.0,
+            tone_notch_q: 3.0,
             sensor_delay: SENSOR_DELAY_DEFAULT,
         }
     }
@@ -685,6 +691,14 @@ impl ControllerSettings {
                 q,
             ));
         }
+        let q = self.observer.tone_notch_q;
+        if !(q == 0.0 || (q.is_finite() && (1.0..=20.0).contains(&q))) {
+            return Err(err(
+                "controller.observer.tone_notch_q",
+                "0 (no notch) or from 1 to 20 (a wider notch would take the sway with it)",
+                q,
+            ));
+        }
         let d = self.observer.sensor_delay;
         if !(d.is_finite() && (0.0..=SENSOR_DELAY_MAX).contains(&d)) {
             return Err(err(
@@ -792,6 +806,20 @@ mod tests {
                 "controller.observer.sensor_delay",
                 "{bad}"
             );
+        }
+        for bad in [-1.0, 0.5, 25.0, f64::NAN, f64::INFINITY] {
+            let mut s = ControllerSettings::default();
+            s.observer.tone_notch_q = bad;
+            assert_eq!(
+                s.validate().unwrap_err().key,
+                "controller.observer.tone_notch_q",
+                "{bad}"
+            );
+        }
+        for good in [0.0, 1.0, 20.0] {
+            let mut s = ControllerSettings::default();
+            s.observer.tone_notch_q = good;
+            assert!(s.validate().is_ok(), "{good}");
         }
     }
 

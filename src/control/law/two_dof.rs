@@ -93,6 +93,9 @@ pub struct LawInputs<'a> {
     /// The payload-rotation mode's angular frequency [rad/s] at this operating point (the
     /// observer's innovation notch sits there; NaN: no notch).
     pub rotation_omega: f64,
+    /// The bounce (stretch) mode's angular frequency [rad/s] with the model mass (the tone
+    /// notch sits at its difference from `rotation_omega`; NaN: no tone notch).
+    pub bounce_omega: f64,
     /// The command reaches the drive (blend > 0): the reference runs; otherwise it follows
     /// the trolley (bumpless entry).
     pub engaged: bool,
@@ -171,8 +174,10 @@ use positioning::RunningPlan;
 mod gap_pulse;
 mod rejoin;
 mod swing_authority;
+mod tone_notch;
 use gap_pulse::GapPulse;
 use rejoin::{HOLD_Q_POSITION, HOLD_SWING};
+use tone_notch::ToneNotch;
 
 /// The law's state.
 #[derive(Debug, Clone)]
@@ -196,6 +201,9 @@ pub struct TwoDof {
     notch_q: f64,
     /// `controller.observer.sensor_delay` [s]: how old a sway reading is.
     sensor_delay: f64,
+    /// The rotation-bounce difference tone notched out of the reading at rest
+    /// (`controller.observer.tone_notch_q`).
+    tone_notch: ToneNotch,
     tracking: Tracking,
     observer: ModalObserver,
     reference: LaggedTrolley,
@@ -368,6 +376,7 @@ impl TwoDof {
             },
             notch_q: s.observer.rotation_notch_q,
             sensor_delay: s.observer.sensor_delay,
+            tone_notch: ToneNotch::new(s.observer.tone_notch_q),
             tracking: Tracking::new(s.tracking.bandwidth, s.tracking.damping),
             observer: ModalObserver::default(),
             reference: LaggedTrolley::default(),
@@ -399,6 +408,7 @@ impl TwoDof {
     /// trolley.
     pub fn reset(&mut self) {
         self.observer.reset();
+        self.tone_notch.reset();
         self.started = false;
         self.path_context = None;
     }
@@ -567,11 +577,20 @@ impl TwoDof {
                     omega: i.rotation_omega,
                     q: self.notch_q,
                 });
+            let quiet = self.quiet_for_tone_notch(i, &mode);
+            let measurement = self.tone_notch.filter(
+                i.measurement,
+                i.rotation_omega,
+                i.bounce_omega,
+                mode.omega,
+                quiet,
+                dt,
+            );
             self.observer.update(
                 i.v,
                 mode,
                 dt,
-                i.measurement,
+                measurement,
                 self.sensor_delay,
                 self.gains,
                 notch,

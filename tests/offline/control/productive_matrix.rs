@@ -295,14 +295,17 @@ const fn gap(name: &'static str, residual: f64) -> Gap {
 ///   70 mm, and 80 t at 35 m leaves 50.0 mm: the plan made for the model's period carries
 ///   the error into the landing and the feedback's positioning gains take it out in more
 ///   than 5 s;
-/// - lower then raise, joystick, on the undamped ropes (the period as modelled): after the
-///   stop the loop drives a 0.27 Hz oscillation of the trolley (+-5 cm/s) that never ends,
-///   while the payload-rotation mode (1.27 Hz) grows: the rope bounce (1.0 Hz) modulates
-///   the rope tension, so the rotating payload moves the spreader at the difference tone
-///   (in the plant: the same with a sensor that has no bounce in its ratio), the observer
-///   and the LQR follow it (0.85 of the spreader's motion at 0.27 Hz), and the trolley's
-///   motion at that tone with the bounce feeds the rotation (gone with 2 % rope damping;
-///   measured with `examples/rotation_pumping.rs`);
+/// - lower then raise, joystick, on the undamped ropes (the period as modelled): at rest
+///   after 52.5 s against a 44.5 s bound. The second stop leaves the load swinging
+///   50-70 mm and the feedback damps it with the trolley at up to 6.5 cm/s (the stop is
+///   measured at 5 cm/s). Before the tone notch (`controller.observer.tone_notch_q`) it
+///   never came to rest: the loop drove a 0.27 Hz oscillation of the trolley (+-5 cm/s)
+///   while the payload-rotation mode (1.27 Hz) grew. The rope bounce (1.0 Hz) modulates
+///   the rope tension, so the rotating payload moves the spreader at the difference tone;
+///   the observer and the LQR followed it (0.85 of the spreader's motion at 0.27 Hz), and
+///   the trolley's motion at that tone with the bounce fed the rotation (measured with
+///   `examples/rotation_pumping.rs`). With the notch the trolley is below 1 cm/s from
+///   66 s and the rotation stays at 50-60 mrad;
 /// - lower then raise, target, sensorless: 0.12 s over the transfer bound.
 const KNOWN_GAPS: [Gap; 26] = [
     gap("raise_while_travelling_lc-20_target_sensorless", 0.16),
@@ -333,8 +336,7 @@ const KNOWN_GAPS: [Gap; 26] = [
         ..gap("lower_65t_18_30m_55m_target_period+2", 0.095)
     },
     Gap {
-        over_bound: 70.0,
-        window_cut: true,
+        over_bound: 9.0,
         ..gap("lower_then_raise_joystick", 0.05)
     },
     Gap {

@@ -1,11 +1,11 @@
 //! One cycle of the two-degree-of-freedom law as the front hands it over: the sway mode
 //! along the rope-length forecast (the PLC's hoist target, else the measured hoist rate),
-//! the hoist forecast for the planner and the rotation notch's frequency, all from the
+//! the hoist forecast for the planner and the rotation and tone notches' frequencies, all from the
 //! model mass the front evaluates the mode with; then [`TwoDof::step`], and the command as
 //! the front blends, limits and holds it to the authority envelope.
 
 use crate::control::law::{LawCommand, LawCycle};
-use crate::model::{rotation_omega_sq, sway_mode};
+use crate::model::{rotation_omega_sq, stretch_omega_sq, sway_mode};
 
 use super::{HoistForecast, LawInputs, SwayForecast, TwoDof};
 
@@ -74,8 +74,15 @@ impl TwoDof {
         };
         // The payload-rotation frequency where the observer's innovation notch sits; NaN
         // with the notch off (not computed then).
-        let rotation_omega = if self.notch_q > 0.0 {
+        let tone = self.tone_notch.enabled();
+        let rotation_omega = if self.notch_q > 0.0 || tone {
             rotation_omega_sq(&params, lo, model_mass).sqrt()
+        } else {
+            f64::NAN
+        };
+        // The bounce frequency, where the tone notch needs it (the difference tone).
+        let bounce_omega = if tone {
+            stretch_omega_sq(&params, model_mass).sqrt()
         } else {
             f64::NAN
         };
@@ -100,6 +107,7 @@ impl TwoDof {
             effective_length: c.effective_length,
             measurement: c.measurement,
             rotation_omega,
+            bounce_omega,
             engaged: c.engaged,
             restart: c.restart,
         });
