@@ -238,6 +238,12 @@ pub struct TwoDof {
     /// The next step restarts the observer from the measurements ([`TwoDof::restart_observer`]).
     observer_restart: bool,
     started: bool,
+    /// How long the command has been asking for more than the acceleration limit, net of
+    /// the time it has not [s].
+    saturated_for: f64,
+    /// The swing terms held within the limit while the joystick drives: set after a
+    /// sustained saturation, cleared once the swing is small or the operator at rest.
+    swing_held: bool,
     /// The LQR gain table (`lqr` law only), and the one with the positioning weight on
     /// the position error (while a plan runs).
     lqr: Option<GainTable>,
@@ -401,6 +407,8 @@ impl TwoDof {
             ),
             started: false,
             observer_restart: false,
+            saturated_for: 0.0,
+            swing_held: false,
         })
     }
 
@@ -690,9 +698,18 @@ impl TwoDof {
                 // (with the operator at rest: while the joystick drives, the trolley
                 // follows its speed and the full gain damps the swing that costs)
                 let at_rest = self.operator_at_rest(i);
+                // (while the joystick drives: after a sustained saturation, until the
+                // swing is small; `swing_authority::SATURATION_HOLD`)
+                if self.saturated_for >= swing_authority::SATURATION_HOLD * mode.period {
+                    self.swing_held = true;
+                }
+                if at_rest || self.swing(&mode) <= swing_authority::HOLD_RELEASE_SWING {
+                    self.swing_held = false;
+                }
+                let held = self.swing_held;
                 let a = table.map_or(0.0, |t| {
                     let k = t.gain(mode.omega);
-                    let xi = if at_rest {
+                    let xi = if at_rest || held {
                         swing_authority::swing_within_authority(
                             &k,
                             mode.omega,
@@ -724,6 +741,13 @@ impl TwoDof {
             i.demand
         };
         let acceleration = base + a_fb;
+        self.saturated_for = if !i.engaged {
+            0.0
+        } else if acceleration.abs() > self.max_acceleration {
+            self.saturated_for + dt
+        } else {
+            (self.saturated_for - dt).max(0.0)
+        };
         LawOutputs {
             deviation: Deviation::from_paths(
                 i.x,

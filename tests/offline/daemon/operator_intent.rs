@@ -781,42 +781,40 @@ fn a_long_fault_braking_out_of_a_travel_is_no_authority_alarm() {
     assert!(max_cmd <= 1.0, "command {max_cmd}");
 }
 
-/// Known gap (found by the property on its own seed with 300 cases, 25 Dec 2026): a 1.86 s
-/// NaN rope length 4.03 s into a 48.4 m travel at 1.88 m/s (20 t on 31.3 m of rope), just
-/// as the trolley reaches the joystick's speed. The PLC's bypass drives the operator's
+/// Found by the property on its own seed with 300 cases (25 Dec 2026): a 1.86 s NaN rope
+/// length 4.03 s into a 48.4 m travel at 1.88 m/s (20 t on 31.3 m of rope), just as the
+/// trolley reaches the joystick's speed. The PLC's bypass drives the operator's
 /// acceleration through the fault and leaves the load 2.4 m behind the trolley; back ACTIVE
-/// with the joystick still driving, the LQR's swing terms ask for far more than the
-/// acceleration limit, the command saturates at +-1 m/s^2 for 25 s, and the saturated loop
-/// pumps the swing instead of damping it: 4.4 m of swing at 24 s, the trolley at up to
-/// 3.5 m/s (the operator's 1.88). Once the operator is at rest the swing terms are held
-/// within the limit (`swing_authority`), the swing is damped, and the crane comes to rest
-/// 4.28 m short of the operator's end point with the load still. Holding the swing terms
-/// within the limit while the joystick drives too was tried: this case then swings at most
-/// 2.5 m (what the bypass left) and ends 3 mm from the operator's end, but the joystick
-/// taking over a path move follows 0.41 m/s against the 0.5 asked 8 s after the push, and
-/// a 2 s fault 15 s into the standard move comes to rest 48.8 s into it against 45 s (the
-/// same with the hold only beyond 0.3-1 m of swing, or at 1.5-3 times the limit).
-/// Bounded here; fails once it ends within 0.3 m (then promote it).
+/// with the joystick still driving, the LQR's swing terms asked for far more than the
+/// acceleration limit, the command sat at +-1 m/s^2 for 25 s, and the saturated loop pumped
+/// the swing: 4.4 m at 24 s, the trolley at up to 3.5 m/s, at rest 4.28 m short of the
+/// operator's end point. Now the swing terms are held within the limit after a sustained
+/// saturation (`swing_authority::SATURATION_HOLD`): at rest within 5 mm of it.
 #[test]
-fn known_gap_a_fault_as_the_trolley_reaches_speed_leaves_a_pumped_swing() {
-    let (case, _) = found_case(
+fn a_fault_as_the_trolley_reaches_speed_does_not_pump_the_swing() {
+    long_fault_case(
         31.272_879_634_281_377,
         20_000.0,
         &[(48.362_632_640_846_925, 1.884_194_726_161_913_6)],
         0.110_552_068_367_041_91,
         1.859_890_222_268_553,
     );
-    let (_, v_end, gap, offset, max_cmd) = run_case(&case);
-    eprintln!("|v| at the end {v_end:.4} m/s, end {gap:+.3} m, load {offset:.3} m");
-    assert!(
-        gap.abs() > 0.3,
-        "closed: ends {gap} m from the operator's end: promote it"
+}
+
+/// The second such case (the property on seed 7, 300 cases): a 1.33 s NaN rope length
+/// 4.31 s into a 30.8 m travel at 1.96 m/s, then 3 m back (20 t on 29.6 m of rope). Before
+/// the hold after a sustained saturation the crane came to rest 6.79 m short of the
+/// operator's end point.
+#[test]
+fn a_fault_as_the_trolley_reaches_speed_then_a_short_travel_back_ends_where_the_operator_did() {
+    long_fault_case(
+        29.592_472_987_913_442,
+        20_000.0,
+        &[
+            (30.756_563_301_831_91, 1.963_011_910_076_054_1),
+            (-3.0, 2.013_144_403_395_913),
+        ],
+        0.124_957_948_474_826_89,
+        1.333_331_755_048_210_4,
     );
-    assert!(
-        gap.abs() <= 4.5,
-        "grew: ends {gap} m from the operator's end"
-    );
-    assert!(v_end <= 0.02, "still moving at {v_end} m/s");
-    assert!(offset <= 0.05, "load swinging {offset} m");
-    assert!(max_cmd <= 1.0, "command {max_cmd}");
 }

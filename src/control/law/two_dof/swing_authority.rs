@@ -5,6 +5,22 @@
 /// peak (the rest is the trolley terms' and the margin's).
 const SWING_SHARE: f64 = 1.0;
 
+/// While the joystick drives, the swing terms are held the same way once the command has
+/// asked for more than the acceleration limit for this share of the sway period (net of
+/// the time it has not). A fault's bypass can hand the loop a swing of metres with the
+/// operator at speed; the saturated loop then pumped it: a 1.86 s NaN rope length as the
+/// trolley reached 1.88 m/s left 2.4 m of swing, which grew to 4.4 m with the command at
+/// +-1 m/s^2 for 25 s, and the crane came to rest 4.28 m short of the operator's end point
+/// (6.79 m in a second case). Held, the swing is damped on the way and the crane ends
+/// 4 mm from it. Not from the first saturated cycle (nor after a tenth of a period): a
+/// joystick taking over a path move then followed its speed 0.09-0.14 m/s off, and a 2 s
+/// fault 15 s into the standard move came to rest 48.7 s into it, against 45 s.
+pub(super) const SATURATION_HOLD: f64 = 0.25;
+
+/// The hold of [`SATURATION_HOLD`] ends once the observed swing is within this [m] (or the
+/// operator is at rest, where the swing terms are held anyway).
+pub(super) const HOLD_RELEASE_SWING: f64 = 0.2;
+
 /// The LQR's swing terms scaled down, as one, when the swing they see would ask for more
 /// than [`SWING_SHARE`] of the acceleration limit at its peak. The LQR damps the swing
 /// through its speed loop (the trolley's speed follows the sway); saturated at the
