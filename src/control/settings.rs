@@ -798,28 +798,23 @@ mod tests {
             ..ControllerSettings::default()
         };
         assert_eq!(s.validate().unwrap_err().key, "controller.mass_max");
+        // Each value set into the defaults: `Some(key)` the key it must be refused under,
+        // `None` accepted.
+        let check = |set: fn(&mut ControllerSettings, f64), v: f64, key: Option<&str>| {
+            let mut s = ControllerSettings::default();
+            set(&mut s, v);
+            assert_eq!(s.validate().err().map(|e| e.key), key, "{v}");
+        };
         for bad in [-0.01, 0.25, f64::NAN, f64::INFINITY] {
-            let mut s = ControllerSettings::default();
-            s.observer.sensor_delay = bad;
-            assert_eq!(
-                s.validate().unwrap_err().key,
-                "controller.observer.sensor_delay",
-                "{bad}"
-            );
+            let key = Some("controller.observer.sensor_delay");
+            check(|s, v| s.observer.sensor_delay = v, bad, key);
         }
+        let tone = |s: &mut ControllerSettings, v: f64| s.observer.tone_notch_q = v;
         for bad in [-1.0, 0.5, 25.0, f64::NAN, f64::INFINITY] {
-            let mut s = ControllerSettings::default();
-            s.observer.tone_notch_q = bad;
-            assert_eq!(
-                s.validate().unwrap_err().key,
-                "controller.observer.tone_notch_q",
-                "{bad}"
-            );
+            check(tone, bad, Some("controller.observer.tone_notch_q"));
         }
         for good in [0.0, 1.0, 20.0] {
-            let mut s = ControllerSettings::default();
-            s.observer.tone_notch_q = good;
-            assert!(s.validate().is_ok(), "{good}");
+            check(tone, good, None);
         }
     }
 

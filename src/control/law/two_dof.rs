@@ -91,7 +91,7 @@ pub struct LawInputs<'a> {
     /// The sway sensor reading this cycle, if usable.
     pub measurement: Option<f64>,
     /// The payload-rotation mode's angular frequency [rad/s] at this operating point (the
-    /// observer's innovation notch sits there; NaN: no notch).
+    /// observer's innovation notch sits there, and the tone notch uses it; NaN: both off).
     pub rotation_omega: f64,
     /// The bounce (stretch) mode's angular frequency [rad/s] with the model mass (the tone
     /// notch sits at its difference from `rotation_omega`; NaN: no tone notch).
@@ -238,12 +238,9 @@ pub struct TwoDof {
     /// The next step restarts the observer from the measurements ([`TwoDof::restart_observer`]).
     observer_restart: bool,
     started: bool,
-    /// How long the command has been asking for more than the acceleration limit, net of
-    /// the time it has not [s].
-    saturated_for: f64,
-    /// The swing terms held within the limit while the joystick drives: set after a
-    /// sustained saturation, cleared once the swing is small or the operator at rest.
-    swing_held: bool,
+    /// The swing terms held within the limit while the joystick drives, after a sustained
+    /// saturation (`swing_authority::SATURATION_HOLD`).
+    saturation: swing_authority::SaturationHold,
     /// The LQR gain table (`lqr` law only), and the one with the positioning weight on
     /// the position error (while a plan runs).
     lqr: Option<GainTable>,
@@ -407,8 +404,7 @@ impl TwoDof {
             ),
             started: false,
             observer_restart: false,
-            saturated_for: 0.0,
-            swing_held: false,
+            saturation: swing_authority::SaturationHold::default(),
         })
     }
 
@@ -699,14 +695,10 @@ impl TwoDof {
                 // follows its speed and the full gain damps the swing that costs)
                 let at_rest = self.operator_at_rest(i);
                 // (while the joystick drives: after a sustained saturation, until the
-                // swing is small; `swing_authority::SATURATION_HOLD`)
-                if self.saturated_for >= swing_authority::SATURATION_HOLD * mode.period {
-                    self.swing_held = true;
-                }
-                if at_rest || self.swing(&mode) <= swing_authority::HOLD_RELEASE_SWING {
-                    self.swing_held = false;
-                }
-                let held = self.swing_held;
+                // swing is small)
+                let held = self
+                    .saturation
+                    .held(at_rest, self.swing(&mode), mode.period);
                 let a = table.map_or(0.0, |t| {
                     let k = t.gain(mode.omega);
                     let xi = if at_rest || held {
@@ -741,13 +733,8 @@ impl TwoDof {
             i.demand
         };
         let acceleration = base + a_fb;
-        self.saturated_for = if !i.engaged {
-            0.0
-        } else if acceleration.abs() > self.max_acceleration {
-            self.saturated_for + dt
-        } else {
-            (self.saturated_for - dt).max(0.0)
-        };
+        self.saturation
+            .note(acceleration, self.max_acceleration, i.engaged, dt);
         LawOutputs {
             deviation: Deviation::from_paths(
                 i.x,

@@ -21,6 +21,42 @@ pub(super) const SATURATION_HOLD: f64 = 0.25;
 /// operator is at rest, where the swing terms are held anyway).
 pub(super) const HOLD_RELEASE_SWING: f64 = 0.2;
 
+/// Whether the swing terms are held while the joystick drives ([`SATURATION_HOLD`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct SaturationHold {
+    /// How long the command has asked for more than the limit, net of the time it has
+    /// not [s].
+    saturated_for: f64,
+    held: bool,
+}
+
+impl SaturationHold {
+    /// Whether to hold the swing terms this cycle: set after [`SATURATION_HOLD`] of the
+    /// sway `period` [s] saturated, cleared at `at_rest` or with the `swing` [m] within
+    /// [`HOLD_RELEASE_SWING`].
+    pub(super) fn held(&mut self, at_rest: bool, swing: f64, period: f64) -> bool {
+        if self.saturated_for >= SATURATION_HOLD * period {
+            self.held = true;
+        }
+        if at_rest || swing <= HOLD_RELEASE_SWING {
+            self.held = false;
+        }
+        self.held
+    }
+
+    /// The command of this cycle `acceleration` [m/s^2] against the limit `amax`; not
+    /// counted while the command does not reach the drive (`engaged` false).
+    pub(super) fn note(&mut self, acceleration: f64, amax: f64, engaged: bool, dt: f64) {
+        self.saturated_for = if !engaged {
+            0.0
+        } else if acceleration.abs() > amax {
+            self.saturated_for + dt
+        } else {
+            (self.saturated_for - dt).max(0.0)
+        };
+    }
+}
+
 /// The LQR's swing terms scaled down, as one, when the swing they see would ask for more
 /// than [`SWING_SHARE`] of the acceleration limit at its peak. The LQR damps the swing
 /// through its speed loop (the trolley's speed follows the sway); saturated at the

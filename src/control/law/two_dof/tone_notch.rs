@@ -108,11 +108,7 @@ impl ToneNotch {
         let tone = (rotation_omega - bounce_omega).abs();
         // A NaN frequency or step is not a usable one (every comparison false).
         let usable = self.q > 0.0 && tone >= SEPARATION * omega && dt > 0.0;
-        if !usable {
-            self.reset();
-            return reading;
-        }
-        if !at_rest {
+        if !usable || !at_rest {
             // Not used: the notch starts afresh at rest, not ringing with the move's sway.
             self.reset();
             return reading;
