@@ -960,16 +960,21 @@ fn the_envelope_refuses_what_a_fooled_consistency_check_would_let_through() {
 /// A velocity lie held 10 s mid-move in joystick mode. Until it is named (a stuck velocity:
 /// 1.76 s) the law acts on it; the PLC drives meanwhile, and the fault ends once the
 /// position increments and the velocity agree again over the consistency check's window
-/// (3.0-3.1 s after the lie ended). The daemon then rejoins the operator's path, damps the
-/// swing the bypass left and comes to rest 0.22-1.18 m short of the clean end. Before the
-/// agreement release, the slow residual held the fault 43-60 s, the daemon came back on a
-/// parked trolley and re-anchored the path on it: 4.1-5.1 m short. (And before the planned
+/// (3.0-3.1 s after the lie ended). The PLC's bypass follows the operator's speed, not the
+/// operator's path: it keeps the lag the shaper had when the fault began and brakes at the
+/// operator's time, so the trolley is 3.2-3.5 m short of the shaped path at the rejoin.
+/// The daemon rejoins the path there (a trolley short of both paths, up to half the
+/// envelope), damps the swing the bypass left and is taken to the path's end: where the
+/// operator stopped. Before, the rejoin dropped the gap beyond `rejoin_distance` (2 m) and
+/// moved the operator's end point back with it: 0.22-1.18 m short. Before the agreement
+/// release, the slow residual held the fault 43-60 s, the daemon came back on a parked
+/// trolley and re-anchored the path on it: 4.1-5.1 m short. (And before the planned
 /// return, the saturated feedback crept the trolley back at 8.5 cm/s, still moving 90 s
 /// in: at rest from 100 s is asserted.)
 #[test]
-fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
+fn a_long_velocity_lie_mid_move_ends_at_rest_where_the_operator_stopped() {
     let clean = run_move_for(false, ENABLE, None, GLITCH_FOR, 120.0);
-    let mut worst: f64 = 0.0;
+    let clean_end = clean.x[clean.x.len() - 1];
     for c in [
         Corruption::Step(0.5),
         Corruption::Stuck,
@@ -984,6 +989,8 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
         );
         let m = clean.x.len().min(o.x.len());
         let end = o.x[m - 1] - clean.x[m - 1];
+        // how far the trolley ever went past the clean end (the move is in +x)
+        let beyond = o.x.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)) - clean_end;
         // the largest mean speed over 0.5 s windows from 100 s to the end (one position a
         // cycle)
         let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
@@ -995,7 +1002,7 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
             .fold(0.0, f64::max);
         let released = o.last_fault_after.unwrap_or(f64::NAN);
         eprintln!(
-            "velocity {} for 10 s: {} FAULT cycles, the last {released:.2} s after the lie ended, |v| after 100 s {:.4} m/s, end {end:+.3} m from the clean end, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
+            "velocity {} for 10 s: {} FAULT cycles, the last {released:.2} s after the lie ended, |v| after 100 s {:.4} m/s, end {end:+.3} m from the clean end, at most {beyond:+.3} m past it, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
             c.label(),
             o.faults,
             v_late,
@@ -1025,16 +1032,9 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_with_the_load_still() {
         assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
         assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
         assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
-        // Known gap (docs/safety.md): up to 1.18 m short of the operator's end point (what
-        // the law did on the lie before it was named, and the bypass); bounded here, and
-        // the test fails once every case is within 0.3 m.
-        assert!(end.abs() <= 1.2, "{}: ends {end} m off", c.label());
-        worst = worst.max(end.abs());
+        assert!(end.abs() <= 0.05, "{}: ends {end} m off", c.label());
+        assert!(beyond <= 0.05, "{}: {beyond} m past the end", c.label());
     }
-    assert!(
-        worst > 0.3,
-        "every case ends within 0.3 m ({worst} m): the known gap is closed, promote it"
-    );
 }
 
 /// An encoder that slips mid-move (its reading drifts 0.3 m/s away from what the velocity

@@ -39,6 +39,16 @@ const RETURN_RETRY: f64 = 0.5;
 /// below this the feedback damps a swing better than a plan from its estimate does).
 const RETURN_SWING: f64 = 0.3;
 
+/// A trolley left short of both paths (behind the shaped path and the operator's own, in
+/// the direction the path still moves) rejoins a path up to this share of
+/// `authority.envelope_position` away, where any other gap beyond `rejoin_distance` is
+/// dropped. Driving it on toward the path takes it only where the operator sent it, and
+/// dropping the gap moved the operator's end point back by it: a velocity lie held 10 s
+/// mid-move (the PLC's bypass keeps the shaper's lag behind the operator's path and brakes
+/// at the operator's time) ended 0.22-1.18 m short of where the operator stopped. Half the
+/// envelope leaves the other half to the feedback's transient on the way.
+const SHORT_REJOIN_SHARE: f64 = 0.5;
+
 impl TwoDof {
     /// Entering ACTIVE: the reference is where the operator's path put it, which after a
     /// bypass need not be where the trolley is. The feedback (saturated) brings the trolley
@@ -63,6 +73,10 @@ impl TwoDof {
         // elsewhere (a re-homed encoder, a move the PLC finished on its own).
         let r = if self.all_at_rest(i) {
             0.0
+        } else if self.short_of_the_operator(i.x) {
+            self.authority
+                .rejoin_distance
+                .max(SHORT_REJOIN_SHARE * self.authority.envelope_position)
         } else {
             self.authority.rejoin_distance
         };
@@ -86,6 +100,18 @@ impl TwoDof {
         // re-anchored path, 8.5 cm/s for more than 30 s).
         self.returning = r > 0.0 || self.swing(mode) > RETURN_SWING;
         self.return_wait = 0.0;
+    }
+
+    /// Whether a trolley at `x` [m] is short of both the shaped path and the operator's own
+    /// path while the shaped path still moves away from it: what is left of the move is
+    /// ahead of the trolley, toward where the operator sent it.
+    fn short_of_the_operator(&self, x: f64) -> bool {
+        let v = self.reference.v;
+        if !(v.abs() >= AT_REST_SPEED && x.is_finite()) {
+            return false;
+        }
+        let ahead = |p: f64| (p - x) * v.signum();
+        ahead(self.reference.x) > 0.0 && ahead(self.operator.position) >= ahead(self.reference.x)
     }
 
     /// The operator still moves and the trolley is `gap` [m] off the shaped path (within
