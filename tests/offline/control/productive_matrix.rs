@@ -291,10 +291,12 @@ const fn gap(name: &'static str, residual: f64) -> Gap {
 ///   shaper leaves about (pi/2) 2 % = 3 % of each acceleration change's swing, 106-158 mm
 ///   on the grid's 25 and 35 m ropes and 110-149 mm while hoisting (target mode's
 ///   frequency-robust plan meets the goal on the grid; raising it leaves 173-214 mm);
-/// - with the sensor, target moves while hoisting leave 51-85 mm and overshoot by up to
-///   70 mm, and 80 t at 35 m leaves 50.0 mm: the plan made for the model's period carries
-///   the error into the landing and the feedback's positioning gains take it out in more
-///   than 5 s;
+/// - with the sensor, 80 t at 35 m in target mode leaves 50.0 mm (a frequency-robust plan
+///   leaves the same): the plan made for the model's period carries the error into the
+///   landing and the feedback's positioning gains take it out in more than 5 s. (Target
+///   moves that lower the load left 51-85 mm and overshot by up to 70 mm the same way;
+///   they are planned frequency-robust with the sensor too now, 5-40 mm,
+///   `two_dof::positioning::robust_moves_wanted`);
 /// - lower then raise, joystick, on the undamped ropes (the period as modelled): at rest
 ///   after 52.5 s against a 44.5 s bound. The second stop leaves the load swinging
 ///   50-70 mm and the feedback damps it with the trolley at up to 6.5 cm/s (the stop is
@@ -307,7 +309,7 @@ const fn gap(name: &'static str, residual: f64) -> Gap {
 ///   `examples/rotation_pumping.rs`). With the notch the trolley is below 1 cm/s from
 ///   66 s and the rotation stays at 50-60 mrad;
 /// - lower then raise, target, sensorless: 0.12 s over the transfer bound.
-const KNOWN_GAPS: [Gap; 26] = [
+const KNOWN_GAPS: [Gap; 22] = [
     gap("raise_while_travelling_lc-20_target_sensorless", 0.16),
     gap("grid_20t_25m_joystick_sensorless_period-2", 0.16),
     gap("grid_20t_25m_joystick_sensorless_period+2", 0.16),
@@ -322,19 +324,12 @@ const KNOWN_GAPS: [Gap; 26] = [
     gap("grid_80t_35m_target_period+2", 0.055),
     gap("hoist_while_travelling_joystick_sensorless_period-2", 0.155),
     gap("hoist_while_travelling_joystick_sensorless_period+2", 0.16),
-    gap("hoist_while_travelling_target_period-2", 0.095),
-    gap("hoist_while_travelling_target_period+2", 0.06),
     gap("raise_while_travelling_joystick_sensorless_period-2", 0.13),
     gap("raise_while_travelling_joystick_sensorless_period+2", 0.155),
     gap("raise_while_travelling_target_sensorless_period-2", 0.19),
     gap("raise_while_travelling_target_sensorless_period+2", 0.235),
     gap("lower_65t_18_30m_55m_joystick_sensorless_period-2", 0.125),
     gap("lower_65t_18_30m_55m_joystick_sensorless_period+2", 0.165),
-    gap("lower_65t_18_30m_55m_target_period-2", 0.085),
-    Gap {
-        overshoot: 0.08,
-        ..gap("lower_65t_18_30m_55m_target_period+2", 0.095)
-    },
     Gap {
         over_bound: 9.0,
         ..gap("lower_then_raise_joystick", 0.05)

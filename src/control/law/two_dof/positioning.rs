@@ -45,6 +45,25 @@ pub(crate) const REPLAN_LENGTH: f64 = 0.5;
 /// Replans of one move at most, for the rope straying from the forecast.
 pub(crate) const MAX_REPLANS: u32 = 3;
 
+/// A move that lowers the load by more than this [m] is planned insensitive to a
+/// frequency error even with a sway sensor ([`robust_moves_wanted`]).
+pub(super) const ROBUST_LOWERING: f64 = 1.0;
+
+/// Whether the next plan is to be insensitive to a sway-frequency error at a price in time
+/// (`Planner::set_robust_moves`): where nothing measures the sway, and where the move
+/// lowers the load. With a sensor the feedback takes a model's frequency error out of a
+/// plain move at constant rope length (<= 50 mm on the grid with the plant's period 2 %
+/// off) and while raising (<= 18 mm), not while lowering: the stop comes on the long rope,
+/// whose slow mode the feedback damps least per second, after a forecast that carried
+/// the error through the whole lowering (77-85 mm 5 s after the stop, 18 -> 30 m and
+/// 15 -> 35 m with the period 2 % off; robust: 5-40 mm, 1.2-2.9 s later, within the
+/// transfer goal).
+pub(super) fn robust_moves_wanted(i: &LawInputs) -> bool {
+    i.measurement.is_none()
+        || i.hoist
+            .is_some_and(|h| h.final_target() > i.rope_length + ROBUST_LOWERING)
+}
+
 /// How far past a ZV stop's end point the move that replaces it may take the trolley on
 /// the way [m] (`TwoDof::withdrawn_stop`).
 const STOP_OVERSHOOT: f64 = 0.3;
@@ -152,8 +171,7 @@ impl TwoDof {
                 self.planned_for = Some((target, hoist.or(self.planned_for.and_then(|p| p.1))));
                 let fresh = !self.moving();
                 let start = self.plan_start(i, fresh);
-                // Robust moves where nothing measures the sway (see `set_robust_moves`).
-                self.planner.set_robust_moves(i.measurement.is_none());
+                self.planner.set_robust_moves(robust_moves_wanted(i));
                 let inside = target >= self.travel.0 && target <= self.travel.1;
                 let planned = match (inside, i.scheduled_plan) {
                     // The caller's checked move (path mode), for a trolley at rest.
@@ -280,7 +298,7 @@ impl TwoDof {
         if strayed && p.replans < MAX_REPLANS && p.t + 1.0 < p.plan.duration() {
             if let Some((target, _)) = self.planned_for.filter(|f| f.0.is_finite()) {
                 let start = self.plan_start(i, false);
-                self.planner.set_robust_moves(i.measurement.is_none());
+                self.planner.set_robust_moves(robust_moves_wanted(i));
                 p.replans += 1;
                 p.rope_length = start.rope_length;
                 p.hoist = start.hoist;

@@ -211,7 +211,8 @@ impl TwoDof {
             rope_length: i.rope_length,
             hoist,
         };
-        self.planner.set_robust_moves(i.measurement.is_none());
+        self.planner
+            .set_robust_moves(positioning::robust_moves_wanted(i));
         let Ok(plan) = self.planner.plan(&start, target, i.mode_at) else {
             // No plan from this state (a trolley still moving fast under a big swing has
             // no sway-free way to the end point yet): the feedback goes on, and the return
@@ -297,7 +298,8 @@ impl TwoDof {
             rope_length: i.rope_length,
             hoist,
         };
-        self.planner.set_robust_moves(i.measurement.is_none());
+        self.planner
+            .set_robust_moves(positioning::robust_moves_wanted(i));
         let plan = match self.planner.replan(&p.plan, p.t, &start, target, i.mode_at) {
             Ok(plan) => plan,
             Err(_) => {
