@@ -1278,3 +1278,45 @@ fn a_re_homed_encoder_at_rest_on_a_positioning_target_is_never_motion() {
     assert!(active_again.is_some_and(|t| t <= 2.0), "{active_again:?}");
     assert!(moved <= 0.10, "moved {moved} m");
 }
+
+/// The same 10 s velocity lies in a positioning move. The PLC's bypass runs its own
+/// positioning move through the lie and brakes on what it reads; once the readings agree
+/// again the daemon replans toward the target from the trolley's state. The stepped lie
+/// leaves the load swinging 3.2 m at 25.3 m of a 40 m move: it is damped there within the
+/// feedback's positioning weight (about 0.5 m of swing per period, the trolley within
+/// 0.17 m of the reference) before the move resumes, at rest on the target about 113 s
+/// into the run (docs/safety.md, "A long positioning fault"). Asserted: on the target, at
+/// rest, the load still at the end, and never past the target on the way.
+#[test]
+fn a_long_velocity_lie_in_a_positioning_move_ends_at_rest_on_the_target() {
+    const RUN: f64 = 150.0;
+    let clean = run_move_for(true, ENABLE, None, GLITCH_FOR, RUN);
+    let target = clean.x[clean.x.len() - 1];
+    for c in [
+        Corruption::Step(0.5),
+        Corruption::Stuck,
+        Corruption::Scale(1.5),
+    ] {
+        let o = run_move_for(true, ENABLE, Some((Signal::TrolleyVelocity, c)), 10.0, RUN);
+        let end = o.x[o.x.len() - 1] - target;
+        let beyond = o.x.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)) - target;
+        eprintln!(
+            "positioning, velocity {} for 10 s: end {end:+.3} m from the target, at most {beyond:+.3} m past it, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
+            c.label(),
+            o.residual * 1e3,
+            o.end_speed,
+            o.outside
+        );
+        assert!(end.abs() <= 0.02, "{}: ends {end} m off", c.label());
+        assert!(beyond <= 0.05, "{}: {beyond} m past the target", c.label());
+        assert!(
+            o.end_speed <= 0.01,
+            "{}: moving {} m/s",
+            c.label(),
+            o.end_speed
+        );
+        assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
+        assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
+        assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
+    }
+}
