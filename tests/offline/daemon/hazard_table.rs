@@ -990,7 +990,7 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_where_the_operator_stopped() {
         let m = clean.x.len().min(o.x.len());
         let end = o.x[m - 1] - clean.x[m - 1];
         // how far the trolley ever went past the clean end (the move is in +x)
-        let beyond = o.x.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)) - clean_end;
+        let beyond = farthest(&o) - clean_end;
         // the largest mean speed over 0.5 s windows from 100 s to the end (one position a
         // cycle)
         let at = |t: f64| o.x[((t / DT).round() as usize).min(o.x.len() - 1)];
@@ -1023,15 +1023,7 @@ fn a_long_velocity_lie_mid_move_ends_at_rest_where_the_operator_stopped() {
             "{}: moving {v_late} m/s after 100 s",
             c.label()
         );
-        assert!(
-            o.end_speed <= 0.01,
-            "{}: moving {} m/s",
-            c.label(),
-            o.end_speed
-        );
-        assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
-        assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
-        assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
+        assert_ends_at_rest_within_the_envelope(&o, &c.label());
         assert!(end.abs() <= 0.05, "{}: ends {end} m off", c.label());
         assert!(beyond <= 0.05, "{}: {beyond} m past the end", c.label());
     }
@@ -1299,7 +1291,7 @@ fn a_long_velocity_lie_in_a_positioning_move_ends_at_rest_on_the_target() {
     ] {
         let o = run_move_for(true, ENABLE, Some((Signal::TrolleyVelocity, c)), 10.0, RUN);
         let end = o.x[o.x.len() - 1] - target;
-        let beyond = o.x.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x)) - target;
+        let beyond = farthest(&o) - target;
         eprintln!(
             "positioning, velocity {} for 10 s: end {end:+.3} m from the target, at most {beyond:+.3} m past it, residual {:.1} mm, |v| at the end {:.4} m/s, {} writes outside the envelope",
             c.label(),
@@ -1309,14 +1301,20 @@ fn a_long_velocity_lie_in_a_positioning_move_ends_at_rest_on_the_target() {
         );
         assert!(end.abs() <= 0.02, "{}: ends {end} m off", c.label());
         assert!(beyond <= 0.05, "{}: {beyond} m past the target", c.label());
-        assert!(
-            o.end_speed <= 0.01,
-            "{}: moving {} m/s",
-            c.label(),
-            o.end_speed
-        );
-        assert!(o.residual <= 0.05, "{}: residual {}", c.label(), o.residual);
-        assert_eq!(o.outside, 0, "{}: writes outside the envelope", c.label());
-        assert_eq!(o.daemon_after_fault, 0, "{}: PLC on the daemon", c.label());
+        assert_ends_at_rest_within_the_envelope(&o, &c.label());
     }
+}
+
+/// The farthest the true trolley went in +x over a run [m].
+fn farthest(o: &MoveRun) -> f64 {
+    o.x.iter().fold(f64::NEG_INFINITY, |a, &x| a.max(x))
+}
+
+/// A run after a fault ends at rest (1 cm/s), the load still (50 mm over the last 20 s),
+/// with no write outside the envelope and the PLC never on the daemon after a FAULT write.
+fn assert_ends_at_rest_within_the_envelope(o: &MoveRun, label: &str) {
+    assert!(o.end_speed <= 0.01, "{label}: moving {} m/s", o.end_speed);
+    assert!(o.residual <= 0.05, "{label}: residual {}", o.residual);
+    assert_eq!(o.outside, 0, "{label}: writes outside the envelope");
+    assert_eq!(o.daemon_after_fault, 0, "{label}: PLC on the daemon");
 }
